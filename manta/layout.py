@@ -1,0 +1,138 @@
+"""Named layouts: how the tick's flat vectors pack and unpack into `<craft>.<part>.<slot>` dicts."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any, Iterable, Mapping
+
+import numpy as np
+
+_TANGENT = {"R1": 1, "R3": 3, "SO3": 3}
+
+
+@dataclass(frozen=True)
+class Slot:
+    """One named entry of a flat vector."""
+
+    name: str
+    size: int
+    kind: str = "Rn"
+    offset: int = 0
+    default: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    unit: str = ""
+    description: str = ""
+    rate: float | None = None
+    sigma: np.ndarray | None = None
+    frame: str | None = None
+    part: str | None = None
+    role: str = ""
+
+    @property
+    def tangent_size(self) -> int:
+        return _TANGENT.get(self.kind, self.size)
+
+    @property
+    def index(self) -> slice:
+        return slice(self.offset, self.offset + self.size)
+
+    def component_names(self) -> list[str]:
+        """FMI structured per-component names: `name[1]`..`name[n]`, or the bare name for 1."""
+        if self.size == 1:
+            return [self.name]
+        return [f"{self.name}[{i + 1}]" for i in range(self.size)]
+
+
+class Layout:
+    """An ordered set of Slots laid end to end in one vector."""
+
+    def __init__(self, slots: Iterable[Slot], *, what: str = "layout") -> None:
+        placed: list[Slot] = []
+        offset = 0
+        seen: set[str] = set()
+        for s in slots:
+            if s.name in seen:
+                raise ValueError(f"{what}: duplicate slot name {s.name!r}")
+            seen.add(s.name)
+            default = np.broadcast_to(np.asarray(s.default, dtype=float).reshape(-1)
+                                      if np.size(s.default) else np.zeros(s.size),
+                                      (s.size,)).copy()
+            placed.append(replace(s, offset=offset, default=default))
+            offset += s.size
+        self.slots: tuple[Slot, ...] = tuple(placed)
+        self.size = offset
+        self.what = what
+        self._by_name = {s.name: s for s in self.slots}
+
+    # -- lookup -----------------------------------------------------------------
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(s.name for s in self.slots)
+
+    def __getitem__(self, name: str) -> Slot:
+        try:
+            return self._by_name[name]
+        except KeyError:
+            raise KeyError(self._unknown(name)) from None
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._by_name
+
+    def __iter__(self):
+        return iter(self.slots)
+
+    def __len__(self) -> int:
+        return len(self.slots)
+
+    def _unknown(self, name: str) -> str:
+        import difflib
+        close = difflib.get_close_matches(name, self.names, n=3)
+        hint = f" Did you mean {close}?" if close else ""
+        return f"{self.what}: no slot named {name!r}.{hint} Known: {list(self.names)}"
+
+    # -- packing ----------------------------------------------------------------
+    def defaults(self) -> np.ndarray:
+        out = np.zeros(self.size)
+        for s in self.slots:
+            out[s.index] = s.default
+        return out
+
+    def pack(self, values: Mapping[str, Any] | None = None, *, base: np.ndarray | None = None
+             ) -> np.ndarray:
+        """A vector from a dict; names not given keep `base` (default: the slot defaults)."""
+        out = self.defaults() if base is None else np.array(base, dtype=float, copy=True)
+        for name, v in (values or {}).items():
+            self.write(out, name, v)
+        return out
+
+    def write(self, vec: np.ndarray, name: str, value: Any) -> None:
+        """Write one slot's value into `vec` in place, checking its size."""
+        s = self[name]
+        arr = np.asarray(value, dtype=float).reshape(-1)
+        if arr.size == 1 and s.size > 1:
+            raise ValueError(f"{self.what}: {name!r} takes {s.size} numbers, got one ({value!r})")
+        if arr.size != s.size:
+            raise ValueError(f"{self.what}: {name!r} takes {s.size} numbers, got {arr.size} "
+                             f"({value!r})")
+        vec[s.index] = arr
+
+    def unpack(self, vec: np.ndarray) -> dict[str, np.ndarray]:
+        v = np.asarray(vec, dtype=float).reshape(-1)
+        return {s.name: (v[s.offset].copy() if s.size == 1 else v[s.index].copy())
+                for s in self.slots}
+
+    def component_names(self) -> list[str]:
+        return [c for s in self.slots for c in s.component_names()]
+
+    # -- tangent space ----------------------------------------------------------
+    @property
+    def tangent_size(self) -> int:
+        return sum(s.tangent_size for s in self.slots)
+
+    def tangent_slices(self) -> dict[str, slice]:
+        out, off = {}, 0
+        for s in self.slots:
+            out[s.name] = slice(off, off + s.tangent_size)
+            off += s.tangent_size
+        return out
+
+    def __repr__(self) -> str:
+        return f"Layout({self.what}: {', '.join(f'{s.name}[{s.size}]' for s in self.slots)})"

@@ -1,0 +1,82 @@
+"""manta's noise generator: counter-based, so Python, the batched Sim and the FMU's C agree.
+
+The algorithm (the contract; `fmu/c/manta_rng.h` implements the same in C):
+
+    mix(x)      = splitmix64 finaliser of (x + 0x9E3779B97F4A7C15)   (all uint64, wrapping)
+    key(seed)   = mix(seed)
+    bits(s, c)  = mix(key(s) ^ mix(c))                   draw number c of stream s
+    uniform     = ((bits >> 11) + 0.5) * 2**-53          in (0, 1), never 0 or 1
+    normal(s,n) = sqrt(-2 ln U(s, 2n)) * cos(2 pi U(s, 2n + 1))      (Box-Muller, cosine branch)
+
+Noise block n belongs to time t_n = t_0 + n dt: the outputs published at t_n and the process
+noise of the step that ends at t_n both read block n. Channel j of block n is
+`normal(seed, n * n_channels + j)`, scaled by the channel's per-tick sigma. Block 0 feeds the
+initial outputs. A batched copy i uses stream `seed + i`.
+
+Being counter-based, the generator has no hidden state: the FMU serialises only the block
+counter, and any run can be replayed from its seed alone.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_M1 = np.uint64(0xBF58476D1CE4E5B9)
+_M2 = np.uint64(0x94D049BB133111EB)
+_TWO_PI = 6.283185307179586
+_INV_2_53 = 1.0 / 9007199254740992.0
+
+
+def _mix(x: np.ndarray) -> np.ndarray:
+    with np.errstate(over="ignore"):
+        z = x + _GOLDEN
+        z = (z ^ (z >> np.uint64(30))) * _M1
+        z = (z ^ (z >> np.uint64(27))) * _M2
+    return z ^ (z >> np.uint64(31))
+
+
+def seed_key(seed: int | np.ndarray) -> np.ndarray:
+    """The stream key for a seed (any Python int is reduced modulo 2**64)."""
+    s = np.asarray(seed)
+    if s.dtype.kind in "iu":
+        s = s.astype(np.int64).astype(np.uint64) if s.dtype.kind == "i" else s.astype(np.uint64)
+    else:
+        s = np.asarray(int(seed) % (1 << 64), dtype=np.uint64)
+    return _mix(s)
+
+
+def uniform(key: np.ndarray, counter: np.ndarray) -> np.ndarray:
+    """U(0, 1) for draw numbers `counter` of the stream with `key` (broadcasting)."""
+    c = np.asarray(counter, dtype=np.uint64)
+    bits = _mix(np.asarray(key, dtype=np.uint64) ^ _mix(c))
+    return ((bits >> np.uint64(11)).astype(np.float64) + 0.5) * _INV_2_53
+
+
+def normals(seed: int, block: int, n_channels: int) -> np.ndarray:
+    """Standard normals of one noise block: channel j is normal(seed, block*n_channels + j)."""
+    key = seed_key(seed)
+    n = np.uint64(block) * np.uint64(n_channels) + np.arange(n_channels, dtype=np.uint64)
+    return _box_muller(key, n)
+
+
+def normals_batch(seeds: np.ndarray, block: int, n_channels: int) -> np.ndarray:
+    """(len(seeds), n_channels) standard normals, row i from stream seeds[i]."""
+    keys = seed_key(np.asarray(seeds, dtype=np.int64))[:, None]
+    n = np.uint64(block) * np.uint64(n_channels) + np.arange(n_channels, dtype=np.uint64)
+    return _box_muller(keys, n[None, :])
+
+
+def normals_blocks(seed: int, first_block: int, n_blocks: int, n_channels: int) -> np.ndarray:
+    """(n_blocks, n_channels) standard normals for consecutive blocks (vectorised run loops)."""
+    key = seed_key(seed)
+    blocks = np.uint64(first_block) + np.arange(n_blocks, dtype=np.uint64)
+    n = blocks[:, None] * np.uint64(n_channels) + np.arange(n_channels, dtype=np.uint64)[None, :]
+    return _box_muller(key, n)
+
+
+def _box_muller(key: np.ndarray, n: np.ndarray) -> np.ndarray:
+    with np.errstate(over="ignore"):
+        two_n = n * np.uint64(2)
+        u1 = uniform(key, two_n)
+        u2 = uniform(key, two_n + np.uint64(1))
+    return np.sqrt(-2.0 * np.log(u1)) * np.cos(_TWO_PI * u2)
