@@ -1,0 +1,106 @@
+/* manta FMI 2.0 Co-Simulation wrapper: the model table, the instance and internal helpers.
+ *
+ * The wrapper is model-independent: everything a model adds lives in the generated
+ * manta_model.c (the table `manta_model_info`) and manta_tick.c (casadi's code for the tick).
+ * No mutable global state: every value lives in a manta_instance.
+ */
+#ifndef MANTA_FMU_H
+#define MANTA_FMU_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "fmi2Functions.h"
+#include "manta_tick.h"
+
+#if defined(__GNUC__) && !defined(_WIN32)
+#pragma GCC visibility push(hidden)
+#endif
+
+/* Real value references are laid out in contiguous ranges, in this order. */
+typedef enum {
+    MANTA_INPUT = 0,   /* causality input: the set (not yet latched) inputs u */
+    MANTA_OUTPUT,      /* causality output: the published (held) outputs y */
+    MANTA_PARAM,       /* tunable parameter: the promoted parameters p */
+    MANTA_START,       /* fixed parameter: the initial state x_start */
+    MANTA_STATE,       /* local: the state x */
+    MANTA_N_RANGES
+} manta_range;
+
+typedef struct {
+    const char *model_identifier;
+    const char *guid;
+    double dt;
+    int nx, nu, ny, nw, np;
+    fmi2ValueReference first[MANTA_N_RANGES]; /* first Real vr of each range */
+    fmi2ValueReference n_real;                /* Real vrs are 0 .. n_real - 1 */
+    fmi2ValueReference vr_seed;               /* Integer noise_seed */
+    fmi2ValueReference vr_noise_enabled;      /* Boolean noise_enabled */
+    const double *x_start, *u_start, *p_start, *sigma; /* defaults and per-tick noise sigma */
+    const double *u_rate, *y_rate;            /* Hz per component, 0 = every tick */
+    int n_so3;
+    const int *so3_offsets;                   /* SO3 state slots (4 numbers), renormalised */
+    const char *const *real_names;            /* names of Real vrs, for messages */
+    int seed_start;
+    int noise_enabled_start;
+} manta_model;
+
+extern const manta_model manta_model_info;
+
+typedef enum {
+    MANTA_INSTANTIATED = 0,
+    MANTA_INIT_MODE,
+    MANTA_STEP_COMPLETE,
+    MANTA_TERMINATED,
+    MANTA_ERROR
+} manta_phase;
+
+/* What get/set/serialize FMU state copies: scalars here, vectors in `vals`. */
+typedef struct {
+    int32_t phase;
+    int32_t seed;
+    int32_t noise_enabled;
+    int32_t initialized;    /* x, u_latched, y hold the initial values at t0 */
+    double t0;
+    uint64_t n;             /* ticks since t0 */
+} manta_scalars;
+
+typedef struct {
+    fmi2CallbackFunctions cb;
+    char *name;
+    char *resource_dir;     /* decoded file path of fmuResourceLocation, or NULL */
+    int logging;
+    manta_scalars s;
+    /* vals = [x | x_start | u | u_latched | y | p], one allocation */
+    double *vals;
+    size_t n_vals;
+    double *x, *x_start, *u, *u_latched, *y, *p;
+    /* scratch for one tick */
+    double *x_next, *y_fresh, *noise, *t_buf;
+    const casadi_real **arg;
+    casadi_real **res;
+    casadi_int *iw;
+    casadi_real *work;
+} manta_instance;
+
+/* manta_core.c */
+void manta_log(manta_instance *m, fmi2Status status, const char *category, const char *fmt, ...);
+void *manta_alloc(const fmi2CallbackFunctions *cb, size_t n, size_t size);
+void manta_free(const fmi2CallbackFunctions *cb, void *p);
+int manta_allowed(manta_instance *m, const char *fn, unsigned phases);
+int manta_initialize(manta_instance *m);
+fmi2Status manta_do_ticks(manta_instance *m, uint64_t k);
+void manta_defaults(manta_instance *m);
+int manta_real_range(fmi2ValueReference vr, int *index);
+char *manta_uri_to_path(const fmi2CallbackFunctions *cb, const char *uri);
+
+#define MANTA_PHASE(p) (1u << (p))
+#define MANTA_ANY_LIVE (MANTA_PHASE(MANTA_INSTANTIATED) | MANTA_PHASE(MANTA_INIT_MODE) | \
+                        MANTA_PHASE(MANTA_STEP_COMPLETE) | MANTA_PHASE(MANTA_TERMINATED) | \
+                        MANTA_PHASE(MANTA_ERROR))
+
+#if defined(__GNUC__) && !defined(_WIN32)
+#pragma GCC visibility pop
+#endif
+
+#endif /* MANTA_FMU_H */

@@ -1,0 +1,149 @@
+/* manta FMU: get/set/free and (de)serialise the FMU state.
+ *
+ * The state is everything that evolves: phase, start time, tick counter, noise seed and switch
+ * (the generator is counter-based: the counter is the tick), state vector, initial state,
+ * set and latched inputs, published (held) outputs and parameters. Serialised bytes are
+ * [header | scalars | values] in the host's native layout, checked against this FMU's GUID. */
+#include <string.h>
+
+#include "manta_fmu.h"
+
+#define M(c) ((manta_instance *)(c))
+#define MANTA_STATE_MAGIC "MANTAFS1"
+
+typedef struct {
+    char magic[8];
+    char guid[64];
+    uint64_t n_vals;
+    manta_scalars s;
+} manta_state_header;
+
+typedef struct {
+    manta_state_header h;
+    double vals[1];
+} manta_snapshot;
+
+static size_t snapshot_size(size_t n_vals) {
+    return sizeof(manta_state_header) + sizeof(double) * (n_vals ? n_vals : 1);
+}
+
+static void fill_header(manta_instance *m, manta_state_header *h) {
+    memset(h, 0, sizeof *h);
+    memcpy(h->magic, MANTA_STATE_MAGIC, 8);
+    strncpy(h->guid, manta_model_info.guid, sizeof h->guid - 1);
+    h->n_vals = (uint64_t)m->n_vals;
+    h->s = m->s;
+}
+
+static int check_header(manta_instance *m, const char *fn, const manta_state_header *h) {
+    if (memcmp(h->magic, MANTA_STATE_MAGIC, 8) != 0 ||
+        strncmp(h->guid, manta_model_info.guid, sizeof h->guid) != 0 ||
+        h->n_vals != (uint64_t)m->n_vals) {
+        manta_log(m, fmi2Error, "logStatusError",
+                  "%s: the state was not made by this FMU (GUID %s); restore only states taken "
+                  "from the same FMU.", fn, manta_model_info.guid);
+        return 0;
+    }
+    if (h->s.phase == MANTA_ERROR || h->s.phase < 0 || h->s.phase > MANTA_ERROR) {
+        manta_log(m, fmi2Error, "logStatusError", "%s: the state holds an invalid phase %d.", fn,
+                  (int)h->s.phase);
+        return 0;
+    }
+    return 1;
+}
+
+static void restore(manta_instance *m, const manta_state_header *h, const double *vals) {
+    m->s = h->s;
+    memcpy(m->vals, vals, sizeof(double) * m->n_vals);
+}
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+    manta_instance *m = M(c);
+    manta_snapshot *snap;
+    if (!manta_allowed(m, "fmi2GetFMUstate", MANTA_ANY_LIVE)) return fmi2Error;
+    if (FMUstate == NULL) return fmi2Error;
+    snap = (manta_snapshot *)*FMUstate;
+    if (snap == NULL) {
+        snap = (manta_snapshot *)manta_alloc(&m->cb, 1, snapshot_size(m->n_vals));
+        if (snap == NULL) {
+            manta_log(m, fmi2Error, "logStatusError", "fmi2GetFMUstate: out of memory.");
+            return fmi2Error;
+        }
+    }
+    fill_header(m, &snap->h);
+    memcpy(snap->vals, m->vals, sizeof(double) * m->n_vals);
+    *FMUstate = snap;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
+    manta_instance *m = M(c);
+    const manta_snapshot *snap = (const manta_snapshot *)FMUstate;
+    if (!manta_allowed(m, "fmi2SetFMUstate", MANTA_ANY_LIVE)) return fmi2Error;
+    if (snap == NULL) {
+        manta_log(m, fmi2Error, "logStatusError", "fmi2SetFMUstate: the state is NULL.");
+        return fmi2Error;
+    }
+    if (!check_header(m, "fmi2SetFMUstate", &snap->h)) return fmi2Error;
+    restore(m, &snap->h, snap->vals);
+    return fmi2OK;
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+    manta_instance *m = M(c);
+    if (m == NULL || FMUstate == NULL) return fmi2Error;
+    manta_free(&m->cb, *FMUstate);
+    *FMUstate = NULL;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
+    manta_instance *m = M(c);
+    (void)FMUstate;
+    if (m == NULL || size == NULL) return fmi2Error;
+    *size = sizeof(manta_state_header) + sizeof(double) * m->n_vals;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[],
+                                 size_t size) {
+    manta_instance *m = M(c);
+    const manta_snapshot *snap = (const manta_snapshot *)FMUstate;
+    size_t need;
+    if (m == NULL || snap == NULL || serializedState == NULL) return fmi2Error;
+    need = sizeof(manta_state_header) + sizeof(double) * m->n_vals;
+    if (size < need) {
+        manta_log(m, fmi2Error, "logStatusError",
+                  "fmi2SerializeFMUstate: buffer of %lu bytes is too small; "
+                  "fmi2SerializedFMUstateSize says %lu.", (unsigned long)size,
+                  (unsigned long)need);
+        return fmi2Error;
+    }
+    memcpy(serializedState, &snap->h, sizeof(manta_state_header));
+    memcpy(serializedState + sizeof(manta_state_header), snap->vals, sizeof(double) * m->n_vals);
+    return fmi2OK;
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
+                                   fmi2FMUstate *FMUstate) {
+    manta_instance *m = M(c);
+    manta_state_header h;
+    manta_snapshot *snap;
+    size_t need;
+    if (m == NULL || serializedState == NULL || FMUstate == NULL) return fmi2Error;
+    need = sizeof(manta_state_header) + sizeof(double) * m->n_vals;
+    if (size != need) {
+        manta_log(m, fmi2Error, "logStatusError",
+                  "fmi2DeSerializeFMUstate: got %lu bytes, a state of this FMU has %lu.",
+                  (unsigned long)size, (unsigned long)need);
+        return fmi2Error;
+    }
+    memcpy(&h, serializedState, sizeof h);
+    if (!check_header(m, "fmi2DeSerializeFMUstate", &h)) return fmi2Error;
+    snap = (manta_snapshot *)manta_alloc(&m->cb, 1, snapshot_size(m->n_vals));
+    if (snap == NULL) return fmi2Error;
+    snap->h = h;
+    memcpy(snap->vals, serializedState + sizeof h, sizeof(double) * m->n_vals);
+    *FMUstate = snap;
+    return fmi2OK;
+}

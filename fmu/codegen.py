@@ -1,0 +1,164 @@
+"""Render the model-specific C of an FMU: casadi's code for the tick and the model table.
+
+Pure functions of the tick: the same tick gives byte-identical C (cacheable by hash). The C
+wrapper in `fmu/c/` is model-independent and calls `manta_step` / `manta_outputs` (casadi's
+generated functions, hidden from the FMU's exported symbols) and reads `manta_model_info`.
+"""
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from importlib import resources
+from typing import Mapping
+
+import casadi
+import numpy as np
+
+from .errors import ExportError
+from .variables import RANGES, VariableTable, expand_rates, expand_sigma
+
+WRAPPER_SOURCES = ("manta_fmi2.c", "manta_values.c", "manta_state.c", "manta_core.c")
+WRAPPER_HEADERS = ("manta_fmu.h", "manta_rng.h", "manta_tick_config.h")
+TICK_C, TICK_H, MODEL_C = "manta_tick.c", "manta_tick.h", "manta_model.c"
+_SIGNATURE = ("t", "x", "u", "w", "p")
+
+
+def check_tick(tick) -> None:
+    """Refuse a tick whose functions do not have the documented signature (docs/interfaces.md)."""
+    sizes = {"t": 1, "x": tick.state.size, "u": tick.inputs.size, "w": tick.noise.size,
+             "p": tick.params.size}
+    problems = []
+    for fname, f, n_out in (("step", tick.step, 2), ("outputs", tick.outputs, 1)):
+        if f.n_in() != 5 or f.n_out() != n_out:
+            problems.append(f"tick.{fname} takes {f.n_in()} inputs and gives {f.n_out()} outputs;"
+                            f" expected (t, x, u, w, p) -> {n_out} outputs")
+            continue
+        for i, name in enumerate(_SIGNATURE):
+            got = f.size_in(i)
+            if got != (sizes[name], 1) and not (sizes[name] == 0 and 0 in got):
+                problems.append(f"tick.{fname} input {i} ({name}) has shape {got}, the layout "
+                                f"says ({sizes[name]}, 1)")
+    outs = [("step", tick.step, 0, tick.state.size), ("step", tick.step, 1, tick.output.size),
+            ("outputs", tick.outputs, 0, tick.output.size)]
+    for fname, f, i, n in outs:
+        if f.n_out() > i and f.size_out(i)[0] * f.size_out(i)[1] != n:
+            problems.append(f"tick.{fname} output {i} has shape {f.size_out(i)}, expected ({n}, 1)")
+    if problems:
+        raise ExportError("the tick does not match the documented signature:\n  "
+                          + "\n  ".join(problems))
+
+
+def _renamed(f: casadi.Function, name: str) -> casadi.Function:
+    """`f` under a new C name, densified inputs/outputs, same arithmetic."""
+    if f.is_a("SXFunction"):
+        args = [casadi.SX.sym(f.name_in(i), f.sparsity_in(i)) for i in range(f.n_in())]
+    else:
+        args = [casadi.MX.sym(f.name_in(i), f.sparsity_in(i)) for i in range(f.n_in())]
+    outs = [casadi.densify(o) for o in f.call(args)]
+    return casadi.Function(name, args, outs,
+                           [f.name_in(i) for i in range(f.n_in())],
+                           [f.name_out(i) for i in range(f.n_out())])
+
+
+def render_tick(tick) -> dict[str, str]:
+    """casadi's C for `manta_step` and `manta_outputs` (double precision, with header)."""
+    check_tick(tick)
+    cg = casadi.CodeGenerator(TICK_C, {"with_header": True, "casadi_real": "double",
+                                       "with_export": True, "prefix": "manta_tick_"})
+    cg.add_include("manta_tick_config.h", True)
+    cg.add(_renamed(tick.step, "manta_step"))
+    cg.add(_renamed(tick.outputs, "manta_outputs"))
+    with tempfile.TemporaryDirectory(prefix="manta_cg_") as tmp:
+        cg.generate(tmp + os.sep)
+        return {name: _read(os.path.join(tmp, name)) for name in (TICK_C, TICK_H)}
+
+
+def _read(path: str) -> str:
+    with open(path, encoding="utf-8") as fh:
+        return fh.read()
+
+
+def wrapper_files() -> dict[str, str]:
+    """The model-independent wrapper C files shipped in fmu/c/."""
+    root = resources.files("fmu") / "c"
+    return {name: (root / name).read_text(encoding="utf-8")
+            for name in WRAPPER_SOURCES + WRAPPER_HEADERS}
+
+
+def _c_double(v: float, what: str) -> str:
+    v = float(v)
+    if not math.isfinite(v):
+        raise ExportError(f"{what} = {v!r} is not finite; give it a finite value before export")
+    r = repr(v)
+    return r if ("." in r or "e" in r) else r + ".0"
+
+
+def _c_array(ctype: str, name: str, values, fmt) -> str:
+    items = [fmt(v) for v in values] or ["0"]
+    body = ",\n    ".join(", ".join(items[i:i + 6]) for i in range(0, len(items), 6))
+    return f"static const {ctype} {name}[{len(items)}] = {{\n    {body}\n}};\n"
+
+
+def _c_string(s: str) -> str:
+    return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def render_model(tick, table: VariableTable, *, model_identifier: str, guid: str,
+                 noise_enabled: bool = True, seed: int = 0) -> str:
+    """manta_model.c: sizes, defaults, rates, sigma and names of one model."""
+    dt = float(tick.dt)
+    so3 = [s.offset for s in tick.state.slots if s.kind == "SO3"]
+    reals = [v for v in table.variables if v.type == "Real"]
+    arrays = [
+        _c_array("double", "x_start", tick.state.defaults(),
+                 lambda v: _c_double(v, "an initial state value")),
+        _c_array("double", "u_start", tick.inputs.defaults(),
+                 lambda v: _c_double(v, "an input default")),
+        _c_array("double", "p_start", tick.params.defaults(),
+                 lambda v: _c_double(v, "a parameter default")),
+        _c_array("double", "sigma", expand_sigma(tick.noise.slots),
+                 lambda v: _c_double(v, "a noise sigma")),
+        _c_array("double", "u_rate", expand_rates(tick.inputs.slots),
+                 lambda v: _c_double(v, "an input rate")),
+        _c_array("double", "y_rate", expand_rates(tick.output.slots),
+                 lambda v: _c_double(v, "an output rate")),
+        _c_array("int", "so3_offsets", so3, str),
+        _c_array("char *const", "real_names", [v.name for v in reals], _c_string),
+    ]
+    first = ", ".join(str(table.first_vr(r)) for r in RANGES)
+    n_real = table.n_real
+    return (
+        f"/* Generated by manta's FMU exporter: the model table of {model_identifier}. */\n"
+        '#include "manta_fmu.h"\n\n'
+        "#if defined(__GNUC__) && !defined(_WIN32)\n#pragma GCC visibility push(hidden)\n#endif\n\n"
+        + "\n".join(arrays) +
+        "\nconst manta_model manta_model_info = {\n"
+        f"    {_c_string(model_identifier)},\n"
+        f"    {_c_string(guid)},\n"
+        f"    {_c_double(dt, 'dt')},\n"
+        f"    {tick.state.size}, {tick.inputs.size}, {tick.output.size}, {tick.noise.size}, "
+        f"{tick.params.size},\n"
+        f"    {{{first}}},\n"
+        f"    {n_real}, {n_real}, {n_real + 1},\n"
+        "    x_start, u_start, p_start, sigma,\n"
+        "    u_rate, y_rate,\n"
+        f"    {len(so3)}, so3_offsets,\n"
+        "    real_names,\n"
+        f"    {int(seed)}, {1 if noise_enabled else 0}\n"
+        "};\n\n"
+        "#if defined(__GNUC__) && !defined(_WIN32)\n#pragma GCC visibility pop\n#endif\n"
+    )
+
+
+def all_sources(tick_files: Mapping[str, str], model_c: str) -> dict[str, str]:
+    """Every file of sources/, by name, in a stable order."""
+    files = dict(wrapper_files())
+    files.update(tick_files)
+    files[MODEL_C] = model_c
+    return dict(sorted(files.items()))
+
+
+def c_sources(files: Mapping[str, str]) -> list[str]:
+    """The compilation units among `files` (what <SourceFiles> lists)."""
+    return sorted(n for n in files if n.endswith(".c"))

@@ -1,0 +1,10 @@
+"""Errors of the FMU exporter (builtin subclasses: catch what you understand)."""
+from __future__ import annotations
+
+
+class ExportError(ValueError):
+    """The tick or an export option cannot become an FMU; the message says what to change."""
+
+
+class CompileError(RuntimeError):
+    """The C compiler failed or is missing; the message carries the command and its output."""

@@ -1,0 +1,158 @@
+"""Export a compiled tick (or a World) as a standalone FMI 2.0 Co-Simulation FMU.
+
+    report = fmu.export(world, "quad.fmu", dt=0.004)       # World.compile(dt, parameters="all")
+    report = fmu.export_tick(tick, "quad.fmu")              # any Tick (duck-typed)
+
+The archive holds modelDescription.xml, binaries/linux64/<id>.so (casadi's C for the tick and
+the C wrapper in fmu/c, libm the only shared dependency), and sources/ with every C file,
+the FMI headers and buildDescription.xml, so `fmpy compile` rebuilds it elsewhere. The archive
+is byte-deterministic: the same tick gives the same file, GUID included.
+"""
+from __future__ import annotations
+
+import hashlib
+import re
+import time
+import uuid
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from . import build, codegen, model_description
+from .errors import ExportError
+from .variables import VariableTable, build_table
+
+_C_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_ZIP_TIME = (1980, 1, 1, 0, 0, 0)
+PLATFORM = "linux64"
+
+
+@dataclass(frozen=True)
+class ExportReport:
+    """What `export` wrote: shown by `manta fmu export`."""
+
+    path: Path
+    model_identifier: str
+    guid: str
+    dt: float
+    counts: dict[str, int]
+    capabilities: dict[str, str]
+    size_bytes: int
+    seconds: float
+    sources: tuple[str, ...] = field(default=())
+
+    def summary(self) -> str:
+        c = self.counts
+        caps = ", ".join(k for k, v in self.capabilities.items() if v == "true")
+        return "\n".join([
+            f"exported {self.path} ({self.size_bytes / 1024:.1f} KiB in {self.seconds:.2f} s)",
+            f"  model identifier {self.model_identifier}, guid {self.guid}, dt = {self.dt:g} s",
+            f"  variables: {c['input']} inputs, {c['output']} outputs, {c['param']} tunable "
+            f"parameters, {c['start']} initial-state parameters, {c['state']} states (locals), "
+            f"noise_seed, noise_enabled",
+            f"  capabilities: {caps}",
+            f"  sources: {', '.join(self.sources)}",
+        ])
+
+
+def default_identifier(path: Path) -> str:
+    """A C identifier from the file name: `my-quad.fmu` -> `my_quad`."""
+    ident = re.sub(r"[^A-Za-z0-9_]", "_", path.stem) or "manta_model"
+    return ident if not ident[0].isdigit() else "m_" + ident
+
+
+def _check_identifier(ident: str) -> None:
+    if not _C_IDENT.match(ident):
+        raise ExportError(f"model_identifier {ident!r} is not a C identifier (it names the shared "
+                          f"library and its symbols); use letters, digits and '_', e.g. "
+                          f"{re.sub(r'[^A-Za-z0-9_]', '_', ident) or 'quad'!r}")
+
+
+def _guid(*parts: str) -> str:
+    h = hashlib.sha256("\0".join(parts).encode()).digest()
+    return "{" + str(uuid.UUID(bytes=h[:16], version=5)) + "}"
+
+
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+        return version("manta")
+    except Exception:  # pragma: no cover - not installed
+        return "0"
+
+
+def export_tick(tick, path, *, model_identifier: str | None = None,
+                model_name: str | None = None, description: str = "",
+                seed: int = 0, noise: bool = True, use_cache: bool = True) -> ExportReport:
+    """Write the FMU of `tick` to `path`; `seed`/`noise` are the defaults of noise_seed and
+    noise_enabled (Sim's defaults: seed 0, noise on)."""
+    t_start = time.perf_counter()
+    path = Path(path)
+    ident = model_identifier or default_identifier(path)
+    _check_identifier(ident)
+    if not (isinstance(seed, int) and -2**31 <= seed < 2**31):
+        raise ExportError(f"seed = {seed!r}: noise_seed is an FMI Integer (32-bit); "
+                          f"pass an int in [-2**31, 2**31)")
+    if not float(tick.dt) > 0:
+        raise ExportError(f"tick.dt = {tick.dt!r}: the FMU's fixed step must be positive")
+    table = build_table(tick, seed=seed, noise=noise)
+    tick_files = codegen.render_tick(tick)
+    files, xml, guid = _render(tick, table, tick_files, ident=ident,
+                               name=model_name or ident, description=description,
+                               seed=seed, noise=noise)
+    lib = build.compile_sources(files, ident, use_cache=use_cache)
+    c_files = codegen.c_sources(files)
+    bd = model_description.render_build_description(model_identifier=ident, sources=c_files)
+    _write_archive(path, xml, ident, lib, files, bd)
+    caps = dict(model_description.Capabilities().attributes())
+    return ExportReport(path=path, model_identifier=ident, guid=guid, dt=float(tick.dt),
+                        counts=dict(table.sizes), capabilities=caps,
+                        size_bytes=path.stat().st_size,
+                        seconds=time.perf_counter() - t_start, sources=tuple(c_files))
+
+
+def _render(tick, table: VariableTable, tick_files, *, ident, name, description, seed, noise):
+    """(sources, modelDescription.xml, guid); the GUID hashes everything it describes."""
+    def render_all(guid: str):
+        model_c = codegen.render_model(tick, table, model_identifier=ident, guid=guid,
+                                       noise_enabled=noise, seed=seed)
+        files = codegen.all_sources(tick_files, model_c)
+        xml = model_description.render(
+            table, model_name=name, model_identifier=ident, guid=guid,
+            description=description or f"manta tick {ident}, dt = {float(tick.dt):g} s",
+            dt=float(tick.dt), sources=codegen.c_sources(files), version=_version())
+        return files, xml
+    files, xml = render_all("{GUID}")
+    guid = _guid(xml, *[files[k] for k in sorted(files)])
+    files, xml = render_all(guid)
+    return files, xml, guid
+
+
+def _write_archive(path: Path, xml: str, ident: str, lib: bytes, files, build_description: str
+                   ) -> None:
+    entries: list[tuple[str, bytes]] = [("modelDescription.xml", xml.encode())]
+    entries.append((f"binaries/{PLATFORM}/{ident}.so", lib))
+    for name, text in sorted(files.items()):
+        entries.append((f"sources/{name}", text.encode()))
+    for name, data in sorted(build.fmi_headers().items()):
+        entries.append((f"sources/{name}", data))
+    entries.append(("sources/buildDescription.xml", build_description.encode()))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".part")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
+        for name, data in entries:
+            info = zipfile.ZipInfo(name, date_time=_ZIP_TIME)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            zf.writestr(info, data)
+    tmp.replace(path)
+
+
+def export(world, path, *, dt: float, model_identifier: str | None = None,
+           model_name: str | None = None, description: str = "", integrator: str = "rk4",
+           seed: int = 0, noise: bool = True, use_cache: bool = True) -> ExportReport:
+    """Compile `world` at `dt` with every promotable Parameter promoted, and export the FMU."""
+    tick = world.compile(dt, integrator=integrator, parameters="all")
+    return export_tick(tick, path, model_identifier=model_identifier,
+                       model_name=model_name or getattr(world, "name", None),
+                       description=description, seed=seed, noise=noise, use_cache=use_cache)
