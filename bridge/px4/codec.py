@@ -1,0 +1,204 @@
+"""PX4's HIL messages <-> manta signals: units, frames and `fields_updated`, nothing else.
+
+`Px4Codec.encode(n, time_us, values)` turns the stepper's values at tick n into the frames
+PX4 reads (HIL_SENSOR always, first; HIL_GPS, mag and baro bits when due; HIL_STATE_QUATERNION
+at the interval PX4 asked for). `Px4Codec.decode(frames)` turns PX4's frames into events, and
+`Px4Codec.inputs(controls)` validates an actuator command against the mapping.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Mapping, Sequence
+
+from manta.rates import due
+
+from .. import convert
+from ..mapping import CraftMapping
+from ..synth import Synth, SynthOptions
+from . import wire
+
+ACCEL, GYRO, MAG, BARO = 0x7, 0x38, 0x1C0, 0x1A00
+ARMED_FLAG = 128            # MAV_MODE_FLAG_SAFETY_ARMED in HIL_ACTUATOR_CONTROLS.mode
+LOCKSTEP_FLAG = 1
+
+
+@dataclass(frozen=True)
+class Px4Options:
+    """What the bridge tells PX4 beyond the model's own signals."""
+
+    home: convert.Home = field(default_factory=convert.Home)
+    gps_rate: float | None = None       # Hz; None: the position sensor's rate, else 10
+    mag_rate: float | None = None       # Hz; None: the magnetometer's rate, else every tick
+    baro_rate: float = 50.0
+    eph_m: float = 0.3                  # used when the position sensor declares no sigma
+    epv_m: float = 0.4
+    satellites: int = 10
+    sensor_id: int = 0                  # only id 0 drives PX4's clock
+    gps_id: int = 0
+    synth: SynthOptions = field(default_factory=SynthOptions)
+
+
+@dataclass(frozen=True)
+class Controls:
+    time_usec: int
+    controls: tuple[float, ...]
+    armed: bool
+    lockstep: bool
+
+
+@dataclass(frozen=True)
+class IntervalRequest:
+    msg_id: int
+    interval_us: float
+
+
+@dataclass(frozen=True)
+class OtherMessage:
+    msg_id: int
+
+
+@dataclass
+class Verdict:
+    """An actuator command checked against the mapping: `inputs` to apply (None: rejected)."""
+
+    inputs: dict[str, float] | None
+    clamped: int = 0
+    reason: str = ""
+
+
+class Px4Codec:
+    def __init__(self, mapping: CraftMapping, *, dt_us: int, seed: int = 0, craft_index: int = 0,
+                 options: Px4Options = Px4Options()) -> None:
+        self.mapping, self.dt_us, self.options = mapping, dt_us, options
+        self.dt = dt_us * 1e-6
+        self.plane = convert.TangentPlane(options.home)
+        self.synth = Synth(options.synth, seed=seed, craft_index=craft_index)
+        self.gps_rate = options.gps_rate or mapping.rates.get("gps") or 10.0
+        self.mag_rate = options.mag_rate or mapping.rates.get("mag")
+        gps_sigma = mapping.sigmas.get("gps")
+        self.eph = convert.accuracy_cm(gps_sigma if gps_sigma else options.eph_m)
+        self.epv = convert.accuracy_cm(gps_sigma if gps_sigma else options.epv_m)
+        self.state_interval_us = -1     # HIL_STATE_QUATERNION off until PX4 asks
+        seq = wire.Sequence()
+        self._sensor = wire.Encoder(wire.HIL_SENSOR, seq)
+        self._gps = wire.Encoder(wire.HIL_GPS, seq)
+        self._state = wire.Encoder(wire.HIL_STATE_QUATERNION, seq)
+        self._ack = wire.Encoder(wire.COMMAND_ACK, seq)
+        self._baro = (0.0, 0.0, 0.0)
+        self._mag = (0.0, 0.0, 0.0)
+        self._last_gps: tuple[int, Sequence[float]] | None = None
+
+    # -- bridge -> PX4 --------------------------------------------------------------------------
+    def encode(self, n: int, time_us: int, values: Mapping[str, Sequence[float]]) -> bytes:
+        """The frames for tick n, HIL_SENSOR first."""
+        out = [self._hil_sensor(n, time_us, values)]
+        if self.mapping.gps and due(n, self.dt, self.gps_rate):
+            out.append(self._hil_gps(n, time_us, values))
+        if self.mapping.truth and self._state_due(n, time_us):
+            out.append(self._hil_state(time_us, values))
+        return b"".join(out)
+
+    def _hil_sensor(self, n: int, time_us: int, values) -> bytes:
+        m = self.mapping
+        ax, ay, az = convert.flu_to_frd(values[m.accel])
+        gx, gy, gz = convert.flu_to_frd(values[m.gyro])
+        fields = ACCEL | GYRO
+        if m.mag and due(n, self.dt, self.mag_rate):
+            self._mag = convert.flu_to_frd(convert.tesla_to_gauss(values[m.mag]))
+            fields |= MAG
+        if due(n, self.dt, self.options.baro_rate):
+            self._baro = self.synth.baro(n, self.options.home.alt + self._up(values))
+            fields |= BARO
+        mx, my, mz = self._mag
+        hpa, temp, palt = self._baro
+        return self._sensor.frame(time_us, ax, ay, az, gx, gy, gz, mx, my, mz, hpa, 0.0, palt,
+                                  temp, fields, self.options.sensor_id)
+
+    def _up(self, values) -> float:
+        m = self.mapping
+        if m.truth:
+            return float(values[m.truth["position"]][2])
+        return float(values[m.gps][2]) if m.gps else 0.0
+
+    def _hil_gps(self, n: int, time_us: int, values) -> bytes:
+        pos = values[self.mapping.gps]
+        lat, lon, alt = self.plane.to_geodetic(pos)
+        v_ned = self.synth.gps_velocity(n, self._velocity_ned(n, pos, values))
+        vel, vn, ve, vd, cog = convert.gps_velocity(v_ned)
+        o = self.options
+        return self._gps.frame(time_us, convert.deg_e7(lat), convert.deg_e7(lon),
+                               convert.clamp_int(alt * 1000.0, -2**31, 2**31 - 1), self.eph,
+                               self.epv, vel, vn, ve, vd, cog, 3, o.satellites, o.gps_id, 0)
+
+    def _velocity_ned(self, n: int, pos, values) -> tuple[float, float, float]:
+        if self.mapping.truth:
+            return convert.enu_to_ned(values[self.mapping.truth["velocity"]])
+        last, self._last_gps = self._last_gps, (n, list(pos))
+        if last is None or last[0] == n:
+            return (0.0, 0.0, 0.0)
+        span = (n - last[0]) * self.dt
+        return convert.enu_to_ned([(a - b) / span for a, b in zip(pos, last[1])])
+
+    def _state_due(self, n: int, time_us: int) -> bool:
+        iv = self.state_interval_us
+        if iv < 0:
+            return False
+        if iv == 0 or n == 0:
+            return True
+        return time_us // iv != (time_us - self.dt_us) // iv
+
+    def _hil_state(self, time_us: int, values) -> bytes:
+        t = self.mapping.truth
+        q = convert.quat_flu_enu_to_frd_ned(values[t["attitude"]])
+        p, r, y = convert.flu_to_frd(values[t["angular_velocity"]])
+        lat, lon, alt = self.plane.to_geodetic(values[t["position"]])
+        vn, ve, vd = convert.enu_to_ned(values[t["velocity"]])
+        speed = convert.clamp_int(100.0 * math.sqrt(vn * vn + ve * ve + vd * vd), 0, 65535)
+        xa, ya, za = convert.to_milli_g(convert.flu_to_frd(values[self.mapping.accel]))
+        cm = lambda v: convert.clamp_int(v * 100.0, -32768, 32767)  # noqa: E731
+        return self._state.frame(time_us, *q, p, r, y, convert.deg_e7(lat), convert.deg_e7(lon),
+                                 convert.clamp_int(alt * 1000.0, -2**31, 2**31 - 1),
+                                 cm(vn), cm(ve), cm(vd), speed, speed, xa, ya, za)
+
+    def ack(self, command: int, result: int) -> bytes:
+        return self._ack.frame(command, result, 0, 0, 0, 0)
+
+    # -- PX4 -> bridge --------------------------------------------------------------------------
+    @staticmethod
+    def decode(frames: list[tuple[int, dict]]) -> list[object]:
+        out: list[object] = []
+        for msg_id, f in frames:
+            if msg_id == wire.HIL_ACTUATOR_CONTROLS:
+                out.append(Controls(f["time_usec"], f["controls"], bool(f["mode"] & ARMED_FLAG),
+                                    bool(f["flags"] & LOCKSTEP_FLAG)))
+            elif msg_id == wire.COMMAND_LONG and f["command"] == wire.MAV_CMD_SET_MESSAGE_INTERVAL:
+                out.append(IntervalRequest(int(f["param1"]), f["param2"]))
+            else:
+                out.append(OtherMessage(msg_id))
+        return out
+
+    def inputs(self, controls: Sequence[float]) -> Verdict:
+        """Mapped inputs from controls[16]: NaN/inf rejects the whole command, out-of-range
+        values are clamped (both counted by the caller)."""
+        out: dict[str, float] = {}
+        clamped = 0
+        for a in self.mapping.actuators:
+            v = controls[a.index]
+            if not math.isfinite(v):
+                return Verdict(None, 0, f"controls[{a.index}] = {v} for {a.name}")
+            if v < a.lo or v > a.hi:
+                v = a.lo if v < a.lo else a.hi
+                clamped += 1
+            out[a.name] = v
+        return Verdict(out, clamped)
+
+    def set_interval(self, req: IntervalRequest) -> int:
+        """Apply SET_MESSAGE_INTERVAL; returns the MAV_RESULT to acknowledge with."""
+        if req.msg_id != wire.HIL_STATE_QUATERNION:
+            return 3    # MAV_RESULT_UNSUPPORTED
+        iv = req.interval_us
+        if not math.isfinite(iv):
+            return 2    # MAV_RESULT_DENIED
+        self.state_interval_us = -1 if iv < 0 else int(iv)
+        return 0        # MAV_RESULT_ACCEPTED

@@ -1,0 +1,104 @@
+"""One PX4 instance: a transport, a frame parser and a codec, with the lockstep session state.
+
+The link never steps anything: the scheduler calls `publish()` at a tick, `pump(timeout)` while
+it waits, and `take_inputs()` when it steps. Inbound commands are held until that moment, so a
+command is applied at a tick or not at all.
+"""
+from __future__ import annotations
+
+from typing import Callable, Mapping, Sequence
+
+from ..report import Reporter, default_reporter
+from ..transport import Transport
+from . import wire
+from .codec import Controls, IntervalRequest, Px4Codec
+
+
+class Px4Link:
+    awaited = "HIL_ACTUATOR_CONTROLS"
+
+    def __init__(self, transport: Transport, codec_factory: Callable[[], Px4Codec], *,
+                 index: int = 0, reporter: Reporter | None = None) -> None:
+        self.transport = transport
+        self.index = index
+        self.name = f"PX4 instance {index} ({transport.address})"
+        self._factory = codec_factory
+        self.report = reporter or default_reporter
+        self.codec = codec_factory()
+        self.mapping = self.codec.mapping
+        self._reset_session()
+
+    def _reset_session(self) -> None:
+        self.parser = wire.FrameParser()
+        self.started = False          # the first HIL_ACTUATOR_CONTROLS has arrived
+        self.answered = False         # an actuator message arrived since the last publish
+        self.armed = False
+        self.controls: tuple[float, ...] = (0.0,) * 16
+        self._pending: dict[str, float] = {}
+        self.stats = {"actuator": 0, "rejected_commands": 0, "clamped": 0, "ignored": 0,
+                      "interval_requests": 0}
+
+    # -- session ----------------------------------------------------------------------------------
+    def wait_peer(self, timeout: float) -> bool:
+        return self.transport.wait_peer(timeout)
+
+    def begin(self) -> None:
+        """A new PX4 process: fresh parser, codec and counters."""
+        self.codec = self._factory()
+        self._reset_session()
+
+    def end(self) -> None:
+        self.transport.drop_peer()
+
+    @property
+    def blocking(self) -> bool:
+        """Whether the scheduler must wait for this link's answer (lockstep has begun)."""
+        return self.started
+
+    @property
+    def rejected_bytes(self) -> int:
+        return self.parser.rejected
+
+    # -- tick -----------------------------------------------------------------------------------
+    def publish(self, n: int, time_us: int, values: Mapping[str, Sequence[float]]) -> None:
+        self.answered = False
+        self.transport.send(self.codec.encode(n, time_us, values))
+
+    def pump(self, timeout: float) -> None:
+        """Read what PX4 sent within `timeout` s; raises PeerGone when it has gone."""
+        data = self.transport.recv(timeout)
+        if not data:
+            return
+        for event in self.codec.decode(self.parser.feed(data)):
+            if isinstance(event, Controls):
+                self._on_controls(event)
+            elif isinstance(event, IntervalRequest):
+                self.stats["interval_requests"] += 1
+                result = self.codec.set_interval(event)
+                self.transport.send(self.codec.ack(wire.MAV_CMD_SET_MESSAGE_INTERVAL, result))
+            else:
+                self.stats["ignored"] += 1
+
+    def _on_controls(self, c: Controls) -> None:
+        self.stats["actuator"] += 1
+        self.started = self.answered = True
+        verdict = self.codec.inputs(c.controls)
+        if verdict.inputs is None:
+            self.stats["rejected_commands"] += 1
+            self._warn("rejected_commands", f"rejected a non-finite command ({verdict.reason}); "
+                       "holding the previous one")
+            return
+        if verdict.clamped:
+            self.stats["clamped"] += verdict.clamped
+            self._warn("clamped", "clamped out-of-range controls to their actuator range")
+        self.armed, self.controls = c.armed, c.controls
+        self._pending = verdict.inputs
+
+    def _warn(self, key: str, what: str) -> None:
+        count = self.stats[key]
+        if count & (count - 1) == 0:        # 1, 2, 4, 8, ...: counted, never a flood
+            self.report("warning", f"{self.name}: {what} (x{count} so far)")
+
+    def take_inputs(self) -> dict[str, float]:
+        """The latest accepted command, as stepper inputs."""
+        return self._pending

@@ -1,0 +1,231 @@
+"""MAVLink 2 framing for the few messages the PX4 simulator link carries.
+
+The message layouts (field order, struct format, CRC_EXTRA) come from pymavlink's generated
+`common` dialect, so nothing is copied by hand; the framing itself is ours because pymavlink's
+`MAVLink.parse_buffer` costs about 20 us a frame and the lockstep budget is 50 us a step.
+
+`encode(msg_id, values, seq)` builds one MAVLink 2 frame (payload trailing zeros trimmed, as the
+spec asks). `FrameParser.feed(data)` returns complete, CRC-checked frames as `(msg_id, fields)`
+and resynchronises on garbage: a bad CRC, an unknown id or a length that can never complete all
+cost the garbage bytes only, counted in `parser.rejected`. MAVLink 1 frames are accepted too.
+"""
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass
+
+from pymavlink.dialects.v20 import common as _dialect
+
+try:  # pymavlink's own optional accelerator; the table below is the portable fallback
+    from fastcrc.crc16 import mcrf4xx as _fast_crc
+except ImportError:  # pragma: no cover - exercised only where fastcrc is absent
+    _fast_crc = None
+
+MAGIC_V2 = 0xFD
+MAGIC_V1 = 0xFE
+_SIGNED = 0x01
+_SIGNATURE_LEN = 13
+
+
+def _crc_table() -> list[int]:
+    table = []
+    for byte in range(256):
+        tmp = byte
+        crc = 0
+        for _ in range(8):
+            crc = (crc >> 1) ^ 0x8408 if (crc ^ tmp) & 1 else crc >> 1
+            tmp >>= 1
+        table.append(crc)
+    return table
+
+
+_TABLE = _crc_table()
+
+
+def x25(data: bytes | bytearray | memoryview) -> int:
+    """CRC-16/MCRF4XX (MAVLink's X.25 checksum) of `data`."""
+    if _fast_crc is not None:
+        return _fast_crc(bytes(data))
+    crc = 0xFFFF
+    for b in bytes(data):
+        crc = (crc >> 8) ^ _TABLE[(crc ^ b) & 0xFF]
+    return crc
+
+
+@dataclass(frozen=True)
+class MessageSpec:
+    """Wire layout of one message, read from pymavlink's dialect class."""
+
+    msg_id: int
+    name: str
+    crc_extra: int
+    struct: struct.Struct
+    fields: tuple[str, ...]      # wire order
+    arrays: tuple[int, ...]      # 0 for a scalar field, else its length
+
+    @classmethod
+    def of(cls, msg_class) -> "MessageSpec":
+        return cls(msg_class.id, msg_class.msgname, msg_class.crc_extra,
+                   struct.Struct(msg_class.unpacker.format),
+                   tuple(msg_class.ordered_fieldnames), tuple(msg_class.array_lengths))
+
+    def pack(self, values: dict) -> bytes:
+        flat = []
+        for name, n in zip(self.fields, self.arrays):
+            v = values.get(name, 0)
+            if n:
+                flat.extend(v)
+            else:
+                flat.append(v)
+        return self.struct.pack(*flat)
+
+    def unpack(self, payload: bytes) -> dict:
+        size = self.struct.size
+        if len(payload) < size:
+            payload = payload + bytes(size - len(payload))
+        flat = self.struct.unpack(payload[:size])
+        out, i = {}, 0
+        for name, n in zip(self.fields, self.arrays):
+            if n:
+                out[name] = flat[i:i + n]
+                i += n
+            else:
+                out[name] = flat[i]
+                i += 1
+        return out
+
+
+SPECS: dict[int, MessageSpec] = {cls.id: MessageSpec.of(cls)
+                                 for cls in _dialect.mavlink_map.values()}
+HEARTBEAT = 0
+COMMAND_LONG = 76
+COMMAND_ACK = 77
+HIL_ACTUATOR_CONTROLS = 93
+HIL_SENSOR = 107
+HIL_GPS = 113
+HIL_STATE_QUATERNION = 115
+MAV_CMD_SET_MESSAGE_INTERVAL = 511
+
+
+def encode(msg_id: int, values: dict, *, seq: int, sysid: int = 1, compid: int = 51) -> bytes:
+    """One MAVLink 2 frame of message `msg_id` with field `values` (missing fields are 0)."""
+    spec = SPECS[msg_id]
+    payload = spec.pack(values).rstrip(b"\0") or b"\0"
+    header = struct.pack("<BBBBBBBHB", MAGIC_V2, len(payload), 0, 0, seq & 0xFF, sysid, compid,
+                         msg_id & 0xFFFF, msg_id >> 16)
+    crc = x25(header[1:] + payload + bytes((spec.crc_extra,)))
+    return header + payload + struct.pack("<H", crc)
+
+
+class FrameParser:
+    """Incremental MAVLink 1/2 parser that survives garbage without stalling."""
+
+    def __init__(self) -> None:
+        self._buf = bytearray()
+        self.frames = 0
+        self.rejected = 0       # bytes thrown away: garbage, bad CRC, unknown ids
+
+    def feed(self, data: bytes) -> list[tuple[int, dict]]:
+        """Append `data`; return every complete valid frame as (msg_id, fields)."""
+        buf = self._buf
+        buf += data
+        out: list[tuple[int, dict]] = []
+        i = framed = 0
+        while True:
+            j = _next_magic(buf, i)
+            if j < 0:
+                i = len(buf)
+                break
+            status, end, frame = self._try_frame(buf, j)
+            if status == "ok":
+                out.append(frame)
+                framed += end - j
+                i = end
+            elif status == "bad":
+                i = j + 1
+            else:  # incomplete: a later complete frame means this magic was garbage
+                k = self._later_complete(buf, j + 1)
+                if k < 0:
+                    i = j
+                    break
+                i = k
+        self.frames += len(out)
+        self.rejected += i - framed
+        del buf[:i]
+        return out
+
+    def _later_complete(self, buf: bytearray, start: int) -> int:
+        j = start
+        while True:
+            j = _next_magic(buf, j)
+            if j < 0:
+                return -1
+            if self._try_frame(buf, j)[0] == "ok":
+                return j
+            j += 1
+
+    def _try_frame(self, buf: bytearray, i: int):
+        avail = len(buf) - i
+        if avail < 2:
+            return "incomplete", 0, None
+        v2 = buf[i] == MAGIC_V2
+        head = 10 if v2 else 6
+        if avail < head:
+            return "incomplete", 0, None
+        plen = buf[i + 1]
+        sig = _SIGNATURE_LEN if v2 and buf[i + 2] & _SIGNED else 0
+        end = i + head + plen + 2 + sig
+        if len(buf) < end:
+            return "incomplete", 0, None
+        msg_id = (buf[i + 7] | buf[i + 8] << 8 | buf[i + 9] << 16) if v2 else buf[i + 5]
+        spec = SPECS.get(msg_id)
+        if spec is None:
+            return "bad", 0, None
+        body = bytes(buf[i + 1:i + head + plen])
+        crc = buf[i + head + plen] | buf[i + head + plen + 1] << 8
+        if x25(body + bytes((spec.crc_extra,))) != crc:
+            return "bad", 0, None
+        payload = body[head - 1:]
+        return "ok", end, (msg_id, spec.unpack(payload))
+
+
+def _next_magic(buf: bytearray, start: int) -> int:
+    a = buf.find(MAGIC_V2, start)
+    b = buf.find(MAGIC_V1, start)
+    if a < 0:
+        return b
+    if b < 0:
+        return a
+    return min(a, b)
+
+
+class Sequence:
+    """The packet sequence number of one link, shared by all its encoders."""
+
+    def __init__(self) -> None:
+        self.value = 0
+
+    def next(self) -> int:
+        v = self.value
+        self.value = (v + 1) & 0xFF
+        return v
+
+
+class Encoder:
+    """Frames of one message id from flat field values in wire order (the hot path)."""
+
+    def __init__(self, msg_id: int, seq: Sequence, *, sysid: int = 1, compid: int = 51) -> None:
+        self.spec = SPECS[msg_id]
+        self._struct = self.spec.struct
+        self._tail = bytes((self.spec.crc_extra,))
+        self._ids = (sysid, compid, msg_id & 0xFFFF, msg_id >> 16)
+        self._head = struct.Struct("<BBBBBBBHB")
+        self.seq = seq
+
+    def frame(self, *flat) -> bytes:
+        payload = self._struct.pack(*flat).rstrip(b"\0") or b"\0"
+        sysid, compid, lo, hi = self._ids
+        header = self._head.pack(MAGIC_V2, len(payload), 0, 0, self.seq.next(), sysid, compid,
+                                 lo, hi)
+        body = header[1:] + payload
+        return header[:1] + body + struct.pack("<H", x25(body + self._tail))
