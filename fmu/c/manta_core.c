@@ -256,16 +256,16 @@ static fmi2Status one_tick(manta_instance *m) {
     bad = first_nonfinite(m->x_next, md->nx);
     if (bad >= 0) {
         manta_log(m, fmi2Error, "logStatusError",
-                  "the tick from t = %.17g gave a non-finite state %s = %g; the state is kept at "
-                  "t = %.17g. Check the inputs and parameters (a diverging model or a too large "
+                  "the tick from t = %.9g gave a non-finite state %s = %g; the state is kept at "
+                  "t = %.9g. Check the inputs and parameters (a diverging model or a too large "
                   "dt = %g s).", t, real_name(MANTA_STATE, bad), m->x_next[bad], t, md->dt);
         return fmi2Error;
     }
     bad = first_nonfinite(m->y_fresh, md->ny);
     if (bad >= 0) {
         manta_log(m, fmi2Error, "logStatusError",
-                  "the tick from t = %.17g gave a non-finite output %s = %g; the state is kept "
-                  "at t = %.17g.", t, real_name(MANTA_OUTPUT, bad), m->y_fresh[bad], t);
+                  "the tick from t = %.9g gave a non-finite output %s = %g; the state is kept "
+                  "at t = %.9g.", t, real_name(MANTA_OUTPUT, bad), m->y_fresh[bad], t);
         return fmi2Error;
     }
     if (md->nx) memcpy(m->x, m->x_next, sizeof(double) * (size_t)md->nx);

@@ -18,7 +18,7 @@ import zipfile
 OK, WARNING, DISCARD, ERROR, FATAL, PENDING = range(6)
 
 _LOGGER = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int,
-                           ctypes.c_char_p, ctypes.c_char_p, ctypes.c_char_p, ctypes.c_char_p)
+                           ctypes.c_char_p, ctypes.c_char_p, ctypes.c_void_p, ctypes.c_void_p)
 
 
 class _Callbacks(ctypes.Structure):
@@ -69,11 +69,12 @@ class FMU:
         self._types()
 
     def _log(self, env, name, status, category, fmt, a1, a2) -> None:
+        # The varargs are read only as far as the format says (a2 is garbage for "%s").
         fmt = fmt or b""
         if fmt == b"%s":
-            text = a1 or b""
+            text = ctypes.string_at(a1) if a1 else b""
         elif fmt == b"%s%s":
-            text = (a1 or b"") + (a2 or b"")
+            text = (ctypes.string_at(a1) if a1 else b"") + (ctypes.string_at(a2) if a2 else b"")
         else:
             text = fmt
         self.messages.append((status, text.decode(errors="replace")))
