@@ -1,0 +1,18 @@
+"""manta: crafts as trees of parts, traced into one symbolic tick.
+
+The tick drives `Sim`, the estimators, the FMU exporter (`fmu`) and the SITL bridge (`bridge`).
+"""
+from . import fields, ir, parts
+from .craft import Craft, RootPart, TickContext
+from .fields import DensityField, FlowField, GravityField, MagneticField
+from .noise import NoiseDriver
+from .sim import Sim
+from .tick import Tick
+from .trajectory import Trajectory
+from .world import World
+
+__version__ = "0.1.0"
+
+__all__ = ["fields", "ir", "parts", "Craft", "RootPart", "TickContext", "DensityField",
+           "FlowField", "GravityField", "MagneticField", "NoiseDriver", "Sim", "Tick",
+           "Trajectory", "World"]

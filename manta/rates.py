@@ -26,6 +26,29 @@ def due(n: int, dt: float, rate: float | None) -> bool:
     return window(n, dt, rate) != window(n - 1, dt, rate)
 
 
+def due_mask(ns: np.ndarray, dt: float, rate: float | None) -> np.ndarray:
+    """Vectorised `due` over an array of tick indices."""
+    ns = np.asarray(ns)
+    if rate is None:
+        return np.ones(ns.shape, dtype=bool)
+    w = np.floor(ns * dt * rate + _EPS)
+    wprev = np.floor((ns - 1) * dt * rate + _EPS)
+    return (w != wprev) | (ns == 0)
+
+
+def next_due(n: int, dt: float, rate: float | None) -> int:
+    """The first tick index after n at which a port with `rate` refreshes."""
+    if rate is None:
+        return n + 1
+    w = window(n, dt, rate)
+    m = max(n + 1, math.floor((w + 1) / (dt * rate)) - 1)
+    while window(m, dt, rate) == w:
+        m += 1
+    while m - 1 > n and window(m - 1, dt, rate) != w:
+        m -= 1
+    return m
+
+
 class RateGate:
     """Applies the hold/latch rules of one layout's rated slots to whole vectors."""
 

@@ -1,0 +1,111 @@
+"""Evaluating casadi Functions fast: zero-copy buffers, and an optional compiled-C backend.
+
+`Evaluator(fn)` binds numpy arrays to the function's inputs and outputs once (casadi's
+`Function.buffer()`), so a call is one C++ evaluation with no conversions. `compiled(fn)`
+generates C from a function, builds it with the system C compiler, caches the shared library by
+the hash of its source and loads it with `casadi.external`; with no compiler it warns and
+returns the function itself (the VM), so nothing else degrades.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+import warnings
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+
+class Evaluator:
+    """A casadi Function with numpy arrays bound to its inputs (`.args`) and outputs (`.res`).
+
+    Matrices are bound as C-order arrays of shape (ncol, nrow): casadi reads them column-major.
+    """
+
+    def __init__(self, fn: ca.Function) -> None:
+        self.fn = fn
+        self.args = [_alloc(fn.size_in(i)) for i in range(fn.n_in())]
+        self.res = [_alloc(fn.size_out(i)) for i in range(fn.n_out())]
+        self._buf, self._eval = fn.buffer()
+        for i, a in enumerate(self.args):
+            self._buf.set_arg(i, memoryview(a))
+        for i, r in enumerate(self.res):
+            self._buf.set_res(i, memoryview(r))
+
+    def __call__(self) -> None:
+        self._eval()
+
+
+def _alloc(shape: tuple[int, int]) -> np.ndarray:
+    rows, cols = shape
+    return np.zeros(rows) if cols == 1 else np.zeros((cols, rows))
+
+
+def cache_dir() -> Path:
+    d = Path(os.environ.get("MANTA_CACHE", Path.home() / ".cache" / "manta"))
+    d.mkdir(parents=True, exist_ok=True)
+    return d
+
+
+def compiler() -> str | None:
+    """The C compiler to use: $CC, else cc or gcc on PATH, else None."""
+    cc = os.environ.get("CC")
+    if cc and shutil.which(cc):
+        return cc
+    return shutil.which("cc") or shutil.which("gcc")
+
+
+def generate_c(fn: ca.Function, name: str) -> str:
+    """The C source of `fn` (and its dependencies) as one self-contained file."""
+    with tempfile.TemporaryDirectory() as tmp:
+        cg = ca.CodeGenerator(f"{name}.c", {"with_header": False, "casadi_real": "double"})
+        cg.add(fn)
+        cg.generate(tmp + os.sep)
+        return (Path(tmp) / f"{name}.c").read_text()
+
+
+def compile_shared(src: str, name: str, *, flags: tuple[str, ...] = ("-O2",)) -> Path | None:
+    """Build `src` into a cached shared library; None (with a warning) if that fails."""
+    cc = compiler()
+    if cc is None:
+        warnings.warn("manta: no C compiler found (set CC or install gcc); using the casadi VM",
+                      RuntimeWarning, stacklevel=3)
+        return None
+    digest = hashlib.sha256((src + " ".join(flags)).encode()).hexdigest()[:20]
+    so = cache_dir() / f"{name}_{digest}.so"
+    if so.exists():
+        return so
+    with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp:
+        c_file = Path(tmp) / f"{name}.c"
+        c_file.write_text(src)
+        out = Path(tmp) / so.name
+        cmd = [cc, *flags, "-shared", "-fPIC", "-o", str(out), str(c_file), "-lm"]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0:
+            warnings.warn(f"manta: compiling {name} failed ({proc.stderr.strip()[:400]}); using "
+                          f"the casadi VM", RuntimeWarning, stacklevel=3)
+            return None
+        os.replace(out, so)  # atomic: concurrent builders never see a half-written library
+    return so
+
+
+def compiled(fn: ca.Function) -> ca.Function:
+    """`fn` as generated, compiled C (cached by source hash), or `fn` itself without a compiler."""
+    name = fn.name()
+    so = compile_shared(generate_c(fn, name), name)
+    if so is None:
+        return fn
+    return ca.external(name, str(so))
+
+
+def select(fn: ca.Function, backend: str) -> ca.Function:
+    if backend == "vm":
+        return fn
+    if backend == "c":
+        return compiled(fn)
+    raise ValueError(f"unknown backend {backend!r}; choose 'vm' (casadi's virtual machine, no "
+                     f"compiler needed) or 'c' (generated C, needs a C compiler)")

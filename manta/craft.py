@@ -1,0 +1,170 @@
+"""Craft, its RootPart, and the TickContext every part's update(ctx) receives."""
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any, Iterator
+
+import casadi as ca
+import numpy as np
+
+from .ir.frames import CraftFrame, WorldFrame
+from .ir.module import check_name
+from .ir.values import Rotation, Scalar, Vec3
+from .parts.base import CompositePart, Part
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .trace import Trace
+
+
+class RootPart(CompositePart):
+    """The root of a craft's part tree; its output frame is the craft body frame (FLU)."""
+
+
+def _vec3(v: Any, who: str, what: str) -> tuple[float, float, float]:
+    try:
+        t = tuple(float(x) for x in v)
+    except (TypeError, ValueError):
+        t = ()
+    if len(t) != 3 or not all(np.isfinite(t)):
+        raise ValueError(f"{who}: {what} must be a finite (x, y, z), got {v!r}")
+    return t
+
+
+class Craft:
+    """A rigid body carrying a tree of parts.
+
+    The rigid-body state is `<name>.position` (world ENU, m), `<name>.velocity` (world, m/s, of
+    the craft origin), `<name>.attitude` (unit quaternion w, x, y, z, craft FLU -> world ENU)
+    and `<name>.angular_velocity` (body FLU, rad/s).
+    """
+
+    def __init__(self, name: str, *, position: Any = (0.0, 0.0, 0.0),
+                 velocity: Any = (0.0, 0.0, 0.0), attitude: Any = (1.0, 0.0, 0.0, 0.0),
+                 angular_velocity: Any = (0.0, 0.0, 0.0)) -> None:
+        who = f"Craft({name!r})"
+        self.name = check_name(name, who="Craft")
+        self.position = _vec3(position, who, "position")
+        self.velocity = _vec3(velocity, who, "velocity")
+        self.angular_velocity = _vec3(angular_velocity, who, "angular_velocity")
+        q = np.asarray(attitude, dtype=float).reshape(-1)
+        if q.size != 4 or not np.all(np.isfinite(q)) or np.linalg.norm(q) < 1e-9:
+            raise ValueError(f"{who}: attitude must be a non-zero quaternion (w, x, y, z), "
+                             f"got {attitude!r}")
+        self.attitude = tuple(float(x) for x in q / np.linalg.norm(q))
+        self.root = RootPart(self.name)
+
+    def add(self, part: Part) -> Part:
+        """Attach a part to the craft's root (same as `craft.root.add(part)`)."""
+        return self.root.add(part)
+
+    def parts(self) -> Iterator[Part]:
+        """Every part of the craft, depth first, the root excluded."""
+        it = self.root.walk()
+        next(it)
+        yield from it
+
+    def part(self, name: str) -> Part:
+        for p in self.parts():
+            if p.name == name:
+                return p
+        raise KeyError(f"Craft {self.name!r}: no part named {name!r}. Parts: "
+                       f"{[p.name for p in self.parts()]}")
+
+    def qualified(self, part: Part) -> str:
+        return f"{self.name}.{part.name}"
+
+    def rigid_initial(self) -> dict[str, np.ndarray]:
+        return {f"{self.name}.position": np.array(self.position),
+                f"{self.name}.velocity": np.array(self.velocity),
+                f"{self.name}.attitude": np.array(self.attitude),
+                f"{self.name}.angular_velocity": np.array(self.angular_velocity)}
+
+    def __repr__(self) -> str:
+        return f"Craft({self.name!r}, parts={[p.name for p in self.parts()]})"
+
+
+class CraftKinematics:
+    """The symbolic rigid-body state of one craft inside a trace, plus its accelerations.
+
+    The accelerations are placeholders while parts are traced (sensors read them); the tick
+    builder substitutes the solved dynamics for them afterwards. A wrench may not depend on
+    them (that would be an algebraic loop).
+    """
+
+    def __init__(self, name: str, position: Any, velocity: Any, attitude: Any,
+                 angular_velocity: Any) -> None:
+        self.name = name
+        self.position = Vec3[WorldFrame](position)
+        self.velocity = Vec3[WorldFrame](velocity)
+        self.q = attitude
+        self.attitude = Rotation[CraftFrame, WorldFrame](attitude)
+        self.angular_velocity = Vec3[CraftFrame](angular_velocity)
+        self.acc_placeholder = ca.SX.sym(f"{name}__acc", 3)
+        self.alpha_placeholder = ca.SX.sym(f"{name}__alpha", 3)
+
+
+class TickContext:
+    """What a part sees while its update(ctx) is traced.
+
+    Attributes: `t` (Scalar, s), `dt` (s), `craft` (name), `part`, `frame` (the part's frame,
+    CraftFrame on the root), `position`/`velocity` (craft origin, world), `attitude`
+    (Rotation[CraftFrame, WorldFrame]), `angular_velocity` (body), `offset` (the part's mount
+    point from the craft origin, craft frame), `part_position`/`part_velocity` (the mount
+    point, world).
+    """
+
+    def __init__(self, trace: "Trace", kin: CraftKinematics, part: Part, offset: Vec3) -> None:
+        self._trace = trace
+        self._kin = kin
+        self.t: Scalar = trace.t
+        self.dt: float = trace.dt
+        self.craft: str = kin.name
+        self.part = part
+        self.frame = CraftFrame
+        self.position = kin.position
+        self.velocity = kin.velocity
+        self.attitude = kin.attitude
+        self.angular_velocity = kin.angular_velocity
+        self.offset = offset
+
+    # frames ---------------------------------------------------------------------
+    def to_world(self, v: Vec3) -> Vec3:
+        return self.attitude.apply(v)
+
+    def to_craft(self, v: Vec3) -> Vec3:
+        return self.attitude.inverse().apply(v)
+
+    @property
+    def part_position(self) -> Vec3:
+        return self.position + self.to_world(self.offset)
+
+    @property
+    def part_velocity(self) -> Vec3:
+        return self.velocity + self.to_world(self.angular_velocity.cross(self.offset))
+
+    # fields ---------------------------------------------------------------------
+    def field(self, field_type: type) -> Any:
+        """The registered field of this type (or its empty default), bound to this trace."""
+        from .fields import BoundField
+        f = self._trace.fields.get(field_type) or self._trace.empty_field(field_type)
+        return BoundField(f, self._trace, self.craft)
+
+    # accelerations (outputs only) -----------------------------------------------
+    @property
+    def acceleration(self) -> Vec3:
+        """Inertial acceleration of the craft origin, in craft coordinates (for sensors)."""
+        return Vec3[CraftFrame](self._kin.acc_placeholder)
+
+    @property
+    def angular_acceleration(self) -> Vec3:
+        return Vec3[CraftFrame](self._kin.alpha_placeholder)
+
+    def specific_force(self, at: Vec3 | None = None) -> Vec3:
+        """What an accelerometer at `at` (default: this part's mount point) reads, craft frame:
+        the point's inertial acceleration minus gravity, f = a - g."""
+        r = self.offset if at is None else Vec3[CraftFrame].coerce(at)
+        w = self.angular_velocity
+        a_point = self.acceleration + self.angular_acceleration.cross(r) + w.cross(w.cross(r))
+        from .fields import GravityField
+        p_world = self.position + self.to_world(r)
+        g = self.field(GravityField).at(p_world)
+        return a_point - self.to_craft(g)

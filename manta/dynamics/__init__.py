@@ -1,0 +1,1 @@
+"""Rigid-body (and, later, joint-space) equations of motion and the integrators."""

@@ -1,0 +1,74 @@
+"""Integrators over the tick's state vector: RK4 (default) and semi-implicit Euler.
+
+Continuous slots (the rigid body; joint coordinates later) are integrated; discrete slots (part
+States, random-walk biases) take the value `PartUpdate.new_state` computed once per tick at the
+start-of-tick state. Quaternions are renormalised after every step.
+"""
+from __future__ import annotations
+
+from typing import Any, Callable
+
+import casadi as ca
+
+from ..ir.manifold import SO3Manifold
+from ..layout import Layout
+
+_SO3 = SO3Manifold()
+
+
+def _is_continuous(role: str) -> bool:
+    return role.startswith("rigid.") or role.startswith("joint.")
+
+
+def _assemble(state: Layout, x: Any, cont: Any, disc: Any) -> Any:
+    parts = []
+    for s in state.slots:
+        if _is_continuous(s.role):
+            v = cont[s.offset:s.offset + s.size]
+            parts.append(_SO3.normalize(v) if s.kind == "SO3" else v)
+        else:
+            parts.append(disc[s.offset:s.offset + s.size])
+    return ca.vertcat(*parts) if parts else x
+
+
+def rk4(f: Callable, state: Layout, t: Any, x: Any, dt: float) -> Any:
+    """Classical RK4; `f(t, x) -> (xdot, x_discrete_next)`. Parts are re-traced per stage."""
+    k1, disc = f(t, x)
+    k2, _ = f(t + dt / 2, x + dt / 2 * k1)
+    k3, _ = f(t + dt / 2, x + dt / 2 * k2)
+    k4, _ = f(t + dt, x + dt * k3)
+    return _assemble(state, x, x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4), disc)
+
+
+def semi_implicit_euler(f: Callable, state: Layout, t: Any, x: Any, dt: float) -> Any:
+    """Velocities first, then positions with the new velocities; attitude by boxplus."""
+    k, disc = f(t, x)
+    new = {}
+    for s in state.slots:
+        if s.role in ("rigid.velocity", "rigid.angular_velocity"):
+            new[s.name] = x[s.offset:s.offset + s.size] + dt * k[s.offset:s.offset + s.size]
+    parts = []
+    for s in state.slots:
+        xs = x[s.offset:s.offset + s.size]
+        craft = s.name.rsplit(".", 1)[0]
+        if s.role == "rigid.position":
+            parts.append(xs + dt * new[f"{craft}.velocity"])
+        elif s.role == "rigid.attitude":
+            parts.append(_SO3.normalize(_SO3.boxplus(xs, dt * new[f"{craft}.angular_velocity"])))
+        elif s.name in new:
+            parts.append(new[s.name])
+        elif _is_continuous(s.role):
+            parts.append(xs + dt * k[s.offset:s.offset + s.size])
+        else:
+            parts.append(disc[s.offset:s.offset + s.size])
+    return ca.vertcat(*parts) if parts else x
+
+
+INTEGRATORS: dict[str, Callable] = {"rk4": rk4, "euler": semi_implicit_euler}
+
+
+def integrator(name: str) -> Callable:
+    try:
+        return INTEGRATORS[name]
+    except KeyError:
+        raise ValueError(f"unknown integrator {name!r}; choose one of {sorted(INTEGRATORS)}") from None

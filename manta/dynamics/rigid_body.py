@@ -1,0 +1,90 @@
+"""Mass roll-up and the Newton-Euler equations of a craft about its origin.
+
+Unknowns are the generalized accelerations: the inertial acceleration of the craft origin in
+craft coordinates `a_B`, and the body angular acceleration `alpha`. About a non-centroidal
+origin O with first moment `mc = m c` (craft frame):
+
+    F = m a_B - [mc]x alpha + w x (w x mc)
+    tau_O = [mc]x a_B + I_O alpha + w x (I_O w)
+
+so `M [a_B; alpha] = rhs` with the 6x6 spatial inertia M. Joint trees append joint-space rows
+and columns to the same system (`GeneralizedSystem.extend`), solved in the graph.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+
+def skew(v: Any) -> Any:
+    return ca.vertcat(ca.horzcat(0, -v[2], v[1]),
+                      ca.horzcat(v[2], 0, -v[0]),
+                      ca.horzcat(-v[1], v[0], 0))
+
+
+@dataclass
+class MassProperties:
+    """Total mass m, first moment mc (= m * COM, craft frame) and inertia I_O about the origin."""
+
+    mass: Any
+    first_moment: Any
+    inertia: Any
+
+    @classmethod
+    def zero(cls) -> "MassProperties":
+        return cls(ca.SX(0), ca.SX.zeros(3, 1), ca.SX.zeros(3, 3))
+
+    def add_body(self, m: Any, r: Any, moi_diag: Any) -> None:
+        """Add a body of mass m, diagonal inertia `moi_diag` about its own COM, at offset r."""
+        r = ca.SX(r) if not isinstance(r, ca.SX) else r
+        self.mass = self.mass + m
+        self.first_moment = self.first_moment + m * r
+        self.inertia = (self.inertia + ca.diag(moi_diag)
+                        + m * (ca.dot(r, r) * ca.SX.eye(3) - ca.mtimes(r, r.T)))
+
+    def about_com(self) -> Any:
+        c = self.first_moment / self.mass
+        return self.inertia - self.mass * (ca.dot(c, c) * ca.SX.eye(3) - ca.mtimes(c, c.T))
+
+
+@dataclass
+class GeneralizedSystem:
+    """M qdd = rhs for one craft: the 6 rigid-body rows first, joint rows appended."""
+
+    M: Any
+    rhs: Any
+    extra: list = field(default_factory=list)
+
+    def solve(self) -> Any:
+        if self.M.is_constant():
+            Minv = np.linalg.inv(np.array(ca.evalf(self.M)))
+            return ca.mtimes(ca.SX(Minv), self.rhs)
+        return ca.solve(self.M, self.rhs)
+
+
+def rigid_body_system(mp: MassProperties, omega: Any, force: Any, torque: Any
+                      ) -> GeneralizedSystem:
+    """The 6x6 Newton-Euler system about the craft origin (all craft-frame quantities)."""
+    m, mc, I = mp.mass, mp.first_moment, mp.inertia
+    S = skew(mc)
+    M = ca.vertcat(ca.horzcat(m * ca.SX.eye(3), -S), ca.horzcat(S, I))
+    rhs = ca.vertcat(force - ca.cross(omega, ca.cross(omega, mc)),
+                     torque - ca.cross(omega, ca.mtimes(I, omega)))
+    return GeneralizedSystem(M, rhs)
+
+
+def check_mass_properties(craft: str, mass: float, inertia_com: np.ndarray) -> None:
+    """Refuse a massless craft or one whose inertia about its COM is singular."""
+    if not np.isfinite(mass) or mass <= 0:
+        raise ValueError(
+            f"Craft {craft!r}: total mass is {mass} kg, so its motion is undefined. Add a Mass "
+            f"part, e.g. craft.add(Mass('body', mass=1.5, moi=(0.03, 0.03, 0.05))).")
+    eig = np.linalg.eigvalsh(0.5 * (inertia_com + inertia_com.T))
+    if eig.min() <= 1e-12 * max(1.0, eig.max()):
+        raise ValueError(
+            f"Craft {craft!r}: the rolled-up inertia about the centre of mass is singular "
+            f"(principal moments {np.round(eig, 12).tolist()} kg m^2), e.g. a lone point mass or "
+            f"masses on one line. Give a Mass a moi=(Ixx, Iyy, Izz).")

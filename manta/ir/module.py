@@ -1,0 +1,19 @@
+"""Names of graph inputs and outputs."""
+from __future__ import annotations
+
+import re
+
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+
+
+def check_name(name: object, *, who: str = "name") -> str:
+    """Return `name` if it is a valid part/craft/slot name, else raise ValueError.
+
+    Names become `<craft>.<part>.<slot>` keys and FMU variable names, so they are identifiers:
+    a letter or underscore, then letters, digits and underscores (no dots or spaces).
+    """
+    if not isinstance(name, str) or not _NAME.match(name):
+        raise ValueError(
+            f"{who}: name must be an identifier (letters, digits, '_'; not starting with a "
+            f"digit; no dots or spaces), got {name!r}. Pass e.g. {who.lower()}('m1').")
+    return name

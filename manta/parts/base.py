@@ -1,0 +1,97 @@
+"""Part and CompositePart: the nodes of a craft's part tree."""
+from __future__ import annotations
+
+from typing import Any, Iterator
+
+import numpy as np
+
+from ._declarations import DeclarationHost, Parameter
+
+
+class Part(DeclarationHost):
+    """Base class of every part.
+
+    Subclasses declare Parameters, States, Inputs, Outputs and Noise at class scope and
+    implement `update(ctx)`, returning a Wrench (force and torque about the part's mount point,
+    in the part's frame) or a PartUpdate. `transform` is the static (x, y, z) offset, in metres,
+    from the parent's output frame; the framework shifts the wrench to the parent's origin.
+    """
+
+    transform = Parameter((0.0, 0.0, 0.0), unit="m",
+                          description="mount offset from the parent's output frame")
+
+    def __init__(self, name: str, **overrides: Any) -> None:
+        from ..ir.module import check_name
+        self.name = check_name(name, who=type(self).__name__)
+        self.parent: Part | None = None
+        self._apply_declarations(overrides)
+        self.transform = _offset(self, self.transform)
+
+    @property
+    def who(self) -> str:
+        """`Type 'name'`, for error messages."""
+        return f"{type(self).__name__} {self.name!r}"
+
+    def update(self, ctx: Any) -> Any:
+        raise NotImplementedError(f"{type(self).__name__}: must override update(self, ctx)")
+
+    def noise_R(self, name: str) -> Any:
+        """Measurement-noise covariance of a declared Noise slot: sigma^2 or sigma^2 I_d."""
+        decls = self.noise_declarations()
+        if name not in decls:
+            raise KeyError(f"{type(self).__name__}('{self.name}'): no Noise slot named "
+                           f"{name!r}. Declared: {sorted(decls)}")
+        sigma = float(getattr(self, f"{name}_sigma"))
+        d = decls[name].signal_manifold.ambient_dim
+        return sigma ** 2 if d == 1 else sigma ** 2 * np.eye(d)
+
+    def walk(self) -> Iterator["Part"]:
+        yield self
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.name!r})"
+
+
+def _offset(part: Part, t: Any) -> tuple[float, float, float]:
+    try:
+        v = tuple(float(x) for x in t)
+    except (TypeError, ValueError):
+        v = ()
+    if len(v) != 3 or not all(np.isfinite(v)):
+        raise ValueError(f"{part.who}: transform must be a finite (x, y, z) offset in metres, "
+                         f"got {t!r}. Pass transform=(x, y, z).")
+    return v
+
+
+class CompositePart(Part):
+    """A part that hosts other parts; children mount on its output frame."""
+
+    def __init__(self, name: str, **overrides: Any) -> None:
+        super().__init__(name, **overrides)
+        self._children: list[Part] = []
+
+    def add(self, child: Part) -> Part:
+        """Attach `child` (sets its parent) and return it."""
+        if not isinstance(child, Part):
+            raise TypeError(f"{self.who}: add() takes a Part, got {child!r}")
+        if child.parent is not None:
+            raise ValueError(f"{self.who}: {child.who} is already attached to "
+                             f"{child.parent.who}; a part has one parent.")
+        child.parent = self
+        self._children.append(child)
+        return child
+
+    @property
+    def children(self) -> tuple[Part, ...]:
+        return tuple(self._children)
+
+    def walk(self) -> Iterator[Part]:
+        """DFS over this part's subtree, yielding self then each descendant."""
+        yield self
+        for child in self._children:
+            yield from child.walk()
+
+    def update(self, ctx: Any) -> Any:
+        from ..ir.frames import CraftFrame
+        from ..ir.wrench import Wrench
+        return Wrench.zero(CraftFrame)

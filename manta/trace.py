@@ -1,0 +1,404 @@
+"""Tracing a world: slot collection, binding parts to graph symbols, and one evaluation of every
+part's update(ctx) into the continuous dynamics, discrete updates and outputs.
+"""
+from __future__ import annotations
+
+import contextlib
+from dataclasses import dataclass, field
+from typing import Any, Iterator
+
+import casadi as ca
+import numpy as np
+
+from .craft import Craft, CraftKinematics, TickContext
+from .dynamics.rigid_body import MassProperties, check_mass_properties, rigid_body_system
+from .ir.errors import tracing_part
+from .ir.frames import CraftFrame, WorldFrame
+from .ir.values import Scalar, Vec3, quat_mul
+from .ir.wrench import Wrench
+from .layout import Layout, Slot
+from .parts._declarations import PartUpdate, SynthesizedNoise
+from .parts.base import CompositePart, Part
+
+RIGID = ("position", "velocity", "attitude", "angular_velocity")
+_RIGID_META = {
+    "position": ("R3", "m", "craft origin position, world ENU", "WorldFrame"),
+    "velocity": ("R3", "m/s", "craft origin velocity, world ENU", "WorldFrame"),
+    "attitude": ("SO3", "1", "attitude quaternion (w, x, y, z), craft FLU -> world ENU", None),
+    "angular_velocity": ("R3", "rad/s", "body angular velocity, craft FLU", "CraftFrame"),
+}
+
+
+def _kind_of(manifold: Any, size: int) -> str:
+    kind = getattr(manifold, "kind", "")
+    return kind if kind in ("R1", "R3", "SO3") else ("R1" if size == 1 else "Rn")
+
+
+def _frame_label(manifold: Any) -> str | None:
+    frame = getattr(manifold, "frame", None)
+    return frame.__name__ if frame is not None else None
+
+
+def noise_frame(part: Part) -> type:
+    """Disturbance parts declare `noise_frame = WorldFrame`; other parts' noise is CraftFrame."""
+    return getattr(part, "noise_frame", CraftFrame)
+
+
+@dataclass
+class PartEntry:
+    craft: Craft
+    part: Part
+    qname: str
+    noise: dict[str, SynthesizedNoise] = field(default_factory=dict)
+    promoted: list[str] = field(default_factory=list)
+
+
+@dataclass
+class TickSpec:
+    """Everything known before tracing: slots of the state, inputs, noise and parameters."""
+
+    dt: float
+    crafts: list[Craft]
+    entries: list[PartEntry]
+    state: Layout
+    inputs: Layout
+    noise: Layout
+    params: Layout
+
+
+def collect(world: Any, dt: float, parameters: Any) -> TickSpec:
+    """Build the pre-trace layouts of a finalized world."""
+    entries: list[PartEntry] = []
+    state: list[Slot] = []
+    inputs: list[Slot] = []
+    noise: list[Slot] = []
+    params: list[Slot] = []
+    wanted = _promotion_request(world, parameters)
+    for craft in world.crafts:
+        for k, v in craft.rigid_initial().items():
+            slot = k.rsplit(".", 1)[1]
+            kind, unit, desc, frame = _RIGID_META[slot]
+            state.append(Slot(k, v.size, kind, default=v, unit=unit, description=desc,
+                              frame=frame, part=craft.name, role=f"rigid.{slot}"))
+        for part in craft.parts():
+            q = craft.qualified(part)
+            entry = PartEntry(craft, part, q)
+            for k, d in part.state_declarations().items():
+                init = np.atleast_1d(np.asarray(getattr(part, k), dtype=float))
+                state.append(Slot(f"{q}.{k}", init.size, _kind_of(d.manifold, init.size),
+                                  default=init, unit=d.unit, description=d.description,
+                                  frame=_frame_label(d.manifold), part=q, role="part_state"))
+            for k, d in part.input_declarations().items():
+                val = np.atleast_1d(np.asarray(getattr(part, k), dtype=float))
+                inputs.append(Slot(f"{q}.{k}", val.size, "R1" if val.size == 1 else "Rn",
+                                   default=val, unit=d.unit, description=d.description,
+                                   part=q, role="input"))
+            for k, d in part.noise_declarations().items():
+                syn = d.synthesize(base_name=q, name=k, dt=dt, default_frame=noise_frame(part),
+                                   owner=part)
+                entry.noise[k] = syn
+                for ni in syn.inputs:
+                    noise.append(Slot(ni.name, ni.size, "R1" if ni.size == 1 else "Rn",
+                                      sigma=ni.sigma, unit=d.unit, frame=ni.frame,
+                                      description=d.description or f"{ni.role} noise", part=q,
+                                      role=ni.role))
+                for ns in syn.states:
+                    state.append(Slot(ns.name, ns.init.size, _kind_of(ns.manifold, ns.init.size),
+                                      default=ns.init, unit=d.unit, part=q, role="random_walk",
+                                      frame=ni.frame if syn.inputs else None,
+                                      description=f"random-walk bias of {k}"))
+            for k, d in part.parameter_declarations().items():
+                if d.manifold is not None and (wanted is True or f"{q}.{k}" in wanted):
+                    val = np.atleast_1d(np.asarray(getattr(part, k), dtype=float))
+                    params.append(Slot(f"{q}.{k}", val.size, _kind_of(d.manifold, val.size),
+                                       default=val, unit=d.unit, description=d.description,
+                                       frame=_frame_label(d.manifold), part=q, role="parameter"))
+                    entry.promoted.append(k)
+            entries.append(entry)
+    if wanted is not True:
+        _check_promotions(world, wanted, {s.name for s in params})
+    return TickSpec(dt, list(world.crafts), entries, Layout(state, what="state"),
+                    Layout(inputs, what="inputs"), Layout(noise, what="noise"),
+                    Layout(params, what="parameters"))
+
+
+def _promotion_request(world: Any, parameters: Any) -> Any:
+    if parameters in ("all", True):
+        return True
+    if isinstance(parameters, str):
+        return {parameters}
+    return set(parameters or ())
+
+
+def _check_promotions(world: Any, wanted: set, found: set) -> None:
+    problems = []
+    for name in sorted(wanted - found):
+        craft_name, _, rest = name.partition(".")
+        part_name, _, param = rest.partition(".")
+        try:
+            part = world.craft(craft_name).part(part_name)
+        except KeyError as e:
+            problems.append(f"{name!r}: {e.args[0]}")
+            continue
+        decls = part.parameter_declarations()
+        promotable = sorted(k for k, d in decls.items() if d.manifold is not None)
+        if param not in decls:
+            problems.append(f"{name!r}: {part.who} has no parameter {param!r}; promotable: "
+                            f"{promotable}")
+        else:
+            problems.append(f"{name!r}: {part.who}.{param} is not promotable (declared without a "
+                            f"manifold); promotable: {promotable}")
+    if problems:
+        raise ValueError("cannot promote parameters:\n  " + "\n  ".join(problems))
+
+
+# -- the trace ----------------------------------------------------------------------------------
+def _split(layout: Layout, vec: Any) -> dict[str, Any]:
+    return {s.name: vec[s.offset:s.offset + s.size] for s in layout.slots}
+
+
+class Trace:
+    """Symbols of one evaluation: t, state, inputs, noise and parameters, split by slot."""
+
+    def __init__(self, spec: TickSpec, fields: dict, t: Any, x: Any, u: Any, w: Any, p: Any
+                 ) -> None:
+        self.spec = spec
+        self.dt = spec.dt
+        self.t = Scalar(t)
+        self.fields = fields
+        self.state = _split(spec.state, x)
+        self.inputs = _split(spec.inputs, u)
+        self.noise = _split(spec.noise, w)
+        self.params = _split(spec.params, p)
+        self._empty: dict[type, Any] = {}
+        self.kin = {c.name: CraftKinematics(c.name, *(self.state[f"{c.name}.{k}"] for k in RIGID))
+                    for c in spec.crafts}
+
+    def empty_field(self, field_type: type) -> Any:
+        if field_type not in self._empty:
+            self._empty[field_type] = field_type.empty()
+        return self._empty[field_type]
+
+    def craft_kinematics(self, name: str) -> CraftKinematics:
+        return self.kin[name]
+
+
+def _as_value(sx: Any, kind: str, frame: type) -> Any:
+    if kind == "R1" or sx.numel() == 1:
+        return Scalar(sx)
+    if kind == "R3" or sx.numel() == 3:
+        return Vec3[frame](sx)
+    return sx
+
+
+@contextlib.contextmanager
+def bound(entry: PartEntry, trace: Trace) -> Iterator[None]:
+    """Rebind the part's State, Input, Noise and promoted Parameter attributes to graph nodes."""
+    part, q = entry.part, entry.qname
+    saved: dict[str, Any] = {}
+
+    def bind(attr: str, value: Any) -> None:
+        saved[attr] = getattr(part, attr)
+        setattr(part, attr, value)
+
+    for k, d in part.state_declarations().items():
+        sx = trace.state[f"{q}.{k}"]
+        bind(k, sx if d.manifold.kind == "SO3" else _as_value(sx, d.manifold.kind,
+                                                                d.frame or CraftFrame))
+    for k in part.input_declarations():
+        bind(k, _as_value(trace.inputs[f"{q}.{k}"], "", CraftFrame))
+    for k, d in part.noise_declarations().items():
+        bind(k, _noise_signal(entry, trace, k, d))
+    for k in entry.promoted:
+        d = part.parameter_declarations()[k]
+        bind(k, _as_value(trace.params[f"{q}.{k}"], d.manifold.kind,
+                          getattr(d.manifold, "frame", None) or CraftFrame))
+    token = tracing_part.set(q)
+    try:
+        yield
+    finally:
+        tracing_part.reset(token)
+        for attr, v in saved.items():
+            setattr(part, attr, v)
+
+
+def _noise_signal(entry: PartEntry, trace: Trace, name: str, decl: Any) -> Any:
+    syn = entry.noise[name]
+    mfd = decl.resolved_signal_manifold(default_frame=noise_frame(entry.part))
+    if not syn.inputs:
+        return Scalar(0.0) if mfd.ambient_dim == 1 else Vec3[mfd.frame or CraftFrame].zero()
+    signal, _ = syn.build(trace.noise, trace.state)
+    return _as_value(signal, mfd.kind, getattr(mfd, "frame", None) or CraftFrame)
+
+
+def mount_offset(part: Part) -> tuple[float, float, float]:
+    """The part's mount point from the craft origin: its transform plus its ancestors'."""
+    r = np.zeros(3)
+    node: Part | None = part
+    while node is not None and node.parent is not None:
+        r += np.asarray(node.transform, dtype=float)
+        node = node.parent
+    return tuple(r)
+
+
+# -- one evaluation -----------------------------------------------------------------------------
+@dataclass
+class Evaluation:
+    """The result of tracing every part once at (t, x, u, w, p)."""
+
+    xdot: dict[str, Any]
+    discrete: dict[str, Any]
+    outputs: dict[str, Any]
+    output_meta: dict[str, dict]
+    input_rates: dict[str, float | None]
+    mass: dict[str, MassProperties]
+
+
+def evaluate(spec: TickSpec, fields: dict, t: Any, x: Any, u: Any, w: Any, p: Any
+             ) -> Evaluation:
+    trace = Trace(spec, fields, t, x, u, w, p)
+    xdot: dict[str, Any] = {}
+    discrete: dict[str, Any] = {}
+    outputs: dict[str, Any] = {}
+    meta: dict[str, dict] = {}
+    input_rates: dict[str, float | None] = {}
+    masses: dict[str, MassProperties] = {}
+    by_craft: dict[str, list[PartEntry]] = {}
+    for e in spec.entries:
+        by_craft.setdefault(e.craft.name, []).append(e)
+    for craft in spec.crafts:
+        kin = trace.kin[craft.name]
+        mp = MassProperties.zero()
+        total = Wrench.zero(CraftFrame)
+        craft_outputs: dict[str, Any] = {}
+        for entry in by_craft.get(craft.name, []):
+            r = mount_offset(entry.part)
+            offset = Vec3[CraftFrame].constant(r)
+            with bound(entry, trace):
+                ctx = TickContext(trace, kin, entry.part, offset)
+                upd = _as_update(entry, entry.part.update(ctx))
+                inertial = getattr(entry.part, "inertial", None)
+                if inertial is not None:
+                    m, moi = inertial()
+                    mp.add_body(Scalar.coerce(m).sx, ca.DM(r), Vec3[CraftFrame].coerce(moi).sx)
+                for k, (val, out_meta) in _outputs_of(entry, upd).items():
+                    craft_outputs[k] = val
+                    meta[k] = out_meta
+                discrete.update(_new_states(entry, upd, trace))
+                input_rates.update(_input_rates(entry, upd))
+            _check_no_loop(entry, upd.wrench, kin)
+            total = total + upd.wrench.shift(offset)
+        masses[craft.name] = mp
+        acc, alpha = _accelerations(craft, mp, kin, total)
+        xdot[f"{craft.name}.position"] = kin.velocity.sx
+        xdot[f"{craft.name}.velocity"] = ca.mtimes(kin.attitude.matrix(), acc)
+        xdot[f"{craft.name}.attitude"] = 0.5 * quat_mul(kin.q, ca.vertcat(0, kin.angular_velocity.sx))
+        xdot[f"{craft.name}.angular_velocity"] = alpha
+        for k, v in craft_outputs.items():
+            outputs[k] = ca.substitute(v, ca.vertcat(kin.acc_placeholder, kin.alpha_placeholder),
+                                       ca.vertcat(acc, alpha))
+    return Evaluation(xdot, discrete, outputs, meta, input_rates, masses)
+
+
+def _accelerations(craft: Craft, mp: MassProperties, kin: CraftKinematics, total: Wrench
+                   ) -> tuple[Any, Any]:
+    if all(v.is_constant() for v in (mp.mass, mp.first_moment, mp.inertia)):
+        check_mass_properties(craft.name, _numeric(mp.mass), np.array(ca.evalf(mp.about_com()))
+                              if _numeric(mp.mass) > 0 else np.zeros((3, 3)))
+    system = rigid_body_system(mp, kin.angular_velocity.sx, total.force.sx, total.torque.sx)
+    qdd = system.solve()
+    return qdd[0:3], qdd[3:6]
+
+
+def _numeric(x: Any) -> float:
+    try:
+        return float(ca.evalf(x))
+    except RuntimeError:
+        return float("nan")
+
+
+def _as_update(entry: PartEntry, result: Any) -> PartUpdate:
+    if isinstance(result, Wrench):
+        result = PartUpdate(wrench=result)
+    if not isinstance(result, PartUpdate):
+        raise TypeError(f"{entry.part.who}: update(ctx) must return a Wrench or a PartUpdate, "
+                        f"got {type(result).__name__}.")
+    if not isinstance(result.wrench, Wrench):
+        raise TypeError(f"{entry.part.who}: PartUpdate.wrench must be a Wrench, got "
+                        f"{type(result.wrench).__name__}.")
+    if result.wrench.frame is not CraftFrame:
+        raise TypeError(f"{entry.part.who}: its wrench must be in CraftFrame (the part frame), "
+                        f"got {result.wrench.frame.__name__}; rotate it with ctx.to_craft.")
+    return result
+
+
+def _outputs_of(entry: PartEntry, upd: PartUpdate) -> dict[str, tuple[Any, dict]]:
+    declared = entry.part.output_declarations()
+    out = {}
+    for k, v in upd.outputs.items():
+        if k not in declared:
+            raise ValueError(f"{entry.part.who}: update() wrote Output {k!r}, which is not "
+                             f"declared. Declared outputs: {sorted(declared)}.")
+        if isinstance(v, (Scalar, Vec3)):
+            sx, frame = v.sx, getattr(v, "frame", None)
+        else:
+            sx, frame = ca.SX(v) if not isinstance(v, ca.SX) else v, None
+        sx = ca.reshape(sx, sx.numel(), 1)
+        d = declared[k]
+        out[f"{entry.qname}.{k}"] = (sx, {
+            "rate": _rate(entry, k, upd.rates.get(k)), "unit": d.unit,
+            "description": d.description, "frame": frame.__name__ if frame else None,
+            "part": entry.qname})
+    return out
+
+
+def _rate(entry: PartEntry, name: str, rate: Any) -> float | None:
+    if rate is None:
+        return None
+    try:
+        r = float(rate)
+    except (TypeError, ValueError):
+        r = float("nan")
+    if not np.isfinite(r) or r <= 0:
+        raise ValueError(f"{entry.part.who}: rate of {name!r} must be a positive number of Hz or "
+                         f"None (every tick), got {rate!r}.")
+    return r
+
+
+def _input_rates(entry: PartEntry, upd: PartUpdate) -> dict[str, float | None]:
+    inputs = entry.part.input_declarations()
+    outs = entry.part.output_declarations()
+    rates = {}
+    for k, r in upd.rates.items():
+        if k in inputs:
+            rates[f"{entry.qname}.{k}"] = _rate(entry, k, r)
+        elif k not in outs:
+            raise ValueError(f"{entry.part.who}: rates names {k!r}, which is neither an Output nor "
+                             f"an Input of the part. Outputs: {sorted(outs)}, inputs: "
+                             f"{sorted(inputs)}.")
+    return rates
+
+
+def _new_states(entry: PartEntry, upd: PartUpdate, trace: Trace) -> dict[str, Any]:
+    declared = entry.part.state_declarations()
+    out = {}
+    for k, v in upd.new_state.items():
+        if k not in declared:
+            raise ValueError(f"{entry.part.who}: new_state names {k!r}, which is not a declared "
+                             f"State. Declared states: {sorted(declared)}.")
+        sx = v.sx if isinstance(v, (Scalar, Vec3)) else (v if isinstance(v, ca.SX) else ca.SX(v))
+        out[f"{entry.qname}.{k}"] = ca.reshape(sx, sx.numel(), 1)
+    for syn in entry.noise.values():
+        if syn.states:
+            _, nxt = syn.build(trace.noise, trace.state)
+            out.update(nxt)
+    return out
+
+
+def _check_no_loop(entry: PartEntry, wrench: Wrench, kin: CraftKinematics) -> None:
+    ph = ca.vertcat(kin.acc_placeholder, kin.alpha_placeholder)
+    w = ca.vertcat(wrench.force.sx, wrench.torque.sx)
+    if ca.depends_on(w, ph):
+        raise ValueError(f"{entry.part.who}: its wrench depends on the craft's acceleration "
+                         f"(ctx.acceleration / ctx.specific_force), an algebraic loop. Only "
+                         f"Outputs may read the acceleration.")

@@ -1,0 +1,88 @@
+"""Trajectory: what Sim.run returns (time, states, outputs, inputs), and its recorder."""
+from __future__ import annotations
+
+from typing import Any, Iterable
+
+import numpy as np
+
+from .rates import due_mask
+
+
+class Trajectory:
+    """Samples at t_0 .. t_n. `traj["quad.position"]` is an (n + 1, 3) array.
+
+    `states`, `outputs` (published values, held between fixes) and `inputs` are dicts of
+    arrays; `inputs[name][i]` is what was applied over [t_i, t_{i+1}) (the last row repeats).
+    `fresh[name][i]` says whether a rated output was published at t_i (unrated: always).
+    """
+
+    def __init__(self, t: np.ndarray, states: dict, outputs: dict, inputs: dict, fresh: dict,
+                 *, dt: float, seed: int) -> None:
+        self.t, self.states, self.outputs, self.inputs, self.fresh = t, states, outputs, inputs, fresh
+        self.dt, self.seed = dt, seed
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        for d in (self.states, self.outputs, self.inputs):
+            if name in d:
+                return d[name]
+        raise KeyError(f"Trajectory: nothing recorded under {name!r}. Recorded: "
+                       f"{sorted(self.keys())}")
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.states or name in self.outputs or name in self.inputs
+
+    def keys(self) -> list[str]:
+        return [*self.states, *self.outputs, *self.inputs]
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    @classmethod
+    def recorder(cls, sim: Any, record: Iterable[str] | None, n_steps: int) -> "_Recorder":
+        return _Recorder(sim, record, n_steps)
+
+
+class _Recorder:
+    def __init__(self, sim: Any, record: Iterable[str] | None, n_steps: int) -> None:
+        tick = sim.tick
+        self.sim, self.n_steps, self.n0 = sim, n_steps, sim.n
+        layouts = (("state", tick.state), ("output", tick.output), ("input", tick.inputs))
+        wanted = None if record is None else set(record)
+        if wanted is not None:
+            known = {s.name for _, lay in layouts for s in lay.slots}
+            unknown = wanted - known
+            if unknown:
+                raise KeyError(f"Sim.run: cannot record {sorted(unknown)}: not a state, output or "
+                               f"input. Known: {sorted(known)}")
+        self.cols = {kind: [s for s in lay.slots if wanted is None or s.name in wanted]
+                     for kind, lay in layouts}
+        self.X = np.zeros((n_steps + 1, tick.state.size))
+        self.Y = np.zeros((n_steps + 1, tick.output.size))
+        self.U = np.zeros((n_steps + 1, tick.inputs.size))
+
+    def sample(self, i: int, sim: Any) -> None:
+        self.X[i] = sim._x
+        self.Y[i] = sim._held
+        if i >= 1:
+            self.U[i - 1] = sim._u
+
+    def block(self, first: int, X: np.ndarray, Y: np.ndarray, U: np.ndarray) -> None:
+        k = len(X)
+        self.X[first:first + k] = X
+        self.Y[first:first + k] = Y
+        self.U[first - 1:first - 1 + k] = U
+
+    def finish(self) -> Trajectory:
+        sim, n = self.sim, self.n_steps
+        self.U[n] = self.U[n - 1] if n > 0 else sim._u_user
+        t = sim.t0 + (self.n0 + np.arange(n + 1)) * sim.dt
+
+        def cut(M: np.ndarray, slots: list) -> dict:
+            return {s.name: (M[:, s.offset].copy() if s.size == 1 else M[:, s.index].copy())
+                    for s in slots}
+
+        fresh = {}
+        for s in self.cols["output"]:
+            fresh[s.name] = due_mask(self.n0 + np.arange(n + 1), sim.dt, s.rate)
+        return Trajectory(t, cut(self.X, self.cols["state"]), cut(self.Y, self.cols["output"]),
+                          cut(self.U, self.cols["input"]), fresh, dt=sim.dt, seed=sim.seed)

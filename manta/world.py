@@ -1,0 +1,94 @@
+"""World: crafts, fields and couplings; finalize() resolves what spans crafts; compile() traces."""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .craft import Craft
+from .fields import Field
+
+
+class World:
+    """The container of everything simulated together.
+
+    `world.add(x)` takes a Craft, a Field (one per field type) or a coupling (an object with an
+    `attach(world)` method, such as a Tether) and returns x. `world.compile(dt)` returns a Tick.
+    """
+
+    def __init__(self) -> None:
+        self.crafts: list[Craft] = []
+        self.fields: dict[type, Field] = {}
+        self.couplings: list[Any] = []
+        self._finalized = False
+
+    def add(self, x: Any) -> Any:
+        if isinstance(x, Craft):
+            if any(c.name == x.name for c in self.crafts):
+                raise ValueError(f"World: a craft named {x.name!r} is already added; craft names "
+                                 f"must be unique.")
+            self.crafts.append(x)
+        elif isinstance(x, Field):
+            if type(x) in self.fields:
+                raise ValueError(f"World: a {type(x).__name__} is already added; a world has one "
+                                 f"field of each type.")
+            self.fields[type(x)] = x
+        elif hasattr(x, "attach"):
+            self.couplings.append(x)
+        else:
+            raise TypeError(f"World.add takes a Craft, a Field or a coupling, got {x!r}")
+        self._finalized = False
+        return x
+
+    def craft(self, name: str) -> Craft:
+        for c in self.crafts:
+            if c.name == name:
+                return c
+        raise KeyError(f"World: no craft named {name!r}. Crafts: {[c.name for c in self.crafts]}")
+
+    def finalize(self) -> "World":
+        """Check names and gather craft-borne field sources and couplings. Idempotent."""
+        problems = []
+        if not self.crafts:
+            problems.append("the world has no craft; add one with world.add(Craft('quad'))")
+        for c in self.crafts:
+            seen: dict[str, Any] = {}
+            for p in c.parts():
+                if p.name in seen:
+                    problems.append(f"craft {c.name!r} has two parts named {p.name!r} "
+                                    f"({seen[p.name].who} and {p.who}); part names are unique "
+                                    f"within a craft")
+                seen[p.name] = p
+        if problems:
+            raise ValueError("World.finalize:\n  " + "\n  ".join(problems))
+        for f in self.fields.values():
+            f.sources = []
+        for c in self.crafts:
+            for p in c.parts():
+                register = getattr(p, "register_source", None)
+                if register is not None:
+                    register(self, c)
+        for c in self.crafts:
+            for p in c.parts():
+                hook = getattr(p, "finalize_in_world", None)
+                if hook is not None:
+                    hook(self, c)
+        for coupling in self.couplings:
+            coupling.attach(self)
+        self._finalized = True
+        return self
+
+    def initial_state(self) -> dict[str, np.ndarray]:
+        """The seed dict: every state slot's initial value and every input's seeded value."""
+        from .trace import collect
+        spec = collect(self.finalize(), 1.0, ())
+        out = spec.state.unpack(spec.state.defaults())
+        out.update(spec.inputs.unpack(spec.inputs.defaults()))
+        return out
+
+    def compile(self, dt: float, *, integrator: str = "rk4", parameters: Any = ()) -> Any:
+        """Trace the world into a Tick at step `dt` (s). `parameters` names promotable
+        Parameters (`"<craft>.<part>.<param>"`) to make live graph inputs, or "all"."""
+        from .tick import build
+        self.finalize()
+        return build(self, dt, integrator=integrator, parameters=parameters)
