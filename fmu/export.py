@@ -40,6 +40,7 @@ class ExportReport:
     size_bytes: int
     seconds: float
     sources: tuple[str, ...] = field(default=())
+    slots: dict[str, tuple[str, ...]] = field(default_factory=dict)
 
     def summary(self) -> str:
         c = self.counts
@@ -50,6 +51,9 @@ class ExportReport:
             f"  variables: {c['input']} inputs, {c['output']} outputs, {c['param']} tunable "
             f"parameters, {c['start']} initial-state parameters, {c['state']} states (locals), "
             f"noise_seed, noise_enabled",
+            *[f"  {label}: {', '.join(self.slots[key]) or '-'}" for key, label in
+              (("input", "inputs"), ("output", "outputs"), ("param", "tunable parameters"),
+               ("state", "states"))],
             f"  capabilities: {caps}",
             f"  sources: {', '.join(self.sources)}",
         ])
@@ -108,7 +112,15 @@ def export_tick(tick, path, *, model_identifier: str | None = None,
     return ExportReport(path=path, model_identifier=ident, guid=guid, dt=float(tick.dt),
                         counts=dict(table.sizes), capabilities=caps,
                         size_bytes=path.stat().st_size,
-                        seconds=time.perf_counter() - t_start, sources=tuple(c_files))
+                        seconds=time.perf_counter() - t_start, sources=tuple(c_files),
+                        slots=_slot_names(tick))
+
+
+def _slot_names(tick) -> dict[str, tuple[str, ...]]:
+    layouts = {"input": tick.inputs, "output": tick.output, "param": tick.params,
+               "state": tick.state}
+    return {k: tuple(f"{s.name}[{s.size}]" if s.size > 1 else s.name for s in lay.slots)
+            for k, lay in layouts.items()}
 
 
 def _render(tick, table: VariableTable, tick_files, *, ident, name, description, seed, noise):
