@@ -6,6 +6,7 @@ the CLI prints; tests collect.
 from __future__ import annotations
 
 import logging
+import time
 from typing import Callable
 
 Reporter = Callable[[str, str], None]
@@ -22,10 +23,12 @@ class Collect:
 
     def __init__(self, also: Reporter | None = None) -> None:
         self.events: list[tuple[str, str]] = []
+        self.times: list[float] = []        # time.monotonic() of each event
         self.also = also
 
     def __call__(self, kind: str, message: str) -> None:
         self.events.append((kind, message))
+        self.times.append(time.monotonic())
         if self.also:
             self.also(kind, message)
 

@@ -56,8 +56,15 @@ class Wire:
     def raw(self, data: bytes) -> None:
         self.sock.sendall(data)
 
-    def pending(self) -> bool:
-        return bool(self.queue) or bool(select.select([self.sock], [], [], 0)[0])
+    def sensors_queued(self) -> int:
+        """How many HIL_SENSOR have arrived and wait to be read (read without blocking)."""
+        while select.select([self.sock], [], [], 0)[0]:
+            data = self.sock.recv(65536)
+            if not data:
+                break
+            self.queue.extend(m for m in (self.mav.parse_buffer(data) or [])
+                              if not isinstance(m, mavlink.MAVLink_bad_data))
+        return sum(m.get_type() == "HIL_SENSOR" for m in self.queue)
 
     def next(self, timeout: float = 10.0):
         """The next message, or None if the simulator closed / nothing came within timeout."""
@@ -165,9 +172,12 @@ def fly(args) -> dict:
                 if d not in out["dt_set"]:
                     out["dt_set"].append(d)
             last_t = m.time_usec
+            if args.gap_every and i and (i - 1) % args.gap_every == 0 and "_answered_at" in out:
+                gap = time.monotonic() - out["_answered_at"]
+                out["min_gap"] = min(out.get("min_gap", 1e9), gap)
             key = str(m.fields_updated)
             out["fields"][key] = out["fields"].get(key, 0) + 1
-            if i < args.rest_ticks:
+            if args.rest_from <= i < args.rest_from + args.rest_ticks:
                 out["rest_n"] += 1
                 for k, v in enumerate((m.xacc, m.yacc, m.zacc)):
                     out["accel_sum"][k] += v
@@ -178,6 +188,7 @@ def fly(args) -> dict:
             if i < args.silent:
                 continue
             answer(w, args, i, m, ctl, out)
+    out.pop("_answered_at", None)
     out["hash"] = stream.hexdigest()
     out["time_s"] = (last_t or 0) / 1e6
     w.sock.close()
@@ -187,14 +198,19 @@ def fly(args) -> dict:
 def answer(w: Wire, args, i: int, m, ctl: Controller, out: dict) -> None:
     if args.pause_at is not None and i == args.pause_at:
         time.sleep(args.pause_s)
-    if args.delay_every and i % args.delay_every == 0:
+    if args.delay_every and i % args.delay_every == 0 and i > args.silent:
+        queued = w.sensors_queued()
         time.sleep(0.02)
-        if w.pending():                 # the simulator must wait for this answer
+        if w.sensors_queued() > queued:     # the simulator must wait for this answer
             out["lockstep_violations"] += 1
     if args.garbage_every and i % args.garbage_every == 0:
         w.raw(os.urandom(37) + b"\xfd\xff" + os.urandom(20) + b"\xfe\x10\x01")
     if i < args.zero_until or args.control == "zero":
         controls = [0.0] * 4
+    elif args.hold_from is not None and i >= args.hold_from:
+        controls = [args.hover] * 4
+        out.setdefault("hold_start_up", ctl.up - (ctl.up0 or 0.0))
+        out["hold_end_up"] = ctl.up - (ctl.up0 or 0.0)
     elif args.control == "hover":
         controls = [args.hover] * 4
     else:
@@ -207,6 +223,7 @@ def answer(w: Wire, args, i: int, m, ctl: Controller, out: dict) -> None:
     w.send(mavlink.MAVLink_hil_actuator_controls_message(m.time_usec, controls + [0.0] * 12,
                                                         mode, 1))
     out["answered"] += 1
+    out["_answered_at"] = time.monotonic()
 
 
 def reconnect(args) -> dict:
@@ -233,6 +250,7 @@ def main(argv=None) -> None:
     p.add_argument("--recv-timeout", type=float, default=15.0)
     p.add_argument("--ticks", type=int, default=500)
     p.add_argument("--silent", type=int, default=15)
+    p.add_argument("--rest-from", type=int, default=0)
     p.add_argument("--rest-ticks", type=int, default=50)
     p.add_argument("--control", choices=["zero", "hover", "pid"], default="zero")
     p.add_argument("--hover", type=float, default=0.5)
@@ -241,6 +259,8 @@ def main(argv=None) -> None:
     p.add_argument("--no-state", dest="request_state", action="store_false")
     p.add_argument("--armed", action="store_true")
     p.add_argument("--delay-every", type=int, default=0)
+    p.add_argument("--gap-every", type=int, default=0)
+    p.add_argument("--hold-from", type=int, default=None)
     p.add_argument("--pause-at", type=int, default=None)
     p.add_argument("--pause-s", type=float, default=2.5)
     p.add_argument("--garbage-every", type=int, default=0)

@@ -1,0 +1,169 @@
+"""Fixtures for the bridge tests: steppers (stand-in, manta Sim, exported FMU) and a runner
+that serves a real peer process (tests/bridge/peer.py) speaking PX4's side of the link."""
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+import os
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+from bridge.assemble import close, px4_lockstep
+from bridge.report import Collect
+from bridge.scheduler import LockstepOptions
+
+from .standin import FIELD_ENU_T, HOVER, StandinQuad
+
+ROOT = Path(__file__).resolve().parents[2]
+PEER = Path(__file__).with_name("peer.py")
+EXAMPLE = ROOT / "examples" / "quadrotor.py"
+
+
+@dataclass
+class Model:
+    """A stepper factory plus what the checks need to know about it."""
+
+    kind: str
+    make: object            # () -> Stepper
+    hover: float
+    field_enu_tesla: tuple  # the configured Earth field, world ENU
+
+
+def _standin() -> Model:
+    return Model("standin", lambda **kw: StandinQuad(**kw), HOVER, FIELD_ENU_T)
+
+
+def load_example():
+    """examples/quadrotor.py as a module, or pytest.skip naming why it cannot be used."""
+    if not EXAMPLE.exists():
+        pytest.skip(f"{EXAMPLE} does not exist yet (the core's example quadrotor)")
+    spec = importlib.util.spec_from_file_location("manta_example_quadrotor", EXAMPLE)
+    mod = importlib.util.module_from_spec(spec)
+    try:
+        spec.loader.exec_module(mod)
+        world = mod.build()
+    except Exception as e:  # the core is another package: report, don't hide
+        pytest.skip(f"examples/quadrotor.py build() failed: {type(e).__name__}: {e}")
+    return mod, world
+
+
+def _sim_model() -> Model:
+    from bridge.steppers import SimStepper
+    from .quad_facts import earth_field_enu, hover_throttle
+    _, world = load_example()
+    make = lambda seed=0, **kw: SimStepper.from_world(world, seed=seed)  # noqa: E731
+    return Model("sim", make, hover_throttle(make()), earth_field_enu(world))
+
+
+_FMU_CACHE: dict = {}
+
+
+def _fmu_model(tmp_dir: Path) -> Model:
+    from bridge.steppers import FmuStepper
+    from .quad_facts import earth_field_enu, hover_throttle
+    try:
+        import fmu
+        export = fmu.export
+    except (ImportError, AttributeError) as e:
+        pytest.skip(f"fmu.export is not available: {e}")
+    _, world = load_example()
+    if "path" not in _FMU_CACHE:
+        path = tmp_dir / "quad.fmu"
+        try:
+            export(world, path, dt=0.004)
+        except Exception as e:
+            pytest.skip(f"fmu.export of the example quadrotor failed: {type(e).__name__}: {e}")
+        _FMU_CACHE["path"] = path
+    path = _FMU_CACHE["path"]
+
+    def make(seed=0, **kw):
+        return FmuStepper(str(path), start_values={"noise_seed": seed})
+
+    return Model("fmu", make, hover_throttle(make()), earth_field_enu(world))
+
+
+@pytest.fixture(scope="session")
+def fmu_dir(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("bridge_fmu")
+
+
+@pytest.fixture(params=["standin", "sim", "fmu"])
+def model(request, fmu_dir) -> Model:
+    if request.param == "standin":
+        return _standin()
+    if request.param == "sim":
+        return _sim_model()
+    return _fmu_model(fmu_dir)
+
+
+@pytest.fixture
+def standin() -> Model:
+    return _standin()
+
+
+class Flight:
+    """Serve `sessions` sessions of `lockstep` against peer processes; collect both sides."""
+
+    def __init__(self, lockstep, reporter: Collect) -> None:
+        self.lockstep, self.reporter = lockstep, reporter
+
+    @property
+    def ports(self) -> list[int]:
+        return [link.transport.port for link in self.lockstep.links]
+
+    def run(self, *peer_args_per_link, sessions: int = 1, timeout: float = 90.0):
+        procs = [subprocess.Popen([sys.executable, str(PEER), *args, "--port", str(port)],
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                 for args, port in zip(peer_args_per_link, self.ports)]
+        try:
+            summaries = self.lockstep.serve(sessions, connect_timeout_s=timeout)
+        finally:
+            results = [_collect(p, timeout) for p in procs]
+        return results, summaries
+
+
+def _collect(proc: subprocess.Popen, timeout: float) -> dict:
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, err = proc.communicate()
+    if proc.returncode != 0 or not out.strip():
+        pytest.fail(f"peer process failed (rc {proc.returncode}):\n{err[-3000:]}")
+    return json.loads(out.strip().splitlines()[-1])
+
+
+@pytest.fixture
+def flight_factory():
+    made = []
+
+    def make(stepper, *, options: LockstepOptions = LockstepOptions(), seed: int = 0, **kw):
+        rep = Collect()
+        ls = px4_lockstep(stepper, port=0, seed=seed, lockstep=options, reporter=rep, **kw)
+        made.append(ls)
+        return Flight(ls, rep)
+
+    yield make
+    for ls in made:
+        close(ls)
+
+
+def expected_mag_frd_gauss(field_enu_tesla, attitude) -> list[float]:
+    """The configured field seen by a body at `attitude` (FLU->ENU), in PX4's FRD gauss."""
+    from bridge import convert
+    w, x, y, z = attitude
+    body = convert.rotate((w, -x, -y, -z), field_enu_tesla)
+    return list(convert.flu_to_frd(convert.tesla_to_gauss(body)))
+
+
+def open_fds() -> int:
+    return len(os.listdir("/proc/self/fd"))
+
+
+def isclose3(a, b, tol) -> bool:
+    return all(math.isclose(x, y, abs_tol=tol) for x, y in zip(a, b))
