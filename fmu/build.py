@@ -3,7 +3,7 @@
 `compile_sources(files, model_identifier)` writes `files` (name -> text) plus the FMI headers
 from the installed fmpy package into a build folder and runs
 `cc -shared -fPIC -O2 -ffp-contract=off -fvisibility=hidden -static-libgcc ... -lm`. The result
-is cached under `$MANTA_CACHE/fmu/<sha256>/` (default `.manta_cache`), keyed by every source
+is cached under `$MANTA_CACHE/fmu/<sha256>/` (default `~/.cache/manta`), keyed by every source
 byte, the flags and the compiler's version: exporting the same tick twice compiles once.
 """
 from __future__ import annotations
@@ -57,7 +57,9 @@ def _compiler_version(cc: str) -> str:
 
 
 def cache_dir() -> Path:
-    return Path(os.environ.get("MANTA_CACHE", ".manta_cache")) / "fmu"
+    """`fmu/` inside manta's compiled-code cache (MANTA_CACHE, default ~/.cache/manta)."""
+    from manta.backend import cache_dir as manta_cache
+    return Path(manta_cache()) / "fmu"
 
 
 def _key(files: Mapping[str, str], headers: Mapping[str, bytes], cc: str, lib: str) -> str:

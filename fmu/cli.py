@@ -6,7 +6,6 @@ calls `register(subparsers)`, then `args.func(args)`.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import sys
 from pathlib import Path
 
@@ -36,36 +35,21 @@ def register(subparsers) -> argparse.ArgumentParser:
     return fmu
 
 
-def load_model(path: Path):
-    """Import MODEL.py by path and return its build() -> World."""
-    path = Path(path)
-    if not path.is_file():
-        raise ExportError(f"model file {str(path)!r} does not exist; pass a Python file that "
-                          f"defines build() -> World")
-    name = "manta_model_" + "".join(ch if ch.isalnum() else "_" for ch in path.stem)
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.path.insert(0, str(path.resolve().parent))
-    try:
-        spec.loader.exec_module(module)
-    finally:
-        sys.path.pop(0)
-    build = getattr(module, "build", None)
-    if not callable(build):
-        raise ExportError(f"{path} defines no build() function; add `def build() -> World:` "
-                          f"returning the world to export")
-    return build
-
-
 def run_export(args) -> int:
     from .export import export
     output = args.output or args.model.with_suffix(".fmu").name
+    from manta.cli_model import load_world
     try:
-        world = load_model(args.model)()
+        world = load_world(args.model)
         report = export(world, output, dt=args.dt, model_identifier=args.model_identifier,
                         integrator=args.integrator, seed=args.seed, noise=not args.no_noise,
                         use_cache=not args.no_cache)
     except (ExportError, CompileError) as e:
+        print(f"manta fmu export: {e}", file=sys.stderr)
+        return 1
+    except (FileNotFoundError, AttributeError, TypeError) as e:
+        if not str(e).startswith("manta:"):
+            raise  # a bug inside the model, not a usage error: keep the traceback
         print(f"manta fmu export: {e}", file=sys.stderr)
         return 1
     print(report.summary())

@@ -2,28 +2,10 @@
 from __future__ import annotations
 
 import argparse
-import textwrap
 
 import pytest
 
-from conftest import HERE
 from fmu import cli
-
-MODEL = textwrap.dedent(f"""
-    import sys
-    sys.path.insert(0, {str(HERE)!r})
-    from fmu_fake_tick import make_fake_tick
-
-    class World:
-        name = "oscillator"
-        def compile(self, dt, *, integrator="rk4", parameters=()):
-            assert parameters == "all"
-            return make_fake_tick(dt)
-
-    def build():
-        return World()
-""")
-
 
 def _parser():
     parser = argparse.ArgumentParser(prog="manta")
@@ -31,16 +13,14 @@ def _parser():
     return parser
 
 
-def test_export_command_writes_and_describes_the_fmu(tmp_path, capsys):
-    model = tmp_path / "osc_model.py"
-    model.write_text(MODEL)
+def test_export_command_writes_and_describes_the_fmu(quad_module, tmp_path, capsys):
+    from manta.cli import main
     out = tmp_path / "quad.fmu"
-    args = _parser().parse_args(["fmu", "export", str(model), "-o", str(out), "--dt", "0.005"])
-    assert args.func(args) == 0
+    assert main(["fmu", "export", quad_module.__file__, "-o", str(out), "--dt", "0.004"]) == 0
     text = capsys.readouterr().out
     assert out.is_file()
-    for fragment in ("exported", "KiB", "1 inputs", "osc.force", "osc.sensor.reading[2]",
-                     "canGetAndSetFMUstate", "dt = 0.005"):
+    for fragment in ("exported", "KiB", "4 inputs", "quad.m1.throttle", "quad.imu.gyro[3]",
+                     "tunable parameters", "canGetAndSetFMUstate", "dt = 0.004"):
         assert fragment in text, (fragment, text)
     from fmpy.validation import validate_fmu
     assert validate_fmu(str(out)) == []
@@ -51,7 +31,7 @@ def test_model_without_build_is_explained(tmp_path, capsys):
     model.write_text("x = 1\n")
     args = _parser().parse_args(["fmu", "export", str(model), "--dt", "0.01"])
     assert args.func(args) == 1
-    assert "defines no build() function" in capsys.readouterr().err
+    assert "must define build()" in capsys.readouterr().err
 
 
 def test_entry_point_is_declared():
