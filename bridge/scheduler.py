@@ -46,7 +46,7 @@ class Link(Protocol):
 
 
 class Observer(Protocol):
-    def on_session_start(self, links: Sequence[Link]) -> None: ...
+    def on_session_start(self, links: Sequence[Link], dt_us: int) -> None: ...
 
     def on_tick(self, n: int, time_us: int, values: Mapping[str, Any],
                 links: Sequence[Link]) -> None: ...
@@ -134,7 +134,7 @@ class Lockstep:
         for link in self.links:
             link.begin()
         for obs in self.observers:
-            obs.on_session_start(self.links)
+            obs.on_session_start(self.links, self.dt_us)
         n, reason, wall0, stalls0 = 0, "stopped", time.monotonic(), self.watchdog.stalls
         self.pacer.start()
         try:
