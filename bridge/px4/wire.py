@@ -74,7 +74,7 @@ class MessageSpec:
         for name, n in zip(self.fields, self.arrays):
             v = values.get(name, 0)
             if n:
-                flat.extend(v)
+                flat.extend(v if v != 0 else (0,) * n)
             else:
                 flat.append(v)
         return self.struct.pack(*flat)

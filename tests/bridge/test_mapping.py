@@ -1,0 +1,86 @@
+"""Mapping inference, explicit overrides and the errors a user sees."""
+from __future__ import annotations
+
+import pytest
+
+from bridge.mapping import MappingError, crafts_of, infer_mapping, infer_mappings, load_map
+from bridge.steppers.base import Role, Signal
+
+from .standin import StandinQuad
+
+
+def signals(**extra):
+    s = dict(StandinQuad().signals)
+    s.update(extra)
+    return s
+
+
+def test_inferred_from_the_craft():
+    m = infer_mapping(signals())
+    assert (m.craft, m.accel, m.gyro, m.mag, m.gps) == (
+        "quad", "quad.imu.accel", "quad.imu.gyro", "quad.mag.B", "quad.gps.position")
+    assert [(a.index, a.name) for a in m.actuators] == [(i, f"quad.m{i + 1}.throttle")
+                                                        for i in range(4)]
+    assert m.truth["attitude"] == "quad.attitude" and m.rates["gps"] == 10.0
+    assert any("controls[3] -> quad.m4.throttle" in line for line in m.describe())
+
+
+def test_two_imus_are_ambiguous_and_an_override_resolves_it():
+    extra = {n: Signal(n, 3, Role.OUTPUT) for n in ("quad.imu2.accel", "quad.imu2.gyro")}
+    with pytest.raises(MappingError, match=r"several IMUs \['quad.imu', 'quad.imu2'\].*imu="):
+        infer_mapping(signals(**extra))
+    assert infer_mapping(signals(**extra), imu="quad.imu2").accel == "quad.imu2.accel"
+
+
+def test_missing_pieces_are_all_reported_with_fixes():
+    s = {n: v for n, v in signals().items() if not n.startswith(("quad.imu", "quad.mag"))}
+    with pytest.raises(MappingError) as e:
+        infer_mapping(s)
+    text = str(e.value)
+    assert len(e.value.problems) == 2
+    assert "no IMU" in text and "Add an IMU" in text
+    assert "no magnetometer" in text and "mag=None" in text
+    m = infer_mapping({**s, **{n: signals()[n] for n in ("quad.imu.accel", "quad.imu.gyro")}},
+                      mag=None)
+    assert m.mag is None
+
+
+def test_explicit_actuators_and_bad_names():
+    m = infer_mapping(signals(), actuators={0: "quad.m2.throttle", "1": "quad.m1.throttle",
+                                            2: {"input": "quad.m3.throttle", "min": 0.0,
+                                                "max": 0.5}})
+    assert [(a.index, a.name, a.hi) for a in m.actuators] == [
+        (0, "quad.m2.throttle", 1.0), (1, "quad.m1.throttle", 1.0), (2, "quad.m3.throttle", 0.5)]
+    with pytest.raises(MappingError) as e:
+        infer_mapping(signals(), actuators={0: "quad.m1.throtle", 16: "quad.m2.throttle"},
+                      gps="quad.gsp")
+    text = str(e.value)
+    assert "Did you mean ['quad.m1.throttle'" in text
+    assert "outside HIL_ACTUATOR_CONTROLS' 0..15" in text
+    assert "'quad.gsp.position'" in text
+
+
+def test_crafts_and_several_crafts():
+    s = StandinQuad(crafts=2).signals
+    assert crafts_of(s) == ["quad0", "quad1"]
+    with pytest.raises(MappingError, match="several crafts"):
+        infer_mapping(s)
+    maps = infer_mappings(s)
+    assert [m.craft for m in maps] == ["quad0", "quad1"]
+    assert maps[1].actuators[0].name == "quad1.m1.throttle"
+
+
+def test_load_map_single_and_multi(tmp_path):
+    one = tmp_path / "one.toml"
+    one.write_text('imu = "quad.imu"\nmag = "none"\n[actuators]\n0 = "quad.m4.throttle"\n')
+    ov = load_map(str(one))
+    (m,) = infer_mappings(signals(), overrides=ov)
+    assert m.mag is None and [a.name for a in m.actuators] == ["quad.m4.throttle"]
+    multi = tmp_path / "multi.toml"
+    multi.write_text('[crafts.quad1]\ngps = "none"\n')
+    maps = infer_mappings(StandinQuad(crafts=2).signals, overrides=load_map(str(multi)))
+    assert maps[0].gps == "quad0.gps.position" and maps[1].gps is None
+    bad = tmp_path / "bad.toml"
+    bad.write_text('imu_name = "x"\n')
+    with pytest.raises(MappingError, match="unknown keys"):
+        load_map(str(bad))

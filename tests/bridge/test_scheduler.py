@@ -1,0 +1,117 @@
+"""The lockstep scheduler and the PX4 link over the in-memory transport (no sockets)."""
+from __future__ import annotations
+
+import pytest
+from pymavlink.dialects.v20 import common as mavlink
+
+from bridge.assemble import px4_lockstep
+from bridge.px4 import wire
+from bridge.report import Collect
+from bridge.scheduler import LockstepOptions
+from bridge.transport import MemoryTransport
+from bridge.watchdog import LockstepStalled
+
+from .standin import StandinQuad
+
+MAV = mavlink.MAVLink(None, 1, 1)
+
+
+class Px4Like:
+    """Answers every HIL_SENSOR after the first `silent`, as PX4 does, synchronously."""
+
+    def __init__(self, silent: int = 15, stop_after: int | None = None, value: float = 0.0):
+        self.silent, self.stop_after, self.value = silent, stop_after, value
+        self.parser = wire.FrameParser()
+        self.sensors: list[int] = []
+        self.kinds: list[int] = []
+
+    def __call__(self, data: bytes) -> bytes:
+        out = b""
+        for msg_id, f in self.parser.feed(data):
+            self.kinds.append(msg_id)
+            if msg_id != wire.HIL_SENSOR:
+                continue
+            self.sensors.append(f["time_usec"])
+            n = len(self.sensors)
+            if n > self.silent and (self.stop_after is None or n <= self.stop_after):
+                out += mavlink.MAVLink_hil_actuator_controls_message(
+                    f["time_usec"], [self.value] * 16, 129, 1).pack(MAV)
+        return out
+
+
+def lockstep(peer, stepper=None, **options):
+    t = MemoryTransport(peer)
+    rep = Collect()
+    ls = px4_lockstep(stepper or StandinQuad(), transports=[t], reporter=rep,
+                      lockstep=LockstepOptions(**{"prestart_speed": None, **options}))
+    return ls, t, rep
+
+
+def test_does_not_block_before_the_first_actuator_message():
+    peer = Px4Like(silent=10 ** 9)
+    ls, _, _ = lockstep(peer, max_ticks=40)
+    (s,) = ls.serve(1)
+    assert s.ticks == 40 and len(peer.sensors) == 40
+    assert peer.sensors == [4000 * (i + 1) for i in range(40)]
+    assert not ls.links[0].started
+
+
+def test_lockstep_applies_each_command_at_a_tick():
+    stepper = StandinQuad()
+    peer = Px4Like(silent=0, value=0.9)
+    ls, _, _ = lockstep(peer, stepper, max_ticks=100)
+    (s,) = ls.serve(1)
+    assert s.stats[0]["actuator"] == 100 and ls.links[0].armed
+    assert stepper.values()["quad.position"][2] > 0.1      # 0.9 throttle climbs
+
+
+def test_a_missing_answer_is_reported_then_aborts_when_asked():
+    peer = Px4Like(silent=2, stop_after=20)
+    ls, _, rep = lockstep(peer, watchdog_s=0.1, watchdog_repeat_s=0.1, abort_after_s=0.35)
+    with pytest.raises(LockstepStalled, match=r"HIL_ACTUATOR_CONTROLS from PX4 instance 0"):
+        ls.serve(1)
+    (first, *_) = rep.of("watchdog")
+    assert "since sim time 0.084000 s (tick 20)" in first
+
+
+def test_set_message_interval_is_acknowledged_and_honoured():
+    peer = Px4Like(silent=0)
+    ls, t, _ = lockstep(peer, max_ticks=50)
+    t.feed(mavlink.MAVLink_command_long_message(0, 0, 511, 0, 115, 8000, 0, 0, 0, 0, 0)
+           .pack(MAV))
+    ls.serve(1)
+    assert peer.kinds.count(wire.COMMAND_ACK) == 1
+    states = peer.kinds.count(wire.HIL_STATE_QUATERNION)
+    assert 24 <= states <= 26, "every 8000 us at a 4000 us tick"
+    assert peer.kinds[0] == wire.HIL_SENSOR
+
+
+def test_peer_hangup_ends_the_session_cleanly():
+    peer = Px4Like(silent=0)
+    ls, t, _ = lockstep(peer, max_ticks=None)
+    calls = {"n": 0}
+
+    def hang(data):
+        calls["n"] += 1
+        if calls["n"] == 30:
+            t.hangup()
+        return peer(data)
+
+    t.responder = hang
+    (s,) = ls.serve(1)
+    assert "peer gone" in s.reason and 28 <= s.ticks <= 31
+
+
+def test_the_clock_is_integer_for_a_day():
+    ls, _, _ = lockstep(Px4Like())
+    day = 86_400 * 250
+    assert ls.time_us(day) == 86_400_000_000 + 4000
+    assert isinstance(ls.time_us(day), int)
+    frame = ls.links[0].codec.encode(day, ls.time_us(day), StandinQuad().values())
+    (msg, *_) = mavlink.MAVLink(None).parse_buffer(frame)
+    assert msg.time_usec == 86_400_004_000
+
+
+def test_options_are_checked():
+    with pytest.raises(ValueError, match="speed must be > 0"):
+        LockstepOptions(speed=0)
