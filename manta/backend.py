@@ -68,11 +68,12 @@ def generate_c(fn: ca.Function, name: str) -> str:
         return (Path(tmp) / f"{name}.c").read_text()
 
 
-def compile_shared(src: str, name: str, *, flags: tuple[str, ...] = ("-O2",)) -> Path | None:
+def compile_shared(src: str, name: str, *, flags: tuple[str, ...] = ("-O2",),
+                   fallback: str = "the casadi VM") -> Path | None:
     """Build `src` into a cached shared library; None (with a warning) if that fails."""
     cc = compiler()
     if cc is None:
-        warnings.warn("manta: no C compiler found (set CC or install gcc); using the casadi VM",
+        warnings.warn(f"manta: no C compiler found (set CC or install gcc); using {fallback}",
                       RuntimeWarning, stacklevel=3)
         return None
     digest = hashlib.sha256((src + " ".join(flags)).encode()).hexdigest()[:20]
@@ -87,7 +88,7 @@ def compile_shared(src: str, name: str, *, flags: tuple[str, ...] = ("-O2",)) ->
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0:
             warnings.warn(f"manta: compiling {name} failed ({proc.stderr.strip()[:400]}); using "
-                          f"the casadi VM", RuntimeWarning, stacklevel=3)
+                          f"{fallback}", RuntimeWarning, stacklevel=3)
             return None
         os.replace(out, so)  # atomic: concurrent builders never see a half-written library
     return so

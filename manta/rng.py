@@ -18,6 +18,10 @@ counter, and any run can be replayed from its seed alone.
 """
 from __future__ import annotations
 
+import ctypes
+import functools
+from pathlib import Path
+
 import numpy as np
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
@@ -61,17 +65,64 @@ def normals(seed: int, block: int, n_channels: int) -> np.ndarray:
 
 def normals_batch(seeds: np.ndarray, block: int, n_channels: int) -> np.ndarray:
     """(len(seeds), n_channels) standard normals, row i from stream seeds[i]."""
-    keys = seed_key(np.asarray(seeds, dtype=np.int64))[:, None]
+    seeds = np.asarray(seeds, dtype=np.int64).reshape(-1)
+    fill = _c_fill()
+    if fill is not None:
+        return _fill_c(fill, seeds, block, 1, n_channels).reshape(len(seeds), n_channels)
+    keys = seed_key(seeds)[:, None]
     n = np.uint64(block) * np.uint64(n_channels) + np.arange(n_channels, dtype=np.uint64)
     return _box_muller(keys, n[None, :])
 
 
 def normals_blocks(seed: int, first_block: int, n_blocks: int, n_channels: int) -> np.ndarray:
     """(n_blocks, n_channels) standard normals for consecutive blocks (vectorised run loops)."""
+    fill = _c_fill()
+    if fill is not None:
+        seeds = np.array([int(seed)], dtype=np.int64)
+        return _fill_c(fill, seeds, first_block, n_blocks, n_channels).reshape(n_blocks,
+                                                                               n_channels)
+    return normals_blocks_numpy(seed, first_block, n_blocks, n_channels)
+
+
+def normals_blocks_numpy(seed: int, first_block: int, n_blocks: int, n_channels: int
+                         ) -> np.ndarray:
+    """The pure-numpy form of `normals_blocks` (used without a C compiler)."""
     key = seed_key(seed)
     blocks = np.uint64(first_block) + np.arange(n_blocks, dtype=np.uint64)
     n = blocks[:, None] * np.uint64(n_channels) + np.arange(n_channels, dtype=np.uint64)[None, :]
     return _box_muller(key, n)
+
+
+# -- the same generator in C (manta/csrc), ~20x faster for long runs and batches -----------------
+_CSRC = Path(__file__).resolve().parent / "csrc"
+
+
+@functools.lru_cache(maxsize=1)
+def _c_fill():
+    """ctypes handle of manta_rng_fill, compiled once and cached; None without a compiler."""
+    from .backend import compile_shared, compiler
+    if compiler() is None:
+        return None
+    header = (_CSRC / "manta_rng.h").read_text()
+    body = (_CSRC / "manta_rng_fill.c").read_text().replace('#include "manta_rng.h"', header)
+    so = compile_shared(body, "manta_rng", flags=("-O2", "-ffp-contract=off"),
+                        fallback="the numpy generator")
+    if so is None:
+        return None
+    lib = ctypes.CDLL(str(so))
+    fn = lib.manta_rng_fill
+    fn.restype = None
+    fn.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_uint64, ctypes.c_int, ctypes.c_int,
+                   ctypes.c_void_p, ctypes.c_void_p]
+    return fn
+
+
+def _fill_c(fn, seeds: np.ndarray, first: int, count: int, n: int) -> np.ndarray:
+    out = np.empty(len(seeds) * count * n)
+    ones = np.ones(n)
+    fn(seeds.ctypes.data, len(seeds), int(first) % (1 << 64), count, n, ones.ctypes.data,
+       out.ctypes.data)
+    return out
 
 
 def _box_muller(key: np.ndarray, n: np.ndarray) -> np.ndarray:
