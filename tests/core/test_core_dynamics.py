@@ -132,3 +132,23 @@ def test_c_backend_matches_vm():
     for k in a:
         assert np.allclose(a[k], b[k], rtol=0, atol=1e-12)
     assert np.allclose(vm.state["quad.position"], cc.state["quad.position"], atol=1e-12)
+
+
+def test_c_backend_without_compiler_falls_back_to_vm_with_a_warning(monkeypatch):
+    import manta.backend as backend
+    monkeypatch.setattr(backend, "compiler", lambda: None)
+    # a fresh graph (not in the cache) so the compiler is really asked for
+    w = _world(masses=(("body", 1.234567, (0.1, 0.2, 0.3), (0, 0, 0)),))
+    with pytest.warns(RuntimeWarning, match="no C compiler found"):
+        sim = Sim(w, 0.01, backend="c")
+    sim.step()
+    assert sim.state["c.velocity"][2] == pytest.approx(-0.0981)
+
+
+def test_unknown_backend_and_integrator_are_refused():
+    with pytest.raises(ValueError, match="unknown backend 'gpu'"):
+        Sim(_world(), 0.01, backend="gpu")
+    with pytest.raises(ValueError, match="unknown integrator 'rk45'"):
+        Sim(_world(), 0.01, integrator="rk45")
+    with pytest.raises(ValueError, match="dt must be a positive number"):
+        Sim(_world(), 0.0)
