@@ -67,11 +67,16 @@ def render_tick(tick) -> dict[str, str]:
     cg = casadi.CodeGenerator(TICK_C, {"with_header": True, "casadi_real": "double",
                                        "with_export": True, "prefix": "manta_tick_"})
     cg.add_include("manta_tick_config.h", True)
-    cg.add(_renamed(tick.step, "manta_step"))
-    cg.add(_renamed(tick.outputs, "manta_outputs"))
-    with tempfile.TemporaryDirectory(prefix="manta_cg_") as tmp:
-        cg.generate(tmp + os.sep)
-        return {name: _read(os.path.join(tmp, name)) for name in (TICK_C, TICK_H)}
+    try:
+        cg.add(_renamed(tick.step, "manta_step"))
+        cg.add(_renamed(tick.outputs, "manta_outputs"))
+        with tempfile.TemporaryDirectory(prefix="manta_cg_") as tmp:
+            cg.generate(tmp + os.sep)
+            return {name: _read(os.path.join(tmp, name)) for name in (TICK_C, TICK_H)}
+    except RuntimeError as e:
+        raise ExportError(f"casadi cannot generate C for this tick ({e}); every node of the "
+                          f"tick must support code generation (no external or callback "
+                          f"functions)") from e
 
 
 def _read(path: str) -> str:

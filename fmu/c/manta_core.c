@@ -90,9 +90,9 @@ int manta_real_range(fmi2ValueReference vr, int *index) {
 
 void manta_defaults(manta_instance *m) {
     const manta_model *md = &manta_model_info;
-    if (md->nx) memcpy(m->x_start, md->x_start, sizeof(double) * (size_t)md->nx);
-    if (md->nu) memcpy(m->u, md->u_start, sizeof(double) * (size_t)md->nu);
-    if (md->np) memcpy(m->p, md->p_start, sizeof(double) * (size_t)md->np);
+    if (md->nx > 0) memcpy(m->x_start, md->x_start, sizeof(double) * (size_t)md->nx);
+    if (md->nu > 0) memcpy(m->u, md->u_start, sizeof(double) * (size_t)md->nu);
+    if (md->np > 0) memcpy(m->p, md->p_start, sizeof(double) * (size_t)md->np);
     m->s.seed = md->seed_start;
     m->s.noise_enabled = md->noise_enabled_start;
     m->s.t0 = 0.0;
@@ -200,9 +200,9 @@ static void bind_args(manta_instance *m, double t) {
 int manta_initialize(manta_instance *m) {
     const manta_model *md = &manta_model_info;
     int bad;
-    if (md->nx) memcpy(m->x, m->x_start, sizeof(double) * (size_t)md->nx);
+    if (md->nx > 0) memcpy(m->x, m->x_start, sizeof(double) * (size_t)md->nx);
     if (!normalize_so3(m)) return 0;
-    if (md->nu) memcpy(m->u_latched, m->u, sizeof(double) * (size_t)md->nu);
+    if (md->nu > 0) memcpy(m->u_latched, m->u, sizeof(double) * (size_t)md->nu);
     m->s.n = 0;
     fill_noise(m, 0);
     bind_args(m, m->s.t0);
@@ -268,7 +268,7 @@ static fmi2Status one_tick(manta_instance *m) {
                   "at t = %.9g.", t, real_name(MANTA_OUTPUT, bad), m->y_fresh[bad], t);
         return fmi2Error;
     }
-    if (md->nx) memcpy(m->x, m->x_next, sizeof(double) * (size_t)md->nx);
+    if (md->nx > 0) memcpy(m->x, m->x_next, sizeof(double) * (size_t)md->nx);
     m->s.n = n + 1;
     publish_outputs(m, n + 1);
     return fmi2OK;
