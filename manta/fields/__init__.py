@@ -1,4 +1,4 @@
-"""World fields: gravity, magnetic, density, flow (wind or current).
+"""World fields: gravity, magnetic, density, flow (wind or current), collision, optical.
 
 A field is registered on the World (`world.add(GravityField())`). Parts sample it through
 `ctx.field(GravityField).at(p_world)`. An unregistered field reads as its `empty()` default
@@ -136,4 +136,11 @@ class FlowField(Field):
         return Vec3[WorldFrame].constant(self.velocity)
 
 
-__all__ = ["Field", "BoundField", "GravityField", "MagneticField", "DensityField", "FlowField"]
+# Defined after Field (they subclass it).
+from .collision import CollisionField, Plane, Sphere  # noqa: E402
+from .optical import OpticalField  # noqa: E402
+from .sources import CraftBorne, Dipole, Ellipsoid, PointMass  # noqa: E402
+
+__all__ = ["Field", "BoundField", "GravityField", "MagneticField", "DensityField", "FlowField",
+           "CollisionField", "Plane", "Sphere", "OpticalField", "CraftBorne", "PointMass",
+           "Dipole", "Ellipsoid"]

@@ -2,13 +2,18 @@
 from ._declarations import (Input, Noise, Output, Parameter, PartUpdate, RandomWalkNoise, State,
                             WhiteNoise, DeclarationHost)
 from .actuation.thruster import Thruster
-from .aero.drag_surface import DragSurface
+from .aero import DragSurface, Naca00xx
+from .attachment import ProcessNoise, TetherEndpoint, TrajectoryEndpoint, TrajectorySample
 from .base import CompositePart, Part
+from .sensor.dvl import DVL
 from .sensor.imu import IMU
 from .sensor.magnetometer import Magnetometer
 from .sensor.position import PositionSensor
-from .structure.mass import Mass
+from .sources import FieldSource, GravitySource, MagneticSource, OpticalSource
+from .structure import Collider, Mass, PointBuoy
 
 __all__ = ["Input", "Noise", "Output", "Parameter", "PartUpdate", "RandomWalkNoise", "State",
-           "WhiteNoise", "DeclarationHost", "Part", "CompositePart", "Mass", "Thruster", "IMU",
-           "Magnetometer", "PositionSensor", "DragSurface"]
+           "WhiteNoise", "DeclarationHost", "Part", "CompositePart", "Mass", "PointBuoy",
+           "Collider", "Thruster", "IMU", "DVL", "Magnetometer", "PositionSensor", "DragSurface",
+           "Naca00xx", "FieldSource", "GravitySource", "MagneticSource", "OpticalSource",
+           "TrajectoryEndpoint", "TrajectorySample", "TetherEndpoint", "ProcessNoise"]

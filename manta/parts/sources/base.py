@@ -1,0 +1,40 @@
+"""FieldSource: a part that contributes to a world field from the craft carrying it."""
+from __future__ import annotations
+
+from typing import Any
+
+from ...ir.frames import CraftFrame
+from ...ir.wrench import Wrench
+from ..base import Part
+
+
+class FieldSource(Part):
+    """Base of the parts that ride a craft and add to a world field (gravity, magnetic,
+    optical). It exerts no wrench on its own craft; `World.finalize()` calls
+    `register_source(world, craft)`, which appends `emitter(craft, offset)` (a
+    `manta.fields.sources.CraftBorne` at the part's mount offset) to the world's
+    `field_type` field. A world that has no such field gets an empty one (zero uniform part),
+    so a GravitySource works in free space without a `GravityField(g=(0, 0, 0))`.
+
+    The source's mass is not added to its carrier: give the carrier a `Mass` for that.
+    """
+
+    #: The field this source adds to (a `manta.fields.Field` subclass).
+    field_type: type = type(None)
+
+    def emitter(self, craft: Any, offset: tuple) -> Any:
+        raise NotImplementedError(f"{type(self).__name__}: must implement emitter()")
+
+    def register_source(self, world: Any, craft: Any) -> None:
+        from ...trace import mount_offset
+        field = world.fields.get(self.field_type)
+        if field is None:
+            field = self.field_type.empty()
+            world.fields[self.field_type] = field
+        field.sources.append(self.emitter(craft, mount_offset(self)))
+
+    def _where(self, craft: Any) -> dict:
+        return {"craft_name": craft.name, "part_name": self.name}
+
+    def update(self, ctx: Any) -> Wrench:
+        return Wrench.zero(CraftFrame)

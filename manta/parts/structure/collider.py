@@ -1,0 +1,73 @@
+"""Collider: a point contact element pressing against the world's CollisionField."""
+from __future__ import annotations
+
+from typing import Any
+
+import casadi as ca
+
+from ...fields import CollisionField
+from ...ir.values import Scalar, Vec3
+from ...ir.wrench import Wrench
+from .._declarations import Parameter
+from .._util import positive
+from ..base import Part
+
+
+def softplus(x: Any) -> Any:
+    """log(1 + e^x), evaluated without overflow for large |x| (smooth everywhere)."""
+    return ca.fmax(x, 0) + ca.log1p(ca.exp(-ca.fabs(x)))
+
+
+def sigmoid(x: Any) -> Any:
+    """1 / (1 + e^-x): the derivative of softplus, a smooth 0 -> 1 step."""
+    return 0.5 * (1 + ca.tanh(0.5 * x))
+
+
+class Collider(Part):
+    """Point contact element backed by the registered CollisionField.
+
+    Parameters: `stiffness` (N/m, default 5e3), `damping` (N s/m, default 50), `friction`
+    (N s/m, default 0). For each surface of the CollisionField, with signed distance d and
+    outward normal n at the mount point, smoothing length s (the field's `smoothing`) and the
+    mount point's velocity v (the surfaces are static):
+
+        delta = s softplus(-d / s)          smoothed penetration (~max(-d, 0))
+        gate  = sigmoid(-d / s)             ~1 in contact, ~0 out of it
+        F     = (stiffness delta - damping gate (v.n)) n - friction gate (v - (v.n) n)
+
+    The spring and the normal damper act along the outward normal; the damper and the viscous
+    tangential friction act only while in contact (the gate), a smooth, EKF-friendly stand-in
+    for Coulomb friction that grips a resting contact against sliding. The force acts at the
+    mount point (so a collider under a ball makes it roll). Without a CollisionField nothing
+    collides.
+    """
+
+    stiffness = Parameter(5e3, manifold="R1", unit="N/m", description="contact stiffness")
+    damping = Parameter(50.0, manifold="R1", unit="N s/m", description="normal damping")
+    friction = Parameter(0.0, manifold="R1", unit="N s/m", description="viscous friction")
+
+    def __init__(self, name: str, **overrides: Any) -> None:
+        super().__init__(name, **overrides)
+        problems = []
+        for k in ("stiffness", "damping", "friction"):
+            try:
+                setattr(self, k, positive(getattr(self, k), who=self.who, what=k))
+            except ValueError:
+                problems.append(f"{k} must be a finite number >= 0, got {getattr(self, k)!r}")
+        if problems:
+            raise ValueError(f"{self.who}: " + "; ".join(problems) + ".")
+
+    def update(self, ctx: Any) -> Wrench:
+        field = ctx.field(CollisionField)
+        p, v = ctx.part_position, ctx.part_velocity
+        k, c, mu = (Scalar.coerce(getattr(self, a)).sx for a in ("stiffness", "damping",
+                                                                  "friction"))
+        s = field.smoothing
+        total = type(v).zero()
+        for d, n in field.at(p):
+            x = -d.sx / s
+            delta, gate = s * softplus(x), sigmoid(x)
+            vn = v.dot(n).sx
+            v_t = v - n * vn
+            total = total + n * (k * delta - c * gate * vn) - v_t * (mu * gate)
+        return Wrench(ctx.to_craft(total))
