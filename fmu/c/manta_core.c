@@ -172,7 +172,7 @@ static int normalize_so3(manta_instance *m) {
     for (k = 0; k < md->n_so3; ++k) {
         double *q = m->x + md->so3_offsets[k];
         double nrm = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
-        if (!(nrm > 1e-12) || !isfinite(nrm)) {
+        if (!(nrm >= 1e-9) || !isfinite(nrm)) {
             manta_log(m, fmi2Error, "logStatusError",
                       "initial attitude %s..[4] has norm %g; a quaternion start value needs a "
                       "non-zero finite norm (w, x, y, z), e.g. 1, 0, 0, 0.",

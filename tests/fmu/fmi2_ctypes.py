@@ -41,6 +41,8 @@ class Description:
         root = ET.parse(os.path.join(folder, "modelDescription.xml")).getroot()
         self.guid = root.get("guid")
         self.identifier = root.find("CoSimulation").get("modelIdentifier")
+        exp = root.find("DefaultExperiment")
+        self.step_size = exp.get("stepSize") if exp is not None else None
         self.vars = {}
         for sv in root.find("ModelVariables"):
             typ = sv[0].tag
