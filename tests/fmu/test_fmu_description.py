@@ -93,3 +93,23 @@ def test_export_is_deterministic(osc_tick, osc_fmu, tmp_path):
 def test_bad_identifier_is_refused(osc_tick, tmp_path):
     with pytest.raises(ExportError, match="not a C identifier"):
         fmu.export_tick(osc_tick, tmp_path / "x.fmu", model_identifier="my-quad")
+
+
+_EXPORT = r"""
+import sys
+sys.path.insert(0, sys.argv[1])
+import quadrotor, fmu
+fmu.export(quadrotor.build(), sys.argv[2], dt=0.004)
+"""
+
+
+def test_quadrotor_export_is_byte_identical_across_processes(quad_fmu, tmp_path):
+    import os
+    import sys
+    from conftest import ROOT
+    again = tmp_path / "quad.fmu"
+    env = dict(os.environ, PYTHONHASHSEED="12345")
+    proc = subprocess.run([sys.executable, "-c", _EXPORT, str(ROOT / "examples"), str(again)],
+                          capture_output=True, text=True, env=env, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert again.read_bytes() == Path(quad_fmu).read_bytes()
