@@ -20,11 +20,20 @@ class Sim:
     published once per 1/rate window and held; rated inputs are latched once per window.
 
     `sim.step(inputs)` returns the outputs at the new time. `backend="c"` compiles the tick
-    (falls back to the VM with a warning where there is no C compiler).
+    (falls back to the VM with a warning where there is no C compiler). `batch=N` steps N
+    copies at once (see `manta.batch.BatchSim`).
     """
 
+    def __new__(cls, *args: Any, batch: int | None = None, **kwargs: Any) -> Any:
+        """`Sim(world, dt, batch=N)` builds a `manta.batch.BatchSim` of N copies instead."""
+        if batch is None:
+            return super().__new__(cls)
+        from .batch import BatchSim
+        return BatchSim(*args, batch=batch, **kwargs)
+
     def __init__(self, world: Any, dt: float, *, integrator: str = "rk4", seed: int | None = None,
-                 noise: bool = True, backend: str = "vm", parameters: Any = ()) -> None:
+                 noise: bool = True, backend: str = "vm", parameters: Any = (),
+                 batch: None = None) -> None:
         self.tick = world.compile(dt, integrator=integrator, parameters=parameters)
         self.world, self.dt, self.backend = world, self.tick.dt, backend
         self.seed = 0 if seed is None else int(seed)
@@ -52,14 +61,17 @@ class Sim:
         ev = self._step
         self._x, self._u, self._params = ev.args[1], ev.args[2], ev.args[4]
         self._x[:] = tick.state.defaults()
-        self._u_user = tick.inputs.defaults()
+        # Without rated inputs nothing is latched: the user's inputs are the step's argument.
+        self._u_user = self._u if not self._rated_in else tick.inputs.defaults()
+        self._u_user[:] = tick.inputs.defaults()
         self._params[:] = tick.params.defaults()
         for k, v in (state or {}).items():
             self._assign(k, v)
         _normalize_quaternions(tick.state, self._x)
         self.n = 0
         self.t0 = 0.0
-        self._u[:] = self._u_user
+        if self._u is not self._u_user:
+            self._u[:] = self._u_user
         self._held = self._eval_outputs(self._x, 0)
         self.fresh = frozenset(s.name for s in tick.output.slots)
         self._reset_schedule()
@@ -157,8 +169,7 @@ class Sim:
 
     def _latch(self, n: int) -> None:
         if not self._rated_in:
-            self._u[:] = self._u_user
-            return
+            return  # self._u is self._u_user
         held = [(idx, self._u[idx].copy()) for _, idx, rate in self._rated_in
                 if not due(n, self.dt, rate)]
         self._u[:] = self._u_user
