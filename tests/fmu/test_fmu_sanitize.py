@@ -1,0 +1,39 @@
+"""Every FMI function of the shipped sources under AddressSanitizer + UBSan (leaks included)."""
+from __future__ import annotations
+
+import subprocess
+import zipfile
+from pathlib import Path
+
+import pytest
+
+HARNESS = Path(__file__).parent / "fmu_harness.c"
+FLAGS = ["-std=c99", "-g", "-O1", "-fsanitize=address,undefined", "-fno-omit-frame-pointer",
+         "-fno-sanitize-recover=all", "-ffp-contract=off"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("which", ["osc_fmu", "quad_fmu"])
+def test_fmi_calls_are_clean_under_sanitizers(which, request, tmp_path):
+    from fmu.build import compiler
+    from fmpy import read_model_description
+    path = request.getfixturevalue(which)
+    with zipfile.ZipFile(path) as zf:
+        zf.extractall(tmp_path)
+    md = read_model_description(str(path))
+    n_real = sum(v.type == "Real" for v in md.modelVariables)
+    src = tmp_path / "sources"
+    sources = [str(src / f) for f in md.buildConfigurations[0].sourceFileSets[0].sourceFiles]
+    exe = tmp_path / "harness"
+    cc = compiler()
+    probe = subprocess.run([cc, *FLAGS, "-x", "c", "-", "-o", str(tmp_path / "probe")],
+                           input="int main(void){return 0;}", capture_output=True, text=True)
+    if probe.returncode != 0:
+        pytest.skip(f"{cc} cannot build with -fsanitize=address,undefined")
+    subprocess.run([cc, *FLAGS, f"-I{src}", str(HARNESS), *sources, "-o", str(exe), "-lm"],
+                   check=True, capture_output=True, text=True)
+    step = md.defaultExperiment.stepSize
+    run = subprocess.run([str(exe), md.guid, str(n_real), str(step)], capture_output=True,
+                         text=True, timeout=120)
+    assert run.returncode == 0, run.stderr[-4000:]
+    assert run.stdout.split() == ["2.0", "default"]
