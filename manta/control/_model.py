@@ -1,0 +1,71 @@
+"""Shared plumbing of trim and LQR: the tick to linearise, and tangent-space step Jacobians."""
+from __future__ import annotations
+
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from ..estimation import tangent as tg
+
+
+def tick_of(world: Any, dt: float | None, *, who: str) -> Any:
+    """A Tick from a World (compiled at `dt`), a Sim (its tick) or a Tick."""
+    from ..sim import Sim
+    from ..tick import Tick
+    if isinstance(world, Tick):
+        return world
+    if isinstance(world, Sim):
+        return world.tick
+    if not hasattr(world, "compile"):
+        raise TypeError(f"{who}: expected a World, a Sim or a Tick, got {world!r}")
+    return world.compile(0.01 if dt is None else dt)
+
+
+def jacobian_function(tick: Any) -> ca.Function:
+    """jac(t, x, u, p) -> (x_next, A, B): the step and its tangent-space Jacobians."""
+    s = tg.symbols(tick)
+    f0, A, B, _, _ = tg.step_jacobians(tick, s)
+    return ca.Function("ctl_jac", [s["t"], s["x"], s["u"], s["p"]], [f0, A, B],
+                       ["t", "x", "u", "p"], ["x_next", "A", "B"], {"cse": True})
+
+
+def linearize(tick: Any, x0: np.ndarray, u0: np.ndarray) -> tuple[np.ndarray, np.ndarray,
+                                                                   np.ndarray]:
+    """(x_next, A, B) at (x0, u0), t = 0, default parameters."""
+    f, A, B = jacobian_function(tick)(0.0, x0, u0, tick.params.defaults())
+    return np.array(f).reshape(-1), np.array(A), np.array(B)
+
+
+def weights(W: Any, layout: Any, *, who: str, what: str) -> np.ndarray:
+    """A weight matrix from a scalar, a vector (diagonal), a matrix, or a dict {slot name:
+    weight | weights | block} on `layout` (blocks not named weigh 0)."""
+    n = layout.size
+    if isinstance(W, dict):
+        M = np.zeros((n, n))
+        for name, v in W.items():
+            if name not in layout:
+                raise KeyError(f"{who}: {what} names {name!r}, which is not one of "
+                               f"{list(layout.names)}")
+            s = layout[name]
+            blk = np.asarray(v, dtype=float)
+            if blk.ndim == 0:
+                blk = float(blk) * np.eye(s.size)
+            elif blk.ndim == 1 and blk.size == s.size:
+                blk = np.diag(blk)
+            if blk.shape != (s.size, s.size):
+                raise ValueError(f"{who}: {what}[{name!r}] must be a weight, {s.size} weights or "
+                                 f"a {s.size}x{s.size} block, got shape {np.shape(v)}")
+            M[s.index, s.index] = blk
+        return M
+    M = np.asarray(W, dtype=float)
+    if M.ndim == 0:
+        M = float(M) * np.eye(n)
+    elif M.ndim == 1 and M.size == n:
+        M = np.diag(M)
+    if M.shape != (n, n):
+        raise ValueError(f"{who}: {what} must be ({n}, {n}) over {list(layout.names)} (or a "
+                         f"scalar, {n} diagonal weights or a dict by name), got shape {M.shape}")
+    if not np.all(np.isfinite(M)) or not np.allclose(M, M.T):
+        raise ValueError(f"{who}: {what} must be finite and symmetric")
+    return M

@@ -1,0 +1,293 @@
+"""EKF: an error-state extended Kalman filter built from a world's tick.
+
+The mean is the tick's state vector; the covariance lives on its tangent space (an SO3 slot
+contributes 3 dimensions, boxplus/boxminus from the manifolds). Predict runs the tick with the
+noise at zero and propagates `P = A P A' + G Sigma G'` with the exact tangent-space Jacobians
+(casadi AD); `Sigma` holds the active noise channels' per-tick variances, so only channels that
+reach the state (random-walk bias drivers, process noise of actuators) enter Q. An update folds
+in one measurement with the Joseph form and records the innovation and its NIS. Both are
+single casadi Functions, compiled to C when a compiler exists.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable, Mapping
+
+import casadi as ca
+import numpy as np
+
+from ..backend import Evaluator, compile_shared, generate_c
+from ..rates import due
+from . import measurement as meas
+from . import tangent as tg
+
+
+@dataclass(frozen=True)
+class Innovation:
+    """One folded-in measurement: residual `z - h(x)`, its covariance S, and the NIS
+    `residual' S^-1 residual` (chi-square with `dof` degrees of freedom when consistent)."""
+
+    name: str
+    t: float
+    residual: np.ndarray
+    S: np.ndarray
+    nis: float
+
+    @property
+    def dof(self) -> int:
+        return int(self.residual.size)
+
+
+class EKF:
+    """Error-state EKF on `world`'s tick at step `dt` (s).
+
+    `EKF(world, dt, P0=...)`: the mean starts at `world.initial_state()`; `P0` (tangent space)
+    is None (identity), a scalar, variances, an (n, n) matrix or a dict by state slot name.
+    `ekf.predict(inputs)` advances one tick; `ekf.update("quad.gps.position", z)` folds in an
+    Output (R from its part's Noise declaration) and `ekf.update(h, z, R=...)` a traced function;
+    `ekf.step(inputs, outputs)` does predict and then every output that is due now, gated by
+    the same rate rules as `Sim`. `backend="c"` compiles predict and update (the VM without a
+    compiler).
+    """
+
+    def __init__(self, world: Any, dt: float, *, P0: Any = None, backend: str = "c",
+                 integrator: str = "rk4") -> None:
+        self.world = world
+        self.tick = tick = world.compile(dt, integrator=integrator)
+        self.dt, self.backend = tick.dt, backend
+        self.layout = tg.tangent_layout(tick.state, what="EKF tangent space")
+        self._sym = tg.symbols(tick)
+        self._predict = Evaluator(_select(_predict_function(tick, self._sym), backend))
+        self._updates: dict[Any, tuple[Evaluator, int]] = {}
+        self._R_override: dict[str, np.ndarray] = {}
+        self._rated_in = [(s.index, s.rate) for s in tick.inputs.slots if s.rate is not None]
+        self._params = tick.params.defaults()
+        self.reset(P0=P0)
+
+    # -- state ----------------------------------------------------------------------------
+    def reset(self, state: Mapping[str, Any] | None = None, *, P0: Any = None) -> None:
+        """Back to tick 0: the mean from the world's initial state updated by `state` (state
+        slots and inputs by name), the covariance from `P0` (see the class docstring)."""
+        tick = self.tick
+        self._x = tick.state.defaults()
+        self._u_user = tick.inputs.defaults()
+        for k, v in (state or {}).items():
+            if k in tick.state:
+                tick.state.write(self._x, k, v)
+            elif k in tick.inputs:
+                tick.inputs.write(self._u_user, k, v)
+            else:
+                raise KeyError(f"EKF.reset: {k!r} is neither a state nor an input. States: "
+                               f"{list(tick.state.names)}; inputs: {list(tick.inputs.names)}")
+        self._x = _normalized(tick.state, self._x)
+        self._u = self._u_user.copy()
+        self._P = meas.tangent_covariance(self.layout, P0)
+        self.n = 0
+        self.innovations: dict[str, Innovation] = {}
+        self.innovation: Innovation | None = None
+
+    @property
+    def t(self) -> float:
+        return self.n * self.dt
+
+    @property
+    def state(self) -> dict[str, np.ndarray]:
+        """The mean, a dict by state slot name (like `sim.state`)."""
+        return self.tick.state.unpack(self._x)
+
+    @property
+    def covariance(self) -> np.ndarray:
+        """The tangent-space covariance (a copy); `ekf.layout[name].index` slices its blocks."""
+        return self._P.copy()
+
+    @property
+    def nis(self) -> float | None:
+        """NIS of the last update (None before the first)."""
+        return None if self.innovation is None else self.innovation.nis
+
+    def error(self, truth: Mapping[str, Any]) -> np.ndarray:
+        """`truth [-] mean` on the tangent space (truth: a state dict, e.g. `sim.state`)."""
+        x = self.tick.state.pack(truth, base=self._x)
+        return tg.boxminus(self.tick.state, x, self._x)
+
+    def nees(self, truth: Mapping[str, Any]) -> float:
+        """Normalised estimation error squared of `truth` (chi-square, n dof, if consistent)."""
+        e = self.error(truth)
+        return float(e @ np.linalg.solve(self._P, e))
+
+    # -- predict --------------------------------------------------------------------------
+    def predict(self, inputs: Mapping[str, Any] | None = None) -> None:
+        """One tick: the mean through the noise-free step, P through A and Q. `inputs` merge
+        into the persistent inputs (as in `Sim.step`); rated inputs latch as in `Sim`."""
+        for k, v in (inputs or {}).items():
+            self.tick.inputs.write(self._u_user, k, v)
+        self._latch(self.n)
+        ev = self._predict
+        ev.args[0][0] = self.t
+        ev.args[1][:] = self._x
+        ev.args[2][:] = self._u
+        ev.args[3][:] = self._params
+        ev.args[4][:] = self._P
+        ev()
+        if not math.isfinite(ev.res[2][0]):
+            raise FloatingPointError(f"EKF.predict: the mean or covariance became non-finite at "
+                                     f"t={self.t:.6g} s; check the inputs {self._u} and P0.")
+        self._x = ev.res[0].copy()
+        self._P = ev.res[1].copy()
+        self.n += 1
+
+    def _latch(self, n: int) -> None:
+        """Inputs for the step from tick n: rated inputs keep their latched value until due."""
+        u = self._u_user.copy()
+        for idx, rate in self._rated_in:
+            if not due(n, self.dt, rate):
+                u[idx] = self._u[idx]
+        self._u = u
+
+    # -- update ---------------------------------------------------------------------------
+    def update(self, h: str | Callable, z: Any, *, R: Any = None) -> Innovation:
+        """Fold in measurement `z` of `h`: an Output name (R from its sensor's Noise
+        declaration unless given) or a function of the state traced like a part (`h(view)`
+        with `view[slot name]` casadi nodes; R required). Returns the Innovation."""
+        ev, m = self._update_evaluator(h)
+        who = f"EKF.update({h if isinstance(h, str) else meas._name(h)})"
+        z = meas.check_z(z, m, who=who)
+        R = self._R_for(h, m, who) if R is None else meas.check_R(R, m, who=who)
+        ev.args[0][0] = self.t
+        ev.args[1][:] = self._x
+        ev.args[2][:] = self._u
+        ev.args[3][:] = self._params
+        ev.args[4][:] = self._P
+        ev.args[5][:] = z
+        ev.args[6][:] = R.T if m > 1 else R.reshape(-1)
+        ev()
+        if not math.isfinite(float(ev.res[4][0])):
+            raise FloatingPointError(f"{who}: the update became non-finite at t={self.t:.6g} s "
+                                     f"(innovation covariance singular?)")
+        self._x = ev.res[0].copy()
+        self._P = ev.res[1].copy()
+        S = ev.res[3].T.copy() if m > 1 else ev.res[3].reshape(1, 1).copy()
+        inn = Innovation(h if isinstance(h, str) else meas._name(h), self.t, ev.res[2].copy(),
+                         S, float(ev.res[4][0]))
+        self.innovation = inn
+        self.innovations[inn.name] = inn
+        return inn
+
+    def set_R(self, name: str, R: Any) -> None:
+        """Use `R` for Output `name` wherever it is folded in without an explicit R."""
+        m = self.tick.output[name].size
+        self._R_override[name] = meas.check_R(R, m, who=f"EKF.set_R({name!r})")
+
+    def _R_for(self, h: Any, m: int, who: str) -> np.ndarray:
+        if not isinstance(h, str):
+            raise ValueError(f"{who}: a measurement function has no Noise declaration to take R "
+                             f"from; pass R=... (a {m}x{m} covariance).")
+        if h not in self._R_override:
+            self._R_override[h] = meas.check_R(meas.noise_R(self.world, self.tick, h), m, who=who)
+        return self._R_override[h]
+
+    def _update_evaluator(self, h: Any) -> tuple[Evaluator, int]:
+        got = self._updates.get(h)
+        if got is None:
+            s = self._sym
+            if isinstance(h, str):
+                if h not in self.tick.output:
+                    raise KeyError(f"EKF.update: {self.tick.output._unknown(h)}")
+                y = meas.output_expr(self.tick, h, s)
+            elif callable(h):
+                y = meas.traced_expr(self.tick, h, s)
+            else:
+                raise TypeError(f"EKF.update: h must be an Output name or a function of the "
+                                f"state, got {h!r}")
+            fn = _update_function(self.tick, s, y)
+            got = (Evaluator(_select(fn, self.backend)), y.numel())
+            self._updates[h] = got
+        return got
+
+    # -- the loop ---------------------------------------------------------------------------
+    def step(self, inputs: Mapping[str, Any] | None, outputs: Mapping[str, Any]
+             ) -> dict[str, Innovation]:
+        """Predict with `inputs`, then fold in every output of `outputs` (the dict `Sim.step`
+        returns) that is due at the new tick: a rated output once per window, exactly as `Sim`
+        publishes it; held values in between are skipped. Returns the innovations by name."""
+        self.predict(inputs)
+        out = {}
+        for name, z in outputs.items():
+            rate = self.tick.output[name].rate
+            if due(self.n, self.dt, rate):
+                out[name] = self.update(name, z)
+        return out
+
+
+def _select(fn: ca.Function, backend: str) -> ca.Function:
+    """The VM or generated C. The EKF's straight-line kernels build at -O1: half gcc's -O2
+    time (seconds for a quadrotor) for the same speed."""
+    if backend == "vm":
+        return fn
+    if backend != "c":
+        raise ValueError(f"EKF: unknown backend {backend!r}; choose 'c' (generated C, falls back "
+                         f"to the VM without a compiler) or 'vm' (casadi's virtual machine)")
+    so = compile_shared(generate_c(fn, fn.name()), fn.name(), flags=("-O1",))
+    return fn if so is None else ca.external(fn.name(), str(so))
+
+
+def _normalized(layout: Any, x: np.ndarray) -> np.ndarray:
+    for s in layout.slots:
+        if s.kind == "SO3":
+            x[s.index] = x[s.index] / np.linalg.norm(x[s.index])
+    return x
+
+
+def _predict_function(tick: Any, s: dict[str, Any]) -> ca.Function:
+    """predict(t, x, u, p, P) -> (x_next, P_next, finite check)."""
+    n = tick.state.tangent_size
+    f0, A, _, G, _ = tg.step_jacobians(tick, s)
+    P = ca.SX.sym("P", n, n)
+    sigma2 = np.concatenate([sl.sigma ** 2 for sl in tick.noise.slots]) if tick.noise.size \
+        else np.zeros(0)
+    Pn = ca.mtimes([A, P, A.T])
+    if tick.noise.size:
+        Gs = G * ca.repmat(ca.DM(np.sqrt(sigma2)).T, n, 1)
+        Pn = Pn + ca.mtimes(Gs, Gs.T)
+    Pn = (Pn + Pn.T) / 2
+    check = ca.sum1(f0) + ca.sum1(ca.sum2(Pn))
+    return ca.Function("ekf_predict", [s["t"], s["x"], s["u"], s["p"], P], [f0, Pn, check],
+                       ["t", "x", "u", "p", "P"], ["x_next", "P_next", "check"], {"cse": True})
+
+
+def _update_function(tick: Any, s: dict[str, Any], y: Any) -> ca.Function:
+    """update(t, x, u, p, P, z, R) -> (x+, P+, residual, S, NIS), Joseph form."""
+    n, m = tick.state.tangent_size, y.numel()
+    H = tg.output_jacobian(tick, s, y)
+    P = ca.SX.sym("P", n, n)
+    z, R = ca.SX.sym("z", m), ca.SX.sym("R", m, m)
+    nu = z - y
+    S = ca.mtimes([H, P, H.T]) + R
+    S = (S + S.T) / 2
+    PHt = ca.mtimes(P, H.T)
+    K = ca.solve(S, PHt.T).T
+    dx = ca.mtimes(K, nu)
+    IKH = ca.DM.eye(n) - ca.mtimes(K, H)
+    Pn = ca.mtimes([IKH, P, IKH.T]) + ca.mtimes([K, R, K.T])
+    Pn = (Pn + Pn.T) / 2
+    nis = ca.dot(nu, ca.solve(S, nu))
+    x_new = _plus_exact(tick.state, s["x"], dx)
+    return ca.Function("ekf_update", [s["t"], s["x"], s["u"], s["p"], P, z, R],
+                       [x_new, Pn, nu, S, nis], ["t", "x", "u", "p", "P", "z", "R"],
+                       ["x_new", "P_new", "residual", "S", "nis"], {"cse": True})
+
+
+def _plus_exact(layout: Any, x: Any, d: Any) -> Any:
+    """Symbolic `x [+] d` with the manifolds' exact boxplus (values only, never differentiated)."""
+    from ..ir.manifold import for_kind
+    parts, off = [], 0
+    for sl in layout.slots:
+        xs, ds = x[sl.offset:sl.offset + sl.size], d[off:off + sl.tangent_size]
+        off += sl.tangent_size
+        if sl.kind == "SO3":
+            m = for_kind("SO3", 4)
+            parts.append(m.normalize(m.boxplus(xs, ds)))
+        else:
+            parts.append(xs + ds)
+    return ca.vertcat(*parts)
