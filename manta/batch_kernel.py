@@ -1,0 +1,184 @@
+"""The vectorised batch kernel: one C loop over the copies of a world, SIMD across copies.
+
+casadi's code generator writes the checked step as straight-line scalar code
+(`a12=(a07*a03);`, `if (res[0]!=0) res[0][4]=a12;`). Mapped with `Function.map(N)` the C
+calls that scalar function once per copy, which no compiler vectorises. Here the same
+straight-line body becomes the body of a `#pragma omp simd` loop over a tile of copies, stored
+lane by lane, so each arithmetic line runs on 4 copies at once (AVX2). The operations and their
+order are casadi's own, compiled without FMA contraction, so results agree with the VM to the
+last bit wherever libm agrees.
+
+The noise of all copies is generated in C too (the `manta.rng` contract, as `fmu/c/manta_rng.h`).
+
+`build(tick, batch)` returns `(kernel, None)` or `(None, why)` where the code does not have the
+simple form (calls to other casadi functions, work vectors): callers then use casadi's map.
+"""
+from __future__ import annotations
+
+import ctypes
+import platform
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .backend import compile_shared, generate_c
+
+_TILE = 128  # copies per SIMD tile: a tile's lanes stay in L1/L2
+_FLAGS = ("-O3", "-march=native", "-mprefer-vector-width=256", "-ffp-contract=off", "-fno-math-errno", "-fopenmp-simd")
+
+_BODY = re.compile(r"static int casadi_f0\(.*?\) \{\n(.*?)\n  return 0;\n\}", re.S)
+_HELPER = re.compile(r"^casadi_real (casadi_\w+)\((.*?)\) \{(.*)\}$", re.M)
+_ARG = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0")
+_RES = re.compile(r"if \(res\[(\d+)\]!=0\) res\[\1\]\[(\d+)\]=")
+_LINE_OK = re.compile(r"^  (a\d+|R\d\[\d+\*T\+i\])=[^;{}]*;$")
+
+_RNG_C = r"""
+#define RNG_GOLDEN 0x9E3779B97F4A7C15ULL
+static inline uint64_t rng_mix(uint64_t x) {
+  uint64_t z = x + RNG_GOLDEN;
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  return z ^ (z >> 31);
+}
+static inline double rng_uniform(uint64_t key, uint64_t c) {
+  uint64_t bits = rng_mix(key ^ rng_mix(c));
+  return ((double)(bits >> 11) + 0.5) * (1.0 / 9007199254740992.0);
+}
+/* w[i*nw + j] = sigma[j] * normal(seed_i, block*nw + j): manta.rng's contract. */
+void manta_batch_noise(const int64_t* seeds, uint64_t block, long nw, const double* sigma,
+                       double* w, long n) {
+  long i, j;
+  for (i = 0; i < n; ++i) {
+    uint64_t key = rng_mix((uint64_t)seeds[i]);
+    for (j = 0; j < nw; ++j) {
+      uint64_t c = 2 * (block * (uint64_t)nw + (uint64_t)j);
+      double u1 = rng_uniform(key, c), u2 = rng_uniform(key, c + 1);
+      w[i * nw + j] = (sqrt(-2.0 * log(u1)) * cos(6.283185307179586 * u2)) * sigma[j];
+    }
+  }
+}
+"""
+
+
+class SimdKernel:
+    """The batched checked step on (N, n) C-order arrays; same attributes as batch._MapKernel."""
+
+    def __init__(self, lib: ctypes.CDLL, tick: Any, batch: int) -> None:
+        s = tick.sizes
+        N = batch
+        self.t = np.zeros(N)
+        self.x, self.u = np.zeros((N, s["x"])), np.zeros((N, s["u"]))
+        self.w, self.p = np.zeros((N, s["w"])), np.zeros((N, s["p"]))
+        self.x_next, self.y, self.check = np.zeros((N, s["x"])), np.zeros((N, s["y"])), np.zeros(N)
+        self._lib = lib
+        ptr = lambda a: a.ctypes.data_as(ctypes.c_void_p)  # noqa: E731
+        arrays = (self.t, self.x, self.u, self.w, self.p, self.x_next, self.y, self.check)
+        self._args = [ptr(a) for a in arrays] + [ctypes.c_long(N)]
+        self._seeds_cache: tuple[int, np.ndarray] | None = None
+        self._w_ptr = ptr(self.w)
+
+    def fill_noise(self, seeds: np.ndarray, block: int, sigma: np.ndarray) -> None:
+        seeds = np.ascontiguousarray(seeds, dtype=np.int64)
+        sig = np.ascontiguousarray(sigma, dtype=float)
+        self._keep = (seeds, sig)  # alive for the call
+        self._lib.manta_batch_noise(seeds.ctypes.data_as(ctypes.c_void_p), ctypes.c_uint64(block),
+                                    ctypes.c_long(self.w.shape[1]),
+                                    sig.ctypes.data_as(ctypes.c_void_p), self._w_ptr,
+                                    ctypes.c_long(len(seeds)))
+
+    def __call__(self) -> None:
+        self._lib.manta_batch_step(*self._args)
+
+
+def build(tick: Any, batch: int) -> tuple[SimdKernel | None, str | None]:
+    """The vectorised kernel for `tick` over `batch` copies, or (None, the reason)."""
+    from .sim import _checked_step
+    src = generate_c(_checked_step(tick.step), "sim_step")
+    code, why = kernel_source(src, tick.sizes)
+    if code is None:
+        return None, why
+    so = compile_shared(code, "manta_batch", flags=_FLAGS)
+    if so is None:
+        return None, "compiling the kernel failed"
+    lib = ctypes.CDLL(str(so))
+    lib.manta_batch_step.restype = None
+    lib.manta_batch_noise.restype = None
+    return SimdKernel(lib, tick, batch), None
+
+
+def kernel_source(src: str, sizes: dict[str, int]) -> tuple[str | None, str | None]:
+    """C source of the tiled SIMD kernel from casadi's C of the checked step, or (None, why)."""
+    if re.search(r"casadi_f[1-9]", src):
+        return None, "the step calls other casadi functions"
+    m = _BODY.search(src)
+    if m is None:
+        return None, "unexpected casadi code layout"
+    body = m.group(1)
+    decls = [ln for ln in body.splitlines() if ln.startswith("  casadi_real ")]
+    lines = [ln for ln in body.splitlines() if not ln.startswith("  casadi_real ")]
+    lines = [_RES.sub(lambda r: f"R{r.group(1)}[{r.group(2)}*T+i]=", _ARG.sub(
+        lambda a: f"A{a.group(1)}[{a.group(2)}*T+i]", ln)) for ln in lines]
+    bad = [ln for ln in lines if not _LINE_OK.match(ln)]
+    if bad:
+        return None, f"a line the kernel does not handle: {bad[0].strip()[:80]}"
+    helpers = "\n".join(f"static inline casadi_real {name}({args}) {{{b}}}"
+                        for name, args, b in _HELPER.findall(src))
+    n_in = (1, sizes["x"], sizes["u"], sizes["w"], sizes["p"])
+    n_out = (sizes["x"], sizes["y"], 1)
+    return _assemble(decls, lines, helpers, n_in, n_out), None
+
+
+def _assemble(decls: list[str], lines: list[str], helpers: str, n_in: tuple, n_out: tuple) -> str:
+    ins = ", ".join(f"const double* restrict A{k}" for k in range(5))
+    outs = ", ".join(f"double* restrict R{k}" for k in range(3))
+    # Per-copy arrays are (N, n) rows; the tile stores them lane-major: A_k[j*T + i].
+    tin = "\n".join(f"    for (i = 0; i < n; ++i) for (j = 0; j < {sz}; ++j) "
+                    f"A{k}[j*T+i] = in{k}[(s+i)*{sz}+j];" for k, sz in enumerate(n_in) if sz)
+    tout = "\n".join(f"    for (i = 0; i < n; ++i) for (j = 0; j < {sz}; ++j) "
+                     f"out{k}[(s+i)*{sz}+j] = R{k}[j*T+i];" for k, sz in enumerate(n_out) if sz)
+    bufs = "\n".join([f"  double A{k}[{max(sz, 1)}*T];" for k, sz in enumerate(n_in)]
+                     + [f"  double R{k}[{max(sz, 1)}*T];" for k, sz in enumerate(n_out)])
+    cpu = re.sub(r"\W+", " ", platform.processor() or platform.machine())
+    return f"""/* manta batch kernel (generated; built for: {cpu} {_cpu_flags()}) */
+#include <math.h>
+#include <stdint.h>
+typedef double casadi_real;
+#define T {_TILE}
+{helpers}
+
+static void tile({ins}, {outs}, long n) {{
+  long i;
+  #pragma omp simd
+  for (i = 0; i < n; ++i) {{
+{chr(10).join(decls)}
+{chr(10).join(lines)}
+  }}
+}}
+
+void manta_batch_step(const double* in0, const double* in1, const double* in2,
+                      const double* in3, const double* in4, double* out0, double* out1,
+                      double* out2, long N) {{
+  long s, i, j, n;
+{bufs}
+  for (s = 0; s < N; s += T) {{
+    n = N - s < T ? N - s : T;
+{tin}
+    tile(A0, A1, A2, A3, A4, R0, R1, R2, n);
+{tout}
+  }}
+}}
+{_RNG_C}
+"""
+
+
+def _cpu_flags() -> str:
+    """A short digest of this CPU's feature flags: `-march=native` builds are cached per CPU."""
+    import hashlib
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+        flags = next((ln for ln in text.splitlines() if ln.startswith("flags")), "")
+    except OSError:
+        flags = platform.platform()
+    return hashlib.sha256(flags.encode()).hexdigest()[:12]

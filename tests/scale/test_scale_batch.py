@@ -1,0 +1,149 @@
+"""Batched ticks: copy i of `Sim(world, dt, batch=N, seed=s)` is the unbatched `Sim(seed=s + i)`."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import quadrotor as quad_model
+from manta import Sim
+from manta.backend import compiler
+from manta.batch import BatchSim
+
+DT = 0.004
+N = 4
+THROTTLES = np.array([0.70, 0.72, 0.735, 0.75])
+BACKENDS = ["vm", pytest.param("c", marks=pytest.mark.skipif(compiler() is None, reason="no C compiler")),
+            pytest.param("simd", marks=pytest.mark.skipif(compiler() is None, reason="no C compiler"))]
+
+
+def _throttles(u):
+    return {f"quad.m{k}.throttle": u for k in range(1, 5)}
+
+
+@pytest.fixture(scope="module")
+def world():
+    return quad_model.build()
+
+
+def _assert_close(a: dict, b: dict, i: int, exact: bool) -> None:
+    for name, v in a.items():
+        if exact:
+            assert np.array_equal(v, b[name][i]), (name, v, b[name][i])
+        else:
+            np.testing.assert_allclose(b[name][i], v, rtol=0, atol=1e-12, err_msg=name)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_scale_copy_equals_unbatched_seed_plus_i(world, backend):
+    batch = Sim(world, DT, batch=N, seed=11, backend=backend)
+    assert isinstance(batch, BatchSim) and batch.backend == backend
+    steps = 60  # 0.24 s: two GPS fixes (10 Hz, sample-and-hold) and noise on every channel
+    for _ in range(steps):
+        yb = batch.step(_throttles(THROTTLES))
+    for i in range(N):
+        single = Sim(world, DT, seed=11 + i)
+        for _ in range(steps):
+            y = single.step(_throttles(THROTTLES[i]))
+        exact = backend == "vm"  # the VM evaluates the same graph in the same order
+        _assert_close(single.state, batch.state, i, exact)
+        _assert_close(y, yb, i, exact)
+        _assert_close(single.outputs, batch.outputs, i, exact)
+        assert single.fresh == batch.fresh
+
+
+def test_scale_unbatched_sim_unchanged(world):
+    sim = Sim(world, DT, seed=3)
+    assert type(sim) is Sim and not hasattr(sim, "batch")
+    assert type(Sim(world, DT, batch=None)) is Sim
+
+
+def test_scale_parameter_dispersion_closed_form(world):
+    """Per-copy masses under one throttle: vertical acceleration 4 F u^2 / m - g."""
+    masses = np.array([1.2, 1.5, 1.8, 2.1])
+    u = 0.75
+    sim = Sim(world, DT, batch=N, noise=False, parameters=["quad.body.mass"])
+    sim.reset({"quad.body.mass": masses})
+    np.testing.assert_array_equal(sim.parameters["quad.body.mass"], masses)
+    t_end = 0.2  # short: drag (rho/2 Cd A v^2 < 1e-3 N) stays negligible
+    sim.run(t_end, inputs=_throttles(u))
+    accel = 4 * quad_model.MAX_THRUST * u ** 2 / masses - quad_model.G
+    np.testing.assert_allclose(sim.state["quad.velocity"][:, 2], accel * t_end, rtol=2e-3)
+    np.testing.assert_allclose(sim.state["quad.position"][:, 2], accel * t_end ** 2 / 2,
+                               rtol=2e-3)
+    # and each copy is the unbatched Sim with that mass
+    for i in (0, 3):
+        one = Sim(world, DT, noise=False, parameters=["quad.body.mass"])
+        one.reset({"quad.body.mass": masses[i]})
+        for _ in range(sim.n):
+            one.step(_throttles(u))
+        np.testing.assert_allclose(sim.state["quad.position"][i], one.state["quad.position"],
+                                   atol=1e-12)
+
+
+def test_scale_initial_state_dispersion(world):
+    z0 = np.array([0.0, 1.0, 2.0, 5.0])
+    start = np.stack([np.zeros(N), np.zeros(N), z0], axis=1)
+    sim = Sim(world, DT, batch=N, noise=False)
+    sim.reset({"quad.position": start, "quad.velocity": (0.0, 0.0, 1.0)})
+    np.testing.assert_array_equal(sim.state["quad.velocity"], np.tile([0.0, 0.0, 1.0], (N, 1)))
+    t_end = 0.1
+    sim.run(t_end, inputs=_throttles(0.0))
+    g = quad_model.G
+    np.testing.assert_allclose(sim.state["quad.position"][:, 2], z0 + t_end - g * t_end ** 2 / 2,
+                               atol=1e-4)
+
+
+def test_scale_inputs_broadcast_and_per_copy(world):
+    sim = Sim(world, DT, batch=N, noise=False)
+    sim.set_inputs({"quad.m1.throttle": 0.5})
+    np.testing.assert_array_equal(sim.inputs["quad.m1.throttle"], np.full(N, 0.5))
+    sim.set_inputs({"quad.m1.throttle": THROTTLES})
+    np.testing.assert_array_equal(sim.inputs["quad.m1.throttle"], THROTTLES)
+    with pytest.raises(ValueError, match=r"quad.m1.throttle.*shape \(4, 1\)"):
+        sim.set_inputs({"quad.m1.throttle": np.ones(3)})
+    with pytest.raises(ValueError, match="finite"):
+        sim.set_inputs({"quad.m2.throttle": [0.1, np.nan, 0.2, 0.3]})
+    np.testing.assert_array_equal(sim.inputs["quad.m2.throttle"], np.zeros(N))
+    with pytest.raises(ValueError, match="not a state, input or promoted parameter"):
+        sim.reset({"quad.body.mass": 2.0})
+    with pytest.raises(ValueError, match="positive whole number"):
+        Sim(world, DT, batch=0)
+
+
+def test_scale_nonfinite_copies(world):
+    sim = Sim(world, DT, batch=N, noise=False, parameters=["quad.body.mass"], nonfinite="mark")
+    sim.reset({"quad.body.mass": [1.5, 1.5, 1e-300, 1.5]})  # copy 2 blows up at once
+    sim.run(0.02, inputs=_throttles(0.7))
+    assert sim.diverged.tolist() == [False, False, True, False]
+    assert np.all(np.isfinite(sim.state["quad.position"]))  # frozen at the last finite state
+    raising = Sim(world, DT, batch=N, noise=False, parameters=["quad.body.mass"])
+    raising.reset({"quad.body.mass": [1.5, 1.5, 1e-300, 1.5]})
+    with pytest.raises(FloatingPointError, match=r"copies \[2\]"):
+        raising.run(0.02, inputs=_throttles(0.7))
+
+
+def test_scale_run_trajectory_matches_unbatched_run(world):
+    sim = Sim(world, DT, batch=N, seed=5)
+    traj = sim.run(0.3, inputs=_throttles(0.73), record=["quad.position", "quad.gps.position"])
+    assert traj["quad.position"].shape == (N, 76, 3) and traj.t.shape == (76,)
+    one = Sim(world, DT, seed=7).run(0.3, inputs=_throttles(0.73))
+    copy = traj.copy(2)
+    assert copy.seed == 7
+    np.testing.assert_allclose(copy["quad.position"], one["quad.position"], atol=1e-12)
+    np.testing.assert_allclose(copy["quad.gps.position"], one["quad.gps.position"], atol=1e-12)
+    np.testing.assert_array_equal(copy.fresh["quad.gps.position"], one.fresh["quad.gps.position"])
+
+
+def test_scale_closed_loop_inputs(world):
+    """A callable gets (t, sim) and returns per-copy commands: a per-copy altitude hold."""
+    targets = np.array([0.5, 1.0, 1.5, 2.0])
+    m, g, F = quad_model.MASS, quad_model.G, quad_model.MAX_THRUST
+
+    def hold(t, sim):
+        z, vz = sim.state["quad.position"][:, 2], sim.state["quad.velocity"][:, 2]
+        thrust = m * (g + 4.0 * (targets - z) - 3.0 * vz)
+        return _throttles(np.clip(np.sqrt(np.maximum(thrust, 0) / (4 * F)), 0, 1))
+
+    sim = Sim(world, DT, batch=N, noise=False)
+    sim.run(8.0, inputs=hold, record=["quad.position"], every=50)
+    np.testing.assert_allclose(sim.state["quad.position"][:, 2], targets, atol=0.02)
