@@ -4,6 +4,7 @@ The tick drives `Sim`, the estimators, the FMU exporter (`fmu`) and the SITL bri
 """
 from . import fields, ir, parts
 from .craft import Craft, RootPart, TickContext
+from .dynamics.tether import Tether
 from .fields import DensityField, FlowField, GravityField, MagneticField
 from .noise import NoiseDriver
 from .sim import Sim
@@ -15,4 +16,4 @@ __version__ = "0.1.0"
 
 __all__ = ["fields", "ir", "parts", "Craft", "RootPart", "TickContext", "DensityField",
            "FlowField", "GravityField", "MagneticField", "NoiseDriver", "Sim", "Tick",
-           "Trajectory", "World"]
+           "Trajectory", "World", "Tether"]

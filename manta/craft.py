@@ -168,3 +168,62 @@ class TickContext:
         p_world = self.position + self.to_world(r)
         g = self.field(GravityField).at(p_world)
         return a_point - self.to_craft(g)
+
+
+class PosedTickContext(TickContext):
+    """The TickContext of a part that a joint moves: everything reads in the part's own frame.
+
+    `pose` (manta.dynamics.articulated.Pose) places the part frame on the body: `pose.R` /
+    `pose.q` rotate part -> craft body, `pose.r` is the mount point (craft coordinates). The
+    part frame keeps the CraftFrame tag (a part on the root has the body frame as its own), so
+    stock parts run unchanged: `attitude` is the part frame's attitude (part -> world),
+    `to_world`/`to_craft` rotate between world and the part frame, `angular_velocity` is the
+    part frame's absolute rate in part coordinates, and a returned wrench (part frame, about
+    the mount point) is turned into the body by the framework. `offset` stays the mount point
+    in craft-body coordinates.
+    """
+
+    def __init__(self, trace: "Trace", kin: CraftKinematics, part: Part, pose: Any,
+                 qdd_placeholder: Any) -> None:
+        super().__init__(trace, kin, part, Vec3[CraftFrame](pose.r))
+        from .ir.values import quat_mul
+        self.pose = pose
+        self._qdd = qdd_placeholder
+        self._R = pose.R
+        self.body_attitude = kin.attitude
+        self.attitude = Rotation[CraftFrame, WorldFrame](quat_mul(kin.q, pose.q))
+        self._w_body = pose.angular_velocity(kin.angular_velocity.sx)
+        self.angular_velocity = Vec3[CraftFrame](ca.mtimes(pose.R.T, self._w_body))
+
+    def to_body(self, v: Vec3) -> Vec3:
+        """A part-frame vector in craft-body coordinates."""
+        return Vec3[CraftFrame](ca.mtimes(self._R, Vec3[CraftFrame].coerce(v).sx))
+
+    @property
+    def part_position(self) -> Vec3:
+        return self.position + self.body_attitude.apply(self.offset)
+
+    @property
+    def part_velocity(self) -> Vec3:
+        v = ca.cross(self._kin.angular_velocity.sx, self.pose.r) + self.pose.v_rel
+        return self.velocity + self.body_attitude.apply(Vec3[CraftFrame](v))
+
+    @property
+    def joint_acceleration(self) -> Any:
+        """The craft's joint accelerations qdd (placeholder: outputs only, like acceleration)."""
+        return self._qdd
+
+    def specific_force(self, at: Vec3 | None = None) -> Vec3:
+        """What an accelerometer reads, part frame: f = a - g at the mount point, or at `at`
+        (a point fixed in the part frame, part coordinates relative to the mount point)."""
+        kin = self._kin
+        acc, ang = self.pose.acceleration(kin.acc_placeholder, kin.alpha_placeholder, self._qdd,
+                                          kin.angular_velocity.sx)
+        rho = ca.SX.zeros(3, 1) if at is None else ca.mtimes(self._R,
+                                                              Vec3[CraftFrame].coerce(at).sx)
+        W = self._w_body
+        acc = acc + ca.cross(ang, rho) + ca.cross(W, ca.cross(W, rho))
+        from .fields import GravityField
+        p_world = self.part_position + self.body_attitude.apply(Vec3[CraftFrame](rho))
+        g = self.field(GravityField).at(p_world)
+        return Vec3[CraftFrame](ca.mtimes(self._R.T, acc)) - self.to_craft(g)

@@ -13,6 +13,7 @@ import casadi as ca
 import numpy as np
 
 from .dynamics.integrators import integrator as get_integrator
+from .dynamics.articulated import check_joint_inertia
 from .dynamics.rigid_body import check_mass_properties
 from .layout import Layout, Slot
 from .trace import TickSpec, collect, evaluate
@@ -72,7 +73,7 @@ def build(world: Any, dt: float, *, integrator: str = "rk4", parameters: Any = (
     step = ca.Function("step", [t, x, u, w, p], [x_next, y_next], _ARGS, ["x_next", "y"],
                        {"cse": True})
     outs = ca.Function("outputs", [t, x, u, w, p], [y], _ARGS, ["y"], {"cse": True})
-    _check_masses(spec, ev, p)
+    _check_masses(spec, ev, x, p)
     return Tick(world=world, dt=dt, integrator=integrator, step=step, outputs=outs,
                 state=spec.state, inputs=inputs, noise=spec.noise, params=spec.params,
                 output=output)
@@ -99,11 +100,18 @@ def _with_input_rates(inputs: Layout, rates: dict) -> Layout:
     return Layout([replace(s, rate=rates.get(s.name)) for s in inputs.slots], what="inputs")
 
 
-def _check_masses(spec: TickSpec, ev: Any, p: Any) -> None:
-    """Promoted mass parameters: check the mass properties at their default values."""
+def _check_masses(spec: TickSpec, ev: Any, x: Any, p: Any) -> None:
+    """Promoted mass parameters or joints: check the mass properties at the default values
+    (of the parameters, and of the state: an articulated craft's inertia moves with its
+    joints)."""
     for craft, mp in ev.mass.items():
         if mp.mass.is_constant() and mp.inertia.is_constant():
             continue  # already checked during the trace
-        fn = ca.Function("mp", [p], [mp.mass, mp.about_com()])
-        m, i_com = fn(spec.params.defaults())
+        fn = ca.Function("mp", [x, p], [mp.mass, mp.about_com()])
+        m, i_com = fn(spec.state.defaults(), spec.params.defaults())
         check_mass_properties(craft, float(m), np.array(i_com))
+    for craft, M in ev.joint_mass_matrix.items():
+        joints = [e.part for e in spec.entries
+                  if e.craft.name == craft and hasattr(e.part, "state_roles")]
+        M0 = ca.Function("M", [x, p], [M])(spec.state.defaults(), spec.params.defaults())
+        check_joint_inertia(craft, joints, np.array(M0))

@@ -10,7 +10,8 @@ from typing import Any, Iterator
 import casadi as ca
 import numpy as np
 
-from .craft import Craft, CraftKinematics, TickContext
+from .craft import Craft, CraftKinematics, PosedTickContext, TickContext
+from .dynamics.articulated import Articulation, has_joints
 from .dynamics.rigid_body import MassProperties, check_mass_properties, rigid_body_system
 from .ir.errors import tracing_part
 from .ir.frames import CraftFrame, WorldFrame
@@ -64,6 +65,8 @@ class TickSpec:
     inputs: Layout
     noise: Layout
     params: Layout
+    #: World couplings (e.g. Tether): objects with `forces(point)`, see `evaluate`.
+    couplings: list = field(default_factory=list)
 
 
 def collect(world: Any, dt: float, parameters: Any) -> TickSpec:
@@ -83,11 +86,14 @@ def collect(world: Any, dt: float, parameters: Any) -> TickSpec:
         for part in craft.parts():
             q = craft.qualified(part)
             entry = PartEntry(craft, part, q)
+            # Joints declare their coordinates continuous ("joint.*": integrated, not latched).
+            roles = getattr(part, "state_roles", {})
             for k, d in part.state_declarations().items():
                 init = np.atleast_1d(np.asarray(getattr(part, k), dtype=float))
                 state.append(Slot(f"{q}.{k}", init.size, _kind_of(d.manifold, init.size),
                                   default=init, unit=d.unit, description=d.description,
-                                  frame=_frame_label(d.manifold), part=q, role="part_state"))
+                                  frame=_frame_label(d.manifold), part=q,
+                                  role=roles.get(k, "part_state")))
             for k, d in part.input_declarations().items():
                 val = np.atleast_1d(np.asarray(getattr(part, k), dtype=float))
                 inputs.append(Slot(f"{q}.{k}", val.size, "R1" if val.size == 1 else "Rn",
@@ -119,7 +125,7 @@ def collect(world: Any, dt: float, parameters: Any) -> TickSpec:
         _check_promotions(world, wanted, {s.name for s in params})
     return TickSpec(dt, list(world.crafts), entries, Layout(state, what="state"),
                     Layout(inputs, what="inputs"), Layout(noise, what="noise"),
-                    Layout(params, what="parameters"))
+                    Layout(params, what="parameters"), list(getattr(world, "couplings", ())))
 
 
 def _promotion_request(world: Any, parameters: Any) -> Any:
@@ -252,10 +258,20 @@ class Evaluation:
     output_meta: dict[str, dict]
     input_rates: dict[str, float | None]
     mass: dict[str, MassProperties]
+    #: Articulated crafts: their generalized mass matrix M (6 + n joints square).
+    joint_mass_matrix: dict[str, Any] = field(default_factory=dict)
 
 
 def evaluate(spec: TickSpec, fields: dict, t: Any, x: Any, u: Any, w: Any, p: Any
              ) -> Evaluation:
+    """Trace every part once. Crafts with joints get a pose per part and the coupled
+    (6 + n)-row system (manta.dynamics.articulated); the others the 6x6 Newton-Euler one.
+
+    Couplings (`spec.couplings`) add forces between crafts: each one's `forces(point)` is
+    called with `point(part) -> (p_world, v_world)` (Vec3[WorldFrame] position and velocity of
+    a part's mount point) and returns `[(part, force Vec3[WorldFrame]), ...]`, each force
+    applied at that part's mount point.
+    """
     trace = Trace(spec, fields, t, x, u, w, p)
     xdot: dict[str, Any] = {}
     discrete: dict[str, Any] = {}
@@ -264,40 +280,113 @@ def evaluate(spec: TickSpec, fields: dict, t: Any, x: Any, u: Any, w: Any, p: An
     input_rates: dict[str, float | None] = {}
     masses: dict[str, MassProperties] = {}
     by_craft: dict[str, list[PartEntry]] = {}
+    joint_M: dict[str, Any] = {}
     for e in spec.entries:
         by_craft.setdefault(e.craft.name, []).append(e)
+    arts = {c.name: Articulation(c, trace.state, trace.kin[c.name].angular_velocity.sx)
+            for c in spec.crafts if has_joints(c)}
+    applied = _coupling_forces(spec, trace, arts)
     for craft in spec.crafts:
         kin = trace.kin[craft.name]
+        art = arts.get(craft.name)
         mp = MassProperties.zero()
         total = Wrench.zero(CraftFrame)
         craft_outputs: dict[str, Any] = {}
         for entry in by_craft.get(craft.name, []):
+            pose = art.pose(entry.part) if art is not None else None
             r = mount_offset(entry.part)
             offset = Vec3[CraftFrame].constant(r)
             with bound(entry, trace):
-                ctx = TickContext(trace, kin, entry.part, offset)
+                if pose is not None and pose.moving:
+                    ctx = PosedTickContext(trace, kin, entry.part, pose, art.qdd_placeholder)
+                else:
+                    ctx = TickContext(trace, kin, entry.part, offset)
                 upd = _as_update(entry, entry.part.update(ctx))
                 inertial = getattr(entry.part, "inertial", None)
                 if inertial is not None:
                     m, moi = inertial()
-                    mp.add_body(Scalar.coerce(m).sx, ca.DM(r), Vec3[CraftFrame].coerce(moi).sx)
+                    m, moi = Scalar.coerce(m).sx, Vec3[CraftFrame].coerce(moi).sx
+                    if art is not None:
+                        art.add_body(pose, m, moi)
+                    else:
+                        mp.add_body(m, ca.DM(r), moi)
+                if art is not None and hasattr(upd, "effort"):
+                    art.add_effort(entry.part, Scalar.coerce(upd.effort).sx)
                 for k, (val, out_meta) in _outputs_of(entry, upd).items():
                     craft_outputs[k] = val
                     meta[k] = out_meta
                 discrete.update(_new_states(entry, upd, trace))
                 input_rates.update(_input_rates(entry, upd))
-            _check_no_loop(entry, upd.wrench, kin)
-            total = total + upd.wrench.shift(offset)
-        masses[craft.name] = mp
-        acc, alpha = _accelerations(craft, mp, kin, total)
+            _check_no_loop(entry, upd.wrench, kin, art)
+            if art is not None:
+                art.add_wrench(pose, upd.wrench.force.sx, upd.wrench.torque.sx)
+            else:
+                total = total + upd.wrench.shift(offset)
+        for part, f_world in applied.get(craft.name, ()):
+            f = kin.attitude.inverse().apply(f_world)
+            if art is not None:
+                art.add_force(art.pose(part), f.sx, ca.SX.zeros(3, 1))
+            else:
+                total = total + Wrench(f).shift(Vec3[CraftFrame].constant(mount_offset(part)))
+        placeholders = [kin.acc_placeholder, kin.alpha_placeholder]
+        if art is None:
+            masses[craft.name] = mp
+            acc, alpha = _accelerations(craft, mp, kin, total)
+            solved = [acc, alpha]
+        else:
+            masses[craft.name] = art.mass
+            joint_M[craft.name] = art.M
+            qdd_all = art.system().solve()
+            acc, alpha, qdd = qdd_all[0:3], qdd_all[3:6], qdd_all[6:]
+            solved = [acc, alpha, qdd]
+            placeholders.append(art.qdd_placeholder)
+            _joint_xdot(craft, art, qdd, xdot)
         xdot[f"{craft.name}.position"] = kin.velocity.sx
         xdot[f"{craft.name}.velocity"] = ca.mtimes(kin.attitude.matrix(), acc)
         xdot[f"{craft.name}.attitude"] = 0.5 * quat_mul(kin.q, ca.vertcat(0, kin.angular_velocity.sx))
         xdot[f"{craft.name}.angular_velocity"] = alpha
         for k, v in craft_outputs.items():
-            outputs[k] = ca.substitute(v, ca.vertcat(kin.acc_placeholder, kin.alpha_placeholder),
-                                       ca.vertcat(acc, alpha))
-    return Evaluation(xdot, discrete, outputs, meta, input_rates, masses)
+            outputs[k] = ca.substitute(v, ca.vertcat(*placeholders), ca.vertcat(*solved))
+    return Evaluation(xdot, discrete, outputs, meta, input_rates, masses, joint_M)
+
+
+def _joint_xdot(craft: Craft, art: Articulation, qdd: Any, xdot: dict[str, Any]) -> None:
+    for k, j in enumerate(art.joints):
+        base = f"{craft.name}.{j.name}"
+        xdot[f"{base}.{j.coordinate}"] = art.qd[k]
+        xdot[f"{base}.rate"] = qdd[k]
+
+
+def _coupling_forces(spec: TickSpec, trace: Trace, arts: dict[str, Articulation]
+                     ) -> dict[str, list]:
+    """Forces the world couplings apply, by craft: [(part, force Vec3[WorldFrame]), ...]."""
+    if not spec.couplings:
+        return {}
+    owner = {id(e.part): e.craft for e in spec.entries}
+
+    def point(part: Part) -> tuple[Vec3, Vec3]:
+        craft = owner.get(id(part))
+        if craft is None:
+            raise ValueError(f"{part.who} is not on any craft of this world; a coupling can only "
+                             f"join parts of crafts added to the world.")
+        kin, art = trace.kin[craft.name], arts.get(craft.name)
+        if art is not None:
+            pose = art.pose(part)
+            r, v_rel = pose.r, pose.v_rel
+        else:
+            r, v_rel = ca.SX(ca.DM(mount_offset(part))), ca.SX.zeros(3, 1)
+        v = ca.cross(kin.angular_velocity.sx, r) + v_rel
+        return (kin.position + kin.attitude.apply(Vec3[CraftFrame](r)),
+                kin.velocity + kin.attitude.apply(Vec3[CraftFrame](v)))
+
+    out: dict[str, list] = {}
+    for coupling in spec.couplings:
+        forces = getattr(coupling, "forces", None)
+        if forces is None:
+            continue
+        for part, f in forces(point):
+            out.setdefault(owner[id(part)].name, []).append((part, Vec3[WorldFrame].coerce(f)))
+    return out
 
 
 def _accelerations(craft: Craft, mp: MassProperties, kin: CraftKinematics, total: Wrench
@@ -395,8 +484,10 @@ def _new_states(entry: PartEntry, upd: PartUpdate, trace: Trace) -> dict[str, An
     return out
 
 
-def _check_no_loop(entry: PartEntry, wrench: Wrench, kin: CraftKinematics) -> None:
-    ph = ca.vertcat(kin.acc_placeholder, kin.alpha_placeholder)
+def _check_no_loop(entry: PartEntry, wrench: Wrench, kin: CraftKinematics,
+                   art: Articulation | None = None) -> None:
+    ph = ca.vertcat(kin.acc_placeholder, kin.alpha_placeholder,
+                    *([art.qdd_placeholder] if art is not None and art.n else []))
     w = ca.vertcat(wrench.force.sx, wrench.torque.sx)
     if ca.depends_on(w, ph):
         raise ValueError(f"{entry.part.who}: its wrench depends on the craft's acceleration "

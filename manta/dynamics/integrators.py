@@ -1,6 +1,6 @@
 """Integrators over the tick's state vector: RK4 (default) and semi-implicit Euler.
 
-Continuous slots (the rigid body; joint coordinates later) are integrated; discrete slots (part
+Continuous slots (the rigid body, joint coordinates and rates) are integrated; discrete slots (part
 States, random-walk biases) take the value `PartUpdate.new_state` computed once per tick at the
 start-of-tick state. Quaternions are renormalised after every step.
 """
@@ -45,7 +45,7 @@ def semi_implicit_euler(f: Callable, state: Layout, t: Any, x: Any, dt: float) -
     k, disc = f(t, x)
     new = {}
     for s in state.slots:
-        if s.role in ("rigid.velocity", "rigid.angular_velocity"):
+        if s.role in ("rigid.velocity", "rigid.angular_velocity", "joint.rate"):
             new[s.name] = x[s.offset:s.offset + s.size] + dt * k[s.offset:s.offset + s.size]
     parts = []
     for s in state.slots:
@@ -53,6 +53,9 @@ def semi_implicit_euler(f: Callable, state: Layout, t: Any, x: Any, dt: float) -
         craft = s.name.rsplit(".", 1)[0]
         if s.role == "rigid.position":
             parts.append(xs + dt * new[f"{craft}.velocity"])
+        elif s.role.startswith("joint.") and s.role != "joint.rate":
+            # a joint coordinate: advanced with its joint's new rate (`<craft>.<joint>.rate`)
+            parts.append(xs + dt * new[f"{craft}.rate"])
         elif s.role == "rigid.attitude":
             parts.append(_SO3.normalize(_SO3.boxplus(xs, dt * new[f"{craft}.angular_velocity"])))
         elif s.name in new:

@@ -39,10 +39,15 @@ class MassProperties:
 
     def add_body(self, m: Any, r: Any, moi_diag: Any) -> None:
         """Add a body of mass m, diagonal inertia `moi_diag` about its own COM, at offset r."""
+        self.add_inertia(m, r, ca.diag(moi_diag))
+
+    def add_inertia(self, m: Any, r: Any, inertia: Any) -> None:
+        """Add a body of mass m at offset r with a full 3x3 inertia about its own COM (craft
+        coordinates: a Mass on a rotor, its inertia turned by the joints)."""
         r = ca.SX(r) if not isinstance(r, ca.SX) else r
         self.mass = self.mass + m
         self.first_moment = self.first_moment + m * r
-        self.inertia = (self.inertia + ca.diag(moi_diag)
+        self.inertia = (self.inertia + inertia
                         + m * (ca.dot(r, r) * ca.SX.eye(3) - ca.mtimes(r, r.T)))
 
     def about_com(self) -> Any:

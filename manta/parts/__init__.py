@@ -3,6 +3,7 @@ from ._declarations import (Input, Noise, Output, Parameter, PartUpdate, RandomW
                             WhiteNoise, DeclarationHost)
 from .actuation.thruster import Thruster
 from .aero import DragSurface, Naca00xx
+from .articulation import PrismaticJoint, RevoluteJoint
 from .attachment import ProcessNoise, TetherEndpoint, TrajectoryEndpoint, TrajectorySample
 from .base import CompositePart, Part
 from .sensor.dvl import DVL
@@ -16,4 +17,5 @@ __all__ = ["Input", "Noise", "Output", "Parameter", "PartUpdate", "RandomWalkNoi
            "WhiteNoise", "DeclarationHost", "Part", "CompositePart", "Mass", "PointBuoy",
            "Collider", "Thruster", "IMU", "DVL", "Magnetometer", "PositionSensor", "DragSurface",
            "Naca00xx", "FieldSource", "GravitySource", "MagneticSource", "OpticalSource",
-           "TrajectoryEndpoint", "TrajectorySample", "TetherEndpoint", "ProcessNoise"]
+           "TrajectoryEndpoint", "TrajectorySample", "TetherEndpoint", "ProcessNoise",
+           "RevoluteJoint", "PrismaticJoint"]
