@@ -1,21 +1,15 @@
 """Shared fixtures: the exported FMUs are built once per session (and cached by hash)."""
 from __future__ import annotations
 
-import json
-import os
-import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from fmu_fake_tick import make_fake_tick  # noqa: E402
-
-ROOT = HERE.parent.parent
-QUAD_DT = 0.004
+from fmu_helpers import QUAD_DT, ROOT  # noqa: E402
 
 
 @pytest.fixture(scope="session")
@@ -62,17 +56,3 @@ def quad_fmu(tmp_path_factory, quad_module) -> Path:
 def ctypes_host():
     import fmi2_ctypes
     return fmi2_ctypes
-
-
-def run_python(code: str, *args: str, isolated: bool = False, timeout: float = 120
-               ) -> subprocess.CompletedProcess:
-    """Run `code` in a fresh interpreter (a crash there fails the test, not pytest)."""
-    flags = ["-I", "-S"] if isolated else []
-    env = dict(os.environ, PYTHONPATH=str(HERE)) if not isolated else {"PATH": os.environ["PATH"]}
-    return subprocess.run([sys.executable, *flags, "-c", code, *args], capture_output=True,
-                          text=True, timeout=timeout, env=env, cwd=str(HERE))
-
-
-def json_result(proc: subprocess.CompletedProcess):
-    assert proc.returncode == 0, f"subprocess failed ({proc.returncode}):\n{proc.stderr[-3000:]}"
-    return json.loads(proc.stdout.strip().splitlines()[-1])

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from conftest import json_result, run_python
+from fmu_helpers import json_result, run_python
 
 _SCRIPT = r"""
 import json, math, os, sys, fmi2_ctypes as F

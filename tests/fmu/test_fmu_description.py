@@ -106,7 +106,7 @@ fmu.export(quadrotor.build(), sys.argv[2], dt=0.004)
 def test_quadrotor_export_is_byte_identical_across_processes(quad_fmu, tmp_path):
     import os
     import sys
-    from conftest import ROOT
+    from fmu_helpers import ROOT
     again = tmp_path / "quad.fmu"
     env = dict(os.environ, PYTHONHASHSEED="12345")
     proc = subprocess.run([sys.executable, "-c", _EXPORT, str(ROOT / "examples"), str(again)],

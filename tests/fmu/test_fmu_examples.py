@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ROOT
+from fmu_helpers import ROOT
 
 EXAMPLES = sorted(p for p in (ROOT / "examples").glob("*.py")
                   if "def build(" in p.read_text(encoding="utf-8"))

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import HERE, json_result, run_python
+from fmu_helpers import HERE, json_result, run_python
 from fmu_reference import Reference
 
 STEPS = 60

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import QUAD_DT, json_result, run_python
+from fmu_helpers import QUAD_DT, json_result, run_python
 
 fmpy = pytest.importorskip("fmpy", reason="fmpy is the FMI peer of these tests")
 
@@ -118,7 +118,7 @@ print(json.dumps({"rows": rows, "modules": mods}))
 
 def test_quadrotor_fmu_runs_where_casadi_and_manta_are_not_importable(quad_fmu, quad_module):
     import json
-    from conftest import HERE
+    from fmu_helpers import HERE
     start = dict(_inputs(quad_module), noise_seed=3)
     r = json_result(run_python(_ISOLATED, str(HERE), str(quad_fmu), str(QUAD_DT),
                                json.dumps(start), isolated=True))

@@ -5,7 +5,7 @@ import json
 
 import numpy as np
 
-from conftest import json_result, run_python
+from fmu_helpers import json_result, run_python
 
 
 def test_get_set_state_replays_from_the_middle(osc_fmu, ctypes_host):
