@@ -22,6 +22,9 @@ def px4_lockstep(stepper: Stepper, *, mappings: Sequence[CraftMapping] | None = 
     `transports[i]` when given. `port=0` gives each craft a free port (see `.links`)."""
     report = reporter or default_reporter
     maps = list(mappings) if mappings is not None else infer_mappings(stepper.signals)
+    select = getattr(stepper, "select", None)
+    if select is not None:
+        select([n for m in maps for n in m.read_names()])
     if transports is None:
         transports = _servers(host, port, len(maps))
     if len(transports) != len(maps):

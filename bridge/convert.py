@@ -43,15 +43,14 @@ def quat_mul(a, b) -> Quat:
             aw * bz + ax * by - ay * bx + az * bw)
 
 
-_Q_NED_ENU = (0.0, _S, _S, 0.0)     # 180 deg about (1, 1, 0)/sqrt 2: ENU coords -> NED coords
-_Q_FLU_FRD = (0.0, 1.0, 0.0, 0.0)   # 180 deg about x: FRD coords -> FLU coords
-
-
 def quat_flu_enu_to_frd_ned(q) -> Quat:
-    """manta's attitude (FLU -> ENU, w x y z) as PX4's (FRD -> NED, w x y z), w kept >= 0."""
-    out = quat_mul(quat_mul(_Q_NED_ENU, (float(q[0]), float(q[1]), float(q[2]), float(q[3]))),
-                   _Q_FLU_FRD)
-    return out if out[0] >= 0.0 else (-out[0], -out[1], -out[2], -out[3])
+    """manta's attitude (FLU -> ENU, w x y z) as PX4's (FRD -> NED, w x y z), w kept >= 0.
+
+    q_NED_FRD = q_NED_ENU * q_ENU_FLU * q_FLU_FRD, expanded (the test checks it against the
+    product of the frame-change matrices)."""
+    w, x, y, z = float(q[0]), float(q[1]), float(q[2]), float(q[3])
+    s = _S if w + z >= 0.0 else -_S
+    return (s * (w + z), s * (x + y), s * (x - y), s * (w - z))
 
 
 def rotate(q, v) -> Vec3:
@@ -86,14 +85,20 @@ def specific_force(accel, gravity) -> Vec3:
 
 
 def to_milli_g(v) -> tuple[int, int, int]:
-    return tuple(clamp_int(1000.0 * c / G0, -32768, 32767) for c in v)  # type: ignore
+    k = 1000.0 / G0
+    return (clamp_int(k * v[0], -32768, 32767), clamp_int(k * v[1], -32768, 32767),
+            clamp_int(k * v[2], -32768, 32767))
 
 
 def clamp_int(x: float, lo: int, hi: int) -> int:
     """Round to the nearest integer inside [lo, hi] (NaN -> 0): for MAVLink's integer fields."""
     if x != x:
         return 0
-    return int(max(lo, min(hi, round(x))))
+    if x <= lo:
+        return lo
+    if x >= hi:
+        return hi
+    return int(x + 0.5) if x >= 0.0 else -int(0.5 - x)
 
 
 # -- geodesy -------------------------------------------------------------------------------------
@@ -125,16 +130,21 @@ def geodetic_to_ecef(lat: float, lon: float, alt: float) -> Vec3:
             (n * (1.0 - _WGS84_E2) + alt) * math.sin(la))
 
 
+_WGS84_B = _WGS84_A * (1.0 - _WGS84_F)
+_EP2 = (_WGS84_A ** 2 - _WGS84_B ** 2) / _WGS84_B ** 2
+
+
 def ecef_to_geodetic(x: float, y: float, z: float) -> tuple[float, float, float]:
-    """(lat deg, lon deg, alt m) of an ECEF point (iterative, < 1 mm near the surface)."""
+    """(lat deg, lon deg, alt m) of an ECEF point (Bowring: well under 1 mm from -10 km to
+    +100 km altitude)."""
     lon = math.atan2(y, x)
     p = math.hypot(x, y)
-    lat = math.atan2(z, p * (1.0 - _WGS84_E2))
-    alt = 0.0
-    for _ in range(5):
-        n = _WGS84_A / math.sqrt(1.0 - _WGS84_E2 * math.sin(lat) ** 2)
-        alt = p / math.cos(lat) - n
-        lat = math.atan2(z, p * (1.0 - _WGS84_E2 * n / (n + alt)))
+    theta = math.atan2(z * _WGS84_A, p * _WGS84_B)
+    st, ct = math.sin(theta), math.cos(theta)
+    lat = math.atan2(z + _EP2 * _WGS84_B * st ** 3, p - _WGS84_E2 * _WGS84_A * ct ** 3)
+    sl = math.sin(lat)
+    n = _WGS84_A / math.sqrt(1.0 - _WGS84_E2 * sl * sl)
+    alt = p / math.cos(lat) - n
     return math.degrees(lat), math.degrees(lon), alt
 
 

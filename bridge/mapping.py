@@ -64,6 +64,11 @@ class CraftMapping:
     rates: dict[str, float | None] = field(default_factory=dict)
     sigmas: dict[str, float | None] = field(default_factory=dict)
 
+    def read_names(self) -> list[str]:
+        """Every stepper signal this craft's codec reads."""
+        names = [self.accel, self.gyro, self.mag, self.gps, *(self.truth or {}).values()]
+        return [n for n in names if n]
+
     def describe(self) -> list[str]:
         """Human-readable lines, as the CLI prints them."""
         lines = [f"craft {self.craft!r}:",

@@ -14,6 +14,7 @@ from . import convert
 
 _CHANNELS = 5       # baro pressure, temperature, GPS vn, ve, vd
 _STREAM = 0xB41D6E
+_BATCH = 1024       # ticks of noise drawn at once (one numpy call instead of one per sample)
 
 
 @dataclass(frozen=True)
@@ -31,9 +32,17 @@ class Synth:
     def __init__(self, options: SynthOptions, *, seed: int, craft_index: int) -> None:
         self.options = options
         self.stream = (int(seed) * 4096 + craft_index) ^ _STREAM
+        self._first = -1
+        self._rows: list[list[float]] = []
 
     def _normals(self, n: int) -> list[float]:
-        return rng.normals(self.stream, n, _CHANNELS).tolist()
+        """Block n of this craft's stream (batched: the same numbers as rng.normals(n))."""
+        k = n - self._first
+        if self._first < 0 or not 0 <= k < _BATCH:
+            self._first = n - n % _BATCH
+            self._rows = rng.normals_blocks(self.stream, self._first, _BATCH, _CHANNELS).tolist()
+            k = n - self._first
+        return self._rows[k]
 
     def baro(self, n: int, alt_msl: float) -> tuple[float, float, float]:
         """(abs_pressure hPa, temperature degC, pressure altitude m) at tick n."""

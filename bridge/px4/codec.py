@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Mapping, Sequence
+from typing import Mapping, NamedTuple, Sequence
 
-from manta.rates import due
+from manta.rates import due, next_due
 
 from .. import convert
 from ..mapping import CraftMapping
@@ -39,32 +39,52 @@ class Px4Options:
     synth: SynthOptions = field(default_factory=SynthOptions)
 
 
-@dataclass(frozen=True)
-class Controls:
+class Controls(NamedTuple):
     time_usec: int
     controls: tuple[float, ...]
     armed: bool
     lockstep: bool
 
 
-@dataclass(frozen=True)
-class IntervalRequest:
+class IntervalRequest(NamedTuple):
     msg_id: int
     interval_us: float
 
 
-@dataclass(frozen=True)
-class OtherMessage:
+class OtherMessage(NamedTuple):
     msg_id: int
 
 
-@dataclass
-class Verdict:
+class Verdict(NamedTuple):
     """An actuator command checked against the mapping: `inputs` to apply (None: rejected)."""
 
     inputs: dict[str, float] | None
     clamped: int = 0
     reason: str = ""
+
+
+def _cm(v: float, lo: int = -32768, hi: int = 32767) -> int:
+    return convert.clamp_int(v * 100.0, lo, hi)
+
+
+class _Due:
+    """manta.rates.due(n) for one rate, O(1) per tick when asked in increasing n."""
+
+    def __init__(self, dt: float, rate: float | None) -> None:
+        self.dt, self.rate = dt, rate
+        self._n = -1
+        self._next = 0
+
+    def __call__(self, n: int) -> bool:
+        if self.rate is None:
+            return True
+        if n <= self._n or n > self._next:      # out of order: the definition itself
+            return due(n, self.dt, self.rate)
+        self._n = n
+        if n == self._next:
+            self._next = next_due(n, self.dt, self.rate)
+            return True
+        return False
 
 
 class Px4Codec:
@@ -80,6 +100,9 @@ class Px4Codec:
         self.eph = convert.accuracy_cm(gps_sigma if gps_sigma else options.eph_m)
         self.epv = convert.accuracy_cm(gps_sigma if gps_sigma else options.epv_m)
         self.state_interval_us = -1     # HIL_STATE_QUATERNION off until PX4 asks
+        self._gps_due = _Due(self.dt, self.gps_rate)
+        self._mag_due = _Due(self.dt, self.mag_rate)
+        self._baro_due = _Due(self.dt, options.baro_rate)
         seq = wire.Sequence()
         self._sensor = wire.Encoder(wire.HIL_SENSOR, seq)
         self._gps = wire.Encoder(wire.HIL_GPS, seq)
@@ -93,7 +116,7 @@ class Px4Codec:
     def encode(self, n: int, time_us: int, values: Mapping[str, Sequence[float]]) -> bytes:
         """The frames for tick n, HIL_SENSOR first."""
         out = [self._hil_sensor(n, time_us, values)]
-        if self.mapping.gps and due(n, self.dt, self.gps_rate):
+        if self.mapping.gps and self._gps_due(n):
             out.append(self._hil_gps(n, time_us, values))
         if self.mapping.truth and self._state_due(n, time_us):
             out.append(self._hil_state(time_us, values))
@@ -104,10 +127,10 @@ class Px4Codec:
         ax, ay, az = convert.flu_to_frd(values[m.accel])
         gx, gy, gz = convert.flu_to_frd(values[m.gyro])
         fields = ACCEL | GYRO
-        if m.mag and due(n, self.dt, self.mag_rate):
+        if m.mag and self._mag_due(n):
             self._mag = convert.flu_to_frd(convert.tesla_to_gauss(values[m.mag]))
             fields |= MAG
-        if due(n, self.dt, self.options.baro_rate):
+        if self._baro_due(n):
             self._baro = self.synth.baro(n, self.options.home.alt + self._up(values))
             fields |= BARO
         mx, my, mz = self._mag
@@ -154,12 +177,11 @@ class Px4Codec:
         p, r, y = convert.flu_to_frd(values[t["angular_velocity"]])
         lat, lon, alt = self.plane.to_geodetic(values[t["position"]])
         vn, ve, vd = convert.enu_to_ned(values[t["velocity"]])
-        speed = convert.clamp_int(100.0 * math.sqrt(vn * vn + ve * ve + vd * vd), 0, 65535)
+        speed = _cm(math.sqrt(vn * vn + ve * ve + vd * vd), 0, 65535)
         xa, ya, za = convert.to_milli_g(convert.flu_to_frd(values[self.mapping.accel]))
-        cm = lambda v: convert.clamp_int(v * 100.0, -32768, 32767)  # noqa: E731
         return self._state.frame(time_us, *q, p, r, y, convert.deg_e7(lat), convert.deg_e7(lon),
                                  convert.clamp_int(alt * 1000.0, -2**31, 2**31 - 1),
-                                 cm(vn), cm(ve), cm(vd), speed, speed, xa, ya, za)
+                                 _cm(vn), _cm(ve), _cm(vd), speed, speed, xa, ya, za)
 
     def ack(self, command: int, result: int) -> bytes:
         return self._ack.frame(command, result, 0, 0, 0, 0)
@@ -170,8 +192,8 @@ class Px4Codec:
         out: list[object] = []
         for msg_id, f in frames:
             if msg_id == wire.HIL_ACTUATOR_CONTROLS:
-                out.append(Controls(f["time_usec"], f["controls"], bool(f["mode"] & ARMED_FLAG),
-                                    bool(f["flags"] & LOCKSTEP_FLAG)))
+                out.append(Controls(f["time_usec"], f["controls"], f["mode"] & ARMED_FLAG != 0,
+                                    f["flags"] & LOCKSTEP_FLAG != 0))
             elif msg_id == wire.COMMAND_LONG and f["command"] == wire.MAV_CMD_SET_MESSAGE_INTERVAL:
                 out.append(IntervalRequest(int(f["param1"]), f["param2"]))
             else:

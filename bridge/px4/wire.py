@@ -12,7 +12,7 @@ cost the garbage bytes only, counted in `parser.rejected`. MAVLink 1 frames are 
 from __future__ import annotations
 
 import struct
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from pymavlink.dialects.v20 import common as _dialect
 
@@ -42,11 +42,10 @@ def _crc_table() -> list[int]:
 _TABLE = _crc_table()
 
 
-def x25(data: bytes | bytearray | memoryview) -> int:
-    """CRC-16/MCRF4XX (MAVLink's X.25 checksum) of `data`."""
+def x25(data: bytes | bytearray | memoryview, crc: int = 0xFFFF) -> int:
+    """CRC-16/MCRF4XX (MAVLink's X.25 checksum) of `data`, continuing from `crc`."""
     if _fast_crc is not None:
-        return _fast_crc(bytes(data))
-    crc = 0xFFFF
+        return _fast_crc(bytes(data), crc)
     for b in bytes(data):
         crc = (crc >> 8) ^ _TABLE[(crc ^ b) & 0xFF]
     return crc
@@ -62,6 +61,10 @@ class MessageSpec:
     struct: struct.Struct
     fields: tuple[str, ...]      # wire order
     arrays: tuple[int, ...]      # 0 for a scalar field, else its length
+    extra: bytes = field(init=False, repr=False)    # crc_extra as the byte the CRC ends with
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "extra", bytes((self.crc_extra,)))
 
     @classmethod
     def of(cls, msg_class) -> "MessageSpec":
@@ -81,9 +84,9 @@ class MessageSpec:
 
     def unpack(self, payload: bytes) -> dict:
         size = self.struct.size
-        if len(payload) < size:
-            payload = payload + bytes(size - len(payload))
-        flat = self.struct.unpack(payload[:size])
+        if len(payload) != size:
+            payload = (payload + bytes(size))[:size]
+        flat = self.struct.unpack(payload)
         out, i = {}, 0
         for name, n in zip(self.fields, self.arrays):
             if n:
@@ -127,6 +130,15 @@ class FrameParser:
 
     def feed(self, data: bytes) -> list[tuple[int, dict]]:
         """Append `data`; return every complete valid frame as (msg_id, fields)."""
+        if not self._buf and len(data) >= 12 and data[0] == MAGIC_V2 and \
+                len(data) == 12 + data[1] + (_SIGNATURE_LEN if data[2] & _SIGNED else 0):
+            frame = _exact_v2(data)         # the lockstep case: one whole frame per read
+            if frame is not None:
+                self.frames += 1
+                return [frame]
+        return self._feed(data)
+
+    def _feed(self, data: bytes) -> list[tuple[int, dict]]:
         buf = self._buf
         buf += data
         out: list[tuple[int, dict]] = []
@@ -181,12 +193,20 @@ class FrameParser:
         spec = SPECS.get(msg_id)
         if spec is None:
             return "bad", 0, None
-        body = bytes(buf[i + 1:i + head + plen])
-        crc = buf[i + head + plen] | buf[i + head + plen + 1] << 8
-        if x25(body + bytes((spec.crc_extra,))) != crc:
+        stop = i + head + plen
+        if x25(spec.extra, x25(buf[i + 1:stop])) != buf[stop] | buf[stop + 1] << 8:
             return "bad", 0, None
-        payload = body[head - 1:]
-        return "ok", end, (msg_id, spec.unpack(payload))
+        return "ok", end, (msg_id, spec.unpack(bytes(buf[i + head:stop])))
+
+
+def _exact_v2(data: bytes) -> tuple[int, dict] | None:
+    spec = SPECS.get(data[7] | data[8] << 8 | data[9] << 16)
+    if spec is None:
+        return None
+    stop = 10 + data[1]
+    if x25(spec.extra, x25(data[1:stop])) != data[stop] | data[stop + 1] << 8:
+        return None
+    return spec.msg_id, spec.unpack(data[10:stop])
 
 
 def _next_magic(buf: bytearray, start: int) -> int:
@@ -216,16 +236,13 @@ class Encoder:
 
     def __init__(self, msg_id: int, seq: Sequence, *, sysid: int = 1, compid: int = 51) -> None:
         self.spec = SPECS[msg_id]
-        self._struct = self.spec.struct
-        self._tail = bytes((self.spec.crc_extra,))
-        self._ids = (sysid, compid, msg_id & 0xFFFF, msg_id >> 16)
-        self._head = struct.Struct("<BBBBBBBHB")
+        self._pack = self.spec.struct.pack
+        self._extra = bytes((self.spec.crc_extra,))
+        self._ids = bytes((sysid, compid, msg_id & 0xFF, (msg_id >> 8) & 0xFF, msg_id >> 16))
         self.seq = seq
 
     def frame(self, *flat) -> bytes:
-        payload = self._struct.pack(*flat).rstrip(b"\0") or b"\0"
-        sysid, compid, lo, hi = self._ids
-        header = self._head.pack(MAGIC_V2, len(payload), 0, 0, self.seq.next(), sysid, compid,
-                                 lo, hi)
-        body = header[1:] + payload
-        return header[:1] + body + struct.pack("<H", x25(body + self._tail))
+        payload = self._pack(*flat).rstrip(b"\0") or b"\0"
+        body = bytes((len(payload), 0, 0, self.seq.next())) + self._ids + payload
+        crc = x25(self._extra, x25(body))
+        return b"\xfd" + body + bytes((crc & 0xFF, crc >> 8))

@@ -49,7 +49,8 @@ class FmuStepper:
         self._fmu.instantiate()
         self._read_refs = [r for g in self._groups.values() if g.role is not Role.INPUT
                            for r in g.refs]
-        self._slices = _slices(g for g in self._groups.values() if g.role is not Role.INPUT)
+        self._all_slices = _slices(g for g in self._groups.values() if g.role is not Role.INPUT)
+        self._slices = self._all_slices
         self._input_ref = {g.name: g.refs[0] for g in self._groups.values()
                            if g.role is Role.INPUT and len(g.refs) == 1}
         self._initialised = False
@@ -91,6 +92,14 @@ class FmuStepper:
                                f"{status}. See the FMU's log for the cause.")
         self.n += 1
         self._cache = self._fmu.getReal(self._read_refs)
+
+    def select(self, names) -> None:
+        """Narrow `values()` to `names`."""
+        names = list(dict.fromkeys(names))
+        unknown = [n for n in names if n not in self._all_slices]
+        if unknown:
+            raise KeyError(f"FMU {self.path!r}: no readable signals {unknown}")
+        self._slices = {n: self._all_slices[n] for n in names}
 
     def values(self) -> Mapping[str, list[float]]:
         c = self._cache

@@ -1,21 +1,26 @@
 """A manta `Sim` as a Stepper."""
 from __future__ import annotations
 
-from typing import Any, Mapping
+from typing import Any, Iterable, Mapping
 
 from .base import Role, Signal, dt_to_us
 
 
 class SimStepper:
-    """Drives a `manta.Sim`; `values()` merges its published outputs with its state."""
+    """Drives a `manta.Sim`; `values()` gives its published outputs and its state by name.
+
+    `select(names)` narrows `values()` to the names a consumer reads (the bridge reads a dozen
+    of them every tick; unpacking everything costs more than the codec).
+    """
 
     def __init__(self, sim: Any) -> None:
         self.sim = sim
         self.dt_us = dt_to_us(sim.tick.dt, who="manta Sim")
         self.signals = _signals(sim.tick)
         self.n = 0
-        self._outputs: Mapping[str, Any] = dict(sim.outputs)
-        self._state: Mapping[str, Any] | None = None
+        self._state_index = {sl.name: sl.index for sl in sim.tick.state.slots}
+        self._selected: list[str] | None = None
+        self._outputs: Mapping[str, Any] = sim.outputs
 
     @classmethod
     def from_world(cls, world: Any, *, dt_us: int = 4000, seed: int = 0, noise: bool = True,
@@ -23,51 +28,42 @@ class SimStepper:
         from manta import Sim
         return cls(Sim(world, dt_us / 1e6, seed=seed, noise=noise, **sim_options))
 
+    def select(self, names: Iterable[str]) -> None:
+        names = list(dict.fromkeys(names))
+        unknown = [n for n in names if n not in self.signals]
+        if unknown:
+            raise KeyError(f"SimStepper: no signals {unknown}; known: {list(self.signals)}")
+        self._selected = names
+
     def reset(self) -> None:
         self.sim.reset()
         self.n = 0
-        self._outputs = dict(self.sim.outputs)
-        self._state = None
+        self._outputs = self.sim.outputs
 
     def step(self, inputs: Mapping[str, float]) -> None:
         self._outputs = self.sim.step(inputs)
-        self._state = None
         self.n += 1
 
-    def values(self) -> "_Values":
-        return _Values(self)
-
-    def state(self) -> Mapping[str, Any]:
-        if self._state is None:
-            self._state = self.sim.state
-        return self._state
-
-
-class _Values(Mapping):
-    """Outputs first, then state, fetched from the Sim only when a state name is read."""
-
-    def __init__(self, stepper: SimStepper) -> None:
-        self._s = stepper
-
-    def __getitem__(self, name: str):
-        out = self._s._outputs
-        if name in out:
-            return _floats(out[name])
-        return _floats(self._s.state()[name])
-
-    def __iter__(self):
-        yield from self._s._outputs
-        yield from self._s.state()
-
-    def __len__(self) -> int:
-        return len(self._s._outputs) + len(self._s.state())
+    def values(self) -> dict[str, list[float]]:
+        outputs = self._outputs
+        x = getattr(self.sim, "_x", None)       # the Sim's state vector, read without a copy
+        state = None if x is not None else self.sim.state
+        out = {}
+        for name in self._selected if self._selected is not None else self.signals:
+            if name in outputs:
+                out[name] = _floats(outputs[name])
+            elif name in self._state_index:
+                out[name] = (x[self._state_index[name]].tolist() if state is None
+                             else _floats(state[name]))
+        return out
 
 
-def _floats(v: Any):
+def _floats(v: Any) -> list[float]:
     try:
-        return v.reshape(-1).tolist()
+        out = v.tolist()
     except AttributeError:
         return [float(v)]
+    return out if isinstance(out, list) else [out]
 
 
 def _signals(tick: Any) -> dict[str, Signal]:

@@ -189,6 +189,7 @@ def fly(args) -> dict:
                 continue
             answer(w, args, i, m, ctl, out)
     out.pop("_answered_at", None)
+    out.pop("_backlog", None)
     out["hash"] = stream.hexdigest()
     out["time_s"] = (last_t or 0) / 1e6
     w.sock.close()
@@ -199,10 +200,13 @@ def answer(w: Wire, args, i: int, m, ctl: Controller, out: dict) -> None:
     if args.pause_at is not None and i == args.pause_at:
         time.sleep(args.pause_s)
     if args.delay_every and i % args.delay_every == 0 and i > args.silent:
-        queued = w.sensors_queued()
+        # In lockstep the bridge sends HIL_SENSOR n+1 only after the answer to n, so the
+        # number of sensors received but not yet answered, once settled, never grows.
         time.sleep(0.02)
-        if w.sensors_queued() > queued:     # the simulator must wait for this answer
+        backlog = out["sensor"] + w.sensors_queued() - out["answered"]
+        if backlog > out.setdefault("_backlog", backlog):
             out["lockstep_violations"] += 1
+        out["_backlog"] = backlog
     if args.garbage_every and i % args.garbage_every == 0:
         w.raw(os.urandom(37) + b"\xfd\xff" + os.urandom(20) + b"\xfe\x10\x01")
     if i < args.zero_until or args.control == "zero":

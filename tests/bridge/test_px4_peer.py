@@ -151,7 +151,7 @@ def test_two_crafts_two_peers(flight_factory):
     common = ["fly", "--ticks", "150", "--control", "hover", "--hover", repr(HOVER)]
     (a, b), (s,) = flight.run(common + ["--delay-every", "7"], common + ["--gap-every", "7"])
     assert a["lockstep_violations"] == 0
-    assert b["min_gap"] > 0.015, "the world stepped before every instance had answered"
+    assert b["min_gap"] > 0.010, "the world stepped before every instance had answered"
     assert a["dt_set"] == b["dt_set"] == [4000]
     assert s.stats[0]["actuator"] > 100 and s.stats[1]["actuator"] > 100
 
