@@ -1,0 +1,117 @@
+"""The least-squares problem of a Fit: records cut into shooting segments, residuals whitened by
+the sensors' noise, and exact Jacobians through each segment's rollout (casadi AD)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from ..estimation import tangent as tg
+
+_DEFECT_FLOOR = 1e-4  # continuity slack per tangent component where no process noise acts
+
+
+def segment_function(tick: Any, L: int, *, last: bool) -> ca.Function:
+    """seg(xr, d, p, U, T, Z, W[, xr2, d2, sd]) -> (r, J): L ticks from `xr [+] d`; r stacks the
+    whitened output residuals `(y - z) * w` (and the continuity defect `(x_L [-] xr2 [+] d2) /
+    sd` unless `last`); J = dr / d(p, d[, d2])."""
+    nx, nd, nu, nw, npar, ny = (tick.state.size, tick.state.tangent_size, tick.inputs.size,
+                                tick.noise.size, tick.params.size, tick.output.size)
+    sx = [ca.SX.sym(k, tick.step.size_in(i)) for i, k in enumerate(["t", "x", "u", "w", "p"])]
+    acc = ca.Function("acc", [sx[1], sx[0], sx[2], sx[3], sx[4]],
+                      tick.step(sx[0], sx[1], sx[2], sx[3], sx[4]))
+    roll = acc.mapaccum("roll", L)
+    xr, d, p = ca.MX.sym("xr", nx), ca.MX.sym("d", nd), ca.MX.sym("p", npar)
+    U, T = ca.MX.sym("U", nu, L), ca.MX.sym("T", 1, L)
+    Z, W = ca.MX.sym("Z", ny, L), ca.MX.sym("W", ny, L)
+    X, Y = roll(tg.chart(tick.state, xr, d), T, U, ca.MX.zeros(nw, L), ca.repmat(p, 1, L))
+    r = ca.vec((Y - Z) * W)
+    args, wrt = [xr, d, p, U, T, Z, W], [p, d]
+    if not last:
+        xr2, d2, sd = ca.MX.sym("xr2", nx), ca.MX.sym("d2", nd), ca.MX.sym("sd", nd)
+        r = ca.vertcat(r, tg.minus(tick.state, X[:, -1], tg.chart(tick.state, xr2, d2)) / sd)
+        args += [xr2, d2, sd]
+        wrt.append(d2)
+    return ca.Function(f"fit_seg{L}{'l' if last else ''}", args, [r, ca.jacobian(r, ca.vertcat(*wrt))])
+
+
+@dataclass
+class Segment:
+    """One shooting segment of one record: ticks [a, b) and its data."""
+
+    record: int
+    a: int
+    b: int
+    U: np.ndarray   # (nu, L) inputs over [t_i, t_i+1)
+    T: np.ndarray   # (1, L) step start times
+    Z: np.ndarray   # (ny, L) recorded outputs at t_a+1 .. t_b
+    W: np.ndarray   # (ny, L) whitening weights, 0 where not fresh or not fitted
+    node: int       # index of this segment's node in the unknowns
+    last: bool
+
+
+class Problem:
+    """Residuals and Jacobian over theta = [parameters, node tangents...]."""
+
+    def __init__(self, tick: Any, segments: list[Segment], refs: list[np.ndarray],
+                 sd: np.ndarray) -> None:
+        self.tick, self.segments, self.refs, self.sd = tick, segments, refs, sd
+        self.np, self.nd = tick.params.size, tick.state.tangent_size
+        self.n = self.np + self.nd * len(refs)
+        self._fns: dict[tuple[int, bool], ca.Function] = {}
+        self.rows = [s.Z.size + (0 if s.last else self.nd) for s in segments]
+        self.m = int(sum(self.rows))
+        self._memo: tuple[bytes, np.ndarray, np.ndarray] | None = None
+
+    def fn(self, L: int, last: bool) -> ca.Function:
+        key = (L, last)
+        if key not in self._fns:
+            self._fns[key] = segment_function(self.tick, L, last=last)
+        return self._fns[key]
+
+    def node_slice(self, k: int) -> slice:
+        return slice(self.np + k * self.nd, self.np + (k + 1) * self.nd)
+
+    def evaluate(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        key = theta.tobytes()
+        if self._memo is not None and self._memo[0] == key:
+            return self._memo[1], self._memo[2]
+        r, J = np.zeros(self.m), np.zeros((self.m, self.n))
+        p = theta[:self.np]
+        row = 0
+        for seg, nrow in zip(self.segments, self.rows):
+            k = seg.node
+            args = [self.refs[k], theta[self.node_slice(k)], p, seg.U, seg.T, seg.Z, seg.W]
+            if not seg.last:
+                args += [self.refs[k + 1], theta[self.node_slice(k + 1)], self.sd]
+            rk, Jk = self.fn(seg.b - seg.a, seg.last)(*args)
+            rk, Jk = np.array(rk).reshape(-1), np.array(Jk)
+            r[row:row + nrow] = rk
+            J[row:row + nrow, :self.np] = Jk[:, :self.np]
+            J[row:row + nrow, self.node_slice(k)] = Jk[:, self.np:self.np + self.nd]
+            if not seg.last:
+                J[row:row + nrow, self.node_slice(k + 1)] = Jk[:, self.np + self.nd:]
+            row += nrow
+        self._memo = (key, r, J)
+        return r, J
+
+    def weighted_rows(self) -> int:
+        """Residual rows that carry data (non-zero weight), plus the defect rows."""
+        return int(sum(np.count_nonzero(s.W) + (0 if s.last else self.nd)
+                       for s in self.segments))
+
+
+def defect_sd(tick: Any, x: np.ndarray, u: np.ndarray, L: int) -> np.ndarray:
+    """Per-tangent-component slack of a node's continuity: the process noise one segment
+    accumulates (sqrt(L diag(G Sigma G'))), floored where no noise acts."""
+    if tick.noise.size == 0:
+        return np.full(tick.state.tangent_size, _DEFECT_FLOOR)
+    s = tg.symbols(tick)
+    _, _, _, G, _ = tg.step_jacobians(tick, s)
+    Gn = np.array(ca.Function("G", [s["t"], s["x"], s["u"], s["p"]], [G])(
+        0.0, x, u, tick.params.defaults()))
+    sigma2 = np.concatenate([sl.sigma ** 2 for sl in tick.noise.slots])
+    q = np.einsum("ij,j,ij->i", Gn, sigma2, Gn)
+    return np.sqrt(L * q + _DEFECT_FLOOR ** 2)
