@@ -153,9 +153,10 @@ def build_pythonfmu(folder: Path) -> Path | None:
                                      project_files=[ROOT / "examples" / "quadrotor.py"]))
 
 
-def bench_sim(ticks: int) -> float:
+def bench_sim(ticks: int, backend: str = "vm") -> float:
     import manta
-    sim = manta.Sim(quadrotor.build(), DT)
+    sim = manta.Sim(quadrotor.build(), DT, backend=backend)
+    sim.step(_inputs())
     u = _inputs()
     t0 = time.perf_counter()
     for _ in range(ticks):
@@ -249,6 +250,7 @@ def main(argv: list[str] | None = None) -> int:
         t_fmu_raw = loop.run(n, raw=True)
         loop.close()
         t_sim = bench_sim(n)
+        t_sim_c = bench_sim(n, "c")
         py_fmu = build_pythonfmu(folder)
         t_py = t_py_raw = None
         if py_fmu is not None:
@@ -275,6 +277,8 @@ def main(argv: list[str] | None = None) -> int:
         print("  pythonfmu baseline                       skipped: pythonfmu not installed")
     print(f"  manta Sim.step (VM)                      {t_sim * us:8.2f} us   "
           f"ratio {t_sim / t_fmu:6.1f}x")
+    print(f"  manta Sim.step (compiled C backend)      {t_sim_c * us:8.2f} us   "
+          f"ratio {t_sim_c / t_fmu:6.1f}x")
     if t_c is not None:
         print(f"  fmi2DoStep in a C loop, noise on         {t_c[True] / 1000:8.3f} us   "
               f"(target <= 0.3 us)")
