@@ -21,6 +21,7 @@ from . import wire
 ACCEL, GYRO, MAG, BARO = 0x7, 0x38, 0x1C0, 0x1A00
 ARMED_FLAG = 128            # MAV_MODE_FLAG_SAFETY_ARMED in HIL_ACTUATOR_CONTROLS.mode
 LOCKSTEP_FLAG = 1
+STALE_RUN = 100             # PX4: more identical samples in a row than this mark a sensor stale
 
 
 @dataclass(frozen=True)
@@ -108,6 +109,9 @@ class Px4Codec:
         self._gps = wire.Encoder(wire.HIL_GPS, seq)
         self._state = wire.Encoder(wire.HIL_STATE_QUATERNION, seq)
         self._ack = wire.Encoder(wire.COMMAND_ACK, seq)
+        self.stale: list[str] = []      # signals that just became bit-identical for STALE_RUN
+        self._last: dict[str, tuple] = {}
+        self._same: dict[str, int] = {}
         self._baro = (0.0, 0.0, 0.0)
         self._mag = (0.0, 0.0, 0.0)
         self._last_gps: tuple[int, Sequence[float]] | None = None
@@ -126,9 +130,12 @@ class Px4Codec:
         m = self.mapping
         ax, ay, az = convert.flu_to_frd(values[m.accel])
         gx, gy, gz = convert.flu_to_frd(values[m.gyro])
+        self._watch(m.accel, (ax, ay, az))
+        self._watch(m.gyro, (gx, gy, gz))
         fields = ACCEL | GYRO
         if m.mag and self._mag_due(n):
             self._mag = convert.flu_to_frd(convert.tesla_to_gauss(values[m.mag]))
+            self._watch(m.mag, self._mag)
             fields |= MAG
         if self._baro_due(n):
             self._baro = self.synth.baro(n, self.options.home.alt + self._up(values))
@@ -137,6 +144,16 @@ class Px4Codec:
         hpa, temp, palt = self._baro
         return self._sensor.frame(time_us, ax, ay, az, gx, gy, gz, mx, my, mz, hpa, 0.0, palt,
                                   temp, fields, self.options.sensor_id)
+
+    def _watch(self, name: str, sample: tuple) -> None:
+        """PX4 marks a sensor stale after more than 100 bit-identical samples in a row."""
+        if sample != self._last.get(name):
+            self._last[name] = sample
+            self._same[name] = 0
+            return
+        count = self._same[name] = self._same[name] + 1
+        if count == STALE_RUN:
+            self.stale.append(name)
 
     def _up(self, values) -> float:
         m = self.mapping

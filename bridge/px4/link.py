@@ -11,7 +11,7 @@ from typing import Callable, Mapping, Sequence
 from ..report import Reporter, default_reporter
 from ..transport import Transport
 from . import wire
-from .codec import Controls, IntervalRequest, Px4Codec
+from .codec import STALE_RUN, Controls, IntervalRequest, Px4Codec
 
 
 class Px4Link:
@@ -63,6 +63,12 @@ class Px4Link:
     def publish(self, n: int, time_us: int, values: Mapping[str, Sequence[float]]) -> None:
         self.answered = False
         self.transport.send(self.codec.encode(n, time_us, values))
+        if self.codec.stale:
+            for name in self.codec.stale:
+                self.report("warning", f"{self.name}: {name} has sent {STALE_RUN} bit-identical "
+                            "samples in a row; PX4 will mark it stale and refuse to arm. Give "
+                            "the sensor noise (e.g. its *_noise_sigma).")
+            self.codec.stale.clear()
 
     def pump(self, timeout: float) -> None:
         """Read what PX4 sent within `timeout` s; raises PeerGone when it has gone."""

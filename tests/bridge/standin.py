@@ -23,8 +23,9 @@ SIGMA = {"accel": 0.02, "gyro": 0.002, "B": 2e-7, "position": 0.05}
 
 class StandinQuad:
     def __init__(self, *, dt_us: int = 4000, seed: int = 0, name: str = "quad",
-                 crafts: int = 1, gps_rate: float = 10.0) -> None:
+                 crafts: int = 1, gps_rate: float = 10.0, noise: bool = True) -> None:
         self.dt_us, self.seed, self.gps_rate = dt_us, seed, gps_rate
+        self.sigma = dict(SIGMA) if noise else {k: 0.0 for k in SIGMA}
         self.dt = dt_us * 1e-6
         self.names = [name] if crafts == 1 else [f"{name}{i}" for i in range(crafts)]
         self.signals = {}
@@ -38,7 +39,7 @@ class StandinQuad:
             for n, rate, sig in ((f"{c}.imu.accel", None, "accel"), (f"{c}.imu.gyro", None, "gyro"),
                                  (f"{c}.mag.B", None, "B"), (f"{c}.gps.position", gps_rate,
                                                               "position")):
-                self.signals[n] = Signal(n, 3, Role.OUTPUT, rate, SIGMA[sig])
+                self.signals[n] = Signal(n, 3, Role.OUTPUT, rate, self.sigma[sig] or None)
         self.steps = 0
         self.reset()
 
@@ -97,12 +98,13 @@ class StandinQuad:
             b = convert.rotate(qc, FIELD_ENU_T)
             o = 12 * k
             vals = self._values
-            vals[f"{c}.imu.accel"] = [sf[i] + SIGMA["accel"] * w[o + i] for i in range(3)]
-            vals[f"{c}.imu.gyro"] = [s["w"][i] + SIGMA["gyro"] * w[o + 3 + i] for i in range(3)]
-            vals[f"{c}.mag.B"] = [b[i] + SIGMA["B"] * w[o + 6 + i] for i in range(3)]
+            sig = self.sigma
+            vals[f"{c}.imu.accel"] = [sf[i] + sig["accel"] * w[o + i] for i in range(3)]
+            vals[f"{c}.imu.gyro"] = [s["w"][i] + sig["gyro"] * w[o + 3 + i] for i in range(3)]
+            vals[f"{c}.mag.B"] = [b[i] + sig["B"] * w[o + 6 + i] for i in range(3)]
             from manta.rates import due
             if due(self.n, self.dt, self.gps_rate) or c not in self._gps:
-                self._gps[c] = [s["p"][i] + SIGMA["position"] * w[o + 9 + i] for i in range(3)]
+                self._gps[c] = [s["p"][i] + sig["position"] * w[o + 9 + i] for i in range(3)]
             vals[f"{c}.gps.position"] = list(self._gps[c])
             vals[f"{c}.position"] = list(s["p"])
             vals[f"{c}.velocity"] = list(s["v"])

@@ -115,3 +115,14 @@ def test_the_clock_is_integer_for_a_day():
 def test_options_are_checked():
     with pytest.raises(ValueError, match="speed must be > 0"):
         LockstepOptions(speed=0)
+
+
+def test_noise_free_sensors_are_reported_as_stale_for_px4():
+    ls, _, rep = lockstep(Px4Like(silent=0), StandinQuad(noise=False), max_ticks=150)
+    ls.serve(1)
+    stale = [w for w in rep.of("warning") if "bit-identical" in w]
+    assert len(stale) == 3                  # accel, gyro, magnetometer: once each
+    assert any("quad.mag.B" in w for w in stale)
+    ls2, _, rep2 = lockstep(Px4Like(silent=0), StandinQuad(), max_ticks=150)
+    ls2.serve(1)
+    assert not [w for w in rep2.of("warning") if "bit-identical" in w]
