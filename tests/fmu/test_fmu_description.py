@@ -113,3 +113,10 @@ def test_quadrotor_export_is_byte_identical_across_processes(quad_fmu, tmp_path)
                           capture_output=True, text=True, env=env, timeout=120)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert again.read_bytes() == Path(quad_fmu).read_bytes()
+
+
+def test_missing_compiler_is_explained(osc_tick, tmp_path, monkeypatch):
+    from fmu.errors import CompileError
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    with pytest.raises(CompileError, match="cannot run the C compiler"):
+        fmu.export_tick(osc_tick, tmp_path / "x.fmu", use_cache=False)
