@@ -60,6 +60,12 @@ class BatchSim:
         self.reset()
 
     # -- state ------------------------------------------------------------------------
+    def reseed(self, seed: int) -> None:
+        """Use noise streams seed .. seed + N - 1 from the next reset on (campaign chunks reuse
+        one compiled BatchSim for many runs)."""
+        self.seed = int(seed)
+        self.seeds = self.seed + np.arange(self.batch, dtype=np.int64)
+
     def reset(self, state: Mapping[str, Any] | None = None) -> None:
         """Back to t = 0 with the world's initial state, updated from `state`: state slots,
         inputs and promoted parameters by name, each one value for all copies or (N, ...)."""

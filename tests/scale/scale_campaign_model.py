@@ -1,0 +1,51 @@
+"""Campaign fixtures that workers import by name (pytest puts this folder on sys.path, and
+Dask's spawned local workers inherit it): the quadrotor, its metrics and fault injectors."""
+from __future__ import annotations
+
+import os
+import signal
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+import quadrotor
+
+HOVER = {f"quad.m{k}.throttle": quadrotor.hover_throttle() for k in range(1, 5)}
+
+
+def build():
+    return quadrotor.build()
+
+
+def final_altitude(traj):
+    return traj["quad.position"][:, -1, 2]
+
+
+def gps_spread(traj):
+    """Standard deviation of the (held) GPS altitude error over the run."""
+    err = traj["quad.gps.position"][:, :, 2] - traj["quad.position"][:, :, 2]
+    return err.std(axis=1)
+
+
+METRICS = {"final_z": final_altitude, "gps_sd": gps_spread}
+
+
+@dataclass(frozen=True)
+class Sabotage:
+    """A metric that misbehaves in the chunk starting at run `first`: `mode="kill"` SIGKILLs
+    its worker process once, "raise_once" raises once, "raise" always (markers in `folder`)."""
+
+    folder: str
+    first: int
+    mode: str
+
+    def __call__(self, traj):
+        if int(traj.seeds[0]) == self.first:
+            marker = Path(self.folder) / f"{self.mode}-{self.first}"
+            if self.mode == "raise" or not marker.exists():
+                marker.write_text(str(os.getpid()))
+                if self.mode == "kill":
+                    os.kill(os.getpid(), signal.SIGKILL)
+                raise RuntimeError(f"sabotaged chunk at run {self.first}")
+        return np.zeros(traj.batch)
