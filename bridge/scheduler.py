@@ -135,15 +135,20 @@ class Lockstep:
             link.begin()
         for obs in self.observers:
             obs.on_session_start(self.links, self.dt_us)
-        n, reason, wall0, stalls0 = 0, "stopped", time.monotonic(), self.watchdog.stalls
+        reason, wall0, stalls0 = "stopped", time.monotonic(), self.watchdog.stalls
+        self._n = 0
         self.pacer.start()
+        pending: BaseException | None = None
         try:
-            n, reason = self._loop()
+            _, reason = self._loop()
         except PeerGone as e:
-            n, reason = self._n, f"peer gone: {e}"
+            reason = f"peer gone: {e}"
+        except (KeyboardInterrupt, TimeoutError) as e:   # interrupted, or the watchdog's abort
+            reason, pending = f"{type(e).__name__}: {e}", e
         finally:
             for link in self.links:
                 link.end()
+        n = self._n
         summary = SessionSummary(n, n * self.dt_us / 1e6, time.monotonic() - wall0, reason,
                                  [dict(getattr(link, "stats", {})) for link in self.links],
                                  self.watchdog.stalls - stalls0)
@@ -151,7 +156,9 @@ class Lockstep:
                                f"({summary.ticks} ticks, {summary.real_time_factor:.1f}x real "
                                f"time): {reason}")
         for obs in self.observers:
-            obs.on_session_end(summary)
+            obs.on_session_end(summary)     # the log and plot are written even on Ctrl-C
+        if pending is not None:
+            raise pending
         return summary
 
     def _loop(self) -> tuple[int, str]:

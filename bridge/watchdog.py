@@ -29,7 +29,7 @@ class Watchdog:
 
     def arm(self, what: str, n: int, time_us: int) -> None:
         self._since = time.monotonic()
-        self._next = self._since + self.after_s
+        self._next = self._cap(self._since + self.after_s)
         self._what = f"{what} since sim time {time_us / 1e6:.6f} s (tick {n})"
         self._reported = False
 
@@ -45,9 +45,12 @@ class Watchdog:
         if not self._reported:
             self.stalls += 1
         self._reported = True
-        self._next = now + self.repeat_s
+        self._next = self._cap(now + self.repeat_s)
         self.report("watchdog", f"lockstep: waiting for {self._what}, {waited:.1f} s of wall "
                                 "time without an answer")
+
+    def _cap(self, t: float) -> float:
+        return t if self.abort_s is None else min(t, self._since + self.abort_s)
 
     def disarm(self) -> None:
         if self._reported:

@@ -126,3 +126,43 @@ def test_noise_free_sensors_are_reported_as_stale_for_px4():
     ls2, _, rep2 = lockstep(Px4Like(silent=0), StandinQuad(), max_ticks=150)
     ls2.serve(1)
     assert not [w for w in rep2.of("warning") if "bit-identical" in w]
+
+
+def test_speed_factor_paces_the_clock():
+    import time
+    ls, _, _ = lockstep(Px4Like(silent=0), speed=5.0, max_ticks=250)      # 1 s of sim time
+    t = time.monotonic()
+    ls.serve(1)
+    wall = time.monotonic() - t
+    assert 0.17 < wall < 0.6, wall
+
+
+def test_status_line_and_log_are_written(tmp_path):
+    import io
+
+    from bridge.observe import FlightLog, StatusLine
+    stream = io.StringIO()
+    status = StatusLine(stream, every_s=0.0)
+    log = FlightLog(tmp_path, rate=50.0, plot=True)
+    peer = Px4Like(silent=5, value=0.7)
+    t = MemoryTransport(peer)
+    ls = px4_lockstep(StandinQuad(), transports=[t], reporter=Collect(), observers=[status, log],
+                      lockstep=LockstepOptions(prestart_speed=None, max_ticks=300))
+    ls.serve(1)
+    text = stream.getvalue()
+    assert "real time" in text and "quad: armed alt" in text
+    rows = (tmp_path / "flight_1.csv").read_text().splitlines()
+    assert len(rows) == 1 + 300 // 5
+    assert (tmp_path / "flight_1.png").stat().st_size > 1000
+
+
+def test_log_is_written_when_the_watchdog_aborts(tmp_path):
+    from bridge.observe import FlightLog
+    log = FlightLog(tmp_path, plot=False)
+    t = MemoryTransport(Px4Like(silent=0, stop_after=30))
+    ls = px4_lockstep(StandinQuad(), transports=[t], reporter=Collect(), observers=[log],
+                      lockstep=LockstepOptions(prestart_speed=None, watchdog_s=0.05,
+                                               abort_after_s=0.2))
+    with pytest.raises(LockstepStalled):
+        ls.serve(1)
+    assert len((tmp_path / "flight_1.csv").read_text().splitlines()) > 3
