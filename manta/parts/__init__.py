@@ -6,6 +6,7 @@ from .aero import DragSurface, Naca00xx
 from .articulation import PrismaticJoint, RevoluteJoint
 from .attachment import ProcessNoise, TetherEndpoint, TrajectoryEndpoint, TrajectorySample
 from .base import CompositePart, Part
+from .sensor.camera import BBoxCamera, CentroidCamera, ProjectiveCamera
 from .sensor.dvl import DVL
 from .sensor.imu import IMU
 from .sensor.magnetometer import Magnetometer
@@ -18,4 +19,5 @@ __all__ = ["Input", "Noise", "Output", "Parameter", "PartUpdate", "RandomWalkNoi
            "Collider", "Thruster", "IMU", "DVL", "Magnetometer", "PositionSensor", "DragSurface",
            "Naca00xx", "FieldSource", "GravitySource", "MagneticSource", "OpticalSource",
            "TrajectoryEndpoint", "TrajectorySample", "TetherEndpoint", "ProcessNoise",
-           "RevoluteJoint", "PrismaticJoint"]
+           "RevoluteJoint", "PrismaticJoint", "ProjectiveCamera", "BBoxCamera",
+           "CentroidCamera"]
