@@ -22,9 +22,12 @@ SEED = 1
 
 
 def schedule(t: np.ndarray) -> np.ndarray:
-    """Throttle over time: hover, a 1 s boost to climb, then hover again."""
+    """Throttle over time: hover, 1 s of boost, 1 s of the same thrust deficit, then hover:
+    a climb that comes to rest (air drag leaves a slight drift)."""
     u0 = q.hover_throttle()
-    return np.where((t >= 1.0) & (t < 2.0), u0 * 1.05, u0)
+    boost = np.sqrt(1.1) * u0    # thrust is quadratic in throttle: +10 % thrust
+    brake = np.sqrt(0.9) * u0    # -10 % thrust
+    return np.where((t >= 1.0) & (t < 2.0), boost, np.where((t >= 2.0) & (t < 3.0), brake, u0))
 
 
 def run_sim(world):
@@ -93,8 +96,11 @@ def plot(t_sim, z_sim, t_fmu, z_fmu, path: Path) -> None:
     ax[0].set_ylabel("altitude (m)")
     ax[0].legend()
     n = min(len(z_sim), len(z_fmu))
-    ax[1].semilogy(t_sim[:n], np.abs(z_sim[:n] - z_fmu[:n]) + 1e-17)
-    ax[1].set_ylabel("|Sim - FMU| (m)")
+    diff = z_fmu[:n] - z_sim[:n]
+    ax[1].plot(t_sim[:n], diff)
+    ax[1].set_ylabel("FMU - Sim altitude (m)")
+    ax[1].set_title(f"max |FMU - Sim| = {np.max(np.abs(diff)):.1e} m (same tick, same seed)",
+                    fontsize=10)
     ax[1].set_xlabel("t (s)")
     fig.suptitle("quadrotor: the same tick in manta.Sim and as an FMI 2.0 FMU")
     fig.tight_layout()
