@@ -11,7 +11,7 @@ import casadi as ca
 import numpy as np
 
 from .craft import Craft, CraftKinematics, PosedTickContext, TickContext
-from .dynamics.articulated import Articulation, has_joints
+from .dynamics.articulated import Articulation, check_joint_inertia, has_joints
 from .dynamics.rigid_body import MassProperties, check_mass_properties, rigid_body_system
 from .ir.errors import tracing_part
 from .ir.frames import CraftFrame, WorldFrame
@@ -336,6 +336,8 @@ def evaluate(spec: TickSpec, fields: dict, t: Any, x: Any, u: Any, w: Any, p: An
         else:
             masses[craft.name] = art.mass
             joint_M[craft.name] = art.M
+            if art.M.is_constant():  # else checked at the initial state when the tick is built
+                check_joint_inertia(craft.name, art.joints, np.array(ca.evalf(art.M)))
             qdd_all = art.system().solve()
             acc, alpha, qdd = qdd_all[0:3], qdd_all[3:6], qdd_all[6:]
             solved = [acc, alpha, qdd]
