@@ -23,6 +23,7 @@ import hashlib
 import logging
 import math
 import os
+import sys
 import time
 import uuid
 import warnings
@@ -336,7 +337,8 @@ def monte_carlo(build: Callable, *, runs: int, duration: float, dt: float,
                  parameters, inputs, metrics, record, every, backend, integrator, noise)
             for k, first in enumerate(range(0, runs, size))]
     from .progress import progress_bar
-    with progress_bar(runs, "campaign", enabled=progress, unit="run") as bar:
+    shown = sys.stderr.isatty() if progress is None else progress  # campaigns are long runs
+    with progress_bar(runs, "campaign", enabled=shown, unit="run") as bar:
         done, report = _execute(jobs, client, n_workers, bar)
     report.runs, report.chunk_size = runs, size
     table, columns = _table(jobs, done, values, report, runs, seed)

@@ -31,6 +31,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--seed", type=int, default=0)
     run.add_argument("--backend", choices=("vm", "c"), default="vm")
     run.set_defaults(func=_run)
+    from .campaign_cli import register as register_campaign
+    register_campaign(sub)
     for ep in entry_points(group="manta.commands"):
         try:
             register = ep.load()

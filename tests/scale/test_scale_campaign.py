@@ -27,16 +27,6 @@ def serial():
     return _campaign("serial")
 
 
-@pytest.fixture(scope="module")
-def cluster():
-    distributed = pytest.importorskip("distributed")
-    import logging
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=":0", silence_logs=logging.ERROR) as lc, \
-            distributed.Client(lc) as client:
-        yield client
-
-
 def test_scale_campaign_table(serial):
     t = serial.table
     assert len(serial) == RUNS and serial.report.chunks == 5

@@ -1,0 +1,69 @@
+"""`manta campaign MODEL.py --runs N --duration T`: a Monte-Carlo campaign from the command line.
+
+MODEL.py defines `build() -> World` and may define `dispersions` (a dict, or a function
+returning one: name -> `manta.campaign.normal(...)` etc.), `metrics` (a dict name -> f(traj), or
+one function returning such a dict) and `inputs` (a dict, or f(t, sim) -> dict for closed
+loop). Writes `results.csv` (one row per run), `summary.png` (metric histograms) and
+`report.txt` to `--out`.
+"""
+from __future__ import annotations
+
+import argparse
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser("campaign", help="Monte-Carlo campaign of MODEL.py on Dask (a local "
+                       "cluster by default): results table and metric histograms")
+    p.add_argument("model", help="a Python file defining build() -> World (and optionally "
+                   "dispersions, metrics, inputs)")
+    p.add_argument("--runs", type=int, default=1000, help="number of runs (default 1000)")
+    p.add_argument("--duration", type=float, default=10.0, help="seconds per run (default 10)")
+    p.add_argument("--dt", type=float, default=0.004, help="tick in seconds (default 0.004)")
+    p.add_argument("--seed", type=int, default=0, help="run k uses noise stream seed + k")
+    p.add_argument("--scheduler", default=None, help="a Dask scheduler address "
+                   "(tcp://host:8786); default: a local cluster of worker processes")
+    p.add_argument("--workers", type=int, default=None, help="local cluster size (default: "
+                   "the CPU count, at most 8)")
+    p.add_argument("--serial", action="store_true", help="run in this process, without Dask")
+    p.add_argument("--chunk", type=int, default=None, help="runs per batched chunk")
+    p.add_argument("--backend", choices=("auto", "vm", "c", "simd"), default="auto")
+    p.add_argument("--out", default="out/campaign", help="output folder (default out/campaign)")
+    p.set_defaults(func=_main)
+
+
+def _model_parts(model: Any) -> dict:
+    """dispersions / metrics / inputs of MODEL.py, with its functions resolved on the workers."""
+    from .campaign import _ModelCallable, final_state
+    mod = model.module()
+    disp = getattr(mod, "dispersions", None)
+    disp = disp() if callable(disp) else disp
+    metrics = getattr(mod, "metrics", None)
+    if metrics is None:
+        metrics = final_state
+    elif isinstance(metrics, Mapping):
+        metrics = {k: _ModelCallable(model, "metrics", k) for k in metrics}
+    else:
+        metrics = _ModelCallable(model, "metrics")
+    inputs = getattr(mod, "inputs", None)
+    if callable(inputs):
+        inputs = _ModelCallable(model, "inputs")
+    return {"dispersions": disp, "metrics": metrics, "inputs": inputs}
+
+
+def _main(args: argparse.Namespace) -> int:
+    from .campaign import ModelFile, monte_carlo, summary_plot
+    model = ModelFile(str(Path(args.model).resolve()))
+    client = "serial" if args.serial else args.scheduler
+    result = monte_carlo(model, runs=args.runs, duration=args.duration, dt=args.dt,
+                         client=client, seed=args.seed, chunk=args.chunk, workers=args.workers,
+                         backend=args.backend, progress=True, **_model_parts(model))
+    out = Path(args.out)
+    csv = result.to_csv(out / "results.csv")
+    png = summary_plot(result, out / "summary.png")
+    (out / "report.txt").write_text(str(result.report) + "\n")
+    print(result.report)
+    print(f"table {csv}\nplot  {png}")
+    return 1 if result.report.failed else 0

@@ -1,0 +1,16 @@
+"""A two-worker local Dask cluster shared by the campaign tests (worker processes, like the
+default campaign cluster)."""
+from __future__ import annotations
+
+import logging
+
+import pytest
+
+
+@pytest.fixture(scope="session")
+def cluster():
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=":0", silence_logs=logging.ERROR) as lc, \
+            distributed.Client(lc) as client:
+        yield client
