@@ -222,20 +222,28 @@ int manta_initialize(manta_instance *m) {
     return 1;
 }
 
+/* dst[j] = src[j] for every component due at tick n; components with the same rate are
+ * adjacent in runs, and each run asks `due` once. */
+static void copy_due(double *dst, const double *src, const double *rate, int n_comp,
+                     uint64_t n, double dt) {
+    int j = 0, k;
+    while (j < n_comp) {
+        double r = rate[j];
+        for (k = j + 1; k < n_comp && rate[k] == r; ++k) {
+        }
+        if (due(n, dt, r)) memcpy(dst + j, src + j, sizeof(double) * (size_t)(k - j));
+        j = k;
+    }
+}
+
 static void latch_inputs(manta_instance *m, uint64_t n) {
     const manta_model *md = &manta_model_info;
-    int j;
-    for (j = 0; j < md->nu; ++j) {
-        if (due(n, md->dt, md->u_rate[j])) m->u_latched[j] = m->u[j];
-    }
+    copy_due(m->u_latched, m->u, md->u_rate, md->nu, n, md->dt);
 }
 
 static void publish_outputs(manta_instance *m, uint64_t n) {
     const manta_model *md = &manta_model_info;
-    int j;
-    for (j = 0; j < md->ny; ++j) {
-        if (due(n, md->dt, md->y_rate[j])) m->y[j] = m->y_fresh[j];
-    }
+    copy_due(m->y, m->y_fresh, md->y_rate, md->ny, n, md->dt);
 }
 
 /* One tick; on failure the state stays at the start of the tick. */
