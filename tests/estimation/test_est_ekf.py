@@ -1,0 +1,168 @@
+"""EKF on the example quadrotor (IMU + 10 Hz GPS + magnetometer): consistency over Monte-Carlo
+runs (NEES, NIS inside their 95% chi-square bounds), attitude and bias convergence, rate
+gating, measurement functions, compiled kernels, and clear errors on bad input."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.stats import chi2
+
+import quadrotor as quadmodel
+from est_worlds import DT, ROTOR_INPUTS, double_integrator, draw_truth, p0
+from manta import Sim
+from manta.estimation import EKF
+
+RUNS, STEPS = 8, 300
+
+
+@pytest.fixture(scope="module")
+def world():
+    return quadmodel.build()
+
+
+@pytest.fixture(scope="module")
+def ekf(world):
+    return EKF(world, DT, P0=p0(), backend="vm")
+
+
+@pytest.fixture(scope="module")
+def monte_carlo(world, ekf):
+    """RUNS hover flights (open-loop hover throttle), truth drawn from N(x0, P0)."""
+    u = quadmodel.throttles(quadmodel.hover_throttle())
+    rng = np.random.default_rng(7)
+    nees = np.zeros((RUNS, STEPS))
+    nis: dict[str, list[float]] = {}
+    att_err = np.zeros((RUNS, STEPS + 1))
+    for run in range(RUNS):
+        ekf.reset(P0=p0())
+        sim = Sim(world, DT, seed=100 + run)
+        sim.reset(draw_truth(ekf.tick, ekf.covariance, rng))
+        att = ekf.layout["quad.attitude"].index
+        att_err[run, 0] = np.linalg.norm(ekf.error(sim.state)[att])
+        for k in range(STEPS):
+            y = sim.step(u)
+            for name, inn in ekf.step(u, y).items():
+                nis.setdefault(name, []).append(inn.nis)
+            nees[run, k] = ekf.nees(sim.state)
+            att_err[run, k + 1] = np.linalg.norm(ekf.error(sim.state)[att])
+    return nees, nis, att_err, ekf.layout
+
+
+def test_average_nees_inside_95_percent_bounds(monte_carlo):
+    nees, _, _, layout = monte_carlo
+    n = layout.size
+    lo, hi = chi2.ppf([0.025, 0.975], RUNS * n) / RUNS
+    avg = nees.mean(axis=0)          # run-averaged NEES at each tick
+    assert lo <= avg.mean() <= hi, (avg.mean(), lo, hi)
+    # and at (almost) every checked tick, not only on average
+    checks = avg[::25]
+    inside = np.mean((checks >= lo) & (checks <= hi))
+    assert inside >= 0.8, (checks, lo, hi)
+
+
+def test_average_nis_inside_95_percent_bounds(monte_carlo):
+    _, nis, _, _ = monte_carlo
+    assert set(nis) == {"quad.imu.accel", "quad.imu.gyro", "quad.mag.B", "quad.gps.position"}
+    for name, values in nis.items():
+        v = np.asarray(values)
+        lo, hi = chi2.ppf([0.025, 0.975], v.size * 3) / v.size
+        assert lo <= v.mean() <= hi, (name, v.mean(), lo, hi)
+
+
+def test_attitude_error_converges(monte_carlo):
+    _, _, att_err, _ = monte_carlo
+    start, end = att_err[:, 0].mean(), att_err[:, -20:].mean()
+    assert start > 0.02, start
+    assert end < 0.2 * start, (start, end)
+    assert np.degrees(att_err[:, -1]).max() < 2.0
+
+
+def test_biases_converge_to_the_truth(world):
+    """Random-walk IMU biases are states: from a 10 s hover the filter finds them."""
+    ekf = EKF(world, DT, P0=p0(), backend="vm")
+    sim = Sim(world, DT, seed=5)
+    truth = {"quad.imu.gyro_bias": [0.004, -0.006, 0.005],
+             "quad.imu.accel_bias": [0.05, -0.04, 0.06]}
+    sim.reset(truth)
+    u = quadmodel.throttles(quadmodel.hover_throttle())
+    for _ in range(1000):
+        ekf.step(u, sim.step(u))
+    P = ekf.covariance
+    for name, b0 in truth.items():
+        err = ekf.state[name] - sim.state[name]
+        sl = ekf.layout[name].index
+        std = np.sqrt(np.diag(P[sl, sl]))
+        assert np.all(np.abs(err) < 3 * std), (name, err, std)
+        assert np.all(np.abs(err) < 0.25 * np.abs(b0)), (name, err, b0)
+
+
+def test_a_10hz_fix_is_folded_in_once_per_window(world):
+    ekf = EKF(world, DT, P0=p0(), backend="vm")
+    sim = Sim(world, DT, seed=3)
+    u = quadmodel.throttles(quadmodel.hover_throttle())
+    folded = []
+    for _ in range(100):
+        y = sim.step(u)
+        if "quad.gps.position" in ekf.step(u, y):
+            folded.append(ekf.n)
+        assert ("quad.gps.position" in sim.fresh) == (folded[-1:] == [ekf.n])
+    assert folded == list(range(10, 101, 10))
+
+
+def test_update_by_function_with_R(world):
+    ekf = EKF(world, DT, P0=p0(), backend="vm")
+    before = ekf.covariance[2, 2]
+    inn = ekf.update(lambda s: s["quad.position"][2], [0.1], R=0.01)
+    assert inn.dof == 1 and inn.residual[0] == pytest.approx(0.1)
+    assert inn.nis == pytest.approx(0.01 / (before + 0.01))
+    assert ekf.covariance[2, 2] == pytest.approx(before * 0.01 / (before + 0.01))
+    assert ekf.state["quad.position"][2] == pytest.approx(0.1 * before / (before + 0.01))
+
+
+def test_update_by_name_takes_R_from_the_noise_declaration(world):
+    ekf = EKF(world, DT, P0=p0(), backend="vm")
+    inn = ekf.update("quad.gps.position", [0.0, 0.0, 0.0])
+    P = p0()["quad.position"]
+    np.testing.assert_allclose(inn.S, (P + 0.3 ** 2) * np.eye(3), rtol=1e-9)
+    assert ekf.innovation is inn and ekf.nis == inn.nis
+    assert list(ekf.layout.names) == list(ekf.tick.state.names)
+    assert ekf.covariance.shape == (18, 18) and ekf.layout["quad.attitude"].size == 3
+
+
+def test_compiled_kernels_match_the_vm(world):
+    vm = EKF(world, DT, P0=p0(), backend="vm")
+    c = EKF(world, DT, P0=p0(), backend="c")
+    u = quadmodel.throttles(0.73)
+    for f in (vm, c):
+        f.predict(u)
+        f.update("quad.gps.position", [0.1, -0.2, 0.3])
+    np.testing.assert_allclose(c.covariance, vm.covariance, rtol=1e-10, atol=1e-14)
+    for k, v in vm.state.items():
+        np.testing.assert_allclose(c.state[k], v, rtol=1e-10, atol=1e-14)
+
+
+def test_bad_measurements_are_clear_errors(world):
+    ekf = EKF(world, DT, P0=p0(), backend="vm")
+    with pytest.raises(ValueError, match="takes 3 number"):
+        ekf.update("quad.gps.position", [1.0, 2.0])
+    with pytest.raises(ValueError, match="singular"):
+        ekf.update("quad.gps.position", [1.0, 2.0, 3.0], R=np.diag([1.0, 1.0, 0.0]))
+    with pytest.raises(ValueError, match="3x3"):
+        ekf.update("quad.gps.position", [1.0, 2.0, 3.0], R=np.eye(2))
+    with pytest.raises(KeyError, match="Did you mean"):
+        ekf.update("quad.gps.positon", [1.0, 2.0, 3.0])
+    with pytest.raises(ValueError, match="pass R="):
+        ekf.update(lambda s: s["quad.position"], [0.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match="does not depend on the state"):
+        ekf.update(lambda s: 1.0, [0.0], R=1.0)
+    with pytest.raises(ValueError, match=r"P0\['quad.attitude'\]"):
+        EKF(world, DT, P0={"quad.attitude": np.eye(4)}, backend="vm")
+
+
+def test_a_noise_free_sensor_asks_for_R_or_a_sigma():
+    world = double_integrator()
+    ekf = EKF(world, DT, backend="vm")
+    with pytest.raises(ValueError, match=r"position_noise_sigma = 0.*R="):
+        ekf.update("box.gps.position", [0.0, 0.0, 0.0])
+    inn = ekf.update("box.gps.position", [0.0, 0.0, 0.0], R=1e-4)
+    assert inn.nis == pytest.approx(0.0)
