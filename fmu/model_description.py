@@ -90,7 +90,10 @@ def render(table: VariableTable, *, model_name: str, model_identifier: str, guid
               "  </ModelVariables>",
               "  <ModelStructure>"]
     if outputs:
-        lines += ["    <Outputs>", *[f"      <Unknown index=\"{i}\"/>" for i in outputs],
+        # After fmi2DoStep the outputs are those of the tick just run; setting an input does
+        # not change them before the next step: no direct feedthrough, so no dependencies.
+        lines += ["    <Outputs>",
+                  *[f"      <Unknown index=\"{i}\" dependencies=\"\"/>" for i in outputs],
                   "    </Outputs>",
                   "    <InitialUnknowns>",
                   *[f"      <Unknown index=\"{i}\"/>" for i in sorted(outputs)],
