@@ -66,14 +66,18 @@ def lqr(world: Any, state: Mapping[str, Any], inputs: Mapping[str, Any], Q: Any,
     ul = Layout(tick.inputs.slots, what="inputs")
     Rm = weights(R, ul, who=who, what="R")
     _check_weights(Qm, Rm, who)
+    unreachable = (f"Some regulated state is not reachable from the inputs; drop it from "
+                   f"states= (regulating {chosen}).")
     try:
         P = scipy.linalg.solve_discrete_are(A, Bs, Qm, Rm)
     except (np.linalg.LinAlgError, ValueError) as e:
-        raise ValueError(f"{who}: the Riccati equation has no stabilising solution ({e}). Some "
-                         f"regulated state is not reachable from the inputs; drop it from "
-                         f"states= (regulating {chosen}).") from None
+        raise ValueError(f"{who}: the Riccati equation has no stabilising solution ({e}). "
+                         f"{unreachable}") from None
     K = np.linalg.solve(Rm + Bs.T @ P @ Bs, Bs.T @ P @ A)
     eig = np.linalg.eigvals(A - Bs @ K)
+    if not np.all(np.isfinite(eig)) or np.max(np.abs(eig)) >= 1.0 - 1e-12:
+        raise ValueError(f"{who}: the Riccati solution does not stabilise the loop (largest "
+                         f"closed-loop |eigenvalue| {np.max(np.abs(eig)):.6g}). {unreachable}")
     return LQRResult(K, eig, P, A, Bs, sub, tuple(tick.inputs.component_names()),
                      tick.state.unpack(x0), tick.inputs.unpack(u0), tick.dt, tick)
 
