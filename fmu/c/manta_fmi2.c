@@ -203,7 +203,7 @@ static long long step_ticks(manta_instance *m, fmi2Real t, fmi2Real h) {
                   (k < 1.0 ? 1.0 : k) * dt);
         return -1;
     }
-    if (!isfinite(t) || fabs(t - now) > 1e-6 * dt + 1e-12 * fabs(now)) {
+    if (!isfinite(t) || fabs(t - now) > 1e-6 * dt + 1e-9 * fabs(now)) {
         manta_log(m, fmi2Error, "logStatusError",
                   "fmi2DoStep: currentCommunicationPoint = %.17g s but the FMU is at t = %.17g s; "
                   "step from the time of the last step's end (or restore an FMU state).", t, now);

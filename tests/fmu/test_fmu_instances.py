@@ -95,3 +95,19 @@ def test_loads_without_casadi_or_manta_importable(osc_fmu, osc_tick):
     ref = Reference(osc_tick, seed=2)
     want = np.array([ref.step() for _ in range(40)])
     np.testing.assert_allclose(np.array(r["rows"]), want, rtol=0, atol=1e-12)
+
+
+def test_a_master_that_sums_its_step_sizes_is_accepted(osc_fmu, ctypes_host):
+    """20000 steps with t += h (rounding drift) are all accepted; the FMU's clock is n * dt."""
+    import ctypes
+    h = ctypes_host.FMU(ctypes_host.unzip(str(osc_fmu)))
+    c = h.instantiate()
+    assert h.start(c, {"noise_enabled": False}) == 0
+    t = 0.0
+    for _ in range(20000):
+        assert h.do_step(c, t, 0.01) == 0, h.messages
+        t += 0.01
+    last = ctypes.c_double()
+    assert h.lib.fmi2GetRealStatus(c, 2, ctypes.byref(last)) == 0  # fmi2LastSuccessfulTime
+    assert last.value == 20000 * 0.01 and t != last.value
+    h.free(c)
