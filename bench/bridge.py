@@ -9,7 +9,7 @@ Measured, for the example quadrotor (examples/quadrotor.py) at dt = 4 ms:
   3. the same over TCP loopback against a peer process that answers each HIL_SENSOR at once
      (wall time per step, and the bridge process's own CPU time per step).
 The bridge's own cost is (2) - (1); the target is <= 50 us a step, so PX4 remains the limit.
-Minimum of 3 repeats (these machines are noisy).
+Minimum over interleaved chunks (these machines are noisy).
 """
 from __future__ import annotations
 
@@ -81,25 +81,29 @@ def example_world():
     return mod
 
 
-def bare_sim(mod, ticks: int) -> float:
+def bare_and_memory(mod, ticks: int, chunks: int) -> tuple[float, float]:
+    """Bare Sim.step and the in-memory lockstep step, timed in alternating chunks (so load on
+    a shared machine hits both alike); the minimum chunk of each, in s/step."""
     from manta import Sim
     sim = Sim(mod.build(), 0.004, seed=0)
     u = mod.throttles(0.7249)
-    t = time.perf_counter()
-    for _ in range(ticks):
-        sim.step(u)
-    return (time.perf_counter() - t) / ticks
-
-
-def memory_bridge(mod, ticks: int) -> float:
     stepper = SimStepper.from_world(mod.build(), seed=0)
     transport = MemoryTransport(lambda _sent: REPLY)
     ls = px4_lockstep(stepper, transports=[transport], reporter=Collect(),
                       lockstep=LockstepOptions(prestart_speed=None, max_ticks=ticks))
-    transport.feed(STATE_REQUEST)        # as PX4 asks: HIL_STATE_QUATERNION every 5 ms
-    t = time.perf_counter()
-    ls.run_session()
-    return (time.perf_counter() - t) / ticks
+    bare, mem = [], []
+    for _ in range(chunks):
+        sim.reset()
+        t = time.perf_counter()
+        for _ in range(ticks):
+            sim.step(u)
+        bare.append((time.perf_counter() - t) / ticks)
+        transport.connect()                  # a new "PX4" each chunk
+        transport.feed(STATE_REQUEST)        # as PX4 asks: HIL_STATE_QUATERNION every 5 ms
+        t = time.perf_counter()
+        ls.run_session()
+        mem.append((time.perf_counter() - t) / ticks)
+    return min(bare), min(mem)
 
 
 def tcp_bridge(mod, ticks: int) -> tuple[float, float]:
@@ -121,20 +125,17 @@ def tcp_bridge(mod, ticks: int) -> tuple[float, float]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--ticks", type=int, default=5000)
-    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--ticks", type=int, default=500, help="ticks per timed chunk")
+    ap.add_argument("--chunks", type=int, default=20)
     args = ap.parse_args()
     mod = example_world()
     us = 1e6
-    base, mem, tcp = [], [], []
-    for _ in range(args.repeats):      # interleaved, so load on a shared machine hits all alike
-        base.append(bare_sim(mod, args.ticks) * us)
-        mem.append(memory_bridge(mod, args.ticks) * us)
-        tcp.append(tuple(x * us for x in tcp_bridge(mod, args.ticks)))
-    base_us, mem_us = min(base), min(mem)
-    tcp_wall, tcp_cpu = min(t[0] for t in tcp), min(t[1] for t in tcp)
+    base_s, mem_s = bare_and_memory(mod, args.ticks, args.chunks)
+    base_us, mem_us = base_s * us, mem_s * us
+    tcp = [tcp_bridge(mod, args.ticks * 4) for _ in range(3)]
+    tcp_wall, tcp_cpu = min(t[0] for t in tcp) * us, min(t[1] for t in tcp) * us
     own = mem_us - base_us
-    print(f"bridge bench: example quadrotor, {args.ticks} ticks, min of {args.repeats}, "
+    print(f"bridge bench: example quadrotor, min of {args.chunks} chunks of {args.ticks} ticks, "
           f"{os.cpu_count()} CPUs")
     print(f"  bare Sim.step                          {base_us:8.1f} us/step   1.00x")
     print(f"  lockstep step, in-memory peer          {mem_us:8.1f} us/step  {mem_us / base_us:5.2f}x")

@@ -4,8 +4,8 @@ manta: world ENU (x east, y north, z up), body FLU (x forward, y left, z up), SI
 attitude as the unit quaternion (w, x, y, z) rotating body FLU into world ENU.
 PX4 and ArduPilot: local NED, body FRD, the quaternion rotating body FRD into NED.
 
-Plain float tuples throughout: these run every lockstep step, and numpy's per-call overhead on
-3-vectors costs more than the arithmetic.
+Plain Python floats in and out (sequences of float, as the steppers give them): these run every
+lockstep step, and numpy's per-call overhead on 3-vectors costs more than the arithmetic.
 """
 from __future__ import annotations
 
@@ -26,12 +26,12 @@ _S = math.sqrt(0.5)
 # -- frames --------------------------------------------------------------------------------------
 def enu_to_ned(v) -> Vec3:
     """A world vector from ENU to NED components."""
-    return (float(v[1]), float(v[0]), -float(v[2]))
+    return (v[1], v[0], -v[2])
 
 
 def flu_to_frd(v) -> Vec3:
     """A body vector from FLU to FRD components."""
-    return (float(v[0]), -float(v[1]), -float(v[2]))
+    return (v[0], -v[1], -v[2])
 
 
 def quat_mul(a, b) -> Quat:
@@ -48,7 +48,7 @@ def quat_flu_enu_to_frd_ned(q) -> Quat:
 
     q_NED_FRD = q_NED_ENU * q_ENU_FLU * q_FLU_FRD, expanded (the test checks it against the
     product of the frame-change matrices)."""
-    w, x, y, z = float(q[0]), float(q[1]), float(q[2]), float(q[3])
+    w, x, y, z = q
     s = _S if w + z >= 0.0 else -_S
     return (s * (w + z), s * (x + y), s * (x - y), s * (w - z))
 
@@ -64,6 +64,12 @@ def rotate(q, v) -> Vec3:
             vz + w * tz + x * ty - y * tx)
 
 
+def scaled_ints(v, scale: float, lo: int = -32768, hi: int = 32767) -> tuple[int, int, int]:
+    """A 3-vector times `scale`, rounded and clamped to MAVLink integers (cm/s, milli-g)."""
+    return (clamp_int(v[0] * scale, lo, hi), clamp_int(v[1] * scale, lo, hi),
+            clamp_int(v[2] * scale, lo, hi))
+
+
 def euler_frd_ned(q) -> Vec3:
     """(roll, pitch, yaw) in rad of an FRD -> NED quaternion (for logs and plots)."""
     w, x, y, z = q
@@ -75,8 +81,7 @@ def euler_frd_ned(q) -> Vec3:
 
 # -- units ---------------------------------------------------------------------------------------
 def tesla_to_gauss(v) -> Vec3:
-    return (float(v[0]) * TESLA_TO_GAUSS, float(v[1]) * TESLA_TO_GAUSS,
-            float(v[2]) * TESLA_TO_GAUSS)
+    return (v[0] * TESLA_TO_GAUSS, v[1] * TESLA_TO_GAUSS, v[2] * TESLA_TO_GAUSS)
 
 
 def specific_force(accel, gravity) -> Vec3:
@@ -84,10 +89,11 @@ def specific_force(accel, gravity) -> Vec3:
     return (accel[0] - gravity[0], accel[1] - gravity[1], accel[2] - gravity[2])
 
 
+MILLI_G = 1000.0 / G0
+
+
 def to_milli_g(v) -> tuple[int, int, int]:
-    k = 1000.0 / G0
-    return (clamp_int(k * v[0], -32768, 32767), clamp_int(k * v[1], -32768, 32767),
-            clamp_int(k * v[2], -32768, 32767))
+    return scaled_ints(v, MILLI_G)
 
 
 def clamp_int(x: float, lo: int, hi: int) -> int:
@@ -161,7 +167,7 @@ class TangentPlane:
         self._origin = home.ecef()
 
     def to_geodetic(self, enu) -> tuple[float, float, float]:
-        e, n, u = float(enu[0]), float(enu[1]), float(enu[2])
+        e, n, u = enu
         ox, oy, oz = self._origin
         x = ox + e * self._east[0] + n * self._north[0] + u * self._up[0]
         y = oy + e * self._east[1] + n * self._north[1] + u * self._up[1]

@@ -64,8 +64,7 @@ class Verdict(NamedTuple):
     reason: str = ""
 
 
-def _cm(v: float, lo: int = -32768, hi: int = 32767) -> int:
-    return convert.clamp_int(v * 100.0, lo, hi)
+_I32_MIN, _I32_MAX = -2**31, 2**31 - 1
 
 
 class _Due:
@@ -168,7 +167,7 @@ class Px4Codec:
         vel, vn, ve, vd, cog = convert.gps_velocity(v_ned)
         o = self.options
         return self._gps.frame(time_us, convert.deg_e7(lat), convert.deg_e7(lon),
-                               convert.clamp_int(alt * 1000.0, -2**31, 2**31 - 1), self.eph,
+                               convert.clamp_int(alt * 1000.0, _I32_MIN, _I32_MAX), self.eph,
                                self.epv, vel, vn, ve, vd, cog, 3, o.satellites, o.gps_id, 0)
 
     def _velocity_ned(self, n: int, pos, values) -> tuple[float, float, float]:
@@ -191,14 +190,17 @@ class Px4Codec:
     def _hil_state(self, time_us: int, values) -> bytes:
         t = self.mapping.truth
         q = convert.quat_flu_enu_to_frd_ned(values[t["attitude"]])
-        p, r, y = convert.flu_to_frd(values[t["angular_velocity"]])
+        w = convert.flu_to_frd(values[t["angular_velocity"]])
         lat, lon, alt = self.plane.to_geodetic(values[t["position"]])
-        vn, ve, vd = convert.enu_to_ned(values[t["velocity"]])
-        speed = _cm(math.sqrt(vn * vn + ve * ve + vd * vd), 0, 65535)
-        xa, ya, za = convert.to_milli_g(convert.flu_to_frd(values[self.mapping.accel]))
-        return self._state.frame(time_us, *q, p, r, y, convert.deg_e7(lat), convert.deg_e7(lon),
-                                 convert.clamp_int(alt * 1000.0, -2**31, 2**31 - 1),
-                                 _cm(vn), _cm(ve), _cm(vd), speed, speed, xa, ya, za)
+        v = convert.enu_to_ned(values[t["velocity"]])
+        speed = convert.clamp_int(100.0 * math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]),
+                                  0, 65535)
+        a = values[self.mapping.accel]
+        return self._state.frame(time_us, *q, *w, convert.deg_e7(lat),
+                                 convert.deg_e7(lon), convert.clamp_int(alt * 1000.0, _I32_MIN,
+                                                                        _I32_MAX),
+                                 *convert.scaled_ints(v, 100.0), speed, speed,
+                                 *convert.scaled_ints(convert.flu_to_frd(a), convert.MILLI_G))
 
     def ack(self, command: int, result: int) -> bytes:
         return self._ack.frame(command, result, 0, 0, 0, 0)

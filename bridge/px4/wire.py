@@ -243,6 +243,10 @@ class Encoder:
 
     def frame(self, *flat) -> bytes:
         payload = self._pack(*flat).rstrip(b"\0") or b"\0"
-        body = bytes((len(payload), 0, 0, self.seq.next())) + self._ids + payload
-        crc = x25(self._extra, x25(body))
-        return b"\xfd" + body + bytes((crc & 0xFF, crc >> 8))
+        seq = self.seq
+        body = _HEAD.pack(len(payload), 0, 0, seq.value) + self._ids + payload
+        seq.value = (seq.value + 1) & 0xFF
+        return b"\xfd" + body + x25(body + self._extra).to_bytes(2, "little")
+
+
+_HEAD = struct.Struct("<BBBB")

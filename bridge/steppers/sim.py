@@ -20,6 +20,7 @@ class SimStepper:
         self.n = 0
         self._state_index = {sl.name: sl.index for sl in sim.tick.state.slots}
         self._selected: list[str] | None = None
+        self._plan: tuple | None = None
         self._outputs: Mapping[str, Any] = sim.outputs
 
     @classmethod
@@ -34,6 +35,7 @@ class SimStepper:
         if unknown:
             raise KeyError(f"SimStepper: no signals {unknown}; known: {list(self.signals)}")
         self._selected = names
+        self._plan = None
 
     def reset(self) -> None:
         self.sim.reset()
@@ -45,17 +47,25 @@ class SimStepper:
         self.n += 1
 
     def values(self) -> dict[str, list[float]]:
-        outputs = self._outputs
         x = getattr(self.sim, "_x", None)       # the Sim's state vector, read without a copy
-        state = None if x is not None else self.sim.state
-        out = {}
-        for name in self._selected if self._selected is not None else self.signals:
-            if name in outputs:
-                out[name] = _floats(outputs[name])
-            elif name in self._state_index:
-                out[name] = (x[self._state_index[name]].tolist() if state is None
-                             else _floats(state[name]))
+        if x is None:
+            return self._values_slow()
+        if self._plan is None:
+            names = self._selected if self._selected is not None else list(self.signals)
+            self._plan = (tuple(n for n in names if n in self._outputs),
+                          tuple((n, self._state_index[n]) for n in names
+                                if n not in self._outputs and n in self._state_index))
+        outputs = self._outputs
+        out = {n: _floats(outputs[n]) for n in self._plan[0]}
+        for n, idx in self._plan[1]:
+            out[n] = x[idx].tolist()
         return out
+
+    def _values_slow(self) -> dict[str, list[float]]:
+        outputs, state = self._outputs, self.sim.state
+        names = self._selected if self._selected is not None else self.signals
+        return {n: _floats(outputs[n] if n in outputs else state[n]) for n in names
+                if n in outputs or n in state}
 
 
 def _floats(v: Any) -> list[float]:

@@ -1,0 +1,110 @@
+"""manta signals <-> ArduPilot's JSON backend: units, frames and the PWM mapping, nothing else.
+
+`encode(time_us, values)` is one reply, exactly as `SIM_JSON.cpp` reads it: the datagram is
+"\\n" + one JSON object + "\\n" (ArduPilot turns every newline into a NUL and parses the text
+between the last two, so a reply without the leading newline is dropped), with no space after a
+colon (its older parser reads the value right after `"key":`):
+
+    timestamp       s, the sim clock
+    imu.gyro        rad/s, body FRD            (the IMU's gyro, FLU -> FRD)
+    imu.accel_body  m/s^2, body FRD            (the IMU's specific force: level at rest
+                                                reads (0, 0, -9.81))
+    position        m, NED from the craft's start position (ArduPilot's home)
+    velocity        m/s, NED
+    quaternion      w, x, y, z rotating body FRD into NED
+
+`inputs(pwm)` maps a frame's PWM onto the craft's inputs, or rejects the whole frame.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Mapping, Sequence
+
+from .. import convert
+from ..px4.codec import Verdict
+from .channels import ArduPilotMapping
+
+
+@dataclass(frozen=True)
+class ArduPilotOptions:
+    """How the bridge reads ArduPilot's frames.
+
+    pwm_valid: a mapped channel's pulse outside this band (us) rejects the frame's command
+      (ArduPilot's SERVOn_MIN/MAX range is 800..2200); 0 is "no pulse" (ArduPilot's idle output
+      before its motors are set up, or with MOT_SAFE_DISARM): the channel's input at pwm_min.
+    peer_timeout_s: no datagram from the peer for this long (wall time) ends the session (UDP
+      has no hang-up: this is how an ArduPilot that exited is noticed).
+    """
+
+    pwm_valid: tuple[float, float] = (800.0, 2200.0)
+    peer_timeout_s: float = 10.0
+
+    def __post_init__(self) -> None:
+        lo, hi = self.pwm_valid
+        if not 0 <= lo < hi:
+            raise ValueError(f"ArduPilotOptions: pwm_valid {self.pwm_valid!r} must be (lo, hi) "
+                             "with 0 <= lo < hi us")
+        if not self.peer_timeout_s > 0:
+            raise ValueError(f"ArduPilotOptions: peer_timeout_s must be > 0, got "
+                             f"{self.peer_timeout_s!r}")
+
+
+class ArduPilotCodec:
+    def __init__(self, mapping: ArduPilotMapping, *,
+                 options: ArduPilotOptions = ArduPilotOptions()) -> None:
+        self.mapping, self.options = mapping, options
+        m = mapping.craft
+        if m.truth is None:
+            raise ValueError(f"ArduPilotCodec: craft {m.craft!r} has no truth states")
+        self._gyro, self._accel = m.gyro, m.accel
+        self._pos, self._vel = m.truth["position"], m.truth["velocity"]
+        self._att = m.truth["attitude"]
+        self._table = [(c.index, c.name, c.lo, c.hi, c.pwm_min, (c.hi - c.lo) /
+                        (c.pwm_max - c.pwm_min), c.pwm_max) for c in mapping.channels]
+        self.home: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def set_home(self, values: Mapping[str, Sequence[float]]) -> None:
+        """The craft's position now (world ENU) becomes the origin of `position`."""
+        p = values[self._pos]
+        self.home = (float(p[0]), float(p[1]), float(p[2]))
+
+    # -- bridge -> ArduPilot --------------------------------------------------------------------
+    def encode(self, time_us: int, values: Mapping[str, Sequence[float]]) -> bytes:
+        gx, gy, gz = values[self._gyro]
+        ax, ay, az = values[self._accel]
+        px, py, pz = values[self._pos]
+        vx, vy, vz = values[self._vel]
+        hx, hy, hz = self.home
+        qw, qx, qy, qz = convert.quat_flu_enu_to_frd_ned(values[self._att])
+        # FLU -> FRD: (x, -y, -z); ENU -> NED: (y, x, -z). Inlined: this runs every frame.
+        return (f'\n{{"timestamp":{time_us / 1e6!r},'
+                f'"imu":{{"gyro":[{float(gx)!r},{-float(gy)!r},{-float(gz)!r}],'
+                f'"accel_body":[{float(ax)!r},{-float(ay)!r},{-float(az)!r}]}},'
+                f'"position":[{py - hy!r},{px - hx!r},{hz - pz!r}],'
+                f'"velocity":[{float(vy)!r},{float(vx)!r},{-float(vz)!r}],'
+                f'"quaternion":[{qw!r},{qx!r},{qy!r},{qz!r}]}}\n').encode()
+
+    # -- ArduPilot -> bridge --------------------------------------------------------------------
+    def inputs(self, pwm: Sequence[int]) -> Verdict:
+        """Mapped inputs from a frame's pwm[16 | 32]: a mapped pulse outside `pwm_valid`
+        rejects the whole command; inside it but outside pwm_min..pwm_max it is clamped (both
+        counted by the caller). A channel beyond a 16-channel frame reads as no pulse."""
+        lo_ok, hi_ok = self.options.pwm_valid
+        out: dict[str, float] = {}
+        clamped = 0
+        n = len(pwm)
+        for index, name, lo, hi, p0, scale, p1 in self._table:
+            p = pwm[index] if index < n else 0
+            if p == 0:
+                out[name] = lo
+                continue
+            if p < lo_ok or p > hi_ok:
+                return Verdict(None, 0, f"pwm[{index}] = {p} us for {name} is outside "
+                                        f"{lo_ok:g}..{hi_ok:g} us")
+            if p < p0:
+                p, clamped = p0, clamped + 1
+            elif p > p1:
+                p, clamped = p1, clamped + 1
+            out[name] = lo + (p - p0) * scale
+        return Verdict(out, clamped)
+
