@@ -12,6 +12,7 @@ EXAMPLES = sorted(p for p in (ROOT / "examples").glob("*.py")
                   if "def build(" in p.read_text(encoding="utf-8"))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("example", EXAMPLES, ids=[p.stem for p in EXAMPLES])
 def test_every_example_exports_a_valid_fmu(example: Path, quad_module, tmp_path):
     import fmu
