@@ -7,8 +7,8 @@ touches a surface exactly when its centre touches the surface offset by its radi
 contact force then acts through the centre whatever the spin.
 
 The contact is the Collider's default penalty spring (5e3 N/m) with a light normal damping
-(10 N s/m: damping ratio 0.1, restitution about 0.73 at this mass; the default 50 N s/m gives
-a dead bounce) and a little viscous friction, all smooth. The ball
+(10 N s/m: damping ratio 0.1, restitution about 0.78 at this mass; the default 50 N s/m gives
+a dull bounce) and a little viscous friction, all smooth. The ball
 bounces off the ground and the boulder and comes to rest on the ground, its centre at
 r - delta, delta the penetration where the contact spring carries the weight, which main()
 checks against the closed form.

@@ -125,6 +125,22 @@ def test_sliding_sphere_ends_rolling_at_five_sevenths():
     assert wy * r == pytest.approx(v, rel=3e-3)          # rolling: no slip at the contact
 
 
+def test_no_force_at_a_distance_and_no_pull_on_separation():
+    m = 0.5
+    w = ball_world(m=m, position=(0, 0, 0.01))                 # 1 cm above the ground
+    a, _ = accelerations(w)
+    np.testing.assert_allclose(a, [0, 0, -G], atol=1e-12)
+    # Leaving the surface fast, the damper alone would pull with damping * v / 2 = 125 N; the
+    # contact only pushes (what is left is below 0.28 of the 0.05 N clamp scale).
+    w = ball_world(m=m, position=(0, 0, 0.0), velocity=(0, 0, 5.0))
+    a, _ = accelerations(w)
+    assert m * (a[2] + G) > -0.28 * 0.1 * 5e3 * 1e-4
+    # Pressing in, the damper adds to the spring.
+    w = ball_world(m=m, position=(0, 0, -0.01), velocity=(0, 0, -1.0))
+    a, _ = accelerations(w)
+    assert m * (a[2] + G) == pytest.approx(5e3 * 0.01 + 50.0 * 1.0, rel=1e-6)
+
+
 def test_no_collision_field_means_free_fall():
     w = world_with(GravityField())
     body(w, parts=[Collider("foot")], position=(0, 0, -1.0))

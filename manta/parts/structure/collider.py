@@ -31,15 +31,19 @@ class Collider(Part):
     outward normal n at the mount point, smoothing length s (the field's `smoothing`) and the
     mount point's velocity v (the surfaces are static):
 
-        delta = s softplus(-d / s)          smoothed penetration (~max(-d, 0))
-        gate  = sigmoid(-d / s)             ~1 in contact, ~0 out of it
-        F     = (stiffness delta - damping gate (v.n)) n - friction gate (v - (v.n) n)
+        delta = s softplus(-d / s)                  smoothed penetration (~max(-d, 0))
+        gate  = sigmoid(-d / s)                     ~1 in contact, ~0 out of it
+        N     = stiffness delta - damping gate (v.n)
+        F_n   = N sigmoid(N / N_s),  N_s = stiffness s / 10     (~max(N, 0): pushes, never pulls)
+        F     = F_n n - friction gate (v - (v.n) n)
 
     The spring and the normal damper act along the outward normal; the damper and the viscous
     tangential friction act only while in contact (the gate), a smooth, EKF-friendly stand-in
-    for Coulomb friction that grips a resting contact against sliding. The force acts at the
+    for Coulomb friction that grips a resting contact against sliding. The normal force is
+    smoothly kept non-negative, so a fast separation does not stick. The force acts at the
     mount point (so a collider under a ball makes it roll). Without a CollisionField nothing
-    collides.
+    collides. At rest under a load W >> N_s the penetration solves
+    `stiffness s softplus(delta / s) = W`.
     """
 
     stiffness = Parameter(5e3, manifold="R1", unit="N/m", description="contact stiffness")
@@ -69,5 +73,9 @@ class Collider(Part):
             delta, gate = s * softplus(x), sigmoid(x)
             vn = v.dot(n).sx
             v_t = v - n * vn
-            total = total + n * (k * delta - c * gate * vn) - v_t * (mu * gate)
+            # Push-only clamp, smooth: N sigmoid(N / N_s) is ~N when pushing, ~0 when the damper
+            # would pull (the largest pull left is 0.28 N_s), and exactly 0 at N = 0.
+            N = k * delta - c * gate * vn
+            push = N * sigmoid(N / (0.1 * k * s + 1e-12))
+            total = total + n * push - v_t * (mu * gate)
         return Wrench(ctx.to_craft(total))
