@@ -1,4 +1,5 @@
-"""`manta sitl MODEL.py` / `manta sitl quad.fmu --map map.toml`: fly a model with PX4 SITL.
+"""`manta sitl MODEL.py` / `manta sitl quad.fmu --map map.toml`: fly a model with PX4 SITL
+(or ArduPilot SITL: `--autopilot ardupilot`, see bridge/ardupilot/cli.py).
 
 `register(subparsers)` is found by manta's CLI through the `manta.commands` entry point;
 `python -m bridge.cli sitl ...` runs the same command without it.
@@ -26,12 +27,16 @@ without a ground station, or a factor (--speed 4) to watch a long flight faster.
 
 PX4: make px4_sitl none_iris  (or PX4_SIM_MODEL=none_iris build/px4_sitl_default/bin/px4);
 instance i connects to port 4560 + i (px4 -i i). QGroundControl listens on UDP 14550.
+
+ArduPilot (--autopilot ardupilot): sim_vehicle.py -v ArduCopter -f JSON --model JSON:127.0.0.1
+with SIM_RATE_HZ set to the bridge's frame rate (default 1000); UDP 9002 (+ 10 per instance).
 """
 
 
 def register(subparsers) -> argparse.ArgumentParser:
     """Add the `sitl` subcommand to manta's CLI."""
-    p = subparsers.add_parser("sitl", help="fly a model (MODEL.py or .fmu) with PX4 SITL",
+    p = subparsers.add_parser("sitl", help="fly a model (MODEL.py or .fmu) with PX4 or "
+                                           "ArduPilot SITL",
                               description=__doc__.splitlines()[0], epilog=EPILOG,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     add_arguments(p)
@@ -43,10 +48,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("model", help="a Python file defining build() -> World, or an FMI 2.0 CS .fmu")
     p.add_argument("--map", help="TOML mapping overrides (imu, mag, gps, actuators per craft)")
     p.add_argument("--host", default="127.0.0.1", help="bind address (default loopback)")
-    p.add_argument("--port", type=int, default=4560, help="port of instance 0 (i: port + i)")
+    p.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4",
+                   help="px4 (MAVLink HIL over TCP, default) or ardupilot (JSON backend, UDP)")
+    p.add_argument("--port", type=int, default=None, help="port of instance 0 (PX4: 4560, "
+                                                         "i: port + i; ArduPilot: 9002, i: + 10 i)")
     p.add_argument("--speed", default="1", help="real-time factor, or 'max' for unpaced "
                                                 "lockstep (default 1: real time)")
-    p.add_argument("--dt-us", type=int, default=4000, help="tick in us (PX4's IMU: 4000)")
+    p.add_argument("--dt-us", type=int, default=None, help="tick in us (PX4: 4000, its IMU; "
+                                                          "ArduPilot: 1000, or the FMU's step)")
+    p.add_argument("--frame-rate", type=float, default=None, help="ArduPilot: the frame rate "
+                   "it sends (its SIM_RATE_HZ; default 1e6 / tick), a whole number of ticks")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--no-noise", action="store_true", help="noise off (PX4 will not arm)")
     p.add_argument("--home", default=None, help="lat,lon,alt of the world origin "
@@ -61,6 +72,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.autopilot == "ardupilot":
+        from .ardupilot.cli import run as run_ardupilot
+        return run_ardupilot(args)
+    args.port = 4560 if args.port is None else args.port
+    args.dt_us = 4000 if args.dt_us is None else args.dt_us
     try:
         stepper = load_stepper(args)
         overrides = load_map(args.map) if args.map else {}

@@ -219,6 +219,11 @@ class Px4Codec:
                 out.append(OtherMessage(msg_id))
         return out
 
+    @staticmethod
+    def armed(fields: dict) -> bool:
+        """Whether a HIL_ACTUATOR_CONTROLS (as parsed fields) says PX4 is armed."""
+        return fields["mode"] & ARMED_FLAG != 0
+
     def inputs(self, controls: Sequence[float]) -> Verdict:
         """Mapped inputs from controls[16]: NaN/inf rejects the whole command, out-of-range
         values are clamped (both counted by the caller)."""

@@ -11,7 +11,7 @@ from typing import Callable, Mapping, Sequence
 from ..report import Reporter, default_reporter
 from ..transport import Transport
 from . import wire
-from .codec import STALE_RUN, Controls, IntervalRequest, Px4Codec
+from .codec import STALE_RUN, IntervalRequest, Px4Codec
 
 
 class Px4Link:
@@ -75,29 +75,33 @@ class Px4Link:
         data = self.transport.recv(timeout)
         if not data:
             return
-        for event in self.codec.decode(self.parser.feed(data)):
-            if isinstance(event, Controls):
-                self._on_controls(event)
-            elif isinstance(event, IntervalRequest):
-                self.stats["interval_requests"] += 1
-                result = self.codec.set_interval(event)
-                self.transport.send(self.codec.ack(wire.MAV_CMD_SET_MESSAGE_INTERVAL, result))
-            else:
-                self.stats["ignored"] += 1
+        for msg_id, fields in self.parser.feed(data):
+            if msg_id == wire.HIL_ACTUATOR_CONTROLS:
+                self._on_controls(fields)
+                continue
+            for event in self.codec.decode([(msg_id, fields)]):
+                if isinstance(event, IntervalRequest):
+                    self.stats["interval_requests"] += 1
+                    result = self.codec.set_interval(event)
+                    self.transport.send(self.codec.ack(wire.MAV_CMD_SET_MESSAGE_INTERVAL,
+                                                       result))
+                else:
+                    self.stats["ignored"] += 1
 
-    def _on_controls(self, c: Controls) -> None:
-        self.stats["actuator"] += 1
+    def _on_controls(self, fields: dict) -> None:
+        stats = self.stats
+        stats["actuator"] += 1
         self.started = self.answered = True
-        verdict = self.codec.inputs(c.controls)
+        verdict = self.codec.inputs(fields["controls"])
         if verdict.inputs is None:
-            self.stats["rejected_commands"] += 1
+            stats["rejected_commands"] += 1
             self._warn("rejected_commands", f"rejected a non-finite command ({verdict.reason}); "
                        "holding the previous one")
             return
         if verdict.clamped:
-            self.stats["clamped"] += verdict.clamped
+            stats["clamped"] += verdict.clamped
             self._warn("clamped", "clamped out-of-range controls to their actuator range")
-        self.armed, self.controls = c.armed, c.controls
+        self.armed, self.controls = self.codec.armed(fields), fields["controls"]
         self._pending = verdict.inputs
 
     def _warn(self, key: str, what: str) -> None:

@@ -65,6 +65,11 @@ class MessageSpec:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "extra", bytes((self.crc_extra,)))
+        spans, i = [], 0
+        for name, n in zip(self.fields, self.arrays):
+            spans.append((name, i, i + n if n else None))
+            i += n or 1
+        object.__setattr__(self, "_spans", tuple(spans))
 
     @classmethod
     def of(cls, msg_class) -> "MessageSpec":
@@ -87,15 +92,7 @@ class MessageSpec:
         if len(payload) != size:
             payload = (payload + bytes(size))[:size]
         flat = self.struct.unpack(payload)
-        out, i = {}, 0
-        for name, n in zip(self.fields, self.arrays):
-            if n:
-                out[name] = flat[i:i + n]
-                i += n
-            else:
-                out[name] = flat[i]
-                i += 1
-        return out
+        return {name: flat[a] if b is None else flat[a:b] for name, a, b in self._spans}
 
 
 SPECS: dict[int, MessageSpec] = {cls.id: MessageSpec.of(cls)

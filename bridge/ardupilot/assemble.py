@@ -1,0 +1,132 @@
+"""Putting the pieces together: a stepper (stepped a whole number of times per frame), one
+ArduPilot link per craft, and the PX4 bridge's lockstep scheduler."""
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any, Iterable, Mapping, Sequence
+
+from ..report import Reporter, default_reporter
+from ..scheduler import Lockstep, LockstepOptions, Observer
+from ..steppers.base import Stepper
+from .channels import ArduPilotMapping, infer_ardupilot_mappings
+from .codec import ArduPilotCodec, ArduPilotOptions
+from .link import ArduPilotLink
+from .transport import UdpEndpoint
+
+INSTANCE_PORT_STEP = 10     # sim_vehicle.py -I i: ArduPilot instance i uses port 9002 + 10 i
+
+
+class Substeps:
+    """A stepper seen `k` ticks at a time (one ArduPilot frame = k model ticks), the inputs
+    held over the k ticks."""
+
+    def __init__(self, inner: Stepper, k: int) -> None:
+        self.inner, self.k = inner, k
+        self.dt_us = inner.dt_us * k
+        self.signals = inner.signals
+        self.n = 0
+
+    def select(self, names: Iterable[str]) -> None:
+        select = getattr(self.inner, "select", None)
+        if select is not None:
+            select(names)
+
+    def reset(self) -> None:
+        self.inner.reset()
+        self.n = 0
+
+    def step(self, inputs: Mapping[str, float]) -> None:
+        for _ in range(self.k):
+            self.inner.step(inputs)
+        self.n += 1
+
+    def values(self) -> Mapping[str, Sequence[float]]:
+        return self.inner.values()
+
+    def close(self) -> None:
+        close = getattr(self.inner, "close", None)
+        if close is not None:
+            close()
+
+
+def frame_plan(tick_us: int, frame_rate: float | None) -> tuple[int, int, int]:
+    """(frame rate Hz, frame us, model ticks per frame) for a model tick and the frame rate
+    ArduPilot is to send (None: one tick per frame); ValueError naming both when they do not
+    fit: ArduPilot's frame_rate is a whole number of Hz, the bridge's clock whole microseconds,
+    and a frame must be a whole number of model ticks."""
+    tick_hz = 1e6 / tick_us
+    if frame_rate is None:
+        rate = round(tick_hz)
+        if abs(rate - tick_hz) > 1e-9 * tick_hz:
+            raise ValueError(f"the model tick {tick_us} us is {tick_hz:.6g} Hz, not a whole "
+                             "frame rate ArduPilot can send (its frame_rate is whole Hz). Use "
+                             "a tick such as 1000 us (1000 Hz) or 2500 us (400 Hz), or pass "
+                             "--frame-rate.")
+    else:
+        rate = round(frame_rate)
+        if rate != frame_rate or not 1 <= rate <= 65535:
+            raise ValueError(f"frame rate {frame_rate!r} Hz: ArduPilot's frame_rate is a whole "
+                             "number of Hz in 1..65535")
+    if 1_000_000 % rate:
+        raise ValueError(f"ArduPilot frames at {rate} Hz last {1e6 / rate:.6g} us, not a whole "
+                         f"number of microseconds, which the bridge's clock needs. Use a frame "
+                         f"rate dividing 1000000 (1000, 800, 500, 400 Hz ...) and set "
+                         f"ArduPilot's SIM_RATE_HZ to it.")
+    frame_us = 1_000_000 // rate
+    if frame_us % tick_us:
+        raise ValueError(f"ArduPilot frames at {rate} Hz ({frame_us} us) are not a whole number "
+                         f"of the model's {tick_us} us ticks ({tick_hz:.6g} Hz). Build the "
+                         f"model at a tick dividing {frame_us} us (--dt-us, or export the FMU "
+                         f"at that dt), or use --frame-rate {tick_hz:.6g}.")
+    return rate, frame_us, frame_us // tick_us
+
+
+def ardupilot_lockstep(stepper: Stepper, *, mappings: Sequence[ArduPilotMapping] | None = None,
+                       host: str = "127.0.0.1", port: int = 9002,
+                       endpoints: Sequence[UdpEndpoint] | None = None,
+                       frame_rate: float | None = None,
+                       options: ArduPilotOptions = ArduPilotOptions(),
+                       lockstep: LockstepOptions = LockstepOptions(),
+                       reporter: Reporter | None = None,
+                       observers: Sequence[Observer] = ()) -> Lockstep:
+    """A Lockstep serving one ArduPilot per craft: craft i on UDP `port + 10 i`, or on
+    `endpoints[i]`; `port=0` gives each a free port (see `.links[i].transport.port`).
+
+    The frame is 1/frame_rate (default: the model tick); the model steps frame/tick times per
+    frame. The sim clock starts at 0 unless `lockstep.start_us` says otherwise, so the answer
+    to frame k carries timestamp (k + 1) / frame_rate."""
+    report = reporter or default_reporter
+    maps = list(mappings) if mappings is not None else infer_ardupilot_mappings(stepper.signals)
+    rate, frame_us, k = frame_plan(stepper.dt_us, frame_rate)
+    tick_us = stepper.dt_us
+    select = getattr(stepper, "select", None)
+    if select is not None:
+        select([n for m in maps for n in m.craft.read_names()])
+    framed: Any = Substeps(stepper, k) if k > 1 else stepper
+    if endpoints is None:
+        endpoints = _endpoints(host, port, len(maps))
+    if len(endpoints) != len(maps):
+        raise ValueError(f"ardupilot_lockstep: {len(maps)} crafts but {len(endpoints)} "
+                         "endpoints; pass one per craft")
+    links = [ArduPilotLink(ep, _codec_factory(m, options), frame_rate=rate, frame_us=frame_us,
+                           tick_us=tick_us, index=i, options=options, reporter=report)
+             for i, (m, ep) in enumerate(zip(maps, endpoints))]
+    if lockstep.start_us is None:
+        lockstep = replace(lockstep, start_us=0)
+    return Lockstep(framed, links, options=lockstep, reporter=report, observers=observers)
+
+
+def _endpoints(host: str, port: int, count: int) -> list[UdpEndpoint]:
+    out: list[UdpEndpoint] = []
+    try:
+        for i in range(count):
+            out.append(UdpEndpoint(host, port + INSTANCE_PORT_STEP * i if port else 0))
+    except OSError:
+        for e in out:
+            e.close()
+        raise
+    return out
+
+
+def _codec_factory(mapping: ArduPilotMapping, options: ArduPilotOptions):
+    return lambda: ArduPilotCodec(mapping, options=options)

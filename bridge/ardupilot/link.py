@@ -1,0 +1,202 @@
+"""One ArduPilot process: a UDP endpoint, the servo-frame decoder and a codec, with the session.
+
+ArduPilot drives the clock: it sends a servo frame, waits for the physics' answer, and only then
+counts the frame done and sends the next (`SIM_JSON.cpp`). In the scheduler's terms, tick n's
+`publish()` answers the frame accepted at tick n - 1 (the state after the step that frame
+caused: timestamp n * frame), and the tick waits until the next new frame arrives:
+
+- a new `frame_count` is a new frame: its PWM becomes the inputs of this tick's step;
+- the same `frame_count` again is a resend (ArduPilot resends after 1 s without an answer): the
+  last reply goes out again, nothing advances; repeats already queued behind a new frame are
+  dropped (one answer is owed, not one per copy);
+- a lower `frame_count`, or a frame from another address, is a new ArduPilot process: the
+  session ends (`PeerGone`), and that frame opens the next one on a reset world;
+- anything that is not a servo frame is counted and ignored;
+- `frame_rate` must be the bridge's frame rate from the session's second frame on (the first
+  carries ArduPilot's start-up 1200 Hz, before it has seen the physics' time step); otherwise
+  the session ends with `FrameRateMismatch` naming both rates, and that process is ignored.
+"""
+from __future__ import annotations
+
+import time
+from typing import Callable, Mapping, Sequence
+
+from ..px4.link import Px4Link
+from ..report import Reporter, default_reporter
+from ..transport import PeerGone
+from . import wire
+from .codec import ArduPilotCodec, ArduPilotOptions
+from .transport import Address, UdpEndpoint
+
+
+class FrameRateMismatch(PeerGone):
+    """ArduPilot's frame rate is not the bridge's: the session was refused."""
+
+
+class ArduPilotLink:
+    awaited = "a servo frame"
+
+    def __init__(self, endpoint: UdpEndpoint, codec_factory: Callable[[], ArduPilotCodec], *,
+                 frame_rate: int, frame_us: int, tick_us: int, index: int = 0,
+                 options: ArduPilotOptions = ArduPilotOptions(),
+                 reporter: Reporter | None = None) -> None:
+        self.transport = endpoint
+        self.index = index
+        self.name = f"ArduPilot instance {index} (UDP {endpoint.address})"
+        self.frame_rate, self.frame_us, self.tick_us = frame_rate, frame_us, tick_us
+        self.options = options
+        self._factory = codec_factory
+        self.report = reporter or default_reporter
+        self.codec = codec_factory()
+        self.mapping = self.codec.mapping.craft
+        self.peer: Address | None = None
+        self._refused: tuple[Address, int] | None = None
+        self._reset_session()
+
+    def _reset_session(self) -> None:
+        self.started = False          # the session's first frame has been accepted
+        self.answered = False         # a new frame arrived since the last publish
+        self.armed = False            # a mapped channel drives its input above its low end
+        self.controls: list[float] = [0.0] * 32
+        self.frame_count: int | None = None
+        self._pending: dict[str, float] = {}
+        self._owed = False            # the accepted frame's reply is due at the next publish
+        self._reply: bytes | None = None
+        self._heard = time.monotonic()
+        self.stats = {"frames": 0, "resends": 0, "coalesced": 0, "missed": 0,
+                      "rejected_datagrams": 0, "rejected_commands": 0, "clamped": 0}
+
+    # -- session ----------------------------------------------------------------------------------
+    def wait_peer(self, timeout: float) -> bool:
+        """True once a servo frame from an ArduPilot process is waiting (it opens the session);
+        garbage and frames of a refused process are dropped meanwhile."""
+        deadline = time.monotonic() + max(0.0, timeout)
+        while True:
+            item = self.transport.recv_from(max(0.0, deadline - time.monotonic()))
+            if item is None:
+                return False
+            data, addr = item
+            frame = wire.parse(data)
+            if frame is None:
+                continue
+            if self._refused and addr == self._refused[0] and \
+                    frame.frame_count >= self._refused[1]:
+                continue
+            self.transport.push_back(data, addr)
+            self.peer, self._refused = addr, None
+            return True
+
+    def begin(self) -> None:
+        """A new session: fresh codec and counters; the waiting frame is its first."""
+        self.codec = self._factory()
+        self._reset_session()
+
+    def end(self) -> None:
+        self.peer = None
+
+    @property
+    def blocking(self) -> bool:
+        return True         # ArduPilot drives every frame, from the first one
+
+    # -- tick -----------------------------------------------------------------------------------
+    def publish(self, n: int, time_us: int, values: Mapping[str, Sequence[float]]) -> None:
+        """Answer the frame accepted at the previous tick with the state now."""
+        if n == 0:
+            self.codec.set_home(values)
+        self.answered = False
+        if self._owed:
+            self._owed = False
+            self._reply = self.codec.encode(time_us, values)
+            self.transport.send_to(self._reply, self.peer)
+
+    def pump(self, timeout: float) -> None:
+        """Read datagrams for up to `timeout` s, until a new frame has been accepted."""
+        recv = self.transport.recv_from
+        item = recv(timeout)
+        while item is not None:
+            self._on_datagram(*item)
+            if self.answered:
+                self._coalesce()
+                return
+            item = recv(0.0)
+        if time.monotonic() - self._heard > self.options.peer_timeout_s:
+            raise PeerGone(f"{self.name}: nothing from ArduPilot at {_fmt(self.peer)} for "
+                           f"{self.options.peer_timeout_s:g} s; it has gone")
+
+    def _on_datagram(self, data: bytes, addr: Address) -> None:
+        frame = wire.parse(data)
+        if frame is None:
+            self.stats["rejected_datagrams"] += 1
+            self._warn("rejected_datagrams", f"ignored a datagram of {len(data)} bytes that is "
+                       "not a servo frame (magic 18458/40 bytes or 29569/72 bytes)")
+            return
+        last = self.frame_count
+        if addr != self.peer or (last is not None and frame.frame_count < last):
+            self.transport.push_back(data, addr)
+            why = (f"frames now come from {_fmt(addr)}" if addr != self.peer else
+                   f"frame_count went back from {last} to {frame.frame_count}")
+            raise PeerGone(f"a new ArduPilot process ({why}); re-synchronising on a reset world")
+        self._heard = time.monotonic()
+        if frame.frame_count == last:
+            self.stats["resends"] += 1
+            if self._reply is not None:
+                self.transport.send_to(self._reply, addr)
+            return
+        if last is not None:
+            if frame.frame_rate != self.frame_rate:
+                self._refuse(frame, addr)
+            if frame.frame_count > last + 1:
+                self.stats["missed"] += frame.frame_count - last - 1
+        self._accept(frame)
+
+    def _accept(self, frame: wire.ServoFrame) -> None:
+        self.frame_count = frame.frame_count
+        self.started = self.answered = self._owed = True
+        self.stats["frames"] += 1
+        verdict = self.codec.inputs(frame.pwm)
+        if verdict.inputs is None:
+            self.stats["rejected_commands"] += 1
+            self._warn("rejected_commands", f"rejected frame {frame.frame_count}'s command "
+                       f"({verdict.reason}); holding the previous one")
+            return
+        if verdict.clamped:
+            self.stats["clamped"] += verdict.clamped
+            self._warn("clamped", "clamped PWM outside pwm_min..pwm_max to its channel's range")
+        self._pending = verdict.inputs
+        armed, controls = False, self.controls
+        for c in self.codec.mapping.channels:
+            v = verdict.inputs[c.name]
+            controls[c.index] = v
+            armed = armed or v > c.lo
+        self.armed = armed
+
+    def _coalesce(self) -> None:
+        """Drop copies of the accepted frame already queued behind it (sent before any
+        answer could arrive); keep the first other datagram for the next tick."""
+        recv, count = self.transport.recv_from, self.frame_count
+        while (item := recv(0.0)) is not None:
+            frame = wire.parse(item[0])
+            if frame is None or item[1] != self.peer or frame.frame_count != count:
+                self.transport.push_back(*item)
+                return
+            self.stats["coalesced"] += 1
+
+    def _refuse(self, frame: wire.ServoFrame, addr: Address) -> None:
+        self._refused = (addr, frame.frame_count)
+        ours, theirs = self.frame_rate, frame.frame_rate
+        hint = (f" ArduPilot follows the physics' time step to within 1 Hz of its SIM_RATE_HZ, "
+                f"so its SIM_RATE_HZ is not {ours}." if abs(theirs - ours) == 1 else "")
+        raise FrameRateMismatch(
+            f"{self.name}: ArduPilot sends frames at {theirs} Hz but the bridge steps the model "
+            f"at {ours} Hz (a {self.frame_us} us frame = {self.frame_us // self.tick_us} tick(s) "
+            f"of {self.tick_us} us); refused frame {frame.frame_count}.{hint} Set SIM_RATE_HZ "
+            f"{ours} in ArduPilot (param set SIM_RATE_HZ {ours}, or a .parm file) and restart "
+            f"it, or start manta sitl with --frame-rate {theirs} and a model tick that divides "
+            f"1/{theirs} s.")
+
+    _warn = Px4Link._warn                # counted, reported 1st, 2nd, 4th, 8th... time
+    take_inputs = Px4Link.take_inputs    # the latest accepted command, as stepper inputs
+
+
+def _fmt(addr: Address | None) -> str:
+    return "nobody" if addr is None else f"{addr[0]}:{addr[1]}"
