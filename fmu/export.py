@@ -72,6 +72,16 @@ def _check_identifier(ident: str) -> None:
                           f"{re.sub(r'[^A-Za-z0-9_]', '_', ident) or 'quad'!r}")
 
 
+def _check_platform() -> None:
+    import platform
+    import sys
+    if not (sys.platform.startswith("linux") and platform.machine() in ("x86_64", "AMD64")):
+        from .errors import CompileError
+        raise CompileError(f"the FMU exporter builds binaries/linux64 only, this is "
+                           f"{sys.platform}/{platform.machine()}; export on x86_64 Linux (the "
+                           f"FMU's sources/ then rebuild elsewhere with `fmpy compile`)")
+
+
 def _guid(*parts: str) -> str:
     h = hashlib.sha256("\0".join(parts).encode()).digest()
     return "{" + str(uuid.UUID(bytes=h[:16], version=5)) + "}"
@@ -99,6 +109,7 @@ def export_tick(tick, path, *, model_identifier: str | None = None,
                           f"pass an int in [-2**31, 2**31)")
     if not float(tick.dt) > 0:
         raise ExportError(f"tick.dt = {tick.dt!r}: the FMU's fixed step must be positive")
+    _check_platform()
     table = build_table(tick, seed=seed, noise=noise)
     tick_files = codegen.render_tick(tick)
     files, xml, guid = _render(tick, table, tick_files, ident=ident,
