@@ -157,6 +157,17 @@ def test_process_noise_channels_resolve_to_the_world_frame():
                                rtol=1e-9, atol=1e-15)
 
 
+def test_disturbance_channels_are_declared_unresolved_and_resolve_by_owner():
+    from manta.ir import CraftFrame
+    from manta.parts import IMU
+    decl = ProcessNoise("pn").noise_declarations()["force_noise"]
+    assert decl.signal_manifold.frame is None
+    assert ProcessNoise.noise_frame is WorldFrame
+    assert decl.resolved_signal_manifold(default_frame=ProcessNoise.noise_frame).frame is WorldFrame
+    imu_decl = IMU("imu").noise_declarations()["gyro_noise"]
+    assert imu_decl.resolved_signal_manifold(default_frame=CraftFrame).frame is CraftFrame
+
+
 def test_process_noise_drives_velocity_increments_of_sigma_dt_over_m():
     dt, m, sigma = 0.01, 2.0, 3.0
     w = world_with()
