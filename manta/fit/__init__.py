@@ -13,10 +13,10 @@ import sys
 from typing import Any, Iterable, Mapping
 
 import numpy as np
-import scipy.optimize
 
 from ..estimation import measurement as meas
 from ..progress import progress_bar
+from .lm import levenberg_marquardt
 from .problem import Problem, Segment, defect_sd
 from .result import FitResult
 
@@ -168,28 +168,28 @@ class Fit:
         lb = np.concatenate([lo, np.full(prob.n - prob.np, -np.inf)])
         ub = np.concatenate([hi, np.full(prob.n - prob.np, np.inf)])
         enabled = sys.stderr.isatty() if progress is None else progress
-        with progress_bar(max_iter, "Fit", enabled=enabled, unit="eval") as bar:
-            def fun(th: np.ndarray) -> np.ndarray:
-                bar.update(1)
-                return prob.evaluate(th)[0]
-
-            sol = scipy.optimize.least_squares(
-                fun, theta0, jac=lambda th: prob.evaluate(th)[1], bounds=(lb, ub),
-                method="trf", x_scale="jac", max_nfev=max_iter, xtol=1e-12, ftol=1e-12,
-                gtol=1e-10)
+        with progress_bar(max_iter, "Fit", enabled=enabled, unit="iter") as bar:
+            sol = levenberg_marquardt(prob.evaluate, theta0, lb, ub, max_iter=max_iter,
+                                      on_iteration=lambda: bar.update(1))
         return self._result(prob, sol, sigmas)
 
     def _result(self, prob: Problem, sol: Any, sigmas: dict) -> FitResult:
-        r, J = prob.evaluate(sol.x)
+        r, H, _ = prob.evaluate(sol.x)
         dof = max(prob.weighted_rows() - prob.n, 1)
         chi2 = float(r @ r) / dof
-        cov = np.linalg.pinv(J.T @ J)[:prob.np, :prob.np] * max(chi2, 1e-300)
+        # Gauss-Newton covariance, scaled by chi2/dof; the nodes are marginalised out
+        cov = _inverse(H)[:prob.np, :prob.np] * max(chi2, 1e-300)
         pl = self.tick.params
         est, se = pl.unpack(sol.x[:prob.np]), pl.unpack(np.sqrt(np.diag(cov)))
         est = {k: (float(v) if np.ndim(v) == 0 else v) for k, v in est.items()}
         se = {k: (float(v) if np.ndim(v) == 0 else v) for k, v in se.items()}
         return FitResult(est, se, cov, tuple(pl.names), chi2, int(sol.nfev), bool(sol.success),
                          str(sol.message), _residuals(prob, r, sigmas), sigmas)
+
+
+def _inverse(H: np.ndarray) -> np.ndarray:
+    d = np.sqrt(np.maximum(np.diag(H), 1e-300))
+    return np.linalg.pinv(H / np.outer(d, d), rcond=1e-13) / np.outer(d, d)
 
 
 def _residuals(prob: Problem, r: np.ndarray, sigmas: dict) -> dict:

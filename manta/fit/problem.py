@@ -63,7 +63,7 @@ class Problem:
         self._fns: dict[tuple[int, bool], ca.Function] = {}
         self.rows = [s.Z.size + (0 if s.last else self.nd) for s in segments]
         self.m = int(sum(self.rows))
-        self._memo: tuple[bytes, np.ndarray, np.ndarray] | None = None
+        self._memo: tuple[bytes, tuple] | None = None
 
     def fn(self, L: int, last: bool) -> ca.Function:
         key = (L, last)
@@ -74,28 +74,30 @@ class Problem:
     def node_slice(self, k: int) -> slice:
         return slice(self.np + k * self.nd, self.np + (k + 1) * self.nd)
 
-    def evaluate(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def evaluate(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(r, J'J, J'r) at theta. J is block-sparse (a segment touches the parameters and two
+        nodes), so J'J is accumulated segment by segment and J itself is never formed."""
         key = theta.tobytes()
         if self._memo is not None and self._memo[0] == key:
-            return self._memo[1], self._memo[2]
-        r, J = np.zeros(self.m), np.zeros((self.m, self.n))
+            return self._memo[1]
+        r, H, g = np.zeros(self.m), np.zeros((self.n, self.n)), np.zeros(self.n)
         p = theta[:self.np]
         row = 0
         for seg, nrow in zip(self.segments, self.rows):
             k = seg.node
             args = [self.refs[k], theta[self.node_slice(k)], p, seg.U, seg.T, seg.Z, seg.W]
+            cols = np.r_[0:self.np, self.node_slice(k)]
             if not seg.last:
                 args += [self.refs[k + 1], theta[self.node_slice(k + 1)], self.sd]
+                cols = np.r_[cols, np.arange(self.n)[self.node_slice(k + 1)]]
             rk, Jk = self.fn(seg.b - seg.a, seg.last)(*args)
             rk, Jk = np.array(rk).reshape(-1), np.array(Jk)
             r[row:row + nrow] = rk
-            J[row:row + nrow, :self.np] = Jk[:, :self.np]
-            J[row:row + nrow, self.node_slice(k)] = Jk[:, self.np:self.np + self.nd]
-            if not seg.last:
-                J[row:row + nrow, self.node_slice(k + 1)] = Jk[:, self.np + self.nd:]
+            H[np.ix_(cols, cols)] += Jk.T @ Jk
+            g[cols] += Jk.T @ rk
             row += nrow
-        self._memo = (key, r, J)
-        return r, J
+        self._memo = (key, (r, H, g))
+        return r, H, g
 
     def weighted_rows(self) -> int:
         """Residual rows that carry data (non-zero weight), plus the defect rows."""

@@ -1,0 +1,69 @@
+"""Fit: mass and drag recovered to 1% from noisy flight logs with honest standard errors (the
+truth inside 3 sigma across seeds), several records at once, and clear errors."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import identify_quadrotor as iq
+from est_worlds import DT
+from manta import Sim
+from manta.fit import Fit
+
+PARAMS = ("quad.body.mass", "quad.airframe.cd_area")
+SEEDS = (1, 2, 3)
+
+
+@pytest.fixture(scope="module")
+def world():
+    return iq.build()
+
+
+@pytest.fixture(scope="module")
+def logs(world):
+    return {seed: iq.fly(world, seed=seed, duration=8.0) for seed in SEEDS}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", SEEDS)
+def test_fit_recovers_mass_and_drag(world, logs, seed, tmp_path):
+    res = iq.identify(logs[seed], world=world, parameters=PARAMS, progress=False)
+    truth = iq.truth()
+    assert res.success, res.message
+    assert 0.8 < res.chi2_dof < 1.2, res.chi2_dof
+    for name in PARAMS:
+        est, se = res.estimates[name], res.stderr[name]
+        assert abs(est - truth[name]) < 0.01 * truth[name], (name, est, truth[name])
+        assert abs(est - truth[name]) < 3 * se, (name, est, se, truth[name])
+        assert se < 0.005 * truth[name], (name, se)  # informative, not inflated
+    path = res.plot(tmp_path / "residuals.png")
+    assert path.stat().st_size > 10_000
+    assert set(res.residuals) == {"quad.imu.accel", "quad.imu.gyro", "quad.mag.B",
+                                  "quad.gps.position"}
+    t, r = res.residuals["quad.gps.position"][0]
+    assert len(t) == 80 and r.shape == (80, 3)  # each 10 Hz fix counted once
+
+
+def test_fit_on_several_records(world):
+    logs = [iq.fly(world, seed=s, duration=3.0) for s in (11, 12)]
+    fit = Fit(world, parameters=["quad.body.mass"], dt=DT, segment=0.5)
+    res = fit.run(logs, guess={"quad.body.mass": 1.7}, progress=False)
+    assert abs(res.estimates["quad.body.mass"] - 1.5) < 3 * res.stderr["quad.body.mass"]
+    assert len(res.residuals["quad.imu.accel"]) == 2
+
+
+def test_bad_fit_inputs_are_clear_errors(world):
+    with pytest.raises(ValueError, match="no parameter 'mas'"):
+        Fit(world, parameters=["quad.body.mas"], dt=DT)
+    with pytest.raises(ValueError, match="not promotable"):
+        Fit(world, parameters=["quad.gps.rate"], dt=DT)
+    with pytest.raises(ValueError, match="at least one"):
+        Fit(world, parameters=[], dt=DT)
+    fit = Fit(world, parameters=["quad.body.mass"], dt=DT)
+    short = Sim(world, 0.02).run(0.2)
+    with pytest.raises(ValueError, match="dt=0.02"):
+        fit.run(short)
+    with pytest.raises(KeyError, match="not fitted parameters"):
+        fit.run(Sim(world, DT).run(0.2), guess={"quad.body.moi": [1, 1, 1]})
+    with pytest.raises(KeyError, match="lacks the inputs"):
+        fit.run(Sim(world, DT).run(0.2, record=["quad.imu.accel"]))
