@@ -60,6 +60,31 @@ def _sim_model() -> Model:
     return Model("sim", make, hover_throttle(make()), earth_field_enu(world))
 
 
+def grounded_world():
+    """The example quadrotor standing on the ground (a CollisionField plane and four
+    Colliders under the arms), as PX4 needs it to arm: the example itself has no ground."""
+    from manta.fields import CollisionField
+    from manta.parts import Collider
+    _, world = load_example()
+    world.add(CollisionField())
+    quad = world.craft("quad")
+    for i, (x, y) in enumerate(((0.15, 0.15), (0.15, -0.15), (-0.15, 0.15), (-0.15, -0.15))):
+        quad.add(Collider(f"leg{i + 1}", transform=(x, y, 0.0), friction=20.0))
+    return world
+
+
+@pytest.fixture
+def grounded() -> Model:
+    from bridge.steppers import SimStepper
+    from .quad_facts import earth_field_enu, hover_throttle
+    try:
+        world = grounded_world()
+    except (ImportError, AttributeError, TypeError, ValueError) as e:
+        pytest.skip(f"cannot put the example quadrotor on the ground: {type(e).__name__}: {e}")
+    make = lambda seed=0, **kw: SimStepper.from_world(world, seed=seed)  # noqa: E731
+    return Model("sim_grounded", make, hover_throttle(make()), earth_field_enu(world))
+
+
 _FMU_CACHE: dict = {}
 
 

@@ -48,6 +48,21 @@ def test_first_sensor_gates_units_rates_and_masks(model, flight_factory):
     assert s.stats[0]["actuator"] == 285
 
 
+def test_at_rest_on_the_ground_then_take_off(grounded, flight_factory):
+    stepper = grounded.make()
+    attitude = stepper.values()["quad.attitude"]
+    flight = flight_factory(stepper)
+    (r,), _ = flight.run(["fly", "--ticks", "2800", "--rest-from", "100", "--rest-ticks", "200",
+                          "--zero-until", "300", "--control", "pid", "--hover",
+                          repr(grounded.hover), "--target-up", "1.5", "--armed"])
+    n = r["rest_n"]
+    accel = [a / n for a in r["accel_sum"]]
+    assert isclose3(accel, (0.0, 0.0, -9.81), 0.05), accel
+    mag = [b / n for b in r["mag_sum"]]
+    assert isclose3(mag, expected_mag_frd_gauss(grounded.field_enu_tesla, attitude), 0.005), mag
+    assert abs(r["ups"][-1] - 1.5) < 0.3, r["ups"][-10:]
+
+
 def test_waits_for_every_actuator_message(model, flight_factory):
     flight = flight_factory(model.make())
     (r,), (s,) = flight.run(["fly", "--ticks", "200", "--silent", "15", "--delay-every", "5"])
