@@ -2,6 +2,9 @@
 run (a pure-Python-floats RK4 step of the same model), because these machines are noisy.
 
     python bench/tick.py            # prints a table of us/tick and ratios to the baseline
+
+A second table puts the articulated examples (gimballed quadrotor, three-wheel satellite)
+against the plain quadrotor measured in the same run.
 """
 from __future__ import annotations
 
@@ -107,6 +110,32 @@ def main() -> None:
             print(f"{name:50s} {sec:10.3f}s")
         else:
             print(f"{name:50s} {sec * 1e6:10.3f} {sec / base:11.3f}")
+    articulated(dt, n)
+
+
+def articulated(dt: float, n: int) -> None:
+    """Cost per tick of the articulated examples against the plain quadrotor, same run: the
+    pan-tilt gimbal quadrotor (2 joints, 8 x 8 system) and the three-wheel satellite (3 joints,
+    9 x 9)."""
+    import gimbal_multirotor as gm  # noqa: E402 (examples/)
+    import satellite_slew as sat  # noqa: E402
+    models = (("plain quadrotor (6 x 6)", lambda: q.build()),
+              ("gimballed quadrotor (2 joints)", lambda: gm.build()),
+              ("three-wheel satellite (3 joints)", lambda: sat.build()))
+    print(f"\n{'articulated models, dt = 4 ms':50s} {'us':>10s} {'x quadrotor':>11s}")
+    ref: dict[str, float] = {}
+    for label, build in models:
+        for backend in ("vm", "c"):
+            t0 = time.perf_counter()
+            sim = Sim(build(), dt, seed=1, backend=backend)
+            build_s = time.perf_counter() - t0
+            sim.run(4.0)  # builds (and for C compiles) the rollout once
+            cells = {f"Sim.step({backend})": _best(sim.step, n // 4),
+                     f"Sim.run({backend}) per tick": _best(lambda: sim.run(8.0), 1) / 2000}
+            for what, sec in cells.items():
+                ref.setdefault(what, sec)
+                print(f"{label + ': ' + what:50s} {sec * 1e6:10.3f} {sec / ref[what]:11.3f}")
+            print(f"{label + ': build Sim(' + backend + ') [s]':50s} {build_s:10.3f}s")
 
 
 if __name__ == "__main__":
