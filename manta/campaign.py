@@ -36,6 +36,7 @@ import numpy as np
 _MAX_CHUNK = 256
 _CHUNK_BYTES = 256 * 2 ** 20  # recorded trajectory memory per chunk (default record: all)
 _SIM_CACHE: dict = {}  # per worker process: BatchSims by (model, dt, copies, ...)
+_WORKER_CACHE: dict = {}  # per worker process: what metrics build once (worker_cache)
 
 
 # -- dispersions ---------------------------------------------------------------------------
@@ -138,6 +139,14 @@ class _ModelCallable:
 
 
 # -- metrics -------------------------------------------------------------------------------
+def worker_cache(key: Any, factory: Callable[[], Any]) -> Any:
+    """`factory()` built once per worker process under `key` and reused by every chunk there
+    (for what a metric needs and is slow to build: an EKF, a compiled model)."""
+    if key not in _WORKER_CACHE:
+        _WORKER_CACHE[key] = factory()
+    return _WORKER_CACHE[key]
+
+
 def final_state(traj: Any) -> dict[str, np.ndarray]:
     """The default metrics: every state slot at the end of the run."""
     return {name: v[:, -1] for name, v in traj.states.items()}

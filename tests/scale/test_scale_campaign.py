@@ -55,6 +55,7 @@ def test_scale_campaign_replay_one_run(serial):
 
 
 def test_scale_campaign_two_workers_equals_serial(serial, cluster):
+    cluster.wait_for_workers(2, timeout=60)
     dist = _campaign(cluster)
     assert dist.report.workers == 2 and not dist.report.retried and not dist.report.failed
     np.testing.assert_array_equal(dist["run"], np.arange(RUNS))  # every run exactly once
@@ -72,6 +73,7 @@ def test_scale_campaign_survives_killed_worker(serial, cluster, tmp_path):
     lost = dist.report.lost_workers
     assert lost and any(2 in chunks for _, chunks in lost), dist.report
     assert "lost worker" in str(dist.report)
+    cluster.wait_for_workers(2, timeout=60)  # the nanny restarts it for the next tests
 
 
 def test_scale_campaign_retry_once_then_report(serial, tmp_path):

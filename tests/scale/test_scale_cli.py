@@ -34,6 +34,7 @@ def test_scale_cli_campaign_serial(tmp_path, capsys):
 
 
 def test_scale_cli_campaign_on_scheduler(tmp_path, cluster):
+    cluster.wait_for_workers(2, timeout=60)
     out = tmp_path / "d"
     rc = main(["campaign", MODEL, "--runs", "12", "--duration", "0.5", "--dt", "0.01",
                "--scheduler", cluster.scheduler.address, "--chunk", "5", "--out", str(out)])

@@ -1,0 +1,96 @@
+"""Batched ticks and campaigns: craft-steps/s of 1000 batched quadrotors against N times the
+single-craft `Sim.step` loop, and a campaign on 1 vs 2 local Dask workers. Ratios in one run.
+
+    python bench/batch.py [--batch 1000] [--runs 64] [--duration 2]
+
+Targets (issue 10): >= 10 M craft-steps/s and >= 30x the single-craft loop; >= 1.7x from 1 to 2
+workers (needs 2 idle cores).
+"""
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "examples"))
+
+import quadrotor  # noqa: E402
+
+from manta import Sim  # noqa: E402
+
+DT = 0.004
+HOVER = quadrotor.throttles(quadrotor.hover_throttle())
+
+
+def _rate(fn, *, min_seconds: float = 1.0) -> float:
+    """Calls of fn per second (best of 3 windows of at least min_seconds / 3)."""
+    fn()
+    best = 0.0
+    for _ in range(3):
+        n, t0 = 0, time.perf_counter()
+        while time.perf_counter() - t0 < min_seconds / 3:
+            fn()
+            n += 1
+        best = max(best, n / (time.perf_counter() - t0))
+    return best
+
+
+def bench_ticks(batch: int) -> dict[str, float]:
+    world = quadrotor.build()
+    out = {}
+    for backend in ("vm", "c"):
+        sim = Sim(world, DT, seed=1, backend=backend)
+        sim.set_inputs(HOVER)
+        out[f"single Sim.step ({backend})"] = _rate(sim.step)
+    for backend in ("simd", "c", "vm"):
+        for noise in (True, False):
+            sim = Sim(world, DT, batch=batch, seed=1, backend=backend, noise=noise)
+            sim.set_inputs(HOVER)
+            out[f"batch {batch} {sim.backend}{'' if noise else ', noise off'}"] = (
+                _rate(sim.step) * batch)
+    return out
+
+
+def bench_campaign(runs: int, duration: float) -> dict[int, float]:
+    from distributed import Client, LocalCluster
+
+    from manta.campaign import monte_carlo
+    out = {}
+    for workers in (1, 2):
+        with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                          dashboard_address=":0", silence_logs=logging.ERROR) as lc, \
+                Client(lc) as client:
+            kw = dict(build=quadrotor.build, duration=duration, dt=DT, inputs=HOVER,
+                      client=client, chunk=max(1, runs // 16), progress=False)
+            monte_carlo(runs=2 * workers, **{**kw, "chunk": 1})  # warm: imports, kernel build
+            t0 = time.perf_counter()
+            monte_carlo(runs=runs, **kw)
+            out[workers] = runs / (time.perf_counter() - t0)
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--batch", type=int, default=1000)
+    ap.add_argument("--runs", type=int, default=64)
+    ap.add_argument("--duration", type=float, default=2.0)
+    args = ap.parse_args()
+    print(f"bench/batch.py on {os.cpu_count()} CPU(s), load average {os.getloadavg()[0]:.2f}")
+    ticks = bench_ticks(args.batch)
+    base = ticks["single Sim.step (c)"]
+    print(f"\n1 quadrotor vs {args.batch} batched (craft-steps/s; baseline: N x the single "
+          f"compiled Sim.step, {base:,.0f}/s)")
+    for name, rate in ticks.items():
+        print(f"  {name:34s} {rate / 1e6:8.3f} M/s   {rate / base:7.1f}x")
+    camp = bench_campaign(args.runs, args.duration)
+    print(f"\ncampaign of {args.runs} runs x {args.duration:g} s (batched chunks of "
+          f"{max(1, args.runs // 16)}): runs/s")
+    for w, rate in camp.items():
+        print(f"  {w} worker(s) {rate:8.2f} runs/s   {rate / camp[1]:5.2f}x")
+
+
+if __name__ == "__main__":
+    main()
