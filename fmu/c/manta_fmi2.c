@@ -1,6 +1,8 @@
 /* manta FMU: the FMI 2.0 common and co-simulation functions (lifecycle, stepping, status).
  * Value access is in manta_values.c, FMU state in manta_state.c. */
 #include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "manta_fmu.h"
@@ -22,12 +24,16 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
     return fmi2OK;
 }
 
-static void log_bare(const fmi2CallbackFunctions *cb, fmi2String name, const char *msg,
-                     const char *detail) {
-    if (cb != NULL && cb->logger != NULL) {
-        cb->logger(cb->componentEnvironment, name ? name : "", fmi2Error, "logStatusError",
-                   "%s%s", msg, detail ? detail : "");
-    }
+/* Logging before an instance exists (fmi2Instantiate's refusals). */
+static void log_bare(const fmi2CallbackFunctions *cb, fmi2String name, const char *fmt, ...) {
+    char buf[512];
+    va_list ap;
+    if (cb == NULL || cb->logger == NULL) return;
+    va_start(ap, fmt);
+    vsnprintf(buf, sizeof buf, fmt, ap);
+    va_end(ap);
+    cb->logger(cb->componentEnvironment, name ? name : "", fmi2Error, "logStatusError", "%s",
+               buf);
 }
 
 static size_t at_least_1(int n) { return n > 0 ? (size_t)n : 1; }
@@ -90,22 +96,23 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     (void)visible;
     if (instanceName == NULL || instanceName[0] == '\0') {
         log_bare(functions, instanceName, "fmi2Instantiate: the instance name must be a non-empty "
-                 "string.", NULL);
+                 "string.");
         return NULL;
     }
     if (fmuType != fmi2CoSimulation) {
         log_bare(functions, instanceName, "fmi2Instantiate: this FMU supports only fmi2CoSimulation;"
-                 " model exchange was requested. Instantiate it as co-simulation.", NULL);
+                 " model exchange was requested. Instantiate it as co-simulation.");
         return NULL;
     }
     if (fmuGUID == NULL || strcmp(fmuGUID, md->guid) != 0) {
-        log_bare(functions, instanceName, "fmi2Instantiate: wrong GUID; this binary belongs to the "
-                 "modelDescription.xml with guid ", md->guid);
+        log_bare(functions, instanceName, "fmi2Instantiate: wrong GUID %s; this binary belongs to "
+                 "the modelDescription.xml with guid %s (the FMU was re-exported or its files "
+                 "mixed up).", fmuGUID ? fmuGUID : "(null)", md->guid);
         return NULL;
     }
     m = (manta_instance *)manta_alloc(functions, 1, sizeof(manta_instance));
     if (m == NULL) {
-        log_bare(functions, instanceName, "fmi2Instantiate: out of memory.", NULL);
+        log_bare(functions, instanceName, "fmi2Instantiate: out of memory.");
         return NULL;
     }
     memset(m, 0, sizeof *m);
@@ -113,7 +120,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     m->logging = loggingOn ? 1 : 0;
     m->name = (char *)manta_alloc(functions, strlen(instanceName) + 1, 1);
     if (m->name == NULL || !allocate_buffers(m)) {
-        log_bare(functions, instanceName, "fmi2Instantiate: out of memory.", NULL);
+        log_bare(functions, instanceName, "fmi2Instantiate: out of memory.");
         free_instance(m);
         return NULL;
     }
