@@ -14,7 +14,6 @@ Run it: `python examples/underwater_vehicle.py` writes `out/underwater_vehicle.p
 from __future__ import annotations
 
 import argparse
-import math
 from pathlib import Path
 
 import numpy as np

@@ -4,6 +4,7 @@ from __future__ import annotations
 from typing import Any
 
 import casadi as ca
+import numpy as np
 
 from ...fields import DensityField, FlowField
 from ...ir.frames import CraftFrame
@@ -80,7 +81,6 @@ class Naca00xx(Part):
 
     def coefficients(self, alpha: Any) -> tuple[Any, Any]:
         """(CL, CD) at angle of attack `alpha` (rad; numbers or arrays)."""
-        import numpy as np
         a = np.asarray(alpha, dtype=float)
         return (self.CL_max * np.sin(2 * a), self.CD_0 + self.induced_k * np.sin(a) ** 2)
 

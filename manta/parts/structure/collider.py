@@ -6,7 +6,7 @@ from typing import Any
 import casadi as ca
 
 from ...fields import CollisionField
-from ...ir.values import Scalar, Vec3
+from ...ir.values import Scalar
 from ...ir.wrench import Wrench
 from .._declarations import Parameter
 from .._util import positive
