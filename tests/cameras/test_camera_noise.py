@@ -85,3 +85,15 @@ def test_camera_rate_is_output_metadata():
         assert tick.output[f"rig.cc.drone_body_{c}"].rate == 15.0
     _, every = _build(CentroidCamera("cc"))
     assert every.output["rig.cc.drone_body_u"].rate is None
+
+
+def test_camera_box_is_an_ekf_measurement_with_automatic_R():
+    from manta.estimation import EKF
+    w, tick = _build(BBoxCamera("cam", bbox_sigma=2.0))
+    ekf = EKF(w, 0.01, backend="vm", P0=0.0)  # a known state: S is R alone
+    truth = outputs_at(tick, {})
+    for c in BOX:
+        inn = ekf.update(f"rig.cam.drone_body_{c}", truth[f"rig.cam.drone_body_{c}"] + 1.0)
+        assert inn.S == pytest.approx(np.array([[4.0]]))
+        assert inn.residual == pytest.approx([1.0])
+        assert inn.nis == pytest.approx(0.25)

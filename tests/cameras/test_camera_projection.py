@@ -185,3 +185,43 @@ def test_camera_rejects_bad_configuration_listing_every_problem():
         CentroidCamera("c", noise_sigma=1.0)
     with pytest.raises(ValueError, match="rate"):
         CentroidCamera("c", rate=-3.0)
+
+
+def test_camera_measures_every_target_by_name():
+    from manta import Craft
+    from manta.parts import OpticalSource, ProjectiveCamera
+    cam, vis_only = CentroidCamera("cc"), ProjectiveCamera("pc")
+    w = world_with(cam, target_position=(10.0, 1.0, 0.0))
+    w.craft("rig").add(vis_only)
+    other = w.add(Craft("blimp", position=(-20.0, 0.0, 5.0)))
+    other.add(Mass("m", mass=1.0, moi=(0.1, 0.1, 0.1)))
+    other.add(OpticalSource("envelope", semi_axes=(4.0, 1.5, 1.5), label=9))
+    y = outputs_at(w.compile(0.01), {})
+    assert [e.name for e in cam.targets] == ["drone_body", "blimp_envelope"]
+    assert y["rig.cc.drone_body_vis"] == 1.0 and y["rig.cc.blimp_envelope_vis"] == 0.0
+    assert y["rig.cc.drone_body_u"] == pytest.approx(cam.cx - cam.fx * 0.1)
+    assert sorted(k for k in y if k.startswith("rig.pc.")) == [
+        "rig.pc.blimp_envelope_vis", "rig.pc.drone_body_vis"]
+
+
+def test_camera_jacobian_matches_finite_differences(bbox_tick):
+    """The box and centroid are smooth away from the image border and the visibility edge:
+    the tick's exact Jacobian (what the EKF linearises with) agrees with central differences."""
+    import casadi as ca
+    tick, cam = bbox_tick
+    rng = np.random.default_rng(3)
+    q_rig, q_drone, rig_pos, _ = _random_scene(rng, spread=0.0)
+    state, *_ = _scene_state(q_rig, q_drone, rig_pos, np.array(cam.transform),
+                             np.array([8.0, 0.4, -0.3]))
+    x0 = tick.state.pack(state, base=tick.state.defaults())
+    xs = ca.SX.sym("x", tick.state.size)
+    y = tick.outputs(0.0, xs, tick.inputs.defaults(), np.zeros(tick.noise.size),
+                     tick.params.defaults())
+    J = np.array(ca.Function("J", [xs], [ca.jacobian(y, xs)])(x0))
+    f = ca.Function("y", [xs], [y])
+    h = 1e-6
+    fd = np.column_stack([(np.array(f(x0 + h * e)) - np.array(f(x0 - h * e))).ravel() / (2 * h)
+                          for e in np.eye(tick.state.size)])
+    assert np.all(np.isfinite(J))
+    assert np.abs(J).max() > 1.0  # the box moves with the states
+    np.testing.assert_allclose(J, fd, rtol=1e-5, atol=1e-4)

@@ -217,8 +217,9 @@ class ProjectiveCamera(Part):
     # -- the tick ---------------------------------------------------------------------------
     def _project(self, K: np.ndarray, m: Any, A: Any, C: Any, vis: Any) -> dict[str, Any]:
         """The per-target components {suffix: SX} in camera coordinates (see `_COMPONENTS`):
-        `m`, `A` the ellipsoid, `C` its dual image conic, `vis` the visibility flag."""
-        raise NotImplementedError(f"{type(self).__name__}: must implement _project()")
+        `m`, `A` the ellipsoid, `C` its dual image conic, `vis` the visibility flag. The base
+        camera measures nothing but `<S>_vis`."""
+        return {}
 
     def update(self, ctx: Any) -> PartUpdate:
         from ...fields.optical import OpticalField
@@ -247,8 +248,9 @@ class BBoxCamera(ProjectiveCamera):
 
     Outputs per source S: `<S>_xmin`, `<S>_ymin`, `<S>_xmax`, `<S>_ymax` (the exact box of the
     projected ellipsoid, pixels, clamped to the image [0, width] x [0, height]) and `<S>_vis`
-    (1 when in front and a real ellipse, else 0; the box reads 0 then). The box size encodes
-    range given the target's semi-axes. `bbox_sigma` (px) > 0 adds white noise per component
+    (1 when in front and a real ellipse, else 0; the box reads 0 then). A target in front
+    but wholly outside the image keeps vis 1 with a zero-width box on the border (vis does not
+    test the image bounds). The box size encodes range given the target's semi-axes. `bbox_sigma` (px) > 0 adds white noise per component
     and makes the box EKF-usable.
 
         BBoxCamera("cam", width=640, height=480, hfov_deg=70)
