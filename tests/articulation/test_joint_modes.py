@@ -51,3 +51,17 @@ def test_viscous_damping_decays_the_relative_rate():
     wz = float(sim.state["sat.angular_velocity"][2])
     assert I_B * wz + I_W * (wz + float(sim.state["sat.wheel.rate"])) == pytest.approx(
         I_W * 20.0, rel=1e-10)
+
+
+def test_promoted_damping_and_rotor_inertia_are_live_parameters():
+    """System identification targets: the joint damping and a rotor Mass under the joint."""
+    w = World()
+    c = w.add(Craft("sat"))
+    c.add(Mass("body", mass=10.0, moi=(1.0, 1.5, I_B)))
+    j = c.add(RevoluteJoint("wheel", axis=(0, 0, 1), damping=0.01, rate=20.0))
+    j.add(Mass("rotor", mass=1.0, moi=(0.01, 0.01, I_W)))
+    sim = Sim(w, 1e-3, parameters=["sat.wheel.damping", "sat.rotor.moi"])
+    sim.set_parameters({"sat.wheel.damping": 0.02, "sat.rotor.moi": (0.01, 0.01, 0.04)})
+    sim.run(1.0)
+    expect = 20.0 * math.exp(-0.02 * (1 / 0.04 + 1 / I_B) * 1.0)
+    assert float(sim.state["sat.wheel.rate"]) == pytest.approx(expect, rel=1e-8)

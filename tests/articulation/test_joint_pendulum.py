@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from manta import Craft, GravityField, Sim, World
-from manta.parts import Mass, RevoluteJoint, Thruster
+from manta.parts import IMU, Mass, RevoluteJoint, Thruster
 
 G = 9.81
 BASE = 1e6  # kg
@@ -72,3 +72,14 @@ def test_pendulum_state_reads_back_and_is_continuous():
     # released from rest: theta'' = -g/L sin(theta0)
     acc = -G * math.sin(0.1)
     assert sim.state["rig.hinge.rate"] == pytest.approx(acc * 1e-3, rel=1e-4)
+
+
+def test_imu_on_the_bob_reads_the_string_tension_in_its_own_frame():
+    """Released from rest at theta: the bob's specific force is the tension per unit mass,
+    g cos(theta), along the string towards the pivot: +z of the bob's (rotated) frame."""
+    th = 0.6
+    w = _pendulum(length=1.0, bob=1.0, bob_moi=0.0, angle=th)
+    w.craft("rig").part("hinge").add(IMU("imu", transform=(0.0, 0.0, -1.0)))
+    y = Sim(w, 1e-3).outputs
+    assert np.allclose(y["rig.imu.accel"], [0.0, 0.0, G * math.cos(th)], atol=1e-5)
+    assert np.allclose(y["rig.imu.gyro"], 0.0, atol=1e-12)

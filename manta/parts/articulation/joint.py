@@ -87,12 +87,12 @@ class ArticulatedJoint(CompositePart):
         if self.mode == _PASSIVE:
             return Scalar(0.0)
         cmd = Scalar.coerce(getattr(self, self.command)).sx
-        lim = float(getattr(self, self.stall))
+        lim = Scalar.coerce(getattr(self, self.stall)).sx  # promotable: a constant or an input
         return Scalar(ca.fmax(-lim, ca.fmin(lim, cmd)))
 
     def update(self, ctx: Any) -> JointUpdate:
         applied = self.applied_effort()
-        effort = applied - Scalar.coerce(self.rate) * float(self.damping)
+        effort = applied - Scalar.coerce(self.rate) * Scalar.coerce(self.damping)
         return JointUpdate(Wrench.zero(CraftFrame), effort=effort,
                            outputs={self.effort_output: applied})
 
@@ -118,7 +118,7 @@ class RevoluteJoint(ArticulatedJoint):
 
     Parameters: `axis` (input-frame unit vector, default (0, 0, 1)), `mode` ("passive" or
     "saturating", default "passive"), `stall_torque` (saturating-mode clamp, N m, default 1),
-    `damping` (viscous, N m s/rad, default 0). Input `torque_cmd` (N m about axis). States
+    `damping` (viscous, N m s/rad, default 0); the last two are promotable (system ID). Input `torque_cmd` (N m about axis). States
     `angle` (rad) and `rate` (rad/s, rotor relative to the parent). Output `torque`: the applied
     actuator torque after the clamp (N m).
     """
@@ -129,8 +129,9 @@ class RevoluteJoint(ArticulatedJoint):
     effort_output = "torque"
     revolute = True
 
-    stall_torque = Parameter(1.0, unit="N m", description="saturating-mode torque clamp")
-    damping = Parameter(0.0, unit="N m s/rad", description="viscous joint friction")
+    stall_torque = Parameter(1.0, manifold="R1", unit="N m",
+                             description="saturating-mode torque clamp")
+    damping = Parameter(0.0, manifold="R1", unit="N m s/rad", description="viscous joint friction")
     torque_cmd = Input(0.0, unit="N m", description="commanded torque about the axis")
     angle = State(0.0, unit="rad", description="joint angle")
     rate = State(0.0, unit="rad/s", description="rotor rate relative to the parent")
@@ -152,8 +153,8 @@ class PrismaticJoint(ArticulatedJoint):
     effort_output = "force"
     revolute = False
 
-    stall_force = Parameter(1.0, unit="N", description="saturating-mode force clamp")
-    damping = Parameter(0.0, unit="N s/m", description="viscous slide friction")
+    stall_force = Parameter(1.0, manifold="R1", unit="N", description="saturating-mode force clamp")
+    damping = Parameter(0.0, manifold="R1", unit="N s/m", description="viscous slide friction")
     force_cmd = Input(0.0, unit="N", description="commanded force along the axis")
     displacement = State(0.0, unit="m", description="slide displacement along the axis")
     rate = State(0.0, unit="m/s", description="slide rate relative to the mount")
