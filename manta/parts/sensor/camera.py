@@ -18,7 +18,8 @@ Ellipsoids: a target is `{X : (X - m)' A^-1 (X - m) <= 1}` with centre m and
 dual quadric is `Q* = [[A - m m', -m], [-m', -1]]`, and the image conic's dual is
 `C* = P Q* P' = K (A - m m') K'`; this module keeps the opposite sign,
 `C* = K (m m' - A) K'` (`dual_conic`), so that `C*_33 = m_x^2 - A_xx > 0` exactly when the
-whole ellipsoid lies on one side of the image plane. A line l is tangent to the image ellipse
+whole ellipsoid lies on one side of the camera plane x = 0 (its extent along x is
+`m_x +- sqrt(A_xx)`). A line l is tangent to the image ellipse
 when `l' C* l = 0`; the vertical tangents `u = k`, l = (1, 0, -k), solve
 `C*_33 k^2 - 2 C*_13 k + C*_11 = 0`, which gives the exact bounding box (`conic_bounds`).
 
@@ -78,7 +79,8 @@ def visibility(m: Any, C: Any) -> Any:
 
 def conic_bounds(C: Any, vis: Any) -> tuple[Any, Any, Any, Any]:
     """(umin, vmin, umax, vmax): the tangents of the image ellipse of dual conic C, unclamped.
-    Exact where `vis` is 1; finite placeholders (the principal point) where it is 0."""
+    Exact where `vis` is 1; finite placeholders where it is 0 (no division by zero, no
+    square root of a negative number, so the generated code and its derivatives stay finite)."""
     c33 = ca.if_else(vis, C[2, 2], 1.0)
 
     def pair(i: int) -> tuple[Any, Any]:
