@@ -26,7 +26,8 @@ def jacobian_function(tick: Any) -> ca.Function:
     """jac(t, x, u, p) -> (x_next, A, B): the step and its tangent-space Jacobians."""
     s = tg.symbols(tick)
     f0, A, B, _, _ = tg.step_jacobians(tick, s)
-    return ca.Function("ctl_jac", [s["t"], s["x"], s["u"], s["p"]], [f0, A, B],
+    return ca.Function("ctl_jac", [s["t"], s["x"], s["u"], s["p"]],
+                       [ca.densify(v) for v in (f0, A, B)],
                        ["t", "x", "u", "p"], ["x_next", "A", "B"], {"cse": True})
 
 

@@ -62,15 +62,28 @@ class EKF:
         self._updates: dict[Any, tuple[Evaluator, int]] = {}
         self._R_override: dict[str, np.ndarray] = {}
         self._rated_in = [(s.index, s.rate) for s in tick.inputs.slots if s.rate is not None]
+        # The filter's own arrays are bound as every kernel's arguments (no copies in a step).
+        n = self.layout.size
+        self._t = np.zeros(1)
+        self._x = tick.state.defaults()
+        self._u = tick.inputs.defaults()
         self._params = tick.params.defaults()
+        self._P = np.zeros((n, n))
+        self._bind(self._predict)
         self.reset(P0=P0)
+
+    def _bind(self, ev: Evaluator) -> None:
+        """Share t, x, u, p and P with a kernel's first five argument buffers."""
+        for i, arr in enumerate((self._t, self._x, self._u, self._params, self._P)):
+            ev.args[i] = arr
+            ev._buf.set_arg(i, memoryview(arr))
 
     # -- state ----------------------------------------------------------------------------
     def reset(self, state: Mapping[str, Any] | None = None, *, P0: Any = None) -> None:
         """Back to tick 0: the mean from the world's initial state updated by `state` (state
         slots and inputs by name), the covariance from `P0` (see the class docstring)."""
         tick = self.tick
-        self._x = tick.state.defaults()
+        self._x[:] = tick.state.defaults()
         self._u_user = tick.inputs.defaults()
         for k, v in (state or {}).items():
             if k in tick.state:
@@ -80,9 +93,9 @@ class EKF:
             else:
                 raise KeyError(f"EKF.reset: {k!r} is neither a state nor an input. States: "
                                f"{list(tick.state.names)}; inputs: {list(tick.inputs.names)}")
-        self._x = _normalized(tick.state, self._x)
-        self._u = self._u_user.copy()
-        self._P = meas.tangent_covariance(self.layout, P0)
+        _normalized(tick.state, self._x)
+        self._u[:] = self._u_user
+        self._P[:] = meas.tangent_covariance(self.layout, P0)
         self.n = 0
         self.innovations: dict[str, Innovation] = {}
         self.innovation: Innovation | None = None
@@ -124,54 +137,52 @@ class EKF:
             self.tick.inputs.write(self._u_user, k, v)
         self._latch(self.n)
         ev = self._predict
-        ev.args[0][0] = self.t
-        ev.args[1][:] = self._x
-        ev.args[2][:] = self._u
-        ev.args[3][:] = self._params
-        ev.args[4][:] = self._P
+        self._t[0] = self.n * self.dt
         ev()
         if not math.isfinite(ev.res[2][0]):
             raise FloatingPointError(f"EKF.predict: the mean or covariance became non-finite at "
                                      f"t={self.t:.6g} s; check the inputs {self._u} and P0.")
-        self._x = ev.res[0].copy()
-        self._P = ev.res[1].copy()
+        self._x[:] = ev.res[0]
+        self._P[:] = ev.res[1]
         self.n += 1
 
     def _latch(self, n: int) -> None:
         """Inputs for the step from tick n: rated inputs keep their latched value until due."""
-        u = self._u_user.copy()
-        for idx, rate in self._rated_in:
-            if not due(n, self.dt, rate):
-                u[idx] = self._u[idx]
-        self._u = u
+        if not self._rated_in:
+            self._u[:] = self._u_user
+            return
+        held = [(idx, self._u[idx].copy()) for idx, rate in self._rated_in
+                if not due(n, self.dt, rate)]
+        self._u[:] = self._u_user
+        for idx, v in held:
+            self._u[idx] = v
 
     # -- update ---------------------------------------------------------------------------
     def update(self, h: str | Callable, z: Any, *, R: Any = None) -> Innovation:
         """Fold in measurement `z` of `h`: an Output name (R from its sensor's Noise
         declaration unless given) or a function of the state traced like a part (`h(view)`
         with `view[slot name]` casadi nodes; R required). Returns the Innovation."""
-        ev, m = self._update_evaluator(h)
-        who = f"EKF.update({h if isinstance(h, str) else meas._name(h)})"
-        z = meas.check_z(z, m, who=who)
-        R = self._R_for(h, m, who) if R is None else meas.check_R(R, m, who=who)
-        ev.args[0][0] = self.t
-        ev.args[1][:] = self._x
-        ev.args[2][:] = self._u
-        ev.args[3][:] = self._params
-        ev.args[4][:] = self._P
+        ev, m, name = self._update_evaluator(h)
+        z = meas.check_z(z, m, who=f"EKF.update({name})")
+        if R is None:
+            R = self._R_override.get(name) if isinstance(h, str) else None
+            if R is None:
+                R = self._R_for(h, m, f"EKF.update({name})")
+        else:
+            R = meas.check_R(R, m, who=f"EKF.update({name})")
+        self._t[0] = self.n * self.dt
         ev.args[5][:] = z
         ev.args[6][:] = R.T if m > 1 else R.reshape(-1)
         ev()
-        if not math.isfinite(float(ev.res[4][0])):
-            raise FloatingPointError(f"{who}: the update became non-finite at t={self.t:.6g} s "
-                                     f"(innovation covariance singular?)")
-        self._x = ev.res[0].copy()
-        self._P = ev.res[1].copy()
+        if not math.isfinite(ev.res[4][0]):
+            raise FloatingPointError(f"EKF.update({name}): the update became non-finite at "
+                                     f"t={self.t:.6g} s (a non-finite measurement {z}?)")
+        self._x[:] = ev.res[0]
+        self._P[:] = ev.res[1]
         S = ev.res[3].T.copy() if m > 1 else ev.res[3].reshape(1, 1).copy()
-        inn = Innovation(h if isinstance(h, str) else meas._name(h), self.t, ev.res[2].copy(),
-                         S, float(ev.res[4][0]))
+        inn = Innovation(name, self.t, ev.res[2].copy(), S, float(ev.res[4][0]))
         self.innovation = inn
-        self.innovations[inn.name] = inn
+        self.innovations[name] = inn
         return inn
 
     def set_R(self, name: str, R: Any) -> None:
@@ -187,7 +198,7 @@ class EKF:
             self._R_override[h] = meas.check_R(meas.noise_R(self.world, self.tick, h), m, who=who)
         return self._R_override[h]
 
-    def _update_evaluator(self, h: Any) -> tuple[Evaluator, int]:
+    def _update_evaluator(self, h: Any) -> tuple[Evaluator, int, str]:
         got = self._updates.get(h)
         if got is None:
             s = self._sym
@@ -201,7 +212,9 @@ class EKF:
                 raise TypeError(f"EKF.update: h must be an Output name or a function of the "
                                 f"state, got {h!r}")
             fn = _update_function(self.tick, s, y)
-            got = (Evaluator(_select(fn, self.backend)), y.numel())
+            ev = Evaluator(_select(fn, self.backend))
+            self._bind(ev)
+            got = (ev, y.numel(), h if isinstance(h, str) else meas._name(h))
             self._updates[h] = got
         return got
 
@@ -252,7 +265,9 @@ def _predict_function(tick: Any, s: dict[str, Any]) -> ca.Function:
         Pn = Pn + ca.mtimes(Gs, Gs.T)
     Pn = (Pn + Pn.T) / 2
     check = ca.sum1(f0) + ca.sum1(ca.sum2(Pn))
-    return ca.Function("ekf_predict", [s["t"], s["x"], s["u"], s["p"], P], [f0, Pn, check],
+    # dense outputs: Evaluator binds dense buffers (a sparse output would write only its nnz)
+    return ca.Function("ekf_predict", [s["t"], s["x"], s["u"], s["p"], P],
+                       [ca.densify(v) for v in (f0, Pn, check)],
                        ["t", "x", "u", "p", "P"], ["x_next", "P_next", "check"], {"cse": True})
 
 
@@ -274,7 +289,8 @@ def _update_function(tick: Any, s: dict[str, Any], y: Any) -> ca.Function:
     nis = ca.dot(nu, ca.solve(S, nu))
     x_new = _plus_exact(tick.state, s["x"], dx)
     return ca.Function("ekf_update", [s["t"], s["x"], s["u"], s["p"], P, z, R],
-                       [x_new, Pn, nu, S, nis], ["t", "x", "u", "p", "P", "z", "R"],
+                       [ca.densify(v) for v in (x_new, Pn, nu, S, nis)],
+                       ["t", "x", "u", "p", "P", "z", "R"],
                        ["x_new", "P_new", "residual", "S", "nis"], {"cse": True})
 
 

@@ -93,6 +93,10 @@ def check_R(R: Any, m: int, *, who: str) -> np.ndarray:
 
 
 def check_z(z: Any, m: int, *, who: str) -> np.ndarray:
+    """z as m floats (finiteness is checked by the update itself: a non-finite z makes NIS
+    non-finite)."""
+    if type(z) is np.ndarray and z.shape == (m,):
+        return z
     arr = np.asarray(z, dtype=float).reshape(-1) if np.size(z) else np.zeros(0)
     if arr.size != m or np.ndim(z) > 1 and np.shape(z) not in ((m,), (m, 1), (1, m)):
         raise ValueError(f"{who}: the measurement takes {m} number(s), got shape "
