@@ -45,12 +45,16 @@ def bench_ticks(batch: int) -> dict[str, float]:
         sim = Sim(world, DT, seed=1, backend=backend)
         sim.set_inputs(HOVER)
         out[f"single Sim.step ({backend})"] = _rate(sim.step)
-    for backend in ("simd", "c", "vm"):
+    cpus = os.cpu_count() or 1
+    cases = [("simd", 1), ("simd", cpus), ("c", 1), ("vm", 1)]
+    for backend, threads in dict.fromkeys(cases):
         for noise in (True, False):
-            sim = Sim(world, DT, batch=batch, seed=1, backend=backend, noise=noise)
+            sim = Sim(world, DT, batch=batch, seed=1, backend=backend, noise=noise,
+                      threads=threads)
             sim.set_inputs(HOVER)
-            out[f"batch {batch} {sim.backend}{'' if noise else ', noise off'}"] = (
-                _rate(sim.step) * batch)
+            label = f"batch {batch} {sim.backend}" + (f", {threads} threads" if threads > 1
+                                                      else "")
+            out[label + ("" if noise else ", noise off")] = _rate(sim.step) * batch
     return out
 
 
@@ -75,8 +79,8 @@ def bench_campaign(runs: int, duration: float) -> dict[int, float]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--batch", type=int, default=1000)
-    ap.add_argument("--runs", type=int, default=64)
-    ap.add_argument("--duration", type=float, default=2.0)
+    ap.add_argument("--runs", type=int, default=512)
+    ap.add_argument("--duration", type=float, default=4.0)
     args = ap.parse_args()
     print(f"bench/batch.py on {os.cpu_count()} CPU(s), load average {os.getloadavg()[0]:.2f}")
     ticks = bench_ticks(args.batch)
@@ -84,7 +88,7 @@ def main() -> None:
     print(f"\n1 quadrotor vs {args.batch} batched (craft-steps/s; baseline: N x the single "
           f"compiled Sim.step, {base:,.0f}/s)")
     for name, rate in ticks.items():
-        print(f"  {name:34s} {rate / 1e6:8.3f} M/s   {rate / base:7.1f}x")
+        print(f"  {name:44s} {rate / 1e6:8.3f} M/s   {rate / base:7.1f}x")
     camp = bench_campaign(args.runs, args.duration)
     print(f"\ncampaign of {args.runs} runs x {args.duration:g} s (batched chunks of "
           f"{max(1, args.runs // 16)}): runs/s")

@@ -33,14 +33,15 @@ _BACKENDS = ("auto", "vm", "c", "simd")
 class BatchSim:
     """N copies of a world in lockstep. See the module docstring for the conventions.
 
-    `nonfinite="raise"` (default) raises FloatingPointError naming the copies whose state became
+    `threads` > 1 splits the copies over that many threads (backend "simd"; keep 1 under a
+    process-per-core scheduler such as a campaign's workers). `nonfinite="raise"` (default) raises FloatingPointError naming the copies whose state became
     non-finite; `"mark"` freezes those copies at their last finite state instead, flags them in
     `sim.diverged` (bool, N) and keeps stepping the others (what campaigns use).
     """
 
     def __init__(self, world: Any, dt: float, *, batch: int, integrator: str = "rk4",
                  seed: int | None = None, noise: bool = True, backend: str = "auto",
-                 parameters: Any = (), nonfinite: str = "raise") -> None:
+                 parameters: Any = (), nonfinite: str = "raise", threads: int = 1) -> None:
         self.batch = _check_batch(batch)
         if nonfinite not in ("raise", "mark"):
             raise ValueError(f"BatchSim: nonfinite must be 'raise' or 'mark', got {nonfinite!r}")
@@ -50,7 +51,7 @@ class BatchSim:
         self.seeds = self.seed + np.arange(self.batch, dtype=np.int64)
         self.noise_enabled = bool(noise) and self.tick.noise.size > 0
         self._sigma = _sigmas(self.tick.noise)
-        self.backend, self._kernel = _make_kernel(self.tick, self.batch, backend)
+        self.backend, self._kernel = _make_kernel(self.tick, self.batch, backend, threads)
         self._out_fn = Evaluator(self.tick.outputs.map(self.batch))
         self._views = _SlotViews(self.tick)
         self._rated_in = [(s.name, s.index, s.rate) for s in self.tick.inputs.slots
@@ -120,14 +121,12 @@ class BatchSim:
         return out
 
     def _eval_outputs(self) -> np.ndarray:
-        ev = self._out_fn
-        ev.args[0][:] = self.t
-        ev.args[1][:] = self._x
-        ev.args[2][:] = self._u_user
-        ev.args[3][:] = self._noise(self.n)
-        ev.args[4][:] = self._p
+        ev, N = self._out_fn, self.batch
+        for arg, value in zip(ev.args, (self.t, self._x, self._u_user, self._noise(self.n),
+                                         self._p)):
+            arg.reshape(N, -1)[:] = value
         ev()
-        return ev.res[0].copy()
+        return ev.res[0].reshape(N, -1).copy()
 
     def _noise(self, block: int) -> np.ndarray:
         if not self.noise_enabled:
@@ -341,7 +340,9 @@ class _MapKernel:
         from .sim import _checked_step
         fn = _checked_step(tick.step).map(batch)
         self.ev = Evaluator(select(fn, backend))
-        a, r = self.ev.args, self.ev.res
+        # (N, n) views of the bound buffers (a single copy binds 1-D arrays)
+        a = [v.reshape(batch, -1) for v in self.ev.args]
+        r = [v.reshape(batch, -1) for v in self.ev.res]
         self.t, self.x, self.u, self.w, self.p = (a[0].reshape(-1), a[1], a[2], a[3], a[4])
         self.x_next, self.y, self.check = r[0], r[1], r[2].reshape(-1)
 
@@ -352,13 +353,13 @@ class _MapKernel:
         self.ev()
 
 
-def _make_kernel(tick: Any, batch: int, backend: str) -> tuple[str, Any]:
+def _make_kernel(tick: Any, batch: int, backend: str, threads: int) -> tuple[str, Any]:
     if backend not in _BACKENDS:
         raise ValueError(f"BatchSim: unknown backend {backend!r}; choose one of {_BACKENDS} "
                          f"('auto' picks the fastest available)")
     if backend in ("auto", "simd"):
         from . import batch_kernel
-        kernel, why = batch_kernel.build(tick, batch) if compiler() else (None, "no C compiler")
+        kernel, why = batch_kernel.build(tick, batch, threads) if compiler() else (None, "no C compiler")
         if kernel is not None:
             return "simd", kernel
         if backend == "simd":

@@ -63,9 +63,13 @@ void manta_batch_noise(const int64_t* seeds, uint64_t block, long nw, const doub
 
 
 class SimdKernel:
-    """The batched checked step on (N, n) C-order arrays; same attributes as batch._MapKernel."""
+    """The batched checked step on (N, n) C-order arrays; same attributes as batch._MapKernel.
 
-    def __init__(self, lib: ctypes.CDLL, tick: Any, batch: int) -> None:
+    With `threads` > 1 the copies are split into that many row blocks, stepped (and their noise
+    drawn) in parallel: ctypes releases the GIL for the duration of each C call.
+    """
+
+    def __init__(self, lib: ctypes.CDLL, tick: Any, batch: int, threads: int = 1) -> None:
         s = tick.sizes
         N = batch
         self.t = np.zeros(N)
@@ -73,26 +77,52 @@ class SimdKernel:
         self.w, self.p = np.zeros((N, s["w"])), np.zeros((N, s["p"]))
         self.x_next, self.y, self.check = np.zeros((N, s["x"])), np.zeros((N, s["y"])), np.zeros(N)
         self._lib = lib
-        ptr = lambda a: a.ctypes.data_as(ctypes.c_void_p)  # noqa: E731
         arrays = (self.t, self.x, self.u, self.w, self.p, self.x_next, self.y, self.check)
-        self._args = [ptr(a) for a in arrays] + [ctypes.c_long(N)]
-        self._seeds_cache: tuple[int, np.ndarray] | None = None
-        self._w_ptr = ptr(self.w)
+        self._blocks = _row_blocks(N, threads)
+        self._step_args = [[_row_ptr(a, lo) for a in arrays] + [ctypes.c_long(hi - lo)]
+                           for lo, hi in self._blocks]
+        self._pool = None
+        if len(self._blocks) > 1:
+            from concurrent.futures import ThreadPoolExecutor
+            self._pool = ThreadPoolExecutor(max_workers=len(self._blocks),
+                                            thread_name_prefix="manta-batch")
+
+    def _parallel(self, fn: Any, jobs: list) -> None:
+        if self._pool is None:
+            for args in jobs:
+                fn(*args)
+        else:
+            for f in [self._pool.submit(fn, *args) for args in jobs]:
+                f.result()
 
     def fill_noise(self, seeds: np.ndarray, block: int, sigma: np.ndarray) -> None:
         seeds = np.ascontiguousarray(seeds, dtype=np.int64)
         sig = np.ascontiguousarray(sigma, dtype=float)
-        self._keep = (seeds, sig)  # alive for the call
-        self._lib.manta_batch_noise(seeds.ctypes.data_as(ctypes.c_void_p), ctypes.c_uint64(block),
-                                    ctypes.c_long(self.w.shape[1]),
-                                    sig.ctypes.data_as(ctypes.c_void_p), self._w_ptr,
-                                    ctypes.c_long(len(seeds)))
+        self._keep = (seeds, sig)  # alive for the calls
+        nw = ctypes.c_long(self.w.shape[1])
+        jobs = [(_row_ptr(seeds, lo), ctypes.c_uint64(block), nw, _row_ptr(sig, 0),
+                 _row_ptr(self.w, lo), ctypes.c_long(hi - lo)) for lo, hi in self._blocks]
+        self._parallel(self._lib.manta_batch_noise, jobs)
 
     def __call__(self) -> None:
-        self._lib.manta_batch_step(*self._args)
+        self._parallel(self._lib.manta_batch_step, self._step_args)
 
 
-def build(tick: Any, batch: int) -> tuple[SimdKernel | None, str | None]:
+def _row_blocks(n: int, threads: int) -> list[tuple[int, int]]:
+    """Up to `threads` contiguous row ranges, whole tiles each (the last one takes the rest)."""
+    tiles = -(-n // _TILE)
+    k = max(1, min(int(threads), tiles))
+    cuts = [min(n, round(i * tiles / k) * _TILE) for i in range(k + 1)]
+    return [(a, b) for a, b in zip(cuts[:-1], cuts[1:]) if b > a]
+
+
+def _row_ptr(a: np.ndarray, row: int) -> ctypes.c_void_p:
+    """Address of row `row` of a C-order array (its first element for 1-D arrays)."""
+    stride = a.strides[0] if a.ndim else 0
+    return ctypes.c_void_p(a.ctypes.data + row * stride)
+
+
+def build(tick: Any, batch: int, threads: int = 1) -> tuple[SimdKernel | None, str | None]:
     """The vectorised kernel for `tick` over `batch` copies, or (None, the reason)."""
     from .sim import _checked_step
     src = generate_c(_checked_step(tick.step), "sim_step")
@@ -105,7 +135,7 @@ def build(tick: Any, batch: int) -> tuple[SimdKernel | None, str | None]:
     lib = ctypes.CDLL(str(so))
     lib.manta_batch_step.restype = None
     lib.manta_batch_noise.restype = None
-    return SimdKernel(lib, tick, batch), None
+    return SimdKernel(lib, tick, batch, threads), None
 
 
 def kernel_source(src: str, sizes: dict[str, int]) -> tuple[str | None, str | None]:

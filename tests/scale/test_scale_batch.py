@@ -51,6 +51,32 @@ def test_scale_copy_equals_unbatched_seed_plus_i(world, backend):
         assert single.fresh == batch.fresh
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_scale_batch_of_one(world, backend):
+    one = Sim(world, DT, batch=1, seed=4, backend=backend)
+    ref = Sim(world, DT, seed=4)
+    traj = one.run(0.2, inputs=_throttles(0.72))
+    ref.run(0.2, inputs=_throttles(0.72))
+    assert traj["quad.position"].shape == (1, 51, 3) and one.state["quad.position"].shape == (1, 3)
+    np.testing.assert_allclose(one.state["quad.position"][0], ref.state["quad.position"],
+                               atol=1e-12)
+
+
+@pytest.mark.skipif(compiler() is None, reason="no C compiler")
+def test_scale_threads_split_rows(world):
+    from manta.batch_kernel import _row_blocks
+    assert _row_blocks(300, 3) == [(0, 128), (128, 256), (256, 300)]
+    assert _row_blocks(100, 8) == [(0, 100)]
+    u = np.linspace(0.6, 0.8, 300)
+    a = Sim(world, DT, batch=300, seed=9, backend="simd", threads=3)
+    b = Sim(world, DT, batch=300, seed=9, backend="simd")
+    for _ in range(30):
+        ya, yb = a.step(_throttles(u)), b.step(_throttles(u))
+    for name in ya:
+        np.testing.assert_array_equal(ya[name], yb[name])
+    np.testing.assert_array_equal(a.state["quad.attitude"], b.state["quad.attitude"])
+
+
 def test_scale_unbatched_sim_unchanged(world):
     sim = Sim(world, DT, seed=3)
     assert type(sim) is Sim and not hasattr(sim, "batch")
