@@ -51,6 +51,7 @@ class ArduPilotLink:
         self.mapping = self.codec.mapping.craft
         self.peer: Address | None = None
         self._refused: tuple[Address, int] | None = None
+        self._garbage_waiting = 0
         self._reset_session()
 
     def _reset_session(self) -> None:
@@ -78,6 +79,7 @@ class ArduPilotLink:
             data, addr = item
             frame = wire.parse(data)
             if frame is None:
+                self._garbage_waiting += 1      # counted in the session it precedes
                 continue
             if self._refused and addr == self._refused[0] and \
                     frame.frame_count >= self._refused[1]:
@@ -90,6 +92,7 @@ class ArduPilotLink:
         """A new session: fresh codec and counters; the waiting frame is its first."""
         self.codec = self._factory()
         self._reset_session()
+        self.stats["rejected_datagrams"], self._garbage_waiting = self._garbage_waiting, 0
 
     def end(self) -> None:
         self.peer = None
