@@ -234,7 +234,8 @@ class BatchSim:
         """Run `duration` seconds; return the batched trajectory (initial sample included).
 
         `inputs` is a dict applied at the start (persisting) or a callable
-        `inputs(t, sim) -> dict | None` called before every step (closed loop, arrays of N).
+        `inputs(t, outputs) -> dict | None` called before every step (closed loop, as in
+        `Sim.run`; the outputs and the returned commands are arrays of N).
         `record` limits what is kept (state, output and input names); `every` keeps one sample
         in `every` ticks (plus the first).
         """
@@ -247,7 +248,7 @@ class BatchSim:
             if inputs is not None and not callable(inputs):
                 self.set_inputs(inputs)
             for i in range(n_steps):
-                cmd = inputs(self.t, self) if callable(inputs) else None
+                cmd = inputs(self.t, self.outputs) if callable(inputs) else None
                 self.step(cmd)
                 if (i + 1) % rec.every == 0 or i + 1 == n_steps:
                     rec.sample(self)

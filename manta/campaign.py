@@ -220,7 +220,8 @@ def run_chunk(job: _Job) -> dict:
     sim = _simulator(job)
     sim.reseed(job.seed + job.first)
     sim.reset(job.values)
-    traj = sim.run(job.duration, inputs=job.inputs, record=job.record, every=job.every)
+    traj = sim.run(job.duration, inputs=_closed_loop(job.inputs, sim), record=job.record,
+                   every=job.every)
     cols = _metric_columns(job.metrics, traj)
     return {"index": job.index, "metrics": cols, "diverged": sim.diverged.copy(),
             "worker": _worker_name(), "seconds": time.perf_counter() - t0}
@@ -298,14 +299,24 @@ class CampaignResult:
 def replay(build: Callable, row: Mapping[str, Any], *, duration: float, dt: float,
            parameters: Any = (), inputs: Any = None, **sim_kwargs: Any) -> Any:
     """One run of a campaign again, alone: `row` holds its `seed` and dispersed values (the
-    table's columns, `name` or `name[1]`, `name[2]`, ...). Closed-loop `inputs(t, sim)` are
-    called with the unbatched Sim."""
+    table's columns, `name` or `name[1]`, `name[2]`, ...); returns its Trajectory. With dict
+    inputs this is the unbatched `Sim`; closed-loop `inputs(t, sim)` get a batch of one
+    (copy 0 of a batch is the unbatched Sim), so they see the shapes they saw in the campaign."""
     from .sim import Sim
     world = build()
-    sim = Sim(world, dt, seed=int(row["seed"]), parameters=parameters, **sim_kwargs)
-    state = _values_from_row(sim.tick, row)
-    sim.reset(state)
-    return sim.run(duration, inputs=inputs)
+    batch = {"batch": 1} if callable(inputs) else {}
+    sim = Sim(world, dt, seed=int(row["seed"]), parameters=parameters, **batch, **sim_kwargs)
+    sim.reset(_values_from_row(sim.tick, row))
+    if not callable(inputs):
+        return sim.run(duration, inputs=inputs)
+    return sim.run(duration, inputs=_closed_loop(inputs, sim)).copy(0)
+
+
+def _closed_loop(inputs: Any, sim: Any) -> Any:
+    """A campaign's `inputs(t, sim)` as the `inputs(t, outputs)` that BatchSim.run calls."""
+    if not callable(inputs):
+        return inputs
+    return lambda t, outputs: inputs(t, sim)
 
 
 def _values_from_row(tick: Any, row: Mapping[str, Any]) -> dict:
@@ -332,7 +343,7 @@ def monte_carlo(build: Callable, *, runs: int, duration: float, dt: float,
     named here are promoted automatically). `metrics`: name -> `f(traj) -> (n,)` or one
     callable returning such a dict, where `traj` is a chunk's `BatchTrajectory` (arrays (n, K,
     ...), `traj.seeds`); default `final_state`. `inputs`: a dict (constant) or
-    `f(t, sim) -> dict` (closed loop; arrays of the chunk's n). `record` limits what chunks
+    `f(t, sim) -> dict` (closed loop: `sim` is the chunk's BatchSim, arrays of its n). `record` limits what chunks
     keep for the metrics (default all), `every` decimates it. See the module docstring for
     `client`, retries and the report.
     """

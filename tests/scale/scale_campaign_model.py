@@ -49,3 +49,11 @@ class Sabotage:
                     os.kill(os.getpid(), signal.SIGKILL)
                 raise RuntimeError(f"sabotaged chunk at run {self.first}")
         return np.zeros(traj.batch)
+
+
+def altitude_hold(t, sim):
+    """Closed loop on the chunk's BatchSim: every copy climbs to 1 m whatever its mass."""
+    z, vz = sim.state["quad.position"][:, 2], sim.state["quad.velocity"][:, 2]
+    thrust = quadrotor.MASS * (quadrotor.G + 6.0 * (1.0 - z) - 4.0 * vz)
+    u = np.clip(np.sqrt(np.maximum(thrust, 0.0) / (4 * quadrotor.MAX_THRUST)), 0.0, 1.0)
+    return {f"quad.m{k}.throttle": u for k in range(1, 5)}

@@ -161,15 +161,17 @@ def test_scale_run_trajectory_matches_unbatched_run(world):
 
 
 def test_scale_closed_loop_inputs(world):
-    """A callable gets (t, sim) and returns per-copy commands: a per-copy altitude hold."""
+    """A callable gets (t, outputs) and returns per-copy commands: a per-copy altitude hold."""
     targets = np.array([0.5, 1.0, 1.5, 2.0])
     m, g, F = quad_model.MASS, quad_model.G, quad_model.MAX_THRUST
 
-    def hold(t, sim):
+    sim = Sim(world, DT, batch=N, noise=False)
+
+    def hold(t, outputs):
+        assert outputs["quad.gps.position"].shape == (N, 3)
         z, vz = sim.state["quad.position"][:, 2], sim.state["quad.velocity"][:, 2]
         thrust = m * (g + 4.0 * (targets - z) - 3.0 * vz)
         return _throttles(np.clip(np.sqrt(np.maximum(thrust, 0) / (4 * F)), 0, 1))
 
-    sim = Sim(world, DT, batch=N, noise=False)
     sim.run(8.0, inputs=hold, record=["quad.position"], every=50)
     np.testing.assert_allclose(sim.state["quad.position"][:, 2], targets, atol=0.02)

@@ -104,3 +104,19 @@ def test_scale_campaign_rejects_bad_dispersion():
     with pytest.raises(ValueError, match="cannot promote"):
         monte_carlo(model.build, runs=4, duration=0.1, dt=DT, client="serial",
                     dispersions={"quad.body.nope": normal(1.0, 0.1)})
+
+
+def test_scale_campaign_closed_loop_and_replay():
+    res = monte_carlo(model.build, runs=6, duration=3.0, dt=DT, inputs=model.altitude_hold,
+                      dispersions={"quad.body.mass": normal(1.5, 0.05)}, seed=7, chunk=4,
+                      client="serial", metrics={"final_z": model.final_altitude})
+    # proportional-derivative hold: the steady offset is the unmodelled weight m g / (6 m0)
+    expected = 1.0 - quad_err(res["quad.body.mass"])
+    np.testing.assert_allclose(res["final_z"], expected, atol=0.05)
+    traj = res.replay(5)
+    assert traj["quad.position"][-1, 2] == pytest.approx(res["final_z"][5], abs=1e-12)
+
+
+def quad_err(mass):
+    import quadrotor
+    return (mass - quadrotor.MASS) * quadrotor.G / (6.0 * quadrotor.MASS)
