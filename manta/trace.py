@@ -11,7 +11,7 @@ import casadi as ca
 import numpy as np
 
 from .craft import Craft, CraftKinematics, PosedTickContext, TickContext
-from .dynamics.articulated import Articulation, check_joint_inertia, has_joints
+from .dynamics.articulated import Articulation, has_joints
 from .dynamics.rigid_body import MassProperties, check_mass_properties, rigid_body_system
 from .ir.errors import tracing_part
 from .ir.frames import CraftFrame, WorldFrame
@@ -283,73 +283,81 @@ def evaluate(spec: TickSpec, fields: dict, t: Any, x: Any, u: Any, w: Any, p: An
     joint_M: dict[str, Any] = {}
     for e in spec.entries:
         by_craft.setdefault(e.craft.name, []).append(e)
-    arts = {c.name: Articulation(c, trace.state, trace.kin[c.name].angular_velocity.sx)
+    arts = {c.name: Articulation(c, trace.state, trace.kin[c.name])
             for c in spec.crafts if has_joints(c)}
     applied = _coupling_forces(spec, trace, arts)
     for craft in spec.crafts:
         kin = trace.kin[craft.name]
         art = arts.get(craft.name)
-        mp = MassProperties.zero()
-        total = Wrench.zero(CraftFrame)
+        dyn = art if art is not None else _RigidCraft(craft, kin)
         craft_outputs: dict[str, Any] = {}
         for entry in by_craft.get(craft.name, []):
-            pose = art.pose(entry.part) if art is not None else None
-            r = mount_offset(entry.part)
-            offset = Vec3[CraftFrame].constant(r)
             with bound(entry, trace):
-                if pose is not None and pose.moving:
-                    ctx = PosedTickContext(trace, kin, entry.part, pose, art.qdd_placeholder)
-                else:
-                    ctx = TickContext(trace, kin, entry.part, offset)
-                upd = _as_update(entry, entry.part.update(ctx))
+                upd = _as_update(entry, entry.part.update(_context(trace, kin, entry.part, art)))
                 inertial = getattr(entry.part, "inertial", None)
                 if inertial is not None:
                     m, moi = inertial()
-                    m, moi = Scalar.coerce(m).sx, Vec3[CraftFrame].coerce(moi).sx
-                    if art is not None:
-                        art.add_body(pose, m, moi)
-                    else:
-                        mp.add_body(m, ca.DM(r), moi)
-                if art is not None and hasattr(upd, "effort"):
-                    art.add_effort(entry.part, Scalar.coerce(upd.effort).sx)
+                    dyn.add_body(entry.part, Scalar.coerce(m).sx, Vec3[CraftFrame].coerce(moi).sx)
+                if hasattr(upd, "effort"):  # a joint's generalized force on its coordinate
+                    dyn.add_effort(entry.part, Scalar.coerce(upd.effort).sx)
                 for k, (val, out_meta) in _outputs_of(entry, upd).items():
                     craft_outputs[k] = val
                     meta[k] = out_meta
                 discrete.update(_new_states(entry, upd, trace))
                 input_rates.update(_input_rates(entry, upd))
-            _check_no_loop(entry, upd.wrench, kin, art)
-            if art is not None:
-                art.add_wrench(pose, upd.wrench.force.sx, upd.wrench.torque.sx)
-            else:
-                total = total + upd.wrench.shift(offset)
+            _check_no_loop(entry, upd.wrench, dyn.placeholders)
+            dyn.add_wrench(entry.part, upd.wrench)
         for part, f_world in applied.get(craft.name, ()):
-            f = kin.attitude.inverse().apply(f_world)
-            if art is not None:
-                art.add_force(art.pose(part), f.sx, ca.SX.zeros(3, 1))
-            else:
-                total = total + Wrench(f).shift(Vec3[CraftFrame].constant(mount_offset(part)))
-        placeholders = [kin.acc_placeholder, kin.alpha_placeholder]
-        if art is None:
-            masses[craft.name] = mp
-            acc, alpha = _accelerations(craft, mp, kin, total)
-            solved = [acc, alpha]
-        else:
-            masses[craft.name] = art.mass
+            dyn.add_force(part, kin.attitude.inverse().apply(f_world).sx)
+        solved = dyn.solve()
+        acc, alpha = solved[0], solved[1]
+        masses[craft.name] = dyn.mass
+        if art is not None:
             joint_M[craft.name] = art.M
-            if art.M.is_constant():  # else checked at the initial state when the tick is built
-                check_joint_inertia(craft.name, art.joints, np.array(ca.evalf(art.M)))
-            qdd_all = art.system().solve()
-            acc, alpha, qdd = qdd_all[0:3], qdd_all[3:6], qdd_all[6:]
-            solved = [acc, alpha, qdd]
-            placeholders.append(art.qdd_placeholder)
-            _joint_xdot(craft, art, qdd, xdot)
+            _joint_xdot(craft, art, solved[2], xdot)
         xdot[f"{craft.name}.position"] = kin.velocity.sx
         xdot[f"{craft.name}.velocity"] = ca.mtimes(kin.attitude.matrix(), acc)
         xdot[f"{craft.name}.attitude"] = 0.5 * quat_mul(kin.q, ca.vertcat(0, kin.angular_velocity.sx))
         xdot[f"{craft.name}.angular_velocity"] = alpha
         for k, v in craft_outputs.items():
-            outputs[k] = ca.substitute(v, ca.vertcat(*placeholders), ca.vertcat(*solved))
+            outputs[k] = ca.substitute(v, ca.vertcat(*dyn.placeholders), ca.vertcat(*solved))
     return Evaluation(xdot, discrete, outputs, meta, input_rates, masses, joint_M)
+
+
+def _context(trace: Trace, kin: CraftKinematics, part: Part, art: Articulation | None
+             ) -> TickContext:
+    """A part's TickContext: in its own (moving) frame when a joint carries it."""
+    pose = art.pose(part) if art is not None else None
+    if pose is not None and pose.moving:
+        return PosedTickContext(trace, kin, part, pose, art.qdd_placeholder)
+    return TickContext(trace, kin, part, Vec3[CraftFrame].constant(mount_offset(part)))
+
+
+class _RigidCraft:
+    """A craft without joints: its mass roll-up and the total wrench about its origin, solved
+    by the 6x6 Newton-Euler system (the same interface as an Articulation)."""
+
+    def __init__(self, craft: Craft, kin: CraftKinematics) -> None:
+        self.craft, self.kin = craft, kin
+        self.mass = MassProperties.zero()
+        self.total = Wrench.zero(CraftFrame)
+        self.placeholders = [kin.acc_placeholder, kin.alpha_placeholder]
+
+    def add_body(self, part: Part, m: Any, moi: Any) -> None:
+        self.mass.add_body(m, ca.DM(mount_offset(part)), moi)
+
+    def add_wrench(self, part: Part, wrench: Wrench) -> None:
+        self.total = self.total + wrench.shift(Vec3[CraftFrame].constant(mount_offset(part)))
+
+    def add_force(self, part: Part, force: Any) -> None:
+        self.add_wrench(part, Wrench(Vec3[CraftFrame](force)))
+
+    def add_effort(self, part: Part, effort: Any) -> None:
+        raise TypeError(f"{part.who} reports a joint effort, but craft {self.craft.name!r} has "
+                        f"no joint for it.")
+
+    def solve(self) -> list:
+        return list(_accelerations(self.craft, self.mass, self.kin, self.total))
 
 
 def _joint_xdot(craft: Craft, art: Articulation, qdd: Any, xdot: dict[str, Any]) -> None:
@@ -486,10 +494,8 @@ def _new_states(entry: PartEntry, upd: PartUpdate, trace: Trace) -> dict[str, An
     return out
 
 
-def _check_no_loop(entry: PartEntry, wrench: Wrench, kin: CraftKinematics,
-                   art: Articulation | None = None) -> None:
-    ph = ca.vertcat(kin.acc_placeholder, kin.alpha_placeholder,
-                    *([art.qdd_placeholder] if art is not None and art.n else []))
+def _check_no_loop(entry: PartEntry, wrench: Wrench, placeholders: list) -> None:
+    ph = ca.vertcat(*placeholders)
     w = ca.vertcat(wrench.force.sx, wrench.torque.sx)
     if ca.depends_on(w, ph):
         raise ValueError(f"{entry.part.who}: its wrench depends on the craft's acceleration "

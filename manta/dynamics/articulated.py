@@ -97,7 +97,9 @@ class Pose:
 class Articulation:
     """The joint tree of one craft inside one trace: poses, and the system being assembled."""
 
-    def __init__(self, craft: Any, state: dict[str, Any], omega: Any) -> None:
+    def __init__(self, craft: Any, state: dict[str, Any], kin: Any) -> None:
+        """`state`: the trace's state symbols by slot name; `kin`: the craft's
+        CraftKinematics (body rate and the acceleration placeholders)."""
         self.craft = craft
         self.joints: list[ArticulatedJoint] = [p for p in craft.parts()
                                                if isinstance(p, ArticulatedJoint)]
@@ -107,8 +109,9 @@ class Articulation:
         qd = [state[f"{craft.name}.{j.name}.rate"] for j in self.joints]
         self.q = ca.vertcat(*q) if q else ca.SX(0, 1)
         self.qd = ca.vertcat(*qd) if qd else ca.SX(0, 1)
-        self.omega = omega
+        self.omega = kin.angular_velocity.sx
         self.qdd_placeholder = ca.SX.sym(f"{craft.name}__qdd", n)
+        self.placeholders = [kin.acc_placeholder, kin.alpha_placeholder, self.qdd_placeholder]
         self.poses: dict[int, Pose] = {}
         zero = ca.SX.zeros(3, n)
         self._walk(craft.root, ca.SX(ca.DM([1.0, 0.0, 0.0, 0.0])), ca.SX.eye(3),
@@ -149,8 +152,9 @@ class Articulation:
         return self.poses[id(part)]
 
     # -- assembling M u' = rhs -------------------------------------------------------------
-    def add_body(self, pose: Pose, m: Any, moi_diag: Any) -> None:
+    def add_body(self, part: Part, m: Any, moi_diag: Any) -> None:
         """A Mass part: its inertia through the joints and its velocity-product terms."""
+        pose = self.pose(part)
         Ic = ca.mtimes([pose.R, ca.diag(moi_diag), pose.R.T])
         Pv, Pw = pose.Pv, pose.Pw
         self.M = self.M + m * ca.mtimes(Pv.T, Pv) + ca.mtimes([Pw.T, Ic, Pw])
@@ -162,22 +166,36 @@ class Articulation:
                                + ca.mtimes(Pw.T, ca.mtimes(Ic, beta) + ca.cross(W, ca.mtimes(Ic, W))))
         self.mass.add_inertia(m, pose.r, Ic)
 
-    def add_force(self, pose: Pose, force: Any, torque: Any) -> None:
-        """A force and torque (craft coordinates) acting at the part's mount point."""
+    def _generalized(self, pose: Pose, force: Any, torque: Any) -> None:
+        """A force and torque (craft coordinates) at a mount point, as generalized forces."""
         self.rhs = self.rhs + ca.mtimes(pose.Pv.T, force) + ca.mtimes(pose.Pw.T, torque)
 
-    def add_wrench(self, pose: Pose, force: Any, torque: Any) -> None:
-        """A part's wrench in its own frame about its mount point."""
-        self.add_force(pose, ca.mtimes(pose.R, force), ca.mtimes(pose.R, torque))
+    def add_force(self, part: Part, force: Any) -> None:
+        """A force (craft coordinates) acting at the part's mount point (a coupling's)."""
+        self._generalized(self.pose(part), force, ca.SX.zeros(3, 1))
+
+    def add_wrench(self, part: Part, wrench: Any) -> None:
+        """A part's wrench, in its own frame about its mount point."""
+        pose = self.pose(part)
+        self._generalized(pose, ca.mtimes(pose.R, wrench.force.sx),
+                          ca.mtimes(pose.R, wrench.torque.sx))
 
     def add_effort(self, joint: ArticulatedJoint, effort: Any) -> None:
-        k = 6 + self.index[id(joint)]
+        """A joint's effort (actuation and damping) on its own row."""
         e = ca.DM.zeros(6 + self.n, 1)
-        e[k] = 1.0
+        e[6 + self.index[id(joint)]] = 1.0
         self.rhs = self.rhs + e * effort
 
     def system(self) -> GeneralizedSystem:
         return GeneralizedSystem(self.M, self.rhs)
+
+    def solve(self) -> list:
+        """[a_B, alpha, qdd] solved in the graph (a massless joint is refused first when M is
+        constant; otherwise the tick builder checks M at the initial state)."""
+        if self.M.is_constant():
+            check_joint_inertia(self.craft.name, self.joints, np.array(ca.evalf(self.M)))
+        u_dot = self.system().solve()
+        return [u_dot[0:3], u_dot[3:6], u_dot[6:]]
 
 
 def check_joint_inertia(craft: str, joints: list, M: np.ndarray) -> None:
