@@ -25,7 +25,7 @@ import numpy as np
 
 from manta import Craft, GravityField, Sim, World
 from manta.fields import CollisionField, Plane, Sphere
-from manta.parts import Collider, Mass
+from manta.parts import IMU, Collider, Mass
 
 G = 9.81
 MASS, RADIUS = 0.5, 0.1
@@ -45,6 +45,7 @@ def build() -> World:
     i = 0.4 * MASS * RADIUS ** 2
     ball.add(Mass("body", mass=MASS, moi=(i, i, i)))
     ball.add(Collider("contact", damping=DAMPING, friction=1.0))
+    ball.add(IMU("imu"))                    # feels the contact: zero in flight, spikes at bounces
     return world
 
 
@@ -75,7 +76,7 @@ def plot(traj, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     p, v = traj["ball.position"], traj["ball.velocity"]
-    fig, ax = plt.subplots(1, 2, figsize=(12, 4.8))
+    fig, ax = plt.subplots(1, 3, figsize=(16, 4.8))
     ax[0].plot(p[:, 0], p[:, 2], lw=0.9)
     ax[0].add_patch(plt.Circle((BOULDER_CENTER[0], BOULDER_CENTER[2]), BOULDER_RADIUS,
                                color="0.6"))
@@ -87,6 +88,8 @@ def plot(traj, path: Path) -> None:
     ax[1].plot(traj.t, energy / G, label="energy / (m g) (m)")
     ax[1].set(xlabel="t (s)", title="bounces die out")
     ax[1].legend()
+    ax[2].plot(traj.t, np.linalg.norm(traj["ball.imu.accel"], axis=1) / G)
+    ax[2].set(xlabel="t (s)", ylabel="|specific force| / g", title="IMU: the contact pushes")
     fig.suptitle("manta bouncing ball: Collider + CollisionField")
     fig.tight_layout()
     fig.savefig(path, dpi=110)

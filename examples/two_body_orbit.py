@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from manta import Craft, Sim, World
-from manta.parts import GravitySource, Mass
+from manta.parts import GravitySource, Mass, PositionSensor
 
 G_CONST = 6.674e-11
 GM_EARTH, GM_MOON = 3.986004418e14, 4.9048695e12
@@ -41,7 +41,8 @@ def initial_conditions() -> dict[str, np.ndarray]:
 
 
 def build() -> World:
-    """The world: two crafts, each a Mass and a GravitySource (softened by 1 km)."""
+    """The world: two crafts, each a Mass and a GravitySource (softened by 1 km); a daily
+    position fix of the Moon."""
     world = World()
     x0 = initial_conditions()
     for name, gm, radius in (("earth", GM_EARTH, R_EARTH), ("moon", GM_MOON, R_MOON)):
@@ -50,6 +51,7 @@ def build() -> World:
                                velocity=x0[f"{name}.velocity"]))
         body.add(Mass("body", mass=m, moi=(0.4 * m * radius ** 2,) * 3))
         body.add(GravitySource("gravity", GM=gm, eps=1e3))
+    world.craft("moon").add(PositionSensor("tracker", rate=1.0 / 86400))   # a daily fix
     return world
 
 
