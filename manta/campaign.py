@@ -148,8 +148,8 @@ def worker_cache(key: Any, factory: Callable[[], Any]) -> Any:
 
 
 def final_state(traj: Any) -> dict[str, np.ndarray]:
-    """The default metrics: every state slot at the end of the run."""
-    return {name: v[:, -1] for name, v in traj.states.items()}
+    """The default metrics: every state slot at the end of the run (`final.<name>` columns)."""
+    return {f"final.{name}": v[:, -1] for name, v in traj.states.items()}
 
 
 def _metric_columns(metrics: Any, traj: Any) -> dict[str, np.ndarray]:
@@ -349,6 +349,8 @@ def monte_carlo(build: Callable, *, runs: int, duration: float, dt: float,
     """
     runs = _positive_int(runs, "runs")
     t_start = time.perf_counter()
+    if metrics is final_state and every == 1:
+        every = max(1, int(round(duration / dt)))  # the final state needs only the last sample
     values, parameters = _dispersed_values(build, dispersions or {}, runs, seed)
     n_workers = workers or _default_workers()
     size = chunk or _chunk_size(build, runs, duration, dt, n_workers, record, every)
