@@ -7,6 +7,7 @@ import casadi as ca
 import numpy as np
 
 from ..estimation import tangent as tg
+from ..estimation.blocks import block_matrix
 
 
 def tick_of(world: Any, dt: float | None, *, who: str) -> Any:
@@ -41,32 +42,4 @@ def linearize(tick: Any, x0: np.ndarray, u0: np.ndarray) -> tuple[np.ndarray, np
 def weights(W: Any, layout: Any, *, who: str, what: str) -> np.ndarray:
     """A weight matrix from a scalar, a vector (diagonal), a matrix, or a dict {slot name:
     weight | weights | block} on `layout` (blocks not named weigh 0)."""
-    n = layout.size
-    if isinstance(W, dict):
-        M = np.zeros((n, n))
-        for name, v in W.items():
-            if name not in layout:
-                raise KeyError(f"{who}: {what} names {name!r}, which is not one of "
-                               f"{list(layout.names)}")
-            s = layout[name]
-            blk = np.asarray(v, dtype=float)
-            if blk.ndim == 0:
-                blk = float(blk) * np.eye(s.size)
-            elif blk.ndim == 1 and blk.size == s.size:
-                blk = np.diag(blk)
-            if blk.shape != (s.size, s.size):
-                raise ValueError(f"{who}: {what}[{name!r}] must be a weight, {s.size} weights or "
-                                 f"a {s.size}x{s.size} block, got shape {np.shape(v)}")
-            M[s.index, s.index] = blk
-        return M
-    M = np.asarray(W, dtype=float)
-    if M.ndim == 0:
-        M = float(M) * np.eye(n)
-    elif M.ndim == 1 and M.size == n:
-        M = np.diag(M)
-    if M.shape != (n, n):
-        raise ValueError(f"{who}: {what} must be ({n}, {n}) over {list(layout.names)} (or a "
-                         f"scalar, {n} diagonal weights or a dict by name), got shape {M.shape}")
-    if not np.all(np.isfinite(M)) or not np.allclose(M, M.T):
-        raise ValueError(f"{who}: {what} must be finite and symmetric")
-    return M
+    return block_matrix(W, layout, fill=0.0, who=who, what=what)

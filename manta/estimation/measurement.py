@@ -8,6 +8,7 @@ import casadi as ca
 import numpy as np
 
 from ..layout import Layout
+from .blocks import block_matrix, square
 
 
 def output_expr(tick: Any, name: str, s: dict[str, Any]) -> Any:
@@ -70,16 +71,7 @@ def noise_R(world: Any, tick: Any, name: str) -> np.ndarray:
 
 def check_R(R: Any, m: int, *, who: str) -> np.ndarray:
     """R as an (m, m) symmetric positive-definite array, else a ValueError saying why."""
-    arr = np.asarray(R, dtype=float)
-    if arr.ndim == 0:
-        arr = float(arr) * np.eye(m)
-    elif arr.ndim == 1 and arr.size == m:
-        arr = np.diag(arr)
-    if arr.shape != (m, m):
-        raise ValueError(f"{who}: R must be a {m}x{m} covariance (or a scalar or {m} "
-                         f"variances), got shape {np.shape(R)}.")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{who}: R must be finite, got {arr}.")
+    arr = square(R, m, who=who, what="R (the measurement covariance)")
     if not np.allclose(arr, arr.T, rtol=1e-9, atol=1e-300):
         raise ValueError(f"{who}: R must be symmetric, got {arr}.")
     try:
@@ -109,33 +101,9 @@ def check_z(z: Any, m: int, *, who: str) -> np.ndarray:
 def tangent_covariance(layout: Layout, P0: Any) -> np.ndarray:
     """An initial tangent-space covariance from None (identity), a scalar, n variances, an
     (n, n) matrix, or a dict {slot name: variance | variances | block} (others: 1)."""
-    n = layout.size
     if P0 is None:
-        return np.eye(n)
-    if isinstance(P0, dict):
-        P = np.eye(n)
-        for name, v in P0.items():
-            s = layout[name]
-            blk = np.asarray(v, dtype=float)
-            k = s.size
-            if blk.ndim == 0:
-                blk = float(blk) * np.eye(k)
-            elif blk.ndim == 1 and blk.size == k:
-                blk = np.diag(blk)
-            if blk.shape != (k, k):
-                raise ValueError(f"EKF: P0[{name!r}] must be a variance, {k} variances or a "
-                                 f"{k}x{k} block (tangent size {k}), got shape {np.shape(v)}.")
-            P[s.index, s.index] = blk
-        return _check_P0(P, layout)
-    arr = np.asarray(P0, dtype=float)
-    if arr.ndim == 0:
-        arr = float(arr) * np.eye(n)
-    elif arr.ndim == 1 and arr.size == n:
-        arr = np.diag(arr)
-    if arr.shape != (n, n):
-        raise ValueError(f"EKF: P0 must be ({n}, {n}) on the tangent space (blocks: "
-                         f"{[(s.name, s.size) for s in layout.slots]}), got shape {arr.shape}.")
-    return _check_P0(arr, layout)
+        return np.eye(layout.size)
+    return _check_P0(block_matrix(P0, layout, fill=1.0, who="EKF", what="P0"), layout)
 
 
 def _check_P0(P: np.ndarray, layout: Layout) -> np.ndarray:

@@ -47,6 +47,7 @@ class Fit:
             if o not in self.tick.output:
                 raise KeyError(f"Fit: {self.tick.output._unknown(o)}")
         self._bounds = self._check_bounds(bounds or {})
+        self._functions: dict = {}  # segment rollouts by (length, last), kept across runs
 
     # -- configuration ------------------------------------------------------------------------
     def _check_bounds(self, bounds: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
@@ -163,7 +164,7 @@ class Fit:
         segs, refs = self._segments(records, sigmas, p0)
         u_ref = segs[0].U[:, 0]
         sd = defect_sd(self.tick, refs[0], u_ref, self.segment_ticks)
-        prob = Problem(self.tick, segs, refs, sd)
+        prob = Problem(self.tick, segs, refs, sd, cache=self._functions)
         theta0 = np.concatenate([p0, np.zeros(prob.n - prob.np)])
         lb = np.concatenate([lo, np.full(prob.n - prob.np, -np.inf)])
         ub = np.concatenate([hi, np.full(prob.n - prob.np, np.inf)])

@@ -20,9 +20,13 @@ class Solution:
 
 
 def levenberg_marquardt(evaluate: Callable, theta0: np.ndarray, lb: np.ndarray, ub: np.ndarray,
-                        *, max_iter: int = 100, ftol: float = 1e-8, xtol: float = 1e-10,
-                        on_iteration: Callable[[], None] | None = None) -> Solution:
-    """Minimise 1/2 |r(theta)|^2 within [lb, ub] (Marquardt's diagonal scaling)."""
+                        *, max_iter: int = 100, ftol: float = 1e-10, atol: float = 1e-4,
+                        xtol: float = 1e-10, on_iteration: Callable[[], None] | None = None
+                        ) -> Solution:
+    """Minimise 1/2 |r(theta)|^2 within [lb, ub] (Marquardt's diagonal scaling).
+
+    Stops when a step gains less than `atol + ftol * cost`: with whitened residuals a gain of
+    1e-4 means the estimates sit about 0.01 standard errors from the optimum."""
     theta = np.clip(theta0, lb, ub)
     r, H, g = evaluate(theta)
     cost, lam, nfev = 0.5 * float(r @ r), 1e-3, 1
@@ -42,12 +46,13 @@ def levenberg_marquardt(evaluate: Callable, theta0: np.ndarray, lb: np.ndarray, 
             if lam > 1e16:
                 return Solution(theta, cost, nfev, False, "no step lowers the cost")
         small_step = np.all(np.abs(cand - theta) <= xtol * (np.abs(theta) + xtol))
-        small_gain = cost - cost_c <= ftol * cost
+        small_gain = cost - cost_c <= atol + ftol * cost
         theta, r, H, g, cost = cand, rc, Hc, gc, cost_c
-        lam = max(lam / 3.0, 1e-12)
+        lam = max(lam / 10.0, 1e-15)
         if small_step or small_gain:
-            return Solution(theta, cost, nfev, True, "converged (relative cost change below "
-                            f"{ftol:g})" if small_gain else "converged (step below tolerance)")
+            return Solution(theta, cost, nfev, True, "converged (cost change below "
+                            f"{atol:g} + {ftol:g} cost)" if small_gain
+                            else "converged (step below tolerance)")
     return Solution(theta, cost, nfev, False, f"stopped after {max_iter} iterations")
 
 

@@ -56,11 +56,11 @@ class Problem:
     """Residuals and Jacobian over theta = [parameters, node tangents...]."""
 
     def __init__(self, tick: Any, segments: list[Segment], refs: list[np.ndarray],
-                 sd: np.ndarray) -> None:
+                 sd: np.ndarray, *, cache: dict | None = None) -> None:
         self.tick, self.segments, self.refs, self.sd = tick, segments, refs, sd
         self.np, self.nd = tick.params.size, tick.state.tangent_size
         self.n = self.np + self.nd * len(refs)
-        self._fns: dict[tuple[int, bool], ca.Function] = {}
+        self._fns: dict[tuple[int, bool], ca.Function] = {} if cache is None else cache
         self.rows = [s.Z.size + (0 if s.last else self.nd) for s in segments]
         self.m = int(sum(self.rows))
         self._memo: tuple[bytes, tuple] | None = None

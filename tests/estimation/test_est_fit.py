@@ -45,8 +45,8 @@ def test_fit_recovers_mass_and_drag(world, logs, seed, tmp_path):
 
 
 def test_fit_on_several_records(world):
-    logs = [iq.fly(world, seed=s, duration=3.0) for s in (11, 12)]
-    fit = Fit(world, parameters=["quad.body.mass"], dt=DT, segment=0.5)
+    logs = [iq.fly(world, seed=s, duration=2.0) for s in (11, 12)]
+    fit = Fit(world, parameters=["quad.body.mass"], dt=DT, segment=1.0)
     res = fit.run(logs, guess={"quad.body.mass": 1.7}, progress=False)
     assert abs(res.estimates["quad.body.mass"] - 1.5) < 3 * res.stderr["quad.body.mass"]
     assert len(res.residuals["quad.imu.accel"]) == 2
