@@ -16,4 +16,15 @@ __version__ = "0.1.0"
 
 __all__ = ["fields", "ir", "parts", "Craft", "RootPart", "TickContext", "DensityField",
            "FlowField", "GravityField", "MagneticField", "NoiseDriver", "Sim", "Tick",
-           "Trajectory", "World", "Tether"]
+           "Trajectory", "World", "Tether", "EKF", "trim", "lqr", "closed_loop", "Fit"]
+
+#: Views of the tick imported on first use (they pull in scipy): `manta.EKF`, `manta.lqr`, ...
+_LAZY = {"EKF": "estimation", "trim": "control", "lqr": "control", "closed_loop": "control",
+         "Fit": "fit"}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    raise AttributeError(f"module 'manta' has no attribute {name!r}")
