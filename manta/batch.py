@@ -296,25 +296,32 @@ class _Recorder:
         self.k = 0
         n_samples = 1 + n_steps // every + (1 if n_steps % every else 0)
         self.ns = np.zeros(n_samples, dtype=np.int64)
-        self.data = {kind: {s.name: np.zeros((sim.batch, n_samples, s.size)) for s in cols}
-                     for kind, cols in self.cols.items()}
+        # Whole vectors per sample (one copy each); cut into slots once, at the end.
+        sizes = {"state": tick.state.size, "output": tick.output.size, "input": tick.inputs.size}
+        self.data = {kind: np.zeros((n_samples, sim.batch, sizes[kind]))
+                     for kind, cols in self.cols.items() if cols}
 
     def sample(self, sim: BatchSim) -> None:
         k = self.k
         self.ns[k] = sim.n
         for kind, vec in (("state", sim._x), ("output", sim._held), ("input", sim._u_user)):
-            for s in self.cols[kind]:
-                self.data[kind][s.name][:, k] = vec[:, s.index]
+            if kind in self.data:
+                self.data[kind][k] = vec
         self.k += 1
 
     def finish(self) -> BatchTrajectory:
-        sim = self.sim
-        ns = self.ns[:self.k]
-        squeeze = {kind: {name: (a[:, :self.k, 0] if a.shape[2] == 1 else a[:, :self.k])
-                          for name, a in d.items()} for kind, d in self.data.items()}
+        sim, k = self.sim, self.k
+        ns = self.ns[:k]
+
+        def cut(kind: str) -> dict[str, np.ndarray]:
+            M = self.data.get(kind)
+            return {s.name: np.ascontiguousarray(
+                        M[:k, :, s.offset].T if s.size == 1 else
+                        M[:k, :, s.index].transpose(1, 0, 2)) for s in self.cols[kind]}
+
         fresh = {s.name: due_mask(ns, sim.dt, s.rate) for s in self.cols["output"]}
-        return BatchTrajectory(sim.t0 + ns * sim.dt, squeeze["state"], squeeze["output"],
-                               squeeze["input"], fresh, dt=sim.dt, seeds=sim.seeds.copy(),
+        return BatchTrajectory(sim.t0 + ns * sim.dt, cut("state"), cut("output"), cut("input"),
+                               fresh, dt=sim.dt, seeds=sim.seeds.copy(),
                                diverged=sim.diverged.copy())
 
 

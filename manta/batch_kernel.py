@@ -98,10 +98,16 @@ class SimdKernel:
     def fill_noise(self, seeds: np.ndarray, block: int, sigma: np.ndarray) -> None:
         seeds = np.ascontiguousarray(seeds, dtype=np.int64)
         sig = np.ascontiguousarray(sigma, dtype=float)
-        self._keep = (seeds, sig)  # alive for the calls
-        nw = ctypes.c_long(self.w.shape[1])
-        jobs = [(_row_ptr(seeds, lo), ctypes.c_uint64(block), nw, _row_ptr(sig, 0),
-                 _row_ptr(self.w, lo), ctypes.c_long(hi - lo)) for lo, hi in self._blocks]
+        key = (seeds.ctypes.data, sig.ctypes.data)
+        if getattr(self, "_noise_key", None) != key:  # pointers change only on reseed
+            self._keep = (seeds, sig)  # alive as long as the pointers are used
+            nw = ctypes.c_long(self.w.shape[1])
+            self._noise_args = [(_row_ptr(seeds, lo), nw, _row_ptr(sig, 0),
+                                 _row_ptr(self.w, lo), ctypes.c_long(hi - lo))
+                                for lo, hi in self._blocks]
+            self._noise_key = key
+        b = ctypes.c_uint64(block)
+        jobs = [(sp, b, nw, sg, wp, n) for sp, nw, sg, wp, n in self._noise_args]
         self._parallel(self._lib.manta_batch_noise, jobs)
 
     def __call__(self) -> None:
