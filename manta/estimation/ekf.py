@@ -5,7 +5,8 @@ contributes 3 dimensions, boxplus/boxminus from the manifolds). Predict runs the
 noise at zero and propagates `P = A P A' + G Sigma G'` with the exact tangent-space Jacobians
 (casadi AD); `Sigma` holds the active noise channels' per-tick variances, so only channels that
 reach the state (random-walk bias drivers, process noise of actuators) enter Q. An update folds
-in one measurement with the Joseph form and records the innovation and its NIS. Both are
+in one measurement with the Joseph form (then transports the covariance to the moved mean,
+`J_r(dx) P J_r(dx)'` on SO3 slots) and records the innovation and its NIS. Both are
 single casadi Functions, compiled to C when a compiler exists.
 """
 from __future__ import annotations
@@ -285,6 +286,9 @@ def _update_function(tick: Any, s: dict[str, Any], y: Any) -> ca.Function:
     dx = ca.mtimes(K, nu)
     IKH = ca.DM.eye(n) - ca.mtimes(K, H)
     Pn = ca.mtimes([IKH, P, IKH.T]) + ca.mtimes([K, R, K.T])
+    J = _reset_jacobian(tick.state, dx)
+    if J is not None:
+        Pn = ca.mtimes([J, Pn, J.T])
     Pn = (Pn + Pn.T) / 2
     nis = ca.dot(nu, ca.solve(S, nu))
     x_new = _plus_exact(tick.state, s["x"], dx)
@@ -292,6 +296,20 @@ def _update_function(tick: Any, s: dict[str, Any], y: Any) -> ca.Function:
                        [ca.densify(v) for v in (x_new, Pn, nu, S, nis)],
                        ["t", "x", "u", "p", "P", "z", "R"],
                        ["x_new", "P_new", "residual", "S", "nis"], {"cse": True})
+
+
+def _reset_jacobian(layout: Any, dx: Any) -> Any:
+    """The covariance transport of moving the mean by dx: on an SO3 slot the error about the
+    new mean is J_r(dx) times the old one, J_r ~ I - [dx]x / 2 (None when no slot is SO3)."""
+    n = layout.tangent_size
+    J, off, any_so3 = ca.SX.eye(n), 0, False
+    for sl in layout.slots:
+        if sl.kind == "SO3":
+            a = dx[off:off + 3] / 2
+            J[off:off + 3, off:off + 3] = ca.SX.eye(3) - ca.skew(a)
+            any_so3 = True
+        off += sl.tangent_size
+    return J if any_so3 else None
 
 
 def _plus_exact(layout: Any, x: Any, d: Any) -> Any:
