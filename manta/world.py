@@ -29,7 +29,7 @@ class World:
                                  f"must be unique.")
             self.crafts.append(x)
         elif isinstance(x, Field):
-            if type(x) in self.fields:
+            if type(x) in self.fields and not getattr(self.fields[type(x)], "implicit", False):
                 raise ValueError(f"World: a {type(x).__name__} is already added; a world has one "
                                  f"field of each type.")
             self.fields[type(x)] = x
@@ -61,6 +61,8 @@ class World:
                 seen[p.name] = p
         if problems:
             raise ValueError("World.finalize:\n  " + "\n  ".join(problems))
+        # Fields made implicitly for craft-borne sources are rebuilt from scratch each time.
+        self.fields = {t: f for t, f in self.fields.items() if not getattr(f, "implicit", False)}
         for f in self.fields.values():
             f.sources = []
         for c in self.crafts:

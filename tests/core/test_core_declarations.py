@@ -170,3 +170,20 @@ def test_vec3_constant_and_coerce():
 def test_wrench_shift_gives_force_at_offset_torque():
     w = Wrench(Vec3[CraftFrame].constant(0, 0, 2)).shift(Vec3[CraftFrame].constant(1, 0, 0))
     assert np.allclose(np.array(ca.evalf(w.torque.sx)).ravel(), [0, -2, 0])
+
+
+def test_a_field_added_after_finalize_replaces_the_implicit_one():
+    from manta.parts.sources import GravitySource
+    w = World()
+    a = w.add(Craft("a"))
+    a.add(Mass("m", mass=1.0, moi=(1, 1, 1)))
+    a.add(GravitySource("g", GM=1.0, eps=1e-3))
+    b = w.add(Craft("b", position=(10.0, 0.0, 0.0)))
+    b.add(Mass("m", mass=1.0, moi=(1, 1, 1)))
+    w.finalize()                       # makes an implicit GravityField for the source
+    w.add(GravityField(g=(0.0, 0.0, -1.0)))
+    sim = Sim(w, 0.01)
+    sim.step()
+    v = sim.state["b.velocity"]
+    assert v[2] == pytest.approx(-0.01, rel=1e-6)          # the uniform field is there
+    assert v[0] == pytest.approx(-0.01 * 1.0 / 100.0, rel=1e-2)   # and so is the source

@@ -30,6 +30,7 @@ class FieldSource(Part):
         field = world.fields.get(self.field_type)
         if field is None:
             field = self.field_type.empty()
+            field.implicit = True  # made for this source; a field the user adds replaces it
             world.fields[self.field_type] = field
         field.sources.append(self.emitter(craft, mount_offset(self)))
 
