@@ -1,10 +1,11 @@
 """`Fit.run(records, client=...)`: a Fit's residuals and Jacobians evaluated on Dask workers.
 
-The least-squares problem of a Fit is a sum over shooting segments (`manta.fit.problem`). Here
-the segments are split into contiguous groups, one or more per worker; each group (its data and
-its compiled segment functions) is sent to the cluster once, and every evaluation sends only the
-unknowns and gathers the groups' rows, stacked in the original order, so the optimiser sees the
-same residual vector and Jacobian as in one process.
+The least-squares problem of a Fit is a sum over shooting segments (`manta.fit.problem`:
+`evaluate(theta) -> (r, J'J, J'r)`, accumulated segment by segment). Here the segments are split
+into contiguous groups, two per worker; each group (its data and its segment functions) is sent
+to the cluster once, and every evaluation sends only the unknowns: the groups' residuals are
+stacked in the original order and their J'J and J'r summed, so the optimiser sees the same
+problem as in one process (to the rounding of the sums' order).
 """
 from __future__ import annotations
 
@@ -25,18 +26,18 @@ class DistributedProblem:
         n_workers = max(1, len(client.scheduler_info().get("workers", {})))
         parts = _split(problem, groups or 2 * n_workers)
         self._parts = client.scatter(parts, broadcast=False)
-        self._memo: tuple[bytes, np.ndarray, np.ndarray] | None = None
+        self._memo: tuple[bytes, tuple] | None = None
 
-    def evaluate(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def evaluate(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         key = theta.tobytes()
         if self._memo is not None and self._memo[0] == key:
-            return self._memo[1], self._memo[2]
+            return self._memo[1]
         futures = [self.client.submit(_evaluate, part, theta, pure=False) for part in self._parts]
         results = self.client.gather(futures)
-        r = np.concatenate([a for a, _ in results])
-        J = np.vstack([b for _, b in results])
-        self._memo = (key, r, J)
-        return r, J
+        out = (np.concatenate([r for r, _, _ in results]), sum(H for _, H, _ in results),
+               sum(g for _, _, g in results))
+        self._memo = (key, out)
+        return out
 
     def weighted_rows(self) -> int:
         return self.problem.weighted_rows()
@@ -76,5 +77,5 @@ class _TickSizes:
         self.dt = tick.dt
 
 
-def _evaluate(part: Any, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _evaluate(part: Any, theta: np.ndarray) -> tuple:
     return part.evaluate(theta)
