@@ -363,6 +363,10 @@ def monte_carlo(build: Callable, *, runs: int, duration: float, dt: float,
     with progress_bar(runs, "campaign", enabled=shown, unit="run") as bar:
         done, report = _execute(jobs, client, n_workers, bar)
     report.runs, report.chunk_size = runs, size
+    if not done:
+        raise RuntimeError(f"manta campaign: every chunk failed, twice; nothing to tabulate. "
+                           f"First error: {report.failed[0][2] if report.failed else '?'}. Fix "
+                           f"the model or metrics (try one chunk with client='serial').")
     table, columns = _table(jobs, done, values, report, runs, seed)
     report.seconds = time.perf_counter() - t_start
     if report.failed:

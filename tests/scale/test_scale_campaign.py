@@ -97,6 +97,12 @@ def test_scale_campaign_retry_on_dask(cluster, tmp_path):
     assert len(once) == RUNS
 
 
+def test_scale_campaign_all_chunks_failing_raises(tmp_path):
+    with pytest.raises(RuntimeError, match="every chunk failed.*sabotaged"):
+        monte_carlo(model.build, runs=3, duration=0.05, dt=DT, client="serial", chunk=3,
+                    metrics={"s": model.Sabotage(str(tmp_path), 0, "raise")})
+
+
 def test_scale_campaign_rejects_bad_dispersion():
     with pytest.raises(ValueError, match="quad.body.mass.*1 value"):
         monte_carlo(model.build, runs=4, duration=0.1, dt=DT, client="serial",
