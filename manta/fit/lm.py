@@ -34,8 +34,11 @@ def levenberg_marquardt(evaluate: Callable, theta0: np.ndarray, lb: np.ndarray, 
         if on_iteration is not None:
             on_iteration()
         d = np.maximum(np.diag(H), 1e-12 * max(np.max(np.diag(H)), 1e-300))
+        # active set: a variable on a bound that the gradient pushes outward stays there
+        free = ~(((theta <= lb) & (g > 0)) | ((theta >= ub) & (g < 0)))
         while True:
-            step = _solve(H + lam * np.diag(d), -g)
+            step = np.zeros_like(theta)
+            step[free] = _solve((H + lam * np.diag(d))[np.ix_(free, free)], -g[free])
             cand = np.clip(theta + step, lb, ub)
             rc, Hc, gc = evaluate(cand)
             nfev += 1

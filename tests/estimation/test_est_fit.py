@@ -67,3 +67,25 @@ def test_bad_fit_inputs_are_clear_errors(world):
         fit.run(Sim(world, DT).run(0.2), guess={"quad.body.moi": [1, 1, 1]})
     with pytest.raises(KeyError, match="lacks the inputs"):
         fit.run(Sim(world, DT).run(0.2, record=["quad.imu.accel"]))
+
+
+def test_fit_from_inputs_and_outputs_alone(world):
+    """A log without states: the shooting nodes start from a rollout of the inputs."""
+    log = iq.fly(world, seed=4, duration=4.0)
+    log.states = {}
+    fit = Fit(world, parameters=list(PARAMS), dt=DT)
+    res = fit.run(log, guess={"quad.body.mass": 1.3, "quad.airframe.cd_area": 0.06},
+                  progress=False)
+    for name in PARAMS:
+        err = res.estimates[name] - iq.truth()[name]
+        assert abs(err) < 3 * res.stderr[name], (name, res.estimates[name], res.stderr[name])
+
+
+def test_fit_respects_bounds(world):
+    log = iq.fly(world, seed=5, duration=2.0)
+    fit = Fit(world, parameters=["quad.body.mass"], dt=DT, bounds={"quad.body.mass": (1.0, 2.0)})
+    res = fit.run(log, guess={"quad.body.mass": 2.5}, progress=False)  # starts on the bound
+    assert 1.0 <= res.estimates["quad.body.mass"] <= 2.0
+    assert abs(res.estimates["quad.body.mass"] - 1.5) < 3 * res.stderr["quad.body.mass"]
+    with pytest.raises(ValueError, match="lo < hi"):
+        Fit(world, parameters=["quad.body.mass"], dt=DT, bounds={"quad.body.mass": (2, 1)})
