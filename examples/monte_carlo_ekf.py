@@ -144,7 +144,8 @@ def main() -> None:
     ap.add_argument("--out", default="out")
     args = ap.parse_args()
     result = monte_carlo(build, runs=args.runs, duration=args.duration, dt=DT,
-                         dispersions=dispersions(args.mass_sigma), metrics=ekf_consistency, inputs=HOVER,
+                         dispersions=dispersions(args.mass_sigma), metrics=ekf_consistency,
+                         inputs=HOVER,
                          client=args.scheduler, workers=args.workers, seed=2024, progress=True)
     dof = _filter().layout.size
     out = Path(args.out)

@@ -1,4 +1,4 @@
-"""BatchSim: N independent copies of a world stepped at once (what `Sim(world, dt, batch=N)` builds).
+"""BatchSim: N independent copies of a world stepped at once (`Sim(world, dt, batch=N)`).
 
 The tick's step is mapped over the copies with casadi's `Function.map(N)` (backend "vm": the
 casadi VM; "c": the map compiled to C) or, with backend "simd", compiled as one vectorised C
@@ -6,9 +6,10 @@ loop over the copies (`manta.batch_kernel`); "auto" picks "simd" where a C compi
 kernel applies, else "c", else "vm".
 
 Copy i draws its noise from stream `seed + i` of `manta.rng`, the generator of `NoiseDriver` and
-the FMU, so copy i reproduces an unbatched `Sim(world, dt, seed=seed + i)` (bit for bit on the
-VM; to rounding of libm and the C compiler on the compiled backends). Every copy shares the time
-and so the rate schedule (sample-and-hold outputs, latched inputs) of `manta.rates`.
+the FMU, so copy i reproduces an unbatched `Sim(world, dt, seed=seed + i)`: bit for bit on the
+VM, and on the compiled backends too where the C compiler keeps casadi's operation order (no
+FMA contraction) and the C libm agrees with numpy's (the tests allow 1e-12). Every copy
+shares the time and so the rate schedule (sample-and-hold outputs, latched inputs) of `manta.rates`.
 
 Arrays are indexed copy first: `sim.state["quad.position"]` has shape (N, 3), a scalar slot
 (N,). Inputs, initial states and promoted parameters take one value for every copy or an array
@@ -16,10 +17,8 @@ with a leading axis of N (per-copy dispersions).
 """
 from __future__ import annotations
 
-import math
 from typing import Any, Callable, Iterable, Mapping
 
-import casadi as ca
 import numpy as np
 
 from . import rng
@@ -34,9 +33,10 @@ class BatchSim:
     """N copies of a world in lockstep. See the module docstring for the conventions.
 
     `threads` > 1 splits the copies over that many threads (backend "simd"; keep 1 under a
-    process-per-core scheduler such as a campaign's workers). `nonfinite="raise"` (default) raises FloatingPointError naming the copies whose state became
-    non-finite; `"mark"` freezes those copies at their last finite state instead, flags them in
-    `sim.diverged` (bool, N) and keeps stepping the others (what campaigns use).
+    process-per-core scheduler such as a campaign's workers). `nonfinite="raise"` (default)
+    raises FloatingPointError naming the copies whose state became non-finite; `"mark"`
+    freezes those copies at their last finite state instead, flags them in `sim.diverged`
+    (bool, N) and keeps stepping the others (what campaigns use).
     """
 
     def __init__(self, world: Any, dt: float, *, batch: int, integrator: str = "rk4",
@@ -367,7 +367,8 @@ def _make_kernel(tick: Any, batch: int, backend: str, threads: int) -> tuple[str
                          f"('auto' picks the fastest available)")
     if backend in ("auto", "simd"):
         from . import batch_kernel
-        kernel, why = batch_kernel.build(tick, batch, threads) if compiler() else (None, "no C compiler")
+        kernel, why = (batch_kernel.build(tick, batch, threads) if compiler()
+                       else (None, "no C compiler"))
         if kernel is not None:
             return "simd", kernel
         if backend == "simd":

@@ -26,7 +26,8 @@ import numpy as np
 from .backend import compile_shared, generate_c
 
 _TILE = 128  # copies per SIMD tile: a tile's lanes stay in L1/L2
-_FLAGS = ("-O3", "-march=native", "-mprefer-vector-width=256", "-ffp-contract=off", "-fno-math-errno", "-fopenmp-simd")
+_FLAGS = ("-O3", "-march=native", "-mprefer-vector-width=256", "-ffp-contract=off",
+          "-fno-math-errno", "-fopenmp-simd")
 
 _BODY = re.compile(r"static int casadi_f0\(.*?\) \{\n(.*?)\n  return 0;\n\}", re.S)
 _HELPER = re.compile(r"^casadi_real (casadi_\w+)\((.*?)\) \{(.*)\}$", re.M)

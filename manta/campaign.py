@@ -343,9 +343,9 @@ def monte_carlo(build: Callable, *, runs: int, duration: float, dt: float,
     named here are promoted automatically). `metrics`: name -> `f(traj) -> (n,)` or one
     callable returning such a dict, where `traj` is a chunk's `BatchTrajectory` (arrays (n, K,
     ...), `traj.seeds`); default `final_state`. `inputs`: a dict (constant) or
-    `f(t, sim) -> dict` (closed loop: `sim` is the chunk's BatchSim, arrays of its n). `record` limits what chunks
-    keep for the metrics (default all), `every` decimates it. See the module docstring for
-    `client`, retries and the report.
+    `f(t, sim) -> dict` (closed loop: `sim` is the chunk's BatchSim, arrays of its n).
+    `record` limits what chunks keep for the metrics (default all), `every` decimates it.
+    See the module docstring for `client`, retries and the report.
     """
     runs = _positive_int(runs, "runs")
     t_start = time.perf_counter()

@@ -12,8 +12,8 @@ from manta.batch import BatchSim
 DT = 0.004
 N = 4
 THROTTLES = np.array([0.70, 0.72, 0.735, 0.75])
-BACKENDS = ["vm", pytest.param("c", marks=pytest.mark.skipif(compiler() is None, reason="no C compiler")),
-            pytest.param("simd", marks=pytest.mark.skipif(compiler() is None, reason="no C compiler"))]
+_NEEDS_CC = pytest.mark.skipif(compiler() is None, reason="no C compiler")
+BACKENDS = ["vm", pytest.param("c", marks=_NEEDS_CC), pytest.param("simd", marks=_NEEDS_CC)]
 
 
 def _throttles(u):
