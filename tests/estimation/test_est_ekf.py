@@ -166,3 +166,27 @@ def test_a_noise_free_sensor_asks_for_R_or_a_sigma():
         ekf.update("box.gps.position", [0.0, 0.0, 0.0])
     inn = ekf.update("box.gps.position", [0.0, 0.0, 0.0], R=1e-4)
     assert inn.nis == pytest.approx(0.0)
+
+
+def test_process_noise_is_the_bias_random_walk_closed_form(world):
+    """From P = 0 one predict gives the bias blocks dt * sigma^2 (Q = G Sigma G', G = sqrt(dt)
+    for a random-walk driver) and nothing else: no other channel reaches the state."""
+    ekf = EKF(world, DT, P0=0.0, backend="vm")
+    ekf.predict(quadmodel.throttles(quadmodel.hover_throttle()))
+    P, L = ekf.covariance, ekf.layout
+    for name, sigma in (("quad.imu.gyro_bias", 1e-4), ("quad.imu.accel_bias", 1e-3)):
+        sl = L[name].index
+        np.testing.assert_allclose(P[sl, sl], DT * sigma ** 2 * np.eye(3), rtol=1e-12)
+        P[sl, sl] = 0.0
+    np.testing.assert_allclose(P, 0.0, atol=1e-30)
+
+
+def test_predict_propagates_tilt_into_velocity(world):
+    """A hovering quad tilted by a small roll error accelerates sideways at g * roll: the
+    tangent-space A couples attitude to velocity by g dt (right perturbation, body axes)."""
+    ekf = EKF(world, DT, P0={k: 0.0 for k in p0()} | {"quad.attitude": [1e-4, 0.0, 0.0]},
+              backend="vm")
+    ekf.predict(quadmodel.throttles(quadmodel.hover_throttle()))
+    P, L = ekf.covariance, ekf.layout
+    vy, roll = L["quad.velocity"].offset + 1, L["quad.attitude"].offset
+    assert P[vy, roll] / P[roll, roll] == pytest.approx(-quadmodel.G * DT, rel=1e-3)
