@@ -49,6 +49,14 @@ class ArduPilotOptions:
                              f"{self.peer_timeout_s!r}")
 
 
+# The timestamp exactly (whole microseconds), every other number to 9 significant digits: as
+# exact as ArduPilot's float32 fields, a micrometre per kilometre for its double position, and
+# three times cheaper than repr() (this is most of the bridge's cost per frame).
+_REPLY = ('\n{"timestamp":%d.%06d,"imu":{"gyro":[%.9g,%.9g,%.9g],"accel_body":[%.9g,%.9g,%.9g]},'
+          '"position":[%.9g,%.9g,%.9g],"velocity":[%.9g,%.9g,%.9g],'
+          '"quaternion":[%.9g,%.9g,%.9g,%.9g]}\n')
+
+
 class ArduPilotCodec:
     def __init__(self, mapping: ArduPilotMapping, *,
                  options: ArduPilotOptions = ArduPilotOptions()) -> None:
@@ -77,12 +85,8 @@ class ArduPilotCodec:
         hx, hy, hz = self.home
         qw, qx, qy, qz = convert.quat_flu_enu_to_frd_ned(values[self._att])
         # FLU -> FRD: (x, -y, -z); ENU -> NED: (y, x, -z). Inlined: this runs every frame.
-        return (f'\n{{"timestamp":{time_us / 1e6!r},'
-                f'"imu":{{"gyro":[{float(gx)!r},{-float(gy)!r},{-float(gz)!r}],'
-                f'"accel_body":[{float(ax)!r},{-float(ay)!r},{-float(az)!r}]}},'
-                f'"position":[{py - hy!r},{px - hx!r},{hz - pz!r}],'
-                f'"velocity":[{float(vy)!r},{float(vx)!r},{-float(vz)!r}],'
-                f'"quaternion":[{qw!r},{qx!r},{qy!r},{qz!r}]}}\n').encode()
+        return (_REPLY % (time_us // 1_000_000, time_us % 1_000_000, gx, -gy, -gz, ax, -ay, -az,
+                          py - hy, px - hx, hz - pz, vy, vx, -vz, qw, qx, qy, qz)).encode()
 
     # -- ArduPilot -> bridge --------------------------------------------------------------------
     def inputs(self, pwm: Sequence[int]) -> Verdict:

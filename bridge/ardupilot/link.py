@@ -29,6 +29,11 @@ from .codec import ArduPilotCodec, ArduPilotOptions
 from .transport import Address, UdpEndpoint
 
 
+# ArduPilot resends a frame after 1 s without an answer: copies can queue behind a frame only
+# when it waited that long to be read (the session's first frame, or after a stall).
+_RESEND_GAP_S = 0.5
+
+
 class FrameRateMismatch(PeerGone):
     """ArduPilot's frame rate is not the bridge's: the session was refused."""
 
@@ -49,6 +54,7 @@ class ArduPilotLink:
         self.report = reporter or default_reporter
         self.codec = codec_factory()
         self.mapping = self.codec.mapping.craft
+        self._channels = [(c.index, c.name, c.lo) for c in self.codec.mapping.channels]
         self.peer: Address | None = None
         self._refused: tuple[Address, int] | None = None
         self._garbage_waiting = 0
@@ -119,7 +125,6 @@ class ArduPilotLink:
         while item is not None:
             self._on_datagram(*item)
             if self.answered:
-                self._coalesce()
                 return
             item = recv(0.0)
         if time.monotonic() - self._heard > self.options.peer_timeout_s:
@@ -139,7 +144,8 @@ class ArduPilotLink:
             why = (f"frames now come from {_fmt(addr)}" if addr != self.peer else
                    f"frame_count went back from {last} to {frame.frame_count}")
             raise PeerGone(f"a new ArduPilot process ({why}); re-synchronising on a reset world")
-        self._heard = time.monotonic()
+        now = time.monotonic()
+        gap, self._heard = now - self._heard, now
         if frame.frame_count == last:
             self.stats["resends"] += 1
             if self._reply is not None:
@@ -151,6 +157,8 @@ class ArduPilotLink:
             if frame.frame_count > last + 1:
                 self.stats["missed"] += frame.frame_count - last - 1
         self._accept(frame)
+        if last is None or gap > _RESEND_GAP_S:
+            self._coalesce()
 
     def _accept(self, frame: wire.ServoFrame) -> None:
         self.frame_count = frame.frame_count
@@ -165,17 +173,16 @@ class ArduPilotLink:
         if verdict.clamped:
             self.stats["clamped"] += verdict.clamped
             self._warn("clamped", "clamped PWM outside pwm_min..pwm_max to its channel's range")
-        self._pending = verdict.inputs
+        inputs = self._pending = verdict.inputs
         armed, controls = False, self.controls
-        for c in self.codec.mapping.channels:
-            v = verdict.inputs[c.name]
-            controls[c.index] = v
-            armed = armed or v > c.lo
+        for index, name, lo in self._channels:
+            v = controls[index] = inputs[name]
+            armed = armed or v > lo
         self.armed = armed
 
     def _coalesce(self) -> None:
-        """Drop copies of the accepted frame already queued behind it (sent before any
-        answer could arrive); keep the first other datagram for the next tick."""
+        """Drop copies of the accepted frame already queued behind it (ArduPilot resent it
+        before it could be read); keep the first other datagram for the next tick."""
         recv, count = self.transport.recv_from, self.frame_count
         while (item := recv(0.0)) is not None:
             frame = wire.parse(item[0])

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import collections
 import errno
-import select
 import socket
+import struct
 
 Address = tuple[str, int]
 
@@ -28,7 +28,10 @@ class UdpEndpoint:
             raise OSError(e.errno, f"bridge: cannot listen on UDP {host}:{port} ({e.strerror}). "
                           "Is another simulator running? Pick another port (--port).") from e
         self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
-        self._sock.setblocking(False)
+        # One system call a datagram each way: a blocking socket whose reads time out in the
+        # kernel (SO_RCVTIMEO), MSG_DONTWAIT where nothing may wait.
+        self._sock.setblocking(True)
+        self._timeout = -1.0
         self.host, self.port = self._sock.getsockname()[:2]
         self.address = f"{self.host}:{self.port}"
         self._back: collections.deque[tuple[bytes, Address]] = collections.deque()
@@ -38,19 +41,21 @@ class UdpEndpoint:
         """The next datagram and its sender within `timeout` s, else None."""
         if self._back:
             return self._back.popleft()
-        sock = self._sock
         try:
-            return sock.recvfrom(65536)
-        except (BlockingIOError, InterruptedError):
-            pass
-        except ConnectionRefusedError:      # an ICMP error from an earlier send: not data
-            return None
-        if timeout <= 0 or not select.select([sock], [], [], timeout)[0]:
-            return None
-        try:
-            return sock.recvfrom(65536)
+            if timeout <= 0:
+                return self._sock.recvfrom(65536, socket.MSG_DONTWAIT)
+            if timeout != self._timeout:
+                self._set_timeout(timeout)
+            return self._sock.recvfrom(65536)
         except (BlockingIOError, InterruptedError, ConnectionRefusedError):
-            return None
+            return None     # ConnectionRefused: an ICMP error from an earlier send, not data
+
+    def _set_timeout(self, timeout: float) -> None:
+        sec = int(timeout)
+        usec = max(1, int((timeout - sec) * 1e6)) if sec == 0 else int((timeout - sec) * 1e6)
+        self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVTIMEO,
+                              struct.pack("ll", sec, usec))
+        self._timeout = timeout
 
     def push_back(self, data: bytes, addr: Address) -> None:
         self._back.appendleft((data, addr))
@@ -59,7 +64,7 @@ class UdpEndpoint:
         """Send one datagram; a peer that has gone (ICMP unreachable) is not an error here:
         UDP has no connection, and the link decides when a peer has gone."""
         try:
-            self._sock.sendto(data, addr)
+            self._sock.sendto(data, socket.MSG_DONTWAIT, addr)
         except (BlockingIOError, ConnectionRefusedError):
             self.send_errors += 1
         except OSError as e:
