@@ -74,3 +74,27 @@ def test_imu_on_a_spinning_rotor():
     y = sim.step()
     assert np.allclose(y["c.imu.gyro"], [0.0, 0.0, 10.0], atol=1e-12)
     assert np.allclose(y["c.imu.accel"], [-0.1 * 100.0, 0.0, 0.0], atol=1e-9)
+
+
+def test_camera_on_a_pan_joint_looks_where_the_joint_points():
+    """A CentroidCamera (optical axis +x) on a pan joint at angle psi sees a target 5 m ahead at
+    the bearing -psi in its own frame: u = cx - fx * y_cam / x_cam."""
+    from manta.fields import OpticalField
+    from manta.parts import CentroidCamera, OpticalSource
+    psi = 0.3
+    w = World()
+    w.add(OpticalField())
+    target = w.add(Craft("target", position=(5.0, 0.0, 0.0)))
+    target.add(Mass("m", mass=1.0, moi=(0.1, 0.1, 0.1)))
+    target.add(OpticalSource("shape", semi_axes=(0.2, 0.2, 0.2)))
+    c = w.add(Craft("c"))
+    c.add(Mass("body", mass=1.0, moi=(0.1, 0.1, 0.1)))
+    pan = c.add(RevoluteJoint("pan", axis=(0, 0, 1), angle=psi))
+    pan.add(Mass("yoke", mass=0.1, moi=(1e-3, 1e-3, 1e-3)))
+    cam = pan.add(CentroidCamera("cam", width=640.0, height=480.0, hfov_deg=90.0))
+    y = Sim(w, 1e-3).outputs
+    p_cam = _rot((0, 0, 1), psi).T @ np.array([5.0, 0.0, 0.0])
+    assert float(y["c.cam.target_shape_vis"]) == 1.0
+    assert float(y["c.cam.target_shape_u"]) == pytest.approx(
+        cam.cx - cam.fx * p_cam[1] / p_cam[0], abs=1e-9)
+    assert float(y["c.cam.target_shape_v"]) == pytest.approx(cam.cy, abs=1e-9)
