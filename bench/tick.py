@@ -115,12 +115,12 @@ def main() -> None:
 
 def articulated(dt: float, n: int) -> None:
     """Cost per tick of the articulated examples against the plain quadrotor, same run: the
-    pan-tilt gimbal quadrotor (2 joints, 8 x 8 system) and the three-wheel satellite (3 joints,
-    9 x 9)."""
+    pan-tilt gimbal quadrotor (2 joints, 8 x 8 system; its camera's target rover left out) and
+    the three-wheel satellite (3 joints, 9 x 9)."""
     import gimbal_multirotor as gm  # noqa: E402 (examples/)
     import satellite_slew as sat  # noqa: E402
     models = (("plain quadrotor (6 x 6)", lambda: q.build()),
-              ("gimballed quadrotor (2 joints)", lambda: gm.build()),
+              ("gimballed quadrotor (2 joints)", lambda: gm.build(rover=False)),
               ("three-wheel satellite (3 joints)", lambda: sat.build()))
     print(f"\n{'articulated models, dt = 4 ms':50s} {'us':>10s} {'x quadrotor':>11s}")
     ref: dict[str, float] = {}

@@ -50,18 +50,19 @@ def rover_path(t):
                             acceleration=V([-R * w * w * c, -R * w * w * s, 0.0]))
 
 
-def build(noise: bool = True) -> World:
+def build(noise: bool = True, rover: bool = True) -> World:
     """The world: gravity, Earth's field, the quadrotor `quad` with its pan-tilt gimbal and
-    the ground rover `rover` its camera watches."""
+    (with `rover`) the ground rover `rover` its camera watches."""
     world = World()
     world.add(GravityField(g=(0.0, 0.0, -quad.G)))
     world.add(MagneticField(B=quad.EARTH_FIELD_ENU))
     world.add(OpticalField())
-    rover = world.add(Craft("rover", position=(ROVER_RADIUS, 0.0, 0.0)))
-    rover.add(Mass("chassis", mass=1.0, moi=(0.05, 0.05, 0.05)))
-    rover.add(TrajectoryEndpoint("drive", trajectory=rover_path, mass=1.0, kp_pos=40.0,
-                                 kd_pos=12.6))
-    rover.add(OpticalSource("shape", semi_axes=(0.3, 0.2, 0.15), label=1))
+    if rover:
+        car = world.add(Craft("rover", position=(ROVER_RADIUS, 0.0, 0.0)))
+        car.add(Mass("chassis", mass=1.0, moi=(0.05, 0.05, 0.05)))
+        car.add(TrajectoryEndpoint("drive", trajectory=rover_path, mass=1.0, kp_pos=40.0,
+                                   kd_pos=12.6))
+        car.add(OpticalSource("shape", semi_axes=(0.3, 0.2, 0.15), label=1))
     craft = world.add(Craft("quad", position=(0.0, 0.0, ALTITUDE)))
     craft.add(Mass("body", mass=quad.MASS, moi=quad.INERTIA))
     for name, x, y, spin in quad.ROTORS:

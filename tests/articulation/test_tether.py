@@ -102,3 +102,22 @@ def test_tether_endpoint_must_ride_a_craft_of_the_world():
     w.add(Tether(loose, (0, 0, 0), length=1.0, stiffness=10.0))
     with pytest.raises(ValueError, match="TetherEndpoint 'loose' is not on any craft"):
         w.compile(1e-3)
+
+
+def test_tether_on_a_rotor_drives_the_joint():
+    """An endpoint 0.5 m out on a rotor (axis z) of a very heavy craft, the line taut towards
+    an anchor along +y: the tension T exerts 0.5 T about the axis, so rate' = 0.5 T / I_z."""
+    from manta.parts import RevoluteJoint
+    heavy, I_z, k, stretch = 1e9, 0.01, 100.0, 0.2
+    w = World()
+    c = w.add(Craft("crane"))
+    c.add(Mass("base", mass=heavy, moi=(heavy, heavy, heavy)))
+    j = c.add(RevoluteJoint("wheel", axis=(0, 0, 1)))
+    j.add(Mass("rotor", mass=1.0, moi=(0.01, 0.01, I_z)))
+    eye = j.add(TetherEndpoint("eye", transform=(0.5, 0.0, 0.0)))
+    w.add(Tether(eye, (0.5, 2.0 + stretch, 0.0), length=2.0, stiffness=k))
+    dt = 1e-5
+    sim = Sim(w, dt)
+    sim.step()
+    assert float(sim.state["crane.wheel.rate"]) == pytest.approx(0.5 * k * stretch / I_z * dt,
+                                                                 rel=1e-4)
