@@ -194,15 +194,18 @@ class ArduPilotLink:
     def _refuse(self, frame: wire.ServoFrame, addr: Address) -> None:
         self._refused = (addr, frame.frame_count)
         ours, theirs = self.frame_rate, frame.frame_rate
-        hint = (f" ArduPilot follows the physics' time step to within 1 Hz of its SIM_RATE_HZ, "
-                f"so its SIM_RATE_HZ is not {ours}." if abs(theirs - ours) == 1 else "")
+        fix = (f"Set SIM_RATE_HZ {ours} in ArduPilot (param set SIM_RATE_HZ {ours}, or a .parm "
+               "file) and restart it")
+        if abs(theirs - ours) == 1:
+            fix = (f"ArduPilot follows the physics' time step to within 1 Hz of its SIM_RATE_HZ, "
+                   f"so its SIM_RATE_HZ is not {ours}. " + fix)
+        elif theirs and 1_000_000 % theirs == 0:
+            fix += (f", or start manta sitl with --frame-rate {theirs} and a model tick that "
+                    f"divides {1_000_000 // theirs} us")
         raise FrameRateMismatch(
             f"{self.name}: ArduPilot sends frames at {theirs} Hz but the bridge steps the model "
             f"at {ours} Hz (a {self.frame_us} us frame = {self.frame_us // self.tick_us} tick(s) "
-            f"of {self.tick_us} us); refused frame {frame.frame_count}.{hint} Set SIM_RATE_HZ "
-            f"{ours} in ArduPilot (param set SIM_RATE_HZ {ours}, or a .parm file) and restart "
-            f"it, or start manta sitl with --frame-rate {theirs} and a model tick that divides "
-            f"1/{theirs} s.")
+            f"of {self.tick_us} us); refused frame {frame.frame_count}. {fix}.")
 
     _warn = Px4Link._warn                # counted, reported 1st, 2nd, 4th, 8th... time
     take_inputs = Px4Link.take_inputs    # the latest accepted command, as stepper inputs

@@ -148,6 +148,7 @@ def test_a_frame_rate_mismatch_is_refused_naming_both_rates(ap_sim, ap_flight):
     assert r["replies"] == 1 and r["unanswered_frame"] == 1, "frame 0 (ArduPilot's start-up "\
         "1200 Hz) is answered, frame 1 at the wrong rate is not"
     assert "1000 Hz" in s.reason and f"{RATE} Hz" in s.reason and "SIM_RATE_HZ" in s.reason
+    assert "--frame-rate 1000 and a model tick that divides 1000 us" in s.reason
     assert stepper.n == 1
 
 
@@ -179,3 +180,13 @@ def test_a_pause_is_reported_by_the_watchdog_and_resumed(ap_sim, ap_flight):
     assert "resumed" in events[1]
     # then the peer exits: the watchdog reports again, and silence ends the session
     assert s.stalls == 2 and "nothing from ArduPilot" in s.reason
+
+
+def test_the_bridge_serves_the_next_process_after_a_refusal(ap_sim, ap_flight):
+    flight = ap_flight(ap_sim.make())
+    r, (s,) = flight.run("--frames", "20", "--rate", str(RATE + 1), "--resend-after", "0.2",
+                         "--max-resends", "0")
+    assert r["replies"] == 1 and f"{RATE + 1} Hz" in s.reason
+    assert f"its SIM_RATE_HZ is not {RATE}" in s.reason
+    r, (s,) = flight.run("--frames", "100", "--hover-pwm", repr(ap_sim.hover_pwm))
+    assert r["replies"] == 100 and r["first_timestamps"] == [DT] and r["dts"] == [DT]
