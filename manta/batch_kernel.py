@@ -30,7 +30,7 @@ _FLAGS = ("-O3", "-march=native", "-mprefer-vector-width=256", "-ffp-contract=of
           "-fno-math-errno", "-fopenmp-simd")
 
 _BODY = re.compile(r"static int casadi_f0\(.*?\) \{\n(.*?)\n  return 0;\n\}", re.S)
-_HELPER = re.compile(r"^casadi_real (casadi_\w+)\((.*?)\) \{(.*)\}$", re.M)
+_HELPER = re.compile(r"^casadi_real (casadi_\w+)\(([^)]*)\) \{", re.M)
 _ARG = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0")
 _RES = re.compile(r"if \(res\[(\d+)\]!=0\) res\[\1\]\[(\d+)\]=")
 _LINE_OK = re.compile(r"^  (a\d+|R\d\[\d+\*T\+i\])=[^;{}]*;$")
@@ -139,10 +139,35 @@ def build(tick: Any, batch: int, threads: int = 1) -> tuple[SimdKernel | None, s
     so = compile_shared(code, "manta_batch", flags=_FLAGS)
     if so is None:
         return None, "compiling the kernel failed"
-    lib = ctypes.CDLL(str(so))
+    try:
+        lib = ctypes.CDLL(str(so))
+    except OSError as e:
+        return None, f"loading the kernel failed ({e})"
     lib.manta_batch_step.restype = None
     lib.manta_batch_noise.restype = None
-    return SimdKernel(lib, tick, batch, threads), None
+    kernel = SimdKernel(lib, tick, batch, threads)
+    why = _self_check(kernel, tick)
+    return (kernel, None) if why is None else (None, why)
+
+
+def _self_check(kernel: SimdKernel, tick: Any) -> str | None:
+    """One step of the first and last copy against casadi's own evaluation of the step, so a
+    transform that went wrong falls back to casadi's map instead of giving wrong numbers."""
+    from .sim import _checked_step
+    gen = np.random.default_rng(0)
+    args = (np.array([0.1]), tick.state.defaults(), tick.inputs.defaults(),
+            1e-3 * gen.standard_normal(tick.noise.size), tick.params.defaults())
+    for buf, v in zip((kernel.t, kernel.x, kernel.u, kernel.w, kernel.p), args):
+        buf[:] = v if buf.ndim == 1 else v[None, :]
+    kernel()
+    ref = [np.array(r).reshape(-1) for r in _checked_step(tick.step)(*args)]
+    got = [kernel.x_next, kernel.y, kernel.check[:, None]]
+    for buf in (kernel.t, kernel.x, kernel.u, kernel.w, kernel.p):
+        buf[:] = 0.0  # leave no trace: with noise off, w must stay zero
+    for r, g in zip(ref, got):
+        if not np.allclose(g[[0, -1]], r[None, :], rtol=1e-9, atol=1e-12, equal_nan=True):
+            return "the kernel disagrees with casadi on a test step"
+    return None
 
 
 def kernel_source(src: str, sizes: dict[str, int]) -> tuple[str | None, str | None]:
@@ -160,11 +185,23 @@ def kernel_source(src: str, sizes: dict[str, int]) -> tuple[str | None, str | No
     bad = [ln for ln in lines if not _LINE_OK.match(ln)]
     if bad:
         return None, f"a line the kernel does not handle: {bad[0].strip()[:80]}"
-    helpers = "\n".join(f"static inline casadi_real {name}({args}) {{{b}}}"
-                        for name, args, b in _HELPER.findall(src))
+    helpers = "\n".join(_helpers(src))
     n_in = (1, sizes["x"], sizes["u"], sizes["w"], sizes["p"])
     n_out = (sizes["x"], sizes["y"], 1)
     return _assemble(decls, lines, helpers, n_in, n_out), None
+
+
+def _helpers(src: str) -> list[str]:
+    """casadi's scalar helpers (casadi_sq, casadi_fmax, ...; one or several lines each) as
+    static inline functions of the kernel's file."""
+    out = []
+    for m in _HELPER.finditer(src):
+        depth, i = 1, m.end()
+        while depth and i < len(src):
+            depth += {"{": 1, "}": -1}.get(src[i], 0)
+            i += 1
+        out.append("static inline " + src[m.start():i])
+    return out
 
 
 def _assemble(decls: list[str], lines: list[str], helpers: str, n_in: tuple, n_out: tuple) -> str:

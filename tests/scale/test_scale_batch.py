@@ -175,3 +175,29 @@ def test_scale_closed_loop_inputs(world):
 
     sim.run(8.0, inputs=hold, record=["quad.position"], every=50)
     np.testing.assert_allclose(sim.state["quad.position"][:, 2], targets, atol=0.02)
+
+
+@_NEEDS_CC
+def test_scale_simd_kernel_on_helpers_world():
+    """casadi's multi-line helpers (fmax, fabs, log1p) make it into the kernel: the bouncing
+    ball's contact model, batched, is the unbatched ball."""
+    import bouncing_ball
+    world = bouncing_ball.build()
+    batch = Sim(world, 0.01, batch=3, seed=2, backend="simd")
+    assert batch.backend == "simd"
+    single = Sim(world, 0.01, seed=3)
+    for _ in range(150):
+        batch.step()
+        single.step()
+    _assert_close(single.state, batch.state, 1, exact=False)
+
+
+@_NEEDS_CC
+def test_scale_simd_falls_back_to_casadi_map(world, monkeypatch):
+    from manta import batch_kernel
+    assert batch_kernel.kernel_source("int main(void) { return 0; }", {})[0] is None
+    monkeypatch.setattr(batch_kernel, "_self_check", lambda kernel, tick: "broken on purpose")
+    with pytest.warns(RuntimeWarning, match="broken on purpose"):
+        sim = Sim(world, DT, batch=2, backend="simd")
+    assert sim.backend == "c"
+    assert Sim(world, DT, batch=2).backend == "c"  # auto: silently the compiled map
