@@ -1,1 +1,2 @@
-"""Rigid-body (and, later, joint-space) equations of motion and the integrators."""
+"""Equations of motion: rigid bodies (rigid_body), joint trees (articulated), the Tether
+coupling (tether) and the integrators."""

@@ -7,8 +7,9 @@ origin O with first moment `mc = m c` (craft frame):
     F = m a_B - [mc]x alpha + w x (w x mc)
     tau_O = [mc]x a_B + I_O alpha + w x (I_O w)
 
-so `M [a_B; alpha] = rhs` with the 6x6 spatial inertia M. Joint trees append joint-space rows
-and columns to the same system (`GeneralizedSystem.extend`), solved in the graph.
+so `M [a_B; alpha] = rhs` with the 6x6 spatial inertia M. A craft with joints gets the same
+system with one more row and column per joint (`manta.dynamics.articulated`), solved in the
+graph by `ldl_solve`.
 """
 from __future__ import annotations
 
