@@ -190,3 +190,31 @@ def test_the_bridge_serves_the_next_process_after_a_refusal(ap_sim, ap_flight):
     assert f"its SIM_RATE_HZ is not {RATE}" in s.reason
     r, (s,) = flight.run("--frames", "100", "--hover-pwm", repr(ap_sim.hover_pwm))
     assert r["replies"] == 100 and r["first_timestamps"] == [DT] and r["dts"] == [DT]
+
+
+def test_two_crafts_two_ardupilots(ap_flight):
+    import importlib.util
+    import subprocess
+    import sys
+
+    from ardupilot_testkit import PEER, ROOT, collect
+    path = ROOT / "tests" / "bridge" / "standin.py"
+    if not path.exists():
+        pytest.skip(f"{path} (the PX4 bridge's two-craft stand-in) is not there")
+    spec = importlib.util.spec_from_file_location("bridge_standin_for_ardupilot", path)
+    standin = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(standin)
+    flight = ap_flight(standin.StandinQuad(crafts=2, dt_us=TICK_US, noise=False))
+    ports = [link.transport.port for link in flight.lockstep.links]
+    assert len(set(ports)) == 2
+    hover = repr(1000 + 1000 * standin.HOVER)
+    procs = [subprocess.Popen([sys.executable, str(PEER), "--port", str(p), "--frames", "150",
+                               "--hover-pwm", hover], stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True) for p in ports]
+    try:
+        (s,) = flight.lockstep.serve(1, connect_timeout_s=60)
+    finally:
+        a, b = (collect(p, 60) for p in procs)
+    assert a["replies"] == b["replies"] == 150 and a["dts"] == b["dts"] == [DT]
+    assert a["problems"] == b["problems"] == []
+    assert s.stats[0]["frames"] == s.stats[1]["frames"] == 150
