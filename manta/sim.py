@@ -37,6 +37,7 @@ class Sim:
         self.tick = world.compile(dt, integrator=integrator, parameters=parameters)
         self.world, self.dt, self.backend = world, self.tick.dt, backend
         self.seed = 0 if seed is None else int(seed)
+        self._noise_on = bool(noise)
         self.noise = NoiseDriver(self.tick.noise, seed=self.seed, enabled=noise)
         self._step = Evaluator(select(_checked_step(self.tick.step), backend))
         self._outputs = Evaluator(self.tick.outputs)
@@ -75,6 +76,13 @@ class Sim:
         self._held = self._eval_outputs(self._x, 0)
         self.fresh = frozenset(s.name for s in tick.output.slots)
         self._reset_schedule()
+
+    def reseed(self, seed: int, state: Mapping[str, Any] | None = None) -> None:
+        """Start over (as `reset(state)`) with the noise stream of another seed: a Monte-Carlo
+        run without rebuilding the tick."""
+        self.seed = int(seed)
+        self.noise = NoiseDriver(self.tick.noise, seed=self.seed, enabled=self._noise_on)
+        self.reset(state)
 
     def _assign(self, name: str, value: Any) -> None:
         tick = self.tick

@@ -31,13 +31,24 @@ def test_white_noise_has_the_per_tick_sigma():
 def test_random_walk_variance_grows_as_sigma_squared_t():
     sigma, dt, T, runs = 0.05, 0.01, 2.0, 400
     finals = []
+    sim = Sim(_imu_world(gyro_bias_sigma=sigma), dt)
     for seed in range(runs):
-        sim = Sim(_imu_world(gyro_bias_sigma=sigma), dt, seed=seed)
+        sim.reseed(seed)
         traj = sim.run(T, record=["c.imu.gyro_bias"])
         finals.append(traj["c.imu.gyro_bias"][-1])
     finals = np.array(finals)
     expected = sigma * np.sqrt(T)
     assert np.allclose(finals.std(axis=0), expected, rtol=0.12)
+
+
+def test_reseed_replays_a_seed_exactly():
+    sim = Sim(_imu_world(gyro_noise_sigma=0.1), 0.01, seed=3)
+    first = [sim.step()["c.imu.gyro"].copy() for _ in range(5)]
+    sim.reseed(4)
+    other = [sim.step()["c.imu.gyro"].copy() for _ in range(5)]
+    sim.reseed(3)
+    again = [sim.step()["c.imu.gyro"].copy() for _ in range(5)]
+    assert np.array_equal(first, again) and not np.allclose(first, other)
 
 
 def test_random_walk_adds_bias_state_and_zero_sigma_adds_nothing():
