@@ -218,3 +218,15 @@ def test_two_crafts_two_ardupilots(ap_flight):
     assert a["replies"] == b["replies"] == 150 and a["dts"] == b["dts"] == [DT]
     assert a["problems"] == b["problems"] == []
     assert s.stats[0]["frames"] == s.stats[1]["frames"] == 150
+
+
+def test_status_line_shows_the_flight(ap_sim, ap_flight):
+    import io
+
+    from bridge.observe import StatusLine
+    buf = io.StringIO()
+    flight = ap_flight(ap_sim.make(), observers=[StatusLine(buf, every_s=0.0)])
+    r, _ = flight.run("--frames", "100", "--hover-pwm", repr(ap_sim.hover_pwm))
+    text = buf.getvalue()
+    assert r["replies"] == 100
+    assert "quad: armed alt" in text and "x real time" in text, text[-300:]
