@@ -18,7 +18,7 @@ def _per_component_rates(layout) -> np.ndarray:
 
 class Reference:
     def __init__(self, tick, *, seed: int = 0, noise: bool = True, params=None, state=None,
-                 inputs=None) -> None:
+                 inputs=None, t0: float = 0.0) -> None:
         self.tick, self.seed, self.noise_on = tick, seed, noise
         self.dt = float(tick.dt)
         self.sigma = np.concatenate([np.broadcast_to(np.asarray(s.sigma, float).reshape(-1),
@@ -29,9 +29,9 @@ class Reference:
         self.u = tick.inputs.pack(inputs or {})
         self.u_rates = _per_component_rates(tick.inputs)
         self.y_rates = _per_component_rates(tick.output)
-        self.n = 0
+        self.n, self.t0 = 0, t0
         self.u_lat = self.u.copy()
-        self.y = self._eval(tick.outputs, 0.0, self.x, self._noise(0))[0]
+        self.y = self._eval(tick.outputs, t0, self.x, self._noise(0))[0]
 
     def _noise(self, block: int) -> np.ndarray:
         nw = self.tick.noise.size
@@ -46,7 +46,7 @@ class Reference:
 
     @property
     def t(self) -> float:
-        return self.n * self.dt
+        return self.t0 + self.n * self.dt
 
     def set_inputs(self, values) -> None:
         self.u = self.tick.inputs.pack(values, base=self.u)

@@ -111,3 +111,21 @@ def test_a_master_that_sums_its_step_sizes_is_accepted(osc_fmu, ctypes_host):
     assert h.lib.fmi2GetRealStatus(c, 2, ctypes.byref(last)) == 0  # fmi2LastSuccessfulTime
     assert last.value == 20000 * 0.01 and t != last.value
     h.free(c)
+
+
+def test_start_time_shifts_the_clock(osc_fmu, osc_tick, ctypes_host):
+    """setupExperiment(startTime=t0): tick n runs from t0 + n dt (the fake tick reads t)."""
+    h = ctypes_host.FMU(ctypes_host.unzip(str(osc_fmu)))
+    c = h.instantiate()
+    assert h.start(c, {"noise_seed": 1}, t0=1.25) == 0
+    outs = [h.md.vr(n) for n in h.md.names("output")]
+    got = []
+    for k in range(30):
+        assert h.do_step(c, 1.25 + k * 0.01, 0.01) == 0, h.messages
+        got.append(h.get_reals(c, outs)[1])
+    h.free(c)
+    ref = Reference(osc_tick, seed=1, t0=1.25)
+    want = [ref.step() for _ in range(30)]
+    np.testing.assert_allclose(np.array(got), np.array(want), rtol=0, atol=1e-12)
+    at_zero = Reference(osc_tick, seed=1)
+    assert np.abs(np.array(want) - np.array([at_zero.step() for _ in range(30)])).max() > 1e-6
