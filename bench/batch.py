@@ -55,6 +55,8 @@ def bench_ticks(batch: int) -> dict[str, float]:
             label = f"batch {batch} {sim.backend}" + (f", {threads} threads" if threads > 1
                                                       else "")
             out[label + ("" if noise else ", noise off")] = _rate(sim.step) * batch
+            if backend == "simd" and threads == 1 and not noise and sim.backend == "simd":
+                out[label + ", the C step alone"] = _rate(sim._kernel) * batch
     return out
 
 

@@ -187,11 +187,11 @@ class BatchSim:
         ok = np.isfinite(k.check) & ~self.diverged
         if not ok.all():
             self._on_nonfinite(ok)
-        x_new, y = k.x_next, k.y.copy()
-        if ok.all():
-            self._x[:] = x_new
-        else:
-            self._x[ok] = x_new[ok]
+        y = k.y.copy(order="K")
+        all_ok = bool(ok.all())
+        k.commit(None if all_ok else ok)
+        self._x = k.x
+        if not all_ok:
             y[~ok] = np.nan
         self.n = n + 1
         self._hold(self.n, y)
@@ -356,6 +356,13 @@ class _MapKernel:
 
     def fill_noise(self, seeds: np.ndarray, block: int, sigma: np.ndarray) -> None:
         self.w[:] = rng.normals_batch(seeds, block, self.w.shape[1]) * sigma
+
+    def commit(self, ok: np.ndarray | None) -> None:
+        """The stepped state becomes the state (only the rows where `ok`, if given)."""
+        if ok is None:
+            self.x[:] = self.x_next
+        else:
+            self.x[ok] = self.x_next[ok]
 
     def __call__(self) -> None:
         self.ev()

@@ -3,8 +3,9 @@
 casadi's code generator writes the checked step as straight-line scalar code
 (`a12=(a07*a03);`, `if (res[0]!=0) res[0][4]=a12;`). Mapped with `Function.map(N)` the C
 calls that scalar function once per copy, which no compiler vectorises. Here the same
-straight-line body becomes the body of a `#pragma omp simd` loop over a tile of copies, stored
-lane by lane, so each arithmetic line runs on 4 copies at once (AVX2). The operations and their
+straight-line body becomes the body of a `#pragma omp simd` loop over the copies, whose arrays
+are stored copy-minor (component j of all copies contiguous), so each arithmetic line runs on 4
+copies at once (AVX2). The operations and their
 order are casadi's own, compiled without FMA contraction, so results agree with the VM to the
 last bit wherever libm agrees.
 
@@ -25,7 +26,7 @@ import numpy as np
 
 from .backend import compile_shared, generate_c
 
-_TILE = 128  # copies per SIMD tile: a tile's lanes stay in L1/L2
+_TILE = 128  # thread blocks are whole multiples of this many copies
 _FLAGS = ("-O3", "-march=native", "-mprefer-vector-width=256", "-ffp-contract=off",
           "-fno-math-errno", "-fopenmp-simd")
 
@@ -33,7 +34,7 @@ _BODY = re.compile(r"static int casadi_f0\(.*?\) \{\n(.*?)\n  return 0;\n\}", re
 _HELPER = re.compile(r"^casadi_real (casadi_\w+)\(([^)]*)\) \{", re.M)
 _ARG = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0")
 _RES = re.compile(r"if \(res\[(\d+)\]!=0\) res\[\1\]\[(\d+)\]=")
-_LINE_OK = re.compile(r"^  (a\d+|R\d\[\d+\*T\+i\])=[^;{}]*;$")
+_LINE_OK = re.compile(r"^  (a\d+|R\d\[\d+\*S\+i\])=[^;{}]*;$")
 
 _RNG_C = r"""
 #define RNG_GOLDEN 0x9E3779B97F4A7C15ULL
@@ -47,16 +48,17 @@ static inline double rng_uniform(uint64_t key, uint64_t c) {
   uint64_t bits = rng_mix(key ^ rng_mix(c));
   return ((double)(bits >> 11) + 0.5) * (1.0 / 9007199254740992.0);
 }
-/* w[i*nw + j] = sigma[j] * normal(seed_i, block*nw + j): manta.rng's contract. */
+/* w[j*S + i] = sigma[j] * normal(seeds[i], block*nw + j), copies lo .. lo + n - 1: the
+   contract of manta.rng. */
 void manta_batch_noise(const int64_t* seeds, uint64_t block, long nw, const double* sigma,
-                       double* w, long n) {
+                       double* w, long S, long lo, long n) {
   long i, j;
-  for (i = 0; i < n; ++i) {
+  for (i = lo; i < lo + n; ++i) {
     uint64_t key = rng_mix((uint64_t)seeds[i]);
     for (j = 0; j < nw; ++j) {
       uint64_t c = 2 * (block * (uint64_t)nw + (uint64_t)j);
       double u1 = rng_uniform(key, c), u2 = rng_uniform(key, c + 1);
-      w[i * nw + j] = (sqrt(-2.0 * log(u1)) * cos(6.283185307179586 * u2)) * sigma[j];
+      w[j * S + i] = (sqrt(-2.0 * log(u1)) * cos(6.283185307179586 * u2)) * sigma[j];
     }
   }
 }
@@ -64,24 +66,31 @@ void manta_batch_noise(const int64_t* seeds, uint64_t block, long nw, const doub
 
 
 class SimdKernel:
-    """The batched checked step on (N, n) C-order arrays; same attributes as batch._MapKernel.
+    """The batched checked step; same attributes as batch._MapKernel. Its (N, n) arrays are
+    Fortran-ordered (copy-minor), so the C loop over copies reads each component contiguously.
 
-    With `threads` > 1 the copies are split into that many row blocks, stepped (and their noise
+    With `threads` > 1 the copies are split into that many blocks, stepped (and their noise
     drawn) in parallel: ctypes releases the GIL for the duration of each C call.
     """
 
     def __init__(self, lib: ctypes.CDLL, tick: Any, batch: int, threads: int = 1) -> None:
         s = tick.sizes
         N = batch
-        self.t = np.zeros(N)
-        self.x, self.u = np.zeros((N, s["x"])), np.zeros((N, s["u"]))
-        self.w, self.p = np.zeros((N, s["w"])), np.zeros((N, s["p"]))
-        self.x_next, self.y, self.check = np.zeros((N, s["x"])), np.zeros((N, s["y"])), np.zeros(N)
+        soa = lambda n: np.zeros((N, n), order="F")  # noqa: E731
+        self.t, self.check = np.zeros(N), np.zeros(N)
+        self.x, self.u, self.w, self.p = soa(s["x"]), soa(s["u"]), soa(s["w"]), soa(s["p"])
+        self.x_next, self.y = soa(s["x"]), soa(s["y"])
         self._lib = lib
-        arrays = (self.t, self.x, self.u, self.w, self.p, self.x_next, self.y, self.check)
+        self._stride = ctypes.c_long(N)
         self._blocks = _row_blocks(N, threads)
-        self._step_args = [[_row_ptr(a, lo) for a in arrays] + [ctypes.c_long(hi - lo)]
-                           for lo, hi in self._blocks]
+        # Two argument sets, x -> x_next and back: committing a step swaps them (no copy).
+        self._step_args = {}
+        for key, (a, b) in ((0, (self.x, self.x_next)), (1, (self.x_next, self.x))):
+            arrays = (self.t, a, self.u, self.w, self.p, b, self.y, self.check)
+            ptrs = [ctypes.c_void_p(v.ctypes.data) for v in arrays]
+            self._step_args[key] = [ptrs + [self._stride, ctypes.c_long(lo),
+                                            ctypes.c_long(hi - lo)] for lo, hi in self._blocks]
+        self._side = 0
         self._pool = None
         if len(self._blocks) > 1:
             from concurrent.futures import ThreadPoolExecutor
@@ -102,17 +111,26 @@ class SimdKernel:
         key = (seeds.ctypes.data, sig.ctypes.data)
         if getattr(self, "_noise_key", None) != key:  # pointers change only on reseed
             self._keep = (seeds, sig)  # alive as long as the pointers are used
-            nw = ctypes.c_long(self.w.shape[1])
-            self._noise_args = [(_row_ptr(seeds, lo), nw, _row_ptr(sig, 0),
-                                 _row_ptr(self.w, lo), ctypes.c_long(hi - lo))
+            head = (ctypes.c_void_p(seeds.ctypes.data),)
+            tail = (ctypes.c_long(self.w.shape[1]), ctypes.c_void_p(sig.ctypes.data),
+                    ctypes.c_void_p(self.w.ctypes.data), self._stride)
+            self._noise_args = [(head, tail, ctypes.c_long(lo), ctypes.c_long(hi - lo))
                                 for lo, hi in self._blocks]
             self._noise_key = key
         b = ctypes.c_uint64(block)
-        jobs = [(sp, b, nw, sg, wp, n) for sp, nw, sg, wp, n in self._noise_args]
+        jobs = [(*head, b, *tail, lo, n) for head, tail, lo, n in self._noise_args]
         self._parallel(self._lib.manta_batch_noise, jobs)
 
     def __call__(self) -> None:
-        self._parallel(self._lib.manta_batch_step, self._step_args)
+        self._parallel(self._lib.manta_batch_step, self._step_args[self._side])
+
+    def commit(self, ok: np.ndarray | None) -> None:
+        """The stepped state becomes the state (only the rows where `ok`, if given): the two
+        state buffers swap roles."""
+        if ok is not None:
+            self.x_next[~ok] = self.x[~ok]
+        self.x, self.x_next = self.x_next, self.x
+        self._side ^= 1
 
 
 def _row_blocks(n: int, threads: int) -> list[tuple[int, int]]:
@@ -121,12 +139,6 @@ def _row_blocks(n: int, threads: int) -> list[tuple[int, int]]:
     k = max(1, min(int(threads), tiles))
     cuts = [min(n, round(i * tiles / k) * _TILE) for i in range(k + 1)]
     return [(a, b) for a, b in zip(cuts[:-1], cuts[1:]) if b > a]
-
-
-def _row_ptr(a: np.ndarray, row: int) -> ctypes.c_void_p:
-    """Address of row `row` of a C-order array (its first element for 1-D arrays)."""
-    stride = a.strides[0] if a.ndim else 0
-    return ctypes.c_void_p(a.ctypes.data + row * stride)
 
 
 def build(tick: Any, batch: int, threads: int = 1) -> tuple[SimdKernel | None, str | None]:
@@ -171,7 +183,7 @@ def _self_check(kernel: SimdKernel, tick: Any) -> str | None:
 
 
 def kernel_source(src: str, sizes: dict[str, int]) -> tuple[str | None, str | None]:
-    """C source of the tiled SIMD kernel from casadi's C of the checked step, or (None, why)."""
+    """C source of the SIMD kernel from casadi's C of the checked step, or (None, why)."""
     if re.search(r"casadi_f[1-9]", src):
         return None, "the step calls other casadi functions"
     m = _BODY.search(src)
@@ -180,15 +192,12 @@ def kernel_source(src: str, sizes: dict[str, int]) -> tuple[str | None, str | No
     body = m.group(1)
     decls = [ln for ln in body.splitlines() if ln.startswith("  casadi_real ")]
     lines = [ln for ln in body.splitlines() if not ln.startswith("  casadi_real ")]
-    lines = [_RES.sub(lambda r: f"R{r.group(1)}[{r.group(2)}*T+i]=", _ARG.sub(
-        lambda a: f"A{a.group(1)}[{a.group(2)}*T+i]", ln)) for ln in lines]
+    lines = [_RES.sub(lambda r: f"R{r.group(1)}[{r.group(2)}*S+i]=", _ARG.sub(
+        lambda a: f"A{a.group(1)}[{a.group(2)}*S+i]", ln)) for ln in lines]
     bad = [ln for ln in lines if not _LINE_OK.match(ln)]
     if bad:
         return None, f"a line the kernel does not handle: {bad[0].strip()[:80]}"
-    helpers = "\n".join(_helpers(src))
-    n_in = (1, sizes["x"], sizes["u"], sizes["w"], sizes["p"])
-    n_out = (sizes["x"], sizes["y"], 1)
-    return _assemble(decls, lines, helpers, n_in, n_out), None
+    return _assemble(decls, lines, "\n".join(_helpers(src))), None
 
 
 def _helpers(src: str) -> list[str]:
@@ -204,43 +213,23 @@ def _helpers(src: str) -> list[str]:
     return out
 
 
-def _assemble(decls: list[str], lines: list[str], helpers: str, n_in: tuple, n_out: tuple) -> str:
+def _assemble(decls: list[str], lines: list[str], helpers: str) -> str:
     ins = ", ".join(f"const double* restrict A{k}" for k in range(5))
     outs = ", ".join(f"double* restrict R{k}" for k in range(3))
-    # Per-copy arrays are (N, n) rows; the tile stores them lane-major: A_k[j*T + i].
-    tin = "\n".join(f"    for (i = 0; i < n; ++i) for (j = 0; j < {sz}; ++j) "
-                    f"A{k}[j*T+i] = in{k}[(s+i)*{sz}+j];" for k, sz in enumerate(n_in) if sz)
-    tout = "\n".join(f"    for (i = 0; i < n; ++i) for (j = 0; j < {sz}; ++j) "
-                     f"out{k}[(s+i)*{sz}+j] = R{k}[j*T+i];" for k, sz in enumerate(n_out) if sz)
-    bufs = "\n".join([f"  double A{k}[{max(sz, 1)}*T];" for k, sz in enumerate(n_in)]
-                     + [f"  double R{k}[{max(sz, 1)}*T];" for k, sz in enumerate(n_out)])
     cpu = re.sub(r"\W+", " ", platform.processor() or platform.machine())
     return f"""/* manta batch kernel (generated; built for: {cpu} {_cpu_flags()}) */
 #include <math.h>
 #include <stdint.h>
 typedef double casadi_real;
-#define T {_TILE}
 {helpers}
 
-static void tile({ins}, {outs}, long n) {{
+/* Copies lo .. lo + n - 1 of arrays stored copy-minor: component j of copy i at [j*S + i]. */
+void manta_batch_step({ins}, {outs}, long S, long lo, long n) {{
   long i;
   #pragma omp simd
-  for (i = 0; i < n; ++i) {{
+  for (i = lo; i < lo + n; ++i) {{
 {chr(10).join(decls)}
 {chr(10).join(lines)}
-  }}
-}}
-
-void manta_batch_step(const double* in0, const double* in1, const double* in2,
-                      const double* in3, const double* in4, double* out0, double* out1,
-                      double* out2, long N) {{
-  long s, i, j, n;
-{bufs}
-  for (s = 0; s < N; s += T) {{
-    n = N - s < T ? N - s : T;
-{tin}
-    tile(A0, A1, A2, A3, A4, R0, R1, R2, n);
-{tout}
   }}
 }}
 {_RNG_C}
