@@ -3,12 +3,14 @@
     python bench/bridge.py [--ticks 5000]
 
 Measured, for the example quadrotor (examples/quadrotor.py) at dt = 4 ms:
-  1. bare `Sim.step(inputs)` (the baseline);
-  2. a full lockstep step with the in-memory transport and a peer that answers at once with a
+  1. bare `Sim.step(inputs)` (the baseline, CPU time);
+  2. a full lockstep step (CPU time) with the in-memory transport and a peer that answers at once with a
      ready-made HIL_ACTUATOR_CONTROLS frame: codec + stepper + scheduler + link;
   3. the same over TCP loopback against a peer process that answers each HIL_SENSOR at once
      (wall time per step, and the bridge process's own CPU time per step).
 The bridge's own cost is (2) - (1); the target is <= 50 us a step, so PX4 remains the limit.
+(2) includes HIL_STATE_QUATERNION at the 5 ms interval PX4 asks for; it is measured once more
+with that ground truth switched off.
 Minimum over interleaved chunks (these machines are noisy).
 """
 from __future__ import annotations
@@ -27,6 +29,7 @@ sys.path.insert(0, str(ROOT))
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
 from bridge.assemble import close, px4_lockstep  # noqa: E402
+from bridge.px4.codec import Px4Options  # noqa: E402
 from bridge.report import Collect  # noqa: E402
 from bridge.scheduler import LockstepOptions  # noqa: E402
 from bridge.steppers import SimStepper  # noqa: E402
@@ -81,28 +84,32 @@ def example_world():
     return mod
 
 
-def bare_and_memory(mod, ticks: int, chunks: int) -> tuple[float, float]:
+def bare_and_memory(mod, ticks: int, chunks: int, *, ground_truth: bool = True
+                    ) -> tuple[float, float]:
     """Bare Sim.step and the in-memory lockstep step, timed in alternating chunks (so load on
-    a shared machine hits both alike); the minimum chunk of each, in s/step."""
+    a shared machine hits both alike); the minimum chunk of each, in s/step of CPU time
+    (both are single-threaded and do no I/O, so CPU time is their cost, less the time other
+    processes hold the CPU)."""
     from manta import Sim
     sim = Sim(mod.build(), 0.004, seed=0)
     u = mod.throttles(0.7249)
     stepper = SimStepper.from_world(mod.build(), seed=0)
     transport = MemoryTransport(lambda _sent: REPLY)
     ls = px4_lockstep(stepper, transports=[transport], reporter=Collect(),
+                      px4=Px4Options(ground_truth=ground_truth),
                       lockstep=LockstepOptions(prestart_speed=None, max_ticks=ticks))
     bare, mem = [], []
     for _ in range(chunks):
         sim.reset()
-        t = time.perf_counter()
+        t = time.process_time()
         for _ in range(ticks):
             sim.step(u)
-        bare.append((time.perf_counter() - t) / ticks)
+        bare.append((time.process_time() - t) / ticks)
         transport.connect()                  # a new "PX4" each chunk
         transport.feed(STATE_REQUEST)        # as PX4 asks: HIL_STATE_QUATERNION every 5 ms
-        t = time.perf_counter()
+        t = time.process_time()
         ls.run_session()
-        mem.append((time.perf_counter() - t) / ticks)
+        mem.append((time.process_time() - t) / ticks)
     return min(bare), min(mem)
 
 
@@ -132,6 +139,8 @@ def main() -> None:
     us = 1e6
     base_s, mem_s = bare_and_memory(mod, args.ticks, args.chunks)
     base_us, mem_us = base_s * us, mem_s * us
+    base2_s, mem2_s = bare_and_memory(mod, args.ticks, args.chunks, ground_truth=False)
+    own_no_truth = (mem2_s - base2_s) * us
     tcp = [tcp_bridge(mod, args.ticks * 4) for _ in range(3)]
     tcp_wall, tcp_cpu = min(t[0] for t in tcp) * us, min(t[1] for t in tcp) * us
     own = mem_us - base_us
@@ -146,6 +155,8 @@ def main() -> None:
     verdict = "meets" if own <= 50.0 else "MISSES"
     print(f"  bridge's own cost (in-memory - bare)   {own:8.1f} us/step  ({verdict} the "
           f"<= 50 us target)")
+    print(f"    without HIL_STATE_QUATERNION          {own_no_truth:8.1f} us/step  (ground truth "
+          f"off: Px4Options(ground_truth=False))")
 
 
 if __name__ == "__main__":

@@ -64,10 +64,15 @@ def rotate(q, v) -> Vec3:
             vz + w * tz + x * ty - y * tx)
 
 
-def scaled_ints(v, scale: float, lo: int = -32768, hi: int = 32767) -> tuple[int, int, int]:
-    """A 3-vector times `scale`, rounded and clamped to MAVLink integers (cm/s, milli-g)."""
-    return (clamp_int(v[0] * scale, lo, hi), clamp_int(v[1] * scale, lo, hi),
-            clamp_int(v[2] * scale, lo, hi))
+def scaled_ints(v, scale: float, lo: int = -32768, hi: int = 32767) -> list[int]:
+    """A vector times `scale`, each rounded and clamped like `clamp_int` (cm/s, milli-g, degE7):
+    one call for the lot, as it runs several times a step."""
+    out = []
+    for c in v:
+        x = c * scale
+        out.append(0 if x != x else lo if x <= lo else hi if x >= hi else
+                   int(x + 0.5) if x >= 0.0 else -int(0.5 - x))
+    return out
 
 
 def euler_frd_ned(q) -> Vec3:
@@ -92,8 +97,8 @@ def specific_force(accel, gravity) -> Vec3:
 MILLI_G = 1000.0 / G0
 
 
-def to_milli_g(v) -> tuple[int, int, int]:
-    return scaled_ints(v, MILLI_G)
+def to_milli_g(v) -> tuple[int, ...]:
+    return tuple(scaled_ints(v, MILLI_G))
 
 
 def clamp_int(x: float, lo: int, hi: int) -> int:
@@ -169,10 +174,11 @@ class TangentPlane:
     def to_geodetic(self, enu) -> tuple[float, float, float]:
         e, n, u = enu
         ox, oy, oz = self._origin
-        x = ox + e * self._east[0] + n * self._north[0] + u * self._up[0]
-        y = oy + e * self._east[1] + n * self._north[1] + u * self._up[1]
-        z = oz + e * self._east[2] + n * self._north[2] + u * self._up[2]
-        return ecef_to_geodetic(x, y, z)
+        ex, ey, _ = self._east
+        nx, ny, nz = self._north
+        ux, uy, uz = self._up
+        return ecef_to_geodetic(ox + e * ex + n * nx + u * ux, oy + e * ey + n * ny + u * uy,
+                                oz + n * nz + u * uz)
 
     def to_enu(self, lat: float, lon: float, alt: float) -> Vec3:
         x, y, z = geodetic_to_ecef(lat, lon, alt)

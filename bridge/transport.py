@@ -56,6 +56,7 @@ class TcpServer:
         self.host, self.port = self._listener.getsockname()[:2]
         self.address = f"{self.host}:{self.port}"
         self._peer: socket.socket | None = None
+        self._poll = select.poll()
         self.peer_address = ""
 
     @property
@@ -73,23 +74,14 @@ class TcpServer:
         sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         sock.setblocking(False)
         self._peer, self.peer_address = sock, f"{addr[0]}:{addr[1]}"
+        self._poll = select.poll()
+        self._poll.register(sock, select.POLLIN | select.POLLPRI)
         return True
 
     def recv(self, timeout: float) -> bytes:
         sock = self._require_peer()
-        try:
-            data = sock.recv(65536)
-        except BlockingIOError:
-            if timeout <= 0 or not select.select([sock], [], [], timeout)[0]:
-                return b""
-            data = self._recv_ready(sock)
-        except OSError as e:
-            raise self._gone(e) from e
-        if not data:
-            raise self._gone(None)
-        return data
-
-    def _recv_ready(self, sock: socket.socket) -> bytes:
+        if timeout > 0 and not self._poll.poll(timeout * 1000.0):
+            return b""                      # poll, then one recv: two syscalls a lockstep wait
         try:
             data = sock.recv(65536)
         except BlockingIOError:

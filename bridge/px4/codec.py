@@ -37,6 +37,7 @@ class Px4Options:
     satellites: int = 10
     sensor_id: int = 0                  # only id 0 drives PX4's clock
     gps_id: int = 0
+    ground_truth: bool = True           # HIL_STATE_QUATERNION when PX4 asks (its logs only)
     synth: SynthOptions = field(default_factory=SynthOptions)
 
 
@@ -193,14 +194,15 @@ class Px4Codec:
         w = convert.flu_to_frd(values[t["angular_velocity"]])
         lat, lon, alt = self.plane.to_geodetic(values[t["position"]])
         v = convert.enu_to_ned(values[t["velocity"]])
-        speed = convert.clamp_int(100.0 * math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]),
-                                  0, 65535)
-        a = values[self.mapping.accel]
-        return self._state.frame(time_us, *q, *w, convert.deg_e7(lat),
-                                 convert.deg_e7(lon), convert.clamp_int(alt * 1000.0, _I32_MIN,
-                                                                        _I32_MAX),
-                                 *convert.scaled_ints(v, 100.0), speed, speed,
-                                 *convert.scaled_ints(convert.flu_to_frd(a), convert.MILLI_G))
+        a = convert.flu_to_frd(values[self.mapping.accel])
+        ints = convert.scaled_ints((v[0], v[1], v[2], math.sqrt(v[0] * v[0] + v[1] * v[1] +
+                                                                v[2] * v[2])), 100.0)
+        geo = convert.scaled_ints((lat, lon), 1e7, _I32_MIN, _I32_MAX)
+        speed = ints[3] if ints[3] > 0 else 0       # uint16 cm/s; clamped at 32767 cm/s
+        return self._state.frame(time_us, *q, *w, *geo,
+                                 convert.clamp_int(alt * 1000.0, _I32_MIN, _I32_MAX),
+                                 ints[0], ints[1], ints[2], speed, speed,
+                                 *convert.scaled_ints(a, convert.MILLI_G))
 
     def ack(self, command: int, result: int) -> bytes:
         return self._ack.frame(command, result, 0, 0, 0, 0)
@@ -243,6 +245,8 @@ class Px4Codec:
         """Apply SET_MESSAGE_INTERVAL; returns the MAV_RESULT to acknowledge with."""
         if req.msg_id != wire.HIL_STATE_QUATERNION:
             return 3    # MAV_RESULT_UNSUPPORTED
+        if not self.options.ground_truth:
+            return 2    # MAV_RESULT_DENIED: switched off (Px4Options.ground_truth)
         iv = req.interval_us
         if not math.isfinite(iv):
             return 2    # MAV_RESULT_DENIED
