@@ -127,18 +127,33 @@ def test_same_seed_same_stream_at_any_pacing(standin, flight_factory):
     assert hashes[0] != hashes[2], "the seed did not change the sensor stream"
 
 
+class _TickTimes:
+    """An observer noting the wall time at which each tick was stepped."""
+
+    def __init__(self) -> None:
+        self.at: dict[int, float] = {}
+
+    def on_session_start(self, links, dt_us) -> None: ...
+
+    def on_tick(self, n, time_us, values, links) -> None:
+        self.at[n] = time.monotonic()
+
+    def on_session_end(self, summary) -> None: ...
+
+
 @pytest.mark.slow
 def test_peer_pause_is_reported_and_resumed(standin, flight_factory):
-    flight = flight_factory(standin.make())
-    t0 = time.monotonic()
+    ticks = _TickTimes()
+    flight = flight_factory(standin.make(), observers=[ticks])
     (r,), (s,) = flight.run(["fly", "--ticks", "200", "--pause-at", "100", "--pause-s", "2.6"])
-    assert r["sensor"] == 200 and s.stalls == 1
+    assert r["sensor"] == 200 and s.ticks >= 199 and s.stalls == 1
     events = flight.reporter.of("watchdog")
-    assert "waiting for HIL_ACTUATOR_CONTROLS" in events[0] and "tick 100" in events[0]
-    assert "since sim time 0.404000 s" in events[0]
+    assert "waiting for HIL_ACTUATOR_CONTROLS from PX4 instance 0" in events[0]
+    assert "since sim time 0.404000 s (tick 100)" in events[0]
     assert "resumed" in events[-1]
-    first = flight.reporter.times[[k for k, _ in flight.reporter.events].index("watchdog")]
-    assert first - t0 < 2.0 + 1.0, "the stall must be reported within about 2 s"
+    reported = flight.reporter.times[[k for k, _ in flight.reporter.events].index("watchdog")]
+    waited = reported - ticks.at[99]          # tick 100 was published right after tick 99
+    assert 1.0 < waited < 2.0, f"the stall was reported after {waited:.2f} s"
 
 
 @pytest.mark.slow
