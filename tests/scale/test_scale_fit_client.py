@@ -2,6 +2,7 @@
 fit as in one process."""
 from __future__ import annotations
 
+import inspect
 import sys
 from pathlib import Path
 
@@ -13,6 +14,9 @@ import identify_quadrotor as iq  # noqa: E402
 
 fit_mod = pytest.importorskip("manta.fit")
 DT = 0.01
+pytestmark = pytest.mark.skipif(
+    "client" not in inspect.signature(fit_mod.Fit.run).parameters,
+    reason="manta.fit.Fit.run has no client= (yet)")
 
 
 @pytest.fixture(scope="module")
@@ -24,8 +28,6 @@ def logs():
 def test_scale_fit_with_client_equals_local(logs, cluster):
     world, records = logs
     fit = fit_mod.Fit(world, parameters=["quad.body.mass"], dt=DT, segment=0.5)
-    if "client" not in fit.run.__code__.co_varnames:
-        pytest.skip("manta.fit.Fit.run has no client= yet")
     local = fit.run(records, guess={"quad.body.mass": 1.7}, progress=False)
     remote = fit.run(records, guess={"quad.body.mass": 1.7}, progress=False, client=cluster)
     np.testing.assert_allclose(remote.estimates["quad.body.mass"],
