@@ -56,7 +56,7 @@ class ArduPilotLink:
         self.mapping = self.codec.mapping.craft
         self._channels = [(c.index, c.name, c.lo) for c in self.codec.mapping.channels]
         self.peer: Address | None = None
-        self._refused: tuple[Address, int] | None = None
+        self._refused: dict[Address, int] = {}     # refused process -> its frame_count
         self._garbage_waiting = 0
         self._reset_session()
 
@@ -71,7 +71,8 @@ class ArduPilotLink:
         self._reply: bytes | None = None
         self._heard = time.monotonic()
         self.stats = {"frames": 0, "resends": 0, "coalesced": 0, "missed": 0,
-                      "rejected_datagrams": 0, "rejected_commands": 0, "clamped": 0}
+                      "rejected_datagrams": 0, "rejected_commands": 0, "clamped": 0,
+                      "refused_frames": 0}
 
     # -- session ----------------------------------------------------------------------------------
     def wait_peer(self, timeout: float) -> bool:
@@ -87,12 +88,22 @@ class ArduPilotLink:
             if frame is None:
                 self._garbage_waiting += 1      # counted in the session it precedes
                 continue
-            if self._refused and addr == self._refused[0] and \
-                    frame.frame_count >= self._refused[1]:
+            if self._is_refused(addr, frame):
                 continue
             self.transport.push_back(data, addr)
-            self.peer, self._refused = addr, None
+            self.peer = addr
             return True
+
+    def _is_refused(self, addr: Address, frame: wire.ServoFrame) -> bool:
+        """Frames of a refused process stay refused; a lower frame_count from its address is
+        a new process."""
+        count = self._refused.get(addr)
+        if count is None:
+            return False
+        if frame.frame_count >= count:
+            return True
+        del self._refused[addr]
+        return False
 
     def begin(self) -> None:
         """A new session: fresh codec and counters; the waiting frame is its first."""
@@ -139,6 +150,9 @@ class ArduPilotLink:
                        "not a servo frame (magic 18458/40 bytes or 29569/72 bytes)")
             return
         last = self.frame_count
+        if addr != self.peer and self._is_refused(addr, frame):
+            self.stats["refused_frames"] += 1
+            return
         if addr != self.peer or (last is not None and frame.frame_count < last):
             self.transport.push_back(data, addr)
             why = (f"frames now come from {_fmt(addr)}" if addr != self.peer else
@@ -192,7 +206,7 @@ class ArduPilotLink:
             self.stats["coalesced"] += 1
 
     def _refuse(self, frame: wire.ServoFrame, addr: Address) -> None:
-        self._refused = (addr, frame.frame_count)
+        self._refused[addr] = frame.frame_count
         ours, theirs = self.frame_rate, frame.frame_rate
         fix = (f"Set SIM_RATE_HZ {ours} in ArduPilot (param set SIM_RATE_HZ {ours}, or a .parm "
                "file) and restart it")

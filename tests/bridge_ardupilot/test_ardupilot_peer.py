@@ -183,13 +183,25 @@ def test_a_pause_is_reported_by_the_watchdog_and_resumed(ap_sim, ap_flight):
 
 
 def test_the_bridge_serves_the_next_process_after_a_refusal(ap_sim, ap_flight):
+    import subprocess
+    import sys
+
+    from ardupilot_testkit import PEER, collect
     flight = ap_flight(ap_sim.make())
-    r, (s,) = flight.run("--frames", "20", "--rate", str(RATE + 1), "--resend-after", "0.2",
-                         "--max-resends", "0")
-    assert r["replies"] == 1 and f"{RATE + 1} Hz" in s.reason
-    assert f"its SIM_RATE_HZ is not {RATE}" in s.reason
-    r, (s,) = flight.run("--frames", "100", "--hover-pwm", repr(ap_sim.hover_pwm))
-    assert r["replies"] == 100 and r["first_timestamps"] == [DT] and r["dts"] == [DT]
+    # the refused process stays up, resending its frame 1 every 0.3 s meanwhile
+    refused = subprocess.Popen([sys.executable, str(PEER), "--port", str(flight.port),
+                                "--frames", "20", "--rate", str(RATE + 1), "--resend-after",
+                                "0.3", "--max-resends", "8"], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    try:
+        (s,) = flight.lockstep.serve(1, connect_timeout_s=60)
+        assert f"{RATE + 1} Hz" in s.reason and f"its SIM_RATE_HZ is not {RATE}" in s.reason
+        r, (s,) = flight.run("--frames", "300", "--hover-pwm", repr(ap_sim.hover_pwm))
+    finally:
+        first = collect(refused, 60)
+    assert first["replies"] == 1 and first["unanswered_frame"] == 1
+    assert r["replies"] == 300 and r["first_timestamps"] == [DT] and r["dts"] == [DT]
+    assert s.stats[0]["refused_frames"] > 0, "the refused process's resends were not ignored"
 
 
 def test_two_crafts_two_ardupilots(ap_flight):
