@@ -35,7 +35,7 @@ def run(duration: float = 10.0, *, seed: int = 1, backend: str = "c") -> dict:
     sim.reset({"quad.imu.gyro_bias": [0.003, -0.004, 0.002],
                "quad.imu.accel_bias": [0.05, -0.03, 0.04]})
     ekf = EKF(world, DT, P0={k: v ** 2 for k, v in P0_STD.items()}, backend=backend)
-    ekf.reset({"quad.position": [0.4, -0.3, 0.2]}, P0={k: v ** 2 for k, v in P0_STD.items()})
+    ekf.reset({"quad.position": [0.4, -0.3, 0.2]})  # the filter starts 0.5 m off
     u0, log = quadmodel.hover_throttle(), {k: [] for k in ("t", "err", "sig", "pos", "est")}
     log["nis"] = {}
     for k in range(int(round(duration / DT))):

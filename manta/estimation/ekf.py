@@ -24,7 +24,7 @@ from . import measurement as meas
 from . import tangent as tg
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Innovation:
     """One folded-in measurement: residual `z - h(x)`, its covariance S, and the NIS
     `residual' S^-1 residual` (chi-square with `dof` degrees of freedom when consistent)."""
@@ -60,9 +60,11 @@ class EKF:
         self.layout = tg.tangent_layout(tick.state, what="EKF tangent space")
         self._sym = tg.symbols(tick)
         self._predict = Evaluator(_select(_predict_function(tick, self._sym), backend))
-        self._updates: dict[Any, tuple[Evaluator, int]] = {}
+        self._updates: dict[Any, tuple[Evaluator, int, str]] = {}
         self._R_override: dict[str, np.ndarray] = {}
         self._rated_in = [(s.index, s.rate) for s in tick.inputs.slots if s.rate is not None]
+        self._in_scalar = {s.name: s.offset for s in tick.inputs.slots if s.size == 1}
+        self._out_rate = {s.name: s.rate for s in tick.output.slots}
         # The filter's own arrays are bound as every kernel's arguments (no copies in a step).
         n = self.layout.size
         self._t = np.zeros(1)
@@ -71,7 +73,8 @@ class EKF:
         self._params = tick.params.defaults()
         self._P = np.zeros((n, n))
         self._bind(self._predict)
-        self.reset(P0=P0)
+        self._P0 = meas.tangent_covariance(self.layout, P0)
+        self.reset()
 
     def _bind(self, ev: Evaluator) -> None:
         """Share t, x, u, p and P with a kernel's first five argument buffers."""
@@ -82,7 +85,8 @@ class EKF:
     # -- state ----------------------------------------------------------------------------
     def reset(self, state: Mapping[str, Any] | None = None, *, P0: Any = None) -> None:
         """Back to tick 0: the mean from the world's initial state updated by `state` (state
-        slots and inputs by name), the covariance from `P0` (see the class docstring)."""
+        slots and inputs by name), the covariance from `P0` (see the class docstring; None:
+        the one the filter was built with)."""
         tick = self.tick
         self._x[:] = tick.state.defaults()
         self._u_user = tick.inputs.defaults()
@@ -96,7 +100,7 @@ class EKF:
                                f"{list(tick.state.names)}; inputs: {list(tick.inputs.names)}")
         _normalized(tick.state, self._x)
         self._u[:] = self._u_user
-        self._P[:] = meas.tangent_covariance(self.layout, P0)
+        self._P[:] = self._P0 if P0 is None else meas.tangent_covariance(self.layout, P0)
         self.n = 0
         self.innovations: dict[str, Innovation] = {}
         self.innovation: Innovation | None = None
@@ -134,8 +138,8 @@ class EKF:
     def predict(self, inputs: Mapping[str, Any] | None = None) -> None:
         """One tick: the mean through the noise-free step, P through A and Q. `inputs` merge
         into the persistent inputs (as in `Sim.step`); rated inputs latch as in `Sim`."""
-        for k, v in (inputs or {}).items():
-            self.tick.inputs.write(self._u_user, k, v)
+        if inputs:
+            self._set_inputs(inputs)
         self._latch(self.n)
         ev = self._predict
         self._t[0] = self.n * self.dt
@@ -146,6 +150,15 @@ class EKF:
         self._x[:] = ev.res[0]
         self._P[:] = ev.res[1]
         self.n += 1
+
+    def _set_inputs(self, inputs: Mapping[str, Any]) -> None:
+        u = self._u_user
+        for k, v in inputs.items():
+            off = self._in_scalar.get(k)
+            if off is not None and isinstance(v, (float, int)):
+                u[off] = v  # the hot path: a scalar input such as a throttle
+            else:
+                self.tick.inputs.write(u, k, v)
 
     def _latch(self, n: int) -> None:
         """Inputs for the step from tick n: rated inputs keep their latched value until due."""
@@ -163,8 +176,10 @@ class EKF:
         """Fold in measurement `z` of `h`: an Output name (R from its sensor's Noise
         declaration unless given) or a function of the state traced like a part (`h(view)`
         with `view[slot name]` casadi nodes; R required). Returns the Innovation."""
-        ev, m, name = self._update_evaluator(h)
-        z = meas.check_z(z, m, who=f"EKF.update({name})")
+        got = self._updates.get(h)
+        ev, m, name = got if got is not None else self._update_evaluator(h)
+        if type(z) is not np.ndarray or z.shape != (m,):
+            z = meas.check_z(z, m, who=f"EKF.update({name})")
         if R is None:
             R = self._R_override.get(name) if isinstance(h, str) else None
             if R is None:
@@ -227,9 +242,12 @@ class EKF:
         publishes it; held values in between are skipped. Returns the innovations by name."""
         self.predict(inputs)
         out = {}
+        n, dt, rates = self.n, self.dt, self._out_rate
         for name, z in outputs.items():
-            rate = self.tick.output[name].rate
-            if due(self.n, self.dt, rate):
+            if name not in rates:
+                raise KeyError(f"EKF.step: {self.tick.output._unknown(name)}")
+            rate = rates[name]
+            if rate is None or due(n, dt, rate):
                 out[name] = self.update(name, z)
         return out
 

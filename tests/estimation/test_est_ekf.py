@@ -34,7 +34,7 @@ def monte_carlo(world, ekf):
     nis: dict[str, list[float]] = {}
     att_err = np.zeros((RUNS, STEPS + 1))
     for run in range(RUNS):
-        ekf.reset(P0=p0())
+        ekf.reset()
         sim = Sim(world, DT, seed=100 + run)
         sim.reset(draw_truth(ekf.tick, ekf.covariance, rng))
         att = ekf.layout["quad.attitude"].index
