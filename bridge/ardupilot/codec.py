@@ -57,6 +57,9 @@ _REPLY = ('\n{"timestamp":%d.%06d,"imu":{"gyro":[%.9g,%.9g,%.9g],"accel_body":[%
           '"quaternion":[%.9g,%.9g,%.9g,%.9g]}\n')
 
 
+_verdict = Verdict._make      # tuple.__new__ directly: the NamedTuple's __new__ costs a frame
+
+
 class ArduPilotCodec:
     def __init__(self, mapping: ArduPilotMapping, *,
                  options: ArduPilotOptions = ArduPilotOptions()) -> None:
@@ -67,8 +70,9 @@ class ArduPilotCodec:
         self._gyro, self._accel = m.gyro, m.accel
         self._pos, self._vel = m.truth["position"], m.truth["velocity"]
         self._att = m.truth["attitude"]
-        self._table = [(c.index, c.name, c.lo, c.hi, c.pwm_min, (c.hi - c.lo) /
-                        (c.pwm_max - c.pwm_min), c.pwm_max) for c in mapping.channels]
+        self._table = [(c.index, c.name, c.lo, c.pwm_min, (c.hi - c.lo) / (c.pwm_max - c.pwm_min),
+                        c.pwm_max) for c in mapping.channels]
+        self._last_index = max((c.index for c in mapping.channels), default=-1)
         self.home: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def set_home(self, values: Mapping[str, Sequence[float]]) -> None:
@@ -93,22 +97,22 @@ class ArduPilotCodec:
         """Mapped inputs from a frame's pwm[16 | 32]: a mapped pulse outside `pwm_valid`
         rejects the whole command; inside it but outside pwm_min..pwm_max it is clamped (both
         counted by the caller). A channel beyond a 16-channel frame reads as no pulse."""
-        lo_ok, hi_ok = self.options.pwm_valid
+        if len(pwm) <= self._last_index:
+            pwm = tuple(pwm) + (0,) * (self._last_index + 1 - len(pwm))
         out: dict[str, float] = {}
         clamped = 0
-        n = len(pwm)
-        for index, name, lo, hi, p0, scale, p1 in self._table:
-            p = pwm[index] if index < n else 0
+        for index, name, lo, p0, scale, p1 in self._table:
+            p = pwm[index]
+            if p0 <= p <= p1:               # the usual case first: one comparison chain
+                out[name] = lo + (p - p0) * scale
+                continue
             if p == 0:
                 out[name] = lo
                 continue
+            lo_ok, hi_ok = self.options.pwm_valid
             if p < lo_ok or p > hi_ok:
                 return Verdict(None, 0, f"pwm[{index}] = {p} us for {name} is outside "
                                         f"{lo_ok:g}..{hi_ok:g} us")
-            if p < p0:
-                p, clamped = p0, clamped + 1
-            elif p > p1:
-                p, clamped = p1, clamped + 1
-            out[name] = lo + (p - p0) * scale
-        return Verdict(out, clamped)
-
+            out[name] = lo if p < p0 else lo + (p1 - p0) * scale
+            clamped += 1
+        return _verdict((out, clamped, ""))
