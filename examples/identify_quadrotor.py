@@ -70,9 +70,11 @@ def build(*, imu_bias: bool = False) -> World:
     return world
 
 
-def fly(world: World, *, seed: int, duration: float = 12.0, dt: float = 0.01) -> Any:
+def fly(world: World, *, seed: int, duration: float = 12.0, dt: float = 0.01,
+        parameters: dict[str, Any] | None = None) -> Any:
     """A logged flight: LQR about hover tracking a set point that sweeps +-6 m in x and y and
-    +-2 m in z, with a seeded throttle dither on every rotor."""
+    +-2 m in z, with a seeded throttle dither on every rotor. `parameters` flies a craft whose
+    promotable parameters differ from the declared ones (e.g. {"quad.body.mass": 1.65})."""
     from manta.control import LQRController, lqr, trim
     names = [f"quad.{n}.throttle" for n, *_ in quadmodel.ROTORS]
     hover = trim(world, inputs=names)
@@ -80,7 +82,8 @@ def fly(world: World, *, seed: int, duration: float = 12.0, dt: float = 0.01) ->
                Q={"quad.position": 1.0, "quad.velocity": 0.5, "quad.attitude": 20.0,
                   "quad.angular_velocity": 1.0})
     ctrl = LQRController(gain, limits=(0.05, 1.0))
-    sim = Sim(world, dt, seed=seed)
+    sim = Sim(world, dt, seed=seed, parameters=list(parameters or ()))
+    sim.set_parameters(parameters or {})
     rng = np.random.default_rng(seed)
     dither = rng.normal(0.0, 0.04, size=(int(duration / dt) + 2, 4))
     phase = rng.uniform(0, 2 * math.pi, 3)

@@ -89,3 +89,14 @@ def test_fit_respects_bounds(world):
     assert abs(res.estimates["quad.body.mass"] - 1.5) < 3 * res.stderr["quad.body.mass"]
     with pytest.raises(ValueError, match="lo < hi"):
         Fit(world, parameters=["quad.body.mass"], dt=DT, bounds={"quad.body.mass": (2, 1)})
+
+
+def test_fit_finds_values_other_than_the_declared_ones(world):
+    """The log is flown with promoted parameters changed in the Sim; the fit starts from the
+    declared values and must move to the flown ones."""
+    flown = {"quad.body.mass": 1.65, "quad.airframe.cd_area": 0.04}
+    log = iq.fly(world, seed=6, duration=6.0, parameters=flown)
+    res = Fit(world, parameters=list(PARAMS), dt=DT).run(log, progress=False)
+    for name, v in flown.items():
+        assert abs(res.estimates[name] - v) < 3 * res.stderr[name], (name, res.estimates[name])
+        assert abs(res.estimates[name] - v) < 0.01 * v
