@@ -188,3 +188,14 @@ def test_predict_propagates_tilt_into_velocity(world):
     P, L = ekf.covariance, ekf.layout
     vy, roll = L["quad.velocity"].offset + 1, L["quad.attitude"].offset
     assert P[vy, roll] / P[roll, roll] == pytest.approx(-quadmodel.G * DT, rel=1e-3)
+
+
+def test_without_a_compiler_the_filter_runs_on_the_vm(world, monkeypatch):
+    import manta.backend
+    monkeypatch.setattr(manta.backend, "compiler", lambda: None)
+    with pytest.warns(RuntimeWarning, match="no C compiler"):
+        ekf = EKF(world, DT, P0=p0(), backend="c")
+    ekf.predict(quadmodel.throttles(0.7))
+    assert np.all(np.isfinite(ekf.covariance))
+    with pytest.raises(ValueError, match="unknown backend"):
+        EKF(world, DT, backend="gpu")
