@@ -41,6 +41,11 @@ class Fit:
         self.tick = world.compile(dt, integrator=integrator, parameters=names)
         self.dt = self.tick.dt
         self.parameters = tuple(self.tick.params.names)
+        rotations = [s.name for s in self.tick.params.slots if s.kind == "SO3"]
+        if rotations:
+            raise NotImplementedError(f"Fit: {rotations} are rotations (SO3); Fit estimates "
+                                      f"vector-space parameters (R1, R3, Rn) only. Fit an "
+                                      f"angle parameter instead.")
         self.segment_ticks = max(1, int(round(segment / self.dt)))
         self._outputs = None if outputs is None else list(outputs)
         for o in self._outputs or []:
