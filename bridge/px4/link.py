@@ -3,9 +3,16 @@
 The link never steps anything: the scheduler calls `publish()` at a tick, `pump(timeout)` while
 it waits, and `take_inputs()` when it steps. Inbound commands are held until that moment, so a
 command is applied at a tick or not at all.
+
+Which message answers a tick: in lockstep PX4 stamps HIL_ACTUATOR_CONTROLS with its clock, which
+is the time of the last HIL_SENSOR it read. When the first actuator message carries one of the
+times the link has published, the link matches by time (the answer to tick n is the message
+stamped >= tick n's time), so the lag PX4 may build while it boots (sensors sent unpaced before
+it answers) drains at once. Otherwise any actuator message answers the tick (one per sensor).
 """
 from __future__ import annotations
 
+import collections
 from typing import Callable, Mapping, Sequence
 
 from ..report import Reporter, default_reporter
@@ -31,7 +38,9 @@ class Px4Link:
     def _reset_session(self) -> None:
         self.parser = wire.FrameParser()
         self.started = False          # the first HIL_ACTUATOR_CONTROLS has arrived
-        self.answered = False         # an actuator message arrived since the last publish
+        self.answered = False         # the answer to the last publish has arrived
+        self.timed = False            # answers matched by time_usec (see the module docstring)
+        self._published: collections.deque[int] = collections.deque(maxlen=512)
         self.armed = False
         self.controls: tuple[float, ...] = (0.0,) * 16
         self._pending: dict[str, float] = {}
@@ -62,6 +71,7 @@ class Px4Link:
     # -- tick -----------------------------------------------------------------------------------
     def publish(self, n: int, time_us: int, values: Mapping[str, Sequence[float]]) -> None:
         self.answered = False
+        self._published.append(time_us)
         self.transport.send(self.codec.encode(n, time_us, values))
         if self.codec.stale:
             for name in self.codec.stale:
@@ -91,7 +101,11 @@ class Px4Link:
     def _on_controls(self, fields: dict) -> None:
         stats = self.stats
         stats["actuator"] += 1
-        self.started = self.answered = True
+        if not self.started:
+            self.started = True
+            self.timed = fields["time_usec"] in self._published
+        if not self.timed or not self._published or fields["time_usec"] >= self._published[-1]:
+            self.answered = True
         verdict = self.codec.inputs(fields["controls"])
         if verdict.inputs is None:
             stats["rejected_commands"] += 1

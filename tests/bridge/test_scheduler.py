@@ -19,8 +19,9 @@ MAV = mavlink.MAVLink(None, 1, 1)
 class Px4Like:
     """Answers every HIL_SENSOR after the first `silent`, as PX4 does, synchronously."""
 
-    def __init__(self, silent: int = 15, stop_after: int | None = None, value: float = 0.0):
-        self.silent, self.stop_after, self.value = silent, stop_after, value
+    def __init__(self, silent: int = 15, stop_after: int | None = None, value: float = 0.0,
+                 stamp: bool = True):
+        self.silent, self.stop_after, self.value, self.stamp = silent, stop_after, value, stamp
         self.parser = wire.FrameParser()
         self.sensors: list[int] = []
         self.kinds: list[int] = []
@@ -35,7 +36,7 @@ class Px4Like:
             n = len(self.sensors)
             if n > self.silent and (self.stop_after is None or n <= self.stop_after):
                 out += mavlink.MAVLink_hil_actuator_controls_message(
-                    f["time_usec"], [self.value] * 16, 129, 1).pack(MAV)
+                    f["time_usec"] if self.stamp else 0, [self.value] * 16, 129, 1).pack(MAV)
         return out
 
 
@@ -166,3 +167,31 @@ def test_log_is_written_when_the_watchdog_aborts(tmp_path):
     with pytest.raises(LockstepStalled):
         ls.serve(1)
     assert len((tmp_path / "flight_1.csv").read_text().splitlines()) > 3
+
+
+def test_answers_match_by_time_when_px4_stamps_them_else_by_count():
+    stamped, unstamped = Px4Like(silent=3), Px4Like(silent=3, stamp=False)
+    for peer, timed in ((stamped, True), (unstamped, False)):
+        ls, _, _ = lockstep(peer, max_ticks=60)
+        (s,) = ls.serve(1)
+        assert ls.links[0].timed is timed and s.ticks == 60 and s.stats[0]["actuator"] == 57
+
+
+def test_a_stale_answer_does_not_release_the_tick():
+    peer = Px4Like(silent=0)
+    ls, t, _ = lockstep(peer, max_ticks=30)
+    original = peer.__call__
+
+    def stale_first(data):              # at tick 10, an old-stamped message comes first
+        out = original(data)
+        if len(peer.sensors) == 11:
+            t.feed(mavlink.MAVLink_hil_actuator_controls_message(
+                peer.sensors[2], [0.0] * 16, 0, 1).pack(MAV))
+            return b""
+        return out
+
+    t.responder = stale_first
+    ls.watchdog.after_s = 0.05
+    ls.watchdog.abort_s = 0.3
+    with pytest.raises(LockstepStalled, match="tick 10"):
+        ls.serve(1)
