@@ -15,7 +15,9 @@ Measured, for the example quadrotor (examples/quadrotor.py) at 400 Hz frames (dt
      frame as soon as the reply arrives): wall time per frame, and the bridge process's CPU
      time per frame, which adds the kernel's cost of waking it up every frame.
 The bridge's own cost is (3) - (1) (and (2) - (1) without sockets); the target is <= 50 us a
-frame, so ArduPilot remains the limit. Minimum of the repeats (these machines are noisy).
+frame, so ArduPilot remains the limit. (1) to (3) are this process's CPU time (kernel time
+included), which other load on a shared machine inflates less than wall time; minimum of the
+repeats.
 """
 from __future__ import annotations
 
@@ -102,10 +104,10 @@ class SameProcessPeer:
 
     def send_to(self, data: bytes, addr) -> None:
         self.endpoint.send_to(data, addr)
-        t = time.perf_counter()
+        t = time.process_time()
         self._peer.recv(65536)
         self._peer.sendto(next(self._frames), self._to)
-        self.peer_s += time.perf_counter() - t
+        self.peer_s += time.process_time() - t
 
     def close(self) -> None:
         self.endpoint.close()
@@ -128,10 +130,10 @@ def bare_sim(mod, frames: int) -> float:
     from manta import Sim
     sim = Sim(mod.build(), TICK_US * 1e-6, seed=0)
     u = mod.throttles(mod.hover_throttle())
-    t = time.perf_counter()
+    t = time.process_time()
     for _ in range(frames):
         sim.step(u)
-    return (time.perf_counter() - t) / frames
+    return (time.process_time() - t) / frames
 
 
 def memory_bridge(mod, frames: int) -> float:
@@ -141,9 +143,9 @@ def memory_bridge(mod, frames: int) -> float:
     ls = ardupilot_lockstep(stepper, endpoints=[peer], reporter=Collect(),
                             lockstep=LockstepOptions(speed=None, max_ticks=frames))
     ls.wait_peers(1.0)
-    t = time.perf_counter()
+    t = time.process_time()
     ls.run_session()
-    return (time.perf_counter() - t) / frames
+    return (time.process_time() - t) / frames
 
 
 def udp_same_process(mod, frames: int) -> float:
@@ -154,9 +156,9 @@ def udp_same_process(mod, frames: int) -> float:
                             lockstep=LockstepOptions(speed=None, max_ticks=frames))
     try:
         ls.wait_peers(1.0)
-        t = time.perf_counter()
+        t = time.process_time()
         ls.run_session()
-        return (time.perf_counter() - t - peer.peer_s) / frames
+        return (time.process_time() - t - peer.peer_s) / frames
     finally:
         close(ls)
 

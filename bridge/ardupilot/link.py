@@ -63,8 +63,6 @@ class ArduPilotLink:
     def _reset_session(self) -> None:
         self.started = False          # the session's first frame has been accepted
         self.answered = False         # a new frame arrived since the last publish
-        self.armed = False            # a mapped channel drives its input above its low end
-        self.controls: list[float] = [0.0] * 32
         self.frame_count: int | None = None
         self._pending: dict[str, float] = {}
         self._owed = False            # the accepted frame's reply is due at the next publish
@@ -187,12 +185,23 @@ class ArduPilotLink:
         if verdict.clamped:
             self.stats["clamped"] += verdict.clamped
             self._warn("clamped", "clamped PWM outside pwm_min..pwm_max to its channel's range")
-        inputs = self._pending = verdict.inputs
-        armed, controls = False, self.controls
-        for index, name, lo in self._channels:
-            v = controls[index] = inputs[name]
-            armed = armed or v > lo
-        self.armed = armed
+        self._pending = verdict.inputs
+
+    # -- for the status line and the flight log (read at their own, lower rates) --------------
+    @property
+    def controls(self) -> list[float]:
+        """The applied inputs by channel (32, 0.0 where unmapped)."""
+        out, pending = [0.0] * 32, self._pending
+        for index, name, _ in self._channels:
+            out[index] = pending.get(name, 0.0)
+        return out
+
+    @property
+    def armed(self) -> bool:
+        """Whether a mapped channel drives its input above its low end (the JSON backend does
+        not say whether ArduPilot is armed)."""
+        pending = self._pending
+        return any(pending.get(name, lo) > lo for _, name, lo in self._channels)
 
     def _coalesce(self) -> None:
         """Drop copies of the accepted frame already queued behind it (ArduPilot resent it
