@@ -70,8 +70,7 @@ def scaled_ints(v, scale: float, lo: int = -32768, hi: int = 32767) -> list[int]
     out = []
     for c in v:
         x = c * scale
-        out.append(0 if x != x else lo if x <= lo else hi if x >= hi else
-                   int(x + 0.5) if x >= 0.0 else -int(0.5 - x))
+        out.append(0 if x != x else lo if x <= lo else hi if x >= hi else round(x))
     return out
 
 
@@ -109,7 +108,7 @@ def clamp_int(x: float, lo: int, hi: int) -> int:
         return lo
     if x >= hi:
         return hi
-    return int(x + 0.5) if x >= 0.0 else -int(0.5 - x)
+    return round(x)
 
 
 # -- geodesy -------------------------------------------------------------------------------------

@@ -8,6 +8,7 @@ at the interval PX4 asked for). `Px4Codec.decode(frames)` turns PX4's frames int
 from __future__ import annotations
 
 import math
+import struct
 from dataclasses import dataclass, field
 from typing import Mapping, NamedTuple, Sequence
 
@@ -66,6 +67,10 @@ class Verdict(NamedTuple):
 
 
 _I32_MIN, _I32_MAX = -2**31, 2**31 - 1
+_I16, _U16 = (-32768, 32767), (0, 65535)
+#: HIL_STATE_QUATERNION's integer fields after the rates: lat, lon, alt, vx, vy, vz,
+#: ind_airspeed, true_airspeed, xacc, yacc, zacc
+_STATE_RANGES = ((_I32_MIN, _I32_MAX),) * 3 + (_I16,) * 3 + (_U16,) * 2 + (_I16,) * 3
 
 
 class _Due:
@@ -193,16 +198,17 @@ class Px4Codec:
         q = convert.quat_flu_enu_to_frd_ned(values[t["attitude"]])
         w = convert.flu_to_frd(values[t["angular_velocity"]])
         lat, lon, alt = self.plane.to_geodetic(values[t["position"]])
-        v = convert.enu_to_ned(values[t["velocity"]])
-        a = convert.flu_to_frd(values[self.mapping.accel])
-        ints = convert.scaled_ints((v[0], v[1], v[2], math.sqrt(v[0] * v[0] + v[1] * v[1] +
-                                                                v[2] * v[2])), 100.0)
-        geo = convert.scaled_ints((lat, lon), 1e7, _I32_MIN, _I32_MAX)
-        speed = ints[3] if ints[3] > 0 else 0       # uint16 cm/s; clamped at 32767 cm/s
-        return self._state.frame(time_us, *q, *w, *geo,
-                                 convert.clamp_int(alt * 1000.0, _I32_MIN, _I32_MAX),
-                                 ints[0], ints[1], ints[2], speed, speed,
-                                 *convert.scaled_ints(a, convert.MILLI_G))
+        vn, ve, vd = convert.enu_to_ned(values[t["velocity"]])
+        ax, ay, az = convert.flu_to_frd(values[self.mapping.accel])
+        speed = 100.0 * math.sqrt(vn * vn + ve * ve + vd * vd)
+        k = convert.MILLI_G
+        raw = (lat * 1e7, lon * 1e7, alt * 1000.0, vn * 100.0, ve * 100.0, vd * 100.0, speed,
+               speed, ax * k, ay * k, az * k)
+        try:        # every field in range: round and pack (the common case, fast)
+            return self._state.frame(time_us, *q, *w, *[round(x) for x in raw])
+        except (ValueError, OverflowError, struct.error):   # NaN, inf or out of range: clamp
+            ints = [convert.clamp_int(x, lo, hi) for x, (lo, hi) in zip(raw, _STATE_RANGES)]
+            return self._state.frame(time_us, *q, *w, *ints)
 
     def ack(self, command: int, result: int) -> bytes:
         return self._ack.frame(command, result, 0, 0, 0, 0)
