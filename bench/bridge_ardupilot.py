@@ -136,29 +136,19 @@ def bare_sim(mod, frames: int) -> float:
     return (time.process_time() - t) / frames
 
 
-def memory_bridge(mod, frames: int) -> float:
+def in_process(mod, frames: int, peer_class) -> float:
+    """CPU time per frame of a session against an endpoint answering at once (less the time
+    the peer itself took, where it counts it)."""
     stepper = SimStepper.from_world(mod.build(), dt_us=TICK_US, seed=0)
     pwm = [hover_pwm(mod)] * 4
-    peer = InstantPeer([wire.pack(RATE, k, pwm) for k in range(frames + 2)])
-    ls = ardupilot_lockstep(stepper, endpoints=[peer], reporter=Collect(),
-                            lockstep=LockstepOptions(speed=None, max_ticks=frames))
-    ls.wait_peers(1.0)
-    t = time.process_time()
-    ls.run_session()
-    return (time.process_time() - t) / frames
-
-
-def udp_same_process(mod, frames: int) -> float:
-    stepper = SimStepper.from_world(mod.build(), dt_us=TICK_US, seed=0)
-    pwm = [hover_pwm(mod)] * 4
-    peer = SameProcessPeer([wire.pack(RATE, k, pwm) for k in range(frames + 2)])
+    peer = peer_class([wire.pack(RATE, k, pwm) for k in range(frames + 2)])
     ls = ardupilot_lockstep(stepper, endpoints=[peer], reporter=Collect(),
                             lockstep=LockstepOptions(speed=None, max_ticks=frames))
     try:
         ls.wait_peers(1.0)
         t = time.process_time()
         ls.run_session()
-        return (time.process_time() - t - peer.peer_s) / frames
+        return (time.process_time() - t - getattr(peer, "peer_s", 0.0)) / frames
     finally:
         close(ls)
 
@@ -191,8 +181,8 @@ def main() -> None:
     base, mem, same, udp = [], [], [], []
     for _ in range(args.repeats):      # interleaved, so load on a shared machine hits all alike
         base.append(bare_sim(mod, args.frames) * us)
-        mem.append(memory_bridge(mod, args.frames) * us)
-        same.append(udp_same_process(mod, args.frames) * us)
+        mem.append(in_process(mod, args.frames, InstantPeer) * us)
+        same.append(in_process(mod, args.frames, SameProcessPeer) * us)
         udp.append(tuple(x * us for x in udp_bridge(mod, args.frames)))
     base_us, mem_us, same_us = min(base), min(mem), min(same)
     udp_wall, udp_cpu = min(t[0] for t in udp), min(t[1] for t in udp)

@@ -1,5 +1,5 @@
-"""`manta sitl MODEL.py` / `manta sitl quad.fmu --map map.toml`: fly a model with PX4 SITL
-(or ArduPilot SITL: `--autopilot ardupilot`, see bridge/ardupilot/cli.py).
+"""`manta sitl MODEL.py` / `manta sitl quad.fmu --map map.toml`: fly a model with PX4 or ArduPilot
+SITL (ArduPilot: `--autopilot ardupilot`, see bridge/ardupilot/cli.py).
 
 `register(subparsers)` is found by manta's CLI through the `manta.commands` entry point;
 `python -m bridge.cli sitl ...` runs the same command without it.
