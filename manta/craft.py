@@ -7,7 +7,7 @@ import casadi as ca
 import numpy as np
 
 from .ir.frames import CraftFrame, WorldFrame
-from .ir.module import check_name
+from .ir.module import check_name, finite_vec3
 from .ir.values import Rotation, Scalar, Vec3
 from .parts.base import CompositePart, Part
 
@@ -17,16 +17,6 @@ if TYPE_CHECKING:  # pragma: no cover
 
 class RootPart(CompositePart):
     """The root of a craft's part tree; its output frame is the craft body frame (FLU)."""
-
-
-def _vec3(v: Any, who: str, what: str) -> tuple[float, float, float]:
-    try:
-        t = tuple(float(x) for x in v)
-    except (TypeError, ValueError):
-        t = ()
-    if len(t) != 3 or not all(np.isfinite(t)):
-        raise ValueError(f"{who}: {what} must be a finite (x, y, z), got {v!r}")
-    return t
 
 
 class Craft:
@@ -42,9 +32,9 @@ class Craft:
                  angular_velocity: Any = (0.0, 0.0, 0.0)) -> None:
         who = f"Craft({name!r})"
         self.name = check_name(name, who="Craft")
-        self.position = _vec3(position, who, "position")
-        self.velocity = _vec3(velocity, who, "velocity")
-        self.angular_velocity = _vec3(angular_velocity, who, "angular_velocity")
+        self.position = finite_vec3(position, who=who, what="position")
+        self.velocity = finite_vec3(velocity, who=who, what="velocity")
+        self.angular_velocity = finite_vec3(angular_velocity, who=who, what="angular_velocity")
         q = np.asarray(attitude, dtype=float).reshape(-1)
         if q.size != 4 or not np.all(np.isfinite(q)) or np.linalg.norm(q) < 1e-9:
             raise ValueError(f"{who}: attitude must be a non-zero quaternion (w, x, y, z), "

@@ -14,17 +14,12 @@ import casadi as ca
 import numpy as np
 
 from ..ir.frames import WorldFrame
+from ..ir.module import finite_vec3
 from ..ir.values import Scalar, Vec3
 
 
 def _vec(v: Any, who: str, what: str) -> tuple[float, float, float]:
-    try:
-        t = tuple(float(x) for x in v)
-    except (TypeError, ValueError):
-        t = ()
-    if len(t) != 3 or not all(np.isfinite(t)):
-        raise ValueError(f"{who}: {what} must be a finite (x, y, z) in world ENU, got {v!r}")
-    return t
+    return finite_vec3(v, who=who, what=what, frame="world ENU")
 
 
 class Field:

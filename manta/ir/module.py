@@ -1,7 +1,9 @@
 """Names of graph inputs and outputs."""
 from __future__ import annotations
 
+import math
 import re
+from typing import Any
 
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
@@ -17,3 +19,15 @@ def check_name(name: object, *, who: str = "name") -> str:
             f"{who}: name must be an identifier (letters, digits, '_'; not starting with a "
             f"digit; no dots or spaces), got {name!r}. Pass e.g. {who.lower()}('m1').")
     return name
+
+
+def finite_vec3(v: Any, *, who: str, what: str, frame: str = "") -> tuple[float, float, float]:
+    """`v` as a tuple of three finite floats, or a ValueError naming who, what and the value."""
+    try:
+        t = tuple(float(x) for x in v)
+    except (TypeError, ValueError):
+        t = ()
+    if len(t) != 3 or not all(math.isfinite(x) for x in t):
+        where = f" in {frame}" if frame else ""
+        raise ValueError(f"{who}: {what} must be a finite (x, y, z){where}, got {v!r}")
+    return t
