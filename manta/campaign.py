@@ -189,20 +189,22 @@ class _Job:
     backend: str
     integrator: str
     noise: bool
+    build_key: str = ""
 
 
-def _build_key(build: Any) -> Any:
+def _build_key(build: Any) -> str:
+    """What identifies `build` across processes: its pickle (by value for functions of
+    `__main__` and closures, constants and captured values included), hashed."""
+    import cloudpickle
     if isinstance(build, ModelFile):
-        return ("file", build.path)
-    code = getattr(build, "__code__", None)
-    return (getattr(build, "__module__", ""), getattr(build, "__qualname__", repr(build)),
-            hashlib.sha256(code.co_code).hexdigest() if code else "")
+        return f"file:{build.path}"
+    return hashlib.sha256(cloudpickle.dumps(build)).hexdigest()
 
 
 def _simulator(job: _Job) -> Any:
     from .batch import BatchSim
-    key = (_build_key(job.build), job.dt, job.count, job.parameters, job.backend,
-           job.integrator, job.noise)
+    key = (job.build_key, job.dt, job.count, job.parameters, job.backend, job.integrator,
+           job.noise)
     sim = _SIM_CACHE.get(key)
     if sim is None:
         if len(_SIM_CACHE) > 8:
@@ -354,9 +356,10 @@ def monte_carlo(build: Callable, *, runs: int, duration: float, dt: float,
     values, parameters = _dispersed_values(build, dispersions or {}, runs, seed)
     n_workers = workers or _default_workers()
     size = chunk or _chunk_size(build, runs, duration, dt, n_workers, record, every)
+    key = _build_key(build)
     jobs = [_Job(k, first, min(size, runs - first), seed,
                  {n: v[first:first + size] for n, v in values.items()}, build, dt, duration,
-                 parameters, inputs, metrics, record, every, backend, integrator, noise)
+                 parameters, inputs, metrics, record, every, backend, integrator, noise, key)
             for k, first in enumerate(range(0, runs, size))]
     from .progress import progress_bar
     shown = sys.stderr.isatty() if progress is None else progress  # campaigns are long runs

@@ -126,3 +126,17 @@ def test_scale_campaign_closed_loop_and_replay():
 def quad_err(mass):
     import quadrotor
     return (mass - quadrotor.MASS) * quadrotor.G / (6.0 * quadrotor.MASS)
+
+
+def test_scale_campaign_builds_are_told_apart():
+    """Two builds with the same code but different constants share no cached simulator."""
+    import functools
+
+    import quadrotor
+    quiet = functools.partial(quadrotor.build, noise=False)
+    noisy = functools.partial(quadrotor.build, noise=True)
+    a = monte_carlo(quiet, runs=2, duration=0.2, dt=DT, client="serial", inputs=model.HOVER,
+                    metrics={"gps_sd": model.gps_spread})
+    b = monte_carlo(noisy, runs=2, duration=0.2, dt=DT, client="serial", inputs=model.HOVER,
+                    metrics={"gps_sd": model.gps_spread})
+    assert np.all(a["gps_sd"] < 1e-9) and np.all(b["gps_sd"] > 0.01)
