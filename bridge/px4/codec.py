@@ -133,10 +133,10 @@ class Px4Codec:
 
     def _hil_sensor(self, n: int, time_us: int, values) -> bytes:
         m = self.mapping
-        ax, ay, az = convert.flu_to_frd(values[m.accel])
-        gx, gy, gz = convert.flu_to_frd(values[m.gyro])
-        self._watch(m.accel, (ax, ay, az))
-        self._watch(m.gyro, (gx, gy, gz))
+        accel = convert.flu_to_frd(values[m.accel])
+        gyro = convert.flu_to_frd(values[m.gyro])
+        self._watch(m.accel, accel)
+        self._watch(m.gyro, gyro)
         fields = ACCEL | GYRO
         if m.mag and self._mag_due(n):
             self._mag = convert.flu_to_frd(convert.tesla_to_gauss(values[m.mag]))
@@ -145,10 +145,9 @@ class Px4Codec:
         if self._baro_due(n):
             self._baro = self.synth.baro(n, self.options.home.alt + self._up(values))
             fields |= BARO
-        mx, my, mz = self._mag
         hpa, temp, palt = self._baro
-        return self._sensor.frame(time_us, ax, ay, az, gx, gy, gz, mx, my, mz, hpa, 0.0, palt,
-                                  temp, fields, self.options.sensor_id)
+        return self._sensor.frame(time_us, *accel, *gyro, *self._mag, hpa, 0.0, palt, temp,
+                                  fields, self.options.sensor_id)
 
     def _watch(self, name: str, sample: tuple) -> None:
         """PX4 marks a sensor stale after more than 100 bit-identical samples in a row."""

@@ -52,12 +52,17 @@ class SimStepper:
             return self._values_slow()
         if self._plan is None:
             names = self._selected if self._selected is not None else list(self.signals)
-            self._plan = (tuple(n for n in names if n in self._outputs),
+            outs = [n for n in names if n in self._outputs]
+            self._plan = (tuple(n for n in outs if self.signals[n].size > 1),
+                          tuple(n for n in outs if self.signals[n].size == 1),
                           tuple((n, self._state_index[n]) for n in names
                                 if n not in self._outputs and n in self._state_index))
         outputs = self._outputs
-        out = {n: _floats(outputs[n]) for n in self._plan[0]}
-        for n, idx in self._plan[1]:
+        vectors, scalars, states = self._plan
+        out = {n: outputs[n].tolist() for n in vectors}
+        for n in scalars:
+            out[n] = _floats(outputs[n])
+        for n, idx in states:
             out[n] = x[idx].tolist()
         return out
 
