@@ -5,9 +5,9 @@ casadi's code generator writes the checked step as straight-line scalar code
 calls that scalar function once per copy, which no compiler vectorises. Here the same
 straight-line body becomes the body of a `#pragma omp simd` loop over the copies, whose arrays
 are stored copy-minor (component j of all copies contiguous), so each arithmetic line runs on 4
-copies at once (AVX2). The operations and their
-order are casadi's own, compiled without FMA contraction, so results agree with the VM to the
-last bit wherever libm agrees.
+copies at once (AVX2). The operations and their order are casadi's own, compiled without FMA
+contraction, so results agree with the VM to the last bit wherever libm agrees; one test step
+against casadi guards the transform (`_self_check`).
 
 The noise of all copies is generated in C too (the `manta.rng` contract, as `fmu/c/manta_rng.h`).
 
@@ -134,7 +134,8 @@ class SimdKernel:
 
 
 def _row_blocks(n: int, threads: int) -> list[tuple[int, int]]:
-    """Up to `threads` contiguous row ranges, whole tiles each (the last one takes the rest)."""
+    """Up to `threads` contiguous ranges of copies, whole multiples of _TILE each (the last
+    takes the rest), so no two threads write the same cache line."""
     tiles = -(-n // _TILE)
     k = max(1, min(int(threads), tiles))
     cuts = [min(n, round(i * tiles / k) * _TILE) for i in range(k + 1)]
