@@ -115,10 +115,10 @@ def test_garbage_does_not_change_the_flight(standin, flight_factory):
     assert runs[0] == runs[1]
 
 
-def test_same_seed_same_stream_at_any_pacing(standin, flight_factory):
+def test_same_seed_same_stream_at_any_pacing(model, flight_factory):
     hashes = []
     for seed, speed in ((3, None), (3, 4.0), (4, None)):
-        flight = flight_factory(standin.make(seed=seed), seed=seed,
+        flight = flight_factory(model.make(seed=seed), seed=seed,
                                 options=LockstepOptions(speed=speed))
         (r,), _ = flight.run(["fly", "--ticks", "150", "--control", "hover", "--zero-until",
                               "40", "--hover", "0.6", "--no-state"])
