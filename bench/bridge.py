@@ -1,11 +1,11 @@
 """The bridge's own cost per lockstep step, against the bare `Sim.step` in the same run.
 
-    python bench/bridge.py [--ticks 5000]
+    python bench/bridge.py [--ticks 500] [--chunks 20]
 
 Measured, for the example quadrotor (examples/quadrotor.py) at dt = 4 ms:
   1. bare `Sim.step(inputs)` (the baseline, CPU time);
-  2. a full lockstep step (CPU time) with the in-memory transport and a peer that answers at once with a
-     ready-made HIL_ACTUATOR_CONTROLS frame: codec + stepper + scheduler + link;
+  2. a full lockstep step (CPU time) with the in-memory transport and a peer that answers at
+     once with a ready-made HIL_ACTUATOR_CONTROLS frame: codec + stepper + scheduler + link;
   3. the same over TCP loopback against a peer process that answers each HIL_SENSOR at once
      (wall time per step, and the bridge process's own CPU time per step).
 The bridge's own cost is (2) - (1); the target is <= 50 us a step, so PX4 remains the limit.
@@ -147,7 +147,8 @@ def main() -> None:
     print(f"bridge bench: example quadrotor, min of {args.chunks} chunks of {args.ticks} ticks, "
           f"{os.cpu_count()} CPUs")
     print(f"  bare Sim.step                          {base_us:8.1f} us/step   1.00x")
-    print(f"  lockstep step, in-memory peer          {mem_us:8.1f} us/step  {mem_us / base_us:5.2f}x")
+    print(f"  lockstep step, in-memory peer          {mem_us:8.1f} us/step  "
+          f"{mem_us / base_us:5.2f}x")
     print(f"  lockstep step, TCP loopback, wall      {tcp_wall:8.1f} us/step  "
           f"{tcp_wall / base_us:5.2f}x")
     print(f"  lockstep step, TCP loopback, CPU       {tcp_cpu:8.1f} us/step  "

@@ -271,8 +271,9 @@ def _actuator(index: Any, target: Any, problems: list[str]) -> Actuator | None:
 
 def load_map(path: str) -> dict[str | None, dict[str, Any]]:
     """Overrides from a TOML file: top-level keys for the one craft (`craft = "quad"`), or one
-    `[crafts.<name>]` table per craft (key None: the only craft). Keys: imu, mag, gps (a name or "none"), actuators (a
-    table "0" = "quad.m1.throttle", or "0" = {input = ..., min = ..., max = ...})."""
+    `[crafts.<name>]` table per craft (key None: the only craft). Keys: imu, mag, gps (a name
+    or "none"), actuators (a table "0" = "quad.m1.throttle", or "0" = {input = ..., min = ...,
+    max = ...})."""
     import tomllib
     with open(path, "rb") as f:
         doc = tomllib.load(f)
