@@ -18,6 +18,7 @@ from .mapping import MappingError, infer_mappings, load_map
 from .observe import FlightLog, StatusLine
 from .px4.codec import Px4Options
 from .scheduler import LockstepOptions
+from .watchdog import LockstepStalled
 
 EPILOG = """\
 pacing: lockstep runs as fast as PX4 answers (often 10x real time or more). A ground station's
@@ -106,6 +107,9 @@ def run(args: argparse.Namespace) -> int:
         ls.serve(args.sessions)
     except KeyboardInterrupt:
         ls.stop.set()
+    except LockstepStalled as e:        # --abort-after: the log and plot are already written
+        print(f"manta sitl: {e}", file=sys.stderr)
+        return 1
     finally:
         close(ls)
     return 0

@@ -143,7 +143,7 @@ class Lockstep:
             _, reason = self._loop()
         except PeerGone as e:
             reason = f"peer gone: {e}"
-        except (KeyboardInterrupt, TimeoutError) as e:   # interrupted, or the watchdog's abort
+        except BaseException as e:      # Ctrl-C, the watchdog's abort, a failing stepper
             reason, pending = f"{type(e).__name__}: {e}", e
         finally:
             for link in self.links:

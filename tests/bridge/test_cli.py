@@ -73,3 +73,18 @@ def test_sitl_flies_an_fmu_with_a_map(tmp_path, fmu_dir):
     proc.communicate(timeout=60)
     assert proc.returncode == 0 and r["sensor"] == 300 and r["dt_set"] == [4000]
     assert (tmp_path / "flight_1.csv").exists()
+
+
+def test_sitl_abort_after_exits_with_a_message_and_a_log(tmp_path):
+    load_example()
+    proc, port, _ = start_sitl(str(EXAMPLE), "--port", "0", "--speed", "max", "--sessions", "1",
+                               "--log", str(tmp_path), "--quiet", "--no-plot", "--abort-after",
+                               "0.5")
+    peer = subprocess.Popen([sys.executable, str(PEER), "fly", "--port", str(port), "--ticks",
+                             "100", "--pause-at", "40", "--pause-s", "3"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    out, err = proc.communicate(timeout=60)
+    peer.communicate(timeout=60)
+    assert proc.returncode == 1, err
+    assert "gave up waiting for HIL_ACTUATOR_CONTROLS" in err and "tick 40" in err
+    assert (tmp_path / "flight_1.csv").exists()
