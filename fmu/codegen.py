@@ -19,7 +19,8 @@ from .errors import ExportError
 from .variables import RANGES, VariableTable, expand_rates, expand_sigma
 
 WRAPPER_SOURCES = ("manta_fmi2.c", "manta_values.c", "manta_state.c", "manta_core.c")
-WRAPPER_HEADERS = ("manta_fmu.h", "manta_rng.h", "manta_tick_config.h")
+WRAPPER_HEADERS = ("manta_fmu.h", "manta_tick_config.h")
+RNG_HEADER = "manta_rng.h"  # the core's C form of manta.rng (manta/csrc), one copy for both
 TICK_C, TICK_H, MODEL_C = "manta_tick.c", "manta_tick.h", "manta_model.c"
 _SIGNATURE = ("t", "x", "u", "w", "p")
 
@@ -85,10 +86,17 @@ def _read(path: str) -> str:
 
 
 def wrapper_files() -> dict[str, str]:
-    """The model-independent wrapper C files shipped in fmu/c/."""
+    """The model-independent wrapper C files shipped in fmu/c/, and manta's noise generator."""
     root = resources.files("fmu") / "c"
-    return {name: (root / name).read_text(encoding="utf-8")
-            for name in WRAPPER_SOURCES + WRAPPER_HEADERS}
+    files = {name: (root / name).read_text(encoding="utf-8")
+             for name in WRAPPER_SOURCES + WRAPPER_HEADERS}
+    files[RNG_HEADER] = rng_header()
+    return files
+
+
+def rng_header() -> str:
+    """manta/csrc/manta_rng.h: the generator of manta/rng.py in C, bit for bit."""
+    return (resources.files("manta") / "csrc" / RNG_HEADER).read_text(encoding="utf-8")
 
 
 def _c_double(v: float, what: str) -> str:

@@ -1,8 +1,7 @@
-"""fmu/c/manta_rng.h draws the same numbers as manta/rng.py (the generator contract)."""
+"""The C generator the FMU ships (manta/csrc/manta_rng.h) draws manta/rng.py's numbers."""
 from __future__ import annotations
 
 import subprocess
-from importlib import resources
 
 import numpy as np
 import pytest
@@ -33,8 +32,8 @@ CASES = [(0, 0, 7), (1, 1, 18), (-5, 3, 18), (2**31 - 1, 10**6, 5), (-2**31, 2**
 def program(tmp_path_factory):
     from fmu.build import compiler
     folder = tmp_path_factory.mktemp("rng")
-    (folder / "manta_rng.h").write_text(
-        (resources.files("fmu") / "c" / "manta_rng.h").read_text())
+    from fmu.codegen import rng_header
+    (folder / "manta_rng.h").write_text(rng_header())
     (folder / "main.c").write_text(_PROGRAM)
     subprocess.run([compiler(), "-O2", "-ffp-contract=off", "-I.", "main.c", "-o", "rng",
                     "-lm"], cwd=folder, check=True)
