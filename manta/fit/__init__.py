@@ -149,9 +149,12 @@ class Fit:
 
     # -- the fit --------------------------------------------------------------------------------
     def run(self, records: Any, *, guess: Mapping[str, Any] | None = None,
-            progress: bool | None = None, max_iter: int = 100) -> FitResult:
+            progress: bool | None = None, max_iter: int = 100, client: Any = None
+            ) -> FitResult:
         """Fit to `records` (a Trajectory or several); `guess` {parameter: value} starts the
-        search (default: the parameters' declared values)."""
+        search (default: the parameters' declared values). `client` (a Dask
+        `distributed.Client`) evaluates the records in parallel on its workers, one task per
+        record per iteration; the result is the same as in one process."""
         records = [records] if hasattr(records, "inputs") else list(records)
         if not records:
             raise ValueError("Fit.run: no records given")
@@ -170,6 +173,8 @@ class Fit:
         u_ref = segs[0].U[:, 0]
         sd = defect_sd(self.tick, refs[0], u_ref, self.segment_ticks)
         prob = Problem(self.tick, segs, refs, sd, cache=self._functions)
+        if client is not None:
+            prob.distribute(client)
         theta0 = np.concatenate([p0, np.zeros(prob.n - prob.np)])
         lb = np.concatenate([lo, np.full(prob.n - prob.np, -np.inf)])
         ub = np.concatenate([hi, np.full(prob.n - prob.np, np.inf)])

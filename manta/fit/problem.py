@@ -76,33 +76,81 @@ class Problem:
 
     def evaluate(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(r, J'J, J'r) at theta. J is block-sparse (a segment touches the parameters and two
-        nodes), so J'J is accumulated segment by segment and J itself is never formed."""
+        nodes), so J'J is accumulated segment by segment and J itself is never formed. With a
+        Dask `client` (see `distribute`) each record's segments run as one task."""
         key = theta.tobytes()
         if self._memo is not None and self._memo[0] == key:
             return self._memo[1]
+        jobs = [self._job(seg, theta) for seg in self.segments]
+        if self._client is None:
+            terms = [segment_terms(self.fn(*fkey), args) for fkey, args in jobs]
+        else:
+            terms = self._remote_terms(jobs)
         r, H, g = np.zeros(self.m), np.zeros((self.n, self.n)), np.zeros(self.n)
-        p = theta[:self.np]
         row = 0
-        for seg, nrow in zip(self.segments, self.rows):
-            k = seg.node
-            args = [self.refs[k], theta[self.node_slice(k)], p, seg.U, seg.T, seg.Z, seg.W]
-            cols = np.r_[0:self.np, self.node_slice(k)]
-            if not seg.last:
-                args += [self.refs[k + 1], theta[self.node_slice(k + 1)], self.sd]
-                cols = np.r_[cols, np.arange(self.n)[self.node_slice(k + 1)]]
-            rk, Jk = self.fn(seg.b - seg.a, seg.last)(*args)
-            rk, Jk = np.array(rk).reshape(-1), np.array(Jk)
+        for seg, nrow, (rk, JtJ, Jtr) in zip(self.segments, self.rows, terms):
+            cols = self._columns(seg)
             r[row:row + nrow] = rk
-            H[np.ix_(cols, cols)] += Jk.T @ Jk
-            g[cols] += Jk.T @ rk
+            H[np.ix_(cols, cols)] += JtJ
+            g[cols] += Jtr
             row += nrow
         self._memo = (key, (r, H, g))
         return r, H, g
+
+    def _job(self, seg: Segment, theta: np.ndarray) -> tuple[tuple[int, bool], list]:
+        k = seg.node
+        args = [self.refs[k], theta[self.node_slice(k)], theta[:self.np], seg.U, seg.T, seg.Z,
+                seg.W]
+        if not seg.last:
+            args += [self.refs[k + 1], theta[self.node_slice(k + 1)], self.sd]
+        return (seg.b - seg.a, seg.last), args
+
+    def _columns(self, seg: Segment) -> np.ndarray:
+        cols = np.r_[0:self.np, self.node_slice(seg.node)]
+        if not seg.last:
+            cols = np.r_[cols, np.arange(self.n)[self.node_slice(seg.node + 1)]]
+        return cols
+
+    # -- Dask -----------------------------------------------------------------------------
+    _client: Any = None
+
+    def distribute(self, client: Any) -> None:
+        """Evaluate on a Dask client's workers, one task per record (the rollouts are sent
+        once, as serialised casadi Functions)."""
+        self._client = client
+        keys = sorted({(s.b - s.a, s.last) for s in self.segments})
+        self._remote_fns = client.scatter({k: self.fn(*k) for k in keys}, broadcast=True)
+
+    def _remote_terms(self, jobs: list) -> list:
+        by_record: dict[int, list[int]] = {}
+        for i, seg in enumerate(self.segments):
+            by_record.setdefault(seg.record, []).append(i)
+        futures = {rec: self._client.submit(record_terms, self._remote_fns,
+                                            [jobs[i] for i in idx], pure=False)
+                   for rec, idx in by_record.items()}
+        done = self._client.gather(list(futures.values()))
+        terms: list = [None] * len(jobs)
+        for idx, res in zip(by_record.values(), done):
+            for i, t in zip(idx, res):
+                terms[i] = t
+        return terms
 
     def weighted_rows(self) -> int:
         """Residual rows that carry data (non-zero weight), plus the defect rows."""
         return int(sum(np.count_nonzero(s.W) + (0 if s.last else self.nd)
                        for s in self.segments))
+
+
+def segment_terms(fn: ca.Function, args: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(r_k, J_k'J_k, J_k'r_k) of one segment."""
+    rk, Jk = fn(*args)
+    rk, Jk = np.array(rk).reshape(-1), np.array(Jk)
+    return rk, Jk.T @ Jk, Jk.T @ rk
+
+
+def record_terms(fns: dict, jobs: list) -> list:
+    """`segment_terms` of several segments (one Dask task)."""
+    return [segment_terms(fns[key], args) for key, args in jobs]
 
 
 def defect_sd(tick: Any, x: np.ndarray, u: np.ndarray, L: int) -> np.ndarray:
