@@ -62,6 +62,7 @@ class EKF:
         self._predict = Evaluator(_select(_predict_function(tick, self._sym), backend))
         self._updates: dict[Any, tuple[Evaluator, int, str]] = {}
         self._R_override: dict[str, np.ndarray] = {}
+        self._loaded_R: dict[int, np.ndarray] = {}
         self._rated_in = [(s.index, s.rate) for s in tick.inputs.slots if s.rate is not None]
         self._in_scalar = {s.name: s.offset for s in tick.inputs.slots if s.size == 1}
         self._out_rate = {s.name: s.rate for s in tick.output.slots}
@@ -180,15 +181,19 @@ class EKF:
         ev, m, name = got if got is not None else self._update_evaluator(h)
         if type(z) is not np.ndarray or z.shape != (m,):
             z = meas.check_z(z, m, who=f"EKF.update({name})")
-        if R is None:
+        explicit = R is not None
+        if explicit:
+            R = meas.check_R(R, m, who=f"EKF.update({name})")
+        else:  # the filter's own copy (set_R or the Noise declaration)
             R = self._R_override.get(name) if isinstance(h, str) else None
             if R is None:
                 R = self._R_for(h, m, f"EKF.update({name})")
-        else:
-            R = meas.check_R(R, m, who=f"EKF.update({name})")
         self._t[0] = self.n * self.dt
         ev.args[5][:] = z
-        ev.args[6][:] = R.T if m > 1 else R.reshape(-1)
+        # the owned R rarely changes: load it only when it does; a caller's R every time
+        if explicit or self._loaded_R.get(id(ev)) is not R:
+            ev.args[6][:] = R.T if m > 1 else R.reshape(-1)
+            self._loaded_R[id(ev)] = None if explicit else R
         ev()
         if not math.isfinite(ev.res[4][0]):
             raise FloatingPointError(f"EKF.update({name}): the update became non-finite at "
@@ -204,7 +209,7 @@ class EKF:
     def set_R(self, name: str, R: Any) -> None:
         """Use `R` for Output `name` wherever it is folded in without an explicit R."""
         m = self.tick.output[name].size
-        self._R_override[name] = meas.check_R(R, m, who=f"EKF.set_R({name!r})")
+        self._R_override[name] = meas.check_R(R, m, who=f"EKF.set_R({name!r})").copy()
 
     def _R_for(self, h: Any, m: int, who: str) -> np.ndarray:
         if not isinstance(h, str):

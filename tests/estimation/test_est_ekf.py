@@ -199,3 +199,21 @@ def test_without_a_compiler_the_filter_runs_on_the_vm(world, monkeypatch):
     assert np.all(np.isfinite(ekf.covariance))
     with pytest.raises(ValueError, match="unknown backend"):
         EKF(world, DT, backend="gpu")
+
+
+def test_set_R_and_an_explicit_R_take_effect_every_time(world):
+    ekf = EKF(world, DT, P0=p0(), backend="vm")
+    P = p0()["quad.position"]
+    z = np.zeros(3)
+    assert ekf.update("quad.gps.position", z).S[0, 0] == pytest.approx(P + 0.09)
+    ekf.reset()
+    ekf.set_R("quad.gps.position", 4.0)
+    assert ekf.update("quad.gps.position", z).S[0, 0] == pytest.approx(P + 4.0)
+    R = np.eye(3)
+    ekf.reset()
+    assert ekf.update("quad.gps.position", z, R=R).S[0, 0] == pytest.approx(P + 1.0)
+    R *= 2.0  # changed in place: the next update sees it
+    ekf.reset()
+    assert ekf.update("quad.gps.position", z, R=R).S[0, 0] == pytest.approx(P + 2.0)
+    ekf.reset()
+    assert ekf.update("quad.gps.position", z).S[0, 0] == pytest.approx(P + 4.0)
