@@ -95,12 +95,8 @@ class SameProcessPeer:
         self._frames = iter(frames)
         self._peer.sendto(next(self._frames), self._to)
         self.peer_s = 0.0           # time spent in the peer's recv + send
-
-    def recv_from(self, timeout: float):
-        return self.endpoint.recv_from(timeout)
-
-    def push_back(self, data: bytes, addr) -> None:
-        self.endpoint.push_back(data, addr)
+        self.recv_from = self.endpoint.recv_from        # the endpoint's own, no wrapper
+        self.push_back = self.endpoint.push_back
 
     def send_to(self, data: bytes, addr) -> None:
         self.endpoint.send_to(data, addr)

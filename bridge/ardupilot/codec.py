@@ -52,9 +52,9 @@ class ArduPilotOptions:
 # The timestamp exactly (whole microseconds), every other number to 9 significant digits: as
 # exact as ArduPilot's float32 fields, a micrometre per kilometre for its double position, and
 # three times cheaper than repr() (this is most of the bridge's cost per frame).
-_REPLY = ('\n{"timestamp":%d.%06d,"imu":{"gyro":[%.9g,%.9g,%.9g],"accel_body":[%.9g,%.9g,%.9g]},'
-          '"position":[%.9g,%.9g,%.9g],"velocity":[%.9g,%.9g,%.9g],'
-          '"quaternion":[%.9g,%.9g,%.9g,%.9g]}\n')
+_REPLY = (b'\n{"timestamp":%d.%06d,"imu":{"gyro":[%.9g,%.9g,%.9g],"accel_body":[%.9g,%.9g,%.9g]},'
+          b'"position":[%.9g,%.9g,%.9g],"velocity":[%.9g,%.9g,%.9g],'
+          b'"quaternion":[%.9g,%.9g,%.9g,%.9g]}\n')
 
 
 _verdict = Verdict._make      # tuple.__new__ directly: the NamedTuple's __new__ costs a frame
@@ -89,8 +89,8 @@ class ArduPilotCodec:
         hx, hy, hz = self.home
         qw, qx, qy, qz = convert.quat_flu_enu_to_frd_ned(values[self._att])
         # FLU -> FRD: (x, -y, -z); ENU -> NED: (y, x, -z). Inlined: this runs every frame.
-        return (_REPLY % (time_us // 1_000_000, time_us % 1_000_000, gx, -gy, -gz, ax, -ay, -az,
-                          py - hy, px - hx, hz - pz, vy, vx, -vz, qw, qx, qy, qz)).encode()
+        return _REPLY % (time_us // 1_000_000, time_us % 1_000_000, gx, -gy, -gz, ax, -ay, -az,
+                         py - hy, px - hx, hz - pz, vy, vx, -vz, qw, qx, qy, qz)
 
     # -- ArduPilot -> bridge --------------------------------------------------------------------
     def inputs(self, pwm: Sequence[int]) -> Verdict:

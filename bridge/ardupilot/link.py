@@ -147,30 +147,37 @@ class ArduPilotLink:
             self._warn("rejected_datagrams", f"ignored a datagram of {len(data)} bytes that is "
                        "not a servo frame (magic 18458/40 bytes or 29569/72 bytes)")
             return
-        last = self.frame_count
-        if addr != self.peer and self._is_refused(addr, frame):
-            self.stats["refused_frames"] += 1
-            return
-        if addr != self.peer or (last is not None and frame.frame_count < last):
-            self.transport.push_back(data, addr)
-            why = (f"frames now come from {_fmt(addr)}" if addr != self.peer else
-                   f"frame_count went back from {last} to {frame.frame_count}")
-            raise PeerGone(f"a new ArduPilot process ({why}); re-synchronising on a reset world")
+        if addr != self.peer:
+            if self._is_refused(addr, frame):
+                self.stats["refused_frames"] += 1
+                return
+            self._new_process(data, addr, f"frames now come from {_fmt(addr)}")
         now = time.monotonic()
         gap, self._heard = now - self._heard, now
-        if frame.frame_count == last:
+        last, count = self.frame_count, frame.frame_count
+        if last is None:                        # the session's first frame: any frame_rate
+            self._accept(frame)
+            self._coalesce()
+            return
+        if count <= last:
+            if count < last:
+                self._new_process(data, addr, f"frame_count went back from {last} to {count}")
             self.stats["resends"] += 1
             if self._reply is not None:
                 self.transport.send_to(self._reply, addr)
             return
-        if last is not None:
-            if frame.frame_rate != self.frame_rate:
-                self._refuse(frame, addr)
-            if frame.frame_count > last + 1:
-                self.stats["missed"] += frame.frame_count - last - 1
+        if frame.frame_rate != self.frame_rate:
+            self._refuse(frame, addr)
+        if count > last + 1:
+            self.stats["missed"] += count - last - 1
         self._accept(frame)
-        if last is None or gap > _RESEND_GAP_S:
+        if gap > _RESEND_GAP_S:
             self._coalesce()
+
+    def _new_process(self, data: bytes, addr: Address, why: str) -> None:
+        """End the session; the frame that showed the new process opens the next one."""
+        self.transport.push_back(data, addr)
+        raise PeerGone(f"a new ArduPilot process ({why}); re-synchronising on a reset world")
 
     def _accept(self, frame: wire.ServoFrame) -> None:
         self.frame_count = frame.frame_count

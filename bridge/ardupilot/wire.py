@@ -27,6 +27,9 @@ class ServoFrame(NamedTuple):
     pwm: tuple[int, ...]
 
 
+_frame = ServoFrame._make       # tuple.__new__ directly: cheaper than the NamedTuple's __new__
+
+
 def parse(data: bytes) -> ServoFrame | None:
     """The servo frame in one datagram, or None when it is not exactly one."""
     entry = _BY_SIZE.get(len(data))
@@ -36,7 +39,7 @@ def parse(data: bytes) -> ServoFrame | None:
     fields = fmt.unpack(data)
     if fields[0] != magic:
         return None
-    return ServoFrame(magic, fields[1], fields[2], fields[3:])
+    return _frame((magic, fields[1], fields[2], fields[3:]))
 
 
 def pack(frame_rate: int, frame_count: int, pwm, *, channels: int = 16) -> bytes:
