@@ -50,14 +50,14 @@ class ArduPilotOptions:
 
 
 # The timestamp exactly (whole microseconds), every other number to 9 significant digits: as
-# exact as ArduPilot's float32 fields, a micrometre per kilometre for its double position, and
-# three times cheaper than repr() (this is most of the bridge's cost per frame).
+# exact as ArduPilot's float32 fields, 10 um at 1 km for its double position, and
+# three times cheaper than repr() (formatting is most of the codec's cost per frame).
 _REPLY = (b'\n{"timestamp":%d.%06d,"imu":{"gyro":[%.9g,%.9g,%.9g],"accel_body":[%.9g,%.9g,%.9g]},'
           b'"position":[%.9g,%.9g,%.9g],"velocity":[%.9g,%.9g,%.9g],'
           b'"quaternion":[%.9g,%.9g,%.9g,%.9g]}\n')
 
 
-_verdict = Verdict._make      # tuple.__new__ directly: the NamedTuple's __new__ costs a frame
+_verdict = Verdict._make      # tuple.__new__ directly, without the NamedTuple's Python __new__
 
 
 class ArduPilotCodec:
