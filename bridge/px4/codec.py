@@ -227,6 +227,11 @@ class Px4Codec:
         return out
 
     @staticmethod
+    def lockstep(fields: dict) -> bool:
+        """Whether a HIL_ACTUATOR_CONTROLS says PX4 runs in lockstep (flags bit 0)."""
+        return fields["flags"] & LOCKSTEP_FLAG != 0
+
+    @staticmethod
     def armed(fields: dict) -> bool:
         """Whether a HIL_ACTUATOR_CONTROLS (as parsed fields) says PX4 is armed."""
         return fields["mode"] & ARMED_FLAG != 0

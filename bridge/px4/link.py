@@ -38,6 +38,7 @@ class Px4Link:
     def _reset_session(self) -> None:
         self.parser = wire.FrameParser()
         self.started = False          # the first HIL_ACTUATOR_CONTROLS has arrived
+        self.lockstep = True          # PX4's flags bit 0 (off: PX4 runs on its own clock)
         self.answered = False         # the answer to the last publish has arrived
         self.timed = False            # answers matched by time_usec (see the module docstring)
         self._published: collections.deque[int] = collections.deque(maxlen=512)
@@ -61,8 +62,9 @@ class Px4Link:
 
     @property
     def blocking(self) -> bool:
-        """Whether the scheduler must wait for this link's answer (lockstep has begun)."""
-        return self.started
+        """Whether the scheduler must wait for this link's answer: lockstep has begun (and PX4
+        runs in lockstep: without it PX4 keeps its own time and is never waited for)."""
+        return self.started and self.lockstep
 
     @property
     def rejected_bytes(self) -> int:
@@ -103,6 +105,10 @@ class Px4Link:
         stats["actuator"] += 1
         if not self.started:
             self.started = True
+            self.lockstep = self.codec.lockstep(fields)
+            if not self.lockstep:
+                self.report("warning", f"{self.name}: PX4 does not run in lockstep (flags bit 0 "
+                            "clear); the bridge paces in real time and does not wait for it")
             self.timed = fields["time_usec"] in self._published
         if not self.timed or not self._published or fields["time_usec"] >= self._published[-1]:
             self.answered = True

@@ -20,8 +20,9 @@ class Px4Like:
     """Answers every HIL_SENSOR after the first `silent`, as PX4 does, synchronously."""
 
     def __init__(self, silent: int = 15, stop_after: int | None = None, value: float = 0.0,
-                 stamp: bool = True):
+                 stamp: bool = True, flags: int = 1):
         self.silent, self.stop_after, self.value, self.stamp = silent, stop_after, value, stamp
+        self.flags = flags
         self.parser = wire.FrameParser()
         self.sensors: list[int] = []
         self.kinds: list[int] = []
@@ -36,7 +37,8 @@ class Px4Like:
             n = len(self.sensors)
             if n > self.silent and (self.stop_after is None or n <= self.stop_after):
                 out += mavlink.MAVLink_hil_actuator_controls_message(
-                    f["time_usec"] if self.stamp else 0, [self.value] * 16, 129, 1).pack(MAV)
+                    f["time_usec"] if self.stamp else 0, [self.value] * 16, 129,
+                    self.flags).pack(MAV)
         return out
 
 
@@ -195,3 +197,11 @@ def test_a_stale_answer_does_not_release_the_tick():
     ls.watchdog.abort_s = 0.3
     with pytest.raises(LockstepStalled, match="tick 10"):
         ls.serve(1)
+
+
+def test_px4_without_lockstep_is_not_waited_for():
+    peer = Px4Like(silent=2, stop_after=10, flags=0)
+    ls, _, rep = lockstep(peer, max_ticks=80, watchdog_s=0.05, abort_after_s=0.2)
+    (s,) = ls.serve(1)                  # no stall although PX4 stopped answering at tick 10
+    assert s.ticks == 80 and not ls.links[0].blocking and ls.links[0].started
+    assert any("does not run in lockstep" in w for w in rep.of("warning"))
