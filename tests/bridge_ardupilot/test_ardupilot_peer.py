@@ -242,3 +242,33 @@ def test_status_line_shows_the_flight(ap_sim, ap_flight):
     text = buf.getvalue()
     assert r["replies"] == 100
     assert "quad: armed alt" in text and "x real time" in text, text[-300:]
+
+
+def test_copies_queued_before_the_bridge_reads_are_answered_once(ap_sim, ap_flight):
+    import socket
+    import threading
+
+    from bridge.ardupilot import wire
+    flight = ap_flight(ap_sim.make())
+    peer = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    peer.bind(("127.0.0.1", 0))
+    peer.settimeout(2.0)
+    to = ("127.0.0.1", flight.port)
+    pwm = [round(ap_sim.hover_pwm)] * 4
+    for _ in range(3):      # ArduPilot resent frame 0 while the bridge was not yet serving
+        peer.sendto(wire.pack(1200, 0, pwm), to)
+    server = threading.Thread(target=flight.lockstep.serve, args=(1,), daemon=True)
+    server.start()
+    try:
+        first = peer.recv(65536)
+        peer.settimeout(0.3)
+        with pytest.raises(socket.timeout):
+            peer.recv(65536)
+        peer.settimeout(2.0)
+        peer.sendto(wire.pack(RATE, 1, pwm), to)
+        second = peer.recv(65536)
+    finally:
+        peer.close()
+        server.join(10)
+    assert b'"timestamp":0.002500' in first and b'"timestamp":0.005000' in second
+    assert flight.lockstep.links[0].stats["coalesced"] == 2
