@@ -1,5 +1,5 @@
-"""`Fit.run(records, client=...)`: several flight logs evaluated on Dask workers give the same
-fit as in one process."""
+"""`Fit.run(records, client=...)` takes the campaign's client: several flight logs evaluated on
+the two-worker cluster of the campaign tests give the fit of one process."""
 from __future__ import annotations
 
 import inspect
