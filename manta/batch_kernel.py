@@ -9,7 +9,8 @@ copies at once (AVX2). The operations and their order are casadi's own, compiled
 contraction, so results agree with the VM to the last bit wherever libm agrees; one test step
 against casadi guards the transform (`_self_check`).
 
-The noise of all copies is generated in C too (the `manta.rng` contract, as `fmu/c/manta_rng.h`).
+The noise of all copies is generated in C too, with `manta/csrc/manta_rng.h` (the `manta.rng`
+contract), written copy-minor like the other arrays.
 
 `build(tick, batch)` returns `(kernel, None)` or `(None, why)` where the code does not have the
 simple form (calls to other casadi functions, work vectors): callers then use casadi's map.
@@ -36,29 +37,16 @@ _ARG = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0")
 _RES = re.compile(r"if \(res\[(\d+)\]!=0\) res\[\1\]\[(\d+)\]=")
 _LINE_OK = re.compile(r"^  (a\d+|R\d\[\d+\*S\+i\])=[^;{}]*;$")
 
-_RNG_C = r"""
-#define RNG_GOLDEN 0x9E3779B97F4A7C15ULL
-static inline uint64_t rng_mix(uint64_t x) {
-  uint64_t z = x + RNG_GOLDEN;
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-  return z ^ (z >> 31);
-}
-static inline double rng_uniform(uint64_t key, uint64_t c) {
-  uint64_t bits = rng_mix(key ^ rng_mix(c));
-  return ((double)(bits >> 11) + 0.5) * (1.0 / 9007199254740992.0);
-}
-/* w[j*S + i] = sigma[j] * normal(seeds[i], block*nw + j), copies lo .. lo + n - 1: the
-   contract of manta.rng. */
+_RNG_H = Path(__file__).resolve().parent / "csrc" / "manta_rng.h"  # the generator, in C
+_NOISE_C = r"""
+/* w[j*S + i] = sigma[j] * normal(seeds[i], block*nw + j) for copies lo .. lo + n - 1. */
 void manta_batch_noise(const int64_t* seeds, uint64_t block, long nw, const double* sigma,
                        double* w, long S, long lo, long n) {
   long i, j;
   for (i = lo; i < lo + n; ++i) {
-    uint64_t key = rng_mix((uint64_t)seeds[i]);
+    uint64_t key = manta_rng_key(seeds[i]);
     for (j = 0; j < nw; ++j) {
-      uint64_t c = 2 * (block * (uint64_t)nw + (uint64_t)j);
-      double u1 = rng_uniform(key, c), u2 = rng_uniform(key, c + 1);
-      w[j * S + i] = (sqrt(-2.0 * log(u1)) * cos(6.283185307179586 * u2)) * sigma[j];
+      w[j * S + i] = sigma[j] * manta_rng_normal(key, block * (uint64_t)nw + (uint64_t)j);
     }
   }
 }
@@ -146,7 +134,10 @@ def build(tick: Any, batch: int, threads: int = 1) -> tuple[SimdKernel | None, s
     """The vectorised kernel for `tick` over `batch` copies, or (None, the reason)."""
     from .sim import _checked_step
     src = generate_c(_checked_step(tick.step), "sim_step")
-    code, why = kernel_source(src, tick.sizes)
+    try:
+        code, why = kernel_source(src, tick.sizes)
+    except OSError as e:  # the generator's C header is not installed
+        return None, f"cannot read {_RNG_H.name} ({e})"
     if code is None:
         return None, why
     so = compile_shared(code, "manta_batch", flags=_FLAGS)
@@ -233,7 +224,8 @@ void manta_batch_step({ins}, {outs}, long S, long lo, long n) {{
 {chr(10).join(lines)}
   }}
 }}
-{_RNG_C}
+{_RNG_H.read_text()}
+{_NOISE_C}
 """
 
 
