@@ -6,6 +6,7 @@ is printed next to a baseline measured in the same run, because these machines a
 1. EKF predict + GPS update: manta's compiled kernels against filterpy's
    ExtendedKalmanFilter fed the very same Jacobians (A, G Sigma G', H and h(x), each from a
    compiled casadi Function bound to numpy buffers), so the ratio measures the filter, not AD.
+   Also `EKF(..., fused=True).step`: predict and the update in one kernel call.
 2. Tangent-space A, B at hover: one compiled Jacobian call against central finite differences
    through the compiled step (2 (n + m) steps plus boxplus/boxminus in numpy).
 """
@@ -104,9 +105,19 @@ def bench_ekf() -> None:
     t_m = _best(manta_step, 2000)
     t_p = _best(ekf.predict, 2000)
     t_f = _best(filterpy_step, 500)
+    # the fused step: one kernel for predict + the GPS update (a fix every tick here)
+    world_1 = q.build()
+    world_1.craft("quad").part("gps").rate = None
+    fused = EKF(world_1, DT, P0=P0, backend="c", fused=True)
+    fused.reset(u)
+    outputs = {"quad.gps.position": z}
+    fused.step(None, outputs)
+    t_s = _best(lambda: fused.step(None, outputs), 2000)
+    t_k = _best(next(iter(fused._fused.values()))[0], 5000)  # the kernel, no Python around it
     print("EKF on the quadrotor (18-dim tangent state), predict + GPS update:")
-    print(f"  manta compiled          {t_m * 1e6:8.2f} us   (predict alone {t_p * 1e6:.2f} us)"
-          f"   target <= 10 us")
+    print(f"  manta compiled          {t_m * 1e6:8.2f} us   (predict alone {t_p * 1e6:.2f} us)")
+    print(f"  manta fused ekf.step    {t_s * 1e6:8.2f} us   (its compiled kernel alone "
+          f"{t_k * 1e6:.2f} us)   target <= 10 us")
     print(f"  filterpy, same Jacobians{t_f * 1e6:8.2f} us   ratio filterpy / manta = "
           f"{t_f / t_m:.1f}x")
 

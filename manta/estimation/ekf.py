@@ -49,17 +49,22 @@ class EKF:
     Output (R from its part's Noise declaration) and `ekf.update(h, z, R=...)` a traced function;
     `ekf.step(inputs, outputs)` does predict and then every output that is due now, gated by
     the same rate rules as `Sim`. `backend="c"` compiles predict and update (the VM without a
-    compiler).
+    compiler). `fused=True` makes `step` one kernel per set of due outputs (predict and the
+    updates in sequence, the same arithmetic): fewer calls, a longer first build.
     """
 
     def __init__(self, world: Any, dt: float, *, P0: Any = None, backend: str = "c",
-                 integrator: str = "rk4") -> None:
+                 integrator: str = "rk4", fused: bool = False) -> None:
         self.world = world
         self.tick = tick = world.compile(dt, integrator=integrator)
         self.dt, self.backend = tick.dt, backend
         self.layout = tg.tangent_layout(tick.state, what="EKF tangent space")
         self._sym = tg.symbols(tick)
-        self._predict = Evaluator(_select(_predict_function(tick, self._sym), backend))
+        self._predict_raw = _predict_function(tick, self._sym)
+        self._predict = Evaluator(_select(self._predict_raw, backend))
+        self.fused = bool(fused)
+        self._raw_updates: dict[str, ca.Function] = {}
+        self._fused: dict[tuple[str, ...], tuple[Evaluator, list]] = {}
         self._updates: dict[Any, tuple[Evaluator, int, str]] = {}
         self._R_override: dict[str, np.ndarray] = {}
         self._loaded_R: dict[int, np.ndarray] = {}
@@ -210,6 +215,7 @@ class EKF:
         """Use `R` for Output `name` wherever it is folded in without an explicit R."""
         m = self.tick.output[name].size
         self._R_override[name] = meas.check_R(R, m, who=f"EKF.set_R({name!r})").copy()
+        self._fused.clear()  # fused kernels hold their R: rebuild (cheap: the VM/C cache)
 
     def _R_for(self, h: Any, m: int, who: str) -> np.ndarray:
         if not isinstance(h, str):
@@ -222,22 +228,32 @@ class EKF:
     def _update_evaluator(self, h: Any) -> tuple[Evaluator, int, str]:
         got = self._updates.get(h)
         if got is None:
-            s = self._sym
-            if isinstance(h, str):
-                if h not in self.tick.output:
-                    raise KeyError(f"EKF.update: {self.tick.output._unknown(h)}")
-                y = meas.output_expr(self.tick, h, s)
-            elif callable(h):
-                y = meas.traced_expr(self.tick, h, s)
-            else:
-                raise TypeError(f"EKF.update: h must be an Output name or a function of the "
-                                f"state, got {h!r}")
-            fn = _update_function(self.tick, s, y)
+            fn, m = self._raw_update(h)
             ev = Evaluator(_select(fn, self.backend))
             self._bind(ev)
-            got = (ev, y.numel(), h if isinstance(h, str) else meas._name(h))
+            got = (ev, m, h if isinstance(h, str) else meas._name(h))
             self._updates[h] = got
         return got
+
+    def _raw_update(self, h: Any) -> tuple[ca.Function, int]:
+        """The (uncompiled) update function of `h` and its measurement size."""
+        if isinstance(h, str) and h in self._raw_updates:
+            fn = self._raw_updates[h]
+            return fn, fn.size1_in(5)
+        s = self._sym
+        if isinstance(h, str):
+            if h not in self.tick.output:
+                raise KeyError(f"EKF.update: {self.tick.output._unknown(h)}")
+            y = meas.output_expr(self.tick, h, s)
+        elif callable(h):
+            y = meas.traced_expr(self.tick, h, s)
+        else:
+            raise TypeError(f"EKF.update: h must be an Output name or a function of the "
+                            f"state, got {h!r}")
+        fn = _update_function(self.tick, s, y)
+        if isinstance(h, str):
+            self._raw_updates[h] = fn
+        return fn, y.numel()
 
     # -- the loop ---------------------------------------------------------------------------
     def step(self, inputs: Mapping[str, Any] | None, outputs: Mapping[str, Any]
@@ -245,16 +261,74 @@ class EKF:
         """Predict with `inputs`, then fold in every output of `outputs` (the dict `Sim.step`
         returns) that is due at the new tick: a rated output once per window, exactly as `Sim`
         publishes it; held values in between are skipped. Returns the innovations by name."""
-        self.predict(inputs)
-        out = {}
-        n, dt, rates = self.n, self.dt, self._out_rate
-        for name, z in outputs.items():
+        n1, dt, rates = self.n + 1, self.dt, self._out_rate
+        names = []
+        for name in outputs:
             if name not in rates:
                 raise KeyError(f"EKF.step: {self.tick.output._unknown(name)}")
             rate = rates[name]
-            if rate is None or due(n, dt, rate):
-                out[name] = self.update(name, z)
+            if rate is None or due(n1, dt, rate):
+                names.append(name)
+        if self.fused:
+            return self._fused_step(inputs, outputs, tuple(names))
+        self.predict(inputs)
+        return {name: self.update(name, outputs[name]) for name in names}
+
+    def _fused_step(self, inputs: Mapping[str, Any] | None, outputs: Mapping[str, Any],
+                    names: tuple[str, ...]) -> dict[str, Innovation]:
+        if inputs:
+            self._set_inputs(inputs)
+        self._latch(self.n)
+        got = self._fused.get(names)
+        ev, slots = got if got is not None else self._build_fused(names)
+        for name, m, zi, R in slots:
+            z = outputs[name]
+            ev.args[zi][:] = z if type(z) is np.ndarray and z.shape == (m,) else \
+                meas.check_z(z, m, who=f"EKF.step({name})")
+        self._t[0] = self.n * self.dt
+        ev()
+        if not math.isfinite(ev.res[2][0]):
+            raise FloatingPointError(f"EKF.step: the mean or covariance became non-finite at "
+                                     f"t={self.t:.6g} s; check the inputs {self._u}, P0 and the "
+                                     f"measurements {list(names)}.")
+        self._x[:] = ev.res[0]
+        self._P[:] = ev.res[1]
+        self.n += 1
+        out, t = {}, self.t
+        for k, (name, m, _, _) in enumerate(slots):
+            S = ev.res[4 + 3 * k]
+            inn = Innovation(name, t, ev.res[3 + 3 * k].copy(),
+                             S.T.copy() if m > 1 else S.reshape(1, 1).copy(),
+                             float(ev.res[5 + 3 * k][0]))
+            out[name] = self.innovations[name] = self.innovation = inn
         return out
+
+    def _build_fused(self, names: tuple[str, ...]) -> tuple[Evaluator, list]:
+        """One kernel: predict, then the updates of `names` in order, at t + dt."""
+        tick, s = self.tick, self._sym
+        P = ca.SX.sym("P", self.layout.size, self.layout.size)
+        args = [s["t"], s["x"], s["u"], s["p"], P]
+        x1, P1, _ = self._predict_raw(*args)
+        outs, slots = [], []
+        for i, name in enumerate(names):
+            fn_u, m = self._raw_update(name)
+            R = self._R_override.get(name)
+            if R is None:
+                R = self._R_for(name, m, f"EKF.step({name})")
+            z, Rs = ca.SX.sym(f"z{i}", m), ca.SX.sym(f"R{i}", m, m)
+            x1, P1, nu, S, nis = fn_u(s["t"] + self.dt, x1, s["u"], s["p"], P1, z, Rs)
+            args += [z, Rs]
+            outs += [nu, S, nis]
+            slots.append((name, m, 5 + 2 * i, R))
+        check = ca.sum1(x1) + ca.sum1(ca.sum2(P1))
+        fn = ca.Function("ekf_step", args, [ca.densify(v) for v in (x1, P1, check, *outs)],
+                         {"cse": True})
+        ev = Evaluator(_select(fn, self.backend))
+        self._bind(ev)
+        for name, m, zi, R in slots:
+            ev.args[zi + 1][:] = R.T if m > 1 else R.reshape(-1)
+        self._fused[names] = (ev, slots)
+        return ev, slots
 
 
 def _select(fn: ca.Function, backend: str) -> ca.Function:

@@ -217,3 +217,20 @@ def test_set_R_and_an_explicit_R_take_effect_every_time(world):
     assert ekf.update("quad.gps.position", z, R=R).S[0, 0] == pytest.approx(P + 2.0)
     ekf.reset()
     assert ekf.update("quad.gps.position", z).S[0, 0] == pytest.approx(P + 4.0)
+
+
+def test_fused_step_matches_the_sequential_one(world):
+    seq = EKF(world, DT, P0=p0(), backend="vm")
+    fus = EKF(world, DT, P0=p0(), backend="vm", fused=True)
+    sim = Sim(world, DT, seed=9)
+    u = quadmodel.throttles(quadmodel.hover_throttle())
+    for _ in range(12):  # crosses a GPS window: two kernels
+        y = sim.step(u)
+        a, b = seq.step(u, y), fus.step(u, y)
+        assert list(a) == list(b)
+        for k in a:
+            assert b[k].nis == pytest.approx(a[k].nis, rel=1e-9, abs=1e-12)
+    np.testing.assert_allclose(fus.covariance, seq.covariance, rtol=1e-9, atol=1e-18)
+    for k, v in seq.state.items():
+        np.testing.assert_allclose(fus.state[k], v, rtol=1e-12, atol=1e-15)
+    assert len(fus._fused) == 2
