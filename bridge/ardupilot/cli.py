@@ -13,6 +13,7 @@ from ..cli import _print, load_stepper as _load_stepper
 from ..mapping import MappingError, load_map
 from ..observe import FlightLog, StatusLine
 from ..scheduler import LockstepOptions
+from ..watchdog import LockstepStalled
 from .assemble import ardupilot_lockstep, frame_plan
 from .channels import infer_ardupilot_mappings
 
@@ -54,6 +55,9 @@ def run(args: argparse.Namespace) -> int:
         ls.serve(args.sessions)
     except KeyboardInterrupt:
         ls.stop.set()
+    except LockstepStalled as e:        # --abort-after: the log and plot are already written
+        print(f"manta sitl: {e}", file=sys.stderr)
+        return 1
     finally:
         close(ls)
     return 0

@@ -70,3 +70,14 @@ def test_sitl_refuses_a_frame_rate_it_cannot_step():
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 2
     assert "1200 Hz last 833.333 us" in out.stderr
+
+
+def test_sitl_abort_after_exits_1_with_the_log_written(tmp_path):
+    load_example()
+    proc, port, _ = start_sitl(str(EXAMPLE), "--port", "0", "--dt-us", str(TICK_US),
+                               "--speed", "max", "--abort-after", "0.5", "--log", str(tmp_path),
+                               "--quiet", "--no-plot")
+    fly(port, "--frames", "50")          # then silent: the watchdog gives up after 0.5 s
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1 and "gave up waiting for a servo frame" in err
+    assert (tmp_path / "flight_1.csv").exists()
