@@ -23,7 +23,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import quadrotor as quadmodel  # noqa: E402  (the example airframe)
 
 from manta import Craft, DensityField, GravityField, MagneticField, Sim, World  # noqa: E402
-from manta.fields import DensityField as _Density  # noqa: E402
 from manta.ir.frames import CraftFrame  # noqa: E402
 from manta.ir.values import Scalar, Vec3  # noqa: E402
 from manta.ir.wrench import Wrench  # noqa: E402
@@ -43,7 +42,7 @@ class QuadraticDrag(Part):
                         description="drag coefficient times reference area")
 
     def update(self, ctx: Any) -> Wrench:
-        rho = Scalar.coerce(ctx.field(_Density).at(ctx.part_position))
+        rho = Scalar.coerce(ctx.field(DensityField).at(ctx.part_position))
         v = ctx.to_craft(ctx.part_velocity).sx
         speed = ca.sqrt(ca.dot(v, v) + 1e-12)
         return Wrench(Vec3[CraftFrame](-0.5 * speed * v) * Scalar.coerce(self.cd_area) * rho)

@@ -305,7 +305,7 @@ class EKF:
 
     def _build_fused(self, names: tuple[str, ...]) -> tuple[Evaluator, list]:
         """One kernel: predict, then the updates of `names` in order, at t + dt."""
-        tick, s = self.tick, self._sym
+        s = self._sym
         P = ca.SX.sym("P", self.layout.size, self.layout.size)
         args = [s["t"], s["x"], s["u"], s["p"], P]
         x1, P1, _ = self._predict_raw(*args)

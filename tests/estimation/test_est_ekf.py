@@ -8,7 +8,7 @@ import pytest
 from scipy.stats import chi2
 
 import quadrotor as quadmodel
-from est_worlds import DT, ROTOR_INPUTS, double_integrator, draw_truth, p0
+from est_worlds import DT, double_integrator, draw_truth, p0
 from manta import Sim
 from manta.estimation import EKF
 

@@ -2,7 +2,6 @@
 truth inside 3 sigma across seeds), several records at once, and clear errors."""
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 import identify_quadrotor as iq
