@@ -29,6 +29,7 @@ import quadrotor  # noqa: E402
 import fmu  # noqa: E402
 
 DT = 0.004
+REPEATS = 5
 
 
 def _inputs() -> dict[str, float]:
@@ -153,15 +154,24 @@ def build_pythonfmu(folder: Path) -> Path | None:
                                      project_files=[ROOT / "examples" / "quadrotor.py"]))
 
 
+def best_of(run, ticks: int, repeats: int = REPEATS) -> float:
+    """The fastest of `repeats` chunks, seconds per tick (robust to other load on the host)."""
+    chunk = max(ticks // repeats, 1)
+    return min(run(chunk) for _ in range(repeats))
+
+
 def bench_sim(ticks: int, backend: str = "vm") -> float:
     import manta
     sim = manta.Sim(quadrotor.build(), DT, backend=backend)
-    sim.step(_inputs())
     u = _inputs()
-    t0 = time.perf_counter()
-    for _ in range(ticks):
-        sim.step(u)
-    return (time.perf_counter() - t0) / ticks
+    sim.step(u)
+
+    def run(k: int) -> float:
+        t0 = time.perf_counter()
+        for _ in range(k):
+            sim.step(u)
+        return (time.perf_counter() - t0) / k
+    return best_of(run, ticks)
 
 
 # -- C loop ---------------------------------------------------------------------------------
@@ -196,12 +206,18 @@ int main(int argc, char **argv) {
     fmi2Component c = inst("bench", fmi2CoSimulation, argv[2], "", &cb, fmi2False, fmi2False);
     if (!c || setup(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) || enter(c) ||
         setb(c, &noise_vr, 1, &noise_on) || exit_(c)) return 2;
-    clock_gettime(CLOCK_MONOTONIC, &a);
-    for (k = 0; k < n; ++k) {
-        if (step(c, (double)k * dt, dt, fmi2True) != fmi2OK) return 3;
+    double best = 1e300, ns;
+    long done = 0, rep;
+    for (rep = 0; rep < 5; ++rep) { /* best of 5 chunks: robust to other load on the host */
+        clock_gettime(CLOCK_MONOTONIC, &a);
+        for (k = 0; k < n / 5; ++k, ++done) {
+            if (step(c, (double)done * dt, dt, fmi2True) != fmi2OK) return 3;
+        }
+        clock_gettime(CLOCK_MONOTONIC, &b);
+        ns = ((b.tv_sec - a.tv_sec) * 1e9 + (b.tv_nsec - a.tv_nsec)) / (double)(n / 5);
+        if (ns < best) best = ns;
     }
-    clock_gettime(CLOCK_MONOTONIC, &b);
-    printf("%.6f\n", ((b.tv_sec - a.tv_sec) * 1e9 + (b.tv_nsec - a.tv_nsec)) / (double)n);
+    printf("%.6f\n", best);
     freei(c);
     return 0;
 }
@@ -246,8 +262,8 @@ def main(argv: list[str] | None = None) -> int:
                    for c in s.component_names()]
         loop = FmpyLoop(path, inputs, outputs, "manta")
         loop.run(min(n, 1000))
-        t_fmu = loop.run(n)
-        t_fmu_raw = loop.run(n, raw=True)
+        t_fmu = best_of(loop.run, n)
+        t_fmu_raw = best_of(lambda k: loop.run(k, raw=True), n)
         loop.close()
         t_sim = bench_sim(n)
         t_sim_c = bench_sim(n, "c")
@@ -260,12 +276,12 @@ def main(argv: list[str] | None = None) -> int:
                       for i in range(s.size)]
             ploop = FmpyLoop(py_fmu, py_in, py_out, "pythonfmu")
             ploop.run(200)
-            t_py = ploop.run(max(n // 10, 500))
-            t_py_raw = ploop.run(max(n // 10, 500), raw=True)
+            t_py = best_of(ploop.run, max(n // 5, 1000))
+            t_py_raw = best_of(lambda k: ploop.run(k, raw=True), max(n // 5, 1000))
             ploop.close()
         t_c = bench_c_loop(path, folder, max(n * 10, 100000))
     us = 1e6
-    print("manta FMU benchmark (quadrotor, dt = 0.004 s), times per tick:")
+    print("manta FMU benchmark (quadrotor, dt = 0.004 s), best of 5 chunks, times per tick:")
     print(f"  fmpy setReal+doStep+getReal, manta FMU   {t_fmu * us:8.2f} us   "
           f"(raw ctypes calls: {t_fmu_raw * us:.2f} us)")
     if t_py is not None:
