@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from ardupilot_testkit import RATE, TICK_US, sim_model
+from ardupilot_testkit import RATE, TICK_US, load_example, sim_model
 
 from bridge.scheduler import LockstepOptions
 
@@ -29,7 +29,7 @@ def test_replies_carry_fields_units_frames_and_read_level_rest(ap_model, ap_flig
     assert r["problems"] == [] and r["replies"] == 300 and r["timeouts"] == 0
     assert r["first_timestamps"] == [DT], "the answer to frame 0 is the state one frame later"
     assert r["dts"] == [DT], "the timestamp advances by exactly 1/frame_rate per frame"
-    # hovering (the example world has no ground): the specific force reads as at rest, level
+    # hovering, the specific force reads as at rest, level
     accel = [a / r["rest_n"] for a in r["accel_sum"]]
     assert isclose3(accel, (0.0, 0.0, -9.81), 0.1), accel
     # manta's identity attitude faces east: FRD->NED is 90 deg of yaw, w = z = sqrt(1/2)
@@ -42,17 +42,20 @@ def test_replies_carry_fields_units_frames_and_read_level_rest(ap_model, ap_flig
     assert s.stats[0]["frames"] == 300 and s.ticks == 300
 
 
-def test_free_fall_reads_down_in_ned_and_zero_specific_force(ap_sim, ap_flight):
+def test_a_climb_reads_up_as_negative_down_and_more_specific_force(ap_sim, ap_flight):
+    mod = load_example()
     flight = ap_flight(ap_sim.make(noise=False))
-    r, _ = flight.run("--frames", "200", "--control", "zero", "--rest-from", "0",
-                      "--rest-frames", "200")
+    r, _ = flight.run("--frames", "200", "--control", "hover", "--hover-pwm", "1800",
+                      "--rest-from", "0", "--rest-frames", "200")
+    thrust = 4 * mod.MAX_THRUST * 0.8 ** 2          # N at throttle 0.8 (quadratic)
+    a = thrust / mod.MASS - mod.G                   # m/s^2 up, air drag aside
     t = r["last_timestamp"]
     down, vdown = r["last_state"]["position"][2], r["last_state"]["velocity"][2]
     assert t == pytest.approx(200 * DT)
-    assert 0.9 * 0.5 * 9.81 * t * t < down < 0.5 * 9.81 * t * t + 1e-6, "NED: down is +z"
-    assert 0.9 * 9.81 * t < vdown <= 9.81 * t + 1e-6
-    accel = [a / r["rest_n"] for a in r["accel_sum"]]
-    assert isclose3(accel, (0.0, 0.0, 0.0), 0.3), accel     # only the small air drag
+    assert -0.5 * a * t * t - 1e-6 < down < -0.95 * 0.5 * a * t * t, "NED: up is -z"
+    assert -a * t - 1e-6 < vdown < -0.95 * a * t
+    accel = [x / r["rest_n"] for x in r["accel_sum"]]
+    assert isclose3(accel, (0.0, 0.0, -thrust / mod.MASS), 0.05), accel
 
 
 def test_resends_are_answered_without_advancing(ap_model, ap_flight):
