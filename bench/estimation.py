@@ -33,6 +33,13 @@ P0 = {"quad.position": 0.25, "quad.velocity": 0.04, "quad.attitude": 1e-3,
       "quad.angular_velocity": 4e-4, "quad.imu.gyro_bias": 2.5e-5, "quad.imu.accel_bias": 2.5e-3}
 
 
+def _quad():
+    """The example quadrotor, 10 m up (clear of any ground the example models)."""
+    world = q.build()
+    world.craft("quad").position = (0.0, 0.0, 10.0)
+    return world
+
+
 def _best(fn, n: int, repeat: int = 5) -> float:
     """Minimum over `repeat` runs of the mean seconds per call of fn() over n calls."""
     best = float("inf")
@@ -84,7 +91,7 @@ def _filterpy_ekf(world, ekf):
 
 
 def bench_ekf() -> None:
-    world = q.build()
+    world = _quad()
     ekf = EKF(world, DT, P0=P0, backend="c")
     u = q.throttles(q.hover_throttle())
     z = np.array([0.01, -0.02, 0.03])
@@ -106,7 +113,7 @@ def bench_ekf() -> None:
     t_p = _best(ekf.predict, 2000)
     t_f = _best(filterpy_step, 500)
     # the fused step: one kernel for predict + the GPS update (a fix every tick here)
-    world_1 = q.build()
+    world_1 = _quad()
     world_1.craft("quad").part("gps").rate = None
     fused = EKF(world_1, DT, P0=P0, backend="c", fused=True)
     fused.reset(u)
@@ -123,7 +130,7 @@ def bench_ekf() -> None:
 
 
 def bench_linearisation() -> None:
-    world = q.build()
+    world = _quad()
     tick = world.compile(DT)
     jac = Evaluator(compiled(jacobian_function(tick)))
     step = Evaluator(compiled(tick.step))

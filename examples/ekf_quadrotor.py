@@ -23,6 +23,7 @@ from manta import Sim  # noqa: E402
 from manta.estimation import EKF  # noqa: E402
 
 DT = 0.01
+ALTITUDE = 10.0  # m: the flight starts here (clear of the ground) and climbs 2 m
 P0_STD = {"quad.position": 0.5, "quad.velocity": 0.2, "quad.attitude": 0.05,
           "quad.angular_velocity": 0.02, "quad.imu.gyro_bias": 0.005,
           "quad.imu.accel_bias": 0.05}
@@ -31,17 +32,18 @@ P0_STD = {"quad.position": 0.5, "quad.velocity": 0.2, "quad.attitude": 0.05,
 def run(duration: float = 10.0, *, seed: int = 1, backend: str = "c") -> dict:
     """Fly and filter; returns time series of truth, estimate, errors, 3-sigma and NIS."""
     world = quadmodel.build()
+    world.craft("quad").position = (0.0, 0.0, ALTITUDE)
     sim = Sim(world, DT, seed=seed)
     sim.reset({"quad.imu.gyro_bias": [0.003, -0.004, 0.002],
                "quad.imu.accel_bias": [0.05, -0.03, 0.04]})
     ekf = EKF(world, DT, P0={k: v ** 2 for k, v in P0_STD.items()}, backend=backend)
-    ekf.reset({"quad.position": [0.4, -0.3, 0.2]})  # the filter starts 0.5 m off
+    ekf.reset({"quad.position": [0.4, -0.3, ALTITUDE + 0.2]})  # the filter starts 0.5 m off
     u0, log = quadmodel.hover_throttle(), {k: [] for k in ("t", "err", "sig", "pos", "est")}
     log["nis"] = {}
     for k in range(int(round(duration / DT))):
         t = sim.t
         z, vz = sim.state["quad.position"][2], sim.state["quad.velocity"][2]
-        target = 2.0 if t > 1.0 else 0.0
+        target = ALTITUDE + (2.0 if t > 1.0 else 0.0)
         thrust = quadmodel.MASS * (quadmodel.G + 4.0 * (target - z) - 3.0 * vz)
         u = quadmodel.throttles(float(np.clip(np.sqrt(max(thrust, 0.0) / 28.0), 0, 1))
                                 if t > 0 else u0)

@@ -22,6 +22,7 @@ from manta import Sim  # noqa: E402
 from manta.control import closed_loop, lqr, trim  # noqa: E402
 
 DT = 0.01
+ALTITUDE = 10.0  # m: hover well clear of the ground
 Q = {"quad.position": 1.0, "quad.velocity": 1.0, "quad.attitude": 10.0,
      "quad.angular_velocity": 1.0}
 
@@ -29,6 +30,7 @@ Q = {"quad.position": 1.0, "quad.velocity": 1.0, "quad.attitude": 10.0,
 def catch(tilt_deg: float = 20.0, duration: float = 6.0):
     """(trajectory, hover trim, LQR result) of a catch from `tilt_deg` of roll."""
     world = quadmodel.build(noise=False)
+    world.craft("quad").position = (0.0, 0.0, ALTITUDE)
     names = [f"quad.{n}.throttle" for n, *_ in quadmodel.ROTORS]
     hover = trim(world, inputs=names)
     gain = lqr(world, hover.state, hover, Q, 1.0, dt=DT)

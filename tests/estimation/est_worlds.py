@@ -9,12 +9,20 @@ from manta.estimation import tangent as tg
 from manta.parts import Mass, PositionSensor, Thruster
 
 DT = 0.01
+ALTITUDE = 10.0  # m: where the quadrotor tests fly, clear of any ground the example may model
 ROTOR_INPUTS = [f"quad.{n}.throttle" for n, *_ in quadmodel.ROTORS]
 
 #: Tangent-space initial uncertainty of the EKF tests (standard deviations).
 P0_STD = {"quad.position": 0.5, "quad.velocity": 0.2, "quad.attitude": 0.03,
           "quad.angular_velocity": 0.02, "quad.imu.gyro_bias": 0.005,
           "quad.imu.accel_bias": 0.05}
+
+
+def quad_world(*, noise: bool = True) -> World:
+    """The example quadrotor, starting ALTITUDE metres up."""
+    world = quadmodel.build(noise=noise)
+    world.craft("quad").position = (0.0, 0.0, ALTITUDE)
+    return world
 
 
 def p0() -> dict[str, float]:

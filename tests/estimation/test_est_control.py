@@ -9,7 +9,7 @@ import pytest
 import scipy.linalg
 
 import quadrotor as quadmodel
-from est_worlds import DT, ROTOR_INPUTS, double_integrator
+from est_worlds import ALTITUDE, DT, ROTOR_INPUTS, double_integrator, quad_world
 from manta import Sim
 from manta.control import LQRController, closed_loop, lqr, trim
 
@@ -19,7 +19,7 @@ QUAD_Q = {"quad.position": 1.0, "quad.velocity": 1.0, "quad.attitude": 10.0,
 
 @pytest.fixture(scope="module")
 def world():
-    return quadmodel.build(noise=False)
+    return quad_world(noise=False)
 
 
 @pytest.fixture(scope="module")
@@ -88,11 +88,12 @@ def test_closing_the_loop_catches_a_20_degree_tilt(world, hover):
     sim = Sim(world, DT)
     sim.reset({"quad.attitude": [math.cos(a / 2), math.sin(a / 2), 0.0, 0.0]})
     traj = closed_loop(sim, res, 6.0, limits=(0.0, 1.0))
+    assert traj["quad.position"][0, 2] == ALTITUDE
     q = traj["quad.attitude"]
     tilt = np.degrees(2 * np.arcsin(np.clip(np.linalg.norm(q[:, 1:3], axis=1), 0, 1)))
     assert tilt[0] == pytest.approx(20.0)
     assert tilt[-1] < 0.1
-    assert np.linalg.norm(traj["quad.position"][-1]) < 0.05
+    assert np.linalg.norm(traj["quad.position"][-1] - [0.0, 0.0, ALTITUDE]) < 0.05
     assert np.linalg.norm(traj["quad.velocity"][-1]) < 0.05
 
 

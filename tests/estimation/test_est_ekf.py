@@ -8,7 +8,7 @@ import pytest
 from scipy.stats import chi2
 
 import quadrotor as quadmodel
-from est_worlds import DT, double_integrator, draw_truth, p0
+from est_worlds import ALTITUDE, DT, double_integrator, draw_truth, p0, quad_world
 from manta import Sim
 from manta.estimation import EKF
 
@@ -17,7 +17,7 @@ RUNS, STEPS = 16, 300  # seeded: the statistics below are deterministic
 
 @pytest.fixture(scope="module")
 def world():
-    return quadmodel.build()
+    return quad_world()
 
 
 @pytest.fixture(scope="module")
@@ -110,11 +110,12 @@ def test_a_10hz_fix_is_folded_in_once_per_window(world):
 def test_update_by_function_with_R(world):
     ekf = EKF(world, DT, P0=p0(), backend="vm")
     before = ekf.covariance[2, 2]
-    inn = ekf.update(lambda s: s["quad.position"][2], [0.1], R=0.01)
+    inn = ekf.update(lambda s: s["quad.position"][2], [ALTITUDE + 0.1], R=0.01)
     assert inn.dof == 1 and inn.residual[0] == pytest.approx(0.1)
     assert inn.nis == pytest.approx(0.01 / (before + 0.01))
     assert ekf.covariance[2, 2] == pytest.approx(before * 0.01 / (before + 0.01))
-    assert ekf.state["quad.position"][2] == pytest.approx(0.1 * before / (before + 0.01))
+    assert ekf.state["quad.position"][2] == pytest.approx(ALTITUDE + 0.1 * before /
+                                                          (before + 0.01))
 
 
 def test_update_by_name_takes_R_from_the_noise_declaration(world):
