@@ -46,7 +46,8 @@ def _name(h: Any) -> str:
     return getattr(h, "__qualname__", None) or repr(h)
 
 
-def noise_R(world: Any, tick: Any, name: str) -> np.ndarray:
+def noise_R(world: Any, tick: Any, name: str, *, who: str = "EKF.update",
+            remedy: str = "pass R=... to update()") -> np.ndarray:
     """R of Output `<craft>.<part>.<out>` from the part's Noise `<out>_noise` (sigma^2 I).
 
     A missing declaration or a zero sigma is a ValueError naming the part and the remedy."""
@@ -56,16 +57,16 @@ def noise_R(world: Any, tick: Any, name: str) -> np.ndarray:
     part = world.craft(craft_name).part(part_name)
     noise = f"{out}_noise"
     if noise not in part.noise_declarations():
-        raise ValueError(f"EKF.update({name!r}): {part.who} declares no Noise {noise!r} for its "
-                         f"output {out!r}, so there is no R to take. Pass R=... (a "
-                         f"{slot.size}x{slot.size} covariance).")
+        raise ValueError(f"{who}({name!r}): {part.who} declares no Noise {noise!r} for its "
+                         f"output {out!r}, so there is no {slot.size}x{slot.size} R to take; "
+                         f"{remedy}.")
     R = np.atleast_2d(np.asarray(part.noise_R(noise), dtype=float))
     if R.shape == (1, 1) and slot.size > 1:
         R = float(R[0, 0]) * np.eye(slot.size)
     if not np.any(R):
-        raise ValueError(f"EKF.update({name!r}): {part.who} has {noise}_sigma = 0 (a noise-free "
+        raise ValueError(f"{who}({name!r}): {part.who} has {noise}_sigma = 0 (a noise-free "
                          f"sensor), so R would be singular. Give the sensor a sigma "
-                         f"({part.name}: {noise}_sigma=...) or pass R=... to update().")
+                         f"({part.name}: {noise}_sigma=...) or {remedy}.")
     return R
 
 

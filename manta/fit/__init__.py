@@ -80,7 +80,8 @@ class Fit:
                                    f"(Sim.run(record=...)) or leave it out of outputs=")
                 continue
             try:
-                R = meas.noise_R(self.world, self.tick, name)
+                R = meas.noise_R(self.world, self.tick, name, who="Fit",
+                                 remedy="leave the output out of outputs=[...]")
             except ValueError:
                 if wanted is not None:
                     raise

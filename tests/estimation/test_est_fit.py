@@ -99,3 +99,13 @@ def test_fit_finds_values_other_than_the_declared_ones(world):
     for name, v in flown.items():
         assert abs(res.estimates[name] - v) < 3 * res.stderr[name], (name, res.estimates[name])
         assert abs(res.estimates[name] - v) < 0.01 * v
+
+
+def test_fit_outputs_need_a_noise_sigma():
+    from est_worlds import double_integrator
+    world = double_integrator()
+    log = Sim(world, DT).run(0.1)
+    with pytest.raises(ValueError, match=r"Fit\('box.gps.position'\).*position_noise_sigma = 0"):
+        Fit(world, parameters=["box.body.mass"], dt=DT, outputs=["box.gps.position"]).run(log)
+    with pytest.raises(ValueError, match="no output to fit"):
+        Fit(world, parameters=["box.body.mass"], dt=DT).run(log)
