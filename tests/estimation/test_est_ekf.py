@@ -94,17 +94,21 @@ def test_biases_converge_to_the_truth(world):
         assert np.all(np.abs(err) < 0.25 * np.abs(b0)), (name, err, b0)
 
 
-def test_a_10hz_fix_is_folded_in_once_per_window(world):
+@pytest.mark.parametrize("rate", [10.0, 1.0])
+def test_a_rated_fix_is_folded_in_once_per_window(rate):
+    world = quad_world()
+    world.craft("quad").part("gps").rate = rate
     ekf = EKF(world, DT, P0=p0(), backend="vm")
     sim = Sim(world, DT, seed=3)
     u = quadmodel.throttles(quadmodel.hover_throttle())
     folded = []
-    for _ in range(100):
+    for _ in range(250):
         y = sim.step(u)
         if "quad.gps.position" in ekf.step(u, y):
             folded.append(ekf.n)
         assert ("quad.gps.position" in sim.fresh) == (folded[-1:] == [ekf.n])
-    assert folded == list(range(10, 101, 10))
+    period = int(round(1.0 / (rate * DT)))
+    assert folded == list(range(period, 251, period))
 
 
 def test_update_by_function_with_R(world):
