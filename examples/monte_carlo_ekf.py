@@ -1,8 +1,8 @@
 """A 1,000-run Monte Carlo of the EKF on the quadrotor: dispersed mass, initial state and sensor
 biases, a fresh sensor-noise stream per run; NEES statistics against their chi-square bounds.
 
-Each run: the truth is the example quadrotor (`examples/quadrotor.py`) at the nominal hover
-throttle, with its mass drawn from N(1.5 kg, 3 %) and its initial state (position, velocity,
+Each run: the truth is the example quadrotor (`examples/quadrotor.py`) hovering at 20 m on the
+nominal hover throttle, with its mass drawn from N(1.5 kg, 3 %) and its initial state (position, velocity,
 attitude, rates, IMU biases) from the filter's prior N(x0, P0). The filter, `manta.estimation.EKF`
 on the nominal model, runs on the run's IMU, magnetometer and 10 Hz GPS outputs. The runs go as
 batched chunks on a local Dask cluster (`manta.campaign.monte_carlo`); the metric runs the EKF
@@ -27,6 +27,7 @@ import numpy as np
 import quadrotor
 
 DT = 0.01
+ALTITUDE = 20.0  # m: hovering far above the ground, whatever the mass error
 MASS_SIGMA = 0.01 * quadrotor.MASS
 #: The filter's prior (tangent-space standard deviations), also the truth's dispersion.
 P0_STD = {"quad.position": 0.5, "quad.velocity": 0.2, "quad.attitude": 0.03,
@@ -36,7 +37,10 @@ HOVER = quadrotor.throttles(quadrotor.hover_throttle())
 
 
 def build():
-    return quadrotor.build()
+    """The example quadrotor, starting at ALTITUDE (clear of the ground)."""
+    world = quadrotor.build()
+    world.craft("quad").position = np.array([0.0, 0.0, ALTITUDE])
+    return world
 
 
 def small_rotations(gen: np.random.Generator, runs: int) -> np.ndarray:
@@ -51,9 +55,10 @@ def dispersions(mass_sigma: float = MASS_SIGMA) -> dict:
     from manta.campaign import normal
     out = {"quad.body.mass": normal(quadrotor.MASS, mass_sigma),
            "quad.attitude": small_rotations}
+    mean = {"quad.position": np.array([0.0, 0.0, ALTITUDE])}
     for name, sd in P0_STD.items():
         if name != "quad.attitude":
-            out[name] = normal(np.zeros(3), np.full(3, sd))
+            out[name] = normal(mean.get(name, np.zeros(3)), np.full(3, sd))
     return out
 
 

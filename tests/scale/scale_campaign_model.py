@@ -12,10 +12,17 @@ import numpy as np
 import quadrotor
 
 HOVER = {f"quad.m{k}.throttle": quadrotor.hover_throttle() for k in range(1, 5)}
+ALTITUDE = 5.0  # m: start well clear of any ground the example airframe may grow
+
+
+def airborne(world, z: float = ALTITUDE):
+    """`world` with the quadrotor starting at altitude `z` (m)."""
+    world.craft("quad").position = np.array([0.0, 0.0, z])
+    return world
 
 
 def build():
-    return quadrotor.build()
+    return airborne(quadrotor.build())
 
 
 def final_altitude(traj):
@@ -52,8 +59,8 @@ class Sabotage:
 
 
 def altitude_hold(t, sim):
-    """Closed loop on the chunk's BatchSim: every copy climbs to 1 m whatever its mass."""
+    """Closed loop on the chunk's BatchSim: every copy climbs 1 m whatever its mass."""
     z, vz = sim.state["quad.position"][:, 2], sim.state["quad.velocity"][:, 2]
-    thrust = quadrotor.MASS * (quadrotor.G + 6.0 * (1.0 - z) - 4.0 * vz)
+    thrust = quadrotor.MASS * (quadrotor.G + 6.0 * (ALTITUDE + 1.0 - z) - 4.0 * vz)
     u = np.clip(np.sqrt(np.maximum(thrust, 0.0) / (4 * quadrotor.MAX_THRUST)), 0.0, 1.0)
     return {f"quad.m{k}.throttle": u for k in range(1, 5)}

@@ -2,6 +2,8 @@
 import sys
 from pathlib import Path
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))
 
 import quadrotor  # noqa: E402
@@ -13,7 +15,9 @@ inputs = {f"quad.m{k}.throttle": quadrotor.hover_throttle() for k in range(1, 5)
 
 
 def build():
-    return quadrotor.build()
+    world = quadrotor.build()
+    world.craft("quad").position = np.array([0.0, 0.0, 5.0])  # clear of any ground
+    return world
 
 
 def _climb(traj):

@@ -20,9 +20,14 @@ def _throttles(u):
     return {f"quad.m{k}.throttle": u for k in range(1, 5)}
 
 
+Z0 = 5.0  # m: the quadrotor starts well clear of any ground the example may grow
+
+
 @pytest.fixture(scope="module")
 def world():
-    return quad_model.build()
+    w = quad_model.build()
+    w.craft("quad").position = np.array([0.0, 0.0, Z0])
+    return w
 
 
 def _assert_close(a: dict, b: dict, i: int, exact: bool) -> None:
@@ -94,7 +99,7 @@ def test_scale_parameter_dispersion_closed_form(world):
     sim.run(t_end, inputs=_throttles(u))
     accel = 4 * quad_model.MAX_THRUST * u ** 2 / masses - quad_model.G
     np.testing.assert_allclose(sim.state["quad.velocity"][:, 2], accel * t_end, rtol=2e-3)
-    np.testing.assert_allclose(sim.state["quad.position"][:, 2], accel * t_end ** 2 / 2,
+    np.testing.assert_allclose(sim.state["quad.position"][:, 2] - Z0, accel * t_end ** 2 / 2,
                                rtol=2e-3)
     # and each copy is the unbatched Sim with that mass
     for i in (0, 3):
@@ -162,7 +167,7 @@ def test_scale_run_trajectory_matches_unbatched_run(world):
 
 def test_scale_closed_loop_inputs(world):
     """A callable gets (t, outputs) and returns per-copy commands: a per-copy altitude hold."""
-    targets = np.array([0.5, 1.0, 1.5, 2.0])
+    targets = Z0 + np.array([0.5, 1.0, 1.5, 2.0])
     m, g, F = quad_model.MASS, quad_model.G, quad_model.MAX_THRUST
 
     sim = Sim(world, DT, batch=N, noise=False)

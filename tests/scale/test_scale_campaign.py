@@ -18,7 +18,7 @@ def _campaign(client, **kw):
     kw.setdefault("metrics", model.METRICS)
     return monte_carlo(model.build, runs=RUNS, duration=DURATION, dt=DT, inputs=model.HOVER,
                        dispersions={"quad.body.mass": normal(1.5, 0.1),
-                                    "quad.position": uniform([-1, -1, 0], [1, 1, 2])},
+                                    "quad.position": uniform([-1, -1, 4], [1, 1, 6])},
                        seed=100, chunk=5, client=client, **kw)
 
 
@@ -117,7 +117,7 @@ def test_scale_campaign_closed_loop_and_replay():
                       dispersions={"quad.body.mass": normal(1.5, 0.05)}, seed=7, chunk=4,
                       client="serial", metrics={"final_z": model.final_altitude})
     # proportional-derivative hold: the steady offset is the unmodelled weight m g / (6 m0)
-    expected = 1.0 - quad_err(res["quad.body.mass"])
+    expected = model.ALTITUDE + 1.0 - quad_err(res["quad.body.mass"])
     np.testing.assert_allclose(res["final_z"], expected, atol=0.05)
     traj = res.replay(5)
     assert traj["quad.position"][-1, 2] == pytest.approx(res["final_z"][5], abs=1e-12)
@@ -133,7 +133,7 @@ def test_scale_campaign_builds_are_told_apart():
     import functools
 
     import quadrotor
-    quiet = functools.partial(quadrotor.build, noise=False)
+    quiet = functools.partial(quadrotor.build, noise=False)  # (sinking slowly: 0.2 s only)
     noisy = functools.partial(quadrotor.build, noise=True)
     a = monte_carlo(quiet, runs=2, duration=0.2, dt=DT, client="serial", inputs=model.HOVER,
                     metrics={"gps_sd": model.gps_spread})
