@@ -1,13 +1,15 @@
-"""Shared plumbing of trim and LQR: the tick to linearise, and tangent-space step Jacobians."""
+"""Shared plumbing of trim and LQR: the tick to linearise, its tangent-space Jacobians, weights
+and operating points from dicts."""
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Mapping
 
 import casadi as ca
 import numpy as np
 
 from ..estimation import tangent as tg
 from ..estimation.blocks import block_matrix
+from ..layout import Layout
 
 
 def tick_of(world: Any, dt: float | None, *, who: str) -> Any:
@@ -43,3 +45,20 @@ def weights(W: Any, layout: Any, *, who: str, what: str) -> np.ndarray:
     """A weight matrix from a scalar, a vector (diagonal), a matrix, or a dict {slot name:
     weight | weights | block} on `layout` (blocks not named weigh 0)."""
     return block_matrix(W, layout, fill=0.0, who=who, what=what)
+
+
+def pack(tick: Any, layout: Layout, values: Mapping[str, Any], who: str, what: str
+         ) -> np.ndarray:
+    """A vector over `layout` from a dict; names of the tick's other layouts are skipped (so
+    `world.initial_state()`, which holds both states and inputs, may be passed as either)."""
+    v = layout.defaults()
+    others = set(tick.state.names) | set(tick.inputs.names) | set(tick.params.names)
+    for k, val in (values or {}).items():
+        if k in layout:
+            layout.write(v, k, val)
+        elif k not in others:
+            raise KeyError(f"{who}: {what} names {k!r}: {layout._unknown(k)}")
+    for s in layout.slots:
+        if s.kind == "SO3":
+            v[s.index] /= np.linalg.norm(v[s.index])
+    return v

@@ -10,7 +10,7 @@ import scipy.linalg
 
 from ..estimation import tangent as tg
 from ..layout import Layout
-from ._model import linearize, tick_of, weights
+from ._model import linearize, pack, tick_of, weights
 
 
 @dataclass
@@ -49,8 +49,8 @@ def lqr(world: Any, state: Mapping[str, Any], inputs: Mapping[str, Any], Q: Any,
     matrix, or dict by slot name. Solves the DARE (scipy)."""
     who = "lqr"
     tick = tick_of(world, dt, who=who)
-    x0 = _pack(tick, tick.state, state, who, "state")
-    u0 = _pack(tick, tick.inputs, inputs, who, "inputs")
+    x0 = pack(tick, tick.state, state, who, "state")
+    u0 = pack(tick, tick.inputs, inputs, who, "inputs")
     f, A_full, B = linearize(tick, x0, u0)
     tl = tg.tangent_layout(tick.state)
     chosen = _chosen(tl, states, who)
@@ -80,23 +80,6 @@ def lqr(world: Any, state: Mapping[str, Any], inputs: Mapping[str, Any], Q: Any,
                          f"closed-loop |eigenvalue| {np.max(np.abs(eig)):.6g}). {unreachable}")
     return LQRResult(K, eig, P, A, Bs, sub, tuple(tick.inputs.component_names()),
                      tick.state.unpack(x0), tick.inputs.unpack(u0), tick.dt, tick)
-
-
-def _pack(tick: Any, layout: Layout, values: Mapping[str, Any], who: str, what: str
-          ) -> np.ndarray:
-    """A vector over `layout` from a dict; names of the tick's other layouts are skipped (so
-    `world.initial_state()`, which holds both states and inputs, may be passed as either)."""
-    v = layout.defaults()
-    others = set(tick.state.names) | set(tick.inputs.names) | set(tick.params.names)
-    for k, val in (values or {}).items():
-        if k in layout:
-            layout.write(v, k, val)
-        elif k not in others:
-            raise KeyError(f"{who}: {what} names {k!r}: {layout._unknown(k)}")
-    for s in layout.slots:
-        if s.kind == "SO3":
-            v[s.index] /= np.linalg.norm(v[s.index])
-    return v
 
 
 def _chosen(tl: Layout, states: Iterable[str] | None, who: str) -> list[str]:

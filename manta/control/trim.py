@@ -7,6 +7,7 @@ import casadi as ca
 import numpy as np
 
 from ..estimation import tangent as tg
+from ._model import pack
 
 
 class TrimResult(dict):
@@ -38,7 +39,7 @@ def trim(world: Any, *, inputs: Iterable[str], state: Mapping[str, Any] | None =
         problems.append("nothing to solve for: pass inputs=[...] (and/or free=[...])")
     if problems:
         raise ValueError(f"{who}:\n  " + "\n  ".join(problems))
-    x0 = _packed_state(tick, state)
+    x0 = pack(tick, tick.state, state or {}, who, "state")
     u0 = tick.inputs.pack(guess or {})
     fn, unknown_size = _residual_function(tick, names, free)
     theta = np.zeros(unknown_size)
@@ -58,19 +59,6 @@ def trim(world: Any, *, inputs: Iterable[str], state: Mapping[str, Any] | None =
         theta = _line_search(fn, theta, step, r, x0, u0, p)
     r = np.array(fn(theta, x0, u0, p)[0]).reshape(-1)
     return _result(tick, names, free, theta, x0, u0, r, it, tol)
-
-
-def _packed_state(tick: Any, state: Mapping[str, Any] | None) -> np.ndarray:
-    x = tick.state.defaults()
-    for k, v in (state or {}).items():
-        if k not in tick.state:
-            raise KeyError(f"trim: state names {k!r}, which is not a state slot. States: "
-                           f"{list(tick.state.names)}")
-        tick.state.write(x, k, v)
-    for s in tick.state.slots:
-        if s.kind == "SO3":
-            x[s.index] /= np.linalg.norm(x[s.index])
-    return x
 
 
 def _indices(tick: Any, names: list[str]) -> list[int]:

@@ -109,3 +109,10 @@ def test_lqr_bad_inputs(world, hover):
     ctrl = LQRController(lqr(world, hover.state, hover, QUAD_Q, 1.0), limits=(0, 1))
     u = ctrl(hover.state)
     assert float(u["quad.m1.throttle"]) == pytest.approx(quadmodel.hover_throttle())
+
+
+def test_trim_takes_the_worlds_initial_state_dict(world):
+    t = trim(world, inputs=ROTOR_INPUTS, state=world.initial_state())
+    assert abs(float(t["quad.m1.throttle"]) - quadmodel.hover_throttle()) < 1e-6
+    with pytest.raises(KeyError, match="quad.positon"):
+        trim(world, inputs=ROTOR_INPUTS, state={"quad.positon": [0, 0, 1]})
