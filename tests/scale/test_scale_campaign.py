@@ -140,3 +140,10 @@ def test_scale_campaign_builds_are_told_apart():
     b = monte_carlo(noisy, runs=2, duration=0.2, dt=DT, client="serial", inputs=model.HOVER,
                     metrics={"gps_sd": model.gps_spread})
     assert np.all(a["gps_sd"] < 1e-9) and np.all(b["gps_sd"] > 0.01)
+
+
+def test_scale_campaign_progress_bar(capsys):
+    monte_carlo(model.build, runs=4, duration=0.05, dt=DT, client="serial", chunk=2,
+                progress=True)
+    err = capsys.readouterr().err
+    assert "campaign" in err and "4/4" in err
