@@ -143,7 +143,17 @@ def load_stepper(args: argparse.Namespace):
         return FmuStepper(str(path), dt_us=args.dt_us, start_values=start)
     from .steppers import SimStepper
     world = load_world(path, noise=not args.no_noise)
+    _warn_if_no_ground(world, path)
     return SimStepper.from_world(world, dt_us=args.dt_us, seed=args.seed)
+
+
+def _warn_if_no_ground(world, path: Path) -> None:
+    """An autopilot boots disarmed with the motors off: without ground the craft free-falls."""
+    from manta.fields import CollisionField
+    if CollisionField not in world.fields:
+        print(f"note: {path} has no ground (no CollisionField): while the autopilot boots with the "
+              f"motors off the craft free-falls and it will not arm. Add a CollisionField and "
+              f"Colliders (see examples/px4_quadrotor.py).", file=sys.stderr)
 
 
 def load_world(path: Path, *, noise: bool = True):

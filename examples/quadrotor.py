@@ -5,6 +5,9 @@ FLU: y flips). Mass 1.5 kg, inertia (0.029125, 0.029125, 0.055225) kg m^2, 7 N m
 per rotor, thrust quadratic in the command (hover at about 0.725), rotor reaction torque
 `KM * thrust` with KM = 0.016 m (a CCW rotor pushes the body clockwise). IMU, magnetometer and a
 10 Hz GPS-like PositionSensor with realistic noise (PX4 refuses to arm on noise-free sensors).
+`build(ground=True)` adds four landing legs (Colliders) 5 cm above a ground plane: the craft
+still starts airborne at the origin, and with the motors off (PX4 booting, disarmed) it settles on
+its legs instead of falling forever. PX4 SITL needs that: `examples/px4_quadrotor.py`.
 
 Run it: `python examples/quadrotor.py` hovers, climbs 2 m and writes `out/quadrotor.png`.
 """
@@ -15,7 +18,8 @@ import math
 from pathlib import Path
 
 from manta import Craft, DensityField, GravityField, MagneticField, World
-from manta.parts import IMU, DragSurface, Magnetometer, Mass, PositionSensor, Thruster
+from manta.fields import CollisionField, Plane
+from manta.parts import IMU, Collider, DragSurface, Magnetometer, Mass, PositionSensor, Thruster
 
 MASS = 1.5                      # kg
 INERTIA = (0.029125, 0.029125, 0.055225)   # kg m^2
@@ -27,6 +31,9 @@ G = 9.81
 ROTORS = (("m1", 0.1515, -0.245, +1), ("m2", -0.1515, 0.1875, +1),
           ("m3", 0.1515, 0.245, -1), ("m4", -0.1515, -0.1875, -1))
 
+LEG_LENGTH = 0.10               # m below the craft origin
+GROUND_Z = -0.15                # m: 5 cm below the legs, so the start is airborne and exact
+
 #: Earth's field at PX4's default home (0.215, 0.008, 0.427) gauss NED, as ENU tesla.
 EARTH_FIELD_ENU = (0.008e-4, 0.215e-4, -0.427e-4)
 
@@ -36,8 +43,9 @@ def hover_throttle() -> float:
     return math.sqrt(MASS * G / (4 * MAX_THRUST))
 
 
-def build(noise: bool = True) -> World:
-    """The world: gravity, air, Earth's magnetic field and the quadrotor `quad`."""
+def build(noise: bool = True, ground: bool = False) -> World:
+    """The world: gravity, air, Earth's magnetic field and the quadrotor `quad`; with `ground`,
+    a ground plane and four landing legs."""
     world = World()
     world.add(GravityField(g=(0.0, 0.0, -G)))
     world.add(DensityField(rho=1.225))
@@ -49,6 +57,11 @@ def build(noise: bool = True) -> World:
         quad.add(Thruster(name, transform=(x, y, 0.0),
                           force_quadratic=(0.0, 0.0, MAX_THRUST),
                           torque_quadratic=(0.0, 0.0, -spin * KM * MAX_THRUST)))
+    if ground:
+        world.add(CollisionField(planes=[Plane(point=(0.0, 0.0, GROUND_Z),
+                                               normal=(0.0, 0.0, 1.0))]))
+        for i, (x, y) in enumerate(((0.15, 0.15), (0.15, -0.15), (-0.15, 0.15), (-0.15, -0.15))):
+            quad.add(Collider(f"leg{i + 1}", transform=(x, y, -LEG_LENGTH), friction=20.0))
     quad.add(DragSurface.isotropic_quadratic("airframe", area=0.05, drag_coefficient=1.0))
     quad.add(IMU("imu", gyro_noise_sigma=0.003 * s, accel_noise_sigma=0.03 * s,
                  gyro_bias_sigma=1e-4 * s, accel_bias_sigma=1e-3 * s))

@@ -66,6 +66,8 @@ def grounded_world():
     from manta.fields import CollisionField
     from manta.parts import Collider
     _, world = load_example()
+    if CollisionField in world.fields:
+        return world          # the example stands on its own legs already
     world.add(CollisionField())
     quad = world.craft("quad")
     for i, (x, y) in enumerate(((0.15, 0.15), (0.15, -0.15), (-0.15, 0.15), (-0.15, -0.15))):

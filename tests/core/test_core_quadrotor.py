@@ -102,3 +102,12 @@ def test_noise_off_is_clean():
     sim = Sim(build(), 0.004, noise=False)
     out = sim.step(throttles(hover_throttle()))
     assert np.allclose(out["quad.imu.gyro"], 0.0, atol=1e-12)
+
+
+def test_on_the_ground_it_rests_on_its_legs_and_reads_plus_g():
+    sim = Sim(build(noise=False, ground=True), 0.004)
+    traj = sim.run(3.0)                              # motors off: drops 5 cm onto the legs
+    z = traj["quad.position"][:, 2]
+    assert -0.055 < z[-1] < -0.05 and z.min() > -0.06
+    assert np.allclose(traj["quad.imu.accel"][-1], [0, 0, 9.81], atol=1e-6)
+    assert np.abs(sim.state["quad.velocity"]).max() < 1e-6
