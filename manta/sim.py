@@ -115,6 +115,14 @@ class Sim:
         return self.tick.state.unpack(self._x)
 
     @property
+    def state_vector(self) -> np.ndarray:
+        """The flat state (`tick.state` layout) as a read-only live view: no copy, and it
+        changes with every step (copy it to keep a value)."""
+        view = self._x.view()
+        view.flags.writeable = False
+        return view
+
+    @property
     def inputs(self) -> dict[str, np.ndarray]:
         return self.tick.inputs.unpack(self._u_user)
 

@@ -47,7 +47,7 @@ class SimStepper:
         self.n += 1
 
     def values(self) -> dict[str, list[float]]:
-        x = getattr(self.sim, "_x", None)       # the Sim's state vector, read without a copy
+        x = getattr(self.sim, "state_vector", None)   # the Sim's state, read without a copy
         if x is None:
             return self._values_slow()
         if self._plan is None:

@@ -111,3 +111,13 @@ def test_on_the_ground_it_rests_on_its_legs_and_reads_plus_g():
     assert -0.055 < z[-1] < -0.05 and z.min() > -0.06
     assert np.allclose(traj["quad.imu.accel"][-1], [0, 0, 9.81], atol=1e-6)
     assert np.abs(sim.state["quad.velocity"]).max() < 1e-6
+
+
+def test_state_vector_is_a_read_only_live_view():
+    sim = Sim(build(noise=False), 0.004)
+    v = sim.state_vector
+    assert v.shape == (sim.tick.state.size,)
+    with pytest.raises(ValueError):
+        v[0] = 1.0
+    sim.step(throttles(0.0))
+    assert v[sim.tick.state["quad.velocity"].offset + 2] < 0      # it moved with the step
