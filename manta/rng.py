@@ -1,6 +1,7 @@
 """manta's noise generator: counter-based, so Python, the batched Sim and the FMU's C agree.
 
-The algorithm (the contract; `fmu/c/manta_rng.h` implements the same in C):
+The algorithm (the contract; `manta/csrc/manta_rng.h` implements the same in C, for long runs,
+batches and the FMU):
 
     mix(x)      = splitmix64 finaliser of (x + 0x9E3779B97F4A7C15)   (all uint64, wrapping)
     key(seed)   = mix(seed)
