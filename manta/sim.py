@@ -57,18 +57,20 @@ class Sim:
         """Back to t = 0 with the world's initial state, updated from `state` (state slots,
         inputs and promoted parameters by name)."""
         tick = self.tick
+        # Validate everything on copies first: a bad name or value changes nothing.
+        x, u, p = tick.state.defaults(), tick.inputs.defaults(), tick.params.defaults()
+        for k, v in (state or {}).items():
+            self._assign(k, v, x, u, p)
+        _normalize_quaternions(tick.state, x)
         # The step's bound argument arrays *are* the state, latched inputs and parameters:
         # a step then copies only the new state back and one noise block in.
         ev = self._step
         self._x, self._u, self._params = ev.args[1], ev.args[2], ev.args[4]
-        self._x[:] = tick.state.defaults()
+        self._x[:] = x
         # Without rated inputs nothing is latched: the user's inputs are the step's argument.
-        self._u_user = self._u if not self._rated_in else tick.inputs.defaults()
-        self._u_user[:] = tick.inputs.defaults()
-        self._params[:] = tick.params.defaults()
-        for k, v in (state or {}).items():
-            self._assign(k, v)
-        _normalize_quaternions(tick.state, self._x)
+        self._u_user = self._u if not self._rated_in else u.copy()
+        self._u_user[:] = u
+        self._params[:] = p
         self.n = 0
         self.t0 = 0.0
         if self._u is not self._u_user:
@@ -80,14 +82,19 @@ class Sim:
     def reseed(self, seed: int, state: Mapping[str, Any] | None = None) -> None:
         """Start over (as `reset(state)`) with the noise stream of another seed: a Monte-Carlo
         run without rebuilding the tick."""
+        old = self.seed, self.noise
         self.seed = int(seed)
         self.noise = NoiseDriver(self.tick.noise, seed=self.seed, enabled=self._noise_on)
-        self.reset(state)
+        try:
+            self.reset(state)
+        except Exception:
+            self.seed, self.noise = old   # a refused state leaves the old stream in place
+            raise
 
-    def _assign(self, name: str, value: Any) -> None:
+    def _assign(self, name: str, value: Any, x: np.ndarray, u: np.ndarray, p: np.ndarray
+                ) -> None:
         tick = self.tick
-        for layout, vec in ((tick.state, self._x), (tick.inputs, self._u_user),
-                            (tick.params, self._params)):
+        for layout, vec in ((tick.state, x), (tick.inputs, u), (tick.params, p)):
             if name in layout:
                 layout.write(vec, name, value)
                 _check_finite(name, vec[layout[name].index])
@@ -136,8 +143,11 @@ class Sim:
 
     def set_parameters(self, values: Mapping[str, Any]) -> None:
         """Change promoted parameters from the next step on."""
+        p = self._params.copy()
         for k, v in values.items():
-            self.tick.params.write(self._params, k, v)
+            self.tick.params.write(p, k, v)
+            _check_finite(k, p[self.tick.params[k].index])
+        self._params[:] = p   # all or nothing
 
     # -- stepping ---------------------------------------------------------------------
     def set_inputs(self, inputs: Mapping[str, Any]) -> None:
@@ -205,6 +215,9 @@ class Sim:
                 else:
                     y[idx] = self._held[idx]
             self.fresh = self._unrated_names if fresh is None else frozenset(fresh)
+            # The caller gets views of y: keep our own copy of what later ticks republish.
+            self._held = y.copy()
+            return
         self._held = y
 
     def _reset_schedule(self) -> None:

@@ -291,6 +291,7 @@ def evaluate(spec: TickSpec, fields: dict, t: Any, x: Any, u: Any, w: Any, p: An
         art = arts.get(craft.name)
         dyn = art if art is not None else _RigidCraft(craft, kin)
         craft_outputs: dict[str, Any] = {}
+        craft_discrete: dict[str, Any] = {}
         for entry in by_craft.get(craft.name, []):
             with bound(entry, trace):
                 upd = _as_update(entry, entry.part.update(_context(trace, kin, entry.part, art)))
@@ -303,7 +304,7 @@ def evaluate(spec: TickSpec, fields: dict, t: Any, x: Any, u: Any, w: Any, p: An
                 for k, (val, out_meta) in _outputs_of(entry, upd).items():
                     craft_outputs[k] = val
                     meta[k] = out_meta
-                discrete.update(_new_states(entry, upd, trace))
+                craft_discrete.update(_new_states(entry, upd, trace))
                 input_rates.update(_input_rates(entry, upd))
             _check_no_loop(entry, upd.wrench, dyn.placeholders)
             dyn.add_wrench(entry.part, upd.wrench)
@@ -319,8 +320,13 @@ def evaluate(spec: TickSpec, fields: dict, t: Any, x: Any, u: Any, w: Any, p: An
         xdot[f"{craft.name}.velocity"] = ca.mtimes(kin.attitude.matrix(), acc)
         xdot[f"{craft.name}.attitude"] = 0.5 * quat_mul(kin.q, ca.vertcat(0, kin.angular_velocity.sx))
         xdot[f"{craft.name}.angular_velocity"] = alpha
+        # Sensors (outputs and discrete sensor states alike) may read the accelerations: put
+        # the solved dynamics in for the placeholders they saw while tracing.
+        ph, sol = ca.vertcat(*dyn.placeholders), ca.vertcat(*solved)
         for k, v in craft_outputs.items():
-            outputs[k] = ca.substitute(v, ca.vertcat(*dyn.placeholders), ca.vertcat(*solved))
+            outputs[k] = ca.substitute(v, ph, sol)
+        for k, v in craft_discrete.items():
+            discrete[k] = ca.substitute(v, ph, sol)
     return Evaluation(xdot, discrete, outputs, meta, input_rates, masses, joint_M)
 
 

@@ -20,14 +20,16 @@ def _is_continuous(role: str) -> bool:
     return role.startswith("rigid.") or role.startswith("joint.")
 
 
+def _on_manifold(slot: Any, v: Any) -> Any:
+    """A slot's next value kept on its manifold: SO3 slots (rigid or part-owned) unit-norm."""
+    return _SO3.normalize(v) if slot.kind == "SO3" else v
+
+
 def _assemble(state: Layout, x: Any, cont: Any, disc: Any) -> Any:
     parts = []
     for s in state.slots:
-        if _is_continuous(s.role):
-            v = cont[s.offset:s.offset + s.size]
-            parts.append(_SO3.normalize(v) if s.kind == "SO3" else v)
-        else:
-            parts.append(disc[s.offset:s.offset + s.size])
+        src = cont if _is_continuous(s.role) else disc
+        parts.append(_on_manifold(s, src[s.offset:s.offset + s.size]))
     return ca.vertcat(*parts) if parts else x
 
 
@@ -63,7 +65,7 @@ def semi_implicit_euler(f: Callable, state: Layout, t: Any, x: Any, dt: float) -
         elif _is_continuous(s.role):
             parts.append(xs + dt * k[s.offset:s.offset + s.size])
         else:
-            parts.append(disc[s.offset:s.offset + s.size])
+            parts.append(_on_manifold(s, disc[s.offset:s.offset + s.size]))
     return ca.vertcat(*parts) if parts else x
 
 

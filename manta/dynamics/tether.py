@@ -69,8 +69,10 @@ class Tether:
         self.length = self._number(problems, "length", length, strict=True)
         self.stiffness = self._number(problems, "stiffness", stiffness, strict=True)
         self.damping = self._number(problems, "damping", damping, strict=False)
-        self.smoothing = (1e-3 * self.length if smoothing is None and self.length > 0 else
-                          self._number(problems, "smoothing", smoothing, strict=True))
+        if smoothing is None:   # the default follows the length (whatever its validity)
+            self.smoothing = 1e-3 * self.length if self.length > 0 else 1e-3
+        else:
+            self.smoothing = self._number(problems, "smoothing", smoothing, strict=True)
         if problems:
             raise ValueError("Tether: " + "; ".join(problems) + ".")
         # The anchor, if any, is always the b end inside: force on a is +T n.

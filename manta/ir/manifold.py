@@ -74,8 +74,11 @@ def _so3_exp(d: Any) -> Any:
         half = d / 2
         n2 = ca.dot(half, half)
         n = ca.sqrt(n2)
-        sinc = ca.if_else(n2 < _SMALL ** 2, 1 - n2 / 6, ca.sin(n) / n)
-        return ca.vertcat(ca.cos(n), sinc * half)
+        small = n2 < _SMALL ** 2
+        # Both branches guarded: d cos(sqrt(n2)) is 0/0 at n2 = 0 (the hover/trim point).
+        sinc = ca.if_else(small, 1 - n2 / 6, ca.sin(n) / n)
+        cos = ca.if_else(small, 1 - n2 / 2, ca.cos(n))
+        return ca.vertcat(cos, sinc * half)
     half = np.asarray(d, dtype=float).reshape(3) / 2
     n = float(np.linalg.norm(half))
     sinc = 1 - n * n / 6 if n < _SMALL else np.sin(n) / n

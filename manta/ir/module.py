@@ -17,7 +17,7 @@ def check_name(name: object, *, who: str = "name") -> str:
     if not isinstance(name, str) or not _NAME.match(name):
         raise ValueError(
             f"{who}: name must be an identifier (letters, digits, '_'; not starting with a "
-            f"digit; no dots or spaces), got {name!r}. Pass e.g. {who.lower()}('m1').")
+            f"digit; no dots or spaces), got {name!r}. Pass e.g. {who}('m1').")
     return name
 
 

@@ -173,6 +173,10 @@ class Vec3(metaclass=_Vec3Meta):
             return x
         if isinstance(x, (ca.SX, ca.MX, ca.DM)):
             return cls(x)
+        items = list(x) if isinstance(x, (tuple, list, np.ndarray)) else None
+        if items is not None and len(items) == 3 and any(
+                isinstance(v, (Scalar, ca.SX, ca.MX)) for v in items):
+            return cls(ca.vertcat(*[_raw(v) for v in items]))   # (Scalar, 0, 0) and the like
         try:
             arr = [float(v) for v in x]
         except (TypeError, ValueError):
@@ -204,7 +208,7 @@ class Vec3(metaclass=_Vec3Meta):
         return NotImplemented if r is NotImplemented else self._new(self.sx + r)
 
     def __radd__(self, o):
-        if o == 0:  # sum() starts from 0
+        if isinstance(o, (int, float)) and o == 0:  # sum() starts from 0
             return self
         return self.__add__(o)
 
@@ -224,7 +228,12 @@ class Vec3(metaclass=_Vec3Meta):
     __rmul__ = __mul__
 
     def __truediv__(self, o):
-        return self._new(self.sx / _raw(o))
+        if isinstance(o, Vec3):
+            raise TypeError(f"{where()}: Vec3 / Vec3 is not defined; divide by a scalar")
+        r = _raw(o)
+        if not (_is_number(r) or isinstance(r, (ca.SX, ca.DM))):
+            return NotImplemented
+        return self._new(self.sx / r)
 
     def __neg__(self):
         return self._new(-self.sx)

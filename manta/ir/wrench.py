@@ -19,6 +19,9 @@ class Wrench:
 
     def __init__(self, force: Vec3, torque: Vec3 | None = None, *, frame: type[Frame] | None = None
                  ) -> None:
+        if not isinstance(force, Vec3):
+            raise TypeError(f"{where()}: Wrench force must be a Vec3 in a frame, got {force!r}. "
+                            f"Pass e.g. Wrench(Vec3[CraftFrame].constant(0, 0, 1)).")
         frame = frame or force.frame
         torque = torque if torque is not None else Vec3[frame].zero()
         for what, v in (("force", force), ("torque", torque)):

@@ -47,7 +47,8 @@ class State(_Declaration):
 
     def __init__(self, init: Any, manifold: Any = "R1", frame: Any = None, *,
                  unit: str = "", description: str = "") -> None:
-        from ..ir.manifold import Manifold, R3Manifold, SO3Manifold, manifold_from_shortcut
+        from ..ir.manifold import (Manifold, R1Manifold, R3Manifold, SO3Manifold,
+                                   manifold_from_shortcut)
         if isinstance(manifold, Manifold):
             mfd = manifold
         else:
@@ -68,11 +69,15 @@ class State(_Declaration):
                     f"State(SO3Manifold): from_frame and to_frame must both be specified — got "
                     f"from_frame={mfd.from_frame!r}, to_frame={mfd.to_frame!r}.")
             init = _tuple_of(init, 4, "State(SO3Manifold)", "a length-4 quaternion (w, x, y, z)")
-        else:
+        elif isinstance(mfd, R1Manifold):
             try:
                 init = float(init)
             except (TypeError, ValueError):
                 raise ValueError(f"State(manifold='R1'): init must be a number, got {init!r}")
+        else:  # any other Manifold instance: init has its ambient dimension
+            n = mfd.ambient_dim
+            init = (_tuple_of(init, n, f"State(manifold={mfd.kind!r})", f"{n} numbers") if n > 1
+                    else float(init))
         super().__init__(default=init, unit=unit, description=description)
         self.init = init
         self.manifold = mfd
