@@ -13,15 +13,16 @@ is printed next to a baseline measured in the same run, because these machines a
 from __future__ import annotations
 
 import sys
-import time
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "examples"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import quadrotor as q  # noqa: E402
+from _timing import best  # noqa: E402
 from manta.backend import Evaluator, compiled  # noqa: E402
 from manta.control._model import jacobian_function  # noqa: E402
 from manta.estimation import EKF  # noqa: E402
@@ -38,17 +39,6 @@ def _quad():
     world = q.build()
     world.craft("quad").position = (0.0, 0.0, 10.0)
     return world
-
-
-def _best(fn, n: int, repeat: int = 5) -> float:
-    """Minimum over `repeat` runs of the mean seconds per call of fn() over n calls."""
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        for _ in range(n):
-            fn()
-        best = min(best, (time.perf_counter() - t0) / n)
-    return best
 
 
 def _filterpy_ekf(world, ekf):
@@ -109,9 +99,9 @@ def bench_ekf() -> None:
         update(z)
 
     ekf.reset(u, P0=P0)
-    t_m = _best(manta_step, 2000)
-    t_p = _best(ekf.predict, 2000)
-    t_f = _best(filterpy_step, 500)
+    t_m = best(manta_step, 2000)
+    t_p = best(ekf.predict, 2000)
+    t_f = best(filterpy_step, 500)
     # the fused step: one kernel for predict + the GPS update (a fix every tick here)
     world_1 = _quad()
     world_1.craft("quad").part("gps").rate = None
@@ -119,8 +109,8 @@ def bench_ekf() -> None:
     fused.reset(u)
     outputs = {"quad.gps.position": z}
     fused.step(None, outputs)
-    t_s = _best(lambda: fused.step(None, outputs), 2000)
-    t_k = _best(next(iter(fused._fused.values()))[0], 5000)  # the kernel, no Python around it
+    t_s = best(lambda: fused.step(None, outputs), 2000)
+    t_k = best(next(iter(fused._fused.values()))[0], 5000)  # the kernel, no Python around it
     print("EKF on the quadrotor (18-dim tangent state), predict + GPS update:")
     print(f"  manta compiled          {t_m * 1e6:8.2f} us   (predict alone {t_p * 1e6:.2f} us)")
     print(f"  manta fused ekf.step    {t_s * 1e6:8.2f} us   (its compiled kernel alone "
@@ -160,8 +150,8 @@ def bench_linearisation() -> None:
                        - tg.boxminus(tick.state, f(x0, u0 - du), ref)) / (2 * eps)
         return A, B
 
-    t_j = _best(jac, 20000)
-    t_fd = _best(finite_differences, 200)
+    t_j = best(jac, 20000)
+    t_fd = best(finite_differences, 200)
     A_fd, B_fd = finite_differences()
     jac()
     A, B = jac.res[1].T, jac.res[2].T

@@ -14,20 +14,11 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "examples"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import quadrotor as q  # noqa: E402
+from _timing import best  # noqa: E402
 from manta import Sim  # noqa: E402
-
-
-def _best(fn, n: int, repeat: int = 3) -> float:
-    """Minimum over `repeat` runs of the mean seconds per call of fn() over n calls."""
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        for _ in range(n):
-            fn()
-        best = min(best, (time.perf_counter() - t0) / n)
-    return best
 
 
 # -- the baseline: the same quadrotor in pure-Python floats, RK4 ------------------------------
@@ -88,7 +79,7 @@ def main() -> None:
     def py():
         holder[0] = py_step(holder[0], u, dt)
 
-    base = _best(py, n // 4)
+    base = best(py, n // 4)
     rows = [("pure-Python floats RK4 step (baseline)", base)]
 
     for backend in ("vm", "c"):
@@ -96,8 +87,8 @@ def main() -> None:
         sim = Sim(q.build(), dt, seed=1, backend=backend)
         build_s = time.perf_counter() - t0
         cmd = q.throttles(q.hover_throttle())
-        rows.append((f"Sim.step({backend}) dict in, dict out", _best(lambda: sim.step(cmd), n)))
-        rows.append((f"Sim.step({backend}) no inputs", _best(sim.step, n)))
+        rows.append((f"Sim.step({backend}) dict in, dict out", best(lambda: sim.step(cmd), n)))
+        rows.append((f"Sim.step({backend}) no inputs", best(sim.step, n)))
         sim.run(4.0)  # builds (and for C compiles) the rollout once
         t0 = time.perf_counter()
         sim.run(40.0)
@@ -130,8 +121,8 @@ def articulated(dt: float, n: int) -> None:
             sim = Sim(build(), dt, seed=1, backend=backend)
             build_s = time.perf_counter() - t0
             sim.run(4.0)  # builds (and for C compiles) the rollout once
-            cells = {f"Sim.step({backend})": _best(sim.step, n // 4),
-                     f"Sim.run({backend}) per tick": _best(lambda: sim.run(8.0), 1) / 2000}
+            cells = {f"Sim.step({backend})": best(sim.step, n // 4),
+                     f"Sim.run({backend}) per tick": best(lambda: sim.run(8.0), 1) / 2000}
             for what, sec in cells.items():
                 ref.setdefault(what, sec)
                 print(f"{label + ': ' + what:50s} {sec * 1e6:10.3f} {sec / ref[what]:11.3f}")

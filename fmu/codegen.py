@@ -13,7 +13,6 @@ from importlib import resources
 from typing import Mapping
 
 import casadi
-import numpy as np
 
 from .errors import ExportError
 from .variables import RANGES, VariableTable, expand_rates, expand_sigma

@@ -19,7 +19,7 @@ from .ir.values import Scalar, Vec3, quat_mul
 from .ir.wrench import Wrench
 from .layout import Layout, Slot
 from .parts._declarations import PartUpdate, SynthesizedNoise
-from .parts.base import CompositePart, Part
+from .parts.base import Part
 
 RIGID = ("position", "velocity", "attitude", "angular_velocity")
 _RIGID_META = {

@@ -2,7 +2,6 @@
 process where neither casadi nor manta (nor numpy, nor fmpy) is importable."""
 from __future__ import annotations
 
-import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 

@@ -1,10 +1,6 @@
 """FMU state: get/set from the middle, and serialised in one process, restored in another."""
 from __future__ import annotations
 
-import json
-
-import numpy as np
-
 from fmu_helpers import json_result, run_python
 
 

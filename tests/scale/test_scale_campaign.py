@@ -4,7 +4,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from manta import Sim
 from manta.campaign import monte_carlo, normal, replay, uniform
 
 import scale_campaign_model as model

@@ -346,7 +346,7 @@ def _check_config(who: str, **cfg: Any) -> tuple[float, float, float, float]:
     sigma = grab(positive, cfg["noise_sigma"], who=who, what="noise sigma (px)")
     if problems:
         raise ValueError(f"{who}: " + "; ".join(problems) + ". Pass width/height > 0 px, "
-                         f"0 < hfov_deg < 180 (or fx/fy > 0 px) and a sigma >= 0 px.")
+                         "0 < hfov_deg < 180 (or fx/fy > 0 px) and a sigma >= 0 px.")
     return float(w), float(h), float(hfov), float(sigma)
 
 
