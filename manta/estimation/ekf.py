@@ -184,8 +184,7 @@ class EKF:
         with `view[slot name]` casadi nodes; R required). Returns the Innovation."""
         got = self._updates.get(h)
         ev, m, name = got if got is not None else self._update_evaluator(h)
-        if type(z) is not np.ndarray or z.shape != (m,):
-            z = meas.check_z(z, m, who=f"EKF.update({name})")
+        z = _checked_z(z, m, who=f"EKF.update({name})")
         explicit = R is not None
         if explicit:
             R = meas.check_R(R, m, who=f"EKF.update({name})")
@@ -271,8 +270,14 @@ class EKF:
                 names.append(name)
         if self.fused:
             return self._fused_step(inputs, outputs, tuple(names))
+        # Check every due measurement before anything changes: a bad one refuses the whole step.
+        zs = {}
+        for name in names:
+            got = self._updates.get(name)
+            _, m, _ = got if got is not None else self._update_evaluator(name)
+            zs[name] = _checked_z(outputs[name], m, who=f"EKF.step({name})")
         self.predict(inputs)
-        return {name: self.update(name, outputs[name]) for name in names}
+        return {name: self.update(name, zs[name]) for name in names}
 
     def _fused_step(self, inputs: Mapping[str, Any] | None, outputs: Mapping[str, Any],
                     names: tuple[str, ...]) -> dict[str, Innovation]:
@@ -281,10 +286,10 @@ class EKF:
         self._latch(self.n)
         got = self._fused.get(names)
         ev, slots = got if got is not None else self._build_fused(names)
-        for name, m, zi, R in slots:
-            z = outputs[name]
-            ev.args[zi][:] = z if type(z) is np.ndarray and z.shape == (m,) else \
-                meas.check_z(z, m, who=f"EKF.step({name})")
+        zs = [(zi, _checked_z(outputs[name], m, who=f"EKF.step({name})"))
+              for name, m, zi, R in slots]
+        for zi, z in zs:   # all checked before any is loaded
+            ev.args[zi][:] = z
         self._t[0] = self.n * self.dt
         ev()
         if not math.isfinite(ev.res[2][0]):
@@ -422,3 +427,15 @@ def _plus_exact(layout: Any, x: Any, d: Any) -> Any:
         else:
             parts.append(xs + ds)
     return ca.vertcat(*parts)
+
+
+def _checked_z(z: Any, m: int, *, who: str) -> np.ndarray:
+    """z as m finite floats: the fast path for a float64 (m,) array still checks finiteness;
+    anything else (lists, other shapes or dtypes, complex numbers) goes through check_z."""
+    if type(z) is np.ndarray and z.dtype == np.float64 and z.shape == (m,):
+        if not np.isfinite(z).all():
+            raise ValueError(f"{who}: the measurement must be finite, got {z}.")
+        return z
+    if np.iscomplexobj(z):
+        raise ValueError(f"{who}: the measurement must be real, got {z!r}.")
+    return meas.check_z(z, m, who=who)
