@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import struct
+import warnings
 from dataclasses import dataclass, field
 from typing import Mapping, NamedTuple, Sequence
 
@@ -97,6 +98,12 @@ class Px4Codec:
     def __init__(self, mapping: CraftMapping, *, dt_us: int, seed: int = 0, craft_index: int = 0,
                  options: Px4Options = Px4Options()) -> None:
         self.mapping, self.dt_us, self.options = mapping, dt_us, options
+        if mapping.gps and not mapping.truth:
+            warnings.warn(
+                f"PX4 codec: no truth velocity is mapped, so HIL_GPS velocity is differenced from "
+                f"the noisy fixes of {mapping.gps} (metres per second of noise at 10 Hz), which "
+                f"PX4's GPS checks can refuse. Map the rigid states (truth=...) for GPS velocity.",
+                RuntimeWarning, stacklevel=2)
         self.dt = dt_us * 1e-6
         self.plane = convert.TangentPlane(options.home)
         self.synth = Synth(options.synth, seed=seed, craft_index=craft_index)
