@@ -6,6 +6,7 @@ calls `register(subparsers)`, then `args.func(args)`.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -39,6 +40,10 @@ def run_export(args) -> int:
     from .export import export
     output = args.output or args.model.with_suffix(".fmu").name
     from manta.cli_model import load_world
+    if not (math.isfinite(args.dt) and args.dt > 0):
+        print(f"manta fmu export: --dt must be a positive number of seconds, got {args.dt}",
+              file=sys.stderr)
+        return 2
     try:
         world = load_world(args.model)
         report = export(world, output, dt=args.dt, model_identifier=args.model_identifier,

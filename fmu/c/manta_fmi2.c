@@ -192,10 +192,13 @@ fmi2Status fmi2Reset(fmi2Component c) {
     return fmi2OK;
 }
 
+/* The most ticks one fmi2DoStep may run: far beyond any real step, far below 2^63. */
+#define MANTA_MAX_STEP_TICKS 1e12
+
 /* Number of ticks in a communication step h, or -1 (logged) if h is not a whole number. */
 static long long step_ticks(manta_instance *m, fmi2Real t, fmi2Real h) {
     const manta_model *md = &manta_model_info;
-    double dt = md->dt, k, now = m->s.t0 + (double)m->s.n * dt;
+    double dt = md->dt, k, tol, now = m->s.t0 + (double)m->s.n * dt;
     if (!isfinite(h) || h <= 0.0) {
         manta_log(m, fmi2Error, "logStatusError",
                   "fmi2DoStep: communicationStepSize = %g; it must be a positive multiple of the "
@@ -203,6 +206,13 @@ static long long step_ticks(manta_instance *m, fmi2Real t, fmi2Real h) {
         return -1;
     }
     k = floor(h / dt + 0.5);
+    if (k > MANTA_MAX_STEP_TICKS) {
+        manta_log(m, fmi2Error, "logStatusError",
+                  "fmi2DoStep: communicationStepSize = %g s is %.3g ticks of dt = %.17g s, more "
+                  "than one call may run (%.0f); step in smaller pieces.", h, k, dt,
+                  MANTA_MAX_STEP_TICKS);
+        return -1;
+    }
     if (k < 1.0 || fabs(k * dt - h) > 1e-9 * h) {
         manta_log(m, fmi2Error, "logStatusError",
                   "fmi2DoStep: communicationStepSize = %.17g s is not a whole number of ticks of "
@@ -210,7 +220,10 @@ static long long step_ticks(manta_instance *m, fmi2Real t, fmi2Real h) {
                   (k < 1.0 ? 1.0 : k) * dt);
         return -1;
     }
-    if (!isfinite(t) || fabs(t - now) > 1e-6 * dt + 1e-9 * fabs(now)) {
+    /* The tolerance grows with |now| (masters sum their step sizes) but never reaches half a
+     * tick, so a master can not silently skip or repeat ticks. */
+    tol = fmin(0.25 * dt, 1e-6 * dt + 1e-9 * fabs(now));
+    if (!isfinite(t) || !isfinite(now) || !(fabs(t - now) <= tol)) {
         manta_log(m, fmi2Error, "logStatusError",
                   "fmi2DoStep: currentCommunicationPoint = %.17g s but the FMU is at t = %.17g s; "
                   "step from the time of the last step's end (or restore an FMU state).", t, now);

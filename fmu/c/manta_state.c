@@ -4,6 +4,7 @@
  * (the generator is counter-based: the counter is the tick), state vector, initial state,
  * set and latched inputs, published (held) outputs and parameters. Serialised bytes are
  * [header | scalars | values] in the host's native layout, checked against this FMU's GUID. */
+#include <math.h>
 #include <string.h>
 
 #include "manta_fmu.h"
@@ -49,6 +50,31 @@ static int check_header(manta_instance *m, const char *fn, const manta_state_hea
                   (int)h->s.phase);
         return 0;
     }
+    if (!isfinite(h->s.t0) || (h->s.noise_enabled != 0 && h->s.noise_enabled != 1) ||
+        (h->s.initialized != 0 && h->s.initialized != 1) || h->s.n > (1ULL << 53)) {
+        manta_log(m, fmi2Error, "logStatusError",
+                  "%s: the state is corrupt (start time %g, tick %llu, flags %d/%d); restore a "
+                  "state this FMU serialised.", fn, h->s.t0, (unsigned long long)h->s.n,
+                  (int)h->s.noise_enabled, (int)h->s.initialized);
+        return 0;
+    }
+    return 1;
+}
+
+/* Every value of a state must be finite (the FMU never holds anything else); `bytes` need not
+ * be aligned for doubles. */
+static int check_values(manta_instance *m, const char *fn, const fmi2Byte *bytes) {
+    size_t i;
+    double v;
+    for (i = 0; i < m->n_vals; ++i) {
+        memcpy(&v, bytes + i * sizeof v, sizeof v);
+        if (!isfinite(v)) {
+            manta_log(m, fmi2Error, "logStatusError",
+                      "%s: the state is corrupt (value %lu is %g); restore a state this FMU "
+                      "serialised.", fn, (unsigned long)i, v);
+            return 0;
+        }
+    }
     return 1;
 }
 
@@ -60,7 +86,9 @@ static void restore(manta_instance *m, const manta_state_header *h, const double
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     manta_instance *m = M(c);
     manta_snapshot *snap;
-    if (!manta_allowed(m, "fmi2GetFMUstate", MANTA_ANY_LIVE)) return fmi2Error;
+    /* Not in the error state: a snapshot of it could never be restored. */
+    if (!manta_allowed(m, "fmi2GetFMUstate", MANTA_ANY_LIVE & ~MANTA_PHASE(MANTA_ERROR)))
+        return fmi2Error;
     if (FMUstate == NULL) return fmi2Error;
     snap = (manta_snapshot *)*FMUstate;
     if (snap == NULL) {
@@ -85,6 +113,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
         return fmi2Error;
     }
     if (!check_header(m, "fmi2SetFMUstate", &snap->h)) return fmi2Error;
+    if (!check_values(m, "fmi2SetFMUstate", (const fmi2Byte *)snap->vals)) return fmi2Error;
     restore(m, &snap->h, snap->vals);
     return fmi2OK;
 }
@@ -140,6 +169,8 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     }
     memcpy(&h, serializedState, sizeof h);
     if (!check_header(m, "fmi2DeSerializeFMUstate", &h)) return fmi2Error;
+    if (!check_values(m, "fmi2DeSerializeFMUstate", serializedState + sizeof h))
+        return fmi2Error;
     snap = (manta_snapshot *)manta_alloc(&m->cb, 1, snapshot_size(m->n_vals));
     if (snap == NULL) return fmi2Error;
     snap->h = h;

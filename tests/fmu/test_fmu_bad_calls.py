@@ -47,6 +47,8 @@ for k in range(5, 60):
         break
 case("nonfinite_step", bad)
 case("step_in_error_state", h.do_step(c, 0.6, 0.01))
+_snap = F.ctypes.c_void_p()
+case("get_state_in_error", L.fmi2GetFMUstate(c, F.ctypes.byref(_snap)))
 case("reset", L.fmi2Reset(c))
 case("restart", h.start(c))
 case("step_after_reset", h.do_step(c, 0.0, 0.01))
@@ -62,6 +64,21 @@ for i, loc in enumerate(["file:///tmp/a%20b/resources", "file:/tmp/a b/resources
         h.free(ci)
 c = h.instantiate()
 case("quaternion_zero", h.start(c, {"osc.attitude_start[1]": 0.0}))
+h.free(c)
+c = h.instantiate()
+assert h.start(c) == F.OK
+case("huge_step", h.do_step(c, 0.0, 1e20))
+good = h.serialize(c)
+import struct
+t0_at = 8 + 64 + 8 + 16          # magic, guid, n_vals, four int32 scalars, then t0
+case("corrupt_t0", h.deserialize(c, good[:t0_at] + struct.pack("d", math.nan) + good[t0_at + 8:]))
+case("corrupt_value", h.deserialize(c, good[:-8] + struct.pack("d", math.inf)))
+case("good_state", h.deserialize(c, good))
+h.free(c)
+c = h.instantiate()
+assert h.start(c, t0=1e7) == F.OK
+case("a_tick_ahead_at_1e7", h.do_step(c, 1e7 + 0.01, 0.01))
+case("on_time_at_1e7", h.do_step(c, 1e7, 0.01))
 h.free(c)
 print(json.dumps(out))
 """
@@ -136,3 +153,13 @@ def test_resource_locations_in_their_usual_forms(results):
 
 def test_zero_quaternion_start_is_refused(results):
     _check(results, "quaternion_zero", ERROR, "non-zero finite norm")
+
+
+def test_review_regressions(results):
+    _check(results, "get_state_in_error", ERROR, "error")
+    _check(results, "huge_step", ERROR, "step in smaller pieces")
+    _check(results, "corrupt_t0", ERROR, "the state is corrupt")
+    _check(results, "corrupt_value", ERROR, "the state is corrupt")
+    _check(results, "good_state", OK)
+    _check(results, "a_tick_ahead_at_1e7", ERROR, "currentCommunicationPoint")
+    _check(results, "on_time_at_1e7", OK)

@@ -40,3 +40,11 @@ def test_entry_point_is_declared():
     if "fmu" not in eps:
         pytest.skip("the manta package metadata is not installed (pip install -e .)")
     assert eps["fmu"] == "fmu.cli:register"
+
+
+def test_bad_dt_is_a_usage_error_not_a_traceback(quad_module, tmp_path, capsys):
+    from manta.cli import main
+    for dt in ("-1", "nan", "0"):
+        assert main(["fmu", "export", quad_module.__file__, "-o", str(tmp_path / "x.fmu"),
+                     f"--dt={dt}"]) == 2
+        assert "--dt must be a positive number of seconds" in capsys.readouterr().err
