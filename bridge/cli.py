@@ -102,9 +102,14 @@ def run(args: argparse.Namespace) -> int:
         return 2
     ports = ", ".join(link.transport.address for link in ls.links)
     print(f"waiting for PX4 on {ports} (PX4_SIM_MODEL=none_iris; Ctrl-C stops)", flush=True)
+    return serve_sessions(ls, args.sessions)
+
+
+def serve_sessions(ls, sessions) -> int:
+    """Serve autopilot sessions until done, Ctrl-C or SIGTERM; 1 when --abort-after fired."""
     signal.signal(signal.SIGTERM, lambda *_: ls.stop.set())
     try:
-        ls.serve(args.sessions)
+        ls.serve(sessions)
     except KeyboardInterrupt:
         ls.stop.set()
     except LockstepStalled as e:        # --abort-after: the log and plot are already written

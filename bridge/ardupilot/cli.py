@@ -4,16 +4,13 @@ PX4 command's (bridge/cli.py); this is the ArduPilot branch of its `run()`."""
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 from pathlib import Path
 
-from ..assemble import close
-from ..cli import _print, load_stepper as _load_stepper
+from ..cli import _print, load_stepper as _load_stepper, serve_sessions
 from ..mapping import MappingError, load_map
 from ..observe import FlightLog, StatusLine
 from ..scheduler import LockstepOptions
-from ..watchdog import LockstepStalled
 from .assemble import ardupilot_lockstep, frame_plan
 from .channels import infer_ardupilot_mappings
 
@@ -50,17 +47,7 @@ def run(args: argparse.Namespace) -> int:
     where = ", ".join(f"UDP {link.transport.address}" for link in ls.links)
     print(f"waiting for ArduPilot on {where} (--model JSON:{args.host}; Ctrl-C stops)",
           flush=True)
-    signal.signal(signal.SIGTERM, lambda *_: ls.stop.set())
-    try:
-        ls.serve(args.sessions)
-    except KeyboardInterrupt:
-        ls.stop.set()
-    except LockstepStalled as e:        # --abort-after: the log and plot are already written
-        print(f"manta sitl: {e}", file=sys.stderr)
-        return 1
-    finally:
-        close(ls)
-    return 0
+    return serve_sessions(ls, args.sessions)
 
 
 
