@@ -60,6 +60,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--frame-rate", type=float, default=None, help="ArduPilot: the frame rate "
                    "it sends (its SIM_RATE_HZ; default 1e6 / tick), a whole number of ticks")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--backend", choices=("c", "vm"), default="c",
+                   help="a MODEL.py's tick: generated C (default; falls back to casadi's VM "
+                        "with a warning where there is no C compiler) or the VM")
     p.add_argument("--no-noise", action="store_true", help="noise off (PX4 will not arm)")
     p.add_argument("--home", default=None, help="lat,lon,alt of the world origin "
                                                 "(default PX4's 47.397742,8.545594,488)")
@@ -149,7 +152,8 @@ def load_stepper(args: argparse.Namespace):
     from .steppers import SimStepper
     world = load_world(path, noise=not args.no_noise)
     _warn_if_no_ground(world, path)
-    return SimStepper.from_world(world, dt_us=args.dt_us, seed=args.seed)
+    return SimStepper.from_world(world, dt_us=args.dt_us, seed=args.seed,
+                                 backend=getattr(args, "backend", "vm"))
 
 
 def _warn_if_no_ground(world, path: Path) -> None:
