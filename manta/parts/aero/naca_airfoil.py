@@ -67,7 +67,7 @@ class Naca00xx(Part):
             try:
                 axes[k] = unit_axis(getattr(self, k), who=self.who, what=k)
             except ValueError as e:
-                problems.append(str(e).split(": ", 1)[1])
+                problems.append(str(e).split(": ", 1)[1].rstrip("."))
         if len(axes) == 2:
             dot = sum(c * n for c, n in zip(axes["chord_axis"], axes["normal_axis"]))
             if abs(dot) > 1e-6:

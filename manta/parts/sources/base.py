@@ -27,12 +27,26 @@ class FieldSource(Part):
 
     def register_source(self, world: Any, craft: Any) -> None:
         from ...trace import mount_offset
+        self._refuse_joint_mount()
         field = world.fields.get(self.field_type)
         if field is None:
             field = self.field_type.empty()
             field.implicit = True  # made for this source; a field the user adds replaces it
             world.fields[self.field_type] = field
         field.sources.append(self.emitter(craft, mount_offset(self)))
+
+    def _refuse_joint_mount(self) -> None:
+        """A source rides its craft's body: on a joint it would silently ignore the joint's
+        motion, so that mount is refused."""
+        from ..articulation.joint import ArticulatedJoint
+        node = self.parent
+        while node is not None:
+            if isinstance(node, ArticulatedJoint):
+                raise ValueError(
+                    f"{self.who}: field sources ride the craft body and cannot be mounted under "
+                    f"the joint {node.who} (the source would not follow the joint). Add it to "
+                    f"the craft (craft.add) or to a non-joint part.")
+            node = node.parent
 
     def _where(self, craft: Any) -> dict:
         return {"craft_name": craft.name, "part_name": self.name}
