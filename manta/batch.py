@@ -48,7 +48,7 @@ class BatchSim:
         self.tick = world.compile(dt, integrator=integrator, parameters=parameters)
         self.world, self.dt, self.nonfinite = world, self.tick.dt, nonfinite
         self.seed = 0 if seed is None else int(seed)
-        self.seeds = self.seed + np.arange(self.batch, dtype=np.int64)
+        self.seeds = _copy_seeds(self.seed, self.batch)
         self.noise_enabled = bool(noise) and self.tick.noise.size > 0
         self._sigma = _sigmas(self.tick.noise)
         self.backend, self._kernel = _make_kernel(self.tick, self.batch, backend, threads)
@@ -65,23 +65,27 @@ class BatchSim:
         """Use noise streams seed .. seed + N - 1 from the next reset on (campaign chunks reuse
         one compiled BatchSim for many runs)."""
         self.seed = int(seed)
-        self.seeds = self.seed + np.arange(self.batch, dtype=np.int64)
+        self.seeds = _copy_seeds(self.seed, self.batch)
 
     def reset(self, state: Mapping[str, Any] | None = None) -> None:
         """Back to t = 0 with the world's initial state, updated from `state`: state slots,
         inputs and promoted parameters by name, each one value for all copies or (N, ...)."""
         tick, N = self.tick, self.batch
-        k = self._kernel
-        self._x, self._u, self._w, self._p = k.x, k.u, k.w, k.p
-        self._x[:] = tick.state.defaults()
-        self._u_user = np.tile(tick.inputs.defaults(), (N, 1))
-        self._p[:] = tick.params.defaults()
+        # Validate on copies first: a refused reset changes nothing.
+        x = np.tile(tick.state.defaults(), (N, 1))
+        u = np.tile(tick.inputs.defaults(), (N, 1))
+        p = np.tile(tick.params.defaults(), (N, 1))
         problems = []
         for name, value in (state or {}).items():
-            problems += self._assign(name, value)
+            problems += self._assign(name, value, x, u, p)
         if problems:
             raise ValueError("BatchSim.reset: " + "; ".join(problems))
-        _normalize_quaternions(tick.state, self._x)
+        _normalize_quaternions(tick.state, x)
+        k = self._kernel
+        self._x, self._u, self._w, self._p = k.x, k.u, k.w, k.p
+        self._x[:] = x
+        self._u_user = u
+        self._p[:] = p
         self.n = 0
         self.t0 = 0.0
         self.diverged = np.zeros(N, dtype=bool)
@@ -90,10 +94,10 @@ class BatchSim:
         self.fresh = frozenset(s.name for s in tick.output.slots)
         self._next_out = [next_due(0, self.dt, rate) for _, _, rate in self._rated_out]
 
-    def _assign(self, name: str, value: Any) -> list[str]:
+    def _assign(self, name: str, value: Any, x: np.ndarray, u: np.ndarray, p: np.ndarray
+                ) -> list[str]:
         tick = self.tick
-        for layout, arr in ((tick.state, self._x), (tick.inputs, self._u_user),
-                            (tick.params, self._p)):
+        for layout, arr in ((tick.state, x), (tick.inputs, u), (tick.params, p)):
             if name in layout:
                 try:
                     arr[:, layout[name].index] = self._per_copy(layout[name], value)
@@ -155,9 +159,10 @@ class BatchSim:
 
     def set_parameters(self, values: Mapping[str, Any]) -> None:
         """Change promoted parameters (one value or one per copy) from the next step on."""
-        for k, v in values.items():
-            slot = self.tick.params[k]
-            self._p[:, slot.index] = self._per_copy(slot, v)
+        staged = [(self.tick.params[k].index, self._per_copy(self.tick.params[k], v))
+                  for k, v in values.items()]
+        for idx, val in staged:   # all checked first: a refused change applies nothing
+            self._p[:, idx] = val
 
     # -- stepping ---------------------------------------------------------------------
     def set_inputs(self, inputs: Mapping[str, Any]) -> None:
@@ -225,6 +230,9 @@ class BatchSim:
                 else:
                     y[:, idx] = self._held[:, idx]
             self.fresh = frozenset(fresh)
+            # The caller gets views of y: keep our own copy of what later ticks republish.
+            self._held = y.copy()
+            return
         self._held = y
 
     # -- long runs --------------------------------------------------------------------
@@ -241,15 +249,16 @@ class BatchSim:
         """
         n_steps = _steps_for(duration, self.dt)
         rec = _Recorder(self, record, n_steps, max(int(every), 1))
+        if inputs is not None and not callable(inputs):
+            self.set_inputs(inputs)
         rec.sample(self)
         from .progress import progress_bar
         with progress_bar(n_steps * self.batch, "BatchSim.run", enabled=progress,
                           unit="craft-step") as bar:
-            if inputs is not None and not callable(inputs):
-                self.set_inputs(inputs)
             for i in range(n_steps):
                 cmd = inputs(self.t, self.outputs) if callable(inputs) else None
                 self.step(cmd)
+                rec.applied(self)
                 if (i + 1) % rec.every == 0 or i + 1 == n_steps:
                     rec.sample(self)
                 bar.update(self.batch)
@@ -294,6 +303,8 @@ class _Recorder:
         self.cols = {kind: [s for s in lay.slots if wanted is None or s.name in wanted]
                      for kind, lay in layouts}
         self.k = 0
+        self.pending: int | None = None
+        self.last_applied: np.ndarray | None = None
         n_samples = 1 + n_steps // every + (1 if n_steps % every else 0)
         self.ns = np.zeros(n_samples, dtype=np.int64)
         # Whole vectors per sample (one copy each); cut into slots once, at the end.
@@ -304,14 +315,26 @@ class _Recorder:
     def sample(self, sim: BatchSim) -> None:
         k = self.k
         self.ns[k] = sim.n
-        for kind, vec in (("state", sim._x), ("output", sim._held), ("input", sim._u_user)):
+        for kind, vec in (("state", sim._x), ("output", sim._held)):
             if kind in self.data:
                 self.data[kind][k] = vec
+        self.pending = k   # its input row is what the next step applies (latched), as in Sim
         self.k += 1
+
+    def applied(self, sim: BatchSim) -> None:
+        """After a step: the inputs it applied belong to the sample taken at its start."""
+        self.last_applied = sim._u
+        if self.pending is not None and self.ns[self.pending] == sim.n - 1:
+            if "input" in self.data:
+                self.data["input"][self.pending] = sim._u
+            self.pending = None
 
     def finish(self) -> BatchTrajectory:
         sim, k = self.sim, self.k
         ns = self.ns[:k]
+        if self.pending is not None and "input" in self.data:   # the last row repeats
+            last = self.last_applied if self.last_applied is not None else sim._u_user
+            self.data["input"][self.pending] = last
 
         def cut(kind: str) -> dict[str, np.ndarray]:
             M = self.data.get(kind)
@@ -403,6 +426,14 @@ def _sigmas(layout: Any) -> np.ndarray:
 def _steps_for(duration: float, dt: float) -> int:
     from .sim import _steps_for as steps
     return steps(duration, dt)
+
+
+def _copy_seeds(seed: int, n: int) -> np.ndarray:
+    """Seeds seed .. seed + n - 1 of the copies as int64 (wrapping modulo 2**64 like manta.rng,
+    so a 64-bit seed works as in the unbatched Sim)."""
+    if -(1 << 63) <= seed and seed + n <= (1 << 63):
+        return seed + np.arange(n, dtype=np.int64)
+    return rng._as_int64_seeds([seed + i for i in range(n)])
 
 
 def _normalize_quaternions(layout: Any, X: np.ndarray) -> None:
