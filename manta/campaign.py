@@ -82,7 +82,7 @@ def _draw(spec: Any, gen: np.random.Generator, runs: int, name: str) -> np.ndarr
     else:
         v = spec
     v = np.asarray(v, dtype=float)
-    v = v.reshape(runs, -1) if v.size and v.shape[0] == runs else None
+    v = v.reshape(runs, -1) if v.ndim >= 1 and v.size and v.shape[0] == runs else None
     if v is None or not np.all(np.isfinite(v)):
         raise ValueError(f"campaign: dispersion {name!r} must give {runs} finite values (one per "
                          f"run, shape ({runs},) or ({runs}, size)); got {spec!r}")
@@ -281,6 +281,9 @@ class CampaignResult:
     inputs: Any
     seed: int
     columns: dict
+    replay_columns: tuple = ("seed",)   # the seed and the dispersed values (not the metrics)
+    integrator: str = "rk4"
+    noise: bool = True
 
     def __getitem__(self, name: str) -> np.ndarray:
         return np.asarray(self.table[name])
@@ -293,7 +296,8 @@ class CampaignResult:
 
     def replay(self, run: int, **kwargs: Any) -> Any:
         """Run `run` alone (unbatched `Sim`, its seed and dispersed values); a Trajectory."""
-        row = {k: np.asarray(v)[run] for k, v in self.columns.items()}
+        row = {k: np.asarray(self.columns[k])[run] for k in self.replay_columns}
+        kwargs = {"integrator": self.integrator, "noise": self.noise, **kwargs}
         return replay(self.build, row, duration=self.duration, dt=self.dt,
                       parameters=self.parameters, inputs=self.inputs, **kwargs)
 
@@ -370,12 +374,13 @@ def monte_carlo(build: Callable, *, runs: int, duration: float, dt: float,
         raise RuntimeError(f"manta campaign: every chunk failed, twice; nothing to tabulate. "
                            f"First error: {report.failed[0][2] if report.failed else '?'}. Fix "
                            f"the model or metrics (try one chunk with client='serial').")
-    table, columns = _table(jobs, done, values, report, runs, seed)
+    table, columns, dispersed = _table(jobs, done, values, report, runs, seed)
     report.seconds = time.perf_counter() - t_start
     if report.failed:
         warnings.warn("manta campaign: some chunks failed twice and are reported:\n"
                       + str(report), RuntimeWarning, stacklevel=2)
-    return CampaignResult(table, report, build, dt, duration, parameters, inputs, seed, columns)
+    return CampaignResult(table, report, build, dt, duration, parameters, inputs, seed, columns,
+                          ("seed", *dispersed), integrator, noise)
 
 
 def _positive_int(v: Any, what: str) -> int:
@@ -541,14 +546,14 @@ def _table(jobs: list[_Job], done: dict, values: dict, report: CampaignReport, r
     report.diverged = int(np.sum(status == "diverged"))
     columns: dict[str, np.ndarray] = {"run": np.arange(runs), "seed": seed + np.arange(runs),
                                       "status": status}
+    dispersed: list[str] = []
     for name, v in values.items():
-        if v.shape[1] == 1:
-            columns[name] = v[:, 0]
-        else:
-            columns.update({f"{name}[{j + 1}]": v[:, j] for j in range(v.shape[1])})
+        names = [name] if v.shape[1] == 1 else [f"{name}[{j + 1}]" for j in range(v.shape[1])]
+        columns.update({n: v[:, j] for j, n in enumerate(names)})
+        dispersed += names
     for name, col in metric_cols.items():
         columns[name if name not in columns else f"metric.{name}"] = col
-    return _as_table(columns), columns
+    return _as_table(columns), columns, tuple(dispersed)
 
 
 def _as_table(columns: dict[str, np.ndarray]) -> Any:

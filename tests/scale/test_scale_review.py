@@ -54,3 +54,30 @@ def test_64_bit_seed_matches_the_unbatched_sim():
     b = Sim(q.build(), 0.004, batch=2, seed=2**63 + 1, backend="vm")
     s = Sim(q.build(), 0.004, seed=2**63 + 2)
     assert np.array_equal(b.step()["quad.imu.gyro"][1], s.step()["quad.imu.gyro"])
+
+
+def test_replay_uses_the_campaigns_integrator_noise_and_only_dispersed_columns():
+    from manta.campaign import monte_carlo, normal
+
+    def build():
+        w = q.build()
+        w.craft("quad").position = (0.0, 0.0, 5.0)
+        return w
+
+    metrics = {"quad.position": lambda tr: tr["quad.position"][:, -1, 2],
+               "gps_sd": lambda tr: tr["quad.gps.position"][:, :, 0].std(axis=1)}
+    res = monte_carlo(build, runs=3, duration=0.2, dt=0.004, client="serial", seed=4,
+                      integrator="euler", noise=False, inputs=q.throttles(0.7),
+                      dispersions={"quad.body.mass": normal(1.5, 0.05)}, metrics=metrics)
+    for k in range(3):
+        tr = res.replay(k)
+        assert tr["quad.position"][0, 2] == 5.0                 # not the metric column
+        assert tr["quad.position"][-1, 2] == pytest.approx(res["quad.position"][k], abs=1e-12)
+        assert tr["quad.gps.position"][:, 0].std() == pytest.approx(res["gps_sd"][k], abs=1e-12)
+
+
+def test_a_constant_dispersion_is_explained():
+    from manta.campaign import monte_carlo
+    with pytest.raises(ValueError, match="must give 2 finite values"):
+        monte_carlo(q.build, runs=2, duration=0.01, dt=0.004, client="serial",
+                    dispersions={"quad.body.mass": 1.5})
