@@ -28,7 +28,7 @@ class NoiseDriver:
     def block(self, n: int) -> np.ndarray:
         if not self.enabled:
             return self._zero
-        if not (self._start <= n < self._start + self.chunk) or self._start < 0:
+        if not (0 <= self._start <= n < self._start + self.chunk):
             self._start = n
             self._cache = self.blocks(n, self.chunk)
         return self._cache[n - self._start]

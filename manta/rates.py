@@ -2,7 +2,8 @@
 
 Tick index n counts steps since reset; `window(n) = floor(n * dt * rate + 1e-9)`. A rated output
 is published at n = 0 and whenever its window changes, and held in between; a rated input is
-latched at the start of every window. The FMU's C wrapper mirrors exactly this.
+latched at the start of every window. Sim, BatchSim and the EKF use these functions; the FMU's
+C wrapper mirrors them exactly.
 """
 from __future__ import annotations
 
@@ -10,7 +11,6 @@ import math
 
 import numpy as np
 
-from .layout import Layout
 
 _EPS = 1e-9
 
@@ -47,34 +47,3 @@ def next_due(n: int, dt: float, rate: float | None) -> int:
     while m - 1 > n and window(m - 1, dt, rate) != w:
         m -= 1
     return m
-
-
-class RateGate:
-    """Applies the hold/latch rules of one layout's rated slots to whole vectors."""
-
-    def __init__(self, layout: Layout, dt: float) -> None:
-        self.dt = dt
-        self.rated = [(s.index, float(s.rate)) for s in layout.slots if s.rate is not None]
-        self.names = {s.name: s.rate for s in layout.slots}
-        self.layout = layout
-        # Precompute the period (in ticks) pattern is not needed: due() is O(1).
-
-    @property
-    def any_rated(self) -> bool:
-        return bool(self.rated)
-
-    def apply(self, n: int, fresh: np.ndarray, held: np.ndarray) -> None:
-        """Overwrite `held` in place with `fresh` wherever a slot is due at tick n."""
-        if not self.rated:
-            held[:] = fresh
-            return
-        held[:] = np.where(self._mask(n), fresh, held)
-
-    def _mask(self, n: int) -> np.ndarray:
-        mask = np.ones(self.layout.size, dtype=bool)
-        for idx, rate in self.rated:
-            mask[idx] = due(n, self.dt, rate)
-        return mask
-
-    def due_names(self, n: int) -> set[str]:
-        return {name for name, rate in self.names.items() if due(n, self.dt, rate)}

@@ -48,6 +48,7 @@ class Sim:
                           if s.rate is not None]
         self._rated_out = [(s.name, s.index, s.rate) for s in self.tick.output.slots
                            if s.rate is not None]
+        self._unrated_names = frozenset(s.name for s in self.tick.output.slots if s.rate is None)
         self._params = self.tick.params.defaults()
         self._run_cache: dict[int, Evaluator] = {}
         self.reset()
@@ -222,14 +223,6 @@ class Sim:
 
     def _reset_schedule(self) -> None:
         self._next_out = [next_due(self.n, self.dt, rate) for _, _, rate in self._rated_out]
-
-    @property
-    def _unrated_names(self) -> set[str]:
-        names = getattr(self, "_unrated_cache", None)
-        if names is None:
-            names = frozenset(s.name for s in self.tick.output.slots if s.rate is None)
-            self._unrated_cache = names
-        return names
 
     def _output_dict(self, y: np.ndarray) -> dict[str, np.ndarray]:
         return {name: y[idx] for name, idx in self._out_views}

@@ -38,10 +38,6 @@ class Manifold:
     def zero(self) -> np.ndarray:
         return np.zeros(self.ambient_dim)
 
-    @property
-    def tangent_dim_(self) -> int:  # pragma: no cover - alias kept for readability
-        return self.tangent_dim
-
 
 @dataclass(frozen=True)
 class R1Manifold(Manifold):
