@@ -3,7 +3,6 @@ that serves a real peer process (tests/bridge/peer.py) speaking PX4's side of th
 from __future__ import annotations
 
 import importlib.util
-import json
 import math
 import os
 import subprocess
@@ -12,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+from peer_process import collect as _collect
 
 from bridge.assemble import close, px4_lockstep
 from bridge.report import Collect
@@ -152,17 +152,6 @@ class Flight:
         finally:
             results = [_collect(p, timeout) for p in procs]
         return results, summaries
-
-
-def _collect(proc: subprocess.Popen, timeout: float) -> dict:
-    try:
-        out, err = proc.communicate(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        out, err = proc.communicate()
-    if proc.returncode != 0 or not out.strip():
-        pytest.fail(f"peer process failed (rc {proc.returncode}):\n{err[-3000:]}")
-    return json.loads(out.strip().splitlines()[-1])
 
 
 @pytest.fixture

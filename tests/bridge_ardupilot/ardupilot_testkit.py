@@ -3,13 +3,13 @@ ArduPilot frame rates, and a runner serving a real peer process (ap_peer.py)."""
 from __future__ import annotations
 
 import importlib.util
-import json
 import subprocess
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+from peer_process import collect  # noqa: F401 (the tests import it from here)
 
 ROOT = Path(__file__).resolve().parents[2]
 PEER = Path(__file__).with_name("ap_peer.py")
@@ -100,12 +100,3 @@ class Flight:
         return result, summaries
 
 
-def collect(proc: subprocess.Popen, timeout: float) -> dict:
-    try:
-        out, err = proc.communicate(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        out, err = proc.communicate()
-    if proc.returncode != 0 or not out.strip():
-        pytest.fail(f"peer process failed (rc {proc.returncode}):\n{err[-3000:]}")
-    return json.loads(out.strip().splitlines()[-1])
