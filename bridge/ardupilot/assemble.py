@@ -10,6 +10,7 @@ from ..scheduler import Lockstep, LockstepOptions, Observer
 from ..steppers.base import Stepper
 from .channels import ArduPilotMapping, infer_ardupilot_mappings
 from .codec import ArduPilotCodec, ArduPilotOptions
+from .follow import RateFollower, keep_lockstep_in_time
 from .link import ArduPilotLink
 from .transport import UdpEndpoint
 
@@ -94,10 +95,16 @@ def ardupilot_lockstep(stepper: Stepper, *, mappings: Sequence[ArduPilotMapping]
 
     The frame is 1/frame_rate (default: the model tick); the model steps frame/tick times per
     frame. The sim clock starts at 0 unless `lockstep.start_us` says otherwise, so the answer
-    to frame k carries timestamp (k + 1) / frame_rate."""
+    to frame k carries timestamp (k + 1) / frame_rate. A `RateFollower` stepper (follow.py)
+    follows ArduPilot's own frame_rate instead (one craft, no frame_rate)."""
     report = reporter or default_reporter
     maps = list(mappings) if mappings is not None else infer_ardupilot_mappings(stepper.signals)
-    rate, frame_us, k = frame_plan(stepper.dt_us, frame_rate)
+    follower = stepper if isinstance(stepper, RateFollower) else None   # follow.py
+    if follower is not None and (frame_rate is not None or len(maps) != 1):
+        raise ValueError("ardupilot_lockstep: a RateFollower follows one ArduPilot's frame "
+                         "rate: pass no frame_rate and one craft (several: a pinned rate)")
+    rate, frame_us, k = ((follower.rate, follower.dt_us, 1) if follower is not None else
+                         frame_plan(stepper.dt_us, frame_rate))
     tick_us = stepper.dt_us
     select = getattr(stepper, "select", None)
     if select is not None:
@@ -109,11 +116,15 @@ def ardupilot_lockstep(stepper: Stepper, *, mappings: Sequence[ArduPilotMapping]
         raise ValueError(f"ardupilot_lockstep: {len(maps)} crafts but {len(endpoints)} "
                          "endpoints; pass one per craft")
     links = [ArduPilotLink(ep, _codec_factory(m, options), frame_rate=rate, frame_us=frame_us,
-                           tick_us=tick_us, index=i, options=options, reporter=report)
+                           tick_us=tick_us, index=i, options=options, reporter=report,
+                           follower=follower)
              for i, (m, ep) in enumerate(zip(maps, endpoints))]
     if lockstep.start_us is None:
         lockstep = replace(lockstep, start_us=0)
-    return Lockstep(framed, links, options=lockstep, reporter=report, observers=observers)
+    ls = Lockstep(framed, links, options=lockstep, reporter=report, observers=observers)
+    if follower is not None:
+        keep_lockstep_in_time(ls, follower)
+    return ls
 
 
 def _endpoints(host: str, port: int, count: int) -> list[UdpEndpoint]:

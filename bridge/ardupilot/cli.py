@@ -13,6 +13,7 @@ from ..observe import FlightLog, StatusLine
 from ..scheduler import LockstepOptions
 from .assemble import ardupilot_lockstep, frame_plan
 from .channels import infer_ardupilot_mappings
+from .follow import RateFollower, following_stepper
 
 DEFAULT_TICK_US = 1000      # 1 kHz: above ArduCopter's 400 Hz loop, as SIM_RATE_HZ should be
 
@@ -20,7 +21,8 @@ DEFAULT_TICK_US = 1000      # 1 kHz: above ArduCopter's 400 Hz loop, as SIM_RATE
 def run(args: argparse.Namespace) -> int:
     try:
         stepper = load_stepper(args)
-        rate, frame_us, k = frame_plan(stepper.dt_us, args.frame_rate)
+        rate, frame_us, k = (frame_plan(stepper.dt_us, args.frame_rate)
+                             if not isinstance(stepper, RateFollower) else (None, None, 1))
         overrides = load_map(args.map) if args.map else {}
         mappings = infer_ardupilot_mappings(stepper.signals, overrides)
     except (MappingError, ValueError, FileNotFoundError, KeyError) as e:
@@ -28,10 +30,15 @@ def run(args: argparse.Namespace) -> int:
         return 2
     for m in mappings:
         print("\n".join(m.describe()))
-    print(f"frames: {rate} Hz ({frame_us} us = {k} model tick(s) of {stepper.dt_us} us); set "
-          f"ArduPilot's SIM_RATE_HZ to {rate}")
+    if rate is None:
+        print("frames: following ArduPilot's frame_rate (its SIM_RATE_HZ, 1200 Hz by default): "
+              "the model's tick is compiled at 1 / that rate (--frame-rate or --dt-us pins it)")
+    else:
+        print(f"frames: {rate} Hz ({frame_us} us = {k} model tick(s) of {stepper.dt_us} us); "
+              f"set ArduPilot's SIM_RATE_HZ to {rate}")
     speed = None if str(args.speed).lower() in ("max", "0", "none") else float(args.speed)
-    max_ticks = None if args.max_time is None else round(args.max_time * 1e6 / frame_us)
+    max_ticks = None if args.max_time is None else round(args.max_time * 1e6 / (
+        frame_us or stepper.dt_us))
     lock = LockstepOptions(speed=speed, max_ticks=max_ticks, abort_after_s=args.abort_after)
     observers: list = [FlightLog(args.log, plot=not args.no_plot, report=_print)]
     if not args.quiet:
@@ -52,7 +59,11 @@ def run(args: argparse.Namespace) -> int:
 
 
 def load_stepper(args: argparse.Namespace):
-    """The model at `--dt-us` (default 1000 us for a .py, the FMU's own step for an .fmu)."""
-    if args.dt_us is None and Path(args.model).suffix != ".fmu":
+    """The model at `--dt-us` (an .fmu: its own step); a .py without --dt-us or --frame-rate
+    follows ArduPilot's frame rate (follow.py)."""
+    path = Path(args.model)
+    if path.suffix != ".fmu" and args.dt_us is None:
+        if args.frame_rate is None and path.exists():
+            return following_stepper(args)
         args.dt_us = DEFAULT_TICK_US
     return _load_stepper(args)

@@ -5,7 +5,7 @@
 between the last two, so a reply without the leading newline is dropped), with no space after a
 colon (its older parser reads the value right after `"key":`):
 
-    timestamp       s, the sim clock
+    timestamp       s, the sim clock (to the microsecond; `encode_clock`: the nanosecond)
     imu.gyro        rad/s, body FRD            (the IMU's gyro, FLU -> FRD)
     imu.accel_body  m/s^2, body FRD            (the IMU's specific force: level at rest
                                                 reads (0, 0, -9.81))
@@ -18,6 +18,7 @@ colon (its older parser reads the value right after `"key":`):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from fractions import Fraction
 from typing import Mapping, Sequence
 
 from .. import convert
@@ -55,6 +56,7 @@ class ArduPilotOptions:
 _REPLY = (b'\n{"timestamp":%d.%06d,"imu":{"gyro":[%.9g,%.9g,%.9g],"accel_body":[%.9g,%.9g,%.9g]},'
           b'"position":[%.9g,%.9g,%.9g],"velocity":[%.9g,%.9g,%.9g],'
           b'"quaternion":[%.9g,%.9g,%.9g,%.9g]}\n')
+_REPLY_NS = _REPLY.replace(b"%d.%06d", b"%d.%09d", 1)     # the followed rate's exact clock
 
 
 _verdict = Verdict._make      # tuple.__new__ directly, without the NamedTuple's Python __new__
@@ -82,6 +84,17 @@ class ArduPilotCodec:
 
     # -- bridge -> ArduPilot --------------------------------------------------------------------
     def encode(self, time_us: int, values: Mapping[str, Sequence[float]]) -> bytes:
+        """The reply at sim time `time_us` (whole microseconds)."""
+        return self._reply(_REPLY, *divmod(time_us, 1_000_000), values)
+
+    def encode_clock(self, clock: Fraction, values: Mapping[str, Sequence[float]]) -> bytes:
+        """The reply at sim time `clock` (s, exact), written to the nanosecond: frames of
+        1/1200 s then read as 1/1200 s to ArduPilot (it re-derives its rate from them)."""
+        return self._reply(_REPLY_NS, *divmod(round(clock * 1_000_000_000), 1_000_000_000),
+                           values)
+
+    def _reply(self, template: bytes, whole: int, fraction: int,
+               values: Mapping[str, Sequence[float]]) -> bytes:
         gx, gy, gz = values[self._gyro]
         ax, ay, az = values[self._accel]
         px, py, pz = values[self._pos]
@@ -89,7 +102,7 @@ class ArduPilotCodec:
         hx, hy, hz = self.home
         qw, qx, qy, qz = convert.quat_flu_enu_to_frd_ned(values[self._att])
         # FLU -> FRD: (x, -y, -z); ENU -> NED: (y, x, -z). Inlined: this runs every frame.
-        return _REPLY % (time_us // 1_000_000, time_us % 1_000_000, gx, -gy, -gz, ax, -ay, -az,
+        return template % (whole, fraction, gx, -gy, -gz, ax, -ay, -az,
                          py - hy, px - hx, hz - pz, vy, vx, -vz, qw, qx, qy, qz)
 
     # -- ArduPilot -> bridge --------------------------------------------------------------------

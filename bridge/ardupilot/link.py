@@ -12,9 +12,14 @@ caused: timestamp n * frame), and the tick waits until the next new frame arrive
 - a lower `frame_count`, or a frame from another address, is a new ArduPilot process: the
   session ends (`PeerGone`), and that frame opens the next one on a reset world;
 - anything that is not a servo frame is counted and ignored;
-- `frame_rate` must be the bridge's frame rate from the session's second frame on (the first
-  carries ArduPilot's start-up 1200 Hz, before it has seen the physics' time step); otherwise
-  the session ends with `FrameRateMismatch` naming both rates, and that process is ignored.
+- pinned (`frame_rate` given): `frame_rate` must be the bridge's frame rate from the session's
+  second frame on (the first carries ArduPilot's start-up 1200 Hz, before it has seen the
+  physics' time step); otherwise the session ends with `FrameRateMismatch` naming both rates,
+  and that process is ignored;
+- following (a `RateFollower` passed as `follower`): each frame's `frame_rate` is the step it
+  asks for; the follower switches the model's tick when it names another rate (more than 1 Hz
+  away: ArduPilot truncates the rate it re-derives from the timestamps to whole Hz), and the
+  replies carry the follower's exact clock.
 """
 from __future__ import annotations
 
@@ -26,6 +31,7 @@ from ..report import Reporter, default_reporter
 from ..transport import PeerGone
 from . import wire
 from .codec import ArduPilotCodec, ArduPilotOptions
+from .follow import RateFollower
 from .transport import Address, UdpEndpoint
 
 
@@ -44,8 +50,10 @@ class ArduPilotLink:
     def __init__(self, endpoint: UdpEndpoint, codec_factory: Callable[[], ArduPilotCodec], *,
                  frame_rate: int, frame_us: int, tick_us: int, index: int = 0,
                  options: ArduPilotOptions = ArduPilotOptions(),
-                 reporter: Reporter | None = None) -> None:
+                 reporter: Reporter | None = None,
+                 follower: RateFollower | None = None) -> None:
         self.transport = endpoint
+        self.follower = follower
         self.index = index
         self.name = f"ArduPilot instance {index} (UDP {endpoint.address})"
         self.frame_rate, self.frame_us, self.tick_us = frame_rate, frame_us, tick_us
@@ -124,7 +132,9 @@ class ArduPilotLink:
         self.answered = False
         if self._owed:
             self._owed = False
-            self._reply = self.codec.encode(time_us, values)
+            f = self.follower
+            self._reply = (self.codec.encode(time_us, values) if f is None else
+                           self.codec.encode_clock(f.clock, values))
             self.transport.send_to(self._reply, self.peer)
 
     def pump(self, timeout: float) -> None:
@@ -166,7 +176,7 @@ class ArduPilotLink:
             if self._reply is not None:
                 self.transport.send_to(self._reply, addr)
             return
-        if frame.frame_rate != self.frame_rate:
+        if frame.frame_rate != self.frame_rate and self.follower is None:
             self._refuse(frame, addr)
         if count > last + 1:
             self.stats["missed"] += count - last - 1
@@ -180,6 +190,8 @@ class ArduPilotLink:
         raise PeerGone(f"a new ArduPilot process ({why}); re-synchronising on a reset world")
 
     def _accept(self, frame: wire.ServoFrame) -> None:
+        if self.follower is not None:
+            self._follow(frame)
         self.frame_count = frame.frame_count
         self.started = self.answered = self._owed = True
         self.stats["frames"] += 1
@@ -220,6 +232,19 @@ class ArduPilotLink:
                 self.transport.push_back(*item)
                 return
             self.stats["coalesced"] += 1
+
+    def _follow(self, frame: wire.ServoFrame) -> None:
+        """The frame's step is 1 / its frame_rate: switch the model's tick when that is
+        another rate (a rate ArduPilot cannot mean ends the session)."""
+        f = self.follower
+        try:
+            switched = f.follow(frame.frame_rate)
+        except ValueError as e:
+            raise FrameRateMismatch(f"{self.name}: frame {frame.frame_count}: {e}") from None
+        if switched and self.started:
+            self.report("info", f"{self.name}: ArduPilot now frames at {f.rate} Hz; the model "
+                                f"steps 1/{f.rate} s from sim time {float(f.clock):.6f} s")
+        self.frame_rate, self.frame_us = f.rate, f.dt_us
 
     def _refuse(self, frame: wire.ServoFrame, addr: Address) -> None:
         self._refused[addr] = frame.frame_count

@@ -13,9 +13,11 @@ class SimStepper:
     of them every tick; unpacking everything costs more than the codec).
     """
 
-    def __init__(self, sim: Any) -> None:
+    def __init__(self, sim: Any, *, dt_us: int | None = None) -> None:
         self.sim = sim
-        self.dt_us = dt_to_us(sim.tick.dt, who="manta Sim")
+        # dt_us: the tick as the bridge's clock counts it, for a Sim whose dt is not whole
+        # microseconds (bridge/ardupilot/follow.py keeps its own exact clock)
+        self.dt_us = dt_to_us(sim.tick.dt, who="manta Sim") if dt_us is None else dt_us
         self.signals = _signals(sim.tick)
         self.n = 0
         self._state_index = {sl.name: sl.index for sl in sim.tick.state.slots}

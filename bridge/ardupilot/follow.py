@@ -1,0 +1,133 @@
+"""Following ArduPilot's frame rate: the model's tick compiled at 1 / frame_rate, per rate.
+
+ArduPilot's JSON backend runs its scheduler at `SIM_RATE_HZ` (1200 Hz by default) and announces
+that rate in every servo frame's `frame_rate`; every other JSON physics back end steps its world
+at that rate. `RateFollower` does the same for a manta world: a Stepper whose tick is one frame,
+compiled at dt = 1 / rate the first time a rate is seen and cached (a later ArduPilot process at
+a rate seen before costs nothing). `follow(rate)` switches to another rate mid-flight carrying
+the state over by name, and the clock is exact: a `Fraction` of seconds summing 1 / rate per
+frame (1200 Hz frames are 833.33... us: the JSON timestamp is seconds, so that is fine there).
+"""
+from __future__ import annotations
+
+from fractions import Fraction
+from typing import Any, Callable, Iterable, Mapping, Sequence
+
+from ..steppers.sim import SimStepper
+
+#: ArduPilot truncates its re-derived rate (1 / the physics' time step) to whole Hz: a frame
+#: within this many Hz of the followed rate is the same rate, not a new one.
+RATE_SLACK_HZ = 1
+
+
+class RateFollower:
+    """A manta world as a Stepper stepped one ArduPilot frame (1 / rate s) per `step`.
+
+    `dt_us` is the present frame in whole microseconds (rounded: for pacing and logs only; the
+    link's clock is `clock`, exact). `on_retime` callbacks get (n, rate) after each switch.
+    """
+
+    def __init__(self, world: Any, *, rate: int = 1200, seed: int = 0, noise: bool = True,
+                 backend: str = "vm") -> None:
+        self.world, self.seed, self.noise, self.backend = world, seed, noise, backend
+        self._cache: dict[int, SimStepper] = {}
+        self._selected: list[str] | None = None
+        self.on_retime: list[Callable[[int, int], None]] = []
+        self.rate = check_rate(rate)
+        self.inner = self._stepper(self.rate)
+        self.signals = self.inner.signals
+        self.n = 0
+        self.clock = Fraction(0)
+
+    @property
+    def dt_us(self) -> int:
+        return round(1_000_000 / self.rate)
+
+    def _stepper(self, rate: int) -> SimStepper:
+        """The world compiled at 1 / rate s (once per rate)."""
+        stepper = self._cache.get(rate)
+        if stepper is None:
+            from manta import Sim
+            sim = Sim(self.world, 1.0 / rate, seed=self.seed, noise=self.noise,
+                      backend=self.backend)
+            stepper = self._cache[rate] = SimStepper(sim, dt_us=round(1_000_000 / rate))
+            if self._selected is not None:
+                stepper.select(self._selected)
+        return stepper
+
+    def follow(self, rate: int) -> bool:
+        """Step at `rate` Hz from the next step on (state carried over); False when `rate` is
+        within RATE_SLACK_HZ of the present rate (ArduPilot's rounding of it: kept)."""
+        rate = check_rate(rate)
+        if abs(rate - self.rate) <= RATE_SLACK_HZ:
+            return False
+        old, new = self.inner, self._stepper(rate)
+        new.sim.reset(_carried(old.sim))
+        new.sim.t0 = old.sim.t              # the world's clock goes on where it was
+        new.n, self.inner, self.rate = old.n, new, rate
+        for callback in self.on_retime:
+            callback(self.n, rate)
+        return True
+
+    # -- the Stepper protocol ------------------------------------------------------------------
+    def select(self, names: Iterable[str]) -> None:
+        self._selected = list(names)
+        for stepper in self._cache.values():
+            stepper.select(self._selected)
+
+    def reset(self) -> None:
+        self.inner.reset()
+        self.n = 0
+        self.clock = Fraction(0)
+
+    def step(self, inputs: Mapping[str, float]) -> None:
+        self.inner.step(inputs)
+        self.n += 1
+        self.clock += Fraction(1, self.rate)
+
+    def values(self) -> Mapping[str, Sequence[float]]:
+        return self.inner.values()
+
+
+def check_rate(rate: Any) -> int:
+    """A frame rate ArduPilot can announce: a whole number of Hz in 1..65535 (its uint16)."""
+    try:
+        r = int(rate)
+    except (TypeError, ValueError):
+        r = -1
+    if r != rate or not 1 <= r <= 65535:
+        raise ValueError(f"frame rate {rate!r} Hz: ArduPilot's frame_rate is a whole number of "
+                         "Hz in 1..65535 (its SIM_RATE_HZ)")
+    return r
+
+
+def _carried(sim: Any) -> dict[str, Any]:
+    """Everything a Sim at another dt takes over: the state and the inputs now, by name."""
+    out = dict(sim.state)
+    out.update(sim.inputs)
+    return out
+
+
+def keep_lockstep_in_time(lockstep: Any, follower: RateFollower) -> None:
+    """After each switch of rate, the scheduler's tick (pacing, flight-log time) is the new
+    frame, and its clock `start_us + n * dt_us` reads the follower's exact clock at tick n."""
+    def retimed(n: int, rate: int) -> None:
+        lockstep.dt_us = follower.dt_us
+        lockstep.start_us = round(follower.clock * 1_000_000) - n * follower.dt_us
+        lockstep.pacer.dt = follower.dt_us * 1e-6
+        lockstep.pacer.start(n)
+
+    follower.on_retime.append(retimed)
+
+
+def following_stepper(args: Any) -> RateFollower:
+    """`manta sitl MODEL.py --autopilot ardupilot`'s model, following ArduPilot's frame rate
+    (first compiled at its default 1200 Hz)."""
+    from pathlib import Path
+
+    from ..cli import _warn_if_no_ground, load_world
+    path = Path(args.model)
+    world = load_world(path, noise=not args.no_noise)
+    _warn_if_no_ground(world, path)
+    return RateFollower(world, seed=args.seed, noise=not args.no_noise,
+                        backend=getattr(args, "backend", "vm"))
