@@ -1,6 +1,7 @@
 """manta.parts: the declaration model and the stock parts."""
 from ._declarations import (Input, Noise, Output, Parameter, PartUpdate, RandomWalkNoise, State,
                             WhiteNoise, DeclarationHost)
+from .actuation.servo import Servo
 from .actuation.thruster import Thruster
 from .aero import DragSurface, Naca00xx
 from .articulation import PrismaticJoint, RevoluteJoint
@@ -20,4 +21,4 @@ __all__ = ["Input", "Noise", "Output", "Parameter", "PartUpdate", "RandomWalkNoi
            "Naca00xx", "FieldSource", "GravitySource", "MagneticSource", "OpticalSource",
            "TrajectoryEndpoint", "TrajectorySample", "TetherEndpoint", "ProcessNoise",
            "RevoluteJoint", "PrismaticJoint", "ProjectiveCamera", "BBoxCamera",
-           "CentroidCamera"]
+           "CentroidCamera", "Servo"]
