@@ -5,6 +5,7 @@ Inference, per craft `c` (a craft is a state `c.attitude` whose name has one dot
 - magnetometer: the one output `c.<p>.B` (3, tesla);
 - position sensor: the one output `c.<p>.position` (3, world ENU m) (the craft's own
   `c.position` is a state, not a sensor);
+- airspeed (optional): the one output `c.<p>.airspeed` (1, true airspeed m/s), or none;
 - actuators: every input `c.<p>.throttle`, in declaration order, as controls[0..n-1]
   (declare a quadrotor's thrusters in PX4 motor order);
 - truth: the rigid states `c.position`, `c.velocity`, `c.attitude`, `c.angular_velocity`.
@@ -63,10 +64,12 @@ class CraftMapping:
     truth: dict[str, str] | None = None
     rates: dict[str, float | None] = field(default_factory=dict)
     sigmas: dict[str, float | None] = field(default_factory=dict)
+    airspeed: str | None = None         # true airspeed, m/s (PX4: HIL_SENSOR diff_pressure)
 
     def read_names(self) -> list[str]:
         """Every stepper signal this craft's codec reads."""
-        names = [self.accel, self.gyro, self.mag, self.gps, *(self.truth or {}).values()]
+        names = [self.accel, self.gyro, self.mag, self.gps, *(self.truth or {}).values(),
+                 self.airspeed]
         return [n for n in names if n]
 
     def describe(self) -> list[str]:
@@ -76,6 +79,9 @@ class CraftMapping:
                  f"  HIL_SENSOR mag        <- {self.mag or '(none)'}"
                  f"{_rate(self.rates.get('mag'))}",
                  f"  HIL_GPS               <- {self.gps or '(none)'}{_rate(self.rates.get('gps'))}"]
+        if self.airspeed:
+            lines.append(f"  airspeed              <- {self.airspeed}"
+                         f"{_rate(self.rates.get('airspeed'))}")
         truth = ", ".join(self.truth.values()) if self.truth else "(none: no HIL_STATE_QUATERNION)"
         lines.append(f"  truth                 <- {truth}")
         for a in self.actuators:
@@ -95,7 +101,8 @@ def crafts_of(signals: Mapping[str, Signal]) -> list[str]:
 
 def infer_mapping(signals: Mapping[str, Signal], craft: str | None = None, *,
                   imu: Any = INFER, mag: Any = INFER, gps: Any = INFER,
-                  actuators: Any = INFER, truth: Any = INFER) -> CraftMapping:
+                  actuators: Any = INFER, truth: Any = INFER,
+                  airspeed: Any = INFER) -> CraftMapping:
     """The mapping for one craft, inferred where not given; raises MappingError on problems."""
     problems: list[str] = []
     craft = _pick_craft(signals, craft, problems)
@@ -107,11 +114,14 @@ def infer_mapping(signals: Mapping[str, Signal], craft: str | None = None, *,
     gps_name = r.sensor(gps, "position", "position sensor", "gps", "a PositionSensor")
     acts = r.actuators(actuators)
     truth_names = r.truth(truth)
+    airspeed_name = r.airspeed(airspeed)
     if problems:
         raise MappingError(problems)
-    rates = {"mag": _signal_rate(signals, mag_name), "gps": _signal_rate(signals, gps_name)}
+    rates = {"mag": _signal_rate(signals, mag_name), "gps": _signal_rate(signals, gps_name),
+             "airspeed": _signal_rate(signals, airspeed_name)}
     sigmas = {"gps": signals[gps_name].sigma if gps_name else None}
-    return CraftMapping(craft, accel, gyro, mag_name, gps_name, acts, truth_names, rates, sigmas)
+    return CraftMapping(craft, accel, gyro, mag_name, gps_name, acts, truth_names, rates, sigmas,
+                        airspeed_name)
 
 
 def infer_mappings(signals: Mapping[str, Signal], crafts: list[str] | None = None,
@@ -217,6 +227,20 @@ class _Resolver:
             else f"{given}.{slot}"
         return name if self._check(name, Role.OUTPUT, 3, what) else None
 
+    def airspeed(self, given: Any) -> str | None:
+        """The optional airspeed output (size 1): inferred when there is exactly one."""
+        if given is INFER:
+            found = self._outputs("airspeed", size=1)
+            if len(found) > 1:
+                self.problems.append(f"several airspeed sensors {found}. Pass "
+                                     "airspeed='<craft>.<part>'.")
+            return found[0] if len(found) == 1 else None
+        if given is None:
+            return None
+        name = given if given in self.signals and self.signals[given].role is Role.OUTPUT \
+            else f"{given}.airspeed"
+        return name if self._check(name, Role.OUTPUT, 1, "airspeed sensor") else None
+
     def actuators(self, given: Any) -> tuple[Actuator, ...]:
         if given is INFER:
             pre = self.craft + "."
@@ -282,9 +306,9 @@ def load_map(path: str) -> dict[str | None, dict[str, Any]]:
     out: dict[str | None, dict[str, Any]] = {}
     for craft, table in tables.items():
         opts = {k: (None if v == "none" else v) for k, v in table.items()}
-        unknown = set(opts) - {"imu", "mag", "gps", "actuators", "truth"}
+        unknown = set(opts) - {"imu", "mag", "gps", "actuators", "truth", "airspeed"}
         if unknown:
             raise MappingError([f"{path}: unknown keys {sorted(unknown)} for craft {craft!r}; "
-                                "known: imu, mag, gps, actuators, truth"])
+                                "known: imu, mag, gps, actuators, truth, airspeed"])
         out[craft or None] = opts
     return out

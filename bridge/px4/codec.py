@@ -1,8 +1,8 @@
 """PX4's HIL messages <-> manta signals: units, frames and `fields_updated`, nothing else.
 
 `Px4Codec.encode(n, time_us, values)` turns the stepper's values at tick n into the frames
-PX4 reads (HIL_SENSOR always, first; HIL_GPS, mag and baro bits when due; HIL_STATE_QUATERNION
-at the interval PX4 asked for). `Px4Codec.decode(frames)` turns PX4's frames into events, and
+PX4 reads (HIL_SENSOR always, first; HIL_GPS, mag, baro and diff-pressure bits when due;
+HIL_STATE_QUATERNION at the interval PX4 asked for). `Px4Codec.decode(frames)` turns PX4's frames into events, and
 `Px4Codec.inputs(controls)` validates an actuator command against the mapping.
 """
 from __future__ import annotations
@@ -21,6 +21,8 @@ from ..synth import Synth, SynthOptions
 from . import wire
 
 ACCEL, GYRO, MAG, BARO = 0x7, 0x38, 0x1C0, 0x1A00
+DIFF_PRESSURE = 0x400       # fields_updated bit 10: diff_pressure (an airspeed sensor)
+R_AIR = 287.05              # J/(kg K), dry air: rho = p / (R T)
 ARMED_FLAG = 128            # MAV_MODE_FLAG_SAFETY_ARMED in HIL_ACTUATOR_CONTROLS.mode
 LOCKSTEP_FLAG = 1
 STALE_RUN = 100             # PX4: more identical samples in a row than this mark a sensor stale
@@ -115,6 +117,7 @@ class Px4Codec:
         self.state_interval_us = -1     # HIL_STATE_QUATERNION off until PX4 asks
         self._gps_due = _Due(self.dt, self.gps_rate)
         self._mag_due = _Due(self.dt, self.mag_rate)
+        self._airspeed_due = _Due(self.dt, mapping.rates.get("airspeed"))
         self._baro_due = _Due(self.dt, options.baro_rate)
         seq = wire.Sequence()
         self._sensor = wire.Encoder(wire.HIL_SENSOR, seq)
@@ -126,6 +129,7 @@ class Px4Codec:
         self._same: dict[str, int] = {}
         self._baro = (0.0, 0.0, 0.0)
         self._mag = (0.0, 0.0, 0.0)
+        self._diff_hpa = 0.0
         self._last_gps: tuple[int, Sequence[float]] | None = None
 
     # -- bridge -> PX4 --------------------------------------------------------------------------
@@ -152,9 +156,22 @@ class Px4Codec:
         if self._baro_due(n):
             self._baro = self.synth.baro(n, self.options.home.alt + self._up(values))
             fields |= BARO
+        if m.airspeed and self._airspeed_due(n):
+            self._diff_hpa = self.diff_pressure_hpa(values[m.airspeed][0], values)
+            self._watch(m.airspeed, (self._diff_hpa,))
+            fields |= DIFF_PRESSURE
         hpa, temp, palt = self._baro
-        return self._sensor.frame(time_us, *accel, *gyro, *self._mag, hpa, 0.0, palt, temp,
-                                  fields, self.options.sensor_id)
+        return self._sensor.frame(time_us, *accel, *gyro, *self._mag, hpa, self._diff_hpa, palt,
+                                  temp, fields, self.options.sensor_id)
+
+    def diff_pressure_hpa(self, airspeed: float, values) -> float:
+        """The pitot's differential pressure (hPa) for a true airspeed (m/s) in the ISA air at
+        the craft's altitude, where PX4's barometer says it is: rho V |V| / 2, so that PX4,
+        converting back with the density of its baro's pressure and temperature, reads the
+        same true airspeed (as PX4's Gazebo airspeed plugin)."""
+        alt = self.options.home.alt + self._up(values)
+        rho = convert.isa_pressure_pa(alt) / (R_AIR * (convert.isa_temperature_c(alt) + 273.15))
+        return 0.005 * rho * airspeed * abs(airspeed)
 
     def _watch(self, name: str, sample: tuple) -> None:
         """PX4 marks a sensor stale after more than 100 bit-identical samples in a row."""

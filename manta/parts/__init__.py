@@ -7,6 +7,7 @@ from .aero import DragSurface, Naca00xx
 from .articulation import PrismaticJoint, RevoluteJoint
 from .attachment import ProcessNoise, TetherEndpoint, TrajectoryEndpoint, TrajectorySample
 from .base import CompositePart, Part
+from .sensor.airspeed import AirspeedSensor
 from .sensor.camera import BBoxCamera, CentroidCamera, ProjectiveCamera
 from .sensor.dvl import DVL
 from .sensor.imu import IMU
@@ -21,4 +22,4 @@ __all__ = ["Input", "Noise", "Output", "Parameter", "PartUpdate", "RandomWalkNoi
            "Naca00xx", "FieldSource", "GravitySource", "MagneticSource", "OpticalSource",
            "TrajectoryEndpoint", "TrajectorySample", "TetherEndpoint", "ProcessNoise",
            "RevoluteJoint", "PrismaticJoint", "ProjectiveCamera", "BBoxCamera",
-           "CentroidCamera", "Servo"]
+           "CentroidCamera", "Servo", "AirspeedSensor"]

@@ -1,7 +1,8 @@
-"""Sensors: IMU, DVL, magnetometer, position (GPS / mocap)."""
+"""Sensors: IMU, DVL, magnetometer, position (GPS / mocap), airspeed."""
+from .airspeed import AirspeedSensor
 from .dvl import DVL
 from .imu import IMU
 from .magnetometer import Magnetometer
 from .position import PositionSensor
 
-__all__ = ["IMU", "DVL", "Magnetometer", "PositionSensor"]
+__all__ = ["AirspeedSensor", "IMU", "DVL", "Magnetometer", "PositionSensor"]

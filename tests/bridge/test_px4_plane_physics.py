@@ -1,0 +1,126 @@
+"""examples/px4_plane.py's flight physics against closed forms from its wing coefficients:
+the trimmed glide (its ratio and speed from the lift and drag at the trim angle of attack), the
+stall (the lift curve's peak and the stall speed), and the runway (it rests on its wheels)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import px4_plane as P
+from manta import Sim
+from manta.ir import quat_to_matrix
+
+DT = 0.004
+
+
+def fuselage(v_body) -> tuple[float, float]:
+    """(lift, drag) of the fuselage's per-axis quadratic drag at body air velocity v_body."""
+    k = 0.5 * P.RHO * 0.02 * 0.4
+    f = -k * v_body * np.abs(v_body)
+    speed = np.linalg.norm(v_body)
+    up = np.array([-v_body[2], 0.0, v_body[0]]) / speed      # perpendicular, in x-z, upward
+    return float(f @ up), float(-f @ v_body / speed)
+
+
+def lift_and_drag(alpha: float, speed: float) -> tuple[float, float]:
+    """The closed form: q sum(CL S), q sum(CD S) of the surfaces, plus the fuselage (N)."""
+    q = 0.5 * P.RHO * speed * speed
+    cls, cds = P.aero_coefficients(alpha)
+    v_body = speed * np.array([math.cos(alpha), 0.0, -math.sin(alpha)])
+    lf, df = fuselage(v_body)
+    return q * cls + lf, q * cds + df
+
+
+@pytest.fixture(scope="module")
+def glide():
+    sim = Sim(P.build(noise=False), dt=DT)
+    sim.reset(P.launch(height=150.0, speed=15.0))
+    return sim.run(45.0)
+
+
+def test_the_trimmed_glide_has_the_closed_form_glide_ratio_and_speed(glide):
+    a = P.flight_angles(glide)
+    late = glide.t > 35.0                       # the phugoid has died out
+    alpha, speed = a["alpha"][late].mean(), a["speed"][late].mean()
+    assert np.ptp(a["alpha"][late]) < 2e-3 and np.ptp(a["speed"][late]) < 0.05, "steady"
+    lift, drag = lift_and_drag(alpha, speed)
+    v = glide["plane.velocity"][late]
+    ratio = np.hypot(v[:, 0], v[:, 1]).mean() / -v[:, 2].mean()
+    assert ratio == pytest.approx(lift / drag, rel=0.01)
+    # a steady glide carries the weight: L^2 + D^2 = (m g)^2
+    assert math.hypot(lift, drag) == pytest.approx(P.TOTAL_MASS * P.G, rel=0.01)
+    assert abs(a["roll"][late]).max() < 1e-3, "wings level: nothing rolls it"
+    # the glider trims with the wing at a small positive angle of attack, above the stall
+    assert 0 < alpha + P.WING_INCIDENCE < math.radians(5) and speed > 3 * P.stall_speed()
+
+
+def body_air(alpha: float, speed: float) -> dict[str, tuple]:
+    """A level-winged plane at 100 m whose body sees the air at `alpha` (flying east)."""
+    return {"plane.position": (0.0, 0.0, 100.0),
+            "plane.velocity": (speed * math.cos(alpha), 0.0, -speed * math.sin(alpha))}
+
+
+def with_cg_imu() -> Sim:
+    """The plane with one more IMU at its centre of mass (the airframe and the four surfaces
+    on their hinges): its specific force is the total aerodynamic force over the total mass,
+    whatever angular acceleration the aerodynamic moment gives the body."""
+    world = P.build(noise=False)
+    craft = world.craft("plane")
+    hinges = [np.asarray(s.transform) for s in craft.parts() if isinstance(s, P.Servo)]
+    cg = P.SURFACE_MASS * np.sum(hinges, axis=0) / P.TOTAL_MASS
+    craft.add(P.IMU("cg_imu", transform=tuple(cg)))
+    return Sim(world, dt=DT)
+
+
+def measured_lift_and_drag(sim: Sim, alpha: float, speed: float) -> tuple[float, float]:
+    """The aerodynamic force the IMU at the centre of mass feels (specific force x mass: no
+    thrust, no ground at 100 m), split along and across the air."""
+    sim.reset(body_air(alpha, speed))
+    f = np.asarray(sim.outputs["plane.cg_imu.accel"]) * P.TOTAL_MASS
+    R = quat_to_matrix(np.asarray(sim.state["plane.attitude"]))
+    v_body = R.T @ np.asarray(sim.state["plane.velocity"])
+    up = np.array([-v_body[2], 0.0, v_body[0]]) / speed
+    return float(f @ up), float(-f @ v_body / speed)
+
+
+def test_the_lift_curve_peaks_at_the_stall_and_carries_the_weight_at_the_stall_speed():
+    sim = with_cg_imu()
+    v_s = P.stall_speed()
+    assert v_s == pytest.approx(math.sqrt(2 * 1.52 * 9.81 / (1.225 * 2.4 * 4.752798721 / 2)))
+    stall = math.radians(45.0) - P.WING_INCIDENCE           # the wing at CL_max
+    lifts = {}
+    for deg in (-5.0, 0.0, 10.0, 30.0, 40.0, 45.0, 50.0, 60.0):
+        alpha = stall + math.radians(deg - 45.0)
+        lift, drag = measured_lift_and_drag(sim, alpha, v_s)
+        closed = lift_and_drag(alpha, v_s)
+        # (to 1e-3: the free-floating surfaces turn a little against the body's rotation)
+        assert (lift, drag) == pytest.approx(closed, rel=1e-3, abs=1e-3), deg
+        lifts[deg] = lift
+    assert max(lifts, key=lifts.get) == 45.0, "past 45 deg the wing stalls: lift falls"
+    # at the stall speed the wing's CL_max carries the weight (the tail adds or takes <1%)
+    assert lifts[45.0] == pytest.approx(P.TOTAL_MASS * P.G, rel=0.01)
+    # below it no angle of attack holds level flight
+    slow = [measured_lift_and_drag(sim, stall + math.radians(d), 0.95 * v_s)[0]
+            for d in (-10.0, -5.0, 0.0, 5.0, 10.0)]
+    assert max(slow) < P.TOTAL_MASS * P.G
+
+
+def test_it_rests_on_its_wheels_and_rolls_freely():
+    sim = Sim(P.build(noise=False), dt=DT)
+    traj = sim.run(1.5)
+    z = traj["plane.position"][-20:, 2]
+    assert np.ptp(z) < 1e-4 and P.GROUND_Z - P.WHEEL_Z - 0.005 < z[-1] < P.GROUND_Z - P.WHEEL_Z
+    assert traj["plane.imu.accel"][-1] == pytest.approx((0.0, 0.0, P.G), abs=0.05)
+    # a push of 2 N along the runway: three wheels' viscous rolling friction, 0.1 N s/m each,
+    # let it reach 2 / 0.3 m/s... it is far from there after 2 s: a = (2 - 0.3 v) / m
+    sim.reset()
+    sim.run(1.0)
+    thrust = 2.0
+    sim.set_inputs({"plane.propeller.throttle": math.sqrt(thrust / P.MAX_THRUST)})
+    traj = sim.run(2.0)
+    v = traj["plane.velocity"][-1, 0]
+    c = 3 * P.WHEEL_FRICTION
+    closed = thrust / c * (1 - math.exp(-c * 2.0 / P.TOTAL_MASS))   # drag of the air aside
+    assert v == pytest.approx(closed, rel=0.05)
