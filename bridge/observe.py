@@ -55,7 +55,8 @@ class StatusLine:
 
 class FlightLog:
     """A CSV of each session (`<folder>/flight_<k>.csv`, at `rate` Hz) and, at its end, a plot
-    (`flight_<k>.png`: altitude, attitude, motor commands) when matplotlib is available."""
+    (`flight_<k>.png`: altitude, attitude, actuator commands, and the airspeed where the craft
+    has an airspeed sensor) when matplotlib is available."""
 
     def __init__(self, folder: str | Path, *, rate: float = 50.0, plot: bool = True,
                  report=None) -> None:
@@ -85,6 +86,8 @@ class FlightLog:
             row += [f"{v:.6g}" for v in (*pos, *(vel or (math.nan,) * 3))]
             row += [f"{math.degrees(a):.4g}" for a in rpy]
             row.append(int(link.armed))
+            if getattr(link.mapping, "airspeed", None):
+                row.append(f"{values[link.mapping.airspeed][0]:.4g}")
             row += [f"{link.controls[a.index]:.4g}" for a in link.mapping.actuators]
         self._writer.writerow(row)
 
@@ -105,6 +108,8 @@ def _header(links) -> list[str]:
         c = link.mapping.craft
         cols += [f"{c}.{k}" for k in ("east", "north", "up", "v_east", "v_north", "v_up",
                                       "roll_deg", "pitch_deg", "yaw_deg", "armed")]
+        if getattr(link.mapping, "airspeed", None):
+            cols.append(f"{c}.airspeed")
         cols += [f"{c}.controls[{a.index}]" for a in link.mapping.actuators]
     return cols
 
@@ -125,18 +130,19 @@ def plot_log(csv_path: Path) -> Path | None:
         return None
     t = data[:, 1] * 1e-6
     col = {name: i for i, name in enumerate(header)}
-    fig, ax = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
-    for name, i in col.items():
-        if name.endswith(".up"):
-            ax[0].plot(t, data[:, i], label=name)
-        elif name.endswith(("_deg",)):
-            ax[1].plot(t, data[:, i], label=name)
-        elif ".controls[" in name:
-            ax[2].plot(t, data[:, i], label=name)
-    for a, label in zip(ax, ("altitude (m)", "roll / pitch / yaw (deg, NED)", "controls")):
+    panels = [("altitude (m)", lambda n: n.endswith(".up")),
+              ("roll / pitch / yaw (deg, NED)", lambda n: n.endswith("_deg")),
+              ("controls", lambda n: ".controls[" in n)]
+    if any(name.endswith(".airspeed") for name in col):
+        panels.insert(1, ("airspeed (m/s)", lambda n: n.endswith(".airspeed")))
+    fig, ax = plt.subplots(len(panels), 1, figsize=(9, 2.7 * len(panels)), sharex=True)
+    for a, (label, wanted) in zip(ax, panels):
+        for name, i in col.items():
+            if wanted(name):
+                a.plot(t, data[:, i], label=name)
         a.set_ylabel(label)
         a.legend(fontsize=7, loc="upper right")
-    ax[2].set_xlabel("sim time (s)")
+    ax[-1].set_xlabel("sim time (s)")
     fig.suptitle(f"manta SITL flight: {csv_path.name}")
     fig.tight_layout()
     png = csv_path.with_suffix(".png")

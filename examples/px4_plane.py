@@ -72,7 +72,7 @@ TOTAL_MASS = MASS + 4 * SURFACE_MASS             # the airframe and its four mov
 WHEEL_Z = -0.15                                  # m below the centre of mass
 GROUND_Z = WHEEL_Z - 0.02                        # starts 2 cm above the runway
 WHEELS = (("nose_wheel", 0.25, 0.0), ("left_wheel", -0.06, 0.2), ("right_wheel", -0.06, -0.2))
-WHEEL_FRICTION = 0.1                             # N s/m: rolls, barely holds against drift
+WHEEL_FRICTION = 0.02                            # N s/m: ~ rolling resistance 0.03 x 5 N at 10 m/s
 EARTH_FIELD_ENU = (0.008e-4, 0.215e-4, -0.427e-4)  # T, PX4's default home
 
 #: PX4 HIL_ACTUATOR_CONTROLS index -> (input, min, max), from 1030_gazebo-classic_plane

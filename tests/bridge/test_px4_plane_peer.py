@@ -90,3 +90,38 @@ def test_each_channel_moves_its_surface_and_turns_the_plane_the_airframes_way(
     # difference is the response alone; a sign error reads as large the other way)
     d = np.array(moved["gyro"])[-10:, gyro_axis] - np.array(base["gyro"])[-10:, gyro_axis]
     assert sign * d.mean() > 0.01, d
+
+
+def test_manta_sitl_flies_the_plane_and_logs_airspeed_and_surfaces(tmp_path):
+    """The documented command, end to end: `manta sitl examples/px4_plane.py --map
+    examples/px4_plane.toml` against the PX4-side peer; the flight log and its plot."""
+    import re
+    sitl = subprocess.Popen([sys.executable, "-m", "manta.cli", "sitl",
+                             str(Path(px4_plane.__file__)), "--map", str(MAP), "--port", "0",
+                             "--speed", "max", "--sessions", "1", "--log", str(tmp_path),
+                             "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    lines = []
+    for line in sitl.stdout:
+        lines.append(line)
+        found = re.search(r"waiting for PX4 on 127\.0\.0\.1:(\d+)", line)
+        if found:
+            break
+    else:
+        pytest.fail("".join(lines) + sitl.stderr.read())
+    peer = subprocess.Popen([sys.executable, str(PEER), "--port", found.group(1), "--ticks",
+                             "400", "--throttle", "0.35", "--from-tick", "300", "--set", "7=0.2"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    r = collect(peer, 120)
+    _, err = sitl.communicate(timeout=120)
+    text = "".join(lines)
+    assert "airspeed              <- plane.airspeed.airspeed" in text
+    assert "controls[7] -> plane.elevator.deflection_cmd  (clamped to [-1, 1])" in text
+    assert sitl.returncode == 0, err
+    assert r["sensor"] == 400 and r["with_diff_pressure"] == 400
+    rows = (tmp_path / "flight_1.csv").read_text().splitlines()
+    header = rows[0].split(",")
+    assert "plane.airspeed" in header and "plane.controls[7]" in header
+    last = dict(zip(header, rows[-1].split(",")))
+    assert float(last["plane.airspeed"]) > 5.0 and float(last["plane.controls[7]"]) == 0.2
+    assert (tmp_path / "flight_1.png").exists()
