@@ -17,3 +17,21 @@ def collect(proc: subprocess.Popen, timeout: float) -> dict:
     if proc.returncode != 0 or not out.strip():
         pytest.fail(f"peer process failed (rc {proc.returncode}):\n{err[-3000:]}")
     return json.loads(out.strip().splitlines()[-1])
+
+
+def start_sitl(*args: str, waiting: str = r"waiting for \w+ on (?:UDP )?127\.0\.0\.1:(\d+)"
+               ) -> tuple[subprocess.Popen, int, list[str]]:
+    """`manta sitl *args` in a subprocess, read until it says where it waits: (process, port,
+    the lines it printed so far); a command that exits first fails the test with its output."""
+    import re
+    import sys
+    proc = subprocess.Popen([sys.executable, "-m", "manta.cli", "sitl", *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lines = []
+    for line in proc.stdout:
+        lines.append(line)
+        found = re.search(waiting, line)
+        if found:
+            return proc, int(found.group(1)), lines
+    proc.wait(10)
+    pytest.fail(f"manta sitl did not start: {''.join(lines)}{proc.stderr.read()}")

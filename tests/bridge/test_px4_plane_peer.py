@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from peer_process import collect
+from peer_process import collect, start_sitl
 
 import px4_plane
 from bridge.assemble import close, px4_lockstep
@@ -95,21 +95,10 @@ def test_each_channel_moves_its_surface_and_turns_the_plane_the_airframes_way(
 def test_manta_sitl_flies_the_plane_and_logs_airspeed_and_surfaces(tmp_path):
     """The documented command, end to end: `manta sitl examples/px4_plane.py --map
     examples/px4_plane.toml` against the PX4-side peer; the flight log and its plot."""
-    import re
-    sitl = subprocess.Popen([sys.executable, "-m", "manta.cli", "sitl",
-                             str(Path(px4_plane.__file__)), "--map", str(MAP), "--port", "0",
-                             "--speed", "max", "--sessions", "1", "--log", str(tmp_path),
-                             "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
-    lines = []
-    for line in sitl.stdout:
-        lines.append(line)
-        found = re.search(r"waiting for PX4 on 127\.0\.0\.1:(\d+)", line)
-        if found:
-            break
-    else:
-        pytest.fail("".join(lines) + sitl.stderr.read())
-    peer = subprocess.Popen([sys.executable, str(PEER), "--port", found.group(1), "--ticks",
+    sitl, port, lines = start_sitl(str(Path(px4_plane.__file__)), "--map", str(MAP), "--port",
+                                   "0", "--speed", "max", "--sessions", "1", "--log",
+                                   str(tmp_path), "--quiet")
+    peer = subprocess.Popen([sys.executable, str(PEER), "--port", str(port), "--ticks",
                              "400", "--throttle", "0.35", "--from-tick", "300", "--set", "7=0.2"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     r = collect(peer, 120)

@@ -9,6 +9,7 @@ import sys
 import pytest
 
 from ardupilot_testkit import EXAMPLE, PEER, collect, load_example
+from peer_process import start_sitl
 
 from bridge.ardupilot.follow import RateFollower
 
@@ -100,17 +101,10 @@ def test_sitl_follows_arduPilot_at_its_defaults(tmp_path):
     """`manta sitl examples/px4_quadrotor.py --autopilot ardupilot` with no rate options, as
     a new user runs it against `arducopter --defaults copter.parm` (SIM_RATE_HZ 1200)."""
     model = EXAMPLE.parent / "px4_quadrotor.py"
-    proc = subprocess.Popen([sys.executable, "-m", "manta.cli", "sitl", str(model),
-                             "--autopilot", "ardupilot", "--port", "0", "--speed", "max",
-                             "--sessions", "1", "--log", str(tmp_path), "--quiet", "--no-plot"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    lines = []
-    for line in proc.stdout:
-        lines.append(line)
-        if "waiting for ArduPilot on UDP" in line:
-            break
-    port = lines[-1].split("127.0.0.1:")[1].split()[0]
-    peer = subprocess.Popen([sys.executable, str(PEER), "--port", port, "--frames", "600",
+    proc, port, lines = start_sitl(str(model), "--autopilot", "ardupilot", "--port", "0",
+                                   "--speed", "max", "--sessions", "1", "--log", str(tmp_path),
+                                   "--quiet", "--no-plot")
+    peer = subprocess.Popen([sys.executable, str(PEER), "--port", str(port), "--frames", "600",
                              "--rate", str(START), "--control", "zero"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     r = collect(peer, 120)
