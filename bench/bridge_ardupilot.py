@@ -7,6 +7,8 @@ Measured, for the example quadrotor (examples/quadrotor.py) at 400 Hz frames (dt
   2. a full lockstep frame with an in-process endpoint that answers every reply at once with
      the next ready-made servo frame: frame decode + PWM mapping + stepper + scheduler + JSON
      encode, no sockets;
+  2b. the same with the model following ArduPilot's frame rate (bridge/ardupilot/follow.py:
+     the exact nanosecond clock per frame);
   3. the same over real UDP loopback sockets, the peer's socket in the same process answering
      inside the bridge's send (so the bridge never sleeps): codec + stepper + scheduler + the
      bridge's UDP system calls (the time the peer's own recv and send take is measured and
@@ -132,10 +134,12 @@ def bare_sim(mod, frames: int) -> float:
     return (time.process_time() - t) / frames
 
 
-def in_process(mod, frames: int, peer_class) -> float:
+def in_process(mod, frames: int, peer_class, *, follow: bool = False) -> float:
     """CPU time per frame of a session against an endpoint answering at once (less the time
-    the peer itself took, where it counts it)."""
-    stepper = SimStepper.from_world(mod.build(), dt_us=TICK_US, seed=0)
+    the peer itself took, where it counts it); `follow`: a RateFollower stepper."""
+    from bridge.ardupilot.follow import RateFollower
+    stepper = (RateFollower(mod.build(), rate=RATE, seed=0) if follow else
+               SimStepper.from_world(mod.build(), dt_us=TICK_US, seed=0))
     pwm = [hover_pwm(mod)] * 4
     peer = peer_class([wire.pack(RATE, k, pwm) for k in range(frames + 2)])
     ls = ardupilot_lockstep(stepper, endpoints=[peer], reporter=Collect(),
@@ -174,13 +178,14 @@ def main() -> None:
     args = ap.parse_args()
     mod = example()
     us = 1e6
-    base, mem, same, udp = [], [], [], []
+    base, mem, same, udp, fol = [], [], [], [], []
     for _ in range(args.repeats):      # interleaved, so load on a shared machine hits all alike
         base.append(bare_sim(mod, args.frames) * us)
         mem.append(in_process(mod, args.frames, InstantPeer) * us)
+        fol.append(in_process(mod, args.frames, InstantPeer, follow=True) * us)
         same.append(in_process(mod, args.frames, SameProcessPeer) * us)
         udp.append(tuple(x * us for x in udp_bridge(mod, args.frames)))
-    base_us, mem_us, same_us = min(base), min(mem), min(same)
+    base_us, mem_us, same_us, fol_us = min(base), min(mem), min(same), min(fol)
     udp_wall, udp_cpu = min(t[0] for t in udp), min(t[1] for t in udp)
     own, own_udp = mem_us - base_us, same_us - base_us
     print(f"ArduPilot bridge bench: example quadrotor, {RATE} Hz frames, {args.frames} frames, "
@@ -188,6 +193,8 @@ def main() -> None:
     print(f"  bare Sim.step                              {base_us:8.1f} us/frame   1.00x")
     print(f"  lockstep frame, in-process peer            {mem_us:8.1f} us/frame  "
           f"{mem_us / base_us:5.2f}x")
+    print(f"  lockstep frame, in-process, following rate {fol_us:8.1f} us/frame  "
+          f"{fol_us / base_us:5.2f}x")
     print(f"  lockstep frame, UDP loopback (bridge side) {same_us:8.1f} us/frame  "
           f"{same_us / base_us:5.2f}x")
     print(f"  lockstep frame, UDP peer process, wall     {udp_wall:8.1f} us/frame  "

@@ -5,7 +5,7 @@
 between the last two, so a reply without the leading newline is dropped), with no space after a
 colon (its older parser reads the value right after `"key":`):
 
-    timestamp       s, the sim clock (to the microsecond; `encode_clock`: the nanosecond)
+    timestamp       s, the sim clock (to the microsecond; `encode_ns`: the nanosecond)
     imu.gyro        rad/s, body FRD            (the IMU's gyro, FLU -> FRD)
     imu.accel_body  m/s^2, body FRD            (the IMU's specific force: level at rest
                                                 reads (0, 0, -9.81))
@@ -18,7 +18,6 @@ colon (its older parser reads the value right after `"key":`):
 from __future__ import annotations
 
 from dataclasses import dataclass
-from fractions import Fraction
 from typing import Mapping, Sequence
 
 from .. import convert
@@ -87,11 +86,10 @@ class ArduPilotCodec:
         """The reply at sim time `time_us` (whole microseconds)."""
         return self._reply(_REPLY, *divmod(time_us, 1_000_000), values)
 
-    def encode_clock(self, clock: Fraction, values: Mapping[str, Sequence[float]]) -> bytes:
-        """The reply at sim time `clock` (s, exact), written to the nanosecond: frames of
-        1/1200 s then read as 1/1200 s to ArduPilot (it re-derives its rate from them)."""
-        return self._reply(_REPLY_NS, *divmod(round(clock * 1_000_000_000), 1_000_000_000),
-                           values)
+    def encode_ns(self, time_ns: int, values: Mapping[str, Sequence[float]]) -> bytes:
+        """The reply at sim time `time_ns` (whole nanoseconds): frames of 1/1200 s then read
+        as 1/1200 s to ArduPilot (it re-derives its rate from the timestamps)."""
+        return self._reply(_REPLY_NS, *divmod(time_ns, 1_000_000_000), values)
 
     def _reply(self, template: bytes, whole: int, fraction: int,
                values: Mapping[str, Sequence[float]]) -> bytes:

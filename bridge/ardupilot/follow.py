@@ -5,8 +5,9 @@ that rate in every servo frame's `frame_rate`; every other JSON physics back end
 at that rate. `RateFollower` does the same for a manta world: a Stepper whose tick is one frame,
 compiled at dt = 1 / rate the first time a rate is seen and cached (a later ArduPilot process at
 a rate seen before costs nothing). `follow(rate)` switches to another rate mid-flight carrying
-the state over by name, and the clock is exact: a `Fraction` of seconds summing 1 / rate per
-frame (1200 Hz frames are 833.33... us: the JSON timestamp is seconds, so that is fine there).
+the state over by name, and the clock is exact: the seconds at the last switch (a `Fraction`)
+plus frames / rate since (1200 Hz frames are 833.33... us: the JSON timestamp is seconds, so
+that is fine there), read per frame in whole nanoseconds by integer arithmetic.
 """
 from __future__ import annotations
 
@@ -37,7 +38,18 @@ class RateFollower:
         self.inner = self._stepper(self.rate)
         self.signals = self.inner.signals
         self.n = 0
-        self.clock = Fraction(0)
+        self._base, self._frames = Fraction(0), 0     # clock = base + frames / rate
+
+    @property
+    def clock(self) -> Fraction:
+        """Sim time, s, exact."""
+        return self._base + Fraction(self._frames, self.rate)
+
+    def clock_ns(self) -> int:
+        """Sim time in whole nanoseconds (rounded): integer arithmetic, cheap per frame."""
+        p, q = self._base.numerator, self._base.denominator
+        den = q * self.rate
+        return (2 * (p * self.rate + self._frames * q) * 1_000_000_000 + den) // (2 * den)
 
     @property
     def dt_us(self) -> int:
@@ -64,6 +76,7 @@ class RateFollower:
         old, new = self.inner, self._stepper(rate)
         new.sim.reset(_carried(old.sim))
         new.sim.t0 = old.sim.t              # the world's clock goes on where it was
+        self._base, self._frames = self.clock, 0
         new.n, self.inner, self.rate = old.n, new, rate
         for callback in self.on_retime:
             callback(self.n, rate)
@@ -78,12 +91,12 @@ class RateFollower:
     def reset(self) -> None:
         self.inner.reset()
         self.n = 0
-        self.clock = Fraction(0)
+        self._base, self._frames = Fraction(0), 0
 
     def step(self, inputs: Mapping[str, float]) -> None:
         self.inner.step(inputs)
         self.n += 1
-        self.clock += Fraction(1, self.rate)
+        self._frames += 1
 
     def values(self) -> Mapping[str, Sequence[float]]:
         return self.inner.values()

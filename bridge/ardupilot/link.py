@@ -134,7 +134,7 @@ class ArduPilotLink:
             self._owed = False
             f = self.follower
             self._reply = (self.codec.encode(time_us, values) if f is None else
-                           self.codec.encode_clock(f.clock, values))
+                           self.codec.encode_ns(f.clock_ns(), values))
             self.transport.send_to(self._reply, self.peer)
 
     def pump(self, timeout: float) -> None:

@@ -89,6 +89,7 @@ def test_the_followed_sim_clock_and_state_carry_over_a_switch(example):
     stepper.step({})
     assert stepper.inner.sim.t == pytest.approx(1 / START + 1 / 500)
     assert float(stepper.clock) == pytest.approx(1 / START + 1 / 500, abs=0)
+    assert stepper.clock_ns() == round(stepper.clock * 10**9) == 1_000_000_000 * 17 // 6000
 
 
 @pytest.mark.parametrize("bad", [0, 70000, 12.5])
