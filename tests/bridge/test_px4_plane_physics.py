@@ -124,3 +124,11 @@ def test_it_rests_on_its_wheels_and_rolls_freely():
     c = 3 * P.WHEEL_FRICTION
     closed = thrust / c * (1 - math.exp(-c * 2.0 / P.TOTAL_MASS))   # drag of the air aside
     assert v == pytest.approx(closed, rel=0.05)
+
+
+def test_its_main_writes_the_glide_plot(tmp_path, monkeypatch, capsys):
+    pytest.importorskip("matplotlib", reason="the example plots with matplotlib")
+    monkeypatch.setattr("sys.argv", ["px4_plane", "--out", str(tmp_path), "--duration", "3"])
+    P.main()
+    assert (tmp_path / "px4_plane.png").stat().st_size > 10_000
+    assert "glide ratio" in capsys.readouterr().out
