@@ -12,6 +12,11 @@ channel in the map file's `[actuators]` table (indices 0..31):
 
     0 = "quad.m1.throttle"
     1 = { input = "quad.m2.throttle", min = 0.0, max = 1.0, pwm_min = 1100, pwm_max = 1900 }
+
+A channel may drive several inputs (a list of tables: one aileron channel, two ailerons), and
+`min` above `max` reverses it (a surface whose deflection falls as the pulse rises);
+`no_pulse` is the input while ArduPilot sends 0 us on the channel (default `min`: a motor off;
+a surface's neutral is 0).
 """
 from __future__ import annotations
 
@@ -36,6 +41,12 @@ class PwmChannel:
     hi: float = 1.0
     pwm_min: float = 1000.0
     pwm_max: float = 2000.0
+    no_pulse: float | None = None       # the input at 0 us (None: lo)
+
+    @property
+    def idle(self) -> float:
+        """The input while ArduPilot sends no pulse (0 us) on the channel."""
+        return self.lo if self.no_pulse is None else self.no_pulse
 
     def describe(self) -> str:
         return (f"  pwm[{self.index}] (SERVO{self.index + 1}) {self.pwm_min:g}-{self.pwm_max:g} us"
@@ -103,9 +114,10 @@ def _parse_channels(given: Any, signals, craft: str, problems: list[str]
                         f"got {given!r}")
         return ()
     for index, target in given.items():
-        ch = _channel(index, target, craft, problems)
-        if ch is not None and _is_input(signals, ch, craft, problems):
-            out.append(ch)
+        for one in (target if isinstance(target, list) else [target]):
+            ch = _channel(index, one, craft, problems)
+            if ch is not None and _is_input(signals, ch, craft, problems):
+                out.append(ch)
     return tuple(sorted(out, key=lambda c: c.index))
 
 
@@ -125,25 +137,28 @@ def _channel(index: Any, target: Any, craft: str, problems: list[str]) -> PwmCha
         problems.append(f"{who}: {target!r} must be an input name or {{input = name, min = lo, "
                         "max = hi, pwm_min = us, pwm_max = us}}")
         return None
-    unknown = set(target) - {"input", "min", "max", "pwm_min", "pwm_max"}
+    unknown = set(target) - {"input", "min", "max", "pwm_min", "pwm_max", "no_pulse"}
     if unknown:
         problems.append(f"{who}: unknown keys {sorted(unknown)}; known: input, min, max, "
-                        "pwm_min, pwm_max")
+                        "pwm_min, pwm_max, no_pulse")
         return None
     try:
         lo, hi = float(target.get("min", 0.0)), float(target.get("max", 1.0))
         p0, p1 = float(target.get("pwm_min", 1000)), float(target.get("pwm_max", 2000))
+        idle = None if target.get("no_pulse") is None else float(target["no_pulse"])
     except (TypeError, ValueError) as e:
-        problems.append(f"{who}: min/max/pwm_min/pwm_max must be numbers ({e})")
+        problems.append(f"{who}: min/max/pwm_min/pwm_max/no_pulse must be numbers ({e})")
         return None
-    bad = [f"min {lo} must be below max {hi}"] if not (math.isfinite(lo) and math.isfinite(hi)
-                                                        and lo < hi) else []
+    bad = [f"min {lo} and max {hi} must differ (min above max reverses the channel)"] if not (
+        math.isfinite(lo) and math.isfinite(hi) and lo != hi) else []
+    if idle is not None and not math.isfinite(idle):
+        bad.append(f"no_pulse {idle} must be finite")
     if not (0 < p0 < p1 < 65536):
         bad.append(f"pwm_min {p0:g} must be below pwm_max {p1:g}, both in 1..65535 us")
     if bad:
         problems.append(f"{who}: " + "; ".join(bad))
         return None
-    return PwmChannel(i, str(target["input"]), lo, hi, p0, p1)
+    return PwmChannel(i, str(target["input"]), lo, hi, p0, p1, idle)
 
 
 def _is_input(signals, ch: PwmChannel, craft: str, problems: list[str]) -> bool:

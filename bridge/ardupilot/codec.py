@@ -31,7 +31,8 @@ class ArduPilotOptions:
 
     pwm_valid: a mapped channel's pulse outside this band (us) rejects the frame's command
       (ArduPilot's SERVOn_MIN/MAX range is 800..2200); 0 is "no pulse" (ArduPilot's idle output
-      before its motors are set up, or with MOT_SAFE_DISARM): the channel's input at pwm_min.
+      before its motors are set up, or with MOT_SAFE_DISARM): the channel's `no_pulse` input
+      (default its pwm_min end: a motor off).
     peer_timeout_s: no datagram from the peer for this long (wall time) ends the session (UDP
       has no hang-up: this is how an ArduPilot that exited is noticed).
     """
@@ -73,6 +74,7 @@ class ArduPilotCodec:
         self._att = m.truth["attitude"]
         self._table = [(c.index, c.name, c.lo, c.pwm_min, (c.hi - c.lo) / (c.pwm_max - c.pwm_min),
                         c.pwm_max) for c in mapping.channels]
+        self._idle = {c.name: c.idle for c in mapping.channels}
         self._last_index = max((c.index for c in mapping.channels), default=-1)
         self.home: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
@@ -118,7 +120,7 @@ class ArduPilotCodec:
                 out[name] = lo + (p - p0) * scale
                 continue
             if p == 0:
-                out[name] = lo
+                out[name] = self._idle[name]
                 continue
             lo_ok, hi_ok = self.options.pwm_valid
             if p < lo_ok or p > hi_ok:

@@ -63,6 +63,10 @@ class ArduPilotLink:
         self.codec = codec_factory()
         self.mapping = self.codec.mapping.craft
         self._channels = [(c.index, c.name, c.lo) for c in self.codec.mapping.channels]
+        # "armed": a motor driven above its low end (the thrusters' channels where there are
+        # any: a plane's surfaces sit mid-range whether ArduPilot is armed or not)
+        motors = [c for c in self._channels if c[1].endswith(".throttle")]
+        self._motors = motors or self._channels
         self.peer: Address | None = None
         self._refused: dict[Address, int] = {}     # refused process -> its frame_count
         self._garbage_waiting = 0
@@ -217,10 +221,10 @@ class ArduPilotLink:
 
     @property
     def armed(self) -> bool:
-        """Whether a mapped channel drives its input above its low end (the JSON backend does
-        not say whether ArduPilot is armed)."""
+        """Whether a motor's channel (any channel, without thrusters) drives its input above its
+        low end (the JSON backend does not say whether ArduPilot is armed)."""
         pending = self._pending
-        return any(pending.get(name, lo) > lo for _, name, lo in self._channels)
+        return any(pending.get(name, lo) > lo for _, name, lo in self._motors)
 
     def _coalesce(self) -> None:
         """Drop copies of the accepted frame already queued behind it (ArduPilot resent it
