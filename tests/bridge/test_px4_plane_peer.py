@@ -55,7 +55,7 @@ def test_the_mapping_is_the_airframes():
     assert m.airspeed == "plane.airspeed.airspeed"
 
 
-def test_pX4_reads_the_true_airspeed_from_diff_pressure(plane):
+def test_px4_reads_the_true_airspeed_from_diff_pressure(plane):
     r, _ = fly(plane, ticks=TAKEOFF)
     assert r["sensor"] == TAKEOFF and r["with_diff_pressure"] == TAKEOFF, \
         "every HIL_SENSOR carries diff_pressure with its fields_updated bit"

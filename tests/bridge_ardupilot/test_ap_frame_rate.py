@@ -30,7 +30,7 @@ def hover_pwm(example) -> str:
 
 
 @pytest.mark.parametrize("rate", [1200, 400, 1000, 2000])
-def test_the_model_steps_at_the_rate_arduPilot_announces(example, ap_flight, rate):
+def test_the_model_steps_at_the_rate_ardupilot_announces(example, ap_flight, rate):
     stepper = follower(example)
     flight = ap_flight(stepper)
     frames = 300
@@ -50,7 +50,7 @@ def test_the_model_steps_at_the_rate_arduPilot_announces(example, ap_flight, rat
     assert abs(flight.lockstep.time_us(frames) - exact_us) <= 0.5 * frames
 
 
-def test_rates_within_a_hertz_are_arduPilots_rounding_not_a_new_rate(example, ap_flight):
+def test_rates_within_a_hertz_are_ardupilots_rounding_not_a_new_rate(example, ap_flight):
     stepper = follower(example)
     flight = ap_flight(stepper)
     r, _ = flight.run("--frames", "100", "--rate", str(START - 1), "--hover-pwm",
@@ -93,12 +93,12 @@ def test_the_followed_sim_clock_and_state_carry_over_a_switch(example):
 
 
 @pytest.mark.parametrize("bad", [0, 70000, 12.5])
-def test_a_rate_arduPilot_cannot_announce_is_refused(example, bad):
+def test_a_rate_ardupilot_cannot_announce_is_refused(example, bad):
     with pytest.raises(ValueError, match="whole number of Hz in 1..65535"):
         follower(example, rate=bad)
 
 
-def test_sitl_follows_arduPilot_at_its_defaults(tmp_path):
+def test_sitl_follows_ardupilot_at_its_defaults(tmp_path):
     """`manta sitl examples/px4_quadrotor.py --autopilot ardupilot` with no rate options, as
     a new user runs it against `arducopter --defaults copter.parm` (SIM_RATE_HZ 1200)."""
     model = EXAMPLE.parent / "px4_quadrotor.py"
