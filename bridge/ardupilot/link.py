@@ -243,7 +243,8 @@ class ArduPilotLink:
         f = self.follower
         try:
             switched = f.follow(frame.frame_rate)
-        except ValueError as e:
+        except ValueError as e:          # that process stays refused, as a pinned mismatch
+            self._refused[self.peer] = frame.frame_count
             raise FrameRateMismatch(f"{self.name}: frame {frame.frame_count}: {e}") from None
         if switched and self.started:
             self.report("info", f"{self.name}: ArduPilot now frames at {f.rate} Hz; the model "
