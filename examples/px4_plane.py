@@ -20,7 +20,7 @@ from its LiftDrag plugins to manta parts (body FLU, x forward, the centre of mas
   throttle, PX4 limits it to FW_THR_MAX 0.6), a reaction torque of 0.01 m per newton, the
   first-order motor lag of 0.0125 s up / 0.025 s down; mounted at x = 0.3 m (CA_ROTOR0_PX);
 - three wheels (Colliders with a low, viscous rolling friction) on a ground plane for the
-  runway takeoff; IMU, magnetometer and 10 Hz GPS with noise (PX4 will not arm without); an
+  runway takeoff, and skids (Colliders) at the wing tips, the tail and the top of the fuselage; IMU, magnetometer and 10 Hz GPS with noise (PX4 will not arm without); an
   AirspeedSensor with Gazebo's 0.01 hPa differential-pressure noise (HIL_SENSOR
   `diff_pressure`); the barometer is the bridge's (ISA at the truth altitude, 1.5 Pa noise).
 
@@ -73,6 +73,11 @@ WHEEL_Z = -0.15                                  # m below the centre of mass
 GROUND_Z = WHEEL_Z - 0.02                        # starts 2 cm above the runway
 WHEELS = (("nose_wheel", 0.25, 0.0), ("left_wheel", -0.06, 0.2), ("right_wheel", -0.06, -0.2))
 WHEEL_FRICTION = 0.02                            # N s/m: ~ rolling resistance 0.03 x 5 N at 10 m/s
+#: skids where a hard landing or a ground loop touches down first: the wing tips (a 2 m span),
+#: the tail and the top of the fuselage (so a plane on its back rests on the runway)
+SKIDS = (("left_tip_skid", -0.05, 1.0, 0.0), ("right_tip_skid", -0.05, -1.0, 0.0),
+         ("tail_skid", -0.55, 0.0, -0.05), ("top_skid", 0.0, 0.0, 0.12))
+SKID_FRICTION = 2.0                              # N s/m: they scrape
 EARTH_FIELD_ENU = (0.008e-4, 0.215e-4, -0.427e-4)  # T, PX4's default home
 
 #: PX4 HIL_ACTUATOR_CONTROLS index -> (input, min, max), from 1030_gazebo-classic_plane
@@ -118,6 +123,8 @@ def build(noise: bool = True) -> World:
     add_airframe(plane)
     for name, x, y in WHEELS:
         plane.add(Collider(name, transform=(x, y, WHEEL_Z), friction=WHEEL_FRICTION))
+    for name, x, y, z in SKIDS:
+        plane.add(Collider(name, transform=(x, y, z), friction=SKID_FRICTION))
     s = 1.0 if noise else 0.0
     plane.add(IMU("imu", gyro_noise_sigma=0.003 * s, accel_noise_sigma=0.03 * s,
                   gyro_bias_sigma=1e-4 * s, accel_bias_sigma=1e-3 * s))
