@@ -132,3 +132,51 @@ def test_its_main_writes_the_glide_plot(tmp_path, monkeypatch, capsys):
     P.main()
     assert (tmp_path / "px4_plane.png").stat().st_size > 10_000
     assert "glide ratio" in capsys.readouterr().out
+
+
+def banked_turn(sim: Sim, *, bank: float, altitude: float, speed: float):
+    """Inputs holding `bank` rad (right wing down), `altitude` m and `speed` m/s: attitude
+    loops on the surfaces (signs as PX4's: TE up pitches up, left TE down rolls right), the
+    throttle for the speed."""
+    def inputs(t, outputs):
+        s = sim.state
+        R = quat_to_matrix(np.asarray(s["plane.attitude"]))
+        roll, pitch = math.atan2(R[2, 1], R[2, 2]), math.asin(R[2, 0])
+        w, v = s["plane.angular_velocity"], s["plane.velocity"]
+        pitch_sp = math.radians(2) + 0.05 * (altitude - s["plane.position"][2]) - 0.05 * v[2]
+        elevator = 1.5 * (pitch_sp - pitch) + 0.3 * w[1]
+        aileron = 1.0 * (bank - roll) - 0.2 * w[0]
+        throttle = min(max(0.25 + 0.05 * (speed - float(np.linalg.norm(v))), 0.0), 0.6)
+        clip = lambda x: max(-0.5, min(0.5, x))      # noqa: E731
+        return {"plane.propeller.throttle": throttle, "plane.elevator.deflection_cmd":
+                clip(elevator), "plane.left_aileron.deflection_cmd": clip(-aileron),
+                "plane.right_aileron.deflection_cmd": clip(aileron),
+                "plane.rudder.deflection_cmd": clip(0.3 * w[2])}
+    return inputs
+
+
+def test_a_steady_banked_turn_has_the_closed_form_radius():
+    """Flown by attitude loops on its own surfaces, the plane circles with radius
+    V^2 / (g tan(bank)): the lift tilted by the bank is the centripetal force."""
+    sim = Sim(P.build(noise=False), dt=DT)
+    sim.reset(P.launch(height=50.0, speed=15.0))
+    traj = sim.run(30.0, inputs=banked_turn(sim, bank=math.radians(25), altitude=50.0,
+                                            speed=15.0))
+    late = traj.t > 18.0
+    a = P.flight_angles(traj)
+    p, v = traj["plane.position"][late], traj["plane.velocity"][late]
+    assert np.ptp(p[:, 2]) < 0.5 and abs(np.mean(a["roll"][late]) - math.radians(25)) < 0.01
+    speed = np.hypot(v[:, 0], v[:, 1]).mean()
+    # the circle's centre by least squares, the radius from it
+    centre = _circle_centre(p[:, :2])
+    radius = np.linalg.norm(p[:, :2] - centre, axis=1)
+    assert np.ptp(radius) < 0.02 * radius.mean(), "a circle"
+    closed = speed ** 2 / (P.G * math.tan(np.mean(a["roll"][late])))
+    assert radius.mean() == pytest.approx(closed, rel=0.02)
+
+
+def _circle_centre(xy: np.ndarray) -> np.ndarray:
+    """Least-squares centre of points on a circle: x^2 + y^2 = 2 a x + 2 b y + c."""
+    A = np.column_stack([2 * xy[:, 0], 2 * xy[:, 1], np.ones(len(xy))])
+    sol, *_ = np.linalg.lstsq(A, (xy ** 2).sum(axis=1), rcond=None)
+    return sol[:2]
