@@ -30,7 +30,8 @@ PX4: make px4_sitl none_iris  (or PX4_SIM_MODEL=none_iris build/px4_sitl_default
 instance i connects to port 4560 + i (px4 -i i). QGroundControl listens on UDP 14550.
 
 ArduPilot (--autopilot ardupilot): sim_vehicle.py -v ArduCopter -f JSON --model JSON:127.0.0.1
-with SIM_RATE_HZ set to the bridge's frame rate (default 1000); UDP 9002 (+ 10 per instance).
+at its own defaults: a MODEL.py follows ArduPilot's frame rate (SIM_RATE_HZ, 1200 Hz by default;
+--frame-rate or --dt-us pin it); UDP 9002 (+ 10 per instance).
 """
 
 
@@ -57,8 +58,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                                                 "lockstep (default 1: real time)")
     p.add_argument("--dt-us", type=int, default=None, help="tick in us (PX4: 4000, its IMU; "
                                                           "ArduPilot: 1000, or the FMU's step)")
-    p.add_argument("--frame-rate", type=float, default=None, help="ArduPilot: the frame rate "
-                   "it sends (its SIM_RATE_HZ; default 1e6 / tick), a whole number of ticks")
+    p.add_argument("--frame-rate", type=float, default=None, help="ArduPilot: pin the frame "
+                   "rate it sends (its SIM_RATE_HZ), a whole number of ticks (default: a MODEL.py "
+                   "follows ArduPilot's rate; an FMU frames at its step)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--backend", choices=("c", "vm"), default="c",
                    help="a MODEL.py's tick: generated C (default; falls back to casadi's VM "
