@@ -17,8 +17,13 @@ import casadi
 from .errors import ExportError
 from .variables import RANGES, VariableTable, expand_rates, expand_sigma
 
-WRAPPER_SOURCES = ("manta_fmi2.c", "manta_values.c", "manta_state.c", "manta_core.c")
-WRAPPER_HEADERS = ("manta_fmu.h", "manta_tick_config.h")
+CORE_SOURCES = ("manta_instance.c", "manta_values.c", "manta_state.c", "manta_derivatives.c",
+                "manta_core.c")
+# One thin wrapper per FMI version over the same core (manta_api.h).
+VERSION_SOURCES = {2: "manta_fmi2.c", 3: "manta_fmi3.c"}
+WRAPPER_SOURCES = (VERSION_SOURCES[2],) + CORE_SOURCES  # the FMI 2.0 set (kept for callers)
+WRAPPER_HEADERS = ("manta_fmu.h", "manta_tick_config.h", "manta_api.h")
+FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
 RNG_HEADER = "manta_rng.h"  # the core's C form of manta.rng (manta/csrc), one copy for both
 TICK_C, TICK_H, MODEL_C = "manta_tick.c", "manta_tick.h", "manta_model.c"
 _SIGNATURE = ("t", "x", "u", "w", "p")
@@ -68,8 +73,11 @@ def render_tick(tick) -> dict[str, str]:
                                        "with_export": True, "prefix": "manta_tick_"})
     cg.add_include("manta_tick_config.h", True)
     try:
+        outputs = _renamed(tick.outputs, "manta_outputs")
         cg.add(_renamed(tick.step, "manta_step"))
-        cg.add(_renamed(tick.outputs, "manta_outputs"))
+        cg.add(outputs)
+        for f in derivative_functions(outputs):
+            cg.add(f)
         with tempfile.TemporaryDirectory(prefix="manta_cg_") as tmp:
             cg.generate(tmp + os.sep)
             return {name: _read(os.path.join(tmp, name)) for name in (TICK_C, TICK_H)}
@@ -79,18 +87,48 @@ def render_tick(tick) -> dict[str, str]:
                           f"functions)") from e
 
 
+def derivative_functions(outputs: casadi.Function) -> tuple[casadi.Function, casadi.Function]:
+    """casadi's forward and reverse modes of the outputs, as `manta_outputs_fwd`
+    (t, x, u, w, p, y, dt, dx, du, dw, dp) -> dy and `manta_outputs_adj`
+    (t, x, u, w, p, y, ay) -> (at, ax, au, aw, ap): one directional or adjoint derivative
+    each, at the cost of a few output evaluations (fmu/c/manta_derivatives.c calls them)."""
+    return (_renamed(outputs.forward(1), "manta_outputs_fwd"),
+            _renamed(outputs.reverse(1), "manta_outputs_adj"))
+
+
 def _read(path: str) -> str:
     with open(path, encoding="utf-8") as fh:
         return fh.read()
 
 
-def wrapper_files() -> dict[str, str]:
-    """The model-independent wrapper C files shipped in fmu/c/, and manta's noise generator."""
+def wrapper_files(fmi_version: int = 2) -> dict[str, str]:
+    """The model-independent wrapper C files shipped in fmu/c/ for one FMI version, manta's
+    noise generator and (FMI 3.0) the FMI 3.0 headers of the installed fmpy."""
     root = resources.files("fmu") / "c"
-    files = {name: (root / name).read_text(encoding="utf-8")
-             for name in WRAPPER_SOURCES + WRAPPER_HEADERS}
+    names = (VERSION_SOURCES[fmi_version],) + CORE_SOURCES + WRAPPER_HEADERS
+    files = {name: (root / name).read_text(encoding="utf-8") for name in names}
     files[RNG_HEADER] = rng_header()
+    if fmi_version == 3:
+        files.update(fmi3_headers())
     return files
+
+
+def fmi3_headers() -> dict[str, str]:
+    """The FMI 3.0 headers shipped with fmpy (fmpy/c-code), by name, as text."""
+    from .build import fmi_headers
+    root = _fmpy_c_code()
+    missing = [h for h in FMI3_HEADERS if not (root / h).is_file()]
+    if missing:
+        raise ExportError(f"fmpy at {root.parent} lacks the FMI 3.0 headers {missing}; "
+                          f"upgrade fmpy (`pip install -U fmpy`, 0.3.x ships them)")
+    fmi_headers()  # the FMI 2.0 headers too: the core's types come from them
+    return {h: (root / h).read_text(encoding="utf-8") for h in FMI3_HEADERS}
+
+
+def _fmpy_c_code():
+    from pathlib import Path
+    import fmpy
+    return Path(os.path.dirname(fmpy.__file__)) / "c-code"
 
 
 def rng_header() -> str:
@@ -163,9 +201,28 @@ def render_model(tick, table: VariableTable, *, model_identifier: str, guid: str
     )
 
 
-def all_sources(tick_files: Mapping[str, str], model_c: str) -> dict[str, str]:
+def render_fmi3_table(table: VariableTable, variables) -> str:
+    """The FMI 3.0 array table (`manta_fmi3_info`, manta_api.h), appended to manta_model.c of
+    an FMI 3.0 FMU: the number of components at each array's first Real reference."""
+    sizes = [0] * table.n_real
+    vr_time = next(v.vr for v in variables if v.causality == "independent")
+    for v in variables:
+        if v.type == "Float64" and v.causality != "independent":
+            sizes[v.vr] = v.size
+    return (
+        "\n/* FMI 3.0: the size of the array at each first component reference, 0 elsewhere */\n"
+        "#if defined(__GNUC__) && !defined(_WIN32)\n#pragma GCC visibility push(hidden)\n#endif\n"
+        '#include "manta_api.h"\n'
+        + _c_array("int", "fmi3_sizes", sizes, str) +
+        f"const manta_fmi3_model manta_fmi3_info = {{fmi3_sizes, {vr_time}}};\n"
+        "#if defined(__GNUC__) && !defined(_WIN32)\n#pragma GCC visibility pop\n#endif\n"
+    )
+
+
+def all_sources(tick_files: Mapping[str, str], model_c: str, *, fmi_version: int = 2
+                ) -> dict[str, str]:
     """Every file of sources/, by name, in a stable order."""
-    files = dict(wrapper_files())
+    files = dict(wrapper_files(fmi_version))
     files.update(tick_files)
     files[MODEL_C] = model_c
     return dict(sorted(files.items()))

@@ -20,11 +20,19 @@ from pathlib import Path
 
 from . import build, codegen, model_description
 from .errors import ExportError
-from .variables import VariableTable, build_table
+from .structure import model_structure
+from .variables import VariableTable, build_table, fmi3_variables
 
 _C_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _ZIP_TIME = (1980, 1, 1, 0, 0, 0)
 PLATFORM = "linux64"
+FMI_VERSIONS = (2, 3)
+# FMI version -> platform -> the folder under binaries/ (FMI 2.0 and 3.0 name them apart).
+BINARY_DIRS: dict[int, dict[str, str]] = {
+    2: {"x86_64-linux": PLATFORM},
+    3: {"x86_64-linux": "x86_64-linux"},
+}
+HOST_PLATFORM = "x86_64-linux"
 
 
 @dataclass(frozen=True)
@@ -41,12 +49,14 @@ class ExportReport:
     seconds: float
     sources: tuple[str, ...] = field(default=())
     slots: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    fmi_version: int = 2
 
     def summary(self) -> str:
         c = self.counts
         caps = ", ".join(k for k, v in self.capabilities.items() if v == "true")
         return "\n".join([
-            f"exported {self.path} ({self.size_bytes / 1024:.1f} KiB in {self.seconds:.2f} s)",
+            f"exported {self.path} (FMI {self.fmi_version}.0 co-simulation, "
+            f"{self.size_bytes / 1024:.1f} KiB in {self.seconds:.2f} s)",
             f"  model identifier {self.model_identifier}, guid {self.guid}, dt = {self.dt:g} s",
             f"  variables: {c['input']} inputs, {c['output']} outputs, {c['param']} tunable "
             f"parameters, {c['start']} initial-state parameters, {c['state']} states (locals), "
@@ -95,13 +105,23 @@ def _version() -> str:
         return "0"
 
 
+def check_fmi_version(fmi_version) -> int:
+    """The FMI major version to export (2 or 3), or an ExportError naming the choices."""
+    if isinstance(fmi_version, bool) or fmi_version not in FMI_VERSIONS:
+        raise ExportError(f"fmi_version = {fmi_version!r}: this exporter writes FMI 2.0 or 3.0 "
+                          f"co-simulation FMUs; pass fmi_version=2 (the default) or 3")
+    return int(fmi_version)
+
+
 def export_tick(tick, path, *, model_identifier: str | None = None,
                 model_name: str | None = None, description: str = "",
-                seed: int = 0, noise: bool = True, use_cache: bool = True) -> ExportReport:
+                seed: int = 0, noise: bool = True, use_cache: bool = True,
+                fmi_version: int = 2) -> ExportReport:
     """Write the FMU of `tick` to `path`; `seed`/`noise` are the defaults of noise_seed and
-    noise_enabled (Sim's defaults: seed 0, noise on)."""
+    noise_enabled (Sim's defaults: seed 0, noise on); `fmi_version` 2 (default) or 3."""
     t_start = time.perf_counter()
     path = Path(path)
+    fmi_version = check_fmi_version(fmi_version)
     ident = model_identifier or default_identifier(path)
     _check_identifier(ident)
     if not (isinstance(seed, int) and -2**31 <= seed < 2**31):
@@ -114,17 +134,27 @@ def export_tick(tick, path, *, model_identifier: str | None = None,
     tick_files = codegen.render_tick(tick)
     files, xml, guid = _render(tick, table, tick_files, ident=ident,
                                name=model_name or ident, description=description,
-                               seed=seed, noise=noise)
+                               seed=seed, noise=noise, fmi_version=fmi_version)
     lib = build.compile_sources(files, ident, use_cache=use_cache)
     c_files = codegen.c_sources(files)
     bd = model_description.render_build_description(model_identifier=ident, sources=c_files)
-    _write_archive(path, xml, ident, lib, files, bd)
-    caps = dict(model_description.Capabilities().attributes())
+    _write_archive(path, xml, ident, lib, files, bd, binary_dir=_binary_dir(fmi_version))
     return ExportReport(path=path, model_identifier=ident, guid=guid, dt=float(tick.dt),
-                        counts=dict(table.sizes), capabilities=caps,
+                        counts=dict(table.sizes), capabilities=_capabilities(fmi_version),
                         size_bytes=path.stat().st_size,
                         seconds=time.perf_counter() - t_start, sources=tuple(c_files),
-                        slots=_slot_names(tick))
+                        slots=_slot_names(tick), fmi_version=fmi_version)
+
+
+def _binary_dir(fmi_version: int, platform: str = HOST_PLATFORM) -> str:
+    """`binaries/<this>/` of the host's library in an FMU of `fmi_version`."""
+    return BINARY_DIRS[fmi_version][platform]
+
+
+def _capabilities(fmi_version: int) -> dict[str, str]:
+    caps = (model_description.Capabilities() if fmi_version == 2
+            else model_description.Capabilities3())
+    return dict(caps.attributes())
 
 
 def _slot_names(tick) -> dict[str, tuple[str, ...]]:
@@ -134,16 +164,23 @@ def _slot_names(tick) -> dict[str, tuple[str, ...]]:
             for k, lay in layouts.items()}
 
 
-def _render(tick, table: VariableTable, tick_files, *, ident, name, description, seed, noise):
+def _render(tick, table: VariableTable, tick_files, *, ident, name, description, seed, noise,
+            fmi_version: int = 2):
     """(sources, modelDescription.xml, guid); the GUID hashes everything it describes."""
+    structure = model_structure(tick)
+    text = description or f"manta tick {ident}, dt = {float(tick.dt):g} s"
+
     def render_all(guid: str):
         model_c = codegen.render_model(tick, table, model_identifier=ident, guid=guid,
                                        noise_enabled=noise, seed=seed)
+        if fmi_version == 3:
+            return _render_fmi3(tick, table, structure, model_c, tick_files, ident=ident,
+                                name=name, guid=guid, description=text)
         files = codegen.all_sources(tick_files, model_c)
         xml = model_description.render(
-            table, model_name=name, model_identifier=ident, guid=guid,
-            description=description or f"manta tick {ident}, dt = {float(tick.dt):g} s",
-            dt=float(tick.dt), sources=codegen.c_sources(files), version=_version())
+            table, model_name=name, model_identifier=ident, guid=guid, description=text,
+            dt=float(tick.dt), sources=codegen.c_sources(files), version=_version(),
+            structure=structure)
         return files, xml
     files, xml = render_all("{GUID}")
     guid = _guid(xml, *[files[k] for k in sorted(files)])
@@ -151,10 +188,22 @@ def _render(tick, table: VariableTable, tick_files, *, ident, name, description,
     return files, xml, guid
 
 
-def _write_archive(path: Path, xml: str, ident: str, lib: bytes, files, build_description: str
-                   ) -> None:
+def _render_fmi3(tick, table: VariableTable, structure, model_c: str, tick_files, *, ident,
+                 name, guid, description):
+    """FMI 3.0: the model table plus its array table, the FMI 3.0 wrapper, the arrays' XML."""
+    variables = fmi3_variables(tick, table)
+    model_c += codegen.render_fmi3_table(table, variables)
+    files = codegen.all_sources(tick_files, model_c, fmi_version=3)
+    xml = model_description.render3(variables, table, model_name=name, model_identifier=ident,
+                                    guid=guid, description=description, dt=float(tick.dt),
+                                    version=_version(), structure=structure)
+    return files, xml
+
+
+def _write_archive(path: Path, xml: str, ident: str, lib: bytes, files, build_description: str,
+                   *, binary_dir: str = PLATFORM) -> None:
     entries: list[tuple[str, bytes]] = [("modelDescription.xml", xml.encode())]
-    entries.append((f"binaries/{PLATFORM}/{ident}.so", lib))
+    entries.append((f"binaries/{binary_dir}/{ident}.so", lib))
     for name, text in sorted(files.items()):
         entries.append((f"sources/{name}", text.encode()))
     for name, data in sorted(build.fmi_headers().items()):
@@ -173,9 +222,13 @@ def _write_archive(path: Path, xml: str, ident: str, lib: bytes, files, build_de
 
 def export(world, path, *, dt: float, model_identifier: str | None = None,
            model_name: str | None = None, description: str = "", integrator: str = "rk4",
-           seed: int = 0, noise: bool = True, use_cache: bool = True) -> ExportReport:
-    """Compile `world` at `dt` with every promotable Parameter promoted, and export the FMU."""
+           seed: int = 0, noise: bool = True, use_cache: bool = True,
+           fmi_version: int = 2) -> ExportReport:
+    """Compile `world` at `dt` with every promotable Parameter promoted, and export the FMU
+    (FMI 2.0 by default, FMI 3.0 with `fmi_version=3`)."""
+    check_fmi_version(fmi_version)
     tick = world.compile(dt, integrator=integrator, parameters="all")
     return export_tick(tick, path, model_identifier=model_identifier,
                        model_name=model_name or getattr(world, "name", None),
-                       description=description, seed=seed, noise=noise, use_cache=use_cache)
+                       description=description, seed=seed, noise=noise, use_cache=use_cache,
+                       fmi_version=fmi_version)

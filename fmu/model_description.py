@@ -4,7 +4,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from xml.sax.saxutils import quoteattr
 
-from .variables import Variable, VariableTable
+from .variables import ArrayVariable, Variable, VariableTable
 
 LOG_CATEGORIES = (("logEvents", "lifecycle and information messages (debug logging on)"),
                   ("logStatusError", "errors: refused calls and failed steps"))
@@ -23,7 +23,7 @@ class Capabilities:
     canNotUseMemoryManagementFunctions: bool = False
     canGetAndSetFMUstate: bool = True
     canSerializeFMUstate: bool = True
-    providesDirectionalDerivative: bool = False
+    providesDirectionalDerivative: bool = True
 
     def attributes(self) -> list[tuple[str, str]]:
         out = []
@@ -55,12 +55,29 @@ def _variable(v: Variable) -> str:
     return f"    <ScalarVariable {head}>\n      {body.replace(' />', '/>')}\n    </ScalarVariable>"
 
 
+def _common_sections(units: list[str], dt: float) -> list[str]:
+    """UnitDefinitions, LogCategories and DefaultExperiment (the same in FMI 2.0 and 3.0)."""
+    lines = []
+    if units:
+        lines += ["  <UnitDefinitions>",
+                  *[f"    <Unit name={quoteattr(u)}/>" for u in units],
+                  "  </UnitDefinitions>"]
+    return lines + [
+        "  <LogCategories>",
+        *[f"    <Category {_attrs([('name', n), ('description', d)])}/>"
+          for n, d in LOG_CATEGORIES],
+        "  </LogCategories>",
+        f"  <DefaultExperiment startTime=\"0.0\" stepSize={quoteattr(_fmt_real(dt))}/>"]
+
+
 def render(table: VariableTable, *, model_name: str, model_identifier: str, guid: str,
            description: str, dt: float, sources: list[str], version: str,
-           capabilities: Capabilities = Capabilities()) -> str:
-    """modelDescription.xml of the FMU."""
+           structure=None, capabilities: Capabilities = Capabilities()) -> str:
+    """modelDescription.xml of the FMU (FMI 2.0); `structure` (fmu.structure.Structure) gives
+    the initial unknowns' dependencies, without it they are left open (may depend on all)."""
     units = sorted({v.unit for v in table.variables if v.unit})
     index = {v.name: i + 1 for i, v in enumerate(table.variables)}
+    by_vr = {v.vr: i + 1 for i, v in enumerate(table.variables)}
     outputs = [index[v.name] for v in table.variables if v.causality == "output"]
     cs = _attrs([("modelIdentifier", model_identifier)] + capabilities.attributes())
     lines = [
@@ -76,16 +93,8 @@ def render(table: VariableTable, *, model_name: str, model_identifier: str, guid
         "    </SourceFiles>",
         "  </CoSimulation>",
     ]
-    if units:
-        lines += ["  <UnitDefinitions>",
-                  *[f"    <Unit name={quoteattr(u)}/>" for u in units],
-                  "  </UnitDefinitions>"]
-    lines += ["  <LogCategories>",
-              *[f"    <Category {_attrs([('name', n), ('description', d)])}/>"
-                for n, d in LOG_CATEGORIES],
-              "  </LogCategories>",
-              f"  <DefaultExperiment startTime=\"0.0\" stepSize={quoteattr(_fmt_real(dt))}/>",
-              "  <ModelVariables>",
+    lines += _common_sections(units, dt)
+    lines += ["  <ModelVariables>",
               *[_variable(v) for v in table.variables],
               "  </ModelVariables>",
               "  <ModelStructure>"]
@@ -96,8 +105,95 @@ def render(table: VariableTable, *, model_name: str, model_identifier: str, guid
                   *[f"      <Unknown index=\"{i}\" dependencies=\"\"/>" for i in outputs],
                   "    </Outputs>",
                   "    <InitialUnknowns>",
-                  *[f"      <Unknown index=\"{i}\"/>" for i in sorted(outputs)],
+                  *[_initial_unknown(i, table, structure, by_vr) for i in sorted(outputs)],
                   "    </InitialUnknowns>"]
+    lines += ["  </ModelStructure>", "</fmiModelDescription>", ""]
+    return "\n".join(lines)
+
+
+def _initial_unknown(i: int, table: VariableTable, structure, by_vr) -> str:
+    if structure is None:
+        return f"      <Unknown index=\"{i}\"/>"
+    v = table.variables[i - 1]
+    deps = " ".join(str(by_vr[vr]) for vr in structure.initial_vrs(table, v.index))
+    return f"      <Unknown index=\"{i}\" dependencies=\"{deps}\"/>"
+
+
+@dataclass(frozen=True)
+class Capabilities3:
+    """The <CoSimulation> attributes of the FMI 3.0 wrapper (fmu/c/manta_fmi3.c)."""
+
+    needsExecutionTool: bool = False
+    canBeInstantiatedOnlyOncePerProcess: bool = False
+    canGetAndSetFMUState: bool = True
+    canSerializeFMUState: bool = True
+    providesDirectionalDerivatives: bool = True
+    providesAdjointDerivatives: bool = True
+    providesPerElementDependencies: bool = False
+    canHandleVariableCommunicationStepSize: bool = True
+    maxOutputDerivativeOrder: int = 0
+    providesIntermediateUpdate: bool = False
+    canReturnEarlyAfterIntermediateUpdate: bool = False
+    hasEventMode: bool = False
+    providesEvaluateDiscreteStates: bool = False
+
+    attributes = Capabilities.attributes
+
+
+def _start3(v: ArrayVariable) -> str | None:
+    if v.start is None:
+        return None
+    if v.type == "Boolean":
+        return " ".join("true" if x else "false" for x in v.start)
+    if v.type == "Int32":
+        return " ".join(str(int(x)) for x in v.start)
+    return " ".join(_fmt_real(x) for x in v.start)
+
+
+def _variable3(v: ArrayVariable) -> str:
+    head = _attrs([("name", v.name), ("valueReference", v.vr), ("description", v.description),
+                   ("causality", v.causality), ("variability", v.variability),
+                   ("initial", v.initial), ("unit", v.unit or None), ("start", _start3(v))])
+    if v.size > 1:
+        return f"    <{v.type} {head}>\n      <Dimension start=\"{v.size}\"/>\n    </{v.type}>"
+    return f"    <{v.type} {head}/>"
+
+
+def render3(variables: tuple[ArrayVariable, ...], table: VariableTable, *, model_name: str,
+            model_identifier: str, guid: str, description: str, dt: float, version: str,
+            structure, capabilities: Capabilities3 = Capabilities3()) -> str:
+    """modelDescription.xml of the FMI 3.0 FMU: one variable per slot (arrays), the same
+    structure as FMI 2.0 (`render`) by value reference (source files are listed in
+    sources/buildDescription.xml, as FMI 3.0 asks)."""
+    units = sorted({v.unit for v in variables if v.unit})
+    first = {}  # component vr -> the vr of the array holding it
+    for v in variables:
+        if v.type == "Float64" and v.causality != "independent":
+            first.update({v.vr + k: v.vr for k in range(v.size)})
+    outputs = [v for v in variables if v.causality == "output"]
+    cs = _attrs([("modelIdentifier", model_identifier)] + capabilities.attributes()
+                + [("fixedInternalStepSize", _fmt_real(dt))])
+    lines = [
+        '<?xml version="1.0" encoding="UTF-8"?>',
+        "<fmiModelDescription " + _attrs([
+            ("fmiVersion", "3.0"), ("modelName", model_name), ("instantiationToken", guid),
+            ("description", description), ("generationTool", f"manta {version}"),
+            ("variableNamingConvention", "structured")]) + ">",
+        f"  <CoSimulation {cs}/>",
+    ]
+    lines += _common_sections(units, dt)
+    lines += ["  <ModelVariables>",
+              *[_variable3(v) for v in variables],
+              "  </ModelVariables>",
+              "  <ModelStructure>",
+              # Held outputs: no dependency at a communication point (see fmu/structure.py).
+              *[f"    <Output valueReference=\"{v.vr}\" dependencies=\"\"/>" for v in outputs]]
+    for v in outputs:
+        deps: set[int] = set()
+        for k in range(v.size):
+            deps |= {first.get(vr, vr) for vr in structure.initial_vrs(table, v.index + k)}
+        lines.append(f"    <InitialUnknown valueReference=\"{v.vr}\" "
+                     f"dependencies=\"{' '.join(str(d) for d in sorted(deps))}\"/>")
     lines += ["  </ModelStructure>", "</fmiModelDescription>", ""]
     return "\n".join(lines)
 

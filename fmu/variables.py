@@ -113,19 +113,78 @@ def _component_names(slot, rng: str) -> list[str]:
     return [f"{base}[{i + 1}]" for i in range(slot.size)]
 
 
+def _variability(rng: str, slot) -> str:
+    """Sample-and-hold outputs (a rate) change only when published: discrete."""
+    if rng == "output" and getattr(slot, "rate", None) is not None:
+        return "discrete"
+    return _KINDS[rng][1]
+
+
 def _real(rng: str, slot, k: int, name: str, vr: int) -> Variable:
-    causality, variability, initial, prefix = _KINDS[rng]
+    causality, _, initial, prefix = _KINDS[rng]
     start = float(np.asarray(slot.default, dtype=float).reshape(-1)[k]) \
         if initial in (None, "exact") else None
-    return Variable(name, vr, "Real", causality, variability, initial, start,
+    return Variable(name, vr, "Real", causality, _variability(rng, slot), initial, start,
                     unit=slot.unit or "", description=_description(slot, k, prefix, rng),
                     range=rng, index=slot.offset + k)
 
 
-def _description(slot, k: int, prefix: str, rng: str) -> str:
+@dataclass(frozen=True)
+class ArrayVariable:
+    """One FMI 3.0 variable: a whole slot (`Float64` with a `<Dimension>` when size > 1), or
+    time, noise_seed (Int32) or noise_enabled (Boolean). A Float64 shares its value reference
+    with the slot's first component in the FMI 2.0 numbering (`VariableTable`)."""
+
+    name: str
+    vr: int
+    type: str                # "Float64" | "Int32" | "Boolean"
+    causality: str           # "input" | "output" | "parameter" | "local" | "independent"
+    variability: str
+    initial: str | None
+    start: tuple | None      # one value per component, None where initial="calculated"
+    size: int = 1            # number of components; > 1 gets a <Dimension>
+    unit: str = ""
+    description: str = ""
+    range: str = ""
+    index: int = 0           # first component's index within its range's vector
+
+
+TIME = "time"
+
+
+def fmi3_variables(tick, table: VariableTable) -> tuple[ArrayVariable, ...]:
+    """The FMI 3.0 variables of a tick: one per slot (no `[i]` split), in the value-reference
+    order of `table`, then noise_seed, noise_enabled and the independent variable `time`."""
+    layouts = {"input": tick.inputs, "output": tick.output, "param": tick.params,
+               "start": tick.state, "state": tick.state}
+    out: list[ArrayVariable] = []
+    for rng in RANGES:
+        first = table.first_vr(rng)
+        for slot in layouts[rng].slots:
+            causality, _, initial, prefix = _KINDS[rng]
+            start = tuple(float(v) for v in np.asarray(slot.default, dtype=float).reshape(-1)) \
+                if initial in (None, "exact") else None
+            name = slot.name + START_SUFFIX if rng == "start" else slot.name
+            out.append(ArrayVariable(name, first + slot.offset, "Float64", causality,
+                                     _variability(rng, slot), initial, start, size=slot.size,
+                                     unit=slot.unit or "",
+                                     description=_description(slot, None, prefix, rng),
+                                     range=rng, index=slot.offset))
+    seed, enabled = table[NOISE_SEED], table[NOISE_ENABLED]
+    out.append(ArrayVariable(NOISE_SEED, seed.vr, "Int32", "parameter", "fixed", "exact",
+                             (int(seed.start),), description=seed.description))
+    out.append(ArrayVariable(NOISE_ENABLED, enabled.vr, "Boolean", "parameter", "fixed",
+                             "exact", (bool(enabled.start),), description=enabled.description))
+    out.append(ArrayVariable(TIME, enabled.vr + 1, "Float64", "independent", "continuous",
+                             None, None, unit="s", description="simulation time"))
+    return tuple(out)
+
+
+def _description(slot, k: int | None, prefix: str, rng: str) -> str:
+    """`k` is the component (FMI 2.0 scalars), None for a whole slot (FMI 3.0 arrays)."""
     text = slot.description or slot.name
     comps = _COMPONENTS.get(slot.kind)
-    if slot.size > 1:
+    if slot.size > 1 and k is not None:
         label = comps[k] if comps and len(comps) == slot.size else str(k + 1)
         text = f"{text} ({label})"
     if slot.frame:

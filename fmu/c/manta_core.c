@@ -12,7 +12,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "manta_fmu.h"
+#include "manta_api.h"
 #include "manta_rng.h"
 
 #if defined(__GNUC__) && !defined(_WIN32)
@@ -63,14 +63,11 @@ int manta_allowed(manta_instance *m, const char *fn, unsigned phases) {
     if (phases & MANTA_PHASE(m->s.phase)) return 1;
     if (m->s.phase == MANTA_ERROR) {
         manta_log(m, fmi2Error, "logStatusError",
-                  "%s: the instance is in the error state after an earlier failure; call "
-                  "fmi2Reset, fmi2SetFMUstate or fmi2FreeInstance.", fn);
+                  "%s: the instance is in the error state after an earlier failure; %s.", fn,
+                  manta_api_info.leave_error);
     } else {
-        manta_log(m, fmi2Error, "logStatusError",
-                  "%s is not allowed in the %s state (FMI 2.0 co-simulation calling sequence: "
-                  "fmi2Instantiate, fmi2SetupExperiment, fmi2EnterInitializationMode, "
-                  "fmi2ExitInitializationMode, fmi2DoStep..., fmi2Terminate).",
-                  fn, phase_name(m->s.phase));
+        manta_log(m, fmi2Error, "logStatusError", "%s is not allowed in the %s state (%s).",
+                  fn, phase_name(m->s.phase), manta_api_info.sequence);
     }
     return 0;
 }

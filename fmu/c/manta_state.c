@@ -7,9 +7,12 @@
 #include <math.h>
 #include <string.h>
 
-#include "manta_fmu.h"
+#include "manta_api.h"
 
-#define M(c) ((manta_instance *)(c))
+#if defined(__GNUC__) && !defined(_WIN32)
+#pragma GCC visibility push(hidden)
+#endif
+
 #define MANTA_STATE_MAGIC "MANTAFS1"
 
 typedef struct {
@@ -63,7 +66,7 @@ static int check_header(manta_instance *m, const char *fn, const manta_state_hea
 
 /* Every value of a state must be finite (the FMU never holds anything else); `bytes` need not
  * be aligned for doubles. */
-static int check_values(manta_instance *m, const char *fn, const fmi2Byte *bytes) {
+static int check_values(manta_instance *m, const char *fn, const unsigned char *bytes) {
     size_t i;
     double v;
     for (i = 0; i < m->n_vals; ++i) {
@@ -83,98 +86,89 @@ static void restore(manta_instance *m, const manta_state_header *h, const double
     memcpy(m->vals, vals, sizeof(double) * m->n_vals);
 }
 
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
-    manta_instance *m = M(c);
+fmi2Status manta_get_state(manta_instance *m, const char *fn, void **state) {
     manta_snapshot *snap;
     /* Not in the error state: a snapshot of it could never be restored. */
-    if (!manta_allowed(m, "fmi2GetFMUstate", MANTA_ANY_LIVE & ~MANTA_PHASE(MANTA_ERROR)))
-        return fmi2Error;
-    if (FMUstate == NULL) return fmi2Error;
-    snap = (manta_snapshot *)*FMUstate;
+    if (!manta_allowed(m, fn, MANTA_ANY_LIVE & ~MANTA_PHASE(MANTA_ERROR))) return fmi2Error;
+    if (state == NULL) return fmi2Error;
+    snap = (manta_snapshot *)*state;
     if (snap == NULL) {
         snap = (manta_snapshot *)manta_alloc(&m->cb, 1, snapshot_size(m->n_vals));
         if (snap == NULL) {
-            manta_log(m, fmi2Error, "logStatusError", "fmi2GetFMUstate: out of memory.");
+            manta_log(m, fmi2Error, "logStatusError", "%s: out of memory.", fn);
             return fmi2Error;
         }
     }
     fill_header(m, &snap->h);
     memcpy(snap->vals, m->vals, sizeof(double) * m->n_vals);
-    *FMUstate = snap;
+    *state = snap;
     return fmi2OK;
 }
 
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
-    manta_instance *m = M(c);
-    const manta_snapshot *snap = (const manta_snapshot *)FMUstate;
-    if (!manta_allowed(m, "fmi2SetFMUstate", MANTA_ANY_LIVE)) return fmi2Error;
+fmi2Status manta_set_state(manta_instance *m, const char *fn, const void *state) {
+    const manta_snapshot *snap = (const manta_snapshot *)state;
+    if (!manta_allowed(m, fn, MANTA_ANY_LIVE)) return fmi2Error;
     if (snap == NULL) {
-        manta_log(m, fmi2Error, "logStatusError", "fmi2SetFMUstate: the state is NULL.");
+        manta_log(m, fmi2Error, "logStatusError", "%s: the state is NULL.", fn);
         return fmi2Error;
     }
-    if (!check_header(m, "fmi2SetFMUstate", &snap->h)) return fmi2Error;
-    if (!check_values(m, "fmi2SetFMUstate", (const fmi2Byte *)snap->vals)) return fmi2Error;
+    if (!check_header(m, fn, &snap->h)) return fmi2Error;
+    if (!check_values(m, fn, (const unsigned char *)snap->vals)) return fmi2Error;
     restore(m, &snap->h, snap->vals);
     return fmi2OK;
 }
 
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
-    manta_instance *m = M(c);
-    if (m == NULL || FMUstate == NULL) return fmi2Error;
-    manta_free(&m->cb, *FMUstate);
-    *FMUstate = NULL;
+fmi2Status manta_free_state(manta_instance *m, void **state) {
+    if (m == NULL || state == NULL) return fmi2Error;
+    manta_free(&m->cb, *state);
+    *state = NULL;
     return fmi2OK;
 }
 
-fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
-    manta_instance *m = M(c);
-    (void)FMUstate;
-    if (m == NULL || size == NULL) return fmi2Error;
-    *size = sizeof(manta_state_header) + sizeof(double) * m->n_vals;
-    return fmi2OK;
+size_t manta_serialized_size(const manta_instance *m) {
+    return sizeof(manta_state_header) + sizeof(double) * m->n_vals;
 }
 
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[],
-                                 size_t size) {
-    manta_instance *m = M(c);
-    const manta_snapshot *snap = (const manta_snapshot *)FMUstate;
+fmi2Status manta_serialize(manta_instance *m, const char *fn, const void *state,
+                           unsigned char *bytes, size_t size) {
+    const manta_snapshot *snap = (const manta_snapshot *)state;
     size_t need;
-    if (m == NULL || snap == NULL || serializedState == NULL) return fmi2Error;
-    need = sizeof(manta_state_header) + sizeof(double) * m->n_vals;
+    if (m == NULL || snap == NULL || bytes == NULL) return fmi2Error;
+    need = manta_serialized_size(m);
     if (size < need) {
         manta_log(m, fmi2Error, "logStatusError",
-                  "fmi2SerializeFMUstate: buffer of %lu bytes is too small; "
-                  "fmi2SerializedFMUstateSize says %lu.", (unsigned long)size,
-                  (unsigned long)need);
+                  "%s: buffer of %lu bytes is too small; %s says %lu.", fn, (unsigned long)size,
+                  manta_api_info.state_size, (unsigned long)need);
         return fmi2Error;
     }
-    memcpy(serializedState, &snap->h, sizeof(manta_state_header));
-    memcpy(serializedState + sizeof(manta_state_header), snap->vals, sizeof(double) * m->n_vals);
+    memcpy(bytes, &snap->h, sizeof(manta_state_header));
+    memcpy(bytes + sizeof(manta_state_header), snap->vals, sizeof(double) * m->n_vals);
     return fmi2OK;
 }
 
-fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
-                                   fmi2FMUstate *FMUstate) {
-    manta_instance *m = M(c);
+fmi2Status manta_deserialize(manta_instance *m, const char *fn, const unsigned char *bytes,
+                             size_t size, void **state) {
     manta_state_header h;
     manta_snapshot *snap;
     size_t need;
-    if (m == NULL || serializedState == NULL || FMUstate == NULL) return fmi2Error;
-    need = sizeof(manta_state_header) + sizeof(double) * m->n_vals;
+    if (m == NULL || bytes == NULL || state == NULL) return fmi2Error;
+    need = manta_serialized_size(m);
     if (size != need) {
-        manta_log(m, fmi2Error, "logStatusError",
-                  "fmi2DeSerializeFMUstate: got %lu bytes, a state of this FMU has %lu.",
-                  (unsigned long)size, (unsigned long)need);
+        manta_log(m, fmi2Error, "logStatusError", "%s: got %lu bytes, a state of this FMU has %lu.",
+                  fn, (unsigned long)size, (unsigned long)need);
         return fmi2Error;
     }
-    memcpy(&h, serializedState, sizeof h);
-    if (!check_header(m, "fmi2DeSerializeFMUstate", &h)) return fmi2Error;
-    if (!check_values(m, "fmi2DeSerializeFMUstate", serializedState + sizeof h))
-        return fmi2Error;
+    memcpy(&h, bytes, sizeof h);
+    if (!check_header(m, fn, &h)) return fmi2Error;
+    if (!check_values(m, fn, bytes + sizeof h)) return fmi2Error;
     snap = (manta_snapshot *)manta_alloc(&m->cb, 1, snapshot_size(m->n_vals));
     if (snap == NULL) return fmi2Error;
     snap->h = h;
-    memcpy(snap->vals, serializedState + sizeof h, sizeof(double) * m->n_vals);
-    *FMUstate = snap;
+    memcpy(snap->vals, bytes + sizeof h, sizeof(double) * m->n_vals);
+    *state = snap;
     return fmi2OK;
 }
+
+#if defined(__GNUC__) && !defined(_WIN32)
+#pragma GCC visibility pop
+#endif

@@ -1,15 +1,18 @@
-/* manta FMU: fmi2Get/Set Real, Integer, Boolean, String.
+/* manta FMU: reading and writing variables, one Real component at a time (both FMI versions).
  *
- * Setters check every value reference and value first and write nothing if one is refused:
- * unknown references, non-finite values, outputs and locals, and fixed parameters after
- * initialisation are rejected with fmi2Error and a log message naming the variable. */
+ * The wrappers check every value reference and value first and write nothing if one is
+ * refused: unknown references, non-finite values, outputs and locals, and fixed parameters
+ * after initialisation are rejected with fmi2Error and a log message naming the variable. */
 #include <math.h>
 #include <string.h>
 
-#include "manta_fmu.h"
+#include "manta_api.h"
+
+#if defined(__GNUC__) && !defined(_WIN32)
+#pragma GCC visibility push(hidden)
+#endif
 
 #define P(x) MANTA_PHASE(MANTA_##x)
-#define M(c) ((manta_instance *)(c))
 #define BEFORE_INIT (P(INSTANTIATED) | P(INIT_MODE))
 
 static double *range_values(manta_instance *m, int range) {
@@ -22,7 +25,7 @@ static double *range_values(manta_instance *m, int range) {
     }
 }
 
-static int unknown_vr(manta_instance *m, const char *fn, fmi2ValueReference vr, const char *type) {
+int manta_unknown_vr(manta_instance *m, const char *fn, fmi2ValueReference vr, const char *type) {
     manta_log(m, fmi2Error, "logStatusError",
               "%s: unknown value reference %u; this FMU has no %s variable with it (see "
               "modelDescription.xml).", fn, (unsigned)vr, type);
@@ -30,165 +33,85 @@ static int unknown_vr(manta_instance *m, const char *fn, fmi2ValueReference vr, 
 }
 
 /* Before exit from initialisation, outputs and states are computed from the current values. */
-static int ensure_initial(manta_instance *m) {
+int manta_ensure_initial(manta_instance *m) {
     if (m->s.initialized) return 1;
     if (m->s.phase != MANTA_INSTANTIATED && m->s.phase != MANTA_INIT_MODE) return 1;
     return manta_initialize(m);
 }
 
-fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                       fmi2Real value[]) {
-    manta_instance *m = M(c);
-    size_t i;
-    int index, range;
-    if (!manta_allowed(m, "fmi2GetReal", MANTA_ANY_LIVE)) return fmi2Error;
-    if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;
-    for (i = 0; i < nvr; ++i) {
-        range = manta_real_range(vr[i], &index);
-        if (range < 0) return unknown_vr(m, "fmi2GetReal", vr[i], "Real"), fmi2Error;
-        if ((range == MANTA_OUTPUT || range == MANTA_STATE) && !ensure_initial(m)) return fmi2Error;
-        value[i] = range_values(m, range)[index];
-    }
+fmi2Status manta_get_real(manta_instance *m, const char *fn, fmi2ValueReference vr,
+                          double *value) {
+    int index, range = manta_real_range(vr, &index);
+    if (range < 0) return manta_unknown_vr(m, fn, vr, "Real"), fmi2Error;
+    if ((range == MANTA_OUTPUT || range == MANTA_STATE) && !manta_ensure_initial(m))
+        return fmi2Error;
+    *value = range_values(m, range)[index];
     return fmi2OK;
 }
 
-static int settable(manta_instance *m, fmi2ValueReference vr, int range) {
+static int settable(manta_instance *m, const char *fn, fmi2ValueReference vr, int range) {
     const char *name = manta_model_info.real_names[vr];
     unsigned phase = MANTA_PHASE(m->s.phase);
     if (range == MANTA_OUTPUT || range == MANTA_STATE) {
         manta_log(m, fmi2Error, "logStatusError",
-                  "fmi2SetReal: %s is %s and cannot be set; set its start parameter or the "
-                  "inputs instead.", name, range == MANTA_OUTPUT ? "an output" : "a state (local)");
+                  "%s: %s is %s and cannot be set; set its start parameter or the "
+                  "inputs instead.", fn, name,
+                  range == MANTA_OUTPUT ? "an output" : "a state (local)");
         return 0;
     }
     if (range == MANTA_START && !(phase & BEFORE_INIT)) {
         manta_log(m, fmi2Error, "logStatusError",
-                  "fmi2SetReal: %s is a fixed parameter (an initial state); set it before "
-                  "fmi2ExitInitializationMode, or use fmi2Reset first.", name);
+                  "%s: %s is a fixed parameter (an initial state); set it before "
+                  "%s, or use %s first.", fn, name, manta_api_info.exit_init,
+                  manta_api_info.reset);
         return 0;
     }
     if (!(phase & (BEFORE_INIT | P(STEP_COMPLETE)))) {
         manta_log(m, fmi2Error, "logStatusError",
-                  "fmi2SetReal: %s cannot be set in this state (only before or between steps).",
+                  "%s: %s cannot be set in this state (only before or between steps).", fn,
                   name);
         return 0;
     }
     return 1;
 }
 
-fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                       const fmi2Real value[]) {
-    manta_instance *m = M(c);
-    size_t i;
-    int index, range;
-    if (!manta_allowed(m, "fmi2SetReal", MANTA_ANY_LIVE)) return fmi2Error;
-    if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;
-    for (i = 0; i < nvr; ++i) {
-        range = manta_real_range(vr[i], &index);
-        if (range < 0) return unknown_vr(m, "fmi2SetReal", vr[i], "Real"), fmi2Error;
-        if (!settable(m, vr[i], range)) return fmi2Error;
-        if (!isfinite(value[i])) {
-            manta_log(m, fmi2Error, "logStatusError",
-                      "fmi2SetReal: %s = %g refused; values must be finite (no NaN or inf). "
-                      "The previous value %g is kept.", manta_model_info.real_names[vr[i]],
-                      value[i], range_values(m, range)[index]);
-            return fmi2Error;
-        }
+/* 1 if `value` may be written to the Real `vr` now; else logs why and returns 0. */
+int manta_check_real(manta_instance *m, const char *fn, fmi2ValueReference vr, double value) {
+    int index, range = manta_real_range(vr, &index);
+    if (range < 0) return manta_unknown_vr(m, fn, vr, "Real");
+    if (!settable(m, fn, vr, range)) return 0;
+    if (!isfinite(value)) {
+        manta_log(m, fmi2Error, "logStatusError",
+                  "%s: %s = %g refused; values must be finite (no NaN or inf). "
+                  "The previous value %g is kept.", fn, manta_model_info.real_names[vr],
+                  value, range_values(m, range)[index]);
+        return 0;
     }
-    for (i = 0; i < nvr; ++i) {
-        range = manta_real_range(vr[i], &index);
-        range_values(m, range)[index] = value[i];
-    }
+    return 1;
+}
+
+/* Writes a value manta_check_real accepted. */
+void manta_put_real(manta_instance *m, fmi2ValueReference vr, double value) {
+    int index, range = manta_real_range(vr, &index);
+    if (range >= 0) range_values(m, range)[index] = value;
+}
+
+/* After a batch of writes: initial outputs are recomputed from the new values on demand. */
+void manta_values_changed(manta_instance *m) {
     if (m->s.phase != MANTA_STEP_COMPLETE) m->s.initialized = 0;
-    return fmi2OK;
 }
 
-fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          fmi2Integer value[]) {
-    manta_instance *m = M(c);
-    size_t i;
-    if (!manta_allowed(m, "fmi2GetInteger", MANTA_ANY_LIVE)) return fmi2Error;
-    if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;
-    for (i = 0; i < nvr; ++i) {
-        if (vr[i] != manta_model_info.vr_seed) {
-            return unknown_vr(m, "fmi2GetInteger", vr[i], "Integer"), fmi2Error;
-        }
-        value[i] = m->s.seed;
-    }
-    return fmi2OK;
-}
-
-static int fixed_settable(manta_instance *m, const char *fn, const char *name) {
+/* 1 if the fixed (non-Real) parameter `expected` named `name` may be set through `vr` now. */
+int manta_check_fixed(manta_instance *m, const char *fn, fmi2ValueReference vr,
+                      fmi2ValueReference expected, const char *type, const char *name) {
+    if (vr != expected) return manta_unknown_vr(m, fn, vr, type);
     if (MANTA_PHASE(m->s.phase) & BEFORE_INIT) return 1;
     manta_log(m, fmi2Error, "logStatusError",
-              "%s: %s is a fixed parameter; set it before fmi2ExitInitializationMode (or call "
-              "fmi2Reset first).", fn, name);
+              "%s: %s is a fixed parameter; set it before %s (or call %s first).", fn, name,
+              manta_api_info.exit_init, manta_api_info.reset);
     return 0;
 }
 
-fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          const fmi2Integer value[]) {
-    manta_instance *m = M(c);
-    size_t i;
-    if (!manta_allowed(m, "fmi2SetInteger", MANTA_ANY_LIVE)) return fmi2Error;
-    if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;
-    for (i = 0; i < nvr; ++i) {
-        if (vr[i] != manta_model_info.vr_seed) {
-            return unknown_vr(m, "fmi2SetInteger", vr[i], "Integer"), fmi2Error;
-        }
-        if (!fixed_settable(m, "fmi2SetInteger", "noise_seed")) return fmi2Error;
-    }
-    for (i = 0; i < nvr; ++i) m->s.seed = value[i];
-    if (nvr) m->s.initialized = 0;
-    return fmi2OK;
-}
-
-fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          fmi2Boolean value[]) {
-    manta_instance *m = M(c);
-    size_t i;
-    if (!manta_allowed(m, "fmi2GetBoolean", MANTA_ANY_LIVE)) return fmi2Error;
-    if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;
-    for (i = 0; i < nvr; ++i) {
-        if (vr[i] != manta_model_info.vr_noise_enabled) {
-            return unknown_vr(m, "fmi2GetBoolean", vr[i], "Boolean"), fmi2Error;
-        }
-        value[i] = m->s.noise_enabled ? fmi2True : fmi2False;
-    }
-    return fmi2OK;
-}
-
-fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          const fmi2Boolean value[]) {
-    manta_instance *m = M(c);
-    size_t i;
-    if (!manta_allowed(m, "fmi2SetBoolean", MANTA_ANY_LIVE)) return fmi2Error;
-    if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;
-    for (i = 0; i < nvr; ++i) {
-        if (vr[i] != manta_model_info.vr_noise_enabled) {
-            return unknown_vr(m, "fmi2SetBoolean", vr[i], "Boolean"), fmi2Error;
-        }
-        if (!fixed_settable(m, "fmi2SetBoolean", "noise_enabled")) return fmi2Error;
-    }
-    for (i = 0; i < nvr; ++i) m->s.noise_enabled = value[i] ? 1 : 0;
-    if (nvr) m->s.initialized = 0;
-    return fmi2OK;
-}
-
-fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                         fmi2String value[]) {
-    manta_instance *m = M(c);
-    (void)value;
-    if (!manta_allowed(m, "fmi2GetString", MANTA_ANY_LIVE)) return fmi2Error;
-    if (nvr == 0) return fmi2OK;
-    return unknown_vr(m, "fmi2GetString", vr ? vr[0] : 0, "String"), fmi2Error;
-}
-
-fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                         const fmi2String value[]) {
-    manta_instance *m = M(c);
-    (void)value;
-    if (!manta_allowed(m, "fmi2SetString", MANTA_ANY_LIVE)) return fmi2Error;
-    if (nvr == 0) return fmi2OK;
-    return unknown_vr(m, "fmi2SetString", vr ? vr[0] : 0, "String"), fmi2Error;
-}
+#if defined(__GNUC__) && !defined(_WIN32)
+#pragma GCC visibility pop
+#endif

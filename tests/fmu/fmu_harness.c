@@ -67,7 +67,8 @@ static void run(const char *guid, unsigned n_real, double dt, const fmi2Callback
     EXPECT(fmi2GetReal(c, vr, n_real, v), fmi2OK);
     EXPECT(fmi2GetString(c, &bad, 1, NULL), fmi2Error);
     EXPECT(fmi2SetString(c, NULL, 0, NULL), fmi2OK);
-    EXPECT(fmi2GetDirectionalDerivative(c, NULL, 0, NULL, 0, NULL, NULL), fmi2Error);
+    EXPECT(fmi2GetDirectionalDerivative(c, NULL, 0, NULL, 0, NULL, NULL), fmi2OK); /* empty */
+    EXPECT(fmi2GetDirectionalDerivative(c, vr, n_real, vr, n_real, v, v), fmi2Error);
     EXPECT(fmi2SetRealInputDerivatives(c, NULL, 0, NULL, NULL), fmi2Error);
     EXPECT(fmi2GetRealOutputDerivatives(c, NULL, 0, NULL, NULL), fmi2Error);
     EXPECT(fmi2CancelStep(c), fmi2Error);

@@ -36,7 +36,10 @@ case("set_output", h.set_vr(c, "Real", h.md.vr("osc.energy"), 1.0))
 case("set_state", h.set_vr(c, "Real", h.md.vr("osc.position"), 1.0))
 case("fixed_after_init", h.set_vr(c, "Real", h.md.vr("osc.position_start"), 2.0))
 case("seed_after_init", h.set_vr(c, "Integer", h.md.vr("noise_seed"), 2))
-case("directional_derivative", L.fmi2GetDirectionalDerivative(F.ctypes.c_void_p(c), None, 0, None, 0, None, None))
+_vr1 = lambda name: (F.ctypes.c_uint * 1)(h.md.vr(name))
+_d1 = lambda: (F.ctypes.c_double * 1)(1.0)
+case("derivative_of_a_state", L.fmi2GetDirectionalDerivative(F.ctypes.c_void_p(c), _vr1("osc.position"), F.ctypes.c_size_t(1), _vr1("osc.force"), F.ctypes.c_size_t(1), _d1(), _d1()))
+case("derivative_wrt_a_start_after_init", L.fmi2GetDirectionalDerivative(F.ctypes.c_void_p(c), _vr1("osc.energy"), F.ctypes.c_size_t(1), _vr1("osc.position_start"), F.ctypes.c_size_t(1), _d1(), _d1()))
 case("still_usable", h.do_step(c, 0.0, 0.02))
 case("tick_count_ok", h.do_step(c, 0.02, 0.01 * 3))
 case("huge_stiffness", h.set_vr(c, "Real", h.md.vr("osc.stiffness"), 1e300))
@@ -132,7 +135,9 @@ def test_unknown_references_and_read_only_variables(results):
     _check(results, "set_state", ERROR, "osc.position is a state")
     _check(results, "fixed_after_init", ERROR, "osc.position_start is a fixed parameter")
     _check(results, "seed_after_init", ERROR, "noise_seed is a fixed parameter")
-    _check(results, "directional_derivative", ERROR, "providesDirectionalDerivative")
+    _check(results, "derivative_of_a_state", ERROR, "unknown osc.position is not an output")
+    _check(results, "derivative_wrt_a_start_after_init", ERROR,
+           "known osc.position_start is an initial state, a known only in initialization mode")
 
 
 def test_non_finite_step_result_is_an_error(results):

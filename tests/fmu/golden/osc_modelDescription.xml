@@ -1,9 +1,11 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="osc" guid="{GUID}" description="manta tick osc, dt = 0.01 s" generationTool="manta" variableNamingConvention="structured" numberOfEventIndicators="0">
-  <CoSimulation modelIdentifier="osc" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="false" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false">
+  <CoSimulation modelIdentifier="osc" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="false" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="true">
     <SourceFiles>
       <File name="manta_core.c"/>
+      <File name="manta_derivatives.c"/>
       <File name="manta_fmi2.c"/>
+      <File name="manta_instance.c"/>
       <File name="manta_model.c"/>
       <File name="manta_state.c"/>
       <File name="manta_tick.c"/>
@@ -27,10 +29,10 @@
     <ScalarVariable name="osc.force" valueReference="0" description="force on the mass; latched at 20 Hz" causality="input" variability="continuous">
       <Real unit="N" start="0.25"/>
     </ScalarVariable>
-    <ScalarVariable name="osc.sensor.reading[1]" valueReference="1" description="noisy position and speed (1); published at 25 Hz and held in between" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="osc.sensor.reading[1]" valueReference="1" description="noisy position and speed (1); published at 25 Hz and held in between" causality="output" variability="discrete" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="osc.sensor.reading[2]" valueReference="2" description="noisy position and speed (2); published at 25 Hz and held in between" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="osc.sensor.reading[2]" valueReference="2" description="noisy position and speed (2); published at 25 Hz and held in between" causality="output" variability="discrete" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
     <ScalarVariable name="osc.energy" valueReference="3" description="mechanical energy" causality="output" variability="continuous" initial="calculated">
@@ -108,13 +110,13 @@
       <Unknown index="8" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="2"/>
-      <Unknown index="3"/>
-      <Unknown index="4"/>
-      <Unknown index="5"/>
-      <Unknown index="6"/>
-      <Unknown index="7"/>
-      <Unknown index="8"/>
+      <Unknown index="2" dependencies="11 23 24"/>
+      <Unknown index="3" dependencies="12 23 24"/>
+      <Unknown index="4" dependencies="9 11 12"/>
+      <Unknown index="5" dependencies="13 14 15 16"/>
+      <Unknown index="6" dependencies="13 14 15 16"/>
+      <Unknown index="7" dependencies="13 14 15 16"/>
+      <Unknown index="8" dependencies="13 14 15 16"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>
