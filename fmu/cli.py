@@ -15,8 +15,9 @@ from .errors import CompileError, ExportError
 
 def register(subparsers) -> argparse.ArgumentParser:
     """Add `fmu` (with its `export` sub-command) to the `manta` command's subparsers."""
-    fmu = subparsers.add_parser("fmu", help="export a World as an FMI 2.0 co-simulation FMU",
-                                description="FMI 2.0 co-simulation FMUs of manta models.")
+    fmu = subparsers.add_parser("fmu", help="export a World as an FMI co-simulation FMU",
+                                description="FMI 2.0 and 3.0 co-simulation FMUs of manta "
+                                            "models.")
     fmu.set_defaults(func=lambda args: (fmu.print_help(), 2)[1])
     sub = fmu.add_subparsers(dest="fmu_command", metavar="COMMAND")
     exp = sub.add_parser("export", help="compile MODEL.py's World and write an .fmu",
@@ -32,8 +33,16 @@ def register(subparsers) -> argparse.ArgumentParser:
     exp.add_argument("--seed", type=int, default=0, help="start value of noise_seed")
     exp.add_argument("--no-noise", action="store_true", help="noise_enabled starts false")
     exp.add_argument("--no-cache", action="store_true", help="always recompile the C")
+    add_fmi_option(exp)
     exp.set_defaults(func=run_export)
     return fmu
+
+
+def add_fmi_option(parser: argparse.ArgumentParser) -> None:
+    """`--fmi {2,3}`: the FMI version of the exported FMU (2.0 stays the default)."""
+    parser.add_argument("--fmi", type=int, choices=(2, 3), default=2, metavar="{2,3}",
+                        help="FMI version of the co-simulation FMU: 2 (FMI 2.0, default) or "
+                             "3 (FMI 3.0: vectors as arrays, adjoint derivatives)")
 
 
 def run_export(args) -> int:
@@ -48,7 +57,7 @@ def run_export(args) -> int:
         world = load_world(args.model)
         report = export(world, output, dt=args.dt, model_identifier=args.model_identifier,
                         integrator=args.integrator, seed=args.seed, noise=not args.no_noise,
-                        use_cache=not args.no_cache)
+                        use_cache=not args.no_cache, fmi_version=args.fmi)
     except (ExportError, CompileError) as e:
         print(f"manta fmu export: {e}", file=sys.stderr)
         return 1

@@ -56,3 +56,20 @@ def quad_fmu(tmp_path_factory, quad_module) -> Path:
 def ctypes_host():
     import fmi2_ctypes
     return fmi2_ctypes
+
+
+@pytest.fixture(scope="session")
+def osc_fmu3(tmp_path_factory, osc_tick) -> Path:
+    """The oscillator as an FMI 3.0 FMU (issue 14: `fmi_version=3`)."""
+    import fmu
+    path = tmp_path_factory.mktemp("osc3") / "osc.fmu"
+    fmu.export_tick(osc_tick, path, fmi_version=3)
+    return path
+
+
+@pytest.fixture(scope="session")
+def quad_fmu3(tmp_path_factory, quad_module) -> Path:
+    import fmu
+    path = tmp_path_factory.mktemp("quad3") / "quad.fmu"
+    fmu.export(quad_module.build(), path, dt=QUAD_DT, fmi_version=3)
+    return path
