@@ -7,18 +7,7 @@
 #include <string.h>
 
 #include "fmi2Functions.h"
-
-static int failures = 0;
-
-#define EXPECT(call, want)                                                              \
-    do {                                                                                \
-        int got_ = (int)(call);                                                         \
-        if (got_ != (want)) {                                                           \
-            fprintf(stderr, "line %d: %s returned %d, want %d\n", __LINE__, #call, got_, \
-                    (int)(want));                                                       \
-            ++failures;                                                                 \
-        }                                                                               \
-    } while (0)
+#include "fmu_expect.h"
 
 static void logger(fmi2ComponentEnvironment e, fmi2String n, fmi2Status s, fmi2String c,
                    fmi2String m, ...) {
