@@ -1,9 +1,11 @@
-"""Export a compiled tick (or a World) as a standalone FMI 2.0 Co-Simulation FMU.
+"""Export a compiled tick (or a World) as a standalone FMI 2.0 or 3.0 Co-Simulation FMU.
 
     report = fmu.export(world, "quad.fmu", dt=0.004)       # World.compile(dt, parameters="all")
     report = fmu.export_tick(tick, "quad.fmu")              # any Tick (duck-typed)
+    report = fmu.export(world, "quad3.fmu", dt=0.004, fmi_version=3)   # FMI 3.0
 
-The archive holds modelDescription.xml, binaries/linux64/<id>.so (casadi's C for the tick and
+The archive holds modelDescription.xml, binaries/linux64/<id>.so (FMI 3.0:
+binaries/x86_64-linux/<id>.so; casadi's C for the tick and
 the C wrapper in fmu/c, libm the only shared dependency), and sources/ with every C file,
 the FMI headers and buildDescription.xml, so `fmpy compile` rebuilds it elsewhere. The archive
 is byte-deterministic: the same tick gives the same file, GUID included.

@@ -270,3 +270,31 @@ def test_cli_exports_fmi3(quad_module, tmp_path, capsys):
         assert "binaries/x86_64-linux/quad3.so" in zf.namelist()
     with pytest.raises(SystemExit):
         main(["fmu", "export", quad_module.__file__, "--dt", "0.004", "--fmi", "4"])
+
+
+@pytest.mark.slow
+def test_fmpy_rebuilds_the_fmi3_binary_from_sources(osc_fmu3, tmp_path):
+    import shutil
+    if shutil.which("cmake") is None:
+        pytest.skip("cmake is not installed: fmpy.build.build_platform_binary needs it")
+    from fmpy.build import build_platform_binary
+    folder, shipped = tmp_path / "x", tmp_path / "shipped"
+    with zipfile.ZipFile(osc_fmu3) as zf:
+        zf.extractall(folder)
+        zf.extractall(shipped)
+    lib = folder / "binaries" / "x86_64-linux" / "osc.so"
+    lib.unlink()
+    (tmp_path / "build").mkdir()
+    build_platform_binary(str(folder), build_dir=str(tmp_path / "build"))
+    assert lib.is_file()
+
+    def run(unzip):
+        h = Host(osc_fmu3, unzip=str(unzip))
+        h.start({"noise_seed": 9})
+        rows = []
+        for k in range(50):
+            h.slave.doStep(k * 0.01, 0.01)
+            rows.append(h.get(*h.names("output")))
+        h.free()
+        return rows
+    assert run(folder) == run(shipped)
