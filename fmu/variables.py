@@ -157,6 +157,10 @@ def fmi3_variables(tick, table: VariableTable) -> tuple[ArrayVariable, ...]:
     order of `table`, then noise_seed, noise_enabled and the independent variable `time`."""
     layouts = {"input": tick.inputs, "output": tick.output, "param": tick.params,
                "start": tick.state, "state": tick.state}
+    clash = [s.name for lay in layouts.values() for s in lay.slots if s.name == TIME]
+    if clash:
+        raise ExportError(f"slot {TIME!r} collides with the FMI 3.0 independent variable "
+                          f"{TIME!r}; rename the part or slot")
     out: list[ArrayVariable] = []
     for rng in RANGES:
         first = table.first_vr(rng)
