@@ -114,14 +114,15 @@ def wrapper_files(fmi_version: int = 2) -> dict[str, str]:
 
 
 def fmi3_headers() -> dict[str, str]:
-    """The FMI 3.0 headers shipped with fmpy (fmpy/c-code), by name, as text."""
-    from .build import fmi_headers
+    """The FMI 3.0 headers shipped with fmpy (fmpy/c-code), by name, as text (they go into
+    sources/ with the model's C; the FMI 2.0 ones, whose types the core uses, come from
+    build.fmi_headers as for every FMU)."""
+    from .errors import CompileError
     root = _fmpy_c_code()
     missing = [h for h in FMI3_HEADERS if not (root / h).is_file()]
     if missing:
-        raise ExportError(f"fmpy at {root.parent} lacks the FMI 3.0 headers {missing}; "
-                          f"upgrade fmpy (`pip install -U fmpy`, 0.3.x ships them)")
-    fmi_headers()  # the FMI 2.0 headers too: the core's types come from them
+        raise CompileError(f"fmpy at {root.parent} lacks the FMI 3.0 headers {missing}; "
+                           f"upgrade fmpy (`pip install -U fmpy`, 0.3.x ships them)")
     return {h: (root / h).read_text(encoding="utf-8") for h in FMI3_HEADERS}
 
 

@@ -190,6 +190,16 @@ static long long step_ticks(manta_instance *m, const char *fn, double t, double 
                   "FMU's fixed step dt = %.17g s.", fn, h, dt);
         return -1;
     }
+    /* The tolerance grows with |now| (masters sum their step sizes) but never reaches half a
+     * tick, so a master can not silently skip or repeat ticks. */
+    tol = fmin(0.25 * dt, 1e-6 * dt + 1e-9 * fabs(now));
+    if (h <= tol && isfinite(t) && fabs(t - now) <= tol) {
+        /* A master's rounding remainder (OMSimulator ends a run with h ~ 1e-17 s): the FMU is
+         * already at t + h within the clock tolerance, so no tick runs. */
+        manta_log(m, fmi2OK, "logEvents", "%s: communicationStepSize = %g s is below the clock "
+                  "tolerance %g s; no tick run.", fn, h, tol);
+        return 0;
+    }
     k = floor(h / dt + 0.5);
     if (k > MANTA_MAX_STEP_TICKS) {
         manta_log(m, fmi2Error, "logStatusError",
@@ -205,9 +215,6 @@ static long long step_ticks(manta_instance *m, const char *fn, double t, double 
                   h / dt, (k < 1.0 ? 1.0 : k) * dt);
         return -1;
     }
-    /* The tolerance grows with |now| (masters sum their step sizes) but never reaches half a
-     * tick, so a master can not silently skip or repeat ticks. */
-    tol = fmin(0.25 * dt, 1e-6 * dt + 1e-9 * fabs(now));
     if (!isfinite(t) || !isfinite(now) || !(fabs(t - now) <= tol)) {
         manta_log(m, fmi2Error, "logStatusError",
                   "%s: currentCommunicationPoint = %.17g s but the FMU is at t = %.17g s; "

@@ -210,6 +210,8 @@ def test_bad_calls_are_refused_with_a_logged_reason(osc_fmu3):
     _refused(h, lambda: s.doStep(0.0, -0.01), "positive multiple")
     _refused(h, lambda: s.doStep(0.0, float("nan")), "positive multiple")
     _refused(h, lambda: s.doStep(0.5, 0.01), "currentCommunicationPoint")
+    # a master's rounding remainder (OMSimulator ends runs so) is no tick, not an error
+    assert s.doStep(0.0, 1.4e-17)[3] == 0.0 and h.get("time") == [0.0]
     _refused(h, lambda: h.set("osc.force", float("nan")), "osc.force = nan refused")
     assert h.get("osc.force") == [0.25]
     _refused(h, lambda: s.getFloat64([99999]), "unknown value reference 99999")
