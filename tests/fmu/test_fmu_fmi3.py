@@ -5,6 +5,7 @@ from __future__ import annotations
 import re
 import subprocess
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -21,6 +22,21 @@ def test_validate_fmu_finds_no_problems(osc_fmu3, quad_fmu3):
     from fmpy.validation import validate_fmu
     assert validate_fmu(str(osc_fmu3)) == []
     assert validate_fmu(str(quad_fmu3)) == []
+
+
+GOLDEN = Path(__file__).parent / "golden" / "osc3_modelDescription.xml"
+
+
+def test_model_description_matches_golden(osc_fmu3):
+    """A change of the FMI 3.0 format is reviewed: regenerate with MANTA_UPDATE_GOLDEN=1."""
+    import os
+    with zipfile.ZipFile(osc_fmu3) as zf:
+        xml = zf.read("modelDescription.xml").decode()
+    xml = re.sub(r'instantiationToken="\{[^}]*\}"', 'instantiationToken="{GUID}"', xml)
+    xml = re.sub(r'generationTool="[^"]*"', 'generationTool="manta"', xml)
+    if os.environ.get("MANTA_UPDATE_GOLDEN"):
+        GOLDEN.write_text(xml)
+    assert xml == GOLDEN.read_text()
 
 
 def test_vectors_are_arrays_with_the_slot_names(osc_fmu3, osc_tick):
