@@ -26,6 +26,7 @@ WRAPPER_HEADERS = ("manta_fmu.h", "manta_tick_config.h", "manta_api.h")
 FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
 RNG_HEADER = "manta_rng.h"  # the core's C form of manta.rng (manta/csrc), one copy for both
 TICK_C, TICK_H, MODEL_C = "manta_tick.c", "manta_tick.h", "manta_model.c"
+DERIV_C = "manta_tick_derivatives.c"
 _SIGNATURE = ("t", "x", "u", "w", "p")
 
 
@@ -67,20 +68,26 @@ def _renamed(f: casadi.Function, name: str) -> casadi.Function:
 
 
 def render_tick(tick) -> dict[str, str]:
-    """casadi's C for `manta_step` and `manta_outputs` (double precision, with header)."""
+    """casadi's C for `manta_step` and `manta_outputs` (manta_tick.c) and for the outputs'
+    derivatives (manta_tick_derivatives.c, a second unit so the two compile in parallel);
+    double precision, with headers."""
     check_tick(tick)
-    cg = casadi.CodeGenerator(TICK_C, {"with_header": True, "casadi_real": "double",
-                                       "with_export": True, "prefix": "manta_tick_"})
+    outputs = _renamed(tick.outputs, "manta_outputs")
+    files = _generate(TICK_C, "manta_tick_", [_renamed(tick.step, "manta_step"), outputs])
+    files.update(_generate(DERIV_C, "manta_dtick_", derivative_functions(outputs)))
+    return files
+
+
+def _generate(name: str, prefix: str, functions) -> dict[str, str]:
+    cg = casadi.CodeGenerator(name, {"with_header": True, "casadi_real": "double",
+                                     "with_export": True, "prefix": prefix})
     cg.add_include("manta_tick_config.h", True)
     try:
-        outputs = _renamed(tick.outputs, "manta_outputs")
-        cg.add(_renamed(tick.step, "manta_step"))
-        cg.add(outputs)
-        for f in derivative_functions(outputs):
+        for f in functions:
             cg.add(f)
         with tempfile.TemporaryDirectory(prefix="manta_cg_") as tmp:
             cg.generate(tmp + os.sep)
-            return {name: _read(os.path.join(tmp, name)) for name in (TICK_C, TICK_H)}
+            return {n: _read(os.path.join(tmp, n)) for n in (name, name[:-2] + ".h")}
     except RuntimeError as e:
         raise ExportError(f"casadi cannot generate C for this tick ({e}); every node of the "
                           f"tick must support code generation (no external or callback "

@@ -15,6 +15,7 @@
 #include <string.h>
 
 #include "manta_api.h"
+#include "manta_tick_derivatives.h"
 
 #if defined(__GNUC__) && !defined(_WIN32)
 #pragma GCC visibility push(hidden)

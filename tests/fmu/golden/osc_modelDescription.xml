@@ -9,6 +9,7 @@
       <File name="manta_model.c"/>
       <File name="manta_state.c"/>
       <File name="manta_tick.c"/>
+      <File name="manta_tick_derivatives.c"/>
       <File name="manta_values.c"/>
     </SourceFiles>
   </CoSimulation>
