@@ -36,6 +36,16 @@ class Evaluator:
         for i, r in enumerate(self.res):
             self._buf.set_res(i, memoryview(r))
 
+    def bind_arg(self, i: int, array: np.ndarray) -> None:
+        """Make `array` (float64, C-contiguous, the argument's size) input i's buffer, so
+        several evaluators can share one owner's arrays without copies."""
+        if array.dtype != np.float64 or not array.flags.c_contiguous or \
+                array.size != self.args[i].size:
+            raise ValueError(f"Evaluator.bind_arg({i}): needs a C-contiguous float64 array of "
+                             f"{self.args[i].size} numbers, got {array.dtype} {array.shape}")
+        self.args[i] = array
+        self._buf.set_arg(i, memoryview(array))
+
     def __call__(self) -> None:
         self._eval()
 

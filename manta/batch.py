@@ -23,13 +23,15 @@ import numpy as np
 
 from . import rng
 from .backend import Evaluator, compiler, select
-from .rates import due, due_mask, next_due
+from .rates import due_mask
+from .runtime import Runtime, RuntimeView, copy_seeds
+from .sim import checked_step, steps_for
 from .trajectory import Trajectory
 
 _BACKENDS = ("auto", "vm", "c", "simd")
 
 
-class BatchSim:
+class BatchSim(RuntimeView):
     """N copies of a world in lockstep. See the module docstring for the conventions.
 
     `threads` > 1 splits the copies over that many threads (backend "simd"; keep 1 under a
@@ -37,6 +39,9 @@ class BatchSim:
     raises FloatingPointError naming the copies whose state became non-finite; `"mark"`
     freezes those copies at their last finite state instead, flags them in `sim.diverged`
     (bool, N) and keeps stepping the others (what campaigns use).
+
+    Flat arrays as in `Sim`: `sim.u` (N, nu) writable persistent inputs, `sim.y` (N, ny)
+    read-only published outputs, named by `sim.input_names` / `sim.output_names`.
     """
 
     def __init__(self, world: Any, dt: float, *, batch: int, integrator: str = "rk4",
@@ -47,193 +52,36 @@ class BatchSim:
             raise ValueError(f"BatchSim: nonfinite must be 'raise' or 'mark', got {nonfinite!r}")
         self.tick = world.compile(dt, integrator=integrator, parameters=parameters)
         self.world, self.dt, self.nonfinite = world, self.tick.dt, nonfinite
-        self.seed = 0 if seed is None else int(seed)
-        self.seeds = _copy_seeds(self.seed, self.batch)
-        self.noise_enabled = bool(noise) and self.tick.noise.size > 0
-        self._sigma = _sigmas(self.tick.noise)
-        self.backend, self._kernel = _make_kernel(self.tick, self.batch, backend, threads)
-        self._out_fn = Evaluator(self.tick.outputs.map(self.batch))
-        self._views = _SlotViews(self.tick)
-        self._rated_in = [(s.name, s.index, s.rate) for s in self.tick.inputs.slots
-                          if s.rate is not None]
-        self._rated_out = [(s.name, s.index, s.rate) for s in self.tick.output.slots
-                           if s.rate is not None]
+        self.backend, self.kernel = _make_kernel(self.tick, self.batch, backend, threads)
+        self._kernel = self.kernel  # the old private name (bench/batch.py's first version)
+        self.runtime = Runtime(self.tick, kernel=self.kernel, who="BatchSim", copies=self.batch,
+                               seed=0 if seed is None else int(seed), noise=noise,
+                               initial_outputs=_outputs_at(self.tick, self.batch),
+                               nonfinite=nonfinite)
         self.reset()
 
-    # -- state ------------------------------------------------------------------------
-    def reseed(self, seed: int) -> None:
-        """Use noise streams seed .. seed + N - 1 from the next reset on (campaign chunks reuse
-        one compiled BatchSim for many runs)."""
-        self.seed = int(seed)
-        self.seeds = _copy_seeds(self.seed, self.batch)
-
-    def reset(self, state: Mapping[str, Any] | None = None) -> None:
-        """Back to t = 0 with the world's initial state, updated from `state`: state slots,
-        inputs and promoted parameters by name, each one value for all copies or (N, ...)."""
-        tick, N = self.tick, self.batch
-        # Validate on copies first: a refused reset changes nothing.
-        x = np.tile(tick.state.defaults(), (N, 1))
-        u = np.tile(tick.inputs.defaults(), (N, 1))
-        p = np.tile(tick.params.defaults(), (N, 1))
-        problems = []
-        for name, value in (state or {}).items():
-            problems += self._assign(name, value, x, u, p)
-        if problems:
-            raise ValueError("BatchSim.reset: " + "; ".join(problems))
-        _normalize_quaternions(tick.state, x)
-        k = self._kernel
-        self._x, self._u, self._w, self._p = k.x, k.u, k.w, k.p
-        self._x[:] = x
-        self._u_user = u
-        self._p[:] = p
-        self.n = 0
-        self.t0 = 0.0
-        self.diverged = np.zeros(N, dtype=bool)
-        self._u[:] = self._u_user
-        self._held = self._eval_outputs()
-        self.fresh = frozenset(s.name for s in tick.output.slots)
-        self._next_out = [next_due(0, self.dt, rate) for _, _, rate in self._rated_out]
-
-    def _assign(self, name: str, value: Any, x: np.ndarray, u: np.ndarray, p: np.ndarray
-                ) -> list[str]:
-        tick = self.tick
-        for layout, arr in ((tick.state, x), (tick.inputs, u), (tick.params, p)):
-            if name in layout:
-                try:
-                    arr[:, layout[name].index] = self._per_copy(layout[name], value)
-                except ValueError as e:
-                    return [str(e)]
-                return []
-        return [f"{name!r} is not a state, input or promoted parameter (states: "
-                f"{list(tick.state.names)}; inputs: {list(tick.inputs.names)}; parameters: "
-                f"{list(tick.params.names)}; promote a parameter with parameters=[...])"]
-
-    def _per_copy(self, slot: Any, value: Any) -> np.ndarray:
-        """`value` as an (N, size) block: one value for every copy, or one per copy."""
-        N, size = self.batch, slot.size
-        a = np.asarray(value, dtype=float)
-        if a.size == size:
-            out = np.broadcast_to(a.reshape(1, size), (N, size))
-        elif a.shape in ((N, size), (N,) if size == 1 else (N, size)):
-            out = a.reshape(N, size)
-        else:
-            raise ValueError(f"{slot.name!r} takes {size} number(s) for all {N} copies or an "
-                             f"array of shape ({N}, {size}), got shape {a.shape}")
-        if not np.all(np.isfinite(out)):
-            bad = np.flatnonzero(~np.all(np.isfinite(out), axis=1))
-            raise ValueError(f"{slot.name!r} must be finite; copies {bad[:10].tolist()} are not")
-        return out
-
-    def _eval_outputs(self) -> np.ndarray:
-        ev, N = self._out_fn, self.batch
-        for arg, value in zip(ev.args, (self.t, self._x, self._u_user, self._noise(self.n),
-                                         self._p)):
-            arg.reshape(N, -1)[:] = value
-        ev()
-        return ev.res[0].reshape(N, -1).copy()
-
-    def _noise(self, block: int) -> np.ndarray:
-        if not self.noise_enabled:
-            return np.zeros((self.batch, self.tick.noise.size))
-        return rng.normals_batch(self.seeds, block, self.tick.noise.size) * self._sigma
+    @property
+    def seeds(self) -> np.ndarray:
+        """The noise stream of each copy: seed + i."""
+        return self.runtime.seeds
 
     @property
-    def t(self) -> float:
-        return self.t0 + self.n * self.dt
+    def noise_enabled(self) -> bool:
+        return self.runtime.noise_enabled
 
     @property
-    def state(self) -> dict[str, np.ndarray]:
-        return self._views.unpack(self.tick.state, self._x)
-
-    @property
-    def inputs(self) -> dict[str, np.ndarray]:
-        return self._views.unpack(self.tick.inputs, self._u_user)
-
-    @property
-    def parameters(self) -> dict[str, np.ndarray]:
-        return self._views.unpack(self.tick.params, self._p)
-
-    @property
-    def outputs(self) -> dict[str, np.ndarray]:
-        return self._views.unpack(self.tick.output, self._held)
-
-    def set_parameters(self, values: Mapping[str, Any]) -> None:
-        """Change promoted parameters (one value or one per copy) from the next step on."""
-        staged = [(self.tick.params[k].index, self._per_copy(self.tick.params[k], v))
-                  for k, v in values.items()]
-        for idx, val in staged:   # all checked first: a refused change applies nothing
-            self._p[:, idx] = val
+    def diverged(self) -> np.ndarray:
+        """(N,) bool: copies frozen at a non-finite step (nonfinite="mark")."""
+        return self.runtime.diverged
 
     # -- stepping ---------------------------------------------------------------------
-    def set_inputs(self, inputs: Mapping[str, Any]) -> None:
-        """Merge inputs (one value for all copies or an array of N); they persist until
-        overridden. Unknown names and non-finite values are refused before anything changes."""
-        staged = []
-        for k, v in inputs.items():
-            slot = self.tick.inputs[k]
-            try:
-                staged.append((slot.index, self._per_copy(slot, v)))
-            except ValueError as e:
-                raise ValueError(f"BatchSim: input {e}") from None
-        for idx, val in staged:
-            self._u_user[:, idx] = val
-
     def step(self, inputs: Mapping[str, Any] | None = None) -> dict[str, np.ndarray]:
         """Advance every copy one tick; return the outputs (N, ...) at the new time."""
+        rt = self.runtime
         if inputs:
-            self.set_inputs(inputs)
-        n = self.n
-        self._latch(n)
-        k = self._kernel
-        k.t[:] = self.t0 + n * self.dt
-        if self.noise_enabled:
-            k.fill_noise(self.seeds, n + 1, self._sigma)
-        k()
-        ok = np.isfinite(k.check) & ~self.diverged
-        if not ok.all():
-            self._on_nonfinite(ok)
-        y = k.y.copy(order="K")
-        all_ok = bool(ok.all())
-        k.commit(None if all_ok else ok)
-        self._x = k.x
-        if not all_ok:
-            y[~ok] = np.nan
-        self.n = n + 1
-        self._hold(self.n, y)
-        return self._views.unpack(self.tick.output, y, copy=False)
-
-    def _on_nonfinite(self, ok: np.ndarray) -> None:
-        new_bad = np.flatnonzero(~ok & ~self.diverged)
-        if new_bad.size and self.nonfinite == "raise":
-            raise FloatingPointError(
-                f"BatchSim: the state of copies {new_bad[:10].tolist()} (seeds "
-                f"{self.seeds[new_bad[:10]].tolist()}) became non-finite in the step from "
-                f"t={self.t:.6g} s. Check those copies' inputs and dispersions, use a smaller dt, "
-                f"or pass nonfinite='mark' to keep stepping the others.")
-        self.diverged |= ~ok
-
-    def _latch(self, n: int) -> None:
-        held = [(idx, self._u[:, idx].copy()) for _, idx, rate in self._rated_in
-                if not due(n, self.dt, rate)]
-        self._u[:] = self._u_user
-        for idx, v in held:
-            self._u[:, idx] = v
-
-    def _hold(self, n: int, y: np.ndarray) -> None:
-        """Not-due rated outputs keep their held values (the same schedule for every copy)."""
-        if self._rated_out:
-            fresh = {s.name for s in self.tick.output.slots if s.rate is None}
-            for i, (name, idx, rate) in enumerate(self._rated_out):
-                if n >= self._next_out[i]:
-                    self._next_out[i] = next_due(n, self.dt, rate)
-                    fresh.add(name)
-                else:
-                    y[:, idx] = self._held[:, idx]
-            self.fresh = frozenset(fresh)
-            # The caller gets views of y: keep our own copy of what later ticks republish.
-            self._held = y.copy()
-            return
-        self._held = y
+            rt.set_inputs(inputs)
+        rt.advance()
+        return rt.unpack(self.tick.output, rt.held.copy(), copy=False)
 
     # -- long runs --------------------------------------------------------------------
     def run(self, duration: float, *, inputs: Mapping[str, Any] | Callable | None = None,
@@ -247,7 +95,7 @@ class BatchSim:
         `record` limits what is kept (state, output and input names); `every` keeps one sample
         in `every` ticks (plus the first).
         """
-        n_steps = _steps_for(duration, self.dt)
+        n_steps = steps_for(duration, self.dt)
         rec = _Recorder(self, record, n_steps, max(int(every), 1))
         if inputs is not None and not callable(inputs):
             self.set_inputs(inputs)
@@ -256,8 +104,10 @@ class BatchSim:
         with progress_bar(n_steps * self.batch, "BatchSim.run", enabled=progress,
                           unit="craft-step") as bar:
             for i in range(n_steps):
-                cmd = inputs(self.t, self.outputs) if callable(inputs) else None
-                self.step(cmd)
+                if callable(inputs):
+                    self.step(inputs(self.t, self.outputs))
+                else:
+                    self.runtime.advance()
                 rec.applied(self)
                 if (i + 1) % rec.every == 0 or i + 1 == n_steps:
                     rec.sample(self)
@@ -315,7 +165,7 @@ class _Recorder:
     def sample(self, sim: BatchSim) -> None:
         k = self.k
         self.ns[k] = sim.n
-        for kind, vec in (("state", sim._x), ("output", sim._held)):
+        for kind, vec in (("state", sim.state_vector), ("output", sim.y)):
             if kind in self.data:
                 self.data[kind][k] = vec
         self.pending = k   # its input row is what the next step applies (latched), as in Sim
@@ -323,17 +173,17 @@ class _Recorder:
 
     def applied(self, sim: BatchSim) -> None:
         """After a step: the inputs it applied belong to the sample taken at its start."""
-        self.last_applied = sim._u
+        self.last_applied = sim.u_applied
         if self.pending is not None and self.ns[self.pending] == sim.n - 1:
             if "input" in self.data:
-                self.data["input"][self.pending] = sim._u
+                self.data["input"][self.pending] = sim.u_applied
             self.pending = None
 
     def finish(self) -> BatchTrajectory:
         sim, k = self.sim, self.k
         ns = self.ns[:k]
         if self.pending is not None and "input" in self.data:   # the last row repeats
-            last = self.last_applied if self.last_applied is not None else sim._u_user
+            last = self.last_applied if self.last_applied is not None else sim.u
             self.data["input"][self.pending] = last
 
         def cut(kind: str) -> dict[str, np.ndarray]:
@@ -348,17 +198,17 @@ class _Recorder:
                                diverged=sim.diverged.copy())
 
 
-class _SlotViews:
-    """Unpacking (N, size) blocks into name -> (N, size) / (N,) dicts."""
+def _outputs_at(tick: Any, batch: int) -> Callable[..., np.ndarray]:
+    """outputs(t, X, U, W, P) of N copies, (N, ny) (the initial outputs of a reset)."""
+    ev = Evaluator(tick.outputs.map(batch))
 
-    def __init__(self, tick: Any) -> None:
-        self.tick = tick
-
-    @staticmethod
-    def unpack(layout: Any, block: np.ndarray, *, copy: bool = True) -> dict[str, np.ndarray]:
-        out = {s.name: (block[:, s.offset] if s.size == 1 else block[:, s.index])
-               for s in layout.slots}
-        return {k: v.copy() for k, v in out.items()} if copy else out
+    def outputs(t: float, x: np.ndarray, u: np.ndarray, w: np.ndarray, p: np.ndarray
+                ) -> np.ndarray:
+        for arg, value in zip(ev.args, (t, x, u, w, p)):
+            arg.reshape(batch, -1)[:] = value
+        ev()
+        return ev.res[0].reshape(batch, -1)
+    return outputs
 
 
 # -- kernels: one batched step, whatever evaluates it ------------------------------------
@@ -368,8 +218,7 @@ class _MapKernel:
     Arrays are (N, n) C-order: row i is copy i (casadi's column i of the mapped function)."""
 
     def __init__(self, tick: Any, batch: int, backend: str) -> None:
-        from .sim import _checked_step
-        fn = _checked_step(tick.step).map(batch)
+        fn = checked_step(tick.step).map(batch)
         self.ev = Evaluator(select(fn, backend))
         # (N, n) views of the bound buffers (a single copy binds 1-D arrays)
         a = [v.reshape(batch, -1) for v in self.ev.args]
@@ -419,30 +268,5 @@ def _check_batch(batch: Any) -> int:
     return n
 
 
-def _sigmas(layout: Any) -> np.ndarray:
-    return np.concatenate([s.sigma for s in layout.slots]) if layout.size else np.zeros(0)
-
-
-def _steps_for(duration: float, dt: float) -> int:
-    from .sim import _steps_for as steps
-    return steps(duration, dt)
-
-
 def _copy_seeds(seed: int, n: int) -> np.ndarray:
-    """Seeds seed .. seed + n - 1 of the copies as int64 (wrapping modulo 2**64 like manta.rng,
-    so a 64-bit seed works as in the unbatched Sim)."""
-    if -(1 << 63) <= seed and seed + n <= (1 << 63):
-        return seed + np.arange(n, dtype=np.int64)
-    return rng._as_int64_seeds([seed + i for i in range(n)])
-
-
-def _normalize_quaternions(layout: Any, X: np.ndarray) -> None:
-    for s in layout.slots:
-        if s.kind == "SO3":
-            norm = np.linalg.norm(X[:, s.index], axis=1)
-            bad = np.flatnonzero(norm < 1e-9)
-            if bad.size:
-                raise ValueError(f"BatchSim: {s.name} must be a non-zero quaternion; copies "
-                                 f"{bad[:10].tolist()} are not")
-            for i in range(len(X)):  # row by row: the same rounding as the unbatched Sim
-                X[i, s.index] = X[i, s.index] / np.linalg.norm(X[i, s.index])
+    return copy_seeds(seed, n)  # the old private name

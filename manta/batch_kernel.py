@@ -132,8 +132,8 @@ def _row_blocks(n: int, threads: int) -> list[tuple[int, int]]:
 
 def build(tick: Any, batch: int, threads: int = 1) -> tuple[SimdKernel | None, str | None]:
     """The vectorised kernel for `tick` over `batch` copies, or (None, the reason)."""
-    from .sim import _checked_step
-    src = generate_c(_checked_step(tick.step), "sim_step")
+    from .sim import checked_step
+    src = generate_c(checked_step(tick.step), "sim_step")
     try:
         code, why = kernel_source(src, tick.sizes)
     except OSError as e:  # the generator's C header is not installed
@@ -157,14 +157,14 @@ def build(tick: Any, batch: int, threads: int = 1) -> tuple[SimdKernel | None, s
 def _self_check(kernel: SimdKernel, tick: Any) -> str | None:
     """One step of the first and last copy against casadi's own evaluation of the step, so a
     transform that went wrong falls back to casadi's map instead of giving wrong numbers."""
-    from .sim import _checked_step
+    from .sim import checked_step
     gen = np.random.default_rng(0)
     args = (np.array([0.1]), tick.state.defaults(), tick.inputs.defaults(),
             1e-3 * gen.standard_normal(tick.noise.size), tick.params.defaults())
     for buf, v in zip((kernel.t, kernel.x, kernel.u, kernel.w, kernel.p), args):
         buf[:] = v if buf.ndim == 1 else v[None, :]
     kernel()
-    ref = [np.array(r).reshape(-1) for r in _checked_step(tick.step)(*args)]
+    ref = [np.array(r).reshape(-1) for r in checked_step(tick.step)(*args)]
     got = [kernel.x_next, kernel.y, kernel.check[:, None]]
     for buf in (kernel.t, kernel.x, kernel.u, kernel.w, kernel.p):
         buf[:] = 0.0  # leave no trace: with noise off, w must stay zero

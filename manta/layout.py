@@ -2,20 +2,72 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from enum import Enum
 from typing import Any, Iterable, Mapping
 
 import numpy as np
 
-_TANGENT = {"R1": 1, "R3": 3, "SO3": 3}
+from .ir.manifold import Manifold, manifold_for
+
+
+class UnknownNameError(KeyError, ValueError):
+    """A name that is not a slot of the layout(s) asked. One type everywhere (Sim, BatchSim,
+    the EKF, layouts): a KeyError for lookups and a ValueError for refused start values, so
+    code written against either keeps working. `str(e)` is the message (not its repr)."""
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""
+
+
+class SlotRole(str, Enum):
+    """What a slot is to the tick. The values are the readable strings of the docs (and
+    compare equal to them: `slot.role == "rigid.position"`). Continuous roles are integrated
+    by the integrators; the other state roles are discrete (`PartUpdate.new_state`)."""
+
+    NONE = ""
+    RIGID_POSITION = "rigid.position"
+    RIGID_VELOCITY = "rigid.velocity"
+    RIGID_ATTITUDE = "rigid.attitude"
+    RIGID_ANGULAR_VELOCITY = "rigid.angular_velocity"
+    JOINT_ANGLE = "joint.angle"
+    JOINT_DISPLACEMENT = "joint.displacement"
+    JOINT_RATE = "joint.rate"
+    PART_STATE = "part_state"
+    RANDOM_WALK = "random_walk"
+    INPUT = "input"
+    OUTPUT = "output"
+    PARAMETER = "parameter"
+    WHITE = "white"
+
+    def __str__(self) -> str:
+        return self.value
+
+    @property
+    def is_continuous(self) -> bool:
+        """Integrated state (the rigid body and joint coordinates and rates)."""
+        return self.value.startswith(("rigid.", "joint."))
+
+    @property
+    def is_velocity(self) -> bool:
+        """A state that other states' `velocity` declarations point at."""
+        return self in (SlotRole.RIGID_VELOCITY, SlotRole.RIGID_ANGULAR_VELOCITY,
+                        SlotRole.JOINT_RATE)
 
 
 @dataclass(frozen=True)
 class Slot:
-    """One named entry of a flat vector."""
+    """One named entry of a flat vector.
+
+    `kind` is the slot's Manifold (`manta.ir.manifold`; a shortcut string "R1", "R3", "SO3",
+    "Rn" given here is turned into one), `role` a `SlotRole` (its string value accepted).
+    `velocity` names the state slot whose value is this slot's rate of change on its tangent
+    space (a position's velocity, an attitude's angular velocity, a joint coordinate's rate):
+    the integrators read it instead of deriving names.
+    """
 
     name: str
     size: int
-    kind: str = "Rn"
+    kind: Manifold | str = "Rn"
     offset: int = 0
     default: np.ndarray = field(default_factory=lambda: np.zeros(0))
     unit: str = ""
@@ -24,11 +76,27 @@ class Slot:
     sigma: np.ndarray | None = None
     frame: str | None = None
     part: str | None = None
-    role: str = ""
+    role: SlotRole | str = SlotRole.NONE
+    velocity: str | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.kind, Manifold):
+            object.__setattr__(self, "kind", manifold_for(self.kind, self.size))
+        if not isinstance(self.role, SlotRole):
+            try:
+                object.__setattr__(self, "role", SlotRole(self.role))
+            except ValueError:
+                raise ValueError(f"Slot {self.name!r}: unknown role {self.role!r}; roles: "
+                                 f"{[r.value for r in SlotRole]}") from None
+
+    @property
+    def manifold(self) -> Manifold:
+        """The slot's manifold (the same object as `kind`)."""
+        return self.kind  # type: ignore[return-value]
 
     @property
     def tangent_size(self) -> int:
-        return _TANGENT.get(self.kind, self.size)
+        return self.manifold.tangent_dim
 
     @property
     def index(self) -> slice:
@@ -71,7 +139,7 @@ class Layout:
         try:
             return self._by_name[name]
         except KeyError:
-            raise KeyError(self._unknown(name)) from None
+            raise UnknownNameError(self.describe_unknown(name)) from None
 
     def __contains__(self, name: object) -> bool:
         return name in self._by_name
@@ -82,11 +150,14 @@ class Layout:
     def __len__(self) -> int:
         return len(self.slots)
 
-    def _unknown(self, name: str) -> str:
+    def describe_unknown(self, name: str) -> str:
+        """The message for a name that is not a slot here: close matches and the known names."""
         import difflib
         close = difflib.get_close_matches(name, self.names, n=3)
         hint = f" Did you mean {close}?" if close else ""
         return f"{self.what}: no slot named {name!r}.{hint} Known: {list(self.names)}"
+
+    _unknown = describe_unknown  # the old private spelling, kept for code outside manta
 
     # -- packing ----------------------------------------------------------------
     def defaults(self) -> np.ndarray:

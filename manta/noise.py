@@ -19,11 +19,16 @@ class NoiseDriver:
         self.layout = layout
         self.seed = int(seed)
         self.enabled = bool(enabled) and layout.size > 0
-        self.sigma = np.concatenate([s.sigma for s in layout.slots]) if layout.size else np.zeros(0)
+        self.sigma = self.sigmas(layout)
         self.chunk = chunk
         self._start = -1
         self._cache = np.zeros((0, layout.size))
         self._zero = np.zeros(layout.size)
+
+    @staticmethod
+    def sigmas(layout: Layout) -> np.ndarray:
+        """The per-tick sigma of every noise channel of `layout`, in layout order."""
+        return np.concatenate([s.sigma for s in layout.slots]) if layout.size else np.zeros(0)
 
     def block(self, n: int) -> np.ndarray:
         if not self.enabled:

@@ -64,15 +64,18 @@ def normals(seed: int, block: int, n_channels: int) -> np.ndarray:
     return _box_muller(key, n)
 
 
-def _as_int64_seeds(seeds) -> np.ndarray:
+def as_int64_seeds(seeds) -> np.ndarray:
     """Seeds reduced modulo 2**64, as the int64 bit patterns the C generator takes."""
     flat = [int(x) % (1 << 64) for x in np.asarray(seeds, dtype=object).reshape(-1)]
     return np.array(flat, dtype=np.uint64).view(np.int64)
 
 
+_as_int64_seeds = as_int64_seeds  # the old private name
+
+
 def normals_batch(seeds: np.ndarray, block: int, n_channels: int) -> np.ndarray:
     """(len(seeds), n_channels) standard normals, row i from stream seeds[i]."""
-    seeds = _as_int64_seeds(seeds)
+    seeds = as_int64_seeds(seeds)
     fill = _c_fill()
     if fill is not None:
         return _fill_c(fill, seeds, block, 1, n_channels).reshape(len(seeds), n_channels)
@@ -85,7 +88,7 @@ def normals_blocks(seed: int, first_block: int, n_blocks: int, n_channels: int) 
     """(n_blocks, n_channels) standard normals for consecutive blocks (vectorised run loops)."""
     fill = _c_fill()
     if fill is not None:
-        seeds = _as_int64_seeds([seed])
+        seeds = as_int64_seeds([seed])
         return _fill_c(fill, seeds, first_block, n_blocks, n_channels).reshape(n_blocks,
                                                                                n_channels)
     return normals_blocks_numpy(seed, first_block, n_blocks, n_channels)

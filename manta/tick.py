@@ -15,7 +15,7 @@ import numpy as np
 from .dynamics.integrators import integrator as get_integrator
 from .dynamics.articulated import check_joint_inertia
 from .dynamics.rigid_body import check_mass_properties
-from .layout import Layout, Slot
+from .layout import Layout, Slot, SlotRole
 from .trace import TickSpec, collect, evaluate
 
 _ARGS = ["t", "x", "u", "w", "p"]
@@ -91,7 +91,8 @@ def _output_layout(ev: Any) -> Layout:
         size = sx.numel()
         kind = "R1" if size == 1 else ("R3" if size == 3 else "Rn")
         slots.append(Slot(name, size, kind, unit=m["unit"], description=m["description"],
-                          rate=m["rate"], frame=m["frame"], part=m["part"], role="output"))
+                          rate=m["rate"], frame=m["frame"], part=m["part"],
+                          role=SlotRole.OUTPUT))
     return Layout(slots, what="outputs")
 
 

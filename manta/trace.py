@@ -17,7 +17,8 @@ from .ir.errors import tracing_part
 from .ir.frames import CraftFrame, WorldFrame
 from .ir.values import Scalar, Vec3, quat_mul
 from .ir.wrench import Wrench
-from .layout import Layout, Slot
+from .ir.manifold import Manifold, manifold_for
+from .layout import Layout, Slot, SlotRole
 from .parts._declarations import PartUpdate, SynthesizedNoise
 from .parts.base import Part
 
@@ -30,9 +31,14 @@ _RIGID_META = {
 }
 
 
-def _kind_of(manifold: Any, size: int) -> str:
-    kind = getattr(manifold, "kind", "")
-    return kind if kind in ("R1", "R3", "SO3") else ("R1" if size == 1 else "Rn")
+#: the state whose value is each rigid-body slot's rate of change (Slot.velocity)
+_RIGID_VELOCITY = {"position": "velocity", "attitude": "angular_velocity"}
+
+
+def _kind_of(manifold: Any, size: int) -> Manifold:
+    """A slot's manifold: the declared one (frames kept) where it is R1, R3 or SO3 of the
+    slot's size, else Rn of the size."""
+    return manifold_for(manifold if isinstance(manifold, Manifold) else None, size)
 
 
 def _frame_label(manifold: Any) -> str | None:
@@ -81,36 +87,41 @@ def collect(world: Any, dt: float, parameters: Any) -> TickSpec:
         for k, v in craft.rigid_initial().items():
             slot = k.rsplit(".", 1)[1]
             kind, unit, desc, frame = _RIGID_META[slot]
+            vel = _RIGID_VELOCITY.get(slot)
             state.append(Slot(k, v.size, kind, default=v, unit=unit, description=desc,
-                              frame=frame, part=craft.name, role=f"rigid.{slot}"))
+                              frame=frame, part=craft.name, role=f"rigid.{slot}",
+                              velocity=f"{craft.name}.{vel}" if vel else None))
         for part in craft.parts():
             q = craft.qualified(part)
             entry = PartEntry(craft, part, q)
             # Joints declare their coordinates continuous ("joint.*": integrated, not latched).
             roles = getattr(part, "state_roles", {})
+            rates = getattr(part, "state_velocities", {})
             for k, d in part.state_declarations().items():
                 init = np.atleast_1d(np.asarray(getattr(part, k), dtype=float))
                 state.append(Slot(f"{q}.{k}", init.size, _kind_of(d.manifold, init.size),
                                   default=init, unit=d.unit, description=d.description,
                                   frame=_frame_label(d.manifold), part=q,
-                                  role=roles.get(k, "part_state")))
+                                  role=roles.get(k, SlotRole.PART_STATE),
+                                  velocity=f"{q}.{rates[k]}" if k in rates else None))
             for k, d in part.input_declarations().items():
                 val = np.atleast_1d(np.asarray(getattr(part, k), dtype=float))
-                inputs.append(Slot(f"{q}.{k}", val.size, "R1" if val.size == 1 else "Rn",
+                inputs.append(Slot(f"{q}.{k}", val.size, manifold_for(None, val.size),
                                    default=val, unit=d.unit, description=d.description,
-                                   part=q, role="input"))
+                                   part=q, role=SlotRole.INPUT))
             for k, d in part.noise_declarations().items():
                 syn = d.synthesize(base_name=q, name=k, dt=dt, default_frame=noise_frame(part),
                                    owner=part)
                 entry.noise[k] = syn
                 for ni in syn.inputs:
-                    noise.append(Slot(ni.name, ni.size, "R1" if ni.size == 1 else "Rn",
+                    noise.append(Slot(ni.name, ni.size, manifold_for(None, ni.size),
                                       sigma=ni.sigma, unit=d.unit, frame=ni.frame,
                                       description=d.description or f"{ni.role} noise", part=q,
                                       role=ni.role))
                 for ns in syn.states:
                     state.append(Slot(ns.name, ns.init.size, _kind_of(ns.manifold, ns.init.size),
-                                      default=ns.init, unit=d.unit, part=q, role="random_walk",
+                                      default=ns.init, unit=d.unit, part=q,
+                                      role=SlotRole.RANDOM_WALK,
                                       frame=ni.frame if syn.inputs else None,
                                       description=f"random-walk bias of {k}"))
             for k, d in part.parameter_declarations().items():
@@ -118,7 +129,8 @@ def collect(world: Any, dt: float, parameters: Any) -> TickSpec:
                     val = np.atleast_1d(np.asarray(getattr(part, k), dtype=float))
                     params.append(Slot(f"{q}.{k}", val.size, _kind_of(d.manifold, val.size),
                                        default=val, unit=d.unit, description=d.description,
-                                       frame=_frame_label(d.manifold), part=q, role="parameter"))
+                                       frame=_frame_label(d.manifold), part=q,
+                                       role=SlotRole.PARAMETER))
                     entry.promoted.append(k)
             entries.append(entry)
     if wanted is not True:
@@ -209,8 +221,8 @@ def bound(entry: PartEntry, trace: Trace) -> Iterator[None]:
 
     for k, d in part.state_declarations().items():
         sx = trace.state[f"{q}.{k}"]
-        bind(k, sx if d.manifold.kind == "SO3" else _as_value(sx, d.manifold.kind,
-                                                                d.frame or CraftFrame))
+        bind(k, sx if d.manifold.is_rotation else _as_value(sx, d.manifold.kind,
+                                                              d.frame or CraftFrame))
     for k in part.input_declarations():
         bind(k, _as_value(trace.inputs[f"{q}.{k}"], "", CraftFrame))
     for k, d in part.noise_declarations().items():

@@ -61,10 +61,12 @@ class _Recorder:
         self.U = np.zeros((n_steps + 1, tick.inputs.size))
 
     def sample(self, i: int, sim: Any) -> None:
-        self.X[i] = sim._x
-        self.Y[i] = sim._held
+        """Sample i after tick i: the state, the published outputs, and (for i >= 1) what the
+        step into it applied."""
+        self.X[i] = sim.state_vector
+        self.Y[i] = sim.y
         if i >= 1:
-            self.U[i - 1] = sim._u
+            self.U[i - 1] = sim.u_applied
 
     def block(self, first: int, X: np.ndarray, Y: np.ndarray, U: np.ndarray) -> None:
         k = len(X)
@@ -74,7 +76,7 @@ class _Recorder:
 
     def finish(self) -> Trajectory:
         sim, n = self.sim, self.n_steps
-        self.U[n] = self.U[n - 1] if n > 0 else sim._u_user
+        self.U[n] = self.U[n - 1] if n > 0 else sim.u
         t = sim.t0 + (self.n0 + np.arange(n + 1)) * sim.dt
 
         def cut(M: np.ndarray, slots: list) -> dict:

@@ -57,8 +57,8 @@ def pack(tick: Any, layout: Layout, values: Mapping[str, Any], who: str, what: s
         if k in layout:
             layout.write(v, k, val)
         elif k not in others:
-            raise KeyError(f"{who}: {what} names {k!r}: {layout._unknown(k)}")
+            raise KeyError(f"{who}: {what} names {k!r}: {layout.describe_unknown(k)}")
     for s in layout.slots:
-        if s.kind == "SO3":
+        if s.kind.is_rotation:
             v[s.index] /= np.linalg.norm(v[s.index])
     return v

@@ -10,25 +10,18 @@ from typing import Any, Callable
 
 import casadi as ca
 
-from ..ir.manifold import SO3Manifold
 from ..layout import Layout
-
-_SO3 = SO3Manifold()
-
-
-def _is_continuous(role: str) -> bool:
-    return role.startswith("rigid.") or role.startswith("joint.")
 
 
 def _on_manifold(slot: Any, v: Any) -> Any:
-    """A slot's next value kept on its manifold: SO3 slots (rigid or part-owned) unit-norm."""
-    return _SO3.normalize(v) if slot.kind == "SO3" else v
+    """A slot's next value kept on its manifold: rotation slots (rigid or part-owned) unit-norm."""
+    return slot.kind.normalize(v) if slot.kind.is_rotation else v
 
 
 def _assemble(state: Layout, x: Any, cont: Any, disc: Any) -> Any:
     parts = []
     for s in state.slots:
-        src = cont if _is_continuous(s.role) else disc
+        src = cont if s.role.is_continuous else disc
         parts.append(_on_manifold(s, src[s.offset:s.offset + s.size]))
     return ca.vertcat(*parts) if parts else x
 
@@ -43,26 +36,22 @@ def rk4(f: Callable, state: Layout, t: Any, x: Any, dt: float) -> Any:
 
 
 def semi_implicit_euler(f: Callable, state: Layout, t: Any, x: Any, dt: float) -> Any:
-    """Velocities first, then positions with the new velocities; attitude by boxplus."""
+    """Velocities first, then every slot that declares a velocity (`Slot.velocity`: positions,
+    attitudes, joint coordinates) with the new velocity, by its manifold's boxplus."""
     k, disc = f(t, x)
     new = {}
     for s in state.slots:
-        if s.role in ("rigid.velocity", "rigid.angular_velocity", "joint.rate"):
+        if s.role.is_velocity:
             new[s.name] = x[s.offset:s.offset + s.size] + dt * k[s.offset:s.offset + s.size]
     parts = []
     for s in state.slots:
         xs = x[s.offset:s.offset + s.size]
-        craft = s.name.rsplit(".", 1)[0]
-        if s.role == "rigid.position":
-            parts.append(xs + dt * new[f"{craft}.velocity"])
-        elif s.role.startswith("joint.") and s.role != "joint.rate":
-            # a joint coordinate: advanced with its joint's new rate (`<craft>.<joint>.rate`)
-            parts.append(xs + dt * new[f"{craft}.rate"])
-        elif s.role == "rigid.attitude":
-            parts.append(_SO3.normalize(_SO3.boxplus(xs, dt * new[f"{craft}.angular_velocity"])))
+        if s.velocity is not None and s.role.is_continuous:
+            moved = s.kind.boxplus(xs, dt * new[s.velocity])
+            parts.append(_on_manifold(s, moved))
         elif s.name in new:
             parts.append(new[s.name])
-        elif _is_continuous(s.role):
+        elif s.role.is_continuous:
             parts.append(xs + dt * k[s.offset:s.offset + s.size])
         else:
             parts.append(_on_manifold(s, disc[s.offset:s.offset + s.size]))

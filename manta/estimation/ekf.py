@@ -20,6 +20,8 @@ import numpy as np
 
 from ..backend import Evaluator, compile_shared, generate_c
 from ..rates import due
+from ..layout import UnknownNameError
+from ..runtime import Runtime
 from . import measurement as meas
 from . import tangent as tg
 
@@ -68,15 +70,14 @@ class EKF:
         self._updates: dict[Any, tuple[Evaluator, int, str]] = {}
         self._R_override: dict[str, np.ndarray] = {}
         self._loaded_R: dict[int, np.ndarray] = {}
-        self._rated_in = [(s.index, s.rate) for s in tick.inputs.slots if s.rate is not None]
-        self._in_scalar = {s.name: s.offset for s in tick.inputs.slots if s.size == 1}
         self._out_rate = {s.name: s.rate for s in tick.output.slots}
-        # The filter's own arrays are bound as every kernel's arguments (no copies in a step).
+        # The step rules (inputs, latching, start values) are the runtime's, on the filter's
+        # own buffers; those are bound as every kernel's arguments (no copies in a step).
+        self._buffers = _Buffers(tick)
+        self.runtime = Runtime(tick, kernel=self._buffers, who="EKF", noise=False)
         n = self.layout.size
-        self._t = np.zeros(1)
-        self._x = tick.state.defaults()
-        self._u = tick.inputs.defaults()
-        self._params = tick.params.defaults()
+        self._t, self._x, self._u, self._params = (self._buffers.t, self._buffers.x,
+                                                   self._buffers.u, self._buffers.p)
         self._P = np.zeros((n, n))
         self._bind(self._predict)
         self._P0 = meas.tangent_covariance(self.layout, P0)
@@ -85,35 +86,27 @@ class EKF:
     def _bind(self, ev: Evaluator) -> None:
         """Share t, x, u, p and P with a kernel's first five argument buffers."""
         for i, arr in enumerate((self._t, self._x, self._u, self._params, self._P)):
-            ev.args[i] = arr
-            ev._buf.set_arg(i, memoryview(arr))
+            ev.bind_arg(i, arr)
 
     # -- state ----------------------------------------------------------------------------
     def reset(self, state: Mapping[str, Any] | None = None, *, P0: Any = None) -> None:
         """Back to tick 0: the mean from the world's initial state updated by `state` (state
         slots and inputs by name), the covariance from `P0` (see the class docstring; None:
         the one the filter was built with)."""
-        tick = self.tick
-        self._x[:] = tick.state.defaults()
-        self._u_user = tick.inputs.defaults()
-        for k, v in (state or {}).items():
-            if k in tick.state:
-                tick.state.write(self._x, k, v)
-            elif k in tick.inputs:
-                tick.inputs.write(self._u_user, k, v)
-            else:
-                raise KeyError(f"EKF.reset: {k!r} is neither a state nor an input. States: "
-                               f"{list(tick.state.names)}; inputs: {list(tick.inputs.names)}")
-        _normalized(tick.state, self._x)
-        self._u[:] = self._u_user
-        self._P[:] = self._P0 if P0 is None else meas.tangent_covariance(self.layout, P0)
-        self.n = 0
+        P = self._P0 if P0 is None else meas.tangent_covariance(self.layout, P0)
+        self.runtime.reset(state)
+        self._P[:] = P
         self.innovations: dict[str, Innovation] = {}
         self.innovation: Innovation | None = None
 
     @property
+    def n(self) -> int:
+        """Ticks since reset."""
+        return self.runtime.n
+
+    @property
     def t(self) -> float:
-        return self.n * self.dt
+        return self.runtime.t
 
     @property
     def state(self) -> dict[str, np.ndarray]:
@@ -144,38 +137,18 @@ class EKF:
     def predict(self, inputs: Mapping[str, Any] | None = None) -> None:
         """One tick: the mean through the noise-free step, P through A and Q. `inputs` merge
         into the persistent inputs (as in `Sim.step`); rated inputs latch as in `Sim`."""
+        rt = self.runtime
         if inputs:
-            self._set_inputs(inputs)
-        self._latch(self.n)
+            rt.set_inputs(inputs)
+        rt.begin()
         ev = self._predict
-        self._t[0] = self.n * self.dt
         ev()
         if not math.isfinite(ev.res[2][0]):
             raise FloatingPointError(f"EKF.predict: the mean or covariance became non-finite at "
                                      f"t={self.t:.6g} s; check the inputs {self._u} and P0.")
         self._x[:] = ev.res[0]
         self._P[:] = ev.res[1]
-        self.n += 1
-
-    def _set_inputs(self, inputs: Mapping[str, Any]) -> None:
-        u = self._u_user
-        for k, v in inputs.items():
-            off = self._in_scalar.get(k)
-            if off is not None and isinstance(v, (float, int)):
-                u[off] = v  # the hot path: a scalar input such as a throttle
-            else:
-                self.tick.inputs.write(u, k, v)
-
-    def _latch(self, n: int) -> None:
-        """Inputs for the step from tick n: rated inputs keep their latched value until due."""
-        if not self._rated_in:
-            self._u[:] = self._u_user
-            return
-        held = [(idx, self._u[idx].copy()) for idx, rate in self._rated_in
-                if not due(n, self.dt, rate)]
-        self._u[:] = self._u_user
-        for idx, v in held:
-            self._u[idx] = v
+        rt.count_tick()
 
     # -- update ---------------------------------------------------------------------------
     def update(self, h: str | Callable, z: Any, *, R: Any = None) -> Innovation:
@@ -242,7 +215,7 @@ class EKF:
         s = self._sym
         if isinstance(h, str):
             if h not in self.tick.output:
-                raise KeyError(f"EKF.update: {self.tick.output._unknown(h)}")
+                raise UnknownNameError(f"EKF.update: {self.tick.output.describe_unknown(h)}")
             y = meas.output_expr(self.tick, h, s)
         elif callable(h):
             y = meas.traced_expr(self.tick, h, s)
@@ -264,7 +237,7 @@ class EKF:
         names = []
         for name in outputs:
             if name not in rates:
-                raise KeyError(f"EKF.step: {self.tick.output._unknown(name)}")
+                raise UnknownNameError(f"EKF.step: {self.tick.output.describe_unknown(name)}")
             rate = rates[name]
             if rate is None or due(n1, dt, rate):
                 names.append(name)
@@ -281,16 +254,16 @@ class EKF:
 
     def _fused_step(self, inputs: Mapping[str, Any] | None, outputs: Mapping[str, Any],
                     names: tuple[str, ...]) -> dict[str, Innovation]:
+        rt = self.runtime
         if inputs:
-            self._set_inputs(inputs)
-        self._latch(self.n)
+            rt.set_inputs(inputs)
         got = self._fused.get(names)
         ev, slots = got if got is not None else self._build_fused(names)
         zs = [(zi, _checked_z(outputs[name], m, who=f"EKF.step({name})"))
               for name, m, zi, R in slots]
         for zi, z in zs:   # all checked before any is loaded
             ev.args[zi][:] = z
-        self._t[0] = self.n * self.dt
+        rt.begin()
         ev()
         if not math.isfinite(ev.res[2][0]):
             raise FloatingPointError(f"EKF.step: the mean or covariance became non-finite at "
@@ -298,7 +271,7 @@ class EKF:
                                      f"measurements {list(names)}.")
         self._x[:] = ev.res[0]
         self._P[:] = ev.res[1]
-        self.n += 1
+        rt.count_tick()
         out, t = {}, self.t
         for k, (name, m, _, _) in enumerate(slots):
             S = ev.res[4 + 3 * k]
@@ -348,11 +321,16 @@ def _select(fn: ca.Function, backend: str) -> ca.Function:
     return fn if so is None else ca.external(fn.name(), str(so))
 
 
-def _normalized(layout: Any, x: np.ndarray) -> np.ndarray:
-    for s in layout.slots:
-        if s.kind == "SO3":
-            x[s.index] = x[s.index] / np.linalg.norm(x[s.index])
-    return x
+class _Buffers:
+    """The filter's t, x, u (applied), w, p arrays, the runtime's `Kernel` buffers: the
+    predict and update kernels are bound to them and evaluated by the EKF itself."""
+
+    def __init__(self, tick: Any) -> None:
+        self.t = np.zeros(1)
+        self.x = tick.state.defaults()
+        self.u = tick.inputs.defaults()
+        self.w = np.zeros(tick.noise.size)
+        self.p = tick.params.defaults()
 
 
 def _predict_function(tick: Any, s: dict[str, Any]) -> ca.Function:
@@ -406,7 +384,7 @@ def _reset_jacobian(layout: Any, dx: Any) -> Any:
     n = layout.tangent_size
     J, off, any_so3 = ca.SX.eye(n), 0, False
     for sl in layout.slots:
-        if sl.kind == "SO3":
+        if sl.kind.is_rotation:
             a = dx[off:off + 3] / 2
             J[off:off + 3, off:off + 3] = ca.SX.eye(3) - ca.skew(a)
             any_so3 = True
@@ -416,14 +394,12 @@ def _reset_jacobian(layout: Any, dx: Any) -> Any:
 
 def _plus_exact(layout: Any, x: Any, d: Any) -> Any:
     """Symbolic `x [+] d` with the manifolds' exact boxplus (values only, never differentiated)."""
-    from ..ir.manifold import for_kind
     parts, off = [], 0
     for sl in layout.slots:
         xs, ds = x[sl.offset:sl.offset + sl.size], d[off:off + sl.tangent_size]
         off += sl.tangent_size
-        if sl.kind == "SO3":
-            m = for_kind("SO3", 4)
-            parts.append(m.normalize(m.boxplus(xs, ds)))
+        if sl.kind.is_rotation:
+            parts.append(sl.kind.normalize(sl.kind.boxplus(xs, ds)))
         else:
             parts.append(xs + ds)
     return ca.vertcat(*parts)

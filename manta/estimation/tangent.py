@@ -14,7 +14,6 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ..ir.manifold import for_kind
 from ..ir.values import quat_mul
 from ..layout import Layout, Slot
 
@@ -32,7 +31,7 @@ def chart(layout: Layout, x: Any, d: Any) -> Any:
         xs = x[s.offset:s.offset + s.size]
         ds = d[off:off + s.tangent_size]
         off += s.tangent_size
-        if s.kind == "SO3":
+        if s.kind.is_rotation:
             q = quat_mul(xs, ca.vertcat(1, ds / 2))
             parts.append(q / ca.sqrt(ca.dot(q, q)))
         else:
@@ -45,7 +44,7 @@ def minus(layout: Layout, a: Any, b: Any) -> Any:
     parts = []
     for s in layout.slots:
         sa, sb = a[s.offset:s.offset + s.size], b[s.offset:s.offset + s.size]
-        parts.append(for_kind(s.kind, s.size).boxminus(sa, sb) if s.kind == "SO3" else sa - sb)
+        parts.append(s.kind.boxminus(sa, sb) if s.kind.is_rotation else sa - sb)
     return ca.vertcat(*parts) if parts else ca.SX(0, 1)
 
 
@@ -56,9 +55,8 @@ def boxplus(layout: Layout, x: np.ndarray, d: np.ndarray) -> np.ndarray:
     for s in layout.slots:
         ds = d[off:off + s.tangent_size]
         off += s.tangent_size
-        if s.kind == "SO3":
-            m = for_kind("SO3", 4)
-            out[s.index] = m.normalize(m.boxplus(out[s.index], ds))
+        if s.kind.is_rotation:
+            out[s.index] = s.kind.normalize(s.kind.boxplus(out[s.index], ds))
         else:
             out[s.index] = out[s.index] + ds
     return out
@@ -70,8 +68,8 @@ def boxminus(layout: Layout, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     off = 0
     for s in layout.slots:
         k = s.tangent_size
-        if s.kind == "SO3":
-            out[off:off + k] = for_kind("SO3", 4).boxminus(a[s.index], b[s.index])
+        if s.kind.is_rotation:
+            out[off:off + k] = s.kind.boxminus(a[s.index], b[s.index])
         else:
             out[off:off + k] = a[s.index] - b[s.index]
         off += k

@@ -41,7 +41,7 @@ class Fit:
         self.tick = world.compile(dt, integrator=integrator, parameters=names)
         self.dt = self.tick.dt
         self.parameters = tuple(self.tick.params.names)
-        rotations = [s.name for s in self.tick.params.slots if s.kind == "SO3"]
+        rotations = [s.name for s in self.tick.params.slots if s.kind.is_rotation]
         if rotations:
             raise NotImplementedError(f"Fit: {rotations} are rotations (SO3); Fit estimates "
                                       f"vector-space parameters (R1, R3, Rn) only. Fit an "
@@ -50,7 +50,7 @@ class Fit:
         self._outputs = None if outputs is None else list(outputs)
         for o in self._outputs or []:
             if o not in self.tick.output:
-                raise KeyError(f"Fit: {self.tick.output._unknown(o)}")
+                raise KeyError(f"Fit: {self.tick.output.describe_unknown(o)}")
         self._bounds = self._check_bounds(bounds or {})
         self._functions: dict = {}  # segment rollouts by (length, last), kept across runs
 

@@ -20,11 +20,32 @@ _SMALL = 1e-8
 
 
 class Manifold:
-    """Base of the manifolds. `kind` keys every backend registry."""
+    """Base of the manifolds. `kind` keys every backend registry.
+
+    A layout slot's `kind` is one of these objects; code asks it (`is_rotation`,
+    `tangent_dim`, `boxplus`) instead of comparing strings. For code written against the
+    string kinds, a manifold compares equal to its kind string and hashes like it
+    (`slot.kind == "SO3"`, `{"SO3": ...}.get(slot.kind)` keep working); `str()` is the kind.
+    """
 
     kind: str = ""
     ambient_dim: int = 0
     tangent_dim: int = 0
+    #: unit quaternions: kept unit-norm by the step and normalised at reset
+    is_rotation: bool = False
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, str):
+            return self.kind == other
+        if isinstance(other, Manifold):
+            return type(self) is type(other) and vars(self) == vars(other)
+        return NotImplemented
+
+    def __hash__(self) -> int:
+        return hash(self.kind)
+
+    def __str__(self) -> str:
+        return self.kind
 
     def boxplus(self, x: Any, d: Any) -> Any:
         return x + d
@@ -39,7 +60,7 @@ class Manifold:
         return np.zeros(self.ambient_dim)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class R1Manifold(Manifold):
     kind = "R1"
     ambient_dim = 1
@@ -49,7 +70,7 @@ class R1Manifold(Manifold):
         return "R1"
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class R3Manifold(Manifold):
     frame: type[Frame] | None = None
     kind = "R3"
@@ -105,7 +126,7 @@ def _conj(q: Any) -> Any:
     return np.array([q[0], -q[1], -q[2], -q[3]])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SO3Manifold(Manifold):
     """Rotations from `from_frame` to `to_frame`, stored as unit quaternions (w, x, y, z)."""
 
@@ -114,6 +135,7 @@ class SO3Manifold(Manifold):
     kind = "SO3"
     ambient_dim = 4
     tangent_dim = 3
+    is_rotation = True
 
     def boxplus(self, q: Any, d: Any) -> Any:
         out = quat_mul(q, _so3_exp(d))
@@ -160,15 +182,31 @@ BY_KIND: dict[str, Manifold] = {
 }
 
 
-def for_kind(kind: str, size: int) -> Manifold:
+def for_kind(kind: str | Manifold, size: int) -> Manifold:
     """The manifold to use for a layout slot of `kind` (Rn for anything unregistered)."""
+    if isinstance(kind, Manifold):
+        return kind
     if kind in BY_KIND:
         return BY_KIND[kind]
-    return _Rn(size)
+    return RnManifold(size)
 
 
-@dataclass(frozen=True)
-class _Rn(Manifold):
+def manifold_for(kind: str | Manifold | None, size: int) -> Manifold:
+    """A layout slot's manifold from a declaration's manifold or kind string: R1, R3 and SO3
+    as declared (frames kept), anything else (or a mismatched size) Rn of `size`."""
+    if isinstance(kind, Manifold):
+        if kind.kind in BY_KIND and kind.ambient_dim == size:
+            return kind
+        return R1Manifold() if size == 1 else RnManifold(size)
+    if kind in BY_KIND and BY_KIND[kind].ambient_dim == size:
+        return BY_KIND[kind]
+    return R1Manifold() if size == 1 and kind in (None, "", "R1") else RnManifold(size)
+
+
+@dataclass(frozen=True, eq=False)
+class RnManifold(Manifold):
+    """Euclidean space of any dimension `n` (inputs, outputs, part states of other sizes)."""
+
     n: int = 1
     kind = "Rn"
 
@@ -179,3 +217,9 @@ class _Rn(Manifold):
     @property
     def tangent_dim(self) -> int:  # type: ignore[override]
         return self.n
+
+    def __repr__(self) -> str:
+        return f"Rn({self.n})"
+
+
+_Rn = RnManifold  # the old private name

@@ -82,6 +82,11 @@ class ArticulatedJoint(CompositePart):
         """Layout roles of the joint's states: continuous, integrated with the rigid body."""
         return {self.coordinate: f"joint.{self.coordinate}", "rate": "joint.rate"}
 
+    @property
+    def state_velocities(self) -> dict[str, str]:
+        """Which of the joint's states is each state's rate of change (Slot.velocity)."""
+        return {self.coordinate: "rate"}
+
     def applied_effort(self) -> Scalar:
         """The actuator's part of the effort (while the part is bound to the trace)."""
         if self.mode == _PASSIVE:
