@@ -12,7 +12,7 @@ from .tick import Tick
 from .trajectory import Trajectory
 from .world import World
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = ["fields", "ir", "parts", "Craft", "RootPart", "TickContext", "DensityField",
            "FlowField", "GravityField", "MagneticField", "NoiseDriver", "Sim", "Tick",

@@ -78,7 +78,8 @@ def generate_c(fn: ca.Function, name: str) -> str:
         return (Path(tmp) / f"{name}.c").read_text()
 
 
-def compile_shared(src: str, name: str, *, flags: tuple[str, ...] = ("-O2",),
+def compile_shared(src: str, name: str, *,
+                   flags: tuple[str, ...] = ("-O2", "-ffp-contract=off"),
                    fallback: str = "the casadi VM") -> Path | None:
     """Build `src` into a cached shared library; None (with a warning) if that fails."""
     cc = compiler()
@@ -104,19 +105,56 @@ def compile_shared(src: str, name: str, *, flags: tuple[str, ...] = ("-O2",),
     return so
 
 
-def compiled(fn: ca.Function) -> ca.Function:
-    """`fn` as generated, compiled C (cached by source hash), or `fn` itself without a compiler."""
+def compiled(fn: ca.Function, *, key: str | None = None) -> ca.Function:
+    """`fn` as generated, compiled C (cached by source hash), or `fn` itself without a compiler.
+
+    With `key` (a hash of the graph, e.g. `Tick.graph_hash()`), a library already built for
+    that key is loaded without generating the C again (seconds for a large tick)."""
     name = fn.name()
+    keyed = cache_dir() / f"{name}_g{key}.so" if key else None
+    if keyed is not None and keyed.exists() and compiler() is not None:
+        return ca.external(name, str(keyed))
     so = compile_shared(generate_c(fn, name), name)
     if so is None:
         return fn
+    if keyed is not None:
+        tmp = keyed.with_suffix(f".{os.getpid()}.tmp")
+        shutil.copyfile(so, tmp)
+        os.replace(tmp, keyed)   # atomic, as in compile_shared
     return ca.external(name, str(so))
 
 
-def select(fn: ca.Function, backend: str) -> ca.Function:
+BACKENDS = ("auto", "vm", "c")
+
+
+def default_backend() -> str:
+    """What backend="auto" means: $MANTA_BACKEND if set ("vm" or "c"), else generated C where
+    a C compiler exists, else the VM."""
+    env = os.environ.get("MANTA_BACKEND", "").strip()
+    if env:
+        if env not in ("vm", "c"):
+            raise ValueError(f"MANTA_BACKEND={env!r}: choose 'vm' or 'c' (or unset it)")
+        return env
+    return "c" if compiler() is not None else "vm"
+
+
+def resolve(backend: str) -> str:
+    """`backend` with "auto" resolved (see `default_backend`); refuses unknown names."""
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}; choose 'auto' (generated C where a "
+                         f"compiler exists, else the VM), 'vm' (casadi's virtual machine, no "
+                         f"compiler needed) or 'c' (generated C, needs a C compiler)")
+    return default_backend() if backend == "auto" else backend
+
+
+def select(fn: ca.Function, backend: str, *, key: str | None = None) -> ca.Function:
+    """`fn` on `backend` ("vm", "c" or "auto"); C falls back to the VM (with a warning)
+    without a compiler."""
+    backend = resolve(backend)
     if backend == "vm":
         return fn
-    if backend == "c":
-        return compiled(fn)
-    raise ValueError(f"unknown backend {backend!r}; choose 'vm' (casadi's virtual machine, no "
-                     f"compiler needed) or 'c' (generated C, needs a C compiler)")
+    if compiler() is None:
+        warnings.warn("manta: no C compiler found (set CC or install gcc); using the casadi VM",
+                      RuntimeWarning, stacklevel=3)
+        return fn
+    return compiled(fn, key=key)

@@ -42,12 +42,9 @@ _NOISE_C = r"""
 /* w[j*S + i] = sigma[j] * normal(seeds[i], block*nw + j) for copies lo .. lo + n - 1. */
 void manta_batch_noise(const int64_t* seeds, uint64_t block, long nw, const double* sigma,
                        double* w, long S, long lo, long n) {
-  long i, j;
+  long i;
   for (i = lo; i < lo + n; ++i) {
-    uint64_t key = manta_rng_key(seeds[i]);
-    for (j = 0; j < nw; ++j) {
-      w[j * S + i] = sigma[j] * manta_rng_normal(key, block * (uint64_t)nw + (uint64_t)j);
-    }
+    manta_rng_block_strided(manta_rng_key(seeds[i]), block, (int)nw, sigma, w + i, S);
   }
 }
 """

@@ -42,6 +42,17 @@ class SlotRole(str, Enum):
     def __str__(self) -> str:
         return self.value
 
+    @classmethod
+    def _missing_(cls, value: object) -> "SlotRole | None":
+        """A role string not listed (a part's or a hand-made layout's own) becomes an open
+        member of that value, discrete unless it starts with "rigid." or "joint."."""
+        if not isinstance(value, str):
+            return None
+        member = str.__new__(cls, value)
+        member._name_ = value
+        member._value_ = value
+        return cls._value2member_map_.setdefault(value, member)
+
     @property
     def is_continuous(self) -> bool:
         """Integrated state (the rigid body and joint coordinates and rates)."""
@@ -86,8 +97,8 @@ class Slot:
             try:
                 object.__setattr__(self, "role", SlotRole(self.role))
             except ValueError:
-                raise ValueError(f"Slot {self.name!r}: unknown role {self.role!r}; roles: "
-                                 f"{[r.value for r in SlotRole]}") from None
+                raise ValueError(f"Slot {self.name!r}: a role is a SlotRole or its string "
+                                 f"value, got {self.role!r}") from None
 
     @property
     def manifold(self) -> Manifold:

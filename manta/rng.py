@@ -7,7 +7,11 @@ batches and the FMU):
     key(seed)   = mix(seed)
     bits(s, c)  = mix(key(s) ^ mix(c))                   draw number c of stream s
     uniform     = ((bits >> 11) + 0.5) * 2**-53          in (0, 1), never 0 or 1
-    normal(s,n) = sqrt(-2 ln U(s, 2n)) * cos(2 pi U(s, 2n + 1))      (Box-Muller, cosine branch)
+    pair k      = r = sqrt(-2 ln U(s, 2k)), a = 2 pi U(s, 2k + 1)    (Box-Muller, both outputs)
+    normal(s,n) = r cos(a) for n = 2k, r sin(a) for n = 2k + 1
+
+(Since manta 0.2.0: before, every normal used its own pair's cosine branch, twice the work, and
+the seeded streams were different.)
 
 Noise block n belongs to time t_n = t_0 + n dt: the outputs published at t_n and the process
 noise of the step that ends at t_n both read block n. Channel j of block n is
@@ -136,8 +140,13 @@ def _fill_c(fn, seeds: np.ndarray, first: int, count: int, n: int) -> np.ndarray
 
 
 def _box_muller(key: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """Normal number n: pair n // 2's cosine output for even n, its sine output for odd n."""
+    n = np.asarray(n, dtype=np.uint64)
     with np.errstate(over="ignore"):
-        two_n = n * np.uint64(2)
-        u1 = uniform(key, two_n)
-        u2 = uniform(key, two_n + np.uint64(1))
-    return np.sqrt(-2.0 * np.log(u1)) * np.cos(_TWO_PI * u2)
+        first = (n >> np.uint64(1)) * np.uint64(2)
+        u1 = uniform(key, first)
+        u2 = uniform(key, first + np.uint64(1))
+    r = np.sqrt(-2.0 * np.log(u1))
+    a = _TWO_PI * u2
+    odd = (n & np.uint64(1)).astype(bool)
+    return np.where(odd, r * np.sin(a), r * np.cos(a))

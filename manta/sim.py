@@ -11,7 +11,7 @@ from typing import Any, Callable, Iterable, Mapping
 import casadi as ca
 import numpy as np
 
-from .backend import Evaluator, select
+from .backend import Evaluator, resolve, select
 from .runtime import Runtime, RuntimeView
 from .trajectory import Trajectory
 
@@ -22,9 +22,10 @@ class Sim(RuntimeView):
     """Steps a world. Inputs persist between steps until overridden; rated outputs are
     published once per 1/rate window and held; rated inputs are latched once per window.
 
-    `sim.step(inputs)` returns the outputs at the new time. `backend="c"` compiles the tick
-    (falls back to the VM with a warning where there is no C compiler). `batch=N` steps N
-    copies at once (see `manta.batch.BatchSim`).
+    `sim.step(inputs)` returns the outputs at the new time. `backend="auto"` (default) runs
+    the tick as generated C where a C compiler exists (built once, cached by the graph's hash)
+    and on casadi's VM without one (with a warning for "c"); `$MANTA_BACKEND` overrides what
+    "auto" means. `batch=N` steps N copies at once (see `manta.batch.BatchSim`).
 
     Besides the dicts, flat arrays: `sim.u` (the persistent inputs, writable, components named
     by `sim.input_names`) and `sim.y` (the published outputs, read-only, `sim.output_names`),
@@ -39,11 +40,13 @@ class Sim(RuntimeView):
         return BatchSim(*args, batch=batch, **kwargs)
 
     def __init__(self, world: Any, dt: float, *, integrator: str = "rk4", seed: int | None = None,
-                 noise: bool = True, backend: str = "vm", parameters: Any = (),
+                 noise: bool = True, backend: str = "auto", parameters: Any = (),
                  batch: None = None) -> None:
+        backend = resolve(backend)
         self.tick = world.compile(dt, integrator=integrator, parameters=parameters)
         self.world, self.dt, self.backend = world, self.tick.dt, backend
-        self.kernel = StepKernel(select(checked_step(self.tick.step), backend))
+        self.kernel = StepKernel(select(checked_step(self.tick.step), backend,
+                                        key=self.tick.graph_hash()))
         self.runtime = Runtime(self.tick, kernel=self.kernel, who="Sim",
                                seed=0 if seed is None else int(seed), noise=noise,
                                initial_outputs=_outputs_at(self.tick))
@@ -114,7 +117,8 @@ class Sim(RuntimeView):
                   enumerate(["t", "x", "u", "w", "p"])]
             acc = ca.Function("acc", [sx[1], sx[0], sx[2], sx[3], sx[4]],
                               tick.step(sx[0], sx[1], sx[2], sx[3], sx[4]))
-            ev = Evaluator(select(acc.mapaccum("rollout", k), self.backend))
+            ev = Evaluator(select(acc.mapaccum("rollout", k), self.backend,
+                                  key=f"{tick.graph_hash()}_{k}"))
             self._run_cache[k] = ev
         return ev
 

@@ -75,8 +75,11 @@ def test_generator_is_the_documented_counter_based_algorithm():
 
     import math
     for seed, n in [(0, 0), (7, 3), (2**40 + 5, 123456)]:
-        u1, u2 = uniform(seed, 2 * n), uniform(seed, 2 * n + 1)
-        z = math.sqrt(-2 * math.log(u1)) * math.cos(2 * math.pi * u2)
+        # since 0.2.0 both Box-Muller outputs: number n is pair n // 2's cos (even) or sin (odd)
+        k = n // 2
+        u1, u2 = uniform(seed, 2 * k), uniform(seed, 2 * k + 1)
+        trig = math.sin if n % 2 else math.cos
+        z = math.sqrt(-2 * math.log(u1)) * trig(2 * math.pi * u2)
         got = rng.normals(seed, n, 1)[0]
         assert got == pytest.approx(z, abs=1e-15)
 

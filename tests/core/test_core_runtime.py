@@ -146,3 +146,32 @@ def test_the_euler_step_follows_the_declared_velocity():
     sim = Sim(w, 0.1, integrator="euler", noise=False)
     sim.step()
     assert np.allclose(sim.state["c.position"], [0.1, 0.2, 0.3], rtol=0, atol=1e-15)
+
+
+def test_the_default_backend_is_compiled_c_where_a_compiler_exists(monkeypatch):
+    from manta.backend import compiler, resolve
+    monkeypatch.delenv("MANTA_BACKEND", raising=False)
+    assert resolve("auto") == ("c" if compiler() else "vm")
+    monkeypatch.setenv("MANTA_BACKEND", "vm")
+    assert resolve("auto") == "vm" and resolve("c") == "c"
+    monkeypatch.setenv("MANTA_BACKEND", "gpu")
+    with pytest.raises(ValueError, match="MANTA_BACKEND='gpu'"):
+        resolve("auto")
+
+
+def test_compiled_c_steps_like_the_vm_and_run_like_step():
+    """The default backend where a compiler exists; Sim.run's rollout == the steps one by one."""
+    w = build()
+    c, vm = Sim(w, 0.01, seed=2, backend="c"), Sim(w, 0.01, seed=2, backend="vm")
+    for _ in range(30):
+        yc, yv = c.step(throttles(0.6)), vm.step(throttles(0.6))
+    for name in yv:
+        np.testing.assert_allclose(yc[name], yv[name], rtol=0, atol=1e-12)
+    c.reset()
+    traj = c.run(1000 * c.dt, inputs=throttles(0.6))
+    c.reset()
+    c.set_inputs(throttles(0.6))
+    for _ in range(1000):
+        c.step()
+    assert np.array_equal(traj["quad.position"][-1], c.state["quad.position"])
+    assert np.array_equal(traj["quad.gps.position"][-1], c.outputs["quad.gps.position"])
