@@ -5,13 +5,20 @@ batches and the FMU):
 
     mix(x)      = splitmix64 finaliser of (x + 0x9E3779B97F4A7C15)   (all uint64, wrapping)
     key(seed)   = mix(seed)
-    bits(s, c)  = mix(key(s) ^ mix(c))                   draw number c of stream s
-    uniform     = ((bits >> 11) + 0.5) * 2**-53          in (0, 1), never 0 or 1
-    pair k      = r = sqrt(-2 ln U(s, 2k)), a = 2 pi U(s, 2k + 1)    (Box-Muller, both outputs)
-    normal(s,n) = r cos(a) for n = 2k, r sin(a) for n = 2k + 1
+    bits(k, c)  = mix(k ^ mix(c))                        draw c of the stream with key k
+    U(b)        = ((b >> 11) + 0.5) * 2**-53             in (0, 1), never 0 or 1
+    normal(s,c) = a 256-layer ziggurat on b = bits(key(s), c): layer i = b & 255,
+                  u = 2 U(b) - 1; if |u| < RATIO[i] (98.8 % of draws) the normal is u X[i];
+                  else attempt a = 0, 1, ... uses ka = mix(key ^ mix(SALT + a)),
+                  U1 = U(bits(ka, 4c + 1)), U2 = U(bits(ka, 4c + 2)) for the tail (i = 0:
+                  x = -ln U1 / R, accept if -2 ln U2 > x^2, normal sign(u) (R + x)) or the
+                  wedge test (x = u X[i], accept if f1 + U1 (f0 - f1) < 1 with f0, f1 =
+                  exp(-(X[i]^2 - x^2) / 2), exp(-(X[i+1]^2 - x^2) / 2)), and on rejection
+                  b = bits(ka, 4c + 3) for the next attempt.
 
-(Since manta 0.2.0: before, every normal used its own pair's cosine branch, twice the work, and
-the seeded streams were different.)
+The tables X (257) and RATIO (256) are read from `manta/csrc/manta_rng.h`, their one copy.
+(Since manta 0.2.0: before, every normal was a Box-Muller cosine, about 8x the work per draw,
+and the seeded streams were different.)
 
 Noise block n belongs to time t_n = t_0 + n dt: the outputs published at t_n and the process
 noise of the step that ends at t_n both read block n. Channel j of block n is
@@ -32,8 +39,9 @@ import numpy as np
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
 _M2 = np.uint64(0x94D049BB133111EB)
-_TWO_PI = 6.283185307179586
 _INV_2_53 = 1.0 / 9007199254740992.0
+_ZIG_R = 3.6541528853610088
+_ZIG_SALT = np.uint64(0x5A16C0FFEE5EED01)
 
 
 def _mix(x: np.ndarray) -> np.ndarray:
@@ -139,14 +147,71 @@ def _fill_c(fn, seeds: np.ndarray, first: int, count: int, n: int) -> np.ndarray
     return out
 
 
+def _zig_tables() -> tuple[np.ndarray, np.ndarray]:
+    """X and RATIO, parsed from the C header (one copy of the numbers, bit for bit)."""
+    import re
+    text = (_CSRC / "manta_rng.h").read_text()
+    out = []
+    for name in ("MANTA_RNG_ZIG_X", "MANTA_RNG_ZIG_RATIO"):
+        body = re.search(name + r"\[\d+\] = \{(.*?)\};", text, re.S).group(1)
+        out.append(np.array([float.fromhex(v) for v in body.replace("\n", " ").split(",")
+                             if v.strip()]))
+    return out[0], out[1]
+
+
+_ZIG_X, _ZIG_RATIO = _zig_tables()
+
+
+def _u(bits: np.ndarray) -> np.ndarray:
+    return ((bits >> np.uint64(11)).astype(np.float64) + 0.5) * _INV_2_53
+
+
 def _box_muller(key: np.ndarray, n: np.ndarray) -> np.ndarray:
-    """Normal number n: pair n // 2's cosine output for even n, its sine output for odd n."""
-    n = np.asarray(n, dtype=np.uint64)
+    """Normal numbers `n` of the streams with `key` (broadcasting): the ziggurat of the module
+    docstring, vectorised; the rare slow draws are resolved attempt by attempt."""
+    key, n = np.broadcast_arrays(np.asarray(key, dtype=np.uint64),
+                                 np.asarray(n, dtype=np.uint64))
+    shape = n.shape
+    key, n = key.reshape(-1), n.reshape(-1)
+    bits = _mix(key ^ _mix(n))
+    out = np.empty(n.shape)
+    todo = np.arange(n.size)
+    attempt = 0
     with np.errstate(over="ignore"):
-        first = (n >> np.uint64(1)) * np.uint64(2)
-        u1 = uniform(key, first)
-        u2 = uniform(key, first + np.uint64(1))
-    r = np.sqrt(-2.0 * np.log(u1))
-    a = _TWO_PI * u2
-    odd = (n & np.uint64(1)).astype(bool)
-    return np.where(odd, r * np.sin(a), r * np.cos(a))
+        while todo.size:
+            b = bits[todo]
+            i = (b & np.uint64(255)).astype(np.intp)
+            u = 2.0 * _u(b) - 1.0
+            fast = np.abs(u) < _ZIG_RATIO[i]
+            out[todo[fast]] = u[fast] * _ZIG_X[i[fast]]
+            slow = ~fast
+            todo, i, u = todo[slow], i[slow], u[slow]
+            if not todo.size:
+                break
+            k, c4 = key[todo], n[todo] * np.uint64(4)
+            ka = _mix(k ^ _mix(np.uint64(_ZIG_SALT + np.uint64(attempt))))
+            u1 = _u(_mix(ka ^ _mix(c4 + np.uint64(1))))
+            u2 = _u(_mix(ka ^ _mix(c4 + np.uint64(2))))
+            ok = np.zeros(todo.size, dtype=bool)
+            tail = i == 0
+            if tail.any():
+                x = -np.log(u1[tail]) / _ZIG_R
+                y = -np.log(u2[tail])
+                acc = y + y > x * x
+                val = np.where(u[tail] < 0, -(_ZIG_R + x), _ZIG_R + x)
+                out[todo[tail][acc]] = val[acc]
+                ok[np.flatnonzero(tail)[acc]] = True
+            wedge = ~tail
+            if wedge.any():
+                iw, uw = i[wedge], u[wedge]
+                xx = uw * _ZIG_X[iw]
+                f0 = np.exp(-0.5 * (_ZIG_X[iw] * _ZIG_X[iw] - xx * xx))
+                f1 = np.exp(-0.5 * (_ZIG_X[iw + 1] * _ZIG_X[iw + 1] - xx * xx))
+                acc = f1 + u1[wedge] * (f0 - f1) < 1.0
+                out[todo[wedge][acc]] = xx[acc]
+                ok[np.flatnonzero(wedge)[acc]] = True
+            again = ~ok
+            bits[todo[again]] = _mix(ka[again] ^ _mix(c4[again] + np.uint64(3)))
+            todo = todo[again]
+            attempt += 1
+    return out.reshape(shape)

@@ -65,12 +65,16 @@ class RateSchedule:
                               if s.rate is not None]
         self.every_output = frozenset(s.name for s in output.slots)
         self.unrated_outputs = frozenset(s.name for s in output.slots if s.rate is None)
-        self._fresh: dict[tuple[bool, ...], frozenset[str]] = {}
+        self._out_rates = [rate for _, _, rate in self.rated_outputs]
+        self._size = output.size
+        self._due_spans: dict[tuple[bool, ...], tuple[list[slice], frozenset[str]]] = {}
+        self._all_due = tuple(True for _ in self.rated_outputs)
 
     def latch(self, n: int, user: np.ndarray, applied: np.ndarray) -> None:
         """`applied` = `user`, except rated inputs not due at step start n keep their value."""
         if not self.rated_inputs:
-            applied[...] = user
+            if applied is not user:
+                applied[...] = user
             return
         kept = [(idx, applied[..., idx].copy()) for idx, rate in self.rated_inputs
                 if not due(n, self.dt, rate)]
@@ -83,24 +87,38 @@ class RateSchedule:
         if not self.rated_outputs:
             held[...] = fresh
             return self.unrated_outputs
-        flags = tuple(due(n, self.dt, rate) for _, _, rate in self.rated_outputs)
-        kept = [held[..., idx].copy() for (_, idx, _), f in zip(self.rated_outputs, flags)
-                if not f]
-        held[...] = fresh
-        it = iter(kept)
-        for (_, idx, _), f in zip(self.rated_outputs, flags):
-            if not f:
-                held[..., idx] = next(it)
-        return self.fresh_names(flags)
+        dt = self.dt
+        flags = tuple([due(n, dt, rate) for rate in self._out_rates])
+        if flags == self._all_due:
+            held[...] = fresh
+            return self.every_output
+        spans, names = self._spans(flags)
+        if held.ndim == 1:
+            for sl in spans:
+                held[sl] = fresh[sl]
+        else:
+            for sl in spans:
+                held[:, sl] = fresh[:, sl]
+        return names
+
+    def _spans(self, flags: tuple[bool, ...]) -> tuple[list[slice], frozenset[str]]:
+        """The runs of output components due under `flags`, merged into as few slices as
+        possible (one copy each, as the FMU's copy_due), and the names published (cached)."""
+        got = self._due_spans.get(flags)
+        if got is None:
+            due_comp = np.ones(self._size, dtype=bool)
+            for (_, idx, _), f in zip(self.rated_outputs, flags):
+                due_comp[idx] = f
+            edges = np.flatnonzero(np.diff(np.concatenate([[0], due_comp.astype(int), [0]])))
+            spans = [slice(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2])]
+            got = (spans, self.fresh_names(flags))
+            self._due_spans[flags] = got
+        return got
 
     def fresh_names(self, flags: tuple[bool, ...]) -> frozenset[str]:
-        """The names published when the rated outputs' due flags are `flags` (cached)."""
-        got = self._fresh.get(flags)
-        if got is None:
-            got = self.unrated_outputs | {name for (name, _, _), f in
-                                          zip(self.rated_outputs, flags) if f}
-            self._fresh[flags] = got
-        return got
+        """The names published when the rated outputs' due flags are `flags`."""
+        return self.unrated_outputs | {name for (name, _, _), f in
+                                       zip(self.rated_outputs, flags) if f}
 
     def latch_block(self, ns: np.ndarray, U: np.ndarray, applied_before: np.ndarray) -> None:
         """`latch` over the step starts `ns` (consecutive): U (k, nu) holds the user's inputs and
@@ -144,7 +162,11 @@ class Runtime:
         self.nonfinite = nonfinite
         self._initial_outputs = initial_outputs
         shape = (lambda n: (n,)) if copies is None else (lambda n: (copies, n))
-        self.u = np.zeros(shape(tick.inputs.size))
+        # Without rated inputs nothing is latched: one copy's inputs are the step's argument.
+        shared = copies is None and not self.schedule.rated_inputs
+        self.u = kernel.u if shared else np.zeros(shape(tick.inputs.size))
+        self._scalar_inputs = ({s.name: s.offset for s in tick.inputs.slots if s.size == 1}
+                               if copies is None else {})
         self.held = np.zeros(shape(tick.output.size))
         self.n = 0
         self.t0 = 0.0
@@ -279,20 +301,24 @@ class Runtime:
 
     def set_inputs(self, inputs: Mapping[str, Any]) -> None:
         """Merge inputs (persisting until overridden); all checked before any is written."""
-        lay = self.tick.inputs
+        scalars = self._scalar_inputs
         staged = []
         for name, value in inputs.items():
+            off = scalars.get(name)
+            if off is not None and type(value) is float:
+                if value - value != 0.0:   # the hot path (a throttle): NaN and inf refused
+                    raise ValueError(f"{self.who}: input {name!r} must be finite, got {value!r}")
+                staged.append((off, value))
+                continue
+            lay = self.tick.inputs
             if name not in lay:
                 raise UnknownNameError(f"{self.who}: {lay.describe_unknown(name)}")
             slot = lay[name]
-            if self.copies is None and slot.size == 1 and type(value) is float:
-                if not math.isfinite(value):   # the hot path: one scalar such as a throttle
-                    raise ValueError(f"{self.who}: input {name!r} must be finite, got {value!r}")
-                staged.append((slot.offset, value))
-            else:
-                staged.append((slot.index, self.coerce(slot, value, who=f"{self.who}: input")))
+            staged.append(((Ellipsis, slot.index),
+                           self.coerce(slot, value, who=f"{self.who}: input")))
+        u = self.u
         for idx, value in staged:
-            self.u[..., idx] = value
+            u[idx] = value
 
     def set_parameters(self, values: Mapping[str, Any]) -> None:
         """Change promoted parameters from the next step on (all or nothing)."""
@@ -313,7 +339,8 @@ class Runtime:
         n, k = self.n, self.kernel
         self.schedule.latch(n, self.u, k.u)
         k.t[...] = self.t0 + n * self.dt
-        self.fill_noise(n + 1)
+        if self.noise_enabled:
+            self.fill_noise(n + 1)
 
     def advance(self) -> None:
         """One tick: latch, evaluate, check, commit, publish (the outputs land in `held`)."""
@@ -431,6 +458,11 @@ class RuntimeView:
     def set_parameters(self, values: Mapping[str, Any]) -> None:
         """Change promoted parameters from the next step on (all or nothing)."""
         self.runtime.set_parameters(values)
+
+    def advance(self) -> None:
+        """One tick like `step()` without building the outputs dict: the array loop
+        `sim.u[:] = u; sim.advance(); sim.y` (`step()` works there too, at a dict's cost)."""
+        self.runtime.advance()
 
     @property
     def seed(self) -> int:

@@ -62,26 +62,52 @@ def test_random_walk_adds_bias_state_and_zero_sigma_adds_nothing():
 
 
 def test_generator_is_the_documented_counter_based_algorithm():
-    # splitmix64 reference values computed by hand for seed 0, draw 0
+    """A scalar, pure-Python reading of the algorithm in manta.rng's docstring (the 0.2.0
+    ziggurat), against the vectorised generator, on draws that take every path."""
+    import math
+    mask = 2**64 - 1
+
     def mix(x):
-        x = (x + 0x9E3779B97F4A7C15) & (2**64 - 1)
-        z = x
-        z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & (2**64 - 1)
-        z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & (2**64 - 1)
+        z = (x + 0x9E3779B97F4A7C15) & mask
+        z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & mask
+        z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & mask
         return z ^ (z >> 31)
 
-    def uniform(seed, c):
-        return ((mix(mix(seed) ^ mix(c)) >> 11) + 0.5) * 2.0 ** -53
+    def U(b):
+        return ((b >> 11) + 0.5) * 2.0 ** -53
 
-    import math
-    for seed, n in [(0, 0), (7, 3), (2**40 + 5, 123456)]:
-        # since 0.2.0 both Box-Muller outputs: number n is pair n // 2's cos (even) or sin (odd)
-        k = n // 2
-        u1, u2 = uniform(seed, 2 * k), uniform(seed, 2 * k + 1)
-        trig = math.sin if n % 2 else math.cos
-        z = math.sqrt(-2 * math.log(u1)) * trig(2 * math.pi * u2)
-        got = rng.normals(seed, n, 1)[0]
-        assert got == pytest.approx(z, abs=1e-15)
+    X, RATIO, R, SALT = rng._ZIG_X, rng._ZIG_RATIO, 3.6541528853610088, 0x5A16C0FFEE5EED01
+
+    def normal(seed, c):
+        key = mix(seed % 2**64)
+        b = mix(key ^ mix(c))
+        for a in range(100):
+            i, u = b & 255, 2.0 * U(b) - 1.0
+            if abs(u) < RATIO[i]:
+                return u * X[i], a
+            ka = mix(key ^ mix((SALT + a) & mask))
+            u1, u2 = U(mix(ka ^ mix((4 * c + 1) & mask))), U(mix(ka ^ mix((4 * c + 2) & mask)))
+            if i == 0:
+                x, y = -math.log(u1) / R, -math.log(u2)
+                if y + y > x * x:
+                    return (-(R + x) if u < 0 else R + x), a + 1
+            else:
+                xx = u * X[i]
+                f0 = math.exp(-0.5 * (X[i] * X[i] - xx * xx))
+                f1 = math.exp(-0.5 * (X[i + 1] * X[i + 1] - xx * xx))
+                if f1 + u1 * (f0 - f1) < 1.0:
+                    return xx, a + 1
+            b = mix(ka ^ mix((4 * c + 3) & mask))
+        raise AssertionError("no draw in 100 attempts")
+
+    paths = set()
+    for seed in (0, 7, 2**40 + 5, -3):
+        got = rng.normals(seed, 0, 3000)
+        for c in range(3000):
+            want, attempts = normal(seed, c)
+            paths.add(min(attempts, 2))
+            assert got[c] == pytest.approx(want, abs=1e-15), (seed, c)
+    assert paths == {0, 1, 2}   # the fast path, one slow attempt and a retry all checked
 
 
 def test_noise_validation_errors():

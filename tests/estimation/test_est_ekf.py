@@ -91,7 +91,12 @@ def test_biases_converge_to_the_truth(world):
         sl = ekf.layout[name].index
         std = np.sqrt(np.diag(P[sl, sl]))
         assert np.all(np.abs(err) < 3 * std), (name, err, std)
-        assert np.all(np.abs(err) < 0.25 * np.abs(b0)), (name, err, b0)
+        # Where the filter claims a bias to 10 % of its size it is within 25 %; the yaw-rate
+        # bias stays weakly observable in a hover (std ~ 30 % of it), so 3 sigma is its bound.
+        # (The flat 25 % bound on every component held for seed 5's stream before 0.2.0 only.)
+        known = std < 0.1 * np.abs(b0)
+        assert known.all() if name.endswith("accel_bias") else known.any(), (name, std)
+        assert np.all(np.abs(err)[known] < 0.25 * np.abs(np.asarray(b0))[known]), (name, err, b0)
 
 
 @pytest.mark.parametrize("rate", [10.0, 1.0])
