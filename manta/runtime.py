@@ -165,8 +165,9 @@ class Runtime:
         # Without rated inputs nothing is latched: one copy's inputs are the step's argument.
         shared = copies is None and not self.schedule.rated_inputs
         self.u = kernel.u if shared else np.zeros(shape(tick.inputs.size))
-        self._scalar_inputs = ({s.name: s.offset for s in tick.inputs.slots if s.size == 1}
-                               if copies is None else {})
+        # where a scalar input's one float goes (the hot path of set_inputs)
+        self._scalar_inputs = {s.name: (s.offset if copies is None else (slice(None), s.offset))
+                               for s in tick.inputs.slots if s.size == 1}
         self.held = np.zeros(shape(tick.output.size))
         self.n = 0
         self.t0 = 0.0

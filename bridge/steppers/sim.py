@@ -9,6 +9,9 @@ from .base import Role, Signal, dt_to_us
 class SimStepper:
     """Drives a `manta.Sim`; `values()` gives its published outputs and its state by name.
 
+    A manta Sim is stepped through its runtime's flat buffers (`sim.advance()`, `sim.y`,
+    `sim.state_vector`): no outputs dict per tick. Another object with `step(inputs) -> dict`,
+    `outputs` and `state` works too (the slow path).
     `select(names)` narrows `values()` to the names a consumer reads (the bridge reads a dozen
     of them every tick; unpacking everything costs more than the codec).
     """
@@ -18,10 +21,13 @@ class SimStepper:
         self.dt_us = dt_to_us(sim.tick.dt, who="manta Sim")
         self.signals = _signals(sim.tick)
         self.n = 0
-        self._state_index = {sl.name: sl.index for sl in sim.tick.state.slots}
+        self._flat = all(hasattr(sim, a) for a in ("advance", "y", "state_vector"))
+        self._index = {sl.name: ("y", sl.index) for sl in sim.tick.output.slots}
+        self._index.update({sl.name: ("x", sl.index) for sl in sim.tick.state.slots
+                            if sl.name not in self._index})
         self._selected: list[str] | None = None
         self._plan: tuple | None = None
-        self._outputs: Mapping[str, Any] = sim.outputs
+        self._outputs: Mapping[str, Any] = {} if self._flat else sim.outputs
 
     @classmethod
     def from_world(cls, world: Any, *, dt_us: int = 4000, seed: int = 0, noise: bool = True,
@@ -40,31 +46,26 @@ class SimStepper:
     def reset(self) -> None:
         self.sim.reset()
         self.n = 0
-        self._outputs = self.sim.outputs
+        if not self._flat:
+            self._outputs = self.sim.outputs
 
     def step(self, inputs: Mapping[str, float]) -> None:
-        self._outputs = self.sim.step(inputs)
+        if self._flat:
+            if inputs:
+                self.sim.set_inputs(inputs)
+            self.sim.advance()
+        else:
+            self._outputs = self.sim.step(inputs)
         self.n += 1
 
     def values(self) -> dict[str, list[float]]:
-        x = getattr(self.sim, "state_vector", None)   # the Sim's state, read without a copy
-        if x is None:
+        if not self._flat:
             return self._values_slow()
         if self._plan is None:
             names = self._selected if self._selected is not None else list(self.signals)
-            outs = [n for n in names if n in self._outputs]
-            self._plan = (tuple(n for n in outs if self.signals[n].size > 1),
-                          tuple(n for n in outs if self.signals[n].size == 1),
-                          tuple((n, self._state_index[n]) for n in names
-                                if n not in self._outputs and n in self._state_index))
-        outputs = self._outputs
-        vectors, scalars, states = self._plan
-        out = {n: outputs[n].tolist() for n in vectors}
-        for n in scalars:
-            out[n] = _floats(outputs[n])
-        for n, idx in states:
-            out[n] = x[idx].tolist()
-        return out
+            self._plan = tuple((n, *self._index[n]) for n in names if n in self._index)
+        vecs = {"y": self.sim.y, "x": self.sim.state_vector}
+        return {n: vecs[where][idx].tolist() for n, where, idx in self._plan}
 
     def _values_slow(self) -> dict[str, list[float]]:
         outputs, state = self._outputs, self.sim.state
