@@ -42,4 +42,4 @@ class NoiseDriver:
         """(count, nw) noise values for blocks first .. first + count - 1."""
         if not self.enabled:
             return np.zeros((count, self.layout.size))
-        return rng.normals_blocks(self.seed, first, count, self.layout.size) * self.sigma
+        return rng.normals_blocks(self.seed, first, count, self.layout.size, sigma=self.sigma)

@@ -96,14 +96,17 @@ def normals_batch(seeds: np.ndarray, block: int, n_channels: int) -> np.ndarray:
     return _box_muller(keys, n[None, :])
 
 
-def normals_blocks(seed: int, first_block: int, n_blocks: int, n_channels: int) -> np.ndarray:
-    """(n_blocks, n_channels) standard normals for consecutive blocks (vectorised run loops)."""
+def normals_blocks(seed: int, first_block: int, n_blocks: int, n_channels: int, *,
+                   sigma: np.ndarray | None = None) -> np.ndarray:
+    """(n_blocks, n_channels) standard normals for consecutive blocks (vectorised run loops),
+    each channel scaled by `sigma` if given (in the same pass: the same product as after)."""
     fill = _c_fill()
     if fill is not None:
         seeds = as_int64_seeds([seed])
-        return _fill_c(fill, seeds, first_block, n_blocks, n_channels).reshape(n_blocks,
-                                                                               n_channels)
-    return normals_blocks_numpy(seed, first_block, n_blocks, n_channels)
+        return _fill_c(fill, seeds, first_block, n_blocks, n_channels,
+                       sigma).reshape(n_blocks, n_channels)
+    out = normals_blocks_numpy(seed, first_block, n_blocks, n_channels)
+    return out if sigma is None else out * sigma
 
 
 def normals_blocks_numpy(seed: int, first_block: int, n_blocks: int, n_channels: int
@@ -139,10 +142,11 @@ def _c_fill():
     return fn
 
 
-def _fill_c(fn, seeds: np.ndarray, first: int, count: int, n: int) -> np.ndarray:
+def _fill_c(fn, seeds: np.ndarray, first: int, count: int, n: int,
+            sigma: np.ndarray | None = None) -> np.ndarray:
     out = np.empty(len(seeds) * count * n)
-    ones = np.ones(n)
-    fn(seeds.ctypes.data, len(seeds), int(first) % (1 << 64), count, n, ones.ctypes.data,
+    scale = np.ones(n) if sigma is None else np.ascontiguousarray(sigma, dtype=float)
+    fn(seeds.ctypes.data, len(seeds), int(first) % (1 << 64), count, n, scale.ctypes.data,
        out.ctypes.data)
     return out
 

@@ -417,8 +417,11 @@ class Runtime:
         """After a rollout of len(ns) ticks from tick ns[0]: the finite checks of every tick's
         state and outputs (as `advance`), then commit the last tick; Y becomes the published
         outputs of each tick (held where rated)."""
-        finite = np.all(np.isfinite(X), axis=1) & np.all(np.isfinite(Y), axis=1)
-        if not finite.all():
+        if math.isfinite(X.sum()) and math.isfinite(Y.sum()):
+            finite = None   # the fast path: one sum each (a finite overflow goes the slow way)
+        else:
+            finite = np.all(np.isfinite(X), axis=1) & np.all(np.isfinite(Y), axis=1)
+        if finite is not None and not finite.all():
             bad = int(np.argmax(~finite))
             what = "state" if not np.all(np.isfinite(X[bad])) else "outputs"
             raise FloatingPointError(
