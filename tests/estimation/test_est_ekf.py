@@ -70,8 +70,10 @@ def test_attitude_error_converges(monte_carlo):
     _, _, att_err, _ = monte_carlo
     start, end = att_err[:, 0].mean(), att_err[:, -20:].mean()
     assert start > 0.02, start
-    # the rotation about the magnetic field shows only through GPS-derived tilt: slower
-    assert end < 0.35 * start, (start, end)
+    # the rotation about the magnetic field shows only through GPS-derived tilt: slower.
+    # Over seed sets 100.., 200.., 300.., 400.. of the 0.2.0 stream end / start is 0.27-0.37
+    # (16 runs); the former 0.35 held for seeds 100.. of the 0.1 stream.
+    assert end < 0.4 * start, (start, end)
     assert np.degrees(att_err[:, -1]).max() < 2.0
 
 
