@@ -29,7 +29,7 @@ import numpy as np
 from . import rng
 from .layout import Layout, UnknownNameError
 from .noise import NoiseDriver
-from .rates import due, due_mask
+from .rates import due, due_mask, next_due
 
 __all__ = ["Kernel", "RateSchedule", "Runtime", "RuntimeView", "UnknownNameError",
            "normalize_rotations"]
@@ -66,6 +66,9 @@ class RateSchedule:
         self.every_output = frozenset(s.name for s in output.slots)
         self.unrated_outputs = frozenset(s.name for s in output.slots if s.rate is None)
         self._out_rates = [rate for _, _, rate in self.rated_outputs]
+        # per rated output (m, d): tick m was looked at and d is the first due tick after it;
+        # a tick n in (m, d] is due iff n == d (the stateless `due` answers any other n)
+        self._next_out = [(0, 0) for _ in self.rated_outputs]
         self._size = output.size
         self._due_spans: dict[tuple[bool, ...], tuple[list[slice], frozenset[str]]] = {}
         self._all_due = tuple(True for _ in self.rated_outputs)
@@ -87,8 +90,7 @@ class RateSchedule:
         if not self.rated_outputs:
             held[...] = fresh
             return self.unrated_outputs
-        dt = self.dt
-        flags = tuple([due(n, dt, rate) for rate in self._out_rates])
+        flags = self._due_flags(n)
         if flags == self._all_due:
             held[...] = fresh
             return self.every_output
@@ -100,6 +102,19 @@ class RateSchedule:
             for sl in spans:
                 held[:, sl] = fresh[:, sl]
         return names
+
+    def _due_flags(self, n: int) -> tuple[bool, ...]:
+        """`due(n)` of every rated output, answered from the next-due cache where it can."""
+        dt, cache, flags = self.dt, self._next_out, []
+        for j, rate in enumerate(self._out_rates):
+            m, d = cache[j]
+            if m < n < d:
+                flags.append(False)
+                continue
+            f = n == d if m < n <= d else due(n, dt, rate)
+            cache[j] = (n, next_due(n, dt, rate))
+            flags.append(f)
+        return tuple(flags)
 
     def _spans(self, flags: tuple[bool, ...]) -> tuple[list[slice], frozenset[str]]:
         """The runs of output components due under `flags`, merged into as few slices as
@@ -157,6 +172,8 @@ class Runtime:
         self.tick, self.kernel, self.who, self.copies = tick, kernel, who, copies
         self.dt = tick.dt
         self.schedule = RateSchedule(tick.inputs, tick.output, tick.dt)
+        # a kernel may offer `evaluate`, the bare C call of its __call__ (one Python frame less)
+        self._evaluate = getattr(kernel, "evaluate", None) or kernel
         self.noise_enabled = bool(noise) and tick.noise.size > 0
         self.sigma = NoiseDriver.sigmas(tick.noise)
         self.nonfinite = nonfinite
@@ -345,16 +362,23 @@ class Runtime:
 
     def advance(self) -> None:
         """One tick: latch, evaluate, check, commit, publish (the outputs land in `held`)."""
-        self.begin()
         k = self.kernel
-        k()
-        if self.copies is None:
+        if self.copies is None:   # `begin` inlined: this is the Python loop's hot path
+            n, sched = self.n, self.schedule
+            if sched.rated_inputs:
+                sched.latch(n, self.u, k.u)
+            k.t[0] = self.t0 + n * self.dt
+            if self.noise_enabled:
+                k.w[:] = self.noise.block(n + 1)
+            self._evaluate()
             if not math.isfinite(k.check[0]):
                 raise FloatingPointError(self._nonfinite_message())
             k.commit(None)
-            self.n += 1
-            self.fresh = self.schedule.publish(self.n, k.y, self.held)
+            self.n = n = n + 1
+            self.fresh = sched.publish(n, k.y, self.held)
             return
+        self.begin()
+        self._evaluate()
         ok = np.isfinite(k.check) & ~self.diverged
         all_ok = bool(ok.all())
         if not all_ok:

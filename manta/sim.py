@@ -148,6 +148,7 @@ class StepKernel:
         self.ev = ev = Evaluator(fn)
         self.t, self.x, self.u, self.w, self.p = ev.args
         self.x_next, self.y, self.check = ev.res
+        self.evaluate = ev._eval   # the bare buffer call, for the runtime's hot path
 
     def __call__(self) -> None:
         self.ev()

@@ -175,3 +175,17 @@ def test_compiled_c_steps_like_the_vm_and_run_like_step():
         c.step()
     assert np.array_equal(traj["quad.position"][-1], c.state["quad.position"])
     assert np.array_equal(traj["quad.gps.position"][-1], c.outputs["quad.gps.position"])
+
+
+def test_the_schedule_answers_due_for_any_tick_order():
+    """RateSchedule's next-due cache agrees with manta.rates.due, whatever order the ticks
+    come in (sequential steps, a rollout's jump, a reset back to 0)."""
+    from manta.rates import due
+    from manta.runtime import RateSchedule
+    tick = Sim(build(), 0.004).tick
+    sched = RateSchedule(tick.inputs, tick.output, tick.dt)
+    rng = np.random.default_rng(0)
+    order = list(range(200)) + [1000, 1001, 0, 5, 4, 25, 26, 3000] + \
+        rng.integers(0, 5000, 300).tolist()
+    for n in order:
+        assert sched._due_flags(n) == (due(n, tick.dt, 10.0),), n
