@@ -70,7 +70,7 @@ class RateSchedule:
         # a tick n in (m, d] is due iff n == d (the stateless `due` answers any other n)
         self._next_out = [(0, 0) for _ in self.rated_outputs]
         self._size = output.size
-        self._due_spans: dict[tuple[bool, ...], tuple[list[slice], frozenset[str]]] = {}
+        self._due_masks: dict[tuple[bool, ...], tuple[np.ndarray, frozenset[str]]] = {}
         self._all_due = tuple(True for _ in self.rated_outputs)
 
     def latch(self, n: int, user: np.ndarray, applied: np.ndarray) -> None:
@@ -94,13 +94,8 @@ class RateSchedule:
         if flags == self._all_due:
             held[...] = fresh
             return self.every_output
-        spans, names = self._spans(flags)
-        if held.ndim == 1:
-            for sl in spans:
-                held[sl] = fresh[sl]
-        else:
-            for sl in spans:
-                held[:, sl] = fresh[:, sl]
+        mask, names = self._due_mask(flags)
+        np.copyto(held, fresh, where=mask)   # one call, one copy's mask broadcast over N
         return names
 
     def _due_flags(self, n: int) -> tuple[bool, ...]:
@@ -116,18 +111,16 @@ class RateSchedule:
             flags.append(f)
         return tuple(flags)
 
-    def _spans(self, flags: tuple[bool, ...]) -> tuple[list[slice], frozenset[str]]:
-        """The runs of output components due under `flags`, merged into as few slices as
-        possible (one copy each, as the FMU's copy_due), and the names published (cached)."""
-        got = self._due_spans.get(flags)
+    def _due_mask(self, flags: tuple[bool, ...]) -> tuple[np.ndarray, frozenset[str]]:
+        """Which output components are due under `flags` (a bool mask) and the names
+        published (cached per pattern)."""
+        got = self._due_masks.get(flags)
         if got is None:
             due_comp = np.ones(self._size, dtype=bool)
             for (_, idx, _), f in zip(self.rated_outputs, flags):
                 due_comp[idx] = f
-            edges = np.flatnonzero(np.diff(np.concatenate([[0], due_comp.astype(int), [0]])))
-            spans = [slice(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2])]
-            got = (spans, self.fresh_names(flags))
-            self._due_spans[flags] = got
+            got = (due_comp, self.fresh_names(flags))
+            self._due_masks[flags] = got
         return got
 
     def fresh_names(self, flags: tuple[bool, ...]) -> frozenset[str]:
