@@ -7,18 +7,7 @@
 #include <string.h>
 
 #include "fmi2Functions.h"
-
-static int failures = 0;
-
-#define EXPECT(call, want)                                                              \
-    do {                                                                                \
-        int got_ = (int)(call);                                                         \
-        if (got_ != (want)) {                                                           \
-            fprintf(stderr, "line %d: %s returned %d, want %d\n", __LINE__, #call, got_, \
-                    (int)(want));                                                       \
-            ++failures;                                                                 \
-        }                                                                               \
-    } while (0)
+#include "fmu_expect.h"
 
 static void logger(fmi2ComponentEnvironment e, fmi2String n, fmi2Status s, fmi2String c,
                    fmi2String m, ...) {
@@ -67,7 +56,8 @@ static void run(const char *guid, unsigned n_real, double dt, const fmi2Callback
     EXPECT(fmi2GetReal(c, vr, n_real, v), fmi2OK);
     EXPECT(fmi2GetString(c, &bad, 1, NULL), fmi2Error);
     EXPECT(fmi2SetString(c, NULL, 0, NULL), fmi2OK);
-    EXPECT(fmi2GetDirectionalDerivative(c, NULL, 0, NULL, 0, NULL, NULL), fmi2Error);
+    EXPECT(fmi2GetDirectionalDerivative(c, NULL, 0, NULL, 0, NULL, NULL), fmi2OK); /* empty */
+    EXPECT(fmi2GetDirectionalDerivative(c, vr, n_real, vr, n_real, v, v), fmi2Error);
     EXPECT(fmi2SetRealInputDerivatives(c, NULL, 0, NULL, NULL), fmi2Error);
     EXPECT(fmi2GetRealOutputDerivatives(c, NULL, 0, NULL, NULL), fmi2Error);
     EXPECT(fmi2CancelStep(c), fmi2Error);
