@@ -75,7 +75,7 @@ class RateFollower:
             return False
         old, new = self.inner, self._stepper(rate)
         new.sim.reset(_carried(old.sim))
-        new.sim.t0 = old.sim.t              # the world's clock goes on where it was
+        new.sim.runtime.t0 = old.sim.t      # the world's clock goes on where it was
         self._base, self._frames = self.clock, 0
         new.n, self.inner, self.rate = old.n, new, rate
         for callback in self.on_retime:
