@@ -1,15 +1,11 @@
 /* manta FMU: the FMI 2.0 common and co-simulation functions, a thin adapter over the shared
  * core (manta_api.h): lifecycle and stepping in manta_instance.c, values in manta_values.c,
  * FMU state in manta_state.c, derivatives in manta_derivatives.c. */
-#include <math.h>
-#include <stdarg.h>
-#include <stdio.h>
-#include <string.h>
+#include <stddef.h>
 
 #include "manta_api.h"
 
 #define ALL MANTA_ANY_LIVE
-#define P(x) MANTA_PHASE(MANTA_##x)
 #define M(c) ((manta_instance *)(c))
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
