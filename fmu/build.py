@@ -1,10 +1,14 @@
-"""Compile an FMU's sources into its shared library with the system C compiler, cached by hash.
+"""Compile an FMU's sources into its shared libraries, for the host and cross targets, cached.
 
-`compile_sources(files, model_identifier)` writes `files` (name -> text) plus the FMI headers
-from the installed fmpy package into a build folder and runs
-`cc -shared -fPIC -O2 -ffp-contract=off -fvisibility=hidden -static-libgcc ... -lm`. The result
-is cached under `$MANTA_CACHE/fmu/<sha256>/` (default `~/.cache/manta`), keyed by every source
-byte, the flags and the compiler's version: exporting the same tick twice compiles once.
+`compile_sources(files, model_identifier, target=...)` writes `files` (name -> text) plus the
+FMI headers from the installed fmpy package into a build folder and runs the target's C
+compiler (`cc -shared -fPIC -O2 -ffp-contract=off -fvisibility=hidden -static-libgcc ... -lm`
+for Linux; mingw-w64 for Windows). `compile_targets` builds several targets at once. Every
+result is cached under `$MANTA_CACHE/fmu/<sha256>/` (default `~/.cache/manta`), keyed by every
+source byte, the flags and the compiler's version: exporting the same tick twice compiles once.
+
+`PLATFORMS` is the one table of which `binaries/<platform>` folder each FMI version knows and
+which toolchain builds it; `compiler(target=...)` is the one place a compiler is found.
 """
 from __future__ import annotations
 
@@ -14,38 +18,106 @@ import os
 import shutil
 import subprocess
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Mapping
+from typing import Mapping, Sequence
 
-from .errors import CompileError
+from .errors import CompileError, MissingCompilerError
 
-FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
-CFLAGS = ("-O2", "-fPIC", "-std=c99", "-ffp-contract=off", "-fvisibility=hidden", "-Wall",
-          "-Wno-unused-parameter", "-Wno-unused-function")
-LDFLAGS = ("-shared", "-static-libgcc", "-Wl,-z,defs")
+FMI_HEADERS: dict[int, tuple[str, ...]] = {
+    2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
+    3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h"),
+}
+CFLAGS = ("-O2", "-std=c99", "-ffp-contract=off", "-Wall", "-Wno-unused-parameter",
+          "-Wno-unused-function")
+HOST_TARGET = "x86_64-linux"
 
 
-def fmi_headers() -> dict[str, bytes]:
-    """The FMI 2.0 headers shipped with fmpy (fmpy/c-code), by name."""
+@dataclass(frozen=True)
+class Toolchain:
+    """How one target's shared library is built: its compiler, flags and file suffix."""
+
+    target: str                 # "<arch>-<os>", the FMI 3 platform tuple
+    compilers: tuple[str, ...]  # names looked up on PATH; () = the host's C compiler
+    package: str                # the Debian package that installs the compiler
+    suffix: str                 # ".so" or ".dll"
+    cflags: tuple[str, ...]
+    ldflags: tuple[str, ...]
+
+
+_ELF_CFLAGS = ("-fPIC", "-fvisibility=hidden")
+_ELF_LDFLAGS = ("-shared", "-static-libgcc", "-Wl,-z,defs")
+
+TOOLCHAINS: dict[str, Toolchain] = {t.target: t for t in (
+    Toolchain("x86_64-linux", (), "gcc", ".so", _ELF_CFLAGS, _ELF_LDFLAGS),
+    Toolchain("aarch64-linux", ("aarch64-linux-gnu-gcc",), "gcc-aarch64-linux-gnu", ".so",
+              _ELF_CFLAGS, _ELF_LDFLAGS),
+    # C99 printf for the log messages (%llu, nan) as on Linux; `-static` so the DLL needs
+    # only KERNEL32 and msvcrt; no PE timestamp, so the archive stays byte-deterministic.
+    Toolchain("x86_64-windows", ("x86_64-w64-mingw32-gcc",), "gcc-mingw-w64-x86-64", ".dll",
+              ("-D__USE_MINGW_ANSI_STDIO=1",),
+              ("-shared", "-static-libgcc", "-static", "-Wl,--no-insert-timestamp")),
+)}
+
+# binaries/<platform> folder -> target, per FMI version; the host platform comes first.
+PLATFORMS: dict[int, dict[str, str]] = {
+    2: {"linux64": "x86_64-linux", "win64": "x86_64-windows"},
+    3: {"x86_64-linux": "x86_64-linux", "x86_64-windows": "x86_64-windows",
+        "aarch64-linux": "aarch64-linux"},
+}
+
+
+def platforms(fmi_version: int) -> dict[str, str]:
+    """`binaries/` folder -> target of `fmi_version` (2 or 3)."""
+    try:
+        return PLATFORMS[fmi_version]
+    except KeyError:
+        raise CompileError(f"FMI version {fmi_version!r} has no platform table; "
+                           f"use one of {sorted(PLATFORMS)}") from None
+
+
+def fmi_headers(*, fmi_version: int = 2) -> dict[str, bytes]:
+    """The FMI headers of `fmi_version` shipped with fmpy (fmpy/c-code), by name."""
     try:
         import fmpy
     except ImportError as e:  # pragma: no cover - fmpy is a dependency
-        raise CompileError("the FMI 2.0 headers come from the fmpy package; "
+        raise CompileError("the FMI headers come from the fmpy package; "
                            "install it with `pip install fmpy`") from e
     root = Path(os.path.dirname(fmpy.__file__)) / "c-code"
-    missing = [h for h in FMI_HEADERS if not (root / h).is_file()]
+    names = FMI_HEADERS[fmi_version]
+    missing = [h for h in names if not (root / h).is_file()]
     if missing:
         raise CompileError(f"fmpy at {root.parent} lacks the FMI headers {missing}; "
                            f"reinstall fmpy (`pip install --force-reinstall fmpy`)")
-    return {h: (root / h).read_bytes() for h in FMI_HEADERS}
+    return {h: (root / h).read_bytes() for h in names}
 
 
-def compiler() -> str:
-    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
-    if not cc:
-        raise CompileError("no C compiler found: the FMU is built with the system `cc`. "
-                           "Install one (Debian: `apt-get install gcc`) or set CC")
-    return cc
+def toolchain(target: str) -> Toolchain:
+    try:
+        return TOOLCHAINS[target]
+    except KeyError:
+        raise CompileError(f"no toolchain for target {target!r}; known targets: "
+                           f"{', '.join(TOOLCHAINS)}") from None
+
+
+def compiler(*, target: str = HOST_TARGET) -> str:
+    """The C compiler that builds for `target`: for the host $CC, else cc or gcc; for a cross
+    target its GNU cross compiler on PATH. Raises MissingCompilerError naming the package."""
+    tc = toolchain(target)
+    if not tc.compilers:
+        cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+        if not cc:
+            raise MissingCompilerError(
+                "no C compiler found: the FMU is built with the system `cc`. Install one "
+                "(Debian: `apt-get install gcc`) or set CC", target=target, package=tc.package)
+        return cc
+    for name in tc.compilers:
+        found = shutil.which(name)
+        if found:
+            return found
+    raise MissingCompilerError(
+        f"no {target} cross compiler ({' or '.join(tc.compilers)}) on PATH; install it "
+        f"(Debian: `apt-get install {tc.package}`)", target=target, package=tc.package)
 
 
 def _compiler_version(cc: str) -> str:
@@ -62,9 +134,11 @@ def cache_dir() -> Path:
     return Path(manta_cache()) / "fmu"
 
 
-def _key(files: Mapping[str, str], headers: Mapping[str, bytes], cc: str, lib: str) -> str:
+def _key(files: Mapping[str, str], headers: Mapping[str, bytes], cc: str, lib: str,
+         tc: Toolchain) -> str:
     h = hashlib.sha256()
-    for part in (lib, " ".join(CFLAGS + LDFLAGS), _compiler_version(cc)):
+    flags = " ".join(CFLAGS + tc.cflags + tc.ldflags)
+    for part in (tc.target, lib, flags, _compiler_version(cc)):
         h.update(part.encode() + b"\0")
     for name in sorted(files):
         h.update(name.encode() + b"\0" + files[name].encode() + b"\0")
@@ -88,36 +162,70 @@ def _run(cmd: list[str], cwd: Path) -> None:
                            f"{proc.stderr[-4000:]}")
 
 
-def _build(folder: Path, sources: list[str], lib: str, cc: str) -> Path:
-    """Compile each unit in parallel (casadi's tick is the long one), then link."""
-    def obj(src: str) -> str:
+@dataclass(frozen=True)
+class _Job:
+    """One target's build: where, with what, and the cache entry it fills."""
+
+    tc: Toolchain
+    cc: str
+    folder: Path
+    lib: str
+    cached: Path
+
+
+def _build(jobs: Sequence[_Job], sources: Sequence[str]) -> dict[str, bytes]:
+    """Compile every unit of every job in one pool (casadi's tick is the long one), then link
+    each; target -> library bytes."""
+    def obj(job: _Job, src: str) -> str:
         o = src[:-2] + ".o"
-        _run([cc, *CFLAGS, "-I.", "-c", src, "-o", o], folder)
+        _run([job.cc, *CFLAGS, *job.tc.cflags, "-I.", "-c", src, "-o", o], job.folder)
         return o
+    tasks = [(job, src) for job in jobs for src in sources]
     with concurrent.futures.ThreadPoolExecutor(max_workers=min(4, os.cpu_count() or 1)) as ex:
-        objects = list(ex.map(obj, sources))
-    _run([cc, *LDFLAGS, "-o", lib, *objects, "-lm"], folder)
-    return folder / lib
+        objects = list(ex.map(lambda t: obj(*t), tasks))
+    out = {}
+    for i, job in enumerate(jobs):
+        mine = objects[i * len(sources):(i + 1) * len(sources)]
+        _run([job.cc, *job.tc.ldflags, "-o", job.lib, *mine, "-lm"], job.folder)
+        out[job.tc.target] = (job.folder / job.lib).read_bytes()
+    return out
+
+
+def compile_targets(files: Mapping[str, str], model_identifier: str, *,
+                    targets: Sequence[str], fmi_version: int = 2,
+                    use_cache: bool = True) -> dict[str, bytes]:
+    """target -> bytes of `<model_identifier><suffix>` built from `files` (name -> C text);
+    raises MissingCompilerError for a target whose compiler is not installed."""
+    headers = fmi_headers(fmi_version=fmi_version)
+    sources = sorted(n for n in files if n.endswith(".c"))
+    out: dict[str, bytes] = {}
+    with tempfile.TemporaryDirectory(prefix="manta_fmu_build_") as tmp:
+        jobs = []
+        for target in dict.fromkeys(targets):
+            tc = toolchain(target)
+            cc = compiler(target=target)
+            lib = model_identifier + tc.suffix
+            cached = cache_dir() / _key(files, headers, cc, lib, tc) / lib
+            if use_cache and cached.is_file():
+                out[target] = cached.read_bytes()
+                continue
+            folder = Path(tmp) / target
+            write_tree(folder, files, headers)
+            jobs.append(_Job(tc, cc, folder, lib, cached))
+        built = _build(jobs, sources) if jobs else {}
+    for job in jobs:
+        if use_cache:
+            _store(job.cached, built[job.tc.target])
+    out.update(built)
+    return {t: out[t] for t in dict.fromkeys(targets)}
 
 
 def compile_sources(files: Mapping[str, str], model_identifier: str, *,
+                    target: str = HOST_TARGET, fmi_version: int = 2,
                     use_cache: bool = True) -> bytes:
-    """The bytes of `<model_identifier>.so` built from `files` (name -> C text)."""
-    cc = compiler()
-    headers = fmi_headers()
-    lib = model_identifier + ".so"
-    sources = sorted(n for n in files if n.endswith(".c"))
-    key = _key(files, headers, cc, lib)
-    cached = cache_dir() / key / lib
-    if use_cache and cached.is_file():
-        return cached.read_bytes()
-    with tempfile.TemporaryDirectory(prefix="manta_fmu_build_") as tmp:
-        folder = Path(tmp)
-        write_tree(folder, files, headers)
-        data = _build(folder, sources, lib, cc).read_bytes()
-    if use_cache:
-        _store(cached, data)
-    return data
+    """The bytes of `<model_identifier>.so` (`.dll` on Windows) built from `files`."""
+    return compile_targets(files, model_identifier, targets=[target], fmi_version=fmi_version,
+                           use_cache=use_cache)[target]
 
 
 def _store(path: Path, data: bytes) -> None:

@@ -32,8 +32,25 @@ def register(subparsers) -> argparse.ArgumentParser:
     exp.add_argument("--seed", type=int, default=0, help="start value of noise_seed")
     exp.add_argument("--no-noise", action="store_true", help="noise_enabled starts false")
     exp.add_argument("--no-cache", action="store_true", help="always recompile the C")
+    add_platforms_option(exp)
     exp.set_defaults(func=run_export)
     return fmu
+
+
+def add_platforms_option(parser: argparse.ArgumentParser) -> None:
+    """`--platforms linux64,win64`: the binaries/ folders to build (default: every platform
+    whose compiler is installed; a missing cross compiler is named with its Debian package)."""
+    parser.add_argument("--platforms", type=_platform_list, default=None, metavar="P1,P2",
+                        help="binaries to build, comma-separated (FMI 2: linux64, win64); "
+                             "default: linux64 and every platform whose cross compiler is "
+                             "installed")
+
+
+def _platform_list(text: str) -> list[str]:
+    names = [p.strip() for p in text.split(",") if p.strip()]
+    if not names:
+        raise argparse.ArgumentTypeError(f"{text!r} names no platform; e.g. linux64,win64")
+    return names
 
 
 def run_export(args) -> int:
@@ -48,7 +65,7 @@ def run_export(args) -> int:
         world = load_world(args.model)
         report = export(world, output, dt=args.dt, model_identifier=args.model_identifier,
                         integrator=args.integrator, seed=args.seed, noise=not args.no_noise,
-                        use_cache=not args.no_cache)
+                        use_cache=not args.no_cache, platforms=args.platforms)
     except (ExportError, CompileError) as e:
         print(f"manta fmu export: {e}", file=sys.stderr)
         return 1

@@ -4,9 +4,11 @@
     report = fmu.export_tick(tick, "quad.fmu")              # any Tick (duck-typed)
 
 The archive holds modelDescription.xml, binaries/linux64/<id>.so (casadi's C for the tick and
-the C wrapper in fmu/c, libm the only shared dependency), and sources/ with every C file,
-the FMI headers and buildDescription.xml, so `fmpy compile` rebuilds it elsewhere. The archive
-is byte-deterministic: the same tick gives the same file, GUID included.
+the C wrapper in fmu/c, libm the only shared dependency), binaries/win64/<id>.dll where the
+mingw-w64 cross compiler is installed (`platforms` chooses; `build.PLATFORMS` lists them per FMI
+version), and sources/ with every C file, the FMI headers and buildDescription.xml, so `fmpy
+compile` rebuilds it elsewhere. The archive is byte-deterministic: the same tick gives the same
+file, GUID included.
 """
 from __future__ import annotations
 
@@ -17,14 +19,15 @@ import uuid
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Sequence
 
 from . import build, codegen, model_description
-from .errors import ExportError
+from .errors import ExportError, MissingCompilerError
 from .variables import VariableTable, build_table
 
 _C_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _ZIP_TIME = (1980, 1, 1, 0, 0, 0)
-PLATFORM = "linux64"
+PLATFORM = "linux64"  # the host platform of FMI 2, always built by default
 
 
 @dataclass(frozen=True)
@@ -41,6 +44,8 @@ class ExportReport:
     seconds: float
     sources: tuple[str, ...] = field(default=())
     slots: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    platforms: tuple[str, ...] = (PLATFORM,)
+    not_built: dict[str, str] = field(default_factory=dict)  # platform -> what to install
 
     def summary(self) -> str:
         c = self.counts
@@ -55,6 +60,8 @@ class ExportReport:
               (("input", "inputs"), ("output", "outputs"), ("param", "tunable parameters"),
                ("state", "states"))],
             f"  capabilities: {caps}",
+            f"  binaries: {', '.join(self.platforms)}",
+            *[f"  {p} not built: {why}" for p, why in self.not_built.items()],
             f"  sources: {', '.join(self.sources)}",
         ])
 
@@ -77,9 +84,10 @@ def _check_platform() -> None:
     import sys
     if not (sys.platform.startswith("linux") and platform.machine() in ("x86_64", "AMD64")):
         from .errors import CompileError
-        raise CompileError(f"the FMU exporter builds binaries/linux64 only, this is "
-                           f"{sys.platform}/{platform.machine()}; export on x86_64 Linux (the "
-                           f"FMU's sources/ then rebuild elsewhere with `fmpy compile`)")
+        raise CompileError(f"the FMU exporter runs on x86_64 Linux (it cross-compiles the other "
+                           f"platforms from there), this is {sys.platform}/{platform.machine()};"
+                           f" export on x86_64 Linux (the FMU's sources/ then rebuild elsewhere "
+                           f"with `fmpy compile`)")
 
 
 def _guid(*parts: str) -> str:
@@ -97,9 +105,12 @@ def _version() -> str:
 
 def export_tick(tick, path, *, model_identifier: str | None = None,
                 model_name: str | None = None, description: str = "",
-                seed: int = 0, noise: bool = True, use_cache: bool = True) -> ExportReport:
+                seed: int = 0, noise: bool = True, use_cache: bool = True,
+                platforms: Sequence[str] | None = None) -> ExportReport:
     """Write the FMU of `tick` to `path`; `seed`/`noise` are the defaults of noise_seed and
-    noise_enabled (Sim's defaults: seed 0, noise on)."""
+    noise_enabled (Sim's defaults: seed 0, noise on). `platforms` names the `binaries/`
+    folders to build (e.g. ["linux64", "win64"]); None builds linux64 and every other
+    platform whose cross compiler is installed (`report.not_built` says what to install)."""
     t_start = time.perf_counter()
     path = Path(path)
     ident = model_identifier or default_identifier(path)
@@ -110,21 +121,23 @@ def export_tick(tick, path, *, model_identifier: str | None = None,
     if not float(tick.dt) > 0:
         raise ExportError(f"tick.dt = {tick.dt!r}: the FMU's fixed step must be positive")
     _check_platform()
+    select_platforms(platforms)  # a wrong platform name fails before any code generation
     table = build_table(tick, seed=seed, noise=noise)
     tick_files = codegen.render_tick(tick)
     files, xml, guid = _render(tick, table, tick_files, ident=ident,
                                name=model_name or ident, description=description,
                                seed=seed, noise=noise)
-    lib = build.compile_sources(files, ident, use_cache=use_cache)
+    binaries = build_binaries(files, ident, platforms=platforms, use_cache=use_cache)
     c_files = codegen.c_sources(files)
     bd = model_description.render_build_description(model_identifier=ident, sources=c_files)
-    _write_archive(path, xml, ident, lib, files, bd)
+    _write_archive(path, xml, binaries.entries, files, bd)
     caps = dict(model_description.Capabilities().attributes())
     return ExportReport(path=path, model_identifier=ident, guid=guid, dt=float(tick.dt),
                         counts=dict(table.sizes), capabilities=caps,
                         size_bytes=path.stat().st_size,
                         seconds=time.perf_counter() - t_start, sources=tuple(c_files),
-                        slots=_slot_names(tick))
+                        slots=_slot_names(tick), platforms=binaries.built,
+                        not_built=binaries.not_built)
 
 
 def _slot_names(tick) -> dict[str, tuple[str, ...]]:
@@ -151,10 +164,57 @@ def _render(tick, table: VariableTable, tick_files, *, ident, name, description,
     return files, xml, guid
 
 
-def _write_archive(path: Path, xml: str, ident: str, lib: bytes, files, build_description: str
-                   ) -> None:
+@dataclass(frozen=True)
+class Binaries:
+    """The compiled libraries of one FMU: archive path -> bytes, and what was left out."""
+
+    entries: dict[str, bytes]
+    built: tuple[str, ...]
+    not_built: dict[str, str]
+
+
+def select_platforms(requested: Sequence[str] | None, *, fmi_version: int = 2
+                     ) -> tuple[dict[str, str], bool]:
+    """(platform -> target to build, whether each must build). None: every platform of the
+    FMI version, of which only the host one must build (a missing cross compiler is skipped)."""
+    table = build.platforms(fmi_version)
+    if requested is None:
+        return dict(table), False
+    names = list(dict.fromkeys(requested))
+    unknown = [p for p in names if p not in table]
+    if unknown or not names:
+        raise ExportError(f"platforms = {list(requested)!r}: FMI {fmi_version} FMUs are built "
+                          f"for {', '.join(table)}; name one or more of those, e.g. "
+                          f"{','.join(table)}")
+    return {p: table[p] for p in names}, True
+
+
+def build_binaries(files, ident: str, *, platforms: Sequence[str] | None = None,
+                   fmi_version: int = 2, use_cache: bool = True) -> Binaries:
+    """Compile `files` for the selected platforms into `binaries/<platform>/<ident><suffix>`."""
+    chosen, required = select_platforms(platforms, fmi_version=fmi_version)
+    host = next(iter(build.platforms(fmi_version)))
+    buildable, not_built = {}, {}
+    for plat, target in chosen.items():
+        try:
+            build.compiler(target=target)
+            buildable[plat] = target
+        except MissingCompilerError as e:
+            if required or plat == host:
+                raise MissingCompilerError(f"platform {plat}: {e}", target=e.target,
+                                           package=e.package) from e
+            not_built[plat] = f"apt-get install {e.package} (Debian) to add it"
+    libs = build.compile_targets(files, ident, targets=list(buildable.values()),
+                                 fmi_version=fmi_version, use_cache=use_cache)
+    entries = {f"binaries/{plat}/{ident}{build.toolchain(t).suffix}": libs[t]
+               for plat, t in buildable.items()}
+    return Binaries(entries=entries, built=tuple(buildable), not_built=not_built)
+
+
+def _write_archive(path: Path, xml: str, binaries: dict[str, bytes], files,
+                   build_description: str) -> None:
     entries: list[tuple[str, bytes]] = [("modelDescription.xml", xml.encode())]
-    entries.append((f"binaries/{PLATFORM}/{ident}.so", lib))
+    entries.extend(sorted(binaries.items()))
     for name, text in sorted(files.items()):
         entries.append((f"sources/{name}", text.encode()))
     for name, data in sorted(build.fmi_headers().items()):
@@ -173,9 +233,11 @@ def _write_archive(path: Path, xml: str, ident: str, lib: bytes, files, build_de
 
 def export(world, path, *, dt: float, model_identifier: str | None = None,
            model_name: str | None = None, description: str = "", integrator: str = "rk4",
-           seed: int = 0, noise: bool = True, use_cache: bool = True) -> ExportReport:
+           seed: int = 0, noise: bool = True, use_cache: bool = True,
+           platforms: Sequence[str] | None = None) -> ExportReport:
     """Compile `world` at `dt` with every promotable Parameter promoted, and export the FMU."""
     tick = world.compile(dt, integrator=integrator, parameters="all")
     return export_tick(tick, path, model_identifier=model_identifier,
                        model_name=model_name or getattr(world, "name", None),
-                       description=description, seed=seed, noise=noise, use_cache=use_cache)
+                       description=description, seed=seed, noise=noise, use_cache=use_cache,
+                       platforms=platforms)
