@@ -10,8 +10,32 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "manta_tick_config.h"
 #include "fmi2Functions.h"
 #include "manta_tick.h"
+
+/* fmpy's copy of fmi2Functions.h always expands fmi2FullName(name) to `name`; restore the
+ * standard's `FMI2_FUNCTION_PREFIX ## name` so a static-link build gets prefixed entry points
+ * with either header. */
+#ifdef FMI2_FUNCTION_PREFIX
+#undef fmi2FullName
+#define fmi2FullName(name) MANTA_CAT(FMI2_FUNCTION_PREFIX, name)
+#endif
+
+/* A static-link build (FMI2_FUNCTION_PREFIX defined) prefixes the wrapper's external helpers
+ * as manta_tick_config.h prefixes casadi's; a shared library hides them instead. */
+#ifdef MANTA_SYMBOL_PREFIX
+#define manta_model_info MANTA_PREFIXED(manta_model_info)
+#define manta_log MANTA_PREFIXED(manta_log)
+#define manta_alloc MANTA_PREFIXED(manta_alloc)
+#define manta_free MANTA_PREFIXED(manta_free)
+#define manta_allowed MANTA_PREFIXED(manta_allowed)
+#define manta_initialize MANTA_PREFIXED(manta_initialize)
+#define manta_do_ticks MANTA_PREFIXED(manta_do_ticks)
+#define manta_defaults MANTA_PREFIXED(manta_defaults)
+#define manta_real_range MANTA_PREFIXED(manta_real_range)
+#define manta_uri_to_path MANTA_PREFIXED(manta_uri_to_path)
+#endif
 
 #if defined(__GNUC__) && !defined(_WIN32)
 #pragma GCC visibility push(hidden)

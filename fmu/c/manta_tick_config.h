@@ -1,10 +1,73 @@
-/* Included by the generated manta_tick.c: keeps casadi's functions out of the FMU's exported
- * symbols, so two FMUs (or a host defining its own `manta_step`) never bind to each other. */
+/* Included by the generated manta_tick.c (before any of its code) and by manta_fmu.h: how the
+ * FMU's internal symbols are kept apart from every other FMU's and from the host's.
+ *
+ * Shared library (the default): casadi's functions and the wrapper's helpers are hidden, so
+ * only the fmi2* entry points are exported and two FMUs (or a host defining its own
+ * `manta_step`) never bind to each other.
+ *
+ * Static link: compile the sources with the standard `-DFMI2_FUNCTION_PREFIX=<id>_` (FMI 3:
+ * FMI3_FUNCTION_PREFIX). The FMI headers then name the entry points `<id>_fmi2DoStep` etc., and
+ * the macros below give every other external symbol the same prefix (`<id>_manta_log`,
+ * `<id>_manta_step`, `<id>_tick_sq`), so several manta FMUs link into one program.
+ * A new casadi function added to manta_tick.c needs its names in MANTA_CASADI_NAMES below;
+ * tests/fmu/test_fmu_static_link.py fails on any unprefixed external symbol. */
 #ifndef MANTA_TICK_CONFIG_H
 #define MANTA_TICK_CONFIG_H
+
 #if defined(__GNUC__) && !defined(_WIN32)
 #define CASADI_SYMBOL_EXPORT __attribute__((visibility("hidden")))
 #else
 #define CASADI_SYMBOL_EXPORT
 #endif
+
+#if defined(FMI3_FUNCTION_PREFIX)
+#define MANTA_SYMBOL_PREFIX FMI3_FUNCTION_PREFIX
+#elif defined(FMI2_FUNCTION_PREFIX)
+#define MANTA_SYMBOL_PREFIX FMI2_FUNCTION_PREFIX
+#endif
+
+#ifdef MANTA_SYMBOL_PREFIX
+#define MANTA_CAT_(a, b) a##b
+#define MANTA_CAT(a, b) MANTA_CAT_(a, b)
+#define MANTA_PREFIXED(name) MANTA_CAT(MANTA_SYMBOL_PREFIX, name)
+
+/* casadi's own helpers (casadi_sq, casadi_f0, ...): CASADI_PREFIX is expanded only where they
+ * are used, after this header. */
+#undef CASADI_PREFIX
+#define CASADI_PREFIX(ID) MANTA_PREFIXED(MANTA_CAT(tick_, ID))
+
+/* casadi's external functions, per generated function F (manta_step, manta_outputs). */
+#define manta_tick__casadi_version MANTA_PREFIXED(manta_tick__casadi_version)
+#define manta_tick__casadi_int_size MANTA_PREFIXED(manta_tick__casadi_int_size)
+#define manta_tick__casadi_real_size MANTA_PREFIXED(manta_tick__casadi_real_size)
+#define manta_step MANTA_PREFIXED(manta_step)
+#define manta_step_checkout MANTA_PREFIXED(manta_step_checkout)
+#define manta_step_release MANTA_PREFIXED(manta_step_release)
+#define manta_step_incref MANTA_PREFIXED(manta_step_incref)
+#define manta_step_decref MANTA_PREFIXED(manta_step_decref)
+#define manta_step_n_in MANTA_PREFIXED(manta_step_n_in)
+#define manta_step_n_out MANTA_PREFIXED(manta_step_n_out)
+#define manta_step_default_in MANTA_PREFIXED(manta_step_default_in)
+#define manta_step_name_in MANTA_PREFIXED(manta_step_name_in)
+#define manta_step_name_out MANTA_PREFIXED(manta_step_name_out)
+#define manta_step_sparsity_in MANTA_PREFIXED(manta_step_sparsity_in)
+#define manta_step_sparsity_out MANTA_PREFIXED(manta_step_sparsity_out)
+#define manta_step_work MANTA_PREFIXED(manta_step_work)
+#define manta_step_work_bytes MANTA_PREFIXED(manta_step_work_bytes)
+#define manta_outputs MANTA_PREFIXED(manta_outputs)
+#define manta_outputs_checkout MANTA_PREFIXED(manta_outputs_checkout)
+#define manta_outputs_release MANTA_PREFIXED(manta_outputs_release)
+#define manta_outputs_incref MANTA_PREFIXED(manta_outputs_incref)
+#define manta_outputs_decref MANTA_PREFIXED(manta_outputs_decref)
+#define manta_outputs_n_in MANTA_PREFIXED(manta_outputs_n_in)
+#define manta_outputs_n_out MANTA_PREFIXED(manta_outputs_n_out)
+#define manta_outputs_default_in MANTA_PREFIXED(manta_outputs_default_in)
+#define manta_outputs_name_in MANTA_PREFIXED(manta_outputs_name_in)
+#define manta_outputs_name_out MANTA_PREFIXED(manta_outputs_name_out)
+#define manta_outputs_sparsity_in MANTA_PREFIXED(manta_outputs_sparsity_in)
+#define manta_outputs_sparsity_out MANTA_PREFIXED(manta_outputs_sparsity_out)
+#define manta_outputs_work MANTA_PREFIXED(manta_outputs_work)
+#define manta_outputs_work_bytes MANTA_PREFIXED(manta_outputs_work_bytes)
+#endif
+
 #endif

@@ -164,7 +164,7 @@ print(json.dumps([list(map(float, row)) for row in r]))
 
 def _simulate(path: Path, remote: str, env: dict[str, str], timeout: float):
     start = {"noise_enabled": False, **QUAD_INPUTS}
-    proc = subprocess.Popen([sys.executable, "-c", _REMOTE, str(path), repr(50 * H), repr(H),
+    proc = subprocess.Popen([sys.executable, "-c", _REMOTE, str(path), repr(10 * H), repr(H),
                              json.dumps(start), remote], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
     try:
@@ -187,14 +187,15 @@ def test_fmpy_remoting_runs_the_win64_dll_under_wine(quad_module, quad_fmu, tmp_
     fmu.export(quad_module.build(), win_only, dt=QUAD_DT, model_identifier="quad",
                platforms=["win64"])
     want = _simulate(quad_fmu, "", env, timeout=120)
-    for _attempt in range(2):
-        got = _simulate(win_only, "win64", env, timeout=45)
-        if got is not None:
-            assert got == want
-            return
-    # fmpy's server_tcp.exe watches its lock file with CreateFileA(..., share 0): on Windows
-    # that fails while the client holds the file, but under wine the linux64 client's POSIX
-    # lock is invisible, so the server stops its RPC loop after ~0.5 s and the client, which
-    # has no RPC timeout, waits forever. Runs finishing in that window pass.
-    pytest.xfail("fmpy remoting hung twice: its win64 server quits 0.5 s after start under "
-                 "wine (it cannot see the linux64 client's lock) and the client never times out")
+    got = _simulate(win_only, "win64", env, timeout=60)
+    if got is None:
+        # fmpy's server_tcp.exe polls its lock file every 0.5 s with CreateFileA(GENERIC_WRITE,
+        # share 0, CREATE_ALWAYS) and stops when that succeeds. On Windows it fails while the
+        # client holds the file; under wine the linux64 client's fcntl read lock is invisible
+        # (and as root the file's mode does not stop it), so the server stops ~0.5-1 s after it
+        # started and the client, whose RPC calls have no timeout, waits forever. A run that
+        # finishes inside that window passes (most runs on an idle machine, 10 steps).
+        pytest.xfail("fmpy remoting hung: its win64 server quits ~0.5 s after start under "
+                     "wine (it cannot see the linux64 client's lock file lock) and the "
+                     "client never times out")
+    assert got == want  # bit for bit: noise off, the same digits on both platforms

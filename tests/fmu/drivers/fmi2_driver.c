@@ -5,8 +5,8 @@
  *   fmi2_driver LIB GUID STEP N_STEPS OUT_VRS [VR=VALUE | bVR=0|1 ...]
  *
  * OUT_VRS is a comma-separated list of Real value references. VR=VALUE pairs set Reals (bVR=
- * Booleans) before fmi2ExitInitializationMode. Prints the outputs after each step as "%.17g" numbers, one line
- * per step; then restores the FMU state taken halfway (also through serialised bytes), steps
+ * Booleans) before fmi2ExitInitializationMode. Prints the outputs after each step as "%.17g"
+ * numbers, one line per step; then restores the FMU state taken halfway (also through serialised bytes), steps
  * to the end again and prints "replay identical" when both replays equal the first run.
  * Exit status: 0 ok, 1 a call failed (the message is on stderr), 2 usage. */
 #include <stdarg.h>
@@ -16,7 +16,9 @@
 
 #include "fmi2FunctionTypes.h"
 
-#ifdef _WIN32
+#ifdef FMI2_DRIVER_NO_MAIN
+/* included by a statically linked master: it fills `api` itself */
+#elif defined(_WIN32)
 #include <windows.h>
 typedef HMODULE lib_handle;
 static lib_handle lib_open(const char *path) { return LoadLibraryA(path); }
@@ -33,24 +35,16 @@ static void lib_close(lib_handle h) { dlclose(h); }
 #define MAX_OUT 256
 #define MAX_STEPS 100000
 
+/* The FMI 2 functions the driver calls: X(name) for fmi2<name>. */
+#define FMI2_DRIVER_FUNCTIONS(X)                                                          \
+    X(Instantiate) X(FreeInstance) X(SetupExperiment) X(EnterInitializationMode)         \
+    X(ExitInitializationMode) X(SetReal) X(SetBoolean) X(GetReal) X(DoStep) X(Terminate) \
+    X(GetFMUstate) X(SetFMUstate) X(FreeFMUstate) X(SerializedFMUstateSize)              \
+    X(SerializeFMUstate) X(DeSerializeFMUstate) X(GetVersion)
+
 typedef struct {
-    fmi2InstantiateTYPE *instantiate;
-    fmi2FreeInstanceTYPE *free_instance;
-    fmi2SetupExperimentTYPE *setup;
-    fmi2EnterInitializationModeTYPE *enter_init;
-    fmi2ExitInitializationModeTYPE *exit_init;
-    fmi2SetRealTYPE *set_real;
-    fmi2SetBooleanTYPE *set_boolean;
-    fmi2GetRealTYPE *get_real;
-    fmi2DoStepTYPE *do_step;
-    fmi2TerminateTYPE *terminate;
-    fmi2GetFMUstateTYPE *get_state;
-    fmi2SetFMUstateTYPE *set_state;
-    fmi2FreeFMUstateTYPE *free_state;
-    fmi2SerializedFMUstateSizeTYPE *state_size;
-    fmi2SerializeFMUstateTYPE *serialize;
-    fmi2DeSerializeFMUstateTYPE *deserialize;
-    fmi2GetVersionTYPE *version;
+#define FMI2_DRIVER_FIELD(name) fmi2##name##TYPE *name;
+    FMI2_DRIVER_FUNCTIONS(FMI2_DRIVER_FIELD)
 } api;
 
 static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
@@ -64,36 +58,18 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
     va_end(ap);
 }
 
+#ifndef FMI2_DRIVER_NO_MAIN
 static int load(lib_handle h, api *f) {
-    struct { const char *name; void **slot; } syms[] = {
-        {"fmi2Instantiate", (void **)&f->instantiate},
-        {"fmi2FreeInstance", (void **)&f->free_instance},
-        {"fmi2SetupExperiment", (void **)&f->setup},
-        {"fmi2EnterInitializationMode", (void **)&f->enter_init},
-        {"fmi2ExitInitializationMode", (void **)&f->exit_init},
-        {"fmi2SetReal", (void **)&f->set_real},
-        {"fmi2SetBoolean", (void **)&f->set_boolean},
-        {"fmi2GetReal", (void **)&f->get_real},
-        {"fmi2DoStep", (void **)&f->do_step},
-        {"fmi2Terminate", (void **)&f->terminate},
-        {"fmi2GetFMUstate", (void **)&f->get_state},
-        {"fmi2SetFMUstate", (void **)&f->set_state},
-        {"fmi2FreeFMUstate", (void **)&f->free_state},
-        {"fmi2SerializedFMUstateSize", (void **)&f->state_size},
-        {"fmi2SerializeFMUstate", (void **)&f->serialize},
-        {"fmi2DeSerializeFMUstate", (void **)&f->deserialize},
-        {"fmi2GetVersion", (void **)&f->version},
-    };
-    size_t i;
-    for (i = 0; i < sizeof syms / sizeof syms[0]; ++i) {
-        *syms[i].slot = lib_sym(h, syms[i].name);
-        if (*syms[i].slot == NULL) {
-            fprintf(stderr, "missing symbol %s\n", syms[i].name);
-            return 0;
-        }
+#define FMI2_DRIVER_LOAD(name)                                  \
+    f->name = (fmi2##name##TYPE *)lib_sym(h, "fmi2" #name);      \
+    if (f->name == NULL) {                                      \
+        fprintf(stderr, "missing symbol fmi2%s\n", #name);      \
+        return 0;                                               \
     }
+    FMI2_DRIVER_FUNCTIONS(FMI2_DRIVER_LOAD)
     return 1;
 }
+#endif
 
 #define CHECK(call)                                                                 \
     do {                                                                            \
@@ -119,8 +95,8 @@ static int run_steps(const api *f, fmi2Component c, double h, int first, int las
                      const fmi2ValueReference *out, size_t n_out, double *rows) {
     int k;
     for (k = first; k < last; ++k) {
-        CHECK(f->do_step(c, k * h, h, fmi2True));
-        CHECK(f->get_real(c, out, n_out, rows + (size_t)k * n_out));
+        CHECK(f->DoStep(c, k * h, h, fmi2True));
+        CHECK(f->GetReal(c, out, n_out, rows + (size_t)k * n_out));
     }
     return 0;
 }
@@ -134,32 +110,71 @@ static int replay(const api *f, fmi2Component c, fmi2FMUstate state, double h, i
     fmi2Byte *bytes;
     fmi2FMUstate copy = NULL;
     int pass, same = 1;
-    CHECK(f->state_size(c, state, &size));
+    CHECK(f->SerializedFMUstateSize(c, state, &size));
     bytes = (fmi2Byte *)malloc(size);
-    CHECK(f->serialize(c, state, bytes, size));
-    CHECK(f->deserialize(c, bytes, size, &copy));
+    CHECK(f->SerializeFMUstate(c, state, bytes, size));
+    CHECK(f->DeSerializeFMUstate(c, bytes, size, &copy));
     for (pass = 0; pass < 2; ++pass) {
-        CHECK(f->set_state(c, pass == 0 ? state : copy));
+        CHECK(f->SetFMUstate(c, pass == 0 ? state : copy));
         if (run_steps(f, c, h, half, steps, out, n_out, again)) return 1;
         same = same && memcmp(again + (size_t)half * n_out, rows + (size_t)half * n_out,
                               sizeof(double) * (n - (size_t)half * n_out)) == 0;
     }
-    CHECK(f->free_state(c, &copy));
+    CHECK(f->FreeFMUstate(c, &copy));
     free(bytes);
     free(again);
     return same ? 0 : 3;
 }
 
+static fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
+
+/* Instantiate, set up at t = 0, apply the VR=VALUE / bVR=0|1 settings, initialise; NULL (the
+ * reason on stderr) when a call fails. */
+static fmi2Component start(const api *f, const char *guid, char **sets, int n_sets) {
+    fmi2Component c = f->Instantiate("driver", fmi2CoSimulation, guid, "", &callbacks, fmi2False,
+                                     fmi2False);
+    int i;
+    if (c == NULL) return NULL;
+    if (f->SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) != fmi2OK ||
+        f->EnterInitializationMode(c) != fmi2OK) return NULL;
+    for (i = 0; i < n_sets; ++i) {
+        int boolean = sets[i][0] == 'b';
+        fmi2ValueReference vr = (fmi2ValueReference)strtoul(sets[i] + boolean, NULL, 10);
+        const char *eq = strchr(sets[i], '=');
+        fmi2Real v = eq ? strtod(eq + 1, NULL) : 0.0;
+        fmi2Boolean b = v != 0.0 ? fmi2True : fmi2False;
+        fmi2Status st = boolean ? f->SetBoolean(c, &vr, 1, &b) : f->SetReal(c, &vr, 1, &v);
+        if (eq == NULL || st != fmi2OK) {
+            fprintf(stderr, "cannot set %s\n", sets[i]);
+            return NULL;
+        }
+    }
+    if (f->ExitInitializationMode(c) != fmi2OK) return NULL;
+    return c;
+}
+
+static void print_rows(const char *tag, const double *rows, int steps, size_t n_out) {
+    int i;
+    size_t j;
+    for (i = 0; i < steps; ++i) {
+        fputs(tag, stdout);
+        for (j = 0; j < n_out; ++j) {
+            printf(j ? " %.17g" : "%.17g", rows[(size_t)i * n_out + j]);
+        }
+        printf("\n");
+    }
+}
+
+#ifndef FMI2_DRIVER_NO_MAIN
 int main(int argc, char **argv) {
-    fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
     fmi2ValueReference out[MAX_OUT];
     api f;
     lib_handle h;
     fmi2Component c;
     fmi2FMUstate state = NULL;
     double step, *rows;
-    int steps, half, i, rc;
-    size_t n_out, j;
+    int steps, half, rc;
+    size_t n_out;
     if (argc < 6) {
         fprintf(stderr, "usage: %s LIB GUID STEP N_STEPS OUT_VRS [VR=VALUE ...]\n", argv[0]);
         return 2;
@@ -174,44 +189,22 @@ int main(int argc, char **argv) {
         return 1;
     }
     if (!load(h, &f)) return 1;
-    c = f.instantiate("driver", fmi2CoSimulation, argv[2], "", &cb, fmi2False, fmi2False);
+    c = start(&f, argv[2], argv + 6, argc - 6);
     if (c == NULL) return 1;
-    CHECK(f.setup(c, fmi2False, 0.0, 0.0, fmi2False, 0.0));
-    CHECK(f.enter_init(c));
-    for (i = 6; i < argc; ++i) {
-        int boolean = argv[i][0] == 'b';
-        fmi2ValueReference vr = (fmi2ValueReference)strtoul(argv[i] + boolean, NULL, 10);
-        const char *eq = strchr(argv[i], '=');
-        fmi2Real v;
-        fmi2Boolean b;
-        if (eq == NULL) return 2;
-        v = strtod(eq + 1, NULL);
-        b = v != 0.0 ? fmi2True : fmi2False;
-        if (boolean) {
-            CHECK(f.set_boolean(c, &vr, 1, &b));
-        } else {
-            CHECK(f.set_real(c, &vr, 1, &v));
-        }
-    }
-    CHECK(f.exit_init(c));
     rows = (double *)calloc((size_t)steps * n_out, sizeof(double));
     half = steps / 2;
     if (run_steps(&f, c, step, 0, half, out, n_out, rows)) return 1;
-    CHECK(f.get_state(c, &state));
+    CHECK(f.GetFMUstate(c, &state));
     if (run_steps(&f, c, step, half, steps, out, n_out, rows)) return 1;
-    for (i = 0; i < steps; ++i) {
-        for (j = 0; j < n_out; ++j) {
-            printf(j ? " %.17g" : "%.17g", rows[(size_t)i * n_out + j]);
-        }
-        printf("\n");
-    }
+    print_rows("", rows, steps, n_out);
     rc = replay(&f, c, state, step, half, steps, out, n_out, rows);
     if (rc == 0) printf("replay identical\n");
-    CHECK(f.free_state(c, &state));
-    CHECK(f.terminate(c));
-    f.free_instance(c);
-    printf("fmi %s\n", f.version());
+    CHECK(f.FreeFMUstate(c, &state));
+    CHECK(f.Terminate(c));
+    f.FreeInstance(c);
+    printf("fmi %s\n", f.GetVersion());
     free(rows);
     lib_close(h);
     return rc;
 }
+#endif
