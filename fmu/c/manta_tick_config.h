@@ -9,7 +9,7 @@
  * FMI3_FUNCTION_PREFIX). The FMI headers then name the entry points `<id>_fmi2DoStep` etc., and
  * the macros below give every other external symbol the same prefix (`<id>_manta_log`,
  * `<id>_manta_step`, `<id>_tick_sq`), so several manta FMUs link into one program.
- * A new casadi function added to manta_tick.c needs its names in MANTA_CASADI_NAMES below;
+ * A new casadi function added to manta_tick.c needs its names in the list below;
  * tests/fmu/test_fmu_static_link.py fails on any unprefixed external symbol. */
 #ifndef MANTA_TICK_CONFIG_H
 #define MANTA_TICK_CONFIG_H
@@ -36,7 +36,9 @@
 #undef CASADI_PREFIX
 #define CASADI_PREFIX(ID) MANTA_PREFIXED(MANTA_CAT(tick_, ID))
 
-/* casadi's external functions, per generated function F (manta_step, manta_outputs). */
+/* casadi's external functions: the build information, then each generated function F
+ * (manta_step, manta_outputs, and the derivatives manta_outputs_fwd, manta_outputs_adj)
+ * with its 13 companions F_checkout .. F_work_bytes. */
 #define manta_tick__casadi_version MANTA_PREFIXED(manta_tick__casadi_version)
 #define manta_tick__casadi_int_size MANTA_PREFIXED(manta_tick__casadi_int_size)
 #define manta_tick__casadi_real_size MANTA_PREFIXED(manta_tick__casadi_real_size)
@@ -68,6 +70,34 @@
 #define manta_outputs_sparsity_out MANTA_PREFIXED(manta_outputs_sparsity_out)
 #define manta_outputs_work MANTA_PREFIXED(manta_outputs_work)
 #define manta_outputs_work_bytes MANTA_PREFIXED(manta_outputs_work_bytes)
+#define manta_outputs_fwd MANTA_PREFIXED(manta_outputs_fwd)
+#define manta_outputs_fwd_checkout MANTA_PREFIXED(manta_outputs_fwd_checkout)
+#define manta_outputs_fwd_release MANTA_PREFIXED(manta_outputs_fwd_release)
+#define manta_outputs_fwd_incref MANTA_PREFIXED(manta_outputs_fwd_incref)
+#define manta_outputs_fwd_decref MANTA_PREFIXED(manta_outputs_fwd_decref)
+#define manta_outputs_fwd_n_in MANTA_PREFIXED(manta_outputs_fwd_n_in)
+#define manta_outputs_fwd_n_out MANTA_PREFIXED(manta_outputs_fwd_n_out)
+#define manta_outputs_fwd_default_in MANTA_PREFIXED(manta_outputs_fwd_default_in)
+#define manta_outputs_fwd_name_in MANTA_PREFIXED(manta_outputs_fwd_name_in)
+#define manta_outputs_fwd_name_out MANTA_PREFIXED(manta_outputs_fwd_name_out)
+#define manta_outputs_fwd_sparsity_in MANTA_PREFIXED(manta_outputs_fwd_sparsity_in)
+#define manta_outputs_fwd_sparsity_out MANTA_PREFIXED(manta_outputs_fwd_sparsity_out)
+#define manta_outputs_fwd_work MANTA_PREFIXED(manta_outputs_fwd_work)
+#define manta_outputs_fwd_work_bytes MANTA_PREFIXED(manta_outputs_fwd_work_bytes)
+#define manta_outputs_adj MANTA_PREFIXED(manta_outputs_adj)
+#define manta_outputs_adj_checkout MANTA_PREFIXED(manta_outputs_adj_checkout)
+#define manta_outputs_adj_release MANTA_PREFIXED(manta_outputs_adj_release)
+#define manta_outputs_adj_incref MANTA_PREFIXED(manta_outputs_adj_incref)
+#define manta_outputs_adj_decref MANTA_PREFIXED(manta_outputs_adj_decref)
+#define manta_outputs_adj_n_in MANTA_PREFIXED(manta_outputs_adj_n_in)
+#define manta_outputs_adj_n_out MANTA_PREFIXED(manta_outputs_adj_n_out)
+#define manta_outputs_adj_default_in MANTA_PREFIXED(manta_outputs_adj_default_in)
+#define manta_outputs_adj_name_in MANTA_PREFIXED(manta_outputs_adj_name_in)
+#define manta_outputs_adj_name_out MANTA_PREFIXED(manta_outputs_adj_name_out)
+#define manta_outputs_adj_sparsity_in MANTA_PREFIXED(manta_outputs_adj_sparsity_in)
+#define manta_outputs_adj_sparsity_out MANTA_PREFIXED(manta_outputs_adj_sparsity_out)
+#define manta_outputs_adj_work MANTA_PREFIXED(manta_outputs_adj_work)
+#define manta_outputs_adj_work_bytes MANTA_PREFIXED(manta_outputs_adj_work_bytes)
 #endif
 
 #endif
