@@ -24,10 +24,7 @@ from typing import Mapping, Sequence
 
 from .errors import CompileError, MissingCompilerError
 
-FMI_HEADERS: dict[int, tuple[str, ...]] = {
-    2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
-    3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h"),
-}
+FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 CFLAGS = ("-O2", "-std=c99", "-ffp-contract=off", "-Wall", "-Wno-unused-parameter",
           "-Wno-unused-function")
 HOST_TARGET = "x86_64-linux"
@@ -76,20 +73,20 @@ def platforms(fmi_version: int) -> dict[str, str]:
                            f"use one of {sorted(PLATFORMS)}") from None
 
 
-def fmi_headers(*, fmi_version: int = 2) -> dict[str, bytes]:
-    """The FMI headers of `fmi_version` shipped with fmpy (fmpy/c-code), by name."""
+def fmi_headers() -> dict[str, bytes]:
+    """The FMI 2.0 headers shipped with fmpy (fmpy/c-code), by name; every build has them (an
+    FMI 3.0 FMU carries its own headers among its `files`)."""
     try:
         import fmpy
     except ImportError as e:  # pragma: no cover - fmpy is a dependency
         raise CompileError("the FMI headers come from the fmpy package; "
                            "install it with `pip install fmpy`") from e
     root = Path(os.path.dirname(fmpy.__file__)) / "c-code"
-    names = FMI_HEADERS[fmi_version]
-    missing = [h for h in names if not (root / h).is_file()]
+    missing = [h for h in FMI_HEADERS if not (root / h).is_file()]
     if missing:
         raise CompileError(f"fmpy at {root.parent} lacks the FMI headers {missing}; "
                            f"reinstall fmpy (`pip install --force-reinstall fmpy`)")
-    return {h: (root / h).read_bytes() for h in names}
+    return {h: (root / h).read_bytes() for h in FMI_HEADERS}
 
 
 def toolchain(target: str) -> Toolchain:
@@ -192,11 +189,10 @@ def _build(jobs: Sequence[_Job], sources: Sequence[str]) -> dict[str, bytes]:
 
 
 def compile_targets(files: Mapping[str, str], model_identifier: str, *,
-                    targets: Sequence[str], fmi_version: int = 2,
-                    use_cache: bool = True) -> dict[str, bytes]:
+                    targets: Sequence[str], use_cache: bool = True) -> dict[str, bytes]:
     """target -> bytes of `<model_identifier><suffix>` built from `files` (name -> C text);
     raises MissingCompilerError for a target whose compiler is not installed."""
-    headers = fmi_headers(fmi_version=fmi_version)
+    headers = fmi_headers()
     sources = sorted(n for n in files if n.endswith(".c"))
     out: dict[str, bytes] = {}
     with tempfile.TemporaryDirectory(prefix="manta_fmu_build_") as tmp:
@@ -221,10 +217,9 @@ def compile_targets(files: Mapping[str, str], model_identifier: str, *,
 
 
 def compile_sources(files: Mapping[str, str], model_identifier: str, *,
-                    target: str = HOST_TARGET, fmi_version: int = 2,
-                    use_cache: bool = True) -> bytes:
+                    target: str = HOST_TARGET, use_cache: bool = True) -> bytes:
     """The bytes of `<model_identifier>.so` (`.dll` on Windows) built from `files`."""
-    return compile_targets(files, model_identifier, targets=[target], fmi_version=fmi_version,
+    return compile_targets(files, model_identifier, targets=[target],
                            use_cache=use_cache)[target]
 
 

@@ -40,10 +40,11 @@ def register(subparsers) -> argparse.ArgumentParser:
 def add_platforms_option(parser: argparse.ArgumentParser) -> None:
     """`--platforms linux64,win64`: the binaries/ folders to build (default: every platform
     whose compiler is installed; a missing cross compiler is named with its Debian package)."""
+    from .build import PLATFORMS
+    known = "; ".join(f"FMI {v}: {', '.join(t)}" for v, t in PLATFORMS.items())
     parser.add_argument("--platforms", type=_platform_list, default=None, metavar="P1,P2",
-                        help="binaries to build, comma-separated (FMI 2: linux64, win64); "
-                             "default: linux64 and every platform whose cross compiler is "
-                             "installed")
+                        help=f"binaries to build, comma-separated ({known}); default: the "
+                             f"host's and every platform whose cross compiler is installed")
 
 
 def _platform_list(text: str) -> list[str]:

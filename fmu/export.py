@@ -205,7 +205,7 @@ def build_binaries(files, ident: str, *, platforms: Sequence[str] | None = None,
                                            package=e.package) from e
             not_built[plat] = f"apt-get install {e.package} (Debian) to add it"
     libs = build.compile_targets(files, ident, targets=list(buildable.values()),
-                                 fmi_version=fmi_version, use_cache=use_cache)
+                                 use_cache=use_cache)
     entries = {f"binaries/{plat}/{ident}{build.toolchain(t).suffix}": libs[t]
                for plat, t in buildable.items()}
     return Binaries(entries=entries, built=tuple(buildable), not_built=not_built)

@@ -18,11 +18,6 @@ import fmi2_ctypes as F
 
 _ALLOC = ctypes.CFUNCTYPE(ctypes.c_void_p, ctypes.c_size_t, ctypes.c_size_t)
 _FREE = ctypes.CFUNCTYPE(None, ctypes.c_void_p)
-_NULL_CALLS = ("fmi2DoStep", "fmi2SetupExperiment", "fmi2EnterInitializationMode",
-               "fmi2ExitInitializationMode", "fmi2Terminate", "fmi2Reset", "fmi2GetReal",
-               "fmi2SetReal", "fmi2GetFMUstate", "fmi2CancelStep", "fmi2GetRealStatus",
-               "fmi2GetStatus", "fmi2SerializedFMUstateSize", "fmi2SetDebugLogging",
-               "fmi2FreeInstance")
 
 
 class Host(F.FMU):
@@ -48,7 +43,7 @@ class Host(F.FMU):
         def free(p):
             self.live.discard(p)
             libc.free(p)
-        self._alloc, self._free, self._libc_free = _ALLOC(alloc), _FREE(free), libc.free
+        self._alloc, self._free = _ALLOC(alloc), _FREE(free)  # kept alive with the host
         self.callbacks = F._Callbacks(self._logger, ctypes.cast(self._alloc, ctypes.c_void_p),
                                       ctypes.cast(self._free, ctypes.c_void_p), None, None)
         self._types()

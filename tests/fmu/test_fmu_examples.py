@@ -30,7 +30,7 @@ def test_every_example_exports_a_valid_fmu_that_matches_sim(example: Path, quad_
     from fmpy.validation import validate_fmu
     module = _load(example)
     path = tmp_path / f"{example.stem}.fmu"
-    fmu.export(module.build(), path, dt=DT)
+    fmu.export(module.build(), path, dt=DT, platforms=["linux64"])  # win64: test_fmu_platforms
     assert validate_fmu(str(path)) == []
     h = ctypes_host.FMU(ctypes_host.unzip(str(path), str(tmp_path / "x")))
     c = h.instantiate()

@@ -10,7 +10,7 @@ import pytest
 
 import fmu
 from fmu_cross import DRIVER, build_driver, driver_args, fmi_include, run_driver, unpack
-from fmu_helpers import QUAD_DT, ROOT, json_result, run_python
+from fmu_helpers import QUAD_DT, json_result, run_python
 
 BALL_DT = 0.002
 STEPS = 300

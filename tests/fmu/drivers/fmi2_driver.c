@@ -6,8 +6,9 @@
  *
  * OUT_VRS is a comma-separated list of Real value references. VR=VALUE pairs set Reals (bVR=
  * Booleans) before fmi2ExitInitializationMode. Prints the outputs after each step as "%.17g"
- * numbers, one line per step; then restores the FMU state taken halfway (also through serialised bytes), steps
- * to the end again and prints "replay identical" when both replays equal the first run.
+ * numbers, one line per step; then restores the FMU state taken halfway (also through
+ * serialised bytes), steps to the end again and prints "replay identical" when both replays
+ * equal the first run.
  * Exit status: 0 ok, 1 a call failed (the message is on stderr), 2 usage. */
 #include <stdarg.h>
 #include <stdio.h>
