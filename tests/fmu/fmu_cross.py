@@ -2,6 +2,7 @@
 command that installs them (`.ci/run` installs them in CI), build the C driver, run it."""
 from __future__ import annotations
 
+import math
 import os
 import shutil
 import subprocess
@@ -10,7 +11,8 @@ from pathlib import Path
 
 import pytest
 
-DRIVER = Path(__file__).resolve().parent / "drivers" / "fmi2_driver.c"
+DRIVERS = {v: Path(__file__).resolve().parent / "drivers" / f"fmi{v}_driver.c" for v in (2, 3)}
+DRIVER = DRIVERS[2]
 AARCH64_SYSROOT = "/usr/aarch64-linux-gnu"
 INSTALL = {  # tool -> the Debian package that provides it
     "x86_64-w64-mingw32-gcc": "gcc-mingw-w64-x86-64",
@@ -48,10 +50,11 @@ def fmi_include() -> str:
     return str(Path(fmpy.__file__).parent / "c-code")
 
 
-def build_driver(cc: str, out: Path, *, windows: bool = False) -> Path:
-    """The FMI 2 driver built with `cc` (mingw: a static .exe with C99 printf)."""
+def build_driver(cc: str, out: Path, *, windows: bool = False, fmi_version: int = 2) -> Path:
+    """The FMI 2 (or 3) driver built with `cc` (mingw: a static .exe with C99 printf)."""
     extra = ["-D__USE_MINGW_ANSI_STDIO=1", "-static"] if windows else ["-ldl"]
-    cmd = [cc, "-O2", "-std=c99", "-Wall", f"-I{fmi_include()}", str(DRIVER), "-o", str(out)]
+    cmd = [cc, "-O2", "-std=c99", "-Wall", f"-I{fmi_include()}", str(DRIVERS[fmi_version]),
+           "-o", str(out)]
     proc = subprocess.run(cmd + extra, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return out
@@ -65,11 +68,17 @@ def unpack(fmu_path: Path, into: Path) -> Path:
 
 def driver_args(fmu_path: Path, *, steps: int, h: float, noise: bool,
                 inputs: dict[str, float]) -> list[str]:
-    """GUID STEP N_STEPS OUT_VRS and the start values, from modelDescription.xml."""
+    """GUID STEP N_STEPS OUT_VRS and the start values, from modelDescription.xml (FMI 3.0:
+    each output array as VR:N)."""
     from fmpy import read_model_description
     md = read_model_description(str(fmu_path))
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    outs = ",".join(str(v.valueReference) for v in md.modelVariables if v.causality == "output")
+
+    def out(v) -> str:
+        if md.fmiVersion.startswith("2"):
+            return str(v.valueReference)
+        return f"{v.valueReference}:{math.prod(int(d.start) for d in v.dimensions)}"
+    outs = ",".join(out(v) for v in md.modelVariables if v.causality == "output")
     sets = [f"{vr[k]}={v!r}" for k, v in inputs.items()]
     return [md.guid, repr(h), str(steps), outs, *sets, f"b{vr['noise_enabled']}={int(noise)}"]
 
@@ -80,7 +89,7 @@ def run_driver(cmd: list[str], *, env: dict[str, str] | None = None, timeout: fl
     proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=timeout)
     assert proc.returncode == 0, f"{cmd[0]} exited {proc.returncode}:\n{proc.stderr[-3000:]}"
     lines = proc.stdout.replace("\r", "").splitlines()
-    assert lines[-2:] == ["replay identical", "fmi 2.0"], lines[-3:]
+    assert lines[-2] == "replay identical" and lines[-1].startswith("fmi "), lines[-3:]
     return lines[:-2]
 
 

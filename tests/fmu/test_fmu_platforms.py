@@ -199,3 +199,54 @@ def test_fmpy_remoting_runs_the_win64_dll_under_wine(quad_module, quad_fmu, tmp_
                      "wine (it cannot see the linux64 client's lock file lock) and the "
                      "client never times out")
     assert got == want  # bit for bit: noise off, the same digits on both platforms
+
+
+# -- FMI 3.0: x86_64-windows and aarch64-linux in the same archive -----------------------------
+
+@pytest.fixture(scope="module")
+def quad3_fmu(quad_module, tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("quad3") / "quad3.fmu"
+    try:
+        fmu.export(quad_module.build(), path, dt=QUAD_DT, fmi_version=3)
+    except TypeError as e:
+        pytest.skip(f"FMI 3.0 export (fmi_version=3, issue 14 item 1) is not here yet: {e}")
+    return path
+
+
+def _fmi3_args(quad3_fmu: Path, noise: bool) -> list[str]:
+    return driver_args(quad3_fmu, steps=STEPS, h=H, noise=noise, inputs=QUAD_INPUTS)
+
+
+@pytest.fixture(scope="module")
+def linux3_rows(quad3_fmu, tmp_path_factory):
+    folder = unpack(quad3_fmu, tmp_path_factory.mktemp("quad3_linux"))
+    exe = build_driver(build.compiler(), folder / "driver3", fmi_version=3)
+    lib = folder / "binaries" / "x86_64-linux" / "quad3.so"
+    return {noise: run_driver([str(exe), str(lib), *_fmi3_args(quad3_fmu, noise)])
+            for noise in (False, True)}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("platform", ["x86_64-windows", "aarch64-linux"])
+def test_fmi3_cross_binaries_match_x86_64_linux(platform, quad3_fmu, linux3_rows, tmp_path):
+    """The exporter packs the FMI 3.0 Windows and ARM binaries; the FMI 3.0 C master runs
+    them under wine and qemu-user with the digits of the x86_64-linux binary."""
+    windows = platform == "x86_64-windows"
+    cc = require("x86_64-w64-mingw32-gcc" if windows else "aarch64-linux-gnu-gcc")
+    runner = ["wine64"] if windows else [require("qemu-aarch64"), "-L", AARCH64_SYSROOT]
+    env = wine_env(tmp_path) if windows else None
+    folder = unpack(quad3_fmu, tmp_path / "quad3")
+    lib = folder / "binaries" / platform / ("quad3.dll" if windows else "quad3.so")
+    assert lib.is_file(), f"the exporter did not build {platform} although {cc} is installed"
+    exe = build_driver(cc, tmp_path / ("driver3.exe" if windows else "driver3"),
+                       windows=windows, fmi_version=3)
+    got = {noise: run_driver([*runner, str(exe), str(lib), *_fmi3_args(quad3_fmu, noise)],
+                             env=env) for noise in (False, True)}
+    assert got[False] == linux3_rows[False]
+    count, worst = differing(got[True], linux3_rows[True])
+    print(f"FMI 3.0 {platform} vs x86_64-linux, noise on: {count} of {STEPS * 12} printed "
+          f"outputs differ, largest relative difference {worst:.3g}")
+    if windows:
+        assert worst < 1e-13   # msvcrt's log/cos, as in FMI 2.0
+    else:
+        assert count == 0

@@ -11,30 +11,13 @@
  * equal the first run.
  * Exit status: 0 ok, 1 a call failed (the message is on stderr), 2 usage. */
 #include <stdarg.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
 
 #include "fmi2FunctionTypes.h"
 
 #ifdef FMI2_DRIVER_NO_MAIN
-/* included by a statically linked master: it fills `api` itself */
-#elif defined(_WIN32)
-#include <windows.h>
-typedef HMODULE lib_handle;
-static lib_handle lib_open(const char *path) { return LoadLibraryA(path); }
-static void *lib_sym(lib_handle h, const char *name) { return (void *)GetProcAddress(h, name); }
-static void lib_close(lib_handle h) { FreeLibrary(h); }
-#else
-#include <dlfcn.h>
-typedef void *lib_handle;
-static lib_handle lib_open(const char *path) { return dlopen(path, RTLD_NOW | RTLD_LOCAL); }
-static void *lib_sym(lib_handle h, const char *name) { return dlsym(h, name); }
-static void lib_close(lib_handle h) { dlclose(h); }
+#define DRIVER_NO_LOADER /* included by a statically linked master: it fills `api` itself */
 #endif
-
-#define MAX_OUT 256
-#define MAX_STEPS 100000
+#include "driver_common.h"
 
 /* The FMI 2 functions the driver calls: X(name) for fmi2<name>. */
 #define FMI2_DRIVER_FUNCTIONS(X)                                                          \
@@ -61,25 +44,11 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
 
 #ifndef FMI2_DRIVER_NO_MAIN
 static int load(lib_handle h, api *f) {
-#define FMI2_DRIVER_LOAD(name)                                  \
-    f->name = (fmi2##name##TYPE *)lib_sym(h, "fmi2" #name);      \
-    if (f->name == NULL) {                                      \
-        fprintf(stderr, "missing symbol fmi2%s\n", #name);      \
-        return 0;                                               \
-    }
+#define FMI2_DRIVER_LOAD(name) DRIVER_LOAD(f, h, "fmi2", fmi2, name)
     FMI2_DRIVER_FUNCTIONS(FMI2_DRIVER_LOAD)
     return 1;
 }
 #endif
-
-#define CHECK(call)                                                                 \
-    do {                                                                            \
-        fmi2Status st_ = (call);                                                    \
-        if (st_ != fmi2OK) {                                                        \
-            fprintf(stderr, "line %d: %s returned %d\n", __LINE__, #call, (int)st_); \
-            return 1;                                                               \
-        }                                                                           \
-    } while (0)
 
 static size_t parse_vrs(const char *text, fmi2ValueReference *vrs) {
     size_t n = 0;
@@ -154,18 +123,6 @@ static fmi2Component start(const api *f, const char *guid, char **sets, int n_se
     return c;
 }
 
-static void print_rows(const char *tag, const double *rows, int steps, size_t n_out) {
-    int i;
-    size_t j;
-    for (i = 0; i < steps; ++i) {
-        fputs(tag, stdout);
-        for (j = 0; j < n_out; ++j) {
-            printf(j ? " %.17g" : "%.17g", rows[(size_t)i * n_out + j]);
-        }
-        printf("\n");
-    }
-}
-
 #ifndef FMI2_DRIVER_NO_MAIN
 int main(int argc, char **argv) {
     fmi2ValueReference out[MAX_OUT];
@@ -205,7 +162,6 @@ int main(int argc, char **argv) {
     f.FreeInstance(c);
     printf("fmi %s\n", f.GetVersion());
     free(rows);
-    lib_close(h);
     return rc;
 }
 #endif
