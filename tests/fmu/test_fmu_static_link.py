@@ -89,16 +89,18 @@ def test_two_fmus_side_by_side_in_one_fmpy_process(quad_fmu, ball_fmu, quad_modu
     assert np.ptp(want_ball[:, 0]) > 0 and np.ptp(want_quad[:, 2]) > 0  # both really move
 
 
-def _prefixed_objects(path: Path, ident: str, into: Path, cc: str) -> list[Path]:
-    """Each of the FMU's sources compiled with -DFMI2_FUNCTION_PREFIX=<ident>_ (the standard
-    static-link build); asserts that every external symbol they define carries the prefix."""
+def _prefixed_objects(path: Path, ident: str, into: Path, cc: str, *, fmi: int = 2
+                      ) -> list[Path]:
+    """Each of the FMU's sources compiled with -DFMI2_FUNCTION_PREFIX=<ident>_ (FMI 3.0:
+    FMI3_FUNCTION_PREFIX; the standard static-link build); asserts that every external symbol
+    they define carries the prefix."""
     src = unpack(path, into) / "sources"
     from fmpy import read_model_description
     md = read_model_description(str(path))
     objects = []
     for name in md.buildConfigurations[0].sourceFileSets[0].sourceFiles:
         obj = into / (Path(name).stem + ".o")
-        proc = subprocess.run([cc, *_CFLAGS, f"-DFMI2_FUNCTION_PREFIX={ident}_", f"-I{src}",
+        proc = subprocess.run([cc, *_CFLAGS, f"-DFMI{fmi}_FUNCTION_PREFIX={ident}_", f"-I{src}",
                                "-c", str(src / name), "-o", str(obj)],
                               capture_output=True, text=True)
         assert proc.returncode == 0, proc.stderr[-3000:]
@@ -106,7 +108,7 @@ def _prefixed_objects(path: Path, ident: str, into: Path, cc: str) -> list[Path]
     nm = subprocess.run(["nm", "-g", "--defined-only", *map(str, objects)], capture_output=True,
                         text=True, check=True).stdout
     defined = [line.split()[-1] for line in nm.splitlines() if len(line.split()) == 3]
-    assert f"{ident}_fmi2DoStep" in defined and f"{ident}_manta_model_info" in defined
+    assert f"{ident}_fmi{fmi}DoStep" in defined and f"{ident}_manta_model_info" in defined
     unprefixed = [s for s in defined if not s.startswith(f"{ident}_")]
     assert not unprefixed, f"external symbols without the {ident}_ prefix: {unprefixed}"
     return objects
@@ -139,3 +141,15 @@ def test_two_fmus_link_statically_into_one_program(quad_fmu, ball_fmu, tmp_path)
                                    ("b", ball_fmu, "ball", ball_args)):
         lib = unpack(path, tmp_path / f"{ident}_so") / "binaries" / "linux64" / f"{ident}.so"
         assert pair[tag] == run_driver([str(driver), str(lib), *args]), ident
+
+
+def test_fmi3_static_build_prefixes_every_symbol(quad_module, tmp_path):
+    from fmu.build import compiler
+    path = tmp_path / "quad3.fmu"
+    try:
+        fmu.export(quad_module.build(), path, dt=QUAD_DT, fmi_version=3,
+                   platforms=["x86_64-linux"])
+    except TypeError as e:
+        pytest.skip(f"FMI 3.0 export (fmi_version=3, issue 14 item 1) is not here yet: {e}")
+    objects = _prefixed_objects(path, "quad3", tmp_path / "quad3", compiler(), fmi=3)
+    assert len(objects) >= 5
