@@ -194,6 +194,10 @@ class Worker:
         st = f(None, *args)
         return (None if fn == "fmi2FreeInstance" else st), None
 
+    def clock(self):
+        """The FMU's time (fmi2LastSuccessfulTime)."""
+        return self.inquire("Real", 2)
+
     def live(self):
         return None, len(self.h.live)
 

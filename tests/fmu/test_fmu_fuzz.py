@@ -62,8 +62,8 @@ class Model:
 class WorkerProcess:
     """The sanitized worker; restarted after a crash so the next example starts clean."""
 
-    def __init__(self, folder: Path, lib: Path, preload: str) -> None:
-        self.args, self.preload, self.proc = (folder, lib), preload, None
+    def __init__(self, folder: Path, lib: Path, preload: str, *, script: str) -> None:
+        self.args, self.preload, self.proc, self.script = (folder, lib), preload, None, script
 
     def call(self, *cmd):
         if self.proc is None or self.proc.poll() is not None:
@@ -89,7 +89,7 @@ class WorkerProcess:
                    ASAN_OPTIONS="detect_leaks=0:abort_on_error=0:halt_on_error=1",
                    UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1")
         self.proc = subprocess.Popen(
-            [sys.executable, str(HERE / "fmi2_fuzz_worker.py"), *map(str, self.args)],
+            [sys.executable, str(HERE / self.script), *map(str, self.args)],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self.err, text=True, env=env)
 
     def close(self) -> None:
@@ -188,9 +188,13 @@ def _machine(worker: WorkerProcess, md, kinds: dict[int, str], attitude: list[in
         def instantiate(self, kind):
             name = "" if kind == "name" else "fuzz"
             guid = "{00000000-0000-0000-0000-000000000000}" if kind == "guid" else md.guid
-            r = worker.call("instantiate", name, guid, 0 if kind == "me" else 1)
-            assert r["value"] == (kind == "valid"), (kind, r)
-            if kind == "valid":
+            self.instantiated(worker.call("instantiate", name, guid, 0 if kind == "me" else 1),
+                              kind, valid=kind == "valid")
+
+        def instantiated(self, r, kind: str, *, valid: bool) -> None:
+            """An instance for a valid call; else NULL and a logged reason."""
+            assert r["value"] == valid, (kind, r)
+            if valid:
                 self.m = Model()
             else:
                 COUNTS["refused"] += 1
@@ -199,9 +203,13 @@ def _machine(worker: WorkerProcess, md, kinds: dict[int, str], attitude: list[in
         @precondition(lambda self: self.m is not None)
         @rule()
         def free_instance(self):
-            r = worker.call("free")
-            assert r["value"] == 0, f"{r['value']} blocks not returned by fmi2FreeInstance"
+            self.free()
             self.m, self.snapshots = None, {}
+
+        def free(self):
+            """Free the instance (and its FMU states); FMI 2.0 counts the blocks it returned."""
+            r = worker.call("free")
+            assert r["value"] in (0, None), f"{r['value']} blocks not returned by FreeInstance"
 
         @precondition(lambda self: self.m is not None)
         @rule(t0=st.one_of(st.floats(-1e3, 1e3), st.sampled_from([math.nan, math.inf])))
@@ -254,6 +262,11 @@ def _machine(worker: WorkerProcess, md, kinds: dict[int, str], attitude: list[in
             now = self.m.now(dt)
             t = {"now": now, "ahead": now + dt, "behind": now - 0.5 * dt,
                  "nan": math.nan}[t_kind]
+            if self.m.phase == STEP and h_kind == "tiny" and t_kind == "now":
+                # A step below the clock tolerance (OMSimulator ends runs with h ~ 1e-17 s):
+                # refused, or accepted as running no tick (the clock invariant checks which).
+                self.call("do_step", t, h, want={OK, ERROR})
+                return
             if self.m.phase != STEP or h_kind != "ok" or t_kind != "now":
                 self.call("do_step", t, h, want=ERROR)
                 return
@@ -424,15 +437,174 @@ def _machine(worker: WorkerProcess, md, kinds: dict[int, str], attitude: list[in
         @invariant()
         def clock_is_right(self):
             if self.m is not None and self.certain and self.m.phase == STEP:
-                r = worker.call("inquire", "Real", 2)
+                r = worker.call("clock")
                 assert r["value"] == self.m.now(dt), (r, self.m)
 
         def teardown(self):
             if self.m is not None:
-                r = worker.call("free")
-                assert r["value"] == 0, f"{r['value']} blocks not returned by fmi2FreeInstance"
+                self.free()
 
     return FMI2Calls
+
+
+class Description3:
+    """What the FMI 3.0 machine needs of modelDescription.xml: Float64 arrays by first
+    reference (kind, size), the Int32/Boolean references, `time`, the token, the step."""
+
+    def __init__(self, folder: Path) -> None:
+        import xml.etree.ElementTree as ET
+        root = ET.parse(folder / "modelDescription.xml").getroot()
+        self.guid = root.get("instantiationToken")
+        self.step_size = root.find("DefaultExperiment").get("stepSize")
+        self.arrays: dict[int, tuple[str, int]] = {}
+        self.refs: dict[str, int] = {}
+        for v in root.find("ModelVariables"):
+            vr, causality = int(v.get("valueReference")), v.get("causality")
+            self.refs[v.get("name")] = vr
+            if v.tag != "Float64" or causality == "independent":
+                continue
+            size = math.prod(int(d.get("start")) for d in v.findall("Dimension"))
+            kind = (("start" if v.get("variability") == "fixed" else "param")
+                    if causality == "parameter" else
+                    {"input": "input", "output": "output", "local": "state"}[causality])
+            self.arrays[vr] = (kind, size)
+        self.time_vr = self.refs["time"]
+
+    def vr(self, name: str) -> int:
+        return self.refs[name]
+
+
+def _machine3(worker: WorkerProcess, md: Description3):
+    """The FMI 3.0 machine: the FMI 2.0 rules where the standards agree, FMI 3.0 forms where
+    they differ (instantiation, enter with the start time, arrays and nValues, refusals)."""
+    attitude_vr = md.vr("osc.attitude_start")
+    base = _machine(worker, md, {vr: k for vr, (k, _) in md.arrays.items()}, [attitude_vr])
+    first_refs = sorted(md.arrays)
+    # references: array starts, the time, a reference inside an array, unknown ones
+    inner = [vr + 1 for vr, (_, n) in md.arrays.items() if n > 1]
+    any_ref = st.one_of(st.sampled_from(first_refs + [md.time_vr]), st.sampled_from(inner),
+                        st.integers(md.time_vr + 1, 2**32 - 1))
+    value = st.one_of(st.floats(-MODERATE, MODERATE), st.sampled_from(
+        [math.nan, math.inf, 1e300, 0.0, 5e-324]))
+
+    class FMI3Calls(base):
+        setup_experiment = None          # FMI 3.0 sets the start time on entering init
+        enter_initialization_or_terminate = None
+        inquire = None                   # no status inquiries in FMI 3.0 (time is a variable)
+
+        @precondition(lambda self: self.m is None)
+        @rule(kind=st.sampled_from(["cs", "cs", "cs", "token", "name", "me", "event",
+                                    "intermediate"]))
+        def instantiate(self, kind):
+            token = "{00000000-0000-0000-0000-000000000000}" if kind == "token" else md.guid
+            r = worker.call("instantiate", "" if kind == "name" else "fuzz", token,
+                            "cs" if kind in ("token", "name") else kind)
+            self.instantiated(r, kind, valid=kind == "cs")
+
+        @precondition(lambda self: self.m is not None)
+        @rule(t0=st.one_of(st.floats(-1e3, 1e3), st.sampled_from([math.nan, math.inf])))
+        def enter_initialization(self, t0):
+            ok = self.m.phase == INST and math.isfinite(t0)
+            self.call("enter", t0, want=OK if ok else ERROR)
+            if ok:
+                self.m.phase, self.m.t0 = INIT, t0
+
+        @precondition(lambda self: self.m is not None)
+        @rule()
+        def terminate(self):
+            ok = self.m.phase == STEP
+            self.call("terminate", want=OK if ok else ERROR)
+            if ok:
+                self.m.phase = TERM
+
+        @precondition(lambda self: self.m is not None)
+        @rule(vr=any_ref, values=st.lists(value, min_size=0, max_size=5), extra=st.booleans())
+        def set_real(self, vr, values, extra):
+            kind, size = md.arrays.get(vr, (None, 1))
+            n_values = len(values) + (1 if extra else 0)  # nValues may disagree with the buffer
+            values = values + [0.0] * (1 if extra else 0)
+            phase = self.m.phase
+            ok = (phase in (INST, INIT, STEP) and kind in ("input", "param", "start")
+                  and not (kind == "start" and phase == STEP) and n_values == size
+                  and all(math.isfinite(v) for v in values))
+            self.call("set", "Float64", [vr], values, n_values, want=OK if ok else ERROR)
+            if ok:
+                if any(abs(v) > MODERATE for v in values):
+                    self.m.clean = False
+                if vr == attitude_vr:
+                    self.m.attitude = tuple(values)
+
+        @precondition(lambda self: self.m is not None)
+        @rule(vr=any_ref, wrong=st.booleans())
+        def get_real(self, vr, wrong):
+            kind, size = md.arrays.get(vr, ("time" if vr == md.time_vr else None, 1))
+            n_values = size + 1 if wrong else size
+            phase = self.m.phase
+            if phase == ERR or kind is None or wrong:
+                want = ERROR
+            elif kind in ("output", "state") and phase in (INST, INIT):
+                want = self.numeric()
+            else:
+                want = OK
+            self.call("get", "Float64", [vr], n_values, want=want)
+
+        @precondition(lambda self: self.m is not None)
+        @rule(typ=st.sampled_from(["Int32", "Boolean"]), good=st.booleans(),
+              wrong=st.booleans(), v=st.integers(-2**31, 2**31 - 1))
+        def set_fixed(self, typ, good, wrong, v):
+            vr = md.vr("noise_seed" if typ == "Int32" else "noise_enabled") if good else 3
+            ok = good and not wrong and self.m.phase in (INST, INIT)
+            value = [v] if typ == "Int32" else [bool(v & 1)]
+            self.call("set", typ, [vr], value, 2 if wrong else 1, want=OK if ok else ERROR)
+
+        @precondition(lambda self: self.m is not None)
+        @rule(typ=st.sampled_from(["Int32", "Boolean"]), good=st.booleans(),
+              wrong=st.booleans())
+        def get_fixed(self, typ, good, wrong):
+            vr = md.vr("noise_seed" if typ == "Int32" else "noise_enabled") if good else 3
+            ok = good and not wrong and self.m.phase != ERR
+            self.call("get", typ, [vr], 2 if wrong else 1, want=OK if ok else ERROR)
+
+        @precondition(lambda self: self.m is not None)
+        @rule(typ=st.sampled_from(["Float32", "Int8", "UInt64"]), vr=st.integers(0, 2**32 - 1),
+              setter=st.booleans())
+        def strings(self, typ, vr, setter):
+            """Types this FMU has no variable of: any reference is unknown."""
+            if setter:
+                self.call("set", typ, [vr], [0], 1, want=ERROR)
+            else:
+                self.call("get", typ, [vr], 1, want=ERROR)
+
+        @precondition(lambda self: self.m is not None)
+        @rule(fn=st.sampled_from(["fmi3EnterEventMode", "fmi3EnterStepMode",
+                                  "fmi3EnterConfigurationMode", "fmi3ExitConfigurationMode",
+                                  "fmi3EnterContinuousTimeMode"]))
+        def unprovided(self, fn):
+            self.call("refuse", fn, want=ERROR)
+
+        @rule(fn=st.sampled_from(["fmi3DoStep", "fmi3EnterInitializationMode", "fmi3GetFloat64",
+                                  "fmi3SetFloat64", "fmi3GetFMUState", "fmi3Terminate",
+                                  "fmi3Reset", "fmi3SetDebugLogging", "fmi3FreeInstance",
+                                  "fmi3EnterEventMode"]))
+        def null_component(self, fn):
+            r = worker.call("null", fn)
+            assert r["status"] == (None if fn == "fmi3FreeInstance" else ERROR), (fn, r)
+
+    return FMI3Calls
+
+
+def _run(machine, worker: WorkerProcess, label: str) -> None:
+    before = dict(COUNTS)
+    try:
+        hypothesis.stateful.run_state_machine_as_test(machine, settings=settings(
+            max_examples=EXAMPLES, stateful_step_count=STEPS_PER_EXAMPLE, deadline=None,
+            derandomize=True, database=None, suppress_health_check=list(HealthCheck)))
+    finally:
+        worker.close()
+    ran = {k: COUNTS[k] - before[k] for k in COUNTS}
+    print(f"\n{label} under ASan+UBSan: {ran['sequences']} sequences, {ran['calls']} calls, "
+          f"{ran['refused']} refused with a logged message, 0 crashes")
+    assert ran["sequences"] >= EXAMPLES and ran["refused"] > 0
 
 
 @pytest.mark.slow
@@ -440,15 +612,24 @@ def test_random_fmi2_call_sequences_under_sanitizers(osc_fmu, tmp_path):
     folder = tmp_path / "osc"
     lib, preload = _sanitized_library(osc_fmu, folder)
     md, kinds, attitude = _variables(folder)
-    worker = WorkerProcess(folder, lib, preload)
-    machine = _machine(worker, md, kinds, attitude)
+    worker = WorkerProcess(folder, lib, preload, script="fmi2_fuzz_worker.py")
+    _run(_machine(worker, md, kinds, attitude), worker, "FMI 2.0")
+
+
+@pytest.fixture(scope="module")
+def osc3_fmu(osc_tick, tmp_path_factory) -> Path:
+    import fmu
+    path = tmp_path_factory.mktemp("osc3") / "osc.fmu"
     try:
-        hypothesis.stateful.run_state_machine_as_test(machine, settings=settings(
-            max_examples=EXAMPLES, stateful_step_count=STEPS_PER_EXAMPLE, deadline=None,
-            derandomize=True, database=None,
-            suppress_health_check=list(HealthCheck)))
-    finally:
-        worker.close()
-    print(f"\nFMI 2.0 under ASan+UBSan: {COUNTS['sequences']} sequences, {COUNTS['calls']} "
-          f"calls, {COUNTS['refused']} refused with a logged message, 0 crashes")
-    assert COUNTS["sequences"] >= EXAMPLES and COUNTS["refused"] > 0
+        fmu.export_tick(osc_tick, path, fmi_version=3, platforms=["x86_64-linux"])
+    except TypeError as e:
+        pytest.skip(f"FMI 3.0 export (fmi_version=3, issue 14 item 1) is not here yet: {e}")
+    return path
+
+
+@pytest.mark.slow
+def test_random_fmi3_call_sequences_under_sanitizers(osc3_fmu, tmp_path):
+    folder = tmp_path / "osc3"
+    lib, preload = _sanitized_library(osc3_fmu, folder)
+    worker = WorkerProcess(folder, lib, preload, script="fmi3_fuzz_worker.py")
+    _run(_machine3(worker, Description3(folder)), worker, "FMI 3.0")
