@@ -1,14 +1,16 @@
-"""Export a compiled tick (or a World) as a standalone FMI 2.0 Co-Simulation FMU.
+"""Export a compiled tick (or a World) as a standalone FMI 2.0 or 3.0 Co-Simulation FMU.
 
     report = fmu.export(world, "quad.fmu", dt=0.004)       # World.compile(dt, parameters="all")
     report = fmu.export_tick(tick, "quad.fmu")              # any Tick (duck-typed)
+    report = fmu.export(world, "quad3.fmu", dt=0.004, fmi_version=3)   # FMI 3.0
 
-The archive holds modelDescription.xml, binaries/linux64/<id>.so (casadi's C for the tick and
-the C wrapper in fmu/c, libm the only shared dependency), binaries/win64/<id>.dll where the
-mingw-w64 cross compiler is installed (`platforms` chooses; `build.PLATFORMS` lists them per FMI
-version), and sources/ with every C file, the FMI headers and buildDescription.xml, so `fmpy
-compile` rebuilds it elsewhere. The archive is byte-deterministic: the same tick gives the same
-file, GUID included.
+The archive holds modelDescription.xml, binaries/linux64/<id>.so (FMI 3.0:
+binaries/x86_64-linux/<id>.so; casadi's C for the tick and the C wrapper in fmu/c, libm the only
+shared dependency), the cross-compiled binaries where their compiler is installed (FMI 2.0:
+binaries/win64/<id>.dll; FMI 3.0: x86_64-windows, aarch64-linux; `platforms` chooses,
+`build.PLATFORMS` lists them per FMI version), and sources/ with every C file, the FMI headers
+and buildDescription.xml, so `fmpy compile` rebuilds it elsewhere. The archive is
+byte-deterministic: the same tick gives the same file, GUID included.
 """
 from __future__ import annotations
 
@@ -23,11 +25,13 @@ from typing import Sequence
 
 from . import build, codegen, model_description
 from .errors import ExportError, MissingCompilerError
-from .variables import VariableTable, build_table
+from .structure import model_structure
+from .variables import VariableTable, build_table, fmi3_variables
 
 _C_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _ZIP_TIME = (1980, 1, 1, 0, 0, 0)
 PLATFORM = "linux64"  # the host platform of FMI 2, always built by default
+FMI_VERSIONS = (2, 3)
 
 
 @dataclass(frozen=True)
@@ -44,6 +48,7 @@ class ExportReport:
     seconds: float
     sources: tuple[str, ...] = field(default=())
     slots: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    fmi_version: int = 2
     platforms: tuple[str, ...] = (PLATFORM,)
     not_built: dict[str, str] = field(default_factory=dict)  # platform -> what to install
 
@@ -51,7 +56,8 @@ class ExportReport:
         c = self.counts
         caps = ", ".join(k for k, v in self.capabilities.items() if v == "true")
         return "\n".join([
-            f"exported {self.path} ({self.size_bytes / 1024:.1f} KiB in {self.seconds:.2f} s)",
+            f"exported {self.path} (FMI {self.fmi_version}.0 co-simulation, "
+            f"{self.size_bytes / 1024:.1f} KiB in {self.seconds:.2f} s)",
             f"  model identifier {self.model_identifier}, guid {self.guid}, dt = {self.dt:g} s",
             f"  variables: {c['input']} inputs, {c['output']} outputs, {c['param']} tunable "
             f"parameters, {c['start']} initial-state parameters, {c['state']} states (locals), "
@@ -103,16 +109,26 @@ def _version() -> str:
         return "0"
 
 
+def check_fmi_version(fmi_version) -> int:
+    """The FMI major version to export (2 or 3), or an ExportError naming the choices."""
+    if isinstance(fmi_version, bool) or fmi_version not in FMI_VERSIONS:
+        raise ExportError(f"fmi_version = {fmi_version!r}: this exporter writes FMI 2.0 or 3.0 "
+                          f"co-simulation FMUs; pass fmi_version=2 (the default) or 3")
+    return int(fmi_version)
+
+
 def export_tick(tick, path, *, model_identifier: str | None = None,
                 model_name: str | None = None, description: str = "",
                 seed: int = 0, noise: bool = True, use_cache: bool = True,
-                platforms: Sequence[str] | None = None) -> ExportReport:
+                fmi_version: int = 2, platforms: Sequence[str] | None = None) -> ExportReport:
     """Write the FMU of `tick` to `path`; `seed`/`noise` are the defaults of noise_seed and
-    noise_enabled (Sim's defaults: seed 0, noise on). `platforms` names the `binaries/`
-    folders to build (e.g. ["linux64", "win64"]); None builds linux64 and every other
-    platform whose cross compiler is installed (`report.not_built` says what to install)."""
+    noise_enabled (Sim's defaults: seed 0, noise on); `fmi_version` 2 (default) or 3.
+    `platforms` names the `binaries/` folders to build (e.g. ["linux64", "win64"]); None builds
+    the host's and every other platform whose cross compiler is installed (`report.not_built`
+    says what to install)."""
     t_start = time.perf_counter()
     path = Path(path)
+    fmi_version = check_fmi_version(fmi_version)
     ident = model_identifier or default_identifier(path)
     _check_identifier(ident)
     if not (isinstance(seed, int) and -2**31 <= seed < 2**31):
@@ -121,23 +137,29 @@ def export_tick(tick, path, *, model_identifier: str | None = None,
     if not float(tick.dt) > 0:
         raise ExportError(f"tick.dt = {tick.dt!r}: the FMU's fixed step must be positive")
     _check_platform()
-    select_platforms(platforms)  # a wrong platform name fails before any code generation
+    select_platforms(platforms, fmi_version=fmi_version)  # a wrong name fails before codegen
     table = build_table(tick, seed=seed, noise=noise)
     tick_files = codegen.render_tick(tick)
     files, xml, guid = _render(tick, table, tick_files, ident=ident,
                                name=model_name or ident, description=description,
-                               seed=seed, noise=noise)
-    binaries = build_binaries(files, ident, platforms=platforms, use_cache=use_cache)
+                               seed=seed, noise=noise, fmi_version=fmi_version)
+    binaries = build_binaries(files, ident, platforms=platforms, fmi_version=fmi_version,
+                              use_cache=use_cache)
     c_files = codegen.c_sources(files)
     bd = model_description.render_build_description(model_identifier=ident, sources=c_files)
     _write_archive(path, xml, binaries.entries, files, bd)
-    caps = dict(model_description.Capabilities().attributes())
     return ExportReport(path=path, model_identifier=ident, guid=guid, dt=float(tick.dt),
-                        counts=dict(table.sizes), capabilities=caps,
+                        counts=dict(table.sizes), capabilities=_capabilities(fmi_version),
                         size_bytes=path.stat().st_size,
                         seconds=time.perf_counter() - t_start, sources=tuple(c_files),
-                        slots=_slot_names(tick), platforms=binaries.built,
-                        not_built=binaries.not_built)
+                        slots=_slot_names(tick), fmi_version=fmi_version,
+                        platforms=binaries.built, not_built=binaries.not_built)
+
+
+def _capabilities(fmi_version: int) -> dict[str, str]:
+    caps = (model_description.Capabilities() if fmi_version == 2
+            else model_description.Capabilities3())
+    return dict(caps.attributes())
 
 
 def _slot_names(tick) -> dict[str, tuple[str, ...]]:
@@ -147,21 +169,40 @@ def _slot_names(tick) -> dict[str, tuple[str, ...]]:
             for k, lay in layouts.items()}
 
 
-def _render(tick, table: VariableTable, tick_files, *, ident, name, description, seed, noise):
+def _render(tick, table: VariableTable, tick_files, *, ident, name, description, seed, noise,
+            fmi_version: int = 2):
     """(sources, modelDescription.xml, guid); the GUID hashes everything it describes."""
+    structure = model_structure(tick)
+    text = description or f"manta tick {ident}, dt = {float(tick.dt):g} s"
+
     def render_all(guid: str):
         model_c = codegen.render_model(tick, table, model_identifier=ident, guid=guid,
                                        noise_enabled=noise, seed=seed)
+        if fmi_version == 3:
+            return _render_fmi3(tick, table, structure, model_c, tick_files, ident=ident,
+                                name=name, guid=guid, description=text)
         files = codegen.all_sources(tick_files, model_c)
         xml = model_description.render(
-            table, model_name=name, model_identifier=ident, guid=guid,
-            description=description or f"manta tick {ident}, dt = {float(tick.dt):g} s",
-            dt=float(tick.dt), sources=codegen.c_sources(files), version=_version())
+            table, model_name=name, model_identifier=ident, guid=guid, description=text,
+            dt=float(tick.dt), sources=codegen.c_sources(files), version=_version(),
+            structure=structure)
         return files, xml
     files, xml = render_all("{GUID}")
     guid = _guid(xml, *[files[k] for k in sorted(files)])
     files, xml = render_all(guid)
     return files, xml, guid
+
+
+def _render_fmi3(tick, table: VariableTable, structure, model_c: str, tick_files, *, ident,
+                 name, guid, description):
+    """FMI 3.0: the model table plus its array table, the FMI 3.0 wrapper, the arrays' XML."""
+    variables = fmi3_variables(tick, table)
+    model_c += codegen.render_fmi3_table(table, variables)
+    files = codegen.all_sources(tick_files, model_c, fmi_version=3)
+    xml = model_description.render3(variables, table, model_name=name, model_identifier=ident,
+                                    guid=guid, description=description, dt=float(tick.dt),
+                                    version=_version(), structure=structure)
+    return files, xml
 
 
 @dataclass(frozen=True)
@@ -234,10 +275,12 @@ def _write_archive(path: Path, xml: str, binaries: dict[str, bytes], files,
 def export(world, path, *, dt: float, model_identifier: str | None = None,
            model_name: str | None = None, description: str = "", integrator: str = "rk4",
            seed: int = 0, noise: bool = True, use_cache: bool = True,
-           platforms: Sequence[str] | None = None) -> ExportReport:
-    """Compile `world` at `dt` with every promotable Parameter promoted, and export the FMU."""
+           fmi_version: int = 2, platforms: Sequence[str] | None = None) -> ExportReport:
+    """Compile `world` at `dt` with every promotable Parameter promoted, and export the FMU
+    (FMI 2.0 by default, FMI 3.0 with `fmi_version=3`)."""
+    check_fmi_version(fmi_version)
     tick = world.compile(dt, integrator=integrator, parameters="all")
     return export_tick(tick, path, model_identifier=model_identifier,
                        model_name=model_name or getattr(world, "name", None),
                        description=description, seed=seed, noise=noise, use_cache=use_cache,
-                       platforms=platforms)
+                       fmi_version=fmi_version, platforms=platforms)
