@@ -31,10 +31,23 @@
 #define MANTA_CAT(a, b) MANTA_CAT_(a, b)
 #define MANTA_PREFIXED(name) MANTA_CAT(MANTA_SYMBOL_PREFIX, name)
 
-/* casadi's own helpers (casadi_sq, casadi_f0, ...): CASADI_PREFIX is expanded only where they
- * are used, after this header. */
+/* casadi's own helpers (casadi_sq, casadi_f0, ...), some of them external, are named by the
+ * generated file's CASADI_PREFIX: manta_tick__ in manta_tick.c, manta_dtick__ in
+ * manta_tick_derivatives.c. It is expanded only where they are used, after this header, so it
+ * can be redefined here; which file this is, is read from the old definition through a probe
+ * (CASADI_PREFIX(MANTA_PROBE) expands to a macro named after the file's prefix), so the two
+ * files' helpers stay apart: <id>_tick_sq, <id>_dtick_sq. */
+#ifdef CASADI_PREFIX
+#define manta_tick__MANTA_PROBE 1
+#define manta_dtick__MANTA_PROBE 2
+#if CASADI_PREFIX(MANTA_PROBE) == 2
+#define MANTA_CASADI_FILE dtick_
+#else
+#define MANTA_CASADI_FILE tick_
+#endif
 #undef CASADI_PREFIX
-#define CASADI_PREFIX(ID) MANTA_PREFIXED(MANTA_CAT(tick_, ID))
+#define CASADI_PREFIX(ID) MANTA_PREFIXED(MANTA_CAT(MANTA_CASADI_FILE, ID))
+#endif
 
 /* casadi's external functions: the build information, then each generated function F
  * (manta_step, manta_outputs, and the derivatives manta_outputs_fwd, manta_outputs_adj)
@@ -42,6 +55,9 @@
 #define manta_tick__casadi_version MANTA_PREFIXED(manta_tick__casadi_version)
 #define manta_tick__casadi_int_size MANTA_PREFIXED(manta_tick__casadi_int_size)
 #define manta_tick__casadi_real_size MANTA_PREFIXED(manta_tick__casadi_real_size)
+#define manta_dtick__casadi_version MANTA_PREFIXED(manta_dtick__casadi_version)
+#define manta_dtick__casadi_int_size MANTA_PREFIXED(manta_dtick__casadi_int_size)
+#define manta_dtick__casadi_real_size MANTA_PREFIXED(manta_dtick__casadi_real_size)
 #define manta_step MANTA_PREFIXED(manta_step)
 #define manta_step_checkout MANTA_PREFIXED(manta_step_checkout)
 #define manta_step_release MANTA_PREFIXED(manta_step_release)

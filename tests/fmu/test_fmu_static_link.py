@@ -111,6 +111,8 @@ def _prefixed_objects(path: Path, ident: str, into: Path, cc: str, *, fmi: int =
     assert f"{ident}_fmi{fmi}DoStep" in defined and f"{ident}_manta_model_info" in defined
     unprefixed = [s for s in defined if not s.startswith(f"{ident}_")]
     assert not unprefixed, f"external symbols without the {ident}_ prefix: {unprefixed}"
+    twice = sorted({s for s in defined if defined.count(s) > 1})
+    assert not twice, f"external symbols defined by two of the FMU's files: {twice}"
     return objects
 
 
