@@ -33,11 +33,27 @@ def register(subparsers) -> argparse.ArgumentParser:
     exp.add_argument("--seed", type=int, default=0, help="start value of noise_seed")
     exp.add_argument("--no-noise", action="store_true", help="noise_enabled starts false")
     exp.add_argument("--no-cache", action="store_true", help="always recompile the C")
+    add_platforms_option(exp)
     add_fmi_option(exp)
     exp.set_defaults(func=run_export)
     return fmu
 
 
+def add_platforms_option(parser: argparse.ArgumentParser) -> None:
+    """`--platforms linux64,win64`: the binaries/ folders to build (default: every platform
+    whose compiler is installed; a missing cross compiler is named with its Debian package)."""
+    from .build import PLATFORMS
+    known = "; ".join(f"FMI {v}: {', '.join(t)}" for v, t in PLATFORMS.items())
+    parser.add_argument("--platforms", type=_platform_list, default=None, metavar="P1,P2",
+                        help=f"binaries to build, comma-separated ({known}); default: the "
+                             f"host's and every platform whose cross compiler is installed")
+
+
+def _platform_list(text: str) -> list[str]:
+    names = [p.strip() for p in text.split(",") if p.strip()]
+    if not names:
+        raise argparse.ArgumentTypeError(f"{text!r} names no platform; e.g. linux64,win64")
+    return names
 def add_fmi_option(parser: argparse.ArgumentParser) -> None:
     """`--fmi {2,3}`: the FMI version of the exported FMU (2.0 stays the default)."""
     parser.add_argument("--fmi", type=int, choices=(2, 3), default=2, metavar="{2,3}",
@@ -57,7 +73,8 @@ def run_export(args) -> int:
         world = load_world(args.model)
         report = export(world, output, dt=args.dt, model_identifier=args.model_identifier,
                         integrator=args.integrator, seed=args.seed, noise=not args.no_noise,
-                        use_cache=not args.no_cache, fmi_version=args.fmi)
+                        use_cache=not args.no_cache, fmi_version=args.fmi,
+                        platforms=args.platforms)
     except (ExportError, CompileError) as e:
         print(f"manta fmu export: {e}", file=sys.stderr)
         return 1
