@@ -28,10 +28,10 @@ sys.path.insert(0, str(ROOT))
 
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
-from bridge.assemble import close, px4_lockstep  # noqa: E402
+from bridge.px4.assemble import px4_lockstep  # noqa: E402
 from bridge.px4.codec import Px4Options  # noqa: E402
 from bridge.report import Collect  # noqa: E402
-from bridge.scheduler import LockstepOptions  # noqa: E402
+from bridge.scheduler import LockstepOptions, close  # noqa: E402
 from bridge.steppers import SimStepper  # noqa: E402
 from bridge.transport import MemoryTransport  # noqa: E402
 

@@ -35,9 +35,8 @@ sys.path.insert(0, str(ROOT))
 
 from bridge.ardupilot import wire  # noqa: E402
 from bridge.ardupilot.assemble import ardupilot_lockstep  # noqa: E402
-from bridge.assemble import close  # noqa: E402
 from bridge.report import Collect  # noqa: E402
-from bridge.scheduler import LockstepOptions  # noqa: E402
+from bridge.scheduler import LockstepOptions, close  # noqa: E402
 from bridge.steppers import SimStepper  # noqa: E402
 
 TICK_US = 2500

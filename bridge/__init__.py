@@ -1,10 +1,15 @@
-"""manta's SITL bridge: a manta Sim (or any FMI 2.0 FMU) as the physics of PX4 SITL.
+"""manta's SITL bridge: a manta Sim (or any FMI 2.0 FMU) as the physics of PX4 or ArduPilot SITL.
 
-Pieces, each replaceable: `transport` (bytes), `px4` (MAVLink wire, HIL codec, link),
-`scheduler` (clock, lockstep, pacing, watchdog), `steppers` (Sim, FMU), `mapping` (signals ->
-fields). `px4_lockstep()` assembles them; `manta sitl` is the command. See docs/sitl.md.
+Pieces, each replaceable: `transport` (bytes), `px4` (MAVLink wire, HIL codec, link, assembly),
+`ardupilot` (JSON backend), `link_base` (what every link shares), `scheduler` (clock, lockstep,
+per-autopilot sessions, pacing, watchdog), `steppers` (Sim, FMU), `mapping` (signals -> fields),
+`fleet` (each craft its own autopilot and port). `px4_lockstep()`, `ardupilot_lockstep()` and
+`fleet_lockstep()` assemble them; `manta sitl` (bridge/session.py) is the command. See
+docs/sitl.md.
 """
-from .assemble import close, px4_lockstep
+from .fleet import Pilot, fleet_lockstep
+from .px4.assemble import px4_lockstep
+from .scheduler import close
 from .convert import Home
 from .mapping import CraftMapping, MappingError, infer_mapping, infer_mappings, load_map
 from .px4.codec import Px4Options
@@ -13,7 +18,7 @@ from .steppers import FmuStepper, SimStepper, Stepper
 from .transport import MemoryTransport, PeerGone, TcpServer
 from .watchdog import LockstepStalled
 
-__all__ = ["close", "px4_lockstep", "Home", "CraftMapping", "MappingError", "infer_mapping",
+__all__ = ["close", "px4_lockstep", "fleet_lockstep", "Pilot", "Home", "CraftMapping", "MappingError", "infer_mapping",
            "infer_mappings", "load_map", "Px4Options", "Lockstep", "LockstepOptions",
            "SessionSummary", "FmuStepper", "SimStepper", "Stepper", "MemoryTransport", "PeerGone",
            "TcpServer", "LockstepStalled"]

@@ -281,7 +281,8 @@ def load_map(path: str) -> dict[str | None, dict[str, Any]]:
                                                       if k != "craft"}}
     out: dict[str | None, dict[str, Any]] = {}
     for craft, table in tables.items():
-        opts = {k: (None if v == "none" else v) for k, v in table.items()}
+        opts = {k: (None if v == "none" else v) for k, v in table.items()
+                if k not in ("autopilot", "port")}     # the fleet's keys: bridge/fleet.py
         unknown = set(opts) - {"imu", "mag", "gps", "actuators", "truth"}
         if unknown:
             raise MappingError([f"{path}: unknown keys {sorted(unknown)} for craft {craft!r}; "

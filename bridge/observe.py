@@ -42,7 +42,8 @@ class StatusLine:
         parts = [f"t={time_us / 1e6:9.3f} s", f"{rtf:6.1f}x real time"]
         for link in links:
             pos = _craft_view(link, values)[0]
-            state = ("armed" if link.armed else "disarmed") if link.started else "booting"
+            state = ("no autopilot" if not link.joined else
+                     ("armed" if link.armed else "disarmed") if link.started else "booting")
             parts.append(f"{link.mapping.craft}: {state} alt {pos[2]:7.2f} m")
         self.stream.write("\r" + "  ".join(parts) + "   ")
         self.stream.flush()

@@ -52,6 +52,10 @@ class Watchdog:
     def _cap(self, t: float) -> float:
         return t if self.abort_s is None else min(t, self._since + self.abort_s)
 
+    def cancel(self) -> None:
+        """The wait was given up on (the link was let go): no resume to report."""
+        self._reported = False
+
     def disarm(self) -> None:
         if self._reported:
             self.report("watchdog", f"lockstep: resumed; {self._what} came after "

@@ -1,5 +1,6 @@
-"""Putting the pieces together: a stepper (stepped a whole number of times per frame), one
-ArduPilot link per craft, and the PX4 bridge's lockstep scheduler."""
+"""ArduPilot's pieces put together: one ArduPilot link per craft (`ardupilot_links`), and
+`ardupilot_lockstep()`, a world flown by ArduPilot alone (stepped a whole number of model ticks
+per frame) on the shared scheduler (a fleet of PX4 and ArduPilot: `bridge.fleet`)."""
 from __future__ import annotations
 
 from dataclasses import replace
@@ -13,7 +14,9 @@ from .codec import ArduPilotCodec, ArduPilotOptions
 from .link import ArduPilotLink
 from .transport import UdpEndpoint
 
+DEFAULT_PORT = 9002
 INSTANCE_PORT_STEP = 10     # sim_vehicle.py -I i: ArduPilot instance i uses port 9002 + 10 i
+DEFAULT_TICK_US = 1000      # 1 kHz: above ArduCopter's 400 Hz loop, as SIM_RATE_HZ should be
 
 
 class Substeps:
@@ -97,26 +100,40 @@ def ardupilot_lockstep(stepper: Stepper, *, mappings: Sequence[ArduPilotMapping]
     to frame k carries timestamp (k + 1) / frame_rate."""
     report = reporter or default_reporter
     maps = list(mappings) if mappings is not None else infer_ardupilot_mappings(stepper.signals)
-    rate, frame_us, k = frame_plan(stepper.dt_us, frame_rate)
+    rate, _, k = frame_plan(stepper.dt_us, frame_rate)
     tick_us = stepper.dt_us
     select = getattr(stepper, "select", None)
     if select is not None:
         select([n for m in maps for n in m.craft.read_names()])
     framed: Any = Substeps(stepper, k) if k > 1 else stepper
     if endpoints is None:
-        endpoints = _endpoints(host, port, len(maps))
+        endpoints = endpoints_at(host, port, len(maps))
     if len(endpoints) != len(maps):
         raise ValueError(f"ardupilot_lockstep: {len(maps)} crafts but {len(endpoints)} "
                          "endpoints; pass one per craft")
-    links = [ArduPilotLink(ep, _codec_factory(m, options), frame_rate=rate, frame_us=frame_us,
-                           tick_us=tick_us, index=i, options=options, reporter=report)
-             for i, (m, ep) in enumerate(zip(maps, endpoints))]
+    links = ardupilot_links(maps, endpoints, frame_rate=rate, tick_us=tick_us, options=options,
+                            reporter=report)
     if lockstep.start_us is None:
         lockstep = replace(lockstep, start_us=0)
     return Lockstep(framed, links, options=lockstep, reporter=report, observers=observers)
 
 
-def _endpoints(host: str, port: int, count: int) -> list[UdpEndpoint]:
+def ardupilot_links(mappings: Sequence[ArduPilotMapping], endpoints: Sequence[UdpEndpoint], *,
+                    frame_rate: int, tick_us: int,
+                    options: ArduPilotOptions = ArduPilotOptions(),
+                    reporter: Reporter | None = None) -> list[ArduPilotLink]:
+    """One ArduPilot link per craft: instance i on `endpoints[i]`, frames of 1/frame_rate s,
+    each a whole number of model ticks of `tick_us`."""
+    report = reporter or default_reporter
+    frame_us = 1_000_000 // frame_rate
+    return [ArduPilotLink(ep, _codec_factory(m, options), frame_rate=frame_rate,
+                          frame_us=frame_us, tick_us=tick_us, index=i, options=options,
+                          reporter=report)
+            for i, (m, ep) in enumerate(zip(mappings, endpoints))]
+
+
+def endpoints_at(host: str, port: int, count: int) -> list[UdpEndpoint]:
+    """`count` UDP endpoints on port, port + 10, ... (port 0: free ports); all or none."""
     out: list[UdpEndpoint] = []
     try:
         for i in range(count):

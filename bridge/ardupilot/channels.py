@@ -60,12 +60,12 @@ class ArduPilotMapping:
 
 
 def infer_ardupilot_mappings(signals: Mapping[str, Signal],
-                             overrides: Mapping[Any, Mapping[str, Any]] | None = None
-                             ) -> list[ArduPilotMapping]:
-    """One ArduPilotMapping per craft, from the shared inference plus PWM channels; every
-    problem of every craft is raised together in one MappingError."""
+                             overrides: Mapping[Any, Mapping[str, Any]] | None = None, *,
+                             crafts: list[str] | None = None) -> list[ArduPilotMapping]:
+    """One ArduPilotMapping per craft (`crafts`, default all), from the shared inference plus
+    PWM channels; every problem of every craft is raised together in one MappingError."""
     overrides = {k: dict(v) for k, v in (overrides or {}).items()}
-    crafts = crafts_of(signals)
+    crafts = crafts_of(signals) if crafts is None else list(crafts)
     if None in overrides and len(crafts) == 1:
         overrides[crafts[0]] = overrides.pop(None)
     given_channels = {c: ov.pop("actuators") for c, ov in overrides.items() if "actuators" in ov}
@@ -75,7 +75,7 @@ def infer_ardupilot_mappings(signals: Mapping[str, Signal],
         ov.setdefault("gps", None)
         if c in given_channels:
             ov["actuators"] = {}
-    shared = infer_mappings(signals, overrides=overrides)
+    shared = infer_mappings(signals, crafts, overrides=overrides)
     out, problems = [], []
     for m in shared:
         if m.truth is None:

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from typing import Mapping, Sequence
 
 from .. import convert
-from ..px4.codec import Verdict
+from ..link_base import Verdict
 from .channels import ArduPilotMapping
 
 

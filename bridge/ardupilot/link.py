@@ -21,7 +21,7 @@ from __future__ import annotations
 import time
 from typing import Callable, Mapping, Sequence
 
-from ..px4.link import Px4Link
+from ..link_base import LinkBase
 from ..report import Reporter, default_reporter
 from ..transport import PeerGone
 from . import wire
@@ -38,8 +38,9 @@ class FrameRateMismatch(PeerGone):
     """ArduPilot's frame rate is not the bridge's: the session was refused."""
 
 
-class ArduPilotLink:
+class ArduPilotLink(LinkBase):
     awaited = "a servo frame"
+    idle_command = (0,) * 32       # no pulse on any channel: every input at its pwm_min end
 
     def __init__(self, endpoint: UdpEndpoint, codec_factory: Callable[[], ArduPilotCodec], *,
                  frame_rate: int, frame_us: int, tick_us: int, index: int = 0,
@@ -112,6 +113,10 @@ class ArduPilotLink:
     def end(self) -> None:
         self.peer = None
 
+    def on_join(self, n: int, initial: Mapping[str, Sequence[float]]) -> None:
+        """ArduPilot's home is the craft's start position, whenever the process joins."""
+        self.codec.set_home(initial)
+
     @property
     def blocking(self) -> bool:
         return True         # ArduPilot drives every frame, from the first one
@@ -119,8 +124,6 @@ class ArduPilotLink:
     # -- tick -----------------------------------------------------------------------------------
     def publish(self, n: int, time_us: int, values: Mapping[str, Sequence[float]]) -> None:
         """Answer the frame accepted at the previous tick with the state now."""
-        if n == 0:
-            self.codec.set_home(values)
         self.answered = False
         if self._owed:
             self._owed = False
@@ -177,7 +180,7 @@ class ArduPilotLink:
     def _new_process(self, data: bytes, addr: Address, why: str) -> None:
         """End the session; the frame that showed the new process opens the next one."""
         self.transport.push_back(data, addr)
-        raise PeerGone(f"a new ArduPilot process ({why}); re-synchronising on a reset world")
+        raise PeerGone(f"a new ArduPilot process ({why}); re-synchronising")
 
     def _accept(self, frame: wire.ServoFrame) -> None:
         self.frame_count = frame.frame_count
@@ -236,9 +239,6 @@ class ArduPilotLink:
             f"{self.name}: ArduPilot sends frames at {theirs} Hz but the bridge steps the model "
             f"at {ours} Hz (a {self.frame_us} us frame = {self.frame_us // self.tick_us} tick(s) "
             f"of {self.tick_us} us); refused frame {frame.frame_count}. {fix}.")
-
-    _warn = Px4Link._warn                # counted, reported 1st, 2nd, 4th, 8th... time
-    take_inputs = Px4Link.take_inputs    # the latest accepted command, as stepper inputs
 
 
 def _fmt(addr: Address | None) -> str:

@@ -16,6 +16,7 @@ from typing import Mapping, NamedTuple, Sequence
 from manta.rates import due, next_due
 
 from .. import convert
+from ..link_base import Verdict
 from ..mapping import CraftMapping
 from ..synth import Synth, SynthOptions
 from . import wire
@@ -57,14 +58,6 @@ class IntervalRequest(NamedTuple):
 
 class OtherMessage(NamedTuple):
     msg_id: int
-
-
-class Verdict(NamedTuple):
-    """An actuator command checked against the mapping: `inputs` to apply (None: rejected)."""
-
-    inputs: dict[str, float] | None
-    clamped: int = 0
-    reason: str = ""
 
 
 _I32_MIN, _I32_MAX = -2**31, 2**31 - 1

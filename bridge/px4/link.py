@@ -15,13 +15,14 @@ from __future__ import annotations
 import collections
 from typing import Callable, Mapping, Sequence
 
+from ..link_base import LinkBase
 from ..report import Reporter, default_reporter
 from ..transport import Transport
 from . import wire
 from .codec import STALE_RUN, IntervalRequest, Px4Codec
 
 
-class Px4Link:
+class Px4Link(LinkBase):
     awaited = "HIL_ACTUATOR_CONTROLS"
 
     def __init__(self, transport: Transport, codec_factory: Callable[[], Px4Codec], *,
@@ -123,12 +124,3 @@ class Px4Link:
             self._warn("clamped", "clamped out-of-range controls to their actuator range")
         self.armed, self.controls = self.codec.armed(fields), fields["controls"]
         self._pending = verdict.inputs
-
-    def _warn(self, key: str, what: str) -> None:
-        count = self.stats[key]
-        if count & (count - 1) == 0:        # 1, 2, 4, 8, ...: counted, never a flood
-            self.report("warning", f"{self.name}: {what} (x{count} so far)")
-
-    def take_inputs(self) -> dict[str, float]:
-        """The latest accepted command, as stepper inputs."""
-        return self._pending

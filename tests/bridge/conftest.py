@@ -13,7 +13,8 @@ from pathlib import Path
 import pytest
 from peer_process import collect as _collect
 
-from bridge.assemble import close, px4_lockstep
+from bridge.px4.assemble import px4_lockstep
+from bridge.scheduler import close
 from bridge.report import Collect
 from bridge.scheduler import LockstepOptions
 

@@ -167,6 +167,7 @@ def fly(args) -> dict:
                                 m.fields_updated)).encode())
             if m.time_usec <= 0:
                 out["nonpositive_time"] += 1
+            out.setdefault("first_time_us", m.time_usec)
             if last_t is not None:
                 d = m.time_usec - last_t
                 if d not in out["dt_set"]:

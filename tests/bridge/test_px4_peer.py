@@ -165,7 +165,8 @@ def test_abort_on_stall_when_asked(standin, flight_factory):
 
 @pytest.mark.slow
 def test_reconnect_100_times_without_leaking(standin, flight_factory):
-    flight = flight_factory(standin.make())
+    # each connection a session of its own on a reset world (per-vehicle sessions: test_fleet*)
+    flight = flight_factory(standin.make(), options=LockstepOptions(reset_on_reconnect=True))
     before = open_fds()
     (r,), summaries = flight.run(["reconnect", "--cycles", "100"], sessions=100)
     assert r["ok"] == 100 and len(summaries) == 100

@@ -4,7 +4,7 @@ from __future__ import annotations
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
-from bridge.assemble import px4_lockstep
+from bridge.px4.assemble import px4_lockstep
 from bridge.px4 import wire
 from bridge.report import Collect
 from bridge.scheduler import LockstepOptions

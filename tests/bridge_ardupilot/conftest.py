@@ -9,9 +9,8 @@ from ardupilot_testkit import Flight, Model, fmu_model, sim_model
 
 from bridge.ardupilot.assemble import ardupilot_lockstep
 from bridge.ardupilot.codec import ArduPilotOptions
-from bridge.assemble import close
 from bridge.report import Collect
-from bridge.scheduler import LockstepOptions
+from bridge.scheduler import LockstepOptions, close
 
 
 @pytest.fixture(scope="session")

@@ -129,7 +129,8 @@ def test_pwm_beyond_its_range_is_clamped(ap_sim, ap_flight):
 
 
 def test_a_new_process_is_a_new_session_on_a_reset_world(ap_sim, ap_flight):
-    flight = ap_flight(ap_sim.make(noise=False))
+    flight = ap_flight(ap_sim.make(noise=False),
+                       options=LockstepOptions(reset_on_reconnect=True))
     r, summaries = flight.run("--frames", "300", "--control", "zero", "--new-port-at", "100",
                               "--restart-at", "200", sessions=3)
     assert r["problems"] == [] and r["replies"] == 300 and r["sessions"] == 3
@@ -203,7 +204,8 @@ def test_the_bridge_serves_the_next_process_after_a_refusal(ap_sim, ap_flight):
     finally:
         first = collect(refused, 60)
     assert first["replies"] == 1 and first["unanswered_frame"] == 1
-    assert r["replies"] == 300 and r["first_timestamps"] == [DT] and r["dts"] == [DT]
+    # the world goes on from the refused session's one frame (it is not reset)
+    assert r["replies"] == 300 and r["first_timestamps"] == [2 * DT] and r["dts"] == [DT]
     assert s.stats[0]["refused_frames"] > 0, "the refused process's resends were not ignored"
 
 

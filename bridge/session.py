@@ -1,0 +1,184 @@
+"""The one SITL session of `manta sitl`, for every autopilot: load the model, give each craft its
+autopilot and port (`--autopilot`, or per craft in the map file), assemble the fleet, print what
+flies where, serve sessions until done, Ctrl-C or SIGTERM. `bridge/cli.py` only declares the
+arguments; what is protocol-specific lives in `bridge/px4/` and `bridge/ardupilot/`.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import signal
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+from . import convert
+from .ardupilot import assemble as ap
+from .ardupilot.link import ArduPilotLink
+from .fleet import Pilot, fleet_lockstep, load_pilots, plan_pilots
+from .mapping import MappingError, crafts_of, load_map
+from .observe import FlightLog, StatusLine
+from .px4 import assemble as px4
+from .px4.codec import Px4Options
+from .scheduler import Lockstep, LockstepOptions, close
+from .watchdog import LockstepStalled
+
+UNPACED = ("max", "0", "none")
+
+
+class UsageError(ValueError):
+    """A command-line value that cannot be used; exit status 2 with the message."""
+
+
+def parse_speed(text: str) -> float | None:
+    """`--speed`: a real-time factor > 0, or max/0/none for unpaced lockstep."""
+    if str(text).lower() in UNPACED:
+        return None
+    try:
+        speed = float(text)
+    except ValueError:
+        speed = float("nan")
+    if not speed > 0 or speed == float("inf"):
+        raise UsageError(f"--speed {text!r}: pass a real-time factor > 0 (1: real time, 4: four "
+                         "times faster) or 'max' for unpaced lockstep")
+    return speed
+
+
+def parse_home(text: str | None) -> convert.Home:
+    """`--home lat,lon,alt` (default PX4's)."""
+    if not text:
+        return convert.Home()
+    try:
+        lat, lon, alt = (float(x) for x in text.split(","))
+    except ValueError:
+        raise UsageError(f"--home {text!r}: pass lat,lon,alt, e.g. 47.397742,8.545594,488") \
+            from None
+    return convert.Home(lat, lon, alt)
+
+
+def run(args: argparse.Namespace) -> int:
+    """`manta sitl`: 0 when done, 1 when --abort-after fired, 2 on a usage or model error."""
+    try:
+        speed = parse_speed(args.speed)
+        home = parse_home(args.home)
+        given = load_pilots(args.map) if args.map else {}
+        if args.dt_us is None:          # an FMU flown by ArduPilot steps at its own dt
+            ardupilot = args.autopilot == "ardupilot" or any(
+                t.get("autopilot") == "ardupilot" for t in given.values())
+            fmu = Path(args.model).suffix == ".fmu"
+            args.dt_us = (None if fmu else ap.DEFAULT_TICK_US) if ardupilot \
+                else px4.DEFAULT_TICK_US
+        stepper = load_stepper(args)
+        pilots = plan_pilots(crafts_of(stepper.signals), autopilot=args.autopilot, given=given)
+        overrides = load_map(args.map) if args.map else {}
+        ls = build(args, stepper, pilots, overrides, speed, home)
+    except (UsageError, MappingError, ValueError, FileNotFoundError, KeyError, OSError) as e:
+        print(f"manta sitl: {e}", file=sys.stderr)
+        return 2
+    describe(ls, args.host)
+    return serve(ls, args.sessions)
+
+
+def build(args: argparse.Namespace, stepper, pilots: list[Pilot], overrides, speed,
+          home: convert.Home) -> Lockstep:
+    ports = {"px4": px4.DEFAULT_PORT, "ardupilot": ap.DEFAULT_PORT}
+    if args.port is not None:           # --port: instance 0 of --autopilot; 0: free ports for all
+        ports = {k: 0 for k in ports} if args.port == 0 else {**ports, args.autopilot: args.port}
+    lock = LockstepOptions(speed=speed, abort_after_s=args.abort_after,
+                           reset_on_reconnect=args.reset_on_reconnect)
+    observers: list = [FlightLog(args.log, plot=not args.no_plot, report=report)]
+    if not args.quiet:
+        observers.append(StatusLine())
+    ls = fleet_lockstep(stepper, pilots=pilots, overrides=overrides, host=args.host,
+                        px4_port=ports["px4"], ardupilot_port=ports["ardupilot"],
+                        frame_rate=args.frame_rate, seed=args.seed,
+                        px4_options=Px4Options(home=home), lockstep=lock, reporter=report,
+                        observers=observers)
+    if args.max_time is not None:       # in the world's tick, known once the fleet is planned
+        ls.options = replace(ls.options, max_ticks=round(args.max_time * 1e6 / ls.dt_us))
+    return ls
+
+
+def describe(ls: Lockstep, host: str) -> None:
+    """What flies where: each craft's mapping, ArduPilot's frame rate, the ports."""
+    for link in ls.links:
+        print("\n".join(link.codec.mapping.describe()))
+    px4_links = [link for link in ls.links if not isinstance(link, ArduPilotLink)]
+    ap_links = [link for link in ls.links if isinstance(link, ArduPilotLink)]
+    if ap_links:
+        a = ap_links[0]
+        print(f"frames: {a.frame_rate} Hz ({a.frame_us} us = {a.frame_us // a.tick_us} model "
+              f"tick(s) of {a.tick_us} us); set ArduPilot's SIM_RATE_HZ to {a.frame_rate}")
+    if px4_links and ap_links:
+        print(f"one clock: world tick {ls.dt_us} us; PX4 every {px4_links[0].codec.dt_us} us, "
+              f"ArduPilot every {ap_links[0].frame_us} us; the slower autopilot paces")
+    if px4_links:
+        ports = ", ".join(link.transport.address for link in px4_links)
+        print(f"waiting for PX4 on {ports} (PX4_SIM_MODEL=none_iris; Ctrl-C stops)", flush=True)
+    if ap_links:
+        where = ", ".join(f"UDP {link.transport.address}" for link in ap_links)
+        print(f"waiting for ArduPilot on {where} (--model JSON:{host}; Ctrl-C stops)",
+              flush=True)
+
+
+def serve(ls: Lockstep, sessions: int | None) -> int:
+    """Serve sessions until done, Ctrl-C or SIGTERM; 1 when --abort-after fired."""
+    signal.signal(signal.SIGTERM, lambda *_: ls.stop.set())
+    try:
+        ls.serve(sessions)
+    except KeyboardInterrupt:
+        ls.stop.set()
+    except LockstepStalled as e:        # --abort-after: the log and plot are already written
+        print(f"manta sitl: {e}", file=sys.stderr)
+        return 1
+    finally:
+        close(ls)
+    return 0
+
+
+def report(kind: str, message: str) -> None:
+    """The command's reporter: session and watchdog news on a line of their own."""
+    print(f"\n[{kind}] {message}" if kind in ("watchdog", "session") else f"[{kind}] {message}",
+          file=sys.stderr, flush=True)
+
+
+# -- the model ------------------------------------------------------------------------------------
+def load_stepper(args: argparse.Namespace):
+    """The model of `args.model`: an FMU (at `--dt-us`, default its own step) or a MODEL.py's
+    World as a Sim at `--dt-us`."""
+    path = Path(args.model)
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no such model file. Pass a .py with build() or a .fmu")
+    if path.suffix == ".fmu":
+        from .steppers import FmuStepper
+        start = {"noise_seed": args.seed} if args.seed else {}
+        if args.no_noise:
+            start["noise_enabled"] = 0
+        return FmuStepper(str(path), dt_us=args.dt_us, start_values=start)
+    from .steppers import SimStepper
+    world = load_world(path, noise=not args.no_noise)
+    _warn_if_no_ground(world, path)
+    return SimStepper.from_world(world, dt_us=args.dt_us, seed=args.seed,
+                                 backend=getattr(args, "backend", "vm"))
+
+
+def _warn_if_no_ground(world, path: Path) -> None:
+    """An autopilot boots disarmed with the motors off: without ground the craft free-falls."""
+    from manta.fields import CollisionField
+    if CollisionField not in world.fields:
+        print(f"note: {path} has no ground (no CollisionField): while the autopilot boots with the "
+              f"motors off the craft free-falls and it will not arm. Add a CollisionField and "
+              f"Colliders (see examples/px4_quadrotor.py).", file=sys.stderr)
+
+
+def load_world(path: Path, *, noise: bool = True):
+    """`build()` of a model file (called as build(noise=False) for --no-noise)."""
+    spec = importlib.util.spec_from_file_location(f"manta_model_{path.stem}", path)
+    if spec is None or spec.loader is None:
+        raise ValueError(f"{path}: not a Python file")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    build_world = getattr(mod, "build", None)
+    if build_world is None:
+        raise ValueError(f"{path}: defines no build() -> World. Add one returning your World.")
+    return build_world() if noise else build_world(noise=False)
