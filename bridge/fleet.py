@@ -109,7 +109,7 @@ def frames_for(model_tick_us: int, pilots: Sequence[Pilot], frame_rate: float | 
         px4_k = PX4_FRAME_US // model_tick_us
     # The scheduler's tick: the longest that both periods are whole numbers of.
     g = math.gcd(px4_k, ap_k) if "px4" in kinds else ap_k
-    return Frames(model_tick_us * g, g, px4_k // g, ap_k // g, ap_rate)
+    return Frames(model_tick_us * g, g, px4_k // g if "px4" in kinds else 1, ap_k // g, ap_rate)
 
 
 def fleet_lockstep(stepper: Stepper, *, pilots: Sequence[Pilot] | None = None,

@@ -34,13 +34,13 @@ def kill9(proc: subprocess.Popen) -> None:
 class Script:
     """An observer: `at(n, action)` runs action() once when the world reaches tick n (or the
     first tick after it), `when(predicate, action)` once when predicate(n) first holds; it
-    records every tick's sim time and the values of chosen signals at chosen ticks."""
+    records every tick's sim time, and the values of the signals `trace` names at every tick
+    (`trace[name][n]`)."""
 
-    def __init__(self) -> None:
+    def __init__(self, trace: tuple[str, ...] = ()) -> None:
         self.actions: list[tuple[Callable[[int], bool], Callable[[], None]]] = []
         self.times: list[int] = []
-        self.watch: dict[int, list[str]] = {}
-        self.seen: dict[tuple[int, str], list[float]] = {}
+        self.trace: dict[str, dict[int, list[float]]] = {name: {} for name in trace}
         self.sessions = 0
 
     def at(self, n: int, action: Callable[[], None]) -> None:
@@ -54,8 +54,8 @@ class Script:
 
     def on_tick(self, n, time_us, values, links) -> None:
         self.times.append(time_us)
-        for name in self.watch.get(n, ()):
-            self.seen[(n, name)] = list(values[name])
+        for name, kept in self.trace.items():
+            kept[n] = list(values[name])
         for item in list(self.actions):
             if item[0](n):
                 self.actions.remove(item)

@@ -35,14 +35,12 @@ def pid(port: int, ticks: int, target_up: float = 1.0) -> list[str]:
 
 def test_kill_9_one_of_three_px4s_the_others_fly_on_and_it_rejoins():
     stepper = swarm_stepper(3)
-    rep, script = Collect(), Script()
+    rep, script = Collect(), Script(trace=("quad1.velocity", "quad1.position"))
     ls = px4_lockstep(stepper, port=0, reporter=rep, observers=[script],
                       lockstep=LockstepOptions(prestart_speed=None))
     ports = [link.transport.port for link in ls.links]
     kill_at, restart_at = 1200, 1300
     watched = (kill_at + 10, kill_at + 40)
-    for n in watched:
-        script.watch[n] = ["quad1.velocity", "quad1.position"]
     procs = [spawn(PX4_PEER, *pid(p, 2500)) for p in ports]
     again: list = []
     script.at(kill_at, lambda: kill9(procs[1]))
@@ -60,9 +58,9 @@ def test_kill_9_one_of_three_px4s_the_others_fly_on_and_it_rejoins():
         assert r["max_tilt_deg"] < 20
     assert strictly_increasing(script.times)
     # the killed craft, motors off, falls freely: dv = -g dt over the 30 ticks watched
-    (a, b) = (script.seen[(n, "quad1.velocity")][2] for n in watched)
+    (a, b) = (script.trace["quad1.velocity"][n][2] for n in watched)
     assert b - a == pytest.approx(-G * DT_S * 30, rel=0.05)
-    assert script.seen[(watched[0], "quad1.position")][2] > 0.3, "it was flying when killed"
+    assert script.trace["quad1.position"][watched[0]][2] > 0.3, "it was flying when killed"
     left = [v for v in s.vehicles if v.craft == "quad1"]
     assert left[0].left_us is not None and left[0].left_us <= ls.time_us(kill_at + 2)
     joined = [m for m in rep.of("session") if "joined craft 'quad1'" in m]

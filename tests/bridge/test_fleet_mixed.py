@@ -1,0 +1,88 @@
+"""A PX4 and an ArduPilot in one world, on one clock, against real peer processes: PX4 served
+every 4 ms (its IMU), ArduPilot every 1 ms (1000 Hz frames), the world at 1 ms. Each is killed
+with SIGKILL in turn while the other flies on, and a new process rejoins its craft."""
+from __future__ import annotations
+
+import re
+
+import pytest
+from fleet_peers import AP_PEER, PX4_PEER, Script, kill9, spawn, strictly_increasing
+from peer_process import collect
+
+from bridge.ardupilot.codec import ArduPilotOptions
+from bridge.fleet import Frames, Pilot, fleet_lockstep, frames_for
+from bridge.report import Collect
+from bridge.scheduler import LockstepOptions, close
+
+from .test_fleet_peers import hover, pid, swarm_stepper
+
+TICK = 1000
+
+
+def ap_pid(port: int, frames: int) -> list[str]:
+    import quadrotor
+    return ["--port", str(port), "--frames", str(frames), "--rate", "1000", "--control", "pid",
+            "--hover-pwm", repr(1000 + 1000 * quadrotor.hover_throttle()), "--target-up", "1.0",
+            "--up-every", "100"]
+
+
+def test_the_frame_plan_of_two_protocols():
+    px4, ap = Pilot("a", "px4"), Pilot("b", "ardupilot")
+    assert frames_for(1000, [px4, ap], 1000) == Frames(1000, 1, 4, 1, 1000)
+    assert frames_for(500, [px4, ap], 400) == Frames(500, 1, 8, 5, 400)
+    assert frames_for(500, [px4, ap], 1000) == Frames(1000, 2, 4, 1, 1000), "a 1 ms world tick: 2 model ticks"
+    assert frames_for(2500, [ap], None) == Frames(2500, 1, 1, 1, 400)
+    assert frames_for(500, [ap], 1000) == Frames(1000, 2, 1, 1, 1000)
+    assert frames_for(4000, [px4], None) == Frames(4000, 1, 1, 1, 0)
+    with pytest.raises(ValueError, match="PX4's 4000 us sensor step is not a whole number"):
+        frames_for(1250, [px4, ap], 400)
+    with pytest.raises(ValueError, match="autopilot 'inav' is not one of px4, ardupilot"):
+        Pilot("a", "inav")
+
+
+def test_px4_and_ardupilot_in_one_world_each_survives_the_other():
+    rep = Collect()
+    script = Script(trace=("quad0.position", "quad1.position"))
+    ls = fleet_lockstep(swarm_stepper(2, dt_us=TICK),
+                        pilots=[Pilot("quad0", "px4"), Pilot("quad1", "ardupilot")],
+                        px4_port=0, ardupilot_port=0, frame_rate=1000, reporter=rep,
+                        observers=[script], ardupilot_options=ArduPilotOptions(peer_timeout_s=5),
+                        lockstep=LockstepOptions(prestart_speed=None))
+    assert ls.dt_us == TICK and ls.periods == [4, 1]
+    px4_port, ap_port = (link.transport.port for link in ls.links)
+    px4_0 = spawn(PX4_PEER, *pid(px4_port, 10 ** 6), output=False)
+    ap_0 = spawn(AP_PEER, *ap_pid(ap_port, 10 ** 6), output=False)
+    later: dict = {}
+    kill_px4, kill_ap = 4000, 12000
+    script.at(kill_px4, lambda: kill9(px4_0))
+    script.at(kill_px4 + 400, lambda: later.update(px4=spawn(PX4_PEER, *pid(px4_port, 3500))))
+    script.at(kill_ap, lambda: kill9(ap_0))
+    script.when(lambda n: n > kill_ap and not ls.links[1].joined,
+                lambda: later.update(ap=spawn(AP_PEER, *ap_pid(ap_port, 2000))))
+    try:
+        (s,) = ls.serve(1, connect_timeout_s=90)
+    finally:
+        close(ls)
+        px4_1 = collect(later["px4"], 120) if "px4" in later else None
+        ap_1 = collect(later["ap"], 120) if "ap" in later else None
+    assert strictly_increasing(script.times)
+    up0, up1 = (script.trace[f"quad{k}.position"] for k in (0, 1))
+    px4_gone, ap_gone = (next(v for v in s.vehicles if v.craft == c) for c in ("quad0", "quad1"))
+    # while PX4 was away, ArduPilot's craft hovered on; and the other way round
+    px4_away = range(px4_gone.left_us // TICK, _joined_tick(rep, "quad0")[1])
+    assert up0[px4_away[-1]][2] < up0[px4_away[0]][2] - 0.5, "PX4's craft fell, motors off"
+    assert max(abs(up1[n][2] - 1.0) for n in px4_away) < 0.35
+    ap_away = range(ap_gone.left_us // TICK, _joined_tick(rep, "quad1")[1])
+    assert max(abs(up0[n][2] - 1.0) for n in ap_away) < 0.35
+    assert "while the others fly; let go" in ap_gone.reason
+    # each rejoined at the world's time, in its own protocol's step
+    j_px4, j_ap = _joined_tick(rep, "quad0")[1], _joined_tick(rep, "quad1")[1]
+    assert j_px4 % 4 == 0 and px4_1["first_time_us"] == ls.time_us(j_px4)
+    assert px4_1["sensor"] == 3500 and px4_1["dt_set"] == [4000], "PX4 stepped at 4 ms"
+    assert ap_1["first_timestamps"] == [pytest.approx(ls.time_us(j_ap + 1) / 1e6)]
+    assert ap_1["replies"] == 2000 and ap_1["dts"] == [0.001] and ap_1["problems"] == []
+
+
+def _joined_tick(rep: Collect, craft: str) -> list[int]:
+    return [int(re.search(r"\(tick (\d+)\)", m).group(1)) for m in rep.of("session")
+            if f"joined craft '{craft}'" in m]
