@@ -152,3 +152,25 @@ def test_safe_inputs_are_the_idle_command_of_each_protocol():
     ap.codec = ArduPilotCodec(apm)
     # ArduPilot's idle is no pulse (pwm 0): every channel's input at its pwm_min end
     assert ap.safe_inputs() == {"quad.m1.throttle": 0.1, "quad.m2.throttle": -1.0}
+
+
+def test_a_swarm_of_crafts_is_stepped_by_one_call_of_the_world_tick_per_tick():
+    import swarm
+    from bridge.steppers import SimStepper
+    stepper = SimStepper.from_world(swarm.build(n=3, ground=False), seed=0)
+    calls = []
+    compiled = stepper.sim._step
+
+    class Counted:
+        def __call__(self):
+            calls.append(1)
+            return compiled()
+
+        def __getattr__(self, name):
+            return getattr(compiled, name)
+
+    stepper.sim._step = Counted()
+    ls, *_ = fleet(3, stepper=stepper, max_ticks=40)
+    (s,) = ls.serve(1)
+    assert s.ticks == 40 and len(calls) == 40, "one fused tick for the three crafts"
+    assert stepper.values()["quad2.position"][2] > 0.0, "0.9 throttle climbs"

@@ -40,6 +40,7 @@ def test_the_frame_plan_of_two_protocols():
         Pilot("a", "inav")
 
 
+@pytest.mark.slow
 def test_px4_and_ardupilot_in_one_world_each_survives_the_other():
     rep = Collect()
     script = Script(trace=("quad0.position", "quad1.position"))
