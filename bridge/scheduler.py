@@ -170,6 +170,8 @@ class Lockstep:
         self._vehicles: list[VehicleSession | None] = [None] * len(self.links)
         self._ended: list[VehicleSession] = []
         self._last_reason = ""
+        self._joined: list[int] = []
+        self._all_started = False
 
     def time_us(self, n: int) -> int:
         return self.start_us + n * self.dt_us
@@ -250,21 +252,24 @@ class Lockstep:
         links, periods, stepper, opts = self.links, self.periods, self.stepper, self.options
         max_ticks, stop, observers = opts.max_ticks, self.stop, self.observers
         strict = opts.reset_on_reconnect
+        every_tick = all(p == 1 for p in periods)
         vacant = [i for i, link in enumerate(links) if not link.joined]
+        joined = self._joined           # kept by _admit and _leave, in link order
         n = self._n
         while max_ticks is None or n - n0 < max_ticks:
             if stop.is_set():
                 return "stopped"
             if vacant:
                 self._admit(n, vacant)
-            joined = [i for i, link in enumerate(links) if link.joined]
             if not joined:
                 return self._last_reason or "every autopilot has gone"
             t_us = self.start_us + n * self.dt_us
             values = stepper.values()
-            started = all(links[i].blocking for i in joined)
-            self.pacer.wait(n, opts.speed if started else opts.prestart_speed)
-            due = [i for i in joined if periods[i] == 1 or n % periods[i] == 0]
+            if not self._all_started:   # pace in real time until every joined link has begun
+                self._all_started = all(links[i].blocking for i in joined)
+            self.pacer.wait(n, opts.speed if self._all_started else opts.prestart_speed)
+            due = tuple(joined) if every_tick else tuple(i for i in joined if n % periods[i] == 0)
+            fleet = len(joined) > 1 and not strict
             for i in due:
                 try:
                     links[i].publish(n // periods[i], t_us, values)
@@ -273,10 +278,10 @@ class Lockstep:
             for i in due:
                 if links[i].joined:
                     try:
-                        self._await(links[i], n, t_us, fleet=len(joined) > 1 and not strict)
+                        self._await(links[i], n, t_us, fleet=fleet)
                     except PeerGone as e:
                         self._gone(i, n, e, strict, vacant)
-            if not any(link.joined for link in links):
+            if not joined:
                 return self._last_reason          # the last one left: the world waits
             inputs: dict[str, float] = {}
             if self._released:
@@ -300,6 +305,9 @@ class Lockstep:
                 link.begin()
                 link.on_join(n // p, self._initial)
                 link.joined = True
+                self._joined.append(i)
+                self._joined.sort()
+                self._all_started = False
                 t_us = self.time_us(n)
                 self._vehicles[i] = VehicleSession(link.name, _craft(link), t_us)
                 self.report("session", f"{link.name} joined craft {_craft(link)!r} at sim time "
@@ -316,6 +324,7 @@ class Lockstep:
         """Link i's autopilot has gone: end its session; its craft's inputs go safe."""
         link = self.links[i]
         link.joined = False
+        self._joined.remove(i)
         try:
             link.end()
         finally:
