@@ -85,8 +85,11 @@ class FlightLog:
             rpy = convert.euler_frd_ned(convert.quat_flu_enu_to_frd_ned(att)) if att else (0,) * 3
             row += [f"{v:.6g}" for v in (*pos, *(vel or (math.nan,) * 3))]
             row += [f"{math.degrees(a):.4g}" for a in rpy]
-            row.append(int(link.armed))
-            row += [f"{link.controls[a.index]:.4g}" for a in link.mapping.actuators]
+            if link.joined:
+                row.append(int(link.armed))
+                row += [f"{link.controls[a.index]:.4g}" for a in link.mapping.actuators]
+            else:                   # no autopilot flies it: disarmed, no controls (a gap)
+                row += [0] + ["nan"] * len(link.mapping.actuators)
         self._writer.writerow(row)
 
     def on_session_end(self, summary) -> None:

@@ -174,3 +174,22 @@ def test_a_swarm_of_crafts_is_stepped_by_one_call_of_the_world_tick_per_tick():
     (s,) = ls.serve(1)
     assert s.ticks == 40 and len(calls) == 40, "one fused tick for the three crafts"
     assert stepper.values()["quad2.position"][2] > 0.0, "0.9 throttle climbs"
+
+
+def test_status_line_and_log_show_a_craft_without_its_autopilot(tmp_path):
+    import io
+
+    from bridge.observe import FlightLog, StatusLine
+    stream = io.StringIO()
+    ls, ts, _, _ = fleet(2, {100: lambda: ts[1].hangup()}, max_ticks=300)
+    ls.observers += [StatusLine(stream, every_s=0.0), FlightLog(tmp_path, rate=250, plot=False)]
+    ls.serve(1)
+    lines = stream.getvalue().split("\r")
+    assert "quad0: armed" in lines[-1] and "quad1: no autopilot" in lines[-1]
+    assert any("quad1: armed" in line for line in lines[:100])
+    rows = (tmp_path / "flight_1.csv").read_text().splitlines()
+    header = rows[0].split(",")
+    armed, m1 = header.index("quad1.armed"), header.index("quad1.controls[0]")
+    before, after = rows[50].split(","), rows[-1].split(",")
+    assert (before[armed], before[m1]) == ("1", "0.9")
+    assert (after[armed], after[m1]) == ("0", "nan"), "left: disarmed, no controls"
