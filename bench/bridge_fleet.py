@@ -9,8 +9,9 @@ Per N, in alternating chunks (load on a shared machine hits both alike), CPU tim
   2. a full lockstep tick: N links publish, are answered, their commands gathered, the world
      stepped once.
 The bridge's own cost is (2) - (1); per vehicle it is that over N, and the ratio of the
-per-vehicle cost at N = 16 to N = 1 must stay <= 1.2 (flat). It also counts the calls of the
-world's compiled tick per lockstep tick: 1 for any N (one fused tick steps every craft).
+per-vehicle cost at N = 16 to N = 1 must stay <= 1.2 (flat). It also counts the bridge's calls
+of the world's step per lockstep tick (1 for any N) and checks that the Sim's one compiled tick
+holds all N crafts: one call of the world's tick steps the whole fleet.
 Minimum over the chunks (these machines are noisy).
 """
 from __future__ import annotations
@@ -42,18 +43,22 @@ STATE_REQUEST = mavlink.MAVLink_command_long_message(
     0, 0, 511, 0, 115, 5000, 0, 0, 0, 0, 0).pack(mavlink.MAVLink(None, 1, 1))
 
 
-class CountingTick:
-    """The Sim's compiled step, counted: stands in for it, forwarding everything."""
+class CountedSteps:
+    """The Sim's step, counted (the bridge's one call into the world per tick)."""
 
-    def __init__(self, inner) -> None:
-        self.inner, self.calls = inner, 0
+    def __init__(self, sim) -> None:
+        self.inner, self.calls = sim.step, 0
+        sim.step = self
 
-    def __call__(self, *args, **kwargs):
+    def __call__(self, inputs=None):
         self.calls += 1
-        return self.inner(*args, **kwargs)
+        return self.inner(inputs)
 
-    def __getattr__(self, name):
-        return getattr(self.inner, name)
+
+def crafts_in_tick(sim) -> int:
+    """How many crafts the Sim's one compiled tick holds (one `<craft>.attitude` each)."""
+    return sum(s.name.count(".") == 1 and s.name.endswith(".attitude")
+               for s in sim.tick.state.slots)
 
 
 def fleet(n: int, ticks: int):
@@ -66,13 +71,13 @@ def fleet(n: int, ticks: int):
 
 
 def measure(n: int, ticks: int, chunks: int) -> tuple[float, float, float]:
-    """(bare step, lockstep tick) in s of CPU time per tick, and world-tick calls per tick."""
+    """(bare step, lockstep tick) in s of CPU time per tick, and world steps per tick."""
     from manta import Sim
     bare_sim = Sim(swarm.build(n=n, ground=False), 0.004, seed=0)
     u = {f"quad{k}.{r}.throttle": HOVER for k in range(n) for r, *_ in quadrotor.ROTORS}
     ls, transports, sim = fleet(n, ticks)
-    counted = CountingTick(sim._step)
-    sim._step = counted
+    counted = CountedSteps(sim)
+    assert crafts_in_tick(sim) == n, "one compiled tick for the whole swarm"
     bare, tick = [], []
     for _ in range(chunks):
         bare_sim.reset()
@@ -103,7 +108,7 @@ def main() -> None:
     print(f"bridge fleet bench: N quadrotors in one world, N in-memory PX4s; min of "
           f"{args.chunks} chunks of {args.ticks} ticks, CPU time, {os.cpu_count()} CPUs")
     print(f"  {'N':>3} {'bare step':>11} {'lockstep tick':>14} {'bridge own':>11} "
-          f"{'own / vehicle':>14} {'vs N=1':>7} {'tick calls':>10}")
+          f"{'own / vehicle':>14} {'vs N=1':>7} {'steps/tick':>10}")
     per_vehicle: dict[int, float] = {}
     for n in sizes:
         bare, tick, calls = measure(n, args.ticks, args.chunks)

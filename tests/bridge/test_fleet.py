@@ -158,21 +158,21 @@ def test_a_swarm_of_crafts_is_stepped_by_one_call_of_the_world_tick_per_tick():
     import swarm
     from bridge.steppers import SimStepper
     stepper = SimStepper.from_world(swarm.build(n=3, ground=False), seed=0)
-    calls = []
-    compiled = stepper.sim._step
+    sim, calls = stepper.sim, []
+    world_step = sim.step
 
-    class Counted:
-        def __call__(self):
-            calls.append(1)
-            return compiled()
+    def counted(inputs=None):
+        calls.append(sorted({name.split(".")[0] for name in inputs or ()}))
+        return world_step(inputs)
 
-        def __getattr__(self, name):
-            return getattr(compiled, name)
-
-    stepper.sim._step = Counted()
+    sim.step = counted
     ls, *_ = fleet(3, stepper=stepper, max_ticks=40)
     (s,) = ls.serve(1)
-    assert s.ticks == 40 and len(calls) == 40, "one fused tick for the three crafts"
+    crafts = sorted(slot.name[: -len(".attitude")] for slot in sim.tick.state.slots
+                    if slot.name.count(".") == 1 and slot.name.endswith(".attitude"))
+    assert crafts == ["quad0", "quad1", "quad2"], "one compiled tick holds the three crafts"
+    assert s.ticks == 40 and len(calls) == 40, "one world step per lockstep tick"
+    assert all(c == crafts for c in calls[1:]), "every craft's command in that one step"
     assert stepper.values()["quad2.position"][2] > 0.0, "0.9 throttle climbs"
 
 
