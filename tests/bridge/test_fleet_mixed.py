@@ -87,3 +87,36 @@ def test_px4_and_ardupilot_in_one_world_each_survives_the_other():
 def _joined_tick(rep: Collect, craft: str) -> list[int]:
     return [int(re.search(r"\(tick (\d+)\)", m).group(1)) for m in rep.of("session")
             if f"joined craft '{craft}'" in m]
+
+
+@pytest.mark.slow
+def test_50_kill_9_and_restart_cycles_of_ardupilot_beside_a_px4_leak_nothing():
+    from fleet_peers import Cycler
+    script = Script()
+    ls = fleet_lockstep(swarm_stepper(2, dt_us=TICK),
+                        pilots=[Pilot("quad0", "px4"), Pilot("quad1", "ardupilot")],
+                        px4_port=0, ardupilot_port=0, frame_rate=1000, reporter=Collect(),
+                        ardupilot_options=ArduPilotOptions(peer_timeout_s=1.0),
+                        lockstep=LockstepOptions(prestart_speed=None, leave_after_s=0.3))
+    px4_port, ap_port = (link.transport.port for link in ls.links)
+    survivor = spawn(PX4_PEER, *pid(px4_port, 10 ** 8), output=False)
+    cycler = Cycler(ls, 1, lambda: spawn(AP_PEER, "--port", str(ap_port), "--frames",
+                                         str(10 ** 8), "--rate", "1000", "--control", "zero",
+                                         output=False),
+                    cycles=50, key="frames", finish=lambda: kill9(survivor))
+    ls.observers += [cycler, script]
+    try:
+        (s,) = ls.serve(1, connect_timeout_s=90)
+    finally:
+        close(ls)
+        for p in (survivor, cycler.proc):
+            if p is not None and p.poll() is None:
+                kill9(p)
+    assert cycler.done == 50
+    assert len([v for v in s.vehicles if v.craft == "quad1"]) == 50
+    assert len([v for v in s.vehicles if v.craft == "quad0"]) == 1, "PX4 flew through them all"
+    assert strictly_increasing(script.times)
+    warm, last = cycler.samples["warm"], cycler.samples["last"]
+    fds, thr, rss, socks = (b - a for a, b in zip(warm, last))
+    assert (fds, thr, socks) == (0, 0, 0), (warm, last)
+    assert rss < 4096, f"resident memory grew by {rss} KiB over 44 cycles"
