@@ -168,11 +168,19 @@ def fleet_lockstep(stepper: Stepper, *, pilots: Sequence[Pilot] | None = None,
 
 
 def _for(overrides, pilots: Sequence[Pilot], crafts: Sequence[str]) -> dict:
-    """The signal overrides of these pilots' crafts (the fleet keys taken out)."""
+    """The signal overrides of these pilots' crafts (the fleet keys taken out); a table for
+    a craft that is not flown, or one naming no craft in a world of several, is an error."""
+    overrides = dict(overrides or {})
+    if None in overrides and len(crafts) != 1:
+        raise MappingError([f"the map names no craft but {len(crafts)} crafts {list(crafts)} "
+                            "fly; use one [crafts.<name>] table per craft"])
+    unknown = [c for c in overrides if c is not None and c not in crafts]
+    if unknown:
+        raise MappingError([f"overrides name crafts {unknown} that are not flown {list(crafts)}"])
     out: dict = {}
     names = {p.craft for p in pilots}
-    for c, table in (overrides or {}).items():
-        craft = c if c is not None else (crafts[0] if len(crafts) == 1 else None)
+    for c, table in overrides.items():
+        craft = c if c is not None else crafts[0]
         if craft in names:
             out[craft] = {k: v for k, v in table.items() if k not in FLEET_KEYS}
     return out

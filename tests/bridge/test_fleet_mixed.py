@@ -120,3 +120,18 @@ def test_50_kill_9_and_restart_cycles_of_ardupilot_beside_a_px4_leak_nothing():
     fds, thr, rss, socks = (b - a for a, b in zip(warm, last))
     assert (fds, thr, socks) == (0, 0, 0), (warm, last)
     assert rss < 4096, f"resident memory grew by {rss} KiB over 44 cycles"
+
+
+def test_a_fleet_refuses_overrides_for_crafts_it_does_not_fly():
+    from bridge.fleet import plan_pilots
+    from bridge.mapping import MappingError
+
+    from .standin import StandinQuad
+    stepper = StandinQuad(crafts=2)
+    pilots = [Pilot("quad0", "px4"), Pilot("quad1", "px4")]
+    for overrides, says in (({"quad7": {"mag": None}}, "crafts ['quad7'] that are not flown"),
+                            ({None: {"mag": None}}, "the map names no craft but 2 crafts")):
+        with pytest.raises(MappingError, match=re.escape(says)):
+            fleet_lockstep(stepper, pilots=pilots, overrides=overrides, px4_port=0)
+    with pytest.raises(MappingError, match=r"crafts \['quad9'\] that are not flown"):
+        plan_pilots(["quad0"], given={"quad9": {"autopilot": "px4"}})
