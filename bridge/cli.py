@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import argparse
 
-from .session import load_stepper, load_world, run  # noqa: F401 (load_*: the names users know)
+# load_stepper, load_world, _warn_if_no_ground: the names other modules import from here
+from .session import _warn_if_no_ground, load_stepper, load_world, run  # noqa: F401
 
 EPILOG = """\
 pacing: lockstep runs as fast as PX4 answers (often 10x real time or more). A ground station's
