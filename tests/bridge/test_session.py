@@ -70,7 +70,9 @@ def test_a_map_file_flies_a_px4_and_an_ardupilot_in_one_world(tmp_path):
         proc.kill()
         pytest.fail(f"manta sitl did not start: {''.join(lines)}{proc.stderr.read()}")
     hover = quadrotor.hover_throttle()
-    px4 = spawn(PX4_PEER, "fly", "--port", str(ports["px4"]), "--ticks", "250", "--control",
+    # PX4 flies 2 s, ArduPilot 1 s: ArduPilot's silence after it is noticed within the
+    # watchdog's window while PX4 still flies (not the 10 s of a lone ArduPilot)
+    px4 = spawn(PX4_PEER, "fly", "--port", str(ports["px4"]), "--ticks", "500", "--control",
                 "hover", "--hover", repr(hover))
     ap = spawn(AP_PEER, "--port", str(ports["ap"]), "--frames", "1000", "--rate", "1000",
                "--hover-pwm", repr(1000 + 1000 * hover))
@@ -80,7 +82,8 @@ def test_a_map_file_flies_a_px4_and_an_ardupilot_in_one_world(tmp_path):
     assert proc.returncode == 0, err
     assert "craft 'quad0':" in text and "craft 'quad1' (ArduPilot JSON):" in text
     assert "one clock: world tick 1000 us; PX4 every 4000 us, ArduPilot every 1000 us" in text
-    assert r_px4["sensor"] == 250 and r_px4["dt_set"] == [4000]
+    assert r_px4["sensor"] == 500 and r_px4["dt_set"] == [4000]
     assert r_ap["replies"] == 1000 and r_ap["dts"] == [0.001] and r_ap["problems"] == []
     assert "joined craft 'quad0'" in err and "joined craft 'quad1'" in err
+    assert "left craft 'quad1'" in err and "flying on: quad0" in err
     assert "left craft 'quad0'" in err and (tmp_path / "flight_1.csv").exists()
