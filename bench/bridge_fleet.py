@@ -44,15 +44,15 @@ STATE_REQUEST = mavlink.MAVLink_command_long_message(
 
 
 class CountedSteps:
-    """The Sim's step, counted (the bridge's one call into the world per tick)."""
+    """The Sim's one-tick advance, counted (the bridge's one call into the world per tick)."""
 
     def __init__(self, sim) -> None:
-        self.inner, self.calls = sim.step, 0
-        sim.step = self
+        self.inner, self.calls = sim.advance, 0
+        sim.advance = self
 
-    def __call__(self, inputs=None):
+    def __call__(self) -> None:
         self.calls += 1
-        return self.inner(inputs)
+        self.inner()
 
 
 def crafts_in_tick(sim) -> int:

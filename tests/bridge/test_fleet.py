@@ -158,21 +158,26 @@ def test_a_swarm_of_crafts_is_stepped_by_one_call_of_the_world_tick_per_tick():
     import swarm
     from bridge.steppers import SimStepper
     stepper = SimStepper.from_world(swarm.build(n=3, ground=False), seed=0)
-    sim, calls = stepper.sim, []
-    world_step = sim.step
+    sim, calls, commanded = stepper.sim, [], []
+    advance, set_inputs = sim.advance, sim.set_inputs      # the stepper's one way in per tick
 
-    def counted(inputs=None):
-        calls.append(sorted({name.split(".")[0] for name in inputs or ()}))
-        return world_step(inputs)
+    def counted_advance():
+        calls.append(1)
+        advance()
 
-    sim.step = counted
+    def noted_inputs(inputs):
+        commanded.append(sorted({name.split(".")[0] for name in inputs}))
+        set_inputs(inputs)
+
+    sim.advance, sim.set_inputs = counted_advance, noted_inputs
     ls, *_ = fleet(3, stepper=stepper, max_ticks=40)
     (s,) = ls.serve(1)
     crafts = sorted(slot.name[: -len(".attitude")] for slot in sim.tick.state.slots
                     if slot.name.count(".") == 1 and slot.name.endswith(".attitude"))
     assert crafts == ["quad0", "quad1", "quad2"], "one compiled tick holds the three crafts"
     assert s.ticks == 40 and len(calls) == 40, "one world step per lockstep tick"
-    assert all(c == crafts for c in calls[1:]), "every craft's command in that one step"
+    assert len(commanded) == 40 and all(c == crafts for c in commanded), \
+        "every craft's command goes into that one step"
     assert stepper.values()["quad2.position"][2] > 0.0, "0.9 throttle climbs"
 
 
