@@ -5,10 +5,12 @@
     report = fmu.export(world, "quad3.fmu", dt=0.004, fmi_version=3)   # FMI 3.0
 
 The archive holds modelDescription.xml, binaries/linux64/<id>.so (FMI 3.0:
-binaries/x86_64-linux/<id>.so; casadi's C for the tick and
-the C wrapper in fmu/c, libm the only shared dependency), and sources/ with every C file,
-the FMI headers and buildDescription.xml, so `fmpy compile` rebuilds it elsewhere. The archive
-is byte-deterministic: the same tick gives the same file, GUID included.
+binaries/x86_64-linux/<id>.so; casadi's C for the tick and the C wrapper in fmu/c, libm the only
+shared dependency), the cross-compiled binaries where their compiler is installed (FMI 2.0:
+binaries/win64/<id>.dll; FMI 3.0: x86_64-windows, aarch64-linux; `platforms` chooses,
+`build.PLATFORMS` lists them per FMI version), and sources/ with every C file, the FMI headers
+and buildDescription.xml, so `fmpy compile` rebuilds it elsewhere. The archive is
+byte-deterministic: the same tick gives the same file, GUID included.
 """
 from __future__ import annotations
 
@@ -19,22 +21,17 @@ import uuid
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Sequence
 
 from . import build, codegen, model_description
-from .errors import ExportError
+from .errors import ExportError, MissingCompilerError
 from .structure import model_structure
 from .variables import VariableTable, build_table, fmi3_variables
 
 _C_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _ZIP_TIME = (1980, 1, 1, 0, 0, 0)
-PLATFORM = "linux64"
+PLATFORM = "linux64"  # the host platform of FMI 2, always built by default
 FMI_VERSIONS = (2, 3)
-# FMI version -> platform -> the folder under binaries/ (FMI 2.0 and 3.0 name them apart).
-BINARY_DIRS: dict[int, dict[str, str]] = {
-    2: {"x86_64-linux": PLATFORM},
-    3: {"x86_64-linux": "x86_64-linux"},
-}
-HOST_PLATFORM = "x86_64-linux"
 
 
 @dataclass(frozen=True)
@@ -52,6 +49,8 @@ class ExportReport:
     sources: tuple[str, ...] = field(default=())
     slots: dict[str, tuple[str, ...]] = field(default_factory=dict)
     fmi_version: int = 2
+    platforms: tuple[str, ...] = (PLATFORM,)
+    not_built: dict[str, str] = field(default_factory=dict)  # platform -> what to install
 
     def summary(self) -> str:
         c = self.counts
@@ -67,6 +66,8 @@ class ExportReport:
               (("input", "inputs"), ("output", "outputs"), ("param", "tunable parameters"),
                ("state", "states"))],
             f"  capabilities: {caps}",
+            f"  binaries: {', '.join(self.platforms)}",
+            *[f"  {p} not built: {why}" for p, why in self.not_built.items()],
             f"  sources: {', '.join(self.sources)}",
         ])
 
@@ -89,9 +90,10 @@ def _check_platform() -> None:
     import sys
     if not (sys.platform.startswith("linux") and platform.machine() in ("x86_64", "AMD64")):
         from .errors import CompileError
-        raise CompileError(f"the FMU exporter builds binaries/linux64 only, this is "
-                           f"{sys.platform}/{platform.machine()}; export on x86_64 Linux (the "
-                           f"FMU's sources/ then rebuild elsewhere with `fmpy compile`)")
+        raise CompileError(f"the FMU exporter runs on x86_64 Linux (it cross-compiles the other "
+                           f"platforms from there), this is {sys.platform}/{platform.machine()};"
+                           f" export on x86_64 Linux (the FMU's sources/ then rebuild elsewhere "
+                           f"with `fmpy compile`)")
 
 
 def _guid(*parts: str) -> str:
@@ -118,9 +120,12 @@ def check_fmi_version(fmi_version) -> int:
 def export_tick(tick, path, *, model_identifier: str | None = None,
                 model_name: str | None = None, description: str = "",
                 seed: int = 0, noise: bool = True, use_cache: bool = True,
-                fmi_version: int = 2) -> ExportReport:
+                fmi_version: int = 2, platforms: Sequence[str] | None = None) -> ExportReport:
     """Write the FMU of `tick` to `path`; `seed`/`noise` are the defaults of noise_seed and
-    noise_enabled (Sim's defaults: seed 0, noise on); `fmi_version` 2 (default) or 3."""
+    noise_enabled (Sim's defaults: seed 0, noise on); `fmi_version` 2 (default) or 3.
+    `platforms` names the `binaries/` folders to build (e.g. ["linux64", "win64"]); None builds
+    the host's and every other platform whose cross compiler is installed (`report.not_built`
+    says what to install)."""
     t_start = time.perf_counter()
     path = Path(path)
     fmi_version = check_fmi_version(fmi_version)
@@ -132,25 +137,23 @@ def export_tick(tick, path, *, model_identifier: str | None = None,
     if not float(tick.dt) > 0:
         raise ExportError(f"tick.dt = {tick.dt!r}: the FMU's fixed step must be positive")
     _check_platform()
+    select_platforms(platforms, fmi_version=fmi_version)  # a wrong name fails before codegen
     table = build_table(tick, seed=seed, noise=noise)
     tick_files = codegen.render_tick(tick)
     files, xml, guid = _render(tick, table, tick_files, ident=ident,
                                name=model_name or ident, description=description,
                                seed=seed, noise=noise, fmi_version=fmi_version)
-    lib = build.compile_sources(files, ident, use_cache=use_cache)
+    binaries = build_binaries(files, ident, platforms=platforms, fmi_version=fmi_version,
+                              use_cache=use_cache)
     c_files = codegen.c_sources(files)
     bd = model_description.render_build_description(model_identifier=ident, sources=c_files)
-    _write_archive(path, xml, ident, lib, files, bd, binary_dir=_binary_dir(fmi_version))
+    _write_archive(path, xml, binaries.entries, files, bd)
     return ExportReport(path=path, model_identifier=ident, guid=guid, dt=float(tick.dt),
                         counts=dict(table.sizes), capabilities=_capabilities(fmi_version),
                         size_bytes=path.stat().st_size,
                         seconds=time.perf_counter() - t_start, sources=tuple(c_files),
-                        slots=_slot_names(tick), fmi_version=fmi_version)
-
-
-def _binary_dir(fmi_version: int, platform: str = HOST_PLATFORM) -> str:
-    """`binaries/<this>/` of the host's library in an FMU of `fmi_version`."""
-    return BINARY_DIRS[fmi_version][platform]
+                        slots=_slot_names(tick), fmi_version=fmi_version,
+                        platforms=binaries.built, not_built=binaries.not_built)
 
 
 def _capabilities(fmi_version: int) -> dict[str, str]:
@@ -202,10 +205,57 @@ def _render_fmi3(tick, table: VariableTable, structure, model_c: str, tick_files
     return files, xml
 
 
-def _write_archive(path: Path, xml: str, ident: str, lib: bytes, files, build_description: str,
-                   *, binary_dir: str = PLATFORM) -> None:
+@dataclass(frozen=True)
+class Binaries:
+    """The compiled libraries of one FMU: archive path -> bytes, and what was left out."""
+
+    entries: dict[str, bytes]
+    built: tuple[str, ...]
+    not_built: dict[str, str]
+
+
+def select_platforms(requested: Sequence[str] | None, *, fmi_version: int = 2
+                     ) -> tuple[dict[str, str], bool]:
+    """(platform -> target to build, whether each must build). None: every platform of the
+    FMI version, of which only the host one must build (a missing cross compiler is skipped)."""
+    table = build.platforms(fmi_version)
+    if requested is None:
+        return dict(table), False
+    names = list(dict.fromkeys(requested))
+    unknown = [p for p in names if p not in table]
+    if unknown or not names:
+        raise ExportError(f"platforms = {list(requested)!r}: FMI {fmi_version} FMUs are built "
+                          f"for {', '.join(table)}; name one or more of those, e.g. "
+                          f"{','.join(table)}")
+    return {p: table[p] for p in names}, True
+
+
+def build_binaries(files, ident: str, *, platforms: Sequence[str] | None = None,
+                   fmi_version: int = 2, use_cache: bool = True) -> Binaries:
+    """Compile `files` for the selected platforms into `binaries/<platform>/<ident><suffix>`."""
+    chosen, required = select_platforms(platforms, fmi_version=fmi_version)
+    host = next(iter(build.platforms(fmi_version)))
+    buildable, not_built = {}, {}
+    for plat, target in chosen.items():
+        try:
+            build.compiler(target=target)
+            buildable[plat] = target
+        except MissingCompilerError as e:
+            if required or plat == host:
+                raise MissingCompilerError(f"platform {plat}: {e}", target=e.target,
+                                           package=e.package) from e
+            not_built[plat] = f"apt-get install {e.package} (Debian) to add it"
+    libs = build.compile_targets(files, ident, targets=list(buildable.values()),
+                                 use_cache=use_cache)
+    entries = {f"binaries/{plat}/{ident}{build.toolchain(t).suffix}": libs[t]
+               for plat, t in buildable.items()}
+    return Binaries(entries=entries, built=tuple(buildable), not_built=not_built)
+
+
+def _write_archive(path: Path, xml: str, binaries: dict[str, bytes], files,
+                   build_description: str) -> None:
     entries: list[tuple[str, bytes]] = [("modelDescription.xml", xml.encode())]
-    entries.append((f"binaries/{binary_dir}/{ident}.so", lib))
+    entries.extend(sorted(binaries.items()))
     for name, text in sorted(files.items()):
         entries.append((f"sources/{name}", text.encode()))
     for name, data in sorted(build.fmi_headers().items()):
@@ -225,7 +275,7 @@ def _write_archive(path: Path, xml: str, ident: str, lib: bytes, files, build_de
 def export(world, path, *, dt: float, model_identifier: str | None = None,
            model_name: str | None = None, description: str = "", integrator: str = "rk4",
            seed: int = 0, noise: bool = True, use_cache: bool = True,
-           fmi_version: int = 2) -> ExportReport:
+           fmi_version: int = 2, platforms: Sequence[str] | None = None) -> ExportReport:
     """Compile `world` at `dt` with every promotable Parameter promoted, and export the FMU
     (FMI 2.0 by default, FMI 3.0 with `fmi_version=3`)."""
     check_fmi_version(fmi_version)
@@ -233,4 +283,4 @@ def export(world, path, *, dt: float, model_identifier: str | None = None,
     return export_tick(tick, path, model_identifier=model_identifier,
                        model_name=model_name or getattr(world, "name", None),
                        description=description, seed=seed, noise=noise, use_cache=use_cache,
-                       fmi_version=fmi_version)
+                       fmi_version=fmi_version, platforms=platforms)

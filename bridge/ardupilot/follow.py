@@ -138,7 +138,7 @@ def following_stepper(args: Any) -> RateFollower:
     (first compiled at its default 1200 Hz)."""
     from pathlib import Path
 
-    from ..cli import _warn_if_no_ground, load_world
+    from ..session import _warn_if_no_ground, load_world
     path = Path(args.model)
     world = load_world(path, noise=not args.no_noise)
     _warn_if_no_ground(world, path)

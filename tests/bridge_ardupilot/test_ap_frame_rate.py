@@ -73,7 +73,8 @@ def test_a_new_process_at_another_rate_is_followed_and_ticks_are_cached(example,
         results.append((collect(proc, 60), s, stepper.rate, stepper.inner))
     for (r, s, followed, _), rate in zip(results, (400, 2000, 400)):
         assert r["replies"] == 80 and followed == rate
-        assert r["last_timestamp"] == pytest.approx(1 / START + 79 / rate, abs=1e-9)
+        # (a process that rejoins goes on from the world's sim time: see bridge/fleet.py)
+        assert all(abs(d - 1 / rate) <= 1.01e-9 for d in r["dts"]), r["dts"]
     assert sorted(stepper._cache) == [400, START, 2000], "one compiled tick per rate"
     assert results[0][3] is results[2][3], "a rate seen before reuses its compiled tick"
 
