@@ -63,7 +63,9 @@ def run(args: argparse.Namespace) -> int:
         home = parse_home(args.home)
         given = load_pilots(args.map) if args.map else {}
         if _follows_ardupilot(args, given):     # ArduPilot alone at its own rate: follow.py
-            return _serve_following(args, speed)
+            served = _serve_following(args, speed)
+            if served is not None:
+                return served
         if args.dt_us is None:          # an FMU flown by ArduPilot steps at its own dt
             ardupilot = args.autopilot == "ardupilot" or any(
                 t.get("autopilot") == "ardupilot" for t in given.values())
@@ -89,13 +91,17 @@ def _follows_ardupilot(args: argparse.Namespace, given) -> bool:
             and not any(t.get("autopilot") not in (None, "ardupilot") for t in given.values()))
 
 
-def _serve_following(args: argparse.Namespace, speed) -> int:
+def _serve_following(args: argparse.Namespace, speed) -> int | None:
+    """Serve one ArduPilot at its own frame rate; None for a world of several crafts (a fleet
+    shares one pinned clock)."""
     from .ardupilot.channels import infer_ardupilot_mappings
     from .ardupilot.follow import following_stepper
     try:
         stepper = following_stepper(args)
         overrides = load_map(args.map) if args.map else {}
         mappings = infer_ardupilot_mappings(stepper.signals, overrides)
+        if len(mappings) != 1:
+            return None
         observers: list = [FlightLog(args.log, plot=not args.no_plot, report=report)]
         if not args.quiet:
             observers.append(StatusLine())
