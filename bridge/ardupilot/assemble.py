@@ -11,6 +11,7 @@ from ..scheduler import Lockstep, LockstepOptions, Observer
 from ..steppers.base import Stepper
 from .channels import ArduPilotMapping, infer_ardupilot_mappings
 from .codec import ArduPilotCodec, ArduPilotOptions
+from .follow import RateFollower, keep_lockstep_in_time
 from .link import ArduPilotLink
 from .transport import UdpEndpoint
 
@@ -97,10 +98,16 @@ def ardupilot_lockstep(stepper: Stepper, *, mappings: Sequence[ArduPilotMapping]
 
     The frame is 1/frame_rate (default: the model tick); the model steps frame/tick times per
     frame. The sim clock starts at 0 unless `lockstep.start_us` says otherwise, so the answer
-    to frame k carries timestamp (k + 1) / frame_rate."""
+    to frame k carries timestamp (k + 1) / frame_rate. A `RateFollower` stepper (follow.py)
+    follows ArduPilot's own frame_rate instead (one craft, no frame_rate)."""
     report = reporter or default_reporter
     maps = list(mappings) if mappings is not None else infer_ardupilot_mappings(stepper.signals)
-    rate, _, k = frame_plan(stepper.dt_us, frame_rate)
+    follower = stepper if isinstance(stepper, RateFollower) else None   # follow.py
+    if follower is not None and (frame_rate is not None or len(maps) != 1):
+        raise ValueError("ardupilot_lockstep: a RateFollower follows one ArduPilot's frame "
+                         "rate: pass no frame_rate and one craft (several: a pinned rate)")
+    rate, _, k = ((follower.rate, follower.dt_us, 1) if follower is not None else
+                  frame_plan(stepper.dt_us, frame_rate))
     tick_us = stepper.dt_us
     select = getattr(stepper, "select", None)
     if select is not None:
@@ -112,23 +119,28 @@ def ardupilot_lockstep(stepper: Stepper, *, mappings: Sequence[ArduPilotMapping]
         raise ValueError(f"ardupilot_lockstep: {len(maps)} crafts but {len(endpoints)} "
                          "endpoints; pass one per craft")
     links = ardupilot_links(maps, endpoints, frame_rate=rate, tick_us=tick_us, options=options,
-                            reporter=report)
+                            reporter=report, follower=follower)
     if lockstep.start_us is None:
         lockstep = replace(lockstep, start_us=0)
-    return Lockstep(framed, links, options=lockstep, reporter=report, observers=observers)
+    ls = Lockstep(framed, links, options=lockstep, reporter=report, observers=observers)
+    if follower is not None:
+        keep_lockstep_in_time(ls, follower)
+    return ls
 
 
 def ardupilot_links(mappings: Sequence[ArduPilotMapping], endpoints: Sequence[UdpEndpoint], *,
                     frame_rate: int, tick_us: int,
                     options: ArduPilotOptions = ArduPilotOptions(),
-                    reporter: Reporter | None = None) -> list[ArduPilotLink]:
+                    reporter: Reporter | None = None,
+                    follower: RateFollower | None = None) -> list[ArduPilotLink]:
     """One ArduPilot link per craft: instance i on `endpoints[i]`, frames of 1/frame_rate s,
-    each a whole number of model ticks of `tick_us`."""
+    each a whole number of model ticks of `tick_us` (`follower`: the frame rate follows
+    ArduPilot's, follow.py)."""
     report = reporter or default_reporter
-    frame_us = 1_000_000 // frame_rate
+    frame_us = follower.dt_us if follower is not None else 1_000_000 // frame_rate
     return [ArduPilotLink(ep, _codec_factory(m, options), frame_rate=frame_rate,
                           frame_us=frame_us, tick_us=tick_us, index=i, options=options,
-                          reporter=report)
+                          reporter=report, follower=follower)
             for i, (m, ep) in enumerate(zip(mappings, endpoints))]
 
 

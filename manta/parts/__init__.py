@@ -1,11 +1,13 @@
 """manta.parts: the declaration model and the stock parts."""
 from ._declarations import (Input, Noise, Output, Parameter, PartUpdate, RandomWalkNoise, State,
                             WhiteNoise, DeclarationHost)
+from .actuation.servo import Servo
 from .actuation.thruster import Thruster
 from .aero import DragSurface, Naca00xx
 from .articulation import PrismaticJoint, RevoluteJoint
 from .attachment import ProcessNoise, TetherEndpoint, TrajectoryEndpoint, TrajectorySample
 from .base import CompositePart, Part
+from .sensor.airspeed import AirspeedSensor
 from .sensor.camera import BBoxCamera, CentroidCamera, ProjectiveCamera
 from .sensor.dvl import DVL
 from .sensor.imu import IMU
@@ -20,4 +22,4 @@ __all__ = ["Input", "Noise", "Output", "Parameter", "PartUpdate", "RandomWalkNoi
            "Naca00xx", "FieldSource", "GravitySource", "MagneticSource", "OpticalSource",
            "TrajectoryEndpoint", "TrajectorySample", "TetherEndpoint", "ProcessNoise",
            "RevoluteJoint", "PrismaticJoint", "ProjectiveCamera", "BBoxCamera",
-           "CentroidCamera"]
+           "CentroidCamera", "Servo", "AirspeedSensor"]
