@@ -7,7 +7,6 @@ SITL (ArduPilot: `--autopilot ardupilot`, see bridge/ardupilot/cli.py).
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import signal
 import sys
 from pathlib import Path
@@ -166,16 +165,10 @@ def _warn_if_no_ground(world, path: Path) -> None:
 
 
 def load_world(path: Path, *, noise: bool = True):
-    """`build()` of a model file (called as build(noise=False) for --no-noise)."""
-    spec = importlib.util.spec_from_file_location(f"manta_model_{path.stem}", path)
-    if spec is None or spec.loader is None:
-        raise ValueError(f"{path}: not a Python file")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    build = getattr(mod, "build", None)
-    if build is None:
-        raise ValueError(f"{path}: defines no build() -> World. Add one returning your World.")
-    return build() if noise else build(noise=False)
+    """`build()` of a model file (called as build(noise=False) for --no-noise), by manta's one
+    model loader: its errors (ModelFileError, a ValueError) name the file and the line."""
+    from manta.model_file import load_world as load_model_world
+    return load_model_world(path) if noise else load_model_world(path, noise=False)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -9,13 +9,20 @@ per rotor, thrust quadratic in the command (hover at about 0.725), rotor reactio
 still starts airborne at the origin, and with the motors off (PX4 booting, disarmed) it settles on
 its legs instead of falling forever. PX4 SITL needs that: `examples/px4_quadrotor.py`.
 
-Run it: `python examples/quadrotor.py` hovers, climbs 2 m and writes `out/quadrotor.png`.
+It also says how to fly it (docs/models.md): `controller` climbs to 2 m and hovers, so
+`manta run examples/quadrotor.py` shows that flight; `dispersions` (mass, rotor thrust, gyro
+bias) and `metrics` (altitude error after 10 s, peak tilt, settling time) make
+`manta campaign examples/quadrotor.py` a Monte Carlo of the same flight.
+
+Run it: `python examples/quadrotor.py` climbs 2 m, hovers and writes `out/quadrotor.png`.
 """
 from __future__ import annotations
 
 import argparse
 import math
 from pathlib import Path
+
+import numpy as np
 
 from manta import Craft, DensityField, GravityField, MagneticField, World
 from manta.fields import CollisionField, Plane
@@ -74,19 +81,106 @@ def throttles(u: float) -> dict[str, float]:
     return {f"quad.{name}.throttle": u for name, *_ in ROTORS}
 
 
+# -- how `manta run` and `manta campaign` fly it (the MODEL.py contract, docs/models.md) ------
+TARGET_ALTITUDE = 2.0           # m, commanded from STEP_TIME on
+STEP_TIME = 1.0                 # s
+SETTLE_BAND = 0.1               # m: 5 % of the 2 m step
+
+
+def _mixer() -> np.ndarray:
+    """(4, 4) matrix from (total thrust, roll, pitch, yaw torque) to the rotors' thrusts."""
+    rows = [[1.0, y, -x, -spin * KM] for _, x, y, spin in ROTORS]  # thrust i -> wrench
+    return np.linalg.inv(np.array(rows).T)
+
+
+MIXER = _mixer()
+
+
+def controller(t, outputs, state):
+    """Climb to TARGET_ALTITUDE at STEP_TIME and hover there, holding x = y = 0 and yaw 0.
+
+    A cascade of PD loops on the nominal airframe: position and velocity from `state` (a
+    perfect position estimate), attitude from `state`, body rates from the IMU's gyro (so its
+    bias shows in the flight). No integral action: a mass or thrust error leaves a steady
+    altitude error, which the campaign's metrics measure. Every value may carry a leading
+    batch axis (a campaign's chunk), hence numpy and `[..., i]` throughout.
+    """
+    p, v = state["quad.position"], state["quad.velocity"]
+    q, w = state["quad.attitude"], outputs["quad.imu.gyro"]
+    z_ref = np.where(t >= STEP_TIME, TARGET_ALTITUDE, 0.0)
+    acc = np.stack([1.5 * (0.0 - p[..., 0]) - 2.0 * v[..., 0],
+                    1.5 * (0.0 - p[..., 1]) - 2.0 * v[..., 1],
+                    4.0 * (z_ref - p[..., 2]) - 3.0 * v[..., 2]], axis=-1)
+    roll, pitch, yaw = _euler(q)
+    roll_ref = np.clip(-acc[..., 1] / G, -0.3, 0.3)
+    pitch_ref = np.clip(acc[..., 0] / G, -0.3, 0.3)
+    thrust = MASS * (G + acc[..., 2]) / np.maximum(np.cos(roll) * np.cos(pitch), 0.5)
+    torque = np.stack([INERTIA[0] * (64.0 * (roll_ref - roll) - 11.0 * w[..., 0]),
+                       INERTIA[1] * (64.0 * (pitch_ref - pitch) - 11.0 * w[..., 1]),
+                       INERTIA[2] * (9.0 * (0.0 - yaw) - 6.0 * w[..., 2])], axis=-1)
+    wrench = np.concatenate([thrust[..., None], torque], axis=-1)
+    rotor = np.clip(wrench @ MIXER.T, 0.0, MAX_THRUST)
+    u = np.sqrt(rotor / MAX_THRUST)
+    return {f"quad.{name}.throttle": u[..., i] for i, (name, *_) in enumerate(ROTORS)}
+
+
+def _euler(q):
+    """Roll, pitch, yaw (rad, ZYX) of (..., 4) quaternions (w, x, y, z)."""
+    w, x, y, z = (q[..., i] for i in range(4))
+    return (np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)),
+            np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0)),
+            np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+
+
+def _rotor_thrust(sigma: float):
+    """Each rotor's maximum thrust dispersed by a factor N(1, sigma), along its axis."""
+    def draw(gen, runs):
+        return np.outer(gen.normal(1.0, sigma, runs), (0.0, 0.0, MAX_THRUST))
+    return draw
+
+
+def dispersions() -> dict:
+    """What a campaign varies: mass (3 %), each rotor's thrust (3 %), the gyro's bias."""
+    from manta.campaign import normal
+    out = {"quad.body.mass": normal(MASS, 0.03 * MASS),
+           "quad.imu.gyro_bias": normal(np.zeros(3), np.full(3, 0.01))}
+    out.update({f"quad.{name}.force_quadratic": _rotor_thrust(0.03) for name, *_ in ROTORS})
+    return out
+
+
+def altitude_error(traj):
+    """Mean |altitude - target| from 10 s on (m); NaN for runs shorter than 10 s."""
+    late = traj.t >= 10.0 - 1e-9
+    err = np.abs(traj["quad.position"][..., 2] - TARGET_ALTITUDE)
+    return err[..., late].mean(axis=-1) if late.any() else np.full(err.shape[:-1], np.nan)
+
+
+def peak_tilt(traj):
+    """Largest angle between the body's z axis and the vertical over the run (degrees)."""
+    q = traj["quad.attitude"]
+    cos_tilt = 1.0 - 2.0 * (q[..., 1] ** 2 + q[..., 2] ** 2)
+    return np.degrees(np.arccos(np.clip(cos_tilt, -1.0, 1.0))).max(axis=-1)
+
+
+def settling_time(traj):
+    """Seconds from the step until the altitude stays within SETTLE_BAND of the target
+    (NaN when it never settles in the run)."""
+    outside = np.abs(traj["quad.position"][..., 2] - TARGET_ALTITUDE) > SETTLE_BAND
+    outside = outside & (traj.t >= STEP_TIME)  # before the step the target is the start
+    last = np.where(outside.any(axis=-1),
+                    outside.shape[-1] - 1 - np.argmax(outside[..., ::-1], axis=-1), 0)
+    settled = last < outside.shape[-1] - 1
+    t_settle = traj.t[np.minimum(last + 1, len(traj.t) - 1)] - STEP_TIME
+    return np.where(settled, t_settle, np.nan)
+
+
+metrics = {"altitude_error_m": altitude_error, "peak_tilt_deg": peak_tilt,
+           "settling_time_s": settling_time}
+
+
 def climb_and_hover(sim, duration: float = 8.0):
-    """A gentle climb (2 m) then hover, by a small altitude loop around the hover throttle."""
-    u0 = hover_throttle()
-
-    def command(t, outputs):
-        z = sim.state["quad.position"][2]
-        vz = sim.state["quad.velocity"][2]
-        target = 2.0 if t > 1.0 else 0.0
-        thrust = MASS * (G + 4.0 * (target - z) - 3.0 * vz)
-        u = math.sqrt(max(thrust, 0.0) / (4 * MAX_THRUST))
-        return throttles(min(max(u, 0.0), 1.0) if t > 0.0 else u0)
-
-    return sim.run(duration, inputs=command)
+    """Fly `sim` (of `build()`) under `controller` for `duration` s: climb 2 m and hover."""
+    return sim.run(duration, inputs=lambda t, outputs: controller(t, outputs, sim.state))
 
 
 def main() -> None:

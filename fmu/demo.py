@@ -70,17 +70,14 @@ def plot(times, series, png: Path, title: str) -> None:
 
 
 def _load(path: Path):
-    import importlib.util
-    spec = importlib.util.spec_from_file_location(f"manta_demo_{path.stem}", path)
-    module = importlib.util.module_from_spec(spec)
-    sys.path.insert(0, str(path.resolve().parent))
+    """The model file's module, by manta's one model loader (errors name the file and line)."""
+    from manta.model_file import ModelFile, ModelFileError
     try:
-        spec.loader.exec_module(module)
-    finally:
-        sys.path.pop(0)
-    if not callable(getattr(module, "build", None)):
-        raise SystemExit(f"{path} must define build() -> World")
-    return module
+        model = ModelFile(str(path))
+        model.build_function()
+    except (ModelFileError, FileNotFoundError) as e:
+        raise SystemExit(str(e)) from e
+    return model.module()
 
 
 def main(argv: list[str] | None = None) -> int:

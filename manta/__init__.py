@@ -6,6 +6,7 @@ from . import fields, ir, parts
 from .craft import Craft, RootPart, TickContext
 from .dynamics.tether import Tether
 from .fields import DensityField, FlowField, GravityField, MagneticField
+from .model_file import load_model, load_world
 from .noise import NoiseDriver
 from .sim import Sim
 from .tick import Tick
@@ -16,7 +17,8 @@ __version__ = "0.1.0"
 
 __all__ = ["fields", "ir", "parts", "Craft", "RootPart", "TickContext", "DensityField",
            "FlowField", "GravityField", "MagneticField", "NoiseDriver", "Sim", "Tick",
-           "Trajectory", "World", "Tether", "EKF", "trim", "lqr", "closed_loop", "Fit"]
+           "Trajectory", "World", "Tether", "EKF", "trim", "lqr", "closed_loop", "Fit",
+           "load_model", "load_world"]
 
 #: Views of the tick imported on first use (they pull in scipy): `manta.EKF`, `manta.lqr`, ...
 _LAZY = {"EKF": "estimation", "trim": "control", "lqr": "control", "closed_loop": "control",

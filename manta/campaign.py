@@ -33,6 +33,10 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
+# Models by file (picklable to any worker) come from the one loader; the names stay importable.
+from .model_file import ModelCallable as _ModelCallable  # noqa: F401
+from .model_file import ModelFile
+
 _MAX_CHUNK = 256
 _CHUNK_BYTES = 256 * 2 ** 20  # recorded trajectory memory per chunk (default record: all)
 _SIM_CACHE: dict = {}  # per worker process: BatchSims by (model, dt, copies, ...)
@@ -89,55 +93,6 @@ def _draw(spec: Any, gen: np.random.Generator, runs: int, name: str) -> np.ndarr
     return v
 
 
-# -- models by file (picklable to any worker) ----------------------------------------------
-@dataclass(frozen=True)
-class ModelFile:
-    """`build()` from a MODEL.py by path: what workers import (the file's folder on sys.path),
-    so a model that is not an installed module still runs on a remote cluster that sees it."""
-
-    path: str
-
-    def module(self) -> Any:
-        import importlib.util
-        import sys
-        p = Path(self.path).resolve()
-        name = "manta_model_" + hashlib.sha256(str(p).encode()).hexdigest()[:12]
-        if name in sys.modules:
-            return sys.modules[name]
-        if not p.is_file():
-            raise FileNotFoundError(f"manta campaign: model file {str(p)!r} does not exist (on "
-                                    f"a cluster, every worker must see it at that path)")
-        if str(p.parent) not in sys.path:
-            sys.path.insert(0, str(p.parent))  # the model's own imports (kept for its calls)
-        spec = importlib.util.spec_from_file_location(name, p)
-        mod = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(mod)
-        sys.modules[name] = mod
-        return mod
-
-    def __call__(self) -> Any:
-        build = getattr(self.module(), "build", None)
-        if not callable(build):
-            raise AttributeError(f"manta campaign: {self.path} must define build() -> World")
-        return build()
-
-    def attribute(self, name: str, default: Any = None) -> Any:
-        return getattr(self.module(), name, default)
-
-
-@dataclass(frozen=True)
-class _ModelCallable:
-    """A callable defined in a MODEL.py, resolved on the worker (`module.<attr>[<key>]`)."""
-
-    model: ModelFile
-    attr: str
-    key: str | None = None
-
-    def __call__(self, *args: Any) -> Any:
-        obj = self.model.attribute(self.attr)
-        return (obj[self.key] if self.key is not None else obj)(*args)
-
-
 # -- metrics -------------------------------------------------------------------------------
 def worker_cache(key: Any, factory: Callable[[], Any]) -> Any:
     """`factory()` built once per worker process under `key` and reused by every chunk there
@@ -152,7 +107,7 @@ def final_state(traj: Any) -> dict[str, np.ndarray]:
     return {f"final.{name}": v[:, -1] for name, v in traj.states.items()}
 
 
-def _metric_columns(metrics: Any, traj: Any) -> dict[str, np.ndarray]:
+def metric_columns(metrics: Any, traj: Any) -> dict[str, np.ndarray]:
     """Evaluate the metrics on a chunk's trajectory: name -> (n,) float columns."""
     n = traj.batch
     raw = metrics(traj) if callable(metrics) else {k: f(traj) for k, f in metrics.items()}
@@ -197,7 +152,7 @@ def _build_key(build: Any) -> str:
     `__main__` and closures, constants and captured values included), hashed."""
     import cloudpickle
     if isinstance(build, ModelFile):
-        return f"file:{build.path}"
+        return build.key  # the file's content: an edited model is a new key
     return hashlib.sha256(cloudpickle.dumps(build)).hexdigest()
 
 
@@ -224,7 +179,7 @@ def run_chunk(job: _Job) -> dict:
     sim.reset(job.values)
     traj = sim.run(job.duration, inputs=_closed_loop(job.inputs, sim), record=job.record,
                    every=job.every)
-    cols = _metric_columns(job.metrics, traj)
+    cols = metric_columns(job.metrics, traj)
     return {"index": job.index, "metrics": cols, "diverged": sim.diverged.copy(),
             "worker": _worker_name(), "seconds": time.perf_counter() - t0}
 
@@ -248,7 +203,7 @@ class CampaignReport:
     seconds: float
     workers: int
     scheduler: str
-    retried: list = field(default_factory=list)      # (chunk, first error)
+    retried: list = field(default_factory=list)      # (chunk, runs, first error)
     failed: list = field(default_factory=list)       # (chunk, runs, error): runs marked failed
     lost_workers: list = field(default_factory=list)  # (worker, chunks it was running)
     diverged: int = 0
@@ -258,7 +213,8 @@ class CampaignReport:
                  f"{self.workers} worker(s) ({self.scheduler}) in {self.seconds:.1f} s"]
         lines += [f"  lost worker {w} while it ran chunk(s) {c}: Dask reran them elsewhere"
                   for w, c in self.lost_workers]
-        lines += [f"  chunk {c} failed once and was retried: {e}" for c, e in self.retried]
+        lines += [f"  chunk {c} (runs {r[0]}..{r[-1]}) failed once and was retried: {e}"
+                  for c, r, e in self.retried]
         lines += [f"  chunk {c} (runs {r[0]}..{r[-1]}) FAILED twice; its runs have status "
                   f"'failed': {e}" for c, r, e in self.failed]
         if self.diverged:
@@ -293,6 +249,33 @@ class CampaignResult:
 
     def to_csv(self, path: str | Path) -> Path:
         return write_csv(self.table, path)
+
+    @property
+    def metric_names(self) -> list[str]:
+        """The metric columns (not run, seed, status nor the dispersed values)."""
+        skip = {"run", "status", *self.replay_columns}
+        return [n for n in self.columns if n not in skip]
+
+    def summary(self) -> str:
+        """p5 / p50 / p95 of every metric over the runs that finished, then the runs that
+        did not (diverged or failed), by number."""
+        status = np.asarray(self.columns["status"])
+        ok = status == "ok"
+        names = self.metric_names
+        width = max([len(n) for n in names] + [6])
+        lines = [f"{int(ok.sum())} of {len(status)} runs ok; metrics over those runs:",
+                 f"  {'metric':{width}s} {'p5':>11s} {'p50':>11s} {'p95':>11s}"]
+        for name in names:
+            v = np.asarray(self.columns[name], float)[ok]
+            v = v[np.isfinite(v)]
+            p5, p50, p95 = np.percentile(v, [5, 50, 95]) if v.size else (np.nan,) * 3
+            lines.append(f"  {name:{width}s} {p5:11.4g} {p50:11.4g} {p95:11.4g}")
+        for what in ("diverged", "failed"):
+            runs = np.flatnonzero(status == what)
+            if runs.size:
+                shown = ", ".join(str(r) for r in runs[:20]) + (" ..." if runs.size > 20 else "")
+                lines.append(f"{runs.size} run(s) {what}: {shown}")
+        return "\n".join(lines)
 
     def replay(self, run: int, **kwargs: Any) -> Any:
         """Run `run` alone (unbatched `Sim`, its seed and dispersed values); a Trajectory."""
@@ -476,7 +459,7 @@ def _execute_serial(jobs: list[_Job], report: CampaignReport, bar: Any) -> dict:
 def _record_failure(report: CampaignReport, job: _Job, attempt: int, exc: BaseException) -> None:
     msg = f"{type(exc).__name__}: {exc}".strip()[:500]
     if attempt == 0:
-        report.retried.append((job.index, msg))
+        report.retried.append((job.index, list(range(job.first, job.first + job.count)), msg))
     else:
         report.failed.append((job.index, list(range(job.first, job.first + job.count)), msg))
 
@@ -589,8 +572,7 @@ def summary_plot(result: CampaignResult, path: str | Path, *, max_metrics: int =
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    skip = {"run", "seed", "status"}
-    names = [n for n in result.columns if n not in skip][:max_metrics]
+    names = result.metric_names[:max_metrics]  # the metrics, not the dispersed inputs
     ok = np.asarray(result.columns["status"]) == "ok"
     cols = min(3, max(1, len(names)))
     rows = max(1, math.ceil(len(names) / cols))
@@ -601,10 +583,6 @@ def summary_plot(result: CampaignResult, path: str | Path, *, max_metrics: int =
         ax.set_title(name, fontsize=9)
     for ax in axes.ravel()[len(names):]:
         ax.axis("off")
-    fig.suptitle(f"manta campaign: {len(result)} runs, {int(ok.sum())} ok")
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    from .run_plot import save_figure
+    return save_figure(fig, path, title=f"manta campaign: {len(result)} runs, "
+                       f"{int(ok.sum())} ok", dpi=100)

@@ -1,15 +1,14 @@
 """`manta campaign MODEL.py --runs N --duration T`: a Monte-Carlo campaign from the command line.
 
-MODEL.py defines `build() -> World` and may define `dispersions` (a dict, or a function
-returning one: name -> `manta.campaign.normal(...)` etc.), `metrics` (a dict name -> f(traj), or
-one function returning such a dict) and `inputs` (a dict, or f(t, sim) -> dict for closed
-loop). Writes `results.csv` (one row per run), `summary.png` (metric histograms) and
+MODEL.py follows the one contract of `manta.model_file` (docs/models.md): `build() -> World`,
+optionally `inputs` (a dict) or `controller(t, outputs, state)`, `dispersions` and `metrics`.
+Writes `results.csv` (one row per run), `summary.png` (metric histograms) and
 `report.txt` to `--out`.
 """
 from __future__ import annotations
 
 import argparse
-from collections.abc import Mapping
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -34,36 +33,23 @@ def register(sub: Any) -> None:
     p.set_defaults(func=_main)
 
 
-def _model_parts(model: Any) -> dict:
-    """dispersions / metrics / inputs of MODEL.py, with its functions resolved on the workers."""
-    from .campaign import _ModelCallable, final_state
-    mod = model.module()
-    disp = getattr(mod, "dispersions", None)
-    disp = disp() if callable(disp) else disp
-    metrics = getattr(mod, "metrics", None)
-    if metrics is None:
-        metrics = final_state
-    elif isinstance(metrics, Mapping):
-        metrics = {k: _ModelCallable(model, "metrics", k) for k in metrics}
-    else:
-        metrics = _ModelCallable(model, "metrics")
-    inputs = getattr(mod, "inputs", None)
-    if callable(inputs):
-        inputs = _ModelCallable(model, "inputs")
-    return {"dispersions": disp, "metrics": metrics, "inputs": inputs}
-
-
 def _main(args: argparse.Namespace) -> int:
-    from .campaign import ModelFile, monte_carlo, summary_plot
-    model = ModelFile(str(Path(args.model).resolve()))
+    from .campaign import summary_plot
+    from .model_file import ModelFileError, load_model
+    try:
+        model = load_model(args.model)
+    except (ModelFileError, FileNotFoundError) as e:
+        print(f"manta campaign: {e}", file=sys.stderr)
+        return 2
     client = "serial" if args.serial else args.scheduler
-    result = monte_carlo(model, runs=args.runs, duration=args.duration, dt=args.dt,
-                         client=client, seed=args.seed, chunk=args.chunk, workers=args.workers,
-                         backend=args.backend, progress=True, **_model_parts(model))
+    result = model.campaign(runs=args.runs, duration=args.duration, dt=args.dt, client=client,
+                            seed=args.seed, chunk=args.chunk, workers=args.workers,
+                            backend=args.backend, progress=True)
     out = Path(args.out)
     csv = result.to_csv(out / "results.csv")
     png = summary_plot(result, out / "summary.png")
-    (out / "report.txt").write_text(str(result.report) + "\n")
-    print(result.report)
+    text = f"{result.report}\n{result.summary()}"
+    (out / "report.txt").write_text(text + "\n")
+    print(text)
     print(f"table {csv}\nplot  {png}")
     return 1 if result.report.failed else 0

@@ -5,31 +5,69 @@ from __future__ import annotations
 import argparse
 import sys
 from importlib.metadata import entry_points
+from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 
 def _run(args: argparse.Namespace) -> int:
-    from .cli_model import load_world
+    from .model_file import ModelFileError, load_model
     from .sim import Sim
-    world = load_world(args.model)
-    sim = Sim(world, args.dt, seed=args.seed, backend=args.backend)
-    traj = sim.run(args.duration, progress=True)
-    last = {k: v[-1] for k, v in traj.states.items()}
-    for k, v in last.items():
-        print(f"{k:40s} {v}")
+    try:
+        model = load_model(args.model)
+        sim = Sim(model.world(), args.dt, seed=args.seed, backend=args.backend)
+    except (ModelFileError, FileNotFoundError) as e:
+        print(f"manta run: {e}", file=sys.stderr)
+        return 2
+    traj = sim.run(args.duration, inputs=model.drive(sim), progress=True)
+    for k, v in traj.states.items():
+        print(f"{k:40s} {v[-1]}")
+    for name, value in run_metrics(model, traj).items():
+        print(f"metric {name:33s} {value:.6g}")
+    stem = Path(args.model).stem
+    if not args.no_plot:
+        from .run_plot import plot_run
+        how = "its controller" if callable(model.inputs) else (
+            "its inputs" if model.inputs else "no inputs")
+        png = plot_run(traj, args.plot or Path("out") / f"{stem}_run.png",
+                       title=f"manta run {stem}: {args.duration:g} s under {how}")
+        print(f"plot  {png}")
+    if args.rrd:
+        print(f"rerun {traj.to_rerun(args.rrd, world=sim.world)}  (open: rerun {args.rrd})")
     return 0
+
+
+def run_metrics(model: Any, traj: Any) -> dict[str, float]:
+    """The model's campaign metrics on this one run (seen as a batch of one, the shape they
+    get in a campaign)."""
+    if model.metrics is None:
+        return {}
+    from .campaign import metric_columns
+    from .batch import BatchTrajectory
+    one = BatchTrajectory(traj.t, *({k: v[None] for k, v in d.items()} for d in
+                                    (traj.states, traj.outputs, traj.inputs)),
+                          dict(traj.fresh), dt=traj.dt, seeds=np.array([traj.seed]),
+                          diverged=np.zeros(1, dtype=bool))
+    return {k: float(v[0]) for k, v in metric_columns(model.metrics, one).items()}
 
 
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="manta", description="manta: crafts as trees of parts, "
                                  "traced into one tick (Sim, EKF, FMU, SITL).")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
-    run = sub.add_parser("run", help="simulate MODEL.py (defines build() -> World) and print "
-                         "the final state")
-    run.add_argument("model", help="a Python file defining build() -> World")
+    run = sub.add_parser("run", help="simulate MODEL.py (defines build() -> World, and its "
+                         "inputs or controller): final states, metrics and a plot")
+    run.add_argument("model", help="a Python file defining build() -> World (docs/models.md)")
     run.add_argument("--duration", type=float, default=10.0, help="seconds (default 10)")
     run.add_argument("--dt", type=float, default=0.004, help="tick in seconds (default 0.004)")
     run.add_argument("--seed", type=int, default=0)
     run.add_argument("--backend", choices=("vm", "c"), default="vm")
+    run.add_argument("--plot", default=None, help="where the plot of the main states goes "
+                     "(default out/<model>_run.png)")
+    run.add_argument("--no-plot", action="store_true", help="write no plot")
+    run.add_argument("--rrd", default=None, help="also write a Rerun recording (3D view; "
+                     "needs the view extra: pip install 'manta[view]'); open with `rerun FILE`")
     run.set_defaults(func=_run)
     from .campaign_cli import register as register_campaign
     register_campaign(sub)

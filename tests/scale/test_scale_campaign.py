@@ -78,7 +78,7 @@ def test_scale_campaign_survives_killed_worker(serial, cluster, tmp_path):
 def test_scale_campaign_retry_once_then_report(serial, tmp_path):
     once = _campaign("serial", metrics={**model.METRICS,
                                         "s": model.Sabotage(str(tmp_path), 105, "raise_once")})
-    assert [c for c, _ in once.report.retried] == [1] and not once.report.failed
+    assert [c for c, _, _ in once.report.retried] == [1] and not once.report.failed
     np.testing.assert_array_equal(once["final_z"], serial["final_z"])
     with pytest.warns(RuntimeWarning, match="failed twice"):
         bad = _campaign("serial", metrics={**model.METRICS,
@@ -92,7 +92,7 @@ def test_scale_campaign_retry_once_then_report(serial, tmp_path):
 
 def test_scale_campaign_retry_on_dask(cluster, tmp_path):
     once = _campaign(cluster, metrics={"s": model.Sabotage(str(tmp_path), 100, "raise_once")})
-    assert [c for c, _ in once.report.retried] == [0] and not once.report.failed
+    assert [c for c, _, _ in once.report.retried] == [0] and not once.report.failed
     assert len(once) == RUNS
 
 

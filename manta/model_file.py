@@ -1,0 +1,287 @@
+"""The one loader of a user's MODEL.py, and the contract it reads (docs/models.md).
+
+A MODEL.py defines `build() -> World` and, to say how it runs, optionally:
+
+- `inputs`: a dict of input name -> value, applied from t = 0 (open loop); or
+- `controller(t, outputs, state) -> dict | None`: called before every step (closed loop);
+  in a campaign `outputs` and `state` hold arrays with one row per run (write it with numpy
+  and `[..., i]` indexing and the same function serves `manta run` and `manta campaign`);
+- `dispersions`: a dict name -> `manta.campaign.normal(...)` etc., or a function returning one;
+- `metrics`: a dict name -> `f(traj)`, or one function `f(traj) -> dict`.
+
+`manta run`, `manta campaign`, `manta sitl`, `python -m fmu.demo` and the Python API
+(`manta.load_model(path)`) all read it here, with one error for each way a file can be wrong:
+`ModelWithoutBuild`, `BuildNotAWorld`, `ModelFileRaised` (all `ModelFileError`), each naming
+the file and, where there is one, the line.
+"""
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import sys
+import traceback
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import ModuleType
+from typing import TYPE_CHECKING, Any, Callable
+
+if TYPE_CHECKING:
+    from .world import World
+
+
+class ModelFileError(ValueError):
+    """A MODEL.py that cannot be used as it is; the message names the file, line and fix.
+    (A ValueError, so callers that catch bad arguments catch a bad model file too.)"""
+
+
+class ModelWithoutBuild(ModelFileError, AttributeError):
+    """The file defines no callable `build`."""
+
+
+class BuildNotAWorld(ModelFileError, TypeError):
+    """`build()` returned something other than a `manta.World`."""
+
+
+class ModelFileRaised(ModelFileError, RuntimeError):
+    """Importing the file, or calling its `build()`, raised (the cause is chained)."""
+
+
+class ModelContractError(ModelFileError):
+    """`inputs`, `controller`, `dispersions` or `metrics` do not follow the contract."""
+
+
+def file_digest(path: str | Path) -> str:
+    """sha256 of the file's bytes: what identifies a model across edits and processes."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+@dataclass(frozen=True)
+class ModelFile:
+    """A MODEL.py by path and content. Picklable: a Dask worker imports the same file (its
+    folder goes on sys.path for the model's own imports) and refuses a file whose content
+    differs from the one the client hashed, so an edited model is never silently reused."""
+
+    path: str
+    digest: str = field(default="", compare=True)
+
+    def __post_init__(self) -> None:
+        p = Path(self.path).resolve()
+        object.__setattr__(self, "path", str(p))
+        if not self.digest:
+            if not p.is_file():
+                raise FileNotFoundError(f"manta: model file {str(p)!r} does not exist")
+            object.__setattr__(self, "digest", file_digest(p))
+
+    @property
+    def key(self) -> str:
+        """What caches (compiled sims on workers) are keyed by: the content, not the path."""
+        return f"file:{self.digest}"
+
+    def module(self) -> ModuleType:
+        """The imported file, once per process and content."""
+        name = "manta_model_" + self.digest[:16]
+        mod = sys.modules.get(name)
+        if mod is not None:
+            return mod
+        p = Path(self.path)
+        if not p.is_file():
+            raise FileNotFoundError(f"manta: model file {self.path!r} does not exist (on a "
+                                    f"cluster, every worker must see it at that path)")
+        if file_digest(p) != self.digest:
+            raise ModelFileError(f"manta: {self.path} changed since it was loaded (its content "
+                                 f"differs from the one this run started with); start again")
+        return _import(p, name)
+
+    def build_function(self) -> Callable[..., Any]:
+        build = getattr(self.module(), "build", None)
+        if not callable(build):
+            raise ModelWithoutBuild(f"manta: {self.path} must define build() -> World"
+                                    f"{_near_miss(self.module())}")
+        return build
+
+    def world(self, **kwargs: Any) -> "World":
+        """`build(**kwargs)`, checked to be a World."""
+        from .world import World
+        build = self.build_function()
+        try:
+            world = build(**kwargs)
+        except Exception as e:  # noqa: BLE001 - any failure inside the user's build()
+            raise _raised(self.path, e, "calling build()") from e
+        if not isinstance(world, World):
+            line = getattr(getattr(build, "__code__", None), "co_firstlineno", "?")
+            raise BuildNotAWorld(f"manta: {self.path}:{line}: build() must return a manta.World,"
+                                 f" got {type(world).__name__}; end build() with `return world`")
+        return world
+
+    def __call__(self) -> "World":
+        """The world (what a campaign calls as its `build`)."""
+        return self.world()
+
+    def attribute(self, name: str, default: Any = None) -> Any:
+        return getattr(self.module(), name, default)
+
+
+def _import(p: Path, name: str) -> ModuleType:
+    if str(p.parent) not in sys.path:
+        sys.path.insert(0, str(p.parent))  # the model's own imports, kept for its later calls
+    spec = importlib.util.spec_from_file_location(name, p)
+    if spec is None or spec.loader is None:
+        raise ModelFileError(f"manta: {p}: not a Python file (pass a MODEL.py)")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod  # before executing it: dataclasses in the file look it up
+    try:
+        spec.loader.exec_module(mod)
+    except Exception as e:  # noqa: BLE001 - any failure of the user's file
+        del sys.modules[name]
+        raise _raised(str(p), e, "importing it") from e
+    return mod
+
+
+def _raised(path: str, exc: BaseException, doing: str) -> ModelFileRaised:
+    """The error for a model that raised: the file's deepest line in the traceback."""
+    line = next((f.lineno for f in reversed(traceback.extract_tb(exc.__traceback__))
+                 if Path(f.filename).resolve() == Path(path).resolve()), None)
+    if isinstance(exc, SyntaxError) and exc.lineno is not None:
+        line = exc.lineno
+    where = f"{path}:{line}" if line is not None else path
+    return ModelFileRaised(f"manta: {where}: {type(exc).__name__}: {exc} (while {doing}; the "
+                           f"traceback above shows where)")
+
+
+def _near_miss(mod: ModuleType) -> str:
+    """A hint naming a function that looks like the missing build()."""
+    for attr, obj in vars(mod).items():
+        code = getattr(obj, "__code__", None)
+        if callable(obj) and code is not None and "build" in attr.lower() and attr != "build":
+            return f" (it defines {attr}() at line {code.co_firstlineno}: rename it build?)"
+    return ""
+
+
+# -- the contract ------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ControllerInputs:
+    """A MODEL.py's `controller(t, outputs, state)` as the `inputs(t, sim)` a campaign and
+    `manta run` drive a Sim or BatchSim with (resolved on the worker, so it pickles)."""
+
+    model: ModelFile
+
+    def __call__(self, t: float, sim: Any) -> Any:
+        return self.model.attribute("controller")(t, sim.outputs, sim.state)
+
+
+@dataclass(frozen=True)
+class ModelCallable:
+    """A callable defined in a MODEL.py, resolved on the worker (`module.<attr>[<key>]`)."""
+
+    model: ModelFile
+    attr: str
+    key: str | None = None
+
+    def __call__(self, *args: Any) -> Any:
+        obj = self.model.attribute(self.attr)
+        return (obj[self.key] if self.key is not None else obj)(*args)
+
+
+@dataclass(frozen=True)
+class Model:
+    """What a MODEL.py says: its world, how it runs, what a campaign disperses and measures.
+
+    `inputs` is a dict (open loop), a picklable `inputs(t, sim)` (closed loop: the file's
+    controller) or None; `dispersions` a dict or None; `metrics` a dict of picklable
+    `f(traj)`, one such callable, or None (the campaign's default: final states).
+    """
+
+    file: ModelFile
+    inputs: Any = None
+    dispersions: Mapping[str, Any] | None = None
+    metrics: Any = None
+
+    @property
+    def path(self) -> str:
+        return self.file.path
+
+    def world(self, **kwargs: Any) -> "World":
+        return self.file.world(**kwargs)
+
+    def drive(self, sim: Any) -> Any:
+        """What `sim.run(..., inputs=)` takes for this model: a dict, `f(t, outputs)` or None."""
+        if callable(self.inputs):
+            inputs = self.inputs
+            return lambda t, outputs: inputs(t, sim)
+        return self.inputs
+
+    def run(self, duration: float, *, dt: float = 0.004, seed: int = 0, **sim_kwargs: Any) -> Any:
+        """One run under the model's inputs or controller: a Trajectory."""
+        from .sim import Sim
+        progress = sim_kwargs.pop("progress", None)
+        sim = Sim(self.world(), dt, seed=seed, **sim_kwargs)
+        return sim.run(duration, inputs=self.drive(sim), progress=progress)
+
+    def campaign(self, *, runs: int, duration: float, dt: float = 0.004, **kwargs: Any) -> Any:
+        """`manta.campaign.monte_carlo` of this model with its dispersions, metrics, inputs."""
+        from .campaign import final_state, monte_carlo
+        parts = {"dispersions": self.dispersions, "inputs": self.inputs,
+                 "metrics": self.metrics if self.metrics is not None else final_state}
+        return monte_carlo(self.file, runs=runs, duration=duration, dt=dt, **{**parts, **kwargs})
+
+
+def load_model(path: str | Path) -> Model:
+    """Import MODEL.py and read its contract (see the module docstring); errors name the file."""
+    file = ModelFile(str(path))
+    mod = file.module()
+    file.build_function()
+    return Model(file, _inputs(file, mod), _dispersions(file, mod), _metrics(file, mod))
+
+
+def load_world(path: str | Path, **kwargs: Any) -> "World":
+    """`build(**kwargs)` of MODEL.py, checked to be a World."""
+    return ModelFile(str(path)).world(**kwargs)
+
+
+def _inputs(file: ModelFile, mod: ModuleType) -> Any:
+    inputs, controller = getattr(mod, "inputs", None), getattr(mod, "controller", None)
+    if inputs is not None and controller is not None:
+        raise ModelContractError(f"manta: {file.path} defines both `inputs` and `controller()`: "
+                                 f"keep one (the controller can return the constant inputs too)")
+    if controller is not None:
+        if not callable(controller):
+            raise ModelContractError(f"manta: {file.path}: `controller` must be a function "
+                                     f"controller(t, outputs, state) -> dict of inputs")
+        return ControllerInputs(file)
+    if callable(inputs):  # the campaign's older closed-loop form, inputs(t, sim)
+        return ModelCallable(file, "inputs")
+    if inputs is not None and not isinstance(inputs, Mapping):
+        raise ModelContractError(f"manta: {file.path}: `inputs` must be a dict of input name -> "
+                                 f"value, got {type(inputs).__name__}")
+    return dict(inputs) if inputs is not None else None
+
+
+def _dispersions(file: ModelFile, mod: ModuleType) -> Mapping[str, Any] | None:
+    disp = getattr(mod, "dispersions", None)
+    if callable(disp):
+        try:
+            disp = disp()
+        except Exception as e:  # noqa: BLE001 - the user's function
+            raise _raised(file.path, e, "calling dispersions()") from e
+    if disp is not None and not isinstance(disp, Mapping):
+        raise ModelContractError(f"manta: {file.path}: `dispersions` must be a dict (or a "
+                                 f"function returning one) of name -> normal(...), uniform(...)"
+                                 f", got {type(disp).__name__}")
+    return disp
+
+
+def _metrics(file: ModelFile, mod: ModuleType) -> Any:
+    metrics = getattr(mod, "metrics", None)
+    if metrics is None:
+        return None
+    if isinstance(metrics, Mapping):
+        bad = [k for k, f in metrics.items() if not callable(f)]
+        if bad:
+            raise ModelContractError(f"manta: {file.path}: metrics {bad} are not functions of "
+                                     f"the trajectory (metrics = {{name: f(traj)}})")
+        return {k: ModelCallable(file, "metrics", k) for k in metrics}
+    if callable(metrics):
+        return ModelCallable(file, "metrics")
+    raise ModelContractError(f"manta: {file.path}: `metrics` must be a dict name -> f(traj) or "
+                             f"one function f(traj) -> dict, got {type(metrics).__name__}")
