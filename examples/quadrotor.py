@@ -176,6 +176,7 @@ def settling_time(traj):
 
 metrics = {"altitude_error_m": altitude_error, "peak_tilt_deg": peak_tilt,
            "settling_time_s": settling_time}
+record = ["quad.position", "quad.attitude"]  # what the metrics read: a campaign keeps only these
 
 
 def climb_and_hover(sim, duration: float = 8.0):

@@ -173,7 +173,7 @@ def _simulator(job: _Job) -> Any:
 
 def run_chunk(job: _Job) -> dict:
     """One chunk on this process: runs first .. first + count - 1 in one BatchSim."""
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.process_time()
     sim = _simulator(job)
     sim.reseed(job.seed + job.first)
     sim.reset(job.values)
@@ -181,7 +181,8 @@ def run_chunk(job: _Job) -> dict:
                    every=job.every)
     cols = metric_columns(job.metrics, traj)
     return {"index": job.index, "metrics": cols, "diverged": sim.diverged.copy(),
-            "worker": _worker_name(), "seconds": time.perf_counter() - t0}
+            "worker": _worker_name(), "seconds": time.perf_counter() - t0,
+            "cpu_seconds": time.process_time() - cpu0}
 
 
 def _worker_name() -> str:
@@ -207,20 +208,38 @@ class CampaignReport:
     failed: list = field(default_factory=list)       # (chunk, runs, error): runs marked failed
     lost_workers: list = field(default_factory=list)  # (worker, chunks it was running)
     diverged: int = 0
+    #: worker -> [chunks, seconds inside run_chunk, CPU seconds there]: the work split
+    work: dict = field(default_factory=dict)
+
+    def overhead(self) -> float:
+        """Seconds of the campaign's wall time not spent in chunks on its busiest worker
+        (cluster start, dispatch, the table): what keeps N workers from N times one."""
+        busiest = max((w[1] for w in self.work.values()), default=0.0)
+        return max(self.seconds - busiest, 0.0)
+
+    def work_split(self) -> str:
+        """One line per worker: its chunks, wall and CPU seconds in chunks."""
+        return "\n".join(f"  {name}: {c} chunk(s), {wall:.1f} s in chunks ({cpu:.1f} s CPU)"
+                         for name, (c, wall, cpu) in sorted(self.work.items()))
 
     def __str__(self) -> str:
         lines = [f"{self.runs} runs in {self.chunks} chunks of <= {self.chunk_size} on "
                  f"{self.workers} worker(s) ({self.scheduler}) in {self.seconds:.1f} s"]
         lines += [f"  lost worker {w} while it ran chunk(s) {c}: Dask reran them elsewhere"
                   for w, c in self.lost_workers]
+        failed_twice = {c for c, _, _ in self.failed}  # their error is said once, below
         lines += [f"  chunk {c} (runs {r[0]}..{r[-1]}) failed once and was retried: {e}"
-                  for c, r, e in self.retried]
+                  for c, r, e in self.retried if c not in failed_twice]
         lines += [f"  chunk {c} (runs {r[0]}..{r[-1]}) FAILED twice; its runs have status "
                   f"'failed': {e}" for c, r, e in self.failed]
         if self.diverged:
             lines.append(f"  {self.diverged} run(s) diverged (non-finite state): status "
                          f"'diverged', metrics at the last finite state")
         return "\n".join(lines)
+
+
+class CampaignFailureWarning(RuntimeWarning):
+    """Some chunks failed twice (their runs have status 'failed'); the report says which."""
 
 
 @dataclass
@@ -264,12 +283,13 @@ class CampaignResult:
         names = self.metric_names
         width = max([len(n) for n in names] + [6])
         lines = [f"{int(ok.sum())} of {len(status)} runs ok; metrics over those runs:",
-                 f"  {'metric':{width}s} {'p5':>11s} {'p50':>11s} {'p95':>11s}"]
+                 f"  {'metric':{width}s} {'p5':>11s} {'p50':>11s} {'p95':>11s}  no value"]
         for name in names:
             v = np.asarray(self.columns[name], float)[ok]
-            v = v[np.isfinite(v)]
-            p5, p50, p95 = np.percentile(v, [5, 50, 95]) if v.size else (np.nan,) * 3
-            lines.append(f"  {name:{width}s} {p5:11.4g} {p50:11.4g} {p95:11.4g}")
+            finite = v[np.isfinite(v)]
+            p5, p50, p95 = np.percentile(finite, [5, 50, 95]) if finite.size else (np.nan,) * 3
+            lines.append(f"  {name:{width}s} {p5:11.4g} {p50:11.4g} {p95:11.4g}  "
+                         f"{v.size - finite.size}")
         for what in ("diverged", "failed"):
             runs = np.flatnonzero(status == what)
             if runs.size:
@@ -361,7 +381,7 @@ def monte_carlo(build: Callable, *, runs: int, duration: float, dt: float,
     report.seconds = time.perf_counter() - t_start
     if report.failed:
         warnings.warn("manta campaign: some chunks failed twice and are reported:\n"
-                      + str(report), RuntimeWarning, stacklevel=2)
+                      + str(report), CampaignFailureWarning, stacklevel=2)
     return CampaignResult(table, report, build, dt, duration, parameters, inputs, seed, columns,
                           ("seed", *dispersed), integrator, noise)
 
@@ -425,16 +445,41 @@ def _execute(jobs: list[_Job], client: Any, workers: int, bar: Any) -> tuple[dic
         return _execute_dask(jobs, client, report, bar), report
     finally:
         if own is not None:
-            own[1].close()
-            if own[0] is not None:
-                own[0].close()
+            _quiet_close(*own)
+
+
+#: Loggers that report a closing cluster's connections breaking (CommClosedError tracebacks).
+_SHUTDOWN_LOGGERS = ("distributed", "tornado", "asyncio")
+
+
+def _quiet_close(cluster: Any, client: Any) -> None:
+    """Close our client, then our cluster, without the connection-closed tracebacks
+    Distributed logs while it tears down. The campaign's results (and its real errors, in
+    the report) are all in by now; nothing said during the teardown could change them."""
+    loggers = [logging.getLogger(name) for name in _SHUTDOWN_LOGGERS]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(logging.CRITICAL + 1)
+    try:
+        for closing in (client, cluster):
+            if closing is None:
+                continue
+            try:
+                closing.close()
+            except (OSError, TimeoutError, RuntimeError):  # CommClosedError is an OSError
+                pass
+    finally:
+        for lg, level in zip(loggers, levels):
+            lg.setLevel(level)
 
 
 def _local_cluster(workers: int) -> tuple[Any, Any]:
     from distributed import Client, LocalCluster
     try:
+        # Workers log at CRITICAL only: a chunk's error comes back with its future and is
+        # reported once, with its runs; teardown chatter (CommClosedError) is not an error.
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=":0", silence_logs=logging.ERROR)
+                               dashboard_address=":0", silence_logs=logging.CRITICAL)
     except RuntimeError as e:
         raise RuntimeError(
             f"manta campaign: the local Dask cluster did not start ({e}). Worker processes "
@@ -524,6 +569,10 @@ def _table(jobs: list[_Job], done: dict, values: dict, report: CampaignReport, r
             continue
         sl = slice(job.first, job.first + job.count)
         status[sl] = np.where(res["diverged"], "diverged", "ok")
+        work = report.work.setdefault(res["worker"], [0, 0.0, 0.0])
+        work[0] += 1
+        work[1] += res["seconds"]
+        work[2] += res.get("cpu_seconds", 0.0)
         for name, col in res["metrics"].items():
             metric_cols.setdefault(name, np.full(runs, np.nan))[sl] = col
     report.diverged = int(np.sum(status == "diverged"))
@@ -568,21 +617,28 @@ def write_csv(table: Any, path: str | Path) -> Path:
 
 
 def summary_plot(result: CampaignResult, path: str | Path, *, max_metrics: int = 12) -> Path:
-    """Histograms of the metric columns (the first `max_metrics`), written with matplotlib Agg."""
+    """Histograms of the metrics (the first `max_metrics`; not the dispersed values) over the
+    runs that finished, each marked at its p5 / p50 / p95, written with matplotlib Agg."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    names = result.metric_names[:max_metrics]  # the metrics, not the dispersed inputs
+    names = result.metric_names[:max_metrics]
     ok = np.asarray(result.columns["status"]) == "ok"
     cols = min(3, max(1, len(names)))
     rows = max(1, math.ceil(len(names) / cols))
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.0 * rows), squeeze=False)
     for ax, name in zip(axes.ravel(), names):
         v = np.asarray(result.columns[name], float)[ok]
-        ax.hist(v[np.isfinite(v)], bins=min(50, max(5, int(np.sqrt(v.size)))), color="#4477aa")
-        ax.set_title(name, fontsize=9)
+        v = v[np.isfinite(v)]
+        ax.hist(v, bins=min(50, max(5, int(np.sqrt(v.size)))), color="#4477aa")
+        if v.size:
+            for q, style in zip(np.percentile(v, [5, 50, 95]), (":", "-", ":")):
+                ax.axvline(q, color="k", ls=style, lw=1)
+        ax.set_title(f"{name} ({v.size} runs; p5, p50, p95)", fontsize=9)
+        ax.set_ylabel("runs", fontsize=8)
     for ax in axes.ravel()[len(names):]:
         ax.axis("off")
     from .run_plot import save_figure
-    return save_figure(fig, path, title=f"manta campaign: {len(result)} runs, "
-                       f"{int(ok.sum())} ok", dpi=100)
+    bad = int((~ok).sum())
+    return save_figure(fig, path, title=f"manta campaign: {len(result)} runs, {int(ok.sum())} ok"
+                       + (f", {bad} not ok" if bad else ""), dpi=100)

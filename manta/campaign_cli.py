@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -34,7 +35,7 @@ def register(sub: Any) -> None:
 
 
 def _main(args: argparse.Namespace) -> int:
-    from .campaign import summary_plot
+    from .campaign import CampaignFailureWarning, summary_plot
     from .model_file import ModelFileError, load_model
     try:
         model = load_model(args.model)
@@ -42,14 +43,18 @@ def _main(args: argparse.Namespace) -> int:
         print(f"manta campaign: {e}", file=sys.stderr)
         return 2
     client = "serial" if args.serial else args.scheduler
-    result = model.campaign(runs=args.runs, duration=args.duration, dt=args.dt, client=client,
-                            seed=args.seed, chunk=args.chunk, workers=args.workers,
-                            backend=args.backend, progress=True)
+    with warnings.catch_warnings():  # failed chunks are in the report printed below, once
+        warnings.simplefilter("ignore", CampaignFailureWarning)
+        result = model.campaign(runs=args.runs, duration=args.duration, dt=args.dt,
+                                client=client, seed=args.seed, chunk=args.chunk,
+                                workers=args.workers, backend=args.backend, progress=True)
     out = Path(args.out)
     csv = result.to_csv(out / "results.csv")
     png = summary_plot(result, out / "summary.png")
-    text = f"{result.report}\n{result.summary()}"
+    report = result.report
+    text = (f"{report}\nwork split (Dask overhead {report.overhead():.1f} s of "
+            f"{report.seconds:.1f} s):\n{report.work_split()}\n{result.summary()}")
     (out / "report.txt").write_text(text + "\n")
     print(text)
     print(f"table {csv}\nplot  {png}")
-    return 1 if result.report.failed else 0
+    return 1 if report.failed else 0

@@ -7,7 +7,9 @@ A MODEL.py defines `build() -> World` and, to say how it runs, optionally:
   in a campaign `outputs` and `state` hold arrays with one row per run (write it with numpy
   and `[..., i]` indexing and the same function serves `manta run` and `manta campaign`);
 - `dispersions`: a dict name -> `manta.campaign.normal(...)` etc., or a function returning one;
-- `metrics`: a dict name -> `f(traj)`, or one function `f(traj) -> dict`.
+- `metrics`: a dict name -> `f(traj)`, or one function `f(traj) -> dict`;
+- `record`: the state/output/input names the metrics read (a campaign keeps only those, so
+  its chunks stay large; default everything).
 
 `manta run`, `manta campaign`, `manta sitl`, `python -m fmu.demo` and the Python API
 (`manta.load_model(path)`) all read it here, with one error for each way a file can be wrong:
@@ -196,6 +198,7 @@ class Model:
     inputs: Any = None
     dispersions: Mapping[str, Any] | None = None
     metrics: Any = None
+    record: tuple[str, ...] | None = None
 
     @property
     def path(self) -> str:
@@ -221,7 +224,7 @@ class Model:
     def campaign(self, *, runs: int, duration: float, dt: float = 0.004, **kwargs: Any) -> Any:
         """`manta.campaign.monte_carlo` of this model with its dispersions, metrics, inputs."""
         from .campaign import final_state, monte_carlo
-        parts = {"dispersions": self.dispersions, "inputs": self.inputs,
+        parts = {"dispersions": self.dispersions, "inputs": self.inputs, "record": self.record,
                  "metrics": self.metrics if self.metrics is not None else final_state}
         return monte_carlo(self.file, runs=runs, duration=duration, dt=dt, **{**parts, **kwargs})
 
@@ -231,7 +234,8 @@ def load_model(path: str | Path) -> Model:
     file = ModelFile(str(path))
     mod = file.module()
     file.build_function()
-    return Model(file, _inputs(file, mod), _dispersions(file, mod), _metrics(file, mod))
+    return Model(file, _inputs(file, mod), _dispersions(file, mod), _metrics(file, mod),
+                 _record(file, mod))
 
 
 def load_world(path: str | Path, **kwargs: Any) -> "World":
@@ -285,3 +289,13 @@ def _metrics(file: ModelFile, mod: ModuleType) -> Any:
         return ModelCallable(file, "metrics")
     raise ModelContractError(f"manta: {file.path}: `metrics` must be a dict name -> f(traj) or "
                              f"one function f(traj) -> dict, got {type(metrics).__name__}")
+
+
+def _record(file: ModelFile, mod: ModuleType) -> tuple[str, ...] | None:
+    record = getattr(mod, "record", None)
+    if record is None:
+        return None
+    if isinstance(record, str) or not all(isinstance(r, str) for r in record):
+        raise ModelContractError(f"manta: {file.path}: `record` must be a list of state, output "
+                                 f"or input names, got {record!r}")
+    return tuple(record)
