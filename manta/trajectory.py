@@ -37,6 +37,13 @@ class Trajectory:
     def __len__(self) -> int:
         return len(self.t)
 
+    def to_rerun(self, path: Any = None, *, world: Any = None, connect: str | None = None,
+                 **kwargs: Any) -> Any:
+        """This run as a Rerun recording (`rerun PATH` opens it); with `world`, also its parts'
+        frames, thrust and camera frusta. Needs the view extra; see `manta.view`."""
+        from .view import to_rerun
+        return to_rerun(self, path, world=world, connect=connect, **kwargs)
+
     @classmethod
     def recorder(cls, sim: Any, record: Iterable[str] | None, n_steps: int) -> "_Recorder":
         return _Recorder(sim, record, n_steps)

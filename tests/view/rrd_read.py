@@ -1,0 +1,32 @@
+"""Reading a .rrd back with Rerun's own reader: entity -> {column: values} (time in s)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+
+def read_rrd(path: str | Path) -> dict[str, dict[str, list]]:
+    """Every chunk of the first recording in `path`, merged by entity path (rows in time
+    order); the `sim` timeline comes back as seconds."""
+    from rerun.chunk import RrdReader
+    out: dict[str, dict[str, list]] = {}
+    for chunk in RrdReader(str(path)).stream().collect().stream():
+        import pyarrow as pa
+        batch = chunk.to_record_batch()
+        cols = {}
+        for name in batch.schema.names:
+            col = batch.column(name)
+            if name == "sim":  # nanoseconds of sim time
+                cols[name] = [n * 1e-9 for n in col.cast(pa.int64()).to_pylist()]
+            elif name != "rerun.controls.RowId":
+                cols[name] = col.to_pylist()
+        entity = out.setdefault(chunk.entity_path, {})
+        for k, v in cols.items():
+            entity.setdefault(k, []).extend(v)
+    for entity in out.values():  # chunks may arrive out of order: sort rows by time
+        if "sim" in entity:
+            order = np.argsort(entity["sim"], kind="stable")
+            for k in entity:
+                entity[k] = [entity[k][i] for i in order]
+    return out
