@@ -15,6 +15,7 @@ from . import convert
 from .assemble import close, px4_lockstep
 from .mapping import MappingError, infer_mappings, load_map
 from .observe import FlightLog, StatusLine
+from .observe_rerun import add_rerun_arguments, rerun_observers
 from .px4.codec import Px4Options
 from .scheduler import LockstepOptions
 from .watchdog import LockstepStalled
@@ -72,6 +73,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--log", default="out/sitl", help="folder for flight_<k>.csv and .png")
     p.add_argument("--no-plot", action="store_true")
     p.add_argument("--quiet", action="store_true", help="no live status line")
+    add_rerun_arguments(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -95,6 +97,7 @@ def run(args: argparse.Namespace) -> int:
     observers = [FlightLog(args.log, plot=not args.no_plot, report=_print)]
     if not args.quiet:
         observers.append(StatusLine())
+    observers += rerun_observers(args, stepper)
     try:
         ls = px4_lockstep(stepper, mappings=mappings, host=args.host, port=args.port,
                           seed=args.seed, px4=Px4Options(home=_home(args.home)), lockstep=lock,

@@ -10,6 +10,7 @@ from pathlib import Path
 from ..cli import _print, load_stepper as _load_stepper, serve_sessions
 from ..mapping import MappingError, load_map
 from ..observe import FlightLog, StatusLine
+from ..observe_rerun import rerun_observers
 from ..scheduler import LockstepOptions
 from .assemble import ardupilot_lockstep, frame_plan
 from .channels import infer_ardupilot_mappings
@@ -36,6 +37,7 @@ def run(args: argparse.Namespace) -> int:
     observers: list = [FlightLog(args.log, plot=not args.no_plot, report=_print)]
     if not args.quiet:
         observers.append(StatusLine())
+    observers += rerun_observers(args, stepper)
     port = 9002 if args.port is None else args.port
     try:
         ls = ardupilot_lockstep(stepper, mappings=mappings, host=args.host, port=port,

@@ -17,8 +17,9 @@ def read_rrd(path: str | Path) -> dict[str, dict[str, list]]:
         cols = {}
         for name in batch.schema.names:
             col = batch.column(name)
-            if name == "sim":  # nanoseconds of sim time
-                cols[name] = [n * 1e-9 for n in col.cast(pa.int64()).to_pylist()]
+            if pa.types.is_temporal(col.type):  # timelines: seconds (sim) or ns (log_time)
+                ns = col.cast(pa.int64()).to_pylist()
+                cols[name] = [n * 1e-9 for n in ns] if name == "sim" else ns
             elif name != "rerun.controls.RowId":
                 cols[name] = col.to_pylist()
         entity = out.setdefault(chunk.entity_path, {})
