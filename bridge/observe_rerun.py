@@ -35,6 +35,9 @@ class RerunFlight:
         self._every = max(1, round(1e6 / (self.rate * dt_us)))
         self._path_every = max(1, round(PATH_EVERY_S * 1e6 / dt_us))
         self._tracks = {link.mapping.craft: [] for link in links}
+        if self.sessions == 1:
+            from manta.view.recording import layout
+            self.rec.send_blueprint(layout(list(self._tracks)))
         if self.world is not None:
             for link in links:
                 log_parts(self.rec, self.world, link.mapping.craft)

@@ -62,6 +62,7 @@ def to_rerun(traj: Any, path: str | Path | None = None, *, world: "World | None"
     """Write `traj` (a Trajectory or BatchTrajectory) as a Rerun recording; with `world` (the
     world it ran) also each part's frame, thrust vectors and camera frusta. Returns `path`."""
     rec = open_stream(path, connect=connect)
+    rec.send_blueprint(layout(craft_names(traj)))
     copies = range(min(traj.batch, max_copies)) if hasattr(traj, "copy") else [None]
     for i in copies:
         run = traj if i is None else traj.copy(i)
@@ -71,6 +72,19 @@ def to_rerun(traj: Any, path: str | Path | None = None, *, world: "World | None"
     rec.flush()
     rec.disconnect()
     return None if path is None else Path(path)
+
+
+def layout(crafts: list[str]) -> Any:
+    """The viewer's default layout: the 3D scene beside each craft's position and attitude
+    over time (every other series stays one click away in the streams panel)."""
+    import rerun.blueprint as rrb
+    plots = [rrb.TimeSeriesView(name=f"{c}.{what}", origin=f"/timeseries/{c}.{what}")
+             for c in crafts for what in ("position", "velocity")]
+    scene = rrb.Spatial3DView(name="world (ENU)", origin="/", contents=["/world/**", "/paths/**"])
+    body = rrb.Horizontal(scene, rrb.Vertical(*plots), column_shares=[3, 2]) if plots else scene
+    return rrb.Blueprint(body, rrb.BlueprintPanel(state="collapsed"),
+                         rrb.SelectionPanel(state="collapsed"),
+                         rrb.TimePanel(timeline=TIMELINE, state="collapsed"))
 
 
 def log_run(rec: Any, traj: Any, *, world: "World | None", prefix: str = "world",
