@@ -31,6 +31,7 @@ def one(model, *, runs: int, duration: float, dt: float, workers: int) -> dict:
     cpu = sum(w[2] for w in rep.work.values())
     busiest_cpu = max(w[2] for w in rep.work.values())
     return {"workers": workers, "wall": wall, "overhead": rep.overhead(), "cpu": cpu,
+            "work": rep.work,
             "cpu_parallelism": cpu / busiest_cpu, "split": rep.work_split(),
             "chunks": rep.chunks, "chunk_size": rep.chunk_size, "load": load,
             "ok": int((result["status"] == "ok").sum())}
@@ -59,10 +60,14 @@ def main() -> None:
           f"CPUs)")
     print(f"work split on 2 workers: {two_w['cpu_parallelism']:.2f}x (CPU seconds in all "
           f"chunks / on the busiest worker; 2.00 = even)")
-    bound = one_w["wall"] / (two_w["overhead"] + (one_w["wall"] - one_w["overhead"])
-                             / two_w["cpu_parallelism"])
-    print(f"speedup the split and the overhead allow on 2 idle cores: {bound:.2f}x")
-
+    busiest = max(w[2] for w in two_w["work"].values())
+    bound = (one_w["overhead"] + one_w["cpu"]) / (two_w["overhead"] + busiest)
+    print(f"speedup that CPU seconds and overhead allow on 2 idle cores: {bound:.2f}x "
+          f"(({one_w['overhead']:.1f} + {one_w['cpu']:.1f}) / ({two_w['overhead']:.1f} + "
+          f"{busiest:.1f}); the overheads are wall seconds, inflated by the load)")
+    print(f"CPU seconds per run: {one_w['cpu'] / args.runs * 1e3:.1f} ms on 1 worker, "
+          f"{two_w['cpu'] / args.runs * 1e3:.1f} ms on 2 ({steps / one_w['cpu'] / 1e6:.2f} M "
+          f"craft-steps per CPU second on 1)")
 
 if __name__ == "__main__":
     main()
