@@ -46,7 +46,7 @@ def _panels(traj: Any) -> list[tuple[str, np.ndarray, list[str]]]:
     return panels
 
 
-def plot_run(traj: Any, path: str | Path, *, title: str) -> Path:
+def plot_run(traj: Any, path: str | Path, *, title: str, dpi: int = 90) -> Path:
     """Write the main states of `traj` (an unbatched Trajectory) as a PNG (matplotlib Agg)."""
     import matplotlib
     matplotlib.use("Agg")
@@ -67,7 +67,7 @@ def plot_run(traj: Any, path: str | Path, *, title: str) -> Path:
         if legend and len(legend) <= 6:
             ax.legend(fontsize=7, loc="best")
     axes[-1, 0].set_xlabel("t (s)")
-    return save_figure(fig, path, title=title, dpi=90)
+    return save_figure(fig, path, title=title, dpi=dpi)
 
 
 def save_figure(fig: Any, path: str | Path, *, title: str, dpi: int) -> Path:
