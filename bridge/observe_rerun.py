@@ -58,8 +58,9 @@ class RerunFlight:
             if n % self._path_every == 0:
                 rec.log(f"paths/{craft}", rr.LineStrips3D([track]))
             self._log_commands(link, craft)
-        for name, v in values.items():
-            rec.log(f"timeseries/{name}", rr.Scalars(np.asarray(v, float)))
+        for name, v in values.items():  # an FMU's names may carry [i]: escaped
+            rec.log(f"timeseries/{rr.escape_entity_path_part(name)}",
+                    rr.Scalars(np.asarray(v, float)))
 
     def _log_commands(self, link: Any, craft: str) -> None:
         """The autopilot's motor commands, and with a world their thrust vectors."""
@@ -70,7 +71,7 @@ class RerunFlight:
         controls = getattr(link, "controls", None)
         for a in getattr(link.mapping, "actuators", ()) if controls is not None else ():
             u = float(controls[a.index])
-            self.rec.log(f"timeseries/{a.name}", rr.Scalars(u))
+            self.rec.log(f"timeseries/{rr.escape_entity_path_part(a.name)}", rr.Scalars(u))
             part = parts.get(a.name)
             if part is not None:
                 f = thrust_vector(part, np.array([u]))[0] * THRUST_SCALE
