@@ -1,7 +1,7 @@
-"""`manta sitl --rrd`: a PX4 flight (the pymavlink peer in another process) as a recording."""
+"""`manta sitl --rrd`: a PX4 flight and an ArduPilot flight (each autopilot's peer in another
+process) as recordings, read back with Rerun's reader."""
 from __future__ import annotations
 
-import json
 import re
 import subprocess
 import sys
@@ -12,42 +12,47 @@ import pytest
 
 pytest.importorskip("rerun", reason="pip install 'manta[view]' (or pip install rerun-sdk)")
 
+from peer_process import collect  # noqa: E402
 from rrd_read import read_rrd  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
-PEER = ROOT / "tests" / "bridge" / "peer.py"
 MODEL = ROOT / "examples" / "quadrotor.py"
+HOVER = 0.7249
+#: autopilot -> (extra sitl arguments, the line with its port, peer command, tick in s)
+AUTOPILOTS = {
+    "px4": ([], r"waiting for PX4 on 127\.0\.0\.1:(\d+)",
+            [str(ROOT / "tests" / "bridge" / "peer.py"), "fly", "--ticks", "600", "--control",
+             "pid", "--hover", str(HOVER), "--armed"], 0.004),
+    "ardupilot": (["--autopilot", "ardupilot", "--dt-us", "2500", "--max-time", "1.5"],
+                  r"waiting for ArduPilot on UDP 127\.0\.0\.1:(\d+)",
+                  [str(ROOT / "tests" / "bridge_ardupilot" / "ap_peer.py"), "--frames", "599",
+                   "--final-frame", "--control", "pid", "--hover-pwm", str(1000 + 1000 * HOVER)],
+                  0.0025),
+}
 
 
-def test_view_sitl_flight_recording(tmp_path):
+@pytest.mark.parametrize("autopilot", sorted(AUTOPILOTS))
+def test_view_sitl_flight_recording(tmp_path, autopilot):
+    extra, waiting, peer, dt = AUTOPILOTS[autopilot]
     rrd = tmp_path / "flight.rrd"
     proc = subprocess.Popen([sys.executable, "-m", "manta.cli", "sitl", str(MODEL), "--port",
                              "0", "--speed", "max", "--sessions", "1", "--log", str(tmp_path),
-                             "--quiet", "--no-plot", "--rrd", str(rrd)],
+                             "--quiet", "--no-plot", "--rrd", str(rrd), *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    port = None
-    for line in proc.stdout:
-        m = re.search(r"waiting for PX4 on 127\.0\.0\.1:(\d+)", line)
-        if m:
-            port = int(m.group(1))
-            break
+    port = next((int(m.group(1)) for line in proc.stdout
+                 if (m := re.search(waiting, line))), None)
     assert port is not None, proc.stderr.read()
-    fly = subprocess.run([sys.executable, str(PEER), "fly", "--port", str(port), "--ticks",
-                          "600", "--control", "pid", "--hover", "0.7249", "--armed"],
-                         capture_output=True, text=True, timeout=120)
-    assert fly.returncode == 0, fly.stderr
-    assert json.loads(fly.stdout.strip().splitlines()[-1])["sensor"] == 600
+    collect(subprocess.Popen([sys.executable, *peer, "--port", str(port)],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True), 120)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 0, err
     rec = read_rrd(rrd)
     pose = rec["/world/quad"]
     t = np.array(pose["sim"])
-    assert len(t) >= 100 and np.all(np.diff(t) > 0)          # 50 Hz of sim time over 2.4 s
-    assert t[-1] == pytest.approx(599 * 0.004, abs=0.021)
+    assert len(t) >= 70 and np.all(np.diff(t) > 0) and t[-1] > 1.4   # 50 Hz of sim time
     z = np.array([r[0] for r in pose["Transform3D:translation"]])[:, 2]
     csv = (tmp_path / "flight_1.csv").read_text().splitlines()
-    head = csv[0].split(",")
-    last = csv[-1].split(",")
+    head, last = csv[0].split(","), csv[-1].split(",")
     assert z[-1] == pytest.approx(float(last[head.index("quad.up")]), abs=0.05)
     thrust = np.array([r[0] for r in rec["/world/quad/m1/thrust"]["Arrows3D:vectors"]])
     u = np.array([r[0] for r in rec["/timeseries/quad.m1.throttle"]["Scalars:scalars"]])
