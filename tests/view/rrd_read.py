@@ -9,9 +9,14 @@ import numpy as np
 def read_rrd(path: str | Path) -> dict[str, dict[str, list]]:
     """Every chunk of the first recording in `path`, merged by entity path (rows in time
     order); the `sim` timeline comes back as seconds."""
+    import warnings
+
     from rerun.chunk import RrdReader
     out: dict[str, dict[str, list]] = {}
-    for chunk in RrdReader(str(path)).stream().collect().stream():
+    with warnings.catch_warnings():  # a file still being written has no footer yet: fine
+        warnings.filterwarnings("ignore", message="RRD file has no footer")
+        store = RrdReader(str(path)).stream().collect()
+    for chunk in store.stream():
         import pyarrow as pa
         batch = chunk.to_record_batch()
         cols = {}

@@ -1,6 +1,7 @@
 """Rerun recordings of a run, a batch and a bounding-box camera, read back with Rerun's reader."""
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -113,3 +114,43 @@ def test_view_manta_run_rrd(tmp_path, capsys):
     rrd = read_rrd(path)
     z = _one(rrd["/world/quad"]["Transform3D:translation"])[:, 2]
     assert len(z) == 126 and np.all(np.isfinite(z))
+
+
+def test_view_live_to_a_running_viewer(tmp_path):
+    """connect=URL streams to a running Rerun (here `rerun --save`, which writes what it
+    receives): the same entities arrive."""
+    import os
+    import shutil
+    import socket
+    import subprocess
+    import time
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    saved = tmp_path / "received.rrd"
+    rerun = shutil.which("rerun") or str(Path(sys.executable).with_name("rerun"))
+    env = {**os.environ, "XDG_CONFIG_HOME": str(tmp_path / "config")}
+    server = subprocess.Popen([rerun, "--bind", "127.0.0.1", "--port", str(port), "--save",
+                               str(saved)], env=env, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL)
+    try:
+        for _ in range(100):  # until it listens
+            with socket.socket() as s:
+                if s.connect_ex(("127.0.0.1", port)) == 0:
+                    break
+            time.sleep(0.2)
+        model = load_model(QUAD)
+        sim = Sim(model.world(), 0.05, seed=1)
+        traj = sim.run(1.0, inputs=model.drive(sim))
+        assert traj.to_rerun(connect=f"rerun+http://127.0.0.1:{port}/proxy") is None
+        for _ in range(100):
+            if saved.exists() and "/world/quad" in read_rrd(saved) and len(
+                    read_rrd(saved)["/world/quad"]["sim"]) == len(traj.t):
+                break
+            time.sleep(0.2)
+        rrd = read_rrd(saved)
+        np.testing.assert_allclose(_one(rrd["/world/quad"]["Transform3D:translation"]),
+                                   traj["quad.position"], rtol=1e-6, atol=1e-7)
+    finally:
+        server.terminate()
+        server.wait(10)
