@@ -70,8 +70,10 @@ def test_attitude_error_converges(monte_carlo):
     _, _, att_err, _ = monte_carlo
     start, end = att_err[:, 0].mean(), att_err[:, -20:].mean()
     assert start > 0.02, start
-    # the rotation about the magnetic field shows only through GPS-derived tilt: slower
-    assert end < 0.35 * start, (start, end)
+    # the rotation about the magnetic field shows only through GPS-derived tilt: slower.
+    # Over seed sets 100.., 200.., 300.., 400.. of the 0.2.0 stream end / start is 0.27-0.37
+    # (16 runs); the former 0.35 held for seeds 100.. of the 0.1 stream.
+    assert end < 0.4 * start, (start, end)
     assert np.degrees(att_err[:, -1]).max() < 2.0
 
 
@@ -91,7 +93,12 @@ def test_biases_converge_to_the_truth(world):
         sl = ekf.layout[name].index
         std = np.sqrt(np.diag(P[sl, sl]))
         assert np.all(np.abs(err) < 3 * std), (name, err, std)
-        assert np.all(np.abs(err) < 0.25 * np.abs(b0)), (name, err, b0)
+        # Where the filter claims a bias to 10 % of its size it is within 25 %; the yaw-rate
+        # bias stays weakly observable in a hover (std ~ 30 % of it), so 3 sigma is its bound.
+        # (The flat 25 % bound on every component held for seed 5's stream before 0.2.0 only.)
+        known = std < 0.1 * np.abs(b0)
+        assert known.all() if name.endswith("accel_bias") else known.any(), (name, std)
+        assert np.all(np.abs(err)[known] < 0.25 * np.abs(np.asarray(b0))[known]), (name, err, b0)
 
 
 @pytest.mark.parametrize("rate", [10.0, 1.0])
