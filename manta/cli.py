@@ -62,7 +62,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--duration", type=float, default=10.0, help="seconds (default 10)")
     run.add_argument("--dt", type=float, default=0.004, help="tick in seconds (default 0.004)")
     run.add_argument("--seed", type=int, default=0)
-    run.add_argument("--backend", choices=("vm", "c"), default="vm")
+    run.add_argument("--backend", choices=("auto", "vm", "c"), default="auto",
+                     help="auto (default): generated C where a compiler exists, else the VM")
     run.add_argument("--plot", default=None, help="where the plot of the main states goes "
                      "(default out/<model>_run.png)")
     run.add_argument("--no-plot", action="store_true", help="write no plot")
