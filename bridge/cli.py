@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 
 # load_stepper, load_world, _warn_if_no_ground: the names other modules import from here
+from .observe_rerun import add_rerun_arguments
 from .session import _warn_if_no_ground, load_stepper, load_world, run  # noqa: F401
 
 EPILOG = """\
@@ -78,6 +79,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--log", default="out/sitl", help="folder for flight_<k>.csv and .png")
     p.add_argument("--no-plot", action="store_true")
     p.add_argument("--quiet", action="store_true", help="no live status line")
+    add_rerun_arguments(p)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -6,7 +6,6 @@ arguments; what is protocol-specific lives in `bridge/px4/` and `bridge/ardupilo
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import signal
 import sys
 from dataclasses import replace
@@ -18,6 +17,7 @@ from .ardupilot.link import ArduPilotLink
 from .fleet import Pilot, fleet_lockstep, load_pilots, plan_pilots
 from .mapping import MappingError, crafts_of, load_map
 from .observe import FlightLog, StatusLine
+from .observe_rerun import rerun_observers
 from .px4 import assemble as px4
 from .px4.codec import Px4Options
 from .scheduler import Lockstep, LockstepOptions, close
@@ -102,9 +102,7 @@ def _serve_following(args: argparse.Namespace, speed) -> int | None:
         mappings = infer_ardupilot_mappings(stepper.signals, overrides)
         if len(mappings) != 1:
             return None
-        observers: list = [FlightLog(args.log, plot=not args.no_plot, report=report)]
-        if not args.quiet:
-            observers.append(StatusLine())
+        observers = _observers(args, stepper)
         max_ticks = None if args.max_time is None else round(args.max_time * stepper.rate)
         ls = ap.ardupilot_lockstep(
             stepper, mappings=mappings, host=args.host,
@@ -127,9 +125,7 @@ def build(args: argparse.Namespace, stepper, pilots: list[Pilot], overrides, spe
         ports = {k: 0 for k in ports} if args.port == 0 else {**ports, args.autopilot: args.port}
     lock = LockstepOptions(speed=speed, abort_after_s=args.abort_after,
                            reset_on_reconnect=args.reset_on_reconnect)
-    observers: list = [FlightLog(args.log, plot=not args.no_plot, report=report)]
-    if not args.quiet:
-        observers.append(StatusLine())
+    observers = _observers(args, stepper)
     ls = fleet_lockstep(stepper, pilots=pilots, overrides=overrides, host=args.host,
                         px4_port=ports["px4"], ardupilot_port=ports["ardupilot"],
                         frame_rate=args.frame_rate, seed=args.seed,
@@ -138,6 +134,15 @@ def build(args: argparse.Namespace, stepper, pilots: list[Pilot], overrides, spe
     if args.max_time is not None:       # in the world's tick, known once the fleet is planned
         ls.options = replace(ls.options, max_ticks=round(args.max_time * 1e6 / ls.dt_us))
     return ls
+
+
+def _observers(args: argparse.Namespace, stepper) -> list:
+    """The flight log, the live status line (unless --quiet) and a Rerun recording (--rrd,
+    --rerun-connect)."""
+    observers: list = [FlightLog(args.log, plot=not args.no_plot, report=report)]
+    if not args.quiet:
+        observers.append(StatusLine())
+    return observers + rerun_observers(args, stepper)
 
 
 def describe(ls: Lockstep, host: str) -> None:
@@ -216,13 +221,7 @@ def _warn_if_no_ground(world, path: Path) -> None:
 
 
 def load_world(path: Path, *, noise: bool = True):
-    """`build()` of a model file (called as build(noise=False) for --no-noise)."""
-    spec = importlib.util.spec_from_file_location(f"manta_model_{path.stem}", path)
-    if spec is None or spec.loader is None:
-        raise ValueError(f"{path}: not a Python file")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    build_world = getattr(mod, "build", None)
-    if build_world is None:
-        raise ValueError(f"{path}: defines no build() -> World. Add one returning your World.")
-    return build_world() if noise else build_world(noise=False)
+    """`build()` of a model file (called as build(noise=False) for --no-noise), by manta's one
+    model loader: its errors (ModelFileError, a ValueError) name the file and the line."""
+    from manta.model_file import load_world as load_model_world
+    return load_model_world(path) if noise else load_model_world(path, noise=False)
