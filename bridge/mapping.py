@@ -9,6 +9,11 @@ Inference, per craft `c` (a craft is a state `c.attitude` whose name has one dot
   (declare a quadrotor's thrusters in PX4 motor order);
 - truth: the rigid states `c.position`, `c.velocity`, `c.attitude`, `c.angular_velocity`.
 
+Optional, when the stepper has them (a signal map gives them to a foreign model, see
+`bridge.signals`): the GPS part's `c.<p>.velocity` (else HIL_GPS velocity is synthesised from the
+truth velocity), one `c.<p>.altitude` (size 1; else the barometer is synthesised from the truth
+altitude) and one `c.<p>.airspeed` (size 1, true airspeed m/s).
+
 Override any of these with a keyword (`imu="quad.imu"`, `mag="quad.mag"`, `gps="quad.gps"`,
 `actuators={0: "quad.m1.throttle", ...}`), or with `None` to go without that sensor. Every
 problem is collected and raised together in one `MappingError`.
@@ -17,9 +22,12 @@ from __future__ import annotations
 
 import difflib
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Mapping
 
+from . import convert
+from .guess import closest, guess_signal_map, map_template
+from .signals import SignalMap, SignalMapError, SignalView, signal_map_from_tables
 from .steppers.base import Role, Signal
 
 
@@ -63,10 +71,15 @@ class CraftMapping:
     truth: dict[str, str] | None = None
     rates: dict[str, float | None] = field(default_factory=dict)
     sigmas: dict[str, float | None] = field(default_factory=dict)
+    gps_velocity: str | None = None     # None: synthesised from the truth velocity (+ noise)
+    altitude: str | None = None         # None: the baro is synthesised from the truth altitude
+    airspeed: str | None = None         # true airspeed, m/s (None: none)
+    notes: dict[str, str] = field(default_factory=dict)     # signal -> where it comes from
 
     def read_names(self) -> list[str]:
         """Every stepper signal this craft's codec reads."""
-        names = [self.accel, self.gyro, self.mag, self.gps, *(self.truth or {}).values()]
+        names = [self.accel, self.gyro, self.mag, self.gps, *(self.truth or {}).values(),
+                 self.gps_velocity, self.altitude, self.airspeed]
         return [n for n in names if n]
 
     def describe(self) -> list[str]:
@@ -78,8 +91,26 @@ class CraftMapping:
                  f"  HIL_GPS               <- {self.gps or '(none)'}{_rate(self.rates.get('gps'))}"]
         truth = ", ".join(self.truth.values()) if self.truth else "(none: no HIL_STATE_QUATERNION)"
         lines.append(f"  truth                 <- {truth}")
+        lines += self._synthesised()
+        if self.airspeed:
+            lines.append(f"  airspeed              <- {self.airspeed}")
+        lines += [f"    {name} <- {note}" for name, note in self.notes.items()]
         for a in self.actuators:
             lines.append(f"  controls[{a.index}] -> {a.name}  (clamped to [{a.lo:g}, {a.hi:g}])")
+        return lines
+
+
+    def _synthesised(self) -> list[str]:
+        """Which fields the bridge makes up, and from what (honest only where it is)."""
+        up = (f"{self.truth['position']} (up)" if self.truth else
+              f"{self.gps} (up)" if self.gps else "0 m")
+        vel = self.truth["velocity"] if self.truth else f"differences of {self.gps}"
+        lines = [f"  baro                  <- "
+                 + (f"{self.altitude} (ISA pressure + noise)" if self.altitude else
+                    f"synthesised: ISA pressure + noise at the altitude of {up}")]
+        if self.gps:
+            lines.append(f"  HIL_GPS velocity      <- "
+                         + (self.gps_velocity or f"synthesised: {vel} + noise"))
         return lines
 
 
@@ -88,9 +119,11 @@ def _rate(rate: float | None) -> str:
 
 
 def crafts_of(signals: Mapping[str, Signal]) -> list[str]:
-    """Craft names, in signal order: every state `<craft>.attitude` with a one-dot name."""
+    """Craft names, in signal order: every `<craft>.attitude` of size 4 with a one-dot name, a
+    state (manta's models, an FMU's locals) or an output (how other tools expose it)."""
     return [n.split(".")[0] for n, s in signals.items()
-            if s.role is Role.STATE and n.count(".") == 1 and n.endswith(".attitude")]
+            if s.role is not Role.INPUT and s.size == 4 and n.count(".") == 1
+            and n.endswith(".attitude")]
 
 
 def infer_mapping(signals: Mapping[str, Signal], craft: str | None = None, *,
@@ -111,7 +144,11 @@ def infer_mapping(signals: Mapping[str, Signal], craft: str | None = None, *,
         raise MappingError(problems)
     rates = {"mag": _signal_rate(signals, mag_name), "gps": _signal_rate(signals, gps_name)}
     sigmas = {"gps": signals[gps_name].sigma if gps_name else None}
-    return CraftMapping(craft, accel, gyro, mag_name, gps_name, acts, truth_names, rates, sigmas)
+    gps_velocity = r.optional(f"{gps_name.rsplit('.', 1)[0]}.velocity", 3) if gps_name else None
+    mapped = CraftMapping(craft, accel, gyro, mag_name, gps_name, acts, truth_names, rates, sigmas,
+                          gps_velocity, r.unique_output("altitude"), r.unique_output("airspeed"))
+    notes = {n: signals[n].note for n in mapped.read_names() if signals[n].note}
+    return replace(mapped, notes=notes)
 
 
 def infer_mappings(signals: Mapping[str, Signal], crafts: list[str] | None = None,
@@ -169,6 +206,15 @@ class _Resolver:
         return [n for n, s in self.signals.items()
                 if s.role is Role.OUTPUT and n.startswith(pre) and n.count(".") == 2
                 and n.endswith("." + slot) and s.size == size]
+
+    def optional(self, name: str, size: int) -> str | None:
+        s = self.signals.get(name)
+        return name if s is not None and s.role is Role.OUTPUT and s.size == size else None
+
+    def unique_output(self, slot: str) -> str | None:
+        """The one output `<craft>.<part>.<slot>` of size 1, or None (none, or ambiguous)."""
+        found = self._outputs(slot, size=1)
+        return found[0] if len(found) == 1 else None
 
     def _check(self, name: str, role: Role, size: int | None, what: str) -> bool:
         s = self.signals.get(name)
@@ -269,22 +315,153 @@ def _actuator(index: Any, target: Any, problems: list[str]) -> Actuator | None:
     return None
 
 
-def load_map(path: str) -> dict[str | None, dict[str, Any]]:
-    """Overrides from a TOML file: top-level keys for the one craft (`craft = "quad"`), or one
-    `[crafts.<name>]` table per craft (key None: the only craft). Keys: imu, mag, gps (a name
-    or "none"), actuators (a table "0" = "quad.m1.throttle", or "0" = {input = ..., min = ...,
-    max = ...})."""
+_OVERRIDE_KEYS = {"imu", "mag", "gps", "actuators", "truth"}
+
+
+@dataclass(frozen=True)
+class MapFile:
+    """A map file: per craft (None: the only one) its overrides (imu, mag, gps, truth) and its
+    signal map (`[signals]` fields, `[actuators]` with their ranges and transforms)."""
+
+    path: str
+    overrides: dict[str | None, dict[str, Any]]
+    signal_maps: dict[str | None, SignalMap]
+
+
+def read_map(path: str) -> MapFile:
+    """Parse and check a TOML map file; every problem is raised together in a MappingError.
+
+    Top-level keys for the one craft (`craft = "quad"`), or one `[crafts.<name>]` table per
+    craft. Keys: imu, mag, gps (a name or "none"), truth ("none"), `[signals]` (one table per
+    field: source, frame, unit, form, direction, body, alt_unit; see bridge.signals) and
+    `[actuators]` ("0" = "quad.m1.throttle", or "0" = {input, min, max, scale, offset, pwm_min,
+    pwm_max})."""
     import tomllib
-    with open(path, "rb") as f:
-        doc = tomllib.load(f)
+    try:
+        with open(path, "rb") as f:
+            doc = tomllib.load(f)
+    except tomllib.TOMLDecodeError as e:
+        raise MappingError([f"{path}: not valid TOML ({e})"]) from None
     tables = doc.get("crafts") or {doc.get("craft"): {k: v for k, v in doc.items()
                                                       if k != "craft"}}
-    out: dict[str | None, dict[str, Any]] = {}
+    overrides: dict[str | None, dict[str, Any]] = {}
+    maps: dict[str | None, SignalMap] = {}
+    problems: list[str] = []
     for craft, table in tables.items():
         opts = {k: (None if v == "none" else v) for k, v in table.items()}
-        unknown = set(opts) - {"imu", "mag", "gps", "actuators", "truth"}
+        unknown = set(opts) - _OVERRIDE_KEYS - {"signals"}
         if unknown:
-            raise MappingError([f"{path}: unknown keys {sorted(unknown)} for craft {craft!r}; "
-                                "known: imu, mag, gps, actuators, truth"])
-        out[craft or None] = opts
+            problems.append(f"{path}: unknown keys {sorted(unknown)} for craft {craft!r}; known: "
+                            "imu, mag, gps, truth, signals, actuators")
+            continue
+        where = f"{path} [{craft or 'the craft'}]"
+        try:
+            maps[craft or None] = signal_map_from_tables(
+                craft or "", opts.pop("signals", None), opts.pop("actuators", None) or {},
+                where=where)
+        except SignalMapError as e:
+            problems += e.problems
+        if "actuators" in table and table["actuators"] in (None, "none"):
+            opts["actuators"] = {}
+        overrides[craft or None] = opts
+    if problems:
+        raise MappingError(problems)
+    return MapFile(str(path), overrides, maps)
+
+
+def load_map(path: str) -> dict[str | None, dict[str, Any]]:
+    """Overrides from a TOML map file (see `read_map`) for `infer_mappings`: imu, mag, gps,
+    truth and the actuator table. A file with `[signals]` tables or actuator transforms needs
+    the stepper converted as well: use `resolve_model` (the CLI does)."""
+    mf = read_map(path)
+    out = {}
+    for craft, opts in mf.overrides.items():
+        smap = mf.signal_maps[craft]
+        if smap.fields() or any(a.affine("px4") != (1.0, 0.0) for a in smap.actuators.values()):
+            raise MappingError([f"{path}: craft {craft!r} has a [signals] table or actuator "
+                                "transforms, which convert the stepper's values: load it with "
+                                "bridge.mapping.resolve_model(stepper, map_path=...)"])
+        out[craft] = {**opts, **smap.overrides("px4")}
     return out
+
+
+def resolve_model(stepper: Any, *, map_path: str | None = None, autopilot: str = "px4",
+                  home: convert.Home = convert.Home()) -> tuple[Any, dict[str | None, dict]]:
+    """(the stepper as the bridge reads it, the overrides for the mapping inference).
+
+    With a map file, its signal maps turn the stepper's own signals into manta-named ones in
+    manta's conventions (a `SignalView`). Without one, a stepper with no manta-named craft gets
+    its fields guessed from common spellings (`bridge.guess`); when that finds no attitude or
+    no IMU, a MappingError lists the model's outputs with the closest matches and says how to
+    write a map to edit (`--write-map`)."""
+    if map_path is not None:
+        mf = read_map(map_path)
+        maps = {c: m for c, m in mf.signal_maps.items()}
+        overrides = {c: dict(o) for c, o in mf.overrides.items()}
+    elif crafts_of(stepper.signals):
+        return stepper, {}
+    else:
+        guessed, missing = guess_signal_map(stepper.signals)
+        _refuse_poor_guess(stepper.signals, missing, autopilot)
+        maps, overrides = {guessed.craft: guessed}, {guessed.craft: {}}
+    named = _name_crafts(maps, stepper.signals)
+    for craft, smap in list(named.items()):
+        opts = overrides.pop(_key_of(craft, maps), {})
+        overrides[craft] = {**opts, **smap.overrides(autopilot)}
+    used = [m for m in named.values() if m.fields() or any(
+        a.affine(autopilot) != (1.0, 0.0) for a in m.actuators.values())]
+    if not used:
+        return stepper, overrides
+    try:
+        view = SignalView(stepper, used, home=home, autopilot=autopilot)
+    except SignalMapError as e:
+        raise MappingError(e.problems) from None
+    return view, overrides
+
+
+def _key_of(craft: str, maps: Mapping[str | None, SignalMap]) -> str | None:
+    return craft if craft in maps else None
+
+
+def _name_crafts(maps: Mapping[str | None, SignalMap], signals) -> dict[str, SignalMap]:
+    """Each map under its craft's name; the unnamed one is the stepper's only craft, or
+    "craft" for a model without manta names."""
+    out = {}
+    for craft, smap in maps.items():
+        if craft is None or not smap.craft:
+            known = crafts_of(signals)
+            craft = known[0] if len(known) == 1 else smap.craft or "craft"
+        out[craft] = replace(smap, craft=craft)
+    return out
+
+
+def _refuse_poor_guess(signals, missing: list[str], autopilot: str) -> None:
+    needed = ["attitude", "accel", "gyro"] + (["position", "velocity"]
+                                              if autopilot == "ardupilot" else [])
+    lacking = [k for k in needed if k in missing]
+    if not lacking:
+        return
+    outputs = [n for n, s in signals.items() if s.role is not Role.INPUT]
+    problems = [f"no craft found: no '<craft>.attitude' signal, and nothing in the model is "
+                f"spelt like {', '.join(lacking)}. Its outputs: {outputs}"]
+    for key in lacking:
+        near = closest(signals, key)
+        problems.append(f"{key}: " + (f"closest outputs {near}" if near else "no close output"))
+    problems.append("write a map to edit with `manta sitl MODEL.fmu --write-map` (it lands next "
+                    "to the FMU as MODEL.map.toml), then fly with --map MODEL.map.toml")
+    raise MappingError(problems)
+
+
+def write_map_template(stepper: Any, model_path: str) -> str:
+    """Write `<model>.map.toml` next to the model (refusing to overwrite one); its path."""
+    from pathlib import Path
+    model = Path(model_path)
+    target = model.with_name(model.stem + ".map.toml")
+    if target.exists():
+        raise FileExistsError(f"{target} exists; edit it, or move it away to write a new one")
+    guessed, _ = guess_signal_map(stepper.signals)
+    known = crafts_of(stepper.signals)
+    if known:
+        guessed = replace(guessed, craft=known[0])
+    target.write_text(map_template(stepper.signals, guessed, model=model.name))
+    return str(target)

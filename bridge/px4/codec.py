@@ -168,6 +168,8 @@ class Px4Codec:
 
     def _up(self, values) -> float:
         m = self.mapping
+        if m.altitude:              # the model's own altitude (a signal map's `altitude`)
+            return float(values[m.altitude][0])
         if m.truth:
             return float(values[m.truth["position"]][2])
         return float(values[m.gps][2]) if m.gps else 0.0
@@ -175,7 +177,9 @@ class Px4Codec:
     def _hil_gps(self, n: int, time_us: int, values) -> bytes:
         pos = values[self.mapping.gps]
         lat, lon, alt = self.plane.to_geodetic(pos)
-        v_ned = self.synth.gps_velocity(n, self._velocity_ned(n, pos, values))
+        given = self.mapping.gps_velocity       # the model's own GPS velocity, noise and all
+        v_ned = (convert.enu_to_ned(values[given]) if given
+                 else self.synth.gps_velocity(n, self._velocity_ned(n, pos, values)))
         vel, vn, ve, vd, cog = convert.gps_velocity(v_ned)
         o = self.options
         return self._gps.frame(time_us, convert.deg_e7(lat), convert.deg_e7(lon),
