@@ -74,7 +74,6 @@ class CraftMapping:
     gps_velocity: str | None = None     # None: synthesised from the truth velocity (+ noise)
     altitude: str | None = None         # None: the baro is synthesised from the truth altitude
     airspeed: str | None = None         # true airspeed, m/s (None: none)
-    notes: dict[str, str] = field(default_factory=dict)     # signal -> where it comes from
 
     def read_names(self) -> list[str]:
         """Every stepper signal this craft's codec reads."""
@@ -94,7 +93,6 @@ class CraftMapping:
         lines += self._synthesised()
         if self.airspeed:
             lines.append(f"  airspeed              <- {self.airspeed}")
-        lines += [f"    {name} <- {note}" for name, note in self.notes.items()]
         for a in self.actuators:
             lines.append(f"  controls[{a.index}] -> {a.name}  (clamped to [{a.lo:g}, {a.hi:g}])")
         return lines
@@ -145,10 +143,8 @@ def infer_mapping(signals: Mapping[str, Signal], craft: str | None = None, *,
     rates = {"mag": _signal_rate(signals, mag_name), "gps": _signal_rate(signals, gps_name)}
     sigmas = {"gps": signals[gps_name].sigma if gps_name else None}
     gps_velocity = r.optional(f"{gps_name.rsplit('.', 1)[0]}.velocity", 3) if gps_name else None
-    mapped = CraftMapping(craft, accel, gyro, mag_name, gps_name, acts, truth_names, rates, sigmas,
-                          gps_velocity, r.unique_output("altitude"), r.unique_output("airspeed"))
-    notes = {n: signals[n].note for n in mapped.read_names() if signals[n].note}
-    return replace(mapped, notes=notes)
+    return CraftMapping(craft, accel, gyro, mag_name, gps_name, acts, truth_names, rates, sigmas,
+                        gps_velocity, r.unique_output("altitude"), r.unique_output("airspeed"))
 
 
 def infer_mappings(signals: Mapping[str, Signal], crafts: list[str] | None = None,

@@ -367,7 +367,8 @@ class _Compiler:
             return None
         readers, compute, note = made
         reads = tuple(dict.fromkeys(r for r, _ in readers))
-        return Derived(Signal(name, kind.size, kind.role, note=note), reads, compute, note)
+        signal = Signal(name, kind.size, kind.role, unit=kind.si or None)
+        return Derived(signal, reads, compute, note)
 
     def _vector(self, key: str, kind: FieldKind, f: Field):
         geodetic = key == "gps_position" and f.frame == "WGS84"

@@ -7,8 +7,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..cli import _print, load_stepper as _load_stepper, serve_sessions
-from ..mapping import MappingError, load_map
+from ..cli import _home, _print, load_stepper as _load_stepper, print_model, serve_sessions
+from ..cli import write_map
+from ..mapping import MappingError, resolve_model
 from ..observe import FlightLog, StatusLine
 from ..scheduler import LockstepOptions
 from .assemble import ardupilot_lockstep, frame_plan
@@ -20,12 +21,16 @@ DEFAULT_TICK_US = 1000      # 1 kHz: above ArduCopter's 400 Hz loop, as SIM_RATE
 def run(args: argparse.Namespace) -> int:
     try:
         stepper = load_stepper(args)
+        if getattr(args, "write_map", False):
+            return write_map(stepper, args.model)
         rate, frame_us, k = frame_plan(stepper.dt_us, args.frame_rate)
-        overrides = load_map(args.map) if args.map else {}
+        stepper, overrides = resolve_model(stepper, map_path=args.map, autopilot="ardupilot",
+                                           home=_home(args.home))
         mappings = infer_ardupilot_mappings(stepper.signals, overrides)
     except (MappingError, ValueError, FileNotFoundError, KeyError) as e:
         print(f"manta sitl: {e}", file=sys.stderr)
         return 2
+    print_model(stepper)
     for m in mappings:
         print("\n".join(m.describe()))
     print(f"frames: {rate} Hz ({frame_us} us = {k} model tick(s) of {stepper.dt_us} us); set "

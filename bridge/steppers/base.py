@@ -20,16 +20,14 @@ class Role(enum.Enum):
 @dataclass(frozen=True)
 class Signal:
     """One named signal of a stepper: its size, role, publication rate (Hz, None = every tick),
-    for a noisy output the per-tick 1-sigma of its noise (None where unknown), and for a signal
-    derived through a signal map where it comes from (`note`, printed with the mapping), and the
-    unit the model declares (`unit`, an FMU's; None where it declares none)."""
+    for a noisy output the per-tick 1-sigma of its noise (None where unknown), and the unit the
+    model declares (an FMU's; None where it declares none)."""
 
     name: str
     size: int
     role: Role
     rate: float | None = None
     sigma: float | None = None
-    note: str | None = None
     unit: str | None = None
 
 

@@ -75,14 +75,14 @@ class FmuStepper:
     # -- life cycle ------------------------------------------------------------------------------
     def _start_instance(self) -> None:
         md = self._md
-        if self.fmi_version.startswith("3"):
+        if self._v3:
             from fmpy.fmi3 import FMU3Slave as Slave
-            token = {"instantiationToken": md.instantiationToken}
         else:
             from fmpy.fmi2 import FMU2Slave as Slave
-            token = {"guid": md.guid}
-        self._fmu = Slave(unzipDirectory=self._unzip, instanceName=self._instance_name,
-                          modelIdentifier=md.coSimulation.modelIdentifier, **token)
+        # fmpy keeps FMI 3's instantiationToken in `guid`
+        self._fmu = Slave(guid=md.guid, unzipDirectory=self._unzip,
+                          instanceName=self._instance_name,
+                          modelIdentifier=md.coSimulation.modelIdentifier)
         self._fmu.instantiate()
         self.instantiations += 1
         self._initialise()

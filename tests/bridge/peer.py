@@ -126,6 +126,17 @@ class Controller:
                 for x, y, d in ROTORS]
 
 
+#: --dump PATH: every message of these kinds, decoded, as [kind, field, ...] rows in a JSON file
+DUMPED = {
+    "HIL_SENSOR": ("time_usec", "xacc", "yacc", "zacc", "xgyro", "ygyro", "zgyro", "xmag", "ymag",
+                   "zmag", "abs_pressure", "pressure_alt", "temperature", "fields_updated"),
+    "HIL_GPS": ("time_usec", "lat", "lon", "alt", "vel", "vn", "ve", "vd", "cog"),
+    "HIL_STATE_QUATERNION": ("time_usec", "attitude_quaternion", "rollspeed", "pitchspeed",
+                             "yawspeed", "lat", "lon", "alt", "vx", "vy", "vz", "xacc", "yacc",
+                             "zacc"),
+}
+
+
 def fly(args) -> dict:
     w = Wire(connect(args.host, args.port, args.connect_timeout))
     hello(w, args.request_state)
@@ -134,6 +145,7 @@ def fly(args) -> dict:
            "accel_sum": [0.0, 0.0, 0.0], "mag_sum": [0.0, 0.0, 0.0], "rest_n": 0,
            "gps_first": None, "ups": [], "max_tilt_deg": 0.0, "closed_by_sim": False}
     stream = hashlib.sha256()
+    dump: list = []
     ctl = Controller(args.hover, args.target_up)
     last_t = last_gps = None
     home_up = None
@@ -144,6 +156,8 @@ def fly(args) -> dict:
             break
         kind = m.get_type()
         out["first"] = out["first"] or kind
+        if args.dump is not None and kind in DUMPED:
+            dump.append([kind, *(getattr(m, f) for f in DUMPED[kind])])
         if kind == "HIL_GPS":
             out["gps"] += 1
             stream.update(repr((m.time_usec, m.lat, m.lon, m.alt, m.vn, m.ve, m.vd)).encode())
@@ -192,6 +206,9 @@ def fly(args) -> dict:
     out.pop("_backlog", None)
     out["hash"] = stream.hexdigest()
     out["time_s"] = (last_t or 0) / 1e6
+    if args.dump is not None:
+        with open(args.dump, "w") as f:
+            json.dump(dump, f)
     w.sock.close()
     return out
 
@@ -272,6 +289,7 @@ def main(argv=None) -> None:
     p.add_argument("--big-at", type=lambda s: {int(x) for x in s.split(",") if x}, default=set())
     p.add_argument("--inf", action="store_true")
     p.add_argument("--cycles", type=int, default=100)
+    p.add_argument("--dump", default=None, help="write the decoded messages to this JSON file")
     args = p.parse_args(argv)
     result = fly(args) if args.scenario == "fly" else reconnect(args)
     json.dump(result, sys.stdout)

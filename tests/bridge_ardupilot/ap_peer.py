@@ -106,6 +106,7 @@ class Peer:
                     "garbage_sent": 0, "extra_replies": 0, "gyro_max": 0.0}
         self.out["source_ports"].append(self.sock.getsockname()[1])
         self.stream = hashlib.sha256()
+        self.dumped: list[dict] = []      # --dump: every reply, decoded
         self.ctl = Controller(args.hover_pwm, args.target_up)
 
     def _socket(self) -> socket.socket:
@@ -190,6 +191,9 @@ class Peer:
         if a.final_frame:                           # one last frame, left unanswered
             self.send_frame(count, a.rate, self.command(a.frames, state))
         out["hash"] = self.stream.hexdigest()
+        if a.dump is not None:
+            with open(a.dump, "w") as f:
+                json.dump(self.dumped, f)
         out["last_timestamp"] = last_t
         out["last_state"] = state
         self.sock.close()
@@ -226,6 +230,8 @@ class Peer:
 
     def observe(self, k: int, obj: dict) -> None:
         a, out = self.args, self.out
+        if a.dump is not None:
+            self.dumped.append(obj)
         if a.rest_from <= k < a.rest_from + a.rest_frames:
             out["rest_n"] += 1
             for i, v in enumerate(obj["imu"]["accel_body"]):
@@ -269,6 +275,7 @@ def main(argv=None) -> None:
     p.add_argument("--final-frame", action="store_true")
     p.add_argument("--pause-at", type=int, default=None)
     p.add_argument("--pause-s", type=float, default=2.0)
+    p.add_argument("--dump", default=None, help="write every decoded reply to this JSON file")
     args = p.parse_args(argv)
     json.dump(Peer(args).run(), sys.stdout)
     sys.stdout.write("\n")
