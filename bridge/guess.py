@@ -3,8 +3,9 @@
 Used when a stepper has no manta-named craft (no `<craft>.attitude`). Each field is looked up
 by common spellings of its last name component (`acc`, `accel`, `a`; `gyro`, `omega`, `w`;
 `mag`, `B`; ...), as one vector of the right size (an FMU's `a[1..3]`) or as three scalars
-(`acc_x`, `acc_y`, `acc_z`); a frame tag in the name (`_ned`, `_frd`) sets the frame, the unit
-the model declares sets the unit. What it finds is printed, and `map_template()` writes it as a
+(`acc_x`, `acc_y`, `acc_z`); a frame tag in the name (`_ned`, `_frd`) sets the frame (and one
+NED-tagged vector makes NED/FRD the default of the untagged ones), the unit the model declares
+sets the unit. What it finds is printed, and `map_template()` writes it as a
 map file to edit (`manta sitl x.fmu --write-map`).
 """
 from __future__ import annotations
@@ -33,6 +34,8 @@ ATTITUDE: dict[int, tuple[tuple[str, ...], str]] = {
     3: (("euler", "rpy", "eul", "attitude", "angles", "att"), "euler_zyx_rad"),
     9: (("dcm", "r", "rotation", "c_bn", "attitude"), "dcm_rowmajor"),
 }
+_SENSORISH = re.compile(r"imu|sens|meas|gyro|acc|mag")
+_SENSORS = ("accel", "gyro", "mag")
 _TAGS = {"ned": "NED", "frd": "FRD", "enu": "ENU", "flu": "FLU"}
 _STRIP = re.compile(r"[_.]?(ned|frd|enu|flu|b|body|w|world|meas|m)$")
 _AXES = (("_x", "_y", "_z"), ("x", "y", "z"), ("1", "2", "3"), ("_1", "_2", "_3"),
@@ -59,8 +62,19 @@ class _Catalogue:
         self.readable = {n: s for n, s in signals.items() if s.role is not Role.INPUT}
         self.used: set[str] = set()
 
-    def vector(self, spellings: Sequence[str], size: int) -> str | list[str] | None:
-        """The first readable vector (or scalar triple) spelt like one of `spellings`."""
+    def vector(self, spellings: Sequence[str], size: int, *, sensor: bool = False
+               ) -> str | list[str] | None:
+        """The first readable vector (or scalar triple) spelt like one of `spellings`; for a
+        sensor, one under a sensor's name (`imu.w`, `gyro_meas`) before any other."""
+        if sensor:
+            full = self.readable
+            self.readable = {n: s for n, s in full.items() if _SENSORISH.search(n.lower())}
+            try:
+                found = self.vector(spellings, size)
+            finally:
+                self.readable = full
+            if found is not None:
+                return found
         for spelling in spellings:
             for n, s in self.readable.items():
                 if s.size == size and _stem(n) == spelling and n not in self.used:
@@ -103,18 +117,23 @@ class _Catalogue:
 def guess_signal_map(signals: Mapping[str, Signal]) -> tuple[SignalMap, list[str]]:
     """(the guessed map, what was not found) for a stepper without manta-named crafts."""
     cat = _Catalogue(signals)
-    made: dict[str, Field] = {}
+    found: dict[str, tuple] = {}
     missing: list[str] = []
     for key, spellings in SPELLINGS.items():
-        kind = FIELDS[key]
-        source = cat.vector(spellings, kind.size)
+        source = cat.vector(spellings, FIELDS[key].size, sensor=key in _SENSORS)
         if source is None:
             missing.append(key)
             continue
-        names = [source] if isinstance(source, str) else source
-        frame = _tag(names) if kind.space != "scalar" else None
+        found[key] = (source, _tag([source] if isinstance(source, str) else source))
+    # one tagged NED vector makes NED/FRD the model's convention for the untagged ones
+    ned = any(tag in ("NED", "FRD") for _, tag in found.values())
+    made: dict[str, Field] = {}
+    for key, (source, tag) in found.items():
+        kind = FIELDS[key]
+        frame = None if kind.space == "scalar" else tag or (
+            ("FRD" if kind.space == "body" else "NED") if ned else None)
         made[key] = Field(source, frame=frame, unit=cat.unit(source, kind.si))
-    attitude = _guess_attitude(cat)
+    attitude = _guess_attitude(cat, ned)
     if attitude is None:
         missing.append("attitude")
     else:
@@ -125,13 +144,13 @@ def guess_signal_map(signals: Mapping[str, Signal]) -> tuple[SignalMap, list[str
     return SignalMap(craft=craft, actuators=acts, **made), missing
 
 
-def _guess_attitude(cat: _Catalogue) -> Field | None:
+def _guess_attitude(cat: _Catalogue, ned: bool) -> Field | None:
     for size, (spellings, form) in ATTITUDE.items():
         source = cat.vector(spellings, size)
         if source is None:
             continue
         names = [source] if isinstance(source, str) else source
-        world = _tag(names) or "ENU"
+        world = _tag(names) or ("NED" if ned else "ENU")
         body = "FRD" if world == "NED" else "FLU"
         if size == 3 and cat.unit(source, "rad") not in (None, "rad", "radian"):
             form = "euler_zyx_deg"

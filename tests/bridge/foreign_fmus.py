@@ -128,6 +128,7 @@ INPUTS = {{"manta_outputs": [f"quad.m{{i}}.throttle" for i in range(1, 5)],
           "enu_dcm": [f"omega_cmd[{{i}}]" for i in range(1, 5)]}}
 THROTTLE = {{"manta_outputs": lambda u: u, "ned": lambda u: (u - {pwm0!r}) / ({pwm1!r} - {pwm0!r}),
             "enu_dcm": lambda u: u / {omega!r}}}
+IDLE = {{"manta_outputs": 0.0, "ned": {pwm0!r}, "enu_dcm": 0.0}}
 OUTPUTS = {{"manta_outputs": outputs_manta_outputs, "ned": outputs_ned,
            "enu_dcm": outputs_enu_dcm}}
 
@@ -148,7 +149,7 @@ class {cls}({base}):
         self.refs = {{v.name: v.valueReference for v in md.modelVariables}}
         self.seed = 0
         self.noise = 1
-        self.u = {{name: 0.0 for name in INPUTS[VARIANT]}}
+        self.u = {{name: IDLE[VARIANT] for name in INPUTS[VARIANT]}}     # motors off
         self.next_time = 0.0
         self.pending = 0.0
         self.default_experiment = DefaultExperiment(start_time=0.0, step_size=STEP)
@@ -162,7 +163,8 @@ class {cls}({base}):
                                        getter=lambda: self.noise,
                                        setter=lambda v: setattr(self, "noise", v)))
         for name in INPUTS[VARIANT]:
-            self.register_variable({real}(name, causality={causality}.input, start=0.0,
+            self.register_variable({real}(name, causality={causality}.input,
+                                          start=IDLE[VARIANT],
                                           getter=self._get_in(name), setter=self._set_in(name)))
         self.y = {{}}
         self.out = OUTPUTS[VARIANT](self._read_inner())
@@ -208,7 +210,7 @@ class {cls}({base}):
         self.pending = 0.0
         refs = [self.refs[f"quad.m{{i}}.throttle"] for i in range(1, 5)]
         self.inner.setReal(refs, [THROTTLE[VARIANT](self.u[n]) for n in INPUTS[VARIANT]])
-        steps = round(current_time / INNER_STEP)
+        steps = round(self.next_time / INNER_STEP) - 1       # the inner tick now ending
         self.inner.doStep(currentCommunicationPoint=steps * INNER_STEP,
                           communicationStepSize=INNER_STEP)
         self.out = OUTPUTS[VARIANT](self._read_inner())
