@@ -503,7 +503,7 @@ class SignalView:
 
     def __init__(self, inner: Any, maps: Sequence[SignalMap], *,
                  home: convert.Home = convert.Home(), autopilot: str = "px4") -> None:
-        self.inner = inner
+        self.inner, self.autopilot = inner, autopilot
         self.maps = list(maps)
         problems: list[str] = []
         self._derived: dict[str, Derived] = {}
@@ -557,6 +557,10 @@ class SignalView:
         for d in self._plan:
             out[d.signal.name] = d.compute(raw)
         return out
+
+    def overrides(self) -> dict[str, dict[str, Any]]:
+        """Per craft, what `bridge.mapping.infer_mappings` is to be told (the actuator tables)."""
+        return {m.craft: m.overrides(self.autopilot) for m in self.maps}
 
     def describe(self) -> list[str]:
         lines = []

@@ -135,6 +135,8 @@ def test_a_view_converts_into_manta_conventions_and_transforms_inputs():
     assert view.signals["quad.attitude"].role is Role.STATE
     view.step({"rpm[1]": 0.5})
     assert raw.stepped == [{"rpm[1]": 600.0}]
+    assert view.overrides() == {"quad": {"actuators": {0: {"input": "rpm[1]", "min": 0.0,
+                                                           "max": 1.0}}}}
     text = "\n".join(view.describe())
     assert "ax, ay, az (FRD, g -> FLU, m/s^2)" in text and "rpm[1] = 100 + 1000 * u" in text
 
@@ -191,3 +193,39 @@ def test_map_file_signals_and_actuators(tmp_path):
     text = str(e.value)
     assert "unknown field 'accl'; did you mean ['accel']" in text
     assert "unknown keys ['units']" in text and "unknown keys ['gain']" in text
+
+
+def test_mapped_gps_velocity_and_altitude_reach_px4_instead_of_synthesised_ones():
+    from pymavlink.dialects.v20 import common as mavlink
+
+    from bridge.mapping import infer_mapping
+    from bridge.px4.codec import Px4Codec, Px4Options
+    from bridge.synth import SynthOptions
+
+    from .standin import StandinQuad
+    st = StandinQuad(noise=False)
+    signals = dict(st.signals)
+    signals.update({"v_gps": Signal("v_gps", 3, Role.OUTPUT),
+                    "h_ft": Signal("h_ft", 1, Role.OUTPUT)})
+    values = {**st.values(), "v_gps": [1.0, 2.0, -3.0], "h_ft": [100.0]}
+    view = SignalView(Raw(signals, values), [SignalMap(
+        craft="quad", gps_velocity=Field("v_gps", frame="NED"),
+        altitude=Field("h_ft", unit="ft"))])
+    m = infer_mapping(view.signals)
+    assert (m.gps_velocity, m.altitude) == ("quad.gps.velocity", "quad.baro.altitude")
+    text = "\n".join(m.describe())
+    assert "HIL_GPS velocity      <- quad.gps.velocity" in text
+    assert "baro                  <- quad.baro.altitude (ISA pressure + noise)" in text
+    quiet = Px4Options(synth=SynthOptions(baro_noise_pa=0.0, temperature_noise_c=0.0))
+    frames = Px4Codec(m, dt_us=4000, options=quiet).encode(0, 4000, view.values())
+    msgs = {x.get_type(): x for x in mavlink.MAVLink(None).parse_buffer(frames) or []}
+    gps, sensor = msgs["HIL_GPS"], msgs["HIL_SENSOR"]
+    assert (gps.vn, gps.ve, gps.vd) == (100, 200, -300), "the model's own, without added noise"
+    home = convert.Home()
+    assert sensor.pressure_alt == pytest.approx(home.alt + 30.48, abs=1e-3)
+    assert sensor.abs_pressure == pytest.approx(convert.isa_pressure_pa(home.alt + 30.48) / 100,
+                                                rel=1e-6)
+    # without them, the printout says what is synthesised from what
+    plain = "\n".join(infer_mapping(st.signals).describe())
+    assert "synthesised: ISA pressure + noise at the altitude of quad.position (up)" in plain
+    assert "HIL_GPS velocity      <- synthesised: quad.velocity + noise" in plain
