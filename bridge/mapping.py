@@ -353,7 +353,7 @@ def read_map(path: str) -> MapFile:
         where = f"{path} [{craft or 'the craft'}]"
         try:
             maps[craft or None] = signal_map_from_tables(
-                craft or "", opts.pop("signals", None), opts.pop("actuators", None) or {},
+                craft or "", opts.pop("signals", None), opts.get("actuators") or {},
                 where=where)
         except SignalMapError as e:
             problems += e.problems
@@ -377,7 +377,7 @@ def load_map(path: str) -> dict[str | None, dict[str, Any]]:
             raise MappingError([f"{path}: craft {craft!r} has a [signals] table or actuator "
                                 "transforms, which convert the stepper's values: load it with "
                                 "bridge.mapping.resolve_model(stepper, map_path=...)"])
-        out[craft] = {**opts, **smap.overrides("px4")}
+        out[craft] = opts
     return out
 
 
@@ -403,7 +403,7 @@ def resolve_model(stepper: Any, *, map_path: str | None = None, autopilot: str =
     named = _name_crafts(maps, stepper.signals)
     for craft, smap in list(named.items()):
         opts = overrides.pop(_key_of(craft, maps), {})
-        overrides[craft] = {**opts, **smap.overrides(autopilot)}
+        overrides[craft] = {**opts, **smap.overrides(autopilot)}   # actuators, as parsed
     used = [m for m in named.values() if m.fields() or any(
         a.affine(autopilot) != (1.0, 0.0) for a in m.actuators.values())]
     if not used:

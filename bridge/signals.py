@@ -191,8 +191,8 @@ def unit_factor(unit: str, si: str) -> float:
     try:
         return float(q.to(si).magnitude)
     except pint.DimensionalityError:
-        raise ValueError(f"unit {unit!r} ({q.dimensionality}) is not a {_dimension(si)} "
-                         f"(like {si!r})") from None
+        raise ValueError(f"unit {unit!r} ({q.dimensionality}) does not measure "
+                         f"{_dimension(si)} (like {si!r})") from None
 
 
 def _dimension(si: str) -> str:
@@ -201,14 +201,6 @@ def _dimension(si: str) -> str:
 
 
 # -- frames and attitude forms -------------------------------------------------------------------
-def ned_to_enu(v) -> list[float]:
-    return [v[1], v[0], -v[2]]
-
-
-def frd_to_flu(v) -> list[float]:
-    return [v[0], -v[1], -v[2]]
-
-
 _WORLD_TO_ENU = {"ENU": (1.0, 0.0, 0.0, 0.0), "NED": (0.0, _S, _S, 0.0)}      # q_ENU_W
 _FLU_TO_BODY = {"FLU": (1.0, 0.0, 0.0, 0.0), "FRD": (0.0, 1.0, 0.0, 0.0)}     # q_B_FLU
 
@@ -382,8 +374,7 @@ class _Compiler:
         readers = self.readers(key, f.source, 3)
         if frame is None or factor is None or readers is None:
             return None
-        turn = {"NED": ned_to_enu, "FRD": frd_to_flu}.get(frame)
-        compute = _vector_reader(readers, factor, turn)
+        compute = _vector_reader(readers, factor, frame)
         target = allowed[0]
         note = (f"{_names(f.source)} ({frame}, {f.unit or kind.si}"
                 f"{'' if frame == target and factor == 1.0 else f' -> {target}, {kind.si}'})")
@@ -408,7 +399,10 @@ class _Compiler:
                               f"{self.home.lon:g}, {self.home.alt:g})")
 
     def _scalar_field(self, key: str, kind: FieldKind, f: Field):
-        frame = self.frame(key, f.frame, ("up", "MSL") if key == "altitude" else ("scalar",))
+        if key == "airspeed" and f.frame is not None:
+            self.problem(key, f"a true airspeed has no frame; drop frame = {f.frame!r}")
+        frame = self.frame(key, f.frame if key == "altitude" else None,
+                           ("up", "MSL") if key == "altitude" else ("scalar",))
         factor = self.factor(key, f.unit, kind.si)
         readers = self.readers(key, f.source, 1)
         if frame is None or factor is None or readers is None:
@@ -439,23 +433,36 @@ class _Compiler:
         if world is None or body is None or readers is None:
             return None
         turn = attitude_converter(form, world=world, body=body, direction=f.direction)
-        read = _vector_reader(readers, 1.0, None)
+        read = _vector_reader(readers, 1.0)
         return readers, lambda values: turn(read(values)), (
             f"{_names(f.source)} ({form}, {body} {'->' if f.direction == 'body_to_world' else '<-'}"
             f" {world} -> w x y z FLU -> ENU)")
 
 
-def _vector_reader(readers, factor: float, turn):
-    """values -> the field's components (times factor), turned into manta's frame."""
-    if len({n for n, _ in readers}) == 1 and [i for _, i in readers] == list(range(len(readers))):
-        name = readers[0][0]
-        read = (lambda v: list(v[name])) if factor == 1.0 else \
-            (lambda v: [c * factor for c in v[name]])
-    else:
-        pairs = tuple(readers)
-        read = (lambda v: [v[n][i] for n, i in pairs]) if factor == 1.0 else \
-            (lambda v: [v[n][i] * factor for n, i in pairs])
-    return read if turn is None else (lambda v: turn(read(v)))
+def _vector_reader(readers, factor: float, turn: str | None = None):
+    """values -> the field's components times `factor`, in manta's frame: `turn` "NED" or
+    "FRD" is a signed permutation folded into the per-component factors (one multiplication a
+    component: this runs every step)."""
+    perm, signs = _TURNS.get(turn, (tuple(range(len(readers))), (1.0,) * len(readers)))
+    picked = [readers[p] for p in perm]
+    scales = [factor * sign for sign in signs]
+    names = {n for n, _ in picked}
+    if len(names) == 1 and len(picked) == 3:
+        (name,), (i0, i1, i2) = names, [i for _, i in picked]
+        k0, k1, k2 = scales
+        if scales == [1.0, 1.0, 1.0] and (i0, i1, i2) == (0, 1, 2):
+            return lambda v: list(v[name])
+
+        def read3(v):
+            x = v[name]
+            return [x[i0] * k0, x[i1] * k1, x[i2] * k2]
+        return read3
+    pairs = tuple((n, i, k) for (n, i), k in zip(picked, scales))
+    return lambda v: [v[n][i] * k for n, i, k in pairs]
+
+
+#: world NED -> ENU and body FRD -> FLU as (which component, its sign) per manta component
+_TURNS = {"NED": ((1, 0, 2), (1.0, 1.0, -1.0)), "FRD": ((0, 1, 2), (1.0, -1.0, -1.0))}
 
 
 def _names(source: Any) -> str:
@@ -521,8 +528,15 @@ class SignalView:
             raise SignalMapError(problems)
         self.dt_us = inner.dt_us
         self.signals = {**inner.signals, **{n: d.signal for n, d in self._derived.items()}}
-        self._plan = tuple(self._derived.values())
         self._passthrough: list[str] | None = None
+        self._set_plan(tuple(self._derived.values()))
+
+    def _set_plan(self, plan: tuple[Derived, ...]) -> None:
+        self._plan = plan
+        self._plan_by_name = {d.signal.name: d for d in plan}
+        shown = self._passthrough if self._passthrough is not None else [
+            n for n, s in self.inner.signals.items() if s.role is not Role.INPUT]
+        self._names = tuple(dict.fromkeys([*shown, *self._plan_by_name]))
 
     @property
     def n(self) -> int:
@@ -534,8 +548,8 @@ class SignalView:
         unknown = [n for n in names if n not in self.signals]
         if unknown:
             raise KeyError(f"SignalView: no signals {unknown}")
-        self._plan = tuple(self._derived[n] for n in names if n in self._derived)
         self._passthrough = [n for n in names if n not in self._derived]
+        self._set_plan(tuple(self._derived[n] for n in names if n in self._derived))
         select = getattr(self.inner, "select", None)
         if select is not None:
             select(list(dict.fromkeys([*self._passthrough,
@@ -550,13 +564,14 @@ class SignalView:
             inputs = {k: (t[k][1] + t[k][0] * v if k in t else v) for k, v in inputs.items()}
         self.inner.step(inputs)
 
-    def values(self) -> dict[str, Sequence[float]]:
+    def values(self) -> Mapping[str, Sequence[float]]:
+        """The inner values plus the derived ones, each converted when first read (a codec
+        reads the GPS at 10 Hz: its geodesy is not paid at every tick)."""
         raw = self.inner.values()
-        out = dict(raw) if self._passthrough is None else \
-            {n: raw[n] for n in self._passthrough if n in raw}
-        for d in self._plan:
-            out[d.signal.name] = d.compute(raw)
-        return out
+        if self._passthrough is not None:
+            raw = {n: raw[n] for n in self._passthrough if n in raw} | \
+                {r: raw[r] for d in self._plan for r in d.reads}
+        return _Converted(raw, self._plan_by_name, self._names)
 
     def overrides(self) -> dict[str, dict[str, Any]]:
         """Per craft, what `bridge.mapping.infer_mappings` is to be told (the actuator tables)."""
@@ -644,3 +659,30 @@ def _actuation(index: Any, target: Any, where: str, problems: list[str]
                         f"must be numbers ({e})")
         return None
     return i, Actuation(str(target["input"]), **numbers)
+
+
+class _Converted(Mapping):
+    """One tick's values: the inner stepper's as they are, the derived ones computed on first
+    read from that same tick's inner values."""
+
+    __slots__ = ("_raw", "_plan", "_names", "_done")
+
+    def __init__(self, raw: Mapping[str, Sequence[float]], plan: Mapping[str, Derived],
+                 names: tuple[str, ...]) -> None:
+        self._raw, self._plan, self._names = raw, plan, names
+        self._done: dict[str, list[float]] = {}
+
+    def __getitem__(self, name: str) -> Sequence[float]:
+        d = self._plan.get(name)
+        if d is None:
+            return self._raw[name]
+        value = self._done.get(name)
+        if value is None:
+            value = self._done[name] = d.compute(self._raw)
+        return value
+
+    def __iter__(self):
+        return iter(self._names)
+
+    def __len__(self) -> int:
+        return len(self._names)

@@ -128,8 +128,8 @@ class FmuStepper:
                 raise KeyError(f"FMU {self.path!r}: no variable {name!r} to set a start value on.")
             ref = [var.valueReference]
             if var.type in ("Integer", "Enumeration", "Int32", "Int64"):
-                setter = self._fmu.setInt32 if self._v3 and var.type != "Int64" else \
-                    self._fmu.setInt64 if self._v3 else self._fmu.setInteger
+                setter = (self._fmu.setInteger if not self._v3 else
+                          self._fmu.setInt32 if var.type == "Int32" else self._fmu.setInt64)
                 setter(ref, [int(value)])
             elif var.type == "Boolean":
                 self._fmu.setBoolean(ref, [bool(value)])

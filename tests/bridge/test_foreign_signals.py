@@ -29,7 +29,7 @@ def test_unit_factors_are_the_definitions(unit, si, factor):
 
 
 def test_unknown_units_and_dimension_mismatches_are_named():
-    with pytest.raises(ValueError, match=r"unit 'deg/s' .* is not a acceleration|not a"):
+    with pytest.raises(ValueError, match=r"unit 'deg/s' .* does not measure acceleration"):
         unit_factor("deg/s", "m/s^2")
     with pytest.raises(ValueError, match="unknown unit 'furlong/fortnightz'"):
         unit_factor("furlong/fortnightz", "m/s")
