@@ -5,6 +5,7 @@ and plain arithmetic (not with the bridge's code):
 
     manta_outputs  manta's own names, but the rigid state declared as outputs (the issue's
                    first failure: no craft found)
+    manta_arrays   the same as FMI 3 arrays (`quad.imu.accel` one Float64 of 3 values; FMI 3)
     ned            acc_x/acc_y/acc_z in g, omega_b[1..3] in deg/s and B_frd[1..3] in gauss (all
                    body FRD); pos_ned, vel_ned, gps_ned (m, NED); euler[1..3] roll, pitch, yaw
                    in deg (FRD -> NED); rates_b[1..3] deg/s; motors as pwm[1..4] in us
@@ -90,6 +91,10 @@ def outputs_manta_outputs(y):
     return out
 
 
+def outputs_manta_arrays(y):
+    return {{name: list(y[name]) for name in MANTA}}      # FMI 3 arrays, one per vector
+
+
 def outputs_ned(y):
     out = {{}}
     for axis, v in zip("xyz", frd(y["quad.imu.accel"])):
@@ -124,12 +129,14 @@ def outputs_enu_dcm(y):
 
 
 INPUTS = {{"manta_outputs": [f"quad.m{{i}}.throttle" for i in range(1, 5)],
+          "manta_arrays": [f"quad.m{{i}}.throttle" for i in range(1, 5)],
           "ned": [f"pwm[{{i}}]" for i in range(1, 5)],
           "enu_dcm": [f"omega_cmd[{{i}}]" for i in range(1, 5)]}}
-THROTTLE = {{"manta_outputs": lambda u: u, "ned": lambda u: (u - {pwm0!r}) / ({pwm1!r} - {pwm0!r}),
+THROTTLE = {{"manta_outputs": lambda u: u, "manta_arrays": lambda u: u, "ned": lambda u: (u - {pwm0!r}) / ({pwm1!r} - {pwm0!r}),
             "enu_dcm": lambda u: u / {omega!r}}}
-IDLE = {{"manta_outputs": 0.0, "ned": {pwm0!r}, "enu_dcm": 0.0}}
-OUTPUTS = {{"manta_outputs": outputs_manta_outputs, "ned": outputs_ned,
+IDLE = {{"manta_outputs": 0.0, "manta_arrays": 0.0, "ned": {pwm0!r}, "enu_dcm": 0.0}}
+OUTPUTS = {{"manta_outputs": outputs_manta_outputs, "manta_arrays": outputs_manta_arrays,
+           "ned": outputs_ned,
            "enu_dcm": outputs_enu_dcm}}
 
 
@@ -168,9 +175,11 @@ class {cls}({base}):
                                           getter=self._get_in(name), setter=self._set_in(name)))
         self.y = {{}}
         self.out = OUTPUTS[VARIANT](self._read_inner())
-        for name in self.out:
+        for name, value in self.out.items():
+            shape = {{"dimensions": [Dimension(start=str(len(value)))]}} \
+                if isinstance(value, list) else {{}}
             self.register_variable({real}(name, causality={causality}.output,
-                                          getter=self._get_out(name)))
+                                          getter=self._get_out(name), **shape))
 
     def _get_in(self, name):
         return lambda: self.u[name]
@@ -223,7 +232,7 @@ _FMI = {
             ok="True", fail="False", time_var=""),
     3: dict(package="pythonfmu3", base="Fmi3Slave", causality="Fmi3Causality",
             variability="Fmi3Variability", real="Float64", integer="Int32",
-            extra_import=", Fmi3Status, Fmi3StepResult", ok="Fmi3StepResult()",
+            extra_import=", Dimension, Fmi3Status, Fmi3StepResult", ok="Fmi3StepResult()",
             fail="Fmi3StepResult(status=Fmi3Status.error)",
             time_var="        self.register_variable(Float64('time', causality=Fmi3Causality"
                      ".independent, variability=Fmi3Variability.continuous))\n"),

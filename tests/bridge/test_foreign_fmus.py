@@ -252,12 +252,14 @@ def _throttle(k: int) -> dict:
     return {f"quad.m{i}.throttle": u for i in range(1, 5)}
 
 
-def test_an_fmi3_fmu_flies_px4_like_the_manta_fmu(foreign, steppers, manta_px4, tmp_path):
+@pytest.mark.parametrize("variant", ["manta_outputs", "manta_arrays"])
+def test_an_fmi3_fmu_flies_px4_like_the_manta_fmu(variant, foreign, steppers, manta_px4,
+                                                  tmp_path):
     pytest.importorskip("pythonfmu3", reason="pip install pythonfmu3 (a test dependency)")
-    path = ff.build_foreign(foreign["folder"], inner=foreign["manta"], variant="manta_outputs",
+    path = ff.build_foreign(foreign["folder"], inner=foreign["manta"], variant=variant,
                             inner_step=0.004, fmi=3)
     stepper = steppers(path, start_values={"seed": SEED})
-    assert stepper.fmi_version.startswith("3")
+    assert stepper.fmi_version.startswith("3") and stepper.signals["quad.attitude"].size == 4
     (r,) = _fly_px4(stepper, infer_mappings(stepper.signals), tmp_path / "fmi3",
                     foreign["hover"])
     assert r["hash"] == manta_px4["hash"]
