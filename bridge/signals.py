@@ -294,6 +294,9 @@ class _Compiler:
         """(signal, component) per value of the field, or None after reporting why not."""
         if isinstance(source, str):
             s = self.signals.get(source)
+            if s is None and size == 1:         # a scalar field from one component, "h[2]"
+                one = self._scalar(key, source)
+                return None if one is None else [one]
             if s is None:
                 self._unknown(key, source)
                 return None

@@ -132,7 +132,8 @@ INPUTS = {{"manta_outputs": [f"quad.m{{i}}.throttle" for i in range(1, 5)],
           "manta_arrays": [f"quad.m{{i}}.throttle" for i in range(1, 5)],
           "ned": [f"pwm[{{i}}]" for i in range(1, 5)],
           "enu_dcm": [f"omega_cmd[{{i}}]" for i in range(1, 5)]}}
-THROTTLE = {{"manta_outputs": lambda u: u, "manta_arrays": lambda u: u, "ned": lambda u: (u - {pwm0!r}) / ({pwm1!r} - {pwm0!r}),
+THROTTLE = {{"manta_outputs": lambda u: u, "manta_arrays": lambda u: u,
+            "ned": lambda u: (u - {pwm0!r}) / ({pwm1!r} - {pwm0!r}),
             "enu_dcm": lambda u: u / {omega!r}}}
 IDLE = {{"manta_outputs": 0.0, "manta_arrays": 0.0, "ned": {pwm0!r}, "enu_dcm": 0.0}}
 OUTPUTS = {{"manta_outputs": outputs_manta_outputs, "manta_arrays": outputs_manta_arrays,

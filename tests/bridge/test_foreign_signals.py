@@ -120,6 +120,7 @@ def test_a_view_converts_into_manta_conventions_and_transforms_inputs():
                      attitude=Field("euler", form="euler_zyx_deg", frame="NED"),
                      gps_position=Field(["lat", "lon", "alt"], frame="WGS84", unit="deg"),
                      altitude=Field("h_ft", unit="ft"),
+                     airspeed=Field("omega_b[2]", unit="kn"),
                      actuators={0: Actuation("rpm[1]", scale=1000.0, offset=100.0)})
     view = SignalView(raw, [smap])
     v = view.values()
@@ -132,6 +133,7 @@ def test_a_view_converts_into_manta_conventions_and_transforms_inputs():
     assert _same_rotation(v["quad.attitude"], (1.0, 0.0, 0.0, 0.0), 1e-15)
     assert v["quad.gps.position"] == pytest.approx([0.0, 0.0, 10.0], abs=1e-6)
     assert v["quad.baro.altitude"] == pytest.approx([30.48])
+    assert v["quad.airspeed.airspeed"] == pytest.approx([-20.0 * 1852.0 / 3600.0])
     assert view.signals["quad.attitude"].role is Role.STATE
     view.step({"rpm[1]": 0.5})
     assert raw.stepped == [{"rpm[1]": 600.0}]
@@ -206,13 +208,15 @@ def test_mapped_gps_velocity_and_altitude_reach_px4_instead_of_synthesised_ones(
     st = StandinQuad(noise=False)
     signals = dict(st.signals)
     signals.update({"v_gps": Signal("v_gps", 3, Role.OUTPUT),
-                    "h_ft": Signal("h_ft", 1, Role.OUTPUT)})
-    values = {**st.values(), "v_gps": [1.0, 2.0, -3.0], "h_ft": [100.0]}
+                    "h_ft": Signal("h_ft", 1, Role.OUTPUT), "tas": Signal("tas", 1, Role.OUTPUT)})
+    values = {**st.values(), "v_gps": [1.0, 2.0, -3.0], "h_ft": [100.0], "tas": [10.0]}
     view = SignalView(Raw(signals, values), [SignalMap(
         craft="quad", gps_velocity=Field("v_gps", frame="NED"),
-        altitude=Field("h_ft", unit="ft"))])
+        altitude=Field("h_ft", unit="ft"), airspeed=Field("tas", unit="kn"))])
     m = infer_mapping(view.signals)
     assert (m.gps_velocity, m.altitude) == ("quad.gps.velocity", "quad.baro.altitude")
+    assert m.airspeed == "quad.airspeed.airspeed"       # true airspeed, m/s (issue 18's codec)
+    assert view.values()[m.airspeed] == pytest.approx([10.0 * 1852.0 / 3600.0])
     text = "\n".join(m.describe())
     assert "HIL_GPS velocity      <- quad.gps.velocity" in text
     assert "baro                  <- quad.baro.altitude (ISA pressure + noise)" in text
