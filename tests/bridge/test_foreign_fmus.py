@@ -359,3 +359,25 @@ def test_geodetic_gps_lands_on_the_tangent_plane(foreign, steppers):
         manta.step({f"quad.m{i}.throttle": 0.6 for i in range(1, 5)})
     a, b = manta.values()["quad.gps.position"], view.values()["quad.gps.position"]
     assert max(abs(x - y) for x, y in zip(a, b)) < 1e-6
+
+
+# -- the command -------------------------------------------------------------------------------
+@pytest.mark.parametrize("variant", ["manta_outputs", "ned"])
+def test_manta_sitl_flies_a_foreign_fmu_and_says_how(variant, foreign, tmp_path):
+    from .test_cli import fly, start_sitl
+    maps = ["--map", str(foreign["folder"] / f"{variant}.toml")] if variant in ff.MAPS else []
+    proc, port, lines = start_sitl(str(foreign[variant]), *maps, "--port", "0", "--speed",
+                                   "max", "--sessions", "1", "--log", str(tmp_path), "--quiet",
+                                   "--no-plot")
+    r = fly(port, "--ticks", "300", "--control", "hover", "--hover", repr(foreign["hover"]))
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0, err
+    assert r["sensor"] == 300 and r["dt_set"] == [4000] and r["gps"] > 0
+    text = "".join(lines)
+    assert "(FMI 2.0 co-simulation): one doStep of 4000 us per bridge tick; a new session is " \
+           "re-instantiated" in text
+    assert "baro                  <- synthesised: ISA pressure + noise" in text
+    if variant == "ned":
+        assert "quad.imu.gyro              <- omega_b (FRD, deg/s -> FLU, rad/s)" in text
+        assert "quad.attitude              <- euler (euler_zyx_deg, FRD -> NED" in text
+        assert "actuator 0: pwm[1] = 1000 + 1000 * u" in text
