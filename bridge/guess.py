@@ -37,15 +37,21 @@ ATTITUDE: dict[int, tuple[tuple[str, ...], str]] = {
 _SENSORISH = re.compile(r"imu|sens|meas|gyro|acc|mag")
 _SENSORS = ("accel", "gyro", "mag")
 _TAGS = {"ned": "NED", "frd": "FRD", "enu": "ENU", "flu": "FLU"}
-_STRIP = re.compile(r"[_.]?(ned|frd|enu|flu|b|body|w|world|meas|m)$")
+_STRIP = re.compile(r"[_.]?(ned|frd|enu|flu|b|body|w|world|meas|m)$"
+                    r"|_(nt|ut|mg|gauss|deg|rad|dps|rps|ft|mps|ms2|si)$")
 _AXES = (("_x", "_y", "_z"), ("x", "y", "z"), ("1", "2", "3"), ("_1", "_2", "_3"),
          ("_n", "_e", "_d"), ("_e", "_n", "_u"))
 
 
 def _stem(name: str) -> str:
-    last = name.rsplit(".", 1)[-1].lower()
-    stripped = _STRIP.sub("", last)
-    return stripped or last
+    """The spelling of a name's last component without frame and unit tags (`gyro_frd_dps`
+    -> `gyro`)."""
+    last = stem = name.rsplit(".", 1)[-1].lower()
+    while True:
+        stripped = _STRIP.sub("", stem)
+        if stripped == stem or not stripped:
+            return stem or last
+        stem = stripped
 
 
 def _tag(names: Sequence[str]) -> str | None:

@@ -233,3 +233,31 @@ def test_mapped_gps_velocity_and_altitude_reach_px4_instead_of_synthesised_ones(
     plain = "\n".join(infer_mapping(st.signals).describe())
     assert "synthesised: ISA pressure + noise at the altitude of quad.position (up)" in plain
     assert "HIL_GPS velocity      <- synthesised: quad.velocity + noise" in plain
+
+
+def test_guessing_reads_spellings_frame_tags_and_declared_units():
+    from bridge.guess import guess_signal_map, map_template
+    out = Role.OUTPUT
+    sig = {n: Signal(n, 1, out, unit="g") for n in ("sens.ax", "sens.ay", "sens.az")}
+    sig.update({"truth.omega": Signal("truth.omega", 3, out, unit="rad/s"),
+                "sens.gyro_frd": Signal("sens.gyro_frd", 3, out, unit="deg/s"),
+                "sens.mag_nT": Signal("sens.mag_nT", 3, out, unit="nT"),
+                "x.pos_ned": Signal("x.pos_ned", 3, Role.STATE, unit="ft"),
+                "x.vel": Signal("x.vel", 3, Role.STATE, unit="furlong"),
+                "x.q": Signal("x.q", 4, Role.STATE),
+                "motor[1]": Signal("motor[1]", 1, Role.INPUT),
+                "motor[2]": Signal("motor[2]", 1, Role.INPUT)})
+    smap, missing = guess_signal_map(sig)
+    assert smap.accel == Field(["sens.ax", "sens.ay", "sens.az"], frame="FRD", unit="g")
+    assert smap.gyro == Field("sens.gyro_frd", frame="FRD", unit="deg/s")    # the sensor's
+    assert smap.angular_velocity.source == "truth.omega"
+    assert smap.mag.source == "sens.mag_nT" and smap.mag.unit == "nT"
+    assert smap.position == Field("x.pos_ned", frame="NED", unit="ft")
+    assert smap.velocity.frame == "NED" and smap.velocity.unit is None, "not a speed: SI"
+    assert (smap.attitude.source, smap.attitude.form, smap.attitude.body) == (
+        "x.q", "quaternion_wxyz", "FRD")
+    assert [a.input for a in smap.actuators.values()] == ["motor[1]", "motor[2]"]
+    assert set(missing) >= {"gps_position", "altitude", "airspeed"}
+    text = map_template(sig, smap, model="x.fmu")
+    assert 'gyro = { source = "sens.gyro_frd", frame = "FRD", unit = "deg/s" }' in text
+    assert "# gps_position = " in text
