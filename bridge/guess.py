@@ -139,6 +139,9 @@ def guess_signal_map(signals: Mapping[str, Signal]) -> tuple[SignalMap, list[str
         frame = None if kind.space == "scalar" else tag or (
             ("FRD" if kind.space == "body" else "NED") if ned else None)
         made[key] = Field(source, frame=frame, unit=cat.unit(source, kind.si))
+    if "gps_position" not in made and (geo := _geodetic(cat)) is not None:
+        made["gps_position"] = geo
+        missing.remove("gps_position")
     attitude = _guess_attitude(cat, ned)
     if attitude is None:
         missing.append("attitude")
@@ -162,6 +165,18 @@ def _guess_attitude(cat: _Catalogue, ned: bool) -> Field | None:
             form = "euler_zyx_deg"
         return Field(source, frame=world, body=body, form=form)
     return None
+
+
+def _geodetic(cat: _Catalogue) -> Field | None:
+    """lat, lon and alt (or height, h) scalars: a WGS-84 fix."""
+    scalars = {n.rsplit(".", 1)[-1].lower(): n for n, s in cat.readable.items() if s.size == 1}
+    lat, lon = scalars.get("lat") or scalars.get("latitude"), \
+        scalars.get("lon") or scalars.get("longitude")
+    alt = next((scalars[k] for k in ("alt", "altitude", "height", "h") if k in scalars), None)
+    if not (lat and lon and alt):
+        return None
+    angle = cat.unit(lat, "rad") or "deg"
+    return Field([lat, lon, alt], frame="WGS84", unit=angle, alt_unit=cat.unit(alt, "m") or "m")
 
 
 def _craft_name(names: list[str]) -> str:
@@ -212,7 +227,7 @@ def map_template(signals: Mapping[str, Signal], smap: SignalMap, *, model: str) 
     outputs = [f"{n}[{s.size}]" if s.size > 1 else n for n, s in signals.items()
                if s.role is not Role.INPUT]
     lines += ["", f"# outputs: {', '.join(outputs)}",
-              f"# inputs: {', '.join(n for n, s in signals.items() if s.role is Role.INPUT)}"]
+              f"# inputs: {', '.join(_inputs(signals))}"]
     return "\n".join(lines) + "\n"
 
 
@@ -220,6 +235,9 @@ def _toml_field(f: Field) -> str:
     src = f'"{f.source}"' if isinstance(f.source, str) else \
         "[" + ", ".join(f'"{n}"' for n in f.source) + "]"
     parts = [f"source = {src}"]
-    parts += [f'{k} = "{v}"' for k, v in (("frame", f.frame), ("unit", f.unit),
-                                          ("form", f.form), ("body", f.body)) if v]
+    attitude = f.form is not None
+    parts += [f'{k} = "{v}"' for k, v in (
+        ("frame", f.frame), ("unit", f.unit), ("form", f.form), ("body", f.body),
+        ("direction", f.direction if attitude else None),
+        ("alt_unit", f.alt_unit if f.frame == "WGS84" else None)) if v]
     return "{ " + ", ".join(parts) + " }"

@@ -433,13 +433,15 @@ def _name_crafts(maps: Mapping[str | None, SignalMap], signals) -> dict[str, Sig
 
 def _refuse_poor_guess(signals, missing: list[str], autopilot: str) -> None:
     needed = ["attitude", "accel", "gyro"] + (["position", "velocity"]
-                                              if autopilot == "ardupilot" else [])
+                                              if autopilot == "ardupilot" else ["gps_position"])
     lacking = [k for k in needed if k in missing]
     if not lacking:
         return
     outputs = [n for n, s in signals.items() if s.role is not Role.INPUT]
-    problems = [f"no craft found: no '<craft>.attitude' signal, and nothing in the model is "
-                f"spelt like {', '.join(lacking)}. Its outputs: {outputs}"]
+    what = ("no craft found: no '<craft>.attitude' signal, and nothing in the model is spelt "
+            "like" if "attitude" in lacking else "the model has no manta names, and nothing in "
+            "it is spelt like")
+    problems = [f"{what} {', '.join(lacking)}. Its outputs: {outputs}"]
     for key in lacking:
         near = closest(signals, key)
         problems.append(f"{key}: " + (f"closest outputs {near}" if near else "no close output"))

@@ -6,6 +6,7 @@ and plain arithmetic (not with the bridge's code):
     manta_outputs  manta's own names, but the rigid state declared as outputs (the issue's
                    first failure: no craft found)
     manta_arrays   the same as FMI 3 arrays (`quad.imu.accel` one Float64 of 3 values; FMI 3)
+    cryptic        every value in one output vector y[1..25], motors u[1..4]: nothing to guess
     ned            acc_x/acc_y/acc_z in g, omega_b[1..3] in deg/s and B_frd[1..3] in gauss (all
                    body FRD); pos_ned, vel_ned, gps_ned (m, NED); euler[1..3] roll, pitch, yaw
                    in deg (FRD -> NED); rates_b[1..3] deg/s; motors as pwm[1..4] in us
@@ -95,6 +96,11 @@ def outputs_manta_arrays(y):
     return {{name: list(y[name]) for name in MANTA}}      # FMI 3 arrays, one per vector
 
 
+def outputs_cryptic(y):
+    flat = [c for name in MANTA for c in y[name]]
+    return {{f"y[{{i + 1}}]": c for i, c in enumerate(flat)}}
+
+
 def outputs_ned(y):
     out = {{}}
     for axis, v in zip("xyz", frd(y["quad.imu.accel"])):
@@ -130,13 +136,16 @@ def outputs_enu_dcm(y):
 
 INPUTS = {{"manta_outputs": [f"quad.m{{i}}.throttle" for i in range(1, 5)],
           "manta_arrays": [f"quad.m{{i}}.throttle" for i in range(1, 5)],
+          "cryptic": [f"u[{{i}}]" for i in range(1, 5)],
           "ned": [f"pwm[{{i}}]" for i in range(1, 5)],
           "enu_dcm": [f"omega_cmd[{{i}}]" for i in range(1, 5)]}}
 THROTTLE = {{"manta_outputs": lambda u: u, "manta_arrays": lambda u: u,
+            "cryptic": lambda u: u,
             "ned": lambda u: (u - {pwm0!r}) / ({pwm1!r} - {pwm0!r}),
             "enu_dcm": lambda u: u / {omega!r}}}
-IDLE = {{"manta_outputs": 0.0, "manta_arrays": 0.0, "ned": {pwm0!r}, "enu_dcm": 0.0}}
+IDLE = {{"manta_outputs": 0.0, "manta_arrays": 0.0, "cryptic": 0.0, "ned": {pwm0!r}, "enu_dcm": 0.0}}
 OUTPUTS = {{"manta_outputs": outputs_manta_outputs, "manta_arrays": outputs_manta_arrays,
+           "cryptic": outputs_cryptic,
            "ned": outputs_ned,
            "enu_dcm": outputs_enu_dcm}}
 

@@ -317,22 +317,37 @@ def test_foreign_spellings_are_guessed(foreign, steppers):
 
 
 def test_no_craft_is_a_clear_error_and_write_map_writes_one_to_edit(foreign, capsys, tmp_path):
+    cryptic = ff.build_foreign(foreign["folder"], inner=foreign["manta"], variant="cryptic",
+                               inner_step=0.004)
     fmu = tmp_path / "foreign.fmu"
-    fmu.write_bytes(Path(foreign["enu_dcm"]).read_bytes())
+    fmu.write_bytes(Path(cryptic).read_bytes())
     assert sitl_main(["sitl", str(fmu), "--speed", "max", "--sessions", "0"]) == 2
     err = capsys.readouterr().err
     assert "Traceback" not in err and "no craft found" in err
-    assert "spelt like attitude" in err and "'R_bw'" in err and "--write-map" in err
+    assert "spelt like attitude, accel, gyro, gps_position" in err
+    assert "Its outputs: ['y']" in err and "--write-map" in err
     assert sitl_main(["sitl", str(fmu), "--write-map"]) == 0
     written = tmp_path / "foreign.map.toml"
     assert f"wrote {written}" in capsys.readouterr().out
-    mf = read_map(str(written))
-    smap = mf.signal_maps["quad"] if "quad" in mf.signal_maps else mf.signal_maps["craft"]
-    assert smap.accel.source == "imu.a" and smap.gyro.source == "imu.w"
-    assert [a.input for a in smap.actuators.values()] == [f"omega_cmd[{i}]" for i in range(1, 5)]
     text = written.read_text()
-    assert "# attitude = " in text and "R_bw[9]" in text
+    assert "# accel = " in text and "# attitude = " in text and "outputs: y[25]" in text
+    assert '0 = { input = "u[1]"' in text
     assert sitl_main(["sitl", str(fmu), "--write-map"]) == 2, "never overwrites an edited map"
+
+
+def test_write_map_drafts_what_it_guessed(foreign, capsys, tmp_path):
+    fmu = tmp_path / "dcm.fmu"
+    fmu.write_bytes(Path(foreign["enu_dcm"]).read_bytes())
+    assert sitl_main(["sitl", str(fmu), "--write-map"]) == 0
+    mf = read_map(str(tmp_path / "dcm.map.toml"))
+    (smap,) = mf.signal_maps.values()
+    assert smap.accel.source == "imu.a" and smap.gyro.source == "imu.w"
+    assert (smap.gps_position.source, smap.gps_position.frame) == (["lat", "lon", "alt"],
+                                                                   "WGS84")
+    assert (smap.attitude.source, smap.attitude.form) == ("R_bw", "dcm_rowmajor")
+    assert [a.input for a in smap.actuators.values()] == [f"omega_cmd[{i}]" for i in range(1, 5)]
+    text = (tmp_path / "dcm.map.toml").read_text()
+    assert 'direction = "body_to_world"' in text, "the guessed direction is written, to check"
 
 
 def test_a_map_naming_what_is_not_there_lists_every_problem(foreign, steppers, tmp_path):
