@@ -143,7 +143,8 @@ THROTTLE = {{"manta_outputs": lambda u: u, "manta_arrays": lambda u: u,
             "cryptic": lambda u: u,
             "ned": lambda u: (u - {pwm0!r}) / ({pwm1!r} - {pwm0!r}),
             "enu_dcm": lambda u: u / {omega!r}}}
-IDLE = {{"manta_outputs": 0.0, "manta_arrays": 0.0, "cryptic": 0.0, "ned": {pwm0!r}, "enu_dcm": 0.0}}
+IDLE = {{"manta_outputs": 0.0, "manta_arrays": 0.0, "cryptic": 0.0, "ned": {pwm0!r},
+        "enu_dcm": 0.0}}
 OUTPUTS = {{"manta_outputs": outputs_manta_outputs, "manta_arrays": outputs_manta_arrays,
            "cryptic": outputs_cryptic,
            "ned": outputs_ned,
