@@ -150,7 +150,7 @@ def guess_signal_map(signals: Mapping[str, Signal]) -> tuple[SignalMap, list[str
     craft = _craft_name([n for f in made.values() for n in
                          ([f.source] if isinstance(f.source, str) else f.source)])
     acts = {i: Actuation(n) for i, n in enumerate(_inputs(signals))}
-    return SignalMap(craft=craft, actuators=acts, **made), missing
+    return SignalMap(craft=craft, actuators=acts, guessed=True, **made), missing
 
 
 def _guess_attitude(cat: _Catalogue, ned: bool) -> Field | None:

@@ -152,6 +152,7 @@ class SignalMap:
     attitude: Field | None = None
     angular_velocity: Field | None = None
     actuators: Mapping[int, Actuation] = field(default_factory=dict)
+    guessed: bool = False       # made by bridge.guess from spellings, not written by a person
 
     def fields(self) -> dict[str, Field]:
         return {k: getattr(self, k) for k in FIELDS if getattr(self, k) is not None}
@@ -583,7 +584,9 @@ class SignalView:
     def describe(self) -> list[str]:
         lines = []
         for m in self.maps:
-            lines.append(f"signal map for craft {m.craft!r}:")
+            lines.append(f"signal map for craft {m.craft!r}" + (
+                " (GUESSED from the names: check each frame and unit, or draft a map to edit "
+                "with --write-map):" if m.guessed else ":"))
             lines += [f"  {d.signal.name:<26} <- {d.note}" for d in self._derived.values()
                       if d.signal.name.startswith(m.craft + ".")]
             for i, a in sorted(m.actuators.items()):

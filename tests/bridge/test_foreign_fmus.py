@@ -306,6 +306,8 @@ def test_rigid_state_as_outputs_is_a_craft(foreign, steppers):
 
 def test_foreign_spellings_are_guessed(foreign, steppers):
     stepper = steppers(foreign["ned"], start_values={"seed": SEED})
+    view, _ = resolve_model(stepper)
+    assert "GUESSED from the names" in view.describe()[0]
     smap, missing = guess_signal_map(stepper.signals)
     assert smap.accel.source == ["acc_x", "acc_y", "acc_z"]
     assert (smap.gyro.source, smap.mag.source, smap.mag.frame) == ("omega_b", "B_frd", "FRD")
