@@ -265,6 +265,25 @@ def test_an_fmi3_fmu_flies_px4_like_the_manta_fmu(variant, foreign, steppers, ma
     assert r["hash"] == manta_px4["hash"]
 
 
+def test_mantas_own_fmi3_export_flies_like_its_fmi2_and_restores_its_state(
+        foreign, steppers, manta_px4, tmp_path):
+    import inspect
+
+    import fmu
+    if "fmi_version" not in inspect.signature(fmu.export).parameters:
+        pytest.skip("fmu.export has no fmi_version yet (the FMI 3.0 export of issue 14)")
+    from .conftest import load_example
+    _, world = load_example()
+    path = tmp_path / "quad3.fmu"
+    fmu.export(world, path, dt=0.004, fmi_version=3)
+    stepper = steppers(path, start_values={"noise_seed": SEED})
+    assert stepper.fmi_version.startswith("3") and stepper.can_save_state
+    first, second = _fly_px4(stepper, infer_mappings(stepper.signals), tmp_path / "m3",
+                             foreign["hover"], sessions=2)
+    assert first["hash"] == second["hash"] == manta_px4["hash"]
+    assert stepper.instantiations == 1, "restarted by restoring its state, not a new instance"
+
+
 def test_several_fmu_steps_per_tick(foreign, steppers):
     path = ff.build_foreign(foreign["folder"], inner=foreign["manta"], variant="manta_outputs",
                             inner_step=0.004, step=0.001)
