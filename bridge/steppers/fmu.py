@@ -31,8 +31,9 @@ class FmuStepper:
 
     The bridge's tick `dt_us` and the FMU's own communication step `step_us` (default: its
     DefaultExperiment stepSize) may differ: several steps per tick where the step divides the
-    tick; one step per several ticks where the tick divides the step and the FMU cannot take
-    another step size (the values are held in between); otherwise it is stepped at the tick.
+    tick; one step per several ticks where the tick divides the step (the values are held in
+    between); where neither divides the other, an FMU that can vary its step is stepped at the
+    tick, any other is refused with a ValueError.
     `reset()` restores the state saved after initialisation where the FMU can get and set its
     state, and re-instantiates it where it cannot (fmi2Reset is often left undone by tools).
     """
@@ -52,6 +53,9 @@ class FmuStepper:
         self._md, self._instance_name = md, instance_name
         self.dt_us, self.step_us, self._per_tick, self._ticks_per_step = _plan(
             md, self.path, dt_us, step_us)
+        declared = getattr(md.defaultExperiment, "stepSize", None) if md.defaultExperiment \
+            else None
+        self._declared_us = None if declared is None else round(float(declared) * 1e6)
         self._vars = {v.name: v for v in md.modelVariables}
         self._groups = _group(md.modelVariables)
         self.signals = _signals(self._groups)
@@ -195,6 +199,9 @@ class FmuStepper:
                      f"of {self.dt_us} us (values held in between)")
         else:
             drive = f"one doStep of {self.step_us} us per bridge tick"
+            if self._declared_us not in (None, self.step_us):
+                drive += (f" (its DefaultExperiment step of {self._declared_us} us is a "
+                          "suggestion: it takes any step)")
         restart = ("restores its initial state" if self._saved is not None else
                    "is re-instantiated (it cannot get and set its state)")
         return [f"FMU {self.path} (FMI {self.fmi_version} co-simulation): {drive}; a new "
@@ -228,10 +235,10 @@ def _plan(md: Any, path: str, dt_us: int | None, step_us: int | None
     variable = bool(getattr(md.coSimulation, "canHandleVariableCommunicationStepSize", False))
     if tick % own == 0:
         return tick, own, tick // own, 1
-    if own % tick == 0 and (step_us is not None or not variable):
-        return tick, own, 1, own // tick
+    if own % tick == 0:                 # its own step (some FMUs take no other, whatever
+        return tick, own, 1, own // tick    # canHandleVariableCommunicationStepSize says)
     if variable and step_us is None:
-        return tick, tick, 1, 1         # its step is a suggestion: step it at the tick
+        return tick, tick, 1, 1         # neither divides the other: its step was a suggestion
     raise ValueError(f"FMU {path!r}: its communication step of {own} us and the bridge tick of "
                      f"{tick} us do not divide one another. Use a tick that divides the step, "
                      f"or a multiple of it (--dt-us {own}).")

@@ -302,6 +302,9 @@ def test_one_fmu_step_per_several_ticks(foreign, steppers):
     manta = steppers(foreign["manta"], start_values={"noise_seed": SEED})
     assert (coarse.step_us, coarse.dt_us) == (4000, 2000)
     assert "one doStep of 4000 us every 2 bridge ticks" in coarse.describe()[0]
+    with pytest.raises(ValueError, match=r"step of 4000 us and the bridge tick of 3000 us do "
+                                         r"not divide one another.*--dt-us 4000"):
+        FmuStepper(str(path), dt_us=3000)
     held = _values_after(coarse, 40, lambda k: _throttle(k // 2))
     steps = _values_after(manta, 20, _throttle)
     assert held[0::2] == steps and held[1::2] == steps, "stepped at even ticks, held between"
