@@ -14,7 +14,8 @@ from pathlib import Path
 
 from . import convert
 from .assemble import close, px4_lockstep
-from .mapping import MappingError, infer_mappings, resolve_model, write_map_template
+from .map_cli import add_map_arguments, print_model, write_map
+from .mapping import MappingError, infer_mappings, resolve_model
 from .observe import FlightLog, StatusLine
 from .px4.codec import Px4Options
 from .scheduler import LockstepOptions
@@ -47,10 +48,7 @@ def register(subparsers) -> argparse.ArgumentParser:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("model", help="a Python file defining build() -> World, or an FMI 2.0 CS .fmu")
-    p.add_argument("--map", help="TOML map: overrides (imu, mag, gps, actuators) and signal "
-                                 "maps (frames, units, forms) per craft; docs/sitl.md")
-    p.add_argument("--write-map", action="store_true", help="write MODEL.map.toml next to the "
-                   "model (the guessed signal map, to edit) and exit")
+    add_map_arguments(p)
     p.add_argument("--host", default="127.0.0.1", help="bind address (default loopback)")
     p.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4",
                    help="px4 (MAVLink HIL over TCP, default) or ardupilot (JSON backend, UDP)")
@@ -86,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
     args.dt_us = 4000 if args.dt_us is None else args.dt_us
     try:
         stepper = load_stepper(args)
-        if getattr(args, "write_map", False):
+        if args.write_map:
             return write_map(stepper, args.model)
         stepper, overrides = resolve_model(stepper, map_path=args.map, autopilot="px4",
                                            home=_home(args.home))
@@ -113,25 +111,6 @@ def run(args: argparse.Namespace) -> int:
     ports = ", ".join(link.transport.address for link in ls.links)
     print(f"waiting for PX4 on {ports} (PX4_SIM_MODEL=none_iris; Ctrl-C stops)", flush=True)
     return serve_sessions(ls, args.sessions)
-
-
-def write_map(stepper, model: str) -> int:
-    """--write-map: the guessed signal map as MODEL.map.toml next to the model."""
-    try:
-        path = write_map_template(stepper, model)
-    except FileExistsError as e:
-        print(f"manta sitl: {e}", file=sys.stderr)
-        return 2
-    print(f"wrote {path}: check each line, then fly with --map {path}")
-    return 0
-
-
-def print_model(stepper) -> None:
-    """How the model is driven and which signals a signal map converts (FMU, SignalView)."""
-    for who in (getattr(stepper, "inner", None), stepper):
-        describe = getattr(who, "describe", None)
-        if describe is not None:
-            print("\n".join(describe()))
 
 
 def serve_sessions(ls, sessions) -> int:

@@ -7,8 +7,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..cli import _home, _print, load_stepper as _load_stepper, print_model, serve_sessions
-from ..cli import write_map
+from ..cli import _home, _print, load_stepper as _load_stepper, serve_sessions
+from ..map_cli import print_model, write_map
 from ..mapping import MappingError, resolve_model
 from ..observe import FlightLog, StatusLine
 from ..scheduler import LockstepOptions
@@ -21,7 +21,7 @@ DEFAULT_TICK_US = 1000      # 1 kHz: above ArduCopter's 400 Hz loop, as SIM_RATE
 def run(args: argparse.Namespace) -> int:
     try:
         stepper = load_stepper(args)
-        if getattr(args, "write_map", False):
+        if args.write_map:
             return write_map(stepper, args.model)
         rate, frame_us, k = frame_plan(stepper.dt_us, args.frame_rate)
         stepper, overrides = resolve_model(stepper, map_path=args.map, autopilot="ardupilot",
