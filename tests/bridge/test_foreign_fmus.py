@@ -420,3 +420,32 @@ def test_manta_sitl_flies_a_foreign_fmu_and_says_how(variant, foreign, tmp_path)
         assert "quad.imu.gyro              <- omega_b (FRD, deg/s -> FLU, rad/s)" in text
         assert "quad.attitude              <- euler (euler_zyx_deg, FRD -> NED" in text
         assert "actuator 0: pwm[1] = 1000 + 1000 * u" in text
+
+
+def test_manta_sitl_flies_a_foreign_fmu_with_ardupilot(foreign, tmp_path):
+    import re
+    proc = subprocess.Popen([sys.executable, "-m", "manta.cli", "sitl", str(foreign["enu_dcm"]),
+                             "--map", str(foreign["folder"] / "enu_dcm_ardupilot.toml"),
+                             "--autopilot", "ardupilot", "--port", "0", "--speed", "max",
+                             "--sessions", "1", "--log", str(tmp_path), "--quiet", "--no-plot"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lines, port = [], None
+    for line in proc.stdout:
+        lines.append(line)
+        m = re.search(r"waiting for ArduPilot on UDP 127\.0\.0\.1:(\d+)", line)
+        if m:
+            port = int(m.group(1))
+            break
+    assert port is not None, "".join(lines) + proc.stderr.read()
+    peer = subprocess.Popen([sys.executable, str(AP_PEER), "--port", str(port), "--frames", "200",
+                             "--rate", "250", "--control", "hover", "--hover-pwm",
+                             repr(1000.0 + 1000.0 * foreign["hover"])],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    r = collect(peer, 60.0)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0, err
+    assert r["replies"] == 200 and r["problems"] == [] and r["dts"] == [0.004]
+    text = "".join(lines)
+    assert "quad.attitude              <- R_bw (dcm_rowmajor, FLU <- ENU" in text
+    assert "pwm[0] (SERVO1) 1000-2000 us -> omega_cmd[1] 0..1" in text
+    assert "actuator 0: omega_cmd[1] = 0 + 1000 * u" in text
