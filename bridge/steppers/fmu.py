@@ -111,10 +111,13 @@ class FmuStepper:
     def _after_reset(self) -> None:
         self.n = 0
         self._steps = 0
+        self._inputs_set = False
         self._cache = self._read()
 
     def reset(self) -> None:
         """Back to time 0 as just initialised (state restore, or a new instance)."""
+        if self._steps == 0 and not self._inputs_set:
+            return                      # as initialised still: nothing to undo
         if self._saved is not None:
             if self._v3:
                 self._fmu.setFMUState(self._saved)
@@ -157,6 +160,7 @@ class FmuStepper:
     def step(self, inputs: Mapping[str, float]) -> None:
         if inputs:
             self._set([self._input_ref[k] for k in inputs], [float(v) for v in inputs.values()])
+            self._inputs_set = True
         if self._ticks_per_step == 1 or self.n % self._ticks_per_step == 0:
             for _ in range(self._per_tick):
                 self._do_step()

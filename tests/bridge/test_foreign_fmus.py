@@ -167,7 +167,8 @@ def test_px4_sees_the_same_numbers_from_a_foreign_fmu(variant, foreign, steppers
 def test_a_foreign_fmu_restarts_by_reinstantiation_for_a_second_session(foreign, steppers,
                                                                          tmp_path):
     (first, second), view = _px4_flight(foreign, steppers, "ned", tmp_path, sessions=2)
-    assert view.inner.can_save_state is False and view.inner.instantiations == 3
+    # built (1), the first session's reset keeps that fresh instance, the second makes one (2)
+    assert view.inner.can_save_state is False and view.inner.instantiations == 2
     assert first["hash"] == second["hash"], "the second session must start from scratch"
 
 
