@@ -12,7 +12,9 @@ world), so the inference of `bridge.mapping` and the codecs read them as from a 
     mag               <craft>.mag.B                 output   T, FLU
     gps_position      <craft>.gps.position          output   m, ENU (or WGS-84 lat, lon, alt)
     gps_velocity      <craft>.gps.velocity          output   m/s, ENU
-    altitude          <craft>.baro.altitude         output   m up from the origin (baro)
+    altitude          <craft>.baro.altitude         output   m up from the origin (baro; a
+                                                             static pressure becomes its ISA
+                                                             pressure altitude)
     airspeed          <craft>.airspeed.airspeed     output   m/s, true airspeed
     position          <craft>.position              state    m, ENU
     velocity          <craft>.velocity              state    m/s, ENU
@@ -87,7 +89,8 @@ class Field:
     frame: world "ENU" | "NED" (gps_position also "WGS84": lat, lon, alt), body "FLU" | "FRD";
       for the attitude the world frame (its body frame is `body`); altitude "up" | "MSL".
     unit: any unit pint knows with the field's dimension ("deg/s", "g", "gauss", "nT", "ft",
-      "kn", ...); gps_position in WGS84: the unit of lat/lon ("deg", "rad"), `alt_unit` of alt.
+      "kn", ...); gps_position in WGS84: the unit of lat/lon ("deg", "rad"), `alt_unit` of alt;
+      altitude also a pressure ("hPa", "Pa", "mbar"): a barometer's static pressure.
     form: the attitude's form: "quaternion_wxyz" | "quaternion_xyzw" | "euler_zyx_deg" |
       "euler_zyx_rad" (values roll, pitch, yaw; R = Rz(yaw) Ry(pitch) Rx(roll)) |
       "dcm_rowmajor" (9 values), rotating `direction` "body_to_world" or "world_to_body".
@@ -194,6 +197,14 @@ def unit_factor(unit: str, si: str) -> float:
     except pint.DimensionalityError:
         raise ValueError(f"unit {unit!r} ({q.dimensionality}) does not measure "
                          f"{_dimension(si)} (like {si!r})") from None
+
+
+def _is_pressure(unit: str) -> bool:
+    try:
+        unit_factor(unit, "Pa")
+    except ValueError:
+        return False
+    return True
 
 
 def _dimension(si: str) -> str:
@@ -405,6 +416,8 @@ class _Compiler:
     def _scalar_field(self, key: str, kind: FieldKind, f: Field):
         if key == "airspeed" and f.frame is not None:
             self.problem(key, f"a true airspeed has no frame; drop frame = {f.frame!r}")
+        if key == "altitude" and f.unit is not None and _is_pressure(f.unit):
+            return self._static_pressure(key, f)
         frame = self.frame(key, f.frame if key == "altitude" else None,
                            ("up", "MSL") if key == "altitude" else ("scalar",))
         factor = self.factor(key, f.unit, kind.si)
@@ -419,6 +432,24 @@ class _Compiler:
 
         extra = " MSL -> m above the origin" if frame == "MSL" else ""
         return readers, scalar, f"{_names(f.source)} ({f.unit or kind.si}{extra})"
+
+    def _static_pressure(self, key: str, f: Field):
+        """A barometer's static pressure as the ISA pressure altitude above the origin (the
+        codec turns it back into the same pressure, plus its noise)."""
+        if f.frame is not None:
+            self.problem(key, f"a static pressure has no frame; drop frame = {f.frame!r}")
+        factor = unit_factor(f.unit, "Pa")
+        readers = self.readers(key, f.source, 1)
+        if readers is None:
+            return None
+        (n, i), = readers
+        datum = self.home.alt
+
+        def altitude(values):
+            return [convert.isa_altitude(values[n][i] * factor) - datum]
+
+        return readers, altitude, (f"{_names(f.source)} (static pressure, {f.unit} -> ISA "
+                                   "pressure altitude above the origin, m)")
 
     def _attitude(self, key: str, kind: FieldKind, f: Field):
         form = f.form or "quaternion_wxyz"

@@ -261,3 +261,13 @@ def test_guessing_reads_spellings_frame_tags_and_declared_units():
     text = map_template(sig, smap, model="x.fmu")
     assert 'gyro = { source = "sens.gyro_frd", frame = "FRD", unit = "deg/s" }' in text
     assert "# gps_position = " in text
+
+
+def test_a_static_pressure_is_taken_as_its_pressure_altitude():
+    home = convert.Home()
+    p_hpa = convert.isa_pressure_pa(home.alt + 12.5) / 100.0
+    raw = Raw({"p_static": Signal("p_static", 1, Role.OUTPUT)}, {"p_static": [p_hpa]})
+    view = SignalView(raw, [SignalMap(craft="quad", altitude=Field("p_static", unit="hPa"))])
+    assert view.values()["quad.baro.altitude"] == pytest.approx([12.5], abs=1e-9)
+    assert "static pressure, hPa -> ISA pressure altitude" in "\n".join(view.describe())
+
