@@ -450,3 +450,22 @@ def test_manta_sitl_flies_a_foreign_fmu_with_ardupilot(foreign, tmp_path):
     assert "quad.attitude              <- R_bw (dcm_rowmajor, FLU <- ENU" in text
     assert "pwm[0] (SERVO1) 1000-2000 us -> omega_cmd[1] 0..1" in text
     assert "actuator 0: omega_cmd[1] = 0 + 1000 * u" in text
+
+
+def test_the_python_example_in_docs_sitl_runs(foreign, tmp_path):
+    """docs/sitl.md's Python example, run as a user would (its own process) on the NED/FRD FMU
+    it describes."""
+    import re
+    root = Path(__file__).resolve().parents[2]
+    text = (root / "docs" / "sitl.md").read_text()
+    section = text[text.index("## Signal maps"):]
+    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    code = code.replace('"ForeignNed.fmu"', repr(str(foreign["ned"])))
+    script = tmp_path / "example.py"
+    script.write_text(code + "(m,) = mappings\nprint(m.accel, m.actuators[0].name, "
+                      "len(lockstep.links))\nfrom bridge import close\nclose(lockstep)\n"
+                      "fmu.close()\n")
+    out = subprocess.run([sys.executable, str(script)], cwd=root, capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["quad.imu.accel", "pwm[1]", "1"]
