@@ -9,8 +9,9 @@ from .mapping import write_map_template
 
 
 def add_map_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--map", help="TOML map: overrides (imu, mag, gps, actuators) and signal "
-                                 "maps (frames, units, forms) per craft; docs/sitl.md")
+    p.add_argument("--map", help="TOML map per craft: overrides (imu, mag, gps, actuators), "
+                                 "autopilot and port, signal maps (frames, units, forms); "
+                                 "docs/sitl.md")
     p.add_argument("--write-map", action="store_true", help="write MODEL.map.toml next to the "
                    "model (the guessed signal map, to edit) and exit")
 

@@ -344,7 +344,8 @@ def read_map(path: str) -> MapFile:
     maps: dict[str | None, SignalMap] = {}
     problems: list[str] = []
     for craft, table in tables.items():
-        opts = {k: (None if v == "none" else v) for k, v in table.items()}
+        opts = {k: (None if v == "none" else v) for k, v in table.items()
+                if k not in ("autopilot", "port")}     # the fleet's keys: bridge/fleet.py
         unknown = set(opts) - _OVERRIDE_KEYS - {"signals"}
         if unknown:
             problems.append(f"{path}: unknown keys {sorted(unknown)} for craft {craft!r}; known: "

@@ -10,8 +10,60 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "manta_tick_config.h"
 #include "fmi2Functions.h"
 #include "manta_tick.h"
+
+/* fmpy's copy of fmi2Functions.h always expands fmi2FullName(name) to `name`; restore the
+ * standard's `FMI2_FUNCTION_PREFIX ## name` so a static-link build gets prefixed entry points
+ * with either header. */
+#ifdef FMI2_FUNCTION_PREFIX
+#undef fmi2FullName
+#define fmi2FullName(name) MANTA_CAT(FMI2_FUNCTION_PREFIX, name)
+#endif
+
+/* A static-link build (FMI2_FUNCTION_PREFIX defined) prefixes the wrapper's external helpers
+ * as manta_tick_config.h prefixes casadi's; a shared library hides them instead. */
+#ifdef MANTA_SYMBOL_PREFIX
+#define manta_model_info MANTA_PREFIXED(manta_model_info)
+#define manta_log MANTA_PREFIXED(manta_log)
+#define manta_alloc MANTA_PREFIXED(manta_alloc)
+#define manta_free MANTA_PREFIXED(manta_free)
+#define manta_allowed MANTA_PREFIXED(manta_allowed)
+#define manta_initialize MANTA_PREFIXED(manta_initialize)
+#define manta_do_ticks MANTA_PREFIXED(manta_do_ticks)
+#define manta_defaults MANTA_PREFIXED(manta_defaults)
+#define manta_real_range MANTA_PREFIXED(manta_real_range)
+#define manta_uri_to_path MANTA_PREFIXED(manta_uri_to_path)
+/* the version-independent core under the FMI 2.0 and 3.0 wrappers (manta_api.h) */
+#define manta_api_info MANTA_PREFIXED(manta_api_info)
+#define manta_fmi3_info MANTA_PREFIXED(manta_fmi3_info)
+#define manta_log_cb MANTA_PREFIXED(manta_log_cb)
+#define manta_instantiate MANTA_PREFIXED(manta_instantiate)
+#define manta_free_instance MANTA_PREFIXED(manta_free_instance)
+#define manta_setup_experiment MANTA_PREFIXED(manta_setup_experiment)
+#define manta_enter_initialization MANTA_PREFIXED(manta_enter_initialization)
+#define manta_exit_initialization MANTA_PREFIXED(manta_exit_initialization)
+#define manta_terminate MANTA_PREFIXED(manta_terminate)
+#define manta_reset MANTA_PREFIXED(manta_reset)
+#define manta_do_step MANTA_PREFIXED(manta_do_step)
+#define manta_time MANTA_PREFIXED(manta_time)
+#define manta_get_real MANTA_PREFIXED(manta_get_real)
+#define manta_check_real MANTA_PREFIXED(manta_check_real)
+#define manta_put_real MANTA_PREFIXED(manta_put_real)
+#define manta_values_changed MANTA_PREFIXED(manta_values_changed)
+#define manta_check_fixed MANTA_PREFIXED(manta_check_fixed)
+#define manta_unknown_vr MANTA_PREFIXED(manta_unknown_vr)
+#define manta_ensure_initial MANTA_PREFIXED(manta_ensure_initial)
+#define manta_get_state MANTA_PREFIXED(manta_get_state)
+#define manta_set_state MANTA_PREFIXED(manta_set_state)
+#define manta_free_state MANTA_PREFIXED(manta_free_state)
+#define manta_serialized_size MANTA_PREFIXED(manta_serialized_size)
+#define manta_serialize MANTA_PREFIXED(manta_serialize)
+#define manta_deserialize MANTA_PREFIXED(manta_deserialize)
+#define manta_directional MANTA_PREFIXED(manta_directional)
+#define manta_adjoint MANTA_PREFIXED(manta_adjoint)
+#endif
 
 #if defined(__GNUC__) && !defined(_WIN32)
 #pragma GCC visibility push(hidden)
