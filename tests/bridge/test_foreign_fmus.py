@@ -27,6 +27,7 @@ from bridge.cli import main as sitl_main
 from bridge.guess import guess_signal_map
 from bridge.mapping import MappingError, infer_mappings, read_map, resolve_model
 from bridge.report import Collect
+from bridge.scheduler import LockstepOptions
 from bridge.steppers import FmuStepper
 
 from . import foreign_fmus as ff
@@ -75,7 +76,9 @@ def _fly_px4(stepper, mappings, dump: Path, hover: float, sessions: int = 1):
     """Fly against the PX4 peer: motors off for 20 ticks (the first answer lands at tick 0 or 1
     depending on the wall clock; lockstep from then on), then 5 % above hover throttle."""
     rep = Collect()
-    ls = px4_lockstep(stepper, mappings=mappings, port=0, seed=SEED, reporter=rep)
+    # every session from the initial state (the world otherwise keeps flying between sessions)
+    ls = px4_lockstep(stepper, mappings=mappings, port=0, seed=SEED, reporter=rep,
+                      lockstep=LockstepOptions(reset_on_reconnect=True))
     port = ls.links[0].transport.port
     results = []
     try:
