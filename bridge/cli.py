@@ -44,7 +44,8 @@ def register(subparsers) -> argparse.ArgumentParser:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("model", help="a Python file defining build() -> World, or an FMI 2.0/3.0 CS .fmu")
+    p.add_argument("model", help="a Python file defining build() -> World, or an FMI 2.0 or 3.0 "
+                                 "co-simulation .fmu")
     add_map_arguments(p)
     p.add_argument("--host", default="127.0.0.1", help="bind address (default loopback)")
     p.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4",
