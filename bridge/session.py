@@ -17,7 +17,7 @@ from .ardupilot import assemble as ap
 from .ardupilot.link import ArduPilotLink
 from .fleet import Pilot, fleet_lockstep, load_pilots, plan_pilots
 from .map_cli import print_model, write_map
-from .mapping import MappingError, crafts_of, resolve_model
+from .mapping import MappingError, crafts_of, load_map, resolve_model
 from .observe import FlightLog, StatusLine
 from .px4 import assemble as px4
 from .px4.codec import Px4Options
@@ -63,6 +63,10 @@ def run(args: argparse.Namespace) -> int:
         speed = parse_speed(args.speed)
         home = parse_home(args.home)
         given = load_pilots(args.map) if args.map else {}
+        if _follows_ardupilot(args, given):     # ArduPilot alone at its own rate: follow.py
+            served = _serve_following(args, speed)
+            if served is not None:
+                return served
         if args.dt_us is None:          # an FMU flown by ArduPilot steps at its own dt
             ardupilot = args.autopilot == "ardupilot" or any(
                 t.get("autopilot") == "ardupilot" for t in given.values())
@@ -91,6 +95,43 @@ def _one_autopilot(default: str, given) -> str:
     return kinds.pop() if len(kinds) == 1 else default
 
 
+def _follows_ardupilot(args: argparse.Namespace, given) -> bool:
+    """A MODEL.py flown by ArduPilot alone, with no --dt-us or --frame-rate: its tick follows
+    ArduPilot's frame rate (bridge/ardupilot/follow.py)."""
+    return (args.autopilot == "ardupilot" and args.dt_us is None and args.frame_rate is None
+            and Path(args.model).suffix != ".fmu" and Path(args.model).exists()
+            and not any(t.get("autopilot") not in (None, "ardupilot") for t in given.values()))
+
+
+def _serve_following(args: argparse.Namespace, speed) -> int | None:
+    """Serve one ArduPilot at its own frame rate; None for a world of several crafts (a fleet
+    shares one pinned clock)."""
+    from .ardupilot.channels import infer_ardupilot_mappings
+    from .ardupilot.follow import following_stepper
+    try:
+        stepper = following_stepper(args)
+        overrides = load_map(args.map) if args.map else {}
+        mappings = infer_ardupilot_mappings(stepper.signals, overrides)
+        if len(mappings) != 1:
+            return None
+        observers: list = [FlightLog(args.log, plot=not args.no_plot, report=report)]
+        if not args.quiet:
+            observers.append(StatusLine())
+        max_ticks = None if args.max_time is None else round(args.max_time * stepper.rate)
+        ls = ap.ardupilot_lockstep(
+            stepper, mappings=mappings, host=args.host,
+            port=ap.DEFAULT_PORT if args.port is None else args.port, reporter=report,
+            lockstep=LockstepOptions(speed=speed, max_ticks=max_ticks,
+                                     abort_after_s=args.abort_after,
+                                     reset_on_reconnect=args.reset_on_reconnect),
+            observers=observers)
+    except (UsageError, MappingError, ValueError, FileNotFoundError, KeyError, OSError) as e:
+        print(f"manta sitl: {e}", file=sys.stderr)
+        return 2
+    describe(ls, args.host)
+    return serve(ls, args.sessions)
+
+
 def build(args: argparse.Namespace, stepper, pilots: list[Pilot], overrides, speed,
           home: convert.Home) -> Lockstep:
     ports = {"px4": px4.DEFAULT_PORT, "ardupilot": ap.DEFAULT_PORT}
@@ -117,7 +158,10 @@ def describe(ls: Lockstep, host: str) -> None:
         print("\n".join(link.codec.mapping.describe()))
     px4_links = [link for link in ls.links if not isinstance(link, ArduPilotLink)]
     ap_links = [link for link in ls.links if isinstance(link, ArduPilotLink)]
-    if ap_links:
+    if ap_links and ap_links[0].follower is not None:
+        print("frames: following ArduPilot's frame_rate (its SIM_RATE_HZ, 1200 Hz by default): "
+              "the model's tick is compiled at 1 / that rate (--frame-rate or --dt-us pins it)")
+    elif ap_links:
         a = ap_links[0]
         print(f"frames: {a.frame_rate} Hz ({a.frame_us} us = {a.frame_us // a.tick_us} model "
               f"tick(s) of {a.tick_us} us); set ArduPilot's SIM_RATE_HZ to {a.frame_rate}")

@@ -5,7 +5,7 @@
 between the last two, so a reply without the leading newline is dropped), with no space after a
 colon (its older parser reads the value right after `"key":`):
 
-    timestamp       s, the sim clock
+    timestamp       s, the sim clock (to the microsecond; `encode_ns`: the nanosecond)
     imu.gyro        rad/s, body FRD            (the IMU's gyro, FLU -> FRD)
     imu.accel_body  m/s^2, body FRD            (the IMU's specific force: level at rest
                                                 reads (0, 0, -9.81))
@@ -31,7 +31,8 @@ class ArduPilotOptions:
 
     pwm_valid: a mapped channel's pulse outside this band (us) rejects the frame's command
       (ArduPilot's SERVOn_MIN/MAX range is 800..2200); 0 is "no pulse" (ArduPilot's idle output
-      before its motors are set up, or with MOT_SAFE_DISARM): the channel's input at pwm_min.
+      before its motors are set up, or with MOT_SAFE_DISARM): the channel's `no_pulse` input
+      (default its pwm_min end: a motor off).
     peer_timeout_s: no datagram from the peer for this long (wall time) ends the session (UDP
       has no hang-up: this is how an ArduPilot that exited is noticed).
     """
@@ -55,6 +56,7 @@ class ArduPilotOptions:
 _REPLY = (b'\n{"timestamp":%d.%06d,"imu":{"gyro":[%.9g,%.9g,%.9g],"accel_body":[%.9g,%.9g,%.9g]},'
           b'"position":[%.9g,%.9g,%.9g],"velocity":[%.9g,%.9g,%.9g],'
           b'"quaternion":[%.9g,%.9g,%.9g,%.9g]}\n')
+_REPLY_NS = _REPLY.replace(b"%d.%06d", b"%d.%09d", 1)     # the followed rate's exact clock
 
 
 _verdict = Verdict._make      # tuple.__new__ directly, without the NamedTuple's Python __new__
@@ -72,6 +74,7 @@ class ArduPilotCodec:
         self._att = m.truth["attitude"]
         self._table = [(c.index, c.name, c.lo, c.pwm_min, (c.hi - c.lo) / (c.pwm_max - c.pwm_min),
                         c.pwm_max) for c in mapping.channels]
+        self._idle = {c.name: c.idle for c in mapping.channels}
         self._last_index = max((c.index for c in mapping.channels), default=-1)
         self.home: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
@@ -82,6 +85,16 @@ class ArduPilotCodec:
 
     # -- bridge -> ArduPilot --------------------------------------------------------------------
     def encode(self, time_us: int, values: Mapping[str, Sequence[float]]) -> bytes:
+        """The reply at sim time `time_us` (whole microseconds)."""
+        return self._reply(_REPLY, *divmod(time_us, 1_000_000), values)
+
+    def encode_ns(self, time_ns: int, values: Mapping[str, Sequence[float]]) -> bytes:
+        """The reply at sim time `time_ns` (whole nanoseconds): frames of 1/1200 s then read
+        as 1/1200 s to ArduPilot (it re-derives its rate from the timestamps)."""
+        return self._reply(_REPLY_NS, *divmod(time_ns, 1_000_000_000), values)
+
+    def _reply(self, template: bytes, whole: int, fraction: int,
+               values: Mapping[str, Sequence[float]]) -> bytes:
         gx, gy, gz = values[self._gyro]
         ax, ay, az = values[self._accel]
         px, py, pz = values[self._pos]
@@ -89,7 +102,7 @@ class ArduPilotCodec:
         hx, hy, hz = self.home
         qw, qx, qy, qz = convert.quat_flu_enu_to_frd_ned(values[self._att])
         # FLU -> FRD: (x, -y, -z); ENU -> NED: (y, x, -z). Inlined: this runs every frame.
-        return _REPLY % (time_us // 1_000_000, time_us % 1_000_000, gx, -gy, -gz, ax, -ay, -az,
+        return template % (whole, fraction, gx, -gy, -gz, ax, -ay, -az,
                          py - hy, px - hx, hz - pz, vy, vx, -vz, qw, qx, qy, qz)
 
     # -- ArduPilot -> bridge --------------------------------------------------------------------
@@ -107,7 +120,7 @@ class ArduPilotCodec:
                 out[name] = lo + (p - p0) * scale
                 continue
             if p == 0:
-                out[name] = lo
+                out[name] = self._idle[name]
                 continue
             lo_ok, hi_ok = self.options.pwm_valid
             if p < lo_ok or p > hi_ok:

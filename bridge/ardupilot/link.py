@@ -12,9 +12,14 @@ caused: timestamp n * frame), and the tick waits until the next new frame arrive
 - a lower `frame_count`, or a frame from another address, is a new ArduPilot process: the
   session ends (`PeerGone`), and that frame opens the next one on a reset world;
 - anything that is not a servo frame is counted and ignored;
-- `frame_rate` must be the bridge's frame rate from the session's second frame on (the first
-  carries ArduPilot's start-up 1200 Hz, before it has seen the physics' time step); otherwise
-  the session ends with `FrameRateMismatch` naming both rates, and that process is ignored.
+- pinned (`frame_rate` given): `frame_rate` must be the bridge's frame rate from the session's
+  second frame on (the first carries ArduPilot's start-up 1200 Hz, before it has seen the
+  physics' time step); otherwise the session ends with `FrameRateMismatch` naming both rates,
+  and that process is ignored;
+- following (a `RateFollower` passed as `follower`): each frame's `frame_rate` is the step it
+  asks for; the follower switches the model's tick when it names another rate (more than 1 Hz
+  away: ArduPilot truncates the rate it re-derives from the timestamps to whole Hz), and the
+  replies carry the follower's exact clock.
 """
 from __future__ import annotations
 
@@ -26,6 +31,7 @@ from ..report import Reporter, default_reporter
 from ..transport import PeerGone
 from . import wire
 from .codec import ArduPilotCodec, ArduPilotOptions
+from .follow import RateFollower
 from .transport import Address, UdpEndpoint
 
 
@@ -45,8 +51,10 @@ class ArduPilotLink(LinkBase):
     def __init__(self, endpoint: UdpEndpoint, codec_factory: Callable[[], ArduPilotCodec], *,
                  frame_rate: int, frame_us: int, tick_us: int, index: int = 0,
                  options: ArduPilotOptions = ArduPilotOptions(),
-                 reporter: Reporter | None = None) -> None:
+                 reporter: Reporter | None = None,
+                 follower: RateFollower | None = None) -> None:
         self.transport = endpoint
+        self.follower = follower
         self.index = index
         self.name = f"ArduPilot instance {index} (UDP {endpoint.address})"
         self.frame_rate, self.frame_us, self.tick_us = frame_rate, frame_us, tick_us
@@ -56,6 +64,10 @@ class ArduPilotLink(LinkBase):
         self.codec = codec_factory()
         self.mapping = self.codec.mapping.craft
         self._channels = [(c.index, c.name, c.lo) for c in self.codec.mapping.channels]
+        # "armed": a motor driven above its low end (the thrusters' channels where there are
+        # any: a plane's surfaces sit mid-range whether ArduPilot is armed or not)
+        motors = [c for c in self._channels if c[1].endswith(".throttle")]
+        self._motors = motors or self._channels
         self.peer: Address | None = None
         self._refused: dict[Address, int] = {}     # refused process -> its frame_count
         self._garbage_waiting = 0
@@ -127,7 +139,9 @@ class ArduPilotLink(LinkBase):
         self.answered = False
         if self._owed:
             self._owed = False
-            self._reply = self.codec.encode(time_us, values)
+            f = self.follower
+            self._reply = (self.codec.encode(time_us, values) if f is None else
+                           self.codec.encode_ns(f.clock_ns(), values))
             self.transport.send_to(self._reply, self.peer)
 
     def pump(self, timeout: float) -> None:
@@ -169,7 +183,7 @@ class ArduPilotLink(LinkBase):
             if self._reply is not None:
                 self.transport.send_to(self._reply, addr)
             return
-        if frame.frame_rate != self.frame_rate:
+        if frame.frame_rate != self.frame_rate and self.follower is None:
             self._refuse(frame, addr)
         if count > last + 1:
             self.stats["missed"] += count - last - 1
@@ -183,6 +197,8 @@ class ArduPilotLink(LinkBase):
         raise PeerGone(f"a new ArduPilot process ({why}); re-synchronising")
 
     def _accept(self, frame: wire.ServoFrame) -> None:
+        if self.follower is not None:
+            self._follow(frame)
         self.frame_count = frame.frame_count
         self.started = self.answered = self._owed = True
         self.stats["frames"] += 1
@@ -208,10 +224,10 @@ class ArduPilotLink(LinkBase):
 
     @property
     def armed(self) -> bool:
-        """Whether a mapped channel drives its input above its low end (the JSON backend does
-        not say whether ArduPilot is armed)."""
+        """Whether a motor's channel (any channel, without thrusters) drives its input above its
+        low end (the JSON backend does not say whether ArduPilot is armed)."""
         pending = self._pending
-        return any(pending.get(name, lo) > lo for _, name, lo in self._channels)
+        return any(pending.get(name, lo) > lo for _, name, lo in self._motors)
 
     def _coalesce(self) -> None:
         """Drop copies of the accepted frame already queued behind it (ArduPilot resent it
@@ -223,6 +239,20 @@ class ArduPilotLink(LinkBase):
                 self.transport.push_back(*item)
                 return
             self.stats["coalesced"] += 1
+
+    def _follow(self, frame: wire.ServoFrame) -> None:
+        """The frame's step is 1 / its frame_rate: switch the model's tick when that is
+        another rate (a rate ArduPilot cannot mean ends the session)."""
+        f = self.follower
+        try:
+            switched = f.follow(frame.frame_rate)
+        except ValueError as e:          # that process stays refused, as a pinned mismatch
+            self._refused[self.peer] = frame.frame_count
+            raise FrameRateMismatch(f"{self.name}: frame {frame.frame_count}: {e}") from None
+        if switched and self.started:
+            self.report("info", f"{self.name}: ArduPilot now frames at {f.rate} Hz; the model "
+                                f"steps 1/{f.rate} s from sim time {float(f.clock):.6f} s")
+        self.frame_rate, self.frame_us = f.rate, f.dt_us
 
     def _refuse(self, frame: wire.ServoFrame, addr: Address) -> None:
         self._refused[addr] = frame.frame_count
