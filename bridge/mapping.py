@@ -28,7 +28,8 @@ from typing import Any, Mapping
 
 from . import convert
 from .guess import closest, guess_signal_map, map_template
-from .signals import SignalMap, SignalMapError, SignalView, signal_map_from_tables
+from .signals import (TRANSFORM_KEYS, SignalMap, SignalMapError, SignalView,
+                      signal_map_from_tables)
 from .steppers.base import Role, Signal
 
 
@@ -393,7 +394,8 @@ def load_map(path: str) -> dict[str | None, dict[str, Any]]:
     out = {}
     for craft, opts in mf.overrides.items():
         smap = mf.signal_maps[craft]
-        if smap.fields() or any(a.affine("px4") != (1.0, 0.0) for a in smap.actuators.values()):
+        if smap.fields() or any((a.scale, a.offset) != (1.0, 0.0)
+                                for a in smap.actuators.values()):
             raise MappingError([f"{path}: craft {craft!r} has a [signals] table or actuator "
                                 "transforms, which convert the stepper's values: load it with "
                                 "bridge.mapping.resolve_model(stepper, map_path=...)"])
@@ -422,8 +424,12 @@ def resolve_model(stepper: Any, *, map_path: str | None = None, autopilot: str =
         maps, overrides = {guessed.craft: guessed}, {guessed.craft: {}}
     named = _name_crafts(maps, stepper.signals)
     for craft, smap in list(named.items()):
-        opts = overrides.pop(_key_of(craft, maps), {})
-        overrides[craft] = {**opts, **smap.overrides(autopilot)}   # actuators, as parsed
+        opts = dict(overrides.pop(_key_of(craft, maps), {}))
+        if opts.get("actuators"):       # the autopilot's channel table, less the transforms
+            opts["actuators"] = _without_transforms(opts["actuators"], autopilot)
+        elif smap.actuators:            # a guessed map's channels
+            opts.update(smap.overrides(autopilot))
+        overrides[craft] = opts
     used = [m for m in named.values() if m.fields() or any(
         a.affine(autopilot) != (1.0, 0.0) for a in m.actuators.values())]
     if not used:
@@ -433,6 +439,21 @@ def resolve_model(stepper: Any, *, map_path: str | None = None, autopilot: str =
     except SignalMapError as e:
         raise MappingError(e.problems) from None
     return view, overrides
+
+
+def _without_transforms(table: Mapping[Any, Any], autopilot: str) -> dict[Any, Any]:
+    """An [actuators] table as the autopilot's channel parser reads it: the signal map's keys
+    (scale, offset; with PX4 the input's PWM band) are the SignalView's."""
+    drop = set(TRANSFORM_KEYS) | ({"pwm_min", "pwm_max"} if autopilot == "px4" else set())
+
+    def clean(entry):
+        if isinstance(entry, Mapping):
+            return {k: v for k, v in entry.items() if k not in drop}
+        if isinstance(entry, list):
+            return [clean(e) for e in entry]
+        return entry
+
+    return {k: clean(v) for k, v in table.items()}
 
 
 def _key_of(craft: str, maps: Mapping[str | None, SignalMap]) -> str | None:

@@ -526,9 +526,9 @@ def compile_map(smap: SignalMap, signals: Mapping[str, Signal], *,
                             + ("absent" if s is None else _what(s)) + "; it must be an input of "
                             f"size 1" + (f"; closest: {close}" if close else f"; inputs: {inputs}"))
             continue
-        if not (math.isfinite(act.min) and math.isfinite(act.max) and act.min < act.max):
-            problems.append(f"craft {smap.craft!r}, actuators[{index}]: min {act.min} must be "
-                            f"below max {act.max}")
+        if not (math.isfinite(act.min) and math.isfinite(act.max) and act.min != act.max):
+            problems.append(f"craft {smap.craft!r}, actuators[{index}]: min {act.min} and max "
+                            f"{act.max} must be finite and differ")
             continue
         scale, offset = act.affine(autopilot)
         if (scale, offset) != (1.0, 0.0):
@@ -671,26 +671,24 @@ def signal_map_from_tables(craft: str, signals: Mapping[str, Any] | None,
     return SignalMap(craft=craft, actuators=acts, **made)
 
 
+TRANSFORM_KEYS = ("scale", "offset")
+
+
 def _actuation(index: Any, target: Any, where: str, problems: list[str]
                ) -> tuple[int, Actuation] | None:
+    """The channel's Actuation where it has a transform (scale, offset, or a PWM band); other
+    channel forms (a name, a list of tables, an autopilot's own keys) are the autopilot's
+    channel table's to check."""
+    if not isinstance(target, Mapping) or "input" not in target or not (
+            set(target) & {"scale", "offset", "pwm_min", "pwm_max"}):
+        return None
     try:
         i = int(index)
     except (TypeError, ValueError):
         problems.append(f"{where}: actuator index {index!r} is not an integer")
         return None
-    if isinstance(target, str):
-        return i, Actuation(target)
-    if not isinstance(target, Mapping) or "input" not in target:
-        problems.append(f"{where}: actuators.{i} = {target!r} must be an input name or a table "
-                        "{input = name, min, max, scale, offset, pwm_min, pwm_max}")
-        return None
-    unknown = set(target) - _ACTUATION_KEYS
-    if unknown:
-        problems.append(f"{where}: actuators.{i}: unknown keys {sorted(unknown)}; known: "
-                        f"{sorted(_ACTUATION_KEYS)}")
-        return None
     try:
-        numbers = {k: float(v) for k, v in target.items() if k != "input"}
+        numbers = {k: float(v) for k, v in target.items() if k in _ACTUATION_KEYS - {"input"}}
     except (TypeError, ValueError) as e:
         problems.append(f"{where}: actuators.{i}: min, max, scale, offset, pwm_min, pwm_max "
                         f"must be numbers ({e})")

@@ -184,17 +184,18 @@ def test_map_file_signals_and_actuators(tmp_path):
     path.write_text(path.read_text().replace(
         'position = { source = ["lat", "lon", "alt"], frame = "WGS84" }\n', ''))
     view, overrides = resolve_model(_raw(), map_path=str(path))
-    assert overrides["quad"]["actuators"] == {0: {"input": "rpm[1]", "min": 0.0, "max": 1.0}}
+    # the channel table as PX4's mapping reads it; the pulse band is the SignalView's
+    assert overrides["quad"]["actuators"] == {"0": {"input": "rpm[1]"}}
     view.step({"rpm[1]": 0.25})
     assert view.inner.stepped == [{"rpm[1]": 1250.0}], "PX4: the input takes the pulse"
     bad = tmp_path / "bad.toml"
     bad.write_text('[signals]\naccl = { source = "a" }\ngyro = { source = "w", units = "x" }\n'
-                   '[actuators]\n0 = { input = "u", gain = 2 }\n')
+                   '[actuators]\n0 = { input = "u", scale = "two" }\n')
     with pytest.raises(MappingError) as e:
         read_map(str(bad))
     text = str(e.value)
     assert "unknown field 'accl'; did you mean ['accel']" in text
-    assert "unknown keys ['units']" in text and "unknown keys ['gain']" in text
+    assert "unknown keys ['units']" in text and "must be numbers" in text
 
 
 def test_mapped_gps_velocity_and_altitude_reach_px4_instead_of_synthesised_ones():
