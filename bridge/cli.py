@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 
 # load_stepper, load_world, _warn_if_no_ground: the names other modules import from here
+from .map_cli import add_map_arguments
 from .observe_rerun import add_rerun_arguments
 from .session import _warn_if_no_ground, load_stepper, load_world, run  # noqa: F401
 
@@ -45,9 +46,9 @@ def register(subparsers) -> argparse.ArgumentParser:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("model", help="a Python file defining build() -> World, or an FMI 2.0 CS .fmu")
-    p.add_argument("--map", help="TOML mapping overrides (imu, mag, gps, actuators per craft; "
-                                 "autopilot and port per craft)")
+    p.add_argument("model", help="a Python file defining build() -> World, or an FMI 2.0 or 3.0 "
+                                 "co-simulation .fmu")
+    add_map_arguments(p)
     p.add_argument("--host", default="127.0.0.1", help="bind address (default loopback)")
     p.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4",
                    help="px4 (MAVLink HIL over TCP, default) or ardupilot (JSON backend, UDP), "

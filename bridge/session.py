@@ -15,7 +15,8 @@ from . import convert
 from .ardupilot import assemble as ap
 from .ardupilot.link import ArduPilotLink
 from .fleet import Pilot, fleet_lockstep, load_pilots, plan_pilots
-from .mapping import MappingError, crafts_of, load_map
+from .map_cli import print_model, write_map
+from .mapping import MappingError, crafts_of, load_map, resolve_model
 from .observe import FlightLog, StatusLine
 from .observe_rerun import rerun_observers
 from .px4 import assemble as px4
@@ -73,14 +74,25 @@ def run(args: argparse.Namespace) -> int:
             args.dt_us = (None if fmu else ap.DEFAULT_TICK_US) if ardupilot \
                 else px4.DEFAULT_TICK_US
         stepper = load_stepper(args)
+        if args.write_map:
+            return write_map(stepper, args.model)
+        stepper, overrides = resolve_model(stepper, map_path=args.map, home=home,
+                                           autopilot=_one_autopilot(args.autopilot, given))
         pilots = plan_pilots(crafts_of(stepper.signals), autopilot=args.autopilot, given=given)
-        overrides = load_map(args.map) if args.map else {}
         ls = build(args, stepper, pilots, overrides, speed, home)
     except (UsageError, MappingError, ValueError, FileNotFoundError, KeyError, OSError) as e:
         print(f"manta sitl: {e}", file=sys.stderr)
         return 2
+    print_model(stepper)
     describe(ls, args.host)
     return serve(ls, args.sessions)
+
+
+def _one_autopilot(default: str, given) -> str:
+    """The autopilot a signal map's actuators are read for (PWM bands differ): the map's own
+    where all its crafts name the same one, else --autopilot."""
+    kinds = {t["autopilot"] for t in given.values() if t.get("autopilot")}
+    return kinds.pop() if len(kinds) == 1 else default
 
 
 def _follows_ardupilot(args: argparse.Namespace, given) -> bool:
