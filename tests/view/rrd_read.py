@@ -1,7 +1,14 @@
 """Reading a .rrd back with Rerun's own reader: entity -> {column: values} (time in s)."""
 from __future__ import annotations
 
+import os
+import shutil
+import signal
+import subprocess
+import sys
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Any, Iterator
 
 import numpy as np
 
@@ -36,3 +43,25 @@ def read_rrd(path: str | Path) -> dict[str, dict[str, list]]:
             for k in entity:
                 entity[k] = [entity[k][i] for i in order]
     return out
+
+
+@contextmanager
+def rerun_process(args: list[str], **popen: Any) -> Iterator[subprocess.Popen]:
+    """`rerun ARGS` in its own process group, stopped with all its children on exit: the
+    `rerun` console script runs the viewer binary as a child, which a plain terminate() of the
+    script would leave running."""
+    exe = shutil.which("rerun") or str(Path(sys.executable).with_name("rerun"))
+    proc = subprocess.Popen([exe, *args], start_new_session=True, **popen)
+    try:
+        yield proc
+    finally:
+        for sig, wait in ((signal.SIGTERM, 10), (signal.SIGKILL, 10)):
+            try:
+                os.killpg(proc.pid, sig)
+            except ProcessLookupError:
+                break
+            try:
+                proc.wait(wait)
+                break
+            except subprocess.TimeoutExpired:
+                continue

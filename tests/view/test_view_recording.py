@@ -1,7 +1,6 @@
 """Rerun recordings of a run, a batch and a bounding-box camera, read back with Rerun's reader."""
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -9,7 +8,7 @@ import pytest
 
 pytest.importorskip("rerun", reason="pip install 'manta[view]' (or pip install rerun-sdk)")
 
-from rrd_read import read_rrd  # noqa: E402
+from rrd_read import read_rrd, rerun_process  # noqa: E402
 
 from manta import Sim, load_model  # noqa: E402
 from manta.cli import main  # noqa: E402
@@ -120,7 +119,6 @@ def test_view_live_to_a_running_viewer(tmp_path):
     """connect=URL streams to a running Rerun (here `rerun --save`, which writes what it
     receives): the same entities arrive."""
     import os
-    import shutil
     import socket
     import subprocess
     import time
@@ -128,12 +126,9 @@ def test_view_live_to_a_running_viewer(tmp_path):
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     saved = tmp_path / "received.rrd"
-    rerun = shutil.which("rerun") or str(Path(sys.executable).with_name("rerun"))
     env = {**os.environ, "XDG_CONFIG_HOME": str(tmp_path / "config")}
-    server = subprocess.Popen([rerun, "--bind", "127.0.0.1", "--port", str(port), "--save",
-                               str(saved)], env=env, stdout=subprocess.DEVNULL,
-                              stderr=subprocess.DEVNULL)
-    try:
+    with rerun_process(["--bind", "127.0.0.1", "--port", str(port), "--save", str(saved)],
+                       env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL):
         for _ in range(100):  # until it listens
             with socket.socket() as s:
                 if s.connect_ex(("127.0.0.1", port)) == 0:
@@ -151,6 +146,3 @@ def test_view_live_to_a_running_viewer(tmp_path):
         rrd = read_rrd(saved)
         np.testing.assert_allclose(_one(rrd["/world/quad"]["Transform3D:translation"]),
                                    traj["quad.position"], rtol=1e-6, atol=1e-7)
-    finally:
-        server.terminate()
-        server.wait(10)

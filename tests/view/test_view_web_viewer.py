@@ -17,6 +17,7 @@ import pytest
 pytest.importorskip("rerun", reason="pip install 'manta[view]' (or pip install rerun-sdk)")
 
 from headless_chromium import INSTALL, find_chromium, screenshot  # noqa: E402
+from rrd_read import rerun_process  # noqa: E402
 
 from manta.cli import main  # noqa: E402
 
@@ -69,11 +70,9 @@ def test_view_web_viewer_renders_a_run(tmp_path):
     rerun = [shutil.which("rerun") or str(Path(os.sys.executable).with_name("rerun"))]
     subprocess.run([*rerun, "analytics", "disable"], env=env, capture_output=True, timeout=60)
     web, grpc = _free_port(), _free_port()
-    server = subprocess.Popen([*rerun, "--web-viewer", str(rrd), "--bind", "127.0.0.1",
-                               "--web-viewer-port", str(web), "--port", str(grpc)],
-                              env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                              text=True)
-    try:
+    with rerun_process(["--web-viewer", str(rrd), "--bind", "127.0.0.1",
+                        "--web-viewer-port", str(web), "--port", str(grpc)],
+                       env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL):
         _wait_http(f"http://127.0.0.1:{web}/", timeout=60)
         source = urllib.parse.quote(f"rerun+http://127.0.0.1:{grpc}/proxy", safe="")
         png = tmp_path / "viewer.png"
@@ -85,9 +84,3 @@ def test_view_web_viewer_renders_a_run(tmp_path):
         assert drawn, f"the web viewer did not draw the recording; screenshot: {ARTIFACT}"
         img = __import__("matplotlib.image", fromlist=["imread"]).imread(str(png))
         assert img.shape[:2] == (800, 1200) and np.ptp(img[..., :3]) > 0.5
-    finally:
-        server.terminate()
-        try:
-            server.wait(10)
-        except subprocess.TimeoutExpired:
-            server.kill()
