@@ -132,12 +132,49 @@ def test_noise_free_sensors_are_reported_as_stale_for_px4():
 
 
 def test_speed_factor_paces_the_clock():
+    """1 s of sim time at speed 5 takes at least 0.2 s of wall time (less the first tick);
+    how much more depends on the machine's load, so the schedule itself is checked on a fake
+    clock below."""
     import time
     ls, _, _ = lockstep(Px4Like(silent=0), speed=5.0, max_ticks=250)      # 1 s of sim time
     t = time.monotonic()
     ls.serve(1)
-    wall = time.monotonic() - t
-    assert 0.17 < wall < 0.6, wall
+    assert time.monotonic() - t > 0.17
+
+
+class _FakeClock:
+    """time.monotonic and time.sleep for bridge.pacing: sleeping advances the clock."""
+
+    def __init__(self) -> None:
+        self.now, self.slept = 100.0, []
+
+    def monotonic(self) -> float:
+        return self.now
+
+    def sleep(self, s: float) -> None:
+        self.slept.append(s)
+        self.now += s
+
+
+def test_pacer_holds_tick_n_until_its_wall_time(monkeypatch):
+    import bridge.pacing as pacing
+    clock = _FakeClock()
+    monkeypatch.setattr(pacing, "time", clock)
+    pacer = pacing.Pacer(4000, slack_s=0.25)
+    pacer.wait(0, 2.0)                       # a new speed starts the schedule at tick 0
+    assert clock.slept == []
+    for n in range(1, 6):                    # tick n waits until t0 + n * 4 ms / 2
+        pacer.wait(n, 2.0)
+        assert clock.now == pytest.approx(100.0 + n * 0.002)
+    clock.now += 0.1                         # behind by less than the slack: no sleep ...
+    pacer.wait(6, 2.0)
+    assert len(clock.slept) == 5
+    clock.now += 1.0                         # ... behind by more: the schedule is rebased
+    pacer.wait(7, 2.0)
+    pacer.wait(8, 2.0)
+    assert clock.slept[-1] == pytest.approx(0.002)
+    pacer.wait(9, None)                      # no pacing: never sleeps
+    assert len(clock.slept) == 6
 
 
 def test_status_line_and_log_are_written(tmp_path):
