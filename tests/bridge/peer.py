@@ -220,7 +220,7 @@ def answer(w: Wire, args, i: int, m, ctl: Controller, out: dict) -> None:
     if args.delay_every and i % args.delay_every == 0 and i > args.silent:
         # In lockstep the bridge sends HIL_SENSOR n+1 only after the answer to n, so the
         # number of sensors received but not yet answered, once settled, never grows.
-        time.sleep(0.02)
+        time.sleep(args.delay_s)
         backlog = out["sensor"] + w.sensors_queued() - out["answered"]
         if backlog > out.setdefault("_backlog", backlog):
             out["lockstep_violations"] += 1
@@ -281,6 +281,7 @@ def main(argv=None) -> None:
     p.add_argument("--no-state", dest="request_state", action="store_false")
     p.add_argument("--armed", action="store_true")
     p.add_argument("--delay-every", type=int, default=0)
+    p.add_argument("--delay-s", type=float, default=0.02, help="how long each --delay-every waits")
     p.add_argument("--gap-every", type=int, default=0)
     p.add_argument("--hold-from", type=int, default=None)
     p.add_argument("--pause-at", type=int, default=None)

@@ -180,7 +180,10 @@ def test_two_crafts_two_peers(flight_factory):
     ports = flight.ports
     assert len(ports) == 2 and ports[0] != ports[1]
     common = ["fly", "--ticks", "150", "--control", "hover", "--hover", repr(HOVER)]
-    (a, b), (s,) = flight.run(common + ["--delay-every", "7"], common + ["--gap-every", "7"])
+    # a holds its answer 60 ms every 7th tick; b then waits for the world at least 10 ms (the
+    # margin covers b itself answering late on a loaded machine)
+    (a, b), (s,) = flight.run(common + ["--delay-every", "7", "--delay-s", "0.06"],
+                              common + ["--gap-every", "7"])
     assert a["lockstep_violations"] == 0
     assert b["min_gap"] > 0.010, "the world stepped before every instance had answered"
     assert a["dt_set"] == b["dt_set"] == [4000]
