@@ -122,3 +122,19 @@ def live_sockets() -> int:
     import socket
     gc.collect()
     return sum(isinstance(o, socket.socket) and o.fileno() >= 0 for o in gc.get_objects())
+
+
+def serve_cycles(ls, cycler: Cycler, survivor: subprocess.Popen, *observers):
+    """Serve one world session of `ls` while `cycler` kills and restarts its peer; the links
+    are closed and every peer process still alive is killed, whatever happens. Returns the
+    session's summary."""
+    from bridge.scheduler import close
+    ls.observers += [cycler, *observers]
+    try:
+        (summary,) = ls.serve(1, connect_timeout_s=90)
+    finally:
+        close(ls)
+        for p in (survivor, cycler.proc):
+            if p is not None and p.poll() is None:
+                kill9(p)
+    return summary

@@ -3,10 +3,10 @@ sockets, file descriptors or threads, no growth in memory, and the survivor neve
 from __future__ import annotations
 
 import pytest
-from fleet_peers import PX4_PEER, Cycler, Script, kill9, spawn, strictly_increasing
+from fleet_peers import PX4_PEER, Cycler, Script, kill9, serve_cycles, spawn, strictly_increasing
 
 from bridge.report import Collect
-from bridge.scheduler import LockstepOptions, close
+from bridge.scheduler import LockstepOptions
 from bridge.px4.assemble import px4_lockstep
 
 from .test_fleet_peers import pid, swarm_stepper
@@ -26,14 +26,7 @@ def test_50_kill_9_and_reconnect_cycles_leak_nothing():
                                          str(10 ** 8), output=False),
                     cycles=CYCLES, key="actuator", finish=lambda: kill9(survivor))
     script = Script()
-    ls.observers += [cycler, script]
-    try:
-        (s,) = ls.serve(1, connect_timeout_s=90)
-    finally:
-        close(ls)
-        for p in (survivor, cycler.proc):
-            if p is not None and p.poll() is None:
-                kill9(p)
+    s = serve_cycles(ls, cycler, survivor, script)
     assert cycler.done == CYCLES
     quad1 = [v for v in s.vehicles if v.craft == "quad1"]
     quad0 = [v for v in s.vehicles if v.craft == "quad0"]

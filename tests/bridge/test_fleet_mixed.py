@@ -14,7 +14,7 @@ from bridge.fleet import Frames, Pilot, fleet_lockstep, frames_for
 from bridge.report import Collect
 from bridge.scheduler import LockstepOptions, close
 
-from .test_fleet_peers import hover, pid, swarm_stepper
+from .test_fleet_peers import pid, swarm_stepper
 
 TICK = 1000
 
@@ -91,7 +91,7 @@ def _joined_tick(rep: Collect, craft: str) -> list[int]:
 
 @pytest.mark.slow
 def test_50_kill_9_and_restart_cycles_of_ardupilot_beside_a_px4_leak_nothing():
-    from fleet_peers import Cycler
+    from fleet_peers import Cycler, serve_cycles
     script = Script()
     ls = fleet_lockstep(swarm_stepper(2, dt_us=TICK),
                         pilots=[Pilot("quad0", "px4"), Pilot("quad1", "ardupilot")],
@@ -104,14 +104,7 @@ def test_50_kill_9_and_restart_cycles_of_ardupilot_beside_a_px4_leak_nothing():
                                          str(10 ** 8), "--rate", "1000", "--control", "zero",
                                          output=False),
                     cycles=50, key="frames", finish=lambda: kill9(survivor))
-    ls.observers += [cycler, script]
-    try:
-        (s,) = ls.serve(1, connect_timeout_s=90)
-    finally:
-        close(ls)
-        for p in (survivor, cycler.proc):
-            if p is not None and p.poll() is None:
-                kill9(p)
+    s = serve_cycles(ls, cycler, survivor, script)
     assert cycler.done == 50
     assert len([v for v in s.vehicles if v.craft == "quad1"]) == 50
     assert len([v for v in s.vehicles if v.craft == "quad0"]) == 1, "PX4 flew through them all"

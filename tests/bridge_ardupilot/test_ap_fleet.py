@@ -8,7 +8,7 @@ import re
 
 import pytest
 from ardupilot_testkit import RATE, TICK_US
-from fleet_peers import AP_PEER, Cycler, Script, kill9, spawn, strictly_increasing
+from fleet_peers import AP_PEER, Cycler, Script, kill9, serve_cycles, spawn, strictly_increasing
 from peer_process import collect
 
 from bridge.ardupilot.assemble import ardupilot_lockstep
@@ -88,14 +88,7 @@ def test_50_kill_9_and_restart_cycles_of_an_ardupilot_leak_nothing():
                                          str(10 ** 8), "--rate", str(RATE), "--control", "zero",
                                          output=False),
                     cycles=CYCLES, key="frames", finish=lambda: kill9(survivor))
-    ls.observers += [cycler, script]
-    try:
-        (s,) = ls.serve(1, connect_timeout_s=90)
-    finally:
-        close(ls)
-        for p in (survivor, cycler.proc):
-            if p is not None and p.poll() is None:
-                kill9(p)
+    s = serve_cycles(ls, cycler, survivor, script)
     assert cycler.done == CYCLES
     quad1 = [v for v in s.vehicles if v.craft == "quad1"]
     assert len(quad1) == CYCLES and all(v.stats["frames"] >= 20 for v in quad1)
