@@ -53,20 +53,35 @@ def hover_throttle() -> float:
 def build(noise: bool = True, ground: bool = False) -> World:
     """The world: gravity, air, Earth's magnetic field and the quadrotor `quad`; with `ground`,
     a ground plane and four landing legs."""
+    world = environment(ground=ground)
+    add_quadrotor(world, "quad", noise=noise, legs=ground)
+    return world
+
+
+def environment(*, ground: bool) -> World:
+    """Gravity, air and Earth's magnetic field; with `ground`, the ground plane at GROUND_Z."""
     world = World()
     world.add(GravityField(g=(0.0, 0.0, -G)))
     world.add(DensityField(rho=1.225))
     world.add(MagneticField(B=EARTH_FIELD_ENU))
-    quad = world.add(Craft("quad"))
-    quad.add(Mass("body", mass=MASS, moi=INERTIA))
-    s = 1.0 if noise else 0.0
-    for name, x, y, spin in ROTORS:
-        quad.add(Thruster(name, transform=(x, y, 0.0),
-                          force_quadratic=(0.0, 0.0, MAX_THRUST),
-                          torque_quadratic=(0.0, 0.0, -spin * KM * MAX_THRUST)))
     if ground:
         world.add(CollisionField(planes=[Plane(point=(0.0, 0.0, GROUND_Z),
                                                normal=(0.0, 0.0, 1.0))]))
+    return world
+
+
+def add_quadrotor(world: World, name: str, *, position=(0.0, 0.0, 0.0), noise: bool = True,
+                  legs: bool = False) -> Craft:
+    """The example quadrotor as craft `name` of `world`, at `position` (world ENU, m); with
+    `legs`, four landing legs LEG_LENGTH below its origin."""
+    quad = world.add(Craft(name, position=position))
+    quad.add(Mass("body", mass=MASS, moi=INERTIA))
+    s = 1.0 if noise else 0.0
+    for rotor, x, y, spin in ROTORS:
+        quad.add(Thruster(rotor, transform=(x, y, 0.0),
+                          force_quadratic=(0.0, 0.0, MAX_THRUST),
+                          torque_quadratic=(0.0, 0.0, -spin * KM * MAX_THRUST)))
+    if legs:
         for i, (x, y) in enumerate(((0.15, 0.15), (0.15, -0.15), (-0.15, 0.15), (-0.15, -0.15))):
             quad.add(Collider(f"leg{i + 1}", transform=(x, y, -LEG_LENGTH), friction=20.0))
     quad.add(DragSurface.isotropic_quadratic("airframe", area=0.05, drag_coefficient=1.0))
@@ -74,7 +89,7 @@ def build(noise: bool = True, ground: bool = False) -> World:
                  gyro_bias_sigma=1e-4 * s, accel_bias_sigma=1e-3 * s))
     quad.add(Magnetometer("mag", B_noise_sigma=1e-7 * s))
     quad.add(PositionSensor("gps", rate=10.0, position_noise_sigma=0.3 * s))
-    return world
+    return quad
 
 
 def throttles(u: float) -> dict[str, float]:

@@ -20,10 +20,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import quadrotor as q  # noqa: E402
 
-from manta import Craft, DensityField, GravityField, MagneticField, World  # noqa: E402
-from manta.fields import CollisionField, Plane  # noqa: E402
-from manta.parts import IMU, Collider, DragSurface, Magnetometer, Mass, PositionSensor, \
-    Thruster  # noqa: E402
+from manta import World  # noqa: E402
 
 DEFAULT_N = 4
 SPACING = 3.0       # m between neighbours: well clear of each other's rotors
@@ -41,35 +38,10 @@ def build(noise: bool = True, n: int | None = None, ground: bool = True,
           spacing: float = SPACING) -> World:
     """N quadrotors (default $MANTA_SWARM_N or 4) named quad0..quad<N-1> on a grid."""
     n = _count(n)
-    world = World()
-    world.add(GravityField(g=(0.0, 0.0, -q.G)))
-    world.add(DensityField(rho=1.225))
-    world.add(MagneticField(B=q.EARTH_FIELD_ENU))
-    if ground:
-        world.add(CollisionField(planes=[Plane(point=(0.0, 0.0, q.GROUND_Z),
-                                               normal=(0.0, 0.0, 1.0))]))
+    world = q.environment(ground=ground)
     for k, (east, north) in enumerate(grid(n, spacing)):
-        add_quadrotor(world, f"quad{k}", position=(east, north, 0.0), noise=noise, legs=ground)
+        q.add_quadrotor(world, f"quad{k}", position=(east, north, 0.0), noise=noise, legs=ground)
     return world
-
-
-def add_quadrotor(world: World, name: str, *, position, noise: bool, legs: bool) -> Craft:
-    """The example quadrotor (examples/quadrotor.py's parts and constants) as craft `name`."""
-    quad = world.add(Craft(name, position=position))
-    quad.add(Mass("body", mass=q.MASS, moi=q.INERTIA))
-    s = 1.0 if noise else 0.0
-    for rotor, x, y, spin in q.ROTORS:
-        quad.add(Thruster(rotor, transform=(x, y, 0.0), force_quadratic=(0.0, 0.0, q.MAX_THRUST),
-                          torque_quadratic=(0.0, 0.0, -spin * q.KM * q.MAX_THRUST)))
-    if legs:
-        for i, (x, y) in enumerate(((0.15, 0.15), (0.15, -0.15), (-0.15, 0.15), (-0.15, -0.15))):
-            quad.add(Collider(f"leg{i + 1}", transform=(x, y, -q.LEG_LENGTH), friction=20.0))
-    quad.add(DragSurface.isotropic_quadratic("airframe", area=0.05, drag_coefficient=1.0))
-    quad.add(IMU("imu", gyro_noise_sigma=0.003 * s, accel_noise_sigma=0.03 * s,
-                 gyro_bias_sigma=1e-4 * s, accel_bias_sigma=1e-3 * s))
-    quad.add(Magnetometer("mag", B_noise_sigma=1e-7 * s))
-    quad.add(PositionSensor("gps", rate=10.0, position_noise_sigma=0.3 * s))
-    return quad
 
 
 def _count(n: int | None) -> int:
