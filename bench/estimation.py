@@ -23,7 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import quadrotor as q  # noqa: E402
 from _timing import best  # noqa: E402
-from manta.backend import Evaluator, compiled  # noqa: E402
+from manta.runtime.backend import Evaluator, compiled  # noqa: E402
 from manta.control._model import jacobian_function  # noqa: E402
 from manta.estimation import EKF  # noqa: E402
 from manta.estimation import tangent as tg  # noqa: E402

@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import argparse
 
-# load_stepper, load_world, _warn_if_no_ground: the names other modules import from here
 from .map_cli import add_map_arguments
 from .observe_rerun import add_rerun_arguments
-from .session import _warn_if_no_ground, load_stepper, load_world, run  # noqa: F401
+from .models import load_stepper, load_world, warn_if_no_ground  # noqa: F401 (importable here)
+from .session import run  # noqa: F401
 
 EPILOG = """\
 pacing: lockstep runs as fast as PX4 answers (often 10x real time or more). A ground station's

@@ -1,6 +1,6 @@
 """Sensors the bridge adds on the autopilot's behalf: barometer and GPS velocity noise.
 
-Noise is drawn from manta's counter-based generator (`manta.rng`) keyed by (seed, tick), never
+Noise is drawn from manta's counter-based generator (`manta.runtime.rng`) keyed by (seed, tick), never
 from a stateful generator, so the same seed gives the same stream bit for bit at any pacing
 and whatever the order in which crafts are served.
 """
@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from manta import rng
+from manta.runtime import rng
 
 from . import convert
 

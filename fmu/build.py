@@ -127,7 +127,7 @@ def _compiler_version(cc: str) -> str:
 
 def cache_dir() -> Path:
     """`fmu/` inside manta's compiled-code cache (MANTA_CACHE, default ~/.cache/manta)."""
-    from manta.backend import cache_dir as manta_cache
+    from manta.runtime.backend import cache_dir as manta_cache
     return Path(manta_cache()) / "fmu"
 
 

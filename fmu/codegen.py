@@ -24,7 +24,7 @@ VERSION_SOURCES = {2: "manta_fmi2.c", 3: "manta_fmi3.c"}
 WRAPPER_SOURCES = (VERSION_SOURCES[2],) + CORE_SOURCES  # the FMI 2.0 set (kept for callers)
 WRAPPER_HEADERS = ("manta_fmu.h", "manta_tick_config.h", "manta_api.h")
 FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
-RNG_HEADER = "manta_rng.h"  # the core's C form of manta.rng (manta/csrc), one copy for both
+RNG_HEADER = "manta_rng.h"  # the core's C form of manta.runtime.rng (manta/runtime/csrc), one copy for both
 TICK_C, TICK_H, MODEL_C = "manta_tick.c", "manta_tick.h", "manta_model.c"
 DERIV_C = "manta_tick_derivatives.c"
 _SIGNATURE = ("t", "x", "u", "w", "p")
@@ -140,8 +140,8 @@ def _fmpy_c_code():
 
 
 def rng_header() -> str:
-    """manta/csrc/manta_rng.h: the generator of manta/rng.py in C, bit for bit."""
-    return (resources.files("manta") / "csrc" / RNG_HEADER).read_text(encoding="utf-8")
+    """manta/runtime/csrc/manta_rng.h: the generator of manta/runtime/rng.py in C, bit for bit."""
+    return (resources.files("manta.runtime") / "csrc" / RNG_HEADER).read_text(encoding="utf-8")
 
 
 def _c_double(v: float, what: str) -> str:

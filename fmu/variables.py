@@ -99,7 +99,7 @@ def build_table(tick, *, seed: int = 0, noise: bool = True) -> VariableTable:
                 variables.append(_real(rng, slot, k, name, vr))
                 vr += 1
     variables.append(Variable(NOISE_SEED, vr, "Integer", "parameter", "fixed", "exact", int(seed),
-                              description="seed of the noise generator (manta.rng); the same "
+                              description="seed of the noise generator (manta.runtime.rng); the same "
                               "seed as Sim(seed=...) gives the same noisy run"))
     variables.append(Variable(NOISE_ENABLED, vr + 1, "Boolean", "parameter", "fixed", "exact",
                               bool(noise), description="draw the noise channels (false: all noise 0)"))

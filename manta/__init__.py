@@ -3,14 +3,15 @@
 The tick drives `Sim`, the estimators, the FMU exporter (`fmu`) and the SITL bridge (`bridge`).
 """
 from . import fields, ir, parts
-from .craft import Craft, RootPart, TickContext
+from .craft import Craft, RootPart
 from .dynamics.tether import Tether
 from .fields import DensityField, FlowField, GravityField, MagneticField
 from .model_file import load_model, load_world
-from .noise import NoiseDriver
-from .sim import Sim
-from .tick import Tick
-from .trajectory import Trajectory
+from .stepping.noise import NoiseDriver
+from .stepping.sim import Sim
+from .trace.context import TickContext
+from .trace.tick import Tick
+from .stepping.trajectory import Trajectory
 from .world import World
 
 __version__ = "0.2.0"

@@ -33,9 +33,6 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-# Models by file (picklable to any worker) come from the one loader; the names stay importable.
-from .model_file import ModelCallable as _ModelCallable  # noqa: F401
-from .model_file import ModelFile
 
 _MAX_CHUNK = 256
 _CHUNK_BYTES = 256 * 2 ** 20  # recorded trajectory memory per chunk (default record: all)
@@ -151,13 +148,12 @@ def _build_key(build: Any) -> str:
     """What identifies `build` across processes: its pickle (by value for functions of
     `__main__` and closures, constants and captured values included), hashed."""
     import cloudpickle
-    if isinstance(build, ModelFile):
-        return build.key  # the file's content: an edited model is a new key
+    # A MODEL.py's ModelFile pickles as its path and content digest: an edited model is a new key.
     return hashlib.sha256(cloudpickle.dumps(build)).hexdigest()
 
 
 def _simulator(job: _Job) -> Any:
-    from .batch import BatchSim
+    from .stepping.batch import BatchSim
     key = (job.build_key, job.dt, job.count, job.parameters, job.backend, job.integrator,
            job.noise)
     sim = _SIM_CACHE.get(key)
@@ -311,7 +307,7 @@ def replay(build: Callable, row: Mapping[str, Any], *, duration: float, dt: floa
     table's columns, `name` or `name[1]`, `name[2]`, ...); returns its Trajectory. With dict
     inputs this is the unbatched `Sim`; closed-loop `inputs(t, sim)` get a batch of one
     (copy 0 of a batch is the unbatched Sim), so they see the shapes they saw in the campaign."""
-    from .sim import Sim
+    from .stepping.sim import Sim
     world = build()
     batch = {"batch": 1} if callable(inputs) else {}
     sim = Sim(world, dt, seed=int(row["seed"]), parameters=parameters, **batch, **sim_kwargs)

@@ -13,7 +13,7 @@ import numpy as np
 
 def _run(args: argparse.Namespace) -> int:
     from .model_file import ModelFileError, load_model
-    from .sim import Sim
+    from .stepping.sim import Sim
     try:
         model = load_model(args.model)
         sim = Sim(model.world(), args.dt, seed=args.seed, backend=args.backend)
@@ -44,7 +44,7 @@ def run_metrics(model: Any, traj: Any) -> dict[str, float]:
     if model.metrics is None:
         return {}
     from .campaign import metric_columns
-    from .batch import BatchTrajectory
+    from .stepping.batch import BatchTrajectory
     one = BatchTrajectory(traj.t, *({k: v[None] for k, v in d.items()} for d in
                                     (traj.states, traj.outputs, traj.inputs)),
                           dict(traj.fresh), dt=traj.dt, seeds=np.array([traj.seed]),

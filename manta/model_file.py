@@ -216,7 +216,7 @@ class Model:
 
     def run(self, duration: float, *, dt: float = 0.004, seed: int = 0, **sim_kwargs: Any) -> Any:
         """One run under the model's inputs or controller: a Trajectory."""
-        from .sim import Sim
+        from .stepping.sim import Sim
         progress = sim_kwargs.pop("progress", None)
         sim = Sim(self.world(), dt, seed=seed, **sim_kwargs)
         return sim.run(duration, inputs=self.drive(sim), progress=progress)

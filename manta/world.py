@@ -82,7 +82,7 @@ class World:
 
     def initial_state(self) -> dict[str, np.ndarray]:
         """The seed dict: every state slot's initial value and every input's seeded value."""
-        from .trace import collect
+        from .trace.tracing import collect
         spec = collect(self.finalize(), 1.0, ())
         out = spec.state.unpack(spec.state.defaults())
         out.update(spec.inputs.unpack(spec.inputs.defaults()))
@@ -91,6 +91,6 @@ class World:
     def compile(self, dt: float, *, integrator: str = "rk4", parameters: Any = ()) -> Any:
         """Trace the world into a Tick at step `dt` (s). `parameters` names promotable
         Parameters (`"<craft>.<part>.<param>"`) to make live graph inputs, or "all"."""
-        from .tick import build
+        from .trace.tick import build
         self.finalize()
         return build(self, dt, integrator=integrator, parameters=parameters)

@@ -138,9 +138,9 @@ def following_stepper(args: Any) -> RateFollower:
     (first compiled at its default 1200 Hz)."""
     from pathlib import Path
 
-    from ..session import _warn_if_no_ground, load_world
+    from ..models import load_world, warn_if_no_ground
     path = Path(args.model)
     world = load_world(path, noise=not args.no_noise)
-    _warn_if_no_ground(world, path)
+    warn_if_no_ground(world, path)
     return RateFollower(world, seed=args.seed, noise=not args.no_noise,
                         backend=getattr(args, "backend", "vm"))

@@ -13,7 +13,7 @@ import warnings
 from dataclasses import dataclass, field
 from typing import Mapping, NamedTuple, Sequence
 
-from manta.rates import due, next_due
+from manta.stepping.rates import due, next_due
 
 from .. import convert
 from ..link_base import Verdict
@@ -70,7 +70,7 @@ _STATE_RANGES = ((_I32_MIN, _I32_MAX),) * 3 + (_I16,) * 3 + (_U16,) * 2 + (_I16,
 
 
 class _Due:
-    """manta.rates.due(n) for one rate, O(1) per tick when asked in increasing n."""
+    """manta.stepping.rates.due(n) for one rate, O(1) per tick when asked in increasing n."""
 
     def __init__(self, dt: float, rate: float | None) -> None:
         self.dt, self.rate = dt, rate

@@ -1,6 +1,6 @@
 /* manta FMU core: logging, memory, resource URIs, initialisation and the tick loop.
  *
- * The tick loop mirrors manta/rates.py and manta/rng.py exactly:
+ * The tick loop mirrors manta/stepping/rates.py and manta/runtime/rng.py exactly:
  *   - tick n runs the step from t_n = t0 + n dt to t_{n+1};
  *   - a rated input is latched at the start of tick n when its window changes (and at n = 0);
  *   - the step reads noise block n + 1 (block 0 feeds the initial outputs);

@@ -9,13 +9,13 @@ import numpy as np
 
 from ..estimation import tangent as tg
 from ..estimation.blocks import block_matrix
-from ..layout import Layout
+from ..trace.layout import Layout
 
 
 def tick_of(world: Any, dt: float | None, *, who: str) -> Any:
     """A Tick from a World (compiled at `dt`), a Sim (its tick) or a Tick."""
-    from ..sim import Sim
-    from ..tick import Tick
+    from ..stepping.sim import Sim
+    from ..trace.tick import Tick
     if isinstance(world, Tick):
         return world
     if isinstance(world, Sim):

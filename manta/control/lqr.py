@@ -9,7 +9,7 @@ import numpy as np
 import scipy.linalg
 
 from ..estimation import tangent as tg
-from ..layout import Layout
+from ..trace.layout import Layout
 from ._model import linearize, pack, tick_of, weights
 
 

@@ -10,7 +10,7 @@ from typing import Any, Callable
 
 import casadi as ca
 
-from ..layout import Layout
+from ..trace.layout import Layout
 
 
 def _on_manifold(slot: Any, v: Any) -> Any:

@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from ..layout import Layout
+from ..trace.layout import Layout
 
 
 def square(value: Any, k: int, *, who: str, what: str) -> np.ndarray:

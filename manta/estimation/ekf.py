@@ -18,10 +18,10 @@ from typing import Any, Callable, Mapping
 import casadi as ca
 import numpy as np
 
-from ..backend import Evaluator, compile_shared, generate_c
-from ..rates import due
-from ..layout import UnknownNameError
-from ..runtime import Runtime
+from ..runtime.backend import Evaluator, compile_shared, generate_c
+from ..stepping.rates import due
+from ..trace.layout import UnknownNameError
+from ..stepping.rules import Runtime
 from . import measurement as meas
 from . import tangent as tg
 

@@ -7,7 +7,7 @@ from typing import Any, Callable
 import casadi as ca
 import numpy as np
 
-from ..layout import Layout
+from ..trace.layout import Layout
 from .blocks import block_matrix, square
 
 

@@ -15,7 +15,7 @@ import casadi as ca
 import numpy as np
 
 from ..ir.values import quat_mul
-from ..layout import Layout, Slot
+from ..trace.layout import Layout, Slot
 
 
 def tangent_layout(layout: Layout, *, what: str = "tangent") -> Layout:

@@ -25,7 +25,7 @@ from typing import Any, Sequence
 
 from ..ir.frames import WorldFrame
 from ..ir.values import Scalar, Vec3
-from . import Field
+from .base import Field
 
 
 def _triple(v: Any, what: str, problems: list[str]) -> tuple[float, float, float]:

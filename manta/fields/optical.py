@@ -10,7 +10,7 @@ from __future__ import annotations
 from typing import Any
 
 from ..ir.values import Vec3
-from . import Field
+from .base import Field
 
 
 class OpticalField(Field):

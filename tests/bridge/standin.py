@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 
-from manta import rng
+from manta.runtime import rng
 
 from bridge import convert
 from bridge.steppers.base import Role, Signal
@@ -102,7 +102,7 @@ class StandinQuad:
             vals[f"{c}.imu.accel"] = [sf[i] + sig["accel"] * w[o + i] for i in range(3)]
             vals[f"{c}.imu.gyro"] = [s["w"][i] + sig["gyro"] * w[o + 3 + i] for i in range(3)]
             vals[f"{c}.mag.B"] = [b[i] + sig["B"] * w[o + 6 + i] for i in range(3)]
-            from manta.rates import due
+            from manta.stepping.rates import due
             if due(self.n, self.dt, self.gps_rate) or c not in self._gps:
                 self._gps[c] = [s["p"][i] + sig["position"] * w[o + 9 + i] for i in range(3)]
             vals[f"{c}.gps.position"] = list(self._gps[c])

@@ -135,7 +135,7 @@ def test_c_backend_matches_vm():
 
 
 def test_c_backend_without_compiler_falls_back_to_vm_with_a_warning(monkeypatch):
-    import manta.backend as backend
+    import manta.runtime.backend as backend
     monkeypatch.setattr(backend, "compiler", lambda: None)
     # a fresh graph (not in the cache) so the compiler is really asked for
     w = _world(masses=(("body", 1.234567, (0.1, 0.2, 0.3), (0, 0, 0)),))

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from manta import Craft, GravityField, Sim, World
-from manta import rng
+from manta.runtime import rng
 from manta.parts import IMU, Mass
 
 
@@ -62,7 +62,7 @@ def test_random_walk_adds_bias_state_and_zero_sigma_adds_nothing():
 
 
 def test_generator_is_the_documented_counter_based_algorithm():
-    """A scalar, pure-Python reading of the algorithm in manta.rng's docstring (the 0.2.0
+    """A scalar, pure-Python reading of the algorithm in manta.runtime.rng's docstring (the 0.2.0
     ziggurat), against the vectorised generator, on draws that take every path."""
     import math
     mask = 2**64 - 1

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from manta import rng
+from manta.runtime import rng
 
 
 def test_c_generator_matches_numpy():

@@ -1,4 +1,4 @@
-"""The one runtime (manta.runtime): Sim, BatchSim and the EKF follow the same step rules, and
+"""The one runtime (manta.stepping.rules): Sim, BatchSim and the EKF follow the same step rules, and
 the drifts between their former copies stay fixed. Each test failed before the runtime."""
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from manta import Craft, GravityField, Sim, World
 from manta.estimation import EKF
 from manta.ir import CraftFrame, Scalar, SO3Manifold, Wrench
 from manta.ir.manifold import Manifold, R3Manifold
-from manta.layout import SlotRole, UnknownNameError
+from manta.trace.layout import SlotRole, UnknownNameError
 from manta.parts import Input, Mass, Output, Part, PartUpdate
 from quadrotor import build, hover_throttle, throttles
 
@@ -149,7 +149,7 @@ def test_the_euler_step_follows_the_declared_velocity():
 
 
 def test_the_default_backend_is_compiled_c_where_a_compiler_exists(monkeypatch):
-    from manta.backend import compiler, resolve
+    from manta.runtime.backend import compiler, resolve
     monkeypatch.delenv("MANTA_BACKEND", raising=False)
     assert resolve("auto") == ("c" if compiler() else "vm")
     monkeypatch.setenv("MANTA_BACKEND", "vm")
@@ -178,10 +178,10 @@ def test_compiled_c_steps_like_the_vm_and_run_like_step():
 
 
 def test_the_schedule_answers_due_for_any_tick_order():
-    """RateSchedule's next-due cache agrees with manta.rates.due, whatever order the ticks
+    """RateSchedule's next-due cache agrees with manta.stepping.rates.due, whatever order the ticks
     come in (sequential steps, a rollout's jump, a reset back to 0)."""
-    from manta.rates import due
-    from manta.runtime import RateSchedule
+    from manta.stepping.rates import due
+    from manta.stepping.rules import RateSchedule
     tick = Sim(build(), 0.004).tick
     sched = RateSchedule(tick.inputs, tick.output, tick.dt)
     rng = np.random.default_rng(0)

@@ -203,8 +203,8 @@ def test_predict_propagates_tilt_into_velocity(world):
 
 
 def test_without_a_compiler_the_filter_runs_on_the_vm(world, monkeypatch):
-    import manta.backend
-    monkeypatch.setattr(manta.backend, "compiler", lambda: None)
+    import manta.runtime.backend
+    monkeypatch.setattr(manta.runtime.backend, "compiler", lambda: None)
     with pytest.warns(RuntimeWarning, match="no C compiler"):
         ekf = EKF(world, DT, P0=p0(), backend="c")
     ekf.predict(quadmodel.throttles(0.7))

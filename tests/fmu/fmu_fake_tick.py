@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from manta.layout import Layout, Slot
+from manta.trace.layout import Layout, Slot
 
 
 @dataclass

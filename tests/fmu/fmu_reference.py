@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from manta import rng
-from manta.rates import due
+from manta.runtime import rng
+from manta.stepping.rates import due
 
 
 def _per_component_rates(layout) -> np.ndarray:

@@ -16,7 +16,7 @@ import pytest
 
 from fmu_fake_tick import FakeTick
 from fmu_reference import Reference
-from manta.layout import Layout, Slot
+from manta.trace.layout import Layout, Slot
 
 BUILD = ("fetch github:OpenModelica/OMSimulator (late 2025, with its 3rdParty submodule) into "
          "/work/peers/OMSimulator, then `cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release "

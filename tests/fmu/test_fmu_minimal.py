@@ -5,7 +5,7 @@ import casadi as ca
 import numpy as np
 
 import fmu
-from manta.layout import Layout, Slot
+from manta.trace.layout import Layout, Slot
 from fmu_fake_tick import FakeTick
 
 

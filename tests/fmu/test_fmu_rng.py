@@ -1,4 +1,4 @@
-"""The C generator the FMU ships (manta/csrc/manta_rng.h) draws manta/rng.py's numbers."""
+"""The C generator the FMU ships (manta/runtime/csrc/manta_rng.h) draws manta/runtime/rng.py's numbers."""
 from __future__ import annotations
 
 import subprocess
@@ -6,7 +6,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from manta import rng
+from manta.runtime import rng
 
 _PROGRAM = r"""
 #include <stdio.h>

@@ -33,7 +33,7 @@ def accelerations(world: World, craft: str = "c", state: dict | None = None
     """(linear acceleration in world, angular acceleration in body) of `craft` at `state`:
     the continuous dynamics of the traced world evaluated exactly (no integration step)."""
     import casadi as ca
-    from manta.trace import collect, evaluate
+    from manta.trace.tracing import collect, evaluate
     world.finalize()
     spec = collect(world, 1e-3, ())
     t, x, u, w, p = (ca.SX.sym("t"), ca.SX.sym("x", spec.state.size),

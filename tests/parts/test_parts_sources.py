@@ -121,7 +121,7 @@ def test_optical_sources_are_gathered_into_the_optical_field():
     assert (hull.label, hull.semi_axes, hull.offset) == (3, (2.0, 0.5, 0.4), (0.1, 0.0, 0.0))
     assert hull.volume == pytest.approx(4 / 3 * math.pi * 2.0 * 0.5 * 0.4)
     # The quadric rides the craft: a point on the body x semi-axis lies on the surface.
-    from manta.trace import Trace, collect
+    from manta.trace.tracing import Trace, collect
     spec = collect(w, 0.01, ())
     x = ca.DM(spec.state.defaults())
     tr = Trace(spec, w.fields, 0.0, x, ca.DM.zeros(0), ca.DM.zeros(0), ca.DM.zeros(0))

@@ -6,8 +6,8 @@ import pytest
 
 import quadrotor as quad_model
 from manta import Sim
-from manta.backend import compiler
-from manta.batch import BatchSim
+from manta.runtime.backend import compiler
+from manta.stepping.batch import BatchSim
 
 DT = 0.004
 N = 4
@@ -69,7 +69,7 @@ def test_scale_batch_of_one(world, backend):
 
 @pytest.mark.skipif(compiler() is None, reason="no C compiler")
 def test_scale_threads_split_rows(world):
-    from manta.batch_kernel import _row_blocks
+    from manta.runtime.batch_kernel import _row_blocks
     assert _row_blocks(300, 3) == [(0, 128), (128, 256), (256, 300)]
     assert _row_blocks(100, 8) == [(0, 100)]
     u = np.linspace(0.6, 0.8, 300)
@@ -199,7 +199,7 @@ def test_scale_simd_kernel_on_helpers_world():
 
 @_NEEDS_CC
 def test_scale_simd_falls_back_to_casadi_map(world, monkeypatch):
-    from manta import batch_kernel
+    from manta.runtime import batch_kernel
     assert batch_kernel.kernel_source("int main(void) { return 0; }", {})[0] is None
     monkeypatch.setattr(batch_kernel, "_self_check", lambda kernel, tick: "broken on purpose")
     with pytest.warns(RuntimeWarning, match="broken on purpose"):

@@ -26,7 +26,7 @@ class FieldSource(Part):
         raise NotImplementedError(f"{type(self).__name__}: must implement emitter()")
 
     def register_source(self, world: Any, craft: Any) -> None:
-        from ...trace import mount_offset
+        from ...trace.tracing import mount_offset
         self._refuse_joint_mount()
         field = world.fields.get(self.field_type)
         if field is None:

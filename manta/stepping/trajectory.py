@@ -41,7 +41,7 @@ class Trajectory:
                  **kwargs: Any) -> Any:
         """This run as a Rerun recording (`rerun PATH` opens it); with `world`, also its parts'
         frames, thrust and camera frusta. Needs the view extra; see `manta.view`."""
-        from .view import to_rerun
+        from ..view import to_rerun
         return to_rerun(self, path, world=world, connect=connect, **kwargs)
 
     @classmethod

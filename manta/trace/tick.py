@@ -12,11 +12,11 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from .dynamics.integrators import integrator as get_integrator
-from .dynamics.articulated import check_joint_inertia
-from .dynamics.rigid_body import check_mass_properties
+from ..dynamics.integrators import integrator as get_integrator
+from ..dynamics.articulated import check_joint_inertia
+from ..dynamics.rigid_body import check_mass_properties
 from .layout import Layout, Slot, SlotRole
-from .trace import TickSpec, collect, evaluate
+from .tracing import TickSpec, collect, evaluate
 
 _ARGS = ["t", "x", "u", "w", "p"]
 

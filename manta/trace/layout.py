@@ -7,7 +7,7 @@ from typing import Any, Iterable, Mapping
 
 import numpy as np
 
-from .ir.manifold import Manifold, manifold_for
+from ..ir.manifold import Manifold, manifold_for
 
 
 class UnknownNameError(KeyError, ValueError):

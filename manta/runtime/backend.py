@@ -158,3 +158,13 @@ def select(fn: ca.Function, backend: str, *, key: str | None = None) -> ca.Funct
                       RuntimeWarning, stacklevel=3)
         return fn
     return compiled(fn, key=key)
+
+
+def checked_step(step: ca.Function) -> ca.Function:
+    """The tick's step plus one scalar, `check`, that is finite iff the new state, the outputs
+    and the applied inputs are (the runtime's finite check, one number to test per step)."""
+    sx = [ca.SX.sym(step.name_in(i), step.size_in(i)) for i in range(step.n_in())]
+    x_next, y = step(*sx)
+    check = ca.sum1(x_next) + (ca.sum1(y) if y.numel() else 0) + \
+        (ca.sum1(sx[2]) if sx[2].numel() else 0)
+    return ca.Function("sim_step", sx, [x_next, y, check], {"cse": True})

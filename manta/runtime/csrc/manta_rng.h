@@ -1,4 +1,4 @@
-/* manta's counter-based noise generator, bit-identical to manta/rng.py (the contract).
+/* manta's counter-based noise generator, bit-identical to manta/runtime/rng.py (the contract).
  *
  *   mix(x)      = splitmix64 finaliser of (x + 0x9E3779B97F4A7C15)   (uint64, wrapping)
  *   key(seed)   = mix(seed)
@@ -13,7 +13,7 @@
  *
  * Channel j of noise block n is normal(seed, n * n_channels + j). The generator has no hidden
  * state: everything is a pure function of (key, counter), so it is thread-safe by construction.
- * The tables below are the one copy: manta/rng.py reads them from this file. Compile without
+ * The tables below are the one copy: manta/runtime/rng.py reads them from this file. Compile without
  * FMA contraction (-ffp-contract=off) to keep the products rounded like numpy.
  */
 #ifndef MANTA_RNG_H

@@ -9,7 +9,7 @@ tested bit-identical. The rules (docs/interfaces.md, "Runtime"):
   `(N, size)` copy first for N copies. A *kernel* evaluates the checked step on them: its `t`,
   `x`, `u` (= `u_applied`), `w`, `p` arguments and its `x_next`, `y`, `check` results (see
   `Kernel`).
-- **latching** and **sample-and-hold**: `RateSchedule` (the `manta.rates` windows).
+- **latching** and **sample-and-hold**: `RateSchedule` (the `manta.stepping.rates` windows).
 - **noise**: the step from tick n reads noise block n + 1; the outputs at tick n read block n.
 - **finite checks**: the step's `check` is finite iff the new state, the outputs and the applied
   inputs are; a non-finite step changes nothing (one copy) or raises / marks those copies
@@ -26,8 +26,8 @@ from typing import Any, Callable, Mapping, Protocol
 
 import numpy as np
 
-from . import rng
-from .layout import Layout, UnknownNameError
+from ..runtime import rng
+from ..trace.layout import Layout, UnknownNameError
 from .noise import NoiseDriver
 from .rates import due, due_mask, next_due
 
@@ -55,7 +55,7 @@ class Kernel(Protocol):
 
 
 class RateSchedule:
-    """Latching of rated inputs and sample-and-hold of rated outputs (`manta.rates`), on one
+    """Latching of rated inputs and sample-and-hold of rated outputs (`manta.stepping.rates`), on one
     copy's vectors or on (N, size) blocks (the same schedule for every copy)."""
 
     def __init__(self, inputs: Layout, output: Layout, dt: float) -> None:
@@ -591,8 +591,17 @@ def normalize_rotations(layout: Layout, x: np.ndarray, *, who: str) -> None:
 
 
 def copy_seeds(seed: int, n: int) -> np.ndarray:
-    """Seeds seed .. seed + n - 1 of N copies as int64 (wrapping modulo 2**64 like manta.rng,
+    """Seeds seed .. seed + n - 1 of N copies as int64 (wrapping modulo 2**64 like manta.runtime.rng,
     so a 64-bit seed works as in the unbatched Sim)."""
     if -(1 << 63) <= seed and seed + n <= (1 << 63):
         return seed + np.arange(n, dtype=np.int64)
     return rng.as_int64_seeds([seed + i for i in range(n)])
+
+
+def steps_for(duration: float, dt: float) -> int:
+    """The number of ticks of `duration` seconds (rounded), refusing a negative or NaN one."""
+    n = duration / dt
+    steps = int(round(n))
+    if steps < 0 or not math.isfinite(n):
+        raise ValueError(f"Sim.run: duration must be >= 0 s, got {duration!r}")
+    return steps

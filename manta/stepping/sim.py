@@ -1,18 +1,17 @@
 """Sim: stepping a world's tick from Python, with noise, rates and persistent inputs.
 
-Sim is a thin binding: the step rules live in `manta.runtime.Runtime` (shared with BatchSim and
+Sim is a thin binding: the step rules live in `manta.stepping.rules.Runtime` (shared with BatchSim and
 the EKF); Sim evaluates the checked step on one copy's buffers (`StepKernel`).
 """
 from __future__ import annotations
 
-import math
 from typing import Any, Callable, Iterable, Mapping
 
 import casadi as ca
 import numpy as np
 
-from .backend import Evaluator, resolve, select
-from .runtime import Runtime, RuntimeView
+from ..runtime.backend import Evaluator, checked_step, resolve, select
+from .rules import Runtime, RuntimeView, steps_for
 from .trajectory import Trajectory
 
 _RUN_CHUNK = 1000  # ticks per compiled rollout call in Sim.run
@@ -25,7 +24,7 @@ class Sim(RuntimeView):
     `sim.step(inputs)` returns the outputs at the new time. `backend="auto"` (default) runs
     the tick as generated C where a C compiler exists (built once, cached by the graph's hash)
     and on casadi's VM without one (with a warning for "c"); `$MANTA_BACKEND` overrides what
-    "auto" means. `batch=N` steps N copies at once (see `manta.batch.BatchSim`).
+    "auto" means. `batch=N` steps N copies at once (see `manta.stepping.batch.BatchSim`).
 
     Besides the dicts, flat arrays: `sim.u` (the persistent inputs, writable, components named
     by `sim.input_names`) and `sim.y` (the published outputs, read-only, `sim.output_names`),
@@ -33,7 +32,7 @@ class Sim(RuntimeView):
     """
 
     def __new__(cls, *args: Any, batch: int | None = None, **kwargs: Any) -> Any:
-        """`Sim(world, dt, batch=N)` builds a `manta.batch.BatchSim` of N copies instead."""
+        """`Sim(world, dt, batch=N)` builds a `manta.stepping.batch.BatchSim` of N copies instead."""
         if batch is None:
             return super().__new__(cls)
         from .batch import BatchSim
@@ -57,7 +56,7 @@ class Sim(RuntimeView):
 
     @property
     def noise(self) -> Any:
-        """The `manta.noise.NoiseDriver` of the current seed."""
+        """The `manta.stepping.noise.NoiseDriver` of the current seed."""
         return self.runtime.noise
 
     # -- stepping ---------------------------------------------------------------------
@@ -85,7 +84,7 @@ class Sim(RuntimeView):
         n_steps = steps_for(duration, self.dt)
         rec = Trajectory.recorder(self, record, n_steps)
         rec.sample(0, self)
-        from .progress import progress_bar
+        from ..progress import progress_bar
         with progress_bar(n_steps, "Sim.run", enabled=progress) as bar:
             if callable(inputs):
                 for i in range(n_steps):
@@ -141,7 +140,7 @@ class Sim(RuntimeView):
 
 
 class StepKernel:
-    """One copy's checked step on an `Evaluator`'s bound buffers (the `manta.runtime.Kernel`
+    """One copy's checked step on an `Evaluator`'s bound buffers (the `manta.stepping.rules.Kernel`
     protocol): arguments t, x, u, w, p; results x_next, y, check."""
 
     def __init__(self, fn: ca.Function) -> None:
@@ -168,28 +167,3 @@ def _outputs_at(tick: Any) -> Callable[..., np.ndarray]:
         ev()
         return ev.res[0]
     return outputs
-
-
-def checked_step(step: ca.Function) -> ca.Function:
-    """The tick's step plus one scalar, `check`, that is finite iff the new state, the outputs
-    and the applied inputs are (the runtime's finite check, one number to test per step)."""
-    sx = [ca.SX.sym(step.name_in(i), step.size_in(i)) for i in range(step.n_in())]
-    x_next, y = step(*sx)
-    check = ca.sum1(x_next) + (ca.sum1(y) if y.numel() else 0) + \
-        (ca.sum1(sx[2]) if sx[2].numel() else 0)
-    return ca.Function("sim_step", sx, [x_next, y, check], {"cse": True})
-
-
-_checked_step = checked_step  # the old private name
-
-
-def steps_for(duration: float, dt: float) -> int:
-    """The number of ticks of `duration` seconds (rounded), refusing a negative or NaN one."""
-    n = duration / dt
-    steps = int(round(n))
-    if steps < 0 or not math.isfinite(n):
-        raise ValueError(f"Sim.run: duration must be >= 0 s, got {duration!r}")
-    return steps
-
-
-_steps_for = steps_for  # the old private name

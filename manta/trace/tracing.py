@@ -10,17 +10,18 @@ from typing import Any, Iterator
 import casadi as ca
 import numpy as np
 
-from .craft import Craft, CraftKinematics, PosedTickContext, TickContext
-from .dynamics.articulated import Articulation, has_joints
-from .dynamics.rigid_body import MassProperties, check_mass_properties, rigid_body_system
-from .ir.errors import tracing_part
-from .ir.frames import CraftFrame, WorldFrame
-from .ir.values import Scalar, Vec3, quat_mul
-from .ir.wrench import Wrench
-from .ir.manifold import Manifold, manifold_for
+from ..craft import Craft
+from ..dynamics.articulated import Articulation, has_joints
+from ..dynamics.rigid_body import MassProperties, check_mass_properties, rigid_body_system
+from ..ir.errors import tracing_part
+from ..ir.frames import CraftFrame, WorldFrame
+from ..ir.values import Scalar, Vec3, quat_mul
+from ..ir.wrench import Wrench
+from ..ir.manifold import Manifold, manifold_for
 from .layout import Layout, Slot, SlotRole
-from .parts._declarations import PartUpdate, SynthesizedNoise
-from .parts.base import Part
+from ..parts._declarations import PartUpdate, SynthesizedNoise
+from ..parts.base import Part
+from .context import CraftKinematics, PosedTickContext, TickContext
 
 RIGID = ("position", "velocity", "attitude", "angular_velocity")
 _RIGID_META = {

@@ -9,7 +9,7 @@ copies at once (AVX2). The operations and their order are casadi's own, compiled
 contraction, so results agree with the VM to the last bit wherever libm agrees; one test step
 against casadi guards the transform (`_self_check`).
 
-The noise of all copies is generated in C too, with `manta/csrc/manta_rng.h` (the `manta.rng`
+The noise of all copies is generated in C too, with `manta/runtime/csrc/manta_rng.h` (the `manta.runtime.rng`
 contract), written copy-minor like the other arrays.
 
 `build(tick, batch)` returns `(kernel, None)` or `(None, why)` where the code does not have the
@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from .backend import compile_shared, generate_c
+from .backend import checked_step, compile_shared, generate_c
 
 _TILE = 128  # thread blocks are whole multiples of this many copies
 _FLAGS = ("-O3", "-march=native", "-mprefer-vector-width=256", "-ffp-contract=off",
@@ -129,7 +129,6 @@ def _row_blocks(n: int, threads: int) -> list[tuple[int, int]]:
 
 def build(tick: Any, batch: int, threads: int = 1) -> tuple[SimdKernel | None, str | None]:
     """The vectorised kernel for `tick` over `batch` copies, or (None, the reason)."""
-    from .sim import checked_step
     src = generate_c(checked_step(tick.step), "sim_step")
     try:
         code, why = kernel_source(src, tick.sizes)
@@ -154,7 +153,6 @@ def build(tick: Any, batch: int, threads: int = 1) -> tuple[SimdKernel | None, s
 def _self_check(kernel: SimdKernel, tick: Any) -> str | None:
     """One step of the first and last copy against casadi's own evaluation of the step, so a
     transform that went wrong falls back to casadi's map instead of giving wrong numbers."""
-    from .sim import checked_step
     gen = np.random.default_rng(0)
     args = (np.array([0.1]), tick.state.defaults(), tick.inputs.defaults(),
             1e-3 * gen.standard_normal(tick.noise.size), tick.params.defaults())

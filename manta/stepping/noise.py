@@ -3,14 +3,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import rng
-from .layout import Layout
+from ..runtime import rng
+from ..trace.layout import Layout
 
 
 class NoiseDriver:
     """Noise values (already scaled by each channel's per-tick sigma) for noise block n.
 
-    Block n belongs to time t_n (see `manta.rng`). Blocks are generated in vectorised chunks
+    Block n belongs to time t_n (see `manta.runtime.rng`). Blocks are generated in vectorised chunks
     and cached, so a step costs an index, not a draw. `enabled=False` gives zeros.
     """
 

@@ -1,6 +1,6 @@
 """manta's noise generator: counter-based, so Python, the batched Sim and the FMU's C agree.
 
-The algorithm (the contract; `manta/csrc/manta_rng.h` implements the same in C, for long runs,
+The algorithm (the contract; `manta/runtime/csrc/manta_rng.h` implements the same in C, for long runs,
 batches and the FMU):
 
     mix(x)      = splitmix64 finaliser of (x + 0x9E3779B97F4A7C15)   (all uint64, wrapping)
@@ -16,7 +16,7 @@ batches and the FMU):
                   exp(-(X[i]^2 - x^2) / 2), exp(-(X[i+1]^2 - x^2) / 2)), and on rejection
                   b = bits(ka, 4c + 3) for the next attempt.
 
-The tables X (257) and RATIO (256) are read from `manta/csrc/manta_rng.h`, their one copy.
+The tables X (257) and RATIO (256) are read from `manta/runtime/csrc/manta_rng.h`, their one copy.
 (Since manta 0.2.0: before, every normal was a Box-Muller cosine, about 8x the work per draw,
 and the seeded streams were different.)
 
@@ -118,7 +118,7 @@ def normals_blocks_numpy(seed: int, first_block: int, n_blocks: int, n_channels:
     return _box_muller(key, n)
 
 
-# -- the same generator in C (manta/csrc), ~20x faster for long runs and batches -----------------
+# -- the same generator in C (manta/runtime/csrc), ~20x faster for long runs and batches -----------------
 _CSRC = Path(__file__).resolve().parent / "csrc"
 
 

@@ -2,14 +2,14 @@
 
 The tick's step is mapped over the copies with casadi's `Function.map(N)` (backend "vm": the
 casadi VM; "c": the map compiled to C) or, with backend "simd", compiled as one vectorised C
-loop over the copies (`manta.batch_kernel`); "auto" picks "simd" where a C compiler exists and the
+loop over the copies (`manta.runtime.batch_kernel`); "auto" picks "simd" where a C compiler exists and the
 kernel applies, else "c", else "vm".
 
-Copy i draws its noise from stream `seed + i` of `manta.rng`, the generator of `NoiseDriver` and
+Copy i draws its noise from stream `seed + i` of `manta.runtime.rng`, the generator of `NoiseDriver` and
 the FMU, so copy i reproduces an unbatched `Sim(world, dt, seed=seed + i)`: bit for bit on the
 VM, and on the compiled backends too where the C compiler keeps casadi's operation order (no
 FMA contraction) and the C libm agrees with numpy's (the tests allow 1e-12). Every copy
-shares the time and so the rate schedule (sample-and-hold outputs, latched inputs) of `manta.rates`.
+shares the time and so the rate schedule (sample-and-hold outputs, latched inputs) of `manta.stepping.rates`.
 
 Arrays are indexed copy first: `sim.state["quad.position"]` has shape (N, 3), a scalar slot
 (N,). Inputs, initial states and promoted parameters take one value for every copy or an array
@@ -21,11 +21,10 @@ from typing import Any, Callable, Iterable, Mapping
 
 import numpy as np
 
-from . import rng
-from .backend import Evaluator, compiler, select
+from ..runtime import rng
+from ..runtime.backend import Evaluator, checked_step, compiler, select
 from .rates import due_mask
-from .runtime import Runtime, RuntimeView, copy_seeds
-from .sim import checked_step, steps_for
+from .rules import Runtime, RuntimeView, copy_seeds, steps_for
 from .trajectory import Trajectory
 
 _BACKENDS = ("auto", "vm", "c", "simd")
@@ -100,7 +99,7 @@ class BatchSim(RuntimeView):
         if inputs is not None and not callable(inputs):
             self.set_inputs(inputs)
         rec.sample(self)
-        from .progress import progress_bar
+        from ..progress import progress_bar
         with progress_bar(n_steps * self.batch, "BatchSim.run", enabled=progress,
                           unit="craft-step") as bar:
             for i in range(n_steps):
@@ -245,7 +244,7 @@ def _make_kernel(tick: Any, batch: int, backend: str, threads: int) -> tuple[str
         raise ValueError(f"BatchSim: unknown backend {backend!r}; choose one of {_BACKENDS} "
                          f"('auto' picks the fastest available)")
     if backend in ("auto", "simd"):
-        from . import batch_kernel
+        from ..runtime import batch_kernel
         kernel, why = (batch_kernel.build(tick, batch, threads) if compiler()
                        else (None, "no C compiler"))
         if kernel is not None:
