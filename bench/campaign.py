@@ -1,13 +1,18 @@
-"""The README's campaign on 1 vs 2 local Dask workers: the example quadrotor under its
-controller, dispersed (mass, rotor thrust, gyro bias), 4000 runs x 30 s by default.
+"""The README's campaign on 1 vs 2 local Dask workers, measured in the same run: the example
+quadrotor under its controller, dispersed (mass, rotor thrust, gyro bias), 4000 runs x 30 s.
 
-    python bench/campaign.py [--runs 4000 --duration 30 --dt 0.004]
+    python bench/campaign.py [--runs 4000 --duration 30 --dt 0.004 --repeat 1]
 
-Prints the wall-time ratio (target >= 1.7x on 2 idle cores) and what does not depend on how
-busy the machine is: each worker's share of the chunks and of the CPU seconds spent in them
-(the work split), and the Dask overhead (wall time outside the busiest worker's chunks:
-cluster start, dispatch, the table). The load average before and after says how shared the
-machine was; a loaded machine lowers the wall ratio, not the split.
+Prints, for each campaign, its wall time in three phases (until the first chunk starts: cluster
+start, dispersions, dispatch; while chunks run; after the last ends: table, cluster close), the
+work split (chunks and CPU seconds per worker, the part of that spent building simulators, each
+worker process's CPU in all) and the CPU seconds of this (the client's) process. Then:
+
+- the wall-time speedup of 2 workers over 1 (target >= 1.7x on this 2-core machine), best of
+  `--repeat` alternating pairs, with the load average, which says how shared the machine was;
+- what does not depend on that: the steady-state throughput in craft-steps per CPU second,
+  the split of the chunks' CPU seconds (2.00 = even), the serial share of the main process,
+  and the speedup those CPU seconds allow on 2 idle cores.
 """
 from __future__ import annotations
 
@@ -28,13 +33,33 @@ def one(model, *, runs: int, duration: float, dt: float, workers: int) -> dict:
                             progress=False, seed=1)
     wall = time.perf_counter() - t0
     rep = result.report
-    cpu = sum(w[2] for w in rep.work.values())
-    busiest_cpu = max(w[2] for w in rep.work.values())
-    return {"workers": workers, "wall": wall, "overhead": rep.overhead(), "cpu": cpu,
-            "work": rep.work,
-            "cpu_parallelism": cpu / busiest_cpu, "split": rep.work_split(),
-            "chunks": rep.chunks, "chunk_size": rep.chunk_size, "load": load,
-            "ok": int((result["status"] == "ok").sum())}
+    shares = list(rep.work.values())
+    return {"workers": workers, "wall": wall, "phases": rep.phases(), "shares": shares,
+            "chunk_cpu": sum(w.cpu_seconds for w in shares),
+            "busiest_cpu": max(w.cpu_seconds for w in shares),
+            "build": sum(w.build_seconds for w in shares),
+            "process_cpu": [w.process_cpu for w in shares], "main_cpu": rep.main_cpu,
+            "split": rep.work_split(), "chunks": rep.chunks, "chunk_size": rep.chunk_size,
+            "load": (load, os.getloadavg()[0]), "ok": int((result["status"] == "ok").sum())}
+
+
+def describe(r: dict, steps: int) -> str:
+    start, chunks, finish = r["phases"]
+    return (f"{r['workers']} worker(s): {r['wall']:.1f} s wall = {start:.1f} s start + "
+            f"{chunks:.1f} s chunks + {finish:.1f} s finish; {r['chunks']} chunks of "
+            f"<= {r['chunk_size']}, {r['ok']} runs ok; {r['chunk_cpu']:.1f} CPU s in chunks "
+            f"({r['build']:.1f} s of it building), {steps / (r['chunk_cpu'] - r['build']) / 1e6:.2f}"
+            f" M craft-steps per CPU s stepping; main process {r['main_cpu']:.1f} CPU s "
+            f"(load average {r['load'][0]:.1f} -> {r['load'][1]:.1f})\n{r['split']}")
+
+
+def cpu_bound(one_w: dict, two_w: dict) -> float:
+    """The speedup the measured CPU seconds allow on 2 idle cores: 1 worker at best as fast as
+    its process's CPU seconds plus the main process's run one after the other; 2 workers at
+    best as fast as the busier worker process, or all CPU seconds spread over both cores."""
+    t1 = one_w["main_cpu"] + sum(one_w["process_cpu"])
+    t2 = max(max(two_w["process_cpu"]), (two_w["main_cpu"] + sum(two_w["process_cpu"])) / 2)
+    return t1 / t2
 
 
 def main() -> None:
@@ -42,32 +67,37 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=4000)
     ap.add_argument("--duration", type=float, default=30.0)
     ap.add_argument("--dt", type=float, default=0.004)
+    ap.add_argument("--repeat", type=int, default=1, help="pairs of campaigns (1 then 2 "
+                    "workers), alternating; the best wall time of each is compared")
     args = ap.parse_args()
     model = load_model(QUAD)
     # compile the kernel once into the disk cache, so neither timing pays for the C compiler
     model.campaign(runs=4, duration=0.04, dt=args.dt, client="serial", progress=False)
     steps = args.runs * round(args.duration / args.dt)
-    res = {w: one(model, runs=args.runs, duration=args.duration, dt=args.dt, workers=w)
-           for w in (1, 2)}
-    for w, r in res.items():
-        print(f"{w} worker(s): {r['wall']:.1f} s wall, {steps / r['wall'] / 1e6:.2f} M "
-              f"craft-steps/s, {r['chunks']} chunks of <= {r['chunk_size']}, {r['ok']} runs ok, "
-              f"{r['cpu']:.1f} CPU s in chunks, Dask overhead {r['overhead']:.1f} s "
-              f"(load average {r['load']:.1f} at start)\n{r['split']}")
-    one_w, two_w = res[1], res[2]
-    print(f"speedup 2 vs 1 worker (wall): {one_w['wall'] / two_w['wall']:.2f}x (target >= 1.7x "
-          f"on 2 idle cores; load average now {os.getloadavg()[0]:.1f} on {os.cpu_count()} "
-          f"CPUs)")
-    print(f"work split on 2 workers: {two_w['cpu_parallelism']:.2f}x (CPU seconds in all "
-          f"chunks / on the busiest worker; 2.00 = even)")
-    busiest = max(w[2] for w in two_w["work"].values())
-    bound = (one_w["overhead"] + one_w["cpu"]) / (two_w["overhead"] + busiest)
-    print(f"speedup that CPU seconds and overhead allow on 2 idle cores: {bound:.2f}x "
-          f"(({one_w['overhead']:.1f} + {one_w['cpu']:.1f}) / ({two_w['overhead']:.1f} + "
-          f"{busiest:.1f}); the overheads are wall seconds, inflated by the load)")
-    print(f"CPU seconds per run: {one_w['cpu'] / args.runs * 1e3:.1f} ms on 1 worker, "
-          f"{two_w['cpu'] / args.runs * 1e3:.1f} ms on 2 ({steps / one_w['cpu'] / 1e6:.2f} M "
-          f"craft-steps per CPU second on 1)")
+    print(f"{args.runs} runs x {args.duration:g} s at dt {args.dt:g} s ({steps / 1e6:.0f} M "
+          f"craft-steps) on {os.cpu_count()} CPUs; load average {os.getloadavg()[0]:.1f}")
+    runs = {1: [], 2: []}
+    for _ in range(args.repeat):
+        for w in (1, 2):
+            r = one(model, runs=args.runs, duration=args.duration, dt=args.dt, workers=w)
+            runs[w].append(r)
+            print(describe(r, steps), flush=True)
+    one_w, two_w = (min(runs[w], key=lambda r: r["wall"]) for w in (1, 2))
+    print(f"speedup 2 vs 1 worker (wall, best of {args.repeat}): "
+          f"{one_w['wall'] / two_w['wall']:.2f}x (target >= 1.7x; load average now "
+          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs)")
+    print(f"  while chunks ran (wall): {one_w['phases'][1] / two_w['phases'][1]:.2f}x; the "
+          f"start and finish phases took {sum(one_w['phases']) - one_w['phases'][1]:.1f} s "
+          f"with 1 worker and {sum(two_w['phases']) - two_w['phases'][1]:.1f} s with 2")
+    print(f"work split on 2 workers: {two_w['chunk_cpu'] / two_w['busiest_cpu']:.2f}x (CPU "
+          f"seconds in all chunks / on the busiest worker; 2.00 = even)")
+    total2 = two_w["main_cpu"] + sum(two_w["process_cpu"])
+    print(f"main process: {one_w['main_cpu']:.1f} CPU s with 1 worker, {two_w['main_cpu']:.1f} "
+          f"with 2 ({two_w['main_cpu'] / total2:.0%} of all CPU seconds); worker processes "
+          f"{sum(one_w['process_cpu']):.1f} CPU s with 1, "
+          f"{' + '.join(f'{c:.1f}' for c in two_w['process_cpu'])} with 2")
+    print(f"speedup the CPU seconds allow on 2 idle cores: {cpu_bound(one_w, two_w):.2f}x")
+
 
 if __name__ == "__main__":
     main()

@@ -110,6 +110,14 @@ def _mixer() -> np.ndarray:
 
 MIXER = _mixer()
 
+# The cascade's gains: (x, y, z) position and velocity -> acceleration (world frame), then
+# (roll, pitch, yaw) angle and body rate -> angular acceleration.
+POSITION_GAIN = np.array([1.5, 1.5, 4.0])   # 1/s^2
+VELOCITY_GAIN = np.array([2.0, 2.0, 3.0])   # 1/s
+ANGLE_GAIN = np.array([64.0, 64.0, 9.0])    # 1/s^2
+RATE_GAIN = np.array([11.0, 11.0, 6.0])     # 1/s
+TILT_LIMIT = 0.3                            # rad: the largest commanded roll or pitch
+
 
 def controller(t, outputs, state):
     """Climb to TARGET_ALTITUDE at STEP_TIME and hover there, holding x = y = 0 and yaw 0.
@@ -118,33 +126,35 @@ def controller(t, outputs, state):
     perfect position estimate), attitude from `state`, body rates from the IMU's gyro (so its
     bias shows in the flight). No integral action: a mass or thrust error leaves a steady
     altitude error, which the campaign's metrics measure. Every value may carry a leading
-    batch axis (a campaign's chunk), hence numpy and `[..., i]` throughout.
+    batch axis (a campaign's chunk), hence numpy on whole (..., 3) arrays and `[..., i]`:
+    one call steps the controller of every run of a chunk. Elementwise arithmetic only (no
+    matrix product), so a run's commands do not depend on how many runs share the call.
     """
     p, v = state["quad.position"], state["quad.velocity"]
     q, w = state["quad.attitude"], outputs["quad.imu.gyro"]
-    z_ref = np.where(t >= STEP_TIME, TARGET_ALTITUDE, 0.0)
-    acc = np.stack([1.5 * (0.0 - p[..., 0]) - 2.0 * v[..., 0],
-                    1.5 * (0.0 - p[..., 1]) - 2.0 * v[..., 1],
-                    4.0 * (z_ref - p[..., 2]) - 3.0 * v[..., 2]], axis=-1)
-    roll, pitch, yaw = _euler(q)
-    roll_ref = np.clip(-acc[..., 1] / G, -0.3, 0.3)
-    pitch_ref = np.clip(acc[..., 0] / G, -0.3, 0.3)
-    thrust = MASS * (G + acc[..., 2]) / np.maximum(np.cos(roll) * np.cos(pitch), 0.5)
-    torque = np.stack([INERTIA[0] * (64.0 * (roll_ref - roll) - 11.0 * w[..., 0]),
-                       INERTIA[1] * (64.0 * (pitch_ref - pitch) - 11.0 * w[..., 1]),
-                       INERTIA[2] * (9.0 * (0.0 - yaw) - 6.0 * w[..., 2])], axis=-1)
-    wrench = np.concatenate([thrust[..., None], torque], axis=-1)
-    rotor = np.clip(wrench @ MIXER.T, 0.0, MAX_THRUST)
-    u = np.sqrt(rotor / MAX_THRUST)
+    target = np.array([0.0, 0.0, TARGET_ALTITUDE if t >= STEP_TIME else 0.0])
+    acc = POSITION_GAIN * (target - p) - VELOCITY_GAIN * v
+    roll, pitch, yaw, upright = _attitude(q)
+    roll_ref = np.minimum(np.maximum(acc[..., 1] * (-1.0 / G), -TILT_LIMIT), TILT_LIMIT)
+    pitch_ref = np.minimum(np.maximum(acc[..., 0] * (1.0 / G), -TILT_LIMIT), TILT_LIMIT)
+    thrust = MASS * (G + acc[..., 2]) / np.maximum(upright, 0.5)
+    angle_error = np.stack([roll_ref - roll, pitch_ref - pitch, -yaw], axis=-1)
+    torque = np.array(INERTIA) * (ANGLE_GAIN * angle_error - RATE_GAIN * w)
+    rotor = (thrust[..., None] * MIXER[:, 0] + torque[..., 0, None] * MIXER[:, 1]
+             + torque[..., 1, None] * MIXER[:, 2] + torque[..., 2, None] * MIXER[:, 3])
+    u = np.sqrt(np.minimum(np.maximum(rotor, 0.0), MAX_THRUST) * (1.0 / MAX_THRUST))
     return {f"quad.{name}.throttle": u[..., i] for i, (name, *_) in enumerate(ROTORS)}
 
 
-def _euler(q):
-    """Roll, pitch, yaw (rad, ZYX) of (..., 4) quaternions (w, x, y, z)."""
-    w, x, y, z = (q[..., i] for i in range(4))
-    return (np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)),
-            np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0)),
-            np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+def _attitude(q):
+    """Roll, pitch, yaw (rad, ZYX) of (..., 4) quaternions (w, x, y, z), and how upright the
+    body is: the vertical component of its z axis, cos(roll) cos(pitch)."""
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    upright = 1.0 - 2.0 * (x * x + y * y)
+    return (np.arctan2(2.0 * (w * x + y * z), upright),
+            np.arcsin(np.minimum(np.maximum(2.0 * (w * y - z * x), -1.0), 1.0)),
+            np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)),
+            upright)
 
 
 def _rotor_thrust(sigma: float):

@@ -169,16 +169,120 @@ def _simulator(job: _Job) -> Any:
 
 def run_chunk(job: _Job) -> dict:
     """One chunk on this process: runs first .. first + count - 1 in one BatchSim."""
-    t0, cpu0 = time.perf_counter(), time.process_time()
+    t0, cpu0, started = time.perf_counter(), time.process_time(), time.time()
     sim = _simulator(job)
+    built = time.perf_counter() - t0
     sim.reseed(job.seed + job.first)
     sim.reset(job.values)
-    traj = sim.run(job.duration, inputs=_closed_loop(job.inputs, sim), record=job.record,
-                   every=job.every)
+    controller = _model_controller(job.inputs)
+    if controller is not None:   # the fast path: arrays in and out, checked once
+        traj = sim.run_arrays(job.duration, control=ArrayControl(controller, sim),
+                              record=job.record, every=job.every)
+    else:
+        traj = sim.run(job.duration, inputs=_closed_loop(job.inputs, sim), record=job.record,
+                       every=job.every)
     cols = metric_columns(job.metrics, traj)
     return {"index": job.index, "metrics": cols, "diverged": sim.diverged.copy(),
             "worker": _worker_name(), "seconds": time.perf_counter() - t0,
-            "cpu_seconds": time.process_time() - cpu0}
+            "cpu_seconds": time.process_time() - cpu0, "build_seconds": built,
+            "span": (started, time.time()), "process_cpu": _process_cpu()}
+
+
+def _model_controller(inputs: Any) -> Callable | None:
+    """A MODEL.py's `controller(t, outputs, state)` behind a campaign's `inputs`, or None."""
+    from .model_file import ControllerInputs
+    return inputs.function() if isinstance(inputs, ControllerInputs) else None
+
+
+def _process_cpu() -> float:
+    """CPU seconds of this whole process so far (imports, Dask and builds included)."""
+    import resource
+    use = resource.getrusage(resource.RUSAGE_SELF)
+    return use.ru_utime + use.ru_stime
+
+
+class ArrayControl:
+    """A `controller(t, outputs, state) -> dict` driving a BatchSim through its flat arrays
+    (`BatchSim.run_arrays`): a campaign's fast input path.
+
+    The controller gets the published outputs and the state as mappings name -> array that
+    copy a slot out of `sim.y` / `sim.state_vector` when it is first read in a step, in the
+    layout `sim.outputs` / `sim.state` give (C-ordered (n, size), (n,) for a scalar), so it
+    computes exactly what it computes on those dicts while only the slots it reads are
+    copied. Its commands are written into `sim.u` by column. The first commands, and any
+    whose names or shapes differ from those, go through `sim.set_inputs` (unknown names, bad
+    shapes and non-finite values are refused there, naming them); later ones only have their
+    values checked finite (else the same refusal). So the trajectory is the dict path's, bit
+    for bit.
+    """
+
+    def __init__(self, controller: Callable, sim: Any) -> None:
+        self.controller, self.sim = controller, sim
+        self.state = _StepSlots(sim.tick.state)
+        self.outputs = _StepSlots(sim.tick.output)
+        self.plan: dict[str, tuple[Any, tuple]] = {}   # name -> (column(s) of u, shapes taken)
+
+    def __call__(self, t: float) -> None:
+        sim = self.sim
+        commands = self.controller(t, self.outputs.at(sim.y), self.state.at(sim.state_vector))
+        if commands and not self._write(commands):
+            sim.set_inputs(commands)   # checks everything; raises before writing anything
+            self.plan = self._plan(commands)
+
+    def _write(self, commands: Mapping[str, Any]) -> bool:
+        """Write commands of the planned names and shapes, all finite, into `sim.u`; False
+        (nothing written) for anything else."""
+        plan = self.plan
+        if commands.keys() != plan.keys():
+            return False
+        staged = []
+        for name, value in commands.items():
+            a = value if type(value) is np.ndarray else np.asarray(value)
+            cols, shapes = plan[name]
+            if a.dtype != np.float64 or a.shape not in shapes:
+                return False
+            if not math.isfinite(np.add.reduce(a, axis=None)):  # NaN, inf (or an overflow)
+                return False
+            staged.append((cols, a))
+        u = self.sim.u
+        for cols, a in staged:
+            u[:, cols] = a
+        return True
+
+    def _plan(self, commands: Mapping[str, Any]) -> dict[str, tuple[Any, tuple]]:
+        """Where each accepted command goes, and the shapes that need no other check."""
+        n, lay = self.sim.batch, self.sim.tick.inputs
+        plan = {}
+        for name in commands:
+            s = lay[name]
+            shapes = ((), (1,), (n,)) if s.size == 1 else ((s.size,), (n, s.size))
+            plan[name] = (s.offset if s.size == 1 else s.index, shapes)
+        return plan
+
+
+class _StepSlots(Mapping):
+    """One step's slots of an (n, size) block by name, each copied out when first read."""
+
+    def __init__(self, layout: Any) -> None:
+        self.cuts = {s.name: s.offset if s.size == 1 else s.index for s in layout.slots}
+        self.block: np.ndarray | None = None
+        self.taken: dict[str, np.ndarray] = {}
+
+    def at(self, block: np.ndarray) -> "_StepSlots":
+        self.block, self.taken = block, {}
+        return self
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        v = self.taken.get(name)
+        if v is None:
+            v = self.taken[name] = self.block[:, self.cuts[name]].copy()
+        return v
+
+    def __iter__(self) -> Any:
+        return iter(self.cuts)
+
+    def __len__(self) -> int:
+        return len(self.cuts)
 
 
 def _worker_name() -> str:
@@ -190,6 +294,32 @@ def _worker_name() -> str:
 
 
 # -- the result ----------------------------------------------------------------------------
+@dataclass
+class WorkerShare:
+    """One worker's part of a campaign: its chunks, the wall and CPU seconds inside them (of
+    which building simulators: compiling, once per process and chunk size), its process's CPU
+    seconds since it started (its imports and Dask's work too), and the wall clock
+    (time.time()) when its first chunk started and its last one ended."""
+
+    chunks: int = 0
+    seconds: float = 0.0
+    cpu_seconds: float = 0.0
+    build_seconds: float = 0.0
+    process_cpu: float = 0.0
+    first_start: float = math.inf
+    last_end: float = -math.inf
+
+    def add(self, res: Mapping[str, Any]) -> None:
+        """Count one chunk's result (what `run_chunk` returns)."""
+        self.chunks += 1
+        self.seconds += res["seconds"]
+        self.cpu_seconds += res["cpu_seconds"]
+        self.build_seconds += res["build_seconds"]
+        self.process_cpu = max(self.process_cpu, res["process_cpu"])
+        self.first_start = min(self.first_start, res["span"][0])
+        self.last_end = max(self.last_end, res["span"][1])
+
+
 @dataclass
 class CampaignReport:
     """What happened: chunks, retries, failures, lost workers, timings."""
@@ -204,19 +334,37 @@ class CampaignReport:
     failed: list = field(default_factory=list)       # (chunk, runs, error): runs marked failed
     lost_workers: list = field(default_factory=list)  # (worker, chunks it was running)
     diverged: int = 0
-    #: worker -> [chunks, seconds inside run_chunk, CPU seconds there]: the work split
+    #: worker -> its WorkerShare (chunks, seconds and CPU seconds in them): the work split
     work: dict = field(default_factory=dict)
+    #: this (the client's) process: CPU seconds during the campaign (dispersions, Dask's
+    #: scheduler and nannies of a local cluster, the table) and the wall clock at start / end
+    main_cpu: float = 0.0
+    started: float = 0.0
+    ended: float = 0.0
 
     def overhead(self) -> float:
         """Seconds of the campaign's wall time not spent in chunks on its busiest worker
         (cluster start, dispatch, the table): what keeps N workers from N times one."""
-        busiest = max((w[1] for w in self.work.values()), default=0.0)
+        busiest = max((w.seconds for w in self.work.values()), default=0.0)
         return max(self.seconds - busiest, 0.0)
 
+    def phases(self) -> tuple[float, float, float]:
+        """Wall seconds (start, chunks, finish): until the first chunk began on any worker
+        (cluster start, dispersions, dispatch), while chunks ran, and after the last one ended
+        (results, table, cluster close). Only the middle one can shrink with more workers."""
+        if not self.work:
+            return self.seconds, 0.0, 0.0
+        first = min(w.first_start for w in self.work.values())
+        last = max(w.last_end for w in self.work.values())
+        return first - self.started, last - first, self.ended - last
+
     def work_split(self) -> str:
-        """One line per worker: its chunks, wall and CPU seconds in chunks."""
-        return "\n".join(f"  {name}: {c} chunk(s), {wall:.1f} s in chunks ({cpu:.1f} s CPU)"
-                         for name, (c, wall, cpu) in sorted(self.work.items()))
+        """One line per worker: its chunks, wall and CPU seconds in chunks (of which building
+        its simulators), and its process's CPU seconds in all (imports and Dask included)."""
+        return "\n".join(f"  {name}: {w.chunks} chunk(s), {w.seconds:.1f} s in chunks "
+                         f"({w.cpu_seconds:.1f} s CPU, {w.build_seconds:.1f} s building); "
+                         f"process {w.process_cpu:.1f} CPU s"
+                         for name, w in sorted(self.work.items()))
 
     def __str__(self) -> str:
         lines = [f"{self.runs} runs in {self.chunks} chunks of <= {self.chunk_size} on "
@@ -353,7 +501,7 @@ def monte_carlo(build: Callable, *, runs: int, duration: float, dt: float,
     See the module docstring for `client`, retries and the report.
     """
     runs = _positive_int(runs, "runs")
-    t_start = time.perf_counter()
+    t_start, cpu_start, started = time.perf_counter(), time.process_time(), time.time()
     if metrics is final_state and every == 1:
         every = max(1, int(round(duration / dt)))  # the final state needs only the last sample
     values, parameters = _dispersed_values(build, dispersions or {}, runs, seed)
@@ -375,6 +523,8 @@ def monte_carlo(build: Callable, *, runs: int, duration: float, dt: float,
                            f"the model or metrics (try one chunk with client='serial').")
     table, columns, dispersed = _table(jobs, done, values, report, runs, seed)
     report.seconds = time.perf_counter() - t_start
+    report.main_cpu, report.started = time.process_time() - cpu_start, started
+    report.ended = started + report.seconds
     if report.failed:
         warnings.warn("manta campaign: some chunks failed twice and are reported:\n"
                       + str(report), CampaignFailureWarning, stacklevel=2)
@@ -414,12 +564,17 @@ def _dispersed_values(build: Callable, dispersions: Mapping[str, Any], runs: int
 
 def _chunk_size(build: Callable, runs: int, duration: float, dt: float, workers: int,
                 record: Any, every: int) -> int:
-    """Enough chunks to balance the workers (4 per worker), each within the memory budget."""
-    size = min(_MAX_CHUNK, max(1, math.ceil(runs / (4 * workers))))
+    """Chunks of one size (the last may be smaller) within the memory budget, at least 4 per
+    worker where there are runs enough, their number rounded up to whole rounds of the workers
+    where one size allows it: every worker gets the same work (4000 runs: 16 chunks of 250 on
+    1 or 2 workers), so none waits for another's larger last chunk."""
+    cap = min(_MAX_CHUNK, max(1, math.ceil(runs / (4 * workers))))
     width = 64 if record is None else 8 * len(list(record))  # rough doubles per sample
     samples = max(1, int(round(duration / dt)) // max(every, 1) + 1)
     per_run = samples * width * 8
-    return max(1, min(size, _CHUNK_BYTES // max(per_run, 1)))
+    cap = max(1, min(cap, _CHUNK_BYTES // max(per_run, 1)))
+    chunks = math.ceil(math.ceil(runs / cap) / workers) * workers  # whole rounds of workers
+    return max(1, math.ceil(runs / chunks))
 
 
 def _execute(jobs: list[_Job], client: Any, workers: int, bar: Any) -> tuple[dict, CampaignReport]:
@@ -469,13 +624,39 @@ def _quiet_close(cluster: Any, client: Any) -> None:
             lg.setLevel(level)
 
 
+#: What our own local cluster's workers start from (Linux, macOS): a fork server, a
+#: single-threaded process that imports these once; each worker is a fork of it, ready in a
+#: fraction of a second, where spawn re-imports numpy, casadi and manta in every worker
+#: (seconds of a campaign, more on a busy machine). A fork of this process itself would be
+#: faster still but is unsafe: a thread here (Dask's own, logging) may hold a lock that the
+#: copy then waits on forever. A worker Dask restarts later (one that died) starts as Dask's
+#: configuration says (spawn by default).
+_WORKER_PRELOAD = ["distributed", "numpy", "casadi", "manta.campaign", "manta.stepping.batch"]
+
+
+def _worker_start_method() -> str:
+    import multiprocessing
+
+    import dask
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return dask.config.get("distributed.worker.multiprocessing-method")
+    from distributed.utils import get_mp_context
+    with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
+        get_mp_context()  # Dask sets its own preload list on its first use: ours replaces it
+    multiprocessing.get_context("forkserver").set_forkserver_preload(_WORKER_PRELOAD)
+    return "forkserver"
+
+
 def _local_cluster(workers: int) -> tuple[Any, Any]:
+    import dask
     from distributed import Client, LocalCluster
+    method = _worker_start_method()
     try:
         # Workers log at CRITICAL only: a chunk's error comes back with its future and is
         # reported once, with its runs; teardown chatter (CommClosedError) is not an error.
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=":0", silence_logs=logging.CRITICAL)
+        with dask.config.set({"distributed.worker.multiprocessing-method": method}):
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=":0", silence_logs=logging.CRITICAL)
     except RuntimeError as e:
         raise RuntimeError(
             f"manta campaign: the local Dask cluster did not start ({e}). Worker processes "
@@ -565,10 +746,7 @@ def _table(jobs: list[_Job], done: dict, values: dict, report: CampaignReport, r
             continue
         sl = slice(job.first, job.first + job.count)
         status[sl] = np.where(res["diverged"], "diverged", "ok")
-        work = report.work.setdefault(res["worker"], [0, 0.0, 0.0])
-        work[0] += 1
-        work[1] += res["seconds"]
-        work[2] += res.get("cpu_seconds", 0.0)
+        report.work.setdefault(res["worker"], WorkerShare()).add(res)
         for name, col in res["metrics"].items():
             metric_cols.setdefault(name, np.full(runs, np.nan))[sl] = col
     report.diverged = int(np.sum(status == "diverged"))

@@ -168,8 +168,13 @@ class ControllerInputs:
 
     model: ModelFile
 
+    def function(self) -> Callable[..., Any]:
+        """The file's `controller(t, outputs, state)` itself (what a campaign's fast path,
+        `manta.campaign.ArrayControl`, calls with arrays instead of the sim's dicts)."""
+        return self.model.attribute("controller")
+
     def __call__(self, t: float, sim: Any) -> Any:
-        return self.model.attribute("controller")(t, sim.outputs, sim.state)
+        return self.function()(t, sim.outputs, sim.state)
 
 
 @dataclass(frozen=True)

@@ -98,15 +98,37 @@ class BatchSim(RuntimeView):
         rec = _Recorder(self, record, n_steps, max(int(every), 1))
         if inputs is not None and not callable(inputs):
             self.set_inputs(inputs)
+        if callable(inputs):
+            step_once = lambda: self.step(inputs(self.t, self.outputs))  # noqa: E731
+        else:
+            step_once = self.runtime.advance
+        return self._drive(rec, n_steps, step_once, progress)
+
+    def run_arrays(self, duration: float, *, control: Callable[[float], None],
+                   record: Iterable[str] | None = None, every: int = 1,
+                   progress: bool | None = None) -> "BatchTrajectory":
+        """`run` with a closed loop on the flat arrays: `control(t)` is called before every
+        step and writes that step's commands into `sim.u` itself (reading `sim.y` and
+        `sim.state_vector`); no outputs or inputs dict is built or re-checked per step. The
+        caller checks its commands: a non-finite one is caught only by the step's finite check
+        (FloatingPointError, or a diverged copy with nonfinite="mark"). Same trajectory as
+        `run(inputs=f)` where `control` writes what `f` returns."""
+        n_steps = steps_for(duration, self.dt)
+        rec = _Recorder(self, record, n_steps, max(int(every), 1))
+
+        def step_once() -> None:
+            control(self.t)
+            self.runtime.advance()
+        return self._drive(rec, n_steps, step_once, progress)
+
+    def _drive(self, rec: "_Recorder", n_steps: int, step_once: Callable[[], None],
+               progress: bool | None) -> "BatchTrajectory":
         rec.sample(self)
         from ..progress import progress_bar
         with progress_bar(n_steps * self.batch, "BatchSim.run", enabled=progress,
                           unit="craft-step") as bar:
             for i in range(n_steps):
-                if callable(inputs):
-                    self.step(inputs(self.t, self.outputs))
-                else:
-                    self.runtime.advance()
+                step_once()
                 rec.applied(self)
                 if (i + 1) % rec.every == 0 or i + 1 == n_steps:
                     rec.sample(self)
