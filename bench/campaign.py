@@ -3,7 +3,9 @@ quadrotor under its controller, dispersed (mass, rotor thrust, gyro bias), 4000 
 
     python bench/campaign.py [--runs 4000 --duration 30 --dt 0.004 --repeat 1]
 
-Prints, for each campaign, its wall time in three phases (until the first chunk starts: cluster
+Each campaign runs in a fresh Python process, as `manta campaign` does (so each starts its own
+cluster and fork server; the process's wall time, Python's start and imports included, is
+printed beside the campaign's). Prints, for each campaign, its wall time in three phases (until the first chunk starts: cluster
 start, dispersions, dispatch; while chunks run; after the last ends: table, cluster close), the
 work split (chunks and CPU seconds per worker, the part of that spent building simulators, each
 worker process's CPU in all) and the CPU seconds of this (the client's) process. Then:
@@ -17,7 +19,10 @@ worker process's CPU in all) and the CPU seconds of this (the client's) process.
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -26,7 +31,9 @@ from manta.model_file import load_model
 QUAD = Path(__file__).resolve().parents[1] / "examples" / "quadrotor.py"
 
 
-def one(model, *, runs: int, duration: float, dt: float, workers: int) -> dict:
+def one(*, runs: int, duration: float, dt: float, workers: int) -> dict:
+    """One campaign in this process (the child's side of `measure`)."""
+    model = load_model(QUAD)
     load = os.getloadavg()[0]
     t0 = time.perf_counter()
     result = model.campaign(runs=runs, duration=duration, dt=dt, workers=workers,
@@ -34,7 +41,7 @@ def one(model, *, runs: int, duration: float, dt: float, workers: int) -> dict:
     wall = time.perf_counter() - t0
     rep = result.report
     shares = list(rep.work.values())
-    return {"workers": workers, "wall": wall, "phases": rep.phases(), "shares": shares,
+    return {"workers": workers, "wall": wall, "phases": rep.phases(),
             "chunk_cpu": sum(w.cpu_seconds for w in shares),
             "busiest_cpu": max(w.cpu_seconds for w in shares),
             "build": sum(w.build_seconds for w in shares),
@@ -43,9 +50,21 @@ def one(model, *, runs: int, duration: float, dt: float, workers: int) -> dict:
             "load": (load, os.getloadavg()[0]), "ok": int((result["status"] == "ok").sum())}
 
 
+def measure(args: argparse.Namespace, workers: int) -> dict:
+    """One campaign in a fresh process; its figures, and that process's wall time."""
+    cmd = [sys.executable, __file__, "--one", str(workers), "--runs", str(args.runs),
+           "--duration", str(args.duration), "--dt", str(args.dt)]
+    t0 = time.perf_counter()
+    out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
+    r = json.loads(out.strip().splitlines()[-1])
+    r["process_wall"] = time.perf_counter() - t0
+    return r
+
+
 def describe(r: dict, steps: int) -> str:
     start, chunks, finish = r["phases"]
-    return (f"{r['workers']} worker(s): {r['wall']:.1f} s wall = {start:.1f} s start + "
+    return (f"{r['workers']} worker(s): {r['process_wall']:.1f} s process wall; campaign "
+            f"{r['wall']:.1f} s = {start:.1f} s start + "
             f"{chunks:.1f} s chunks + {finish:.1f} s finish; {r['chunks']} chunks of "
             f"<= {r['chunk_size']}, {r['ok']} runs ok; {r['chunk_cpu']:.1f} CPU s in chunks "
             f"({r['build']:.1f} s of it building), {steps / (r['chunk_cpu'] - r['build']) / 1e6:.2f}"
@@ -69,23 +88,29 @@ def main() -> None:
     ap.add_argument("--dt", type=float, default=0.004)
     ap.add_argument("--repeat", type=int, default=1, help="pairs of campaigns (1 then 2 "
                     "workers), alternating; the best wall time of each is compared")
+    ap.add_argument("--one", type=int, default=None, help=argparse.SUPPRESS)  # the child
     args = ap.parse_args()
-    model = load_model(QUAD)
+    if args.one is not None:
+        print(json.dumps(one(runs=args.runs, duration=args.duration, dt=args.dt,
+                             workers=args.one)))
+        return
     # compile the kernel once into the disk cache, so neither timing pays for the C compiler
-    model.campaign(runs=4, duration=0.04, dt=args.dt, client="serial", progress=False)
+    load_model(QUAD).campaign(runs=4, duration=0.04, dt=args.dt, client="serial",
+                              progress=False)
     steps = args.runs * round(args.duration / args.dt)
     print(f"{args.runs} runs x {args.duration:g} s at dt {args.dt:g} s ({steps / 1e6:.0f} M "
           f"craft-steps) on {os.cpu_count()} CPUs; load average {os.getloadavg()[0]:.1f}")
     runs = {1: [], 2: []}
     for _ in range(args.repeat):
         for w in (1, 2):
-            r = one(model, runs=args.runs, duration=args.duration, dt=args.dt, workers=w)
+            r = measure(args, w)
             runs[w].append(r)
             print(describe(r, steps), flush=True)
     one_w, two_w = (min(runs[w], key=lambda r: r["wall"]) for w in (1, 2))
-    print(f"speedup 2 vs 1 worker (wall, best of {args.repeat}): "
+    print(f"speedup 2 vs 1 worker (campaign wall, best of {args.repeat}): "
           f"{one_w['wall'] / two_w['wall']:.2f}x (target >= 1.7x; load average now "
-          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs)")
+          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs); whole processes "
+          f"{one_w['process_wall'] / two_w['process_wall']:.2f}x")
     print(f"  while chunks ran (wall): {one_w['phases'][1] / two_w['phases'][1]:.2f}x; the "
           f"start and finish phases took {sum(one_w['phases']) - one_w['phases'][1]:.1f} s "
           f"with 1 worker and {sum(two_w['phases']) - two_w['phases'][1]:.1f} s with 2")

@@ -6,12 +6,16 @@
                          metrics={"final_z": lambda traj: traj["quad.position"][:, -1, 2]})
     result.table        # one row per run: run, seed, status, dispersed values, metrics
 
-The runs are split into chunks; each chunk is one `BatchSim` (`Sim(world, dt, batch=n)`) on a
-Dask worker. Run k has noise stream `seed + k` and its dispersed values in its row, so
+The runs are split into chunks of one size, the same number for every worker; each chunk is
+one `BatchSim` (`Sim(world, dt, batch=n)`) on a Dask worker, built once per worker process
+and reused. A MODEL.py `controller` runs on the fast path: once per step for the whole chunk,
+on arrays, its commands written into the batch's inputs (`ArrayControl`, the same
+trajectories as the dict path bit for bit). Run k has noise stream `seed + k` and its dispersed values in its row, so
 `result.replay(k)` (or `replay(build, row, ...)`) reruns it alone with an unbatched `Sim`.
 
 `client=None` starts a local cluster of worker processes (`workers=` of them; nothing to install
-or start); a `distributed.Client`, or a scheduler address ("tcp://host:8786"), runs on that
+or start; they fork from a server that has imported manta once, so they start in a fraction of
+a second); a `distributed.Client`, or a scheduler address ("tcp://host:8786"), runs on that
 cluster instead; `client="serial"` runs every chunk in this process (no Dask). A chunk that
 raises is retried once and, failing again, reported (its runs get status "failed"); a chunk
 whose worker dies is rerun by Dask on another worker and the lost worker is reported. Nothing
@@ -504,6 +508,8 @@ def monte_carlo(build: Callable, *, runs: int, duration: float, dt: float,
     t_start, cpu_start, started = time.perf_counter(), time.process_time(), time.time()
     if metrics is final_state and every == 1:
         every = max(1, int(round(duration / dt)))  # the final state needs only the last sample
+    if client is None:
+        _worker_start_method()  # the local cluster's fork server starts now, in parallel
     values, parameters = _dispersed_values(build, dispersions or {}, runs, seed)
     n_workers = workers or _default_workers()
     size = chunk or _chunk_size(build, runs, duration, dt, n_workers, record, every)
@@ -644,6 +650,8 @@ def _worker_start_method() -> str:
     with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
         get_mp_context()  # Dask sets its own preload list on its first use: ours replaces it
     multiprocessing.get_context("forkserver").set_forkserver_preload(_WORKER_PRELOAD)
+    from multiprocessing import forkserver
+    forkserver.ensure_running()  # it imports while this process draws the dispersions
     return "forkserver"
 
 

@@ -52,8 +52,10 @@ def _main(args: argparse.Namespace) -> int:
     csv = result.to_csv(out / "results.csv")
     png = summary_plot(result, out / "summary.png")
     report = result.report
-    text = (f"{report}\nwork split (Dask overhead {report.overhead():.1f} s of "
-            f"{report.seconds:.1f} s):\n{report.work_split()}\n{result.summary()}")
+    start, chunks, finish = report.phases()
+    text = (f"{report}\n{start:.1f} s until the first chunk, {chunks:.1f} s of chunks, "
+            f"{finish:.1f} s after the last; work split (main process "
+            f"{report.main_cpu:.1f} CPU s):\n{report.work_split()}\n{result.summary()}")
     (out / "report.txt").write_text(text + "\n")
     print(text)
     print(f"table {csv}\nplot  {png}")

@@ -5,7 +5,10 @@ A MODEL.py defines `build() -> World` and, to say how it runs, optionally:
 - `inputs`: a dict of input name -> value, applied from t = 0 (open loop); or
 - `controller(t, outputs, state) -> dict | None`: called before every step (closed loop);
   in a campaign `outputs` and `state` hold arrays with one row per run (write it with numpy
-  and `[..., i]` indexing and the same function serves `manta run` and `manta campaign`);
+  and `[..., i]` indexing and the same function serves `manta run` and `manta campaign`).
+  A campaign calls it once per step for a whole chunk, with read-only mappings that copy a
+  slot when it is read, and writes its commands into the batch's inputs, checked in full only
+  when their names or shapes change (`manta.campaign.ArrayControl`; docs/models.md);
 - `dispersions`: a dict name -> `manta.campaign.normal(...)` etc., or a function returning one;
 - `metrics`: a dict name -> `f(traj)`, or one function `f(traj) -> dict`;
 - `record`: the state/output/input names the metrics read (a campaign keeps only those, so
