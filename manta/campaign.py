@@ -282,6 +282,9 @@ class _StepSlots(Mapping):
             v = self.taken[name] = self.block[:, self.cuts[name]].copy()
         return v
 
+    def __contains__(self, name: object) -> bool:
+        return name in self.cuts   # (Mapping's own would copy the slot to find out)
+
     def __iter__(self) -> Any:
         return iter(self.cuts)
 

@@ -103,6 +103,7 @@ def test_campaign_fast_path_controller_sees_the_dict_layout(model):
                 np.testing.assert_array_equal(got[name], v)
     control = ArrayControl(lambda t, o, s: {"quad.m1.throttle": s["quad.position"][:, 2]}, sim)
     control(sim.t)
+    assert "quad.velocity" in control.state and "quad.nope" not in control.state
     assert list(control.state.taken) == ["quad.position"] and not control.outputs.taken
 
 
