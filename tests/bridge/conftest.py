@@ -40,17 +40,11 @@ def _standin() -> Model:
 
 
 def load_example():
-    """examples/quadrotor.py as a module, or pytest.skip naming why it cannot be used."""
-    if not EXAMPLE.exists():
-        pytest.skip(f"{EXAMPLE} does not exist yet (the core's example quadrotor)")
+    """examples/quadrotor.py as a module and its built world; a failing build fails the test."""
     spec = importlib.util.spec_from_file_location("manta_example_quadrotor", EXAMPLE)
     mod = importlib.util.module_from_spec(spec)
-    try:
-        spec.loader.exec_module(mod)
-        world = mod.build()
-    except Exception as e:  # the core is another package: report, don't hide
-        pytest.skip(f"examples/quadrotor.py build() failed: {type(e).__name__}: {e}")
-    return mod, world
+    spec.loader.exec_module(mod)
+    return mod, mod.build()
 
 
 def _sim_model() -> Model:
@@ -80,10 +74,7 @@ def grounded_world():
 def grounded() -> Model:
     from bridge.steppers import SimStepper
     from .quad_facts import earth_field_enu, hover_throttle
-    try:
-        world = grounded_world()
-    except (ImportError, AttributeError, TypeError, ValueError) as e:
-        pytest.skip(f"cannot put the example quadrotor on the ground: {type(e).__name__}: {e}")
+    world = grounded_world()
     make = lambda seed=0, **kw: SimStepper.from_world(world, seed=seed)  # noqa: E731
     return Model("sim_grounded", make, hover_throttle(make()), earth_field_enu(world))
 
@@ -92,20 +83,13 @@ _FMU_CACHE: dict = {}
 
 
 def _fmu_model(tmp_dir: Path) -> Model:
+    import fmu
     from bridge.steppers import FmuStepper
     from .quad_facts import earth_field_enu, hover_throttle
-    try:
-        import fmu
-        export = fmu.export
-    except (ImportError, AttributeError) as e:
-        pytest.skip(f"fmu.export is not available: {e}")
     _, world = load_example()
     if "path" not in _FMU_CACHE:
         path = tmp_dir / "quad.fmu"
-        try:
-            export(world, path, dt=0.004)
-        except Exception as e:
-            pytest.skip(f"fmu.export of the example quadrotor failed: {type(e).__name__}: {e}")
+        fmu.export(world, path, dt=0.004)   # a failing export fails the test: it is the core
         _FMU_CACHE["path"] = path
     path = _FMU_CACHE["path"]
 

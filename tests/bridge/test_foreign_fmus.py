@@ -41,7 +41,7 @@ TICKS = 400
 @pytest.fixture(scope="session")
 def foreign(fmu_dir, tmp_path_factory):
     """{variant: FMU path} plus the manta FMU ("manta") and the hover throttle ("hover")."""
-    pytest.importorskip("pythonfmu", reason="pip install pythonfmu (a test dependency)")
+    pytest.importorskip("pythonfmu", reason="a test dependency: pip install -e '.[test]'")
     model = _fmu_model(fmu_dir)
     inner = _FMU_CACHE["path"]
     folder = tmp_path_factory.mktemp("foreign_fmus")
@@ -259,7 +259,7 @@ def _throttle(k: int) -> dict:
 @pytest.mark.parametrize("variant", ["manta_outputs", "manta_arrays"])
 def test_an_fmi3_fmu_flies_px4_like_the_manta_fmu(variant, foreign, steppers, manta_px4,
                                                   tmp_path):
-    pytest.importorskip("pythonfmu3", reason="pip install pythonfmu3 (a test dependency)")
+    pytest.importorskip("pythonfmu3", reason="a test dependency: pip install -e '.[test]'")
     path = ff.build_foreign(foreign["folder"], inner=foreign["manta"], variant=variant,
                             inner_step=0.004, fmi=3)
     stepper = steppers(path, start_values={"seed": SEED})
@@ -271,11 +271,7 @@ def test_an_fmi3_fmu_flies_px4_like_the_manta_fmu(variant, foreign, steppers, ma
 
 def test_mantas_own_fmi3_export_flies_like_its_fmi2_and_restores_its_state(
         foreign, steppers, manta_px4, tmp_path):
-    import inspect
-
     import fmu
-    if "fmi_version" not in inspect.signature(fmu.export).parameters:
-        pytest.skip("fmu.export has no fmi_version yet (the FMI 3.0 export of issue 14)")
     from .conftest import load_example
     _, world = load_example()
     path = tmp_path / "quad3.fmu"

@@ -127,7 +127,6 @@ def test_it_rests_on_its_wheels_and_rolls_freely():
 
 
 def test_its_main_writes_the_glide_plot(tmp_path, monkeypatch, capsys):
-    pytest.importorskip("matplotlib", reason="the example plots with matplotlib")
     monkeypatch.setattr("sys.argv", ["px4_plane", "--out", str(tmp_path), "--duration", "3"])
     P.main()
     assert (tmp_path / "px4_plane.png").stat().st_size > 10_000

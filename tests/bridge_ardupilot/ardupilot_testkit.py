@@ -8,7 +8,6 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-import pytest
 from peer_process import collect  # noqa: F401 (the tests import it from here)
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -19,16 +18,11 @@ RATE = 1_000_000 // TICK_US
 
 
 def load_example():
-    """examples/quadrotor.py as a module, or pytest.skip naming why it cannot be used."""
-    if not EXAMPLE.exists():
-        pytest.skip(f"{EXAMPLE} does not exist (the core's example quadrotor)")
+    """examples/quadrotor.py as a module, built once; a failing build fails the test."""
     spec = importlib.util.spec_from_file_location("manta_example_quadrotor_ap", EXAMPLE)
     mod = importlib.util.module_from_spec(spec)
-    try:
-        spec.loader.exec_module(mod)
-        mod.build()
-    except Exception as e:  # the core is another package: report, don't hide
-        pytest.skip(f"examples/quadrotor.py build() failed: {type(e).__name__}: {e}")
+    spec.loader.exec_module(mod)
+    mod.build()
     return mod
 
 
@@ -53,19 +47,12 @@ _FMU: dict = {}
 
 
 def fmu_model(folder: Path) -> Model:
+    import fmu
     from bridge.steppers import FmuStepper
-    try:
-        import fmu
-        export = fmu.export
-    except (ImportError, AttributeError) as e:
-        pytest.skip(f"fmu.export is not available: {e}")
     mod = load_example()
     if "path" not in _FMU:
         path = folder / "quad_ap.fmu"
-        try:
-            export(mod.build(), path, dt=TICK_US * 1e-6)
-        except Exception as e:
-            pytest.skip(f"fmu.export of the example quadrotor failed: {type(e).__name__}: {e}")
+        fmu.export(mod.build(), path, dt=TICK_US * 1e-6)   # a failing export fails the test
         _FMU["path"] = path
 
     def make(noise: bool = True, seed: int = 0):

@@ -216,8 +216,6 @@ def test_two_crafts_two_ardupilots(ap_flight):
 
     from ardupilot_testkit import PEER, ROOT, collect
     path = ROOT / "tests" / "bridge" / "standin.py"
-    if not path.exists():
-        pytest.skip(f"{path} (the PX4 bridge's two-craft stand-in) is not there")
     spec = importlib.util.spec_from_file_location("bridge_standin_for_ardupilot", path)
     standin = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(standin)

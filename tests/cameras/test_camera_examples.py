@@ -3,7 +3,6 @@ gives the range; the two-camera rig's EKF stays consistent with the truth."""
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 
 def test_camera_example_chase_bbox_ranges_from_the_box(monkeypatch, tmp_path):
@@ -20,7 +19,6 @@ def test_camera_example_chase_bbox_ranges_from_the_box(monkeypatch, tmp_path):
 
 
 def test_camera_example_triangulation_is_consistent(monkeypatch):
-    pytest.importorskip("manta.estimation", reason="the EKF (manta.estimation) is missing")
     import camera_triangulation as ex
     monkeypatch.setattr(ex, "DURATION", 4.0)
     rec = ex.run(ex.build())

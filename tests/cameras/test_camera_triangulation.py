@@ -7,13 +7,8 @@ import pytest
 
 from camera_probe import MOI
 from manta import Craft, Sim, World
+from manta.estimation import EKF
 from manta.parts import CentroidCamera, Mass, OpticalSource
-
-try:
-    from manta.estimation import EKF
-except ImportError as e:  # pragma: no cover - the estimation engineer's module
-    EKF = None
-    _WHY = f"manta.estimation.EKF is not available ({e})"
 
 TRUTH = np.array([25.0, 1.5, 2.0])
 SIGMA = 1.0  # px
@@ -27,8 +22,6 @@ KNOWN = ("rig.position", "rig.velocity", "rig.attitude", "rig.angular_velocity",
 #: usual EKF linearisation failure, not a camera one.)
 GUESS_ERROR = np.array([-2.0, 0.8, -0.6])
 P0 = {**{k: 0.0 for k in KNOWN}, "drone.position": 4.0}
-
-pytestmark = pytest.mark.skipif(EKF is None, reason=_WHY if EKF is None else "")
 
 
 def rig_world(baseline: float) -> World:

@@ -9,7 +9,7 @@ from manta import rng
 
 def test_c_generator_matches_numpy():
     if rng._c_fill() is None:
-        pytest.skip("no C compiler: only the numpy generator exists here")
+        pytest.skip("no C compiler, only the numpy generator exists here: apt-get install gcc")
     a = rng.normals_blocks(123, 7, 5000, 13)   # ~800 draws through the ziggurat's slow path
     b = rng.normals_blocks_numpy(123, 7, 5000, 13)
     assert np.allclose(a, b, rtol=1e-14, atol=1e-15)

@@ -9,7 +9,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from fmu_fake_tick import make_fake_tick  # noqa: E402
-from fmu_helpers import QUAD_DT, ROOT  # noqa: E402
+from fmu_helpers import QUAD_DT  # noqa: E402
 
 
 @pytest.fixture(scope="session")
@@ -25,23 +25,11 @@ def osc_fmu(tmp_path_factory, osc_tick) -> Path:
     return path
 
 
-def _quad_world():
-    try:
-        import manta
-        manta.Sim  # noqa: B018
-    except (ImportError, AttributeError) as e:
-        pytest.skip(f"manta core (World, Sim) not available yet: {e}")
-    sys.path.insert(0, str(ROOT / "examples"))
-    try:
-        import quadrotor
-    except ImportError as e:
-        pytest.skip(f"examples/quadrotor.py not importable: {e}")
-    return quadrotor
-
-
 @pytest.fixture(scope="session")
 def quad_module():
-    return _quad_world()
+    """examples/quadrotor.py (on sys.path through tests/conftest.py); a broken core fails here."""
+    import quadrotor
+    return quadrotor
 
 
 @pytest.fixture(scope="session")

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-fmpy = pytest.importorskip("fmpy", reason="fmpy is the FMI peer of these tests")
+import fmpy  # the FMI peer of these tests (a dependency of manta)
 from fmpy.fmi1 import FMICallException  # noqa: E402
 from fmi3_host import Host  # noqa: E402
 

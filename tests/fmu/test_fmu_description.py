@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import re
+import shutil
 import subprocess
 import zipfile
 from pathlib import Path
@@ -71,10 +72,11 @@ def test_archive_layout_and_dependencies(osc_fmu, tmp_path):
     from fmpy.model_description import read_build_description
     bd = read_build_description(str(osc_fmu), validate=True)
     assert bd[0].sourceFileSets[0].sourceFiles == listed
+    if shutil.which("readelf") is None or shutil.which("nm") is None:
+        pytest.skip("readelf/nm are not installed: apt-get install binutils")
     readelf = subprocess.run(["readelf", "-d", str(tmp_path / "binaries/linux64/osc.so")],
                              capture_output=True, text=True)
-    if readelf.returncode != 0:
-        pytest.skip("readelf not available")
+    assert readelf.returncode == 0, readelf.stderr   # readelf is there: a failure is the binary's
     needed = set(re.findall(r"\[(.*?)\]", "\n".join(
         line for line in readelf.stdout.splitlines() if "NEEDED" in line)))
     assert needed <= {"libm.so.6", "libc.so.6"}, needed

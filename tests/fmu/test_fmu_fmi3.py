@@ -3,6 +3,7 @@ validate_fmu and simulate_fmu, against the FMI 2.0 FMU of the same tick and mant
 from __future__ import annotations
 
 import re
+import shutil
 import subprocess
 import zipfile
 from pathlib import Path
@@ -13,7 +14,7 @@ import pytest
 from fmu_helpers import QUAD_DT
 from fmu_reference import Reference
 
-fmpy = pytest.importorskip("fmpy", reason="fmpy is the FMI peer of these tests")
+import fmpy  # the FMI peer of these tests (a dependency of manta)
 from fmpy.fmi1 import FMICallException  # noqa: E402
 from fmi3_host import Host  # noqa: E402
 
@@ -72,11 +73,12 @@ def test_archive_has_the_fmi3_binary_and_exports_only_fmi3(osc_fmu3, tmp_path):
     assert not any(n.startswith("binaries/linux64") for n in names)
     assert {"sources/fmi3Functions.h", "sources/manta_fmi3.c"} <= names
     assert "sources/manta_fmi2.c" not in names
+    if shutil.which("nm") is None:
+        pytest.skip("nm is not installed: apt-get install binutils")
     nm = subprocess.run(["nm", "-D", "--defined-only",
                          str(tmp_path / "binaries/x86_64-linux/osc.so")],
                         capture_output=True, text=True)
-    if nm.returncode != 0:
-        pytest.skip("nm not available")
+    assert nm.returncode == 0, nm.stderr   # nm is there: a failure is the binary's
     exported = {line.split()[-1] for line in nm.stdout.splitlines() if line.strip()}
     assert exported and all(s.startswith("fmi3") for s in exported), exported
     assert {"fmi3DoStep", "fmi3GetAdjointDerivative", "fmi3SerializeFMUState"} <= exported
@@ -294,7 +296,7 @@ def test_cli_exports_fmi3(quad_module, tmp_path, capsys):
 def test_fmpy_rebuilds_the_fmi3_binary_from_sources(osc_fmu3, tmp_path):
     import shutil
     if shutil.which("cmake") is None:
-        pytest.skip("cmake is not installed: fmpy.build.build_platform_binary needs it")
+        pytest.skip("cmake is not installed (fmpy.build.build_platform_binary needs it): apt-get install cmake")
     from fmpy.build import build_platform_binary
     folder, shipped = tmp_path / "x", tmp_path / "shipped"
     with zipfile.ZipFile(osc_fmu3) as zf:

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import pytest
 
-hypothesis = pytest.importorskip("hypothesis")
+hypothesis = pytest.importorskip("hypothesis", reason="a test dependency: pip install -e '.[test]'")
 from hypothesis import HealthCheck, settings, strategies as st  # noqa: E402
 from hypothesis.stateful import (Bundle, RuleBasedStateMachine, consumes, invariant,  # noqa: E402
                                  precondition, rule)
@@ -620,10 +620,7 @@ def test_random_fmi2_call_sequences_under_sanitizers(osc_fmu, tmp_path):
 def osc3_fmu(osc_tick, tmp_path_factory) -> Path:
     import fmu
     path = tmp_path_factory.mktemp("osc3") / "osc.fmu"
-    try:
-        fmu.export_tick(osc_tick, path, fmi_version=3, platforms=["x86_64-linux"])
-    except TypeError as e:
-        pytest.skip(f"FMI 3.0 export (fmi_version=3, issue 14 item 1) is not here yet: {e}")
+    fmu.export_tick(osc_tick, path, fmi_version=3, platforms=["x86_64-linux"])
     return path
 
 

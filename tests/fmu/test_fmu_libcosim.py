@@ -6,7 +6,8 @@ import pytest
 
 from fmu_reference import Reference
 
-pytest.importorskip("libcosimpy", reason="libcosimpy (OSP master) is the second FMI peer")
+pytest.importorskip("libcosimpy", reason="libcosimpy (OSP master), the second FMI peer, is a "
+                    "test dependency: pip install -e '.[test]'")
 
 from libcosimpy.CosimExecution import CosimExecution  # noqa: E402
 from libcosimpy.CosimObserver import CosimObserver  # noqa: E402

@@ -206,10 +206,7 @@ def test_fmpy_remoting_runs_the_win64_dll_under_wine(quad_module, quad_fmu, tmp_
 @pytest.fixture(scope="module")
 def quad3_fmu(quad_module, tmp_path_factory) -> Path:
     path = tmp_path_factory.mktemp("quad3") / "quad3.fmu"
-    try:
-        fmu.export(quad_module.build(), path, dt=QUAD_DT, fmi_version=3)
-    except TypeError as e:
-        pytest.skip(f"FMI 3.0 export (fmi_version=3, issue 14 item 1) is not here yet: {e}")
+    fmu.export(quad_module.build(), path, dt=QUAD_DT, fmi_version=3)
     return path
 
 

@@ -6,7 +6,7 @@ import pytest
 
 from fmu_helpers import QUAD_DT, json_result, run_python
 
-fmpy = pytest.importorskip("fmpy", reason="fmpy is the FMI peer of these tests")
+import fmpy  # the FMI peer of these tests (a dependency of manta)
 
 STEPS = 400
 

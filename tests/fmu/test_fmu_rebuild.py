@@ -11,7 +11,7 @@ import pytest
 @pytest.mark.parametrize("which", ["osc_fmu", "quad_fmu"])
 def test_fmpy_rebuilds_a_working_binary_from_sources(which, request, ctypes_host, tmp_path):
     if shutil.which("cmake") is None:
-        pytest.skip("cmake is not installed: fmpy.build.build_platform_binary needs it")
+        pytest.skip("cmake is not installed (fmpy.build.build_platform_binary needs it): apt-get install cmake")
     from fmpy.build import build_platform_binary
     path = request.getfixturevalue(which)
     shipped = ctypes_host.FMU(ctypes_host.unzip(str(path), str(tmp_path / "shipped")))

@@ -2,11 +2,10 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from fmu_reference import Reference
 
-fmpy = pytest.importorskip("fmpy", reason="fmpy is the FMI peer of these tests")
+import fmpy  # the FMI peer of these tests (a dependency of manta)
 
 
 def _outputs(tick):

@@ -148,10 +148,6 @@ def test_two_fmus_link_statically_into_one_program(quad_fmu, ball_fmu, tmp_path)
 def test_fmi3_static_build_prefixes_every_symbol(quad_module, tmp_path):
     from fmu.build import compiler
     path = tmp_path / "quad3.fmu"
-    try:
-        fmu.export(quad_module.build(), path, dt=QUAD_DT, fmi_version=3,
-                   platforms=["x86_64-linux"])
-    except TypeError as e:
-        pytest.skip(f"FMI 3.0 export (fmi_version=3, issue 14 item 1) is not here yet: {e}")
+    fmu.export(quad_module.build(), path, dt=QUAD_DT, fmi_version=3, platforms=["x86_64-linux"])
     objects = _prefixed_objects(path, "quad3", tmp_path / "quad3", compiler(), fmi=3)
     assert len(objects) >= 5

@@ -8,7 +8,7 @@ import pytest
 
 from fmu_helpers import QUAD_DT
 
-fmpy = pytest.importorskip("fmpy", reason="fmpy is the FMI peer of these tests")
+import fmpy  # the FMI peer of these tests (a dependency of manta)
 
 
 def _declared_fmi2(path) -> dict[str, set[str]]:

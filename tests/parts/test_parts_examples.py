@@ -32,7 +32,6 @@ def test_example_builds_a_world_that_compiles(name):
     ("underwater_vehicle", ["--duration", "8"]), ("two_body_orbit", ["--orbits", "1"]),
     ("bouncing_ball", []), ("glider", ["--duration", "10"])])
 def test_example_main_writes_its_plot(name, args, tmp_path, monkeypatch, capsys):
-    pytest.importorskip("matplotlib", reason="the examples plot with matplotlib")
     monkeypatch.setattr(sys, "argv", [name, "--out", str(tmp_path), *args])
     load(name).main()
     assert (tmp_path / f"{name}.png").stat().st_size > 10_000

@@ -12,7 +12,7 @@ from manta.batch import BatchSim
 DT = 0.004
 N = 4
 THROTTLES = np.array([0.70, 0.72, 0.735, 0.75])
-_NEEDS_CC = pytest.mark.skipif(compiler() is None, reason="no C compiler")
+_NEEDS_CC = pytest.mark.skipif(compiler() is None, reason="no C compiler: apt-get install gcc")
 BACKENDS = ["vm", pytest.param("c", marks=_NEEDS_CC), pytest.param("simd", marks=_NEEDS_CC)]
 
 
@@ -67,7 +67,7 @@ def test_scale_batch_of_one(world, backend):
                                atol=1e-12)
 
 
-@pytest.mark.skipif(compiler() is None, reason="no C compiler")
+@_NEEDS_CC
 def test_scale_threads_split_rows(world):
     from manta.batch_kernel import _row_blocks
     assert _row_blocks(300, 3) == [(0, 128), (128, 256), (256, 300)]

@@ -4,7 +4,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-pytest.importorskip("manta.estimation")
 import monte_carlo_ekf as ex  # noqa: E402  (examples/ is on sys.path: tests/conftest.py)
 
 from manta.campaign import monte_carlo  # noqa: E402

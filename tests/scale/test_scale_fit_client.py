@@ -2,7 +2,6 @@
 the two-worker cluster of the campaign tests give the fit of one process."""
 from __future__ import annotations
 
-import inspect
 import sys
 from pathlib import Path
 
@@ -12,11 +11,9 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))
 import identify_quadrotor as iq  # noqa: E402
 
-fit_mod = pytest.importorskip("manta.fit")
+import manta.fit as fit_mod  # noqa: E402
+
 DT = 0.01
-pytestmark = pytest.mark.skipif(
-    "client" not in inspect.signature(fit_mod.Fit.run).parameters,
-    reason="manta.fit.Fit.run has no client= (yet)")
 
 
 @pytest.fixture(scope="module")
