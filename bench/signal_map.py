@@ -2,7 +2,7 @@
 
     python bench/signal_map.py [--n 2000]
 
-A stand-in quadrotor (tests/bridge/standin.py) is seen twice: with manta's names (the codec
+A stand-in quadrotor (tests/support/standin.py) is seen twice: with manta's names (the codec
 reads it as is) and re-expressed in NED/FRD, g, deg/s, gauss, Euler angles in degrees and
 geodetic GPS, read through a `SignalView` that converts it back. Printed: the PX4 codec's encode
 per step from manta's names (the baseline) and through the map (the view converts what the
@@ -29,9 +29,9 @@ from bridge.steppers.base import Role, Signal  # noqa: E402
 
 
 def _standin():
-    """tests/bridge/standin.py's StandinQuad (loaded by path: tests/ is not a package)."""
+    """tests/support/standin.py's StandinQuad (loaded by path: tests/support/ is a helper folder, not a package)."""
     import importlib.util
-    spec = importlib.util.spec_from_file_location("standin", ROOT / "tests/bridge/standin.py")
+    spec = importlib.util.spec_from_file_location("standin", ROOT / "tests/support/standin.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod.StandinQuad()

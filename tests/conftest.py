@@ -11,6 +11,6 @@ from pathlib import Path
 os.environ.setdefault("MANTA_BACKEND", "vm")
 
 ROOT = Path(__file__).resolve().parents[1]
-for _path in (ROOT / "examples", ROOT / "tests"):   # example models; shared test helpers
+for _path in (ROOT / "examples", ROOT / "tests" / "support"):   # example models; test helpers
     if str(_path) not in sys.path:
         sys.path.insert(0, str(_path))

@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from .conftest import EXAMPLE, PEER, load_example
+from px4_testkit import EXAMPLE, PEER, load_example
 
 HOVER = "0.7249"
 
@@ -60,9 +60,9 @@ def test_sitl_reports_a_bad_map_and_exits(tmp_path):
 
 
 def test_sitl_flies_an_fmu_with_a_map(tmp_path, fmu_dir):
-    from .conftest import _fmu_model
+    from px4_testkit import _fmu_model
     model = _fmu_model(fmu_dir)
-    from .conftest import _FMU_CACHE
+    from px4_testkit import _FMU_CACHE
     mapping = tmp_path / "map.toml"
     mapping.write_text('craft = "quad"\nimu = "quad.imu"\n[actuators]\n' + "".join(
         f'{i} = "quad.m{i + 1}.throttle"\n' for i in range(4)))

@@ -10,7 +10,7 @@ from bridge.report import Collect
 from bridge.scheduler import Lockstep, LockstepOptions
 from bridge.transport import MemoryTransport
 
-from .standin import StandinQuad
+from standin import StandinQuad
 from .test_scheduler import Px4Like
 
 DT = 4000

@@ -119,7 +119,7 @@ def test_a_fleet_refuses_overrides_for_crafts_it_does_not_fly():
     from bridge.fleet import plan_pilots
     from bridge.mapping import MappingError
 
-    from .standin import StandinQuad
+    from standin import StandinQuad
     stepper = StandinQuad(crafts=2)
     pilots = [Pilot("quad0", "px4"), Pilot("quad1", "px4")]
     for overrides, says in (({"quad7": {"mag": None}}, "crafts ['quad7'] that are not flown"),

@@ -1,5 +1,5 @@
-"""Per-vehicle sessions against real peer processes speaking PX4's side (tests/bridge/peer.py):
-three PX4s fly three quadrotors of one world (examples/swarm.py); one is killed with SIGKILL
+"""Per-vehicle sessions against real peer processes speaking PX4's side
+(tests/support/px4_peer.py): three PX4s fly three quadrotors of one world (examples/swarm.py); one is killed with SIGKILL
 mid-flight, the others fly on, a new process takes its port and flies its craft again."""
 from __future__ import annotations
 

@@ -6,7 +6,7 @@ import pytest
 from bridge.mapping import MappingError, crafts_of, infer_mapping, infer_mappings, load_map
 from bridge.steppers.base import Role, Signal
 
-from .standin import StandinQuad
+from standin import StandinQuad
 
 
 def signals(**extra):

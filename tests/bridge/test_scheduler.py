@@ -11,7 +11,7 @@ from bridge.scheduler import LockstepOptions
 from bridge.transport import MemoryTransport
 from bridge.watchdog import LockstepStalled
 
-from .standin import StandinQuad
+from standin import StandinQuad
 
 MAV = mavlink.MAVLink(None, 1, 1)
 

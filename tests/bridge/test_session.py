@@ -13,7 +13,7 @@ from peer_process import collect
 
 from bridge.session import UsageError, parse_speed
 
-from .conftest import EXAMPLE, ROOT
+from px4_testkit import EXAMPLE, ROOT
 
 SWARM = ROOT / "examples" / "swarm.py"
 

@@ -5,7 +5,7 @@ import pytest
 
 from bridge.steppers import FmuStepper, Role, SimStepper, Stepper, dt_to_us
 
-from .conftest import _FMU_CACHE, _fmu_model, load_example
+from px4_testkit import _FMU_CACHE, _fmu_model, load_example
 
 
 def test_dt_must_be_whole_microseconds():

@@ -1,4 +1,4 @@
-"""The process that makes the FMI 2.0 calls of test_fmu_fuzz.py, on an FMU library built with
+"""The process that makes the FMI 2.0 calls of test_c_fuzz.py, on an FMU library built with
 -fsanitize=address,undefined: a sanitizer report kills this process, not pytest.
 
 `python fmi2_fuzz_worker.py UNZIPPED_FMU SANITIZED_LIB` (with libasan preloaded) reads one JSON

@@ -1,5 +1,5 @@
 /* Exercises the FMI 3.0 functions of an FMU's sources, linked statically, under AddressSanitizer
- * and UndefinedBehaviorSanitizer (see test_fmu_fmi3_sanitize.py).
+ * and UndefinedBehaviorSanitizer (see test_c_fmi3_sanitize.py).
  * argv: token dt out n_out in n_in start n_start (value references and array sizes).
  * Exit status 0 when every call returned what it should; the sanitizers abort otherwise. */
 #include <math.h>

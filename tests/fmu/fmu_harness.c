@@ -1,5 +1,5 @@
 /* Exercises every FMI function of an FMU's sources, linked statically, under AddressSanitizer
- * and UndefinedBehaviorSanitizer (see test_fmu_sanitize.py). argv: GUID, n_real, dt.
+ * and UndefinedBehaviorSanitizer (see test_c_sanitize.py). argv: GUID, n_real, dt.
  * Exit status 0 when every call returned what it should; the sanitizers abort otherwise. */
 #include <math.h>
 #include <stdio.h>

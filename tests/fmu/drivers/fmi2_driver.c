@@ -1,6 +1,6 @@
 /* A minimal FMI 2.0 co-simulation master in C, for any platform's binary of an FMU:
  * LoadLibrary/GetProcAddress on Windows (run under wine), dlopen/dlsym elsewhere (run natively
- * or under qemu-user). Built by test_fmu_platforms.py with the target's cross compiler.
+ * or under qemu-user). Built by test_build_platforms.py with the target's cross compiler.
  *
  *   fmi2_driver LIB GUID STEP N_STEPS OUT_VRS [VR=VALUE | bVR=0|1 ...]
  *

@@ -1,5 +1,5 @@
 /* Two manta FMUs linked statically into one program, each compiled from its sources/ with the
- * standard -DFMI2_FUNCTION_PREFIX=<id>_ (test_fmu_static_link.py builds it with
+ * standard -DFMI2_FUNCTION_PREFIX=<id>_ (test_build_static_link.py builds it with
  * -DFMU_A=quad_ -DFMU_B=ball_). Steps both instances interleaved and prints each one's outputs
  * ("a " / "b " lines, "%.17g"), which must equal what each FMU's own shared library gives.
  *

@@ -1,0 +1,75 @@
+"""The PX4 codec: what lands in each HIL field, decoded back with pymavlink."""
+from __future__ import annotations
+
+import math
+
+import pytest
+from pymavlink.dialects.v20 import common as mavlink
+
+from bridge.mapping import infer_mapping
+from bridge.px4.codec import BARO, MAG, IntervalRequest, Px4Codec, Px4Options
+
+from standin import StandinQuad
+
+
+def codec(**options):
+    st = StandinQuad()
+    c = Px4Codec(infer_mapping(st.signals), dt_us=4000, options=Px4Options(**options))
+    return c, dict(st.values())
+
+
+def decode(frames: bytes):
+    return mavlink.MAVLink(None).parse_buffer(frames) or []
+
+
+def test_ground_truth_fields():
+    c, v = codec()
+    c.set_interval(IntervalRequest(115, 5000))
+    v.update({"quad.velocity": [1.0, 2.0, 3.0], "quad.angular_velocity": [0.1, 0.2, 0.3],
+              "quad.imu.accel": [0.0, 0.0, 9.80665], "quad.position": [0.0, 0.0, 10.0]})
+    (sensor, state) = [m for m in decode(c.encode(0, 4000, v)) if m.get_type() != "HIL_GPS"]
+    assert sensor.get_type() == "HIL_SENSOR" and state.get_type() == "HIL_STATE_QUATERNION"
+    s = math.sqrt(0.5)
+    assert state.attitude_quaternion == pytest.approx([s, 0, 0, s])     # facing east: yaw 90
+    assert (state.rollspeed, state.pitchspeed, state.yawspeed) == pytest.approx((0.1, -0.2, -0.3))
+    assert (state.vx, state.vy, state.vz) == (200, 100, -300)           # NED cm/s
+    assert state.true_airspeed == round(100 * math.sqrt(14))
+    assert state.zacc == -1000 and state.alt == pytest.approx(498000, abs=1)
+    assert abs(state.lat - 473977420) <= 1 and abs(state.lon - 85455940) <= 1
+
+
+def test_nonfinite_or_huge_values_are_clamped_not_raised():
+    c, v = codec()
+    c.set_interval(IntervalRequest(115, 0))
+    v.update({"quad.velocity": [float("nan"), 1e9, -float("inf")]})
+    (state,) = [m for m in decode(c.encode(0, 4000, v)) if m.get_type() == "HIL_STATE_QUATERNION"]
+    assert (state.vx, state.vy, state.vz) == (32767, 0, 32767)          # NED (1e9, nan, inf)
+
+
+def test_mag_and_baro_bits_follow_their_rates():
+    c, v = codec(mag_rate=50.0, baro_rate=25.0)
+    masks = [decode(c.encode(n, 4000 * (n + 1), v))[0].fields_updated for n in range(50)]
+    assert sum(bool(m & MAG == MAG) for m in masks) == 10
+    assert sum(bool(m & BARO == BARO) for m in masks) == 5
+    assert all(m & 0x3F == 0x3F for m in masks)
+
+
+def test_state_interval_gives_the_requested_mean_rate():
+    c, v = codec()
+    assert c.set_interval(IntervalRequest(115, 5000)) == 0
+    assert c.set_interval(IntervalRequest(33, 5000)) == 3                # unsupported id
+    sent = sum(any(m.get_type() == "HIL_STATE_QUATERNION" for m in decode(
+        c.encode(n, 4000 * (n + 1), v))) for n in range(250))
+    assert sent in (200, 201)                                           # 1 s at 200 Hz
+    assert c.set_interval(IntervalRequest(115, -1)) == 0
+    assert not any(m.get_type() == "HIL_STATE_QUATERNION" for m in decode(c.encode(1, 8000, v)))
+    off, _ = codec(ground_truth=False)
+    assert off.set_interval(IntervalRequest(115, 5000)) == 2 and off.state_interval_us == -1
+
+
+def test_baro_reads_isa_at_home_altitude():
+    c, v = codec()
+    m = decode(c.encode(0, 4000, v))[0]
+    assert m.abs_pressure == pytest.approx(955.98, abs=0.1)              # hPa at 488 m
+    assert m.temperature == pytest.approx(11.83, abs=0.1)
+    assert m.pressure_alt == pytest.approx(488.0, abs=1.0)
