@@ -22,6 +22,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping, Sequence
 
+from manta.runtime.backend import compiler as host_compiler
+from manta.runtime.backend import no_compiler_reason
+
 from .errors import CompileError, MissingCompilerError
 
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
@@ -101,12 +104,12 @@ def compiler(*, target: str = HOST_TARGET) -> str:
     """The C compiler that builds for `target`: for the host $CC, else cc or gcc; for a cross
     target its GNU cross compiler on PATH. Raises MissingCompilerError naming the package."""
     tc = toolchain(target)
-    if not tc.compilers:
-        cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    if not tc.compilers:  # the host: manta's one rule for $CC, cc, gcc
+        cc = host_compiler()
         if not cc:
             raise MissingCompilerError(
-                "no C compiler found: the FMU is built with the system `cc`. Install one "
-                "(Debian: `apt-get install gcc`) or set CC", target=target, package=tc.package)
+                f"{no_compiler_reason()} (the FMU's binary for the host is built with it; "
+                f"Debian: `apt-get install gcc`)", target=target, package=tc.package)
         return cc
     for name in tc.compilers:
         found = shutil.which(name)

@@ -62,11 +62,23 @@ def cache_dir() -> Path:
 
 
 def compiler() -> str | None:
-    """The C compiler to use: $CC, else cc or gcc on PATH, else None."""
+    """The host C compiler, by one rule for Sim's backends, the batch kernel and `fmu`: a set
+    $CC is the user's choice and is used as given (a name on PATH or a path), never silently
+    replaced by another compiler; without $CC, `cc` or `gcc` on PATH. None when there is none:
+    `no_compiler_reason()` then says why."""
     cc = os.environ.get("CC")
-    if cc and shutil.which(cc):
-        return cc
+    if cc:
+        return shutil.which(cc)
     return shutil.which("cc") or shutil.which("gcc")
+
+
+def no_compiler_reason() -> str:
+    """Why `compiler()` found none, and the fix (for warnings and errors)."""
+    cc = os.environ.get("CC")
+    if cc:
+        return (f"cannot run the C compiler CC={cc!r}: no such executable; point CC at one or "
+                f"unset it to use cc/gcc from PATH")
+    return "no C compiler found (no cc or gcc on PATH): install gcc or set CC"
 
 
 def generate_c(fn: ca.Function, name: str) -> str:
@@ -84,8 +96,8 @@ def compile_shared(src: str, name: str, *,
     """Build `src` into a cached shared library; None (with a warning) if that fails."""
     cc = compiler()
     if cc is None:
-        warnings.warn(f"manta: no C compiler found (set CC or install gcc); using {fallback}",
-                      RuntimeWarning, stacklevel=3)
+        warnings.warn(f"manta: {no_compiler_reason()}; using {fallback}", RuntimeWarning,
+                      stacklevel=3)
         return None
     digest = hashlib.sha256((src + " ".join(flags)).encode()).hexdigest()[:20]
     so = cache_dir() / f"{name}_{digest}.so"
@@ -154,8 +166,8 @@ def select(fn: ca.Function, backend: str, *, key: str | None = None) -> ca.Funct
     if backend == "vm":
         return fn
     if compiler() is None:
-        warnings.warn("manta: no C compiler found (set CC or install gcc); using the casadi VM",
-                      RuntimeWarning, stacklevel=3)
+        warnings.warn(f"manta: {no_compiler_reason()}; using the casadi VM", RuntimeWarning,
+                      stacklevel=3)
         return fn
     return compiled(fn, key=key)
 

@@ -152,3 +152,26 @@ def test_unknown_backend_and_integrator_are_refused():
         Sim(_world(), 0.01, integrator="rk45")
     with pytest.raises(ValueError, match="dt must be a positive number"):
         Sim(_world(), 0.0)
+
+
+def test_one_compiler_rule_for_sim_and_fmu(monkeypatch, tmp_path):
+    """manta's backends and the FMU builder pick the host compiler by the same rule: a set $CC is
+    used as given, never silently swapped for cc/gcc; a missing one is named in the message."""
+    import shutil
+
+    from fmu import build
+    from fmu.errors import MissingCompilerError
+    from manta.runtime import backend
+    gcc = shutil.which("gcc") or shutil.which("cc")
+    if gcc is None:
+        pytest.skip("no C compiler on PATH (apt-get install gcc)")
+    monkeypatch.setenv("CC", gcc)
+    assert backend.compiler() == build.compiler() == gcc
+    missing = str(tmp_path / "no-such-cc")
+    monkeypatch.setenv("CC", missing)
+    assert backend.compiler() is None
+    assert missing in backend.no_compiler_reason()
+    with pytest.raises(MissingCompilerError, match="cannot run the C compiler CC="):
+        build.compiler()
+    monkeypatch.delenv("CC")
+    assert backend.compiler() == build.compiler() == (shutil.which("cc") or shutil.which("gcc"))
