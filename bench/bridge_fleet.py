@@ -35,6 +35,7 @@ from bridge.report import Collect  # noqa: E402
 from bridge.scheduler import LockstepOptions  # noqa: E402
 from bridge.steppers import SimStepper  # noqa: E402
 from bridge.transport import MemoryTransport  # noqa: E402
+from _timing import best  # noqa: E402
 
 HOVER = quadrotor.hover_throttle()
 REPLY = mavlink.MAVLink_hil_actuator_controls_message(
@@ -78,24 +79,23 @@ def measure(n: int, ticks: int, chunks: int) -> tuple[float, float, float]:
     ls, transports, sim = fleet(n, ticks)
     counted = CountedSteps(sim)
     assert crafts_in_tick(sim) == n, "one compiled tick for the whole swarm"
-    bare, tick = [], []
-    for _ in range(chunks):
-        bare_sim.reset()
-        t = time.process_time()
-        for _ in range(ticks):
-            bare_sim.step(u)
-        bare.append((time.process_time() - t) / ticks)
-        for tr in transports:               # new "PX4s" each chunk, asking for ground truth
+    bare = best(lambda: bare_sim.step(u), ticks, chunks, setup=bare_sim.reset,
+                clock=time.process_time)
+
+    def new_peers() -> None:                # new "PX4s" each chunk, asking for ground truth
+        for tr in transports:
             tr.connect()
             tr.feed(STATE_REQUEST)
         ls.options = LockstepOptions(prestart_speed=None, max_ticks=ticks,
                                      reset_on_reconnect=True)
         counted.calls = 0
-        t = time.process_time()
+
+    def session() -> None:
         summary = ls.run_session()
-        tick.append((time.process_time() - t) / ticks)
         assert summary.ticks == ticks, summary.reason
-    return min(bare), min(tick), counted.calls / ticks
+
+    tick = best(session, 1, chunks, setup=new_peers, clock=time.process_time) / ticks
+    return bare, tick, counted.calls / ticks
 
 
 def main() -> None:
