@@ -36,7 +36,7 @@
     <Float64 name="osc.attitude" valueReference="18" description="state a spinning frame [World]" causality="local" variability="continuous" initial="calculated">
       <Dimension start="4"/>
     </Float64>
-    <Int32 name="noise_seed" valueReference="22" description="seed of the noise generator (manta.rng); the same seed as Sim(seed=...) gives the same noisy run" causality="parameter" variability="fixed" initial="exact" start="0"/>
+    <Int32 name="noise_seed" valueReference="22" description="seed of the noise generator (manta.runtime.rng); the same seed as Sim(seed=...) gives the same noisy run" causality="parameter" variability="fixed" initial="exact" start="0"/>
     <Boolean name="noise_enabled" valueReference="23" description="draw the noise channels (false: all noise 0)" causality="parameter" variability="fixed" initial="exact" start="true"/>
     <Float64 name="time" valueReference="24" description="simulation time" causality="independent" variability="continuous" unit="s"/>
   </ModelVariables>

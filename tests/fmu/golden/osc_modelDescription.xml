@@ -93,7 +93,7 @@
     <ScalarVariable name="osc.attitude[4]" valueReference="21" description="state a spinning frame (z) [World]" causality="local" variability="continuous" initial="calculated">
       <Real/>
     </ScalarVariable>
-    <ScalarVariable name="noise_seed" valueReference="22" description="seed of the noise generator (manta.rng); the same seed as Sim(seed=...) gives the same noisy run" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="noise_seed" valueReference="22" description="seed of the noise generator (manta.runtime.rng); the same seed as Sim(seed=...) gives the same noisy run" causality="parameter" variability="fixed" initial="exact">
       <Integer start="0"/>
     </ScalarVariable>
     <ScalarVariable name="noise_enabled" valueReference="23" description="draw the noise channels (false: all noise 0)" causality="parameter" variability="fixed" initial="exact">
