@@ -658,14 +658,24 @@ def _worker_start_method() -> str:
     return "forkserver"
 
 
+#: Our own cluster's housekeeping, slowed down: each worker's profiler samples its stack every
+#: 10 ms and each nanny checks memory every 100 ms by default (3-4 % of a core per worker, and
+#: as much again in this process, measured idle), all of it taken from the chunks on a machine
+#: with one core per worker. A nanny still stops a worker over its memory limit within 1 s.
+_CLUSTER_CONFIG = {"distributed.worker.profile.enabled": False,
+                   "distributed.worker.memory.monitor-interval": "1s",
+                   "distributed.admin.system-monitor.interval": "2s"}
+
+
 def _local_cluster(workers: int) -> tuple[Any, Any]:
     import dask
     from distributed import Client, LocalCluster
-    method = _worker_start_method()
+    config = {**_CLUSTER_CONFIG, "distributed.worker.multiprocessing-method":
+              _worker_start_method()}
     try:
         # Workers log at CRITICAL only: a chunk's error comes back with its future and is
         # reported once, with its runs; teardown chatter (CommClosedError) is not an error.
-        with dask.config.set({"distributed.worker.multiprocessing-method": method}):
+        with dask.config.set(config):
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                    dashboard_address=":0", silence_logs=logging.CRITICAL)
     except RuntimeError as e:
