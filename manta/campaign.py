@@ -269,7 +269,7 @@ class _StepSlots(Mapping):
 
     def __init__(self, layout: Any) -> None:
         self.cuts = {s.name: s.offset if s.size == 1 else s.index for s in layout.slots}
-        self.block: np.ndarray | None = None
+        self.block = np.zeros((0, layout.size))   # the step's (n, size) block, set by `at`
         self.taken: dict[str, np.ndarray] = {}
 
     def at(self, block: np.ndarray) -> "_StepSlots":

@@ -98,10 +98,9 @@ class BatchSim(RuntimeView):
         rec = _Recorder(self, record, n_steps, max(int(every), 1))
         if inputs is not None and not callable(inputs):
             self.set_inputs(inputs)
+        step_once: Callable[[], Any] = self.runtime.advance
         if callable(inputs):
             step_once = lambda: self.step(inputs(self.t, self.outputs))  # noqa: E731
-        else:
-            step_once = self.runtime.advance
         return self._drive(rec, n_steps, step_once, progress)
 
     def run_arrays(self, duration: float, *, control: Callable[[float], None],
@@ -121,7 +120,7 @@ class BatchSim(RuntimeView):
             self.runtime.advance()
         return self._drive(rec, n_steps, step_once, progress)
 
-    def _drive(self, rec: "_Recorder", n_steps: int, step_once: Callable[[], None],
+    def _drive(self, rec: "_Recorder", n_steps: int, step_once: Callable[[], Any],
                progress: bool | None) -> "BatchTrajectory":
         rec.sample(self)
         from ..progress import progress_bar
