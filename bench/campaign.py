@@ -14,7 +14,7 @@ worker process's CPU in all) and the CPU seconds of this (the client's) process.
   `--repeat` alternating pairs, with the load average, which says how shared the machine was;
 - what does not depend on that: the steady-state throughput in craft-steps per CPU second,
   the split of the chunks' CPU seconds (2.00 = even), the serial share of the main process,
-  and the speedup those CPU seconds allow on 2 idle cores.
+  and the range of speedups those CPU seconds allow on 2 idle cores.
 """
 from __future__ import annotations
 
@@ -72,13 +72,18 @@ def describe(r: dict, steps: int) -> str:
             f"(load average {r['load'][0]:.1f} -> {r['load'][1]:.1f})\n{r['split']}")
 
 
-def cpu_bound(one_w: dict, two_w: dict) -> float:
-    """The speedup the measured CPU seconds allow on 2 idle cores: 1 worker at best as fast as
-    its process's CPU seconds plus the main process's run one after the other; 2 workers at
-    best as fast as the busier worker process, or all CPU seconds spread over both cores."""
-    t1 = one_w["main_cpu"] + sum(one_w["process_cpu"])
-    t2 = max(max(two_w["process_cpu"]), (two_w["main_cpu"] + sum(two_w["process_cpu"])) / 2)
-    return t1 / t2
+def cpu_bounds(one_w: dict, two_w: dict) -> tuple[float, float]:
+    """The range of speedups the measured CPU seconds allow on 2 idle cores. At most: 1 worker
+    as slow as its process's and the main process's CPU seconds one after the other, 2 workers
+    as fast as the busier worker process, or as all CPU seconds spread over both cores. At
+    least: 1 worker as fast as the busier of its process and the main one, 2 workers as slow as
+    the busier worker plus the main process. (The main process's CPU grows with the wall time:
+    Dask's housekeeping, about 3 % of a core; a loaded machine inflates it.)"""
+    main1, main2 = one_w["main_cpu"], two_w["main_cpu"]
+    w1, w2 = sum(one_w["process_cpu"]), two_w["process_cpu"]
+    high = (main1 + w1) / max(max(w2), (main2 + sum(w2)) / 2)
+    low = max(main1, w1) / (max(w2) + main2)
+    return low, high
 
 
 def main() -> None:
@@ -121,7 +126,8 @@ def main() -> None:
           f"with 2 ({two_w['main_cpu'] / total2:.0%} of all CPU seconds); worker processes "
           f"{sum(one_w['process_cpu']):.1f} CPU s with 1, "
           f"{' + '.join(f'{c:.1f}' for c in two_w['process_cpu'])} with 2")
-    print(f"speedup the CPU seconds allow on 2 idle cores: {cpu_bound(one_w, two_w):.2f}x")
+    low, high = cpu_bounds(one_w, two_w)
+    print(f"speedup the CPU seconds allow on 2 idle cores: {low:.2f}x to {high:.2f}x")
 
 
 if __name__ == "__main__":
