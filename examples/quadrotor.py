@@ -117,6 +117,7 @@ VELOCITY_GAIN = np.array([2.0, 2.0, 3.0])   # 1/s
 ANGLE_GAIN = np.array([64.0, 64.0, 9.0])    # 1/s^2
 RATE_GAIN = np.array([11.0, 11.0, 6.0])     # 1/s
 TILT_LIMIT = 0.3                            # rad: the largest commanded roll or pitch
+INERTIA_AXES = np.array(INERTIA)            # kg m^2, (roll, pitch, yaw) axes
 
 
 def controller(t, outputs, state):
@@ -139,7 +140,7 @@ def controller(t, outputs, state):
     pitch_ref = np.minimum(np.maximum(acc[..., 0] * (1.0 / G), -TILT_LIMIT), TILT_LIMIT)
     thrust = MASS * (G + acc[..., 2]) / np.maximum(upright, 0.5)
     angle_error = np.stack([roll_ref - roll, pitch_ref - pitch, -yaw], axis=-1)
-    torque = np.array(INERTIA) * (ANGLE_GAIN * angle_error - RATE_GAIN * w)
+    torque = INERTIA_AXES * (ANGLE_GAIN * angle_error - RATE_GAIN * w)
     rotor = (thrust[..., None] * MIXER[:, 0] + torque[..., 0, None] * MIXER[:, 1]
              + torque[..., 1, None] * MIXER[:, 2] + torque[..., 2, None] * MIXER[:, 3])
     u = np.sqrt(np.minimum(np.maximum(rotor, 0.0), MAX_THRUST) * (1.0 / MAX_THRUST))
