@@ -157,3 +157,18 @@ def test_campaign_report_phases_and_work(model):
     assert share.chunks == 2 and 0.0 <= share.build_seconds <= share.seconds
     assert share.process_cpu >= share.cpu_seconds > 0.0 and rep.main_cpu >= share.cpu_seconds
     assert "2 chunk(s)" in rep.work_split() and "building" in rep.work_split()
+
+
+def test_run_arrays_catches_a_non_finite_command_in_the_step(model):
+    """`run_arrays` itself checks nothing: a NaN written into `sim.u` is the step's finite
+    check's to find (a diverged copy with nonfinite="mark", frozen at its last state)."""
+    sim = _sim(model)
+
+    def control(t):
+        sim.u[:, :] = 0.7
+        if sim.n == 4:
+            sim.u[2, 0] = np.nan
+    traj = sim.run_arrays(0.1, control=control)
+    np.testing.assert_array_equal(sim.diverged, [False, False, True, False, False])
+    z = traj["quad.position"][:, :, 2]
+    assert np.all(z[2, 5:] == z[2, 4]) and np.all(np.isfinite(z))
