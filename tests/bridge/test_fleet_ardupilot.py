@@ -8,13 +8,13 @@ import re
 
 import pytest
 from ardupilot_testkit import RATE, TICK_US
-from fleet_peers import AP_PEER, Cycler, Script, kill9, serve_cycles, spawn, strictly_increasing
-from peer_process import collect
+from fleet_peers import (AP_PEER, Cycler, Script, kill9, serve_and_collect, serve_cycles, spawn,
+                         strictly_increasing)
 
 from bridge.ardupilot.assemble import ardupilot_lockstep
 from bridge.ardupilot.codec import ArduPilotOptions
 from bridge.report import Collect
-from bridge.scheduler import LockstepOptions, close
+from bridge.scheduler import LockstepOptions
 
 DT = TICK_US / 1e6
 G = 9.81
@@ -49,12 +49,7 @@ def test_kill_9_one_of_three_ardupilots_the_others_fly_on_and_it_rejoins():
     script.at(kill_at, lambda: kill9(procs[1]))
     script.when(lambda n: n > kill_at + 100 and not ls.links[1].joined,
                 lambda: again.append(spawn(AP_PEER, *pid(ports[1], 600))))
-    try:
-        (s,) = ls.serve(1, connect_timeout_s=90)
-    finally:
-        close(ls)
-        survivors = [collect(procs[k], 120) for k in (0, 2)]
-        rejoined = collect(again[0], 120) if again else None
+    s, survivors, rejoined = serve_and_collect(ls, procs, again)
     for r in survivors:
         assert r["replies"] == 3000 and r["problems"] == [] and r["dts"] == [DT]
         late = r["ups"][30:]                     # from frame 1500 on: after the kill

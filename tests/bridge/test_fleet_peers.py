@@ -6,11 +6,10 @@ from __future__ import annotations
 import re
 
 import pytest
-from fleet_peers import PX4_PEER, Script, kill9, spawn, strictly_increasing
-from peer_process import collect
+from fleet_peers import PX4_PEER, Script, kill9, serve_and_collect, spawn, strictly_increasing
 
 from bridge.report import Collect
-from bridge.scheduler import LockstepOptions, close
+from bridge.scheduler import LockstepOptions
 from bridge.px4.assemble import px4_lockstep
 
 G = 9.81
@@ -45,12 +44,7 @@ def test_kill_9_one_of_three_px4s_the_others_fly_on_and_it_rejoins():
     again: list = []
     script.at(kill_at, lambda: kill9(procs[1]))
     script.at(restart_at, lambda: again.append(spawn(PX4_PEER, *pid(ports[1], 600))))
-    try:
-        (s,) = ls.serve(1, connect_timeout_s=90)
-    finally:
-        close(ls)
-        survivors = [collect(procs[k], 120) for k in (0, 2)]
-        rejoined = collect(again[0], 120) if again else None
+    s, survivors, rejoined = serve_and_collect(ls, procs, again)
     for r in survivors:
         assert r["sensor"] == 2500 and r["dt_set"] == [4000] and r["nonpositive_time"] == 0
         late = r["ups"][60:]                    # from sensor 1500 on: after the kill

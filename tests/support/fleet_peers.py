@@ -138,3 +138,19 @@ def serve_cycles(ls, cycler: Cycler, survivor: subprocess.Popen, *observers):
             if p is not None and p.poll() is None:
                 kill9(p)
     return summary
+
+
+def serve_and_collect(ls, procs: list[subprocess.Popen], again: list[subprocess.Popen], *,
+                      survivors: tuple[int, ...] = (0, 2), timeout_s: float = 120):
+    """Serve one world session of `ls` with peers `procs` (and `again`, a peer started during
+    the session to rejoin); the links are closed and every peer's report collected, whatever
+    happens. Returns (summary, the survivors' reports, the rejoined peer's report or None)."""
+    from bridge.scheduler import close
+    from peer_process import collect
+    try:
+        (summary,) = ls.serve(1, connect_timeout_s=90)
+    finally:
+        close(ls)
+        reports = [collect(procs[k], timeout_s) for k in survivors]
+        rejoined = collect(again[0], timeout_s) if again else None
+    return summary, reports, rejoined
