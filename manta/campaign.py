@@ -193,9 +193,11 @@ def run_chunk(job: _Job) -> dict:
 
 
 def _model_controller(inputs: Any) -> Callable | None:
-    """A MODEL.py's `controller(t, outputs, state)` behind a campaign's `inputs`, or None."""
-    from .model_file import ControllerInputs
-    return inputs.function() if isinstance(inputs, ControllerInputs) else None
+    """The `controller(t, outputs, state)` behind a campaign's `inputs`, or None: what a
+    MODEL.py's controller (`model_file.ControllerInputs`) offers by its `controller()` method
+    (looked up by name: the model loader imports this module, not the other way round)."""
+    offer = getattr(inputs, "controller", None)
+    return offer() if callable(offer) else None
 
 
 def _process_cpu() -> float:

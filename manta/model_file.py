@@ -171,13 +171,13 @@ class ControllerInputs:
 
     model: ModelFile
 
-    def function(self) -> Callable[..., Any]:
-        """The file's `controller(t, outputs, state)` itself (what a campaign's fast path,
-        `manta.campaign.ArrayControl`, calls with arrays instead of the sim's dicts)."""
+    def controller(self) -> Callable[..., Any]:
+        """The file's `controller(t, outputs, state)` itself: a campaign that finds this method
+        on its `inputs` runs it on the fast path (`manta.campaign.ArrayControl`)."""
         return self.model.attribute("controller")
 
     def __call__(self, t: float, sim: Any) -> Any:
-        return self.function()(t, sim.outputs, sim.state)
+        return self.controller()(t, sim.outputs, sim.state)
 
 
 @dataclass(frozen=True)

@@ -41,7 +41,7 @@ def test_campaign_fast_path_equals_dict_path(model):
     sim = _sim(model)
     by_dict = sim.run(1.5, inputs=model.drive(sim))
     sim.reseed(40, {"quad.body.mass": np.linspace(1.4, 1.6, 5)})
-    by_arrays = sim.run_arrays(1.5, control=ArrayControl(model.inputs.function(), sim))
+    by_arrays = sim.run_arrays(1.5, control=ArrayControl(model.inputs.controller(), sim))
     _same(by_dict, by_arrays)
     assert np.all(by_arrays["quad.position"][:, -1, 2] > 0.3)   # it is climbing to 2 m
 
