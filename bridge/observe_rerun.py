@@ -7,11 +7,14 @@ bridge reads as a time series under `timeseries/`, on the sim clock (timeline `s
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .observe import _craft_view
+
+if TYPE_CHECKING:
+    from manta.world import World
 
 PATH_EVERY_S = 1.0   # the path so far is re-logged once per simulated second
 
@@ -20,7 +23,7 @@ class RerunFlight:
     """Observer: the flight as a Rerun recording at `rate` Hz of sim time."""
 
     def __init__(self, path: str | Path | None = None, *, connect: str | None = None,
-                 world: Any = None, rate: float = 50.0) -> None:
+                 world: World | None = None, rate: float = 50.0) -> None:
         from manta.view import open_stream
         import rerun as rr
         self.rr, self.world, self.rate = rr, world, rate

@@ -29,9 +29,13 @@ import uuid
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import TYPE_CHECKING, Any, Callable, Mapping
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .stepping.batch import BatchSim
+    from .trace.tick import Tick
 
 
 _MAX_CHUNK = 256
@@ -317,14 +321,14 @@ def replay(build: Callable, row: Mapping[str, Any], *, duration: float, dt: floa
     return sim.run(duration, inputs=_closed_loop(inputs, sim)).copy(0)
 
 
-def _closed_loop(inputs: Any, sim: Any) -> Any:
+def _closed_loop(inputs: Any, sim: BatchSim) -> Any:
     """A campaign's `inputs(t, sim)` as the `inputs(t, outputs)` that BatchSim.run calls."""
     if not callable(inputs):
         return inputs
     return lambda t, outputs: inputs(t, sim)
 
 
-def _values_from_row(tick: Any, row: Mapping[str, Any]) -> dict:
+def _values_from_row(tick: Tick, row: Mapping[str, Any]) -> dict:
     out = {}
     for layout in (tick.state, tick.inputs, tick.params):
         for s in layout.slots:

@@ -29,6 +29,8 @@ from types import ModuleType
 from typing import TYPE_CHECKING, Any, Callable
 
 if TYPE_CHECKING:
+    from .stepping.batch import BatchSim
+    from .stepping.sim import Sim
     from .world import World
 
 
@@ -168,7 +170,7 @@ class ControllerInputs:
 
     model: ModelFile
 
-    def __call__(self, t: float, sim: Any) -> Any:
+    def __call__(self, t: float, sim: Sim | BatchSim) -> Any:
         return self.model.attribute("controller")(t, sim.outputs, sim.state)
 
 
@@ -207,7 +209,7 @@ class Model:
     def world(self, **kwargs: Any) -> "World":
         return self.file.world(**kwargs)
 
-    def drive(self, sim: Any) -> Any:
+    def drive(self, sim: Sim | BatchSim) -> Any:
         """What `sim.run(..., inputs=)` takes for this model: a dict, `f(t, outputs)` or None."""
         if callable(self.inputs):
             inputs = self.inputs

@@ -12,9 +12,13 @@ that is fine there), read per frame in whole nanoseconds by integer arithmetic.
 from __future__ import annotations
 
 from fractions import Fraction
-from typing import Any, Callable, Iterable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping, Sequence
 
 from ..steppers.sim import SimStepper
+
+if TYPE_CHECKING:
+    from manta.stepping.sim import Sim
+    from manta.world import World
 
 #: ArduPilot truncates its re-derived rate (1 / the physics' time step) to whole Hz: a frame
 #: within this many Hz of the followed rate is the same rate, not a new one.
@@ -28,7 +32,7 @@ class RateFollower:
     link's clock is `clock`, exact). `on_retime` callbacks get (n, rate) after each switch.
     """
 
-    def __init__(self, world: Any, *, rate: int = 1200, seed: int = 0, noise: bool = True,
+    def __init__(self, world: World, *, rate: int = 1200, seed: int = 0, noise: bool = True,
                  backend: str = "vm") -> None:
         self.world, self.seed, self.noise, self.backend = world, seed, noise, backend
         self._cache: dict[int, SimStepper] = {}
@@ -114,7 +118,7 @@ def check_rate(rate: Any) -> int:
     return r
 
 
-def _carried(sim: Any) -> dict[str, Any]:
+def _carried(sim: Sim) -> dict[str, Any]:
     """Everything a Sim at another dt takes over: the state and the inputs now, by name."""
     out = dict(sim.state)
     out.update(sim.inputs)

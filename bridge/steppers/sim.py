@@ -1,9 +1,14 @@
 """A manta `Sim` as a Stepper."""
 from __future__ import annotations
 
-from typing import Any, Iterable, Mapping
+from typing import TYPE_CHECKING, Any, Iterable, Mapping
 
 from .base import Role, Signal, dt_to_us
+
+if TYPE_CHECKING:
+    from manta.stepping.sim import Sim
+    from manta.trace.tick import Tick
+    from manta.world import World
 
 
 class SimStepper:
@@ -16,7 +21,7 @@ class SimStepper:
     of them every tick; unpacking everything costs more than the codec).
     """
 
-    def __init__(self, sim: Any, *, dt_us: int | None = None) -> None:
+    def __init__(self, sim: Sim, *, dt_us: int | None = None) -> None:
         self.sim = sim
         # dt_us: the tick as the bridge's clock counts it, for a Sim whose dt is not whole
         # microseconds (bridge/ardupilot/follow.py keeps its own exact clock)
@@ -32,7 +37,7 @@ class SimStepper:
         self._outputs: Mapping[str, Any] = {} if self._flat else sim.outputs
 
     @classmethod
-    def from_world(cls, world: Any, *, dt_us: int = 4000, seed: int = 0, noise: bool = True,
+    def from_world(cls, world: World, *, dt_us: int = 4000, seed: int = 0, noise: bool = True,
                    **sim_options: Any) -> "SimStepper":
         from manta import Sim
         return cls(Sim(world, dt_us / 1e6, seed=seed, noise=noise, **sim_options))
@@ -84,7 +89,7 @@ def _floats(v: Any) -> list[float]:
     return out if isinstance(out, list) else [out]
 
 
-def _signals(tick: Any) -> dict[str, Signal]:
+def _signals(tick: Tick) -> dict[str, Signal]:
     out: dict[str, Signal] = {}
     for role, layout in ((Role.STATE, tick.state), (Role.INPUT, tick.inputs),
                          (Role.OUTPUT, tick.output)):
@@ -94,7 +99,7 @@ def _signals(tick: Any) -> dict[str, Signal]:
     return out
 
 
-def _attach_sigmas(signals: dict[str, Signal], tick: Any) -> None:
+def _attach_sigmas(signals: dict[str, Signal], tick: Tick) -> None:
     """An output `<p>.<x>` whose noise slot is `<p>.<x>_noise` learns that noise's sigma."""
     for s in getattr(tick.noise, "slots", ()):
         if not s.name.endswith("_noise") or s.sigma is None:

@@ -2,7 +2,7 @@
 and operating points from dicts."""
 from __future__ import annotations
 
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 import casadi as ca
 import numpy as np
@@ -11,8 +11,13 @@ from ..estimation import tangent as tg
 from ..estimation.blocks import block_matrix
 from ..trace.layout import Layout
 
+if TYPE_CHECKING:
+    from ..stepping.sim import Sim
+    from ..trace.tick import Tick
+    from ..world import World
 
-def tick_of(world: Any, dt: float | None, *, who: str) -> Any:
+
+def tick_of(world: World | Sim | Tick, dt: float | None, *, who: str) -> Tick:
     """A Tick from a World (compiled at `dt`), a Sim (its tick) or a Tick."""
     from ..stepping.sim import Sim
     from ..trace.tick import Tick
@@ -25,7 +30,7 @@ def tick_of(world: Any, dt: float | None, *, who: str) -> Any:
     return world.compile(0.01 if dt is None else dt)
 
 
-def jacobian_function(tick: Any) -> ca.Function:
+def jacobian_function(tick: Tick) -> ca.Function:
     """jac(t, x, u, p) -> (x_next, A, B): the step and its tangent-space Jacobians."""
     s = tg.symbols(tick)
     f0, A, B, _, _ = tg.step_jacobians(tick, s)
@@ -34,20 +39,20 @@ def jacobian_function(tick: Any) -> ca.Function:
                        ["t", "x", "u", "p"], ["x_next", "A", "B"], {"cse": True})
 
 
-def linearize(tick: Any, x0: np.ndarray, u0: np.ndarray) -> tuple[np.ndarray, np.ndarray,
-                                                                   np.ndarray]:
+def linearize(tick: Tick, x0: np.ndarray, u0: np.ndarray) -> tuple[np.ndarray, np.ndarray,
+                                                                    np.ndarray]:
     """(x_next, A, B) at (x0, u0), t = 0, default parameters."""
     f, A, B = jacobian_function(tick)(0.0, x0, u0, tick.params.defaults())
     return np.array(f).reshape(-1), np.array(A), np.array(B)
 
 
-def weights(W: Any, layout: Any, *, who: str, what: str) -> np.ndarray:
+def weights(W: Any, layout: Layout, *, who: str, what: str) -> np.ndarray:
     """A weight matrix from a scalar, a vector (diagonal), a matrix, or a dict {slot name:
     weight | weights | block} on `layout` (blocks not named weigh 0)."""
     return block_matrix(W, layout, fill=0.0, who=who, what=what)
 
 
-def pack(tick: Any, layout: Layout, values: Mapping[str, Any], who: str, what: str
+def pack(tick: Tick, layout: Layout, values: Mapping[str, Any], who: str, what: str
          ) -> np.ndarray:
     """A vector over `layout` from a dict; names of the tick's other layouts are skipped (so
     `world.initial_state()`, which holds both states and inputs, may be passed as either)."""
@@ -59,6 +64,6 @@ def pack(tick: Any, layout: Layout, values: Mapping[str, Any], who: str, what: s
         elif k not in others:
             raise KeyError(f"{who}: {what} names {k!r}: {layout.describe_unknown(k)}")
     for s in layout.slots:
-        if s.kind.is_rotation:
+        if s.manifold.is_rotation:
             v[s.index] /= np.linalg.norm(v[s.index])
     return v

@@ -1,11 +1,14 @@
 """Closing an LQR loop around a Sim: full-state feedback `u = u0 - K (x [-] x0)`."""
 from __future__ import annotations
 
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
 
 from ..estimation import tangent as tg
+
+if TYPE_CHECKING:
+    from ..stepping.sim import Sim
 
 
 class LQRController:
@@ -40,7 +43,7 @@ class LQRController:
         return self.tick.inputs.unpack(u)
 
 
-def closed_loop(sim: Any, result: Any, duration: float, *,
+def closed_loop(sim: Sim, result: Any, duration: float, *,
                 limits: tuple[float, float] | None = None,
                 target: Mapping[str, Any] | None = None, record: Any = None) -> Any:
     """Run `sim` for `duration` s under the LQR of `result` (full-state feedback from

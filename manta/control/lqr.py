@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass, field
-from typing import Any, Iterable, Mapping
+from typing import TYPE_CHECKING, Any, Iterable, Mapping
 
 import numpy as np
 import scipy.linalg
@@ -11,6 +11,10 @@ import scipy.linalg
 from ..estimation import tangent as tg
 from ..trace.layout import Layout
 from ._model import linearize, pack, tick_of, weights
+
+if TYPE_CHECKING:
+    from ..trace.tick import Tick
+    from ..world import World
 
 
 @dataclass
@@ -28,7 +32,7 @@ class LQRResult:
     x0: dict = field(repr=False, default_factory=dict)
     u0: dict = field(repr=False, default_factory=dict)
     dt: float = 0.0
-    tick: Any = field(repr=False, default=None)
+    tick: Tick | None = field(repr=False, default=None)
 
     def __iter__(self):
         return iter((self.K, self.eigenvalues))
@@ -38,7 +42,7 @@ class LQRResult:
         return bool(np.all(np.abs(self.eigenvalues) < 1.0))
 
 
-def lqr(world: Any, state: Mapping[str, Any], inputs: Mapping[str, Any], Q: Any, R: Any, *,
+def lqr(world: World, state: Mapping[str, Any], inputs: Mapping[str, Any], Q: Any, R: Any, *,
         dt: float | None = None, states: Iterable[str] | None = None) -> LQRResult:
     """Discrete LQR about (`state`, `inputs`), an equilibrium (e.g. from `trim`).
 

@@ -1,13 +1,17 @@
 """trim: the inputs (and optionally states) that make a state an equilibrium of the tick."""
 from __future__ import annotations
 
-from typing import Any, Iterable, Mapping
+from typing import TYPE_CHECKING, Any, Iterable, Mapping
 
 import casadi as ca
 import numpy as np
 
 from ..estimation import tangent as tg
 from ._model import pack
+
+if TYPE_CHECKING:
+    from ..trace.tick import Tick
+    from ..world import World
 
 
 class TrimResult(dict):
@@ -19,7 +23,7 @@ class TrimResult(dict):
     iterations: int
 
 
-def trim(world: Any, *, inputs: Iterable[str], state: Mapping[str, Any] | None = None,
+def trim(world: World, *, inputs: Iterable[str], state: Mapping[str, Any] | None = None,
          free: Iterable[str] = (), guess: Mapping[str, Any] | None = None, dt: float = 0.01,
          tol: float = 1e-12, max_iter: int = 50) -> TrimResult:
     """Solve for the `inputs` (names) that hold `state` (a dict of state slots over the world's
@@ -61,12 +65,12 @@ def trim(world: Any, *, inputs: Iterable[str], state: Mapping[str, Any] | None =
     return _result(tick, names, free, theta, x0, u0, r, it, tol)
 
 
-def _indices(tick: Any, names: list[str]) -> list[int]:
+def _indices(tick: Tick, names: list[str]) -> list[int]:
     return [i for n in names for i in range(tick.inputs[n].offset,
                                             tick.inputs[n].offset + tick.inputs[n].size)]
 
 
-def _residual_function(tick: Any, names: list[str], free: list[str]) -> tuple[ca.Function, int]:
+def _residual_function(tick: Tick, names: list[str], free: list[str]) -> tuple[ca.Function, int]:
     """res(theta, x0, u0, p) -> (rates, d rates / d theta); theta = [inputs, free tangents]."""
     idx = _indices(tick, names)
     tl = tg.tangent_layout(tick.state)
@@ -101,7 +105,7 @@ def _line_search(fn: ca.Function, theta: np.ndarray, step: np.ndarray, r: np.nda
     return theta + a * step
 
 
-def _result(tick: Any, names: list[str], free: list[str], theta: np.ndarray, x0: np.ndarray,
+def _result(tick: Tick, names: list[str], free: list[str], theta: np.ndarray, x0: np.ndarray,
             u0: np.ndarray, r: np.ndarray, it: int, tol: float) -> TrimResult:
     idx = _indices(tick, names)
     u = u0.copy()
@@ -123,7 +127,7 @@ def _result(tick: Any, names: list[str], free: list[str], theta: np.ndarray, x0:
     return out
 
 
-def _moving(tick: Any, r: np.ndarray) -> dict[str, float]:
+def _moving(tick: Tick, r: np.ndarray) -> dict[str, float]:
     tl = tg.tangent_layout(tick.state)
     moving, off = {}, 0
     for s in tl.slots:

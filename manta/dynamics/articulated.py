@@ -24,7 +24,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
@@ -34,8 +34,11 @@ from ..parts.articulation.joint import ArticulatedJoint
 from ..parts.base import CompositePart, Part
 from .rigid_body import GeneralizedSystem, MassProperties, skew
 
+if TYPE_CHECKING:
+    from ..craft import Craft
 
-def has_joints(craft: Any) -> bool:
+
+def has_joints(craft: Craft) -> bool:
     return any(isinstance(p, ArticulatedJoint) for p in craft.parts())
 
 
@@ -97,7 +100,7 @@ class Pose:
 class Articulation:
     """The joint tree of one craft inside one trace: poses, and the system being assembled."""
 
-    def __init__(self, craft: Any, state: dict[str, Any], kin: Any) -> None:
+    def __init__(self, craft: Craft, state: dict[str, Any], kin: Any) -> None:
         """`state`: the trace's state symbols by slot name; `kin`: the craft's
         CraftKinematics (body rate and the acceleration placeholders)."""
         self.craft = craft

@@ -6,16 +6,19 @@ start-of-tick state. Quaternions are renormalised after every step.
 """
 from __future__ import annotations
 
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 import casadi as ca
 
 from ..trace.layout import Layout
 
+if TYPE_CHECKING:
+    from ..trace.layout import Slot
 
-def _on_manifold(slot: Any, v: Any) -> Any:
+
+def _on_manifold(slot: Slot, v: Any) -> Any:
     """A slot's next value kept on its manifold: rotation slots (rigid or part-owned) unit-norm."""
-    return slot.kind.normalize(v) if slot.kind.is_rotation else v
+    return slot.manifold.normalize(v) if slot.manifold.is_rotation else v
 
 
 def _assemble(state: Layout, x: Any, cont: Any, disc: Any) -> Any:
@@ -47,7 +50,7 @@ def semi_implicit_euler(f: Callable, state: Layout, t: Any, x: Any, dt: float) -
     for s in state.slots:
         xs = x[s.offset:s.offset + s.size]
         if s.velocity is not None and s.role.is_continuous:
-            moved = s.kind.boxplus(xs, dt * new[s.velocity])
+            moved = s.manifold.boxplus(xs, dt * new[s.velocity])
             parts.append(_on_manifold(s, moved))
         elif s.name in new:
             parts.append(new[s.name])

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping
+from typing import TYPE_CHECKING, Any, Callable, Mapping
 
 import casadi as ca
 import numpy as np
@@ -24,6 +24,11 @@ from ..trace.layout import UnknownNameError
 from ..stepping.rules import Runtime
 from . import measurement as meas
 from . import tangent as tg
+
+if TYPE_CHECKING:
+    from ..trace.layout import Layout
+    from ..trace.tick import Tick
+    from ..world import World
 
 
 @dataclass(slots=True)
@@ -55,7 +60,7 @@ class EKF:
     updates in sequence, the same arithmetic): fewer calls, a longer first build.
     """
 
-    def __init__(self, world: Any, dt: float, *, P0: Any = None, backend: str = "c",
+    def __init__(self, world: World, dt: float, *, P0: Any = None, backend: str = "c",
                  integrator: str = "rk4", fused: bool = False) -> None:
         self.world = world
         self.tick = tick = world.compile(dt, integrator=integrator)
@@ -325,7 +330,7 @@ class _Buffers:
     """The filter's t, x, u (applied), w, p arrays, the runtime's `Kernel` buffers: the
     predict and update kernels are bound to them and evaluated by the EKF itself."""
 
-    def __init__(self, tick: Any) -> None:
+    def __init__(self, tick: Tick) -> None:
         self.t = np.zeros(1)
         self.x = tick.state.defaults()
         self.u = tick.inputs.defaults()
@@ -333,7 +338,7 @@ class _Buffers:
         self.p = tick.params.defaults()
 
 
-def _predict_function(tick: Any, s: dict[str, Any]) -> ca.Function:
+def _predict_function(tick: Tick, s: dict[str, Any]) -> ca.Function:
     """predict(t, x, u, p, P) -> (x_next, P_next, finite check)."""
     n = tick.state.tangent_size
     f0, A, _, G, _ = tg.step_jacobians(tick, s)
@@ -352,7 +357,7 @@ def _predict_function(tick: Any, s: dict[str, Any]) -> ca.Function:
                        ["t", "x", "u", "p", "P"], ["x_next", "P_next", "check"], {"cse": True})
 
 
-def _update_function(tick: Any, s: dict[str, Any], y: Any) -> ca.Function:
+def _update_function(tick: Tick, s: dict[str, Any], y: Any) -> ca.Function:
     """update(t, x, u, p, P, z, R) -> (x+, P+, residual, S, NIS), Joseph form."""
     n, m = tick.state.tangent_size, y.numel()
     H = tg.output_jacobian(tick, s, y)
@@ -378,13 +383,13 @@ def _update_function(tick: Any, s: dict[str, Any], y: Any) -> ca.Function:
                        ["x_new", "P_new", "residual", "S", "nis"], {"cse": True})
 
 
-def _reset_jacobian(layout: Any, dx: Any) -> Any:
+def _reset_jacobian(layout: Layout, dx: Any) -> Any:
     """The covariance transport of moving the mean by dx: on an SO3 slot the error about the
     new mean is J_r(dx) times the old one, J_r ~ I - [dx]x / 2 (None when no slot is SO3)."""
     n = layout.tangent_size
     J, off, any_so3 = ca.SX.eye(n), 0, False
     for sl in layout.slots:
-        if sl.kind.is_rotation:
+        if sl.manifold.is_rotation:
             a = dx[off:off + 3] / 2
             J[off:off + 3, off:off + 3] = ca.SX.eye(3) - ca.skew(a)
             any_so3 = True
@@ -392,14 +397,14 @@ def _reset_jacobian(layout: Any, dx: Any) -> Any:
     return J if any_so3 else None
 
 
-def _plus_exact(layout: Any, x: Any, d: Any) -> Any:
+def _plus_exact(layout: Layout, x: Any, d: Any) -> Any:
     """Symbolic `x [+] d` with the manifolds' exact boxplus (values only, never differentiated)."""
     parts, off = [], 0
     for sl in layout.slots:
         xs, ds = x[sl.offset:sl.offset + sl.size], d[off:off + sl.tangent_size]
         off += sl.tangent_size
-        if sl.kind.is_rotation:
-            parts.append(sl.kind.normalize(sl.kind.boxplus(xs, ds)))
+        if sl.manifold.is_rotation:
+            parts.append(sl.manifold.normalize(sl.manifold.boxplus(xs, ds)))
         else:
             parts.append(xs + ds)
     return ca.vertcat(*parts)

@@ -2,7 +2,7 @@
 part; and the measurement-noise covariance R from the sensor's Noise declaration."""
 from __future__ import annotations
 
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 import casadi as ca
 import numpy as np
@@ -10,15 +10,19 @@ import numpy as np
 from ..trace.layout import Layout
 from .blocks import block_matrix, square
 
+if TYPE_CHECKING:
+    from ..trace.tick import Tick
+    from ..world import World
 
-def output_expr(tick: Any, name: str, s: dict[str, Any]) -> Any:
+
+def output_expr(tick: Tick, name: str, s: dict[str, Any]) -> Any:
     """The symbolic Output `name` at (t, x, u, w=0, p): the tick's own measurement model."""
     y = tick.outputs(s["t"], s["x"], s["u"], ca.DM.zeros(tick.noise.size), s["p"])
     slot = tick.output[name]
     return y[slot.offset:slot.offset + slot.size]
 
 
-def traced_expr(tick: Any, h: Callable, s: dict[str, Any]) -> Any:
+def traced_expr(tick: Tick, h: Callable, s: dict[str, Any]) -> Any:
     """Trace `h(view)`: `view[name]` is the casadi node of a state, input or promoted parameter
     slot (and `view["t"]` the time). The result may be a casadi node, a Scalar/Vec3 or a list."""
     view: dict[str, Any] = {"t": s["t"]}
@@ -46,7 +50,7 @@ def _name(h: Any) -> str:
     return getattr(h, "__qualname__", None) or repr(h)
 
 
-def noise_R(world: Any, tick: Any, name: str, *, who: str = "EKF.update",
+def noise_R(world: World, tick: Tick, name: str, *, who: str = "EKF.update",
             remedy: str = "pass R=... to update()") -> np.ndarray:
     """R of Output `<craft>.<part>.<out>` from the part's Noise `<out>_noise` (sigma^2 I).
 

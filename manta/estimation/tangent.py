@@ -9,13 +9,16 @@ Numerical updates of a mean use `boxplus` (the exact exponential, numpy).
 """
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
 
 from ..ir.values import quat_mul
 from ..trace.layout import Layout, Slot
+
+if TYPE_CHECKING:
+    from ..trace.tick import Tick
 
 
 def tangent_layout(layout: Layout, *, what: str = "tangent") -> Layout:
@@ -31,7 +34,7 @@ def chart(layout: Layout, x: Any, d: Any) -> Any:
         xs = x[s.offset:s.offset + s.size]
         ds = d[off:off + s.tangent_size]
         off += s.tangent_size
-        if s.kind.is_rotation:
+        if s.manifold.is_rotation:
             q = quat_mul(xs, ca.vertcat(1, ds / 2))
             parts.append(q / ca.sqrt(ca.dot(q, q)))
         else:
@@ -44,7 +47,7 @@ def minus(layout: Layout, a: Any, b: Any) -> Any:
     parts = []
     for s in layout.slots:
         sa, sb = a[s.offset:s.offset + s.size], b[s.offset:s.offset + s.size]
-        parts.append(s.kind.boxminus(sa, sb) if s.kind.is_rotation else sa - sb)
+        parts.append(s.manifold.boxminus(sa, sb) if s.manifold.is_rotation else sa - sb)
     return ca.vertcat(*parts) if parts else ca.SX(0, 1)
 
 
@@ -55,8 +58,8 @@ def boxplus(layout: Layout, x: np.ndarray, d: np.ndarray) -> np.ndarray:
     for s in layout.slots:
         ds = d[off:off + s.tangent_size]
         off += s.tangent_size
-        if s.kind.is_rotation:
-            out[s.index] = s.kind.normalize(s.kind.boxplus(out[s.index], ds))
+        if s.manifold.is_rotation:
+            out[s.index] = s.manifold.normalize(s.manifold.boxplus(out[s.index], ds))
         else:
             out[s.index] = out[s.index] + ds
     return out
@@ -68,15 +71,15 @@ def boxminus(layout: Layout, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     off = 0
     for s in layout.slots:
         k = s.tangent_size
-        if s.kind.is_rotation:
-            out[off:off + k] = s.kind.boxminus(a[s.index], b[s.index])
+        if s.manifold.is_rotation:
+            out[off:off + k] = s.manifold.boxminus(a[s.index], b[s.index])
         else:
             out[off:off + k] = a[s.index] - b[s.index]
         off += k
     return out
 
 
-def symbols(tick: Any) -> dict[str, Any]:
+def symbols(tick: Tick) -> dict[str, Any]:
     """Fresh casadi symbols for the tick's arguments: t, x, u, w, p and the tangent dx."""
     return {"t": ca.SX.sym("t"), "x": ca.SX.sym("x", tick.state.size),
             "u": ca.SX.sym("u", tick.inputs.size), "w": ca.SX.sym("w", tick.noise.size),
@@ -84,7 +87,7 @@ def symbols(tick: Any) -> dict[str, Any]:
             "dx": ca.SX.sym("dx", tick.state.tangent_size)}
 
 
-def step_jacobians(tick: Any, s: dict[str, Any]) -> tuple[Any, Any, Any, Any, Any]:
+def step_jacobians(tick: Tick, s: dict[str, Any]) -> tuple[Any, Any, Any, Any, Any]:
     """(x_next, A, B, G, Dp) at (t, x, u, w=0, p): the tangent-space Jacobians of one tick,
     A = d(x_next [-] f)/d dx, B = d/du, G = d/dw, Dp = d/dp, exact, evaluated at dx = 0, w = 0."""
     t, x, u, w, p, dx = (s[k] for k in ("t", "x", "u", "w", "p", "dx"))
@@ -100,7 +103,7 @@ def step_jacobians(tick: Any, s: dict[str, Any]) -> tuple[Any, Any, Any, Any, An
     return (f0, *jac)
 
 
-def output_jacobian(tick: Any, s: dict[str, Any], y: Any) -> Any:
+def output_jacobian(tick: Tick, s: dict[str, Any], y: Any) -> Any:
     """d y(x [+] dx)/d dx at dx = 0, for `y` an expression of s['x'] (and t, u, p)."""
     x, dx = s["x"], s["dx"]
     yd = ca.substitute([y], [x], [chart(tick.state, x, dx)])[0]

@@ -10,7 +10,7 @@ The result carries estimates and standard errors by parameter name and residual 
 from __future__ import annotations
 
 import sys
-from typing import Any, Iterable, Mapping
+from typing import TYPE_CHECKING, Any, Iterable, Mapping
 
 import numpy as np
 
@@ -19,6 +19,9 @@ from ..progress import progress_bar
 from .lm import levenberg_marquardt
 from .problem import Problem, Segment, defect_sd
 from .result import FitResult
+
+if TYPE_CHECKING:
+    from ..world import World
 
 __all__ = ["Fit", "FitResult"]
 
@@ -30,7 +33,7 @@ class Fit:
     a noise sigma); `bounds` is {parameter: (lo, hi)} (a number or one per component).
     """
 
-    def __init__(self, world: Any, parameters: Iterable[str], dt: float, *,
+    def __init__(self, world: World, parameters: Iterable[str], dt: float, *,
                  outputs: Iterable[str] | None = None, segment: float = 1.0,
                  bounds: Mapping[str, Any] | None = None, integrator: str = "rk4") -> None:
         names = [parameters] if isinstance(parameters, str) else list(parameters)
@@ -41,7 +44,7 @@ class Fit:
         self.tick = world.compile(dt, integrator=integrator, parameters=names)
         self.dt = self.tick.dt
         self.parameters = tuple(self.tick.params.names)
-        rotations = [s.name for s in self.tick.params.slots if s.kind.is_rotation]
+        rotations = [s.name for s in self.tick.params.slots if s.manifold.is_rotation]
         if rotations:
             raise NotImplementedError(f"Fit: {rotations} are rotations (SO3); Fit estimates "
                                       f"vector-space parameters (R1, R3, Rn) only. Fit an "

@@ -3,17 +3,20 @@ the sensors' noise, and exact Jacobians through each segment's rollout (casadi A
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
 
 from ..estimation import tangent as tg
 
+if TYPE_CHECKING:
+    from ..trace.tick import Tick
+
 _DEFECT_FLOOR = 1e-4  # continuity slack per tangent component where no process noise acts
 
 
-def segment_function(tick: Any, L: int, *, last: bool) -> ca.Function:
+def segment_function(tick: Tick, L: int, *, last: bool) -> ca.Function:
     """seg(xr, d, p, U, T, Z, W[, xr2, d2, sd]) -> (r, J): L ticks from `xr [+] d`; r stacks the
     whitened output residuals `(y - z) * w` (and the continuity defect `(x_L [-] xr2 [+] d2) /
     sd` unless `last`); J = dr / d(p, d[, d2])."""
@@ -55,7 +58,7 @@ class Segment:
 class Problem:
     """Residuals and Jacobian over theta = [parameters, node tangents...]."""
 
-    def __init__(self, tick: Any, segments: list[Segment], refs: list[np.ndarray],
+    def __init__(self, tick: Tick, segments: list[Segment], refs: list[np.ndarray],
                  sd: np.ndarray, *, cache: dict | None = None) -> None:
         self.tick, self.segments, self.refs, self.sd = tick, segments, refs, sd
         self.np, self.nd = tick.params.size, tick.state.tangent_size
@@ -153,7 +156,7 @@ def record_terms(fns: dict, jobs: list) -> list:
     return [segment_terms(fns[key], args) for key, args in jobs]
 
 
-def defect_sd(tick: Any, x: np.ndarray, u: np.ndarray, L: int) -> np.ndarray:
+def defect_sd(tick: Tick, x: np.ndarray, u: np.ndarray, L: int) -> np.ndarray:
     """Per-tangent-component slack of a node's continuity: the process noise one segment
     accumulates (sqrt(L diag(G Sigma G'))), floored where no noise acts."""
     if tick.noise.size == 0:

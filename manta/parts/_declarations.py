@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable, Self, overload
 
 import numpy as np
 
@@ -21,6 +21,15 @@ class _Declaration:
 
     def __set_name__(self, owner: type, name: str) -> None:
         self.name = name
+
+    if TYPE_CHECKING:   # for the type checker only: at run time the instance's value shadows it
+        @overload
+        def __get__(self, obj: None, owner: type) -> Self: ...
+        @overload
+        def __get__(self, obj: object, owner: type) -> Any: ...
+        def __get__(self, obj: object, owner: type) -> Any:
+            """A declaration read on a part is that part's value (a float, a tuple, or the
+            graph symbol of a promoted parameter); read on the class, the declaration."""
 
 
 class Parameter(_Declaration):

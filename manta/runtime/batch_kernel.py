@@ -21,11 +21,14 @@ import ctypes
 import platform
 import re
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .backend import checked_step, compile_shared, generate_c
+
+if TYPE_CHECKING:
+    from ..trace.tick import Tick
 
 _TILE = 128  # thread blocks are whole multiples of this many copies
 _FLAGS = ("-O3", "-march=native", "-mprefer-vector-width=256", "-ffp-contract=off",
@@ -58,7 +61,7 @@ class SimdKernel:
     drawn) in parallel: ctypes releases the GIL for the duration of each C call.
     """
 
-    def __init__(self, lib: ctypes.CDLL, tick: Any, batch: int, threads: int = 1) -> None:
+    def __init__(self, lib: ctypes.CDLL, tick: Tick, batch: int, threads: int = 1) -> None:
         s = tick.sizes
         N = batch
         soa = lambda n: np.zeros((N, n), order="F")  # noqa: E731
@@ -127,7 +130,7 @@ def _row_blocks(n: int, threads: int) -> list[tuple[int, int]]:
     return [(a, b) for a, b in zip(cuts[:-1], cuts[1:]) if b > a]
 
 
-def build(tick: Any, batch: int, threads: int = 1) -> tuple[SimdKernel | None, str | None]:
+def build(tick: Tick, batch: int, threads: int = 1) -> tuple[SimdKernel | None, str | None]:
     """The vectorised kernel for `tick` over `batch` copies, or (None, the reason)."""
     src = generate_c(checked_step(tick.step), "sim_step")
     try:
@@ -150,7 +153,7 @@ def build(tick: Any, batch: int, threads: int = 1) -> tuple[SimdKernel | None, s
     return (kernel, None) if why is None else (None, why)
 
 
-def _self_check(kernel: SimdKernel, tick: Any) -> str | None:
+def _self_check(kernel: SimdKernel, tick: Tick) -> str | None:
     """One step of the first and last copy against casadi's own evaluation of the step, so a
     transform that went wrong falls back to casadi's map instead of giving wrong numbers."""
     gen = np.random.default_rng(0)

@@ -17,7 +17,7 @@ with a leading axis of N (per-copy dispersions).
 """
 from __future__ import annotations
 
-from typing import Any, Callable, Iterable, Mapping
+from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping
 
 import numpy as np
 
@@ -26,6 +26,10 @@ from ..runtime.backend import Evaluator, checked_step, compiler, select
 from .rates import due_mask
 from .rules import Runtime, RuntimeView, copy_seeds, steps_for
 from .trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from ..trace.tick import Tick
+    from ..world import World
 
 _BACKENDS = ("auto", "vm", "c", "simd")
 
@@ -43,7 +47,7 @@ class BatchSim(RuntimeView):
     read-only published outputs, named by `sim.input_names` / `sim.output_names`.
     """
 
-    def __init__(self, world: Any, dt: float, *, batch: int, integrator: str = "rk4",
+    def __init__(self, world: World, dt: float, *, batch: int, integrator: str = "rk4",
                  seed: int | None = None, noise: bool = True, backend: str = "auto",
                  parameters: Any = (), nonfinite: str = "raise", threads: int = 1) -> None:
         self.batch = _check_batch(batch)
@@ -197,7 +201,7 @@ class _Recorder:
                                diverged=sim.diverged.copy())
 
 
-def _outputs_at(tick: Any, batch: int) -> Callable[..., np.ndarray]:
+def _outputs_at(tick: Tick, batch: int) -> Callable[..., np.ndarray]:
     """outputs(t, X, U, W, P) of N copies, (N, ny) (the initial outputs of a reset)."""
     ev = Evaluator(tick.outputs.map(batch))
 
@@ -216,7 +220,7 @@ class _MapKernel:
 
     Arrays are (N, n) C-order: row i is copy i (casadi's column i of the mapped function)."""
 
-    def __init__(self, tick: Any, batch: int, backend: str) -> None:
+    def __init__(self, tick: Tick, batch: int, backend: str) -> None:
         fn = checked_step(tick.step).map(batch)
         self.ev = Evaluator(select(fn, backend))
         # (N, n) views of the bound buffers (a single copy binds 1-D arrays)
@@ -239,7 +243,7 @@ class _MapKernel:
         self.ev()
 
 
-def _make_kernel(tick: Any, batch: int, backend: str, threads: int) -> tuple[str, Any]:
+def _make_kernel(tick: Tick, batch: int, backend: str, threads: int) -> tuple[str, Any]:
     if backend not in _BACKENDS:
         raise ValueError(f"BatchSim: unknown backend {backend!r}; choose one of {_BACKENDS} "
                          f"('auto' picks the fastest available)")

@@ -22,7 +22,7 @@ tested bit-identical. The rules (docs/interfaces.md, "Runtime"):
 from __future__ import annotations
 
 import math
-from typing import Any, Callable, Mapping, Protocol
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Protocol
 
 import numpy as np
 
@@ -30,6 +30,10 @@ from ..runtime import rng
 from ..trace.layout import Layout, UnknownNameError
 from .noise import NoiseDriver
 from .rates import due, due_mask, next_due
+
+if TYPE_CHECKING:
+    from ..trace.layout import Slot
+    from ..trace.tick import Tick
 
 __all__ = ["Kernel", "RateSchedule", "Runtime", "RuntimeView", "UnknownNameError",
            "normalize_rotations"]
@@ -158,7 +162,7 @@ class Runtime:
     every error message ("Sim", "BatchSim", "EKF").
     """
 
-    def __init__(self, tick: Any, *, kernel: Kernel, who: str, copies: int | None = None,
+    def __init__(self, tick: Tick, *, kernel: Kernel, who: str, copies: int | None = None,
                  seed: int = 0, noise: bool = True,
                  initial_outputs: Callable[..., np.ndarray] | None = None,
                  nonfinite: str = "raise") -> None:
@@ -283,7 +287,7 @@ class Runtime:
     def _tile(self, v: np.ndarray) -> np.ndarray:
         return v.copy() if self.copies is None else np.tile(v, (self.copies, 1))
 
-    def coerce(self, slot: Any, value: Any, *, who: str) -> np.ndarray:
+    def coerce(self, slot: Slot, value: Any, *, who: str) -> np.ndarray:
         """`value` for `slot` as finite numbers: (size,) for one copy; for N copies one value
         for all or one per copy, as (N, size)."""
         size = slot.size
@@ -458,7 +462,7 @@ class RuntimeView:
     inputs, parameters and outputs as dicts by slot name and as flat arrays, and the start
     values. Subclasses set `tick` and `runtime` and add their own stepping."""
 
-    tick: Any
+    tick: Tick
     runtime: Runtime
 
     def reset(self, state: Mapping[str, Any] | None = None) -> None:

@@ -5,7 +5,7 @@ the EKF); Sim evaluates the checked step on one copy's buffers (`StepKernel`).
 """
 from __future__ import annotations
 
-from typing import Any, Callable, Iterable, Mapping
+from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping
 
 import casadi as ca
 import numpy as np
@@ -13,6 +13,10 @@ import numpy as np
 from ..runtime.backend import Evaluator, checked_step, resolve, select
 from .rules import Runtime, RuntimeView, steps_for
 from .trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from ..trace.tick import Tick
+    from ..world import World
 
 _RUN_CHUNK = 1000  # ticks per compiled rollout call in Sim.run
 
@@ -38,7 +42,7 @@ class Sim(RuntimeView):
         from .batch import BatchSim
         return BatchSim(*args, batch=batch, **kwargs)
 
-    def __init__(self, world: Any, dt: float, *, integrator: str = "rk4", seed: int | None = None,
+    def __init__(self, world: World, dt: float, *, integrator: str = "rk4", seed: int | None = None,
                  noise: bool = True, backend: str = "auto", parameters: Any = (),
                  batch: None = None) -> None:
         backend = resolve(backend)
@@ -156,7 +160,7 @@ class StepKernel:
         self.x[:] = self.x_next
 
 
-def _outputs_at(tick: Any) -> Callable[..., np.ndarray]:
+def _outputs_at(tick: Tick) -> Callable[..., np.ndarray]:
     """outputs(t, x, u, w, p) of one copy (the initial outputs of a reset)."""
     ev = Evaluator(tick.outputs)
 

@@ -1,11 +1,15 @@
 """Trajectory: what Sim.run returns (time, states, outputs, inputs), and its recorder."""
 from __future__ import annotations
 
-from typing import Any, Iterable
+from typing import TYPE_CHECKING, Any, Iterable
 
 import numpy as np
 
 from .rates import due_mask
+
+if TYPE_CHECKING:
+    from .sim import Sim
+    from ..world import World
 
 
 class Trajectory:
@@ -37,7 +41,7 @@ class Trajectory:
     def __len__(self) -> int:
         return len(self.t)
 
-    def to_rerun(self, path: Any = None, *, world: Any = None, connect: str | None = None,
+    def to_rerun(self, path: Any = None, *, world: World | None = None, connect: str | None = None,
                  **kwargs: Any) -> Any:
         """This run as a Rerun recording (`rerun PATH` opens it); with `world`, also its parts'
         frames, thrust and camera frusta. Needs the view extra; see `manta.view`."""
@@ -45,12 +49,12 @@ class Trajectory:
         return to_rerun(self, path, world=world, connect=connect, **kwargs)
 
     @classmethod
-    def recorder(cls, sim: Any, record: Iterable[str] | None, n_steps: int) -> "_Recorder":
+    def recorder(cls, sim: Sim, record: Iterable[str] | None, n_steps: int) -> "_Recorder":
         return _Recorder(sim, record, n_steps)
 
 
 class _Recorder:
-    def __init__(self, sim: Any, record: Iterable[str] | None, n_steps: int) -> None:
+    def __init__(self, sim: Sim, record: Iterable[str] | None, n_steps: int) -> None:
         tick = sim.tick
         self.sim, self.n_steps, self.n0 = sim, n_steps, sim.n
         layouts = (("state", tick.state), ("output", tick.output), ("input", tick.inputs))
@@ -67,7 +71,7 @@ class _Recorder:
         self.Y = np.zeros((n_steps + 1, tick.output.size))
         self.U = np.zeros((n_steps + 1, tick.inputs.size))
 
-    def sample(self, i: int, sim: Any) -> None:
+    def sample(self, i: int, sim: Sim) -> None:
         """Sample i after tick i: the state, the published outputs, and (for i >= 1) what the
         step into it applied."""
         self.X[i] = sim.state_vector

@@ -7,7 +7,7 @@ entry of the flat vectors (see docs/interfaces.md).
 from __future__ import annotations
 
 import hashlib
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
@@ -18,13 +18,16 @@ from ..dynamics.rigid_body import check_mass_properties
 from .layout import Layout, Slot, SlotRole
 from .tracing import TickSpec, collect, evaluate
 
+if TYPE_CHECKING:
+    from ..world import World
+
 _ARGS = ["t", "x", "u", "w", "p"]
 
 
 class Tick:
     """A compiled world step with its named layouts."""
 
-    def __init__(self, *, world: Any, dt: float, integrator: str, step: ca.Function,
+    def __init__(self, *, world: World, dt: float, integrator: str, step: ca.Function,
                  outputs: ca.Function, state: Layout, inputs: Layout, noise: Layout,
                  params: Layout, output: Layout) -> None:
         self.world, self.dt, self.integrator = world, float(dt), integrator
@@ -50,7 +53,7 @@ class Tick:
                 f"nw={s['w']}, np={s['p']}, ny={s['y']})")
 
 
-def build(world: Any, dt: float, *, integrator: str = "rk4", parameters: Any = ()) -> Tick:
+def build(world: World, dt: float, *, integrator: str = "rk4", parameters: Any = ()) -> Tick:
     """Trace every part of a finalized world and compose the step function."""
     dt = float(dt)
     if not np.isfinite(dt) or dt <= 0:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import contextlib
 from dataclasses import dataclass, field
-from typing import Any, Iterator
+from typing import TYPE_CHECKING, Any, Iterator
 
 import casadi as ca
 import numpy as np
@@ -22,6 +22,9 @@ from .layout import Layout, Slot, SlotRole
 from ..parts._declarations import PartUpdate, SynthesizedNoise
 from ..parts.base import Part
 from .context import CraftKinematics, PosedTickContext, TickContext
+
+if TYPE_CHECKING:
+    from ..world import World
 
 RIGID = ("position", "velocity", "attitude", "angular_velocity")
 _RIGID_META = {
@@ -76,7 +79,7 @@ class TickSpec:
     couplings: list = field(default_factory=list)
 
 
-def collect(world: Any, dt: float, parameters: Any) -> TickSpec:
+def collect(world: World, dt: float, parameters: Any) -> TickSpec:
     """Build the pre-trace layouts of a finalized world."""
     entries: list[PartEntry] = []
     state: list[Slot] = []
@@ -141,7 +144,7 @@ def collect(world: Any, dt: float, parameters: Any) -> TickSpec:
                     Layout(params, what="parameters"), list(getattr(world, "couplings", ())))
 
 
-def _promotion_request(world: Any, parameters: Any) -> Any:
+def _promotion_request(world: World, parameters: Any) -> Any:
     if parameters in ("all", True):
         return True
     if isinstance(parameters, str):
@@ -149,7 +152,7 @@ def _promotion_request(world: Any, parameters: Any) -> Any:
     return set(parameters or ())
 
 
-def _check_promotions(world: Any, wanted: set, found: set) -> None:
+def _check_promotions(world: World, wanted: set, found: set) -> None:
     problems = []
     for name in sorted(wanted - found):
         craft_name, _, rest = name.partition(".")
