@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench clean
+.PHONY: demo test typecheck bench clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -17,8 +17,12 @@ $(STAMP): $(PY) pyproject.toml
 demo: $(STAMP)
 	$(PY) examples/demo.py --out out
 
-test: $(STAMP)
+test: typecheck
 	$(PY) -m pytest -q
+
+# mypy over manta, fmu and bridge ([tool.mypy] in pyproject.toml): zero errors or the test fails.
+typecheck: $(STAMP)
+	$(PY) -m mypy
 
 bench: $(STAMP)
 	for b in bench/*.py; do $(PY) $$b || exit 1; done

@@ -154,7 +154,7 @@ def infer_mapping(signals: Mapping[str, Signal], craft: str | None = None, *,
 
 
 def infer_mappings(signals: Mapping[str, Signal], crafts: list[str] | None = None,
-                   overrides: Mapping[str, Mapping[str, Any]] | None = None
+                   overrides: Mapping[str | None, Mapping[str, Any]] | None = None
                    ) -> list[CraftMapping]:
     """One mapping per craft (all crafts by default), each with its own overrides."""
     names = crafts if crafts is not None else crafts_of(signals)

@@ -71,7 +71,7 @@ class RerunFlight:
         rr = self.rr
         parts = {f"{craft}.{p.name}.throttle": p for p in thrusters(self.world, craft)} \
             if self.world is not None else {}
-        controls = getattr(link, "controls", None)
+        controls: Any = getattr(link, "controls", None)   # a link's command vector, if any
         for a in getattr(link.mapping, "actuators", ()) if controls is not None else ():
             u = float(controls[a.index])
             self.rec.log(f"timeseries/{rr.escape_entity_path_part(a.name)}", rr.Scalars(u))

@@ -48,6 +48,8 @@ class Link(Protocol):
     answered: bool
     joined: bool
     mapping: Any
+    codec: Any          # the protocol's codec (its mapping, its tick)
+    transport: Any      # what the link talks through (closed by `close`)
 
     @property
     def blocking(self) -> bool: ...

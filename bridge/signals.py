@@ -438,6 +438,7 @@ class _Compiler:
         codec turns it back into the same pressure, plus its noise)."""
         if f.frame is not None:
             self.problem(key, f"a static pressure has no frame; drop frame = {f.frame!r}")
+        assert f.unit is not None       # only a pressure unit routes a field here
         factor = unit_factor(f.unit, "Pa")
         readers = self.readers(key, f.source, 1)
         if readers is None:
@@ -478,7 +479,9 @@ def _vector_reader(readers, factor: float, turn: str | None = None):
     """values -> the field's components times `factor`, in manta's frame: `turn` "NED" or
     "FRD" is a signed permutation folded into the per-component factors (one multiplication a
     component: this runs every step)."""
-    perm, signs = _TURNS.get(turn, (tuple(range(len(readers))), (1.0,) * len(readers)))
+    same: tuple[tuple[int, ...], tuple[float, ...]] = (tuple(range(len(readers))),
+                                                      (1.0,) * len(readers))
+    perm, signs = _TURNS[turn] if turn is not None and turn in _TURNS else same
     picked = [readers[p] for p in perm]
     scales = [factor * sign for sign in signs]
     names = {n for n, _ in picked}
@@ -497,7 +500,8 @@ def _vector_reader(readers, factor: float, turn: str | None = None):
 
 
 #: world NED -> ENU and body FRD -> FLU as (which component, its sign) per manta component
-_TURNS = {"NED": ((1, 0, 2), (1.0, 1.0, -1.0)), "FRD": ((0, 1, 2), (1.0, -1.0, -1.0))}
+_TURNS: dict[str, tuple[tuple[int, ...], tuple[float, ...]]] = {
+    "NED": ((1, 0, 2), (1.0, 1.0, -1.0)), "FRD": ((0, 1, 2), (1.0, -1.0, -1.0))}
 
 
 def _names(source: Any) -> str:

@@ -111,7 +111,8 @@ class TcpServer:
         return self._peer
 
     def _gone(self, err: OSError | None) -> PeerGone:
-        why = "closed the connection" if err is None else errno.errorcode.get(err.errno, str(err))
+        why = ("closed the connection" if err is None or err.errno is None
+               else errno.errorcode.get(err.errno, str(err)))
         return PeerGone(f"peer {self.peer_address} on {self.address} {why}")
 
     def drop_peer(self) -> None:

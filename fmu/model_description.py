@@ -10,8 +10,19 @@ LOG_CATEGORIES = (("logEvents", "lifecycle and information messages (debug loggi
                   ("logStatusError", "errors: refused calls and failed steps"))
 
 
+class _Flags:
+    """A dataclass of <CoSimulation> flags as XML attribute pairs, in declaration order."""
+
+    def attributes(self) -> list[tuple[str, str]]:
+        out = []
+        for name, value in self.__dict__.items():
+            out.append((name, ("true" if value else "false") if isinstance(value, bool)
+                        else str(value)))
+        return out
+
+
 @dataclass(frozen=True)
-class Capabilities:
+class Capabilities(_Flags):
     """The <CoSimulation> flags this wrapper implements."""
 
     needsExecutionTool: bool = False
@@ -24,13 +35,6 @@ class Capabilities:
     canGetAndSetFMUstate: bool = True
     canSerializeFMUstate: bool = True
     providesDirectionalDerivative: bool = True
-
-    def attributes(self) -> list[tuple[str, str]]:
-        out = []
-        for name, value in self.__dict__.items():
-            out.append((name, ("true" if value else "false") if isinstance(value, bool)
-                        else str(value)))
-        return out
 
 
 def _attrs(pairs) -> str:
@@ -49,7 +53,7 @@ def _variable(v: Variable) -> str:
         start = None if v.start is None else _fmt_real(v.start)
         body = f"<Real {_attrs([('unit', v.unit), ('start', start)])}/>"
     elif v.type == "Integer":
-        body = f"<Integer start=\"{int(v.start)}\"/>"
+        body = f"<Integer start=\"{int(v.start or 0)}\"/>"
     else:
         body = f"<Boolean start=\"{'true' if v.start else 'false'}\"/>"
     return f"    <ScalarVariable {head}>\n      {body.replace(' />', '/>')}\n    </ScalarVariable>"
@@ -120,7 +124,7 @@ def _initial_unknown(i: int, table: VariableTable, structure, by_vr) -> str:
 
 
 @dataclass(frozen=True)
-class Capabilities3:
+class Capabilities3(_Flags):
     """The <CoSimulation> attributes of the FMI 3.0 wrapper (fmu/c/manta_fmi3.c)."""
 
     needsExecutionTool: bool = False
@@ -136,8 +140,6 @@ class Capabilities3:
     canReturnEarlyAfterIntermediateUpdate: bool = False
     hasEventMode: bool = False
     providesEvaluateDiscreteStates: bool = False
-
-    attributes = Capabilities.attributes
 
 
 def _start3(v: ArrayVariable) -> str | None:

@@ -176,7 +176,7 @@ def fmi3_variables(tick, table: VariableTable) -> tuple[ArrayVariable, ...]:
                                      range=rng, index=slot.offset))
     seed, enabled = table[NOISE_SEED], table[NOISE_ENABLED]
     out.append(ArrayVariable(NOISE_SEED, seed.vr, "Int32", "parameter", "fixed", "exact",
-                             (int(seed.start),), description=seed.description))
+                             (int(seed.start or 0),), description=seed.description))
     out.append(ArrayVariable(NOISE_ENABLED, enabled.vr, "Boolean", "parameter", "fixed",
                              "exact", (bool(enabled.start),), description=enabled.description))
     out.append(ArrayVariable(TIME, enabled.vr + 1, "Float64", "independent", "continuous",

@@ -29,7 +29,7 @@ import uuid
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable, Mapping
+from typing import TYPE_CHECKING, Any, Callable, Mapping, cast
 
 import numpy as np
 
@@ -86,12 +86,12 @@ def _draw(spec: Any, gen: np.random.Generator, runs: int, name: str) -> np.ndarr
         v = spec(gen, runs)
     else:
         v = spec
-    v = np.asarray(v, dtype=float)
-    v = v.reshape(runs, -1) if v.ndim >= 1 and v.size and v.shape[0] == runs else None
-    if v is None or not np.all(np.isfinite(v)):
+    a = np.asarray(v, dtype=float)
+    rows = a.reshape(runs, -1) if a.ndim >= 1 and a.size and a.shape[0] == runs else None
+    if rows is None or not np.all(np.isfinite(rows)):
         raise ValueError(f"campaign: dispersion {name!r} must give {runs} finite values (one per "
                          f"run, shape ({runs},) or ({runs}, size)); got {spec!r}")
-    return v
+    return rows
 
 
 # -- metrics -------------------------------------------------------------------------------
@@ -313,12 +313,13 @@ def replay(build: Callable, row: Mapping[str, Any], *, duration: float, dt: floa
     (copy 0 of a batch is the unbatched Sim), so they see the shapes they saw in the campaign."""
     from .stepping.sim import Sim
     world = build()
-    batch = {"batch": 1} if callable(inputs) else {}
+    batch: dict[str, Any] = {"batch": 1} if callable(inputs) else {}
     sim = Sim(world, dt, seed=int(row["seed"]), parameters=parameters, **batch, **sim_kwargs)
     sim.reset(_values_from_row(sim.tick, row))
     if not callable(inputs):
         return sim.run(duration, inputs=inputs)
-    return sim.run(duration, inputs=_closed_loop(inputs, sim)).copy(0)
+    one = cast("BatchSim", sim)     # Sim(..., batch=1) is a BatchSim of one copy
+    return one.run(duration, inputs=_closed_loop(inputs, one)).copy(0)
 
 
 def _closed_loop(inputs: Any, sim: BatchSim) -> Any:
@@ -542,7 +543,7 @@ def _execute_dask(jobs: list[_Job], client: Any, report: CampaignReport, bar: An
 
 def _lost_workers(client: Any, since: float, futures: dict) -> list:
     """Workers the scheduler removed unexpectedly during the campaign, with our chunks on them."""
-    lost = []
+    lost: list = []
     try:
         events = client.get_events("all")
     except Exception:  # noqa: BLE001 - an old scheduler without events: report nothing extra
@@ -559,8 +560,9 @@ def _lost_workers(client: Any, since: float, futures: dict) -> list:
 
 
 def _table(jobs: list[_Job], done: dict, values: dict, report: CampaignReport, runs: int,
-           seed: int) -> tuple[Any, dict]:
-    """One row per run: run, seed, status, the dispersed values and the metrics."""
+           seed: int) -> tuple[Any, dict[str, np.ndarray], tuple[str, ...]]:
+    """One row per run: run, seed, status, the dispersed values and the metrics (the table,
+    its columns, the dispersed columns' names)."""
     status = np.full(runs, "failed", dtype="U8")
     metric_cols: dict[str, np.ndarray] = {}
     for job in jobs:

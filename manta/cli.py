@@ -45,10 +45,10 @@ def run_metrics(model: Any, traj: Any) -> dict[str, float]:
         return {}
     from .campaign import metric_columns
     from .stepping.batch import BatchTrajectory
-    one = BatchTrajectory(traj.t, *({k: v[None] for k, v in d.items()} for d in
-                                    (traj.states, traj.outputs, traj.inputs)),
-                          dict(traj.fresh), dt=traj.dt, seeds=np.array([traj.seed]),
-                          diverged=np.zeros(1, dtype=bool))
+    states, outputs, inputs = ({k: v[None] for k, v in d.items()} for d in
+                               (traj.states, traj.outputs, traj.inputs))
+    one = BatchTrajectory(traj.t, states, outputs, inputs, dict(traj.fresh), dt=traj.dt,
+                          seeds=np.array([traj.seed]), diverged=np.zeros(1, dtype=bool))
     return {k: float(v[0]) for k, v in metric_columns(model.metrics, one).items()}
 
 

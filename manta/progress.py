@@ -3,9 +3,15 @@ from __future__ import annotations
 
 import contextlib
 import sys
-from typing import Iterator
+from typing import Iterator, Protocol
 
 _MIN_STEPS = 20_000  # below this a run is short enough to need no bar
+
+
+class Bar(Protocol):
+    """What a run does with its bar: count `n` more steps done."""
+
+    def update(self, n: int = 1) -> None: ...
 
 
 class _Null:
@@ -15,7 +21,7 @@ class _Null:
 
 @contextlib.contextmanager
 def progress_bar(total: int, desc: str, *, enabled: bool | None = None, unit: str = "tick"
-                 ) -> Iterator[object]:
+                 ) -> Iterator[Bar]:
     """A tqdm bar when `enabled` (None: when the run is long and stderr is a terminal)."""
     if enabled is None:
         enabled = total >= _MIN_STEPS and sys.stderr.isatty()

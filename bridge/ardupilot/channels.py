@@ -75,18 +75,18 @@ def infer_ardupilot_mappings(signals: Mapping[str, Signal],
                              crafts: list[str] | None = None) -> list[ArduPilotMapping]:
     """One ArduPilotMapping per craft (`crafts`, default all), from the shared inference plus
     PWM channels; every problem of every craft is raised together in one MappingError."""
-    overrides = {k: dict(v) for k, v in (overrides or {}).items()}
+    own: dict[Any, dict[str, Any]] = {k: dict(v) for k, v in (overrides or {}).items()}
     crafts = crafts_of(signals) if crafts is None else list(crafts)
-    if None in overrides and len(crafts) == 1:
-        overrides[crafts[0]] = overrides.pop(None)
-    given_channels = {c: ov.pop("actuators") for c, ov in overrides.items() if "actuators" in ov}
+    if None in own and len(crafts) == 1:
+        own[crafts[0]] = own.pop(None)
+    given_channels = {c: ov.pop("actuators") for c, ov in own.items() if "actuators" in ov}
     for c in crafts:
-        ov = overrides.setdefault(c, {})
+        ov = own.setdefault(c, {})
         ov.setdefault("mag", None)      # ArduPilot simulates its own compass and GPS
         ov.setdefault("gps", None)
         if c in given_channels:
             ov["actuators"] = {}
-    shared = infer_mappings(signals, crafts, overrides=overrides)
+    shared = infer_mappings(signals, crafts, overrides=own)
     out, problems = [], []
     for m in shared:
         if m.truth is None:

@@ -142,6 +142,7 @@ class ArduPilotLink(LinkBase):
             f = self.follower
             self._reply = (self.codec.encode(time_us, values) if f is None else
                            self.codec.encode_ns(f.clock_ns(), values))
+            assert self.peer is not None    # a frame was owed to it
             self.transport.send_to(self._reply, self.peer)
 
     def pump(self, timeout: float) -> None:
@@ -244,6 +245,7 @@ class ArduPilotLink(LinkBase):
         """The frame's step is 1 / its frame_rate: switch the model's tick when that is
         another rate (a rate ArduPilot cannot mean ends the session)."""
         f = self.follower
+        assert f is not None and self.peer is not None   # called for a follower's peer frames
         try:
             switched = f.follow(frame.frame_rate)
         except ValueError as e:          # that process stays refused, as a pinned mismatch

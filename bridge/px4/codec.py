@@ -215,6 +215,7 @@ class Px4Codec:
 
     def _hil_state(self, time_us: int, values) -> bytes:
         t = self.mapping.truth
+        assert t is not None        # encode sends HIL_STATE_QUATERNION only with a truth
         q = convert.quat_flu_enu_to_frd_ned(values[t["attitude"]])
         w = convert.flu_to_frd(values[t["angular_velocity"]])
         lat, lon, alt = self.plane.to_geodetic(values[t["position"]])

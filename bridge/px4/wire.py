@@ -13,9 +13,11 @@ from __future__ import annotations
 
 import struct
 from dataclasses import dataclass, field
+from typing import Callable
 
 from pymavlink.dialects.v20 import common as _dialect
 
+_fast_crc: Callable[[bytes, int], int] | None
 try:  # pymavlink's own optional accelerator; the table below is the portable fallback
     from fastcrc.crc16 import mcrf4xx as _fast_crc
 except ImportError:  # pragma: no cover - exercised only where fastcrc is absent
@@ -62,6 +64,7 @@ class MessageSpec:
     fields: tuple[str, ...]      # wire order
     arrays: tuple[int, ...]      # 0 for a scalar field, else its length
     extra: bytes = field(init=False, repr=False)    # crc_extra as the byte the CRC ends with
+    _spans: tuple[tuple[str, int, int | None], ...] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "extra", bytes((self.crc_extra,)))
@@ -78,7 +81,7 @@ class MessageSpec:
                    tuple(msg_class.ordered_fieldnames), tuple(msg_class.array_lengths))
 
     def pack(self, values: dict) -> bytes:
-        flat = []
+        flat: list = []
         for name, n in zip(self.fields, self.arrays):
             v = values.get(name, 0)
             if n:

@@ -43,9 +43,14 @@ class Stepper(Protocol):
     - `values()`: name -> sequence of floats for every output and state at tick n.
     """
 
-    dt_us: int
-    signals: Mapping[str, Signal]
-    n: int
+    @property
+    def dt_us(self) -> int: ...
+
+    @property
+    def signals(self) -> Mapping[str, Signal]: ...
+
+    @property
+    def n(self) -> int: ...
 
     def reset(self) -> None: ...
 

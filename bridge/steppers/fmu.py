@@ -250,6 +250,7 @@ def _plan(md: Any, path: str, dt_us: int | None, step_us: int | None
 
 def _group(variables: Any) -> dict[str, _Group]:
     groups: dict[str, _Group] = {}
+    keyed: dict[str, list[tuple[tuple[int, int], int]]] = {}   # (component, k) -> reference
     for v in variables:
         role = _ROLES.get(v.causality)
         if role is None or v.type not in _REAL:
@@ -259,10 +260,10 @@ def _group(variables: Any) -> dict[str, _Group]:
         unit = getattr(v, "unit", None) or getattr(getattr(v, "declaredType", None), "unit",
                                                     None)
         g = groups.setdefault(base, _Group(base, role, [], unit))
-        size = _array_size(v)
-        g.refs += [((index, k), v.valueReference) for k in range(size)]
-    for g in groups.values():
-        g.refs = [ref for _, ref in sorted(g.refs)]
+        keyed.setdefault(base, []).extend(((index, k), v.valueReference)
+                                          for k in range(_array_size(v)))
+    for base, g in groups.items():
+        g.refs = [ref for _, ref in sorted(keyed[base])]
     return groups
 
 
@@ -273,7 +274,7 @@ def _array_size(v: Any) -> int:
     if any(s is None for s in sizes):
         raise ValueError(f"FMU variable {v.name!r}: an array sized by a structural parameter is "
                          "not supported; give it fixed dimensions")
-    return math.prod(int(s) for s in sizes) if sizes else 1
+    return math.prod(int(s) for s in sizes if s is not None) if sizes else 1
 
 
 def _signals(groups: Mapping[str, _Group]) -> dict[str, Signal]:

@@ -140,7 +140,7 @@ class Articulation:
                 self._walk(child, fq, fR, r, Jv, fJw, moving)
 
     def _output_frame(self, joint: ArticulatedJoint, fq: Any, fR: Any, r: Any, Jv: Any,
-                      fJw: Any) -> tuple:
+                      fJw: Any) -> tuple[Any, Any, Any, Any, Any]:
         k = self.index[id(joint)]
         dq, dR, dt = joint.motion(self.q[k])
         a = ca.mtimes(fR, ca.DM(joint.axis))
@@ -183,7 +183,7 @@ class Articulation:
         self._generalized(pose, ca.mtimes(pose.R, wrench.force.sx),
                           ca.mtimes(pose.R, wrench.torque.sx))
 
-    def add_effort(self, joint: ArticulatedJoint, effort: Any) -> None:
+    def add_effort(self, joint: Part, effort: Any) -> None:
         """A joint's effort (actuation and damping) on its own row."""
         e = ca.DM.zeros(6 + self.n, 1)
         e[6 + self.index[id(joint)]] = 1.0

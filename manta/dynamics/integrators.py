@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any, Callable
 
 import casadi as ca
 
-from ..trace.layout import Layout
+from ..trace.layout import Layout, SlotRole
 
 if TYPE_CHECKING:
     from ..trace.layout import Slot
@@ -24,7 +24,7 @@ def _on_manifold(slot: Slot, v: Any) -> Any:
 def _assemble(state: Layout, x: Any, cont: Any, disc: Any) -> Any:
     parts = []
     for s in state.slots:
-        src = cont if s.role.is_continuous else disc
+        src = cont if SlotRole(s.role).is_continuous else disc
         parts.append(_on_manifold(s, src[s.offset:s.offset + s.size]))
     return ca.vertcat(*parts) if parts else x
 
@@ -44,17 +44,17 @@ def semi_implicit_euler(f: Callable, state: Layout, t: Any, x: Any, dt: float) -
     k, disc = f(t, x)
     new = {}
     for s in state.slots:
-        if s.role.is_velocity:
+        if SlotRole(s.role).is_velocity:
             new[s.name] = x[s.offset:s.offset + s.size] + dt * k[s.offset:s.offset + s.size]
     parts = []
     for s in state.slots:
         xs = x[s.offset:s.offset + s.size]
-        if s.velocity is not None and s.role.is_continuous:
+        if s.velocity is not None and SlotRole(s.role).is_continuous:
             moved = s.manifold.boxplus(xs, dt * new[s.velocity])
             parts.append(_on_manifold(s, moved))
         elif s.name in new:
             parts.append(new[s.name])
-        elif s.role.is_continuous:
+        elif SlotRole(s.role).is_continuous:
             parts.append(xs + dt * k[s.offset:s.offset + s.size])
         else:
             parts.append(_on_manifold(s, disc[s.offset:s.offset + s.size]))

@@ -76,17 +76,17 @@ def ldl_solve(M: Any, b: Any) -> Any:
     unpivoted L D L^T factorization in the graph: about a quarter of the operations of a
     general symbolic solve (QR) at the 8 x 8 or 9 x 9 of a craft with joints."""
     n = M.shape[0]
-    L = [[None] * n for _ in range(n)]
-    D = [None] * n
+    L: list[list[Any]] = [[None] * n for _ in range(n)]
+    D: list[Any] = [None] * n
     for j in range(n):
         D[j] = M[j, j] - sum((L[j][k] * L[j][k] * D[k] for k in range(j)), ca.SX(0))
         for i in range(j + 1, n):
             L[i][j] = (M[i, j] - sum((L[i][k] * L[j][k] * D[k] for k in range(j)), ca.SX(0))
                        ) / D[j]
-    y = [None] * n
+    y: list[Any] = [None] * n
     for i in range(n):
         y[i] = b[i] - sum((L[i][k] * y[k] for k in range(i)), ca.SX(0))
-    x = [None] * n
+    x: list[Any] = [None] * n
     for i in reversed(range(n)):
         x[i] = y[i] / D[i] - sum((L[k][i] * x[k] for k in range(i + 1, n)), ca.SX(0))
     return ca.vertcat(*x)

@@ -19,6 +19,7 @@ import casadi as ca
 import numpy as np
 
 from ..runtime.backend import Evaluator, compile_shared, generate_c
+from ..stepping.noise import NoiseDriver
 from ..stepping.rates import due
 from ..trace.layout import UnknownNameError
 from ..stepping.rules import Runtime
@@ -74,12 +75,15 @@ class EKF:
         self._fused: dict[tuple[str, ...], tuple[Evaluator, list]] = {}
         self._updates: dict[Any, tuple[Evaluator, int, str]] = {}
         self._R_override: dict[str, np.ndarray] = {}
-        self._loaded_R: dict[int, np.ndarray] = {}
+        self._loaded_R: dict[int, np.ndarray | None] = {}
         self._out_rate = {s.name: s.rate for s in tick.output.slots}
         # The step rules (inputs, latching, start values) are the runtime's, on the filter's
         # own buffers; those are bound as every kernel's arguments (no copies in a step).
         self._buffers = _Buffers(tick)
-        self.runtime = Runtime(tick, kernel=self._buffers, who="EKF", noise=False)
+        # (the filter evaluates its own kernels: the runtime only reads and writes these
+        # buffers by its rules, it never calls or commits them)
+        self.runtime = Runtime(tick, kernel=self._buffers,  # type: ignore[arg-type]
+                               who="EKF", noise=False)
         n = self.layout.size
         self._t, self._x, self._u, self._params = (self._buffers.t, self._buffers.x,
                                                    self._buffers.u, self._buffers.p)
@@ -343,8 +347,7 @@ def _predict_function(tick: Tick, s: dict[str, Any]) -> ca.Function:
     n = tick.state.tangent_size
     f0, A, _, G, _ = tg.step_jacobians(tick, s)
     P = ca.SX.sym("P", n, n)
-    sigma2 = np.concatenate([sl.sigma ** 2 for sl in tick.noise.slots]) if tick.noise.size \
-        else np.zeros(0)
+    sigma2 = NoiseDriver.sigmas(tick.noise) ** 2
     Pn = ca.mtimes([A, P, A.T])
     if tick.noise.size:
         Gs = G * ca.repmat(ca.DM(np.sqrt(sigma2)).T, n, 1)

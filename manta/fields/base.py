@@ -10,6 +10,8 @@ from ..ir.values import Vec3
 class Field:
     """Base of world fields. `sources` are the craft-borne contributions set by finalize()."""
 
+    implicit = False    # True: made for a craft-borne source (World.finalize rebuilds it)
+
     def __init__(self) -> None:
         self.sources: list[Any] = []
 

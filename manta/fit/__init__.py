@@ -112,7 +112,8 @@ class Fit:
     def _segments(self, records: list, sigmas: dict, p0: np.ndarray
                   ) -> tuple[list[Segment], list[np.ndarray]]:
         tick, L = self.tick, self.segment_ticks
-        segs, refs = [], []
+        segs: list[Segment] = []
+        refs: list[np.ndarray] = []
         for ri, rec in enumerate(records):
             N = len(rec) - 1
             U = np.column_stack([rec.inputs[s.name].reshape(len(rec), -1)

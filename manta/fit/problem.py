@@ -9,6 +9,7 @@ import casadi as ca
 import numpy as np
 
 from ..estimation import tangent as tg
+from ..stepping.noise import NoiseDriver
 
 if TYPE_CHECKING:
     from ..trace.tick import Tick
@@ -165,6 +166,6 @@ def defect_sd(tick: Tick, x: np.ndarray, u: np.ndarray, L: int) -> np.ndarray:
     _, _, _, G, _ = tg.step_jacobians(tick, s)
     Gn = np.array(ca.Function("G", [s["t"], s["x"], s["u"], s["p"]], [G])(
         0.0, x, u, tick.params.defaults()))
-    sigma2 = np.concatenate([sl.sigma ** 2 for sl in tick.noise.slots])
+    sigma2 = NoiseDriver.sigmas(tick.noise) ** 2
     q = np.einsum("ij,j,ij->i", Gn, sigma2, Gn)
     return np.sqrt(L * q + _DEFECT_FLOOR ** 2)

@@ -32,6 +32,7 @@ class Scalar:
 
     __slots__ = ("sx",)
     __array_priority__ = 1000
+    sx: Any     # the casadi expression (SX, MX or DM) of one number
 
     def __init__(self, sx: Any) -> None:
         if isinstance(sx, Scalar):
@@ -118,7 +119,7 @@ class _Vec3Meta(type):
 
     _cache: dict = {}
 
-    def __getitem__(cls, frame: type[Frame]) -> type["Vec3"]:
+    def __getitem__(cls, frame: type[Frame] | None) -> type["Vec3"]:
         if not (isinstance(frame, type) and issubclass(frame, Frame)):
             raise TypeError(f"Vec3[...] takes a Frame class, got {frame!r}")
         key = frame

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Callable, Self, overload
+from typing import TYPE_CHECKING, Any, Callable, ClassVar, Self, overload
 
 import numpy as np
 
@@ -268,6 +268,8 @@ class PartUpdate:
 # -- the host ---------------------------------------------------------------------------------
 class DeclarationHost:
     """Collects class-level declarations and applies construction overrides to an instance."""
+
+    _decl_cache: ClassVar[dict[str, _Declaration]]   # per class, filled on first use
 
     @classmethod
     def _class_declarations(cls) -> dict[str, _Declaration]:

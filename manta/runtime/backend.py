@@ -32,9 +32,10 @@ class Evaluator:
         self.res = [_alloc(fn.size_out(i)) for i in range(fn.n_out())]
         self._buf, self._eval = fn.buffer()
         for i, a in enumerate(self.args):
-            self._buf.set_arg(i, memoryview(a))
+            # numpy's stubs declare ndarray.__buffer__ only from Python 3.12 on (3.11 here)
+            self._buf.set_arg(i, memoryview(a))   # type: ignore[arg-type]
         for i, r in enumerate(self.res):
-            self._buf.set_res(i, memoryview(r))
+            self._buf.set_res(i, memoryview(r))   # type: ignore[arg-type]
 
     def bind_arg(self, i: int, array: np.ndarray) -> None:
         """Make `array` (float64, C-contiguous, the argument's size) input i's buffer, so
@@ -44,7 +45,7 @@ class Evaluator:
             raise ValueError(f"Evaluator.bind_arg({i}): needs a C-contiguous float64 array of "
                              f"{self.args[i].size} numbers, got {array.dtype} {array.shape}")
         self.args[i] = array
-        self._buf.set_arg(i, memoryview(array))
+        self._buf.set_arg(i, memoryview(array))   # type: ignore[arg-type]  # as in __init__
 
     def __call__(self) -> None:
         self._eval()

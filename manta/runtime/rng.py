@@ -33,6 +33,7 @@ from __future__ import annotations
 import ctypes
 import functools
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -44,7 +45,7 @@ _ZIG_R = 3.6541528853610088
 _ZIG_SALT = np.uint64(0x5A16C0FFEE5EED01)
 
 
-def _mix(x: np.ndarray) -> np.ndarray:
+def _mix(x: np.ndarray | np.uint64) -> Any:   # an array or one np.uint64, the same back
     with np.errstate(over="ignore"):
         z = x + _GOLDEN
         z = (z ^ (z >> np.uint64(30))) * _M1
@@ -157,7 +158,11 @@ def _zig_tables() -> tuple[np.ndarray, np.ndarray]:
     text = (_CSRC / "manta_rng.h").read_text()
     out = []
     for name in ("MANTA_RNG_ZIG_X", "MANTA_RNG_ZIG_RATIO"):
-        body = re.search(name + r"\[\d+\] = \{(.*?)\};", text, re.S).group(1)
+        found = re.search(name + r"\[\d+\] = \{(.*?)\};", text, re.S)
+        if found is None:
+            raise RuntimeError(f"manta: {_CSRC / 'manta_rng.h'} has no {name} table; the "
+                               f"installed C sources are damaged (reinstall manta)")
+        body = found.group(1)
         out.append(np.array([float.fromhex(v) for v in body.replace("\n", " ").split(",")
                              if v.strip()]))
     return out[0], out[1]

@@ -66,6 +66,7 @@ class BatchSim(RuntimeView):
     @property
     def seeds(self) -> np.ndarray:
         """The noise stream of each copy: seed + i."""
+        assert self.runtime.seeds is not None     # a BatchSim's runtime has copies
         return self.runtime.seeds
 
     @property
@@ -75,6 +76,7 @@ class BatchSim(RuntimeView):
     @property
     def diverged(self) -> np.ndarray:
         """(N,) bool: copies frozen at a non-finite step (nonfinite="mark")."""
+        assert self.runtime.diverged is not None
         return self.runtime.diverged
 
     # -- stepping ---------------------------------------------------------------------
@@ -191,6 +193,8 @@ class _Recorder:
 
         def cut(kind: str) -> dict[str, np.ndarray]:
             M = self.data.get(kind)
+            if M is None:               # nothing of this kind recorded (no columns)
+                return {}
             return {s.name: np.ascontiguousarray(
                         M[:k, :, s.offset].T if s.size == 1 else
                         M[:k, :, s.index].transpose(1, 0, 2)) for s in self.cols[kind]}

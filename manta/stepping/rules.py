@@ -187,6 +187,8 @@ class Runtime:
         self.t0 = 0.0
         self.fresh: frozenset[str] = self.schedule.every_output
         self.diverged = None if copies is None else np.zeros(copies, dtype=bool)
+        self.noise: NoiseDriver | None         # one copy: its stream; None: copies' seeds
+        self.seeds: np.ndarray | None          # copies: seed + i; None: one copy
         self._set_seed(seed)
 
     # -- buffers -----------------------------------------------------------------------
@@ -220,11 +222,12 @@ class Runtime:
         k = self.kernel
         if not self.noise_enabled:
             return
-        if self.copies is None:
+        if self.noise is not None:
             k.w[:] = self.noise.block(block)
         elif hasattr(k, "fill_noise"):
             k.fill_noise(self.seeds, block, self.sigma)
         else:
+            assert self.seeds is not None      # copies: each its seed's stream
             k.w[:] = rng.normals_batch(self.seeds, block, self.tick.noise.size) * self.sigma
 
     def noise_block(self, block: int) -> np.ndarray:
@@ -232,8 +235,9 @@ class Runtime:
         nw = self.tick.noise.size
         if not self.noise_enabled:
             return np.zeros(nw if self.copies is None else (self.copies, nw))
-        if self.copies is None:
+        if self.noise is not None:
             return self.noise.block(block).copy()
+        assert self.seeds is not None
         return rng.normals_batch(self.seeds, block, nw) * self.sigma
 
     # -- start values ------------------------------------------------------------------
@@ -317,7 +321,7 @@ class Runtime:
     def set_inputs(self, inputs: Mapping[str, Any]) -> None:
         """Merge inputs (persisting until overridden); all checked before any is written."""
         scalars = self._scalar_inputs
-        staged = []
+        staged: list[tuple[Any, Any]] = []     # (index into u, value)
         for name, value in inputs.items():
             off = scalars.get(name)
             if off is not None and type(value) is float:
@@ -365,8 +369,8 @@ class Runtime:
             if sched.rated_inputs:
                 sched.latch(n, self.u, k.u)
             k.t[0] = self.t0 + n * self.dt
-            if self.noise_enabled:
-                k.w[:] = self.noise.block(n + 1)
+            if self.noise_enabled:   # one copy: _set_seed made its NoiseDriver (no check here)
+                k.w[:] = self.noise.block(n + 1)  # type: ignore[union-attr]
             self._evaluate()
             if not math.isfinite(k.check[0]):
                 raise FloatingPointError(self._nonfinite_message())
@@ -376,6 +380,7 @@ class Runtime:
             return
         self.begin()
         self._evaluate()
+        assert self.diverged is not None       # copies (one copy returned above)
         ok = np.isfinite(k.check) & ~self.diverged
         all_ok = bool(ok.all())
         if not all_ok:
@@ -407,6 +412,7 @@ class Runtime:
                 f"Check the inputs and parameters, or use a smaller dt. The state is kept.")
 
     def _mark_nonfinite(self, ok: np.ndarray) -> None:
+        assert self.diverged is not None and self.seeds is not None   # copies only
         new_bad = np.flatnonzero(~ok & ~self.diverged)
         if new_bad.size and self.nonfinite == "raise":
             raise FloatingPointError(

@@ -129,6 +129,7 @@ class Sim(RuntimeView):
         """k ticks in one call of the compiled rollout; the runtime latches the inputs of the
         block before and checks, holds and commits it after."""
         rt = self.runtime
+        assert rt.noise is not None     # one copy: its own noise stream
         ev = self._rollout_evaluator(k)
         ns, U = rt.block_inputs(k)
         ev.args[0][:] = rt.x

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from enum import Enum
-from typing import Any, Iterable, Mapping
+from typing import Any, Iterable, Mapping, cast
 
 import numpy as np
 
@@ -51,7 +51,7 @@ class SlotRole(str, Enum):
         member = str.__new__(cls, value)
         member._name_ = value
         member._value_ = value
-        return cls._value2member_map_.setdefault(value, member)
+        return cast("SlotRole", cls._value2member_map_.setdefault(value, member))
 
     @property
     def is_continuous(self) -> bool:

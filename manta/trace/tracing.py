@@ -14,7 +14,7 @@ from ..craft import Craft
 from ..dynamics.articulated import Articulation, has_joints
 from ..dynamics.rigid_body import MassProperties, check_mass_properties, rigid_body_system
 from ..ir.errors import tracing_part
-from ..ir.frames import CraftFrame, WorldFrame
+from ..ir.frames import CraftFrame, WorldFrame, frame_name
 from ..ir.values import Scalar, Vec3, quat_mul
 from ..ir.wrench import Wrench
 from ..ir.manifold import Manifold, manifold_for
@@ -24,6 +24,7 @@ from ..parts.base import Part
 from .context import CraftKinematics, PosedTickContext, TickContext
 
 if TYPE_CHECKING:
+    from ..fields.base import Field
     from ..world import World
 
 RIGID = ("position", "velocity", "attitude", "angular_velocity")
@@ -98,6 +99,7 @@ def collect(world: World, dt: float, parameters: Any) -> TickSpec:
         for part in craft.parts():
             q = craft.qualified(part)
             entry = PartEntry(craft, part, q)
+            d: Any      # a State, Input, Noise and Parameter declaration in turn below
             # Joints declare their coordinates continuous ("joint.*": integrated, not latched).
             roles = getattr(part, "state_roles", {})
             rates = getattr(part, "state_velocities", {})
@@ -196,7 +198,7 @@ class Trace:
         self.kin = {c.name: CraftKinematics(c.name, *(self.state[f"{c.name}.{k}"] for k in RIGID))
                     for c in spec.crafts}
 
-    def empty_field(self, field_type: type) -> Any:
+    def empty_field(self, field_type: type[Field]) -> Any:
         if field_type not in self._empty:
             self._empty[field_type] = field_type.empty()
         return self._empty[field_type]
@@ -222,6 +224,8 @@ def bound(entry: PartEntry, trace: Trace) -> Iterator[None]:
     def bind(attr: str, value: Any) -> None:
         saved[attr] = getattr(part, attr)
         setattr(part, attr, value)
+
+    d: Any      # a State, Noise and Parameter declaration in turn below
 
     for k, d in part.state_declarations().items():
         sx = trace.state[f"{q}.{k}"]
@@ -260,7 +264,7 @@ def mount_offset(part: Part) -> tuple[float, float, float]:
     while node is not None and node.parent is not None:
         r += np.asarray(node.transform, dtype=float)
         node = node.parent
-    return tuple(r)
+    return (float(r[0]), float(r[1]), float(r[2]))
 
 
 # -- one evaluation -----------------------------------------------------------------------------
@@ -350,7 +354,7 @@ def _context(trace: Trace, kin: CraftKinematics, part: Part, art: Articulation |
              ) -> TickContext:
     """A part's TickContext: in its own (moving) frame when a joint carries it."""
     pose = art.pose(part) if art is not None else None
-    if pose is not None and pose.moving:
+    if art is not None and pose is not None and pose.moving:
         return PosedTickContext(trace, kin, part, pose, art.qdd_placeholder)
     return TickContext(trace, kin, part, Vec3[CraftFrame].constant(mount_offset(part)))
 
@@ -449,7 +453,7 @@ def _as_update(entry: PartEntry, result: Any) -> PartUpdate:
                         f"{type(result.wrench).__name__}.")
     if result.wrench.frame is not CraftFrame:
         raise TypeError(f"{entry.part.who}: its wrench must be in CraftFrame (the part frame), "
-                        f"got {result.wrench.frame.__name__}; rotate it with ctx.to_craft.")
+                        f"got {frame_name(result.wrench.frame)}; rotate it with ctx.to_craft.")
     return result
 
 

@@ -82,7 +82,7 @@ class Thruster(Part):
     def update(self, ctx: Any) -> Any:
         u = Scalar.coerce(self.throttle)
         s = Scalar.coerce(self.spin) if self.lagged else u
-        V = Vec3[CraftFrame]
+        V = Vec3[CraftFrame]  # type: ignore[type-arg]  # the metaclass's frame-tagged class
         s2 = s * s
         f = V.coerce(self.force) * s + V.coerce(self.force_quadratic) * s2 + self.force_noise
         t = V.coerce(self.torque) * s + V.coerce(self.torque_quadratic) * s2 + self.torque_noise

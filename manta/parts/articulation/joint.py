@@ -51,6 +51,8 @@ class ArticulatedJoint(CompositePart):
     stall = ""
     effort_output = ""
     revolute = True
+    rate: Any       # the joint coordinate's rate State, declared by each subclass
+    damping: Any    # its viscous damping Parameter, declared by each subclass
 
     axis = Parameter((0.0, 0.0, 1.0), unit="1", description="unit axis in the input frame")
     mode = Parameter(_PASSIVE, description="'passive' (command ignored) or 'saturating'")

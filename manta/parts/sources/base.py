@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from ...fields.base import Field
 from ...ir.frames import CraftFrame
 from ...ir.wrench import Wrench
 from ..base import Part
@@ -20,7 +21,7 @@ class FieldSource(Part):
     """
 
     #: The field this source adds to (a `manta.fields.Field` subclass).
-    field_type: type = type(None)
+    field_type: type[Field]       # each source class names its field
 
     def emitter(self, craft: Any, offset: tuple) -> Any:
         raise NotImplementedError(f"{type(self).__name__}: must implement emitter()")
