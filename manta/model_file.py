@@ -32,6 +32,8 @@ from types import ModuleType
 from typing import TYPE_CHECKING, Any, Callable
 
 if TYPE_CHECKING:
+    from .stepping.batch import BatchSim
+    from .stepping.sim import Sim
     from .world import World
 
 
@@ -176,7 +178,7 @@ class ControllerInputs:
         on its `inputs` runs it on the fast path (`manta.campaign.ArrayControl`)."""
         return self.model.attribute("controller")
 
-    def __call__(self, t: float, sim: Any) -> Any:
+    def __call__(self, t: float, sim: Sim | BatchSim) -> Any:
         return self.controller()(t, sim.outputs, sim.state)
 
 
@@ -215,7 +217,7 @@ class Model:
     def world(self, **kwargs: Any) -> "World":
         return self.file.world(**kwargs)
 
-    def drive(self, sim: Any) -> Any:
+    def drive(self, sim: Sim | BatchSim) -> Any:
         """What `sim.run(..., inputs=)` takes for this model: a dict, `f(t, outputs)` or None."""
         if callable(self.inputs):
             inputs = self.inputs
