@@ -107,9 +107,10 @@ def compiler(*, target: str = HOST_TARGET) -> str:
     if not tc.compilers:  # the host: manta's one rule for $CC, cc, gcc
         cc = host_compiler()
         if not cc:
+            hint = "" if os.environ.get("CC") else "; Debian: `apt-get install gcc`"
             raise MissingCompilerError(
-                f"{no_compiler_reason()} (the FMU's binary for the host is built with it; "
-                f"Debian: `apt-get install gcc`)", target=target, package=tc.package)
+                f"{no_compiler_reason()} (the FMU's binary for the host is built with it{hint})",
+                target=target, package=tc.package)
         return cc
     for name in tc.compilers:
         found = shutil.which(name)

@@ -8,6 +8,7 @@ returns the function itself (the VM), so nothing else degrades.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import shutil
@@ -73,6 +74,17 @@ def compiler() -> str | None:
     return shutil.which("cc") or shutil.which("gcc")
 
 
+@functools.lru_cache(maxsize=8)
+def compiler_identity(cc: str) -> str:
+    """The compiler's path and its `--version` banner: what a cached library is keyed by."""
+    try:
+        banner = subprocess.run([cc, "--version"], capture_output=True, text=True,
+                                timeout=30).stdout.split("\n", 1)[0]
+    except (OSError, subprocess.SubprocessError):
+        banner = ""
+    return f"{cc}\n{banner}"
+
+
 def no_compiler_reason() -> str:
     """Why `compiler()` found none, and the fix (for warnings and errors)."""
     cc = os.environ.get("CC")
@@ -100,7 +112,9 @@ def compile_shared(src: str, name: str, *,
         warnings.warn(f"manta: {no_compiler_reason()}; using {fallback}", RuntimeWarning,
                       stacklevel=3)
         return None
-    digest = hashlib.sha256((src + " ".join(flags)).encode()).hexdigest()[:20]
+    # the compiler is part of the key: after CC changes, nothing the old one built is reused
+    digest = hashlib.sha256("\0".join((src, " ".join(flags), compiler_identity(cc))).encode()
+                            ).hexdigest()[:20]
     so = cache_dir() / f"{name}_{digest}.so"
     if so.exists():
         return so
@@ -111,8 +125,10 @@ def compile_shared(src: str, name: str, *,
         cmd = [cc, *flags, "-shared", "-fPIC", "-o", str(out), str(c_file), "-lm"]
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0:
-            warnings.warn(f"manta: compiling {name} failed ({proc.stderr.strip()[:400]}); using "
-                          f"{fallback}", RuntimeWarning, stacklevel=3)
+            said = proc.stderr.strip()[:400] or "it printed nothing"
+            warnings.warn(f"manta: compiling {name} failed: `{' '.join(cmd[:2])} ...` exited with "
+                          f"status {proc.returncode} ({said}); using {fallback}", RuntimeWarning,
+                          stacklevel=3)
             return None
         os.replace(out, so)  # atomic: concurrent builders never see a half-written library
     return so
@@ -124,9 +140,13 @@ def compiled(fn: ca.Function, *, key: str | None = None) -> ca.Function:
     With `key` (a hash of the graph, e.g. `Tick.graph_hash()`), a library already built for
     that key is loaded without generating the C again (seconds for a large tick)."""
     name = fn.name()
-    keyed = cache_dir() / f"{name}_g{key}.so" if key else None
-    if keyed is not None and keyed.exists() and compiler() is not None:
-        return ca.external(name, str(keyed))
+    cc = compiler()
+    keyed = None
+    if key and cc is not None:
+        by = hashlib.sha256(compiler_identity(cc).encode()).hexdigest()[:8]
+        keyed = cache_dir() / f"{name}_g{key}_{by}.so"
+        if keyed.exists():
+            return ca.external(name, str(keyed))
     so = compile_shared(generate_c(fn, name), name)
     if so is None:
         return fn
