@@ -21,6 +21,7 @@ from ..ir.manifold import Manifold, manifold_for
 from .layout import Layout, Slot, SlotRole
 from ..parts._declarations import PartUpdate, SynthesizedNoise
 from ..parts.base import Part
+from ..parts.tree import mount_offset
 from .context import CraftKinematics, PosedTickContext, TickContext
 
 if TYPE_CHECKING:
@@ -255,16 +256,6 @@ def _noise_signal(entry: PartEntry, trace: Trace, name: str, decl: Any) -> Any:
         return Scalar(0.0) if mfd.ambient_dim == 1 else Vec3[mfd.frame or CraftFrame].zero()
     signal, _ = syn.build(trace.noise, trace.state)
     return _as_value(signal, mfd.kind, getattr(mfd, "frame", None) or CraftFrame)
-
-
-def mount_offset(part: Part) -> tuple[float, float, float]:
-    """The part's mount point from the craft origin: its transform plus its ancestors'."""
-    r = np.zeros(3)
-    node: Part | None = part
-    while node is not None and node.parent is not None:
-        r += np.asarray(node.transform, dtype=float)
-        node = node.parent
-    return (float(r[0]), float(r[1]), float(r[2]))
 
 
 # -- one evaluation -----------------------------------------------------------------------------

@@ -118,7 +118,7 @@ def craft_names(traj: Any) -> list[str]:
 
 
 def mount(part: Any) -> tuple[float, float, float]:
-    from ..trace.tracing import mount_offset
+    from ..parts.tree import mount_offset
     return mount_offset(part)
 
 

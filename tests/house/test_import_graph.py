@@ -33,8 +33,8 @@ def _imports(tree: ast.AST) -> list[ast.Import | ast.ImportFrom]:
 
 def _targets(module: str, is_package: bool, node: ast.Import | ast.ImportFrom,
              known: dict[str, Path]) -> set[str]:
-    """The project modules an import statement needs. `from pkg import sub` needs pkg.sub, not
-    pkg's own body (a parent package is always imported first, so it is no edge of its own)."""
+    """The project modules an import statement names. `from pkg import sub` names pkg.sub (pkg's
+    own body is one of its ancestors, added by `import_graph`)."""
     if isinstance(node, ast.Import):
         return {a.name for a in node.names if a.name in known}
     base = module if is_package else module.rpartition(".")[0]
@@ -48,14 +48,25 @@ def _targets(module: str, is_package: bool, node: ast.Import | ast.ImportFrom,
     return found
 
 
+def _ancestors(module: str) -> list[str]:
+    parts = module.split(".")
+    return [".".join(parts[:i]) for i in range(1, len(parts))]
+
+
 def import_graph() -> dict[str, set[str]]:
+    """Module -> the project modules importing it runs. Importing a.b.c also runs the packages
+    a.b and a (their __init__), except those that are the importer's own ancestors: they are
+    already running when it is imported."""
     known = _modules()
     graph = {}
     for name, path in known.items():
         is_package = path.name == "__init__.py"
+        own = set(_ancestors(name))
         deps: set[str] = set()
         for node in _imports(ast.parse(path.read_text(encoding="utf-8"))):
-            deps |= _targets(name, is_package, node, known)
+            for target in _targets(name, is_package, node, known):
+                deps.add(target)
+                deps.update(a for a in _ancestors(target) if a in known and a not in own)
         graph[name] = deps - {name}
     return graph
 
@@ -117,6 +128,20 @@ def test_manta_never_imports_fmu_or_bridge():
     wrong = {m: sorted(d for d in deps if d.split(".")[0] in ("fmu", "bridge"))
              for m, deps in graph.items() if m.split(".")[0] == "manta"}
     assert not {m: d for m, d in wrong.items() if d}
+
+
+def test_a_cycle_through_a_package_init_is_found(tmp_path, monkeypatch):
+    """a/__init__ imports a.x; b.y imports a.z: importing b.y runs a's __init__, so an import
+    of b.y from a.x closes a cycle even though no module names a's __init__ directly."""
+    for rel, text in {"a/__init__.py": "from . import x\n", "a/x.py": "from b import y\n",
+                      "a/z.py": "", "b/__init__.py": "", "b/y.py": "from a import z\n"}.items():
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / rel).write_text(text)
+    monkeypatch.setitem(globals(), "ROOT", tmp_path)
+    monkeypatch.setitem(globals(), "PACKAGES", ("a", "b"))
+    graph = import_graph()
+    assert graph["b.y"] == {"a.z", "a"}
+    assert cycles(graph) == [["a", "a.x", "b.y"]]
 
 
 def test_the_cycle_finder_finds_a_planted_cycle():

@@ -7,6 +7,7 @@ from ...fields.base import Field
 from ...ir.frames import CraftFrame
 from ...ir.wrench import Wrench
 from ..base import Part
+from ..tree import mount_offset
 
 
 class FieldSource(Part):
@@ -27,7 +28,6 @@ class FieldSource(Part):
         raise NotImplementedError(f"{type(self).__name__}: must implement emitter()")
 
     def register_source(self, world: Any, craft: Any) -> None:
-        from ...trace.tracing import mount_offset
         self._refuse_joint_mount()
         field = world.fields.get(self.field_type)
         if field is None:
