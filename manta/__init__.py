@@ -2,24 +2,28 @@
 
 The tick drives `Sim`, the estimators, the FMU exporter (`fmu`) and the SITL bridge (`bridge`).
 """
-from . import fields, ir, parts
+from . import _moved, fields, ir, parts
 from .craft import Craft, RootPart
 from .dynamics.tether import Tether
 from .fields import DensityField, FlowField, GravityField, MagneticField
 from .model_file import load_model, load_world
+from .stepping.batch import BatchSim
 from .stepping.noise import NoiseDriver
 from .stepping.sim import Sim
-from .trace.context import TickContext
-from .trace.tick import Tick
 from .stepping.trajectory import Trajectory
+from .trace.context import TickContext
+from .trace.layout import Layout, UnknownNameError
+from .trace.tick import Tick
 from .world import World
+
+_moved.install()  # the 0.1 module paths (manta.sim, manta.layout, ...) still import
 
 __version__ = "0.2.0"
 
 __all__ = ["fields", "ir", "parts", "Craft", "RootPart", "TickContext", "DensityField",
-           "FlowField", "GravityField", "MagneticField", "NoiseDriver", "Sim", "Tick",
+           "FlowField", "GravityField", "MagneticField", "NoiseDriver", "Sim", "BatchSim", "Tick",
            "Trajectory", "World", "Tether", "EKF", "trim", "lqr", "closed_loop", "Fit",
-           "load_model", "load_world"]
+           "load_model", "load_world", "Layout", "UnknownNameError"]
 
 #: Views of the tick imported on first use (they pull in scipy): `manta.EKF`, `manta.lqr`, ...
 _LAZY = {"EKF": "estimation", "trim": "control", "lqr": "control", "closed_loop": "control",
