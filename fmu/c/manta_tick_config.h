@@ -10,7 +10,7 @@
  * the macros below give every other external symbol the same prefix (`<id>_manta_log`,
  * `<id>_manta_step`, `<id>_tick_sq`), so several manta FMUs link into one program.
  * A new casadi function added to manta_tick.c needs its names in the list below;
- * tests/fmu/test_fmu_static_link.py fails on any unprefixed external symbol. */
+ * tests/fmu/test_build_static_link.py fails on any unprefixed external symbol. */
 #ifndef MANTA_TICK_CONFIG_H
 #define MANTA_TICK_CONFIG_H
 

@@ -105,11 +105,15 @@ def _sanitized_library(fmu_path: Path, folder: Path) -> tuple[Path, str]:
     cc = compiler()
     src = folder / "sources"
     lib = folder / "sanitized.so"
+    probe = subprocess.run([cc, *SAN_FLAGS, "-x", "c", "-", "-o", str(folder / "probe.so")],
+                           input="int probe(void){return 0;}", capture_output=True, text=True)
+    if probe.returncode != 0:   # the compiler has no sanitizers: the only reason to skip
+        pytest.skip(f"{cc} cannot build with -fsanitize=address,undefined "
+                    f"(apt-get install gcc): {probe.stderr[-300:]}")
     proc = subprocess.run([cc, *SAN_FLAGS, f"-I{src}", *map(str, sorted(src.glob("*.c"))),
                            "-o", str(lib), "-lm"], capture_output=True, text=True)
-    if proc.returncode != 0:
-        pytest.skip(f"{cc} cannot build with -fsanitize=address,undefined: "
-                    f"{proc.stderr[-500:]}")
+    assert proc.returncode == 0, f"the FMU's own sources do not build under the sanitizers:\n" \
+                                 f"{proc.stderr[-1500:]}"
     preload = subprocess.run([cc, "-print-file-name=libasan.so"], capture_output=True,
                              text=True).stdout.strip()
     if not os.path.isabs(preload):

@@ -12,6 +12,10 @@ TESTS = Path(__file__).resolve().parents[1]
 ROOT = TESTS.parent
 SUPPORT = TESTS / "support"
 
+#: Aspects that say when a test was written, not what it tests: fold such tests into the file of
+#: the module they test.
+HISTORY_ASPECTS = ("review", "reviews", "regression", "regressions", "misc", "more", "extra")
+
 #: Folders of tests/ whose suites test no single module, and why.
 CROSS_CUTTING = {
     "examples": "the examples under examples/ end to end (they use every stage)",
@@ -60,6 +64,10 @@ def layout_problems(files: list[Path]) -> list[str]:
                             f"CROSS_CUTTING with a reason")
             continue
         name = path.stem[len("test_"):]
+        if any(word in HISTORY_ASPECTS for word in name.split("_")):
+            problems.append(f"{rel}: {name!r} names when the tests were written; fold them into "
+                            f"the test file of the module they test")
+            continue
         modules = _module_names(package)
         if not any(name == m or name.startswith(m + "_") for m in modules):
             problems.append(f"{rel}: no module {name.split('_')[0]!r} in {folder.as_posix()}/; "
@@ -76,6 +84,12 @@ def package_problems(files: list[Path]) -> list[str]:
     return [f"{f.relative_to(ROOT).as_posix()}/ has no __init__.py (every test folder is a "
             f"package: equal basenames elsewhere would collide)"
             for f in sorted(folders) if not (f / "__init__.py").is_file()]
+
+
+def test_pytest_collects_only_the_files_the_rule_reads():
+    import tomllib
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["pytest"]["ini_options"]
+    assert config["python_files"] == ["test_*.py"]
 
 
 def test_every_test_file_mirrors_a_module_of_the_package():
@@ -95,8 +109,10 @@ def test_the_rule_rejects_what_it_should():
     def fake(rel: str) -> Path:
         return TESTS / rel
     bad = layout_problems([fake("test_loose.py"), fake("manta/stepping/test_nothing.py"),
-                           fake("scale/test_scale_batch.py"), fake("support/test_helper.py")])
-    assert len(bad) == 4, bad
+                           fake("scale/test_scale_batch.py"), fake("support/test_helper.py"),
+                           fake("manta/stepping/test_sim_review.py"),
+                           fake("manta/test_world_regressions.py")])
+    assert len(bad) == 6, bad
     good = layout_problems([fake("manta/stepping/test_sim.py"), fake("fmu/test_c_fuzz.py"),
                             fake("manta/parts/test_declarations.py"),
                             fake("bridge/px4/test_codec_timing.py"), fake("examples/test_x.py")])

@@ -1,7 +1,7 @@
 """The bridge against a real peer process speaking ArduPilot's side of the JSON backend.
 
 Each flight test runs for the manta Sim of examples/quadrotor.py and for the FMU exported from
-it (skipping with a reason where the exporter is not there), at 400 Hz frames.
+it (an exporter that does not build fails the fixture, never a skip), at 400 Hz frames.
 """
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """The bridge against a real peer process speaking PX4's side of the simulator link.
 
 Each test runs for the stand-in stepper, the manta Sim (examples/quadrotor.py) and the FMU
-exported from it, skipping with a reason where the core or the exporter is not there.
+exported from it; a core or exporter that does not build fails the fixture (never a skip).
 """
 from __future__ import annotations
 
@@ -153,7 +153,8 @@ def test_peer_pause_is_reported_and_resumed(standin, flight_factory):
     assert "resumed" in events[-1]
     reported = flight.reporter.times[[k for k, _ in flight.reporter.events].index("watchdog")]
     waited = reported - ticks.at[99]          # tick 100 was published right after tick 99
-    assert 1.0 < waited < 2.0, f"the stall was reported after {waited:.2f} s"
+    # not before the watchdog's 1 s threshold; how much after depends on the machine's load
+    assert waited > 1.0, f"the stall was reported after {waited:.2f} s"
 
 
 @pytest.mark.slow

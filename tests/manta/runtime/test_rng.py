@@ -4,12 +4,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from manta.runtime import rng
+from manta.runtime import backend, rng
 
 
 def test_c_generator_matches_numpy():
-    if rng._c_fill() is None:
+    if backend.compiler() is None:
         pytest.skip("no C compiler, only the numpy generator exists here: apt-get install gcc")
+    assert rng._c_fill() is not None, "a C compiler exists but manta_rng_fill.c did not build"
     a = rng.normals_blocks(123, 7, 5000, 13)   # ~800 draws through the ziggurat's slow path
     b = rng.normals_blocks_numpy(123, 7, 5000, 13)
     assert np.allclose(a, b, rtol=1e-14, atol=1e-15)
