@@ -1,7 +1,10 @@
 """Sim: stepping a world's tick from Python, with noise, rates and persistent inputs.
 
-Sim is a thin binding: the step rules live in `manta.stepping.rules.Runtime` (shared with BatchSim and
-the EKF); Sim evaluates the checked step on one copy's buffers (`StepKernel`).
+Sim is a thin binding: the step rules live in `manta.stepping.rules.Runtime` (shared with BatchSim
+and the EKF). On backend "c" (the default where a C compiler exists) they run as the tick's
+generated C runtime (`manta.stepping.compiled.CRuntime`): a step is one C call and `Sim.run` a C
+loop writing the trajectory in place; on the VM Sim evaluates the checked step on one copy's
+buffers (`StepKernel`) and `Sim.run` uses a compiled rollout.
 """
 from __future__ import annotations
 
@@ -10,8 +13,11 @@ from typing import Any, Callable, Iterable, Mapping
 import casadi as ca
 import numpy as np
 
+from ..runtime import c_step
 from ..runtime.backend import Evaluator, checked_step, resolve, select
+from .compiled import CRuntime
 from .rules import Runtime, RuntimeView, steps_for
+from .noise import NoiseDriver
 from .trajectory import Trajectory
 
 _RUN_CHUNK = 1000  # ticks per compiled rollout call in Sim.run
@@ -44,11 +50,9 @@ class Sim(RuntimeView):
         backend = resolve(backend)
         self.tick = world.compile(dt, integrator=integrator, parameters=parameters)
         self.world, self.dt, self.backend = world, self.tick.dt, backend
-        self.kernel = StepKernel(select(checked_step(self.tick.step), backend,
-                                        key=self.tick.graph_hash()))
-        self.runtime = Runtime(self.tick, kernel=self.kernel, who="Sim",
-                               seed=0 if seed is None else int(seed), noise=noise,
-                               initial_outputs=_outputs_at(self.tick))
+        self.runtime = _runtime(self.tick, backend, seed=0 if seed is None else int(seed),
+                                noise=noise)
+        self.kernel = self.runtime.kernel
         self._out_views = [(s.name, s.offset if s.size == 1 else s.index)
                            for s in self.tick.output.slots]
         self._run_cache: dict[int, Evaluator] = {}
@@ -98,15 +102,23 @@ class Sim(RuntimeView):
                 done = 0
                 while done < n_steps:
                     k = min(_RUN_CHUNK, n_steps - done)
-                    if k == _RUN_CHUNK:
-                        self._rollout(k, rec, done)
-                    else:
-                        for i in range(k):
-                            self.runtime.advance()
-                            rec.sample(done + i + 1, self)
+                    self._run_block(k, rec, done)
                     done += k
                     bar.update(k)
         return rec.finish()
+
+    def _run_block(self, k: int, rec: Any, done: int) -> None:
+        """k ticks: one call of the C runtime's loop, or (on the VM) the compiled rollout for
+        a whole chunk and single steps for the rest."""
+        rt = self.runtime
+        if isinstance(rt, CRuntime):
+            rt.run_ticks(k, *rec.rows(done + 1, k))
+        elif k == _RUN_CHUNK:
+            self._rollout(k, rec, done)
+        else:
+            for i in range(k):
+                rt.advance()
+                rec.sample(done + i + 1, self)
 
     def _rollout_evaluator(self, k: int) -> Evaluator:
         ev = self._run_cache.get(k)
@@ -154,6 +166,20 @@ class StepKernel:
 
     def commit(self, ok: Any) -> None:
         self.x[:] = self.x_next
+
+
+def _runtime(tick: Any, backend: str, *, seed: int, noise: bool) -> Runtime:
+    """The runtime of one copy: the C runtime (`CRuntime`: one C call per step) on backend
+    "c" where it builds, else `Runtime` over casadi's checked step on `backend`."""
+    if backend == "c" and c_step.compiler() is not None:
+        ctick = c_step.build(tick, sigma=NoiseDriver.sigmas(tick.noise))
+        if ctick is not None:
+            return CRuntime(tick, kernel=c_step.CKernel(ctick, tick), who="Sim", seed=seed,
+                            noise=noise, initial_outputs=_outputs_at(tick))
+        backend = "vm"   # the C runtime did not build (compile_shared said why): the VM
+    kernel = StepKernel(select(checked_step(tick.step), backend, key=tick.graph_hash()))
+    return Runtime(tick, kernel=kernel, who="Sim", seed=seed, noise=noise,
+                   initial_outputs=_outputs_at(tick))
 
 
 def _outputs_at(tick: Any) -> Callable[..., np.ndarray]:

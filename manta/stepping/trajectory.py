@@ -75,6 +75,12 @@ class _Recorder:
         if i >= 1:
             self.U[i - 1] = sim.u_applied
 
+    def rows(self, first: int, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Views of samples first .. first + k - 1 (state, outputs) and of the inputs applied
+        into them (rows first - 1 ..), for a runtime that writes a block of ticks in place."""
+        return (self.X[first:first + k], self.Y[first:first + k],
+                self.U[first - 1:first - 1 + k])
+
     def block(self, first: int, X: np.ndarray, Y: np.ndarray, U: np.ndarray) -> None:
         k = len(X)
         self.X[first:first + k] = X

@@ -1,0 +1,160 @@
+"""The runtime's step rules as generated C: one C call per Python step (`Sim.step`,
+`Sim.advance`) and a C loop for `Sim.run`.
+
+`build(tick, sigma=...)` writes one C file per tick: a model table (sizes, dt, the rates of every input
+and output component, the noise sigmas), casadi's C of the tick's step, manta's noise generator
+(`csrc/manta_rng.h`) and the model-independent rules (`csrc/manta_runtime.c`); it is compiled
+once and cached by its source hash (casadi's part by the graph's hash, so a second process does
+not generate it again). `CKernel` holds one copy's named buffers and the C state over them;
+`manta.stepping.compiled.CRuntime` is the `Runtime` whose `advance` and `run_ticks` are those C
+calls. `Runtime` itself (manta/stepping/rules.py) stays the reference: the tests check the two
+bit for bit (tests/runtime/).
+"""
+from __future__ import annotations
+
+import ctypes
+import functools
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from .backend import cache_dir, compile_shared, compiler, generate_c
+
+_CSRC = Path(__file__).resolve().parent / "csrc"
+_FLAGS = ("-O2", "-ffp-contract=off", "-fno-math-errno")
+_BUFFERS = ("x", "x_next", "u", "u_applied", "w", "p", "y", "held", "fresh")
+
+
+class RtState(ctypes.Structure):
+    """The ctypes mirror of `manta_rt` (csrc/manta_runtime.c): pointers to the named buffers,
+    the tick counter, t0, the seed, the noise switch and the last refusal."""
+
+    _fields_ = [(name, ctypes.c_void_p) for name in _BUFFERS] + [
+        ("n", ctypes.c_int64), ("t0", ctypes.c_double), ("seed", ctypes.c_int64),
+        ("noise_on", ctypes.c_int64), ("err_what", ctypes.c_int64),
+        ("err_index", ctypes.c_int64)]
+
+
+#: what `err_what` names after a refused tick
+ERR_WHAT = {1: "state", 2: "outputs", 3: "inputs"}
+
+
+class CTick:
+    """A loaded C runtime of one tick: `step(addr)`, `run(addr, k, X, Y, U)`, `eval(addr)`."""
+
+    def __init__(self, lib: ctypes.CDLL) -> None:
+        self.lib = lib
+        lib.manta_rt_struct_size.restype = ctypes.c_int64
+        if lib.manta_rt_struct_size() != ctypes.sizeof(RtState):
+            raise OSError("manta_rt and its ctypes mirror disagree in size")
+        self.step = lib.manta_rt_step
+        self.step.argtypes, self.step.restype = [ctypes.c_void_p], ctypes.c_int
+        self.run = lib.manta_rt_run
+        self.run.argtypes = [ctypes.c_void_p, ctypes.c_int64] + [ctypes.c_void_p] * 3
+        self.run.restype = ctypes.c_int64
+        self.eval = lib.manta_rt_eval
+        self.eval.argtypes, self.eval.restype = [ctypes.c_void_p], None
+
+
+def _renamed(fn: ca.Function, name: str) -> ca.Function:
+    """`fn` under the C name `name`, the same arithmetic (the FMU renames its tick alike)."""
+    sx = [ca.SX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
+    return ca.Function(name, sx, [ca.densify(o) for o in fn.call(sx)])
+
+
+def _hex(v: float) -> str:
+    return float(v).hex()
+
+
+def _c_doubles(name: str, values: Any) -> str:
+    vals = [_hex(v) for v in np.asarray(values, dtype=float).reshape(-1)] or ["0.0"]
+    return f"static const double {name}[{len(vals)}] = {{{', '.join(vals)}}};\n"
+
+
+def _component_rates(layout: Any) -> np.ndarray:
+    return np.concatenate([np.full(s.size, 0.0 if s.rate is None else float(s.rate))
+                           for s in layout.slots]) if layout.size else np.zeros(0)
+
+
+def model_table(tick: Any, fn: ca.Function, sigma: np.ndarray) -> str:
+    """The RT_* constants of `tick` with the noise channels' per-tick `sigma`
+    (csrc/manta_runtime.c reads them)."""
+    s = tick.sizes
+    u_rate, y_rate = _component_rates(tick.inputs), _component_rates(tick.output)
+    slot_rates = [0.0 if sl.rate is None else float(sl.rate) for sl in tick.output.slots]
+    defs = {"RT_NX": s["x"], "RT_NU": s["u"], "RT_NW": s["w"], "RT_NP": s["p"], "RT_NY": s["y"],
+            "RT_DT": _hex(tick.dt), "RT_SZ_ARG": fn.sz_arg(), "RT_SZ_RES": fn.sz_res(),
+            "RT_SZ_IW": fn.sz_iw(), "RT_SZ_W": fn.sz_w(),
+            "RT_N_RATED_INPUTS": int(np.any(u_rate > 0)),
+            "RT_N_RATED_OUTPUTS": int(np.any(y_rate > 0)),
+            "RT_N_OUT_SLOTS": len(slot_rates)}
+    return ("/* manta C runtime: the model table (generated) */\n"
+            + "".join(f"#define {k} {v}\n" for k, v in defs.items())
+            + _c_doubles("RT_U_RATE", u_rate) + _c_doubles("RT_Y_RATE", y_rate)
+            + _c_doubles("RT_SIGMA", sigma)
+            + _c_doubles("RT_Y_SLOT_RATE", slot_rates))
+
+
+def _tick_c(tick: Any, fn: ca.Function) -> str:
+    """casadi's C of the renamed step, cached by the graph's hash (generating it takes
+    seconds for a large tick)."""
+    path = cache_dir() / f"rt_tick_{tick.graph_hash()}.c"
+    if path.exists():
+        return path.read_text()
+    src = generate_c(fn, "rt_tick_step")
+    tmp = path.with_suffix(f".{id(src)}.tmp")
+    tmp.write_text(src)
+    tmp.replace(path)
+    return src
+
+
+def source(tick: Any, *, sigma: np.ndarray) -> str:
+    """The whole C runtime of `tick`, one compilation unit."""
+    fn = _renamed(tick.step, "rt_tick_step")
+    return "\n".join([model_table(tick, fn, sigma), _tick_c(tick, fn),
+                      (_CSRC / "manta_rng.h").read_text(),
+                      (_CSRC / "manta_runtime.c").read_text()])
+
+
+@functools.lru_cache(maxsize=64)
+def _load(so: str) -> CTick:
+    return CTick(ctypes.CDLL(so))
+
+
+def build(tick: Any, *, sigma: np.ndarray) -> CTick | None:
+    """The compiled C runtime of `tick` (noise channels scaled by `sigma`), or None (with
+    compile_shared's warning) where there is no C compiler or the build fails."""
+    if compiler() is None:
+        return None
+    so = compile_shared(source(tick, sigma=sigma), "manta_rt", flags=_FLAGS)
+    return None if so is None else _load(str(so))
+
+
+class CKernel:
+    """One copy's buffers for the C runtime, as the `Kernel` protocol names them (t, x, u =
+    the applied inputs, w, p; x_next, y, check), plus the user's inputs `user`, the published
+    outputs `held` and the per-slot fresh mask, all bound into one `RtState`."""
+
+    def __init__(self, ctick: CTick, tick: Any) -> None:
+        s = tick.sizes
+        self.ctick = ctick
+        self.t, self.check = np.zeros(1), np.zeros(1)
+        self.x, self.x_next = np.zeros(s["x"]), np.zeros(s["x"])
+        self.user, self.u = np.zeros(s["u"]), np.zeros(s["u"])
+        self.w, self.p = np.zeros(s["w"]), np.zeros(s["p"])
+        self.y, self.held = np.zeros(s["y"]), np.zeros(s["y"])
+        self.fresh = np.ones(len(tick.output.slots), dtype=np.uint8)
+        arrays = (self.x, self.x_next, self.user, self.u, self.w, self.p, self.y, self.held,
+                  self.fresh)
+        self.state = RtState(*[a.ctypes.data for a in arrays])
+        self.addr = ctypes.addressof(self.state)
+
+    def __call__(self) -> None:
+        """The bare tick on the buffers (no schedule, no noise, no commit)."""
+        self.ctick.eval(self.addr)
+        self.check[0] = self.x_next.sum() + self.y.sum() + self.u.sum()
+
+    def commit(self, ok: Any) -> None:
+        self.x[:] = self.x_next

@@ -1,0 +1,131 @@
+/* manta's runtime in C: the step rules of manta/stepping/rules.py (`Runtime`) for one copy, so a Python
+ * step (`Sim.step`, `Sim.advance`) is one C call and `Sim.run` a C loop.
+ *
+ * Generated per tick (manta/runtime/c_step.py): the model table (RT_* constants: sizes, dt,
+ * per-component input and output rates, the noise sigmas, the output slots) comes before this
+ * file and casadi's C of the tick's step (`rt_tick_step`) after manta_rng.h. The rules, in the
+ * order of `Runtime.advance` (docs/interfaces.md, "Runtime"):
+ *   - tick n latches the rated inputs due at n (`u_applied` = `u` there, kept elsewhere);
+ *   - it reads noise block n + 1 (channel j = sigma[j] normal(seed, (n + 1) nw + j));
+ *   - the new state, the fresh outputs and the applied inputs must be finite, else nothing is
+ *     committed (the counter stays, x stays) and `err_*` says what and where;
+ *   - x = x_next, n = n + 1, and the outputs due at the new n are published into `held`
+ *     (sample-and-hold), `fresh[s]` = 1 for every output slot published.
+ * due(n, rate) = n == 0 or floor(n dt rate + 1e-9) != floor((n - 1) dt rate + 1e-9)
+ * (`manta.rates.due`; rate 0 = every tick). Compiled with -ffp-contract=off: the arithmetic is
+ * the Python reference's (numpy and casadi's VM), operation for operation. */
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+/* The runtime's named buffers (numpy arrays owned by Python) and counters. Every field is 8
+ * bytes wide, so the ctypes mirror (`c_step.RtState`) has no padding to get wrong. */
+typedef struct {
+    double *x, *x_next, *u, *u_applied, *w, *p, *y, *held;
+    unsigned char *fresh;   /* per output slot: published at the last tick */
+    int64_t n;              /* ticks since reset */
+    double t0;
+    int64_t seed;           /* the noise stream (manta.rng) */
+    int64_t noise_on;
+    int64_t err_what;       /* after a refused tick: 1 state, 2 output, 3 input */
+    int64_t err_index;      /* ... its component */
+} manta_rt;
+
+int64_t manta_rt_struct_size(void) { return (int64_t)sizeof(manta_rt); }
+
+static int rt_due(int64_t n, double rate) {
+    if (rate <= 0.0 || n == 0) return 1;
+    return floor((double)n * RT_DT * rate + 1e-9) != floor((double)(n - 1) * RT_DT * rate + 1e-9);
+}
+
+/* dst[j] = src[j] for the components due at tick n; runs of one rate ask `rt_due` once. */
+static void rt_copy_due(double *dst, const double *src, const double *rate, int n_comp,
+                        int64_t n) {
+    int j = 0, k;
+    while (j < n_comp) {
+        double r = rate[j];
+        for (k = j + 1; k < n_comp && rate[k] == r; ++k) {
+        }
+        if (rt_due(n, r)) memcpy(dst + j, src + j, sizeof(double) * (size_t)(k - j));
+        j = k;
+    }
+}
+
+static int rt_first_nonfinite(const double *v, int n) {
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (!isfinite(v[i])) return i;
+    }
+    return -1;
+}
+
+/* The bare tick: (x_next, y) = step(t, x, u_applied, w, p). */
+static void rt_eval(manta_rt *rt, double t) {
+    const double *arg[RT_SZ_ARG + 1];
+    double *res[RT_SZ_RES + 1];
+    double work[RT_SZ_W + 1];
+    casadi_int iwork[RT_SZ_IW + 1];
+    arg[0] = &t;
+    arg[1] = rt->x;
+    arg[2] = rt->u_applied;
+    arg[3] = rt->w;
+    arg[4] = rt->p;
+    res[0] = rt->x_next;
+    res[1] = rt->y;
+    rt_tick_step(arg, res, iwork, work, 0);
+}
+
+/* Evaluate the tick on the buffers as they are (no schedule, no noise, no commit): the
+ * `Kernel.__call__` of the runtime protocol. */
+void manta_rt_eval(manta_rt *rt) {
+    rt_eval(rt, rt->t0 + (double)rt->n * RT_DT);
+}
+
+/* One tick from n under the rules above; 0, or 1 when refused (see err_what). */
+int manta_rt_step(manta_rt *rt) {
+    int64_t n = rt->n;
+    int bad, s;
+    if (RT_N_RATED_INPUTS) {
+        rt_copy_due(rt->u_applied, rt->u, RT_U_RATE, RT_NU, n);
+    } else if (RT_NU) {
+        memcpy(rt->u_applied, rt->u, sizeof(double) * RT_NU);
+    }
+    if (rt->noise_on && RT_NW) {
+        manta_rng_block(manta_rng_key(rt->seed), (uint64_t)(n + 1), RT_NW, RT_SIGMA, rt->w);
+    }
+    rt_eval(rt, rt->t0 + (double)n * RT_DT);
+    if ((bad = rt_first_nonfinite(rt->x_next, RT_NX)) >= 0) {
+        rt->err_what = 1;
+    } else if ((bad = rt_first_nonfinite(rt->y, RT_NY)) >= 0) {
+        rt->err_what = 2;
+    } else if ((bad = rt_first_nonfinite(rt->u_applied, RT_NU)) >= 0) {
+        rt->err_what = 3;
+    }
+    if (bad >= 0) {
+        rt->err_index = bad;
+        return 1;
+    }
+    if (RT_NX) memcpy(rt->x, rt->x_next, sizeof(double) * RT_NX);
+    rt->n = n + 1;
+    if (RT_N_RATED_OUTPUTS) {
+        rt_copy_due(rt->held, rt->y, RT_Y_RATE, RT_NY, n + 1);
+        for (s = 0; s < RT_N_OUT_SLOTS; ++s) rt->fresh[s] = (unsigned char)rt_due(n + 1, RT_Y_SLOT_RATE[s]);
+    } else if (RT_NY) {
+        memcpy(rt->held, rt->y, sizeof(double) * RT_NY);
+    }
+    return 0;
+}
+
+/* k ticks (Sim.run): row i of X, Y, U gets the state, the published outputs and the applied
+ * inputs of tick i (X, Y, U C-ordered (k, nx), (k, ny), (k, nu); NULL records nothing).
+ * Returns the number of ticks done: k, or the index of the refused tick. */
+int64_t manta_rt_run(manta_rt *rt, int64_t k, double *X, double *Y, double *U) {
+    int64_t i;
+    for (i = 0; i < k; ++i) {
+        if (manta_rt_step(rt)) return i;
+        if (X && RT_NX) memcpy(X + i * RT_NX, rt->x, sizeof(double) * RT_NX);
+        if (Y && RT_NY) memcpy(Y + i * RT_NY, rt->held, sizeof(double) * RT_NY);
+        if (U && RT_NU) memcpy(U + i * RT_NU, rt->u_applied, sizeof(double) * RT_NU);
+    }
+    return k;
+}
