@@ -50,9 +50,28 @@ void manta_batch_noise(const int64_t* seeds, uint64_t block, long nw, const doub
 """
 
 
+_TICK_C = Path(__file__).resolve().parent / "csrc" / "manta_batch_tick.c"
+_SCHEDULE_H = Path(__file__).resolve().parent / "csrc" / "manta_schedule.h"
+_BATCH_FIELDS = ("t", "x", "u_user", "u", "w", "p", "x_next", "y", "check", "held", "keys",
+                 "sigma", "u_rate", "y_rate", "y_slot_rate", "ok", "diverged", "fresh")
+
+
+class BatchState(ctypes.Structure):
+    """The ctypes mirror of `manta_batch` (csrc/manta_batch_tick.c)."""
+
+    _fields_ = [(name, ctypes.c_void_p) for name in _BATCH_FIELDS] + [
+        (name, ctypes.c_int64) for name in ("n", "nx", "nu", "nw", "ny", "n_out_slots",
+                                            "stride", "noise_on")] + [
+        ("t0", ctypes.c_double), ("dt", ctypes.c_double)]
+
+
 class SimdKernel:
     """The batched checked step; same attributes as batch._MapKernel. Its (N, n) arrays are
     Fortran-ordered (copy-minor), so the C loop over copies reads each component contiguously.
+
+    Besides the bare step (`__call__`, the `Kernel` protocol), one whole tick of the runtime's
+    rules in C (`begin`, `end`, csrc/manta_batch_tick.c) on the buffers `bind` names: the
+    user's inputs, the published outputs, the diverged flags and the noise keys.
 
     With `threads` > 1 the copies are split into that many blocks, stepped (and their noise
     drawn) in parallel: ctypes releases the GIL for the duration of each C call.
@@ -65,6 +84,7 @@ class SimdKernel:
         self.t, self.check = np.zeros(N), np.zeros(N)
         self.x, self.u, self.w, self.p = soa(s["x"]), soa(s["u"]), soa(s["w"]), soa(s["p"])
         self.x_next, self.y = soa(s["x"]), soa(s["y"])
+        self.ok = np.ones(N, dtype=np.uint8)
         self._lib = lib
         self._stride = ctypes.c_long(N)
         self._blocks = _row_blocks(N, threads)
@@ -76,19 +96,47 @@ class SimdKernel:
             self._step_args[key] = [ptrs + [self._stride, ctypes.c_long(lo),
                                             ctypes.c_long(hi - lo)] for lo, hi in self._blocks]
         self._side = 0
+        self.state = BatchState(nx=s["x"], nu=s["u"], nw=s["w"], ny=s["y"],
+                                n_out_slots=len(tick.output.slots), stride=N, dt=tick.dt)
+        for name in ("t", "u", "w", "p", "y", "check", "ok"):
+            setattr(self.state, name, getattr(self, name).ctypes.data)
+        self._point_state()
+        self._addr = ctypes.addressof(self.state)
+        self._tick_blocks = [(self._addr, lo, hi - lo) for lo, hi in self._blocks]
         self._pool = None
         if len(self._blocks) > 1:
             from concurrent.futures import ThreadPoolExecutor
             self._pool = ThreadPoolExecutor(max_workers=len(self._blocks),
                                             thread_name_prefix="manta-batch")
 
-    def _parallel(self, fn: Any, jobs: list) -> None:
+    def _point_state(self) -> None:
+        self.state.x, self.state.x_next = self.x.ctypes.data, self.x_next.ctypes.data
+
+    def bind(self, **arrays: np.ndarray) -> None:
+        """Point the C tick at arrays the runtime owns (u_user, held: (N, n) Fortran-ordered;
+        diverged, fresh: uint8 or bool; keys: uint64; sigma and the rates: float64), kept alive
+        here as long as the pointers are used."""
+        self._bound = getattr(self, "_bound", {})
+        for name, a in arrays.items():
+            self._bound[name] = a
+            setattr(self.state, name, a.ctypes.data)
+
+    def _parallel(self, fn: Any, jobs: list) -> list:
         if self._pool is None:
-            for args in jobs:
-                fn(*args)
-        else:
-            for f in [self._pool.submit(fn, *args) for args in jobs]:
-                f.result()
+            return [fn(*args) for args in jobs]
+        return [f.result() for f in [self._pool.submit(fn, *args) for args in jobs]]
+
+    def begin(self, n: int, t0: float, noise: bool) -> int:
+        """Latch, noise block n + 1, step and check every copy (no commit); the number of
+        copies whose step is refused or that diverged before (`ok` says which)."""
+        st = self.state
+        st.n, st.t0, st.noise_on = n, t0, int(noise)
+        return sum(self._parallel(self._lib.manta_batch_begin, self._tick_blocks))
+
+    def end(self) -> None:
+        """Publish the tick begun (refused copies keep their state, publish NaN) and commit."""
+        self._parallel(self._lib.manta_batch_end, self._tick_blocks)
+        self.commit(None)
 
     def fill_noise(self, seeds: np.ndarray, block: int, sigma: np.ndarray) -> None:
         seeds = np.ascontiguousarray(seeds, dtype=np.int64)
@@ -116,6 +164,7 @@ class SimdKernel:
             self.x_next[~ok] = self.x[~ok]
         self.x, self.x_next = self.x_next, self.x
         self._side ^= 1
+        self._point_state()
 
 
 def _row_blocks(n: int, threads: int) -> list[tuple[int, int]]:
@@ -145,6 +194,13 @@ def build(tick: Any, batch: int, threads: int = 1) -> tuple[SimdKernel | None, s
         return None, f"loading the kernel failed ({e})"
     lib.manta_batch_step.restype = None
     lib.manta_batch_noise.restype = None
+    lib.manta_batch_begin.restype = ctypes.c_int64
+    lib.manta_batch_begin.argtypes = [ctypes.c_void_p, ctypes.c_long, ctypes.c_long]
+    lib.manta_batch_end.restype = None
+    lib.manta_batch_end.argtypes = [ctypes.c_void_p, ctypes.c_long, ctypes.c_long]
+    lib.manta_batch_struct_size.restype = ctypes.c_int64
+    if lib.manta_batch_struct_size() != ctypes.sizeof(BatchState):
+        return None, "manta_batch and its ctypes mirror disagree in size"
     kernel = SimdKernel(lib, tick, batch, threads)
     why = _self_check(kernel, tick)
     return (kernel, None) if why is None else (None, why)
@@ -220,7 +276,9 @@ void manta_batch_step({ins}, {outs}, long S, long lo, long n) {{
   }}
 }}
 {_RNG_H.read_text()}
+{_SCHEDULE_H.read_text()}
 {_NOISE_C}
+{_TICK_C.read_text()}
 """
 
 

@@ -3,7 +3,8 @@
 
 `build(tick, sigma=...)` writes one C file per tick: a model table (sizes, dt, the rates of every input
 and output component, the noise sigmas), casadi's C of the tick's step, manta's noise generator
-(`csrc/manta_rng.h`) and the model-independent rules (`csrc/manta_runtime.c`); it is compiled
+(`csrc/manta_rng.h`), the rate schedule (`csrc/manta_schedule.h`) and the
+model-independent rules (`csrc/manta_runtime.c`); it is compiled
 once and cached by its source hash (casadi's part by the graph's hash, so a second process does
 not generate it again). `CKernel` holds one copy's named buffers and the C state over them;
 `manta.stepping.compiled.CRuntime` is the `Runtime` whose `advance` and `run_ticks` are those C
@@ -73,7 +74,9 @@ def _c_doubles(name: str, values: Any) -> str:
     return f"static const double {name}[{len(vals)}] = {{{', '.join(vals)}}};\n"
 
 
-def _component_rates(layout: Any) -> np.ndarray:
+def component_rates(layout: Any) -> np.ndarray:
+    """The rate (Hz) of every component of `layout`, 0 for every tick (the C schedule's
+    convention)."""
     return np.concatenate([np.full(s.size, 0.0 if s.rate is None else float(s.rate))
                            for s in layout.slots]) if layout.size else np.zeros(0)
 
@@ -82,7 +85,7 @@ def model_table(tick: Any, fn: ca.Function, sigma: np.ndarray) -> str:
     """The RT_* constants of `tick` with the noise channels' per-tick `sigma`
     (csrc/manta_runtime.c reads them)."""
     s = tick.sizes
-    u_rate, y_rate = _component_rates(tick.inputs), _component_rates(tick.output)
+    u_rate, y_rate = component_rates(tick.inputs), component_rates(tick.output)
     slot_rates = [0.0 if sl.rate is None else float(sl.rate) for sl in tick.output.slots]
     defs = {"RT_NX": s["x"], "RT_NU": s["u"], "RT_NW": s["w"], "RT_NP": s["p"], "RT_NY": s["y"],
             "RT_DT": _hex(tick.dt), "RT_SZ_ARG": fn.sz_arg(), "RT_SZ_RES": fn.sz_res(),
@@ -115,6 +118,7 @@ def source(tick: Any, *, sigma: np.ndarray) -> str:
     fn = _renamed(tick.step, "rt_tick_step")
     return "\n".join([model_table(tick, fn, sigma), _tick_c(tick, fn),
                       (_CSRC / "manta_rng.h").read_text(),
+                      (_CSRC / "manta_schedule.h").read_text(),
                       (_CSRC / "manta_runtime.c").read_text()])
 
 

@@ -23,6 +23,7 @@ import numpy as np
 
 from ..runtime import rng
 from ..runtime.backend import Evaluator, checked_step, compiler, select
+from .compiled import CBatchRuntime
 from .rates import due_mask
 from .rules import Runtime, RuntimeView, copy_seeds, steps_for
 from .trajectory import Trajectory
@@ -53,7 +54,9 @@ class BatchSim(RuntimeView):
         self.world, self.dt, self.nonfinite = world, self.tick.dt, nonfinite
         self.backend, self.kernel = _make_kernel(self.tick, self.batch, backend, threads)
         self._kernel = self.kernel  # the old private name (bench/batch.py's first version)
-        self.runtime = Runtime(self.tick, kernel=self.kernel, who="BatchSim", copies=self.batch,
+        # the SIMD kernel runs the whole tick in C; casadi's map steps under Runtime itself
+        runtime = CBatchRuntime if self.backend == "simd" else Runtime
+        self.runtime = runtime(self.tick, kernel=self.kernel, who="BatchSim", copies=self.batch,
                                seed=0 if seed is None else int(seed), noise=noise,
                                initial_outputs=_outputs_at(self.tick, self.batch),
                                nonfinite=nonfinite)

@@ -1,7 +1,12 @@
-"""`CRuntime`: the step rules of `Runtime` run by the tick's generated C runtime
-(`manta.runtime.c_step`): `advance` is one C call, `run_ticks` one C loop over k ticks, on the
-same named buffers; start values, inputs and errors are Runtime's own code. `Runtime` stays the
-reference (the VM backend): tests/runtime/ checks the two bit for bit."""
+"""The step rules of `Runtime` run in C, on the same named buffers:
+
+- `CRuntime` (one copy) by the tick's generated C runtime (`manta.runtime.c_step`): `advance`
+  is one C call, `run_ticks` one C loop over k ticks;
+- `CBatchRuntime` (N copies) by the batch kernel's C tick (`manta.runtime.batch_kernel`):
+  `advance` is two C calls (begin: latch, noise, step, check; end: hold, publish, commit).
+
+Start values, inputs and errors are Runtime's own code. `Runtime` stays the reference (the VM
+backend): tests/runtime/ checks them bit for bit."""
 from __future__ import annotations
 
 from typing import Any
@@ -9,20 +14,49 @@ from typing import Any
 import numpy as np
 
 from ..runtime import rng
-from ..runtime.c_step import ERR_WHAT, CKernel
+from ..runtime.batch_kernel import SimdKernel
+from ..runtime.c_step import ERR_WHAT, CKernel, component_rates
 from .rules import Runtime
 
 
-class CRuntime(Runtime):
+class _FreshMask:
+    """`fresh` read from a C runtime's per-output-slot mask (uint8, 1 = published at the last
+    tick), the names cached per pattern."""
+
+    tick: Any
+    schedule: Any
+    _fresh_mask: np.ndarray
+
+    def _init_fresh(self, tick: Any, mask: np.ndarray) -> None:
+        self._fresh_mask = mask
+        self._fresh_cache: dict[bytes, frozenset[str]] = {}
+        self._rated_slots = [i for i, s in enumerate(tick.output.slots) if s.rate is not None]
+
+    @property
+    def fresh(self) -> frozenset[str]:
+        """The output names published on the last tick (all of them after a reset)."""
+        key = self._fresh_mask.tobytes()
+        got = self._fresh_cache.get(key)
+        if got is None:
+            got = self.schedule.fresh_names(tuple(bool(self._fresh_mask[i])
+                                                  for i in self._rated_slots))
+            self._fresh_cache[key] = got
+        return got
+
+    @fresh.setter
+    def fresh(self, names: frozenset[str]) -> None:
+        self._fresh_mask[:] = [s.name in names for s in self.tick.output.slots]
+
+
+class CRuntime(_FreshMask, Runtime):
     """`Runtime` with its one-copy step and long runs in C (`manta_rt_step`, `manta_rt_run`):
     the same buffers, the same rules, the same errors. The tick counter, t0 and the seed live
     in the C state; the reference methods (reset, reseed, set_inputs, ...) are Runtime's."""
 
     def __init__(self, tick: Any, *, kernel: CKernel, who: str, seed: int = 0,
                  noise: bool = True, initial_outputs: Any = None) -> None:
-        self._state, self._fresh_mask = kernel.state, kernel.fresh
-        self._fresh_cache: dict[bytes, frozenset[str]] = {}
-        self._rated_slots = [i for i, s in enumerate(tick.output.slots) if s.rate is not None]
+        self._state = kernel.state
+        self._init_fresh(tick, kernel.fresh)
         super().__init__(tick, kernel=kernel, who=who, seed=seed, noise=noise,
                          initial_outputs=initial_outputs)
         self.u, self.held = kernel.user, kernel.held   # the buffers the C reads and writes
@@ -46,21 +80,6 @@ class CRuntime(Runtime):
     def t0(self, value: float) -> None:
         self._state.t0 = float(value)
 
-    @property
-    def fresh(self) -> frozenset[str]:
-        """The output names published on the last tick (read from the C's per-slot mask)."""
-        key = self._fresh_mask.tobytes()
-        got = self._fresh_cache.get(key)
-        if got is None:
-            got = self.schedule.fresh_names(tuple(bool(self._fresh_mask[i])
-                                                  for i in self._rated_slots))
-            self._fresh_cache[key] = got
-        return got
-
-    @fresh.setter
-    def fresh(self, names: frozenset[str]) -> None:
-        self._fresh_mask[:] = [s.name in names for s in self.tick.output.slots]
-
     def _set_seed(self, seed: int) -> None:
         super()._set_seed(seed)
         self._state.seed = int(rng.as_int64_seeds([self.seed])[0])
@@ -80,3 +99,35 @@ class CRuntime(Runtime):
             raise FloatingPointError(
                 f"{self.who}.run: the {what} became non-finite in the step from "
                 f"t={self.t:.6g} s. Check the inputs and parameters, or use a smaller dt.")
+
+
+class CBatchRuntime(_FreshMask, Runtime):
+    """`Runtime` of N copies whose tick is the batch kernel's C (`SimdKernel.begin` / `end`):
+    latching, noise, the step, the finite checks (raise or mark), hold and publish, commit.
+    The user's inputs and the published outputs are (N, n) Fortran-ordered, as the kernel's."""
+
+    def __init__(self, tick: Any, *, kernel: SimdKernel, who: str, copies: int, seed: int = 0,
+                 noise: bool = True, initial_outputs: Any = None,
+                 nonfinite: str = "raise") -> None:
+        self._init_fresh(tick, np.ones(len(tick.output.slots), dtype=np.uint8))
+        super().__init__(tick, kernel=kernel, who=who, copies=copies, seed=seed, noise=noise,
+                         initial_outputs=initial_outputs, nonfinite=nonfinite)
+        self.u = np.zeros((copies, tick.inputs.size), order="F")
+        self.held = np.zeros((copies, tick.output.size), order="F")
+        kernel.bind(u_user=self.u, held=self.held, diverged=self.diverged, fresh=self._fresh_mask,
+                    sigma=np.ascontiguousarray(self.sigma, dtype=float),
+                    u_rate=component_rates(tick.inputs), y_rate=component_rates(tick.output),
+                    y_slot_rate=np.array([s.rate or 0.0 for s in tick.output.slots] or [0.0]))
+
+    def _set_seed(self, seed: int) -> None:
+        super()._set_seed(seed)
+        self.kernel.bind(keys=rng.seed_key(self.seeds))
+
+    def advance(self) -> None:
+        """One tick of every copy in C; a refused copy raises before anything is committed
+        (nonfinite="raise") or is frozen and flagged in `diverged` ("mark")."""
+        k = self.kernel
+        if k.begin(self.n, self.t0, self.noise_enabled):
+            self._mark_nonfinite(k.ok.view(bool))
+        k.end()
+        self.n += 1

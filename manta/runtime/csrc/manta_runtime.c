@@ -11,9 +11,8 @@
  *     committed (the counter stays, x stays) and `err_*` says what and where;
  *   - x = x_next, n = n + 1, and the outputs due at the new n are published into `held`
  *     (sample-and-hold), `fresh[s]` = 1 for every output slot published.
- * due(n, rate) = n == 0 or floor(n dt rate + 1e-9) != floor((n - 1) dt rate + 1e-9)
- * (`manta.rates.due`; rate 0 = every tick). Compiled with -ffp-contract=off: the arithmetic is
- * the Python reference's (numpy and casadi's VM), operation for operation. */
+ * `due` is manta_schedule.h's (`manta.stepping.rates.due`). Compiled with -ffp-contract=off:
+ * the arithmetic is the Python reference's (numpy and casadi's VM), operation for operation. */
 #include <math.h>
 #include <stdint.h>
 #include <string.h>
@@ -32,24 +31,6 @@ typedef struct {
 } manta_rt;
 
 int64_t manta_rt_struct_size(void) { return (int64_t)sizeof(manta_rt); }
-
-static int rt_due(int64_t n, double rate) {
-    if (rate <= 0.0 || n == 0) return 1;
-    return floor((double)n * RT_DT * rate + 1e-9) != floor((double)(n - 1) * RT_DT * rate + 1e-9);
-}
-
-/* dst[j] = src[j] for the components due at tick n; runs of one rate ask `rt_due` once. */
-static void rt_copy_due(double *dst, const double *src, const double *rate, int n_comp,
-                        int64_t n) {
-    int j = 0, k;
-    while (j < n_comp) {
-        double r = rate[j];
-        for (k = j + 1; k < n_comp && rate[k] == r; ++k) {
-        }
-        if (rt_due(n, r)) memcpy(dst + j, src + j, sizeof(double) * (size_t)(k - j));
-        j = k;
-    }
-}
 
 static int rt_first_nonfinite(const double *v, int n) {
     int i;
@@ -86,7 +67,7 @@ int manta_rt_step(manta_rt *rt) {
     int64_t n = rt->n;
     int bad, s;
     if (RT_N_RATED_INPUTS) {
-        rt_copy_due(rt->u_applied, rt->u, RT_U_RATE, RT_NU, n);
+        manta_copy_due(rt->u_applied, rt->u, RT_U_RATE, RT_NU, n, RT_DT, 1, 0, 1);
     } else if (RT_NU) {
         memcpy(rt->u_applied, rt->u, sizeof(double) * RT_NU);
     }
@@ -108,8 +89,10 @@ int manta_rt_step(manta_rt *rt) {
     if (RT_NX) memcpy(rt->x, rt->x_next, sizeof(double) * RT_NX);
     rt->n = n + 1;
     if (RT_N_RATED_OUTPUTS) {
-        rt_copy_due(rt->held, rt->y, RT_Y_RATE, RT_NY, n + 1);
-        for (s = 0; s < RT_N_OUT_SLOTS; ++s) rt->fresh[s] = (unsigned char)rt_due(n + 1, RT_Y_SLOT_RATE[s]);
+        manta_copy_due(rt->held, rt->y, RT_Y_RATE, RT_NY, n + 1, RT_DT, 1, 0, 1);
+        for (s = 0; s < RT_N_OUT_SLOTS; ++s) {
+            rt->fresh[s] = (unsigned char)manta_due(n + 1, RT_DT, RT_Y_SLOT_RATE[s]);
+        }
     } else if (RT_NY) {
         memcpy(rt->held, rt->y, sizeof(double) * RT_NY);
     }
