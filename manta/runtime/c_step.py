@@ -15,6 +15,9 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import importlib.machinery
+import importlib.util
+import sysconfig
 from pathlib import Path
 from typing import Any
 
@@ -136,12 +139,37 @@ def build(tick: Any, *, sigma: np.ndarray) -> CTick | None:
     return None if so is None else _load(str(so))
 
 
+@functools.lru_cache(maxsize=1)
+def fastcall() -> Any:
+    """The `_manta_fastcall` extension (csrc/manta_fastcall.c: a step, the outputs dict and
+    scalar inputs in tens of nanoseconds instead of a ctypes call's tenths of a microsecond),
+    built once per Python and numpy; None where Python's headers or a compiler are missing or
+    the build fails (the runtime then calls its C through ctypes)."""
+    include = Path(sysconfig.get_paths()["include"])
+    if compiler() is None or not (include / "Python.h").is_file():
+        return None
+    flags = ("-O2", f"-I{include}", f"-I{np.get_include()}",
+             f"-DMANTA_NUMPY_BUILT_WITH=\"{np.__version__}\"")
+    so = compile_shared((_CSRC / "manta_fastcall.c").read_text(), "manta_fastcall",
+                        flags=flags, fallback="ctypes")
+    if so is None:
+        return None
+    loader = importlib.machinery.ExtensionFileLoader("_manta_fastcall", str(so))
+    spec = importlib.util.spec_from_file_location("_manta_fastcall", str(so), loader=loader)
+    if spec is None:
+        return None
+    module = importlib.util.module_from_spec(spec)
+    loader.exec_module(module)
+    return module
+
+
 class CKernel:
     """One copy's buffers for the C runtime, as the `Kernel` protocol names them (t, x, u =
     the applied inputs, w, p; x_next, y, check), plus the user's inputs `user`, the published
-    outputs `held` and the per-slot fresh mask, all bound into one `RtState`."""
+    outputs `held` and the per-slot fresh mask, all bound into one `RtState`; with `fast`,
+    the `_manta_fastcall` stepper over them where it builds."""
 
-    def __init__(self, ctick: CTick, tick: Any) -> None:
+    def __init__(self, ctick: CTick, tick: Any, *, fast: bool = True) -> None:
         s = tick.sizes
         self.ctick = ctick
         self.t, self.check = np.zeros(1), np.zeros(1)
@@ -154,6 +182,14 @@ class CKernel:
                   self.fresh)
         self.state = RtState(*[a.ctypes.data for a in arrays])
         self.addr = ctypes.addressof(self.state)
+        ext = fastcall() if fast else None
+        #: the `_manta_fastcall.Stepper` over this state (None: call the C through ctypes)
+        self.stepper = None if ext is None else ext.Stepper(
+            ctypes.cast(ctick.step, ctypes.c_void_p).value, self.addr, self.held,
+            tuple(sl.name for sl in tick.output.slots),
+            tuple(sl.offset for sl in tick.output.slots),
+            tuple(sl.size for sl in tick.output.slots), self.user,
+            {sl.name: sl.offset for sl in tick.inputs.slots if sl.size == 1})
 
     def __call__(self) -> None:
         """The bare tick on the buffers (no schedule, no noise, no commit)."""

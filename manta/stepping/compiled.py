@@ -9,7 +9,8 @@ Start values, inputs and errors are Runtime's own code. `Runtime` stays the refe
 backend): tests/runtime/ checks them bit for bit."""
 from __future__ import annotations
 
-from typing import Any
+import functools
+from typing import Any, Mapping
 
 import numpy as np
 
@@ -61,7 +62,13 @@ class CRuntime(_FreshMask, Runtime):
                          initial_outputs=initial_outputs)
         self.u, self.held = kernel.user, kernel.held   # the buffers the C reads and writes
         self._state.noise_on = int(self.noise_enabled)
-        self._c_step, self._c_run, self._addr = kernel.ctick.step, kernel.ctick.run, kernel.addr
+        self._c_run, self._addr = kernel.ctick.run, kernel.addr
+        stepper = kernel.stepper
+        # the step, the outputs dict and scalar inputs through the extension where it built
+        self._c_step = stepper.step if stepper else functools.partial(kernel.ctick.step,
+                                                                      kernel.addr)
+        self._c_outputs = stepper.outputs if stepper else None
+        self._c_inputs = stepper.set_inputs if stepper else None
 
     # the counters live in the C state
     @property
@@ -86,8 +93,18 @@ class CRuntime(_FreshMask, Runtime):
 
     def advance(self) -> None:
         """One tick in C (latch, noise block n + 1, step, finite checks, commit, publish)."""
-        if self._c_step(self._addr):
+        if self._c_step():
             raise FloatingPointError(self._nonfinite_message())
+
+    def set_inputs(self, inputs: Mapping[str, Any]) -> None:
+        """Runtime.set_inputs; finite floats for scalar inputs are written by the extension
+        (anything else, errors included, is the reference's code)."""
+        if self._c_inputs is None or not self._c_inputs(inputs):
+            super().set_inputs(inputs)
+
+    def output_dict(self) -> dict[str, np.ndarray]:
+        """Runtime.output_dict, built in C where the extension is there."""
+        return super().output_dict() if self._c_outputs is None else self._c_outputs()
 
     def run_ticks(self, k: int, X: np.ndarray, Y: np.ndarray, U: np.ndarray) -> None:
         """k ticks in one C call; row i of X, Y, U (C-ordered, k rows each) gets the state,

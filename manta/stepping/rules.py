@@ -179,6 +179,10 @@ class Runtime:
         self._scalar_inputs = {s.name: (s.offset if copies is None else (slice(None), s.offset))
                                for s in tick.inputs.slots if s.size == 1}
         self.held = np.zeros(shape(tick.output.size))
+        # one copy's output slots as (name, index into held): the dict of `output_dict`
+        self._out_views = [(s.name, s.offset if s.size == 1 else s.index)
+                           for s in tick.output.slots]
+        self._views: dict[str, np.ndarray] = {}
         self.n = 0
         self.t0 = 0.0
         self.fresh: frozenset[str] = self.schedule.every_output
@@ -385,6 +389,21 @@ class Runtime:
             y[~ok] = np.nan
             self.fresh = self.schedule.publish(self.n, y, self.held)
 
+    def output_dict(self) -> dict[str, np.ndarray]:
+        """One copy's published outputs by slot name: (size,) arrays, a one-component slot a
+        float64 scalar; copies (they keep their values over later steps)."""
+        y = self.held.copy()
+        return {name: y[idx] for name, idx in self._out_views}
+
+    def read_only_view(self, what: str) -> np.ndarray:
+        """A read-only live view of buffer `what` ("x", "u_applied" or "held"), made once
+        and again only when the buffer is another array (a batch kernel swaps its states)."""
+        a = self.x if what == "x" else self.u_applied if what == "u_applied" else self.held
+        view = self._views.get(what)
+        if view is None or view.base is not a:
+            view = self._views[what] = read_only(a)
+        return view
+
     def count_tick(self) -> None:
         """A tick evaluated by the owner's own kernel (the EKF's predict) is done."""
         self.n += 1
@@ -538,7 +557,7 @@ class RuntimeView:
     def state_vector(self) -> np.ndarray:
         """The flat state ((nx,) or (N, nx), `tick.state` layout) as a read-only live view: no
         copy, and it changes with every step (copy it to keep a value)."""
-        return read_only(self.runtime.x)
+        return self.runtime.read_only_view("x")
 
     @property
     def u(self) -> np.ndarray:
@@ -553,13 +572,13 @@ class RuntimeView:
     @property
     def u_applied(self) -> np.ndarray:
         """What the last step applied (rated inputs latched), a read-only live view."""
-        return read_only(self.runtime.u_applied)
+        return self.runtime.read_only_view("u_applied")
 
     @property
     def y(self) -> np.ndarray:
         """The published outputs ((ny,) or (N, ny), held where rated, components named by
         `output_names`), a read-only live view."""
-        return read_only(self.runtime.held)
+        return self.runtime.read_only_view("held")
 
 
 def read_only(a: np.ndarray) -> np.ndarray:

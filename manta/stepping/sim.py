@@ -53,8 +53,6 @@ class Sim(RuntimeView):
         self.runtime = _runtime(self.tick, backend, seed=0 if seed is None else int(seed),
                                 noise=noise)
         self.kernel = self.runtime.kernel
-        self._out_views = [(s.name, s.offset if s.size == 1 else s.index)
-                           for s in self.tick.output.slots]
         self._run_cache: dict[int, Evaluator] = {}
         self.reset()
 
@@ -70,10 +68,7 @@ class Sim(RuntimeView):
         if inputs:
             rt.set_inputs(inputs)
         rt.advance()
-        return self._output_dict(rt.held.copy())
-
-    def _output_dict(self, y: np.ndarray) -> dict[str, np.ndarray]:
-        return {name: y[idx] for name, idx in self._out_views}
+        return rt.output_dict()
 
     # -- long runs --------------------------------------------------------------------
     def run(self, duration: float, *, inputs: Mapping[str, Any] | Callable | None = None,

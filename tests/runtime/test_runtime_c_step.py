@@ -13,8 +13,10 @@ import pytest
 from manta import Sim, World
 from manta.ir import CraftFrame, Scalar, Wrench
 from manta.parts import Input, Output, Part, PartUpdate
+from manta.runtime import c_step
 from manta.stepping.compiled import CRuntime
 from manta.stepping.rules import Runtime
+from manta.trace.layout import UnknownNameError
 from quadrotor import add_quadrotor, environment, hover_throttle, throttles
 
 DT = 0.004
@@ -37,6 +39,16 @@ class _Sampled(Part):
         return PartUpdate(Wrench.zero(CraftFrame),
                           outputs={"echo": c * 2.0, "live": c + 1.0, "root": root},
                           rates={"cmd": 30.0, "echo": 7.0})
+
+
+@pytest.fixture(params=["extension", "ctypes"], autouse=True)
+def call_path(request, monkeypatch):
+    """Every test through the `_manta_fastcall` extension and through plain ctypes."""
+    if request.param == "ctypes":
+        monkeypatch.setattr(c_step, "fastcall", lambda: None)
+    elif c_step.fastcall() is None:
+        pytest.skip("the _manta_fastcall extension did not build here (no Python.h?)")
+    return request.param
 
 
 def _world() -> World:
@@ -146,3 +158,22 @@ def test_a_refused_tick_stops_the_c_run_there():
                                                  r"the step from t=0.03 s"):
         sim.run(10 * 0.01)
     assert sim.n == 3
+
+
+def test_inputs_are_checked_before_anything_is_written(call_path):
+    c, vm = _pair(_world())
+    for sim in (c, vm):
+        assert (getattr(sim.runtime.kernel, "stepper", None) is not None) == (
+            call_path == "extension" and sim is c)
+        before = sim.u.copy()
+        with pytest.raises(UnknownNameError, match="no slot named 'quad.m9.throttle'"):
+            sim.step({"quad.m1.throttle": 0.5, "quad.m9.throttle": 0.5})
+        with pytest.raises(ValueError, match="input 'quad.m2.throttle' must be finite"):
+            sim.step({"quad.m1.throttle": 0.5, "quad.m2.throttle": float("nan")})
+        assert np.array_equal(sim.u, before) and sim.n == 0
+        sim.step({"quad.m1.throttle": 1, "quad.s.cmd": np.float64(0.5)})  # not floats: Python
+    _same(c, vm)
+    assert isinstance(c.outputs["quad.s.echo"], np.float64)
+    y = c.step()
+    assert type(y["quad.s.echo"]) is np.float64 and y["quad.imu.gyro"].shape == (3,)
+    assert y["quad.imu.gyro"].flags.writeable and not c.y.flags.writeable
