@@ -7,13 +7,19 @@ the ratio and the issue's target (issue 13), because these machines are shared a
 
 1. `sim.step(u)`, dict in and out, the default `Sim(world, dt)` (noise on, RK4): at most
    MuJoCo's Euler `mj_step` from Python with ctrl in and sensordata out.
-2. the array loop `sim.u[:] = u; sim.advance(); sim.y`: at most 0.5x MuJoCo's Euler step.
+2. the array loop `sim.u[:] = u; sim.step(); sim.y`: at most 0.5x MuJoCo's Euler step (and
+   with `sim.advance()`, which builds no dict).
 3. `sim.run(T)` per tick, default constructor, noise on: at most 0.3 us.
 4. `Sim(world, dt, batch=1000)`, default arguments, noise on: at least 10 M craft-steps/s.
 5. the FMU: `fmi2DoStep` in a C loop with noise at most 0.4 us; fmpy `setReal + doStep +
    getReal` at least 10x the same model as a pythonfmu slave, next to fmpy's own floor (the
    same calls on an FMU whose step does next to nothing).
 6. EKF predict + GPS update (the 13-state quadrotor plus IMU biases): at most 10 us.
+
+Under rows 1-4 the floors that bound them, measured on the same objects in the same run: the C
+tick alone, the call into it (the `_manta_fastcall` extension's, and ctypes' without it), the
+outputs dict, numpy's own `a[:] = u`; for the batch the C tick, the noise's share and the bare
+step kernel.
 
 MuJoCo is optional (`pip install -e .[bench]`): without it its column says so and is skipped.
 """
@@ -96,11 +102,18 @@ def bench_mujoco(n: int) -> dict[str, float] | None:
             step(model, data)
             return data.sensordata.copy()
         tick()
-        out[name] = best(tick, n)
+        out[name] = _fine(tick, n)
     return out
 
 
 # -- manta ---------------------------------------------------------------------------------
+def _fine(fn, n: int) -> float:
+    """Seconds per call of fn: the best of 100 windows of n // 100 calls. Short windows find
+    the quiet moments of a shared machine that 5 long ones miss (the same estimator as
+    `best`, at a finer grain)."""
+    return best(fn, max(n // 100, 20), repeat=100)
+
+
 def bench_sim(n: int) -> dict[str, float]:
     """The default Sim (backend "auto": compiled C here where a compiler exists)."""
     os.environ.pop("MANTA_BACKEND", None)
@@ -109,22 +122,48 @@ def bench_sim(n: int) -> dict[str, float]:
     u = q.throttles(q.hover_throttle())
     ua = np.full(4, q.hover_throttle())
     sim.step(u)
-    out = {"backend": sim.backend, "step": best(lambda: sim.step(u), n)}
-
-    def array_loop():
-        sim.u[:] = ua
-        sim.advance()
-        return sim.y
-    out["array"] = best(array_loop, n)
+    out = {"backend": sim.backend, "step": _fine(lambda: sim.step(u), n)}
 
     def array_step():
         sim.u[:] = ua
         sim.step()
         return sim.y
-    out["array_step"] = best(array_step, n)
-    ticks = max(n, 10000)
-    sim.run(1000 * DT, inputs=u)   # builds and caches the compiled rollout
-    out["run"] = best(lambda: sim.run(ticks * DT, inputs=u), 1, repeat=3) / ticks
+    out["array_step"] = _fine(array_step, n)
+
+    def array_loop():
+        sim.u[:] = ua
+        sim.advance()
+        return sim.y
+    out["array"] = _fine(array_loop, n)
+    ticks = 2000
+    sim.run(ticks * DT, inputs=u)
+    out["run"] = best(lambda: sim.run(ticks * DT, inputs=u), 1, repeat=max(n // 400, 10)) / ticks
+    out.update(_sim_floors(sim, u, ua, n))
+    return out
+
+
+def _sim_floors(sim, u, ua, n: int) -> dict[str, float]:
+    """What bounds each Sim figure, measured on the same sim: the C tick alone, the call into
+    it (the extension's or ctypes'), the outputs dict, numpy's `sim.u[:] = u`."""
+    rt = sim.runtime
+    out: dict[str, float] = {}
+    if not hasattr(rt, "run_ticks"):   # the VM: no C runtime to take apart
+        return out
+    k = 200
+    out["c_tick"] = best(lambda: rt.run_ticks(k), 1, repeat=200) / k
+    X, Y, U = (np.empty((k, m)) for m in (sim.tick.state.size, sim.tick.output.size,
+                                           sim.tick.inputs.size))
+    out["c_run"] = best(lambda: rt.run_ticks(k, X, Y, U), 1, repeat=200) / k
+    stepper = rt.kernel.stepper
+    if stepper is not None:
+        empty: dict = {}
+        out["ext_call"] = _fine(lambda: stepper.set_inputs(empty), n)
+        out["ext_dict"] = _fine(stepper.outputs, n)
+        out["ext_inputs"] = _fine(lambda: stepper.set_inputs(u), n)
+    size_fn = rt.kernel.ctick.lib.manta_rt_struct_size
+    out["ctypes_call"] = _fine(size_fn, n)
+    plain = np.zeros(4)
+    out["numpy_set"] = _fine(lambda: plain.__setitem__(slice(None), ua), n)
     return out
 
 
@@ -132,10 +171,18 @@ def bench_batch(batch: int, ticks: int) -> dict[str, float]:
     sim = manta.Sim(q.build(), DT, batch=batch)
     u = q.throttles(q.hover_throttle())
     sim.step(u)
-    step = best(lambda: sim.step(u), ticks)
+    out = {"backend": sim.backend, "step": batch / best(lambda: sim.step(u), 5, repeat=40)}
     run = best(lambda: sim.run(ticks * DT, inputs=u, record=["quad.position"], every=ticks),
                1, repeat=3) / ticks
-    return {"backend": sim.backend, "step": batch / step, "run": batch / run}
+    out["run"] = batch / run
+    k = sim.kernel
+    if hasattr(k, "begin"):   # the SIMD kernel's C tick, taken apart
+        t = sim.t0
+        out["c_tick"] = batch / best(lambda: (k.begin(7, t, True), k.end()), 5, repeat=40)
+        quiet = best(lambda: k.begin(7, t, False), 5, repeat=40)
+        out["noise_us"] = best(lambda: k.begin(7, t, True), 5, repeat=40) - quiet
+        out["kernel"] = batch / best(k, 5, repeat=40)
+    return out
 
 
 def bench_ekf(n: int) -> float:
@@ -240,7 +287,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-fmu", action="store_true", help="skip the FMU rows (no exports)")
     args = ap.parse_args(argv)
     n = 2000 if args.quick else 20000
-    print(f"manta {manta.__version__} vs peers, quadrotor dt = {DT} s, best of 5; "
+    print(f"manta {manta.__version__} vs peers, quadrotor dt = {DT} s, best windows; "
           f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
           f"Python {platform.python_version()}")
     mj = bench_mujoco(n)
@@ -256,18 +303,33 @@ def main(argv: list[str] | None = None) -> int:
     _row(f"sim.step(u) dict, default ({sim['backend']}), RK4",
          f"{sim['step'] * US:.2f} us", ratio(sim["step"]),
          _check(None if euler is None else sim["step"] <= euler))
-    _row("array loop: sim.u[:] = u; sim.advance(); sim.y", f"{sim['array'] * US:.2f} us",
+    _row("array loop: sim.u[:] = u; sim.step(); sim.y", f"{sim['array_step'] * US:.2f} us",
+         ratio(sim["array_step"]),
+         _check(None if euler is None else sim["array_step"] <= 0.5 * euler))
+    _row("  the same with sim.advance() (no dict)", f"{sim['array'] * US:.2f} us",
          ratio(sim["array"]), _check(None if euler is None else sim["array"] <= 0.5 * euler))
-    _row("  the same with sim.step() (builds the dict)", f"{sim['array_step'] * US:.2f} us",
-         ratio(sim["array_step"]))
     _row("sim.run(T) per tick, default, noise on", f"{sim['run'] * US:.3f} us",
          "target <= 0.3 us", _check(sim["run"] <= 0.3e-6))
+    if "c_tick" in sim:
+        print("  floors (the same sim, this run):")
+        _row("  the C tick alone (run_ticks, nothing kept)", f"{sim['c_tick'] * US:.3f} us")
+        _row("  the C loop keeping x, y, u per tick", f"{sim['c_run'] * US:.3f} us")
+        if "ext_call" in sim:
+            _row("  an extension call (the step's call floor)", f"{sim['ext_call'] * US:.3f} us")
+            _row("  the outputs dict, built in C", f"{sim['ext_dict'] * US:.3f} us")
+            _row("  4 float inputs written from a dict", f"{sim['ext_inputs'] * US:.3f} us")
+        _row("  a ctypes call (the floor without extension)", f"{sim['ctypes_call'] * US:.3f} us")
+        _row("  numpy a[:] = u (4 floats)", f"{sim['numpy_set'] * US:.3f} us")
     bat = bench_batch(1000, max(n // 40, 50))
     _row(f"Sim(batch=1000) step, default ({bat['backend']})",
          f"{bat['step'] / 1e6:.2f} M/s", "craft-steps/s, target >= 10 M",
          _check(bat["step"] >= 10e6))
     _row("  the same through BatchSim.run", f"{bat['run'] / 1e6:.2f} M/s", "",
          _check(bat["run"] >= 10e6))
+    if "c_tick" in bat:
+        _row("  floor: the C tick alone (begin + end)", f"{bat['c_tick'] / 1e6:.2f} M/s",
+             f"noise {bat['noise_us'] * US:.0f} us of it")
+        _row("  floor: the bare step kernel, no noise", f"{bat['kernel'] / 1e6:.2f} M/s")
     ekf = bench_ekf(n // 2)
     _row("EKF predict + GPS update", f"{ekf * US:.2f} us", "target <= 10 us",
          _check(ekf <= 10e-6))

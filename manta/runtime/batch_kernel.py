@@ -52,6 +52,7 @@ void manta_batch_noise(const int64_t* seeds, uint64_t block, long nw, const doub
 
 _TICK_C = Path(__file__).resolve().parent / "csrc" / "manta_batch_tick.c"
 _SCHEDULE_H = Path(__file__).resolve().parent / "csrc" / "manta_schedule.h"
+_LANES_H = Path(__file__).resolve().parent / "csrc" / "manta_rng_lanes.h"
 _BATCH_FIELDS = ("t", "x", "u_user", "u", "w", "p", "x_next", "y", "check", "held", "keys",
                  "sigma", "u_rate", "y_rate", "y_slot_rate", "ok", "diverged", "fresh")
 
@@ -100,7 +101,7 @@ class SimdKernel:
                                 n_out_slots=len(tick.output.slots), stride=N, dt=tick.dt)
         for name in ("t", "u", "w", "p", "y", "check", "ok"):
             setattr(self.state, name, getattr(self, name).ctypes.data)
-        self._point_state()
+        self.state.x, self.state.x_next = self.x.ctypes.data, self.x_next.ctypes.data
         self._addr = ctypes.addressof(self.state)
         self._tick_blocks = [(self._addr, lo, hi - lo) for lo, hi in self._blocks]
         self._pool = None
@@ -108,9 +109,6 @@ class SimdKernel:
             from concurrent.futures import ThreadPoolExecutor
             self._pool = ThreadPoolExecutor(max_workers=len(self._blocks),
                                             thread_name_prefix="manta-batch")
-
-    def _point_state(self) -> None:
-        self.state.x, self.state.x_next = self.x.ctypes.data, self.x_next.ctypes.data
 
     def bind(self, **arrays: np.ndarray) -> None:
         """Point the C tick at arrays the runtime owns (u_user, held: (N, n) Fortran-ordered;
@@ -164,7 +162,8 @@ class SimdKernel:
             self.x_next[~ok] = self.x[~ok]
         self.x, self.x_next = self.x_next, self.x
         self._side ^= 1
-        self._point_state()
+        st = self.state   # the C tick's state follows (addresses, not `.ctypes`: it is slow)
+        st.x, st.x_next = st.x_next, st.x
 
 
 def _row_blocks(n: int, threads: int) -> list[tuple[int, int]]:
@@ -260,7 +259,7 @@ def _assemble(decls: list[str], lines: list[str], helpers: str) -> str:
     ins = ", ".join(f"const double* restrict A{k}" for k in range(5))
     outs = ", ".join(f"double* restrict R{k}" for k in range(3))
     cpu = re.sub(r"\W+", " ", platform.processor() or platform.machine())
-    return f"""/* manta batch kernel (generated; built for: {cpu} {_cpu_flags()}) */
+    return f"""/* manta batch kernel (generated; built for: {cpu} {cpu_signature()}) */
 #include <math.h>
 #include <stdint.h>
 typedef double casadi_real;
@@ -276,13 +275,14 @@ void manta_batch_step({ins}, {outs}, long S, long lo, long n) {{
   }}
 }}
 {_RNG_H.read_text()}
+{_LANES_H.read_text()}
 {_SCHEDULE_H.read_text()}
 {_NOISE_C}
 {_TICK_C.read_text()}
 """
 
 
-def _cpu_flags() -> str:
+def cpu_signature() -> str:
     """A short digest of this CPU's feature flags: `-march=native` builds are cached per CPU."""
     import hashlib
     try:

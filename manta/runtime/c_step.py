@@ -27,6 +27,8 @@ import numpy as np
 from .backend import cache_dir, compile_shared, compiler, generate_c
 
 _CSRC = Path(__file__).resolve().parent / "csrc"
+# no FMA contraction, so the arithmetic rounds like the reference's (-march=native measured no
+# faster for one copy's tick)
 _FLAGS = ("-O2", "-ffp-contract=off", "-fno-math-errno")
 _BUFFERS = ("x", "x_next", "u", "u_applied", "w", "p", "y", "held", "fresh")
 

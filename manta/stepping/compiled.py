@@ -106,16 +106,31 @@ class CRuntime(_FreshMask, Runtime):
         """Runtime.output_dict, built in C where the extension is there."""
         return super().output_dict() if self._c_outputs is None else self._c_outputs()
 
-    def run_ticks(self, k: int, X: np.ndarray, Y: np.ndarray, U: np.ndarray) -> None:
-        """k ticks in one C call; row i of X, Y, U (C-ordered, k rows each) gets the state,
-        the published outputs and the applied inputs of tick i. A refused tick stops the run
-        there (the ticks before it are committed, as with `advance` one by one) and raises."""
-        done = self._c_run(self._addr, k, X.ctypes.data, Y.ctypes.data, U.ctypes.data)
+    def run_ticks(self, k: int, X: np.ndarray | None = None, Y: np.ndarray | None = None,
+                  U: np.ndarray | None = None) -> None:
+        """k ticks in one C call; row i of X, Y, U (C-ordered, k rows each; None: not kept)
+        gets the state, the published outputs and the applied inputs of tick i. A refused tick
+        stops the run there (the ticks before it are committed, as with `advance` one by one)
+        and raises."""
+        sizes = self.tick.sizes
+        done = self._c_run(self._addr, k, _rows(X, k, sizes["x"]), _rows(Y, k, sizes["y"]),
+                           _rows(U, k, sizes["u"]))
         if done < k:
             what = ERR_WHAT.get(self._state.err_what, "state")
             raise FloatingPointError(
                 f"{self.who}.run: the {what} became non-finite in the step from "
                 f"t={self.t:.6g} s. Check the inputs and parameters, or use a smaller dt.")
+
+
+def _rows(a: np.ndarray | None, k: int, n: int) -> int | None:
+    """The address of `a`, checked to be k C-ordered float64 rows of n (the C writes there)."""
+    if a is None:
+        return None
+    if a.dtype != np.float64 or a.shape != (k, n) or not a.flags.c_contiguous or \
+            not a.flags.writeable:
+        raise ValueError(f"run_ticks: needs a writable C-ordered float64 array of shape "
+                         f"({k}, {n}), got {a.dtype} {a.shape}")
+    return a.ctypes.data
 
 
 class CBatchRuntime(_FreshMask, Runtime):

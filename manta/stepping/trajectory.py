@@ -63,9 +63,10 @@ class _Recorder:
                                f"input. Known: {sorted(known)}")
         self.cols = {kind: [s for s in lay.slots if wanted is None or s.name in wanted]
                      for kind, lay in layouts}
-        self.X = np.zeros((n_steps + 1, tick.state.size))
-        self.Y = np.zeros((n_steps + 1, tick.output.size))
-        self.U = np.zeros((n_steps + 1, tick.inputs.size))
+        # every row is written (sample 0, the steps, the repeated last input row): no zeroing
+        self.X = np.empty((n_steps + 1, tick.state.size))
+        self.Y = np.empty((n_steps + 1, tick.output.size))
+        self.U = np.empty((n_steps + 1, tick.inputs.size))
 
     def sample(self, i: int, sim: Any) -> None:
         """Sample i after tick i: the state, the published outputs, and (for i >= 1) what the
@@ -93,8 +94,9 @@ class _Recorder:
         t = sim.t0 + (self.n0 + np.arange(n + 1)) * sim.dt
 
         def cut(M: np.ndarray, slots: list) -> dict:
-            return {s.name: (M[:, s.offset].copy() if s.size == 1 else M[:, s.index].copy())
-                    for s in slots}
+            # column views of the recorder's own arrays (a copy per slot cost more than the
+            # C loop's ticks); each slot's array is its own, nothing else writes them
+            return {s.name: (M[:, s.offset] if s.size == 1 else M[:, s.index]) for s in slots}
 
         fresh = {}
         for s in self.cols["output"]:

@@ -71,7 +71,9 @@ int manta_rt_step(manta_rt *rt) {
     } else if (RT_NU) {
         memcpy(rt->u_applied, rt->u, sizeof(double) * RT_NU);
     }
-    if (rt->noise_on && RT_NW) {
+    if (rt->noise_on && RT_NW) {   /* scalar: 64-bit products are cheap one at a time, and
+                                     AVX2 lanes (manta_rng_lanes.h) pay off only where the
+                                     counter's mix is shared (N copies) */
         manta_rng_block(manta_rng_key(rt->seed), (uint64_t)(n + 1), RT_NW, RT_SIGMA, rt->w);
     }
     rt_eval(rt, rt->t0 + (double)n * RT_DT);
