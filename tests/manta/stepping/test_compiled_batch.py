@@ -14,7 +14,7 @@ from manta.runtime import rng
 from manta.stepping.compiled import CBatchRuntime
 from manta.stepping.rules import Runtime
 from quadrotor import hover_throttle, throttles
-from test_runtime_c_step import DT, _world
+from sampled_world import DT, sampled_world as _world
 
 
 def _pair(n: int, **kw):

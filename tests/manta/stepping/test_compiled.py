@@ -6,39 +6,16 @@ from __future__ import annotations
 
 import math
 
-import casadi as ca
 import numpy as np
 import pytest
 
 from manta import Sim, World
-from manta.ir import CraftFrame, Scalar, Wrench
-from manta.parts import Input, Output, Part, PartUpdate
 from manta.runtime import c_step
 from manta.stepping.compiled import CRuntime
 from manta.stepping.rules import Runtime
 from manta.trace.layout import UnknownNameError
-from quadrotor import add_quadrotor, environment, hover_throttle, throttles
-
-DT = 0.004
-
-
-class _Sampled(Part):
-    """A rated input (latched at 30 Hz) echoed by a rated output (held at 7 Hz) and an
-    unrated one: windows that do not divide dt evenly. `root` = sqrt(scale) goes non-finite
-    from a finite state (scale < 0)."""
-
-    cmd = Input(0.0)
-    scale = Input(1.0)
-    echo = Output()
-    live = Output()
-    root = Output()
-
-    def update(self, ctx):
-        c = Scalar.coerce(self.cmd)
-        root = Scalar(ca.sqrt(Scalar.coerce(self.scale).sx))
-        return PartUpdate(Wrench.zero(CraftFrame),
-                          outputs={"echo": c * 2.0, "live": c + 1.0, "root": root},
-                          rates={"cmd": 30.0, "echo": 7.0})
+from quadrotor import hover_throttle, throttles
+from sampled_world import DT, sampled_world as _world
 
 
 @pytest.fixture(params=["extension", "ctypes"], autouse=True)
@@ -49,13 +26,6 @@ def call_path(request, monkeypatch):
     elif c_step.fastcall() is None:
         pytest.skip("the _manta_fastcall extension did not build here (no Python.h?)")
     return request.param
-
-
-def _world() -> World:
-    world = environment(ground=False)
-    quad = add_quadrotor(world, "quad")
-    quad.add(_Sampled("s"))
-    return world
 
 
 def _pair(world: World, seed: int = 4) -> tuple[Sim, Sim]:
