@@ -173,7 +173,7 @@ def bench_batch(batch: int, ticks: int) -> dict[str, float]:
     sim.step(u)
     out = {"backend": sim.backend, "step": batch / best(lambda: sim.step(u), 5, repeat=40)}
     run = best(lambda: sim.run(ticks * DT, inputs=u, record=["quad.position"], every=ticks),
-               1, repeat=3) / ticks
+               1, repeat=20) / ticks
     out["run"] = batch / run
     k = sim.kernel
     if hasattr(k, "begin"):   # the SIMD kernel's C tick, taken apart
@@ -320,7 +320,7 @@ def main(argv: list[str] | None = None) -> int:
             _row("  4 float inputs written from a dict", f"{sim['ext_inputs'] * US:.3f} us")
         _row("  a ctypes call (the floor without extension)", f"{sim['ctypes_call'] * US:.3f} us")
         _row("  numpy a[:] = u (4 floats)", f"{sim['numpy_set'] * US:.3f} us")
-    bat = bench_batch(1000, max(n // 40, 50))
+    bat = bench_batch(1000, 50)
     _row(f"Sim(batch=1000) step, default ({bat['backend']})",
          f"{bat['step'] / 1e6:.2f} M/s", "craft-steps/s, target >= 10 M",
          _check(bat["step"] >= 10e6))

@@ -1,15 +1,16 @@
 """The runtime's step rules as generated C: one C call per Python step (`Sim.step`,
 `Sim.advance`) and a C loop for `Sim.run`.
 
-`build(tick, sigma=...)` writes one C file per tick: a model table (sizes, dt, the rates of every input
-and output component, the noise sigmas), casadi's C of the tick's step, manta's noise generator
-(`csrc/manta_rng.h`), the rate schedule (`csrc/manta_schedule.h`) and the
-model-independent rules (`csrc/manta_runtime.c`); it is compiled
-once and cached by its source hash (casadi's part by the graph's hash, so a second process does
-not generate it again). `CKernel` holds one copy's named buffers and the C state over them;
-`manta.stepping.compiled.CRuntime` is the `Runtime` whose `advance` and `run_ticks` are those C
-calls. `Runtime` itself (manta/stepping/rules.py) stays the reference: the tests check the two
-bit for bit (tests/runtime/).
+`build(tick, sigma=...)` writes one C file per tick: a model table (sizes, dt, the rates of
+every input and output component, the noise sigmas), casadi's C of the tick's step, manta's
+noise generator (`csrc/manta_rng.h`), the rate schedule (`csrc/manta_schedule.h`) and the
+model-independent rules (`csrc/manta_runtime.c`). It is compiled once and cached by its source
+hash (casadi's part by the graph's hash, so a second process does not generate it again).
+`CKernel` holds one copy's named buffers and the C state over them, and the `_manta_fastcall`
+stepper (`fastcall`, csrc/manta_fastcall.c) that calls it without ctypes where it builds;
+`manta.stepping.compiled.CRuntime` is the `Runtime` whose `advance` and `run_ticks` are those
+C calls. `Runtime` itself (manta/stepping/rules.py) stays the reference: the tests check the
+two bit for bit (tests/manta/stepping/test_compiled*.py).
 """
 from __future__ import annotations
 
@@ -17,7 +18,9 @@ import ctypes
 import functools
 import importlib.machinery
 import importlib.util
+import os
 import sysconfig
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -112,7 +115,7 @@ def _tick_c(tick: Any, fn: ca.Function) -> str:
     if path.exists():
         return path.read_text()
     src = generate_c(fn, "rt_tick_step")
-    tmp = path.with_suffix(f".{id(src)}.tmp")
+    tmp = path.with_suffix(f".{os.getpid()}.tmp")
     tmp.write_text(src)
     tmp.replace(path)
     return src
@@ -138,7 +141,14 @@ def build(tick: Any, *, sigma: np.ndarray) -> CTick | None:
     if compiler() is None:
         return None
     so = compile_shared(source(tick, sigma=sigma), "manta_rt", flags=_FLAGS)
-    return None if so is None else _load(str(so))
+    if so is None:
+        return None
+    try:
+        return _load(str(so))
+    except OSError as e:   # a library that does not load, or whose state layout disagrees
+        warnings.warn(f"manta: the C runtime did not load ({e}); using the casadi VM",
+                      RuntimeWarning, stacklevel=2)
+        return None
 
 
 @functools.lru_cache(maxsize=1)
