@@ -69,6 +69,7 @@ class CRuntime(_FreshMask, Runtime):
                                                                       kernel.addr)
         self._c_outputs = stepper.outputs if stepper else None
         self._c_inputs = stepper.set_inputs if stepper else None
+        self._c_step_outputs = stepper.step_outputs if stepper else None
 
     # the counters live in the C state
     @property
@@ -101,6 +102,18 @@ class CRuntime(_FreshMask, Runtime):
         (anything else, errors included, is the reference's code)."""
         if self._c_inputs is None or not self._c_inputs(inputs):
             super().set_inputs(inputs)
+
+    def step_dict(self, inputs: Mapping[str, Any] | None = None) -> dict[str, np.ndarray]:
+        """Runtime.step_dict in one extension call where it can (float scalar inputs)."""
+        if self._c_step_outputs is None:
+            return super().step_dict(inputs)
+        y = self._c_step_outputs(inputs)
+        if y is NotImplemented:   # inputs the extension leaves to the reference's code
+            Runtime.set_inputs(self, inputs)
+            y = self._c_step_outputs(None)
+        if y is None:
+            raise FloatingPointError(self._nonfinite_message())
+        return y
 
     def output_dict(self) -> dict[str, np.ndarray]:
         """Runtime.output_dict, built in C where the extension is there."""

@@ -389,6 +389,13 @@ class Runtime:
             y[~ok] = np.nan
             self.fresh = self.schedule.publish(self.n, y, self.held)
 
+    def step_dict(self, inputs: Mapping[str, Any] | None = None) -> dict[str, np.ndarray]:
+        """`Sim.step`: merge `inputs`, one tick, the published outputs as `output_dict`."""
+        if inputs:
+            self.set_inputs(inputs)
+        self.advance()
+        return self.output_dict()
+
     def output_dict(self) -> dict[str, np.ndarray]:
         """One copy's published outputs by slot name: (size,) arrays, a one-component slot a
         float64 scalar; copies (they keep their values over later steps)."""

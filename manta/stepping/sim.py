@@ -64,11 +64,7 @@ class Sim(RuntimeView):
     # -- stepping ---------------------------------------------------------------------
     def step(self, inputs: Mapping[str, Any] | None = None) -> dict[str, np.ndarray]:
         """Advance one tick; return the outputs at the new time (held where rated)."""
-        rt = self.runtime
-        if inputs:
-            rt.set_inputs(inputs)
-        rt.advance()
-        return rt.output_dict()
+        return self.runtime.step_dict(inputs)
 
     # -- long runs --------------------------------------------------------------------
     def run(self, duration: float, *, inputs: Mapping[str, Any] | Callable | None = None,

@@ -9,7 +9,10 @@
  *                     numpy float64 scalar for a one-component slot}, copies of `held`;
  *   set_inputs(d)     True after writing d's values into the user's inputs when every name is
  *                     a scalar input slot and every value a finite float; else False and
- *                     nothing written (the Python runtime then does it, with its errors).
+ *                     nothing written (the Python runtime then does it, with its errors);
+ *   step_outputs(d)   `Sim.step` in one call: set_inputs(d) (d None or empty: none), step(),
+ *                     outputs(); NotImplemented when set_inputs said False (nothing done),
+ *                     None when the tick was refused.
  *
  * Model-independent: built once per Python and numpy version, cached like every build. */
 #define PY_SSIZE_T_CLEAN
@@ -152,11 +155,26 @@ static PyObject *Stepper_set_inputs(Stepper *s, PyObject *d) {
     Py_RETURN_TRUE;
 }
 
+static PyObject *Stepper_step_outputs(Stepper *s, PyObject *d) {
+    if (d != Py_None && (!PyDict_Check(d) || PyDict_GET_SIZE(d) > 0)) {
+        PyObject *done = Stepper_set_inputs(s, d);
+        int written;
+        if (done == NULL) return NULL;
+        written = done == Py_True;
+        Py_DECREF(done);
+        if (!written) Py_RETURN_NOTIMPLEMENTED;
+    }
+    if (s->step(s->state)) Py_RETURN_NONE;
+    return Stepper_outputs(s, NULL);
+}
+
 static PyMethodDef Stepper_methods[] = {
     {"step", (PyCFunction)Stepper_step, METH_NOARGS, "One tick: 0, or 1 when refused."},
     {"outputs", (PyCFunction)Stepper_outputs, METH_NOARGS, "The published outputs, a dict."},
     {"set_inputs", (PyCFunction)Stepper_set_inputs, METH_O,
      "Write scalar float inputs; False (nothing written) for anything else."},
+    {"step_outputs", (PyCFunction)Stepper_step_outputs, METH_O,
+     "set_inputs, step and outputs in one call (NotImplemented / None: see the module)."},
     {NULL, NULL, 0, NULL}};
 
 static PyTypeObject StepperType = {
