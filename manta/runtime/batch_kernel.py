@@ -136,6 +136,21 @@ class SimdKernel:
         self._parallel(self._lib.manta_batch_end, self._tick_blocks)
         self.commit(None)
 
+    def tick(self, n: int, t0: float, noise: bool) -> int:
+        """`begin`, and where no copy is refused `end` too: one C call on one thread. Returns
+        begin's count; nonzero means the tick is begun, not ended (the caller decides)."""
+        if self._pool is not None:   # blocks end together, or none does
+            bad = self.begin(n, t0, noise)
+            if not bad:
+                self.end()
+            return bad
+        st = self.state
+        st.n, st.t0, st.noise_on = n, t0, int(noise)
+        bad = self._lib.manta_batch_tick(*self._tick_blocks[0])
+        if not bad:
+            self.commit(None)
+        return bad
+
     def fill_noise(self, seeds: np.ndarray, block: int, sigma: np.ndarray) -> None:
         seeds = np.ascontiguousarray(seeds, dtype=np.int64)
         sig = np.ascontiguousarray(sigma, dtype=float)
@@ -196,6 +211,8 @@ def build(tick: Any, batch: int, threads: int = 1) -> tuple[SimdKernel | None, s
     lib.manta_batch_begin.restype = ctypes.c_int64
     lib.manta_batch_begin.argtypes = [ctypes.c_void_p, ctypes.c_long, ctypes.c_long]
     lib.manta_batch_end.restype = None
+    lib.manta_batch_tick.restype = ctypes.c_int64
+    lib.manta_batch_tick.argtypes = [ctypes.c_void_p, ctypes.c_long, ctypes.c_long]
     lib.manta_batch_end.argtypes = [ctypes.c_void_p, ctypes.c_long, ctypes.c_long]
     lib.manta_batch_struct_size.restype = ctypes.c_int64
     if lib.manta_batch_struct_size() != ctypes.sizeof(BatchState):

@@ -3,7 +3,8 @@
 - `CRuntime` (one copy) by the tick's generated C runtime (`manta.runtime.c_step`): `advance`
   is one C call, `run_ticks` one C loop over k ticks;
 - `CBatchRuntime` (N copies) by the batch kernel's C tick (`manta.runtime.batch_kernel`):
-  `advance` is two C calls (begin: latch, noise, step, check; end: hold, publish, commit).
+  `advance` is one C call (latch, noise, step, check, hold, publish, commit), two where a copy
+  is refused (nothing is committed before the runtime decides to raise or mark).
 
 Start values, inputs and errors are Runtime's own code. `Runtime` stays the reference (the VM
 backend): tests/runtime/ checks them bit for bit."""
@@ -172,7 +173,7 @@ class CBatchRuntime(_FreshMask, Runtime):
         """One tick of every copy in C; a refused copy raises before anything is committed
         (nonfinite="raise") or is frozen and flagged in `diverged` ("mark")."""
         k = self.kernel
-        if k.begin(self.n, self.t0, self.noise_enabled):
+        if k.tick(self.n, self.t0, self.noise_enabled):   # a copy refused: begun, not ended
             self._mark_nonfinite(k.ok.view(bool))
-        k.end()
+            k.end()
         self.n += 1

@@ -9,7 +9,8 @@
  *     diverged before; returns how many copies are not ok;
  *   manta_batch_end: copies not ok keep their state (x_next = x) and publish NaN outputs; the
  *     outputs due at n + 1 are published into `held` (sample-and-hold), fresh[s] set per
- *     output slot. The caller then swaps x and x_next (the commit) and counts the tick.
+ *     output slot. The caller then swaps x and x_next (the commit) and counts the tick;
+ *   manta_batch_tick: both in one call where no copy is refused (one C call per step).
  * Appended to the kernel's C after manta_rng.h, manta_rng_lanes.h, manta_schedule.h and
  * manta_batch_step. */
 
@@ -65,4 +66,12 @@ void manta_batch_end(manta_batch *b, long lo, long n) {
     for (s = 0; s < (int)b->n_out_slots; ++s) {
         b->fresh[s] = (unsigned char)manta_due(b->n + 1, b->dt, b->y_slot_rate[s]);
     }
+}
+
+/* One whole tick of copies lo .. lo + n - 1 in one call: begin, and end where every copy is
+ * ok (the common case); returns begin's count (nonzero: the caller decides, then ends). */
+int64_t manta_batch_tick(manta_batch *b, long lo, long n) {
+    int64_t bad = manta_batch_begin(b, lo, n);
+    if (bad == 0) manta_batch_end(b, lo, n);
+    return bad;
 }
