@@ -405,10 +405,18 @@ class Runtime:
     def read_only_view(self, what: str) -> np.ndarray:
         """A read-only live view of buffer `what` ("x", "u_applied" or "held"), made once
         and again only when the buffer is another array (a batch kernel swaps its states)."""
-        a = self.x if what == "x" else self.u_applied if what == "u_applied" else self.held
+        a = getattr(self, what)
         view = self._views.get(what)
         if view is None or view.base is not a:
             view = self._views[what] = read_only(a)
+        return view
+
+    @property
+    def held_view(self) -> np.ndarray:
+        """`read_only_view("held")`, the array loop's `sim.y` (its hot path)."""
+        view = self._views.get("held")
+        if view is None or view.base is not self.held:
+            view = self.read_only_view("held")
         return view
 
     def count_tick(self) -> None:
@@ -585,7 +593,7 @@ class RuntimeView:
     def y(self) -> np.ndarray:
         """The published outputs ((ny,) or (N, ny), held where rated, components named by
         `output_names`), a read-only live view."""
-        return self.runtime.read_only_view("held")
+        return self.runtime.held_view
 
 
 def read_only(a: np.ndarray) -> np.ndarray:
