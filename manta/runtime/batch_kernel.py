@@ -57,13 +57,17 @@ _BATCH_FIELDS = ("t", "x", "u_user", "u", "w", "p", "x_next", "y", "check", "hel
                  "sigma", "u_rate", "y_rate", "y_slot_rate", "ok", "diverged", "fresh")
 
 
+_BATCH_STATE: list[tuple[str, type[ctypes._SimpleCData[Any]]]] = [
+    *[(name, ctypes.c_void_p) for name in _BATCH_FIELDS],
+    *[(name, ctypes.c_int64) for name in ("n", "nx", "nu", "nw", "ny", "n_out_slots", "stride",
+                                          "noise_on")],
+    ("t0", ctypes.c_double), ("dt", ctypes.c_double)]
+
+
 class BatchState(ctypes.Structure):
     """The ctypes mirror of `manta_batch` (csrc/manta_batch_tick.c)."""
 
-    _fields_ = [(name, ctypes.c_void_p) for name in _BATCH_FIELDS] + [
-        (name, ctypes.c_int64) for name in ("n", "nx", "nu", "nw", "ny", "n_out_slots",
-                                            "stride", "noise_on")] + [
-        ("t0", ctypes.c_double), ("dt", ctypes.c_double)]
+    _fields_ = _BATCH_STATE
 
 
 class SimdKernel:

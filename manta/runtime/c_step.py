@@ -36,14 +36,17 @@ _FLAGS = ("-O2", "-ffp-contract=off", "-fno-math-errno")
 _BUFFERS = ("x", "x_next", "u", "u_applied", "w", "p", "y", "held", "fresh")
 
 
+_RT_FIELDS: list[tuple[str, type[ctypes._SimpleCData[Any]]]] = [
+    *[(name, ctypes.c_void_p) for name in _BUFFERS],
+    ("n", ctypes.c_int64), ("t0", ctypes.c_double), ("seed", ctypes.c_int64),
+    ("noise_on", ctypes.c_int64), ("err_what", ctypes.c_int64), ("err_index", ctypes.c_int64)]
+
+
 class RtState(ctypes.Structure):
     """The ctypes mirror of `manta_rt` (csrc/manta_runtime.c): pointers to the named buffers,
     the tick counter, t0, the seed, the noise switch and the last refusal."""
 
-    _fields_ = [(name, ctypes.c_void_p) for name in _BUFFERS] + [
-        ("n", ctypes.c_int64), ("t0", ctypes.c_double), ("seed", ctypes.c_int64),
-        ("noise_on", ctypes.c_int64), ("err_what", ctypes.c_int64),
-        ("err_index", ctypes.c_int64)]
+    _fields_ = _RT_FIELDS
 
 
 #: what `err_what` names after a refused tick
@@ -61,7 +64,8 @@ class CTick:
         self.step = lib.manta_rt_step
         self.step.argtypes, self.step.restype = [ctypes.c_void_p], ctypes.c_int
         self.run = lib.manta_rt_run
-        self.run.argtypes = [ctypes.c_void_p, ctypes.c_int64] + [ctypes.c_void_p] * 3
+        self.run.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_void_p, ctypes.c_void_p,
+                             ctypes.c_void_p]
         self.run.restype = ctypes.c_int64
         self.eval = lib.manta_rt_eval
         self.eval.argtypes, self.eval.restype = [ctypes.c_void_p], None

@@ -11,7 +11,7 @@ backend): tests/runtime/ checks them bit for bit."""
 from __future__ import annotations
 
 import functools
-from typing import Any, Mapping
+from typing import Any, Mapping, cast
 
 import numpy as np
 
@@ -110,7 +110,7 @@ class CRuntime(_FreshMask, Runtime):
             return super().step_dict(inputs)
         y = self._c_step_outputs(inputs)
         if y is NotImplemented:   # inputs the extension leaves to the reference's code
-            Runtime.set_inputs(self, inputs)
+            Runtime.set_inputs(self, inputs or {})
             y = self._c_step_outputs(None)
         if y is None:
             raise FloatingPointError(self._nonfinite_message())
@@ -156,23 +156,25 @@ class CBatchRuntime(_FreshMask, Runtime):
                  noise: bool = True, initial_outputs: Any = None,
                  nonfinite: str = "raise") -> None:
         self._init_fresh(tick, np.ones(len(tick.output.slots), dtype=np.uint8))
+        self._simd = kernel   # typed: the Kernel protocol has no C tick
         super().__init__(tick, kernel=kernel, who=who, copies=copies, seed=seed, noise=noise,
                          initial_outputs=initial_outputs, nonfinite=nonfinite)
         self.u = np.zeros((copies, tick.inputs.size), order="F")
         self.held = np.zeros((copies, tick.output.size), order="F")
-        kernel.bind(u_user=self.u, held=self.held, diverged=self.diverged, fresh=self._fresh_mask,
+        kernel.bind(u_user=self.u, held=self.held, fresh=self._fresh_mask,
+                    diverged=cast(np.ndarray, self.diverged),
                     sigma=np.ascontiguousarray(self.sigma, dtype=float),
                     u_rate=component_rates(tick.inputs), y_rate=component_rates(tick.output),
                     y_slot_rate=np.array([s.rate or 0.0 for s in tick.output.slots] or [0.0]))
 
     def _set_seed(self, seed: int) -> None:
         super()._set_seed(seed)
-        self.kernel.bind(keys=rng.seed_key(self.seeds))
+        self._simd.bind(keys=rng.seed_key(cast(np.ndarray, self.seeds)))
 
     def advance(self) -> None:
         """One tick of every copy in C; a refused copy raises before anything is committed
         (nonfinite="raise") or is frozen and flagged in `diverged` ("mark")."""
-        k = self.kernel
+        k = self._simd
         if k.tick(self.n, self.t0, self.noise_enabled):   # a copy refused: begun, not ended
             self._mark_nonfinite(k.ok.view(bool))
             k.end()
