@@ -8,7 +8,7 @@ buffers (`StepKernel`) and `Sim.run` uses a compiled rollout.
 """
 from __future__ import annotations
 
-from typing import Any, Callable, Iterable, Mapping
+from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping
 
 import casadi as ca
 import numpy as np
@@ -19,6 +19,10 @@ from .compiled import CRuntime
 from .rules import Runtime, RuntimeView, steps_for
 from .noise import NoiseDriver
 from .trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from ..trace.tick import Tick
+    from ..world import World
 
 _RUN_CHUNK = 1000  # ticks per compiled rollout call in Sim.run
 
@@ -44,7 +48,7 @@ class Sim(RuntimeView):
         from .batch import BatchSim
         return BatchSim(*args, batch=batch, **kwargs)
 
-    def __init__(self, world: Any, dt: float, *, integrator: str = "rk4", seed: int | None = None,
+    def __init__(self, world: World, dt: float, *, integrator: str = "rk4", seed: int | None = None,
                  noise: bool = True, backend: str = "auto", parameters: Any = (),
                  batch: None = None) -> None:
         backend = resolve(backend)
@@ -128,6 +132,7 @@ class Sim(RuntimeView):
         """k ticks in one call of the compiled rollout; the runtime latches the inputs of the
         block before and checks, holds and commits it after."""
         rt = self.runtime
+        assert rt.noise is not None     # one copy: its own noise stream
         ev = self._rollout_evaluator(k)
         ns, U = rt.block_inputs(k)
         ev.args[0][:] = rt.x
@@ -159,7 +164,7 @@ class StepKernel:
         self.x[:] = self.x_next
 
 
-def _runtime(tick: Any, backend: str, *, seed: int, noise: bool) -> Runtime:
+def _runtime(tick: Tick, backend: str, *, seed: int, noise: bool) -> Runtime:
     """The runtime of one copy: the C runtime (`CRuntime`: one C call per step) on backend
     "c" where it builds, else `Runtime` over casadi's checked step on `backend`."""
     if backend == "c" and c_step.compiler() is not None:
@@ -173,7 +178,7 @@ def _runtime(tick: Any, backend: str, *, seed: int, noise: bool) -> Runtime:
                    initial_outputs=_outputs_at(tick))
 
 
-def _outputs_at(tick: Any) -> Callable[..., np.ndarray]:
+def _outputs_at(tick: Tick) -> Callable[..., np.ndarray]:
     """outputs(t, x, u, w, p) of one copy (the initial outputs of a reset)."""
     ev = Evaluator(tick.outputs)
 
