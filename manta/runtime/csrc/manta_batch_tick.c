@@ -1,0 +1,77 @@
+/* The step rules of manta/stepping/rules.py (`Runtime` of N copies) for the batch kernel:
+ * N copies stored copy-minor (component j of copy i at [j * S + i]), one tick in two calls
+ * so that nothing is committed when a copy fails under nonfinite="raise":
+ *
+ *   manta_batch_begin: latch the rated inputs due at tick n (manta_schedule.h), t = t0 + n dt,
+ *     noise block n + 1 (channel j of copy i = sigma[j] normal(seed_i, (n + 1) nw + j), the
+ *     counter's mix hoisted out of the loop over copies: the same numbers as manta_rng.h's
+ *     manta_rng_block), the step, and ok[i] = the copy's check is finite and it has not
+ *     diverged before; returns how many copies are not ok;
+ *   manta_batch_end: copies not ok keep their state (x_next = x) and publish NaN outputs; the
+ *     outputs due at n + 1 are published into `held` (sample-and-hold), fresh[s] set per
+ *     output slot. The caller then swaps x and x_next (the commit) and counts the tick;
+ *   manta_batch_tick: both in one call where no copy is refused (one C call per step).
+ * Appended to the kernel's C after manta_rng.h, manta_rng_lanes.h, manta_schedule.h and
+ * manta_batch_step. */
+
+/* Every field 8 bytes wide (the ctypes mirror is batch_kernel.BatchState). */
+typedef struct {
+    double *t, *x, *u_user, *u, *w, *p, *x_next, *y, *check, *held;
+    const uint64_t *keys;     /* manta_rng_key(seed_i) */
+    const double *sigma, *u_rate, *y_rate, *y_slot_rate;   /* rate 0: every tick */
+    unsigned char *ok, *diverged, *fresh;
+    int64_t n, nx, nu, nw, ny, n_out_slots, stride, noise_on;
+    double t0, dt;
+} manta_batch;
+
+int64_t manta_batch_struct_size(void) { return (int64_t)sizeof(manta_batch); }
+
+/* w[j*S + i] = sigma[j] * normal(key_i, block*nw + j), copies lo .. lo + n - 1: the numbers
+ * of manta_rng_block, four copies at a time (manta_rng_lanes.h), the counter's mix hoisted
+ * out of the copies (bits(k, c) = mix(k ^ mix(c))). */
+static void batch_noise(const manta_batch *b, uint64_t block, long lo, long n) {
+    long S = (long)b->stride;
+    int j;
+    for (j = 0; j < (int)b->nw; ++j) {
+        uint64_t c = block * (uint64_t)b->nw + (uint64_t)j, mc = manta_rng_mix(c);
+        manta_lanes_fill(b->w + (long)j * S + lo, b->keys + lo, 1, &c, &mc, 0, n,
+                         b->sigma + j, 0);
+    }
+}
+
+int64_t manta_batch_begin(manta_batch *b, long lo, long n) {
+    long S = (long)b->stride, i;
+    int64_t bad = 0;
+    double t = b->t0 + (double)b->n * b->dt;
+    manta_copy_due(b->u, b->u_user, b->u_rate, (int)b->nu, b->n, b->dt, S, lo, n);
+    for (i = lo; i < lo + n; ++i) b->t[i] = t;
+    if (b->noise_on && b->nw) batch_noise(b, (uint64_t)(b->n + 1), lo, n);
+    manta_batch_step(b->t, b->x, b->u, b->w, b->p, b->x_next, b->y, b->check, S, lo, n);
+    for (i = lo; i < lo + n; ++i) {
+        b->ok[i] = (unsigned char)(isfinite(b->check[i]) && !b->diverged[i]);
+        bad += !b->ok[i];
+    }
+    return bad;
+}
+
+void manta_batch_end(manta_batch *b, long lo, long n) {
+    long S = (long)b->stride, i;
+    int j, s;
+    for (i = lo; i < lo + n; ++i) {
+        if (b->ok[i]) continue;
+        for (j = 0; j < (int)b->nx; ++j) b->x_next[(long)j * S + i] = b->x[(long)j * S + i];
+        for (j = 0; j < (int)b->ny; ++j) b->y[(long)j * S + i] = NAN;
+    }
+    manta_copy_due(b->held, b->y, b->y_rate, (int)b->ny, b->n + 1, b->dt, S, lo, n);
+    for (s = 0; s < (int)b->n_out_slots; ++s) {
+        b->fresh[s] = (unsigned char)manta_due(b->n + 1, b->dt, b->y_slot_rate[s]);
+    }
+}
+
+/* One whole tick of copies lo .. lo + n - 1 in one call: begin, and end where every copy is
+ * ok (the common case); returns begin's count (nonzero: the caller decides, then ends). */
+int64_t manta_batch_tick(manta_batch *b, long lo, long n) {
+    int64_t bad = manta_batch_begin(b, lo, n);
+    if (bad == 0) manta_batch_end(b, lo, n);
+    return bad;
+}
