@@ -1,6 +1,7 @@
 """examples/px4_plane.py's flight physics against closed forms from its wing coefficients:
 the trimmed glide (its ratio and speed from the lift and drag at the trim angle of attack), the
-stall (the lift curve's peak and the stall speed), and the runway (it rests on its wheels)."""
+stall (the lift curve's peak and the stall speed), and the runway (it rests on its wheels, and
+its takeoff roll has the closed-form distance)."""
 from __future__ import annotations
 
 import math
@@ -124,6 +125,47 @@ def test_it_rests_on_its_wheels_and_rolls_freely():
     c = 3 * P.WHEEL_FRICTION
     closed = thrust / c * (1 - math.exp(-c * 2.0 / P.TOTAL_MASS))   # drag of the air aside
     assert v == pytest.approx(closed, rel=0.05)
+
+
+def roll_distance(v0: float, v1: float, *, thrust: float, drag_k: float, friction: float
+                  ) -> float:
+    """Runway distance (m) from v0 to v1 m/s under constant thrust T, air drag k v^2 and the
+    wheels' viscous friction c v: m v dv / ds = T - c v - k v^2 = k (r2 - v)(v - r1) with the
+    roots r1 < 0 < r2, so s = (m / k) [A ln((r2 - v0) / (r2 - v1)) + B ln((v1 - r1) / (v0 - r1))]
+    with A = r2 / (r2 - r1), B = r1 / (r2 - r1) (partial fractions)."""
+    disc = math.sqrt(friction ** 2 + 4 * drag_k * thrust)
+    r2, r1 = (-friction + disc) / (2 * drag_k), (-friction - disc) / (2 * drag_k)
+    a, b = r2 / (r2 - r1), r1 / (r2 - r1)
+    return P.TOTAL_MASS / drag_k * (a * math.log((r2 - v0) / (r2 - v1))
+                                    + b * math.log((v1 - r1) / (v0 - r1)))
+
+
+def test_the_takeoff_roll_has_the_closed_form_distance():
+    """At a constant throttle the plane rolls down the runway as m dv/dt = T - c v - k v^2 (k
+    from the surfaces' drag at the ground attitude, c the three wheels' viscous friction): the
+    distance between two speeds is the closed form's; it leaves the runway no slower than the
+    speed at which the wing at that attitude carries the weight."""
+    sim = Sim(P.build(noise=False), dt=DT)
+    sim.run(1.0)                                    # settled on its wheels
+    rest = float(sim.state["plane.position"][2])
+    throttle = 0.25
+    sim.set_inputs({"plane.propeller.throttle": throttle})
+    traj = sim.run(6.0)
+    x, z, v = (traj["plane.position"][:, 0], traj["plane.position"][:, 2],
+               traj["plane.velocity"][:, 0])
+    lift_1, drag_1 = lift_and_drag(0.0, 1.0)        # per (m/s)^2 at the ground attitude
+    liftoff_speed = math.sqrt(P.TOTAL_MASS * P.G / lift_1)
+    off = int(np.flatnonzero(z > rest + 0.01)[0])   # the wheels 1 cm above their rest
+    # from 1 m/s (the motor lag long settled) to 90 % of the lift-off speed
+    v0, v1 = 1.0, 0.9 * liftoff_speed
+    rolled = np.interp(v1, v[:off], x[:off]) - np.interp(v0, v[:off], x[:off])
+    closed = roll_distance(v0, v1, thrust=P.MAX_THRUST * throttle ** 2, drag_k=drag_1,
+                           friction=3 * P.WHEEL_FRICTION)
+    assert rolled == pytest.approx(closed, rel=0.01)
+    # the wing's lift behind the centre of mass presses the nose wheel down (the pitch falls
+    # on the roll), so it lifts off later than at the ground attitude, never earlier
+    assert v[off] > liftoff_speed
+    assert P.flight_angles(traj)["pitch"][off] < P.flight_angles(traj)["pitch"][0]
 
 
 def test_its_main_writes_the_glide_plot(tmp_path, monkeypatch, capsys):
