@@ -88,6 +88,32 @@ def hello(w: Wire, request_state: bool) -> None:
         w.send(mavlink.MAVLink_command_long_message(0, 0, 511, 0, 115, 5000, 0, 0, 0, 0, 0))
 
 
+def messages(w: Wire, out: dict, *, ticks: int, recv_timeout: float):
+    """Every message from the simulator until `ticks` HIL_SENSOR have come (counted in
+    out["sensor"]) or it goes quiet (out["closed_by_sim"]: whether it closed): a HIL_SENSOR as
+    (its index, message), any other message as (None, message)."""
+    while out["sensor"] < ticks:
+        m = w.next(recv_timeout)
+        if m is None:
+            out["closed_by_sim"] = w.closed
+            return
+        if m.get_type() == "HIL_SENSOR":
+            out["sensor"] += 1
+            yield out["sensor"] - 1, m
+        else:
+            yield None, m
+
+
+def send_controls(w: Wire, sensor, controls: list[float], *, armed: bool, out: dict) -> None:
+    """Answer one HIL_SENSOR as PX4 does: HIL_ACTUATOR_CONTROLS stamped with the sensor's
+    time (PX4's lockstep clock), 16 controls, mode armed | custom or 0; counted in
+    out["answered"]."""
+    padded = list(controls) + [0.0] * (16 - len(controls))
+    w.send(mavlink.MAVLink_hil_actuator_controls_message(sensor.time_usec, padded,
+                                                        128 | 1 if armed else 0, 1))
+    out["answered"] += 1
+
+
 def euler(q) -> tuple[float, float, float]:
     w, x, y, z = q
     return (math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)),
@@ -149,11 +175,7 @@ def fly(args) -> dict:
     ctl = Controller(args.hover, args.target_up)
     last_t = last_gps = None
     home_up = None
-    while out["sensor"] < args.ticks:
-        m = w.next(args.recv_timeout)
-        if m is None:
-            out["closed_by_sim"] = w.closed
-            break
+    for i, m in messages(w, out, ticks=args.ticks, recv_timeout=args.recv_timeout):
         kind = m.get_type()
         out["first"] = out["first"] or kind
         if args.dump is not None and kind in DUMPED:
@@ -173,9 +195,7 @@ def fly(args) -> dict:
             out["max_tilt_deg"] = max(out["max_tilt_deg"], math.degrees(max(abs(r), abs(p))))
         elif kind == "COMMAND_ACK":
             out["acks"].append([m.command, m.result])
-        elif kind == "HIL_SENSOR":
-            i = out["sensor"]
-            out["sensor"] += 1
+        elif i is not None:
             stream.update(repr((m.time_usec, m.xacc, m.yacc, m.zacc, m.xgyro, m.ygyro, m.zgyro,
                                 m.xmag, m.ymag, m.zmag, m.abs_pressure, m.temperature,
                                 m.fields_updated)).encode())
@@ -241,10 +261,7 @@ def answer(w: Wire, args, i: int, m, ctl: Controller, out: dict) -> None:
         controls = [float("nan")] + controls[1:]
     if i in args.big_at:
         controls = [5.0, -3.0, 1e9, float("inf") if args.inf else 2.0]
-    mode = 128 | 1 if args.armed else 0
-    w.send(mavlink.MAVLink_hil_actuator_controls_message(m.time_usec, controls + [0.0] * 12,
-                                                        mode, 1))
-    out["answered"] += 1
+    send_controls(w, m, controls, armed=args.armed, out=out)
     out["_answered_at"] = time.monotonic()
 
 

@@ -23,7 +23,7 @@ from pathlib import Path
 
 os.environ.setdefault("MAVLINK20", "1")
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from peer import Wire, connect, hello, mavlink  # noqa: E402
+from peer import Wire, connect, hello, messages, send_controls  # noqa: E402
 
 DIFF_PRESSURE = 0x400
 R_AIR = 287.05
@@ -42,19 +42,11 @@ def run(args) -> dict:
     out = {"sensor": 0, "with_diff_pressure": 0, "airspeed": [], "truth_speed": [],
            "gyro": [], "answered": 0}
     truth = None
-    while out["sensor"] < args.ticks:
-        m = w.next(args.recv_timeout)
-        if m is None:
-            out["closed_by_sim"] = w.closed
-            break
-        kind = m.get_type()
-        if kind == "HIL_STATE_QUATERNION":
+    for i, m in messages(w, out, ticks=args.ticks, recv_timeout=args.recv_timeout):
+        if m.get_type() == "HIL_STATE_QUATERNION":
             truth = m.true_airspeed / 100.0
+        if i is None:
             continue
-        if kind != "HIL_SENSOR":
-            continue
-        i = out["sensor"]
-        out["sensor"] += 1
         if m.fields_updated & DIFF_PRESSURE:
             out["with_diff_pressure"] += 1
         out["airspeed"].append(px4_true_airspeed(m.diff_pressure, m.abs_pressure,
@@ -68,8 +60,7 @@ def run(args) -> dict:
         if i >= args.from_tick:
             for ch, value in args.set:
                 controls[ch] = value
-        w.send(mavlink.MAVLink_hil_actuator_controls_message(m.time_usec, controls, 128 | 1, 1))
-        out["answered"] += 1
+        send_controls(w, m, controls, armed=True, out=out)
     w.sock.close()
     return out
 
