@@ -1,0 +1,42 @@
+"""A real PX4 flies examples/px4_plane.py through `manta sitl`: PX4 SITL with
+PX4_SIM_MODEL=gazebo-classic_plane (airframe 1030) takes off from the runway, climbs to
+MIS_TAKEOFF_ALT, loiters, flies a circuit and lands on the mission's NAV_LAND, driven by the
+ground station examples/px4_plane_mission.py: the three commands docs/sitl.md gives. Skips
+without a PX4 SITL build (MANTA_PX4_BUILD, or the one the skip message names)."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+from plane_flight import PLANE, assert_flew_the_mission, fly_mission, port_free
+
+MAP = PLANE.with_name("px4_plane.toml")
+INSTANCE = 3                    # PX4 -i 3: simulator TCP 4563, ground station UDP 18573
+BUILD = ("in PX4-Autopilot, `make px4_sitl` (then MANTA_PX4_BUILD=build/px4_sitl_default), "
+         "or the leaner board of docs/sitl.md's fixed-wing section in /work/peers/px4: "
+         "`cmake -S . -B build/px4_sitl_manta -G Ninja -DCONFIG=px4_sitl_manta && ninja -C "
+         "build/px4_sitl_manta`")
+
+
+def px4_build() -> Path:
+    for candidate in (os.environ.get("MANTA_PX4_BUILD"), "/work/peers/px4/build/px4_sitl_manta",
+                      "/work/peers/px4/build/px4_sitl_default"):
+        if candidate and (Path(candidate) / "bin" / "px4").is_file():
+            return Path(candidate)
+    pytest.skip(f"no PX4 SITL binary; build one: {BUILD}")
+
+
+@pytest.mark.slow
+def test_px4_takes_off_loiters_and_lands_the_plane(tmp_path):
+    build = px4_build()
+    if not port_free(4560 + INSTANCE):
+        pytest.skip(f"TCP {4560 + INSTANCE} is taken (another PX4 instance {INSTANCE}?)")
+    r, rows = fly_mission(
+        tmp_path, sitl_args=["--map", str(MAP), "--port", str(4560 + INSTANCE), "--speed", "max"],
+        autopilot=[str(build / "bin" / "px4"), "-d", "-i", str(INSTANCE), "-w",
+                   str(tmp_path / "autopilot"), str(build / "etc")],
+        env=dict(os.environ, PX4_SIM_MODEL="gazebo-classic_plane"),
+        gcs_args=["--instance", str(INSTANCE)], timeout_s=1500)
+    assert_flew_the_mission(r, rows, loiter_item=1)
+    assert (tmp_path / "flight_1.png").exists()
