@@ -18,7 +18,9 @@ from its LiftDrag plugins to manta parts (body FLU, x forward, the centre of mas
   and the fin (0.02 m^2) are 0.5 m behind;
 - the propeller is Gazebo's motor model: thrust 8.54858e-06 (3500 u)^2 (105 N at full
   throttle, PX4 limits it to FW_THR_MAX 0.6), a reaction torque of 0.01 m per newton, the
-  first-order motor lag of 0.0125 s up / 0.025 s down; mounted at x = 0.3 m (CA_ROTOR0_PX);
+  first-order motor lag of 0.0125 s up / 0.025 s down, and its thrust lapse (the force falls
+  linearly with the airspeed along the axis, to 0 at 25 m/s: without it full throttle's 105 N
+  drove the plane to 64 m/s on PX4's runway takeoff); mounted at x = 0.3 m (CA_ROTOR0_PX);
 - three wheels (Colliders with a low, viscous rolling friction) on a ground plane for the
   runway takeoff, and skids (Colliders) at the wing tips, the tail and the top of the fuselage; IMU, magnetometer and 10 Hz GPS with noise (PX4 will not arm without); an
   AirspeedSensor with Gazebo's 0.01 hPa differential-pressure noise (HIL_SENSOR
@@ -64,6 +66,7 @@ TAIL_X = -0.5
 MAX_THRUST = 8.54858e-06 * 3500.0 ** 2           # N: motorConstant * maxRotVelocity^2
 MOMENT_CONSTANT = 0.01                           # m
 SPIN_UP_TIME, SPIN_DOWN_TIME = 0.0125, 0.025     # s
+ZERO_THRUST_SPEED = 25.0                         # m/s: Gazebo's motor model lapses thrust to 0
 SURFACE_TRAVEL = 0.53                            # rad (the Gazebo joints' limits)
 SERVO = dict(max_deflection=SURFACE_TRAVEL, bandwidth=8.0, rate_limit=math.radians(60) / 0.1,
              stiffness=2.0, damping=0.02, stall_torque=1.0)
@@ -155,7 +158,8 @@ def add_airframe(plane: Craft) -> None:
     plane.add(Thruster("propeller", transform=(0.3, 0.0, 0.0),
                        force_quadratic=(MAX_THRUST, 0.0, 0.0),
                        torque_quadratic=(-MOMENT_CONSTANT * MAX_THRUST, 0.0, 0.0),
-                       spin_up_time=SPIN_UP_TIME, spin_down_time=SPIN_DOWN_TIME))
+                       spin_up_time=SPIN_UP_TIME, spin_down_time=SPIN_DOWN_TIME,
+                       zero_thrust_speed=ZERO_THRUST_SPEED))
 
 
 #: the lifting panels as (name, area, incidence rad, x of the aerodynamic centre), for the

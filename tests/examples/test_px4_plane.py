@@ -122,7 +122,8 @@ def test_it_rests_on_its_wheels_and_rolls_freely():
     sim.set_inputs({"plane.propeller.throttle": math.sqrt(thrust / P.MAX_THRUST)})
     traj = sim.run(2.0)
     v = traj["plane.velocity"][-1, 0]
-    c = 3 * P.WHEEL_FRICTION
+    # the propeller's lapse takes thrust / V0 per m/s: an extra linear drag on the roll
+    c = 3 * P.WHEEL_FRICTION + thrust / P.ZERO_THRUST_SPEED
     closed = thrust / c * (1 - math.exp(-c * 2.0 / P.TOTAL_MASS))   # drag of the air aside
     assert v == pytest.approx(closed, rel=0.05)
 
@@ -142,7 +143,8 @@ def roll_distance(v0: float, v1: float, *, thrust: float, drag_k: float, frictio
 
 def test_the_takeoff_roll_has_the_closed_form_distance():
     """At a constant throttle the plane rolls down the runway as m dv/dt = T - c v - k v^2 (k
-    from the surfaces' drag at the ground attitude, c the three wheels' viscous friction): the
+    from the surfaces' drag at the ground attitude, c the three wheels' viscous friction and the
+    propeller's thrust lapse T / V0): the
     distance between two speeds is the closed form's; it leaves the runway no slower than the
     speed at which the wing at that attitude carries the weight."""
     sim = Sim(P.build(noise=False), dt=DT)
@@ -159,8 +161,10 @@ def test_the_takeoff_roll_has_the_closed_form_distance():
     # from 1 m/s (the motor lag long settled) to 90 % of the lift-off speed
     v0, v1 = 1.0, 0.9 * liftoff_speed
     rolled = np.interp(v1, v[:off], x[:off]) - np.interp(v0, v[:off], x[:off])
-    closed = roll_distance(v0, v1, thrust=P.MAX_THRUST * throttle ** 2, drag_k=drag_1,
-                           friction=3 * P.WHEEL_FRICTION)
+    thrust = P.MAX_THRUST * throttle ** 2
+    # the propeller's lapse, T (1 - v / V0), adds T / V0 to the linear term
+    closed = roll_distance(v0, v1, thrust=thrust, drag_k=drag_1,
+                           friction=3 * P.WHEEL_FRICTION + thrust / P.ZERO_THRUST_SPEED)
     assert rolled == pytest.approx(closed, rel=0.01)
     # the wing's lift behind the centre of mass presses the nose wheel down (the pitch falls
     # on the roll), so it lifts off later than at the ground attitude, never earlier

@@ -1,12 +1,15 @@
 """Thruster: force and reaction torque polynomial (linear + quadratic) in its throttle, with an
-optional first-order motor lag (separate spin-up and spin-down time constants)."""
+optional first-order motor lag (separate spin-up and spin-down time constants) and an optional
+thrust lapse with the airspeed along its axis."""
 from __future__ import annotations
 
 import math
 from typing import Any
 
 import casadi as ca
+import numpy as np
 
+from ...fields import FlowField
 from ...ir.frames import CraftFrame
 from ...ir.values import Scalar, Vec3
 from ...ir.wrench import Wrench
@@ -36,6 +39,13 @@ class Thruster(Part):
 
     so a step from rest reads s = 1 - exp(-k dt / tau) after k ticks (0 stays instantaneous in
     that direction).
+
+    Thrust lapse. With `zero_thrust_speed` V0 > 0 the force (not the reaction torque) is
+    scaled by clamp(1 - |w . f_hat| / V0, 0, 1), w the air's velocity past the mount point
+    (its velocity less the FlowField's, craft frame) and f_hat the force's direction (that of
+    `force_quadratic`, else `force`): PX4's Gazebo motor model ("at 25 m/s the rotor will not
+    produce any force anymore"), which keeps a propeller's craft from accelerating without
+    bound. 0 (the default): no lapse.
     """
 
     force = Parameter((0.0, 0.0, 0.0), manifold="R3", frame=CraftFrame, unit="N",
@@ -49,6 +59,8 @@ class Thruster(Part):
     spin_up_time = Parameter(0.0, unit="s", description="motor lag time constant, speeding up")
     spin_down_time = Parameter(0.0, unit="s",
                                description="motor lag time constant, slowing down")
+    zero_thrust_speed = Parameter(0.0, unit="m/s", description="axial airspeed at which the "
+                                  "thrust has lapsed to 0 (0: no lapse)")
     throttle = Input(0.0, unit="1", description="throttle command")
     spin = State(0.0, unit="1", description="rotor speed as a fraction of full (motor lag)")
     force_noise = WhiteNoise("R3", unit="N", description="white force noise (process)")
@@ -59,6 +71,8 @@ class Thruster(Part):
         for k in ("force", "torque", "force_quadratic", "torque_quadratic"):
             setattr(self, k, vec3_param(getattr(self, k), who=self.who, what=k))
         self.set_motor_lag(spin_up_time=self.spin_up_time, spin_down_time=self.spin_down_time)
+        self.zero_thrust_speed = positive(self.zero_thrust_speed, who=self.who,
+                                          what="zero_thrust_speed")
 
     def set_motor_lag(self, *, spin_up_time: float, spin_down_time: float) -> "Thruster":
         """Set the motor lag's time constants (s, >= 0; both 0: none) before the world is
@@ -84,7 +98,10 @@ class Thruster(Part):
         s = Scalar.coerce(self.spin) if self.lagged else u
         V = Vec3[CraftFrame]
         s2 = s * s
-        f = V.coerce(self.force) * s + V.coerce(self.force_quadratic) * s2 + self.force_noise
+        f = V.coerce(self.force) * s + V.coerce(self.force_quadratic) * s2
+        if self.zero_thrust_speed > 0.0:
+            f = f * self._lapse(ctx)
+        f = f + self.force_noise
         t = V.coerce(self.torque) * s + V.coerce(self.torque_quadratic) * s2 + self.torque_noise
         if not self.lagged:
             return Wrench(f, t)
@@ -92,6 +109,18 @@ class Thruster(Part):
                                                              self.spin_down_time))
         keep = ca.if_else(u.sx > s.sx, keep_up, keep_down)
         return PartUpdate(Wrench(f, t), new_state={"spin": Scalar(u.sx + (s.sx - u.sx) * keep)})
+
+
+    def _lapse(self, ctx: Any) -> Scalar:
+        """clamp(1 - |w . f_hat| / zero_thrust_speed, 0, 1) at the mount point."""
+        axis = np.asarray(self.force_quadratic if any(self.force_quadratic) else self.force,
+                          dtype=float)
+        norm = float(np.linalg.norm(axis))
+        if norm == 0.0:
+            return Scalar(ca.SX(1.0))
+        w = ctx.to_craft(ctx.part_velocity - ctx.field(FlowField).at(ctx.part_position))
+        along = ca.fabs(Vec3[CraftFrame].coerce(tuple(axis / norm)).dot(w).sx)
+        return Scalar(ca.fmin(ca.fmax(1.0 - along / self.zero_thrust_speed, 0.0), 1.0))
 
 
 def _kept(tau: float, dt: float) -> float:
