@@ -18,7 +18,7 @@ one JSON summary on the last line (the test reads it).
 The mission (metres north / east of where the plane stands at boot, altitudes above it; manta's
 plane faces east, the runway takeoff keeps that heading):
   takeoff toward (0, 400) to 30 m; loiter 30 s around (250, 250) at 40 m; (150, -450) at 30 m;
-  (0, -300) at 30 m, the start of the final approach (DO_LAND_START); land at home, eastbound
+  DO_LAND_START; (0, -300) at 30 m, the start of the final approach; land at home, eastbound
   (30 m over 300 m: 5.7 deg, inside the airframe's FW_LND_ANG 8 deg).
 """
 from __future__ import annotations
@@ -62,10 +62,14 @@ def mission_items(autopilot: str) -> list[tuple]:
         (M.MAV_CMD_NAV_TAKEOFF, (10 if home_item else 0, 0, 0, math.nan), 0.0, 400.0, 30.0),
         (M.MAV_CMD_NAV_LOITER_TIME, (30, 0, 0, 0), 250.0, 250.0, 40.0),
         (M.MAV_CMD_NAV_WAYPOINT, (0, 0, 0, math.nan), 150.0, -450.0, 30.0),
-        (M.MAV_CMD_DO_LAND_START, (0, 0, 0, 0), 0.0, -300.0, 0.0),
+        (M.MAV_CMD_DO_LAND_START, (0, 0, 0, 0), 0.0, 0.0, 0.0),
         (M.MAV_CMD_NAV_WAYPOINT, (0, 0, 0, math.nan), 0.0, -300.0, 30.0),
         (M.MAV_CMD_NAV_LAND, (0, 0, 0, math.nan), 0.0, 0.0, 0.0),
     ]
+
+
+#: items without a position, sent in MAV_FRAME_MISSION (PX4 refuses a DO_LAND_START with one)
+POSITIONLESS = {M.MAV_CMD_DO_LAND_START}
 
 
 def link_url(autopilot: str, host: str, instance: int) -> str:
@@ -94,6 +98,7 @@ class GroundStation:
         self.mav = mavutil.mavlink_connection(url, source_system=255, source_component=190,
                                               dialect="common")
         self.lock = threading.Lock()
+        self.target = 1             # the autopilot's system id (PX4 instance i: 1 + i), heard
         self.running = True
         self.period = 1.0 / heartbeat_hz
         self.beat = threading.Thread(target=self._heartbeats, daemon=True)
@@ -116,12 +121,12 @@ class GroundStation:
 
     def command(self, command: int, *params: float) -> None:
         p = list(params) + [0.0] * (7 - len(params))
-        self.send("command_long", 1, 1, command, 0, *p)
+        self.send("command_long", self.target, 1, command, 0, *p)
 
     def upload(self, items: list[tuple], home: tuple[float, float], timeout: float = 30.0
                ) -> None:
         """The mission protocol: MISSION_COUNT, one MISSION_ITEM_INT per request, the ack."""
-        self.send("mission_count", 1, 1, len(items), M.MAV_MISSION_TYPE_MISSION)
+        self.send("mission_count", self.target, 1, len(items), M.MAV_MISSION_TYPE_MISSION)
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             m = self.mav.recv_match(type=["MISSION_REQUEST_INT", "MISSION_REQUEST",
@@ -129,13 +134,17 @@ class GroundStation:
             if m is None:
                 continue
             if m.get_type() == "MISSION_ACK":
-                if m.result != M.MAV_MISSION_ACCEPTED:
-                    raise RuntimeError(f"PX4 refused the mission: MISSION_ACK result {m.result}")
+                if m.type != M.MAV_MISSION_ACCEPTED:
+                    raise RuntimeError("the autopilot refused the mission: MISSION_ACK type "
+                                       f"{m.type} (MAV_MISSION_RESULT)")
                 return
             command, params, north, east, alt = items[m.seq]
-            lat, lon = waypoint(home, north, east)
-            self.send("mission_item_int", 1, 1, m.seq, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-                      command, 0, 1, *params, lat, lon, alt, M.MAV_MISSION_TYPE_MISSION)
+            if command in POSITIONLESS:
+                frame, (lat, lon) = M.MAV_FRAME_MISSION, (0, 0)
+            else:
+                frame, (lat, lon) = M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, waypoint(home, north, east)
+            self.send("mission_item_int", self.target, 1, m.seq, frame, command, 0, 1, *params,
+                      lat, lon, alt, M.MAV_MISSION_TYPE_MISSION)
         raise TimeoutError(f"no MISSION_ACK from PX4 within {timeout} s")
 
 
@@ -153,7 +162,10 @@ def fly(args) -> dict:
             now = time.monotonic()
             if m is not None:
                 watch(m, out, state)
-            if state["phase"] == "boot" and state.get("home") and now > state["next_try"]:
+                if m.get_type() == "HEARTBEAT" and out.get("heartbeat"):
+                    gcs.target = m.get_srcSystem()
+            if (state["phase"] == "boot" and state.get("home") and now > state["next_try"]
+                    and state.get("boot_s", 0.0) >= args.arm_after):
                 state["next_try"] = now + 2.0
                 if not out.get("mission_uploaded"):
                     gcs.upload(mission_items(args.autopilot), state["home"])
@@ -189,6 +201,7 @@ def watch(m, out: dict, state: dict) -> None:
             out["modes"].append(mode)
             log(f"mode {mode}")
     elif kind == "GLOBAL_POSITION_INT":
+        state["boot_s"] = m.time_boot_ms / 1000.0             # the autopilot's (sim) time
         if "home" not in state and m.lat != 0 and out.get("heartbeat"):
             state["home"] = (m.lat * 1e-7, m.lon * 1e-7)       # where it stands at boot
         state["alt"] = m.relative_alt / 1000.0
@@ -229,6 +242,11 @@ def main(argv=None) -> None:
     p.add_argument("--instance", type=int, default=0, help="the autopilot's -i / -I")
     p.add_argument("--heartbeat-hz", type=float, default=20.0)
     p.add_argument("--timeout", type=float, default=900.0, help="wall seconds before giving up")
+    p.add_argument("--arm-after", type=float, default=120.0,
+                   help="arm no earlier than this many seconds of the autopilot's time: PX4's "
+                        "TECS altitude reference, started before the GPS origin, slews to the "
+                        "field's altitude at its climb rate limit; armed earlier, the plane "
+                        "dives back to the runway right after the takeoff")
     args = p.parse_args(argv)
     print(json.dumps(fly(args)), flush=True)
 

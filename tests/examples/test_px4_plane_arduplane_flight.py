@@ -10,7 +10,8 @@ import socket
 from pathlib import Path
 
 import pytest
-from plane_flight import PLANE, assert_flew_the_mission, fly_mission, port_free
+from plane_flight import (PLANE, assert_landed, assert_took_off_and_flew_the_mission, fly_mission,
+                          port_free)
 
 MAP = PLANE.with_name("ardupilot_plane.toml")
 INSTANCE = 3                    # -I 3: JSON UDP 9032, ground station TCP 5790
@@ -40,4 +41,5 @@ def test_arduplane_takes_off_loiters_and_lands_the_plane(tmp_path):
                    str(INSTANCE), "--defaults", str(defaults)],
         env=dict(os.environ), gcs_args=["--autopilot", "ardupilot", "--instance", str(INSTANCE)],
         timeout_s=1500)
-    assert_flew_the_mission(r, rows, loiter_item=2)         # item 0 is ArduPilot's home
+    assert_took_off_and_flew_the_mission(r, rows, loiter_item=2)    # item 0: ArduPilot's home
+    assert_landed(r, rows)

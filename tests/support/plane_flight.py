@@ -58,18 +58,22 @@ def fly_mission(folder: Path, *, sitl_args: list[str], autopilot: list[str], env
         return summary, list(csv.DictReader(f))
 
 
-def assert_flew_the_mission(r: dict, rows: list[dict], *, loiter_item: int) -> None:
-    """Armed, took off to the mission's takeoff altitude, loitered, landed and disarmed (the
-    autopilot's view), and manta's truth agrees: it climbed past 25 m and ends on the runway,
+def assert_took_off_and_flew_the_mission(r: dict, rows: list[dict], *, loiter_item: int
+                                         ) -> None:
+    """Armed, took off to the mission's takeoff altitude and reached its loiter (the
+    autopilot's view), and manta's truth agrees: it climbed past 25 m."""
+    why = f"the autopilot said: {r['statustext'][-15:]}; modes {r['modes']}"
+    assert r["took_off"] and r["max_alt"] > 25.0, why                 # the takeoff to 30 m
+    assert loiter_item in r["mission_reached"], why
+    assert max(float(row["plane.up"]) for row in rows) > 25.0
+
+
+def assert_landed(r: dict, rows: list[dict]) -> None:
+    """Landed and disarmed (the autopilot's view), and manta's truth agrees: on the runway,
     upright, stopped, within 200 m of the landing point (home; the along-track scatter of a
     fixed-wing landing is tens of metres)."""
     why = f"the autopilot said: {r['statustext'][-15:]}; modes {r['modes']}"
-    assert r["armed"] or r["took_off"], why
-    assert r["took_off"] and r["max_alt"] > 25.0, why                 # the takeoff to 30 m
-    assert loiter_item in r["mission_reached"], why
     assert r["landed"] and r["disarmed_after_flight"], why
-    up = [float(row["plane.up"]) for row in rows]
-    assert max(up) > 25.0
     end = rows[-1]
     assert abs(float(end["plane.up"])) < 1.0
     assert math.hypot(float(end["plane.east"]), float(end["plane.north"])) < 200.0
