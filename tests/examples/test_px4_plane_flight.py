@@ -40,7 +40,7 @@ def px4_flight(tmp_path_factory):
         autopilot=[str(build / "bin" / "px4"), "-d", "-i", str(INSTANCE), "-w",
                    str(folder / "autopilot"), str(build / "etc")],
         env=dict(os.environ, PX4_SIM_MODEL="gazebo-classic_plane"),
-        gcs_args=["--instance", str(INSTANCE)], timeout_s=900)
+        gcs_args=["--instance", str(INSTANCE)], timeout_s=420)     # ~100 s wall when it lands
     return r, rows, folder
 
 
