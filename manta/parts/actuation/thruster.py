@@ -7,7 +7,6 @@ import math
 from typing import Any
 
 import casadi as ca
-import numpy as np
 
 from ...fields import FlowField
 from ...ir.frames import CraftFrame
@@ -43,7 +42,7 @@ class Thruster(Part):
     Thrust lapse. With `zero_thrust_speed` V0 > 0 the force (not the reaction torque) is
     scaled by clamp(1 - |w . f_hat| / V0, 0, 1), w the air's velocity past the mount point
     (its velocity less the FlowField's, craft frame) and f_hat the force's direction (that of
-    `force_quadratic`, else `force`): PX4's Gazebo motor model ("at 25 m/s the rotor will not
+    `force + force_quadratic`, the full-throttle force): PX4's Gazebo motor model ("at 25 m/s the rotor will not
     produce any force anymore"), which keeps a propeller's craft from accelerating without
     bound. 0 (the default): no lapse.
     """
@@ -73,6 +72,7 @@ class Thruster(Part):
         self.set_motor_lag(spin_up_time=self.spin_up_time, spin_down_time=self.spin_down_time)
         self.zero_thrust_speed = positive(self.zero_thrust_speed, who=self.who,
                                           what="zero_thrust_speed")
+        self._lapsing = self.zero_thrust_speed > 0.0      # decided once: the tick's shape
 
     def set_motor_lag(self, *, spin_up_time: float, spin_down_time: float) -> "Thruster":
         """Set the motor lag's time constants (s, >= 0; both 0: none) before the world is
@@ -99,7 +99,7 @@ class Thruster(Part):
         V = Vec3[CraftFrame]  # type: ignore[type-arg]  # the metaclass's frame-tagged class
         s2 = s * s
         f = V.coerce(self.force) * s + V.coerce(self.force_quadratic) * s2
-        if self.zero_thrust_speed > 0.0:
+        if self._lapsing:
             f = f * self._lapse(ctx)
         f = f + self.force_noise
         t = V.coerce(self.torque) * s + V.coerce(self.torque_quadratic) * s2 + self.torque_noise
@@ -112,15 +112,14 @@ class Thruster(Part):
 
 
     def _lapse(self, ctx: Any) -> Scalar:
-        """clamp(1 - |w . f_hat| / zero_thrust_speed, 0, 1) at the mount point."""
-        axis = np.asarray(self.force_quadratic if any(self.force_quadratic) else self.force,
-                          dtype=float)
-        norm = float(np.linalg.norm(axis))
-        if norm == 0.0:
-            return Scalar(ca.SX(1.0))
+        """clamp(1 - |w . f_hat| / zero_thrust_speed, 0, 1) at the mount point (f_hat: the
+        full-throttle force's direction; the parameters may be symbolic, as in an FMU)."""
+        V = Vec3[CraftFrame]
+        full = V.coerce(self.force) + V.coerce(self.force_quadratic)
         w = ctx.to_craft(ctx.part_velocity - ctx.field(FlowField).at(ctx.part_position))
-        along = ca.fabs(Vec3[CraftFrame].coerce(tuple(axis / norm)).dot(w).sx)
-        return Scalar(ca.fmin(ca.fmax(1.0 - along / self.zero_thrust_speed, 0.0), 1.0))
+        along = ca.fabs(full.dot(w).sx) / full.safe_norm().sx
+        v0 = Scalar.coerce(self.zero_thrust_speed).sx
+        return Scalar(ca.fmin(ca.fmax(1.0 - along / v0, 0.0), 1.0))
 
 
 def _kept(tau: float, dt: float) -> float:
