@@ -110,11 +110,10 @@ class Thruster(Part):
         keep = ca.if_else(u.sx > s.sx, keep_up, keep_down)
         return PartUpdate(Wrench(f, t), new_state={"spin": Scalar(u.sx + (s.sx - u.sx) * keep)})
 
-
     def _lapse(self, ctx: Any) -> Scalar:
         """clamp(1 - |w . f_hat| / zero_thrust_speed, 0, 1) at the mount point (f_hat: the
         full-throttle force's direction; the parameters may be symbolic, as in an FMU)."""
-        V = Vec3[CraftFrame]
+        V = Vec3[CraftFrame]  # type: ignore[type-arg]  # the metaclass's frame-tagged class
         full = V.coerce(self.force) + V.coerce(self.force_quadratic)
         w = ctx.to_craft(ctx.part_velocity - ctx.field(FlowField).at(ctx.part_position))
         along = ca.fabs(full.dot(w).sx) / full.safe_norm().sx
