@@ -5,7 +5,8 @@ batches and the FMU):
 
     mix(x)      = splitmix64 finaliser of (x + 0x9E3779B97F4A7C15)   (all uint64, wrapping)
     key(seed)   = mix(seed)
-    bits(k, c)  = mix(k ^ mix(c))                        draw c of the stream with key k
+    bits(k, c)  = mix(k + c * 0x9E3779B97F4A7C15)       draw c of the stream with key k
+                  (SplitMix64 seeded with k: one finaliser per draw)
     U(b)        = ((b >> 11) + 0.5) * 2**-53             in (0, 1), never 0 or 1
     normal(s,c) = a 256-layer ziggurat on b = bits(key(s), c): layer i = b & 255,
                   u = 2 U(b) - 1; if |u| < RATIO[i] (98.8 % of draws) the normal is u X[i];
@@ -18,7 +19,8 @@ batches and the FMU):
 
 The tables X (257) and RATIO (256) are read from `manta/csrc/manta_rng.h`, their one copy.
 (Since manta 0.2.0: before, every normal was a Box-Muller cosine, about 8x the work per draw,
-and the seeded streams were different.)
+and the seeded streams were different; within 0.2.0 the draw's hash went from two finalisers,
+mix(k ^ mix(c)), to SplitMix64's one, which changed the streams again.)
 
 Noise block n belongs to time t_n = t_0 + n dt: the outputs published at t_n and the process
 noise of the step that ends at t_n both read block n. Channel j of block n is
@@ -64,9 +66,7 @@ def seed_key(seed: int | np.ndarray) -> np.ndarray:
 
 def uniform(key: np.ndarray, counter: np.ndarray) -> np.ndarray:
     """U(0, 1) for draw numbers `counter` of the stream with `key` (broadcasting)."""
-    c = np.asarray(counter, dtype=np.uint64)
-    bits = _mix(np.asarray(key, dtype=np.uint64) ^ _mix(c))
-    return ((bits >> np.uint64(11)).astype(np.float64) + 0.5) * _INV_2_53
+    return _u(_bits(np.asarray(key, dtype=np.uint64), np.asarray(counter, dtype=np.uint64)))
 
 
 def normals(seed: int, block: int, n_channels: int) -> np.ndarray:
@@ -166,6 +166,12 @@ def _zig_tables() -> tuple[np.ndarray, np.ndarray]:
 _ZIG_X, _ZIG_RATIO = _zig_tables()
 
 
+def _bits(key: np.ndarray, counter: np.ndarray) -> np.ndarray:
+    """bits(key, counter) = mix(key + counter * golden), uint64 wrapping (broadcasting)."""
+    with np.errstate(over="ignore"):
+        return _mix(key + counter * _GOLDEN)
+
+
 def _u(bits: np.ndarray) -> np.ndarray:
     return ((bits >> np.uint64(11)).astype(np.float64) + 0.5) * _INV_2_53
 
@@ -177,7 +183,7 @@ def _box_muller(key: np.ndarray, n: np.ndarray) -> np.ndarray:
                                  np.asarray(n, dtype=np.uint64))
     shape = n.shape
     key, n = key.reshape(-1), n.reshape(-1)
-    bits = _mix(key ^ _mix(n))
+    bits = _bits(key, n)
     out = np.empty(n.shape)
     todo = np.arange(n.size)
     attempt = 0
@@ -194,8 +200,8 @@ def _box_muller(key: np.ndarray, n: np.ndarray) -> np.ndarray:
                 break
             k, c4 = key[todo], n[todo] * np.uint64(4)
             ka = _mix(k ^ _mix(np.uint64(_ZIG_SALT + np.uint64(attempt))))
-            u1 = _u(_mix(ka ^ _mix(c4 + np.uint64(1))))
-            u2 = _u(_mix(ka ^ _mix(c4 + np.uint64(2))))
+            u1 = _u(_bits(ka, c4 + np.uint64(1)))
+            u2 = _u(_bits(ka, c4 + np.uint64(2)))
             ok = np.zeros(todo.size, dtype=bool)
             tail = i == 0
             if tail.any():
@@ -215,7 +221,7 @@ def _box_muller(key: np.ndarray, n: np.ndarray) -> np.ndarray:
                 out[todo[wedge][acc]] = xx[acc]
                 ok[np.flatnonzero(wedge)[acc]] = True
             again = ~ok
-            bits[todo[again]] = _mix(ka[again] ^ _mix(c4[again] + np.uint64(3)))
+            bits[todo[again]] = _bits(ka[again], c4[again] + np.uint64(3))
             todo = todo[again]
             attempt += 1
     return out.reshape(shape)

@@ -2,7 +2,7 @@
  *
  *   mix(x)      = splitmix64 finaliser of (x + 0x9E3779B97F4A7C15)   (uint64, wrapping)
  *   key(seed)   = mix(seed)
- *   bits(k, c)  = mix(k ^ mix(c))                        draw c of the stream with key k
+ *   bits(k, c)  = mix(k + c * 0x9E3779B97F4A7C15)       draw c of the stream with key k
  *   U(b)        = ((b >> 11) + 0.5) * 2**-53             in (0, 1), never 0 or 1
  *   normal(s,c) = a 256-layer ziggurat (Marsaglia & Tsang 2000, Doornik's ZIGNOR form) on
  *                 b = bits(key(s), c): layer i = b & 255, u = 2 U(b) - 1; |u| < RATIO[i] (98.8 %
@@ -10,6 +10,11 @@
  *                 auxiliary key ka = mix(key ^ mix(SALT + a)): U1 = U(bits(ka, 4c + 1)),
  *                 U2 = U(bits(ka, 4c + 2)) for the tail (i = 0) or wedge test, and on rejection
  *                 b = bits(ka, 4c + 3) for the next attempt.           (since manta 0.2.0)
+ *
+ * bits(k, c) is SplitMix64 (Steele, Lea & Flood 2014) seeded with k, output c + 1: one finaliser
+ * per draw (since 0.2.0; the first 0.2.0 draft hashed twice, mix(k ^ mix(c))). Streams of two
+ * seeds are the same 2**64 cycle at offsets (key difference / golden) that mix() makes random,
+ * so they overlap only after ~2**64 / (draws * streams) blocks.
  *
  * Channel j of noise block n is normal(seed, n * n_channels + j). The generator has no hidden
  * state: everything is a pure function of (key, counter), so it is thread-safe by construction.
@@ -40,10 +45,26 @@ static inline uint64_t manta_rng_key(int64_t seed) {
     return manta_rng_mix((uint64_t)seed);
 }
 
-static inline double manta_rng_uniform(uint64_t key, uint64_t counter) {
-    uint64_t bits = manta_rng_mix(key ^ manta_rng_mix(counter));
+/* Draw `counter` of the stream with `key`: 64 random bits. */
+static inline uint64_t manta_rng_bits(uint64_t key, uint64_t counter) {
+    return manta_rng_mix(key + counter * MANTA_RNG_GOLDEN);
+}
+
+/* The 53 high bits of a draw as a double in (0, 1), never 0 or 1. */
+static inline double manta_rng_u(uint64_t bits) {
     return ((double)(bits >> 11) + 0.5) * MANTA_RNG_INV_2_53;
 }
+
+static inline double manta_rng_uniform(uint64_t key, uint64_t counter) {
+    return manta_rng_u(manta_rng_bits(key, counter));
+}
+
+/* The ziggurat's fast path is taken by 98.8 % of draws: lay it out as the fall-through. */
+#if defined(__GNUC__)
+#define MANTA_RNG_LIKELY(c) __builtin_expect(!!(c), 1)
+#else
+#define MANTA_RNG_LIKELY(c) (c)
+#endif
 
 #define MANTA_RNG_ZIG_R 3.6541528853610088
 #define MANTA_RNG_ZIG_SALT 0x5A16C0FFEE5EED01ULL
@@ -228,14 +249,6 @@ static const double MANTA_RNG_ZIG_RATIO[256] = {
     0x0.0p+0,
 };
 
-static inline double manta_rng_u(uint64_t bits) {
-    return ((double)(bits >> 11) + 0.5) * MANTA_RNG_INV_2_53;
-}
-
-static inline uint64_t manta_rng_bits(uint64_t key, uint64_t counter) {
-    return manta_rng_mix(key ^ manta_rng_mix(counter));
-}
-
 /* The slow path of normal number c (1.2 % of draws): the tail or wedge test, with retries. */
 static inline double manta_rng_normal_slow(uint64_t key, uint64_t c, uint64_t bits) {
     uint64_t a;
@@ -266,7 +279,7 @@ static inline double manta_rng_normal(uint64_t key, uint64_t c) {
     uint64_t bits = manta_rng_bits(key, c);
     int i = (int)(bits & 255);
     double u = 2.0 * manta_rng_u(bits) - 1.0;
-    if (fabs(u) < MANTA_RNG_ZIG_RATIO[i]) return u * MANTA_RNG_ZIG_X[i];
+    if (MANTA_RNG_LIKELY(fabs(u) < MANTA_RNG_ZIG_RATIO[i])) return u * MANTA_RNG_ZIG_X[i];
     return manta_rng_normal_slow(key, c, bits);
 }
 

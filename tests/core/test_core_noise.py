@@ -76,17 +76,20 @@ def test_generator_is_the_documented_counter_based_algorithm():
     def U(b):
         return ((b >> 11) + 0.5) * 2.0 ** -53
 
+    def bits(k, c):
+        return mix((k + c * 0x9E3779B97F4A7C15) & mask)
+
     X, RATIO, R, SALT = rng._ZIG_X, rng._ZIG_RATIO, 3.6541528853610088, 0x5A16C0FFEE5EED01
 
     def normal(seed, c):
         key = mix(seed % 2**64)
-        b = mix(key ^ mix(c))
+        b = bits(key, c)
         for a in range(100):
             i, u = b & 255, 2.0 * U(b) - 1.0
             if abs(u) < RATIO[i]:
                 return u * X[i], a
             ka = mix(key ^ mix((SALT + a) & mask))
-            u1, u2 = U(mix(ka ^ mix((4 * c + 1) & mask))), U(mix(ka ^ mix((4 * c + 2) & mask)))
+            u1, u2 = U(bits(ka, 4 * c + 1)), U(bits(ka, 4 * c + 2))
             if i == 0:
                 x, y = -math.log(u1) / R, -math.log(u2)
                 if y + y > x * x:
@@ -97,13 +100,13 @@ def test_generator_is_the_documented_counter_based_algorithm():
                 f1 = math.exp(-0.5 * (X[i + 1] * X[i + 1] - xx * xx))
                 if f1 + u1 * (f0 - f1) < 1.0:
                     return xx, a + 1
-            b = mix(ka ^ mix((4 * c + 3) & mask))
+            b = bits(ka, 4 * c + 3)
         raise AssertionError("no draw in 100 attempts")
 
     paths = set()
     for seed in (0, 7, 2**40 + 5, -3):
-        got = rng.normals(seed, 0, 3000)
-        for c in range(3000):
+        got = rng.normals(seed, 0, 4100)
+        for c in range(4100):
             want, attempts = normal(seed, c)
             paths.add(min(attempts, 2))
             assert got[c] == pytest.approx(want, abs=1e-15), (seed, c)
