@@ -185,6 +185,8 @@ double manta_time(const manta_instance *m) {
 static long long step_ticks(manta_instance *m, const char *fn, double t, double h) {
     const manta_model *md = &manta_model_info;
     double dt = md->dt, k, tol, now = manta_time(m);
+    /* The common call, one tick from exactly where the FMU is: every check below passes. */
+    if (h == dt && t == now && isfinite(now)) return 1;
     if (!isfinite(h) || h <= 0.0) {
         manta_log(m, fmi2Error, "logStatusError",
                   "%s: communicationStepSize = %g; it must be a positive multiple of the "
@@ -193,7 +195,8 @@ static long long step_ticks(manta_instance *m, const char *fn, double t, double 
     }
     /* The tolerance grows with |now| (masters sum their step sizes) but never reaches half a
      * tick, so a master can not silently skip or repeat ticks. */
-    tol = fmin(0.25 * dt, 1e-6 * dt + 1e-9 * fabs(now));
+    tol = 1e-6 * dt + 1e-9 * fabs(now);
+    if (!(tol <= 0.25 * dt)) tol = 0.25 * dt;   /* fmin(0.25 dt, ...) without a libm call */
     if (h <= tol && isfinite(t) && fabs(t - now) <= tol) {
         /* A master's rounding remainder (OMSimulator ends a run with h ~ 1e-17 s): the FMU is
          * already at t + h within the clock tolerance, so no tick runs. */
