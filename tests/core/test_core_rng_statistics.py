@@ -1,5 +1,5 @@
 """The noise generator's normals are standard normal and independent, by statistical tests on
-10**6 draws (manta.rng: SplitMix64 per draw, 256-layer ziggurat).
+10**6 draws (manta.runtime.rng: SplitMix64 per draw, 256-layer ziggurat).
 
 The draws are deterministic (fixed seeds), so these tests never flake; each bound is 5 standard
 errors of its statistic, wide enough for any good generator and narrow enough that a biased
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from manta import rng
+from manta.runtime import rng
 
 N_CHANNELS = 18               # the example quadrotor's noise block
 N_BLOCKS = 1_000_000 // N_CHANNELS + 1
