@@ -18,11 +18,12 @@ from typing import Any, Callable, Mapping
 import casadi as ca
 import numpy as np
 
-from ..runtime.backend import Evaluator, compile_shared, generate_c
+from ..runtime.backend import Evaluator
 from ..stepping.rates import due
 from ..trace.layout import UnknownNameError
 from ..stepping.rules import Runtime
 from . import measurement as meas
+from .kernels import Commit, compile_kernel
 from . import tangent as tg
 
 
@@ -63,11 +64,13 @@ class EKF:
         self.layout = tg.tangent_layout(tick.state, what="EKF tangent space")
         self._sym = tg.symbols(tick)
         self._predict_raw = _predict_function(tick, self._sym)
-        self._predict = Evaluator(_select(self._predict_raw, backend))
+        self._predict, self._predict_commits = _kernel(self._predict_raw, backend, _PREDICT)
         self.fused = bool(fused)
         self._raw_updates: dict[str, ca.Function] = {}
-        self._fused: dict[tuple[str, ...], tuple[Evaluator, list]] = {}
-        self._updates: dict[Any, tuple[Evaluator, int, str]] = {}
+        # kernel, slots, whether it commits x and P itself (compiled C) or Python copies (VM)
+        self._fused: dict[tuple[str, ...], tuple[Evaluator, list, bool]] = {}
+        # kernel, measurement size, name, whether it commits
+        self._updates: dict[Any, tuple[Evaluator, int, str, bool]] = {}
         self._R_override: dict[str, np.ndarray] = {}
         self._loaded_R: dict[int, np.ndarray] = {}
         self._out_rate = {s.name: s.rate for s in tick.output.slots}
@@ -146,8 +149,9 @@ class EKF:
         if not math.isfinite(ev.res[2][0]):
             raise FloatingPointError(f"EKF.predict: the mean or covariance became non-finite at "
                                      f"t={self.t:.6g} s; check the inputs {self._u} and P0.")
-        self._x[:] = ev.res[0]
-        self._P[:] = ev.res[1]
+        if not self._predict_commits:
+            self._x[:] = ev.res[0]
+            self._P[:] = ev.res[1]
         rt.count_tick()
 
     # -- update ---------------------------------------------------------------------------
@@ -156,8 +160,11 @@ class EKF:
         declaration unless given) or a function of the state traced like a part (`h(view)`
         with `view[slot name]` casadi nodes; R required). Returns the Innovation."""
         got = self._updates.get(h)
-        ev, m, name = got if got is not None else self._update_evaluator(h)
-        z = _checked_z(z, m, who=f"EKF.update({name})")
+        ev, m, name, commits = got if got is not None else self._update_evaluator(h)
+        # a float64 (m,) array goes in as it is: a non-finite one is caught by the kernel's
+        # check below (and nothing changes); anything else is checked and converted first
+        if not (type(z) is np.ndarray and z.dtype == np.float64 and z.shape == (m,)):
+            z = _checked_z(z, m, who=f"EKF.update({name})")
         explicit = R is not None
         if explicit:
             R = meas.check_R(R, m, who=f"EKF.update({name})")
@@ -165,7 +172,7 @@ class EKF:
             R = self._R_override.get(name) if isinstance(h, str) else None
             if R is None:
                 R = self._R_for(h, m, f"EKF.update({name})")
-        self._t[0] = self.n * self.dt
+        self._t[0] = self.runtime.n * self.dt
         ev.args[5][:] = z
         # the owned R rarely changes: load it only when it does; a caller's R every time
         if explicit or self._loaded_R.get(id(ev)) is not R:
@@ -173,10 +180,12 @@ class EKF:
             self._loaded_R[id(ev)] = None if explicit else R
         ev()
         if not math.isfinite(ev.res[4][0]):
+            _checked_z(z, m, who=f"EKF.update({name})")   # a non-finite z: its ValueError
             raise FloatingPointError(f"EKF.update({name}): the update became non-finite at "
                                      f"t={self.t:.6g} s (a non-finite measurement {z}?)")
-        self._x[:] = ev.res[0]
-        self._P[:] = ev.res[1]
+        if not commits:
+            self._x[:] = ev.res[0]
+            self._P[:] = ev.res[1]
         S = ev.res[3].T.copy() if m > 1 else ev.res[3].reshape(1, 1).copy()
         inn = Innovation(name, self.t, ev.res[2].copy(), S, float(ev.res[4][0]))
         self.innovation = inn
@@ -197,13 +206,13 @@ class EKF:
             self._R_override[h] = meas.check_R(meas.noise_R(self.world, self.tick, h), m, who=who)
         return self._R_override[h]
 
-    def _update_evaluator(self, h: Any) -> tuple[Evaluator, int, str]:
+    def _update_evaluator(self, h: Any) -> tuple[Evaluator, int, str, bool]:
         got = self._updates.get(h)
         if got is None:
             fn, m = self._raw_update(h)
-            ev = Evaluator(_select(fn, self.backend))
+            ev, commits = _kernel(fn, self.backend, _UPDATE)
             self._bind(ev)
-            got = (ev, m, h if isinstance(h, str) else meas._name(h))
+            got = (ev, m, h if isinstance(h, str) else meas._name(h), commits)
             self._updates[h] = got
         return got
 
@@ -247,7 +256,7 @@ class EKF:
         zs = {}
         for name in names:
             got = self._updates.get(name)
-            _, m, _ = got if got is not None else self._update_evaluator(name)
+            m = (got if got is not None else self._update_evaluator(name))[1]
             zs[name] = _checked_z(outputs[name], m, who=f"EKF.step({name})")
         self.predict(inputs)
         return {name: self.update(name, zs[name]) for name in names}
@@ -258,7 +267,7 @@ class EKF:
         if inputs:
             rt.set_inputs(inputs)
         got = self._fused.get(names)
-        ev, slots = got if got is not None else self._build_fused(names)
+        ev, slots, commits = got if got is not None else self._build_fused(names)
         zs = [(zi, _checked_z(outputs[name], m, who=f"EKF.step({name})"))
               for name, m, zi, R in slots]
         for zi, z in zs:   # all checked before any is loaded
@@ -269,8 +278,9 @@ class EKF:
             raise FloatingPointError(f"EKF.step: the mean or covariance became non-finite at "
                                      f"t={self.t:.6g} s; check the inputs {self._u}, P0 and the "
                                      f"measurements {list(names)}.")
-        self._x[:] = ev.res[0]
-        self._P[:] = ev.res[1]
+        if not commits:
+            self._x[:] = ev.res[0]
+            self._P[:] = ev.res[1]
         rt.count_tick()
         out, t = {}, self.t
         for k, (name, m, _, _) in enumerate(slots):
@@ -281,7 +291,7 @@ class EKF:
             out[name] = self.innovations[name] = self.innovation = inn
         return out
 
-    def _build_fused(self, names: tuple[str, ...]) -> tuple[Evaluator, list]:
+    def _build_fused(self, names: tuple[str, ...]) -> tuple[Evaluator, list, bool]:
         """One kernel: predict, then the updates of `names` in order, at t + dt."""
         s = self._sym
         P = ca.SX.sym("P", self.layout.size, self.layout.size)
@@ -301,24 +311,24 @@ class EKF:
         check = ca.sum1(x1) + ca.sum1(ca.sum2(P1))
         fn = ca.Function("ekf_step", args, [ca.densify(v) for v in (x1, P1, check, *outs)],
                          {"cse": True})
-        ev = Evaluator(_select(fn, self.backend))
+        ev, commits = _kernel(fn, self.backend, _PREDICT)
         self._bind(ev)
         for name, m, zi, R in slots:
             ev.args[zi + 1][:] = R.T if m > 1 else R.reshape(-1)
-        self._fused[names] = (ev, slots)
-        return ev, slots
+        self._fused[names] = (ev, slots, commits)
+        return ev, slots, commits
 
 
-def _select(fn: ca.Function, backend: str) -> ca.Function:
-    """The VM or generated C. The EKF's straight-line kernels build at -O1: half gcc's -O2
-    time (seconds for a quadrotor) for the same speed."""
-    if backend == "vm":
-        return fn
-    if backend != "c":
-        raise ValueError(f"EKF: unknown backend {backend!r}; choose 'c' (generated C, falls back "
-                         f"to the VM without a compiler) or 'vm' (casadi's virtual machine)")
-    so = compile_shared(generate_c(fn, fn.name()), fn.name(), flags=("-O1",))
-    return fn if so is None else ca.external(fn.name(), str(so))
+# What the compiled kernels commit (kernels.py): predict and the fused step write (x_next,
+# P_next) over (x, P) when their sum check is finite, an update when its NIS is.
+_PREDICT = Commit(writes=((0, 1), (1, 4)), check=2)
+_UPDATE = Commit(writes=((0, 1), (1, 4)), check=4)
+
+
+def _kernel(fn: ca.Function, backend: str, commit: Commit) -> tuple[Evaluator, bool]:
+    """An Evaluator of `fn` as the backend gives it, and whether it commits x and P itself."""
+    kernel, commits = compile_kernel(fn, backend, commit)
+    return Evaluator(kernel), commits
 
 
 class _Buffers:
