@@ -163,7 +163,7 @@ class EKF:
         ev, m, name, commits = got if got is not None else self._update_evaluator(h)
         # a float64 (m,) array goes in as it is: a non-finite one is caught by the kernel's
         # check below (and nothing changes); anything else is checked and converted first
-        if not (type(z) is np.ndarray and z.dtype == np.float64 and z.shape == (m,)):
+        if not (type(z) is np.ndarray and z.dtype is _F64 and z.shape == (m,)):
             z = _checked_z(z, m, who=f"EKF.update({name})")
         explicit = R is not None
         if explicit:
@@ -172,7 +172,7 @@ class EKF:
             R = self._R_override.get(name) if isinstance(h, str) else None
             if R is None:
                 R = self._R_for(h, m, f"EKF.update({name})")
-        self._t[0] = self.runtime.n * self.dt
+        self._t[0] = t = self.runtime.t
         ev.args[5][:] = z
         # the owned R rarely changes: load it only when it does; a caller's R every time
         if explicit or self._loaded_R.get(id(ev)) is not R:
@@ -186,8 +186,9 @@ class EKF:
         if not commits:
             self._x[:] = ev.res[0]
             self._P[:] = ev.res[1]
-        S = ev.res[3].T.copy() if m > 1 else ev.res[3].reshape(1, 1).copy()
-        inn = Innovation(name, self.t, ev.res[2].copy(), S, float(ev.res[4][0]))
+        # S is exactly symmetric (_symmetric), so its column-major buffer reads as S itself
+        S = ev.res[3].copy() if m > 1 else ev.res[3].reshape(1, 1).copy()
+        inn = Innovation(name, t, ev.res[2].copy(), S, float(ev.res[4][0]))
         self.innovation = inn
         self.innovations[name] = inn
         return inn
@@ -286,7 +287,7 @@ class EKF:
         for k, (name, m, _, _) in enumerate(slots):
             S = ev.res[4 + 3 * k]
             inn = Innovation(name, t, ev.res[3 + 3 * k].copy(),
-                             S.T.copy() if m > 1 else S.reshape(1, 1).copy(),
+                             S.copy() if m > 1 else S.reshape(1, 1).copy(),
                              float(ev.res[5 + 3 * k][0]))
             out[name] = self.innovations[name] = self.innovation = inn
         return out
@@ -354,7 +355,7 @@ def _predict_function(tick: Any, s: dict[str, Any]) -> ca.Function:
     if tick.noise.size:
         Gs = G * ca.repmat(ca.DM(np.sqrt(sigma2)).T, n, 1)
         Pn = Pn + ca.mtimes(Gs, Gs.T)
-    Pn = (Pn + Pn.T) / 2
+    Pn = _symmetric(Pn)
     check = ca.sum1(f0) + ca.sum1(ca.sum2(Pn))
     # dense outputs: Evaluator binds dense buffers (a sparse output would write only its nnz)
     return ca.Function("ekf_predict", [s["t"], s["x"], s["u"], s["p"], P],
@@ -369,23 +370,27 @@ def _update_function(tick: Any, s: dict[str, Any], y: Any) -> ca.Function:
     P = ca.SX.sym("P", n, n)
     z, R = ca.SX.sym("z", m), ca.SX.sym("R", m, m)
     nu = z - y
-    S = ca.mtimes([H, P, H.T]) + R
-    S = (S + S.T) / 2
+    S = _symmetric(ca.mtimes([H, P, H.T]) + R)
     PHt = ca.mtimes(P, H.T)
     K = ca.solve(S, PHt.T).T
     dx = ca.mtimes(K, nu)
     IKH = ca.DM.eye(n) - ca.mtimes(K, H)
-    Pn = ca.mtimes([IKH, P, IKH.T]) + ca.mtimes([K, R, K.T])
+    Pn = _symmetric(ca.mtimes([IKH, P, IKH.T]) + ca.mtimes([K, R, K.T]))
     J = _reset_jacobian(tick.state, dx)
     if J is not None:
-        Pn = ca.mtimes([J, Pn, J.T])
-    Pn = (Pn + Pn.T) / 2
+        Pn = _symmetric(ca.mtimes([J, Pn, J.T]))
     nis = ca.dot(nu, ca.solve(S, nu))
     x_new = _plus_exact(tick.state, s["x"], dx)
     return ca.Function("ekf_update", [s["t"], s["x"], s["u"], s["p"], P, z, R],
                        [ca.densify(v) for v in (x_new, Pn, nu, S, nis)],
                        ["t", "x", "u", "p", "P", "z", "R"],
                        ["x_new", "P_new", "residual", "S", "nis"], {"cse": True})
+
+
+def _symmetric(M: Any) -> Any:
+    """M's upper triangle mirrored into the lower: exactly symmetric, and the lower triangle's
+    arithmetic (half of a sandwich product A P A') drops out of the generated kernel."""
+    return ca.triu(M) + ca.triu(M, False).T
 
 
 def _reset_jacobian(layout: Any, dx: Any) -> Any:
@@ -413,6 +418,9 @@ def _plus_exact(layout: Any, x: Any, d: Any) -> Any:
         else:
             parts.append(xs + ds)
     return ca.vertcat(*parts)
+
+
+_F64 = np.dtype(np.float64)
 
 
 def _checked_z(z: Any, m: int, *, who: str) -> np.ndarray:
