@@ -13,6 +13,8 @@ is printed next to a baseline measured in the same run, because these machines a
 from __future__ import annotations
 
 import sys
+import time
+from functools import partial
 from pathlib import Path
 
 import casadi as ca
@@ -22,7 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "examples"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import quadrotor as q  # noqa: E402
-from _timing import best  # noqa: E402
+from _timing import best as _best  # noqa: E402
 from manta.runtime.backend import Evaluator, compiled  # noqa: E402
 from manta.control._model import jacobian_function  # noqa: E402
 from manta.estimation import EKF  # noqa: E402
@@ -30,6 +32,9 @@ from manta.estimation import tangent as tg  # noqa: E402
 from manta.estimation.measurement import output_expr  # noqa: E402
 
 DT = 0.01
+# CPU time of this thread, best of 5 runs: the machine is shared, and wall time would count the
+# other processes' slices.
+best = partial(_best, clock=time.thread_time)
 P0 = {"quad.position": 0.25, "quad.velocity": 0.04, "quad.attitude": 1e-3,
       "quad.angular_velocity": 4e-4, "quad.imu.gyro_bias": 2.5e-5, "quad.imu.accel_bias": 2.5e-3}
 
@@ -101,6 +106,11 @@ def bench_ekf() -> None:
     ekf.reset(u, P0=P0)
     t_m = best(manta_step, 2000)
     t_p = best(ekf.predict, 2000)
+    t_u = best(lambda: ekf.update("quad.gps.position", z), 2000)
+    # the floor: the two compiled kernels alone (they commit their result in the same C call)
+    k_p = best(ekf._predict, 5000)
+    k_u = best(ekf._updates["quad.gps.position"][0], 5000)
+    ekf.reset(u, P0=P0)
     t_f = best(filterpy_step, 500)
     # the fused step: one kernel for predict + the GPS update (a fix every tick here)
     world_1 = _quad()
@@ -111,10 +121,14 @@ def bench_ekf() -> None:
     fused.step(None, outputs)
     t_s = best(lambda: fused.step(None, outputs), 2000)
     t_k = best(next(iter(fused._fused.values()))[0], 5000)  # the kernel, no Python around it
-    print("EKF on the quadrotor (18-dim tangent state), predict + GPS update:")
-    print(f"  manta compiled          {t_m * 1e6:8.2f} us   (predict alone {t_p * 1e6:.2f} us)")
-    print(f"  manta fused ekf.step    {t_s * 1e6:8.2f} us   (its compiled kernel alone "
-          f"{t_k * 1e6:.2f} us)   target <= 10 us")
+    us = 1e6
+    print("EKF on the quadrotor (18-dim tangent state), predict + GPS update (CPU time):")
+    print(f"  manta compiled          {t_m * us:8.2f} us   target <= 10 us   (predict alone "
+          f"{t_p * us:.2f} us, update alone {t_u * us:.2f} us)")
+    print(f"    floor: the kernels alone {(k_p + k_u) * us:.2f} us (predict {k_p * us:.2f} + "
+          f"update {k_u * us:.2f}); Python around them {(t_m - k_p - k_u) * us:.2f} us")
+    print(f"  manta fused ekf.step    {t_s * us:8.2f} us   (its compiled kernel alone "
+          f"{t_k * us:.2f} us)")
     print(f"  filterpy, same Jacobians{t_f * 1e6:8.2f} us   ratio filterpy / manta = "
           f"{t_f / t_m:.1f}x")
 

@@ -57,22 +57,27 @@ def bench_export(folder: Path) -> tuple[Path, float, float]:
 class FmpyLoop:
     """One FMU instance driven through fmpy's FMI 2.0 function pointers with bound arrays."""
 
-    def __init__(self, path: Path, inputs: list[str], outputs: list[str], name: str) -> None:
+    def __init__(self, path: Path | str, inputs: list[str], outputs: list[str], name: str, *,
+                 noise: bool = True) -> None:
+        """`path`: an .fmu or the folder it is unzipped in; `noise=False` sets manta's
+        noise_enabled parameter off (the null-step floor draws nothing)."""
         from fmpy import extract, read_model_description
         from fmpy.fmi2 import FMU2Slave
         md = read_model_description(str(path))
         vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
+        folder = str(path) if Path(path).is_dir() else extract(str(path))
+        self.slave = FMU2Slave(guid=md.guid, unzipDirectory=folder,
                                modelIdentifier=md.coSimulation.modelIdentifier,
                                instanceName=name)
         s = self.slave
         s.instantiate()
         s.setupExperiment(startTime=0.0)
         s.enterInitializationMode()
+        if not noise:
+            s.setBoolean([vr["noise_enabled"]], [False])
         s.exitInitializationMode()
         self.in_vr = (ctypes.c_uint * len(inputs))(*[vr[n] for n in inputs])
-        self.in_val = (ctypes.c_double * len(inputs))(*[_inputs()[n] for n in inputs]) \
-            if all(n in _inputs() for n in inputs) else (ctypes.c_double * len(inputs))()
+        self.in_val = (ctypes.c_double * len(inputs))(*[quadrotor.hover_throttle()] * len(inputs))
         self.out_vr = (ctypes.c_uint * len(outputs))(*[vr[n] for n in outputs])
         self.out_val = (ctypes.c_double * len(outputs))()
         self.n_in, self.n_out = len(inputs), len(outputs)
@@ -85,12 +90,12 @@ class FmpyLoop:
         lib = s.dll if raw else s
         set_real, do_step, get_real = lib.fmi2SetReal, lib.fmi2DoStep, lib.fmi2GetReal
         k0 = self.ticks
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         for k in range(k0, k0 + ticks):
             set_real(c, self.in_vr, self.n_in, self.in_val)
             do_step(c, k * DT, DT, 1)
             get_real(c, self.out_vr, self.n_out, self.out_val)
-        elapsed = time.perf_counter() - t0
+        elapsed = time.thread_time() - t0
         self.ticks = k0 + ticks
         return elapsed / ticks
 
@@ -155,6 +160,64 @@ def build_pythonfmu(folder: Path) -> Path | None:
                                      project_files=[ROOT / "examples" / "quadrotor.py"]))
 
 
+_NULL_STEP = r"""
+/* The floor FMU's tick: does nothing (manta_core.c is compiled with manta_step renamed to it). */
+#include "manta_tick.h"
+int manta_null_step(const casadi_real **arg, casadi_real **res, casadi_int *iw, casadi_real *w,
+                    int mem) {
+    (void)arg; (void)res; (void)iw; (void)w; (void)mem;
+    return 0;
+}
+"""
+
+
+def build_null_fmu(path: Path, folder: Path) -> Path:
+    """The FMU of `path` unzipped with its binary rebuilt around a tick that does nothing: the
+    same variables, value references and wrapper, so fmpy's calls on it are fmpy's own floor
+    (plus manta's few-ns value checks)."""
+    from fmpy import read_model_description
+    from fmu.build import CFLAGS, HOST_TARGET, TOOLCHAINS, compiler
+    md = read_model_description(str(path))
+    out = folder / "null_fmu"
+    shutil.unpack_archive(str(path), str(out), "zip")
+    src = out / "sources"
+    (src / "manta_null_step.c").write_text(_NULL_STEP)
+    tc, cc = TOOLCHAINS[HOST_TARGET], compiler()
+    objects = []
+    for unit in sorted(p.name for p in src.glob("*.c")):
+        rename = ["-Dmanta_step=manta_null_step"] if unit == "manta_core.c" else []
+        subprocess.run([cc, *CFLAGS, *tc.cflags, *rename, "-I.", "-c", unit, "-o",
+                        unit[:-2] + ".o"], cwd=src, check=True, capture_output=True)
+        objects.append(unit[:-2] + ".o")
+    so = out / "binaries" / "linux64" / (md.coSimulation.modelIdentifier + ".so")
+    subprocess.run([cc, *tc.ldflags, "-o", str(so), *objects, "-lm"], cwd=src, check=True,
+                   capture_output=True)
+    return out
+
+
+def simulate_per_step(path: Path | str, inputs: list[str], outputs: list[str], steps: int, *,
+                      start_values: dict | None = None) -> float:
+    """CPU seconds per step of fmpy's documented whole-run call, `simulate_fmu` with an input
+    array and the outputs recorded every step: the difference of a long and a short run, so
+    loading and instantiation (pythonfmu starts Python and builds a Sim) cancel out."""
+    import numpy as np
+    from fmpy import simulate_fmu
+    signals = np.zeros(2, dtype=[("time", float)] + [(name, float) for name in inputs])
+    signals["time"] = [0.0, 1e9]
+    for name in inputs:
+        signals[name] = quadrotor.hover_throttle()
+
+    def run(k: int) -> float:
+        t0 = time.thread_time()
+        simulate_fmu(str(path), validate=False, start_time=0.0, stop_time=k * DT, step_size=DT,
+                     output_interval=DT, input=signals, output=outputs,
+                     start_values=start_values or {})
+        return time.thread_time() - t0
+    short, long_ = steps // 10, steps
+    return (min(run(long_) for _ in range(2)) - min(run(short) for _ in range(2))) / (
+        long_ - short)
+
+
 def best_of(run, ticks: int, repeats: int = REPEATS) -> float:
     """The fastest of `repeats` chunks, seconds per tick (robust to other load on the host)."""
     chunk = max(ticks // repeats, 1)
@@ -168,10 +231,10 @@ def bench_sim(ticks: int, backend: str = "vm") -> float:
     sim.step(u)
 
     def run(k: int) -> float:
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         for _ in range(k):
             sim.step(u)
-        return (time.perf_counter() - t0) / k
+        return (time.thread_time() - t0) / k
     return best_of(run, ticks)
 
 
@@ -309,37 +372,60 @@ def main(argv: list[str] | None = None) -> int:
         import manta
         outputs = [c for s in manta.Sim(quadrotor.build(), DT).tick.output.slots
                    for c in s.component_names()]
-        loop = FmpyLoop(path, inputs, outputs, "manta")
-        loop.run(min(n, 1000))
-        t_fmu = best_of(loop.run, n)
-        t_fmu_raw = best_of(lambda k: loop.run(k, raw=True), n)
-        loop.close()
-        t_sim = bench_sim(n)
-        t_sim_c = bench_sim(n, "c")
+        loops = {"manta": FmpyLoop(path, inputs, outputs, "manta"),
+                 "null": FmpyLoop(build_null_fmu(path, folder), inputs, outputs, "null",
+                                  noise=False)}
+        chunks = {"manta": n // REPEATS, "null": n // REPEATS}
         py_fmu = build_pythonfmu(folder)
-        t_py = t_py_raw = None
         if py_fmu is not None:
             py_in = [i.replace(".", "_") for i in inputs]
             py_out = [f"{s.name.replace('.', '_')}_{i + 1}"
                       for s in manta.Sim(quadrotor.build(), DT).tick.output.slots
                       for i in range(s.size)]
-            ploop = FmpyLoop(py_fmu, py_in, py_out, "pythonfmu")
-            ploop.run(200)
-            t_py = best_of(ploop.run, max(n // 5, 1000))
-            t_py_raw = best_of(lambda k: ploop.run(k, raw=True), max(n // 5, 1000))
-            ploop.close()
+            loops["pythonfmu"] = FmpyLoop(py_fmu, py_in, py_out, "pythonfmu")
+            chunks["pythonfmu"] = max(n // 5, 1000) // REPEATS
+        for lp in loops.values():
+            lp.run(200)
+        # all three interleaved chunk by chunk, so the ratios see the same load; best chunk wins
+        t = {(k, raw): float("inf") for k in loops for raw in (False, True)}
+        for _ in range(REPEATS):
+            for k, lp in loops.items():
+                for raw in (False, True):
+                    t[k, raw] = min(t[k, raw], lp.run(chunks[k], raw=raw))
+        for lp in loops.values():
+            lp.close()
+        t_fmu, t_fmu_raw = t["manta", False], t["manta", True]
+        t_null, t_null_raw = t["null", False], t["null", True]
+        t_py, t_py_raw = (t["pythonfmu", False], t["pythonfmu", True]) if py_fmu else (None,
+                                                                                     None)
+        # fmpy's whole-run API, the documented alternative to instance-level calls
+        n_sim = max(n // 10, 1000)
+        s_fmu = simulate_per_step(path, inputs, outputs, n_sim)
+        s_null = simulate_per_step(folder / "null_fmu", inputs, outputs, n_sim,
+                                   start_values={"noise_enabled": False})
+        s_py = simulate_per_step(py_fmu, py_in, py_out, n_sim) if py_fmu else None
+        t_sim = bench_sim(n)
+        t_sim_c = bench_sim(n, "c")
         t_c = bench_c_loop(path, folder, max(n * 10, 100000))
     us = 1e6
-    print("manta FMU benchmark (quadrotor, dt = 0.004 s), best of 5 chunks, times per tick:")
+    print("manta FMU benchmark (quadrotor, dt = 0.004 s), best of 5 chunks, CPU time per tick:")
     print(f"  fmpy setReal+doStep+getReal, manta FMU   {t_fmu * us:8.2f} us   "
           f"(raw ctypes calls: {t_fmu_raw * us:.2f} us)")
+    print(f"  fmpy's floor: the same calls, null step  {t_null * us:8.2f} us   "
+          f"(raw ctypes calls: {t_null_raw * us:.2f} us); manta's step above it "
+          f"{(t_fmu - t_null) * us:.2f} us")
     if t_py is not None:
         print(f"  fmpy setReal+doStep+getReal, pythonfmu   {t_py * us:8.2f} us   "
-              f"ratio {t_py / t_fmu:6.1f}x  (target >= 10x)")
+              f"ratio {t_py / t_fmu:6.1f}x  (target >= 10x; fmpy's floor caps it at "
+              f"{t_py / t_null:.1f}x)")
         print(f"    the same with raw ctypes calls         {t_py_raw * us:8.2f} us   "
-              f"ratio {t_py_raw / t_fmu_raw:6.1f}x")
+              f"ratio {t_py_raw / t_fmu_raw:6.1f}x  (cap {t_py_raw / t_null_raw:.1f}x)")
     else:
         print("  pythonfmu baseline                       skipped: pythonfmu not installed")
+    print(f"  fmpy simulate_fmu (input array, every step recorded), per step: manta "
+          f"{s_fmu * us:.2f} us, null step {s_null * us:.2f} us"
+          + (f", pythonfmu {s_py * us:.2f} us: ratio {s_py / s_fmu:.1f}x (cap "
+             f"{s_py / s_null:.1f}x)" if s_py is not None else ""))
     print(f"  manta Sim.step (VM)                      {t_sim * us:8.2f} us   "
           f"ratio {t_sim / t_fmu:6.1f}x")
     print(f"  manta Sim.step (compiled C backend)      {t_sim_c * us:8.2f} us   "

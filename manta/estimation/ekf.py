@@ -426,8 +426,8 @@ _F64 = np.dtype(np.float64)
 def _checked_z(z: Any, m: int, *, who: str) -> np.ndarray:
     """z as m finite floats: the fast path for a float64 (m,) array still checks finiteness;
     anything else (lists, other shapes or dtypes, complex numbers) goes through check_z."""
-    if type(z) is np.ndarray and z.dtype == np.float64 and z.shape == (m,):
-        if not np.isfinite(z).all():
+    if type(z) is np.ndarray and z.dtype is _F64 and z.shape == (m,):
+        if not all(map(math.isfinite, z.tolist())):   # 6x np.isfinite(z).all() for a fix
             raise ValueError(f"{who}: the measurement must be finite, got {z}.")
         return z
     if np.iscomplexobj(z):
