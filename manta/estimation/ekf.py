@@ -269,13 +269,20 @@ class EKF:
             rt.set_inputs(inputs)
         got = self._fused.get(names)
         ev, slots, commits = got if got is not None else self._build_fused(names)
-        zs = [(zi, _checked_z(outputs[name], m, who=f"EKF.step({name})"))
-              for name, m, zi, R in slots]
-        for zi, z in zs:   # all checked before any is loaded
+        zs = []
+        for name, m, zi, R in slots:   # all converted before any is loaded
+            z = outputs[name]
+            if not (type(z) is np.ndarray and z.dtype is _F64 and z.shape == (m,)):
+                z = _checked_z(z, m, who=f"EKF.step({name})")
+            zs.append((zi, z))
+        for zi, z in zs:
             ev.args[zi][:] = z
         rt.begin()
         ev()
         if not math.isfinite(ev.res[2][0]):
+            # refused, nothing changed: a non-finite fix (which the check catches) or divergence
+            for name, m, _, _ in slots:
+                _checked_z(outputs[name], m, who=f"EKF.step({name})")
             raise FloatingPointError(f"EKF.step: the mean or covariance became non-finite at "
                                      f"t={self.t:.6g} s; check the inputs {self._u}, P0 and the "
                                      f"measurements {list(names)}.")
