@@ -339,7 +339,8 @@ def bench_c_loop(path: Path, folder: Path, ticks: int) -> dict[str, float] | Non
     """ns per fmi2DoStep of one tick from a C host, noise on and off: the shipped binary
     (dlopen) and the same sources linked into the timing program, which also times the
     pieces of one step (the tick alone, the noise block alone). CPU time of the thread, the
-    kinds interleaved in 40 chunks, the best chunk of each. None without a C compiler."""
+    kinds interleaved in 40 chunks, the best chunk of each. Keys: "on", "off" (also True,
+    False), "linked_on", "linked_off", "tick", "noise" (ns) and "nw"; None without a C compiler."""
     from fmpy import read_model_description
     from fmu.build import CFLAGS, HOST_TARGET, TOOLCHAINS, compiler
     try:
@@ -357,7 +358,9 @@ def bench_c_loop(path: Path, folder: Path, ticks: int) -> dict[str, float] | Non
                     "-lm", "-ldl"], cwd=src, check=True, capture_output=True)
     out = subprocess.run([str(src / "loop"), str(so), str(ticks)], capture_output=True,
                          text=True, check=True).stdout.split("\n")
-    return {k: float(v) for k, v in (line.split() for line in out if line.strip())}
+    result: dict = {k: float(v) for k, v in (line.split() for line in out if line.strip())}
+    result[True], result[False] = result["on"], result["off"]   # bench/peers.py reads these
+    return result
 
 
 def main(argv: list[str] | None = None) -> int:
