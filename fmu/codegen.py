@@ -168,6 +168,8 @@ def render_model(tick, table: VariableTable, *, model_identifier: str, guid: str
     dt = float(tick.dt)
     so3 = [s.offset for s in tick.state.slots if s.kind == "SO3"]
     reals = [v for v in table.variables if v.type == "Real"]
+    u_runs = rate_runs(expand_rates(tick.inputs.slots))
+    y_runs = rate_runs(expand_rates(tick.output.slots))
     arrays = [
         _c_array("double", "x_start", tick.state.defaults(),
                  lambda v: _c_double(v, "an initial state value")),
@@ -177,10 +179,10 @@ def render_model(tick, table: VariableTable, *, model_identifier: str, guid: str
                  lambda v: _c_double(v, "a parameter default")),
         _c_array("double", "sigma", expand_sigma(tick.noise.slots),
                  lambda v: _c_double(v, "a noise sigma")),
-        _c_array("double", "u_rate", expand_rates(tick.inputs.slots),
-                 lambda v: _c_double(v, "an input rate")),
-        _c_array("double", "y_rate", expand_rates(tick.output.slots),
-                 lambda v: _c_double(v, "an output rate")),
+        _c_array("manta_run", "u_runs", u_runs,
+                 lambda r: f"{{{r[0]}, {r[1]}, {_c_double(r[2], 'an input rate')}}}"),
+        _c_array("manta_run", "y_runs", y_runs,
+                 lambda r: f"{{{r[0]}, {r[1]}, {_c_double(r[2], 'an output rate')}}}"),
         _c_array("int", "so3_offsets", so3, str),
         _c_array("char *const", "real_names", [v.name for v in reals], _c_string),
     ]
@@ -200,13 +202,26 @@ def render_model(tick, table: VariableTable, *, model_identifier: str, guid: str
         f"    {{{first}}},\n"
         f"    {n_real}, {n_real}, {n_real + 1},\n"
         "    x_start, u_start, p_start, sigma,\n"
-        "    u_rate, y_rate,\n"
+        f"    {len(u_runs)}, {len(y_runs)}, u_runs, y_runs,\n"
         f"    {len(so3)}, so3_offsets,\n"
         "    real_names,\n"
         f"    {int(seed)}, {1 if noise_enabled else 0}\n"
         "};\n\n"
         "#if defined(__GNUC__) && !defined(_WIN32)\n#pragma GCC visibility pop\n#endif\n"
     )
+
+
+def rate_runs(rates) -> list[tuple[int, int, float]]:
+    """(start, size, rate) of each run of adjacent components with one rate (Hz, 0 = every
+    tick), in order: the FMU's schedule checks a run once per tick, not each component."""
+    runs: list[tuple[int, int, float]] = []
+    for j, rate in enumerate(float(r) for r in rates):
+        if runs and runs[-1][2] == rate:
+            start, size, _ = runs[-1]
+            runs[-1] = (start, size + 1, rate)
+        else:
+            runs.append((j, 1, rate))
+    return runs
 
 
 def render_fmi3_table(table: VariableTable, variables) -> str:

@@ -219,28 +219,25 @@ int manta_initialize(manta_instance *m) {
     return 1;
 }
 
-/* dst[j] = src[j] for every component due at tick n; components with the same rate are
- * adjacent in runs, and each run asks `due` once. */
-static void copy_due(double *dst, const double *src, const double *rate, int n_comp,
+/* dst[j] = src[j] for every component due at tick n, run by run (one `due` per run). */
+static void copy_due(double *dst, const double *src, const manta_run *runs, int n_runs,
                      uint64_t n, double dt) {
-    int j = 0, k;
-    while (j < n_comp) {
-        double r = rate[j];
-        for (k = j + 1; k < n_comp && rate[k] == r; ++k) {
-        }
-        if (due(n, dt, r)) memcpy(dst + j, src + j, sizeof(double) * (size_t)(k - j));
-        j = k;
+    int r, k;
+    for (r = 0; r < n_runs; ++r) {
+        const manta_run *run = runs + r;
+        if (run->rate > 0.0 && !due(n, dt, run->rate)) continue;
+        for (k = run->start; k < run->start + run->size; ++k) dst[k] = src[k];
     }
 }
 
 static void latch_inputs(manta_instance *m, uint64_t n) {
     const manta_model *md = &manta_model_info;
-    copy_due(m->u_latched, m->u, md->u_rate, md->nu, n, md->dt);
+    copy_due(m->u_latched, m->u, md->u_runs, md->n_u_runs, n, md->dt);
 }
 
 static void publish_outputs(manta_instance *m, uint64_t n) {
     const manta_model *md = &manta_model_info;
-    copy_due(m->y, m->y_fresh, md->y_rate, md->ny, n, md->dt);
+    copy_due(m->y, m->y_fresh, md->y_runs, md->n_y_runs, n, md->dt);
 }
 
 /* One tick; on failure the state stays at the start of the tick. */

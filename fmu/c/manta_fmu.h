@@ -79,6 +79,13 @@ typedef enum {
     MANTA_N_RANGES
 } manta_range;
 
+/* Adjacent components refreshed at one rate (Hz; 0 = every tick): the schedule asks `due`
+ * once per run and tick. */
+typedef struct {
+    int start, size;
+    double rate;
+} manta_run;
+
 typedef struct {
     const char *model_identifier;
     const char *guid;
@@ -89,7 +96,8 @@ typedef struct {
     fmi2ValueReference vr_seed;               /* Integer noise_seed */
     fmi2ValueReference vr_noise_enabled;      /* Boolean noise_enabled */
     const double *x_start, *u_start, *p_start, *sigma; /* defaults and per-tick noise sigma */
-    const double *u_rate, *y_rate;            /* Hz per component, 0 = every tick */
+    int n_u_runs, n_y_runs;
+    const manta_run *u_runs, *y_runs;         /* the inputs and outputs by rate, in order */
     int n_so3;
     const int *so3_offsets;                   /* SO3 state slots (4 numbers), renormalised */
     const char *const *real_names;            /* names of Real vrs, for messages */
