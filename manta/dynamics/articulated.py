@@ -24,7 +24,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
@@ -34,8 +34,11 @@ from ..parts.articulation.joint import ArticulatedJoint
 from ..parts.base import CompositePart, Part
 from .rigid_body import GeneralizedSystem, MassProperties, skew
 
+if TYPE_CHECKING:
+    from ..craft import Craft
 
-def has_joints(craft: Any) -> bool:
+
+def has_joints(craft: Craft) -> bool:
     return any(isinstance(p, ArticulatedJoint) for p in craft.parts())
 
 
@@ -97,7 +100,7 @@ class Pose:
 class Articulation:
     """The joint tree of one craft inside one trace: poses, and the system being assembled."""
 
-    def __init__(self, craft: Any, state: dict[str, Any], kin: Any) -> None:
+    def __init__(self, craft: Craft, state: dict[str, Any], kin: Any) -> None:
         """`state`: the trace's state symbols by slot name; `kin`: the craft's
         CraftKinematics (body rate and the acceleration placeholders)."""
         self.craft = craft
@@ -137,7 +140,7 @@ class Articulation:
                 self._walk(child, fq, fR, r, Jv, fJw, moving)
 
     def _output_frame(self, joint: ArticulatedJoint, fq: Any, fR: Any, r: Any, Jv: Any,
-                      fJw: Any) -> tuple:
+                      fJw: Any) -> tuple[Any, Any, Any, Any, Any]:
         k = self.index[id(joint)]
         dq, dR, dt = joint.motion(self.q[k])
         a = ca.mtimes(fR, ca.DM(joint.axis))
@@ -180,7 +183,7 @@ class Articulation:
         self._generalized(pose, ca.mtimes(pose.R, wrench.force.sx),
                           ca.mtimes(pose.R, wrench.torque.sx))
 
-    def add_effort(self, joint: ArticulatedJoint, effort: Any) -> None:
+    def add_effort(self, joint: Part, effort: Any) -> None:
         """A joint's effort (actuation and damping) on its own row."""
         e = ca.DM.zeros(6 + self.n, 1)
         e[6 + self.index[id(joint)]] = 1.0

@@ -13,18 +13,24 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping
+from typing import TYPE_CHECKING, Any, Callable, Mapping
 
 import casadi as ca
 import numpy as np
 
 from ..runtime.backend import Evaluator
+from ..stepping.noise import NoiseDriver
 from ..stepping.rates import due
 from ..trace.layout import UnknownNameError
 from ..stepping.rules import Runtime
 from . import measurement as meas
 from .kernels import Commit, compile_kernel
 from . import tangent as tg
+
+if TYPE_CHECKING:
+    from ..trace.layout import Layout
+    from ..trace.tick import Tick
+    from ..world import World
 
 
 @dataclass(slots=True)
@@ -56,7 +62,7 @@ class EKF:
     updates in sequence, the same arithmetic): fewer calls, a longer first build.
     """
 
-    def __init__(self, world: Any, dt: float, *, P0: Any = None, backend: str = "c",
+    def __init__(self, world: World, dt: float, *, P0: Any = None, backend: str = "c",
                  integrator: str = "rk4", fused: bool = False) -> None:
         self.world = world
         self.tick = tick = world.compile(dt, integrator=integrator)
@@ -72,12 +78,15 @@ class EKF:
         # kernel, measurement size, name, whether it commits
         self._updates: dict[Any, tuple[Evaluator, int, str, bool]] = {}
         self._R_override: dict[str, np.ndarray] = {}
-        self._loaded_R: dict[int, np.ndarray] = {}
+        self._loaded_R: dict[int, np.ndarray | None] = {}
         self._out_rate = {s.name: s.rate for s in tick.output.slots}
         # The step rules (inputs, latching, start values) are the runtime's, on the filter's
         # own buffers; those are bound as every kernel's arguments (no copies in a step).
         self._buffers = _Buffers(tick)
-        self.runtime = Runtime(tick, kernel=self._buffers, who="EKF", noise=False)
+        # (the filter evaluates its own kernels: the runtime only reads and writes these
+        # buffers by its rules, it never calls or commits them)
+        self.runtime = Runtime(tick, kernel=self._buffers,  # type: ignore[arg-type]
+                               who="EKF", noise=False)
         n = self.layout.size
         self._t, self._x, self._u, self._params = (self._buffers.t, self._buffers.x,
                                                    self._buffers.u, self._buffers.p)
@@ -343,7 +352,7 @@ class _Buffers:
     """The filter's t, x, u (applied), w, p arrays, the runtime's `Kernel` buffers: the
     predict and update kernels are bound to them and evaluated by the EKF itself."""
 
-    def __init__(self, tick: Any) -> None:
+    def __init__(self, tick: Tick) -> None:
         self.t = np.zeros(1)
         self.x = tick.state.defaults()
         self.u = tick.inputs.defaults()
@@ -351,13 +360,12 @@ class _Buffers:
         self.p = tick.params.defaults()
 
 
-def _predict_function(tick: Any, s: dict[str, Any]) -> ca.Function:
+def _predict_function(tick: Tick, s: dict[str, Any]) -> ca.Function:
     """predict(t, x, u, p, P) -> (x_next, P_next, finite check)."""
     n = tick.state.tangent_size
     f0, A, _, G, _ = tg.step_jacobians(tick, s)
     P = ca.SX.sym("P", n, n)
-    sigma2 = np.concatenate([sl.sigma ** 2 for sl in tick.noise.slots]) if tick.noise.size \
-        else np.zeros(0)
+    sigma2 = NoiseDriver.sigmas(tick.noise) ** 2
     Pn = ca.mtimes([A, P, A.T])
     if tick.noise.size:
         Gs = G * ca.repmat(ca.DM(np.sqrt(sigma2)).T, n, 1)
@@ -370,7 +378,7 @@ def _predict_function(tick: Any, s: dict[str, Any]) -> ca.Function:
                        ["t", "x", "u", "p", "P"], ["x_next", "P_next", "check"], {"cse": True})
 
 
-def _update_function(tick: Any, s: dict[str, Any], y: Any) -> ca.Function:
+def _update_function(tick: Tick, s: dict[str, Any], y: Any) -> ca.Function:
     """update(t, x, u, p, P, z, R) -> (x+, P+, residual, S, NIS), Joseph form."""
     n, m = tick.state.tangent_size, y.numel()
     H = tg.output_jacobian(tick, s, y)
@@ -400,13 +408,13 @@ def _symmetric(M: Any) -> Any:
     return ca.triu(M) + ca.triu(M, False).T
 
 
-def _reset_jacobian(layout: Any, dx: Any) -> Any:
+def _reset_jacobian(layout: Layout, dx: Any) -> Any:
     """The covariance transport of moving the mean by dx: on an SO3 slot the error about the
     new mean is J_r(dx) times the old one, J_r ~ I - [dx]x / 2 (None when no slot is SO3)."""
     n = layout.tangent_size
     J, off, any_so3 = ca.SX.eye(n), 0, False
     for sl in layout.slots:
-        if sl.kind.is_rotation:
+        if sl.manifold.is_rotation:
             a = dx[off:off + 3] / 2
             J[off:off + 3, off:off + 3] = ca.SX.eye(3) - ca.skew(a)
             any_so3 = True
@@ -414,14 +422,14 @@ def _reset_jacobian(layout: Any, dx: Any) -> Any:
     return J if any_so3 else None
 
 
-def _plus_exact(layout: Any, x: Any, d: Any) -> Any:
+def _plus_exact(layout: Layout, x: Any, d: Any) -> Any:
     """Symbolic `x [+] d` with the manifolds' exact boxplus (values only, never differentiated)."""
     parts, off = [], 0
     for sl in layout.slots:
         xs, ds = x[sl.offset:sl.offset + sl.size], d[off:off + sl.tangent_size]
         off += sl.tangent_size
-        if sl.kind.is_rotation:
-            parts.append(sl.kind.normalize(sl.kind.boxplus(xs, ds)))
+        if sl.manifold.is_rotation:
+            parts.append(sl.manifold.normalize(sl.manifold.boxplus(xs, ds)))
         else:
             parts.append(xs + ds)
     return ca.vertcat(*parts)
