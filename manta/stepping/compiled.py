@@ -1,0 +1,181 @@
+"""The step rules of `Runtime` run in C, on the same named buffers:
+
+- `CRuntime` (one copy) by the tick's generated C runtime (`manta.runtime.c_step`): `advance`
+  is one C call, `run_ticks` one C loop over k ticks;
+- `CBatchRuntime` (N copies) by the batch kernel's C tick (`manta.runtime.batch_kernel`):
+  `advance` is one C call (latch, noise, step, check, hold, publish, commit), two where a copy
+  is refused (nothing is committed before the runtime decides to raise or mark).
+
+Start values, inputs and errors are Runtime's own code. `Runtime` stays the reference (the VM
+backend): tests/runtime/ checks them bit for bit."""
+from __future__ import annotations
+
+import functools
+from typing import Any, Mapping, cast
+
+import numpy as np
+
+from ..runtime import rng
+from ..runtime.batch_kernel import SimdKernel
+from ..runtime.c_step import ERR_WHAT, CKernel, component_rates
+from .rules import Runtime
+
+
+class _FreshMask:
+    """`fresh` read from a C runtime's per-output-slot mask (uint8, 1 = published at the last
+    tick), the names cached per pattern."""
+
+    tick: Any
+    schedule: Any
+    _fresh_mask: np.ndarray
+
+    def _init_fresh(self, tick: Any, mask: np.ndarray) -> None:
+        self._fresh_mask = mask
+        self._fresh_cache: dict[bytes, frozenset[str]] = {}
+        self._rated_slots = [i for i, s in enumerate(tick.output.slots) if s.rate is not None]
+
+    @property
+    def fresh(self) -> frozenset[str]:
+        """The output names published on the last tick (all of them after a reset)."""
+        key = self._fresh_mask.tobytes()
+        got = self._fresh_cache.get(key)
+        if got is None:
+            got = self.schedule.fresh_names(tuple(bool(self._fresh_mask[i])
+                                                  for i in self._rated_slots))
+            self._fresh_cache[key] = got
+        return got
+
+    @fresh.setter
+    def fresh(self, names: frozenset[str]) -> None:
+        self._fresh_mask[:] = [s.name in names for s in self.tick.output.slots]
+
+
+class CRuntime(_FreshMask, Runtime):
+    """`Runtime` with its one-copy step and long runs in C (`manta_rt_step`, `manta_rt_run`):
+    the same buffers, the same rules, the same errors. The tick counter, t0 and the seed live
+    in the C state; the reference methods (reset, reseed, set_inputs, ...) are Runtime's."""
+
+    def __init__(self, tick: Any, *, kernel: CKernel, who: str, seed: int = 0,
+                 noise: bool = True, initial_outputs: Any = None) -> None:
+        self._state = kernel.state
+        self._init_fresh(tick, kernel.fresh)
+        super().__init__(tick, kernel=kernel, who=who, seed=seed, noise=noise,
+                         initial_outputs=initial_outputs)
+        self.u, self.held = kernel.user, kernel.held   # the buffers the C reads and writes
+        self._state.noise_on = int(self.noise_enabled)
+        self._c_run, self._addr = kernel.ctick.run, kernel.addr
+        stepper = kernel.stepper
+        # the step, the outputs dict and scalar inputs through the extension where it built
+        self._c_step = stepper.step if stepper else functools.partial(kernel.ctick.step,
+                                                                      kernel.addr)
+        self._c_outputs = stepper.outputs if stepper else None
+        self._c_inputs = stepper.set_inputs if stepper else None
+        self._c_step_outputs = stepper.step_outputs if stepper else None
+
+    # the counters live in the C state
+    @property
+    def n(self) -> int:
+        return self._state.n
+
+    @n.setter
+    def n(self, value: int) -> None:
+        self._state.n = int(value)
+
+    @property
+    def t0(self) -> float:
+        return self._state.t0
+
+    @t0.setter
+    def t0(self, value: float) -> None:
+        self._state.t0 = float(value)
+
+    def _set_seed(self, seed: int) -> None:
+        super()._set_seed(seed)
+        self._state.seed = int(rng.as_int64_seeds([self.seed])[0])
+
+    def advance(self) -> None:
+        """One tick in C (latch, noise block n + 1, step, finite checks, commit, publish)."""
+        if self._c_step():
+            raise FloatingPointError(self._nonfinite_message())
+
+    def set_inputs(self, inputs: Mapping[str, Any]) -> None:
+        """Runtime.set_inputs; finite floats for scalar inputs are written by the extension
+        (anything else, errors included, is the reference's code)."""
+        if self._c_inputs is None or not self._c_inputs(inputs):
+            super().set_inputs(inputs)
+
+    def step_dict(self, inputs: Mapping[str, Any] | None = None) -> dict[str, np.ndarray]:
+        """Runtime.step_dict in one extension call where it can (float scalar inputs)."""
+        if self._c_step_outputs is None:
+            return super().step_dict(inputs)
+        y = self._c_step_outputs(inputs)
+        if y is NotImplemented:   # inputs the extension leaves to the reference's code
+            Runtime.set_inputs(self, inputs or {})
+            y = self._c_step_outputs(None)
+        if y is None:
+            raise FloatingPointError(self._nonfinite_message())
+        return y
+
+    def output_dict(self) -> dict[str, np.ndarray]:
+        """Runtime.output_dict, built in C where the extension is there."""
+        return super().output_dict() if self._c_outputs is None else self._c_outputs()
+
+    def run_ticks(self, k: int, X: np.ndarray | None = None, Y: np.ndarray | None = None,
+                  U: np.ndarray | None = None) -> None:
+        """k ticks in one C call; row i of X, Y, U (C-ordered, k rows each; None: not kept)
+        gets the state, the published outputs and the applied inputs of tick i. A refused tick
+        stops the run there (the ticks before it are committed, as with `advance` one by one)
+        and raises."""
+        sizes = self.tick.sizes
+        done = self._c_run(self._addr, k, _rows(X, k, sizes["x"]), _rows(Y, k, sizes["y"]),
+                           _rows(U, k, sizes["u"]))
+        if done < k:
+            what = ERR_WHAT.get(self._state.err_what, "state")
+            raise FloatingPointError(
+                f"{self.who}.run: the {what} became non-finite in the step from "
+                f"t={self.t:.6g} s. Check the inputs and parameters, or use a smaller dt.")
+
+
+def _rows(a: np.ndarray | None, k: int, n: int) -> int | None:
+    """The address of `a`, checked to be k C-ordered float64 rows of n (the C writes there)."""
+    if a is None:
+        return None
+    if a.dtype != np.float64 or a.shape != (k, n) or not a.flags.c_contiguous or \
+            not a.flags.writeable:
+        raise ValueError(f"run_ticks: needs a writable C-ordered float64 array of shape "
+                         f"({k}, {n}), got {a.dtype} {a.shape}")
+    return a.ctypes.data
+
+
+class CBatchRuntime(_FreshMask, Runtime):
+    """`Runtime` of N copies whose tick is the batch kernel's C (`SimdKernel.begin` / `end`):
+    latching, noise, the step, the finite checks (raise or mark), hold and publish, commit.
+    The user's inputs and the published outputs are (N, n) Fortran-ordered, as the kernel's."""
+
+    def __init__(self, tick: Any, *, kernel: SimdKernel, who: str, copies: int, seed: int = 0,
+                 noise: bool = True, initial_outputs: Any = None,
+                 nonfinite: str = "raise") -> None:
+        self._init_fresh(tick, np.ones(len(tick.output.slots), dtype=np.uint8))
+        self._simd = kernel   # typed: the Kernel protocol has no C tick
+        super().__init__(tick, kernel=kernel, who=who, copies=copies, seed=seed, noise=noise,
+                         initial_outputs=initial_outputs, nonfinite=nonfinite)
+        self.u = np.zeros((copies, tick.inputs.size), order="F")
+        self.held = np.zeros((copies, tick.output.size), order="F")
+        kernel.bind(u_user=self.u, held=self.held, fresh=self._fresh_mask,
+                    diverged=cast(np.ndarray, self.diverged),
+                    sigma=np.ascontiguousarray(self.sigma, dtype=float),
+                    u_rate=component_rates(tick.inputs), y_rate=component_rates(tick.output),
+                    y_slot_rate=np.array([s.rate or 0.0 for s in tick.output.slots] or [0.0]))
+
+    def _set_seed(self, seed: int) -> None:
+        super()._set_seed(seed)
+        self._simd.bind(keys=rng.seed_key(cast(np.ndarray, self.seeds)))
+
+    def advance(self) -> None:
+        """One tick of every copy in C; a refused copy raises before anything is committed
+        (nonfinite="raise") or is frozen and flagged in `diverged` ("mark")."""
+        k = self._simd
+        if k.tick(self.n, self.t0, self.noise_enabled):   # a copy refused: begun, not ended
+            self._mark_nonfinite(k.ok.view(bool))
+            k.end()
+        self.n += 1
