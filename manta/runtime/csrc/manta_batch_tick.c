@@ -28,12 +28,12 @@ int64_t manta_batch_struct_size(void) { return (int64_t)sizeof(manta_batch); }
 
 /* w[j*S + i] = sigma[j] * normal(key_i, block*nw + j), copies lo .. lo + n - 1: the numbers
  * of manta_rng_block, four copies at a time (manta_rng_lanes.h), the counter's mix hoisted
- * out of the copies (bits(k, c) = mix(k ^ mix(c))). */
+ * out of the copies (bits(k, c) = mix(k + c * golden)). */
 static void batch_noise(const manta_batch *b, uint64_t block, long lo, long n) {
     long S = (long)b->stride;
     int j;
     for (j = 0; j < (int)b->nw; ++j) {
-        uint64_t c = block * (uint64_t)b->nw + (uint64_t)j, mc = manta_rng_mix(c);
+        uint64_t c = block * (uint64_t)b->nw + (uint64_t)j, mc = c * MANTA_RNG_GOLDEN;
         manta_lanes_fill(b->w + (long)j * S + lo, b->keys + lo, 1, &c, &mc, 0, n,
                          b->sigma + j, 0);
     }

@@ -2,10 +2,10 @@
  * floating-point operations lane by lane, so the same numbers bit for bit; the ziggurat's
  * 1.2 % slow draws go one by one through manta_rng.h's own manta_rng_normal_slow.
  *
- *   manta_lanes_normal(key, c, m)   normal number c of stream `key`, given m = mix(c)
+ *   manta_lanes_normal(key, c, m)   normal number c of stream `key`, given m = c * golden
  *   manta_lanes_fill(out, keys, ks, counters, mixed, cs, n, sigma, ss)
  *       out[i] = sigma[i*ss] * normal(keys[i*ks], c_i), i < n, where c_i = counters[i*cs]
- *       and mix(c_i) = mixed[i*cs] (NULL: computed here): a key per lane (N copies, one
+ *       and c_i * golden = mixed[i*cs] (NULL: computed here): a key per lane (N copies, one
  *       counter: ks = 1, cs = 0) or a counter per lane (one copy's channels: ks = 0,
  *       cs = 1); ss is 0 (one sigma) or 1 (one per lane).
  * Without AVX2 the same loop runs one number at a time. Include after manta_rng.h. */
@@ -16,7 +16,7 @@
 #include <stdint.h>
 
 static inline double manta_lanes_normal(uint64_t key, uint64_t c, uint64_t m) {
-    uint64_t bits = manta_rng_mix(key ^ m);   /* = manta_rng_bits(key, c) */
+    uint64_t bits = manta_rng_mix(key + m);   /* = manta_rng_bits(key, c) */
     int l = (int)(bits & 255);
     double u = 2.0 * manta_rng_u(bits) - 1.0;
     if (fabs(u) < MANTA_RNG_ZIG_RATIO[l]) return u * MANTA_RNG_ZIG_X[l];
@@ -73,8 +73,9 @@ static inline void manta_lanes_fill(double *out, const uint64_t *keys, long ks,
     const __m256d sign = _mm256_set1_pd(-0.0);
     for (; i + 4 <= n; i += 4) {
         __m256i mc = mixed ? manta_lanes_load(mixed + i * cs, cs)
-                           : manta_lanes_mix(manta_lanes_load(counters + i * cs, cs));
-        __m256i bits = manta_lanes_mix(_mm256_xor_si256(manta_lanes_load(keys + i * ks, ks),
+                           : manta_lanes_mul64(manta_lanes_load(counters + i * cs, cs),
+                                               _mm256_set1_epi64x((long long)MANTA_RNG_GOLDEN));
+        __m256i bits = manta_lanes_mix(_mm256_add_epi64(manta_lanes_load(keys + i * ks, ks),
                                                         mc));
         int64_t l[4];
         __m256d u, ratio, v, sg;
@@ -96,7 +97,7 @@ static inline void manta_lanes_fill(double *out, const uint64_t *keys, long ks,
                 long r = i + k;
                 uint64_t c = counters[r * cs];
                 out[r] = sigma[r * ss] * manta_lanes_normal(
-                    keys[r * ks], c, mixed ? mixed[r * cs] : manta_rng_mix(c));
+                    keys[r * ks], c, mixed ? mixed[r * cs] : c * MANTA_RNG_GOLDEN);
             }
         }
     }
@@ -104,7 +105,7 @@ static inline void manta_lanes_fill(double *out, const uint64_t *keys, long ks,
     for (; i < n; ++i) {
         uint64_t c = counters[i * cs];
         out[i] = sigma[i * ss] * manta_lanes_normal(keys[i * ks], c,
-                                                    mixed ? mixed[i * cs] : manta_rng_mix(c));
+                                                    mixed ? mixed[i * cs] : c * MANTA_RNG_GOLDEN);
     }
 }
 
