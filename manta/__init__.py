@@ -4,6 +4,7 @@ The tick drives `Sim`, the estimators, the FMU exporter (`fmu`) and the SITL bri
 """
 from . import fields, ir, parts
 from .craft import Craft, RootPart, TickContext
+from .dynamics.coupling import Coupling
 from .dynamics.tether import Tether
 from .fields import DensityField, FlowField, GravityField, MagneticField
 from .model_file import load_model, load_world
@@ -17,7 +18,7 @@ __version__ = "0.2.0"
 
 __all__ = ["fields", "ir", "parts", "Craft", "RootPart", "TickContext", "DensityField",
            "FlowField", "GravityField", "MagneticField", "NoiseDriver", "Sim", "Tick",
-           "Trajectory", "World", "Tether", "EKF", "trim", "lqr", "closed_loop", "Fit",
+           "Trajectory", "World", "Tether", "Coupling", "EKF", "trim", "lqr", "closed_loop", "Fit",
            "load_model", "load_world"]
 
 #: Views of the tick imported on first use (they pull in scipy): `manta.EKF`, `manta.lqr`, ...

@@ -16,6 +16,7 @@ from .dynamics.integrators import integrator as get_integrator
 from .dynamics.articulated import check_joint_inertia
 from .dynamics.rigid_body import check_mass_properties
 from .layout import Layout, Slot, SlotRole
+from .parts.articulation.joint import ArticulatedJoint
 from .trace import TickSpec, collect, evaluate
 
 _ARGS = ["t", "x", "u", "w", "p"]
@@ -113,6 +114,6 @@ def _check_masses(spec: TickSpec, ev: Any, x: Any, p: Any) -> None:
         check_mass_properties(craft, float(m), np.array(i_com))
     for craft, M in ev.joint_mass_matrix.items():
         joints = [e.part for e in spec.entries
-                  if e.craft.name == craft and hasattr(e.part, "state_roles")]
+                  if e.craft.name == craft and isinstance(e.part, ArticulatedJoint)]
         M0 = ca.Function("M", [x, p], [M])(spec.state.defaults(), spec.params.defaults())
         check_joint_inertia(craft, joints, np.array(M0))

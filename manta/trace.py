@@ -46,11 +46,6 @@ def _frame_label(manifold: Any) -> str | None:
     return frame.__name__ if frame is not None else None
 
 
-def noise_frame(part: Part) -> type:
-    """Disturbance parts declare `noise_frame = WorldFrame`; other parts' noise is CraftFrame."""
-    return getattr(part, "noise_frame", CraftFrame)
-
-
 @dataclass
 class PartEntry:
     craft: Craft
@@ -71,7 +66,7 @@ class TickSpec:
     inputs: Layout
     noise: Layout
     params: Layout
-    #: World couplings (e.g. Tether): objects with `forces(point)`, see `evaluate`.
+    #: World couplings (`manta.dynamics.coupling.Coupling`, e.g. Tether), see `evaluate`.
     couplings: list = field(default_factory=list)
 
 
@@ -95,8 +90,7 @@ def collect(world: Any, dt: float, parameters: Any) -> TickSpec:
             q = craft.qualified(part)
             entry = PartEntry(craft, part, q)
             # Joints declare their coordinates continuous ("joint.*": integrated, not latched).
-            roles = getattr(part, "state_roles", {})
-            rates = getattr(part, "state_velocities", {})
+            roles, rates = part.state_roles, part.state_velocities
             for k, d in part.state_declarations().items():
                 init = np.atleast_1d(np.asarray(getattr(part, k), dtype=float))
                 state.append(Slot(f"{q}.{k}", init.size, _kind_of(d.manifold, init.size),
@@ -110,7 +104,7 @@ def collect(world: Any, dt: float, parameters: Any) -> TickSpec:
                                    default=val, unit=d.unit, description=d.description,
                                    part=q, role=SlotRole.INPUT))
             for k, d in part.noise_declarations().items():
-                syn = d.synthesize(base_name=q, name=k, dt=dt, default_frame=noise_frame(part),
+                syn = d.synthesize(base_name=q, name=k, dt=dt, default_frame=part.noise_frame,
                                    owner=part)
                 entry.noise[k] = syn
                 for ni in syn.inputs:
@@ -137,7 +131,7 @@ def collect(world: Any, dt: float, parameters: Any) -> TickSpec:
         _check_promotions(world, wanted, {s.name for s in params})
     return TickSpec(dt, list(world.crafts), entries, Layout(state, what="state"),
                     Layout(inputs, what="inputs"), Layout(noise, what="noise"),
-                    Layout(params, what="parameters"), list(getattr(world, "couplings", ())))
+                    Layout(params, what="parameters"), list(world.couplings))
 
 
 def _promotion_request(world: Any, parameters: Any) -> Any:
@@ -242,7 +236,7 @@ def bound(entry: PartEntry, trace: Trace) -> Iterator[None]:
 
 def _noise_signal(entry: PartEntry, trace: Trace, name: str, decl: Any) -> Any:
     syn = entry.noise[name]
-    mfd = decl.resolved_signal_manifold(default_frame=noise_frame(entry.part))
+    mfd = decl.resolved_signal_manifold(default_frame=entry.part.noise_frame)
     if not syn.inputs:
         return Scalar(0.0) if mfd.ambient_dim == 1 else Vec3[mfd.frame or CraftFrame].zero()
     signal, _ = syn.build(trace.noise, trace.state)
@@ -307,11 +301,11 @@ def evaluate(spec: TickSpec, fields: dict, t: Any, x: Any, u: Any, w: Any, p: An
         for entry in by_craft.get(craft.name, []):
             with bound(entry, trace):
                 upd = _as_update(entry, entry.part.update(_context(trace, kin, entry.part, art)))
-                inertial = getattr(entry.part, "inertial", None)
-                if inertial is not None:
-                    m, moi = inertial()
+                body = entry.part.inertial()
+                if body is not None:
+                    m, moi = body
                     dyn.add_body(entry.part, Scalar.coerce(m).sx, Vec3[CraftFrame].coerce(moi).sx)
-                if hasattr(upd, "effort"):  # a joint's generalized force on its coordinate
+                if upd.effort is not None:  # a joint's generalized force on its coordinate
                     dyn.add_effort(entry.part, Scalar.coerce(upd.effort).sx)
                 for k, (val, out_meta) in _outputs_of(entry, upd).items():
                     craft_outputs[k] = val
@@ -409,10 +403,7 @@ def _coupling_forces(spec: TickSpec, trace: Trace, arts: dict[str, Articulation]
 
     out: dict[str, list] = {}
     for coupling in spec.couplings:
-        forces = getattr(coupling, "forces", None)
-        if forces is None:
-            continue
-        for part, f in forces(point):
+        for part, f in coupling.forces(point):
             out.setdefault(owner[id(part)].name, []).append((part, Vec3[WorldFrame].coerce(f)))
     return out
 

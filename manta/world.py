@@ -6,20 +6,21 @@ from typing import Any
 import numpy as np
 
 from .craft import Craft
+from .dynamics.coupling import Coupling
 from .fields import Field
 
 
 class World:
     """The container of everything simulated together.
 
-    `world.add(x)` takes a Craft, a Field (one per field type) or a coupling (an object with an
-    `attach(world)` method, such as a Tether) and returns x. `world.compile(dt)` returns a Tick.
+    `world.add(x)` takes a Craft, a Field (one per field type) or a Coupling (such as a
+    Tether) and returns x. `world.compile(dt)` returns a Tick.
     """
 
     def __init__(self) -> None:
         self.crafts: list[Craft] = []
         self.fields: dict[type, Field] = {}
-        self.couplings: list[Any] = []
+        self.couplings: list[Coupling] = []
         self._finalized = False
 
     def add(self, x: Any) -> Any:
@@ -29,14 +30,16 @@ class World:
                                  f"must be unique.")
             self.crafts.append(x)
         elif isinstance(x, Field):
-            if type(x) in self.fields and not getattr(self.fields[type(x)], "implicit", False):
+            if type(x) in self.fields and not self.fields[type(x)].implicit:
                 raise ValueError(f"World: a {type(x).__name__} is already added; a world has one "
                                  f"field of each type.")
             self.fields[type(x)] = x
-        elif hasattr(x, "attach"):
+        elif isinstance(x, Coupling):
             self.couplings.append(x)
         else:
-            raise TypeError(f"World.add takes a Craft, a Field or a coupling, got {x!r}")
+            raise TypeError(f"World.add takes a Craft, a Field or a Coupling, got {x!r}. A "
+                            f"coupling of your own subclasses manta.Coupling (hooks "
+                            f"attach(world) and forces(point)).")
         self._finalized = False
         return x
 
@@ -62,19 +65,15 @@ class World:
         if problems:
             raise ValueError("World.finalize:\n  " + "\n  ".join(problems))
         # Fields made implicitly for craft-borne sources are rebuilt from scratch each time.
-        self.fields = {t: f for t, f in self.fields.items() if not getattr(f, "implicit", False)}
+        self.fields = {t: f for t, f in self.fields.items() if not f.implicit}
         for f in self.fields.values():
             f.sources = []
         for c in self.crafts:
             for p in c.parts():
-                register = getattr(p, "register_source", None)
-                if register is not None:
-                    register(self, c)
+                p.register_source(self, c)
         for c in self.crafts:
             for p in c.parts():
-                hook = getattr(p, "finalize_in_world", None)
-                if hook is not None:
-                    hook(self, c)
+                p.finalize_in_world(self, c)
         for coupling in self.couplings:
             coupling.attach(self)
         self._finalized = True

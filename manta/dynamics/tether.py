@@ -21,6 +21,7 @@ import numpy as np
 
 from ..ir.frames import WorldFrame
 from ..ir.values import Vec3
+from .coupling import Coupling
 
 _SOFTPLUS_LINEAR = 30.0  # softplus(x) == x to double precision beyond this
 
@@ -33,7 +34,7 @@ def _sigmoid(x: Any) -> Any:
     return 0.5 * (1 + ca.tanh(0.5 * x))
 
 
-class Tether:
+class Tether(Coupling):
     """`Tether(a, b, *, length, stiffness, damping, smoothing=None)`: add it to the world
     (`world.add(tether)`) after (or before) the crafts carrying its endpoints.
 
@@ -97,7 +98,7 @@ class Tether:
 
     # -- world coupling --------------------------------------------------------------------
     def attach(self, world: Any) -> None:
-        """Called by World.finalize(): check each endpoint rides a craft of the world."""
+        """Check each endpoint rides a craft of the world (the Coupling hook)."""
         crafts = []
         for end in self.ends:
             owner = next((c for c in world.crafts if any(p is end for p in c.parts())), None)
@@ -124,7 +125,7 @@ class Tether:
         return float(self.tension(ca.DM(L - self.length), ca.DM(rate)))
 
     def forces(self, point: Callable) -> list:
-        """The coupling hook of the trace: [(endpoint, force Vec3[WorldFrame]), ...]."""
+        """The tension on each endpoint (the Coupling hook): [(endpoint, force), ...]."""
         p_a, v_a = point(self.ends[0])
         if self.anchor is None:
             p_b, v_b = point(self.ends[1])

@@ -25,6 +25,10 @@ def _vec(v: Any, who: str, what: str) -> tuple[float, float, float]:
 class Field:
     """Base of world fields. `sources` are the craft-borne contributions set by finalize()."""
 
+    #: True for a field World.finalize() made for a craft-borne source (a FieldSource on a
+    #: world without that field): rebuilt by every finalize, replaced by a field the user adds.
+    implicit: bool = False
+
     def __init__(self) -> None:
         self.sources: list[Any] = []
 

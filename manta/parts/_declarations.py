@@ -246,6 +246,10 @@ class RandomWalkNoise(Noise):
 class PartUpdate:
     """A part's contribution for one tick: wrench, new State values, Output values, rates."""
 
+    #: A joint's generalized force on its own coordinate (N m for a revolute joint, N for a
+    #: prismatic one): set by `JointUpdate`, None (no effort) for every other part.
+    effort: Any = None
+
     def __init__(self, wrench: Any = None, new_state: dict | None = None,
                  outputs: dict | None = None, rates: dict | None = None) -> None:
         if wrench is None:

@@ -1,20 +1,31 @@
 """Part and CompositePart: the nodes of a craft's part tree."""
 from __future__ import annotations
 
-from typing import Any, Iterator
+from typing import TYPE_CHECKING, Any, Iterator
 
 import numpy as np
 
+from ..ir.frames import CraftFrame
 from ._declarations import DeclarationHost, Parameter
+from .hooks import HookHost, hook
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..craft import Craft
+    from ..ir.values import Scalar, Vec3
+    from ..world import World
 
 
-class Part(DeclarationHost):
+class Part(DeclarationHost, HookHost):
     """Base class of every part.
 
     Subclasses declare Parameters, States, Inputs, Outputs and Noise at class scope and
     implement `update(ctx)`, returning a Wrench (force and torque about the part's mount point,
     in the part's frame) or a PartUpdate. `transform` is the static (x, y, z) offset, in metres,
     from the parent's output frame; the framework shifts the wrench to the parent's origin.
+
+    The framework calls the hooks below on every part (`Part.declared_hooks()` lists them);
+    override one to change what it returns. A name in a subclass that looks like a misspelt
+    hook is refused when the class is defined (`manta.parts.hooks`).
     """
 
     transform = Parameter((0.0, 0.0, 0.0), unit="m",
@@ -32,8 +43,51 @@ class Part(DeclarationHost):
         """`Type 'name'`, for error messages."""
         return f"{type(self).__name__} {self.name!r}"
 
+    # -- hooks: declared once here, called by the trace and World.finalize() ----------------
+    @hook
     def update(self, ctx: Any) -> Any:
+        """This tick's contribution: a Wrench or a PartUpdate, traced once per compile.
+        `ctx` is the part's TickContext. Every part must override it."""
         raise NotImplementedError(f"{type(self).__name__}: must override update(self, ctx)")
+
+    @property
+    @hook
+    def noise_frame(self) -> type:
+        """The frame a Noise channel declared without one (R3 with frame=None) reads in:
+        CraftFrame, the part's own frame. A disturbance acting in the world sets
+        `noise_frame = WorldFrame` (ProcessNoise)."""
+        return CraftFrame
+
+    @property
+    @hook
+    def state_roles(self) -> dict[str, str]:
+        """Layout roles of this part's States by state name (`Slot.role`); a state not named
+        is a discrete "part_state". Joints name their coordinates "joint.*" (continuous)."""
+        return {}
+
+    @property
+    @hook
+    def state_velocities(self) -> dict[str, str]:
+        """For a continuous state, the name of this part's state that is its rate of change
+        (`Slot.velocity`, read by the integrators); none by default."""
+        return {}
+
+    @hook
+    def inertial(self) -> "tuple[Scalar, Vec3] | None":
+        """The body this part adds to its craft, (mass, diagonal moi about its own centre, in
+        its frame) as IR values (promoted parameters stay symbolic), or None (the default): a
+        part without mass. Read while the part is bound to the trace."""
+        return None
+
+    @hook
+    def register_source(self, world: "World", craft: "Craft") -> None:
+        """World.finalize() calls it on every part first: a part that adds to a world field
+        from its craft appends its contribution (FieldSource). Default: nothing."""
+
+    @hook
+    def finalize_in_world(self, world: "World", craft: "Craft") -> None:
+        """World.finalize() calls it on every part after every source is registered: check the
+        mount, or read what spans crafts (a camera's targets). Default: nothing."""
 
     def noise_R(self, name: str) -> Any:
         """Measurement-noise covariance of a declared Noise slot: sigma^2 or sigma^2 I_d."""
