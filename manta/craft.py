@@ -68,8 +68,44 @@ class Craft:
                 f"{self.name}.attitude": np.array(self.attitude),
                 f"{self.name}.angular_velocity": np.array(self.angular_velocity)}
 
+    def initial_state(self) -> dict[str, Any]:
+        """The seed of every slot of this craft that starts from a value, by slot name.
+
+        The rigid-body state (`<craft>.position`, ...) as constructed; each part's States at
+        their `init` or construction override; its Inputs at their declared default or
+        construction override (`Motor("m", torque_cmd=0.5)` seeds 0.5); and what each Noise
+        channel seeds through `Noise.initial_state_entries(name, part)` (an engaged random
+        walk's bias, zero). A scalar slot is a numpy float64, the others 1-D arrays, as
+        `Layout.unpack` returns them. `World.initial_state()` and the tick's slot defaults
+        (`tick.state.defaults()`, `tick.inputs.defaults()`) are built from it; a camera's
+        channels follow its targets, so ask the world (which finalizes first) for those.
+        """
+        out: dict[str, Any] = {k: v for k, v in self.rigid_initial().items()}
+        for part in self.parts():
+            q = self.qualified(part)
+            for k in part.state_declarations():
+                out[f"{q}.{k}"] = _seed_value(part, "state", k, getattr(part, k))
+            for k in part.input_declarations():
+                out[f"{q}.{k}"] = _seed_value(part, "input", k, getattr(part, k))
+            for k, decl in part.noise_declarations().items():
+                for name, v in decl.initial_state_entries(k, part).items():
+                    out[f"{q}.{name}"] = _seed_value(part, f"noise channel {k!r} entry", name, v)
+        return out
+
     def __repr__(self) -> str:
         return f"Craft({self.name!r}, parts={[p.name for p in self.parts()]})"
+
+
+def _seed_value(part: Part, what: str, name: str, value: Any) -> Any:
+    """A seed as Layout.unpack returns it: a float64 scalar, or a 1-D float array."""
+    try:
+        arr = np.atleast_1d(np.asarray(value, dtype=float)).reshape(-1)
+    except (TypeError, ValueError):
+        arr = np.array([np.nan])
+    if not np.all(np.isfinite(arr)) or arr.size == 0:
+        raise ValueError(f"{part.who}: {what} {name!r} seeds {value!r}, which is not a finite "
+                         f"number or vector. Pass {name}=<number> when constructing the part.")
+    return arr[0] if arr.size == 1 else arr
 
 
 class CraftKinematics:

@@ -71,7 +71,8 @@ class TickSpec:
 
 
 def collect(world: Any, dt: float, parameters: Any) -> TickSpec:
-    """Build the pre-trace layouts of a finalized world."""
+    """Build the pre-trace layouts of a finalized world. Every state and input slot's default
+    is its seed from `Craft.initial_state()`."""
     entries: list[PartEntry] = []
     state: list[Slot] = []
     inputs: list[Slot] = []
@@ -79,59 +80,93 @@ def collect(world: Any, dt: float, parameters: Any) -> TickSpec:
     params: list[Slot] = []
     wanted = _promotion_request(world, parameters)
     for craft in world.crafts:
-        for k, v in craft.rigid_initial().items():
-            slot = k.rsplit(".", 1)[1]
+        seed = craft.initial_state()
+        first_state, first_input = len(state), len(inputs)
+        for slot in RIGID:
+            k, v = f"{craft.name}.{slot}", seed[f"{craft.name}.{slot}"]
             kind, unit, desc, frame = _RIGID_META[slot]
             vel = _RIGID_VELOCITY.get(slot)
             state.append(Slot(k, v.size, kind, default=v, unit=unit, description=desc,
                               frame=frame, part=craft.name, role=f"rigid.{slot}",
                               velocity=f"{craft.name}.{vel}" if vel else None))
         for part in craft.parts():
-            q = craft.qualified(part)
-            entry = PartEntry(craft, part, q)
-            # Joints declare their coordinates continuous ("joint.*": integrated, not latched).
-            roles, rates = part.state_roles, part.state_velocities
-            for k, d in part.state_declarations().items():
-                init = np.atleast_1d(np.asarray(getattr(part, k), dtype=float))
-                state.append(Slot(f"{q}.{k}", init.size, _kind_of(d.manifold, init.size),
-                                  default=init, unit=d.unit, description=d.description,
-                                  frame=_frame_label(d.manifold), part=q,
-                                  role=roles.get(k, SlotRole.PART_STATE),
-                                  velocity=f"{q}.{rates[k]}" if k in rates else None))
-            for k, d in part.input_declarations().items():
-                val = np.atleast_1d(np.asarray(getattr(part, k), dtype=float))
-                inputs.append(Slot(f"{q}.{k}", val.size, manifold_for(None, val.size),
-                                   default=val, unit=d.unit, description=d.description,
-                                   part=q, role=SlotRole.INPUT))
-            for k, d in part.noise_declarations().items():
-                syn = d.synthesize(base_name=q, name=k, dt=dt, default_frame=part.noise_frame,
-                                   owner=part)
-                entry.noise[k] = syn
-                for ni in syn.inputs:
-                    noise.append(Slot(ni.name, ni.size, manifold_for(None, ni.size),
-                                      sigma=ni.sigma, unit=d.unit, frame=ni.frame,
-                                      description=d.description or f"{ni.role} noise", part=q,
-                                      role=ni.role))
-                for ns in syn.states:
-                    state.append(Slot(ns.name, ns.init.size, _kind_of(ns.manifold, ns.init.size),
-                                      default=ns.init, unit=d.unit, part=q,
-                                      role=SlotRole.RANDOM_WALK,
-                                      frame=ni.frame if syn.inputs else None,
-                                      description=f"random-walk bias of {k}"))
-            for k, d in part.parameter_declarations().items():
-                if d.manifold is not None and (wanted is True or f"{q}.{k}" in wanted):
-                    val = np.atleast_1d(np.asarray(getattr(part, k), dtype=float))
-                    params.append(Slot(f"{q}.{k}", val.size, _kind_of(d.manifold, val.size),
-                                       default=val, unit=d.unit, description=d.description,
-                                       frame=_frame_label(d.manifold), part=q,
-                                       role=SlotRole.PARAMETER))
-                    entry.promoted.append(k)
+            entry = PartEntry(craft, part, craft.qualified(part))
+            _part_slots(entry, seed, dt, wanted, state, inputs, noise, params)
             entries.append(entry)
+        _check_seeds(craft, seed, state[first_state:] + inputs[first_input:])
     if wanted is not True:
         _check_promotions(world, wanted, {s.name for s in params})
     return TickSpec(dt, list(world.crafts), entries, Layout(state, what="state"),
                     Layout(inputs, what="inputs"), Layout(noise, what="noise"),
                     Layout(params, what="parameters"), list(world.couplings))
+
+
+def _part_slots(entry: PartEntry, seed: dict[str, Any], dt: float, wanted: Any,
+                state: list[Slot], inputs: list[Slot], noise: list[Slot], params: list[Slot]
+                ) -> None:
+    """Append one part's slots (states, inputs, noise, promoted parameters) to the lists."""
+    part, q = entry.part, entry.qname
+    # Joints declare their coordinates continuous ("joint.*": integrated, not latched).
+    roles, rates = part.state_roles, part.state_velocities
+    for k, d in part.state_declarations().items():
+        init = np.atleast_1d(seed[f"{q}.{k}"])
+        state.append(Slot(f"{q}.{k}", init.size, _kind_of(d.manifold, init.size),
+                          default=init, unit=d.unit, description=d.description,
+                          frame=_frame_label(d.manifold), part=q,
+                          role=roles.get(k, SlotRole.PART_STATE),
+                          velocity=f"{q}.{rates[k]}" if k in rates else None))
+    for k, d in part.input_declarations().items():
+        val = np.atleast_1d(seed[f"{q}.{k}"])
+        inputs.append(Slot(f"{q}.{k}", val.size, manifold_for(None, val.size),
+                           default=val, unit=d.unit, description=d.description,
+                           part=q, role=SlotRole.INPUT))
+    for k, d in part.noise_declarations().items():
+        syn = d.synthesize(base_name=q, name=k, dt=dt, default_frame=part.noise_frame,
+                           owner=part)
+        entry.noise[k] = syn
+        for ni in syn.inputs:
+            noise.append(Slot(ni.name, ni.size, manifold_for(None, ni.size),
+                              sigma=ni.sigma, unit=d.unit, frame=ni.frame,
+                              description=d.description or f"{ni.role} noise", part=q,
+                              role=ni.role))
+        for ns in syn.states:
+            init = _noise_seed(part, k, d, ns, seed)
+            state.append(Slot(ns.name, init.size, _kind_of(ns.manifold, init.size),
+                              default=init, unit=d.unit, part=q,
+                              role=SlotRole.RANDOM_WALK,
+                              frame=ni.frame if syn.inputs else None,
+                              description=f"random-walk bias of {k}"))
+    for k, d in part.parameter_declarations().items():
+        if d.manifold is not None and (wanted is True or f"{q}.{k}" in wanted):
+            val = np.atleast_1d(np.asarray(getattr(part, k), dtype=float))
+            params.append(Slot(f"{q}.{k}", val.size, _kind_of(d.manifold, val.size),
+                               default=val, unit=d.unit, description=d.description,
+                               frame=_frame_label(d.manifold), part=q,
+                               role=SlotRole.PARAMETER))
+            entry.promoted.append(k)
+
+
+def _noise_seed(part: Part, name: str, decl: Any, ns: Any, seed: dict[str, Any]) -> np.ndarray:
+    """The seed of a state a noise channel synthesizes: what its initial_state_entries gave."""
+    who = f"{part.who}: noise channel {name!r} ({type(decl).__name__})"
+    if ns.name not in seed:
+        raise ValueError(f"{who} synthesizes the state {ns.name!r} but its "
+                         f"initial_state_entries() does not seed it; a Noise subclass seeds "
+                         f"every state it synthesizes (names relative to the part).")
+    init = np.atleast_1d(seed[ns.name])
+    if init.size != ns.init.size:
+        raise ValueError(f"{who} seeds {ns.name!r} with {init.size} number(s); the state "
+                         f"takes {ns.init.size}.")
+    return init
+
+
+def _check_seeds(craft: Craft, seed: dict[str, Any], slots: list[Slot]) -> None:
+    """Every name Craft.initial_state() seeds is a state or input slot of the tick."""
+    extra = sorted(set(seed) - {s.name for s in slots})
+    if extra:
+        raise ValueError(f"Craft {craft.name!r}: initial_state() seeds {extra}, which are not "
+                         f"state or input slots of the tick; a Noise subclass's "
+                         f"initial_state_entries() seeds only the states its synthesize() adds.")
 
 
 def _promotion_request(world: Any, parameters: Any) -> Any:

@@ -80,11 +80,13 @@ class World:
         return self
 
     def initial_state(self) -> dict[str, np.ndarray]:
-        """The seed dict: every state slot's initial value and every input's seeded value."""
-        from .trace import collect
-        spec = collect(self.finalize(), 1.0, ())
-        out = spec.state.unpack(spec.state.defaults())
-        out.update(spec.inputs.unpack(spec.inputs.defaults()))
+        """The seed dict: every craft's `Craft.initial_state()` (each state slot's initial
+        value and each input's seeded value), after finalize() (which fixes what the cameras
+        declare). `tick.state.defaults()` / `tick.inputs.defaults()` are the same values."""
+        self.finalize()
+        out: dict[str, np.ndarray] = {}
+        for craft in self.crafts:
+            out.update(craft.initial_state())
         return out
 
     def compile(self, dt: float, *, integrator: str = "rk4", parameters: Any = ()) -> Any:

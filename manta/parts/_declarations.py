@@ -172,6 +172,13 @@ class Noise(_Declaration):
         return name
 
     def initial_state_entries(self, name: str, owner: Any) -> dict[str, object]:
+        """Names -> values this channel seeds in `Craft.initial_state()` (names relative to
+        the part: `<name>` is the slot `<craft>.<part>.<name>`), one per state slot that
+        `synthesize` adds, so every key is a slot of `tick.state`. The default: an engaged
+        channel that contributes state seeds it at zero (a random walk's bias); a channel
+        without state (white noise, drawn anew each tick) and an inert one seed nothing."""
+        if not (self.contributes_state and self.is_active(owner, name)):
+            return {}
         return {name: self._zero_value()}
 
     def _zero_value(self) -> Any:
@@ -220,11 +227,6 @@ class RandomWalkNoise(Noise):
 
     def driver_input_name(self, name: str) -> str:
         return f"{name}_driver"
-
-    def initial_state_entries(self, name: str, owner: Any) -> dict[str, object]:
-        if not self.is_active(owner, name):
-            return {}
-        return {name: self._zero_value()}
 
     def synthesize(self, *, base_name: str, name: str, dt: float, default_frame: Any,
                    owner: Any) -> SynthesizedNoise:
