@@ -12,12 +12,12 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from .dynamics.integrators import integrator as get_integrator
-from .dynamics.articulated import check_joint_inertia
-from .dynamics.rigid_body import check_mass_properties
+from ..dynamics.integrators import integrator as get_integrator
+from ..dynamics.articulated import check_joint_inertia
+from ..dynamics.rigid_body import check_mass_properties
 from .layout import Layout, Slot, SlotRole
-from .parts.articulation.joint import ArticulatedJoint
-from .trace import TickSpec, collect, evaluate
+from ..parts.articulation.joint import ArticulatedJoint
+from .tracing import TickSpec, collect, evaluate
 
 _ARGS = ["t", "x", "u", "w", "p"]
 
