@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import contextlib
 from dataclasses import dataclass, field
-from typing import Any, Iterator
+from typing import Any, Iterator, Mapping
 
 import casadi as ca
 import numpy as np
@@ -170,12 +170,33 @@ def _check_seeds(craft: Craft, seed: dict[str, Any], slots: list[Slot]) -> None:
                          f"initial_state_entries() seeds only the states its synthesize() adds.")
 
 
+_PROMOTE_FIX = ("name the promotable parameters to make live inputs, e.g. "
+                "parameters=['quad.body.mass'] (or 'all'), and set their values with "
+                "sim.set_parameters({...})")
+
+
 def _promotion_request(world: Any, parameters: Any) -> Any:
-    if parameters in ("all", True):
+    """What `parameters=` promotes: True for every promotable parameter ("all" or True), else
+    the set of names `<craft>.<part>.<param>` (one name, or an iterable of names)."""
+    if parameters is True or (isinstance(parameters, str) and parameters == "all"):
         return True
     if isinstance(parameters, str):
         return {parameters}
-    return set(parameters or ())
+    if parameters is None or parameters is False:
+        return set()
+    if isinstance(parameters, Mapping):
+        raise TypeError(f"parameters={parameters!r}: parameters names what to promote, it "
+                        f"takes no values; {_PROMOTE_FIX}.")
+    try:
+        names = list(parameters)
+    except TypeError:
+        raise TypeError(f"parameters={parameters!r} is not a list of names; "
+                        f"{_PROMOTE_FIX}.") from None
+    bad = [n for n in names if not isinstance(n, str)]
+    if bad:
+        raise TypeError(f"parameters: {bad!r} are not names '<craft>.<part>.<param>'; "
+                        f"{_PROMOTE_FIX}.")
+    return set(names)
 
 
 def _check_promotions(world: Any, wanted: set, found: set) -> None:
