@@ -281,6 +281,6 @@ def export(world, path, *, dt: float, model_identifier: str | None = None,
     check_fmi_version(fmi_version)
     tick = world.compile(dt, integrator=integrator, parameters="all")
     return export_tick(tick, path, model_identifier=model_identifier,
-                       model_name=model_name or getattr(world, "name", None),
+                       model_name=model_name,
                        description=description, seed=seed, noise=noise, use_cache=use_cache,
                        fmi_version=fmi_version, platforms=platforms)

@@ -16,11 +16,12 @@ def tick_of(world: Any, dt: float | None, *, who: str) -> Any:
     """A Tick from a World (compiled at `dt`), a Sim (its tick) or a Tick."""
     from ..stepping.sim import Sim
     from ..trace.tick import Tick
+    from ..world import World
     if isinstance(world, Tick):
         return world
     if isinstance(world, Sim):
         return world.tick
-    if not hasattr(world, "compile"):
+    if not isinstance(world, World):
         raise TypeError(f"{who}: expected a World, a Sim or a Tick, got {world!r}")
     return world.compile(0.01 if dt is None else dt)
 
