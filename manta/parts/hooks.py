@@ -9,16 +9,18 @@ silently different physics. A name defined in a subclass body is refused when it
 but looks like one:
 
 1. it equals a hook's name ignoring case and underscores (`finalizeInWorld`, `noiseframe`), or
-2. it is one edit (insert, delete, replace, swap two neighbours) from a hook's name AND has that
-   hook's shape: a method with the same parameter names for a method hook, a property or plain
-   value for a value hook (`state_role = {...}`, `def inertail(self)`,
-   `def finalise_in_world(self, world, craft)`).
+2. it is one edit (insert, delete, replace, swap two neighbours) from a hook's name that leaves
+   the last character of both alone, AND it has that hook's shape: a method with the same
+   parameter names for a method hook, a property or plain value for a value hook
+   (`def inertail(self)`, `def finalise_in_world(self, world, craft)`, `stat_roles = {...}`).
 
-Names starting with `_` are never checked (private helpers), and neither are the hooks
-themselves. Rule 2 needs the shape too, so a helper of another shape near a hook's name
-(a property `inertia`, `def update_rate(self)`) is fine. An overridden hook must keep its kind:
-a method hook stays a method and a value hook is not a bare function (a forgotten
-`@property`).
+Why this cannot fire on a helper: rule 1 only matches the hook's own name written another way;
+rule 2 leaves out edits at the end, which is where the real words next to a hook's name are
+(`inertia`, `force`, `updates`, `state_role`, `attack`), and a helper of another shape (a
+property `inertia`, `def state_role(self, name)`) never matches. Names starting with `_` are
+never checked (private helpers), and neither are the hooks themselves. An overridden hook must
+keep its kind: a method hook stays a method and a value hook is not a bare function (a
+forgotten `@property`).
 """
 from __future__ import annotations
 
@@ -72,9 +74,11 @@ def _fold(name: str) -> str:
     return name.replace("_", "").casefold()
 
 
-def _one_edit(a: str, b: str) -> bool:
-    """True when `a` and `b` differ by exactly one insert, delete, replace or neighbour swap."""
-    if a == b or abs(len(a) - len(b)) > 1:
+def _one_inner_edit(a: str, b: str) -> bool:
+    """True when `a` and `b` differ by one insert, delete, replace or neighbour swap that
+    leaves both names' last characters alone. Edits at the end make the real words next to a
+    hook's name (`inertia`, `force`, `updates`, `attack`), so they never count."""
+    if a == b or abs(len(a) - len(b)) > 1 or a[-1:] != b[-1:]:
         return False
     if len(a) == len(b):
         diff = [i for i in range(len(a)) if a[i] != b[i]]
@@ -145,10 +149,10 @@ def _wrong_kind(name: str, value: Any, decl: Any) -> str | None:
 def _looks_like_a_hook(name: str, value: Any, hooks: dict[str, Any]) -> str | None:
     for hook_name, decl in hooks.items():
         same_fold = _fold(name) == _fold(hook_name)
-        near = (_one_edit(name, hook_name) and _kind(value) == _kind(decl)
+        near = (_one_inner_edit(name, hook_name) and _kind(value) == _kind(decl)
                 and (_kind(decl) == "value" or _signature(value) == _signature(decl)))
         if same_fold or near:
             return (f"{name!r} is not a hook, but looks like {_describe(hook_name, decl)} "
-                    f"(a misspelt hook is never called); rename it to {hook_name!r}, or give "
-                    f"the helper a name that is not one edit from a hook")
+                    f"(a misspelt hook is never called); rename it to {hook_name!r}, or, for a "
+                    f"helper, to a name further from the hook's")
     return None

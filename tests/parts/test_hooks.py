@@ -44,9 +44,9 @@ def test_the_part_hooks_are_declared_on_part_with_their_defaults():
     ("def finalise_in_world(self, world, craft):\n    pass", "finalize_in_world"),  # replace
     ("def finalizeInWorld(self, world, craft):\n    pass", "finalize_in_world"),   # case
     ("def registersource(self, world, craft):\n    pass", "register_source"),    # underscores
-    ("state_role = {'x': 'joint.x'}", "state_roles"),                         # a value, 1 edit
+    ("stat_roles = {'x': 'joint.x'}", "state_roles"),                         # a value, 1 edit
     ("noiseFrame = WorldFrame", "noise_frame"),
-    ("@property\ndef state_roless(self):\n    return {}", "state_roles"),  # insert
+    ("@property\ndef state_rolles(self):\n    return {}", "state_roles"),  # insert
     ("def updte(self, ctx):\n    pass", "update"),
 ])
 def test_a_misspelt_hook_is_refused_when_the_class_is_defined(body, looks_like):
@@ -77,22 +77,27 @@ def test_a_hook_overridden_with_the_wrong_kind_is_refused():
     assert Plain("a").noise_frame is AsProperty("b").noise_frame is WorldFrame
 
 
-def test_helpers_near_a_hook_name_but_of_another_shape_are_fine():
+def test_helpers_near_a_hook_name_are_fine():
+    """The real words next to a hook's name differ at the end, and other shapes never match."""
     class Helpers(Part):
         level = State(0.0)
+        state_role = "sensor"                  # the end differs: singular of state_roles
+        noise_frames = (CraftFrame, WorldFrame)
 
-        @property
-        def inertia(self):                   # a property, not the method hook inertial()
+        def inertia(self):                     # inertial() minus its last letter
             return np.eye(3)
+
+        def updates(self, ctx):                # update() plus a letter at the end
+            return ctx
 
         def inertia_about(self, point):
             return point
 
-        def update_rate(self):                 # not one edit from update
+        def update_rate(self):
             return 1.0
 
-        def updates(self, ctx, extra):         # one edit, other parameters
-            return extra
+        def stat_roles(self, name):            # one inner edit, but a method of other params
+            return name
 
         def _inertial(self):                   # private helpers are never checked
             return None
@@ -104,6 +109,14 @@ def test_helpers_near_a_hook_name_but_of_another_shape_are_fine():
             return Wrench.zero(CraftFrame)
 
     assert Helpers("h").inertia_about(3) == 3
+
+    class Helpful(Coupling):
+        def force(self, point):                # forces() minus its last letter
+            return point
+
+        def attack(self, world):               # attach() with its last letter changed
+            return world
+    assert Helpful().force(1) == 1
 
 
 def _part_classes(root: type) -> set[type]:
@@ -133,7 +146,7 @@ def test_every_part_and_coupling_of_the_tree_passes_the_rule():
 def test_a_misspelt_coupling_hook_is_refused():
     with pytest.raises(HookError, match="looks like the method hook forces"):
         class Spring(Coupling):
-            def force(self, point):
+            def froces(self, point):
                 return []
     with pytest.raises(HookError, match="looks like the method hook attach"):
         class Rope(Coupling):
