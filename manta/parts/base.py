@@ -7,7 +7,7 @@ import numpy as np
 
 from ..ir.frames import CraftFrame
 from ._declarations import DeclarationHost, Parameter
-from .hooks import HookHost, hook
+from .hooks import HookHost, hook, value_hook
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..craft import Craft
@@ -50,23 +50,20 @@ class Part(DeclarationHost, HookHost):
         `ctx` is the part's TickContext. Every part must override it."""
         raise NotImplementedError(f"{type(self).__name__}: must override update(self, ctx)")
 
-    @property
-    @hook
+    @value_hook
     def noise_frame(self) -> type:
         """The frame a Noise channel declared without one (R3 with frame=None) reads in:
         CraftFrame, the part's own frame. A disturbance acting in the world sets
         `noise_frame = WorldFrame` (ProcessNoise)."""
         return CraftFrame
 
-    @property
-    @hook
+    @value_hook
     def state_roles(self) -> dict[str, str]:
         """Layout roles of this part's States by state name (`Slot.role`); a state not named
         is a discrete "part_state". Joints name their coordinates "joint.*" (continuous)."""
         return {}
 
-    @property
-    @hook
+    @value_hook
     def state_velocities(self) -> dict[str, str]:
         """For a continuous state, the name of this part's state that is its rate of change
         (`Slot.velocity`, read by the integrators); none by default."""

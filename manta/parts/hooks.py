@@ -1,8 +1,9 @@
 """Declared hooks: the methods and values the framework calls on parts and couplings.
 
-A hook is declared once, on a base class, with `@hook` (a method) or `@hook` under `@property`
-(a value a subclass may also set as a plain class attribute), with its default and a docstring;
-the framework calls it on every object, never probes for it with `getattr`/`hasattr`.
+A hook is declared once, on a base class, with `@hook` (a method) or `@value_hook` (a value:
+the decorated function computes the default; a subclass may set a class attribute or a property
+instead, an instance may assign it), with its docstring; the framework calls or reads it on
+every object, never probes for it with `getattr`/`hasattr`.
 
 `HookHost.__init_subclass__` makes a misspelt hook an error at class definition instead of a
 silently different physics. A name defined in a subclass body is refused when it is not a hook
@@ -33,10 +34,24 @@ F = TypeVar("F", bound=Callable[..., Any])
 
 
 def hook(fn: F) -> F:
-    """Mark `fn` as a declared hook of the class it is defined on (see the module docstring).
-    For a value hook, put `@property` above `@hook`."""
+    """Mark `fn` as a declared method hook of the class it is defined on (see the module
+    docstring)."""
     setattr(fn, _MARK, True)
     return fn
+
+
+class value_hook:
+    """A declared value hook: reads as `default(obj)` unless a subclass (class attribute or
+    property) or the instance (`self.<name> = ...`) sets it. A non-data descriptor, so an
+    instance assignment wins."""
+
+    def __init__(self, default: Callable[[Any], Any]) -> None:
+        self.fget = hook(default)
+        self.__doc__ = default.__doc__
+        self.__name__ = default.__name__
+
+    def __get__(self, obj: Any, objtype: type | None = None) -> Any:
+        return self if obj is None else self.fget(obj)
 
 
 class HookError(TypeError):
@@ -47,7 +62,7 @@ class HookError(TypeError):
 def _target(value: Any) -> Any:
     """The function behind a class-body entry (a property's getter, a static/class method's
     function), or the value itself."""
-    if isinstance(value, property):
+    if isinstance(value, (property, value_hook)):
         return value.fget
     if isinstance(value, (staticmethod, classmethod)):
         return value.__func__
@@ -55,7 +70,7 @@ def _target(value: Any) -> Any:
 
 
 def _kind(value: Any) -> str:
-    """'method' for a plain function, 'value' for a property or any non-callable value."""
+    """'method' for a plain function, 'value' for a property, a value_hook or any other value."""
     if isinstance(value, property):
         return "value"
     if inspect.isfunction(value) or isinstance(value, (staticmethod, classmethod)):

@@ -109,40 +109,40 @@ def _part_slots(entry: PartEntry, seed: dict[str, Any], dt: float, wanted: Any,
     part, q = entry.part, entry.qname
     # Joints declare their coordinates continuous ("joint.*": integrated, not latched).
     roles, rates = part.state_roles, part.state_velocities
-    for k, d in part.state_declarations().items():
+    for k, sd in part.state_declarations().items():
         init = np.atleast_1d(seed[f"{q}.{k}"])
-        state.append(Slot(f"{q}.{k}", init.size, _kind_of(d.manifold, init.size),
-                          default=init, unit=d.unit, description=d.description,
-                          frame=_frame_label(d.manifold), part=q,
+        state.append(Slot(f"{q}.{k}", init.size, _kind_of(sd.manifold, init.size),
+                          default=init, unit=sd.unit, description=sd.description,
+                          frame=_frame_label(sd.manifold), part=q,
                           role=roles.get(k, SlotRole.PART_STATE),
                           velocity=f"{q}.{rates[k]}" if k in rates else None))
-    for k, d in part.input_declarations().items():
+    for k, idecl in part.input_declarations().items():
         val = np.atleast_1d(seed[f"{q}.{k}"])
         inputs.append(Slot(f"{q}.{k}", val.size, manifold_for(None, val.size),
-                           default=val, unit=d.unit, description=d.description,
+                           default=val, unit=idecl.unit, description=idecl.description,
                            part=q, role=SlotRole.INPUT))
-    for k, d in part.noise_declarations().items():
-        syn = d.synthesize(base_name=q, name=k, dt=dt, default_frame=part.noise_frame,
+    for k, nd in part.noise_declarations().items():
+        syn = nd.synthesize(base_name=q, name=k, dt=dt, default_frame=part.noise_frame,
                            owner=part)
         entry.noise[k] = syn
         for ni in syn.inputs:
             noise.append(Slot(ni.name, ni.size, manifold_for(None, ni.size),
-                              sigma=ni.sigma, unit=d.unit, frame=ni.frame,
-                              description=d.description or f"{ni.role} noise", part=q,
+                              sigma=ni.sigma, unit=nd.unit, frame=ni.frame,
+                              description=nd.description or f"{ni.role} noise", part=q,
                               role=ni.role))
         for ns in syn.states:
-            init = _noise_seed(part, k, d, ns, seed)
+            init = _noise_seed(part, k, nd, ns, seed)
             state.append(Slot(ns.name, init.size, _kind_of(ns.manifold, init.size),
-                              default=init, unit=d.unit, part=q,
+                              default=init, unit=nd.unit, part=q,
                               role=SlotRole.RANDOM_WALK,
-                              frame=ni.frame if syn.inputs else None,
+                              frame=syn.inputs[-1].frame if syn.inputs else None,
                               description=f"random-walk bias of {k}"))
-    for k, d in part.parameter_declarations().items():
-        if d.manifold is not None and (wanted is True or f"{q}.{k}" in wanted):
+    for k, pd in part.parameter_declarations().items():
+        if pd.manifold is not None and (wanted is True or f"{q}.{k}" in wanted):
             val = np.atleast_1d(np.asarray(getattr(part, k), dtype=float))
-            params.append(Slot(f"{q}.{k}", val.size, _kind_of(d.manifold, val.size),
-                               default=val, unit=d.unit, description=d.description,
-                               frame=_frame_label(d.manifold), part=q,
+            params.append(Slot(f"{q}.{k}", val.size, _kind_of(pd.manifold, val.size),
+                               default=val, unit=pd.unit, description=pd.description,
+                               frame=_frame_label(pd.manifold), part=q,
                                role=SlotRole.PARAMETER))
             entry.promoted.append(k)
 

@@ -11,8 +11,8 @@ import pytest
 
 from manta import Coupling, Craft, Sim, Tether, World
 from manta.ir import CraftFrame, Scalar, Vec3, WorldFrame, Wrench
-from manta.parts import (Mass, Part, PartUpdate, ProcessNoise, RevoluteJoint, State, Thruster,
-                         WhiteNoise)
+from manta.parts import (FieldSource, Mass, Part, PartUpdate, ProcessNoise, RevoluteJoint,
+                         State, Thruster, WhiteNoise)
 from manta.parts.hooks import HookError, HookHost
 
 HOOKS = {"update", "noise_frame", "state_roles", "state_velocities", "inertial",
@@ -75,6 +75,13 @@ def test_a_hook_overridden_with_the_wrong_kind_is_refused():
         def noise_frame(self):
             return WorldFrame
     assert Plain("a").noise_frame is AsProperty("b").noise_frame is WorldFrame
+
+    class PerInstance(Part):                  # an instance may set a value hook too
+        def __init__(self, name, frame):
+            super().__init__(name)
+            self.noise_frame = frame
+    assert PerInstance("c", WorldFrame).noise_frame is WorldFrame
+    assert PerInstance("d", CraftFrame).noise_frame is CraftFrame
 
 
 def test_helpers_near_a_hook_name_are_fine():
@@ -153,6 +160,14 @@ def test_a_misspelt_coupling_hook_is_refused():
             def atach(self, world):
                 pass
     assert issubclass(Tether, HookHost)
+
+
+def test_a_field_source_declares_its_emitter_hook():
+    assert "emitter" in FieldSource.declared_hooks() and "emitter" not in Part.declared_hooks()
+    with pytest.raises(HookError, match="looks like the method hook emitter"):
+        class Lamp(FieldSource):
+            def emmitter(self, craft, offset):
+                return None
 
 
 def test_world_add_takes_a_coupling_not_any_object_with_attach():

@@ -6,6 +6,7 @@ from typing import Any
 from ...ir.frames import CraftFrame
 from ...ir.wrench import Wrench
 from ..base import Part
+from ..hooks import hook
 
 
 class FieldSource(Part):
@@ -22,7 +23,10 @@ class FieldSource(Part):
     #: The field this source adds to (a `manta.fields.Field` subclass).
     field_type: type = type(None)
 
+    @hook
     def emitter(self, craft: Any, offset: tuple) -> Any:
+        """The contribution register_source() appends to the field: a
+        `manta.fields.sources.CraftBorne` riding `craft` at `offset` (m, craft frame)."""
         raise NotImplementedError(f"{type(self).__name__}: must implement emitter()")
 
     def register_source(self, world: Any, craft: Any) -> None:
