@@ -246,16 +246,20 @@ class RandomWalkNoise(Noise):
 
 # -- what update() returns --------------------------------------------------------------------
 class PartUpdate:
-    """A part's contribution for one tick: wrench, new State values, Output values, rates."""
+    """A part's contribution for one tick: wrench, new State values, Output values, rates.
 
-    #: A joint's generalized force on its own coordinate (N m for a revolute joint, N for a
-    #: prismatic one): set by `JointUpdate`, None (no effort) for every other part.
-    effort: Any = None
+    `effort` is a joint's generalized force on its own coordinate (N m for a revolute joint, N
+    for a prismatic one): set by `JointUpdate`, None (no effort) for every other part. The
+    attributes are slots, so a misspelt one (`upd.efort = ...`) is an AttributeError.
+    """
+
+    __slots__ = ("wrench", "new_state", "outputs", "rates", "effort")
 
     def __init__(self, wrench: Any = None, new_state: dict | None = None,
                  outputs: dict | None = None, rates: dict | None = None) -> None:
         if wrench is None:
             raise TypeError("PartUpdate: wrench is required")
+        self.effort: Any = None
         self.wrench = wrench
         self.new_state = dict(new_state) if new_state else {}
         self.outputs = dict(outputs) if outputs else {}

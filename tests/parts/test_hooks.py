@@ -256,6 +256,8 @@ def test_finalize_calls_register_source_on_every_part_before_finalize_in_world()
 
 def test_a_part_update_without_effort_on_a_jointless_craft_is_plain():
     assert PartUpdate(Wrench.zero(CraftFrame)).effort is None
+    with pytest.raises(AttributeError, match="efort"):
+        PartUpdate(Wrench.zero(CraftFrame)).efort = Scalar(1.0)
 
     class Pushy(Part):
         def update(self, ctx):

@@ -36,6 +36,8 @@ class JointUpdate(PartUpdate):
     """A joint's PartUpdate plus `effort`: the generalized force on its coordinate (N m for a
     revolute joint, N for a prismatic one), actuation and damping together."""
 
+    __slots__ = ()
+
     def __init__(self, wrench: Any = None, *, effort: Any, **kw: Any) -> None:
         super().__init__(wrench, **kw)
         self.effort = effort
