@@ -127,7 +127,7 @@ class HookHost:
 
 
 def _problems(cls: type) -> list[str]:
-    bases = {}
+    bases: dict[str, Any] = {}
     for base in cls.__mro__[1:]:
         if issubclass(base, HookHost):
             bases.update({k: v for k, v in base.declared_hooks().items() if k not in bases})
