@@ -20,6 +20,7 @@ from ..ir.wrench import Wrench
 from ..ir.manifold import Manifold, manifold_for
 from .layout import Layout, Slot, SlotRole
 from ..parts._declarations import PartUpdate, SynthesizedNoise
+from ..parts.articulation.joint import ArticulatedJoint
 from ..parts.base import Part
 from .context import CraftKinematics, PosedTickContext, TickContext
 
@@ -363,7 +364,7 @@ def evaluate(spec: TickSpec, fields: dict, t: Any, x: Any, u: Any, w: Any, p: An
                     m, moi = body
                     dyn.add_body(entry.part, Scalar.coerce(m).sx, Vec3[CraftFrame].coerce(moi).sx)
                 if upd.effort is not None:  # a joint's generalized force on its coordinate
-                    dyn.add_effort(entry.part, Scalar.coerce(upd.effort).sx)
+                    dyn.add_effort(_joint_of(entry), Scalar.coerce(upd.effort).sx)
                 for k, (val, out_meta) in _outputs_of(entry, upd).items():
                     craft_outputs[k] = val
                     meta[k] = out_meta
@@ -391,6 +392,15 @@ def evaluate(spec: TickSpec, fields: dict, t: Any, x: Any, u: Any, w: Any, p: An
         for k, v in craft_discrete.items():
             discrete[k] = ca.substitute(v, ph, sol)
     return Evaluation(xdot, discrete, outputs, meta, input_rates, masses, joint_M)
+
+
+def _joint_of(entry: PartEntry) -> ArticulatedJoint:
+    """The part whose update reported an effort; only a joint's coordinate takes one."""
+    if not isinstance(entry.part, ArticulatedJoint):
+        raise TypeError(f"{entry.part.who}: its update() reports a joint effort "
+                        f"(PartUpdate.effort), but it is not a joint; only an ArticulatedJoint's "
+                        f"coordinate takes an effort. Return the force as a Wrench instead.")
+    return entry.part
 
 
 def _context(trace: Trace, kin: CraftKinematics, part: Part, art: Articulation | None

@@ -247,7 +247,7 @@ def test_finalize_calls_register_source_on_every_part_before_finalize_in_world()
                                ("finalize_in_world", "a", "c"), ("finalize_in_world", "b", "c")]
 
 
-def test_a_part_update_without_effort_on_a_jointless_craft_is_plain():
+def test_only_a_joint_reports_an_effort():
     assert PartUpdate(Wrench.zero(CraftFrame)).effort is None
     with pytest.raises(AttributeError, match="efort"):
         PartUpdate(Wrench.zero(CraftFrame)).efort = Scalar(1.0)
@@ -257,8 +257,13 @@ def test_a_part_update_without_effort_on_a_jointless_craft_is_plain():
             upd = PartUpdate(Wrench.zero(CraftFrame))
             upd.effort = Scalar(1.0)
             return upd
-    with pytest.raises(TypeError, match="reports a joint effort, but craft 'c' has no joint"):
+    with pytest.raises(TypeError, match=r"Pushy 'p': its update\(\) reports a joint effort "
+                                        r"\(PartUpdate.effort\), but it is not a joint"):
         _world(Pushy("p")).compile(0.01)
+    with pytest.raises(TypeError, match="Pushy 'p'.* but it is not a joint"):    # beside a joint
+        hinge = RevoluteJoint("hinge")
+        hinge.add(Mass("rotor", mass=1.0, moi=(1.0, 1.0, 1.0)))
+        _world(hinge, Pushy("p")).compile(0.01)
 
 
 class _Pull(Coupling):
