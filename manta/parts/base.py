@@ -31,6 +31,10 @@ class Part(DeclarationHost, HookHost):
     transform = Parameter((0.0, 0.0, 0.0), unit="m",
                           description="mount offset from the parent's output frame")
 
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        _refuse_hidden_api(cls)
+
     def __init__(self, name: str, **overrides: Any) -> None:
         from ..ir.module import check_name
         self.name = check_name(name, who=type(self).__name__)
@@ -101,6 +105,30 @@ class Part(DeclarationHost, HookHost):
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.name!r})"
+
+
+#: What Part.__init__ sets on every instance; a declaration of that name would be clobbered.
+_INSTANCE_NAMES = ("name", "parent")
+
+
+def _refuse_hidden_api(cls: type) -> None:
+    """A declaration in `cls` may not hide what a base class defines that is not itself a
+    declaration (`walk = RandomWalkNoise(...)` would break the part tree's walk): a HookError
+    naming the declaration, at class definition."""
+    from ._declarations import _Declaration
+    from .hooks import HookError
+    problems = []
+    for name, value in vars(cls).items():
+        if not isinstance(value, _Declaration):
+            continue
+        owner = next((b for b in cls.__mro__[1:] if name in vars(b)
+                      and not isinstance(vars(b)[name], _Declaration)), None)
+        if owner is not None or name in _INSTANCE_NAMES:
+            where = f"{owner.__name__}.{name}" if owner is not None else f"the part's {name}"
+            problems.append(f"the {type(value).__name__} {name!r} hides {where}; rename the "
+                            f"declaration")
+    if problems:
+        raise HookError(f"{cls.__module__}.{cls.__qualname__}: " + "; ".join(problems))
 
 
 def _offset(part: Part, t: Any) -> tuple[float, float, float]:

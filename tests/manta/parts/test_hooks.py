@@ -9,8 +9,8 @@ import pytest
 
 from manta import Coupling, Craft, Sim, Tether, World
 from manta.ir import CraftFrame, Scalar, Vec3, WorldFrame, Wrench
-from manta.parts import (FieldSource, Mass, Part, PartUpdate, ProcessNoise, RevoluteJoint,
-                         State, Thruster, WhiteNoise)
+from manta.parts import (FieldSource, Input, Mass, Parameter, Part, PartUpdate, ProcessNoise,
+                         RandomWalkNoise, RevoluteJoint, State, Thruster, WhiteNoise)
 from manta.parts.hooks import HookError, HookHost
 
 HOOKS = {"update", "noise_frame", "state_roles", "state_velocities", "inertial",
@@ -137,7 +137,10 @@ def test_every_part_and_coupling_of_the_tree_passes_the_rule():
     for name in ("quadrotor", "px4_plane", "chase_bbox", "gimbal_multirotor", "satellite_slew",
                  "tethered_rov", "glider", "underwater_vehicle"):   # examples/ is on sys.path
         importlib.import_module(name)
-    classes = _part_classes(Part) | _part_classes(Coupling)
+    # module-level classes only: a class a test expects to be refused still lingers in
+    # __subclasses__ (the refusal comes after the class object is made) until collected
+    classes = {c for c in _part_classes(Part) | _part_classes(Coupling)
+               if "<locals>" not in c.__qualname__ and c.__module__ != "builtins"}
     assert len(classes) > 20 and Tether in classes and Mass in classes
     from manta.parts.hooks import _problems
     assert {c.__name__: _problems(c) for c in classes if _problems(c)} == {}
@@ -153,6 +156,25 @@ def test_a_misspelt_coupling_hook_is_refused():
             def atach(self, world):
                 pass
     assert issubclass(Tether, HookHost)
+
+
+def test_a_declaration_may_not_hide_what_a_base_class_defines():
+    with pytest.raises(HookError, match=r"the RandomWalkNoise 'walk' hides Part.walk; rename"):
+        class Shadow(Part):
+            walk = RandomWalkNoise("R1", sigma=1.0)
+    with pytest.raises(HookError, match=r"the Parameter 'name' hides the part's name"):
+        class Named(Part):
+            name = Parameter("x")
+    with pytest.raises(HookError, match=r"the Input 'noise_frame' hides Part.noise_frame"):
+        class Framed(Part):
+            noise_frame = Input(0.0)
+
+    class Redeclared(Part):                     # a base's declaration may be redeclared
+        transform = Parameter((0.0, 0.0, 1.0), unit="m")
+
+        def update(self, ctx):
+            return Wrench.zero(CraftFrame)
+    assert Redeclared("r").transform == (0.0, 0.0, 1.0)
 
 
 def test_a_field_source_declares_its_emitter_hook():
