@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import contextlib
 from dataclasses import dataclass, field
-from typing import Any, Iterator, Mapping
+from typing import TYPE_CHECKING, Any, Iterator, Mapping
 
 import casadi as ca
 import numpy as np
@@ -14,7 +14,7 @@ from ..craft import Craft
 from ..dynamics.articulated import Articulation, has_joints
 from ..dynamics.rigid_body import MassProperties, check_mass_properties, rigid_body_system
 from ..ir.errors import tracing_part
-from ..ir.frames import CraftFrame, WorldFrame
+from ..ir.frames import CraftFrame, WorldFrame, frame_name
 from ..ir.values import Scalar, Vec3, quat_mul
 from ..ir.wrench import Wrench
 from ..ir.manifold import Manifold, manifold_for
@@ -23,6 +23,10 @@ from ..parts._declarations import PartUpdate, SynthesizedNoise
 from ..parts.articulation.joint import ArticulatedJoint
 from ..parts.base import Part
 from .context import CraftKinematics, PosedTickContext, TickContext
+
+if TYPE_CHECKING:
+    from ..fields.base import Field
+    from ..world import World
 
 RIGID = ("position", "velocity", "attitude", "angular_velocity")
 _RIGID_META = {
@@ -72,7 +76,7 @@ class TickSpec:
     couplings: list = field(default_factory=list)
 
 
-def collect(world: Any, dt: float, parameters: Any) -> TickSpec:
+def collect(world: World, dt: float, parameters: Any) -> TickSpec:
     """Build the pre-trace layouts of a finalized world. Every state and input slot's default
     is its seed from `Craft.initial_state()`."""
     entries: list[PartEntry] = []
@@ -176,7 +180,7 @@ _PROMOTE_FIX = ("name the promotable parameters to make live inputs, e.g. "
                 "sim.set_parameters({...})")
 
 
-def _promotion_request(world: Any, parameters: Any) -> Any:
+def _promotion_request(world: World, parameters: Any) -> Any:
     """What `parameters=` promotes: True for every promotable parameter ("all" or True), else
     the set of names `<craft>.<part>.<param>` (one name, or an iterable of names)."""
     if parameters is True or (isinstance(parameters, str) and parameters == "all"):
@@ -200,7 +204,7 @@ def _promotion_request(world: Any, parameters: Any) -> Any:
     return set(names)
 
 
-def _check_promotions(world: Any, wanted: set, found: set) -> None:
+def _check_promotions(world: World, wanted: set, found: set) -> None:
     problems = []
     for name in sorted(wanted - found):
         craft_name, _, rest = name.partition(".")
@@ -244,7 +248,7 @@ class Trace:
         self.kin = {c.name: CraftKinematics(c.name, *(self.state[f"{c.name}.{k}"] for k in RIGID))
                     for c in spec.crafts}
 
-    def empty_field(self, field_type: type) -> Any:
+    def empty_field(self, field_type: type[Field]) -> Any:
         if field_type not in self._empty:
             self._empty[field_type] = field_type.empty()
         return self._empty[field_type]
@@ -270,6 +274,8 @@ def bound(entry: PartEntry, trace: Trace) -> Iterator[None]:
     def bind(attr: str, value: Any) -> None:
         saved[attr] = getattr(part, attr)
         setattr(part, attr, value)
+
+    d: Any      # a State, Noise and Parameter declaration in turn below
 
     for k, d in part.state_declarations().items():
         sx = trace.state[f"{q}.{k}"]
@@ -308,7 +314,7 @@ def mount_offset(part: Part) -> tuple[float, float, float]:
     while node is not None and node.parent is not None:
         r += np.asarray(node.transform, dtype=float)
         node = node.parent
-    return tuple(r)
+    return (float(r[0]), float(r[1]), float(r[2]))
 
 
 # -- one evaluation -----------------------------------------------------------------------------
@@ -407,7 +413,7 @@ def _context(trace: Trace, kin: CraftKinematics, part: Part, art: Articulation |
              ) -> TickContext:
     """A part's TickContext: in its own (moving) frame when a joint carries it."""
     pose = art.pose(part) if art is not None else None
-    if pose is not None and pose.moving:
+    if art is not None and pose is not None and pose.moving:
         return PosedTickContext(trace, kin, part, pose, art.qdd_placeholder)
     return TickContext(trace, kin, part, Vec3[CraftFrame].constant(mount_offset(part)))
 
@@ -503,7 +509,7 @@ def _as_update(entry: PartEntry, result: Any) -> PartUpdate:
                         f"{type(result.wrench).__name__}.")
     if result.wrench.frame is not CraftFrame:
         raise TypeError(f"{entry.part.who}: its wrench must be in CraftFrame (the part frame), "
-                        f"got {result.wrench.frame.__name__}; rotate it with ctx.to_craft.")
+                        f"got {frame_name(result.wrench.frame)}; rotate it with ctx.to_craft.")
     return result
 
 
