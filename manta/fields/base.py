@@ -10,7 +10,9 @@ from ..ir.values import Vec3
 class Field:
     """Base of world fields. `sources` are the craft-borne contributions set by finalize()."""
 
-    implicit = False    # True: made for a craft-borne source (World.finalize rebuilds it)
+    #: True for a field World.finalize() made for a craft-borne source (a FieldSource on a
+    #: world without that field): rebuilt by every finalize, replaced by a field the user adds.
+    implicit: bool = False
 
     def __init__(self) -> None:
         self.sources: list[Any] = []

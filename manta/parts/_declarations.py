@@ -181,6 +181,13 @@ class Noise(_Declaration):
         return name
 
     def initial_state_entries(self, name: str, owner: Any) -> dict[str, object]:
+        """Names -> values this channel seeds in `Craft.initial_state()` (names relative to
+        the part: `<name>` is the slot `<craft>.<part>.<name>`), one per state slot that
+        `synthesize` adds, so every key is a slot of `tick.state`. The default: an engaged
+        channel that contributes state seeds it at zero (a random walk's bias); a channel
+        without state (white noise, drawn anew each tick) and an inert one seed nothing."""
+        if not (self.contributes_state and self.is_active(owner, name)):
+            return {}
         return {name: self._zero_value()}
 
     def _zero_value(self) -> Any:
@@ -230,11 +237,6 @@ class RandomWalkNoise(Noise):
     def driver_input_name(self, name: str) -> str:
         return f"{name}_driver"
 
-    def initial_state_entries(self, name: str, owner: Any) -> dict[str, object]:
-        if not self.is_active(owner, name):
-            return {}
-        return {name: self._zero_value()}
-
     def synthesize(self, *, base_name: str, name: str, dt: float, default_frame: Any,
                    owner: Any) -> SynthesizedNoise:
         if not self.is_active(owner, name):
@@ -253,12 +255,20 @@ class RandomWalkNoise(Noise):
 
 # -- what update() returns --------------------------------------------------------------------
 class PartUpdate:
-    """A part's contribution for one tick: wrench, new State values, Output values, rates."""
+    """A part's contribution for one tick: wrench, new State values, Output values, rates.
+
+    `effort` is a joint's generalized force on its own coordinate (N m for a revolute joint, N
+    for a prismatic one): set by `JointUpdate`, None (no effort) for every other part. The
+    attributes are slots, so a misspelt one (`upd.efort = ...`) is an AttributeError.
+    """
+
+    __slots__ = ("wrench", "new_state", "outputs", "rates", "effort")
 
     def __init__(self, wrench: Any = None, new_state: dict | None = None,
                  outputs: dict | None = None, rates: dict | None = None) -> None:
         if wrench is None:
             raise TypeError("PartUpdate: wrench is required")
+        self.effort: Any = None
         self.wrench = wrench
         self.new_state = dict(new_state) if new_state else {}
         self.outputs = dict(outputs) if outputs else {}

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import contextlib
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Iterator
+from typing import TYPE_CHECKING, Any, Iterator, Mapping
 
 import casadi as ca
 import numpy as np
@@ -20,6 +20,7 @@ from ..ir.wrench import Wrench
 from ..ir.manifold import Manifold, manifold_for
 from .layout import Layout, Slot, SlotRole
 from ..parts._declarations import PartUpdate, SynthesizedNoise
+from ..parts.articulation.joint import ArticulatedJoint
 from ..parts.base import Part
 from ..parts.tree import mount_offset
 from .context import CraftKinematics, PosedTickContext, TickContext
@@ -52,11 +53,6 @@ def _frame_label(manifold: Any) -> str | None:
     return frame.__name__ if frame is not None else None
 
 
-def noise_frame(part: Part) -> type:
-    """Disturbance parts declare `noise_frame = WorldFrame`; other parts' noise is CraftFrame."""
-    return getattr(part, "noise_frame", CraftFrame)
-
-
 @dataclass
 class PartEntry:
     craft: Craft
@@ -77,12 +73,13 @@ class TickSpec:
     inputs: Layout
     noise: Layout
     params: Layout
-    #: World couplings (e.g. Tether): objects with `forces(point)`, see `evaluate`.
+    #: World couplings (`manta.dynamics.coupling.Coupling`, e.g. Tether), see `evaluate`.
     couplings: list = field(default_factory=list)
 
 
 def collect(world: World, dt: float, parameters: Any) -> TickSpec:
-    """Build the pre-trace layouts of a finalized world."""
+    """Build the pre-trace layouts of a finalized world. Every state and input slot's default
+    is its seed from `Craft.initial_state()`."""
     entries: list[PartEntry] = []
     state: list[Slot] = []
     inputs: list[Slot] = []
@@ -90,69 +87,122 @@ def collect(world: World, dt: float, parameters: Any) -> TickSpec:
     params: list[Slot] = []
     wanted = _promotion_request(world, parameters)
     for craft in world.crafts:
-        for k, v in craft.rigid_initial().items():
-            slot = k.rsplit(".", 1)[1]
+        seed = craft.initial_state()
+        first_state, first_input = len(state), len(inputs)
+        for slot in RIGID:
+            k, v = f"{craft.name}.{slot}", seed[f"{craft.name}.{slot}"]
             kind, unit, desc, frame = _RIGID_META[slot]
             vel = _RIGID_VELOCITY.get(slot)
             state.append(Slot(k, v.size, kind, default=v, unit=unit, description=desc,
                               frame=frame, part=craft.name, role=f"rigid.{slot}",
                               velocity=f"{craft.name}.{vel}" if vel else None))
         for part in craft.parts():
-            q = craft.qualified(part)
-            entry = PartEntry(craft, part, q)
-            d: Any      # a State, Input, Noise and Parameter declaration in turn below
-            # Joints declare their coordinates continuous ("joint.*": integrated, not latched).
-            roles = getattr(part, "state_roles", {})
-            rates = getattr(part, "state_velocities", {})
-            for k, d in part.state_declarations().items():
-                init = np.atleast_1d(np.asarray(getattr(part, k), dtype=float))
-                state.append(Slot(f"{q}.{k}", init.size, _kind_of(d.manifold, init.size),
-                                  default=init, unit=d.unit, description=d.description,
-                                  frame=_frame_label(d.manifold), part=q,
-                                  role=roles.get(k, SlotRole.PART_STATE),
-                                  velocity=f"{q}.{rates[k]}" if k in rates else None))
-            for k, d in part.input_declarations().items():
-                val = np.atleast_1d(np.asarray(getattr(part, k), dtype=float))
-                inputs.append(Slot(f"{q}.{k}", val.size, manifold_for(None, val.size),
-                                   default=val, unit=d.unit, description=d.description,
-                                   part=q, role=SlotRole.INPUT))
-            for k, d in part.noise_declarations().items():
-                syn = d.synthesize(base_name=q, name=k, dt=dt, default_frame=noise_frame(part),
-                                   owner=part)
-                entry.noise[k] = syn
-                for ni in syn.inputs:
-                    noise.append(Slot(ni.name, ni.size, manifold_for(None, ni.size),
-                                      sigma=ni.sigma, unit=d.unit, frame=ni.frame,
-                                      description=d.description or f"{ni.role} noise", part=q,
-                                      role=ni.role))
-                for ns in syn.states:
-                    state.append(Slot(ns.name, ns.init.size, _kind_of(ns.manifold, ns.init.size),
-                                      default=ns.init, unit=d.unit, part=q,
-                                      role=SlotRole.RANDOM_WALK,
-                                      frame=ni.frame if syn.inputs else None,
-                                      description=f"random-walk bias of {k}"))
-            for k, d in part.parameter_declarations().items():
-                if d.manifold is not None and (wanted is True or f"{q}.{k}" in wanted):
-                    val = np.atleast_1d(np.asarray(getattr(part, k), dtype=float))
-                    params.append(Slot(f"{q}.{k}", val.size, _kind_of(d.manifold, val.size),
-                                       default=val, unit=d.unit, description=d.description,
-                                       frame=_frame_label(d.manifold), part=q,
-                                       role=SlotRole.PARAMETER))
-                    entry.promoted.append(k)
+            entry = PartEntry(craft, part, craft.qualified(part))
+            _part_slots(entry, seed, dt, wanted, state, inputs, noise, params)
             entries.append(entry)
+        _check_seeds(craft, seed, state[first_state:] + inputs[first_input:])
     if wanted is not True:
         _check_promotions(world, wanted, {s.name for s in params})
     return TickSpec(dt, list(world.crafts), entries, Layout(state, what="state"),
                     Layout(inputs, what="inputs"), Layout(noise, what="noise"),
-                    Layout(params, what="parameters"), list(getattr(world, "couplings", ())))
+                    Layout(params, what="parameters"), list(world.couplings))
+
+
+def _part_slots(entry: PartEntry, seed: dict[str, Any], dt: float, wanted: Any,
+                state: list[Slot], inputs: list[Slot], noise: list[Slot], params: list[Slot]
+                ) -> None:
+    """Append one part's slots (states, inputs, noise, promoted parameters) to the lists."""
+    part, q = entry.part, entry.qname
+    # Joints declare their coordinates continuous ("joint.*": integrated, not latched).
+    roles, rates = part.state_roles, part.state_velocities
+    for k, sd in part.state_declarations().items():
+        init = np.atleast_1d(seed[f"{q}.{k}"])
+        state.append(Slot(f"{q}.{k}", init.size, _kind_of(sd.manifold, init.size),
+                          default=init, unit=sd.unit, description=sd.description,
+                          frame=_frame_label(sd.manifold), part=q,
+                          role=roles.get(k, SlotRole.PART_STATE),
+                          velocity=f"{q}.{rates[k]}" if k in rates else None))
+    for k, idecl in part.input_declarations().items():
+        val = np.atleast_1d(seed[f"{q}.{k}"])
+        inputs.append(Slot(f"{q}.{k}", val.size, manifold_for(None, val.size),
+                           default=val, unit=idecl.unit, description=idecl.description,
+                           part=q, role=SlotRole.INPUT))
+    for k, nd in part.noise_declarations().items():
+        syn = nd.synthesize(base_name=q, name=k, dt=dt, default_frame=part.noise_frame,
+                           owner=part)
+        entry.noise[k] = syn
+        for ni in syn.inputs:
+            noise.append(Slot(ni.name, ni.size, manifold_for(None, ni.size),
+                              sigma=ni.sigma, unit=nd.unit, frame=ni.frame,
+                              description=nd.description or f"{ni.role} noise", part=q,
+                              role=ni.role))
+        for ns in syn.states:
+            init = _noise_seed(part, k, nd, ns, seed)
+            state.append(Slot(ns.name, init.size, _kind_of(ns.manifold, init.size),
+                              default=init, unit=nd.unit, part=q,
+                              role=SlotRole.RANDOM_WALK,
+                              frame=syn.inputs[-1].frame if syn.inputs else None,
+                              description=f"random-walk bias of {k}"))
+    for k, pd in part.parameter_declarations().items():
+        if pd.manifold is not None and (wanted is True or f"{q}.{k}" in wanted):
+            val = np.atleast_1d(np.asarray(getattr(part, k), dtype=float))
+            params.append(Slot(f"{q}.{k}", val.size, _kind_of(pd.manifold, val.size),
+                               default=val, unit=pd.unit, description=pd.description,
+                               frame=_frame_label(pd.manifold), part=q,
+                               role=SlotRole.PARAMETER))
+            entry.promoted.append(k)
+
+
+def _noise_seed(part: Part, name: str, decl: Any, ns: Any, seed: dict[str, Any]) -> np.ndarray:
+    """The seed of a state a noise channel synthesizes: what its initial_state_entries gave."""
+    who = f"{part.who}: noise channel {name!r} ({type(decl).__name__})"
+    if ns.name not in seed:
+        raise ValueError(f"{who} synthesizes the state {ns.name!r} but its "
+                         f"initial_state_entries() does not seed it; a Noise subclass seeds "
+                         f"every state it synthesizes (names relative to the part).")
+    init = np.atleast_1d(seed[ns.name])
+    if init.size != ns.init.size:
+        raise ValueError(f"{who} seeds {ns.name!r} with {init.size} number(s); the state "
+                         f"takes {ns.init.size}.")
+    return init
+
+
+def _check_seeds(craft: Craft, seed: dict[str, Any], slots: list[Slot]) -> None:
+    """Every name Craft.initial_state() seeds is a state or input slot of the tick."""
+    extra = sorted(set(seed) - {s.name for s in slots})
+    if extra:
+        raise ValueError(f"Craft {craft.name!r}: initial_state() seeds {extra}, which are not "
+                         f"state or input slots of the tick; a Noise subclass's "
+                         f"initial_state_entries() seeds only the states its synthesize() adds.")
+
+
+_PROMOTE_FIX = ("name the promotable parameters to make live inputs, e.g. "
+                "parameters=['quad.body.mass'] (or 'all'), and set their values with "
+                "sim.set_parameters({...})")
 
 
 def _promotion_request(world: World, parameters: Any) -> Any:
-    if parameters in ("all", True):
+    """What `parameters=` promotes: True for every promotable parameter ("all" or True), else
+    the set of names `<craft>.<part>.<param>` (one name, or an iterable of names)."""
+    if parameters is True or (isinstance(parameters, str) and parameters == "all"):
         return True
     if isinstance(parameters, str):
         return {parameters}
-    return set(parameters or ())
+    if parameters is None or parameters is False:
+        return set()
+    if isinstance(parameters, Mapping):
+        raise TypeError(f"parameters={parameters!r}: parameters names what to promote, it "
+                        f"takes no values; {_PROMOTE_FIX}.")
+    try:
+        names = list(parameters)
+    except TypeError:
+        raise TypeError(f"parameters={parameters!r} is not a list of names; "
+                        f"{_PROMOTE_FIX}.") from None
+    bad = [n for n in names if not isinstance(n, str)]
+    if bad:
+        raise TypeError(f"parameters: {bad!r} are not names '<craft>.<part>.<param>'; "
+                        f"{_PROMOTE_FIX}.")
+    return set(names)
 
 
 def _check_promotions(world: World, wanted: set, found: set) -> None:
@@ -251,7 +301,7 @@ def bound(entry: PartEntry, trace: Trace) -> Iterator[None]:
 
 def _noise_signal(entry: PartEntry, trace: Trace, name: str, decl: Any) -> Any:
     syn = entry.noise[name]
-    mfd = decl.resolved_signal_manifold(default_frame=noise_frame(entry.part))
+    mfd = decl.resolved_signal_manifold(default_frame=entry.part.noise_frame)
     if not syn.inputs:
         return Scalar(0.0) if mfd.ambient_dim == 1 else Vec3[mfd.frame or CraftFrame].zero()
     signal, _ = syn.build(trace.noise, trace.state)
@@ -306,12 +356,12 @@ def evaluate(spec: TickSpec, fields: dict, t: Any, x: Any, u: Any, w: Any, p: An
         for entry in by_craft.get(craft.name, []):
             with bound(entry, trace):
                 upd = _as_update(entry, entry.part.update(_context(trace, kin, entry.part, art)))
-                inertial = getattr(entry.part, "inertial", None)
-                if inertial is not None:
-                    m, moi = inertial()
+                body = entry.part.inertial()
+                if body is not None:
+                    m, moi = body
                     dyn.add_body(entry.part, Scalar.coerce(m).sx, Vec3[CraftFrame].coerce(moi).sx)
-                if hasattr(upd, "effort"):  # a joint's generalized force on its coordinate
-                    dyn.add_effort(entry.part, Scalar.coerce(upd.effort).sx)
+                if upd.effort is not None:  # a joint's generalized force on its coordinate
+                    dyn.add_effort(_joint_of(entry), Scalar.coerce(upd.effort).sx)
                 for k, (val, out_meta) in _outputs_of(entry, upd).items():
                     craft_outputs[k] = val
                     meta[k] = out_meta
@@ -339,6 +389,15 @@ def evaluate(spec: TickSpec, fields: dict, t: Any, x: Any, u: Any, w: Any, p: An
         for k, v in craft_discrete.items():
             discrete[k] = ca.substitute(v, ph, sol)
     return Evaluation(xdot, discrete, outputs, meta, input_rates, masses, joint_M)
+
+
+def _joint_of(entry: PartEntry) -> ArticulatedJoint:
+    """The part whose update reported an effort; only a joint's coordinate takes one."""
+    if not isinstance(entry.part, ArticulatedJoint):
+        raise TypeError(f"{entry.part.who}: its update() reports a joint effort "
+                        f"(PartUpdate.effort), but it is not a joint; only an ArticulatedJoint's "
+                        f"coordinate takes an effort. Return the force as a Wrench instead.")
+    return entry.part
 
 
 def _context(trace: Trace, kin: CraftKinematics, part: Part, art: Articulation | None
@@ -408,10 +467,7 @@ def _coupling_forces(spec: TickSpec, trace: Trace, arts: dict[str, Articulation]
 
     out: dict[str, list] = {}
     for coupling in spec.couplings:
-        forces = getattr(coupling, "forces", None)
-        if forces is None:
-            continue
-        for part, f in forces(point):
+        for part, f in coupling.forces(point):
             out.setdefault(owner[id(part)].name, []).append((part, Vec3[WorldFrame].coerce(f)))
     return out
 

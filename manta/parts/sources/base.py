@@ -7,6 +7,7 @@ from ...fields.base import Field
 from ...ir.frames import CraftFrame
 from ...ir.wrench import Wrench
 from ..base import Part
+from ..hooks import hook
 from ..tree import mount_offset
 
 
@@ -24,7 +25,10 @@ class FieldSource(Part):
     #: The field this source adds to (a `manta.fields.Field` subclass).
     field_type: type[Field]       # each source class names its field
 
+    @hook
     def emitter(self, craft: Any, offset: tuple) -> Any:
+        """The contribution register_source() appends to the field: a
+        `manta.fields.sources.CraftBorne` riding `craft` at `offset` (m, craft frame)."""
         raise NotImplementedError(f"{type(self).__name__}: must implement emitter()")
 
     def register_source(self, world: Any, craft: Any) -> None:
