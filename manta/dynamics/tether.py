@@ -14,7 +14,7 @@ joint). A world anchor takes nothing.
 """
 from __future__ import annotations
 
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 import casadi as ca
 import numpy as np
@@ -22,6 +22,9 @@ import numpy as np
 from ..ir.frames import WorldFrame
 from ..ir.values import Vec3
 from .coupling import Coupling
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..world import World
 
 _SOFTPLUS_LINEAR = 30.0  # softplus(x) == x to double precision beyond this
 
@@ -97,7 +100,7 @@ class Tether(Coupling):
         return f"Tether({', '.join(names)}, length={self.length}, stiffness={self.stiffness})"
 
     # -- world coupling --------------------------------------------------------------------
-    def attach(self, world: Any) -> None:
+    def attach(self, world: World) -> None:
         """Check each endpoint rides a craft of the world (the Coupling hook)."""
         crafts = []
         for end in self.ends:

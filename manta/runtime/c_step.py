@@ -22,12 +22,16 @@ import os
 import sysconfig
 import warnings
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
 
 from .backend import cache_dir, compile_shared, compiler, generate_c
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..trace.layout import Layout
+    from ..trace.tick import Tick
 
 _CSRC = Path(__file__).resolve().parent / "csrc"
 # no FMA contraction, so the arithmetic rounds like the reference's (-march=native measured no
@@ -86,14 +90,14 @@ def _c_doubles(name: str, values: Any) -> str:
     return f"static const double {name}[{len(vals)}] = {{{', '.join(vals)}}};\n"
 
 
-def component_rates(layout: Any) -> np.ndarray:
+def component_rates(layout: Layout) -> np.ndarray:
     """The rate (Hz) of every component of `layout`, 0 for every tick (the C schedule's
     convention)."""
     return np.concatenate([np.full(s.size, 0.0 if s.rate is None else float(s.rate))
                            for s in layout.slots]) if layout.size else np.zeros(0)
 
 
-def model_table(tick: Any, fn: ca.Function, sigma: np.ndarray) -> str:
+def model_table(tick: Tick, fn: ca.Function, sigma: np.ndarray) -> str:
     """The RT_* constants of `tick` with the noise channels' per-tick `sigma`
     (csrc/manta_runtime.c reads them)."""
     s = tick.sizes
@@ -112,7 +116,7 @@ def model_table(tick: Any, fn: ca.Function, sigma: np.ndarray) -> str:
             + _c_doubles("RT_Y_SLOT_RATE", slot_rates))
 
 
-def _tick_c(tick: Any, fn: ca.Function) -> str:
+def _tick_c(tick: Tick, fn: ca.Function) -> str:
     """casadi's C of the renamed step, cached by the graph's hash (generating it takes
     seconds for a large tick)."""
     path = cache_dir() / f"rt_tick_{tick.graph_hash()}.c"
@@ -125,7 +129,7 @@ def _tick_c(tick: Any, fn: ca.Function) -> str:
     return src
 
 
-def source(tick: Any, *, sigma: np.ndarray) -> str:
+def source(tick: Tick, *, sigma: np.ndarray) -> str:
     """The whole C runtime of `tick`, one compilation unit."""
     fn = _renamed(tick.step, "rt_tick_step")
     return "\n".join([model_table(tick, fn, sigma), _tick_c(tick, fn),
@@ -139,7 +143,7 @@ def _load(so: str) -> CTick:
     return CTick(ctypes.CDLL(so))
 
 
-def build(tick: Any, *, sigma: np.ndarray) -> CTick | None:
+def build(tick: Tick, *, sigma: np.ndarray) -> CTick | None:
     """The compiled C runtime of `tick` (noise channels scaled by `sigma`), or None (with
     compile_shared's warning) where there is no C compiler or the build fails."""
     if compiler() is None:
@@ -185,7 +189,7 @@ class CKernel:
     outputs `held` and the per-slot fresh mask, all bound into one `RtState`; with `fast`,
     the `_manta_fastcall` stepper over them where it builds."""
 
-    def __init__(self, ctick: CTick, tick: Any, *, fast: bool = True) -> None:
+    def __init__(self, ctick: CTick, tick: Tick, *, fast: bool = True) -> None:
         s = tick.sizes
         self.ctick = ctick
         self.t, self.check = np.zeros(1), np.zeros(1)

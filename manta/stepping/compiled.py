@@ -11,7 +11,7 @@ backend): tests/runtime/ checks them bit for bit."""
 from __future__ import annotations
 
 import functools
-from typing import Any, Mapping, cast
+from typing import TYPE_CHECKING, Any, Mapping, cast
 
 import numpy as np
 
@@ -20,16 +20,19 @@ from ..runtime.batch_kernel import SimdKernel
 from ..runtime.c_step import ERR_WHAT, CKernel, component_rates
 from .rules import Runtime
 
+if TYPE_CHECKING:  # pragma: no cover
+    from ..trace.tick import Tick
+
 
 class _FreshMask:
     """`fresh` read from a C runtime's per-output-slot mask (uint8, 1 = published at the last
     tick), the names cached per pattern."""
 
-    tick: Any
+    tick: Tick
     schedule: Any
     _fresh_mask: np.ndarray
 
-    def _init_fresh(self, tick: Any, mask: np.ndarray) -> None:
+    def _init_fresh(self, tick: Tick, mask: np.ndarray) -> None:
         self._fresh_mask = mask
         self._fresh_cache: dict[bytes, frozenset[str]] = {}
         self._rated_slots = [i for i, s in enumerate(tick.output.slots) if s.rate is not None]
@@ -55,7 +58,7 @@ class CRuntime(_FreshMask, Runtime):
     the same buffers, the same rules, the same errors. The tick counter, t0 and the seed live
     in the C state; the reference methods (reset, reseed, set_inputs, ...) are Runtime's."""
 
-    def __init__(self, tick: Any, *, kernel: CKernel, who: str, seed: int = 0,
+    def __init__(self, tick: Tick, *, kernel: CKernel, who: str, seed: int = 0,
                  noise: bool = True, initial_outputs: Any = None) -> None:
         self._state = kernel.state
         self._init_fresh(tick, kernel.fresh)
@@ -152,7 +155,7 @@ class CBatchRuntime(_FreshMask, Runtime):
     latching, noise, the step, the finite checks (raise or mark), hold and publish, commit.
     The user's inputs and the published outputs are (N, n) Fortran-ordered, as the kernel's."""
 
-    def __init__(self, tick: Any, *, kernel: SimdKernel, who: str, copies: int, seed: int = 0,
+    def __init__(self, tick: Tick, *, kernel: SimdKernel, who: str, copies: int, seed: int = 0,
                  noise: bool = True, initial_outputs: Any = None,
                  nonfinite: str = "raise") -> None:
         self._init_fresh(tick, np.ones(len(tick.output.slots), dtype=np.uint8))

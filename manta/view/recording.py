@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any, Iterable
 import numpy as np
 
 if TYPE_CHECKING:
+    from ..parts.base import Part
     from ..world import World
 
 RERUN_MISSING = ("manta's 3D view needs Rerun: pip install 'manta[view]' (or pip install "
@@ -117,7 +118,7 @@ def craft_names(traj: Any) -> list[str]:
     return names(traj)
 
 
-def mount(part: Any) -> tuple[float, float, float]:
+def mount(part: Part) -> tuple[float, float, float]:
     from ..parts.tree import mount_offset
     return mount_offset(part)
 

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 
@@ -14,6 +14,10 @@ from ...ir.values import Rotation, Vec3
 from ...ir.wrench import Wrench
 from .._declarations import Output, Parameter, PartUpdate
 from ..base import Part
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ...craft import Craft
+    from ...world import World
 
 _SO3 = SO3Manifold(from_frame=CraftFrame, to_frame=WorldFrame)
 
@@ -100,7 +104,7 @@ class TrajectoryEndpoint(Part):
         if problems:
             raise ValueError(f"{type(self).__name__}({name!r}): " + "; ".join(problems) + ".")
 
-    def finalize_in_world(self, world: Any, craft: Any) -> None:
+    def finalize_in_world(self, world: World, craft: Craft) -> None:
         if self.parent is not craft.root or any(x != 0.0 for x in self.transform):
             raise ValueError(
                 f"{self.who}: mount it on the craft root at the origin (the spring law acts on "

@@ -1,7 +1,7 @@
 """FieldSource: a part that contributes to a world field from the craft carrying it."""
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ...fields.base import Field
 from ...ir.frames import CraftFrame
@@ -9,6 +9,10 @@ from ...ir.wrench import Wrench
 from ..base import Part
 from ..hooks import hook
 from ..tree import mount_offset
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ...craft import Craft
+    from ...world import World
 
 
 class FieldSource(Part):
@@ -26,12 +30,12 @@ class FieldSource(Part):
     field_type: type[Field]       # each source class names its field
 
     @hook
-    def emitter(self, craft: Any, offset: tuple) -> Any:
+    def emitter(self, craft: Craft, offset: tuple) -> Any:
         """The contribution register_source() appends to the field: a
         `manta.fields.sources.CraftBorne` riding `craft` at `offset` (m, craft frame)."""
         raise NotImplementedError(f"{type(self).__name__}: must implement emitter()")
 
-    def register_source(self, world: Any, craft: Any) -> None:
+    def register_source(self, world: World, craft: Craft) -> None:
         self._refuse_joint_mount()
         field = world.fields.get(self.field_type)
         if field is None:
@@ -53,7 +57,7 @@ class FieldSource(Part):
                     f"the craft (craft.add) or to a non-joint part.")
             node = node.parent
 
-    def _where(self, craft: Any) -> dict:
+    def _where(self, craft: Craft) -> dict:
         return {"craft_name": craft.name, "part_name": self.name}
 
     def update(self, ctx: Any) -> Wrench:

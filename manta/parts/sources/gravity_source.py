@@ -1,13 +1,16 @@
 """GravitySource: a softened point mass riding its craft, felt by every other craft."""
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ...fields import GravityField
 from ...fields.sources import PointMass
 from .._declarations import Parameter
 from .._util import positive
 from .base import FieldSource
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ...craft import Craft
 
 
 class GravitySource(FieldSource):
@@ -31,5 +34,5 @@ class GravitySource(FieldSource):
         self.GM = positive(self.GM, who=self.who, what="GM (m^3/s^2)")
         self.eps = positive(self.eps, who=self.who, what="eps (m)")
 
-    def emitter(self, craft: Any, offset: tuple) -> PointMass:
+    def emitter(self, craft: Craft, offset: tuple) -> PointMass:
         return PointMass(GM=self.GM, eps=self.eps, offset=offset, **self._where(craft))

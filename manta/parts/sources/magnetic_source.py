@@ -1,13 +1,16 @@
 """MagneticSource: a magnetic dipole fixed in its craft's body (a motor magnet, a payload)."""
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ...fields import MagneticField
 from ...fields.sources import Dipole
 from .._declarations import Parameter
 from .._util import positive, vec3_param
 from .base import FieldSource
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ...craft import Craft
 
 
 class MagneticSource(FieldSource):
@@ -32,5 +35,5 @@ class MagneticSource(FieldSource):
         self.moment = vec3_param(self.moment, who=self.who, what="moment")
         self.eps = positive(self.eps, who=self.who, what="eps (m)")
 
-    def emitter(self, craft: Any, offset: tuple) -> Dipole:
+    def emitter(self, craft: Craft, offset: tuple) -> Dipole:
         return Dipole(moment=self.moment, eps=self.eps, offset=offset, **self._where(craft))

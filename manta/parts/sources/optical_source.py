@@ -2,12 +2,15 @@
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ...fields.optical import OpticalField
 from ...fields.sources import Ellipsoid
 from .._declarations import Parameter
 from .base import FieldSource
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ...craft import Craft
 
 
 class OpticalSource(FieldSource):
@@ -44,6 +47,6 @@ class OpticalSource(FieldSource):
             raise ValueError(f"{self.who}: " + "; ".join(problems) + ".")
         self.semi_axes, self.label = axes, int(label)
 
-    def emitter(self, craft: Any, offset: tuple) -> Ellipsoid:
+    def emitter(self, craft: Craft, offset: tuple) -> Ellipsoid:
         return Ellipsoid(semi_axes=self.semi_axes, label=self.label, offset=offset,
                          **self._where(craft))
