@@ -23,19 +23,14 @@ import struct
 import sys
 import time
 
+from peer_math import euler
+
 MAGIC = {16: 18458, 32: 29569}
 FORMAT = {16: struct.Struct("<HHI16H"), 32: struct.Struct("<HHI32H")}
 # none_iris = ArduCopter quad-X, body FRD: x, y, +1 CCW / -1 CW (motor 1..4)
 ROTORS = [(0.1515, 0.245, 1), (-0.1515, -0.1875, 1), (0.1515, -0.245, -1), (-0.1515, 0.1875, -1)]
 REQUIRED = {"timestamp": None, "imu": ("gyro", "accel_body"), "position": 3, "velocity": 3,
             "quaternion": 4}
-
-
-def euler(q) -> tuple[float, float, float]:
-    w, x, y, z = q
-    return (math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)),
-            math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x)))),
-            math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
 
 
 class Controller:

@@ -21,6 +21,8 @@ import time
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
+from peer_math import euler
+
 GRAVITY = 9.80665
 # none_iris rotors, PX4 body FRD: x, y, +1 CCW / -1 CW
 ROTORS = [(0.1515, 0.245, 1), (-0.1515, -0.1875, 1), (0.1515, -0.245, -1), (-0.1515, 0.1875, -1)]
@@ -112,13 +114,6 @@ def send_controls(w: Wire, sensor, controls: list[float], *, armed: bool, out: d
     w.send(mavlink.MAVLink_hil_actuator_controls_message(sensor.time_usec, padded,
                                                         128 | 1 if armed else 0, 1))
     out["answered"] += 1
-
-
-def euler(q) -> tuple[float, float, float]:
-    w, x, y, z = q
-    return (math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)),
-            math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x)))),
-            math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
 
 
 class Controller:
