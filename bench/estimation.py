@@ -6,7 +6,8 @@ is printed next to a baseline measured in the same run, because these machines a
 1. EKF predict + GPS update: manta's compiled kernels against filterpy's
    ExtendedKalmanFilter fed the very same Jacobians (A, G Sigma G', H and h(x), each from a
    compiled casadi Function bound to numpy buffers), so the ratio measures the filter, not AD.
-   Also `EKF(..., fused=True).step`: predict and the update in one kernel call.
+   Also `EKF(..., fused=True).step`: predict and the update in one kernel call. The floor
+   printed is each kernel's one C call (manta/estimation/calls.py) with no Python around it.
 2. Tangent-space A, B at hover: one compiled Jacobian call against central finite differences
    through the compiled step (2 (n + m) steps plus boxplus/boxminus in numpy).
 """
@@ -107,9 +108,12 @@ def bench_ekf() -> None:
     t_m = best(manta_step, 2000)
     t_p = best(ekf.predict, 2000)
     t_u = best(lambda: ekf.update("quad.gps.position", z), 2000)
-    # the floor: the two compiled kernels alone (they commit their result in the same C call)
-    k_p = best(ekf._predict, 5000)
-    k_u = best(ekf._updates["quad.gps.position"][0], 5000)
+    # the floor: each kernel's one C call alone (it checks and loads z, evaluates, commits its
+    # result and copies the innovation out), and the same kernels through casadi's call
+    gps = ekf._updates["quad.gps.position"]
+    k_p = best(partial(ekf._predict.call, ekf.t, ()), 5000)
+    k_u = best(partial(gps.call, ekf.t, (z,)), 5000)
+    c_p, c_u = best(ekf._predict.ev, 5000), best(gps.ev, 5000)
     ekf.reset(u, P0=P0)
     t_f = best(filterpy_step, 500)
     # the fused step: one kernel for predict + the GPS update (a fix every tick here)
@@ -120,14 +124,18 @@ def bench_ekf() -> None:
     outputs = {"quad.gps.position": z}
     fused.step(None, outputs)
     t_s = best(lambda: fused.step(None, outputs), 2000)
-    t_k = best(next(iter(fused._fused.values()))[0], 5000)  # the kernel, no Python around it
+    kernel = next(iter(fused._fused.values()))
+    t_k = best(partial(kernel.call, fused.t, (z,)), 5000)  # its C call, no Python around it
     us = 1e6
     print("EKF on the quadrotor (18-dim tangent state), predict + GPS update (CPU time):")
     print(f"  manta compiled          {t_m * us:8.2f} us   target <= 10 us   (predict alone "
           f"{t_p * us:.2f} us, update alone {t_u * us:.2f} us)")
-    print(f"    floor: the kernels alone {(k_p + k_u) * us:.2f} us (predict {k_p * us:.2f} + "
-          f"update {k_u * us:.2f}); Python around them {(t_m - k_p - k_u) * us:.2f} us")
-    print(f"  manta fused ekf.step    {t_s * us:8.2f} us   (its compiled kernel alone "
+    print(f"    floor: the kernels' C calls alone {(k_p + k_u) * us:.2f} us (predict "
+          f"{k_p * us:.2f} + update {k_u * us:.2f}); Python around them "
+          f"{(t_m - k_p - k_u) * us:.2f} us")
+    print(f"    the same kernels through casadi's call {(c_p + c_u) * us:.2f} us (predict "
+          f"{c_p * us:.2f} + update {c_u * us:.2f})")
+    print(f"  manta fused ekf.step    {t_s * us:8.2f} us   (its kernel's C call alone "
           f"{t_k * us:.2f} us)")
     print(f"  filterpy, same Jacobians{t_f * 1e6:8.2f} us   ratio filterpy / manta = "
           f"{t_f / t_m:.1f}x")

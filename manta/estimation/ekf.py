@@ -7,7 +7,9 @@ noise at zero and propagates `P = A P A' + G Sigma G'` with the exact tangent-sp
 reach the state (random-walk bias drivers, process noise of actuators) enter Q. An update folds
 in one measurement with the Joseph form (then transports the covariance to the moved mean,
 `J_r(dx) P J_r(dx)'` on SO3 slots) and records the innovation and its NIS. Both are
-single casadi Functions, compiled to C when a compiler exists.
+single casadi Functions, compiled to C when a compiler exists; each is then one C call
+(calls.py: the measurement checked and loaded, the kernel run and its result committed, the
+innovation copied out), so the Python around a kernel is a few attribute reads.
 """
 from __future__ import annotations
 
@@ -19,12 +21,13 @@ import casadi as ca
 import numpy as np
 
 from ..runtime.backend import Evaluator
+from .calls import Group, Outcome, kernel_call
 from ..stepping.noise import NoiseDriver
 from ..stepping.rates import due
 from ..trace.layout import UnknownNameError
 from ..stepping.rules import Runtime
 from . import measurement as meas
-from .kernels import Commit, compile_kernel
+from .kernels import Commit, kernel_library
 from . import tangent as tg
 
 if TYPE_CHECKING:
@@ -70,15 +73,13 @@ class EKF:
         self.layout = tg.tangent_layout(tick.state, what="EKF tangent space")
         self._sym = tg.symbols(tick)
         self._predict_raw = _predict_function(tick, self._sym)
-        self._predict, self._predict_commits = _kernel(self._predict_raw, backend, _PREDICT)
         self.fused = bool(fused)
         self._raw_updates: dict[str, ca.Function] = {}
-        # kernel, slots, whether it commits x and P itself (compiled C) or Python copies (VM)
-        self._fused: dict[tuple[str, ...], tuple[Evaluator, list, bool]] = {}
-        # kernel, measurement size, name, whether it commits
-        self._updates: dict[Any, tuple[Evaluator, int, str, bool]] = {}
+        # the fused kernels by the names they fold in (`slots`: (name, size) of each)
+        self._fused: dict[tuple[str, ...], _Kernel] = {}
+        # the update kernels by h (an Output name or a function)
+        self._updates: dict[Any, _Kernel] = {}
         self._R_override: dict[str, np.ndarray] = {}
-        self._loaded_R: dict[int, np.ndarray | None] = {}
         self._out_rate = {s.name: s.rate for s in tick.output.slots}
         # The step rules (inputs, latching, start values) are the runtime's, on the filter's
         # own buffers; those are bound as every kernel's arguments (no copies in a step).
@@ -91,14 +92,24 @@ class EKF:
         self._t, self._x, self._u, self._params = (self._buffers.t, self._buffers.x,
                                                    self._buffers.u, self._buffers.p)
         self._P = np.zeros((n, n))
-        self._bind(self._predict)
+        # rated inputs latch at each predict (the runtime's schedule); without any, the
+        # runtime's inputs are the kernels' own buffer
+        self._latches = bool(self.runtime.schedule.rated_inputs)
+        self._predict = self._kernel(self._predict_raw, _PREDICT)
         self._P0 = meas.tangent_covariance(self.layout, P0)
         self.reset()
 
-    def _bind(self, ev: Evaluator) -> None:
-        """Share t, x, u, p and P with a kernel's first five argument buffers."""
+    def _kernel(self, fn: ca.Function, commit: Commit, *, z_args: tuple[int, ...] = (),
+                groups: tuple[Group, ...] = ()) -> _Kernel:
+        """`fn` compiled (or the VM) with t, x, u, p and P shared as its first five argument
+        buffers, and its one call (calls.py)."""
+        library = kernel_library(fn, self.backend, commit)
+        ev = Evaluator(fn if library is None else ca.external(fn.name(), str(library)))
         for i, arr in enumerate((self._t, self._x, self._u, self._params, self._P)):
             ev.bind_arg(i, arr)
+        return _Kernel(ev, library is not None,
+                       kernel_call(ev, fn, library, commit=commit, z_args=z_args, groups=groups
+                                   ).call)
 
     # -- state ----------------------------------------------------------------------------
     def reset(self, state: Mapping[str, Any] | None = None, *, P0: Any = None) -> None:
@@ -152,15 +163,11 @@ class EKF:
         rt = self.runtime
         if inputs:
             rt.set_inputs(inputs)
-        rt.begin()
-        ev = self._predict
-        ev()
-        if not math.isfinite(ev.res[2][0]):
+        if self._latches:
+            rt.schedule.latch(rt.n, rt.u, self._u)
+        if self._predict.call(rt.t0 + rt.n * self.dt, ()) is False:   # refused: nothing changed
             raise FloatingPointError(f"EKF.predict: the mean or covariance became non-finite at "
                                      f"t={self.t:.6g} s; check the inputs {self._u} and P0.")
-        if not self._predict_commits:
-            self._x[:] = ev.res[0]
-            self._P[:] = ev.res[1]
         rt.count_tick()
 
     # -- update ---------------------------------------------------------------------------
@@ -168,44 +175,44 @@ class EKF:
         """Fold in measurement `z` of `h`: an Output name (R from its sensor's Noise
         declaration unless given) or a function of the state traced like a part (`h(view)`
         with `view[slot name]` casadi nodes; R required). Returns the Innovation."""
-        got = self._updates.get(h)
-        ev, m, name, commits = got if got is not None else self._update_evaluator(h)
-        # a float64 (m,) array goes in as it is: a non-finite one is caught by the kernel's
-        # check below (and nothing changes); anything else is checked and converted first
-        if not (type(z) is np.ndarray and z.dtype is _F64 and z.shape == (m,)):
-            z = _checked_z(z, m, who=f"EKF.update({name})")
-        explicit = R is not None
-        if explicit:
-            R = meas.check_R(R, m, who=f"EKF.update({name})")
-        else:  # the filter's own copy (set_R or the Noise declaration)
-            R = self._R_override.get(name) if isinstance(h, str) else None
-            if R is None:
-                R = self._R_for(h, m, f"EKF.update({name})")
-        self._t[0] = t = self.runtime.t
-        ev.args[5][:] = z
-        # the owned R rarely changes: load it only when it does; a caller's R every time
-        if explicit or self._loaded_R.get(id(ev)) is not R:
-            ev.args[6][:] = R.T if m > 1 else R.reshape(-1)
-            self._loaded_R[id(ev)] = None if explicit else R
-        ev()
-        if not math.isfinite(ev.res[4][0]):
-            _checked_z(z, m, who=f"EKF.update({name})")   # a non-finite z: its ValueError
-            raise FloatingPointError(f"EKF.update({name}): the update became non-finite at "
+        k = self._updates.get(h)
+        if k is None:
+            k = self._update_kernel(h)
+        if R is not None or not k.owned_R:
+            self._load_R(k, h, R)
+        t = self.runtime.t
+        got = k.call(t, (z,))
+        if got is None:   # not a float64 (m,) array: checked and converted, then folded in
+            z = _measurement(z, k.m, who=f"EKF.update({k.name})")
+            got = k.call(t, (z,))
+        if got is False or got is None:   # refused, nothing changed
+            _checked_z(z, k.m, who=f"EKF.update({k.name})")   # a non-finite z: its ValueError
+            raise FloatingPointError(f"EKF.update({k.name}): the update became non-finite at "
                                      f"t={self.t:.6g} s (a non-finite measurement {z}?)")
-        if not commits:
-            self._x[:] = ev.res[0]
-            self._P[:] = ev.res[1]
-        # S is exactly symmetric (_symmetric), so its column-major buffer reads as S itself
-        S = ev.res[3].copy() if m > 1 else ev.res[3].reshape(1, 1).copy()
-        inn = Innovation(name, t, ev.res[2].copy(), S, float(ev.res[4][0]))
-        self.innovation = inn
-        self.innovations[name] = inn
+        (residual, S, nis), = got
+        inn = self.innovation = self.innovations[k.name] = Innovation(k.name, t, residual, S, nis)
         return inn
+
+    def _load_R(self, k: _Kernel, h: Any, R: Any) -> None:
+        """Load the update kernel `k`'s R: a caller's `R`, or (None) the filter's own (set_R
+        or the Noise declaration), which then stays loaded until set_R or an explicit R."""
+        who, explicit = f"EKF.update({k.name})", R is not None
+        if explicit:
+            R = meas.check_R(R, k.m, who=who)
+        else:
+            R = self._R_override.get(h) if isinstance(h, str) else None
+            if R is None:
+                R = self._R_for(h, k.m, who)
+        k.ev.args[6][:] = R.T if k.m > 1 else R.reshape(-1)
+        k.owned_R = not explicit
 
     def set_R(self, name: str, R: Any) -> None:
         """Use `R` for Output `name` wherever it is folded in without an explicit R."""
         m = self.tick.output[name].size
         self._R_override[name] = meas.check_R(R, m, who=f"EKF.set_R({name!r})").copy()
+        for k in self._updates.values():   # loaded again at their next update
+            if k.name == name:
+                k.owned_R = False
         self._fused.clear()  # fused kernels hold their R: rebuild (cheap: the VM/C cache)
 
     def _R_for(self, h: Any, m: int, who: str) -> np.ndarray:
@@ -216,15 +223,14 @@ class EKF:
             self._R_override[h] = meas.check_R(meas.noise_R(self.world, self.tick, h), m, who=who)
         return self._R_override[h]
 
-    def _update_evaluator(self, h: Any) -> tuple[Evaluator, int, str, bool]:
-        got = self._updates.get(h)
-        if got is None:
+    def _update_kernel(self, h: Any) -> _Kernel:
+        k = self._updates.get(h)
+        if k is None:
             fn, m = self._raw_update(h)
-            ev, commits = _kernel(fn, self.backend, _UPDATE)
-            self._bind(ev)
-            got = (ev, m, h if isinstance(h, str) else meas._name(h), commits)
-            self._updates[h] = got
-        return got
+            k = self._kernel(fn, _UPDATE, z_args=(5,), groups=((2, 3, 4),))
+            k.m, k.name = m, h if isinstance(h, str) else meas._name(h)
+            self._updates[h] = k
+        return k
 
     def _raw_update(self, h: Any) -> tuple[ca.Function, int]:
         """The (uncompiled) update function of `h` and its measurement size."""
@@ -265,8 +271,8 @@ class EKF:
         # Check every due measurement before anything changes: a bad one refuses the whole step.
         zs = {}
         for name in names:
-            got = self._updates.get(name)
-            m = (got if got is not None else self._update_evaluator(name))[1]
+            k = self._updates.get(name)
+            m = (k if k is not None else self._update_kernel(name)).m
             zs[name] = _checked_z(outputs[name], m, who=f"EKF.step({name})")
         self.predict(inputs)
         return {name: self.update(name, zs[name]) for name in names}
@@ -276,45 +282,37 @@ class EKF:
         rt = self.runtime
         if inputs:
             rt.set_inputs(inputs)
-        got = self._fused.get(names)
-        ev, slots, commits = got if got is not None else self._build_fused(names)
-        zs = []
-        for name, m, zi, R in slots:   # all converted before any is loaded
-            z = outputs[name]
-            if not (type(z) is np.ndarray and z.dtype is _F64 and z.shape == (m,)):
-                z = _checked_z(z, m, who=f"EKF.step({name})")
-            zs.append((zi, z))
-        for zi, z in zs:
-            ev.args[zi][:] = z
-        rt.begin()
-        ev()
-        if not math.isfinite(ev.res[2][0]):
+        k = self._fused.get(names)
+        if k is None:
+            k = self._build_fused(names)
+        if self._latches:
+            rt.schedule.latch(rt.n, rt.u, self._u)
+        t = rt.t0 + rt.n * self.dt
+        got = k.call(t, tuple([outputs[name] for name in names]))
+        if got is None:   # some are not float64 (m,) arrays: all checked and converted first
+            got = k.call(t, tuple([_measurement(outputs[name], m, who=f"EKF.step({name})")
+                                        for name, m in k.slots]))
+        if got is False or got is None:
             # refused, nothing changed: a non-finite fix (which the check catches) or divergence
-            for name, m, _, _ in slots:
+            for name, m in k.slots:
                 _checked_z(outputs[name], m, who=f"EKF.step({name})")
             raise FloatingPointError(f"EKF.step: the mean or covariance became non-finite at "
                                      f"t={self.t:.6g} s; check the inputs {self._u}, P0 and the "
                                      f"measurements {list(names)}.")
-        if not commits:
-            self._x[:] = ev.res[0]
-            self._P[:] = ev.res[1]
         rt.count_tick()
         out, t = {}, self.t
-        for k, (name, m, _, _) in enumerate(slots):
-            S = ev.res[4 + 3 * k]
-            inn = Innovation(name, t, ev.res[3 + 3 * k].copy(),
-                             S.copy() if m > 1 else S.reshape(1, 1).copy(),
-                             float(ev.res[5 + 3 * k][0]))
-            out[name] = self.innovations[name] = self.innovation = inn
+        for name, (residual, S, nis) in zip(names, got):
+            out[name] = self.innovations[name] = self.innovation = Innovation(
+                name, t, residual, S, nis)
         return out
 
-    def _build_fused(self, names: tuple[str, ...]) -> tuple[Evaluator, list, bool]:
+    def _build_fused(self, names: tuple[str, ...]) -> _Kernel:
         """One kernel: predict, then the updates of `names` in order, at t + dt."""
         s = self._sym
         P = ca.SX.sym("P", self.layout.size, self.layout.size)
         args = [s["t"], s["x"], s["u"], s["p"], P]
         x1, P1, _ = self._predict_raw(*args)
-        outs, slots = [], []
+        outs, slots, Rs_loaded = [], [], []
         for i, name in enumerate(names):
             fn_u, m = self._raw_update(name)
             R = self._R_override.get(name)
@@ -324,16 +322,19 @@ class EKF:
             x1, P1, nu, S, nis = fn_u(s["t"] + self.dt, x1, s["u"], s["p"], P1, z, Rs)
             args += [z, Rs]
             outs += [nu, S, nis]
-            slots.append((name, m, 5 + 2 * i, R))
+            slots.append((name, m))
+            Rs_loaded.append(R.T if m > 1 else R.reshape(-1))
         check = ca.sum1(x1) + ca.sum1(ca.sum2(P1))
         fn = ca.Function("ekf_step", args, [ca.densify(v) for v in (x1, P1, check, *outs)],
                          {"cse": True})
-        ev, commits = _kernel(fn, self.backend, _PREDICT)
-        self._bind(ev)
-        for name, m, zi, R in slots:
-            ev.args[zi + 1][:] = R.T if m > 1 else R.reshape(-1)
-        self._fused[names] = (ev, slots, commits)
-        return ev, slots, commits
+        k = self._kernel(fn, _PREDICT, z_args=tuple(5 + 2 * i for i in range(len(names))),
+                         groups=tuple((3 + 3 * i, 4 + 3 * i, 5 + 3 * i)
+                                      for i in range(len(names))))
+        for i, R in enumerate(Rs_loaded):
+            k.ev.args[6 + 2 * i][:] = R
+        k.slots = slots
+        self._fused[names] = k
+        return k
 
 
 # What the compiled kernels commit (kernels.py): predict and the fused step write (x_next,
@@ -342,10 +343,20 @@ _PREDICT = Commit(writes=((0, 1), (1, 4)), check=2)
 _UPDATE = Commit(writes=((0, 1), (1, 4)), check=4)
 
 
-def _kernel(fn: ca.Function, backend: str, commit: Commit) -> tuple[Evaluator, bool]:
-    """An Evaluator of `fn` as the backend gives it, and whether it commits x and P itself."""
-    kernel, commits = compile_kernel(fn, backend, commit)
-    return Evaluator(kernel), commits
+class _Kernel:
+    """One kernel of the filter: its Evaluator `ev` (the bound buffers), whether it commits x
+    and P itself (`commits`: compiled) and its `call(t, zs)` (calls.py, the bound method: one
+    lookup less per step). An update's also has its
+    measurement size `m`, its `name` and whether the filter's own R is loaded (`owned_R`);
+    a fused step's the (name, size) of each update (`slots`)."""
+
+    __slots__ = ("ev", "commits", "call", "m", "name", "owned_R", "slots")
+
+    def __init__(self, ev: Evaluator, commits: bool,
+                 call: Callable[[float, tuple[Any, ...]], Outcome]) -> None:
+        self.ev, self.commits, self.call = ev, commits, call
+        self.m, self.name, self.owned_R = 0, "", False
+        self.slots: list[tuple[str, int]] = []
 
 
 class _Buffers:
@@ -436,6 +447,11 @@ def _plus_exact(layout: Layout, x: Any, d: Any) -> Any:
 
 
 _F64 = np.dtype(np.float64)
+
+
+def _measurement(z: Any, m: int, *, who: str) -> np.ndarray:
+    """z checked (`_checked_z`) as a C-contiguous float64 (m,) array (a kernel call's input)."""
+    return np.ascontiguousarray(_checked_z(z, m, who=who), dtype=np.float64)
 
 
 def _checked_z(z: Any, m: int, *, who: str) -> np.ndarray:

@@ -7,14 +7,24 @@ signature that evaluates it and, when the result passes its finite check, writes
 and covariance over the input buffers. A refused result (a non-finite check) leaves the inputs
 untouched, exactly as the Python copy it replaces did. Without a compiler (the VM) the caller
 copies as before.
+
+The kernels are built for this CPU (`-march=native`, cached per CPU like the batch kernel) and
+without FMA contraction, so they round exactly as the portable build and the VM: the vector
+instructions only make the same operations a quarter faster.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import casadi as ca
 
 from ..runtime.backend import compile_shared, generate_c
+from ..runtime.batch_kernel import cpu_signature
+
+# -O2 and the host's vector instructions: ~25 % faster kernels than -O1 for about 1 s more of
+# gcc on the quadrotor's predict; no FMA contraction, so the result is the same to the bit
+_FLAGS = ("-O2", "-march=native", "-ffp-contract=off", "-fno-math-errno")
 
 _SIGNATURE = ("(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, "
               "int mem){")
@@ -32,15 +42,20 @@ class Commit:
 def compile_kernel(fn: ca.Function, backend: str, commit: Commit) -> tuple[ca.Function, bool]:
     """(function, committed): generated C that commits its result (committed True), or the
     VM function itself (committed False: the caller copies the outputs)."""
+    so = kernel_library(fn, backend, commit)
+    return (fn, False) if so is None else (ca.external(fn.name(), str(so)), True)
+
+
+def kernel_library(fn: ca.Function, backend: str, commit: Commit) -> Path | None:
+    """The shared library of `fn`'s committing kernel (its entry point is `fn.name()`), or None
+    for the VM: `backend` "vm", or "c" without a compiler (compile_shared warns)."""
     if backend == "vm":
-        return fn, False
+        return None
     if backend != "c":
         raise ValueError(f"EKF: unknown backend {backend!r}; choose 'c' (generated C, falls back "
                          f"to the VM without a compiler) or 'vm' (casadi's virtual machine)")
-    src = committing_source(fn, commit)
-    # -O1: half gcc's -O2 time (seconds for a quadrotor) for the same speed on straight-line code
-    so = compile_shared(src, fn.name(), flags=("-O1", "-ffp-contract=off"))
-    return (fn, False) if so is None else (ca.external(fn.name(), str(so)), True)
+    src = f"/* built for this CPU: {cpu_signature()} */\n" + committing_source(fn, commit)
+    return compile_shared(src, fn.name(), flags=_FLAGS)
 
 
 def committing_source(fn: ca.Function, commit: Commit) -> str:

@@ -10,12 +10,16 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import importlib.machinery
+import importlib.util
 import os
 import shutil
 import subprocess
+import sysconfig
 import tempfile
 import warnings
 from pathlib import Path
+from types import ModuleType
 
 import casadi as ca
 import numpy as np
@@ -132,6 +136,29 @@ def compile_shared(src: str, name: str, *,
             return None
         os.replace(out, so)  # atomic: concurrent builders never see a half-written library
     return so
+
+
+@functools.lru_cache(maxsize=8)
+def python_extension(module: str, source: Path, *, fallback: str) -> ModuleType | None:
+    """The CPython extension `module` (its one C file `source`, `PyInit_<module>`), built once
+    per Python and numpy version and cached like every build; None where Python's headers or
+    a compiler are missing or the build fails (compile_shared's warning names `fallback`, what
+    the caller does instead)."""
+    include = Path(sysconfig.get_paths()["include"])
+    if compiler() is None or not (include / "Python.h").is_file():
+        return None
+    flags = ("-O2", f"-I{include}", f"-I{np.get_include()}",
+             f"-DMANTA_NUMPY_BUILT_WITH=\"{np.__version__}\"")
+    so = compile_shared(source.read_text(), module.lstrip("_"), flags=flags, fallback=fallback)
+    if so is None:
+        return None
+    loader = importlib.machinery.ExtensionFileLoader(module, str(so))
+    spec = importlib.util.spec_from_file_location(module, str(so), loader=loader)
+    if spec is None:
+        return None
+    ext = importlib.util.module_from_spec(spec)
+    loader.exec_module(ext)
+    return ext
 
 
 def compiled(fn: ca.Function, *, key: str | None = None) -> ca.Function:

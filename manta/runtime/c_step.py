@@ -16,10 +16,7 @@ from __future__ import annotations
 
 import ctypes
 import functools
-import importlib.machinery
-import importlib.util
 import os
-import sysconfig
 import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -27,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 import casadi as ca
 import numpy as np
 
-from .backend import cache_dir, compile_shared, compiler, generate_c
+from .backend import cache_dir, compile_shared, compiler, generate_c, python_extension
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..trace.layout import Layout
@@ -165,22 +162,7 @@ def fastcall() -> Any:
     scalar inputs in tens of nanoseconds instead of a ctypes call's tenths of a microsecond),
     built once per Python and numpy; None where Python's headers or a compiler are missing or
     the build fails (the runtime then calls its C through ctypes)."""
-    include = Path(sysconfig.get_paths()["include"])
-    if compiler() is None or not (include / "Python.h").is_file():
-        return None
-    flags = ("-O2", f"-I{include}", f"-I{np.get_include()}",
-             f"-DMANTA_NUMPY_BUILT_WITH=\"{np.__version__}\"")
-    so = compile_shared((_CSRC / "manta_fastcall.c").read_text(), "manta_fastcall",
-                        flags=flags, fallback="ctypes")
-    if so is None:
-        return None
-    loader = importlib.machinery.ExtensionFileLoader("_manta_fastcall", str(so))
-    spec = importlib.util.spec_from_file_location("_manta_fastcall", str(so), loader=loader)
-    if spec is None:
-        return None
-    module = importlib.util.module_from_spec(spec)
-    loader.exec_module(module)
-    return module
+    return python_extension("_manta_fastcall", _CSRC / "manta_fastcall.c", fallback="ctypes")
 
 
 class CKernel:

@@ -34,7 +34,7 @@ def _same(ekf, snap):
 
 def test_the_compiled_kernels_commit_and_match_the_vm_over_many_steps(filters):
     c, vm = filters
-    assert c._predict_commits and not vm._predict_commits
+    assert c._predict.commits and not vm._predict.commits
     u = quadmodel.throttles(quadmodel.hover_throttle() + 0.01)
     rng = np.random.default_rng(5)
     for f in (c, vm):
@@ -46,7 +46,7 @@ def test_the_compiled_kernels_commit_and_match_the_vm_over_many_steps(filters):
             if k % 3 == 0:
                 f.update("quad.gps.position", z)
         assert c.innovation.nis == pytest.approx(vm.innovation.nis, rel=1e-9)
-    assert c._updates["quad.gps.position"][3]   # the update kernel commits too
+    assert c._updates["quad.gps.position"].commits   # the update kernel commits too
     np.testing.assert_allclose(c.covariance, vm.covariance, rtol=1e-9, atol=1e-15)
     for name, v in vm.state.items():
         np.testing.assert_allclose(c.state[name], v, rtol=1e-10, atol=1e-13)
