@@ -8,13 +8,17 @@ import quadrotor as quadmodel
 from est_worlds import DT, p0, quad_world
 from manta import Sim
 from manta.estimation import EKF
+from manta.runtime.backend import compiler
 
 
+@pytest.mark.parametrize("backend", ["vm", "c"])
 @pytest.mark.parametrize("fused", [False, True])
-def test_a_non_finite_fix_refuses_the_whole_step(fused):
+def test_a_non_finite_fix_refuses_the_whole_step(fused, backend):
+    if backend == "c" and compiler() is None:
+        pytest.skip("needs a C compiler (apt install gcc)")
     world = quad_world()
     sim = Sim(world, DT, seed=1)
-    ekf = EKF(world, DT, P0=p0(), backend="vm", fused=fused)
+    ekf = EKF(world, DT, P0=p0(), backend=backend, fused=fused)
     u = quadmodel.throttles(quadmodel.hover_throttle())
     out = None
     while out is None or "quad.gps.position" not in sim.fresh:
