@@ -258,13 +258,14 @@ class EKF:
         """Predict with `inputs`, then fold in every output of `outputs` (the dict `Sim.step`
         returns) that is due at the new tick: a rated output once per window, exactly as `Sim`
         publishes it; held values in between are skipped. Returns the innovations by name."""
-        n1, dt, rates = self.n + 1, self.dt, self._out_rate
-        names = []
+        n1, rates, names = self.runtime.n + 1, self._out_rate, []
         for name in outputs:
-            if name not in rates:
+            rate = rates.get(name, _UNKNOWN)
+            if rate is None:
+                names.append(name)
+            elif rate is _UNKNOWN:
                 raise UnknownNameError(f"EKF.step: {self.tick.output.describe_unknown(name)}")
-            rate = rates[name]
-            if rate is None or due(n1, dt, rate):
+            elif due(n1, self.dt, rate):
                 names.append(name)
         if self.fused:
             return self._fused_step(inputs, outputs, tuple(names))
@@ -288,7 +289,7 @@ class EKF:
         if self._latches:
             rt.schedule.latch(rt.n, rt.u, self._u)
         t = rt.t0 + rt.n * self.dt
-        got = k.call(t, tuple([outputs[name] for name in names]))
+        got = k.call(t, tuple(map(outputs.__getitem__, names)))
         if got is None:   # some are not float64 (m,) arrays: all checked and converted first
             got = k.call(t, tuple([_measurement(outputs[name], m, who=f"EKF.step({name})")
                                         for name, m in k.slots]))
@@ -447,6 +448,7 @@ def _plus_exact(layout: Layout, x: Any, d: Any) -> Any:
 
 
 _F64 = np.dtype(np.float64)
+_UNKNOWN = object()   # `step`: an output name the tick does not have
 
 
 def _measurement(z: Any, m: int, *, who: str) -> np.ndarray:
