@@ -12,6 +12,10 @@ contract, the same for both:
                 -> groups    one (residual (m,), S (m, m), nis float) per update, copies; () for
                              predict
 
+A predict's call also offers `set_inputs(d)`: True after writing a dict of finite float scalar
+inputs into the user's inputs in C, else False with nothing written (the runtime's Python rule
+`Runtime.set_inputs` then does it, with its errors); the Python twin always says False.
+
 `PyKernelCall` is that contract in Python over an `Evaluator`: the VM, or a compiled kernel where
 the extension does not build (no Python headers).
 """
@@ -40,6 +44,8 @@ Outcome = Union[Result, Literal[False], None]
 
 class KernelCall(Protocol):
     def call(self, t: float, zs: tuple[Any, ...]) -> Outcome: ...
+
+    def set_inputs(self, d: Any) -> bool: ...
 
 
 @functools.lru_cache(maxsize=1)
@@ -77,12 +83,19 @@ class PyKernelCall:
         return tuple((ev.res[r].copy(), ev.res[s].reshape(ev.res[r].size, -1).copy(),
                       float(ev.res[q][0])) for r, s, q in self.groups)
 
+    def set_inputs(self, d: Any) -> bool:
+        """Never written here: the runtime's rule does it."""
+        return False
+
 
 def kernel_call(ev: Evaluator, fn: ca.Function, library: Path | None, *, commit: Commit,
-                z_args: tuple[int, ...] = (), groups: tuple[Group, ...] = ()) -> KernelCall:
+                z_args: tuple[int, ...] = (), groups: tuple[Group, ...] = (),
+                inputs: np.ndarray | None = None,
+                scalar_inputs: dict[str, int] | None = None) -> KernelCall:
     """The call of kernel `fn` over `ev`'s bound buffers (bind them first: the C call keeps
     their addresses): the extension's where `library` (the compiled kernel) and the extension
-    exist, else the Python twin."""
+    exist, else the Python twin. `inputs` (the user's inputs) and `scalar_inputs` (their
+    one-component slots' offsets) give it `set_inputs`."""
     ext = extension() if library is not None else None
     if ext is None:
         return PyKernelCall(ev, commits=library is not None, commit=commit, z_args=z_args,
@@ -98,7 +111,7 @@ def kernel_call(ev: Evaluator, fn: ca.Function, library: Path | None, *, commit:
     res = tuple(ev.res) + (None,) * (sz_res - len(ev.res))
     addr = ctypes.cast(getattr(lib, name), ctypes.c_void_p).value
     return ext.KernelCall(addr, sz_iw, sz_w, args, res, commit.check, z_args,
-                          tuple(i for g in groups for i in g))
+                          tuple(i for g in groups for i in g), inputs, scalar_inputs or {})
 
 
 @functools.lru_cache(maxsize=None)

@@ -21,7 +21,7 @@ import casadi as ca
 import numpy as np
 
 from ..runtime.backend import Evaluator
-from .calls import Group, Outcome, kernel_call
+from .calls import Group, KernelCall, Outcome, kernel_call
 from ..stepping.noise import NoiseDriver
 from ..stepping.rates import due
 from ..trace.layout import UnknownNameError
@@ -95,21 +95,24 @@ class EKF:
         # rated inputs latch at each predict (the runtime's schedule); without any, the
         # runtime's inputs are the kernels' own buffer
         self._latches = bool(self.runtime.schedule.rated_inputs)
-        self._predict = self._kernel(self._predict_raw, _PREDICT)
+        # the predict call also writes dicts of scalar float inputs (the hot path of a loop)
+        self._predict = self._kernel(self._predict_raw, _PREDICT, inputs=self.runtime.u)
         self._P0 = meas.tangent_covariance(self.layout, P0)
         self.reset()
 
     def _kernel(self, fn: ca.Function, commit: Commit, *, z_args: tuple[int, ...] = (),
-                groups: tuple[Group, ...] = ()) -> _Kernel:
+                groups: tuple[Group, ...] = (), inputs: np.ndarray | None = None) -> _Kernel:
         """`fn` compiled (or the VM) with t, x, u, p and P shared as its first five argument
-        buffers, and its one call (calls.py)."""
+        buffers, and its one call (calls.py); with `inputs` (the runtime's user inputs) the
+        call's `set_inputs` writes them."""
         library = kernel_library(fn, self.backend, commit)
         ev = Evaluator(fn if library is None else ca.external(fn.name(), str(library)))
         for i, arr in enumerate((self._t, self._x, self._u, self._params, self._P)):
             ev.bind_arg(i, arr)
+        scalars = {s.name: s.offset for s in self.tick.inputs.slots if s.size == 1}
         return _Kernel(ev, library is not None,
-                       kernel_call(ev, fn, library, commit=commit, z_args=z_args, groups=groups
-                                   ).call)
+                       kernel_call(ev, fn, library, commit=commit, z_args=z_args, groups=groups,
+                                   inputs=inputs, scalar_inputs=scalars))
 
     # -- state ----------------------------------------------------------------------------
     def reset(self, state: Mapping[str, Any] | None = None, *, P0: Any = None) -> None:
@@ -161,7 +164,7 @@ class EKF:
         """One tick: the mean through the noise-free step, P through A and Q. `inputs` merge
         into the persistent inputs (as in `Sim.step`); rated inputs latch as in `Sim`."""
         rt = self.runtime
-        if inputs:
+        if inputs and not self._predict.set_inputs(inputs):   # not scalar floats: the rule's
             rt.set_inputs(inputs)
         if self._latches:
             rt.schedule.latch(rt.n, rt.u, self._u)
@@ -281,7 +284,7 @@ class EKF:
     def _fused_step(self, inputs: Mapping[str, Any] | None, outputs: Mapping[str, Any],
                     names: tuple[str, ...]) -> dict[str, Innovation]:
         rt = self.runtime
-        if inputs:
+        if inputs and not self._predict.set_inputs(inputs):
             rt.set_inputs(inputs)
         k = self._fused.get(names)
         if k is None:
@@ -346,16 +349,17 @@ _UPDATE = Commit(writes=((0, 1), (1, 4)), check=4)
 
 class _Kernel:
     """One kernel of the filter: its Evaluator `ev` (the bound buffers), whether it commits x
-    and P itself (`commits`: compiled) and its `call(t, zs)` (calls.py, the bound method: one
-    lookup less per step). An update's also has its
+    and P itself (`commits`: compiled), its `call(t, zs)` and `set_inputs(d)` (calls.py, the
+    bound methods: one lookup less per step). An update's also has its
     measurement size `m`, its `name` and whether the filter's own R is loaded (`owned_R`);
     a fused step's the (name, size) of each update (`slots`)."""
 
-    __slots__ = ("ev", "commits", "call", "m", "name", "owned_R", "slots")
+    __slots__ = ("ev", "commits", "call", "set_inputs", "m", "name", "owned_R", "slots")
 
-    def __init__(self, ev: Evaluator, commits: bool,
-                 call: Callable[[float, tuple[Any, ...]], Outcome]) -> None:
-        self.ev, self.commits, self.call = ev, commits, call
+    def __init__(self, ev: Evaluator, commits: bool, call: KernelCall) -> None:
+        self.ev, self.commits = ev, commits
+        self.call: Callable[[float, tuple[Any, ...]], Outcome] = call.call
+        self.set_inputs: Callable[[Any], bool] = call.set_inputs
         self.m, self.name, self.owned_R = 0, "", False
         self.slots: list[tuple[str, int]] = []
 

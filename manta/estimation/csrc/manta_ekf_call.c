@@ -16,6 +16,11 @@
  *                 - else one (residual, S, nis) per update group: copies as new arrays, the
  *                   residual (m,), S (m, m) (exactly symmetric, so its column-major buffer is
  *                   S itself) and the NIS a float; an empty tuple for predict.
+ *   set_inputs(d) True after writing d's values into the user's inputs (`inputs`, given to the
+ *                 constructor with the scalar input slots' offsets) when d is a dict whose
+ *                 names are all scalar input slots and whose values are all finite floats;
+ *                 else False and nothing written (the runtime's Python rule then does it, with
+ *                 its errors). The same rule as _manta_fastcall's Stepper.set_inputs.
  *
  * manta/estimation/calls.py holds the Python twin of this contract (the VM, or no extension). */
 #define PY_SSIZE_T_CLEAN
@@ -41,10 +46,14 @@ typedef struct {
     const double **z;              /* call's scratch: the measurements' data */
     Py_ssize_t n_groups, *group;   /* (residual, S, nis) result indices, 3 per group */
     Py_ssize_t *res_size;
+    PyObject *inputs;         /* float64 array: the user's inputs (or None) */
+    PyObject *scalars;        /* dict: scalar input name -> offset into inputs */
 } KernelCall;
 
 static void KernelCall_dealloc(KernelCall *k) {
     Py_XDECREF(k->keep);
+    Py_XDECREF(k->inputs);
+    Py_XDECREF(k->scalars);
     PyMem_Free(k->arg);
     PyMem_Free(k->res);
     PyMem_Free(k->iw);
@@ -108,15 +117,20 @@ static Py_ssize_t *index_list(PyObject *tuple, Py_ssize_t n, Py_ssize_t bound) {
     return out;
 }
 
-/* KernelCall(fn_addr, sz_iw, sz_w, args, res, check, z_args, groups); groups a flat tuple of
-   (residual, S, nis) result indices */
+/* KernelCall(fn_addr, sz_iw, sz_w, args, res, check, z_args, groups, inputs, scalars); groups
+   a flat tuple of (residual, S, nis) result indices; inputs None or the user's inputs */
 static int KernelCall_init(KernelCall *k, PyObject *a, PyObject *kw) {
-    PyObject *addr, *args, *res, *z_args, *groups;
+    PyObject *addr, *args, *res, *z_args, *groups, *inputs, *scalars;
     Py_ssize_t sz_iw, sz_w, check, i, *arg_size;
     (void)kw;
-    if (!PyArg_ParseTuple(a, "OnnO!O!nO!O!", &addr, &sz_iw, &sz_w, &PyTuple_Type, &args,
+    if (!PyArg_ParseTuple(a, "OnnO!O!nO!O!OO!", &addr, &sz_iw, &sz_w, &PyTuple_Type, &args,
                           &PyTuple_Type, &res, &check, &PyTuple_Type, &z_args, &PyTuple_Type,
-                          &groups)) return -1;
+                          &groups, &inputs, &PyDict_Type, &scalars)) return -1;
+    if (inputs != Py_None && !is_f64_buffer(inputs)) {
+        PyErr_SetString(PyExc_TypeError, "KernelCall: inputs must be a C-contiguous float64 "
+                        "array or None");
+        return -1;
+    }
     k->fn = (kc_fn)PyLong_AsVoidPtr(addr);
     if (PyErr_Occurred()) return -1;
     if (k->fn == NULL || sz_iw < 0 || sz_w < 0 || PyTuple_GET_SIZE(groups) % 3) {
@@ -166,6 +180,10 @@ static int KernelCall_init(KernelCall *k, PyObject *a, PyObject *kw) {
             return -1;
         }
     }
+    Py_INCREF(inputs);
+    Py_INCREF(scalars);
+    k->inputs = inputs;
+    k->scalars = scalars;
     k->keep = PyTuple_Pack(2, args, res);
     return k->keep == NULL ? -1 : 0;
 }
@@ -233,7 +251,37 @@ static PyObject *KernelCall_call(KernelCall *k, PyObject *const *a, Py_ssize_t n
     return out;
 }
 
+#define KC_FAST_INPUTS 16   /* more names than this go the Python way */
+
+static PyObject *KernelCall_set_inputs(KernelCall *k, PyObject *d) {
+    Py_ssize_t pos = 0, n = 0, idx[KC_FAST_INPUTS], size;
+    double val[KC_FAST_INPUTS], *u;
+    PyObject *key, *value;
+    if (k->inputs == Py_None || !PyDict_CheckExact(d) || PyDict_GET_SIZE(d) > KC_FAST_INPUTS)
+        Py_RETURN_FALSE;
+    u = (double *)PyArray_DATA((PyArrayObject *)k->inputs);
+    size = PyArray_SIZE((PyArrayObject *)k->inputs);
+    while (PyDict_Next(d, &pos, &key, &value)) {   /* all checked before any is written */
+        PyObject *off = PyDict_GetItemWithError(k->scalars, key);
+        if (off == NULL) {
+            if (PyErr_Occurred()) return NULL;
+            Py_RETURN_FALSE;
+        }
+        if (!PyFloat_CheckExact(value) || !isfinite(PyFloat_AS_DOUBLE(value))) Py_RETURN_FALSE;
+        idx[n] = PyLong_AsSsize_t(off);
+        if (idx[n] < 0 || idx[n] >= size) {
+            if (!PyErr_Occurred()) PyErr_SetString(PyExc_ValueError, "KernelCall: bad offset");
+            return NULL;
+        }
+        val[n++] = PyFloat_AS_DOUBLE(value);
+    }
+    while (n-- > 0) u[idx[n]] = val[n];
+    Py_RETURN_TRUE;
+}
+
 static PyMethodDef KernelCall_methods[] = {
+    {"set_inputs", (PyCFunction)KernelCall_set_inputs, METH_O,
+     "Write scalar float inputs; False (nothing written) for anything else."},
     {"call", (PyCFunction)(void (*)(void))KernelCall_call, METH_FASTCALL,
      "call(t, zs): evaluate and commit; None / False / the groups (see the module)."},
     {NULL, NULL, 0, NULL}};

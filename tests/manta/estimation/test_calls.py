@@ -198,3 +198,37 @@ def test_without_the_extension_the_compiled_kernels_still_commit(world, no_exten
     vm = EKF(world, DT, P0=p0(), backend="vm")
     assert _fly(ekf, steps=12) == _fly(vm, steps=12)
     _same_to_the_bit(ekf, vm)
+
+
+def test_set_inputs_writes_scalar_floats_or_nothing(kernel, three_filters):
+    """The predict call's `set_inputs` (C where the extension builds): all the dict's finite
+    float scalar inputs, or False and nothing written (the runtime's rule then decides)."""
+    ekf, _ = kernel
+    way = next(w for w, f in three_filters.items() if f is ekf)
+    in_c = way == "c" and calls.extension() is not None
+    u = ekf.runtime.u
+    before = u.copy()
+    for d in ({"quad.m1.throttle": 0.5, "quad.m9.throttle": 0.5},   # an unknown name
+              {"quad.m1.throttle": 0.5, "quad.m2.throttle": float("nan")},
+              {"quad.m1.throttle": 0.5, "quad.m2.throttle": 1},    # an int: the rule's
+              {"quad.m1.throttle": np.float64(0.5)}):
+        assert ekf._predict.set_inputs(d) is False
+        assert np.array_equal(u, before)
+    assert ekf._predict.set_inputs({"quad.m1.throttle": 0.25, "quad.m4.throttle": 0.75}) is in_c
+    if in_c:
+        i1, i4 = (ekf.tick.inputs[f"quad.m{i}.throttle"].offset for i in (1, 4))
+        expected = before.copy()
+        expected[[i1, i4]] = [0.25, 0.75]
+        assert np.array_equal(u, expected)
+
+
+def test_predict_refuses_a_bad_input_dict_and_keeps_everything(kernel):
+    ekf, _ = kernel
+    snap, u = _snapshot(ekf), ekf.runtime.u.copy()
+    with pytest.raises(ValueError, match="input 'quad.m2.throttle' must be finite"):
+        ekf.predict({"quad.m1.throttle": 0.5, "quad.m2.throttle": float("inf")})
+    with pytest.raises(KeyError, match="quad.m9.throttle"):
+        ekf.predict({"quad.m1.throttle": 0.5, "quad.m9.throttle": 0.5})
+    assert _unchanged(ekf, snap) and np.array_equal(ekf.runtime.u, u)
+    ekf.predict({"quad.m1.throttle": 1})   # an int: through the runtime's rule, as a float
+    assert ekf.runtime.u[ekf.tick.inputs["quad.m1.throttle"].offset] == 1.0
