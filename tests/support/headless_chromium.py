@@ -13,6 +13,8 @@ import urllib.request
 from pathlib import Path
 from typing import Callable
 
+from peer_process import stop
+
 INSTALL = "apt-get install -y chromium   (Debian's headless-capable Chromium)"
 FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
          "--disable-component-update", "--disable-sync", "--no-first-run",
@@ -94,8 +96,4 @@ def screenshot(url: str, png: Path, *, profile: Path, done: Callable[[Path], boo
         return asyncio.run(_shoot(pages[0]["webSocketDebuggerUrl"], url, png, done=done,
                                   wait_s=wait_s, every_s=every_s, size=size))
     finally:
-        proc.terminate()
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+        stop(proc, timeout_s=10)

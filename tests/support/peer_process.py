@@ -19,6 +19,16 @@ def collect(proc: subprocess.Popen, timeout: float) -> dict:
     return json.loads(out.strip().splitlines()[-1])
 
 
+def stop(proc: subprocess.Popen, *, timeout_s: float = 10.0) -> None:
+    """Stop a child process: SIGTERM, up to `timeout_s` to exit, then SIGKILL (and reap it)."""
+    proc.terminate()
+    try:
+        proc.wait(timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+
+
 def start_sitl(*args: str, waiting: str = r"waiting for \w+ on (?:UDP )?127\.0\.0\.1:(\d+)"
                ) -> tuple[subprocess.Popen, int, list[str]]:
     """`manta sitl *args` in a subprocess, read until it says where it waits: (process, port,
