@@ -112,15 +112,15 @@ import sys
 from pythonfmu import Fmi2Causality, Fmi2Slave, Real
 
 
-class MantaSimQuad(Fmi2Slave):
-    description = "manta Sim of the example quadrotor, wrapped by pythonfmu"
+class {cls}(Fmi2Slave):
+    description = "manta Sim of the example quadrotor ({backend} backend), wrapped by pythonfmu"
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         sys.path.insert(0, self.resources)
         import manta
         import quadrotor
-        self.sim = manta.Sim(quadrotor.build(), {dt!r})
+        self.sim = manta.Sim(quadrotor.build(), {dt!r}, backend={backend!r})
         self.u = dict(self.sim.inputs)
         self.y = self.sim.outputs
         for name in self.u:
@@ -149,13 +149,17 @@ class MantaSimQuad(Fmi2Slave):
 '''
 
 
-def build_pythonfmu(folder: Path) -> Path | None:
+def build_pythonfmu(folder: Path, *, backend: str = "auto") -> Path | None:
+    """The quadrotor's Sim on `backend` as a pythonfmu slave (None without pythonfmu). "auto"
+    is today's default Sim (generated C); "vm" is the slave as issue 13 first measured it
+    (manta's default was casadi's VM then)."""
     try:
         from pythonfmu import FmuBuilder
     except ImportError:
         return None
-    script = folder / "MantaSimQuad.py"
-    script.write_text(_SLAVE.format(dt=DT))
+    cls = "MantaSimQuad" if backend == "auto" else f"MantaSimQuad_{backend}"
+    script = folder / f"{cls}.py"
+    script.write_text(_SLAVE.format(dt=DT, cls=cls, backend=backend))
     return Path(FmuBuilder.build_FMU(script, dest=folder,
                                      project_files=[ROOT / "examples" / "quadrotor.py"]))
 
@@ -387,6 +391,9 @@ def main(argv: list[str] | None = None) -> int:
                       for i in range(s.size)]
             loops["pythonfmu"] = FmpyLoop(py_fmu, py_in, py_out, "pythonfmu")
             chunks["pythonfmu"] = max(n // 5, 1000) // REPEATS
+            loops["pythonfmu_vm"] = FmpyLoop(build_pythonfmu(folder, backend="vm"), py_in,
+                                             py_out, "pythonfmu_vm")
+            chunks["pythonfmu_vm"] = max(n // 10, 500) // REPEATS
         for lp in loops.values():
             lp.run(200)
         # all three interleaved chunk by chunk, so the ratios see the same load; best chunk wins
@@ -423,6 +430,11 @@ def main(argv: list[str] | None = None) -> int:
               f"{t_py / t_null:.1f}x)")
         print(f"    the same with raw ctypes calls         {t_py_raw * us:8.2f} us   "
               f"ratio {t_py_raw / t_fmu_raw:6.1f}x  (cap {t_py_raw / t_null_raw:.1f}x)")
+        t_vm = t["pythonfmu_vm", False]
+        print(f"  pythonfmu over the VM Sim (the slave as  {t_vm * us:8.2f} us   "
+              f"ratio {t_vm / t_fmu:6.1f}x  (target >= 10x: "
+              f"{'met' if t_vm / t_fmu >= 10 else 'missed'})")
+        print("    issue 13 measured it: the VM was the default Sim then)")
     else:
         print("  pythonfmu baseline                       skipped: pythonfmu not installed")
     print(f"  fmpy simulate_fmu (input array, every step recorded), per step: manta "
