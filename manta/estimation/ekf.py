@@ -21,12 +21,12 @@ import casadi as ca
 import numpy as np
 
 from ..runtime.backend import Evaluator
-from .calls import Group, KernelCall, Outcome, kernel_call
 from ..stepping.noise import NoiseDriver
 from ..stepping.rates import due
 from ..trace.layout import UnknownNameError
 from ..stepping.rules import Runtime
 from . import measurement as meas
+from .calls import Group, KernelCall, Outcome, kernel_call
 from .kernels import Commit, kernel_library
 from . import tangent as tg
 
@@ -109,7 +109,8 @@ class EKF:
         ev = Evaluator(fn if library is None else ca.external(fn.name(), str(library)))
         for i, arr in enumerate((self._t, self._x, self._u, self._params, self._P)):
             ev.bind_arg(i, arr)
-        scalars = {s.name: s.offset for s in self.tick.inputs.slots if s.size == 1}
+        scalars = None if inputs is None else {
+            s.name: s.offset for s in self.tick.inputs.slots if s.size == 1}
         return _Kernel(ev, library is not None,
                        kernel_call(ev, fn, library, commit=commit, z_args=z_args, groups=groups,
                                    inputs=inputs, scalar_inputs=scalars))
@@ -189,7 +190,7 @@ class EKF:
             z = _measurement(z, k.m, who=f"EKF.update({k.name})")
             got = k.call(t, (z,))
         if got is False or got is None:   # refused, nothing changed
-            _checked_z(z, k.m, who=f"EKF.update({k.name})")   # a non-finite z: its ValueError
+            _measurement(z, k.m, who=f"EKF.update({k.name})")   # a non-finite z: its ValueError
             raise FloatingPointError(f"EKF.update({k.name}): the update became non-finite at "
                                      f"t={self.t:.6g} s (a non-finite measurement {z}?)")
         (residual, S, nis), = got
@@ -277,7 +278,7 @@ class EKF:
         for name in names:
             k = self._updates.get(name)
             m = (k if k is not None else self._update_kernel(name)).m
-            zs[name] = _checked_z(outputs[name], m, who=f"EKF.step({name})")
+            zs[name] = _measurement(outputs[name], m, who=f"EKF.step({name})")
         self.predict(inputs)
         return {name: self.update(name, zs[name]) for name in names}
 
@@ -299,7 +300,7 @@ class EKF:
         if got is False or got is None:
             # refused, nothing changed: a non-finite fix (which the check catches) or divergence
             for name, m in k.slots:
-                _checked_z(outputs[name], m, who=f"EKF.step({name})")
+                _measurement(outputs[name], m, who=f"EKF.step({name})")
             raise FloatingPointError(f"EKF.step: the mean or covariance became non-finite at "
                                      f"t={self.t:.6g} s; check the inputs {self._u}, P0 and the "
                                      f"measurements {list(names)}.")
@@ -456,8 +457,10 @@ _UNKNOWN = object()   # `step`: an output name the tick does not have
 
 
 def _measurement(z: Any, m: int, *, who: str) -> np.ndarray:
-    """z checked (`_checked_z`) as a C-contiguous float64 (m,) array (a kernel call's input)."""
-    return np.ascontiguousarray(_checked_z(z, m, who=who), dtype=np.float64)
+    """z as m finite numbers in a C-contiguous float64 (m,) array (a kernel call's input), or
+    `_checked_z`'s errors (also for a float32 or int array, which check_z passes as it is)."""
+    z = np.ascontiguousarray(_checked_z(z, m, who=who), dtype=np.float64)
+    return _checked_z(z, m, who=who)   # float64 now: its finiteness check
 
 
 def _checked_z(z: Any, m: int, *, who: str) -> np.ndarray:
