@@ -13,6 +13,7 @@ from .sensor.dvl import DVL
 from .sensor.imu import IMU
 from .sensor.magnetometer import Magnetometer
 from .sensor.position import PositionSensor
+from .sensor.rangefinder import Rangefinder
 from .sources import FieldSource, GravitySource, MagneticSource, OpticalSource
 from .structure import Collider, Mass, PointBuoy
 
@@ -22,4 +23,4 @@ __all__ = ["Input", "Noise", "Output", "Parameter", "PartUpdate", "RandomWalkNoi
            "Naca00xx", "FieldSource", "GravitySource", "MagneticSource", "OpticalSource",
            "TrajectoryEndpoint", "TrajectorySample", "TetherEndpoint", "ProcessNoise",
            "RevoluteJoint", "PrismaticJoint", "ProjectiveCamera", "BBoxCamera",
-           "CentroidCamera", "Servo", "AirspeedSensor"]
+           "CentroidCamera", "Servo", "AirspeedSensor", "Rangefinder"]
