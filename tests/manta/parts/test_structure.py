@@ -103,6 +103,27 @@ def test_viscous_friction_stops_a_sliding_block_exponentially():
     assert traj["c.velocity"][-1, 0] < 0.05 * v0
 
 
+def test_rolling_resistance_decelerates_at_c_rr_g_and_stops_in_the_closed_form_distance():
+    # A Coulomb force C_rr m g against the motion: v = v0 - C_rr g t, stopping after
+    # v0^2 / (2 C_rr g); at rest it stays put (the smoothing fades it in below 0.05 m/s).
+    m, crr, v0 = 0.5, 0.05, 2.0
+    w = ball_world(m=m, collider=Collider("foot", rolling_resistance=crr),
+                   position=(0, 0, -rest_penetration(m)), velocity=(v0, 0, 0))
+    traj = Sim(w, 0.002).run(6.0)
+    v, x = traj["c.velocity"][:, 0], traj["c.position"][:, 0]
+    t_stop = v0 / (crr * G)
+    early = traj.t < 0.5 * t_stop                  # above 1 m/s: the smoothing is < 0.2 %
+    np.testing.assert_allclose(v[early], v0 - crr * G * traj.t[early], atol=2e-3)
+    assert x[-1] == pytest.approx(v0 ** 2 / (2 * crr * G), rel=0.01)
+    assert abs(v[-1]) < 1e-3 and np.ptp(x[-100:]) < 1e-4
+    # sideways too: the force is along the sliding velocity, whatever its direction
+    w = ball_world(m=m, collider=Collider("foot", rolling_resistance=crr),
+                   position=(0, 0, -rest_penetration(m)), velocity=(v0 * 0.6, v0 * 0.8, 0))
+    traj = Sim(w, 0.002).run(1.0)
+    np.testing.assert_allclose(traj["c.velocity"][-1, :2], (v0 - crr * G) * np.array([0.6, 0.8]),
+                               atol=2e-3)
+
+
 def test_frictionless_contact_keeps_sliding():
     m = 0.5
     w = ball_world(m=m, position=(0, 0, -rest_penetration(m)), velocity=(1.0, 0, 0))
@@ -150,10 +171,11 @@ def test_no_collision_field_means_free_fall():
 
 def test_collider_validation_collects_every_problem():
     with pytest.raises(ValueError) as e:
-        Collider("foot", stiffness=-1.0, damping=float("nan"), friction="x")
+        Collider("foot", stiffness=-1.0, damping=float("nan"), friction="x",
+                 rolling_resistance=-0.1)
     msg = str(e.value)
     assert msg.startswith("Collider 'foot': ")
-    for k in ("stiffness", "damping", "friction"):
+    for k in ("stiffness", "damping", "friction", "rolling_resistance"):
         assert f"{k} must be a finite number >= 0" in msg
 
 
