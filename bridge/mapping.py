@@ -6,6 +6,8 @@ Inference, per craft `c` (a craft is a state `c.attitude` whose name has one dot
 - position sensor: the one output `c.<p>.position` (3, world ENU m) (the craft's own
   `c.position` is a state, not a sensor);
 - airspeed (optional): the one output `c.<p>.airspeed` (1, true airspeed m/s), or none;
+- rangefinder (optional): the one output `c.<p>.distance` (1, m, a downward Rangefinder), or
+  none;
 - actuators: every input `c.<p>.throttle`, in declaration order, as controls[0..n-1]
   (declare a quadrotor's thrusters in PX4 motor order);
 - truth: the rigid states `c.position`, `c.velocity`, `c.attitude`, `c.angular_velocity`.
@@ -76,11 +78,12 @@ class CraftMapping:
     airspeed: str | None = None         # true airspeed, m/s (PX4: HIL_SENSOR diff_pressure)
     gps_velocity: str | None = None     # None: synthesised from the truth velocity (+ noise)
     altitude: str | None = None         # None: the baro is synthesised from the truth altitude
+    rangefinder: str | None = None      # downward range, m (PX4: DISTANCE_SENSOR)
 
     def read_names(self) -> list[str]:
         """Every stepper signal this craft's codec reads."""
         names = [self.accel, self.gyro, self.mag, self.gps, *(self.truth or {}).values(),
-                 self.airspeed, self.gps_velocity, self.altitude]
+                 self.airspeed, self.gps_velocity, self.altitude, self.rangefinder]
         return [n for n in names if n]
 
     def describe(self) -> list[str]:
@@ -93,6 +96,9 @@ class CraftMapping:
         if self.airspeed:
             lines.append(f"  airspeed              <- {self.airspeed}"
                          f"{_rate(self.rates.get('airspeed'))}")
+        if self.rangefinder:
+            lines.append(f"  DISTANCE_SENSOR       <- {self.rangefinder} (facing down)"
+                         f"{_rate(self.rates.get('rangefinder'))}")
         truth = ", ".join(self.truth.values()) if self.truth else "(none: no HIL_STATE_QUATERNION)"
         lines.append(f"  truth                 <- {truth}")
         lines += self._synthesised()
@@ -130,7 +136,7 @@ def crafts_of(signals: Mapping[str, Signal]) -> list[str]:
 def infer_mapping(signals: Mapping[str, Signal], craft: str | None = None, *,
                   imu: Any = INFER, mag: Any = INFER, gps: Any = INFER,
                   actuators: Any = INFER, truth: Any = INFER,
-                  airspeed: Any = INFER) -> CraftMapping:
+                  airspeed: Any = INFER, rangefinder: Any = INFER) -> CraftMapping:
     """The mapping for one craft, inferred where not given; raises MappingError on problems."""
     problems: list[str] = []
     craft = _pick_craft(signals, craft, problems)
@@ -142,15 +148,17 @@ def infer_mapping(signals: Mapping[str, Signal], craft: str | None = None, *,
     gps_name = r.sensor(gps, "position", "position sensor", "gps", "a PositionSensor")
     acts = r.actuators(actuators)
     truth_names = r.truth(truth)
-    airspeed_name = r.airspeed(airspeed)
+    airspeed_name = r.scalar_sensor(airspeed, "airspeed", "airspeed sensor")
+    range_name = r.scalar_sensor(rangefinder, "distance", "rangefinder")
     if problems:
         raise MappingError(problems)
     rates = {"mag": _signal_rate(signals, mag_name), "gps": _signal_rate(signals, gps_name),
-             "airspeed": _signal_rate(signals, airspeed_name)}
+             "airspeed": _signal_rate(signals, airspeed_name),
+             "rangefinder": _signal_rate(signals, range_name)}
     sigmas = {"gps": signals[gps_name].sigma if gps_name else None}
     gps_velocity = r.optional(f"{gps_name.rsplit('.', 1)[0]}.velocity", 3) if gps_name else None
     return CraftMapping(craft, accel, gyro, mag_name, gps_name, acts, truth_names, rates, sigmas,
-                        airspeed_name, gps_velocity, r.unique_output("altitude"))
+                        airspeed_name, gps_velocity, r.unique_output("altitude"), range_name)
 
 
 def infer_mappings(signals: Mapping[str, Signal], crafts: list[str] | None = None,
@@ -265,19 +273,20 @@ class _Resolver:
             else f"{given}.{slot}"
         return name if self._check(name, Role.OUTPUT, 3, what) else None
 
-    def airspeed(self, given: Any) -> str | None:
-        """The optional airspeed output (size 1): inferred when there is exactly one."""
+    def scalar_sensor(self, given: Any, slot: str, what: str) -> str | None:
+        """An optional size-1 sensor output `<craft>.<part>.<slot>` (the airspeed, the
+        rangefinder's distance): inferred when there is exactly one."""
         if given is INFER:
-            found = self._outputs("airspeed", size=1)
+            found = self._outputs(slot, size=1)
             if len(found) > 1:
-                self.problems.append(f"several airspeed sensors {found}. Pass "
-                                     "airspeed='<craft>.<part>'.")
+                key = "airspeed" if slot == "airspeed" else "rangefinder"
+                self.problems.append(f"several {what}s {found}. Pass {key}='<craft>.<part>'.")
             return found[0] if len(found) == 1 else None
         if given is None:
             return None
         name = given if given in self.signals and self.signals[given].role is Role.OUTPUT \
-            else f"{given}.airspeed"
-        return name if self._check(name, Role.OUTPUT, 1, "airspeed sensor") else None
+            else f"{given}.{slot}"
+        return name if self._check(name, Role.OUTPUT, 1, what) else None
 
     def actuators(self, given: Any) -> tuple[Actuator, ...]:
         if given is INFER:
@@ -331,7 +340,7 @@ def _actuator(index: Any, target: Any, problems: list[str]) -> Actuator | None:
     return None
 
 
-_OVERRIDE_KEYS = {"imu", "mag", "gps", "actuators", "truth", "airspeed"}
+_OVERRIDE_KEYS = {"imu", "mag", "gps", "actuators", "truth", "airspeed", "rangefinder"}
 
 
 @dataclass(frozen=True)
@@ -369,7 +378,7 @@ def read_map(path: str) -> MapFile:
         unknown = set(opts) - _OVERRIDE_KEYS - {"signals"}
         if unknown:
             problems.append(f"{path}: unknown keys {sorted(unknown)} for craft {craft!r}; known: "
-                            "imu, mag, gps, truth, airspeed, signals, actuators")
+                            "imu, mag, gps, truth, airspeed, rangefinder, signals, actuators")
             continue
         where = f"{path} [{craft or 'the craft'}]"
         try:

@@ -2,7 +2,8 @@
 
 `Px4Codec.encode(n, time_us, values)` turns the stepper's values at tick n into the frames
 PX4 reads (HIL_SENSOR always, first; HIL_GPS, mag, baro and diff-pressure bits when due;
-HIL_STATE_QUATERNION at the interval PX4 asked for). `Px4Codec.decode(frames)` turns PX4's frames into events, and
+DISTANCE_SENSOR from a mapped rangefinder at its rate; HIL_STATE_QUATERNION at the interval PX4
+asked for). `Px4Codec.decode(frames)` turns PX4's frames into events, and
 `Px4Codec.inputs(controls)` validates an actuator command against the mapping.
 """
 from __future__ import annotations
@@ -27,6 +28,10 @@ R_AIR = 287.05              # J/(kg K), dry air: rho = p / (R T)
 ARMED_FLAG = 128            # MAV_MODE_FLAG_SAFETY_ARMED in HIL_ACTUATOR_CONTROLS.mode
 LOCKSTEP_FLAG = 1
 STALE_RUN = 100             # PX4: more identical samples in a row than this mark a sensor stale
+MAV_DISTANCE_SENSOR_LASER = 0
+MAV_SENSOR_ROTATION_PITCH_270 = 25      # facing down: PX4's ROTATION_DOWNWARD_FACING
+#: DISTANCE_SENSOR.signal_quality: 1 is PX4's 0 ("no signal"), 100 its best
+RANGE_INVALID, RANGE_GOOD = 1, 100
 
 
 @dataclass(frozen=True)
@@ -43,6 +48,9 @@ class Px4Options:
     sensor_id: int = 0                  # only id 0 drives PX4's clock
     gps_id: int = 0
     ground_truth: bool = True           # HIL_STATE_QUATERNION when PX4 asks (its logs only)
+    #: a mapped rangefinder's span (m), as DISTANCE_SENSOR min/max_distance: manta's
+    #: Rangefinder defaults (the Gazebo lidar's); a reading at either end is sent as no signal
+    range_span_m: tuple[float, float] = (0.06, 35.0)
     synth: SynthOptions = field(default_factory=SynthOptions)
 
 
@@ -112,10 +120,12 @@ class Px4Codec:
         self._mag_due = _Due(self.dt, self.mag_rate)
         self._airspeed_due = _Due(self.dt, mapping.rates.get("airspeed"))
         self._baro_due = _Due(self.dt, options.baro_rate)
+        self._range_due = _Due(self.dt, mapping.rates.get("rangefinder"))
         seq = wire.Sequence()
         self._sensor = wire.Encoder(wire.HIL_SENSOR, seq)
         self._gps = wire.Encoder(wire.HIL_GPS, seq)
         self._state = wire.Encoder(wire.HIL_STATE_QUATERNION, seq)
+        self._range = wire.Encoder(wire.DISTANCE_SENSOR, seq)
         self._ack = wire.Encoder(wire.COMMAND_ACK, seq)
         self.stale: list[str] = []      # signals that just became bit-identical for STALE_RUN
         self._last: dict[str, tuple] = {}
@@ -131,6 +141,8 @@ class Px4Codec:
         out = [self._hil_sensor(n, time_us, values)]
         if self.mapping.gps and self._gps_due(n):
             out.append(self._hil_gps(n, time_us, values))
+        if self.mapping.rangefinder and self._range_due(n):
+            out.append(self.distance_sensor(time_us, values[self.mapping.rangefinder][0]))
         if self.mapping.truth and self._state_due(n, time_us):
             out.append(self._hil_state(time_us, values))
         return b"".join(out)
@@ -165,6 +177,18 @@ class Px4Codec:
         alt = self.options.home.alt + self._up(values)
         rho = convert.isa_pressure_pa(alt) / (R_AIR * (convert.isa_temperature_c(alt) + 273.15))
         return 0.005 * rho * airspeed * abs(airspeed)
+
+    def distance_sensor(self, time_us: int, distance_m: float) -> bytes:
+        """DISTANCE_SENSOR (cm) of a downward laser rangefinder, as PX4's Gazebo lidar sends
+        it; a reading at the span's ends (beyond its reach, or blocked) has signal quality 0
+        on PX4's side, so the EKF does not take the end of the span for the ground."""
+        lo, hi = self.options.range_span_m
+        in_span = lo + 0.005 < distance_m < hi - 0.005
+        cm = convert.clamp_int(distance_m * 100.0, 0, 65535)
+        return self._range.frame(time_us // 1000 & 0xFFFFFFFF, round(lo * 100), round(hi * 100),
+                                 cm, MAV_DISTANCE_SENSOR_LASER, 0, MAV_SENSOR_ROTATION_PITCH_270,
+                                 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                                 RANGE_GOOD if in_span else RANGE_INVALID)
 
     def _watch(self, name: str, sample: tuple) -> None:
         """PX4 marks a sensor stale after more than 100 bit-identical samples in a row."""

@@ -84,3 +84,24 @@ def test_load_map_single_and_multi(tmp_path):
     bad.write_text('imu_name = "x"\n')
     with pytest.raises(MappingError, match="unknown keys"):
         load_map(str(bad))
+
+
+def test_a_rangefinder_is_optional_inferred_when_alone_and_overridable(tmp_path):
+    assert infer_mapping(signals()).rangefinder is None
+    one = {"quad.lidar.distance": Signal("quad.lidar.distance", 1, Role.OUTPUT, rate=50.0)}
+    m = infer_mapping(signals(**one))
+    assert m.rangefinder == "quad.lidar.distance" and m.rates["rangefinder"] == 50.0
+    assert "quad.lidar.distance" in m.read_names()
+    two = dict(one, **{"quad.sonar.distance": Signal("quad.sonar.distance", 1, Role.OUTPUT)})
+    with pytest.raises(MappingError, match=r"several rangefinders \['quad.lidar.distance', "
+                                           r"'quad.sonar.distance'\]. Pass rangefinder="):
+        infer_mapping(signals(**two))
+    assert infer_mapping(signals(**two), rangefinder="quad.sonar").rangefinder == \
+        "quad.sonar.distance"
+    assert infer_mapping(signals(**two), rangefinder=None).rangefinder is None
+    with pytest.raises(MappingError, match="rangefinder 'quad.nope.distance' must be a output of size 1, but it is absent"):
+        infer_mapping(signals(**two), rangefinder="quad.nope")
+    f = tmp_path / "map.toml"
+    f.write_text('rangefinder = "none"\n')
+    (m,) = infer_mappings(signals(**one), overrides=load_map(str(f)))
+    assert m.rangefinder is None

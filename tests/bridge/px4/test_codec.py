@@ -73,3 +73,51 @@ def test_baro_reads_isa_at_home_altitude():
     assert m.abs_pressure == pytest.approx(955.98, abs=0.1)              # hPa at 488 m
     assert m.temperature == pytest.approx(11.83, abs=0.1)
     assert m.pressure_alt == pytest.approx(488.0, abs=1.0)
+
+
+def lidar_codec(rate: float | None = 50.0, **options):
+    """A codec for a small craft with an IMU, a thruster and a downward Rangefinder 12 m over
+    the ground plane."""
+    from bridge.steppers import SimStepper
+    from manta import Craft, World
+    from manta.fields import CollisionField
+    from manta.parts import IMU, Mass, Rangefinder, Thruster
+    world = World()
+    world.add(CollisionField())
+    craft = world.add(Craft("c", position=(0.0, 0.0, 12.0)))
+    craft.add(Mass("body", mass=1.0, moi=(1.0, 1.0, 1.0)))
+    craft.add(IMU("imu"))
+    craft.add(Thruster("m1", force_quadratic=(0.0, 0.0, 1.0)))
+    craft.add(Rangefinder("lidar", rate=rate))
+    st = SimStepper.from_world(world, dt_us=4000)
+    mapping = infer_mapping(st.signals, mag=None, gps=None)
+    return Px4Codec(mapping, dt_us=4000, options=Px4Options(**options)), st, mapping
+
+
+def test_a_rangefinder_is_sent_as_a_downward_distance_sensor_at_its_rate():
+    c, st, mapping = lidar_codec()
+    assert mapping.rangefinder == "c.lidar.distance" and mapping.rates["rangefinder"] == 50.0
+    assert any("DISTANCE_SENSOR       <- c.lidar.distance (facing down)  @ 50 Hz" in line
+               for line in mapping.describe())
+    v = dict(st.values())
+    frames = [decode(c.encode(n, 4000 * (n + 1), v)) for n in range(50)]
+    ranges = [m for f in frames for m in f if m.get_type() == "DISTANCE_SENSOR"]
+    assert len(ranges) == 10                                    # 50 Hz of 250 Hz ticks
+    assert all(f[0].get_type() == "HIL_SENSOR" for f in frames)
+    r = ranges[0]
+    assert (r.current_distance, r.min_distance, r.max_distance) == (1200, 6, 3500)
+    assert (r.orientation, r.type, r.signal_quality) == (25, 0, 100)    # PITCH_270, laser
+
+
+@pytest.mark.parametrize("reading, quality", [(35.0, 1), (0.06, 1), (34.9, 100), (0.2, 100)])
+def test_a_reading_at_the_ends_of_the_span_is_sent_without_signal(reading, quality):
+    c, _, _ = lidar_codec()
+    (m,) = decode(c.distance_sensor(8000, reading))
+    assert m.signal_quality == quality and m.current_distance == round(reading * 100)
+
+
+def test_no_rangefinder_no_distance_sensor():
+    c, v = codec()
+    assert c.mapping.rangefinder is None
+    assert not [m for n in range(20) for m in decode(c.encode(n, 4000 * (n + 1), v))
+                if m.get_type() == "DISTANCE_SENSOR"]
