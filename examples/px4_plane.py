@@ -21,10 +21,17 @@ from its LiftDrag plugins to manta parts (body FLU, x forward, the centre of mas
   first-order motor lag of 0.0125 s up / 0.025 s down, and its thrust lapse (the force falls
   linearly with the airspeed along the axis, to 0 at 25 m/s: without it full throttle's 105 N
   drove the plane to 64 m/s on PX4's runway takeoff); mounted at x = 0.3 m (CA_ROTOR0_PX);
-- three wheels (Colliders with a low, viscous rolling friction) on a ground plane for the
-  runway takeoff, and skids (Colliders) at the wing tips, the tail and the top of the fuselage; IMU, magnetometer and 10 Hz GPS with noise (PX4 will not arm without); an
-  AirspeedSensor with Gazebo's 0.01 hPa differential-pressure noise (HIL_SENSOR
-  `diff_pressure`); the barometer is the bridge's (ISA at the truth altitude, 1.5 Pa noise).
+- three wheels (Colliders with a wheel's rolling resistance, C_rr 0.05, and a little viscous
+  friction) on a ground plane for the runway takeoff and the rollout, their dampers together critically damping the plane's heave on their springs
+  (3 c = 2 sqrt(3 k m): a touchdown does not bounce, as Gazebo's inelastic ODE contacts do
+  not), and skids (Colliders) at the wing tips, the tail and the top of the fuselage;
+- IMU, magnetometer and 10 Hz GPS with noise (PX4 will not arm without); an AirspeedSensor with
+  Gazebo's 0.01 hPa differential-pressure noise (HIL_SENSOR `diff_pressure`); the barometer is
+  the bridge's (ISA at the truth altitude, 1.5 Pa noise);
+- a downward lidar (a Rangefinder at the centre of mass, 0.06 .. 35 m, 50 Hz, 1 cm noise: the
+  Gazebo model `plane_lidar`'s, sent as DISTANCE_SENSOR): at airframe 1030's defaults PX4 aborts
+  a mission landing when it has no distance to the ground 10 s into the approach
+  (FW_LND_USETER 1 with FW_LND_ABORT bit 0: "Holding at 30 m above landing waypoint").
 
 PX4's actuator outputs (airframe 1030_gazebo-classic_plane: PWM_MAIN_FUNC3..9) arrive in
 HIL_ACTUATOR_CONTROLS: controls[2] rudder, [4] the motor, [5] left aileron, [6] right aileron,
@@ -47,7 +54,7 @@ import numpy as np
 from manta import Craft, DensityField, GravityField, MagneticField, World
 from manta.fields import CollisionField, Plane
 from manta.parts import (IMU, AirspeedSensor, Collider, DragSurface, Magnetometer, Mass,
-                         Naca00xx, PositionSensor, Servo, Thruster)
+                         Naca00xx, PositionSensor, Rangefinder, Servo, Thruster)
 
 G, RHO = 9.81, 1.225
 MASS = 1.5                                       # kg, plane.sdf base_link
@@ -75,12 +82,17 @@ TOTAL_MASS = MASS + 4 * SURFACE_MASS             # the airframe and its four mov
 WHEEL_Z = -0.15                                  # m below the centre of mass
 GROUND_Z = WHEEL_Z - 0.02                        # starts 2 cm above the runway
 WHEELS = (("nose_wheel", 0.25, 0.0), ("left_wheel", -0.06, 0.2), ("right_wheel", -0.06, -0.2))
-WHEEL_FRICTION = 0.02                            # N s/m: ~ rolling resistance 0.03 x 5 N at 10 m/s
+WHEEL_FRICTION = 0.02                            # N s/m: viscous (bearings)
+WHEEL_ROLLING_RESISTANCE = 0.05                  # C_rr: a small hard wheel on a runway
+WHEEL_STIFFNESS = 5e3                            # N/m (the Collider's default)
+#: N s/m: the three dampers critically damp the heave, 3 c = 2 sqrt(3 k m) (~100)
+WHEEL_DAMPING = 2 * math.sqrt(3 * WHEEL_STIFFNESS * TOTAL_MASS) / 3
 #: skids where a hard landing or a ground loop touches down first: the wing tips (a 2 m span),
 #: the tail and the top of the fuselage (so a plane on its back rests on the runway)
 SKIDS = (("left_tip_skid", -0.05, 1.0, 0.0), ("right_tip_skid", -0.05, -1.0, 0.0),
          ("tail_skid", -0.55, 0.0, -0.05), ("top_skid", 0.0, 0.0, 0.12))
 SKID_FRICTION = 2.0                              # N s/m: they scrape
+LIDAR_RATE = 50.0                                # Hz
 EARTH_FIELD_ENU = (0.008e-4, 0.215e-4, -0.427e-4)  # T, PX4's default home
 
 #: PX4 HIL_ACTUATOR_CONTROLS index -> (input, min, max), from 1030_gazebo-classic_plane
@@ -125,7 +137,9 @@ def build(noise: bool = True) -> World:
     plane.add(Mass("body", mass=MASS, moi=INERTIA))
     add_airframe(plane)
     for name, x, y in WHEELS:
-        plane.add(Collider(name, transform=(x, y, WHEEL_Z), friction=WHEEL_FRICTION))
+        plane.add(Collider(name, transform=(x, y, WHEEL_Z), friction=WHEEL_FRICTION,
+                           rolling_resistance=WHEEL_ROLLING_RESISTANCE,
+                           stiffness=WHEEL_STIFFNESS, damping=WHEEL_DAMPING))
     for name, x, y, z in SKIDS:
         plane.add(Collider(name, transform=(x, y, z), friction=SKID_FRICTION))
     s = 1.0 if noise else 0.0
@@ -134,6 +148,7 @@ def build(noise: bool = True) -> World:
     plane.add(Magnetometer("mag", B_noise_sigma=1e-7 * s))
     plane.add(PositionSensor("gps", rate=10.0, position_noise_sigma=0.3 * s))
     plane.add(AirspeedSensor("airspeed", pressure_noise_sigma=1.0 * s))   # 0.01 hPa
+    plane.add(Rangefinder("lidar", rate=LIDAR_RATE, distance_noise_sigma=0.01 * s))
     return world
 
 

@@ -114,8 +114,8 @@ def test_it_rests_on_its_wheels_and_rolls_freely():
     z = traj["plane.position"][-20:, 2]
     assert np.ptp(z) < 1e-4 and P.GROUND_Z - P.WHEEL_Z - 0.005 < z[-1] < P.GROUND_Z - P.WHEEL_Z
     assert traj["plane.imu.accel"][-1] == pytest.approx((0.0, 0.0, P.G), abs=0.05)
-    # a push of 2 N along the runway: three wheels' viscous rolling friction, 0.1 N s/m each,
-    # let it reach 2 / 0.3 m/s... it is far from there after 2 s: a = (2 - 0.3 v) / m
+    # a push of 2 N along the runway against the wheels' rolling resistance C_rr m g and their
+    # viscous friction c v: a = (2 - C_rr m g - c v) / m
     sim.reset()
     sim.run(1.0)
     thrust = 2.0
@@ -124,8 +124,38 @@ def test_it_rests_on_its_wheels_and_rolls_freely():
     v = traj["plane.velocity"][-1, 0]
     # the propeller's lapse takes thrust / V0 per m/s: an extra linear drag on the roll
     c = 3 * P.WHEEL_FRICTION + thrust / P.ZERO_THRUST_SPEED
-    closed = thrust / c * (1 - math.exp(-c * 2.0 / P.TOTAL_MASS))   # drag of the air aside
+    push = thrust - P.WHEEL_ROLLING_RESISTANCE * P.TOTAL_MASS * P.G
+    closed = push / c * (1 - math.exp(-c * 2.0 / P.TOTAL_MASS))     # drag of the air aside
     assert v == pytest.approx(closed, rel=0.05)
+
+
+def test_a_touchdown_on_the_wheels_is_critically_damped():
+    """Dropped level onto its wheels at 1 m/s, the plane's heave on the three wheel springs
+    (3 k) and dampers (3 c, critical: 3 c = 2 sqrt(3 k m)) follows the critically damped closed
+    form about the loaded rest, x(t) = (x0 + (v0 + w x0) t) e^(-w t), w = sqrt(3 k / m): the
+    deepest compression and the speed it comes back up at are the closed form's, and its wheels
+    stay on the runway (the old, half-critical dampers bounced it off again)."""
+    sim = Sim(P.build(noise=False), dt=0.001)
+    sim.run(1.0)
+    rest = float(sim.state["plane.position"][2])
+    v0, above = 1.0, 0.002                       # wheels 2 mm above their unloaded contact
+    w = math.sqrt(3 * P.WHEEL_STIFFNESS / P.TOTAL_MASS)
+    sag = P.TOTAL_MASS * P.G / (3 * P.WHEEL_STIFFNESS)
+    sim.reset({"plane.position": (0.0, 0.0, rest + sag + above),
+               "plane.velocity": (0.0, 0.0, -v0)})
+    traj = sim.run(0.5)
+    z, vz = traj["plane.position"][:, 2], traj["plane.velocity"][:, 2]
+    # the closed form from first contact: free fall over `above`, then x0 = sag above the rest
+    v_contact = math.sqrt(v0 ** 2 + 2 * P.G * above)
+    t = np.linspace(0.0, 0.5, 50001)
+    x = (sag + (-v_contact + w * sag) * t) * np.exp(-w * t)
+    v = np.gradient(x, t)
+    assert z.min() - rest == pytest.approx(x.min(), rel=0.08)
+    # it comes back up to its rest as the closed form does, and the wheels never leave the
+    # runway again (they would above rest + sag): no bounce
+    assert vz.max() == pytest.approx(v.max(), rel=0.15)
+    after = int(np.argmin(z))
+    assert z[after:].max() < rest + sag
 
 
 def roll_distance(v0: float, v1: float, *, thrust: float, drag_k: float, friction: float
@@ -144,7 +174,8 @@ def roll_distance(v0: float, v1: float, *, thrust: float, drag_k: float, frictio
 def test_the_takeoff_roll_has_the_closed_form_distance():
     """At a constant throttle the plane rolls down the runway as m dv/dt = T - c v - k v^2 (k
     from the surfaces' drag at the ground attitude, c the three wheels' viscous friction and the
-    propeller's thrust lapse T / V0): the
+    propeller's thrust lapse T / V0, and the wheels' rolling resistance C_rr (m g - L v^2) on
+    the load the wing L v^2 leaves them: T - C_rr m g and k - C_rr L): the
     distance between two speeds is the closed form's; it leaves the runway no slower than the
     speed at which the wing at that attitude carries the weight."""
     sim = Sim(P.build(noise=False), dt=DT)
@@ -163,7 +194,9 @@ def test_the_takeoff_roll_has_the_closed_form_distance():
     rolled = np.interp(v1, v[:off], x[:off]) - np.interp(v0, v[:off], x[:off])
     thrust = P.MAX_THRUST * throttle ** 2
     # the propeller's lapse, T (1 - v / V0), adds T / V0 to the linear term
-    closed = roll_distance(v0, v1, thrust=thrust, drag_k=drag_1,
+    crr = P.WHEEL_ROLLING_RESISTANCE
+    closed = roll_distance(v0, v1, thrust=thrust - crr * P.TOTAL_MASS * P.G,
+                           drag_k=drag_1 - crr * lift_1,
                            friction=3 * P.WHEEL_FRICTION + thrust / P.ZERO_THRUST_SPEED)
     assert rolled == pytest.approx(closed, rel=0.01)
     # the wing's lift behind the centre of mass presses the nose wheel down (the pitch falls

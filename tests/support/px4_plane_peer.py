@@ -3,7 +3,9 @@
 SimulatorMavlink for airframe 1030_gazebo-classic_plane. It reads every HIL_SENSOR's
 differential pressure as PX4's airspeed module does (true airspeed from diff_pressure and the
 air density of the same message's abs_pressure and temperature), compares it with the truth
-speed of HIL_STATE_QUATERNION, and drives HIL_ACTUATOR_CONTROLS by the airframe's channels
+speed of HIL_STATE_QUATERNION, records every DISTANCE_SENSOR (a downward lidar, as PX4's
+SimulatorMavlink publishes it) with the truth altitude and tilt of the latest
+HIL_STATE_QUATERNION, and drives HIL_ACTUATOR_CONTROLS by the airframe's channels
 (2 rudder, 3 left flap, 4 motor, 5 left aileron, 6 right aileron, 7 elevator, 8 right flap).
 Prints one JSON summary.
 
@@ -40,11 +42,19 @@ def run(args) -> dict:
     w = Wire(connect(args.host, args.port, args.connect_timeout))
     hello(w, True)
     out = {"sensor": 0, "with_diff_pressure": 0, "airspeed": [], "truth_speed": [],
-           "gyro": [], "answered": 0}
+           "gyro": [], "answered": 0, "ranges": []}
     truth = None
+    state = None
     for i, m in messages(w, out, ticks=args.ticks, recv_timeout=args.recv_timeout):
         if m.get_type() == "HIL_STATE_QUATERNION":
             truth = m.true_airspeed / 100.0
+            w_, x, y, _ = m.attitude_quaternion
+            state = (m.alt / 1000.0, 1.0 - 2.0 * (x * x + y * y))   # MSL m, cos(tilt)
+        if m.get_type() == "DISTANCE_SENSOR":
+            out["ranges"].append({"sensor": out["sensor"], "cm": m.current_distance,
+                                  "min_cm": m.min_distance, "max_cm": m.max_distance,
+                                  "orientation": m.orientation, "quality": m.signal_quality,
+                                  "alt": state and state[0], "cos_tilt": state and state[1]})
         if i is None:
             continue
         if m.fields_updated & DIFF_PRESSURE:
