@@ -12,14 +12,17 @@ SERIAL0, TCP 5760 + 10 instance) as QGroundControl would: a 20 Hz heartbeat (PX4
 runs faster than real time; the airframe's NAV_DLL_ACT 2 flies home when the link goes quiet for
 COM_DL_LOSS_T of PX4's time), the mission upload, the mission mode (PX4 AUTO.MISSION, ArduPlane
 AUTO) and arming. It prints PX4's messages and its view of the flight (relative altitude, airspeed, mode,
-landed state) and ends when PX4 has landed and disarmed, or at `--timeout` (wall seconds), with
-one JSON summary on the last line (the test reads it).
+landed state) and ends when PX4 has landed and disarmed and the plane has rolled to a stop
+(slower than 0.3 m/s, or 30 s of PX4's time after the disarm), or at `--timeout` (wall
+seconds), with one JSON summary on the last line (the test reads it).
 
 The mission (metres north / east of where the plane stands at boot, altitudes above it; manta's
 plane faces east, the runway takeoff keeps that heading):
   takeoff toward (0, 400) to 30 m; loiter 30 s around (250, 250) at 40 m; (150, -450) at 30 m;
-  DO_LAND_START; (0, -300) at 30 m, the start of the final approach; land at home, eastbound
-  (30 m over 300 m: 5.7 deg, inside the airframe's FW_LND_ANG 8 deg).
+  DO_LAND_START; (0, -300) at 15 m, the start of the final approach; land at home, eastbound
+  (15 m over 300 m: a 2.9 deg glide slope, inside the airframe's FW_LND_ANG 8 deg, shallow
+  enough that the plane, which flies its approach at ~11.5 m/s and cannot slow much in the
+  flare, touches down at ~0.5 m/s of sink).
 """
 from __future__ import annotations
 
@@ -34,6 +37,9 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 
 EARTH_RADIUS = 6378137.0
+APPROACH_ALT = 15.0     # m over the 300 m final: a 2.9 deg glide slope
+STOPPED = 0.3           # m/s: after the disarm, the flight ends when the plane rolls slower
+ROLLOUT_S = 30.0        # s of the autopilot's time: or when it has rolled this long
 # PX4 custom modes (px4_custom_mode.h): main mode in bits 16-23, sub mode in 24-31; AUTO = 4,
 # its sub modes TAKEOFF 2, LOITER 3, MISSION 4, RTL 5, LAND 6
 PX4_MODES = {(4, 2): "takeoff", (4, 3): "loiter", (4, 4): "mission", (4, 5): "rtl",
@@ -63,7 +69,7 @@ def mission_items(autopilot: str) -> list[tuple]:
         (M.MAV_CMD_NAV_LOITER_TIME, (30, 0, 0, 0), 250.0, 250.0, 40.0),
         (M.MAV_CMD_NAV_WAYPOINT, (0, 0, 0, math.nan), 150.0, -450.0, 30.0),
         (M.MAV_CMD_DO_LAND_START, (0, 0, 0, 0), 0.0, 0.0, 0.0),
-        (M.MAV_CMD_NAV_WAYPOINT, (0, 0, 0, math.nan), 0.0, -300.0, 30.0),
+        (M.MAV_CMD_NAV_WAYPOINT, (0, 0, 0, math.nan), 0.0, -300.0, APPROACH_ALT),
         (M.MAV_CMD_NAV_LAND, (0, 0, 0, math.nan), 0.0, 0.0, 0.0),
     ]
 
@@ -178,6 +184,11 @@ def fly(args) -> dict:
                 log("armed: flying the mission")
             if state["phase"] == "flying" and out["took_off"] and not out["armed"]:
                 out["disarmed_after_flight"] = True
+                state["phase"], state["disarmed_s"] = "rollout", state.get("boot_s", 0.0)
+                log("disarmed: waiting for the plane to stop")
+            if state["phase"] == "rollout" and (
+                    (out["ground_speed_at_end"] or 0.0) < STOPPED
+                    or state.get("boot_s", 0.0) > state["disarmed_s"] + ROLLOUT_S):
                 break
     finally:
         gcs.close()

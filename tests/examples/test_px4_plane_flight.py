@@ -1,20 +1,26 @@
 """A real PX4 flies examples/px4_plane.py through `manta sitl`: PX4 SITL with
-PX4_SIM_MODEL=gazebo-classic_plane (airframe 1030) takes off from the runway, climbs to
-MIS_TAKEOFF_ALT, loiters, flies a circuit and approaches the mission's NAV_LAND (the landing
-itself: an expected failure, see below), driven by the ground station
-examples/px4_plane_mission.py: the three commands docs/sitl.md gives. Skips
+PX4_SIM_MODEL=gazebo-classic_plane (airframe 1030, its defaults) takes off from the runway,
+climbs to MIS_TAKEOFF_ALT, loiters, flies a circuit and lands on the mission's NAV_LAND, driven
+by the ground station examples/px4_plane_mission.py: the three commands docs/sitl.md gives, in
+one flight (about a minute of wall time at --speed max) that every test here reads. Skips
 without a PX4 SITL build (MANTA_PX4_BUILD, or the one the skip message names)."""
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 from plane_flight import (PLANE, assert_landed, assert_took_off_and_flew_the_mission, fly_mission,
                           port_free)
 
 MAP = PLANE.with_name("px4_plane.toml")
 INSTANCE = 3                    # PX4 -i 3: simulator TCP 4563, ground station UDP 18573
+#: a sea-level field: PX4's TECS altitude reference, started before the EKF has its GPS origin,
+#: does not follow the step to the field's altitude but slews to it at FW_T_CLMB_R_SP (3 m/s),
+#: 163 s at PX4's default 488 m; at 0 m there is no step (docs/sitl.md)
+HOME = "47.397742,8.545594,0"
 BUILD = ("in PX4-Autopilot, `make px4_sitl` (then MANTA_PX4_BUILD=build/px4_sitl_default), "
          "or the leaner board of docs/sitl.md's fixed-wing section in /work/peers/px4: "
          "`cmake -S . -B build/px4_sitl_manta -G Ninja -DCONFIG=px4_sitl_manta && ninja -C "
@@ -36,11 +42,13 @@ def px4_flight(tmp_path_factory):
         pytest.skip(f"TCP {4560 + INSTANCE} is taken (another PX4 instance {INSTANCE}?)")
     folder = tmp_path_factory.mktemp("px4_plane")
     r, rows = fly_mission(
-        folder, sitl_args=["--map", str(MAP), "--port", str(4560 + INSTANCE), "--speed", "max"],
+        folder, sitl_args=["--map", str(MAP), "--home", HOME, "--port", str(4560 + INSTANCE),
+                           "--speed", "max"],
         autopilot=[str(build / "bin" / "px4"), "-d", "-i", str(INSTANCE), "-w",
                    str(folder / "autopilot"), str(build / "etc")],
         env=dict(os.environ, PX4_SIM_MODEL="gazebo-classic_plane"),
-        gcs_args=["--instance", str(INSTANCE)], timeout_s=420)     # ~100 s wall when it lands
+        gcs_args=["--instance", str(INSTANCE), "--arm-after", "30"],
+        timeout_s=300)                  # ~60 s of wall time here (~200 s of PX4's)
     return r, rows, folder
 
 
@@ -52,9 +60,36 @@ def test_px4_takes_the_plane_off_the_runway_and_flies_its_mission(px4_flight):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="issue 18, open: PX4 aborts the mission landing on the final approach "
-                          "('Holding at 30 m above landing waypoint') and loiters instead",
-                   strict=False)
-def test_px4_lands_the_plane(px4_flight):
+def test_px4_lands_the_plane_on_the_runway(px4_flight):
+    """PX4 says it landed and disarmed (its view), and manta's truth agrees: the wheels on the
+    runway, upright, stopped, down the runway from the landing point (home, eastbound) and on
+    its centreline; after the touchdown it never banked a wing tip onto the runway."""
     r, rows, _ = px4_flight
     assert_landed(r, rows)
+    why = f"PX4 said: {r['statustext'][-15:]}"
+    assert "Landing detected\t" in r["statustext"] and not any(
+        "Holding" in t or "abort" in t.lower() for t in r["statustext"]), why
+    east, north, up, roll, pitch, ve, vn, armed = (
+        np.array([float(row[f"plane.{k}"]) for row in rows])
+        for k in ("east", "north", "up", "roll_deg", "pitch_deg", "v_east", "v_north", "armed"))
+    end = rows[-1]
+    assert float(end["plane.up"]) == pytest.approx(-px4_plane_wheel_height(), abs=0.01), \
+        "on its wheels"
+    assert abs(float(end["plane.pitch_deg"])) < 3 and abs(float(end["plane.roll_deg"])) < 3
+    assert math.hypot(ve[-1], vn[-1]) < 0.3 and not armed[-1]
+    assert 0.0 < east[-1] < 150.0 and abs(north[-1]) < 5.0, "down the runway, on it"
+    # the touchdown: the first time after the flight's highest point that it came down to
+    # 0.3 m; from then on it stayed on or just over the runway, wings level enough for no tip
+    # strike (it hops in the flare: the plane cannot fly slower than ~9 m/s, its elevator's
+    # limit, PX4's flare slows it below that, the nose drops onto the nose wheel and the large
+    # wing lifts it again, up to ~1.5 m and +-50 deg of pitch; docs/sitl.md)
+    touchdown = int(np.argmax(up)) + int(np.flatnonzero(up[np.argmax(up):] < 0.3)[0])
+    assert -50.0 < east[touchdown] < 100.0 and abs(north[touchdown]) < 5.0
+    assert up[touchdown:].max() < 2.5
+    assert np.abs(roll[touchdown:]).max() < 20.0 and np.abs(pitch[touchdown:]).max() < 70.0
+
+
+def px4_plane_wheel_height() -> float:
+    """The height (m) of the plane's origin over the runway when it stands on its wheels."""
+    import px4_plane
+    return px4_plane.WHEEL_Z - px4_plane.GROUND_Z
