@@ -1,7 +1,9 @@
 """A fixed-wing for PX4 SITL, modelled on PX4's `gazebo-classic_plane` airframe:
 
-    manta sitl examples/px4_plane.py --map examples/px4_plane.toml
+    manta sitl examples/px4_plane.py --map examples/px4_plane.toml --home 47.397742,8.545594,0
     # then, in PX4-Autopilot: PX4_SIM_MODEL=gazebo-classic_plane build/px4_sitl_default/bin/px4
+    # and the ground station: python examples/px4_plane_mission.py --arm-after 30
+    # (a sea-level home: docs/sitl.md says why)
 
 Mass, inertia, wing, tail and control-surface geometry come from PX4-SITL_gazebo-classic's
 `models/plane/plane.sdf.jinja` (1.5 kg; inertia 0.197563, 0.1458929, 0.1477 kg m^2), converted
@@ -22,9 +24,9 @@ from its LiftDrag plugins to manta parts (body FLU, x forward, the centre of mas
   linearly with the airspeed along the axis, to 0 at 25 m/s: without it full throttle's 105 N
   drove the plane to 64 m/s on PX4's runway takeoff); mounted at x = 0.3 m (CA_ROTOR0_PX);
 - three wheels (Colliders with a wheel's rolling resistance, C_rr 0.05, and a little viscous
-  friction) on a ground plane for the runway takeoff and the rollout, their dampers together critically damping the plane's heave on their springs
-  (3 c = 2 sqrt(3 k m): a touchdown does not bounce, as Gazebo's inelastic ODE contacts do
-  not), and skids (Colliders) at the wing tips, the tail and the top of the fuselage;
+  friction) on a ground plane for the runway takeoff and the rollout, their dampers together
+  critically damping the plane's heave on their springs (3 c = 2 sqrt(3 k m): a touchdown
+  does not bounce, as Gazebo's inelastic ODE contacts do not), and skids (Colliders) at the wing tips, the tail and the top of the fuselage;
 - IMU, magnetometer and 10 Hz GPS with noise (PX4 will not arm without); an AirspeedSensor with
   Gazebo's 0.01 hPa differential-pressure noise (HIL_SENSOR `diff_pressure`); the barometer is
   the bridge's (ISA at the truth altitude, 1.5 Pa noise);

@@ -1,9 +1,10 @@
 """The ground station for a PX4 or ArduPlane flight of examples/px4_plane.py: a runway
 takeoff, a climb, a loiter, a circuit and a landing, flown as a mission.
 
-    manta sitl examples/px4_plane.py --map examples/px4_plane.toml      # terminal 1
+    manta sitl examples/px4_plane.py --map examples/px4_plane.toml \
+        --home 47.397742,8.545594,0                                     # terminal 1
     PX4_SIM_MODEL=gazebo-classic_plane <px4 build>/bin/px4              # terminal 2
-    python examples/px4_plane_mission.py                                # terminal 3
+    python examples/px4_plane_mission.py --arm-after 30                 # terminal 3
     # ArduPlane: manta sitl ... --autopilot ardupilot --map examples/ardupilot_plane.toml,
     # arduplane --model JSON:127.0.0.1 ..., python examples/px4_plane_mission.py --autopilot ardupilot
 
@@ -256,8 +257,10 @@ def main(argv=None) -> None:
     p.add_argument("--arm-after", type=float, default=120.0,
                    help="arm no earlier than this many seconds of the autopilot's time: PX4's "
                         "TECS altitude reference, started before the GPS origin, slews to the "
-                        "field's altitude at its climb rate limit; armed earlier, the plane "
-                        "dives back to the runway right after the takeoff")
+                        "field's altitude at FW_T_CLMB_R_SP (3 m/s); armed earlier, the plane "
+                        "dives back to the runway right after the takeoff (at a sea-level home, "
+                        "manta sitl --home LAT,LON,0, there is nothing to wait for: 30 will do; "
+                        "at PX4's default 488 m, 180)")
     args = p.parse_args(argv)
     print(json.dumps(fly(args)), flush=True)
 
