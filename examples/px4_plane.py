@@ -30,8 +30,9 @@ from its LiftDrag plugins to manta parts (body FLU, x forward, the centre of mas
 - IMU, magnetometer and 10 Hz GPS with noise (PX4 will not arm without); an AirspeedSensor with
   Gazebo's 0.01 hPa differential-pressure noise (HIL_SENSOR `diff_pressure`); the barometer is
   the bridge's (ISA at the truth altitude, 1.5 Pa noise);
-- a downward lidar (a Rangefinder at the centre of mass, 0.06 .. 35 m, 50 Hz, 1 cm noise: the
-  Gazebo model `plane_lidar`'s, sent as DISTANCE_SENSOR): at airframe 1030's defaults PX4 aborts
+- a downward lidar (a Rangefinder 15 cm above the centre of mass, 0.06 .. 35 m, 20 Hz, 2 cm
+  noise: the Gazebo model `plane_lidar`'s, sent as DISTANCE_SENSOR; Gazebo's lidar plugin
+  also reports only 0.2 .. 15 m, left out here): at airframe 1030's defaults PX4 aborts
   a mission landing when it has no distance to the ground 10 s into the approach
   (FW_LND_USETER 1 with FW_LND_ABORT bit 0: "Holding at 30 m above landing waypoint").
 
@@ -94,7 +95,8 @@ WHEEL_DAMPING = 2 * math.sqrt(3 * WHEEL_STIFFNESS * TOTAL_MASS) / 3
 SKIDS = (("left_tip_skid", -0.05, 1.0, 0.0), ("right_tip_skid", -0.05, -1.0, 0.0),
          ("tail_skid", -0.55, 0.0, -0.05), ("top_skid", 0.0, 0.0, 0.12))
 SKID_FRICTION = 2.0                              # N s/m: they scrape
-LIDAR_RATE = 50.0                                # Hz
+LIDAR_RATE = 20.0                                # Hz (Gazebo lidar's update_rate)
+LIDAR_AT = (0.0, 0.0, 0.15)                      # m: plane_lidar's mount, 15 cm up
 EARTH_FIELD_ENU = (0.008e-4, 0.215e-4, -0.427e-4)  # T, PX4's default home
 
 #: PX4 HIL_ACTUATOR_CONTROLS index -> (input, min, max), from 1030_gazebo-classic_plane
@@ -150,7 +152,8 @@ def build(noise: bool = True) -> World:
     plane.add(Magnetometer("mag", B_noise_sigma=1e-7 * s))
     plane.add(PositionSensor("gps", rate=10.0, position_noise_sigma=0.3 * s))
     plane.add(AirspeedSensor("airspeed", pressure_noise_sigma=1.0 * s))   # 0.01 hPa
-    plane.add(Rangefinder("lidar", rate=LIDAR_RATE, distance_noise_sigma=0.01 * s))
+    plane.add(Rangefinder("lidar", transform=LIDAR_AT, rate=LIDAR_RATE,
+                          distance_noise_sigma=0.02 * s))
     return world
 
 

@@ -72,22 +72,24 @@ def test_px4_reads_the_true_airspeed_from_diff_pressure(plane):
 
 
 def test_px4_gets_the_downward_lidar_as_distance_sensor_at_its_rate(plane):
-    """DISTANCE_SENSOR, facing down (MAV_SENSOR_ROTATION_PITCH_270), at the lidar's 50 Hz,
-    in whole centimetres with a 1 cm noise: the slant range of the centre of mass over the
-    runway, height / cos(tilt), from the truth altitude and attitude PX4 is sent (on its
-    wheels: 15 cm); the tilted and out-of-reach readings are the part's own tests."""
+    """DISTANCE_SENSOR, facing down (MAV_SENSOR_ROTATION_PITCH_270), at the lidar's 20 Hz,
+    in whole centimetres with a 2 cm noise: the slant range from the lidar (15 cm above the
+    centre of mass) to the runway, h / cos(tilt) + 0.15 m for the centre of mass at height h,
+    from the truth altitude and attitude PX4 is sent (on its wheels: 30 cm); the tilted and
+    out-of-reach readings are the part's own tests."""
     r, _ = fly(plane, ticks=TAKEOFF)
     ranges = r["ranges"]
-    per_tick = round(1 / (px4_plane.LIDAR_RATE * 0.004))
-    assert len(ranges) == pytest.approx(TAKEOFF / per_tick, abs=1)
+    assert len(ranges) == pytest.approx(TAKEOFF * 0.004 * px4_plane.LIDAR_RATE, abs=1)
     assert {(x["orientation"], x["min_cm"], x["max_cm"], x["quality"]) for x in ranges} == \
         {(25, 6, 3500, 100)}
     runway = 488.0 + px4_plane.GROUND_Z         # the bridge's default home altitude
     seen = [x for x in ranges if x["alt"] is not None]
     assert len(seen) > len(ranges) - 3
-    err = np.array([x["cm"] / 100 - (x["alt"] - runway) / x["cos_tilt"] for x in seen])
-    assert abs(err.mean()) < 0.005 and err.std() < 0.02
-    assert ranges[0]["cm"] == pytest.approx(15, abs=3)
+    mount = px4_plane.LIDAR_AT[2]
+    err = np.array([x["cm"] / 100 - ((x["alt"] - runway) / x["cos_tilt"] + mount)
+                    for x in seen])
+    assert abs(err.mean()) < 0.01 and err.std() < 0.035
+    assert ranges[0]["cm"] == pytest.approx(30, abs=6)
 
 
 @pytest.mark.parametrize("channels, gyro_axis, sign", [
