@@ -16,7 +16,8 @@ from its LiftDrag plugins to manta parts (body FLU, x forward, the centre of mas
   RevoluteJoints under a real servo's position loop: 8 Hz, 10.5 rad/s, +-0.53 rad as the
   Gazebo joints), each sized so that its lift per radian of deflection is the plugin's
   `control_joint_rad_to_cl` times its area (aileron -0.3 x 0.6, elevator -4.0 x 0.01, rudder
-  0.8 x 0.02 m^2), carved out of the panel it belongs to; the tail (0.01 m^2 at a0 = -0.2 rad)
+  0.8 x 0.02 m^2), carved out of the panel it belongs to (the elevator: a flap at zero
+  incidence beside the whole tail, see add_airframe); the tail (0.01 m^2 at a0 = -0.2 rad)
   and the fin (0.02 m^2) are 0.5 m behind;
 - the propeller is Gazebo's motor model: thrust 8.54858e-06 (3500 u)^2 (105 N at full
   throttle, PX4 limits it to FW_THR_MAX 0.6), a reaction torque of 0.01 m per newton, the
@@ -166,10 +167,15 @@ def add_airframe(plane: Craft) -> None:
                         incidence=WING_INCIDENCE))
         control_surface(plane, f"{side}_aileron", hinge=(-0.05, 0.45 * sign, 0.05),
                         axis=(0.0, 1.0, 0.0), area=AILERON_AREA, incidence=WING_INCIDENCE)
-    plane.add(panel("tail", TAIL_AREA - ELEVATOR_AREA, at=(TAIL_X, 0.0, 0.0),
-                    incidence=TAIL_INCIDENCE))
+    # the elevator is a flap at zero incidence beside the whole tail, not a piece carved out
+    # of it at the tail's -0.2 rad: carved, full up elevator took its panel past Naca00xx's
+    # 45 deg peak and kept 42 % of the LiftDrag plugin's linear control_joint_rad_to_cl (the
+    # tail's force at full travel: 63 %, the nose held up only above ~10.5 m/s); here 72 %
+    # (the tail's: 91 %, the nose held down to ~8.8 m/s, Gazebo's ~8.4), for 0.0084 m^2 more
+    # tail area (3 % more pitch stiffness: the wing's dominates)
+    plane.add(panel("tail", TAIL_AREA, at=(TAIL_X, 0.0, 0.0), incidence=TAIL_INCIDENCE))
     control_surface(plane, "elevator", hinge=(TAIL_X, 0.0, 0.0), axis=(0.0, 1.0, 0.0),
-                    area=ELEVATOR_AREA, incidence=TAIL_INCIDENCE)
+                    area=ELEVATOR_AREA)
     plane.add(panel("fin", FIN_AREA - RUDDER_AREA, at=(TAIL_X, 0.0, 0.05), vertical=True))
     control_surface(plane, "rudder", hinge=(TAIL_X, 0.0, 0.05), axis=(0.0, 0.0, 1.0),
                     area=RUDDER_AREA, vertical=True)
@@ -189,8 +195,8 @@ HORIZONTAL = ([(f"{s}_wing", PANEL_AREA - AILERON_AREA, WING_INCIDENCE, -0.05) f
               + [(f"{s}_inner_wing", PANEL_AREA, WING_INCIDENCE, -0.05) for s in ("left", "right")]
               + [(f"{s}_aileron_panel", AILERON_AREA, WING_INCIDENCE, -0.05) for s in
                  ("left", "right")]
-              + [("tail", TAIL_AREA - ELEVATOR_AREA, TAIL_INCIDENCE, TAIL_X),
-                 ("elevator_panel", ELEVATOR_AREA, TAIL_INCIDENCE, TAIL_X)])
+              + [("tail", TAIL_AREA, TAIL_INCIDENCE, TAIL_X),
+                 ("elevator_panel", ELEVATOR_AREA, 0.0, TAIL_X)])
 WING_AREA = 4 * PANEL_AREA
 
 

@@ -86,6 +86,28 @@ def measured_lift_and_drag(sim: Sim, alpha: float, speed: float) -> tuple[float,
     return float(f @ up), float(-f @ v_body / speed)
 
 
+def test_full_up_elevator_keeps_most_of_the_gazebo_plugins_linear_authority():
+    """The elevator is a Naca00xx flap at zero incidence on the tail: deflected by d (trailing
+    edge up), its lift changes by q S_e CL_max (sin 2(a - d) - sin 2a), measured as the
+    aircraft's lift change; at full travel that is over 70 % of the LiftDrag plugin's linear
+    control_joint_rad_to_cl (-4 per rad on 0.01 m^2), where a flap carved out of the tail at its
+    -0.2 rad incidence kept 42 % (past Naca00xx's 45 deg peak)."""
+    sim = with_cg_imu()
+    alpha, speed, d = -0.09, 12.0, P.SURFACE_TRAVEL
+    q = 0.5 * P.RHO * speed ** 2
+    lift_0, _ = measured_lift_and_drag(sim, alpha, speed)
+    sim.reset({**body_air(alpha, speed), "plane.elevator.angle": d})
+    f = np.asarray(sim.outputs["plane.cg_imu.accel"]) * P.TOTAL_MASS
+    R = quat_to_matrix(np.asarray(sim.state["plane.attitude"]))
+    v_body = R.T @ np.asarray(sim.state["plane.velocity"])
+    lift_d = float(f @ (np.array([-v_body[2], 0.0, v_body[0]]) / speed))
+    closed = q * P.ELEVATOR_AREA * P.CL_MAX * (math.sin(2 * (alpha - d)) - math.sin(2 * alpha))
+    change = lift_d - lift_0
+    assert change == pytest.approx(closed, rel=0.01)
+    gazebo = q * -4.0 * d * 0.01
+    assert change / gazebo > 0.7
+
+
 def test_the_lift_curve_peaks_at_the_stall_and_carries_the_weight_at_the_stall_speed():
     sim = with_cg_imu()
     v_s = P.stall_speed()
