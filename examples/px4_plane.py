@@ -85,7 +85,15 @@ SURFACE_MASS, SURFACE_MOI = 0.005, 1e-4          # kg, kg m^2 (about the hinge) 
 TOTAL_MASS = MASS + 4 * SURFACE_MASS             # the airframe and its four moving surfaces
 WHEEL_Z = -0.15                                  # m below the centre of mass
 GROUND_Z = WHEEL_Z - 0.02                        # starts 2 cm above the runway
-WHEELS = (("nose_wheel", 0.25, 0.0), ("left_wheel", -0.06, 0.2), ("right_wheel", -0.06, -0.2))
+NOSE_WHEEL_UP = 0.035                            # m: a shorter nose strut (see WHEELS)
+#: (name, x, y, z): the mains 6 cm behind the centre of mass, the nose wheel 3.5 cm higher so
+#: that the plane sits 6.4 deg nose down and, approaching at ~-5.5 deg, touches down on its
+#: mains (behind the centre of mass, they pitch the nose down onto the runway) and not on
+#: its nose wheel (ahead of it: that pitched the nose up and the large wing lifted it off)
+WHEELS = (("nose_wheel", 0.25, 0.0, WHEEL_Z + NOSE_WHEEL_UP), ("left_wheel", -0.06, 0.2, WHEEL_Z),
+          ("right_wheel", -0.06, -0.2, WHEEL_Z))
+#: rad: its attitude on the runway, nose down (the wheels' springs aside)
+GROUND_PITCH = -math.atan2(NOSE_WHEEL_UP, WHEELS[0][1] - WHEELS[1][1])
 WHEEL_FRICTION = 0.02                            # N s/m: viscous (bearings)
 WHEEL_ROLLING_RESISTANCE = 0.05                  # C_rr: a small hard wheel on a runway
 WHEEL_STIFFNESS = 5e3                            # N/m (the Collider's default)
@@ -141,8 +149,8 @@ def build(noise: bool = True) -> World:
     plane = world.add(Craft("plane"))
     plane.add(Mass("body", mass=MASS, moi=INERTIA))
     add_airframe(plane)
-    for name, x, y in WHEELS:
-        plane.add(Collider(name, transform=(x, y, WHEEL_Z), friction=WHEEL_FRICTION,
+    for name, x, y, z in WHEELS:
+        plane.add(Collider(name, transform=(x, y, z), friction=WHEEL_FRICTION,
                            rolling_resistance=WHEEL_ROLLING_RESISTANCE,
                            stiffness=WHEEL_STIFFNESS, damping=WHEEL_DAMPING))
     for name, x, y, z in SKIDS:

@@ -130,12 +130,27 @@ def test_the_lift_curve_peaks_at_the_stall_and_carries_the_weight_at_the_stall_s
     assert max(slow) < P.TOTAL_MASS * P.G
 
 
+def resting_height(pitch: float) -> float:
+    """The centre of mass's height (world z) with the main wheels on the runway at `pitch`
+    (rad, nose up), their springs uncompressed."""
+    x_main = P.WHEELS[1][1]
+    return P.GROUND_Z - x_main * math.sin(pitch) - P.WHEEL_Z * math.cos(pitch)
+
+
 def test_it_rests_on_its_wheels_and_rolls_freely():
+    """On its three wheels at the closed-form attitude (the nose wheel 3.5 cm higher than the
+    mains, 0.31 m ahead of them) and height, the springs' sag under 1.5 kg aside; then a push
+    rolls it against its rolling resistance."""
     sim = Sim(P.build(noise=False), dt=DT)
     traj = sim.run(1.5)
     z = traj["plane.position"][-20:, 2]
-    assert np.ptp(z) < 1e-4 and P.GROUND_Z - P.WHEEL_Z - 0.005 < z[-1] < P.GROUND_Z - P.WHEEL_Z
-    assert traj["plane.imu.accel"][-1] == pytest.approx((0.0, 0.0, P.G), abs=0.05)
+    pitch = P.flight_angles(traj)["pitch"][-1]
+    assert pitch == pytest.approx(P.GROUND_PITCH, abs=math.radians(0.2))
+    assert np.ptp(z) < 1e-4 and resting_height(P.GROUND_PITCH) - 0.003 < z[-1] < \
+        resting_height(P.GROUND_PITCH)
+    # at rest the IMU reads gravity in the nose-down body
+    assert traj["plane.imu.accel"][-1] == pytest.approx(
+        (P.G * math.sin(pitch), 0.0, P.G * math.cos(pitch)), abs=0.05)
     # a push of 2 N along the runway against the wheels' rolling resistance C_rr m g and their
     # viscous friction c v: a = (2 - C_rr m g - c v) / m
     sim.reset()
@@ -160,10 +175,11 @@ def test_a_touchdown_on_the_wheels_is_critically_damped():
     sim = Sim(P.build(noise=False), dt=0.001)
     sim.run(1.0)
     rest = float(sim.state["plane.position"][2])
+    attitude = tuple(float(a) for a in sim.state["plane.attitude"])    # its ground attitude
     v0, above = 1.0, 0.002                       # wheels 2 mm above their unloaded contact
     w = math.sqrt(3 * P.WHEEL_STIFFNESS / P.TOTAL_MASS)
     sag = P.TOTAL_MASS * P.G / (3 * P.WHEEL_STIFFNESS)
-    sim.reset({"plane.position": (0.0, 0.0, rest + sag + above),
+    sim.reset({"plane.position": (0.0, 0.0, rest + sag + above), "plane.attitude": attitude,
                "plane.velocity": (0.0, 0.0, -v0)})
     traj = sim.run(0.5)
     z, vz = traj["plane.position"][:, 2], traj["plane.velocity"][:, 2]
@@ -197,9 +213,10 @@ def test_the_takeoff_roll_has_the_closed_form_distance():
     """At a constant throttle the plane rolls down the runway as m dv/dt = T - c v - k v^2 (k
     from the surfaces' drag at the ground attitude, c the three wheels' viscous friction and the
     propeller's thrust lapse T / V0, and the wheels' rolling resistance C_rr (m g - L v^2) on
-    the load the wing L v^2 leaves them: T - C_rr m g and k - C_rr L): the
-    distance between two speeds is the closed form's; it leaves the runway no slower than the
-    speed at which the wing at that attitude carries the weight."""
+    the load the wing's lift L v^2 leaves them: T - C_rr m g and k - C_rr L): the distance
+    between two speeds is the closed form's. Nose down on the runway the wing's lift is
+    negative (L < 0): it presses the wheels down, and the plane leaves the runway only when
+    the elevator rotates it (PX4's runway takeoff does)."""
     sim = Sim(P.build(noise=False), dt=DT)
     sim.run(1.0)                                    # settled on its wheels
     rest = float(sim.state["plane.position"][2])
@@ -208,23 +225,25 @@ def test_the_takeoff_roll_has_the_closed_form_distance():
     traj = sim.run(6.0)
     x, z, v = (traj["plane.position"][:, 0], traj["plane.position"][:, 2],
                traj["plane.velocity"][:, 0])
-    lift_1, drag_1 = lift_and_drag(0.0, 1.0)        # per (m/s)^2 at the ground attitude
-    liftoff_speed = math.sqrt(P.TOTAL_MASS * P.G / lift_1)
-    off = int(np.flatnonzero(z > rest + 0.01)[0])   # the wheels 1 cm above their rest
-    # from 1 m/s (the motor lag long settled) to 90 % of the lift-off speed
-    v0, v1 = 1.0, 0.9 * liftoff_speed
-    rolled = np.interp(v1, v[:off], x[:off]) - np.interp(v0, v[:off], x[:off])
+    assert z.max() < rest + 1e-4, "the wheels stay on the runway"
+    v0, v1 = 1.0, 0.95 * v[-1]                      # from 1 m/s: the motor lag long settled
+    # per (m/s)^2 at the ground attitude: as the springs settle it on the roll (within 0.35 deg
+    # of GROUND_PITCH), its mean over the speeds integrated
+    rolling = (v >= v0) & (v <= v1)
+    alpha = float(np.mean(P.flight_angles(traj)["alpha"][rolling]))
+    assert alpha == pytest.approx(P.GROUND_PITCH, abs=math.radians(0.5))
+    lift_1, drag_1 = lift_and_drag(alpha, 1.0)
+    assert lift_1 < 0
+    rolled = np.interp(v1, v, x) - np.interp(v0, v, x)
     thrust = P.MAX_THRUST * throttle ** 2
     # the propeller's lapse, T (1 - v / V0), adds T / V0 to the linear term
     crr = P.WHEEL_ROLLING_RESISTANCE
     closed = roll_distance(v0, v1, thrust=thrust - crr * P.TOTAL_MASS * P.G,
                            drag_k=drag_1 - crr * lift_1,
                            friction=3 * P.WHEEL_FRICTION + thrust / P.ZERO_THRUST_SPEED)
-    assert rolled == pytest.approx(closed, rel=0.01)
-    # the wing's lift behind the centre of mass presses the nose wheel down (the pitch falls
-    # on the roll), so it lifts off later than at the ground attitude, never earlier
-    assert v[off] > liftoff_speed
-    assert P.flight_angles(traj)["pitch"][off] < P.flight_angles(traj)["pitch"][0]
+    # 2 %: the attitude drifts 0.3 deg over the roll, and C_rr times the lift it changes is
+    # half the quadratic term; the closed form holds it at its mean
+    assert rolled == pytest.approx(closed, rel=0.02)
 
 
 def test_its_main_writes_the_glide_plot(tmp_path, monkeypatch, capsys):

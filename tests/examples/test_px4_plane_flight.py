@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import px4_plane as P
 from plane_flight import (PLANE, assert_landed, assert_took_off_and_flew_the_mission, fly_mission,
                           port_free)
 
@@ -75,21 +76,22 @@ def test_px4_lands_the_plane_on_the_runway(px4_flight):
     end = rows[-1]
     assert float(end["plane.up"]) == pytest.approx(-px4_plane_wheel_height(), abs=0.01), \
         "on its wheels"
-    assert abs(float(end["plane.pitch_deg"])) < 3 and abs(float(end["plane.roll_deg"])) < 3
+    assert float(end["plane.pitch_deg"]) == pytest.approx(math.degrees(P.GROUND_PITCH), abs=1.0)
+    assert abs(float(end["plane.roll_deg"])) < 3
     assert math.hypot(ve[-1], vn[-1]) < 0.3 and not armed[-1]
     assert 0.0 < east[-1] < 150.0 and abs(north[-1]) < 5.0, "down the runway, on it"
     # the touchdown: the first time after the flight's highest point that it came down to
-    # 0.3 m; from then on it stayed on or just over the runway, wings level enough for no tip
-    # strike (it hops in the flare: the plane cannot fly slower than ~9 m/s, its elevator's
-    # limit, PX4's flare slows it below that, the nose drops onto the nose wheel and the large
-    # wing lifts it again, up to ~1.5 m and +-50 deg of pitch; docs/sitl.md)
+    # 0.3 m; from then on it stayed on the runway (no hop: it lands on its mains, behind the
+    # centre of mass, and they pitch it down onto its nose wheel), wings level
     touchdown = int(np.argmax(up)) + int(np.flatnonzero(up[np.argmax(up):] < 0.3)[0])
     assert -50.0 < east[touchdown] < 100.0 and abs(north[touchdown]) < 5.0
-    assert up[touchdown:].max() < 2.5
-    assert np.abs(roll[touchdown:]).max() < 20.0 and np.abs(pitch[touchdown:]).max() < 70.0
+    assert up[touchdown:].max() < 0.5
+    assert np.abs(roll[touchdown:]).max() < 10.0 and np.abs(pitch[touchdown:]).max() < 15.0
 
 
 def px4_plane_wheel_height() -> float:
-    """The height (m) of the plane's origin over the runway when it stands on its wheels."""
-    import px4_plane
-    return px4_plane.WHEEL_Z - px4_plane.GROUND_Z
+    """How far the plane's origin sits below where it starts (2 cm over the runway) when it
+    stands on its wheels, nose down at GROUND_PITCH."""
+    x_main = P.WHEELS[1][1]
+    p = P.GROUND_PITCH
+    return -(P.GROUND_Z - x_main * math.sin(p) - P.WHEEL_Z * math.cos(p))
