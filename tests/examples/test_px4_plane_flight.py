@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import os
+import socket
 from pathlib import Path
 
 import numpy as np
@@ -39,8 +40,11 @@ def px4_build() -> Path:
 @pytest.fixture(scope="module")
 def px4_flight(tmp_path_factory):
     build = px4_build()
-    if not port_free(4560 + INSTANCE):
-        pytest.skip(f"TCP {4560 + INSTANCE} is taken (another PX4 instance {INSTANCE}?)")
+    # the simulator's TCP port is free again once its session has begun; PX4's ground-station
+    # UDP port stays bound for the whole flight (a second instance 3 would fly it too)
+    if not port_free(4560 + INSTANCE) or not port_free(18570 + INSTANCE, socket.SOCK_DGRAM):
+        pytest.skip(f"TCP {4560 + INSTANCE} or UDP {18570 + INSTANCE} is taken (another PX4 "
+                    f"instance {INSTANCE}?)")
     folder = tmp_path_factory.mktemp("px4_plane")
     r, rows = fly_mission(
         folder, sitl_args=["--map", str(MAP), "--home", HOME, "--port", str(4560 + INSTANCE),
