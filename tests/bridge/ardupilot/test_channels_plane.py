@@ -36,17 +36,17 @@ def test_the_default_arduplane_outputs_drive_the_surfaces(plane):
     pwm = [1600, 1600, 1600, 1600] + [0] * 12
     got = codec.inputs(pwm).inputs
     # 100 us above trim: an eighth of the 800 us travel, 0.1325 rad; a higher pulse rolls
-    # right (left aileron trailing edge down), pitches down (elevator down), yaws right
+    # right (left aileron trailing edge down), pitches up (elevator up), yaws right
     assert got == pytest.approx({"plane.left_aileron.deflection_cmd": -0.1325,
                                  "plane.right_aileron.deflection_cmd": 0.1325,
-                                 "plane.elevator.deflection_cmd": -0.1325,
+                                 "plane.elevator.deflection_cmd": 0.1325,
                                  "plane.propeller.throttle": 0.6,
                                  "plane.rudder.deflection_cmd": 0.1325})
     idle = codec.inputs([0] * 16).inputs
     assert idle == pytest.approx({k: 0.0 for k in got}), "no pulse: motor off, surfaces neutral"
     assert codec.inputs([1900, 1100, 2000, 1900] + [0] * 12).inputs == pytest.approx({
         "plane.left_aileron.deflection_cmd": -0.53, "plane.right_aileron.deflection_cmd": 0.53,
-        "plane.elevator.deflection_cmd": 0.53, "plane.propeller.throttle": 1.0,
+        "plane.elevator.deflection_cmd": -0.53, "plane.propeller.throttle": 1.0,
         "plane.rudder.deflection_cmd": 0.53})
 
 
@@ -62,7 +62,7 @@ def test_the_plane_flies_arduplane_frames_at_its_rate(plane, ap_flight):
     assert float(sim.inputs["plane.propeller.throttle"]) == pytest.approx(0.6)
     # half a second at 8 Hz bandwidth: the servos are there
     assert float(sim.state["plane.left_aileron.reference"]) == pytest.approx(-0.1325, rel=1e-3)
-    assert float(sim.state["plane.elevator.reference"]) == pytest.approx(-0.1325, rel=1e-3)
+    assert float(sim.state["plane.elevator.reference"]) == pytest.approx(0.1325, rel=1e-3)
     # throttle 0.6 on the runway for 0.5 s: it rolls east (NED y), its motor counts as armed
     assert r["last_state"]["velocity"][1] > 3.0
     assert flight.lockstep.links[0].armed
