@@ -164,6 +164,10 @@ def fly(args) -> dict:
                 watch(m, out, state)
                 if m.get_type() == "HEARTBEAT" and out.get("heartbeat"):
                     gcs.target = m.get_srcSystem()
+            if state["autopilot"] == "ardupilot" and "home" not in state and \
+                    now > state["next_try"]:       # ArduPilot answers once its home is set
+                state["next_try"] = now + 2.0
+                gcs.command(M.MAV_CMD_GET_HOME_POSITION)
             if (state["phase"] == "boot" and state.get("home") and now > state["next_try"]
                     and state.get("boot_s", 0.0) >= args.arm_after):
                 state["next_try"] = now + 2.0
@@ -202,13 +206,16 @@ def watch(m, out: dict, state: dict) -> None:
             log(f"mode {mode}")
     elif kind == "GLOBAL_POSITION_INT":
         state["boot_s"] = m.time_boot_ms / 1000.0             # the autopilot's (sim) time
-        if "home" not in state and m.lat != 0 and out.get("heartbeat"):
+        if "home" not in state and m.lat != 0 and out.get("heartbeat") and \
+                state["autopilot"] == "px4":     # ArduPilot's is near 0, 0 before its GPS fix
             state["home"] = (m.lat * 1e-7, m.lon * 1e-7)       # where it stands at boot
         state["alt"] = m.relative_alt / 1000.0
         out["max_alt"] = max(out["max_alt"], state["alt"])
         out["ground_speed_at_end"] = math.hypot(m.vx, m.vy) / 100.0
         if state["alt"] > 5.0:
             out["took_off"] = True
+    elif kind == "HOME_POSITION" and "home" not in state:
+        state["home"] = (m.latitude * 1e-7, m.longitude * 1e-7)
     elif kind == "VFR_HUD":
         out["max_airspeed"] = max(out["max_airspeed"], m.airspeed)
         if int(time.monotonic() * 2) != state.get("shown"):

@@ -1,10 +1,13 @@
 """A real ArduPlane flies examples/px4_plane.py through `manta sitl --autopilot ardupilot`
-(the JSON backend, examples/ardupilot_plane.toml, ArduPlane's own frame rate and its SITL
-defaults for a plain plane, Tools/autotest/models/plane.parm): a takeoff from the runway, a
-loiter, a circuit and a landing, driven by examples/px4_plane_mission.py. Skips without an
-ArduPlane SITL binary (MANTA_ARDUPLANE, or the build the skip message names)."""
+(the JSON backend, examples/ardupilot_plane.toml, ArduPlane's own frame rate, its SITL defaults
+for a plain plane, Tools/autotest/models/plane.parm, and examples/ardupilot_plane.parm): a
+takeoff from the runway, a loiter, a circuit and a landing, driven by
+examples/px4_plane_mission.py, the commands of docs/sitl.md. One flight, shared by the tests;
+each checks manta's truth, not only what ArduPlane says. Skips without an ArduPlane SITL binary
+(MANTA_ARDUPLANE, or the build the skip message names)."""
 from __future__ import annotations
 
+import math
 import os
 import socket
 from pathlib import Path
@@ -14,6 +17,7 @@ from plane_flight import (PLANE, assert_landed, assert_took_off_and_flew_the_mis
                           port_free)
 
 MAP = PLANE.with_name("ardupilot_plane.toml")
+PARAMS = PLANE.with_name("ardupilot_plane.parm")
 INSTANCE = 3                    # -I 3: JSON UDP 9032, ground station TCP 5790
 BUILD = ("in an ardupilot checkout (with its submodules), `./waf configure --board sitl && "
          "./waf plane` (then MANTA_ARDUPLANE=build/sitl/bin/arduplane)")
@@ -27,19 +31,59 @@ def arduplane() -> Path:
     pytest.skip(f"no ArduPlane SITL binary; build one: {BUILD}")
 
 
-@pytest.mark.slow
-def test_arduplane_takes_off_loiters_and_lands_the_plane(tmp_path):
+@pytest.fixture(scope="module")
+def flight(tmp_path_factory):
+    """One mission flown by ArduPlane: (the ground station's summary, manta's flight log)."""
     binary = arduplane()
     defaults = binary.parents[3] / "Tools" / "autotest" / "models" / "plane.parm"
     if not port_free(9002 + 10 * INSTANCE, socket.SOCK_DGRAM) or not port_free(
             5760 + 10 * INSTANCE):
         pytest.skip(f"ArduPilot instance {INSTANCE}'s ports are taken")
-    r, rows = fly_mission(
-        tmp_path, sitl_args=["--autopilot", "ardupilot", "--map", str(MAP), "--port",
-                             str(9002 + 10 * INSTANCE), "--speed", "max"],
+    return fly_mission(
+        tmp_path_factory.mktemp("arduplane"),
+        sitl_args=["--autopilot", "ardupilot", "--map", str(MAP), "--port",
+                   str(9002 + 10 * INSTANCE), "--speed", "max"],
         autopilot=[str(binary), "--model", "JSON:127.0.0.1", "--speedup", "5", "-I",
-                   str(INSTANCE), "--defaults", str(defaults)],
+                   str(INSTANCE), "--defaults", f"{defaults},{PARAMS}"],
         env=dict(os.environ), gcs_args=["--autopilot", "ardupilot", "--instance", str(INSTANCE)],
-        timeout_s=1500)
-    assert_took_off_and_flew_the_mission(r, rows, loiter_item=2)    # item 0: ArduPilot's home
+        timeout_s=600)          # ~80 s wall at --speedup 5 when it lands
+
+
+def column(rows: list[dict], name: str) -> list[float]:
+    return [float(row[name]) for row in rows]
+
+
+@pytest.mark.slow
+def test_arduplane_takes_the_plane_off_the_runway_and_flies_its_mission(flight):
+    r, rows = flight
+    assert_took_off_and_flew_the_mission(r, rows, loiter_item=2)   # item 0: ArduPilot's home
+    # manta's truth: a takeoff run along the runway (east, the heading it stands at), wheels
+    # on the ground until the plane has flying speed
+    up, east, north = column(rows, "plane.up"), column(rows, "plane.east"), column(rows,
+                                                                                 "plane.north")
+    lift_off = next(i for i, u in enumerate(up) if u > 1.0)
+    assert east[lift_off] > 5.0 and abs(north[lift_off]) < 0.2 * east[lift_off]
+    assert math.hypot(float(rows[lift_off]["plane.v_east"]),
+                      float(rows[lift_off]["plane.v_north"])) > 8.0
+
+
+@pytest.mark.slow
+def test_arduplane_reads_its_airspeed_from_the_velocity(flight):
+    """ArduPlane's JSON backend makes its airspeed from the velocity (no wind here): the
+    fastest airspeed it reported is manta's fastest truth speed."""
+    r, rows = flight
+    truth = max(math.hypot(float(x["plane.v_east"]), float(x["plane.v_north"]),
+                           float(x["plane.v_up"])) for x in rows)
+    assert r["max_airspeed"] == pytest.approx(truth, abs=1.0)
+
+
+@pytest.mark.slow
+def test_arduplane_lands_the_plane_on_the_runway(flight):
+    r, rows = flight
     assert_landed(r, rows)
+    # manta's truth at the end: on its wheels (the centre of mass at the height it stood at
+    # before the flight), upright, stopped
+    rest, end = float(rows[0]["plane.up"]), rows[-1]
+    assert float(end["plane.up"]) == pytest.approx(rest, abs=0.05)
+    assert abs(float(end["plane.roll_deg"])) < 10.0 and abs(float(end["plane.pitch_deg"])) < 10.0
+    assert math.hypot(float(end["plane.v_east"]), float(end["plane.v_north"])) < 0.5

@@ -74,3 +74,32 @@ def test_a_reversed_channel_needs_distinct_ends(plane, tmp_path):
                    '"plane.elevator.deflection_cmd", min = 0.5, max = 0.5 }\n')
     with pytest.raises(MappingError, match="min 0.5 and max 0.5 must differ"):
         mapping_of(plane.build(noise=False), bad)
+
+
+def turn_after(plane, inputs: dict, seconds: float = 0.4) -> dict[str, float]:
+    """(roll, pitch, yaw) change (deg; roll right, nose up, nose right positive) of the plane
+    flying level east at 15 m/s with `inputs` held, against the same flight with none."""
+    import math
+    from manta import Sim
+    angles = []
+    for held in ({}, inputs):
+        sim = Sim(plane.build(noise=False), dt=0.004)
+        sim.reset(plane.launch(height=100.0, speed=15.0))
+        angles.append(plane.flight_angles(sim.run(seconds, inputs=held)))
+    return {k: math.degrees(angles[1][k][-1] - angles[0][k][-1]) * sign
+            for k, sign in (("roll", 1.0), ("pitch", 1.0), ("yaw", -1.0))}
+
+
+@pytest.mark.parametrize("channel, turns", [(0, "roll"), (1, "pitch"), (3, "yaw")])
+def test_a_higher_pulse_turns_the_plane_as_arduplanes_own_sitl_plane(plane, channel, turns):
+    """ArduPlane's SITL plane (libraries/SITL/SIM_Plane.cpp) reads SERVO1, 2 and 4 as
+    (pwm - 1500) / 500 into positive roll, pitch and yaw moments (FRD: roll right, nose up,
+    nose right), so ArduPlane, unreversed, expects that of a plain plane: 200 us above trim on
+    one channel turns examples/px4_plane.py that way, and that way most."""
+    codec = ArduPilotCodec(mapping_of(plane.build(noise=False)))
+    pwm = [1500, 1500, 1000, 1500] + [0] * 12
+    pwm[channel] = 1700
+    surfaces = {k: v for k, v in codec.inputs(pwm).inputs.items() if "throttle" not in k}
+    turned = turn_after(plane, surfaces)
+    assert turned[turns] > 1.0, turned
+    assert all(abs(v) < abs(turned[turns]) for k, v in turned.items() if k != turns), turned
