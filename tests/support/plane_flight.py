@@ -11,7 +11,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from peer_process import collect, start_sitl
+from peer_process import collect, start_sitl, stop
 
 ROOT = Path(__file__).resolve().parents[2]
 PLANE = ROOT / "examples" / "px4_plane.py"
@@ -45,11 +45,7 @@ def fly_mission(folder: Path, *, sitl_args: list[str], autopilot: list[str], env
                                    stderr=subprocess.PIPE, text=True)
             summary = collect(gcs, timeout_s + 60)
         finally:
-            ap.terminate()
-            try:
-                ap.wait(30)
-            except subprocess.TimeoutExpired:
-                ap.kill()
+            stop(ap, timeout_s=5.0)     # ArduPlane in lockstep may not act on SIGTERM
             try:
                 sitl.communicate(timeout=60)
             except subprocess.TimeoutExpired:
