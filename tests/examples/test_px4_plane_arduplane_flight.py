@@ -80,25 +80,24 @@ def test_arduplane_reads_its_airspeed_from_the_velocity(flight):
 
 @pytest.mark.slow
 def test_arduplane_lands_the_plane_on_the_runway(flight):
-    """ArduPlane says it landed and disarmed, and manta's truth agrees: it touched down near
-    the landing point (home, eastbound at the end of a 300 m final) on the centreline, hopped
-    no higher than 2.5 m with its wings level (no tip strike, no nose-over: the plane hops in
-    the flare, docs/sitl.md), and ends on its wheels, upright, stopped, on the runway."""
-    import px4_plane
+    """ArduPlane says it flared, landed and disarmed, and manta's truth agrees: it touched
+    down near the landing point (home, eastbound at the end of a 300 m final) on the
+    centreline and stayed down (no hop), wings level, and ends as it stood before the flight
+    (on its wheels: the same height and nose-down attitude), stopped, on the runway."""
     r, rows = flight
     assert_landed(r, rows)
     why = f"ArduPlane said: {r['statustext'][-15:]}"
     assert any(t.startswith("Flare") for t in r["statustext"]), why
-    up, east, north, roll, pitch = (np.array(column(rows, f"plane.{k}")) for k in (
-        "up", "east", "north", "roll_deg", "pitch_deg"))
+    up, east, north, roll, pitch, t = (np.array(column(rows, k)) for k in (
+        "plane.up", "plane.east", "plane.north", "plane.roll_deg", "plane.pitch_deg", "time_us"))
     top = int(np.argmax(up))
     touchdown = top + int(np.flatnonzero(up[top:] < 0.3)[0])
     assert -60.0 < east[touchdown] < 100.0 and abs(north[touchdown]) < 5.0
-    assert up[touchdown:].max() < 2.5
-    assert np.abs(roll[touchdown:]).max() < 20.0 and np.abs(pitch[touchdown:]).max() < 70.0
+    assert up[touchdown:].max() < 0.5, "a hop"
+    assert np.abs(roll[touchdown:]).max() < 10.0 and np.abs(pitch[touchdown:]).max() < 15.0
+    standing = int(np.searchsorted(t, 60e6))       # a minute on the runway before the arming
+    assert up[-1] == pytest.approx(up[standing], abs=0.01), "on its wheels"
+    assert pitch[-1] == pytest.approx(pitch[standing], abs=1.0) and abs(roll[-1]) < 3.0
     end = rows[-1]
-    wheels_down = px4_plane.WHEEL_Z - px4_plane.GROUND_Z       # the origin over the runway
-    assert float(end["plane.up"]) == pytest.approx(-wheels_down, abs=0.01), "on its wheels"
-    assert abs(float(end["plane.roll_deg"])) < 3.0 and abs(float(end["plane.pitch_deg"])) < 3.0
     assert math.hypot(float(end["plane.v_east"]), float(end["plane.v_north"])) < 0.3
     assert -60.0 < east[-1] < 150.0 and abs(north[-1]) < 5.0, "on the runway"
