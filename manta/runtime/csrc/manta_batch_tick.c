@@ -33,9 +33,8 @@ static void batch_noise(const manta_batch *b, uint64_t block, long lo, long n) {
     long S = (long)b->stride;
     int j;
     for (j = 0; j < (int)b->nw; ++j) {
-        uint64_t c = block * (uint64_t)b->nw + (uint64_t)j, mc = c * MANTA_RNG_GOLDEN;
-        manta_lanes_fill(b->w + (long)j * S + lo, b->keys + lo, 1, &c, &mc, 0, n,
-                         b->sigma + j, 0);
+        manta_lanes_fill(b->w + (long)j * S + lo, b->keys + lo, n,
+                         block * (uint64_t)b->nw + (uint64_t)j, b->sigma[j]);
     }
 }
 
