@@ -57,7 +57,7 @@ _TICK_C = Path(__file__).resolve().parent / "csrc" / "manta_batch_tick.c"
 _SCHEDULE_H = Path(__file__).resolve().parent / "csrc" / "manta_schedule.h"
 _LANES_H = Path(__file__).resolve().parent / "csrc" / "manta_rng_lanes.h"
 _BATCH_FIELDS = ("t", "x", "u_user", "u", "w", "p", "x_next", "y", "check", "held", "keys",
-                 "sigma", "u_rate", "y_rate", "y_slot_rate", "ok", "diverged", "fresh")
+                 "sigma", "u_rate", "y_rate", "y_slot_rate", "w_rate", "ok", "diverged", "fresh")
 
 
 _BATCH_STATE: list[tuple[str, type[ctypes._SimpleCData[Any]]]] = [

@@ -18,6 +18,7 @@ import numpy as np
 from ..runtime import rng
 from ..runtime.batch_kernel import SimdKernel
 from ..runtime.c_step import ERR_WHAT, CKernel, component_rates
+from .noise import noise_rates
 from .rules import Runtime
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -168,7 +169,8 @@ class CBatchRuntime(_FreshMask, Runtime):
                     diverged=cast(np.ndarray, self.diverged),
                     sigma=np.ascontiguousarray(self.sigma, dtype=float),
                     u_rate=component_rates(tick.inputs), y_rate=component_rates(tick.output),
-                    y_slot_rate=np.array([s.rate or 0.0 for s in tick.output.slots] or [0.0]))
+                    y_slot_rate=np.array([s.rate or 0.0 for s in tick.output.slots] or [0.0]),
+                    w_rate=np.ascontiguousarray(noise_rates(tick)))
 
     def _set_seed(self, seed: int) -> None:
         super()._set_seed(seed)

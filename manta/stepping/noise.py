@@ -1,10 +1,17 @@
-"""NoiseDriver: samples every active noise channel from manta's counter-based generator."""
+"""NoiseDriver: samples every active noise channel from manta's counter-based generator;
+`noise_rates`: which ticks read each channel."""
 from __future__ import annotations
 
 import numpy as np
 
+from typing import TYPE_CHECKING
+
 from ..runtime import rng
+from ..runtime.c_step import component_rates
 from ..trace.layout import Layout
+
+if TYPE_CHECKING:
+    from ..trace.tick import Tick
 
 
 class NoiseDriver:
@@ -43,3 +50,26 @@ class NoiseDriver:
         if not self.enabled:
             return np.zeros((count, self.layout.size))
         return rng.normals_blocks(self.seed, first, count, self.layout.size, sigma=self.sigma)
+
+
+def noise_rates(tick: Tick) -> np.ndarray:
+    """Per noise channel of `tick`, the rate (Hz) of the ticks whose step reads it, 0 for every
+    tick: a channel that no new state and no unrated output depends on (in the graph of
+    `tick.step`, from casadi's sparsity), and whose dependent outputs share one rate, is read
+    only at that rate's publishing ticks, because the held value replaces the output otherwise
+    (the 10 Hz GPS's position noise). Noise block n's channel j is then needed only where
+    `due(n, dt, rate[j])`: a counter-based number not drawn changes no other number."""
+    import casadi as ca
+
+    nw = tick.noise.size
+    rates = np.zeros(nw)
+    if nw == 0 or tick.output.size == 0:
+        return rates
+    by_state = np.array(ca.DM(tick.step.sparsity_jac(3, 0), 1)).astype(bool).any(axis=0)
+    by_output = np.array(ca.DM(tick.step.sparsity_jac(3, 1), 1)).astype(bool)
+    out_rate = component_rates(tick.output)
+    for j in range(nw):
+        readers = set(out_rate[by_output[:, j]].tolist())
+        if not by_state[j] and len(readers) == 1 and 0.0 not in readers:
+            rates[j] = readers.pop()
+    return rates

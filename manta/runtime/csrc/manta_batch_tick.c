@@ -19,6 +19,7 @@ typedef struct {
     double *t, *x, *u_user, *u, *w, *p, *x_next, *y, *check, *held;
     const uint64_t *keys;     /* manta_rng_key(seed_i) */
     const double *sigma, *u_rate, *y_rate, *y_slot_rate;   /* rate 0: every tick */
+    const double *w_rate;     /* per noise channel: the ticks that read it (NULL: every one) */
     unsigned char *ok, *diverged, *fresh;
     int64_t n, nx, nu, nw, ny, n_out_slots, stride, noise_on;
     double t0, dt;
@@ -28,11 +29,14 @@ int64_t manta_batch_struct_size(void) { return (int64_t)sizeof(manta_batch); }
 
 /* w[j*S + i] = sigma[j] * normal(key_i, block*nw + j), copies lo .. lo + n - 1: the numbers
  * of manta_rng_block, four copies at a time (manta_rng_lanes.h), the counter's mix hoisted
- * out of the copies (bits(k, c) = mix(k + c * golden)). */
+ * out of the copies (bits(k, c) = mix(k + c * golden)). A channel that only rated outputs
+ * read (w_rate[j] > 0, manta.stepping.noise.noise_rates) is drawn only for the ticks that
+ * publish them and keeps its last value otherwise: no number of the step changes. */
 static void batch_noise(const manta_batch *b, uint64_t block, long lo, long n) {
     long S = (long)b->stride;
     int j;
     for (j = 0; j < (int)b->nw; ++j) {
+        if (b->w_rate && !manta_due((int64_t)block, b->dt, b->w_rate[j])) continue;
         manta_lanes_fill(b->w + (long)j * S + lo, b->keys + lo, n,
                          block * (uint64_t)b->nw + (uint64_t)j, b->sigma[j]);
     }

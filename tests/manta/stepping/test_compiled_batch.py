@@ -12,6 +12,8 @@ import pytest
 from manta import Sim
 from manta.runtime import rng
 from manta.stepping.compiled import CBatchRuntime
+from manta.stepping.noise import noise_rates
+from manta.stepping.rates import due
 from manta.stepping.rules import Runtime
 from quadrotor import hover_throttle, throttles
 from sampled_world import DT, sampled_world as _world
@@ -52,14 +54,24 @@ def test_the_c_batch_tick_is_the_reference_bit_for_bit(threads):
 
 
 def test_the_lanes_draw_the_generators_numbers():
-    """Noise block n of every copy (ziggurat slow draws: about 1.2 % of 1001 x 18 x 40)."""
+    """Noise block n of every copy (ziggurat slow draws: about 1.5 % of 1001 x 18 x 40); the
+    10 Hz GPS's position noise only for the ticks that publish the GPS, left alone between."""
     c, _ = _pair(1001)
     rt = c.runtime
     nw = c.tick.noise.size
+    rates = noise_rates(c.tick)
+    gps = c.tick.noise["quad.gps.position_noise"].index
+    assert np.all(rates[gps] == 10.0) and np.count_nonzero(rates) == 3
+    skipped = 0
     for n in range(40):
+        before = c.kernel.w.copy()
         c.kernel.begin(n, 0.0, True)
         expected = rng.normals_batch(rt.seeds, n + 1, nw) * rt.sigma
-        assert np.array_equal(c.kernel.w, expected)
+        drawn = np.array([due(n + 1, DT, r or None) for r in rates], dtype=bool)
+        assert np.array_equal(c.kernel.w[:, drawn], expected[:, drawn])
+        assert np.array_equal(c.kernel.w[:, ~drawn], before[:, ~drawn])
+        skipped += int(not drawn.all())
+    assert skipped == 39   # of ticks 1 .. 40 the 10 Hz GPS publishes at tick 25 only
 
 
 @pytest.mark.parametrize("mode", ["raise", "mark"])

@@ -5,8 +5,10 @@ import numpy as np
 import pytest
 
 from manta import Craft, GravityField, Sim, World
+from manta.ir import CraftFrame, Scalar, Wrench
+from manta.parts import IMU, Mass, Output, Part, PartUpdate, WhiteNoise
 from manta.runtime import rng
-from manta.parts import IMU, Mass
+from manta.stepping.noise import noise_rates
 
 
 def _imu_world(**imu) -> World:
@@ -123,3 +125,56 @@ def test_noise_R_from_declaration():
     assert np.allclose(imu.noise_R("gyro_noise"), 0.01 * np.eye(3))
     with pytest.raises(KeyError, match=r"no Noise slot named 'nope'. Declared: \['accel_bias'"):
         imu.noise_R("nope")
+
+
+class _Readers(Part):
+    """Noise read by outputs of two rates (`both`), by a rated and an unrated output
+    (`mixed`), by one 5 Hz output alone (`rated`), and by nothing (`unread`)."""
+
+    held = Output()
+    other = Output()
+    live = Output()
+    alone = Output()
+    both = WhiteNoise("R1")
+    mixed = WhiteNoise("R1")
+    rated = WhiteNoise("R1")
+    unread = WhiteNoise("R1")
+
+    def update(self, ctx):
+        both, mixed = Scalar.coerce(self.both), Scalar.coerce(self.mixed)
+        return PartUpdate(Wrench.zero(CraftFrame),
+                          outputs={"held": both + Scalar.coerce(self.rated), "other": both * 2.0,
+                                   "live": mixed, "alone": mixed + 1.0},
+                          rates={"held": 5.0, "other": 7.0, "alone": 5.0})
+
+
+def _readers_world() -> World:
+    w = _imu_world(gyro_noise_sigma=0.01, gyro_bias_sigma=0.001)
+    w.craft("c").add(_Readers("r", both_sigma=0.1, mixed_sigma=0.2, rated_sigma=0.3,
+                              unread_sigma=0.4))
+    return w
+
+
+def test_noise_rates_follow_the_graph():
+    """Only a channel read by rated outputs of one rate alone is read at that rate: found from
+    the step's sparsity (the IMU's bias driver feeds the state, its white noise an unrated
+    output), not from the names."""
+    tick = _readers_world().compile(0.01)
+    rates = dict(zip(tick.noise.names, np.split(noise_rates(tick), np.cumsum(
+        [s.size for s in tick.noise.slots])[:-1])))
+    assert {k: v.tolist() for k, v in rates.items()} == {
+        "c.imu.gyro_noise": [0.0] * 3, "c.imu.gyro_bias_driver": [0.0] * 3,
+        "c.r.both": [0.0], "c.r.mixed": [0.0], "c.r.rated": [5.0], "c.r.unread": [0.0]}
+
+
+def test_a_batch_drawing_rated_noise_at_its_rate_is_the_reference():
+    """BatchSim's C tick draws `rated` only for its 5 Hz ticks: the same outputs and states as
+    the reference Runtime, which draws every channel every tick."""
+    world = _readers_world()
+    c = Sim(world, 0.01, batch=9, seed=5, backend="simd")
+    vm = Sim(world, 0.01, batch=9, seed=5, backend="vm")
+    assert c.backend == "simd"
+    for _ in range(60):
+        yc, yv = c.step(), vm.step()
+        assert all(np.array_equal(yc[k], yv[k]) for k in yv) and c.fresh == vm.fresh
+    assert np.array_equal(c.state_vector, vm.state_vector)
