@@ -18,6 +18,7 @@ simple form (calls to other casadi functions, work vectors): callers then use ca
 from __future__ import annotations
 
 import ctypes
+import functools
 import platform
 import re
 from pathlib import Path
@@ -78,8 +79,10 @@ class SimdKernel:
     Fortran-ordered (copy-minor), so the C loop over copies reads each component contiguously.
 
     Besides the bare step (`__call__`, the `Kernel` protocol), one whole tick of the runtime's
-    rules in C (`begin`, `end`, csrc/manta_batch_tick.c) on the buffers `bind` names: the
-    user's inputs, the published outputs, the diverged flags and the noise keys.
+    rules in C (`begin`, `end`, `tick`, `run`: csrc/manta_batch_tick.c) on the buffers `bind`
+    names: the user's inputs, the published outputs, the diverged flags and the noise keys. The
+    tick counter `n`, t0 and which of the two state buffers is `x` live in the C state
+    (`state`), so a tick is one C call (`tick_now`) with no Python around it.
 
     With `threads` > 1 the copies are split into that many blocks, stepped (and their noise
     drawn) in parallel: ctypes releases the GIL for the duration of each C call.
@@ -90,32 +93,60 @@ class SimdKernel:
         N = batch
         soa = lambda n: np.zeros((N, n), order="F")  # noqa: E731
         self.t, self.check = np.zeros(N), np.zeros(N)
-        self.x, self.u, self.w, self.p = soa(s["x"]), soa(s["u"]), soa(s["w"]), soa(s["p"])
-        self.x_next, self.y = soa(s["x"]), soa(s["y"])
+        self.u, self.w, self.p = soa(s["u"]), soa(s["w"]), soa(s["p"])
+        self._states = (soa(s["x"]), soa(s["x"]))   # x and x_next, in the order `state` says
+        self.y = soa(s["y"])
         self.ok = np.ones(N, dtype=np.uint8)
         self._lib = lib
         self._stride = ctypes.c_long(N)
         self._blocks = _row_blocks(N, threads)
         # Two argument sets, x -> x_next and back: committing a step swaps them (no copy).
         self._step_args = {}
-        for key, (a, b) in ((0, (self.x, self.x_next)), (1, (self.x_next, self.x))):
+        for key, (a, b) in enumerate((self._states, self._states[::-1])):
             arrays = (self.t, a, self.u, self.w, self.p, b, self.y, self.check)
             ptrs = [ctypes.c_void_p(v.ctypes.data) for v in arrays]
             self._step_args[key] = [ptrs + [self._stride, ctypes.c_long(lo),
                                             ctypes.c_long(hi - lo)] for lo, hi in self._blocks]
-        self._side = 0
         self.state = BatchState(nx=s["x"], nu=s["u"], nw=s["w"], ny=s["y"],
                                 n_out_slots=len(tick.output.slots), stride=N, dt=tick.dt)
         for name in ("t", "u", "w", "p", "y", "check", "ok"):
             setattr(self.state, name, getattr(self, name).ctypes.data)
-        self.state.x, self.state.x_next = self.x.ctypes.data, self.x_next.ctypes.data
+        self._x0 = self._states[0].ctypes.data
+        self.state.x, self.state.x_next = self._x0, self._states[1].ctypes.data
         self._addr = ctypes.addressof(self.state)
         self._tick_blocks = [(self._addr, lo, hi - lo) for lo, hi in self._blocks]
         self._pool = None
+        addr = ctypes.c_void_p(self._addr)
         if len(self._blocks) > 1:
             from concurrent.futures import ThreadPoolExecutor
             self._pool = ThreadPoolExecutor(max_workers=len(self._blocks),
                                             thread_name_prefix="manta-batch")
+            self.tick_now = self._tick_blocks_now
+        else:   # the common case: one C call, its arguments made once
+            self.tick_now = functools.partial(lib.manta_batch_tick, addr, ctypes.c_long(0),
+                                              ctypes.c_long(N))
+        self._commit_c = functools.partial(lib.manta_batch_commit, addr)
+
+    @property
+    def _side(self) -> int:
+        """0 while the first state buffer is `x`, 1 after an odd number of commits."""
+        return 0 if self.state.x == self._x0 else 1
+
+    @property
+    def x(self) -> np.ndarray:
+        return self._states[self._side]
+
+    @x.setter
+    def x(self, value: np.ndarray) -> None:   # the Kernel protocol's: written in place
+        self.x[...] = value
+
+    @property
+    def x_next(self) -> np.ndarray:
+        return self._states[1 - self._side]
+
+    @x_next.setter
+    def x_next(self, value: np.ndarray) -> None:
+        self.x_next[...] = value
 
     def bind(self, **arrays: np.ndarray) -> None:
         """Point the C tick at arrays the runtime owns (u_user, held: (N, n) Fortran-ordered;
@@ -132,31 +163,45 @@ class SimdKernel:
         return [f.result() for f in [self._pool.submit(fn, *args) for args in jobs]]
 
     def begin(self, n: int, t0: float, noise: bool) -> int:
-        """Latch, noise block n + 1, step and check every copy (no commit); the number of
-        copies whose step is refused or that diverged before (`ok` says which)."""
+        """Latch, noise block n + 1, step and check every copy (no commit) from tick n; the
+        number of copies whose step is refused or that diverged before (`ok` says which)."""
         st = self.state
         st.n, st.t0, st.noise_on = n, t0, int(noise)
+        return self._begin_now()
+
+    def _begin_now(self) -> int:
         return sum(self._parallel(self._lib.manta_batch_begin, self._tick_blocks))
 
     def end(self) -> None:
-        """Publish the tick begun (refused copies keep their state, publish NaN) and commit."""
+        """Publish the tick begun (refused copies keep their state, publish NaN) and commit it
+        (the state buffers swap, n + 1)."""
         self._parallel(self._lib.manta_batch_end, self._tick_blocks)
-        self.commit(None)
+        self._commit_c()
 
     def tick(self, n: int, t0: float, noise: bool) -> int:
-        """`begin`, and where no copy is refused `end` too: one C call on one thread. Returns
-        begin's count; nonzero means the tick is begun, not ended (the caller decides)."""
-        if self._pool is not None:   # blocks end together, or none does
-            bad = self.begin(n, t0, noise)
-            if not bad:
-                self.end()
-            return bad
+        """`begin` from tick n, and where no copy is refused `end` too. Returns begin's count;
+        nonzero means the tick is begun, not ended (the caller decides)."""
         st = self.state
         st.n, st.t0, st.noise_on = n, t0, int(noise)
-        bad = self._lib.manta_batch_tick(*self._tick_blocks[0])
+        return self.tick_now()
+
+    def _tick_blocks_now(self) -> int:
+        """`tick_now` over thread blocks: the blocks end together, or none does."""
+        bad = self._begin_now()
         if not bad:
-            self.commit(None)
+            self.end()
         return bad
+
+    def run(self, k: int) -> int:
+        """Up to k ticks from the C state's tick n (`tick_now` k times; one C loop on one
+        thread); the number done: k, or fewer where the next tick refused a copy (that tick
+        begun, not ended)."""
+        if self._pool is not None:
+            for i in range(k):
+                if self.tick_now():
+                    return i
+            return k
+        return int(self._lib.manta_batch_run(self._addr, k))
 
     def fill_noise(self, seeds: np.ndarray, block: int, sigma: np.ndarray) -> None:
         seeds = np.ascontiguousarray(seeds, dtype=np.int64)
@@ -179,12 +224,10 @@ class SimdKernel:
 
     def commit(self, ok: np.ndarray | None) -> None:
         """The stepped state becomes the state (only the rows where `ok`, if given): the two
-        state buffers swap roles."""
+        state buffers swap roles (the tick counter is the runtime's: it does not move)."""
         if ok is not None:
             self.x_next[~ok] = self.x[~ok]
-        self.x, self.x_next = self.x_next, self.x
-        self._side ^= 1
-        st = self.state   # the C tick's state follows (addresses, not `.ctypes`: it is slow)
+        st = self.state   # addresses, not `.ctypes`: it is slow
         st.x, st.x_next = st.x_next, st.x
 
 
@@ -221,6 +264,10 @@ def build(tick: Tick, batch: int, threads: int = 1) -> tuple[SimdKernel | None, 
     lib.manta_batch_tick.restype = ctypes.c_int64
     lib.manta_batch_tick.argtypes = [ctypes.c_void_p, ctypes.c_long, ctypes.c_long]
     lib.manta_batch_end.argtypes = [ctypes.c_void_p, ctypes.c_long, ctypes.c_long]
+    lib.manta_batch_commit.restype = None
+    lib.manta_batch_commit.argtypes = [ctypes.c_void_p]
+    lib.manta_batch_run.restype = ctypes.c_int64
+    lib.manta_batch_run.argtypes = [ctypes.c_void_p, ctypes.c_int64]
     lib.manta_batch_struct_size.restype = ctypes.c_int64
     if lib.manta_batch_struct_size() != ctypes.sizeof(BatchState):
         return None, "manta_batch and its ctypes mirror disagree in size"

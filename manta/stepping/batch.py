@@ -64,6 +64,9 @@ class BatchSim(RuntimeView):
                                seed=0 if seed is None else int(seed), noise=noise,
                                initial_outputs=_outputs_at(self.tick, self.batch),
                                nonfinite=nonfinite)
+        # one copy's output slots as (name, column index): `step`'s dict, (N,) for a scalar
+        self._out_cols = [(sl.name, sl.offset if sl.size == 1 else sl.index)
+                          for sl in self.tick.output.slots]
         self.reset()
 
     @property
@@ -89,7 +92,8 @@ class BatchSim(RuntimeView):
         if inputs:
             rt.set_inputs(inputs)
         rt.advance()
-        return rt.unpack(self.tick.output, rt.held.copy(), copy=False)
+        y = rt.held.copy(order="K")   # keep the (N, ny) layout: a plain copy, no transpose
+        return {name: y[:, idx] for name, idx in self._out_cols}
 
     # -- long runs --------------------------------------------------------------------
     def run(self, duration: float, *, inputs: Mapping[str, Any] | Callable | None = None,
@@ -107,10 +111,19 @@ class BatchSim(RuntimeView):
         rec = _Recorder(self, record, n_steps, max(int(every), 1))
         if inputs is not None and not callable(inputs):
             self.set_inputs(inputs)
-        step_once: Callable[[], Any] = self.runtime.advance
         if callable(inputs):
             step_once = lambda: self.step(inputs(self.t, self.outputs))  # noqa: E731
-        return self._drive(rec, n_steps, step_once, progress)
+            return self._drive(rec, n_steps, step_once, progress)
+        return self._drive(rec, n_steps, self.runtime.advance, progress, between=self._ticks)
+
+    def _ticks(self, k: int) -> None:
+        """k ticks with nothing read in between: one C loop on "simd", else advance k times."""
+        rt = self.runtime
+        if isinstance(rt, CBatchRuntime):
+            rt.run_ticks(k)
+        else:
+            for _ in range(k):
+                rt.advance()
 
     def run_arrays(self, duration: float, *, control: Callable[[float], None],
                    record: Iterable[str] | None = None, every: int = 1,
@@ -130,17 +143,28 @@ class BatchSim(RuntimeView):
         return self._drive(rec, n_steps, step_once, progress)
 
     def _drive(self, rec: "_Recorder", n_steps: int, step_once: Callable[[], Any],
-               progress: bool | None) -> "BatchTrajectory":
+               progress: bool | None,
+               between: Callable[[int], None] | None = None) -> "BatchTrajectory":
+        """`step_once` n_steps times, sampled as `rec` says. With `between(k)` (k ticks that
+        read nothing in between, as `step_once` k times), only the first tick after each
+        sample is a `step_once` (its applied inputs belong to that sample); the rest up to the
+        next sample are `between`."""
         rec.sample(self)
         from ..progress import progress_bar
         with progress_bar(n_steps * self.batch, "BatchSim.run", enabled=progress,
                           unit="craft-step") as bar:
-            for i in range(n_steps):
+            i = 0
+            while i < n_steps:
+                k = min(rec.every - i % rec.every, n_steps - i) if between else 1
                 step_once()
                 rec.applied(self)
-                if (i + 1) % rec.every == 0 or i + 1 == n_steps:
+                if k > 1:
+                    assert between is not None
+                    between(k - 1)
+                i += k
+                if i % rec.every == 0 or i == n_steps:
                     rec.sample(self)
-                bar.update(self.batch)
+                bar.update(k * self.batch)
         return rec.finish()
 
 

@@ -161,6 +161,7 @@ class CBatchRuntime(_FreshMask, Runtime):
                  nonfinite: str = "raise") -> None:
         self._init_fresh(tick, np.ones(len(tick.output.slots), dtype=np.uint8))
         self._simd = kernel   # typed: the Kernel protocol has no C tick
+        self._tick = kernel.tick_now
         super().__init__(tick, kernel=kernel, who=who, copies=copies, seed=seed, noise=noise,
                          initial_outputs=initial_outputs, nonfinite=nonfinite)
         self.u = np.zeros((copies, tick.inputs.size), order="F")
@@ -171,6 +172,24 @@ class CBatchRuntime(_FreshMask, Runtime):
                     u_rate=component_rates(tick.inputs), y_rate=component_rates(tick.output),
                     y_slot_rate=np.array([s.rate or 0.0 for s in tick.output.slots] or [0.0]),
                     w_rate=np.ascontiguousarray(noise_rates(tick)))
+        kernel.state.noise_on = int(self.noise_enabled)
+
+    # the counters live in the C state, so a tick is one C call (`SimdKernel.tick_now`)
+    @property
+    def n(self) -> int:
+        return self._simd.state.n
+
+    @n.setter
+    def n(self, value: int) -> None:
+        self._simd.state.n = int(value)
+
+    @property
+    def t0(self) -> float:
+        return self._simd.state.t0
+
+    @t0.setter
+    def t0(self, value: float) -> None:
+        self._simd.state.t0 = float(value)
 
     def _set_seed(self, seed: int) -> None:
         super()._set_seed(seed)
@@ -179,8 +198,20 @@ class CBatchRuntime(_FreshMask, Runtime):
     def advance(self) -> None:
         """One tick of every copy in C; a refused copy raises before anything is committed
         (nonfinite="raise") or is frozen and flagged in `diverged` ("mark")."""
+        if self._tick():   # a copy refused: begun, not ended
+            self._refused()
+
+    def _refused(self) -> None:
+        """After a tick begun with refused copies: raise, or mark them and end the tick."""
         k = self._simd
-        if k.tick(self.n, self.t0, self.noise_enabled):   # a copy refused: begun, not ended
-            self._mark_nonfinite(k.ok.view(bool))
-            k.end()
-        self.n += 1
+        self._mark_nonfinite(k.ok.view(bool))
+        k.end()
+
+    def run_ticks(self, k: int) -> None:
+        """k ticks in one C loop (`advance` k times, the same rules and errors)."""
+        while k > 0:
+            done = self._simd.run(k)
+            k -= done
+            if k:               # the next tick refused a copy
+                self._refused()
+                k -= 1

@@ -65,8 +65,8 @@ def noise_rates(tick: Tick) -> np.ndarray:
     rates = np.zeros(nw)
     if nw == 0 or tick.output.size == 0:
         return rates
-    by_state = np.array(ca.DM(tick.step.sparsity_jac(3, 0), 1)).astype(bool).any(axis=0)
-    by_output = np.array(ca.DM(tick.step.sparsity_jac(3, 1), 1)).astype(bool)
+    by_state = np.asarray(np.array(ca.DM(tick.step.sparsity_jac(3, 0), 1)).any(axis=0))
+    by_output = np.array(ca.DM(tick.step.sparsity_jac(3, 1), 1)) != 0
     out_rate = component_rates(tick.output)
     for j in range(nw):
         readers = set(out_rate[by_output[:, j]].tolist())

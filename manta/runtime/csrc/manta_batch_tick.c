@@ -1,5 +1,5 @@
 /* The step rules of manta/stepping/rules.py (`Runtime` of N copies) for the batch kernel:
- * N copies stored copy-minor (component j of copy i at [j * S + i]), one tick in two calls
+ * N copies stored copy-minor (component j of copy i at [j * S + i]), one tick in three calls
  * so that nothing is committed when a copy fails under nonfinite="raise":
  *
  *   manta_batch_begin: latch the rated inputs due at tick n (manta_schedule.h), t = t0 + n dt,
@@ -9,8 +9,11 @@
  *     diverged before; returns how many copies are not ok;
  *   manta_batch_end: copies not ok keep their state (x_next = x) and publish NaN outputs; the
  *     outputs due at n + 1 are published into `held` (sample-and-hold), fresh[s] set per
- *     output slot. The caller then swaps x and x_next (the commit) and counts the tick;
- *   manta_batch_tick: both in one call where no copy is refused (one C call per step).
+ *     output slot;
+ *   manta_batch_commit: x and x_next swap (the new state becomes the state), n = n + 1;
+ *   manta_batch_tick: all three in one call where no copy is refused (one C call per step);
+ *   manta_batch_run: up to k ticks, stopping before a tick where a copy is refused.
+ * begin and end take a block of copies (lo, n) so threads can split them; commit is once.
  * Appended to the kernel's C after manta_rng.h, manta_rng_lanes.h, manta_schedule.h and
  * manta_batch_step. */
 
@@ -71,10 +74,32 @@ void manta_batch_end(manta_batch *b, long lo, long n) {
     }
 }
 
-/* One whole tick of copies lo .. lo + n - 1 in one call: begin, and end where every copy is
- * ok (the common case); returns begin's count (nonzero: the caller decides, then ends). */
+/* The stepped state becomes the state (the buffers swap roles) and the tick is counted. */
+void manta_batch_commit(manta_batch *b) {
+    double *x = b->x;
+    b->x = b->x_next;
+    b->x_next = x;
+    b->n += 1;
+}
+
+/* One whole tick of copies lo .. lo + n - 1 (all of them: commit is for the batch) in one call:
+ * begin, and end and commit where every copy is ok (the common case); returns begin's count
+ * (nonzero: the tick is begun, not ended; the caller decides, then ends and commits). */
 int64_t manta_batch_tick(manta_batch *b, long lo, long n) {
     int64_t bad = manta_batch_begin(b, lo, n);
-    if (bad == 0) manta_batch_end(b, lo, n);
+    if (bad == 0) {
+        manta_batch_end(b, lo, n);
+        manta_batch_commit(b);
+    }
     return bad;
+}
+
+/* Up to k whole ticks of every copy; returns how many were done: k, or fewer where the next
+ * tick refuses a copy (that tick begun, not ended, as manta_batch_tick leaves it). */
+int64_t manta_batch_run(manta_batch *b, int64_t k) {
+    int64_t i;
+    for (i = 0; i < k; ++i) {
+        if (manta_batch_tick(b, 0, (long)b->stride)) return i;
+    }
+    return k;
 }
