@@ -45,17 +45,20 @@ static inline __m256i manta_lanes_mix(__m256i x) {
     return _mm256_xor_si256(z, _mm256_srli_epi64(z, 31));
 }
 
-/* (double)(bits >> 11) on 4 lanes, exactly: the high and low 32 bits through the 2**52
- * trick, summed (every step exact: the integer is below 2**53). */
-static inline __m256d manta_lanes_u53(__m256i bits) {
-    const __m256i magic = _mm256_set1_epi64x(0x4330000000000000LL);
-    const __m256d two52 = _mm256_set1_pd(4503599627370496.0);
+/* u = 2 U(bits) - 1 on 4 lanes, exactly as manta_rng_u: x = bits >> 11 (< 2**53) as a
+ * double through the 2**84 / 2**52 exponent trick (each half exact, their sum exact), then
+ * (x + 0.5) 2**-52 - 1 (the two power-of-two scalings of 2 U - 1 in one product: exact). */
+static inline __m256d manta_lanes_u(__m256i bits) {
+    const __m256i magic52 = _mm256_set1_epi64x(0x4330000000000000LL);   /* 2**52 */
+    const __m256i magic84 = _mm256_set1_epi64x(0x4530000000000000LL);   /* 2**84 */
     __m256i x = _mm256_srli_epi64(bits, 11);
     __m256d hi = _mm256_sub_pd(_mm256_castsi256_pd(_mm256_or_si256(_mm256_srli_epi64(x, 32),
-                                                                    magic)), two52);
-    __m256d lo = _mm256_sub_pd(_mm256_castsi256_pd(_mm256_or_si256(
-        _mm256_and_si256(x, _mm256_set1_epi64x(0xFFFFFFFFLL)), magic)), two52);
-    return _mm256_add_pd(_mm256_mul_pd(hi, _mm256_set1_pd(4294967296.0)), lo);
+                                                                    magic84)),
+                               _mm256_set1_pd(19342813118337666422669312.0));  /* 2**84 + 2**52 */
+    __m256d lo = _mm256_castsi256_pd(_mm256_blend_epi32(x, magic52, 0xAA));
+    return _mm256_sub_pd(_mm256_mul_pd(_mm256_add_pd(_mm256_add_pd(hi, lo), _mm256_set1_pd(0.5)),
+                                       _mm256_set1_pd(2.0 * MANTA_RNG_INV_2_53)),
+                         _mm256_set1_pd(1.0));
 }
 
 /* The vector pass over lanes i .. end - 1 (whole groups of 4): fast-path numbers into out;
@@ -73,9 +76,7 @@ static inline int manta_lanes_fast(double *out, const uint64_t *keys, long i, lo
         __m256d u, ratio, v;
         int fast;
         _mm256_storeu_si256((__m256i *)l, _mm256_and_si256(bits, _mm256_set1_epi64x(255)));
-        u = _mm256_sub_pd(_mm256_mul_pd(_mm256_set1_pd(2.0), _mm256_mul_pd(
-            _mm256_add_pd(manta_lanes_u53(bits), _mm256_set1_pd(0.5)),
-            _mm256_set1_pd(MANTA_RNG_INV_2_53))), _mm256_set1_pd(1.0));
+        u = manta_lanes_u(bits);
         /* table loads one by one: gathers are slow on some x86 cores */
         ratio = _mm256_set_pd(MANTA_RNG_ZIG_RATIO[l[3]], MANTA_RNG_ZIG_RATIO[l[2]],
                               MANTA_RNG_ZIG_RATIO[l[1]], MANTA_RNG_ZIG_RATIO[l[0]]);
