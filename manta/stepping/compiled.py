@@ -173,6 +173,8 @@ class CBatchRuntime(_FreshMask, Runtime):
                     y_slot_rate=np.array([s.rate or 0.0 for s in tick.output.slots] or [0.0]),
                     w_rate=np.ascontiguousarray(noise_rates(tick)))
         kernel.state.noise_on = int(self.noise_enabled)
+        # a scalar input's column of `u` (contiguous: u is copy-minor), for set_inputs
+        self._u_cols = {s.name: self.u[:, s.offset] for s in tick.inputs.slots if s.size == 1}
 
     # the counters live in the C state, so a tick is one C call (`SimdKernel.tick_now`)
     @property
@@ -194,6 +196,19 @@ class CBatchRuntime(_FreshMask, Runtime):
     def _set_seed(self, seed: int) -> None:
         super()._set_seed(seed)
         self._simd.bind(keys=rng.seed_key(cast(np.ndarray, self.seeds)))
+
+    def set_inputs(self, inputs: Mapping[str, Any]) -> None:
+        """Runtime.set_inputs: finite floats for scalar inputs fill their column directly
+        (anything else, errors included, is the reference's code; all checked first)."""
+        cols, staged = self._u_cols, []
+        for name, value in inputs.items():
+            col = cols.get(name)
+            if col is None or type(value) is not float or value - value != 0.0:
+                super().set_inputs(inputs)
+                return
+            staged.append((col, value))
+        for col, value in staged:
+            col.fill(value)
 
     def advance(self) -> None:
         """One tick of every copy in C; a refused copy raises before anything is committed
