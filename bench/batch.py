@@ -3,8 +3,10 @@ single-craft `Sim.step` loop, and a campaign on 1 vs 2 local Dask workers. Ratio
 
     python bench/batch.py [--batch 1000] [--runs 64] [--duration 2]
 
-Targets (issue 10): >= 10 M craft-steps/s and >= 30x the single-craft loop; >= 1.7x from 1 to 2
-workers (needs 2 idle cores).
+Targets: >= 10 M craft-steps/s for `Sim(world, dt, batch=1000)` with default arguments, noise
+on, `sim.step(u)` dict in and out (issue 13), and >= 30x the single-craft loop (issue 10);
+>= 1.7x from 1 to 2 workers (needs 2 idle cores). Under the batch rows, the floors of the
+default step measured on the same sim: `advance()`, `run()`, the C tick and the bare kernel.
 """
 from __future__ import annotations
 
@@ -25,13 +27,14 @@ DT = 0.004
 HOVER = quadrotor.throttles(quadrotor.hover_throttle())
 
 
-def _rate(fn, *, min_seconds: float = 1.0) -> float:
-    """Calls of fn per second (best of 3 windows of at least min_seconds / 3)."""
+def _rate(fn, *, min_seconds: float = 1.2, windows: int = 15) -> float:
+    """Calls of fn per second: the best of `windows` short windows (on a shared machine the
+    best window is the one least disturbed by the rest of the load)."""
     fn()
     best = 0.0
-    for _ in range(3):
+    for _ in range(windows):
         n, t0 = 0, time.perf_counter()
-        while time.perf_counter() - t0 < min_seconds / 3:
+        while time.perf_counter() - t0 < min_seconds / windows:
             fn()
             n += 1
         best = max(best, n / (time.perf_counter() - t0))
@@ -54,9 +57,24 @@ def bench_ticks(batch: int) -> dict[str, float]:
             sim.set_inputs(HOVER)
             label = f"batch {batch} {sim.backend}" + (f", {threads} threads" if threads > 1
                                                       else "")
-            out[label + ("" if noise else ", noise off")] = _rate(sim.step) * batch
-            if backend == "simd" and threads == 1 and not noise and sim.backend == "simd":
-                out[label + ", the C step alone"] = _rate(sim._kernel) * batch
+            out[label + ("" if noise else ", noise off")] = _rate(
+                lambda: sim.step(HOVER)) * batch
+            if backend == "simd" and threads == 1 and sim.backend == "simd":
+                out.update(_simd_floors(sim, label, noise, batch))
+    return out
+
+
+def _simd_floors(sim, label: str, noise: bool, batch: int) -> dict[str, float]:
+    """What the default step is made of, on the same sim: `advance()` (no dicts), `run()`
+    between samples (one C loop), the C tick, and the bare step kernel."""
+    k, tag = sim.kernel, "" if noise else ", noise off"
+    out = {f"{label}, advance(){tag}": _rate(sim.advance) * batch}
+    ticks = 50
+    out[f"{label}, run() per tick{tag}"] = _rate(lambda: sim.run(
+        ticks * DT, record=["quad.position"], every=ticks)) * batch * ticks
+    out[f"{label}, the C tick alone{tag}"] = _rate(k.tick_now) * batch
+    if not noise:
+        out[f"{label}, the bare step kernel"] = _rate(k) * batch
     return out
 
 
@@ -83,14 +101,18 @@ def main() -> None:
     ap.add_argument("--batch", type=int, default=1000)
     ap.add_argument("--runs", type=int, default=512)
     ap.add_argument("--duration", type=float, default=4.0)
+    ap.add_argument("--no-campaign", action="store_true", help="only the tick rows")
     args = ap.parse_args()
     print(f"bench/batch.py on {os.cpu_count()} CPU(s), load average {os.getloadavg()[0]:.2f}")
     ticks = bench_ticks(args.batch)
+    print(f"(load average after the tick rows: {os.getloadavg()[0]:.2f})")
     base = ticks["single Sim.step (c)"]
     print(f"\n1 quadrotor vs {args.batch} batched (craft-steps/s; baseline: N x the single "
           f"compiled Sim.step, {base:,.0f}/s)")
     for name, rate in ticks.items():
         print(f"  {name:44s} {rate / 1e6:8.3f} M/s   {rate / base:7.1f}x")
+    if args.no_campaign:
+        return
     camp = bench_campaign(args.runs, args.duration)
     print(f"\ncampaign of {args.runs} runs x {args.duration:g} s (batched chunks of "
           f"{max(1, args.runs // 16)}): runs/s")
