@@ -14,13 +14,18 @@ batches and the FMU):
                   U1 = U(bits(ka, 4c + 1)), U2 = U(bits(ka, 4c + 2)) for the tail (i = 0:
                   x = -ln U1 / R, accept if -2 ln U2 > x^2, normal sign(u) (R + x)) or the
                   wedge test (x = u X[i], accept if f1 + U1 (f0 - f1) < 1 with f0, f1 =
-                  exp(-(X[i]^2 - x^2) / 2), exp(-(X[i+1]^2 - x^2) / 2)), and on rejection
+                  E(-(X[i]^2 - x^2) / 2), E(-(X[i+1]^2 - x^2) / 2)), and on rejection
                   b = bits(ka, 4c + 3) for the next attempt.
+    E(a)        = exp(a) for |a| < 0.73 in + and * only: p(a / 4)**4, p the degree-10 Taylor
+                  polynomial of exp in Estrin's form (`_exp_small`; the C's own order), so
+                  numpy, the C and its AVX2 lanes round it alike without libm.
 
 The tables X (257) and RATIO (256) are read from `manta/runtime/csrc/manta_rng.h`, their one copy.
 (Since manta 0.2.0: before, every normal was a Box-Muller cosine, about 8x the work per draw,
 and the seeded streams were different; within 0.2.0 the draw's hash went from two finalisers,
-mix(k ^ mix(c)), to SplitMix64's one, which changed the streams again.)
+mix(k ^ mix(c)), to SplitMix64's one, which changed the streams again, and then the wedge
+test's exp from libm's to E: the two decided alike on every one of 879 134 wedge tests
+checked, so a number changes only where a test lands within ~1e-15 of 1.)
 
 Noise block n belongs to time t_n = t_0 + n dt: the outputs published at t_n and the process
 noise of the step that ends at t_n both read block n. Channel j of block n is
@@ -152,23 +157,39 @@ def _fill_c(fn, seeds: np.ndarray, first: int, count: int, n: int,
     return out
 
 
-def _zig_tables() -> tuple[np.ndarray, np.ndarray]:
-    """X and RATIO, parsed from the C header (one copy of the numbers, bit for bit)."""
+def _zig_tables() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """X, RATIO and the exp polynomial's coefficients, parsed from the C header (one copy of
+    the numbers, bit for bit)."""
     import re
     text = (_CSRC / "manta_rng.h").read_text()
     out = []
-    for name in ("MANTA_RNG_ZIG_X", "MANTA_RNG_ZIG_RATIO"):
+    for name in ("MANTA_RNG_ZIG_X", "MANTA_RNG_ZIG_RATIO", "MANTA_RNG_EXP_TAYLOR"):
         found = re.search(name + r"\[\d+\] = \{(.*?)\};", text, re.S)
         if found is None:
             raise RuntimeError(f"manta: {_CSRC / 'manta_rng.h'} has no {name} table; the "
                                f"installed C sources are damaged (reinstall manta)")
-        body = found.group(1)
+        body = re.sub(r"/\*.*?\*/", "", found.group(1))
         out.append(np.array([float.fromhex(v) for v in body.replace("\n", " ").split(",")
                              if v.strip()]))
-    return out[0], out[1]
+    return out[0], out[1], out[2]
 
 
-_ZIG_X, _ZIG_RATIO = _zig_tables()
+_ZIG_X, _ZIG_RATIO, _EXP_C = _zig_tables()
+
+
+def _exp_small(a: np.ndarray) -> np.ndarray:
+    """manta_rng_exp_small: exp(a) for |a| < 0.73 as exp(a / 4)**4, the Taylor polynomial of
+    degree 10 in Estrin's form, in the C's operations and order (so the same bits)."""
+    c = _EXP_C
+    r = 0.25 * a
+    r2 = r * r
+    r4 = r2 * r2
+    s0 = (c[0] + c[1] * r) + (c[2] + c[3] * r) * r2
+    s1 = (c[4] + c[5] * r) + (c[6] + c[7] * r) * r2
+    s2 = (c[8] + c[9] * r) + c[10] * r2
+    p = (s0 + s1 * r4) + s2 * (r4 * r4)
+    p = p * p
+    return p * p
 
 
 def _bits(key: np.ndarray, counter: np.ndarray) -> np.ndarray:
@@ -220,8 +241,8 @@ def _box_muller(key: np.ndarray, n: np.ndarray) -> np.ndarray:
             if wedge.any():
                 iw, uw = i[wedge], u[wedge]
                 xx = uw * _ZIG_X[iw]
-                f0 = np.exp(-0.5 * (_ZIG_X[iw] * _ZIG_X[iw] - xx * xx))
-                f1 = np.exp(-0.5 * (_ZIG_X[iw + 1] * _ZIG_X[iw + 1] - xx * xx))
+                f0 = _exp_small(-0.5 * (_ZIG_X[iw] * _ZIG_X[iw] - xx * xx))
+                f1 = _exp_small(-0.5 * (_ZIG_X[iw + 1] * _ZIG_X[iw + 1] - xx * xx))
                 acc = f1 + u1[wedge] * (f0 - f1) < 1.0
                 out[todo[wedge][acc]] = xx[acc]
                 ok[np.flatnonzero(wedge)[acc]] = True

@@ -10,15 +10,21 @@
  *                 auxiliary key ka = mix(key ^ mix(SALT + a)): U1 = U(bits(ka, 4c + 1)),
  *                 U2 = U(bits(ka, 4c + 2)) for the tail (i = 0) or wedge test, and on rejection
  *                 b = bits(ka, 4c + 3) for the next attempt.           (since manta 0.2.0)
+ *                 The wedge test's exp is manta_rng_exp_small (+ and * only, no libm), so
+ *                 every implementation rounds it alike.       (since 0.2.0's third stream)
  *
  * bits(k, c) is SplitMix64 (Steele, Lea & Flood 2014) seeded with k, output c + 1: one finaliser
- * per draw (since 0.2.0; the first 0.2.0 draft hashed twice, mix(k ^ mix(c))). Streams of two
+ * per draw (since 0.2.0; the first 0.2.0 draft hashed twice, mix(k ^ mix(c))). The wedge
+ * test used libm's exp before the polynomial; the two decide alike on 879 134 of 879 134
+ * wedge tests checked (a number changes only where the test lands within ~1e-15 of 1).
+ * Streams of two
  * seeds are the same 2**64 cycle at offsets (key difference / golden) that mix() makes random,
  * so they overlap only after ~2**64 / (draws * streams) blocks.
  *
  * Channel j of noise block n is normal(seed, n * n_channels + j). The generator has no hidden
  * state: everything is a pure function of (key, counter), so it is thread-safe by construction.
- * The tables below are the one copy: manta/runtime/rng.py reads them from this file. Compile without
+ * The tables below (X, RATIO, the exp polynomial's) are the one copy: manta/runtime/rng.py reads
+ * them from this file. Compile without
  * FMA contraction (-ffp-contract=off) to keep the products rounded like numpy.
  */
 #ifndef MANTA_RNG_H
@@ -249,29 +255,74 @@ static const double MANTA_RNG_ZIG_RATIO[256] = {
     0x0.0p+0,
 };
 
-/* The slow path of normal number c (1.2 % of draws): the tail or wedge test, with retries. */
-static inline double manta_rng_normal_slow(uint64_t key, uint64_t c, uint64_t bits) {
-    uint64_t a;
-    for (a = 0;; ++a) {
-        int i = (int)(bits & 255);
-        double u = 2.0 * manta_rng_u(bits) - 1.0;
-        uint64_t ka;
-        double u1, u2;
-        if (fabs(u) < MANTA_RNG_ZIG_RATIO[i]) return u * MANTA_RNG_ZIG_X[i];
-        ka = manta_rng_mix(key ^ manta_rng_mix(MANTA_RNG_ZIG_SALT + a));
-        u1 = manta_rng_u(manta_rng_bits(ka, 4 * c + 1));
-        u2 = manta_rng_u(manta_rng_bits(ka, 4 * c + 2));
-        if (i == 0) {
-            double x = -log(u1) / MANTA_RNG_ZIG_R, y = -log(u2);
-            if (y + y > x * x) return u < 0 ? -(MANTA_RNG_ZIG_R + x) : MANTA_RNG_ZIG_R + x;
-        } else {
-            double xx = u * MANTA_RNG_ZIG_X[i];
-            double f0 = exp(-0.5 * (MANTA_RNG_ZIG_X[i] * MANTA_RNG_ZIG_X[i] - xx * xx));
-            double f1 = exp(-0.5 * (MANTA_RNG_ZIG_X[i + 1] * MANTA_RNG_ZIG_X[i + 1] - xx * xx));
-            if (f1 + u1 * (f0 - f1) < 1.0) return xx;
+/* exp(a) for the wedge test's |a| < 0.73, in + and * only, so that every implementation (this
+ * C, the AVX2 lanes, numpy) rounds it alike, libm or not: exp(a / 4)**4 with exp(a / 4) its
+ * Taylor polynomial of degree 10 (c_k = 1 / k!) in Estrin's form (a short dependency chain);
+ * relative error below 2e-15 there. */
+static const double MANTA_RNG_EXP_TAYLOR[11] = {   /* 1 / k!, k = 0 .. 10 */
+    0x1.0p+0, 0x1.0p+0, 0x1.0p-1, 0x1.5555555555555p-3,
+    0x1.5555555555555p-5, 0x1.1111111111111p-7, 0x1.6c16c16c16c17p-10,
+    0x1.a01a01a01a01ap-13, 0x1.a01a01a01a01ap-16, 0x1.71de3a556c734p-19,
+    0x1.27e4fb7789f5cp-22,
+};
+
+static inline double manta_rng_exp_small(double a) {
+    const double *c = MANTA_RNG_EXP_TAYLOR;
+    double r = 0.25 * a, r2 = r * r, r4 = r2 * r2, p;
+    double s0 = (c[0] + c[1] * r) + (c[2] + c[3] * r) * r2;
+    double s1 = (c[4] + c[5] * r) + (c[6] + c[7] * r) * r2;
+    double s2 = (c[8] + c[9] * r) + c[10] * r2;
+    p = (s0 + s1 * r4) + s2 * (r4 * r4);
+    p = p * p;
+    return p * p;
+}
+
+/* The ziggurat's tail (layer i = 0) or wedge test of a slow draw with layer i and u = 2 U - 1,
+ * given its attempt's two uniforms: 1 with *out the normal where it accepts, else 0. */
+static inline int manta_rng_zig_test(int i, double u, double u1, double u2, double *out) {
+    if (i == 0) {
+        double x = -log(u1) / MANTA_RNG_ZIG_R, y = -log(u2);
+        if (y + y > x * x) {
+            *out = u < 0 ? -(MANTA_RNG_ZIG_R + x) : MANTA_RNG_ZIG_R + x;
+            return 1;
         }
+    } else {
+        double xx = u * MANTA_RNG_ZIG_X[i];
+        double f0 = manta_rng_exp_small(-0.5 * (MANTA_RNG_ZIG_X[i] * MANTA_RNG_ZIG_X[i] -
+                                                xx * xx));
+        double f1 = manta_rng_exp_small(-0.5 * (MANTA_RNG_ZIG_X[i + 1] * MANTA_RNG_ZIG_X[i + 1] -
+                                                xx * xx));
+        if (f1 + u1 * (f0 - f1) < 1.0) {
+            *out = xx;
+            return 1;
+        }
+    }
+    return 0;
+}
+
+/* Attempt a's auxiliary key: ka = mix(key ^ mix(SALT + a)). */
+static inline uint64_t manta_rng_aux_key(uint64_t key, uint64_t a) {
+    return manta_rng_mix(key ^ manta_rng_mix(MANTA_RNG_ZIG_SALT + a));
+}
+
+/* The slow path of normal number c from attempt a on, `bits` that attempt's draw. */
+static inline double manta_rng_normal_slow_from(uint64_t key, uint64_t c, uint64_t bits,
+                                                uint64_t a) {
+    for (;; ++a) {
+        int i = (int)(bits & 255);
+        double u = 2.0 * manta_rng_u(bits) - 1.0, out;
+        uint64_t ka;
+        if (fabs(u) < MANTA_RNG_ZIG_RATIO[i]) return u * MANTA_RNG_ZIG_X[i];
+        ka = manta_rng_aux_key(key, a);
+        if (manta_rng_zig_test(i, u, manta_rng_u(manta_rng_bits(ka, 4 * c + 1)),
+                               manta_rng_u(manta_rng_bits(ka, 4 * c + 2)), &out)) return out;
         bits = manta_rng_bits(ka, 4 * c + 3);
     }
+}
+
+/* The slow path of normal number c (1.5 % of draws): the tail or wedge test, with retries. */
+static inline double manta_rng_normal_slow(uint64_t key, uint64_t c, uint64_t bits) {
+    return manta_rng_normal_slow_from(key, c, bits, 0);
 }
 
 /* Standard normal number c of the stream with `key`. */

@@ -30,3 +30,23 @@ def test_normals_are_standard():
     expected = 2 * stats.norm.sf(3.6541528853610088)
     assert abs(tail - expected) < 5 * np.sqrt(expected / z.size)
     assert np.abs(z).max() > 4.0
+
+
+def test_the_wedge_test_rounds_alike_in_c_and_numpy():
+    """The wedge test's exp is a polynomial in + and * (manta_rng_exp_small, numpy's
+    `_exp_small`): within 3e-15 of exp where the test uses it, and the wedge draws of the C and
+    the numpy generator equal bit for bit (no libm in between)."""
+    a = np.linspace(-0.73, 0.73, 100_001)
+    assert np.max(np.abs(rng._exp_small(a) / np.exp(a) - 1.0)) < 3e-15
+    if backend.compiler() is None:
+        pytest.skip("no C compiler, only the numpy generator exists here: apt-get install gcc")
+    first, count, nw = 7, 5000, 13
+    c = rng.normals_blocks(123, first, count, nw).ravel()
+    twin = rng.normals_blocks_numpy(123, first, count, nw).ravel()
+    counters = np.arange(first * nw, (first + count) * nw, dtype=np.uint64)
+    bits = rng._bits(rng.seed_key(123), counters)
+    layer = (bits & np.uint64(255)).astype(np.intp)
+    u = 2.0 * rng._u(bits) - 1.0
+    wedge = (np.abs(u) >= rng._ZIG_RATIO[layer]) & (layer > 0)
+    assert wedge.sum() > 500
+    assert np.array_equal(c[wedge], twin[wedge])
