@@ -95,3 +95,28 @@ def test_refused_copies_as_the_reference(mode):
             vm.step()
         assert list(np.flatnonzero(c.diverged)) == [2, 7]
     _same(c, vm)
+
+
+@pytest.mark.parametrize("mode", ["raise", "mark"])
+def test_a_run_refused_inside_its_c_loop_is_the_steps_one_by_one(mode):
+    """BatchSim.run's C loop between samples (`run_ticks`) stops at a refused tick as `advance`
+    does: raise with nothing committed, or mark and go on (a frozen copy is refused again on
+    every later tick, so each tick of the loop takes the refusal path)."""
+    c, vm = _pair(9, nonfinite=mode)
+    scale = np.ones(9)
+    scale[[2, 7]] = -1.0
+    for sim in (c, vm):
+        sim.run(3 * DT, inputs=throttles(0.7))
+        sim.set_inputs({"quad.s.scale": scale})
+    if mode == "raise":
+        with pytest.raises(FloatingPointError, match=r"copies \[2, 7\]"):
+            c.runtime.run_ticks(10)
+        with pytest.raises(FloatingPointError, match=r"copies \[2, 7\]"):
+            vm.step()
+    else:
+        tc, tv = (sim.run(20 * DT, record=["quad.position", "quad.s.live"], every=10)
+                  for sim in (c, vm))
+        for name in ("quad.position", "quad.s.live"):
+            assert np.array_equal(tc[name], tv[name], equal_nan=True)
+        assert list(np.flatnonzero(c.diverged)) == [2, 7]
+    _same(c, vm)
