@@ -1,5 +1,5 @@
 /* The step rules of manta/stepping/rules.py (`Runtime` of N copies) for the batch kernel:
- * N copies stored copy-minor (component j of copy i at [j * S + i]), one tick in two calls
+ * N copies stored copy-minor (component j of copy i at [j * S + i]), one tick in three calls
  * so that nothing is committed when a copy fails under nonfinite="raise":
  *
  *   manta_batch_begin: latch the rated inputs due at tick n (manta_schedule.h), t = t0 + n dt,
@@ -9,8 +9,11 @@
  *     diverged before; returns how many copies are not ok;
  *   manta_batch_end: copies not ok keep their state (x_next = x) and publish NaN outputs; the
  *     outputs due at n + 1 are published into `held` (sample-and-hold), fresh[s] set per
- *     output slot. The caller then swaps x and x_next (the commit) and counts the tick;
- *   manta_batch_tick: both in one call where no copy is refused (one C call per step).
+ *     output slot;
+ *   manta_batch_commit: x and x_next swap (the new state becomes the state), n = n + 1;
+ *   manta_batch_tick: all three in one call where no copy is refused (one C call per step);
+ *   manta_batch_run: up to k ticks, stopping before a tick where a copy is refused.
+ * begin and end take a block of copies (lo, n) so threads can split them; commit is once.
  * Appended to the kernel's C after manta_rng.h, manta_rng_lanes.h, manta_schedule.h and
  * manta_batch_step. */
 
@@ -19,6 +22,7 @@ typedef struct {
     double *t, *x, *u_user, *u, *w, *p, *x_next, *y, *check, *held;
     const uint64_t *keys;     /* manta_rng_key(seed_i) */
     const double *sigma, *u_rate, *y_rate, *y_slot_rate;   /* rate 0: every tick */
+    const double *w_rate;     /* per noise channel: the ticks that read it (NULL: every one) */
     unsigned char *ok, *diverged, *fresh;
     int64_t n, nx, nu, nw, ny, n_out_slots, stride, noise_on;
     double t0, dt;
@@ -28,14 +32,16 @@ int64_t manta_batch_struct_size(void) { return (int64_t)sizeof(manta_batch); }
 
 /* w[j*S + i] = sigma[j] * normal(key_i, block*nw + j), copies lo .. lo + n - 1: the numbers
  * of manta_rng_block, four copies at a time (manta_rng_lanes.h), the counter's mix hoisted
- * out of the copies (bits(k, c) = mix(k + c * golden)). */
+ * out of the copies (bits(k, c) = mix(k + c * golden)). A channel that only rated outputs
+ * read (w_rate[j] > 0, manta.stepping.noise.noise_rates) is drawn only for the ticks that
+ * publish them and keeps its last value otherwise: no number of the step changes. */
 static void batch_noise(const manta_batch *b, uint64_t block, long lo, long n) {
     long S = (long)b->stride;
     int j;
     for (j = 0; j < (int)b->nw; ++j) {
-        uint64_t c = block * (uint64_t)b->nw + (uint64_t)j, mc = c * MANTA_RNG_GOLDEN;
-        manta_lanes_fill(b->w + (long)j * S + lo, b->keys + lo, 1, &c, &mc, 0, n,
-                         b->sigma + j, 0);
+        if (b->w_rate && !manta_due((int64_t)block, b->dt, b->w_rate[j])) continue;
+        manta_lanes_fill(b->w + (long)j * S + lo, b->keys + lo, n,
+                         block * (uint64_t)b->nw + (uint64_t)j, b->sigma[j]);
     }
 }
 
@@ -68,10 +74,32 @@ void manta_batch_end(manta_batch *b, long lo, long n) {
     }
 }
 
-/* One whole tick of copies lo .. lo + n - 1 in one call: begin, and end where every copy is
- * ok (the common case); returns begin's count (nonzero: the caller decides, then ends). */
+/* The stepped state becomes the state (the buffers swap roles) and the tick is counted. */
+void manta_batch_commit(manta_batch *b) {
+    double *x = b->x;
+    b->x = b->x_next;
+    b->x_next = x;
+    b->n += 1;
+}
+
+/* One whole tick of copies lo .. lo + n - 1 (all of them: commit is for the batch) in one call:
+ * begin, and end and commit where every copy is ok (the common case); returns begin's count
+ * (nonzero: the tick is begun, not ended; the caller decides, then ends and commits). */
 int64_t manta_batch_tick(manta_batch *b, long lo, long n) {
     int64_t bad = manta_batch_begin(b, lo, n);
-    if (bad == 0) manta_batch_end(b, lo, n);
+    if (bad == 0) {
+        manta_batch_end(b, lo, n);
+        manta_batch_commit(b);
+    }
     return bad;
+}
+
+/* Up to k whole ticks of every copy; returns how many were done: k, or fewer where the next
+ * tick refuses a copy (that tick begun, not ended, as manta_batch_tick leaves it). */
+int64_t manta_batch_run(manta_batch *b, int64_t k) {
+    int64_t i;
+    for (i = 0; i < k; ++i) {
+        if (manta_batch_tick(b, 0, (long)b->stride)) return i;
+    }
+    return k;
 }
