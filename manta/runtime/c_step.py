@@ -1,10 +1,11 @@
 """The runtime's step rules as generated C: one C call per Python step (`Sim.step`,
 `Sim.advance`) and a C loop for `Sim.run`.
 
-`build(tick, sigma=...)` writes one C file per tick: a model table (sizes, dt, the rates of
-every input and output component, the noise sigmas), casadi's C of the tick's step, manta's
-noise generator (`csrc/manta_rng.h`), the rate schedule (`csrc/manta_schedule.h`) and the
-model-independent rules (`csrc/manta_runtime.c`). It is compiled once and cached by its source
+`build(tick, sigma=...)` writes one C file per tick: a model table (sizes, dt, the distinct
+rates and the runs of input and output components of one rate, the noise sigmas), casadi's C
+of the tick's step (and, where it is straight-line code, the same lines as one inlinable
+function, `tick_body`), manta's noise generator (`csrc/manta_rng.h`), the rate schedule
+(`csrc/manta_schedule.h`) and the model-independent rules (`csrc/manta_runtime.c`). It is compiled once and cached by its source
 hash (casadi's part by the graph's hash, so a second process does not generate it again).
 `CKernel` holds one copy's named buffers and the C state over them, and the `_manta_fastcall`
 stepper (`fastcall`, csrc/manta_fastcall.c) that calls it without ctypes where it builds;
@@ -19,6 +20,7 @@ import functools
 import importlib.machinery
 import importlib.util
 import os
+import re
 import sysconfig
 import warnings
 from pathlib import Path
@@ -37,6 +39,16 @@ _CSRC = Path(__file__).resolve().parent / "csrc"
 # no FMA contraction, so the arithmetic rounds like the reference's (-march=native measured no
 # faster for one copy's tick)
 _FLAGS = ("-O2", "-ffp-contract=off", "-fno-math-errno")
+# casadi's C exports its helpers (casadi_sq, ...): in a shared library every call to them is
+# then an interposable call through the PLT, never inlined (38 calls per quadrotor tick).
+# Hidden, they inline. The math headers come first so libm's functions stay default.
+_HIDDEN = ("#include <math.h>\n#include <stdint.h>\n#include <string.h>\n"
+           "#pragma GCC visibility push(hidden)\n", "#pragma GCC visibility pop\n")
+# The tick is one long block of dependent arithmetic: GCC's scheduling before register
+# allocation (off by default on x86) overlaps its chains, 10-15 % faster measured; it reorders
+# instructions, never what they compute.
+_SCHEDULED = ("#if defined(__GNUC__) && !defined(__clang__)\n"
+              "__attribute__((optimize(\"schedule-insns\", \"sched-pressure\")))\n#endif\n")
 _BUFFERS = ("x", "x_next", "u", "u_applied", "w", "p", "y", "held", "fresh")
 
 
@@ -97,23 +109,72 @@ def component_rates(layout: Layout) -> np.ndarray:
                            for s in layout.slots]) if layout.size else np.zeros(0)
 
 
+def _rate_runs(layout: Layout, rates: list[float]) -> list[tuple[int, int, int]]:
+    """`layout`'s components as runs (first, count, index of the rate in `rates`; -1: every
+    tick) of consecutive components of one rate."""
+    runs: list[tuple[int, int, int]] = []
+    for j, r in enumerate(component_rates(layout)):
+        ix = rates.index(float(r)) if r > 0 else -1
+        if runs and runs[-1][2] == ix and runs[-1][0] + runs[-1][1] == j:
+            runs[-1] = (runs[-1][0], runs[-1][1] + 1, ix)
+        else:
+            runs.append((j, 1, ix))
+    return runs
+
+
+def _c_runs(name: str, runs: list[tuple[int, int, int]]) -> str:
+    rows = ", ".join(f"{{{a}, {b}, {c}}}" for a, b, c in runs) or "{0, 0, -1}"
+    return (f"#define RT_N_{name[3:]} {len(runs)}\n"
+            f"static const int {name}[{max(len(runs), 1)}][3] = {{{rows}}};\n")
+
+
 def model_table(tick: Tick, fn: ca.Function, sigma: np.ndarray) -> str:
     """The RT_* constants of `tick` with the noise channels' per-tick `sigma`
     (csrc/manta_runtime.c reads them)."""
     s = tick.sizes
     u_rate, y_rate = component_rates(tick.inputs), component_rates(tick.output)
-    slot_rates = [0.0 if sl.rate is None else float(sl.rate) for sl in tick.output.slots]
+    rates = sorted({float(r) for r in (*u_rate, *y_rate) if r > 0})
+    slot_ix = [-1 if sl.rate is None else rates.index(float(sl.rate))
+               for sl in tick.output.slots]
     defs = {"RT_NX": s["x"], "RT_NU": s["u"], "RT_NW": s["w"], "RT_NP": s["p"], "RT_NY": s["y"],
             "RT_DT": _hex(tick.dt), "RT_SZ_ARG": fn.sz_arg(), "RT_SZ_RES": fn.sz_res(),
             "RT_SZ_IW": fn.sz_iw(), "RT_SZ_W": fn.sz_w(),
             "RT_N_RATED_INPUTS": int(np.any(u_rate > 0)),
             "RT_N_RATED_OUTPUTS": int(np.any(y_rate > 0)),
-            "RT_N_OUT_SLOTS": len(slot_rates)}
+            "RT_N_OUT_SLOTS": len(slot_ix), "RT_N_RATES": len(rates)}
+    slot_rows = ", ".join(map(str, slot_ix)) or "-1"
     return ("/* manta C runtime: the model table (generated) */\n"
             + "".join(f"#define {k} {v}\n" for k, v in defs.items())
-            + _c_doubles("RT_U_RATE", u_rate) + _c_doubles("RT_Y_RATE", y_rate)
-            + _c_doubles("RT_SIGMA", sigma)
-            + _c_doubles("RT_Y_SLOT_RATE", slot_rates))
+            + _c_doubles("RT_RATES", rates) + _c_doubles("RT_SIGMA", sigma)
+            + _c_runs("RT_U_RUNS", _rate_runs(tick.inputs, rates))
+            + _c_runs("RT_Y_RUNS", _rate_runs(tick.output, rates))
+            + f"static const int RT_Y_SLOT_RATE_INDEX[{max(len(slot_ix), 1)}] = {{{slot_rows}}};\n")
+
+
+# casadi's generated C of a function without calls: one body of `aNN=...;` lines reading
+# `arg[i]? arg[i][j] : 0` and writing `if (res[i]!=0) res[i][j]=...;`
+_BODY = re.compile(r"static int casadi_f0\(.*?\) \{\n(.*?)\n  return 0;\n\}", re.S)
+_ARG = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0")
+_RES = re.compile(r"if \(res\[(\d+)\]!=0\) res\[\1\]\[(\d+)\]=")
+_PLAIN = re.compile(r"^  (casadi_real [a\d, ]+|(a\d+|R\d\[\d+\])=[^;{}]*);$")
+
+
+def tick_body(src: str, name: str = "rt_tick_body") -> str | None:
+    """casadi's C of a step without calls (`src`, from `generate_c`) as one static inline
+    function `name(A0 .. A4, R0, R1)` of restrict pointers (t, x, u, w, p; x_next, y): the
+    same lines in the same order, so the same arithmetic, but visible to the compiler as a
+    whole (no pointer table, no null test per number). None where the body is not such plain
+    code (calls to other casadi functions, work vectors): the caller keeps casadi's call."""
+    m = _BODY.search(src)
+    if m is None or re.search(r"casadi_f[1-9]", src):
+        return None
+    lines = [_RES.sub(r"R\1[\2]=", _ARG.sub(r"A\1[\2]", ln)) for ln in m.group(1).splitlines()]
+    if not all(_PLAIN.match(ln) for ln in lines) or re.search(r"\b(arg|res|iw|w)\b",
+                                                              "\n".join(lines)):
+        return None
+    ins = ", ".join(f"const double *restrict A{k}" for k in range(5))
+    return (f"#define RT_TICK_BODY 1\n{_SCHEDULED}static inline void {name}({ins}, "
+            f"double *restrict R0, double *restrict R1) {{\n" + "\n".join(lines) + "\n}\n")
 
 
 def _tick_c(tick: Tick, fn: ca.Function) -> str:
@@ -132,7 +193,9 @@ def _tick_c(tick: Tick, fn: ca.Function) -> str:
 def source(tick: Tick, *, sigma: np.ndarray) -> str:
     """The whole C runtime of `tick`, one compilation unit."""
     fn = _renamed(tick.step, "rt_tick_step")
-    return "\n".join([model_table(tick, fn, sigma), _tick_c(tick, fn),
+    casadi_c = _tick_c(tick, fn)
+    return "\n".join([model_table(tick, fn, sigma), _HIDDEN[0] + casadi_c + _HIDDEN[1],
+                      tick_body(casadi_c) or "",
                       (_CSRC / "manta_rng.h").read_text(),
                       (_CSRC / "manta_schedule.h").read_text(),
                       (_CSRC / "manta_runtime.c").read_text()])

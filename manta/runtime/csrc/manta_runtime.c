@@ -2,17 +2,20 @@
  * step (`Sim.step`, `Sim.advance`) is one C call and `Sim.run` a C loop.
  *
  * Generated per tick (manta/runtime/c_step.py): the model table (RT_* constants: sizes, dt,
- * per-component input and output rates, the noise sigmas, the output slots) comes before this
- * file and casadi's C of the tick's step (`rt_tick_step`) after manta_rng.h. The rules, in the
- * order of `Runtime.advance` (docs/interfaces.md, "Runtime"):
+ * the distinct rates, the runs of input and output components of one rate, the output slots'
+ * rates, the noise sigmas) comes before this file, and casadi's C of the tick's step after
+ * manta_rng.h: `rt_tick_step`, and where its body is straight-line code the same lines as
+ * `rt_tick_body` (RT_TICK_BODY), so the compiler schedules the whole tick in one function. The
+ * rules, in the order of `Runtime.advance` (docs/interfaces.md, "Runtime"):
  *   - tick n latches the rated inputs due at n (`u_applied` = `u` there, kept elsewhere);
  *   - it reads noise block n + 1 (channel j = sigma[j] normal(seed, (n + 1) nw + j));
  *   - the new state, the fresh outputs and the applied inputs must be finite, else nothing is
  *     committed (the counter stays, x stays) and `err_*` says what and where;
  *   - x = x_next, n = n + 1, and the outputs due at the new n are published into `held`
  *     (sample-and-hold), `fresh[s]` = 1 for every output slot published.
- * `due` is manta_schedule.h's (`manta.stepping.rates.due`). Compiled with -ffp-contract=off:
- * the arithmetic is the Python reference's (numpy and casadi's VM), operation for operation. */
+ * `due` is manta_schedule.h's (`manta.stepping.rates.due`), asked once per distinct rate and
+ * tick. Compiled with -ffp-contract=off: the arithmetic is the Python reference's (numpy and
+ * casadi's VM), operation for operation. */
 #include <math.h>
 #include <stdint.h>
 #include <string.h>
@@ -40,8 +43,24 @@ static int rt_first_nonfinite(const double *v, int n) {
     return -1;
 }
 
+/* Whether any of v[0 .. n - 1] is an infinity or a NaN (all exponent bits set): integer
+ * operations and no branch, so the common all-finite case is a few instructions per number. */
+static inline uint64_t rt_any_nonfinite(const double *v, int n) {
+    const uint64_t exponent = 0x7FF0000000000000ULL;
+    uint64_t bad = 0, bits;
+    int i;
+    for (i = 0; i < n; ++i) {
+        memcpy(&bits, v + i, sizeof bits);
+        bad |= (uint64_t)((bits & exponent) == exponent);
+    }
+    return bad;
+}
+
 /* The bare tick: (x_next, y) = step(t, x, u_applied, w, p). */
 static void rt_eval(manta_rt *rt, double t) {
+#ifdef RT_TICK_BODY
+    rt_tick_body(&t, rt->x, rt->u_applied, rt->w, rt->p, rt->x_next, rt->y);
+#else
     const double *arg[RT_SZ_ARG + 1];
     double *res[RT_SZ_RES + 1];
     double work[RT_SZ_W + 1];
@@ -54,6 +73,24 @@ static void rt_eval(manta_rt *rt, double t) {
     res[0] = rt->x_next;
     res[1] = rt->y;
     rt_tick_step(arg, res, iwork, work, 0);
+#endif
+}
+
+/* due[r] = manta_due(n, dt, RT_RATES[r]) for every distinct rate r of the table. */
+static inline void rt_rates_due(int64_t n, unsigned char *due) {
+    int r;
+    for (r = 0; r < RT_N_RATES; ++r) due[r] = (unsigned char)manta_due(n, RT_DT, RT_RATES[r]);
+}
+
+/* dst = src over every run {first, count, rate index} whose rate is due (-1: every tick). */
+static inline void rt_copy_runs(double *dst, const double *src, const int (*runs)[3], int n_runs,
+                                const unsigned char *due) {
+    int i;
+    for (i = 0; i < n_runs; ++i) {
+        if (runs[i][2] < 0 || due[runs[i][2]]) {
+            memcpy(dst + runs[i][0], src + runs[i][0], sizeof(double) * (size_t)runs[i][1]);
+        }
+    }
 }
 
 /* Evaluate the tick on the buffers as they are (no schedule, no noise, no commit): the
@@ -62,12 +99,29 @@ void manta_rt_eval(manta_rt *rt) {
     rt_eval(rt, rt->t0 + (double)rt->n * RT_DT);
 }
 
+/* Where the finite check refused the tick: err_what (1 state, 2 outputs, 3 inputs, in that
+ * order of precedence) and err_index, the first non-finite component. */
+static void rt_refused(manta_rt *rt) {
+    int bad;
+    if ((bad = rt_first_nonfinite(rt->x_next, RT_NX)) >= 0) {
+        rt->err_what = 1;
+    } else if ((bad = rt_first_nonfinite(rt->y, RT_NY)) >= 0) {
+        rt->err_what = 2;
+    } else {
+        bad = rt_first_nonfinite(rt->u_applied, RT_NU);
+        rt->err_what = 3;
+    }
+    rt->err_index = bad;
+}
+
 /* One tick from n under the rules above; 0, or 1 when refused (see err_what). */
 int manta_rt_step(manta_rt *rt) {
     int64_t n = rt->n;
-    int bad, s;
+    unsigned char due[RT_N_RATES + 1];
+    int s;
     if (RT_N_RATED_INPUTS) {
-        manta_copy_due(rt->u_applied, rt->u, RT_U_RATE, RT_NU, n, RT_DT, 1, 0, 1);
+        rt_rates_due(n, due);
+        rt_copy_runs(rt->u_applied, rt->u, RT_U_RUNS, RT_N_U_RUNS, due);
     } else if (RT_NU) {
         memcpy(rt->u_applied, rt->u, sizeof(double) * RT_NU);
     }
@@ -77,23 +131,19 @@ int manta_rt_step(manta_rt *rt) {
         manta_rng_block(manta_rng_key(rt->seed), (uint64_t)(n + 1), RT_NW, RT_SIGMA, rt->w);
     }
     rt_eval(rt, rt->t0 + (double)n * RT_DT);
-    if ((bad = rt_first_nonfinite(rt->x_next, RT_NX)) >= 0) {
-        rt->err_what = 1;
-    } else if ((bad = rt_first_nonfinite(rt->y, RT_NY)) >= 0) {
-        rt->err_what = 2;
-    } else if ((bad = rt_first_nonfinite(rt->u_applied, RT_NU)) >= 0) {
-        rt->err_what = 3;
-    }
-    if (bad >= 0) {
-        rt->err_index = bad;
+    if (rt_any_nonfinite(rt->x_next, RT_NX) | rt_any_nonfinite(rt->y, RT_NY) |
+        rt_any_nonfinite(rt->u_applied, RT_NU)) {
+        rt_refused(rt);
         return 1;
     }
     if (RT_NX) memcpy(rt->x, rt->x_next, sizeof(double) * RT_NX);
     rt->n = n + 1;
     if (RT_N_RATED_OUTPUTS) {
-        manta_copy_due(rt->held, rt->y, RT_Y_RATE, RT_NY, n + 1, RT_DT, 1, 0, 1);
+        rt_rates_due(n + 1, due);
+        rt_copy_runs(rt->held, rt->y, RT_Y_RUNS, RT_N_Y_RUNS, due);
         for (s = 0; s < RT_N_OUT_SLOTS; ++s) {
-            rt->fresh[s] = (unsigned char)manta_due(n + 1, RT_DT, RT_Y_SLOT_RATE[s]);
+            rt->fresh[s] = (unsigned char)(RT_Y_SLOT_RATE_INDEX[s] < 0 ||
+                                           due[RT_Y_SLOT_RATE_INDEX[s]]);
         }
     } else if (RT_NY) {
         memcpy(rt->held, rt->y, sizeof(double) * RT_NY);
