@@ -17,9 +17,10 @@ the ratio and the issue's target (issue 13), because these machines are shared a
 6. EKF predict + GPS update (the 13-state quadrotor plus IMU biases): at most 10 us.
 
 Under rows 1-4 the floors that bound them, measured on the same objects in the same run: the C
-tick alone, the call into it (the `_manta_fastcall` extension's, and ctypes' without it), the
-outputs dict, numpy's own `a[:] = u`; for the batch the C tick, the noise's share and the bare
-step kernel.
+tick alone, the C loop recording what `sim.run` keeps, `sim.run`'s fixed cost (recorder,
+trajectory; row 3 runs 2000 ticks), the call into the tick (the `_manta_fastcall` extension's,
+and ctypes' without it), the outputs dict, numpy's own `a[:] = u`; for the batch the C tick,
+the noise's share and the bare step kernel.
 
 MuJoCo is optional (`pip install -e .[bench]`): without it its column says so and is skipped.
 """
@@ -46,6 +47,7 @@ import manta  # noqa: E402
 
 DT = 0.004
 US = 1e6
+RUN_TICKS = 2000   # the length of row 3's sim.run
 
 
 # -- MuJoCo: the same quadrotor -----------------------------------------------------------
@@ -135,9 +137,10 @@ def bench_sim(n: int) -> dict[str, float]:
         sim.advance()
         return sim.y
     out["array"] = _fine(array_loop, n)
-    ticks = 2000
+    ticks = RUN_TICKS
     sim.run(ticks * DT, inputs=u)
     out["run"] = best(lambda: sim.run(ticks * DT, inputs=u), 1, repeat=max(n // 400, 10)) / ticks
+    out["run_fixed"] = _fine(lambda: sim.run(DT, inputs=u), n // 10)
     out.update(_sim_floors(sim, u, ua, n))
     return out
 
@@ -153,7 +156,8 @@ def _sim_floors(sim, u, ua, n: int) -> dict[str, float]:
     out["c_tick"] = best(lambda: rt.run_ticks(k), 1, repeat=200) / k
     X, Y, U = (np.empty((k, m)) for m in (sim.tick.state.size, sim.tick.output.size,
                                            sim.tick.inputs.size))
-    out["c_run"] = best(lambda: rt.run_ticks(k, X, Y, U), 1, repeat=200) / k
+    F = np.empty((k, len(sim.tick.output.slots)), dtype=np.uint8)
+    out["c_run"] = best(lambda: rt.run_ticks(k, X, Y, U, F), 1, repeat=200) / k
     stepper = rt.kernel.stepper
     if stepper is not None:
         empty: dict = {}
@@ -313,7 +317,9 @@ def main(argv: list[str] | None = None) -> int:
     if "c_tick" in sim:
         print("  floors (the same sim, this run):")
         _row("  the C tick alone (run_ticks, nothing kept)", f"{sim['c_tick'] * US:.3f} us")
-        _row("  the C loop keeping x, y, u per tick", f"{sim['c_run'] * US:.3f} us")
+        _row("  the C loop keeping x, y, u, fresh per tick", f"{sim['c_run'] * US:.3f} us")
+        _row("  sim.run's fixed cost (a one-tick run)", f"{sim['run_fixed'] * US:.1f} us",
+             f"{sim['run_fixed'] / RUN_TICKS * US:.3f} us a tick over {RUN_TICKS}")
         if "ext_call" in sim:
             _row("  an extension call (the step's call floor)", f"{sim['ext_call'] * US:.3f} us")
             _row("  the outputs dict, built in C", f"{sim['ext_dict'] * US:.3f} us")

@@ -70,7 +70,8 @@ ERR_WHAT = {1: "state", 2: "outputs", 3: "inputs"}
 
 
 class CTick:
-    """A loaded C runtime of one tick: `step(addr)`, `run(addr, k, X, Y, U)`, `eval(addr)`."""
+    """A loaded C runtime of one tick: `step(addr)`, `run(addr, k, X, Y, U, F)`,
+    `eval(addr)`."""
 
     def __init__(self, lib: ctypes.CDLL) -> None:
         self.lib = lib
@@ -81,7 +82,7 @@ class CTick:
         self.step.argtypes, self.step.restype = [ctypes.c_void_p], ctypes.c_int
         self.run = lib.manta_rt_run
         self.run.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_void_p, ctypes.c_void_p,
-                             ctypes.c_void_p]
+                             ctypes.c_void_p, ctypes.c_void_p]
         self.run.restype = ctypes.c_int64
         self.eval = lib.manta_rt_eval
         self.eval.argtypes, self.eval.restype = [ctypes.c_void_p], None
@@ -272,7 +273,8 @@ class CKernel:
             tuple(sl.name for sl in tick.output.slots),
             tuple(sl.offset for sl in tick.output.slots),
             tuple(sl.size for sl in tick.output.slots), self.user,
-            {sl.name: sl.offset for sl in tick.inputs.slots if sl.size == 1})
+            {sl.name: sl.offset for sl in tick.inputs.slots if sl.size == 1},
+            ctypes.cast(ctick.run, ctypes.c_void_p).value, (s["x"], s["y"], s["u"]))
 
     def __call__(self) -> None:
         """The bare tick on the buffers (no schedule, no noise, no commit)."""

@@ -74,6 +74,7 @@ class CRuntime(_FreshMask, Runtime):
         self._c_outputs = stepper.outputs if stepper else None
         self._c_inputs = stepper.set_inputs if stepper else None
         self._c_step_outputs = stepper.step_outputs if stepper else None
+        self._c_run_rows = stepper.run if stepper else None
 
     # the counters live in the C state
     @property
@@ -124,14 +125,18 @@ class CRuntime(_FreshMask, Runtime):
         return super().output_dict() if self._c_outputs is None else self._c_outputs()
 
     def run_ticks(self, k: int, X: np.ndarray | None = None, Y: np.ndarray | None = None,
-                  U: np.ndarray | None = None) -> None:
-        """k ticks in one C call; row i of X, Y, U (C-ordered, k rows each; None: not kept)
-        gets the state, the published outputs and the applied inputs of tick i. A refused tick
-        stops the run there (the ticks before it are committed, as with `advance` one by one)
-        and raises."""
-        sizes = self.tick.sizes
-        done = self._c_run(self._addr, k, _rows(X, k, sizes["x"]), _rows(Y, k, sizes["y"]),
-                           _rows(U, k, sizes["u"]))
+                  U: np.ndarray | None = None, F: np.ndarray | None = None) -> None:
+        """k ticks in one C call; row i of X, Y, U (C-ordered float64, k rows each; None: not
+        kept) gets the state, the published outputs and the applied inputs of tick i, row i of
+        F (uint8, one column per output slot) its fresh flags. A refused tick stops the run
+        there (the ticks before it are committed, as with `advance` one by one) and raises."""
+        if self._c_run_rows is not None:   # the extension checks the arrays in C
+            done = self._c_run_rows(k, X, Y, U, F)
+        else:
+            sizes = self.tick.sizes
+            done = self._c_run(self._addr, k, _rows(X, k, sizes["x"]), _rows(Y, k, sizes["y"]),
+                               _rows(U, k, sizes["u"]),
+                               _rows(F, k, len(self.tick.output.slots), np.uint8))
         if done < k:
             what = ERR_WHAT.get(self._state.err_what, "state")
             raise FloatingPointError(
@@ -139,14 +144,14 @@ class CRuntime(_FreshMask, Runtime):
                 f"t={self.t:.6g} s. Check the inputs and parameters, or use a smaller dt.")
 
 
-def _rows(a: np.ndarray | None, k: int, n: int) -> int | None:
-    """The address of `a`, checked to be k C-ordered float64 rows of n (the C writes there)."""
+def _rows(a: np.ndarray | None, k: int, n: int, dtype: type = np.float64) -> int | None:
+    """The address of `a`, checked to be k C-ordered rows of n `dtype` (the C writes there)."""
     if a is None:
         return None
-    if a.dtype != np.float64 or a.shape != (k, n) or not a.flags.c_contiguous or \
+    if a.dtype != dtype or a.shape != (k, n) or not a.flags.c_contiguous or \
             not a.flags.writeable:
-        raise ValueError(f"run_ticks: needs a writable C-ordered float64 array of shape "
-                         f"({k}, {n}), got {a.dtype} {a.shape}")
+        raise ValueError(f"run_ticks: needs a writable C-ordered {np.dtype(dtype).name} array "
+                         f"of shape ({k}, {n}), got {a.dtype} {a.shape}")
     return a.ctypes.data
 
 

@@ -36,6 +36,18 @@ def due_mask(ns: np.ndarray, dt: float, rate: float | None) -> np.ndarray:
     return (w != wprev) | (ns == 0)
 
 
+def due_range(n0: int, count: int, dt: float, rate: float | None) -> np.ndarray:
+    """`due_mask(n0 + arange(count), dt, rate)` for consecutive tick indices, each window
+    computed once (tick n's previous window is tick n - 1's own)."""
+    if rate is None:
+        return np.ones(count, dtype=bool)
+    w = np.floor(np.arange(n0 - 1, n0 + count) * dt * rate + _EPS)
+    is_due = w[1:] != w[:-1]
+    if n0 == 0 and count:
+        is_due[0] = True
+    return is_due
+
+
 def next_due(n: int, dt: float, rate: float | None) -> int:
     """The first tick index after n at which a port with `rate` refreshes."""
     if rate is None:

@@ -25,6 +25,8 @@ if TYPE_CHECKING:
     from ..world import World
 
 _RUN_CHUNK = 1000  # ticks per compiled rollout call in Sim.run
+# ticks per call of the C runtime's loop in Sim.run (a progress update each: ~2 ms of ticks)
+_C_RUN_CHUNK = 8192
 
 
 class Sim(RuntimeView):
@@ -95,8 +97,9 @@ class Sim(RuntimeView):
                 if inputs:
                     self.set_inputs(inputs)
                 done = 0
+                chunk = _C_RUN_CHUNK if isinstance(self.runtime, CRuntime) else _RUN_CHUNK
                 while done < n_steps:
-                    k = min(_RUN_CHUNK, n_steps - done)
+                    k = min(chunk, n_steps - done)
                     self._run_block(k, rec, done)
                     done += k
                     bar.update(k)
@@ -107,7 +110,7 @@ class Sim(RuntimeView):
         a whole chunk and single steps for the rest."""
         rt = self.runtime
         if isinstance(rt, CRuntime):
-            rt.run_ticks(k, *rec.rows(done + 1, k))
+            rt.run_ticks(k, *rec.rows(done + 1, k), rec.fresh_rows(done + 1, k))
         elif k == _RUN_CHUNK:
             self._rollout(k, rec, done)
         else:

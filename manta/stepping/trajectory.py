@@ -5,7 +5,7 @@ from typing import TYPE_CHECKING, Any, Iterable
 
 import numpy as np
 
-from .rates import due_mask
+from .rates import due, due_range
 
 if TYPE_CHECKING:
     from .sim import Sim
@@ -71,6 +71,7 @@ class _Recorder:
         self.X = np.empty((n_steps + 1, tick.state.size))
         self.Y = np.empty((n_steps + 1, tick.output.size))
         self.U = np.empty((n_steps + 1, tick.inputs.size))
+        self.F: np.ndarray | None = None   # per output slot, the fresh flag of every sample
 
     def sample(self, i: int, sim: Sim) -> None:
         """Sample i after tick i: the state, the published outputs, and (for i >= 1) what the
@@ -86,6 +87,16 @@ class _Recorder:
         return (self.X[first:first + k], self.Y[first:first + k],
                 self.U[first - 1:first - 1 + k])
 
+    def fresh_rows(self, first: int, k: int) -> np.ndarray:
+        """A view of the fresh flags (uint8, one column per output slot) of samples first ..
+        first + k - 1, for a runtime that records them with the block; once asked for, the
+        trajectory's fresh masks are these columns (sample 0 from the schedule)."""
+        if self.F is None:
+            slots = self.sim.tick.output.slots
+            self.F = np.empty((self.n_steps + 1, len(slots)), dtype=np.uint8)
+            self.F[0] = [due(self.n0, self.sim.dt, s.rate) for s in slots]
+        return self.F[first:first + k]
+
     def block(self, first: int, X: np.ndarray, Y: np.ndarray, U: np.ndarray) -> None:
         k = len(X)
         self.X[first:first + k] = X
@@ -95,15 +106,22 @@ class _Recorder:
     def finish(self) -> Trajectory:
         sim, n = self.sim, self.n_steps
         self.U[n] = self.U[n - 1] if n > 0 else sim.u
-        t = sim.t0 + (self.n0 + np.arange(n + 1)) * sim.dt
+        t = np.arange(self.n0, self.n0 + n + 1) * sim.dt + sim.t0   # = t0 + n dt, bit for bit
 
         def cut(M: np.ndarray, slots: list) -> dict:
             # column views of the recorder's own arrays (a copy per slot cost more than the
             # C loop's ticks); each slot's array is its own, nothing else writes them
             return {s.name: (M[:, s.offset] if s.size == 1 else M[:, s.index]) for s in slots}
 
-        fresh = {}
+        fresh, by_rate = {}, {}   # one mask per rate, a copy per slot
+        column = {s.name: i for i, s in enumerate(sim.tick.output.slots)}
         for s in self.cols["output"]:
-            fresh[s.name] = due_mask(self.n0 + np.arange(n + 1), sim.dt, s.rate)
+            if self.F is not None:   # recorded by the runtime with every block
+                fresh[s.name] = self.F[:, column[s.name]].view(bool)
+            elif s.rate not in by_rate:
+                by_rate[s.rate] = due_range(self.n0, n + 1, sim.dt, s.rate)
+                fresh[s.name] = by_rate[s.rate]
+            else:
+                fresh[s.name] = by_rate[s.rate].copy()
         return Trajectory(t, cut(self.X, self.cols["state"]), cut(self.Y, self.cols["output"]),
                           cut(self.U, self.cols["input"]), fresh, dt=sim.dt, seed=sim.seed)

@@ -13,6 +13,10 @@
  *   step_outputs(d)   `Sim.step` in one call: set_inputs(d) (d None or empty: none), step(),
  *                     outputs(); NotImplemented when set_inputs said False (nothing done),
  *                     None when the tick was refused.
+ *   run(k, X, Y, U, F)  k ticks (`manta_rt_run`): the number done; X, Y, U each None or a
+ *                     writable C-ordered float64 array of k rows of nx, ny, nu, F None or
+ *                     a uint8 one of k rows of the output slots' fresh flags (ValueError
+ *                     otherwise, before any tick).
  *
  * Model-independent: built once per Python and numpy version, cached like every build. */
 #define PY_SSIZE_T_CLEAN
@@ -21,9 +25,12 @@
 #include <numpy/arrayobject.h>
 #include <numpy/arrayscalars.h>
 #include <math.h>
+#include <stdint.h>
 #include <string.h>
 
 typedef int (*manta_step_fn)(void *);
+typedef int64_t (*manta_run_fn)(void *, int64_t, double *, double *, double *,
+                                unsigned char *);
 
 typedef struct {
     PyObject_HEAD
@@ -35,6 +42,8 @@ typedef struct {
     Py_ssize_t n_out;
     PyObject *user;        /* float64 array: the user's inputs */
     PyObject *scalars;     /* dict: scalar input name -> offset (int) */
+    manta_run_fn run;
+    Py_ssize_t row[3];     /* the row widths of run's X, Y, U: nx, ny, nu (F: n_out) */
 } Stepper;
 
 static void Stepper_dealloc(Stepper *s) {
@@ -52,14 +61,16 @@ static int is_f64_vector(PyObject *a) {
            PyArray_ISCARRAY((PyArrayObject *)a);
 }
 
-/* Stepper(step_addr, state_addr, held, names, offsets, sizes, user, scalar_inputs) */
+/* Stepper(step_addr, state_addr, held, names, offsets, sizes, user, scalar_inputs, run_addr,
+ *         (nx, ny, nu)) */
 static int Stepper_init(Stepper *s, PyObject *args, PyObject *kw) {
-    PyObject *step, *state, *held, *names, *offsets, *sizes, *user, *scalars;
+    PyObject *step, *state, *held, *names, *offsets, *sizes, *user, *scalars, *run;
     Py_ssize_t i;
     (void)kw;
-    if (!PyArg_ParseTuple(args, "OOOO!O!O!OO!", &step, &state, &held, &PyTuple_Type, &names,
-                          &PyTuple_Type, &offsets, &PyTuple_Type, &sizes, &user, &PyDict_Type,
-                          &scalars)) return -1;
+    if (!PyArg_ParseTuple(args, "OOOO!O!O!OO!O(nnn)", &step, &state, &held, &PyTuple_Type,
+                          &names, &PyTuple_Type, &offsets, &PyTuple_Type, &sizes, &user,
+                          &PyDict_Type, &scalars, &run, &s->row[0], &s->row[1], &s->row[2]))
+        return -1;
     if (!is_f64_vector(held) || !is_f64_vector(user)) {
         PyErr_SetString(PyExc_TypeError, "Stepper: held and user must be C-contiguous float64");
         return -1;
@@ -71,6 +82,7 @@ static int Stepper_init(Stepper *s, PyObject *args, PyObject *kw) {
     }
     s->step = (manta_step_fn)PyLong_AsVoidPtr(step);
     s->state = PyLong_AsVoidPtr(state);
+    s->run = (manta_run_fn)PyLong_AsVoidPtr(run);
     if (PyErr_Occurred()) return -1;
     s->offset = PyMem_Calloc((size_t)s->n_out + 1, sizeof(Py_ssize_t));
     s->size = PyMem_Calloc((size_t)s->n_out + 1, sizeof(Py_ssize_t));
@@ -168,6 +180,42 @@ static PyObject *Stepper_step_outputs(Stepper *s, PyObject *d) {
     return Stepper_outputs(s, NULL);
 }
 
+/* The rows of one of run's arrays: NULL for None, else its data when it is a writable
+ * C-ordered array of `type` and shape (k, width); NULL with ValueError set otherwise. */
+static void *run_rows(PyObject *a, Py_ssize_t k, Py_ssize_t width, int type, const char *what) {
+    PyArrayObject *arr = (PyArrayObject *)a;
+    if (a == Py_None) return NULL;
+    if (!PyArray_Check(a) || PyArray_TYPE(arr) != type || !PyArray_ISCARRAY(arr) ||
+        PyArray_NDIM(arr) != 2 || PyArray_DIM(arr, 0) != k || PyArray_DIM(arr, 1) != width) {
+        PyErr_Format(PyExc_ValueError, "run_ticks: %s needs a writable C-ordered %s array of "
+                     "shape (%zd, %zd)", what, type == NPY_DOUBLE ? "float64" : "uint8", k,
+                     width);
+        return NULL;
+    }
+    return PyArray_DATA(arr);
+}
+
+static PyObject *Stepper_run(Stepper *s, PyObject *args) {
+    Py_ssize_t k;
+    PyObject *a[4];
+    void *rows[4];
+    static const char *what[4] = {"X", "Y", "U", "F"};
+    int i;
+    int64_t done;
+    if (!PyArg_ParseTuple(args, "nOOOO", &k, &a[0], &a[1], &a[2], &a[3])) return NULL;
+    if (k < 0) {
+        PyErr_SetString(PyExc_ValueError, "run_ticks: k must be >= 0");
+        return NULL;
+    }
+    for (i = 0; i < 4; ++i) {
+        rows[i] = run_rows(a[i], k, i < 3 ? s->row[i] : s->n_out, i < 3 ? NPY_DOUBLE : NPY_UINT8,
+                           what[i]);
+        if (rows[i] == NULL && PyErr_Occurred()) return NULL;
+    }
+    done = s->run(s->state, (int64_t)k, rows[0], rows[1], rows[2], rows[3]);
+    return PyLong_FromLongLong((long long)done);
+}
+
 static PyMethodDef Stepper_methods[] = {
     {"step", (PyCFunction)Stepper_step, METH_NOARGS, "One tick: 0, or 1 when refused."},
     {"outputs", (PyCFunction)Stepper_outputs, METH_NOARGS, "The published outputs, a dict."},
@@ -175,6 +223,8 @@ static PyMethodDef Stepper_methods[] = {
      "Write scalar float inputs; False (nothing written) for anything else."},
     {"step_outputs", (PyCFunction)Stepper_step_outputs, METH_O,
      "set_inputs, step and outputs in one call (NotImplemented / None: see the module)."},
+    {"run", (PyCFunction)Stepper_run, METH_VARARGS,
+     "k ticks, recording into X, Y, U, F (None: not kept); the number of ticks done."},
     {NULL, NULL, 0, NULL}};
 
 static PyTypeObject StepperType = {

@@ -152,15 +152,18 @@ int manta_rt_step(manta_rt *rt) {
 }
 
 /* k ticks (Sim.run): row i of X, Y, U gets the state, the published outputs and the applied
- * inputs of tick i (X, Y, U C-ordered (k, nx), (k, ny), (k, nu); NULL records nothing).
+ * inputs of tick i, row i of F the fresh flags of the output slots (X, Y, U, F C-ordered
+ * (k, nx), (k, ny), (k, nu), (k, output slots) of bytes; NULL records nothing).
  * Returns the number of ticks done: k, or the index of the refused tick. */
-int64_t manta_rt_run(manta_rt *rt, int64_t k, double *X, double *Y, double *U) {
+int64_t manta_rt_run(manta_rt *rt, int64_t k, double *X, double *Y, double *U,
+                     unsigned char *F) {
     int64_t i;
     for (i = 0; i < k; ++i) {
         if (manta_rt_step(rt)) return i;
         if (X && RT_NX) memcpy(X + i * RT_NX, rt->x, sizeof(double) * RT_NX);
         if (Y && RT_NY) memcpy(Y + i * RT_NY, rt->held, sizeof(double) * RT_NY);
         if (U && RT_NU) memcpy(U + i * RT_NU, rt->u_applied, sizeof(double) * RT_NU);
+        if (F && RT_N_OUT_SLOTS) memcpy(F + i * RT_N_OUT_SLOTS, rt->fresh, RT_N_OUT_SLOTS);
     }
     return k;
 }

@@ -147,3 +147,79 @@ def test_inputs_are_checked_before_anything_is_written(call_path):
     y = c.step()
     assert type(y["quad.s.echo"]) is np.float64 and y["quad.imu.gyro"].shape == (3,)
     assert y["quad.imu.gyro"].flags.writeable and not c.y.flags.writeable
+
+
+def test_the_c_run_across_chunks_and_after_steps_equals_one_call(monkeypatch):
+    """Sim.run's C loop in chunks of 7 ticks, started mid-window (after 13 steps), keeps the
+    same trajectory and fresh masks (recorded by the C per tick, sample 0 from the schedule)
+    as one call and as the VM."""
+    from manta.stepping import sim as sim_module
+    world = _world()
+    u = {**throttles(0.71), "quad.s.cmd": -0.5}
+    sims = [Sim(world, DT, seed=9, backend=b) for b in ("c", "c", "vm")]
+    for s in sims:
+        for _ in range(13):
+            s.step(u)
+    whole, vm = sims[0].run(60 * DT), sims[2].run(60 * DT)
+    monkeypatch.setattr(sim_module, "_C_RUN_CHUNK", 7)
+    chunked = sims[1].run(60 * DT)
+    for traj in (chunked, vm):
+        assert np.array_equal(traj.t, whole.t)
+        for name in whole.keys():
+            assert np.array_equal(traj[name], whole[name]), name
+        for name, mask in whole.fresh.items():
+            assert mask.dtype == bool and np.array_equal(traj.fresh[name], mask), name
+    assert not whole.fresh["quad.s.echo"].all() and whole.fresh["quad.s.echo"].any()
+    _same(sims[0], sims[1])
+
+
+def test_run_ticks_refuses_arrays_it_cannot_write_before_any_tick():
+    sim = Sim(_world(), DT, backend="c")
+    rt, sizes, k = sim.runtime, sim.tick.sizes, 5
+    good = [np.zeros((k, sizes[m])) for m in ("x", "y", "u")]
+    flags = np.zeros((k, len(sim.tick.output.slots)), dtype=np.uint8)
+    bad_cases = [(np.zeros((k, sizes["x"]), dtype=np.float32), *good[1:], flags),
+                 (np.zeros((k + 1, sizes["x"])), *good[1:], flags),
+                 (np.zeros((sizes["x"], k)).T, *good[1:], flags),
+                 (*good, np.zeros((k, len(sim.tick.output.slots)))),
+                 (*good, flags[:, :1].copy())]
+    readonly = good[1].copy()
+    readonly.flags.writeable = False
+    bad_cases.append((good[0], readonly, good[2], flags))
+    for X, Y, U, F in bad_cases:
+        with pytest.raises(ValueError, match="run_ticks: .*C-ordered"):
+            rt.run_ticks(k, X, Y, U, F)
+        assert sim.n == 0
+    rt.run_ticks(k, *good, flags)
+    assert sim.n == k and np.array_equal(good[0][-1], sim.state_vector)
+    assert np.array_equal(flags[-1], [s.name in sim.fresh for s in sim.tick.output.slots])
+
+
+def test_the_inlined_tick_body_steps_like_casadis_function_call(monkeypatch):
+    """The runtime with casadi's straight-line body inlined (`tick_body`) and the one calling
+    casadi's generated function (where the body is not plain code) give the same bits."""
+    world = _world()
+    inlined = Sim(world, DT, seed=3, backend="c")
+    monkeypatch.setattr(c_step, "tick_body", lambda src: None)
+    called = Sim(world, DT, seed=3, backend="c")
+    assert isinstance(called.runtime, CRuntime)
+    assert called.runtime.kernel.ctick is not inlined.runtime.kernel.ctick
+    u = {**throttles(0.73), "quad.s.cmd": 0.4}
+    a, b = inlined.run(300 * DT, inputs=u), called.run(300 * DT, inputs=u)
+    for name in a.keys():
+        assert np.array_equal(a[name], b[name]), name
+    _same(inlined, called)
+
+
+def test_tick_body_takes_only_plain_straight_line_code():
+    import casadi as ca
+    from manta.runtime.backend import generate_c
+    x = ca.SX.sym("x", 2)
+    plain = ca.Function("f", [x], [ca.vertcat(x[0] * x[1], ca.sqrt(x[0]))])
+    body = c_step.tick_body(generate_c(plain, "f"))
+    assert body is not None and "A0[1]" in body and "R0[1]=" in body and "arg" not in body
+    inner = ca.Function("g", [x], [x * 2])
+    m = ca.MX.sym("m", 2)
+    calls = ca.Function("h", [m], [inner(m) + 1])   # an MX graph calls g: casadi_f1(...)
+    assert "casadi_f1" in generate_c(calls, "h")
+    assert c_step.tick_body(generate_c(calls, "h")) is None
