@@ -1,11 +1,12 @@
 """The runtime's step rules as generated C: one C call per Python step (`Sim.step`,
 `Sim.advance`) and a C loop for `Sim.run`.
 
-`build(tick, sigma=...)` writes one C file per tick: a model table (sizes, dt, the distinct
-rates and the runs of input and output components of one rate, the noise sigmas), casadi's C
-of the tick's step (and, where it is straight-line code, the same lines as one inlinable
-function, `tick_body`), manta's noise generator (`csrc/manta_rng.h`), the rate schedule
-(`csrc/manta_schedule.h`) and the model-independent rules (`csrc/manta_runtime.c`). It is compiled once and cached by its source
+`build(tick, sigma=..., w_rate=...)` writes one C file per tick: a model table (sizes, dt, the
+distinct rates, the runs of input and output components of one rate, the noise sigmas and the
+rate each noise channel is read at), casadi's C of the tick's step (and, where it is
+straight-line code, the same lines as one inlinable function, `tick_body`), manta's noise
+generator (`csrc/manta_rng.h`), the rate schedule (`csrc/manta_schedule.h`) and the
+model-independent rules (`csrc/manta_runtime.c`). It is compiled once and cached by its source
 hash (casadi's part by the graph's hash, so a second process does not generate it again).
 `CKernel` holds one copy's named buffers and the C state over them, and the `_manta_fastcall`
 stepper (`fastcall`, csrc/manta_fastcall.c) that calls it without ctypes where it builds;
@@ -129,27 +130,34 @@ def _c_runs(name: str, runs: list[tuple[int, int, int]]) -> str:
             f"static const int {name}[{max(len(runs), 1)}][3] = {{{rows}}};\n")
 
 
-def model_table(tick: Tick, fn: ca.Function, sigma: np.ndarray) -> str:
-    """The RT_* constants of `tick` with the noise channels' per-tick `sigma`
-    (csrc/manta_runtime.c reads them)."""
+def model_table(tick: Tick, fn: ca.Function, sigma: np.ndarray,
+                w_rate: np.ndarray | None = None) -> str:
+    """The RT_* constants of `tick` with the noise channels' per-tick `sigma` and the rates
+    of the ticks that read each channel (`w_rate`, manta.stepping.noise.noise_rates; None or
+    0: every tick), which csrc/manta_runtime.c reads."""
     s = tick.sizes
     u_rate, y_rate = component_rates(tick.inputs), component_rates(tick.output)
-    rates = sorted({float(r) for r in (*u_rate, *y_rate) if r > 0})
+    w_rate = np.zeros(s["w"]) if w_rate is None else np.asarray(w_rate, dtype=float)
+    rates = sorted({float(r) for r in (*u_rate, *y_rate, *w_rate) if r > 0})
     slot_ix = [-1 if sl.rate is None else rates.index(float(sl.rate))
                for sl in tick.output.slots]
+    w_ix = [rates.index(float(r)) if r > 0 else -1 for r in w_rate]
     defs = {"RT_NX": s["x"], "RT_NU": s["u"], "RT_NW": s["w"], "RT_NP": s["p"], "RT_NY": s["y"],
             "RT_DT": _hex(tick.dt), "RT_SZ_ARG": fn.sz_arg(), "RT_SZ_RES": fn.sz_res(),
             "RT_SZ_IW": fn.sz_iw(), "RT_SZ_W": fn.sz_w(),
             "RT_N_RATED_INPUTS": int(np.any(u_rate > 0)),
             "RT_N_RATED_OUTPUTS": int(np.any(y_rate > 0)),
-            "RT_N_OUT_SLOTS": len(slot_ix), "RT_N_RATES": len(rates)}
+            "RT_N_OUT_SLOTS": len(slot_ix), "RT_N_RATES": len(rates),
+            "RT_N_RATED_NOISE": int(any(i >= 0 for i in w_ix))}
     slot_rows = ", ".join(map(str, slot_ix)) or "-1"
+    w_rows = ", ".join(map(str, w_ix)) or "-1"
     return ("/* manta C runtime: the model table (generated) */\n"
             + "".join(f"#define {k} {v}\n" for k, v in defs.items())
             + _c_doubles("RT_RATES", rates) + _c_doubles("RT_SIGMA", sigma)
             + _c_runs("RT_U_RUNS", _rate_runs(tick.inputs, rates))
             + _c_runs("RT_Y_RUNS", _rate_runs(tick.output, rates))
-            + f"static const int RT_Y_SLOT_RATE_INDEX[{max(len(slot_ix), 1)}] = {{{slot_rows}}};\n")
+            + f"static const int RT_Y_SLOT_RATE_INDEX[{max(len(slot_ix), 1)}] = {{{slot_rows}}};\n"
+            + f"static const int RT_W_RATE_INDEX[{max(len(w_ix), 1)}] = {{{w_rows}}};\n")
 
 
 # casadi's generated C of a function without calls: one body of `aNN=...;` lines reading
@@ -191,11 +199,11 @@ def _tick_c(tick: Tick, fn: ca.Function) -> str:
     return src
 
 
-def source(tick: Tick, *, sigma: np.ndarray) -> str:
+def source(tick: Tick, *, sigma: np.ndarray, w_rate: np.ndarray | None = None) -> str:
     """The whole C runtime of `tick`, one compilation unit."""
     fn = _renamed(tick.step, "rt_tick_step")
     casadi_c = _tick_c(tick, fn)
-    return "\n".join([model_table(tick, fn, sigma), _HIDDEN[0] + casadi_c + _HIDDEN[1],
+    return "\n".join([model_table(tick, fn, sigma, w_rate), _HIDDEN[0] + casadi_c + _HIDDEN[1],
                       tick_body(casadi_c) or "",
                       (_CSRC / "manta_rng.h").read_text(),
                       (_CSRC / "manta_schedule.h").read_text(),
@@ -207,12 +215,13 @@ def _load(so: str) -> CTick:
     return CTick(ctypes.CDLL(so))
 
 
-def build(tick: Tick, *, sigma: np.ndarray) -> CTick | None:
-    """The compiled C runtime of `tick` (noise channels scaled by `sigma`), or None (with
-    compile_shared's warning) where there is no C compiler or the build fails."""
+def build(tick: Tick, *, sigma: np.ndarray, w_rate: np.ndarray | None = None) -> CTick | None:
+    """The compiled C runtime of `tick` (noise channels scaled by `sigma`, channel j drawn only
+    for the ticks of rate `w_rate[j]` where that is > 0), or None (with compile_shared's
+    warning) where there is no C compiler or the build fails."""
     if compiler() is None:
         return None
-    so = compile_shared(source(tick, sigma=sigma), "manta_rt", flags=_FLAGS)
+    so = compile_shared(source(tick, sigma=sigma, w_rate=w_rate), "manta_rt", flags=_FLAGS)
     if so is None:
         return None
     try:

@@ -17,7 +17,7 @@ from ..runtime import c_step
 from ..runtime.backend import Evaluator, checked_step, resolve, select
 from .compiled import CRuntime
 from .rules import Runtime, RuntimeView, steps_for
-from .noise import NoiseDriver
+from .noise import NoiseDriver, noise_rates
 from .trajectory import Trajectory
 
 if TYPE_CHECKING:
@@ -171,7 +171,7 @@ def _runtime(tick: Tick, backend: str, *, seed: int, noise: bool) -> Runtime:
     """The runtime of one copy: the C runtime (`CRuntime`: one C call per step) on backend
     "c" where it builds, else `Runtime` over casadi's checked step on `backend`."""
     if backend == "c" and c_step.compiler() is not None:
-        ctick = c_step.build(tick, sigma=NoiseDriver.sigmas(tick.noise))
+        ctick = c_step.build(tick, sigma=NoiseDriver.sigmas(tick.noise), w_rate=noise_rates(tick))
         if ctick is not None:
             return CRuntime(tick, kernel=c_step.CKernel(ctick, tick), who="Sim", seed=seed,
                             noise=noise, initial_outputs=_outputs_at(tick))

@@ -8,7 +8,10 @@
  * `rt_tick_body` (RT_TICK_BODY), so the compiler schedules the whole tick in one function. The
  * rules, in the order of `Runtime.advance` (docs/interfaces.md, "Runtime"):
  *   - tick n latches the rated inputs due at n (`u_applied` = `u` there, kept elsewhere);
- *   - it reads noise block n + 1 (channel j = sigma[j] normal(seed, (n + 1) nw + j));
+ *   - it reads noise block n + 1 (channel j = sigma[j] normal(seed, (n + 1) nw + j)); a
+ *     channel that only outputs of one rate read (RT_W_RATE_INDEX, manta.stepping.noise.
+ *     noise_rates) is drawn only where that rate publishes at n + 1, else w[j] keeps an
+ *     earlier draw that no published number, state or fresh set depends on;
  *   - the new state, the fresh outputs and the applied inputs must be finite, else nothing is
  *     committed (the counter stays, x stays) and `err_*` says what and where;
  *   - x = x_next, n = n + 1, and the outputs due at the new n are published into `held`
@@ -99,6 +102,22 @@ void manta_rt_eval(manta_rt *rt) {
     rt_eval(rt, rt->t0 + (double)rt->n * RT_DT);
 }
 
+/* Noise block n + 1 into w: every channel, or (RT_N_RATED_NOISE) those whose rate is due at
+ * n + 1 (`due`, from rt_rates_due(n + 1)). */
+static inline void rt_noise(manta_rt *rt, int64_t n, const unsigned char *due) {
+    uint64_t key = manta_rng_key(rt->seed), c = (uint64_t)(n + 1) * (uint64_t)RT_NW;
+    int j;
+    if (!RT_N_RATED_NOISE) {
+        manta_rng_block(key, (uint64_t)(n + 1), RT_NW, RT_SIGMA, rt->w);
+        return;
+    }
+    for (j = 0; j < RT_NW; ++j) {
+        if (RT_W_RATE_INDEX[j] < 0 || due[RT_W_RATE_INDEX[j]]) {
+            rt->w[j] = RT_SIGMA[j] * manta_rng_normal(key, c + (uint64_t)j);
+        }
+    }
+}
+
 /* Where the finite check refused the tick: err_what (1 state, 2 outputs, 3 inputs, in that
  * order of precedence) and err_index, the first non-finite component. */
 static void rt_refused(manta_rt *rt) {
@@ -117,7 +136,7 @@ static void rt_refused(manta_rt *rt) {
 /* One tick from n under the rules above; 0, or 1 when refused (see err_what). */
 int manta_rt_step(manta_rt *rt) {
     int64_t n = rt->n;
-    unsigned char due[RT_N_RATES + 1];
+    unsigned char due[RT_N_RATES + 1], due_next[RT_N_RATES + 1];   /* at n, at n + 1 */
     int s;
     if (RT_N_RATED_INPUTS) {
         rt_rates_due(n, due);
@@ -125,10 +144,11 @@ int manta_rt_step(manta_rt *rt) {
     } else if (RT_NU) {
         memcpy(rt->u_applied, rt->u, sizeof(double) * RT_NU);
     }
+    if (RT_N_RATED_OUTPUTS || RT_N_RATED_NOISE) rt_rates_due(n + 1, due_next);
     if (rt->noise_on && RT_NW) {   /* scalar: 64-bit products are cheap one at a time, and
                                      AVX2 lanes (manta_rng_lanes.h) pay off only where the
                                      counter's mix is shared (N copies) */
-        manta_rng_block(manta_rng_key(rt->seed), (uint64_t)(n + 1), RT_NW, RT_SIGMA, rt->w);
+        rt_noise(rt, n, due_next);
     }
     rt_eval(rt, rt->t0 + (double)n * RT_DT);
     if (rt_any_nonfinite(rt->x_next, RT_NX) | rt_any_nonfinite(rt->y, RT_NY) |
@@ -139,11 +159,10 @@ int manta_rt_step(manta_rt *rt) {
     if (RT_NX) memcpy(rt->x, rt->x_next, sizeof(double) * RT_NX);
     rt->n = n + 1;
     if (RT_N_RATED_OUTPUTS) {
-        rt_rates_due(n + 1, due);
-        rt_copy_runs(rt->held, rt->y, RT_Y_RUNS, RT_N_Y_RUNS, due);
+        rt_copy_runs(rt->held, rt->y, RT_Y_RUNS, RT_N_Y_RUNS, due_next);
         for (s = 0; s < RT_N_OUT_SLOTS; ++s) {
             rt->fresh[s] = (unsigned char)(RT_Y_SLOT_RATE_INDEX[s] < 0 ||
-                                           due[RT_Y_SLOT_RATE_INDEX[s]]);
+                                           due_next[RT_Y_SLOT_RATE_INDEX[s]]);
         }
     } else if (RT_NY) {
         memcpy(rt->held, rt->y, sizeof(double) * RT_NY);

@@ -223,3 +223,25 @@ def test_tick_body_takes_only_plain_straight_line_code():
     calls = ca.Function("h", [m], [inner(m) + 1])   # an MX graph calls g: casadi_f1(...)
     assert "casadi_f1" in generate_c(calls, "h")
     assert c_step.tick_body(generate_c(calls, "h")) is None
+
+
+def test_the_c_runtime_draws_the_gps_noise_only_for_its_fixes():
+    """The quadrotor's GPS position noise (read only by the 10 Hz GPS) is drawn only for the
+    ticks that publish a fix; every published number stays the reference's."""
+    from manta.stepping.noise import noise_rates
+    c, vm = _pair(_world())
+    gps = noise_rates(c.tick) == 10.0
+    assert gps.sum() == 3
+    w = c.runtime.kernel.w
+    seen = []
+    for _ in range(30):
+        before = w.copy()
+        c.step(throttles(0.7))
+        vm.step(throttles(0.7))
+        _same(c, vm)
+        fix = "quad.gps.position" in c.fresh
+        assert np.array_equal(w[gps], vm.runtime.kernel.w[gps]) or not fix
+        assert np.array_equal(w[gps], before[gps]) != fix
+        assert np.array_equal(w[~gps], vm.runtime.kernel.w[~gps])
+        seen.append(fix)
+    assert 0 < sum(seen) < len(seen)
