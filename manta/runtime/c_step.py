@@ -38,8 +38,9 @@ if TYPE_CHECKING:  # pragma: no cover
 
 _CSRC = Path(__file__).resolve().parent / "csrc"
 # no FMA contraction, so the arithmetic rounds like the reference's (-march=native measured no
-# faster for one copy's tick)
-_FLAGS = ("-O2", "-ffp-contract=off", "-fno-math-errno")
+# faster for one copy's tick; -O3's vectorisation pairs independent operations of the tick, each
+# lane rounding as the scalar would: 4-6 % faster)
+_FLAGS = ("-O3", "-ffp-contract=off", "-fno-math-errno")
 # casadi's C exports its helpers (casadi_sq, ...): in a shared library every call to them is
 # then an interposable call through the PLT, never inlined (38 calls per quadrotor tick).
 # Hidden, they inline. The math headers come first so libm's functions stay default.

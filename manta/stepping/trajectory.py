@@ -115,9 +115,10 @@ class _Recorder:
 
         fresh, by_rate = {}, {}   # one mask per rate, a copy per slot
         column = {s.name: i for i, s in enumerate(sim.tick.output.slots)}
+        flags = None if self.F is None else self.F.view(bool)
         for s in self.cols["output"]:
-            if self.F is not None:   # recorded by the runtime with every block
-                fresh[s.name] = self.F[:, column[s.name]].view(bool)
+            if flags is not None:   # recorded by the runtime with every block
+                fresh[s.name] = flags[:, column[s.name]]
             elif s.rate not in by_rate:
                 by_rate[s.rate] = due_range(self.n0, n + 1, sim.dt, s.rate)
                 fresh[s.name] = by_rate[s.rate]
