@@ -25,6 +25,7 @@ WRAPPER_SOURCES = (VERSION_SOURCES[2],) + CORE_SOURCES  # the FMI 2.0 set (kept 
 WRAPPER_HEADERS = ("manta_fmu.h", "manta_tick_config.h", "manta_api.h")
 FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
 RNG_HEADER = "manta_rng.h"  # the core's C form of manta.runtime.rng (manta/runtime/csrc), one copy for both
+SCHEDULE_HEADER = "manta_schedule.h"  # the rate schedule (manta.stepping.rates), Sim's own copy
 TICK_C, TICK_H, MODEL_C = "manta_tick.c", "manta_tick.h", "manta_model.c"
 DERIV_C = "manta_tick_derivatives.c"
 _SIGNATURE = ("t", "x", "u", "w", "p")
@@ -115,6 +116,7 @@ def wrapper_files(fmi_version: int = 2) -> dict[str, str]:
     names = (VERSION_SOURCES[fmi_version],) + CORE_SOURCES + WRAPPER_HEADERS
     files = {name: (root / name).read_text(encoding="utf-8") for name in names}
     files[RNG_HEADER] = rng_header()
+    files[SCHEDULE_HEADER] = runtime_header(SCHEDULE_HEADER)
     if fmi_version == 3:
         files.update(fmi3_headers())
     return files
@@ -141,7 +143,13 @@ def _fmpy_c_code():
 
 def rng_header() -> str:
     """manta/runtime/csrc/manta_rng.h: the generator of manta/runtime/rng.py in C, bit for bit."""
-    return (resources.files("manta.runtime") / "csrc" / RNG_HEADER).read_text(encoding="utf-8")
+    return runtime_header(RNG_HEADER)
+
+
+def runtime_header(name: str) -> str:
+    """A C header of manta's runtime (manta/runtime/csrc/`name`), shipped as it is so the FMU
+    and Sim's C share one copy."""
+    return (resources.files("manta.runtime") / "csrc" / name).read_text(encoding="utf-8")
 
 
 def _c_double(v: float, what: str) -> str:

@@ -1,6 +1,8 @@
 /* manta FMU core: logging, memory, resource URIs, initialisation and the tick loop.
  *
- * The tick loop mirrors manta/stepping/rates.py and manta/runtime/rng.py exactly:
+ * The tick loop mirrors manta/stepping/rates.py and manta/runtime/rng.py exactly, with the
+ * C of Sim's runtime for both (manta_schedule.h's `manta_due`, manta_rng.h, copied from
+ * manta/runtime/csrc):
  *   - tick n runs the step from t_n = t0 + n dt to t_{n+1};
  *   - a rated input is latched at the start of tick n when its window changes (and at n = 0);
  *   - the step reads noise block n + 1 (block 0 feeds the initial outputs);
@@ -14,12 +16,11 @@
 
 #include "manta_api.h"
 #include "manta_rng.h"
+#include "manta_schedule.h"
 
 #if defined(__GNUC__) && !defined(_WIN32)
 #pragma GCC visibility push(hidden)
 #endif
-
-#define MANTA_RATE_EPS 1e-9
 
 void manta_log(manta_instance *m, fmi2Status status, const char *category, const char *fmt, ...) {
     char buf[1024];
@@ -133,12 +134,6 @@ char *manta_uri_to_path(const fmi2CallbackFunctions *cb, const char *uri) {
     return out;
 }
 
-static int due(uint64_t n, double dt, double rate) {
-    if (rate <= 0.0 || n == 0) return 1;
-    return floor((double)n * dt * rate + MANTA_RATE_EPS) !=
-           floor((double)(n - 1) * dt * rate + MANTA_RATE_EPS);
-}
-
 static void fill_noise(manta_instance *m, uint64_t block) {
     const manta_model *md = &manta_model_info;
     if (md->nw == 0) return;
@@ -225,7 +220,7 @@ static void copy_due(double *dst, const double *src, const manta_run *runs, int 
     int r, k;
     for (r = 0; r < n_runs; ++r) {
         const manta_run *run = runs + r;
-        if (run->rate > 0.0 && !due(n, dt, run->rate)) continue;
+        if (run->rate > 0.0 && !manta_due((int64_t)n, dt, run->rate)) continue;
         for (k = run->start; k < run->start + run->size; ++k) dst[k] = src[k];
     }
 }

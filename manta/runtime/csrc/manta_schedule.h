@@ -1,5 +1,6 @@
 /* The rate schedule of manta.stepping.rates in C, the one copy for the C runtimes (one copy:
- * manta_runtime.c; N copies: the batch kernel, manta/runtime/batch_kernel.py):
+ * manta_runtime.c; N copies: the batch kernel, manta/runtime/batch_kernel.py; the FMU's core,
+ * fmu/c/manta_core.c, which ships this file in its sources):
  *
  *   due(n, dt, rate) = rate == 0 (every tick), or n == 0,
  *                      or floor(n dt rate + 1e-9) != floor((n - 1) dt rate + 1e-9)
