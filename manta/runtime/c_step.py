@@ -169,22 +169,30 @@ _RES = re.compile(r"if \(res\[(\d+)\]!=0\) res\[\1\]\[(\d+)\]=")
 _PLAIN = re.compile(r"^  (casadi_real [a\d, ]+|(a\d+|R\d\[\d+\])=[^;{}]*);$")
 
 
+_STORE = re.compile(r"^  (R\d\[\d+\])=(.*);$")
+
+
 def tick_body(src: str, name: str = "rt_tick_body") -> str | None:
     """casadi's C of a step without calls (`src`, from `generate_c`) as one static inline
     function `name(A0 .. A4, R0, R1)` of restrict pointers (t, x, u, w, p; x_next, y): the
     same lines in the same order, so the same arithmetic, but visible to the compiler as a
-    whole (no pointer table, no null test per number). None where the body is not such plain
-    code (calls to other casadi functions, work vectors): the caller keeps casadi's call."""
+    whole (no pointer table, no null test per number). It returns the finite check of what it
+    wrote: the sum of r - r over every result r, 0 exactly when all are finite (r - r is +0
+    for a finite r, NaN for an infinite or NaN one), summed as each result is stored, from
+    its register. None where the body is not such plain code (calls to other casadi functions,
+    work vectors): the caller keeps casadi's call."""
     m = _BODY.search(src)
     if m is None or re.search(r"casadi_f[1-9]", src):
         return None
     lines = [_RES.sub(r"R\1[\2]=", _ARG.sub(r"A\1[\2]", ln)) for ln in m.group(1).splitlines()]
-    if not all(_PLAIN.match(ln) for ln in lines) or re.search(r"\b(arg|res|iw|w)\b",
+    if not all(_PLAIN.match(ln) for ln in lines) or re.search(r"\b(arg|res|iw|w|chk)\b",
                                                               "\n".join(lines)):
         return None
+    lines = [_STORE.sub(r"  \1=\2; chk+=\1-\1;", ln) for ln in lines]
     ins = ", ".join(f"const double *restrict A{k}" for k in range(5))
-    return (f"#define RT_TICK_BODY 1\n{_SCHEDULED}static inline void {name}({ins}, "
-            f"double *restrict R0, double *restrict R1) {{\n" + "\n".join(lines) + "\n}\n")
+    return (f"#define RT_TICK_BODY 1\n{_SCHEDULED}static inline double {name}({ins}, "
+            f"double *restrict R0, double *restrict R1) {{\n  double chk = 0.0;\n"
+            + "\n".join(lines) + "\n  return chk;\n}\n")
 
 
 def _tick_c(tick: Tick, fn: ca.Function) -> str:

@@ -59,10 +59,11 @@ static inline uint64_t rt_any_nonfinite(const double *v, int n) {
     return bad;
 }
 
-/* The bare tick: (x_next, y) = step(t, x, u_applied, w, p). */
-static void rt_eval(manta_rt *rt, double t) {
+/* The bare tick: (x_next, y) = step(t, x, u_applied, w, p); nonzero when x_next or y has a
+ * non-finite number. */
+static uint64_t rt_eval(manta_rt *rt, double t) {
 #ifdef RT_TICK_BODY
-    rt_tick_body(&t, rt->x, rt->u_applied, rt->w, rt->p, rt->x_next, rt->y);
+    return !(rt_tick_body(&t, rt->x, rt->u_applied, rt->w, rt->p, rt->x_next, rt->y) == 0.0);
 #else
     const double *arg[RT_SZ_ARG + 1];
     double *res[RT_SZ_RES + 1];
@@ -76,6 +77,7 @@ static void rt_eval(manta_rt *rt, double t) {
     res[0] = rt->x_next;
     res[1] = rt->y;
     rt_tick_step(arg, res, iwork, work, 0);
+    return rt_any_nonfinite(rt->x_next, RT_NX) | rt_any_nonfinite(rt->y, RT_NY);
 #endif
 }
 
@@ -99,7 +101,7 @@ static inline void rt_copy_runs(double *dst, const double *src, const int (*runs
 /* Evaluate the tick on the buffers as they are (no schedule, no noise, no commit): the
  * `Kernel.__call__` of the runtime protocol. */
 void manta_rt_eval(manta_rt *rt) {
-    rt_eval(rt, rt->t0 + (double)rt->n * RT_DT);
+    (void)rt_eval(rt, rt->t0 + (double)rt->n * RT_DT);
 }
 
 /* Noise block n + 1 into w: every channel, or (RT_N_RATED_NOISE) those whose rate is due at
@@ -118,19 +120,22 @@ static inline void rt_noise(manta_rt *rt, int64_t n, const unsigned char *due) {
     }
 }
 
-/* Where the finite check refused the tick: err_what (1 state, 2 outputs, 3 inputs, in that
- * order of precedence) and err_index, the first non-finite component. */
-static void rt_refused(manta_rt *rt) {
+/* After a failed quick check: whether a non-finite number is in the new state, the outputs
+ * or the applied inputs, and if so err_what (1 state, 2 outputs, 3 inputs, in that order of
+ * precedence) and err_index, its first non-finite component. */
+static int rt_refused(manta_rt *rt) {
     int bad;
     if ((bad = rt_first_nonfinite(rt->x_next, RT_NX)) >= 0) {
         rt->err_what = 1;
     } else if ((bad = rt_first_nonfinite(rt->y, RT_NY)) >= 0) {
         rt->err_what = 2;
-    } else {
-        bad = rt_first_nonfinite(rt->u_applied, RT_NU);
+    } else if ((bad = rt_first_nonfinite(rt->u_applied, RT_NU)) >= 0) {
         rt->err_what = 3;
+    } else {
+        return 0;
     }
     rt->err_index = bad;
+    return 1;
 }
 
 /* One tick from n under the rules above; 0, or 1 when refused (see err_what). */
@@ -150,10 +155,8 @@ int manta_rt_step(manta_rt *rt) {
                                      counter's mix is shared (N copies) */
         rt_noise(rt, n, due_next);
     }
-    rt_eval(rt, rt->t0 + (double)n * RT_DT);
-    if (rt_any_nonfinite(rt->x_next, RT_NX) | rt_any_nonfinite(rt->y, RT_NY) |
-        rt_any_nonfinite(rt->u_applied, RT_NU)) {
-        rt_refused(rt);
+    if ((rt_eval(rt, rt->t0 + (double)n * RT_DT) | rt_any_nonfinite(rt->u_applied, RT_NU)) &&
+        rt_refused(rt)) {
         return 1;
     }
     if (RT_NX) memcpy(rt->x, rt->x_next, sizeof(double) * RT_NX);

@@ -245,3 +245,23 @@ def test_the_c_runtime_draws_the_gps_noise_only_for_its_fixes():
         assert np.array_equal(w[~gps], vm.runtime.kernel.w[~gps])
         seen.append(fix)
     assert 0 < sum(seen) < len(seen)
+
+
+def test_a_state_that_overflows_is_refused_first_like_the_reference():
+    """A finite but huge throttle overflows the new state (and the outputs): the C runtime's
+    check, summed in the inlined tick, refuses it as the state, with the reference's message,
+    in a step and in a run."""
+    c, vm = _pair(_world())
+    messages = []
+    for sim in (c, vm):
+        sim.run(4 * DT, inputs=throttles(0.7))
+        before = sim.state_vector.copy()
+        sim.set_inputs({"quad.m1.throttle": 1e200})
+        with pytest.raises(FloatingPointError, match="non-finite") as e:
+            sim.step()
+        messages.append(str(e.value))
+        assert np.array_equal(sim.state_vector, before) and sim.n == 4
+    assert messages[0] == messages[1] and "state" in messages[0]
+    with pytest.raises(FloatingPointError, match=r"Sim.run: the state became non-finite"):
+        c.run(10 * DT)
+    assert c.n == 4
