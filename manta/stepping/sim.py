@@ -110,7 +110,8 @@ class Sim(RuntimeView):
         a whole chunk and single steps for the rest."""
         rt = self.runtime
         if isinstance(rt, CRuntime):
-            rt.run_ticks(k, *rec.rows(done + 1, k), rec.fresh_rows(done + 1, k))
+            X, Y, U = rec.rows(done + 1, k)
+            rt.run_ticks(k, X, Y, U, rec.fresh_rows(done + 1, k))
         elif k == _RUN_CHUNK:
             self._rollout(k, rec, done)
         else:
