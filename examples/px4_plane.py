@@ -1,7 +1,9 @@
 """A fixed-wing for PX4 SITL, modelled on PX4's `gazebo-classic_plane` airframe:
 
-    manta sitl examples/px4_plane.py --map examples/px4_plane.toml
+    manta sitl examples/px4_plane.py --map examples/px4_plane.toml --home 47.397742,8.545594,0
     # then, in PX4-Autopilot: PX4_SIM_MODEL=gazebo-classic_plane build/px4_sitl_default/bin/px4
+    # and the ground station: python examples/px4_plane_mission.py --arm-after 30
+    # (a sea-level home: docs/sitl.md says why)
 
 Mass, inertia, wing, tail and control-surface geometry come from PX4-SITL_gazebo-classic's
 `models/plane/plane.sdf.jinja` (1.5 kg; inertia 0.197563, 0.1458929, 0.1477 kg m^2), converted
@@ -14,17 +16,26 @@ from its LiftDrag plugins to manta parts (body FLU, x forward, the centre of mas
   RevoluteJoints under a real servo's position loop: 8 Hz, 10.5 rad/s, +-0.53 rad as the
   Gazebo joints), each sized so that its lift per radian of deflection is the plugin's
   `control_joint_rad_to_cl` times its area (aileron -0.3 x 0.6, elevator -4.0 x 0.01, rudder
-  0.8 x 0.02 m^2), carved out of the panel it belongs to; the tail (0.01 m^2 at a0 = -0.2 rad)
+  0.8 x 0.02 m^2), carved out of the panel it belongs to (the elevator: a flap at zero
+  incidence beside the whole tail, see add_airframe); the tail (0.01 m^2 at a0 = -0.2 rad)
   and the fin (0.02 m^2) are 0.5 m behind;
 - the propeller is Gazebo's motor model: thrust 8.54858e-06 (3500 u)^2 (105 N at full
   throttle, PX4 limits it to FW_THR_MAX 0.6), a reaction torque of 0.01 m per newton, the
   first-order motor lag of 0.0125 s up / 0.025 s down, and its thrust lapse (the force falls
   linearly with the airspeed along the axis, to 0 at 25 m/s: without it full throttle's 105 N
   drove the plane to 64 m/s on PX4's runway takeoff); mounted at x = 0.3 m (CA_ROTOR0_PX);
-- three wheels (Colliders with a low, viscous rolling friction) on a ground plane for the
-  runway takeoff, and skids (Colliders) at the wing tips, the tail and the top of the fuselage; IMU, magnetometer and 10 Hz GPS with noise (PX4 will not arm without); an
-  AirspeedSensor with Gazebo's 0.01 hPa differential-pressure noise (HIL_SENSOR
-  `diff_pressure`); the barometer is the bridge's (ISA at the truth altitude, 1.5 Pa noise).
+- three wheels (Colliders with a wheel's rolling resistance, C_rr 0.05, and a little viscous
+  friction) on a ground plane for the runway takeoff and the rollout, their dampers together
+  critically damping the plane's heave on their springs (3 c = 2 sqrt(3 k m): a touchdown
+  does not bounce, as Gazebo's inelastic ODE contacts do not), and skids (Colliders) at the wing tips, the tail and the top of the fuselage;
+- IMU, magnetometer and 10 Hz GPS with noise (PX4 will not arm without); an AirspeedSensor with
+  Gazebo's 0.01 hPa differential-pressure noise (HIL_SENSOR `diff_pressure`); the barometer is
+  the bridge's (ISA at the truth altitude, 1.5 Pa noise);
+- a downward lidar (a Rangefinder 15 cm above the centre of mass, 0.06 .. 35 m, 20 Hz, 2 cm
+  noise: the Gazebo model `plane_lidar`'s, sent as DISTANCE_SENSOR; Gazebo's lidar plugin
+  also reports only 0.2 .. 15 m, left out here): at airframe 1030's defaults PX4 aborts
+  a mission landing when it has no distance to the ground 10 s into the approach
+  (FW_LND_USETER 1 with FW_LND_ABORT bit 0: "Holding at 30 m above landing waypoint").
 
 PX4's actuator outputs (airframe 1030_gazebo-classic_plane: PWM_MAIN_FUNC3..9) arrive in
 HIL_ACTUATOR_CONTROLS: controls[2] rudder, [4] the motor, [5] left aileron, [6] right aileron,
@@ -47,7 +58,7 @@ import numpy as np
 from manta import Craft, DensityField, GravityField, MagneticField, World
 from manta.fields import CollisionField, Plane
 from manta.parts import (IMU, AirspeedSensor, Collider, DragSurface, Magnetometer, Mass,
-                         Naca00xx, PositionSensor, Servo, Thruster)
+                         Naca00xx, PositionSensor, Rangefinder, Servo, Thruster)
 
 G, RHO = 9.81, 1.225
 MASS = 1.5                                       # kg, plane.sdf base_link
@@ -74,13 +85,27 @@ SURFACE_MASS, SURFACE_MOI = 0.005, 1e-4          # kg, kg m^2 (about the hinge) 
 TOTAL_MASS = MASS + 4 * SURFACE_MASS             # the airframe and its four moving surfaces
 WHEEL_Z = -0.15                                  # m below the centre of mass
 GROUND_Z = WHEEL_Z - 0.02                        # starts 2 cm above the runway
-WHEELS = (("nose_wheel", 0.25, 0.0), ("left_wheel", -0.06, 0.2), ("right_wheel", -0.06, -0.2))
-WHEEL_FRICTION = 0.02                            # N s/m: ~ rolling resistance 0.03 x 5 N at 10 m/s
+NOSE_WHEEL_UP = 0.035                            # m: a shorter nose strut (see WHEELS)
+#: (name, x, y, z): the mains 6 cm behind the centre of mass, the nose wheel 3.5 cm higher so
+#: that the plane sits 6.4 deg nose down and, approaching at ~-5.5 deg, touches down on its
+#: mains (behind the centre of mass, they pitch the nose down onto the runway) and not on
+#: its nose wheel (ahead of it: that pitched the nose up and the large wing lifted it off)
+WHEELS = (("nose_wheel", 0.25, 0.0, WHEEL_Z + NOSE_WHEEL_UP), ("left_wheel", -0.06, 0.2, WHEEL_Z),
+          ("right_wheel", -0.06, -0.2, WHEEL_Z))
+#: rad: its attitude on the runway, nose down (the wheels' springs aside)
+GROUND_PITCH = -math.atan2(NOSE_WHEEL_UP, WHEELS[0][1] - WHEELS[1][1])
+WHEEL_FRICTION = 0.02                            # N s/m: viscous (bearings)
+WHEEL_ROLLING_RESISTANCE = 0.05                  # C_rr: a small hard wheel on a runway
+WHEEL_STIFFNESS = 5e3                            # N/m (the Collider's default)
+#: N s/m: the three dampers critically damp the heave, 3 c = 2 sqrt(3 k m) (~100)
+WHEEL_DAMPING = 2 * math.sqrt(3 * WHEEL_STIFFNESS * TOTAL_MASS) / 3
 #: skids where a hard landing or a ground loop touches down first: the wing tips (a 2 m span),
 #: the tail and the top of the fuselage (so a plane on its back rests on the runway)
 SKIDS = (("left_tip_skid", -0.05, 1.0, 0.0), ("right_tip_skid", -0.05, -1.0, 0.0),
          ("tail_skid", -0.55, 0.0, -0.05), ("top_skid", 0.0, 0.0, 0.12))
 SKID_FRICTION = 2.0                              # N s/m: they scrape
+LIDAR_RATE = 20.0                                # Hz (Gazebo lidar's update_rate)
+LIDAR_AT = (0.0, 0.0, 0.15)                      # m: plane_lidar's mount, 15 cm up
 EARTH_FIELD_ENU = (0.008e-4, 0.215e-4, -0.427e-4)  # T, PX4's default home
 
 #: PX4 HIL_ACTUATOR_CONTROLS index -> (input, min, max), from 1030_gazebo-classic_plane
@@ -124,8 +149,10 @@ def build(noise: bool = True) -> World:
     plane = world.add(Craft("plane"))
     plane.add(Mass("body", mass=MASS, moi=INERTIA))
     add_airframe(plane)
-    for name, x, y in WHEELS:
-        plane.add(Collider(name, transform=(x, y, WHEEL_Z), friction=WHEEL_FRICTION))
+    for name, x, y, z in WHEELS:
+        plane.add(Collider(name, transform=(x, y, z), friction=WHEEL_FRICTION,
+                           rolling_resistance=WHEEL_ROLLING_RESISTANCE,
+                           stiffness=WHEEL_STIFFNESS, damping=WHEEL_DAMPING))
     for name, x, y, z in SKIDS:
         plane.add(Collider(name, transform=(x, y, z), friction=SKID_FRICTION))
     s = 1.0 if noise else 0.0
@@ -134,6 +161,8 @@ def build(noise: bool = True) -> World:
     plane.add(Magnetometer("mag", B_noise_sigma=1e-7 * s))
     plane.add(PositionSensor("gps", rate=10.0, position_noise_sigma=0.3 * s))
     plane.add(AirspeedSensor("airspeed", pressure_noise_sigma=1.0 * s))   # 0.01 hPa
+    plane.add(Rangefinder("lidar", transform=LIDAR_AT, rate=LIDAR_RATE,
+                          distance_noise_sigma=0.02 * s))
     return world
 
 
@@ -146,10 +175,15 @@ def add_airframe(plane: Craft) -> None:
                         incidence=WING_INCIDENCE))
         control_surface(plane, f"{side}_aileron", hinge=(-0.05, 0.45 * sign, 0.05),
                         axis=(0.0, 1.0, 0.0), area=AILERON_AREA, incidence=WING_INCIDENCE)
-    plane.add(panel("tail", TAIL_AREA - ELEVATOR_AREA, at=(TAIL_X, 0.0, 0.0),
-                    incidence=TAIL_INCIDENCE))
+    # the elevator is a flap at zero incidence beside the whole tail, not a piece carved out
+    # of it at the tail's -0.2 rad: carved, full up elevator took its panel past Naca00xx's
+    # 45 deg peak and kept 42 % of the LiftDrag plugin's linear control_joint_rad_to_cl (the
+    # tail's force at full travel: 63 %, the nose held up only above ~10.5 m/s); here 72 %
+    # (the tail's: 91 %, the nose held down to ~8.8 m/s, Gazebo's ~8.4), for 0.0084 m^2 more
+    # tail area (3 % more pitch stiffness: the wing's dominates)
+    plane.add(panel("tail", TAIL_AREA, at=(TAIL_X, 0.0, 0.0), incidence=TAIL_INCIDENCE))
     control_surface(plane, "elevator", hinge=(TAIL_X, 0.0, 0.0), axis=(0.0, 1.0, 0.0),
-                    area=ELEVATOR_AREA, incidence=TAIL_INCIDENCE)
+                    area=ELEVATOR_AREA)
     plane.add(panel("fin", FIN_AREA - RUDDER_AREA, at=(TAIL_X, 0.0, 0.05), vertical=True))
     control_surface(plane, "rudder", hinge=(TAIL_X, 0.0, 0.05), axis=(0.0, 0.0, 1.0),
                     area=RUDDER_AREA, vertical=True)
@@ -169,8 +203,8 @@ HORIZONTAL = ([(f"{s}_wing", PANEL_AREA - AILERON_AREA, WING_INCIDENCE, -0.05) f
               + [(f"{s}_inner_wing", PANEL_AREA, WING_INCIDENCE, -0.05) for s in ("left", "right")]
               + [(f"{s}_aileron_panel", AILERON_AREA, WING_INCIDENCE, -0.05) for s in
                  ("left", "right")]
-              + [("tail", TAIL_AREA - ELEVATOR_AREA, TAIL_INCIDENCE, TAIL_X),
-                 ("elevator_panel", ELEVATOR_AREA, TAIL_INCIDENCE, TAIL_X)])
+              + [("tail", TAIL_AREA, TAIL_INCIDENCE, TAIL_X),
+                 ("elevator_panel", ELEVATOR_AREA, 0.0, TAIL_X)])
 WING_AREA = 4 * PANEL_AREA
 
 
