@@ -17,7 +17,7 @@ from ..runtime import c_step
 from ..runtime.backend import Evaluator, checked_step, resolve, select
 from .compiled import CRuntime
 from .rules import Runtime, RuntimeView, steps_for
-from .noise import NoiseDriver
+from .noise import NoiseDriver, noise_rates
 from .trajectory import Trajectory
 
 if TYPE_CHECKING:
@@ -25,6 +25,8 @@ if TYPE_CHECKING:
     from ..world import World
 
 _RUN_CHUNK = 1000  # ticks per compiled rollout call in Sim.run
+# ticks per call of the C runtime's loop in Sim.run (a progress update each: ~2 ms of ticks)
+_C_RUN_CHUNK = 8192
 
 
 class Sim(RuntimeView):
@@ -95,8 +97,9 @@ class Sim(RuntimeView):
                 if inputs:
                     self.set_inputs(inputs)
                 done = 0
+                chunk = _C_RUN_CHUNK if isinstance(self.runtime, CRuntime) else _RUN_CHUNK
                 while done < n_steps:
-                    k = min(_RUN_CHUNK, n_steps - done)
+                    k = min(chunk, n_steps - done)
                     self._run_block(k, rec, done)
                     done += k
                     bar.update(k)
@@ -107,7 +110,8 @@ class Sim(RuntimeView):
         a whole chunk and single steps for the rest."""
         rt = self.runtime
         if isinstance(rt, CRuntime):
-            rt.run_ticks(k, *rec.rows(done + 1, k))
+            X, Y, U = rec.rows(done + 1, k)
+            rt.run_ticks(k, X, Y, U, rec.fresh_rows(done + 1, k))
         elif k == _RUN_CHUNK:
             self._rollout(k, rec, done)
         else:
@@ -168,7 +172,7 @@ def _runtime(tick: Tick, backend: str, *, seed: int, noise: bool) -> Runtime:
     """The runtime of one copy: the C runtime (`CRuntime`: one C call per step) on backend
     "c" where it builds, else `Runtime` over casadi's checked step on `backend`."""
     if backend == "c" and c_step.compiler() is not None:
-        ctick = c_step.build(tick, sigma=NoiseDriver.sigmas(tick.noise))
+        ctick = c_step.build(tick, sigma=NoiseDriver.sigmas(tick.noise), w_rate=noise_rates(tick))
         if ctick is not None:
             return CRuntime(tick, kernel=c_step.CKernel(ctick, tick), who="Sim", seed=seed,
                             noise=noise, initial_outputs=_outputs_at(tick))
