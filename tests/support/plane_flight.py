@@ -45,7 +45,7 @@ def fly_mission(folder: Path, *, sitl_args: list[str], autopilot: list[str], env
                                    stderr=subprocess.PIPE, text=True)
             summary = collect(gcs, timeout_s + 60)
         finally:
-            stop(ap, timeout_s=30)
+            stop(ap, timeout_s=5.0)     # ArduPlane in lockstep may not act on SIGTERM
             try:
                 sitl.communicate(timeout=60)
             except subprocess.TimeoutExpired:
