@@ -138,6 +138,17 @@ def compile_shared(src: str, name: str, *,
     return so
 
 
+#: headers an extension's source may include by name; spliced in, so the cache key covers them
+_SHARED_HEADERS = (Path(__file__).resolve().parent / "csrc" / "manta_py_inputs.h",)
+
+
+def _spliced(src: str) -> str:
+    """`src` with each `#include "<shared header>"` replaced by that header's text."""
+    for header in _SHARED_HEADERS:
+        src = src.replace(f'#include "{header.name}"', header.read_text())
+    return src
+
+
 @functools.lru_cache(maxsize=8)
 def python_extension(module: str, source: Path, *, fallback: str) -> ModuleType | None:
     """The CPython extension `module` (its one C file `source`, `PyInit_<module>`), built once
@@ -149,7 +160,8 @@ def python_extension(module: str, source: Path, *, fallback: str) -> ModuleType 
         return None
     flags = ("-O2", f"-I{include}", f"-I{np.get_include()}",
              f"-DMANTA_NUMPY_BUILT_WITH=\"{np.__version__}\"")
-    so = compile_shared(source.read_text(), module.lstrip("_"), flags=flags, fallback=fallback)
+    so = compile_shared(_spliced(source.read_text()), module.lstrip("_"), flags=flags,
+                        fallback=fallback)
     if so is None:
         return None
     loader = importlib.machinery.ExtensionFileLoader(module, str(so))

@@ -20,7 +20,8 @@
  *                 constructor with the scalar input slots' offsets) when d is a dict whose
  *                 names are all scalar input slots and whose values are all finite floats;
  *                 else False and nothing written (the runtime's Python rule then does it, with
- *                 its errors). The same rule as _manta_fastcall's Stepper.set_inputs.
+ *                 its errors). The same rule as _manta_fastcall's Stepper.set_inputs: one
+ *                 function, runtime/csrc/manta_py_inputs.h.
  *
  * manta/estimation/calls.py holds the Python twin of this contract (the VM, or no extension). */
 #define PY_SSIZE_T_CLEAN
@@ -29,6 +30,8 @@
 #include <numpy/arrayobject.h>
 #include <math.h>
 #include <string.h>
+
+#include "manta_py_inputs.h"
 
 typedef long long int kc_int;   /* casadi_int of the generated code */
 typedef int (*kc_fn)(const double **arg, double **res, kc_int *iw, double *w, int mem);
@@ -251,32 +254,14 @@ static PyObject *KernelCall_call(KernelCall *k, PyObject *const *a, Py_ssize_t n
     return out;
 }
 
-#define KC_FAST_INPUTS 16   /* more names than this go the Python way */
-
 static PyObject *KernelCall_set_inputs(KernelCall *k, PyObject *d) {
-    Py_ssize_t pos = 0, n = 0, idx[KC_FAST_INPUTS], size;
-    double val[KC_FAST_INPUTS], *u;
-    PyObject *key, *value;
-    if (k->inputs == Py_None || !PyDict_CheckExact(d) || PyDict_GET_SIZE(d) > KC_FAST_INPUTS)
-        Py_RETURN_FALSE;
-    u = (double *)PyArray_DATA((PyArrayObject *)k->inputs);
-    size = PyArray_SIZE((PyArrayObject *)k->inputs);
-    while (PyDict_Next(d, &pos, &key, &value)) {   /* all checked before any is written */
-        PyObject *off = PyDict_GetItemWithError(k->scalars, key);
-        if (off == NULL) {
-            if (PyErr_Occurred()) return NULL;
-            Py_RETURN_FALSE;
-        }
-        if (!PyFloat_CheckExact(value) || !isfinite(PyFloat_AS_DOUBLE(value))) Py_RETURN_FALSE;
-        idx[n] = PyLong_AsSsize_t(off);
-        if (idx[n] < 0 || idx[n] >= size) {
-            if (!PyErr_Occurred()) PyErr_SetString(PyExc_ValueError, "KernelCall: bad offset");
-            return NULL;
-        }
-        val[n++] = PyFloat_AS_DOUBLE(value);
-    }
-    while (n-- > 0) u[idx[n]] = val[n];
-    Py_RETURN_TRUE;
+    PyArrayObject *inputs = (PyArrayObject *)k->inputs;
+    int done;
+    if (k->inputs == Py_None) Py_RETURN_FALSE;
+    done = manta_py_write_inputs(d, k->scalars, (double *)PyArray_DATA(inputs),
+                                 PyArray_SIZE(inputs));
+    if (done < 0) return NULL;
+    return PyBool_FromLong(done);
 }
 
 static PyMethodDef KernelCall_methods[] = {

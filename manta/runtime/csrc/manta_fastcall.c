@@ -28,6 +28,8 @@
 #include <stdint.h>
 #include <string.h>
 
+#include "manta_py_inputs.h"
+
 typedef int (*manta_step_fn)(void *);
 typedef int64_t (*manta_run_fn)(void *, int64_t, double *, double *, double *,
                                 unsigned char *);
@@ -144,27 +146,12 @@ static PyObject *Stepper_outputs(Stepper *s, PyObject *unused) {
     return out;
 }
 
-#define MANTA_FAST_INPUTS 16   /* more names than this go the Python way */
-
 static PyObject *Stepper_set_inputs(Stepper *s, PyObject *d) {
-    Py_ssize_t pos = 0, k = 0, idx[MANTA_FAST_INPUTS];
-    double val[MANTA_FAST_INPUTS];
-    PyObject *key, *value;
-    double *u = (double *)PyArray_DATA((PyArrayObject *)s->user);
-    if (!PyDict_CheckExact(d) || PyDict_GET_SIZE(d) > MANTA_FAST_INPUTS) Py_RETURN_FALSE;
-    while (PyDict_Next(d, &pos, &key, &value)) {
-        PyObject *off = PyDict_GetItemWithError(s->scalars, key);
-        if (off == NULL) {
-            if (PyErr_Occurred()) return NULL;
-            Py_RETURN_FALSE;
-        }
-        if (!PyFloat_CheckExact(value)) Py_RETURN_FALSE;
-        val[k] = PyFloat_AS_DOUBLE(value);
-        if (!isfinite(val[k])) Py_RETURN_FALSE;
-        idx[k++] = PyLong_AsSsize_t(off);
-    }
-    while (k-- > 0) u[idx[k]] = val[k];
-    Py_RETURN_TRUE;
+    PyArrayObject *user = (PyArrayObject *)s->user;
+    int done = manta_py_write_inputs(d, s->scalars, (double *)PyArray_DATA(user),
+                                     PyArray_SIZE(user));
+    if (done < 0) return NULL;
+    return PyBool_FromLong(done);
 }
 
 static PyObject *Stepper_step_outputs(Stepper *s, PyObject *d) {
