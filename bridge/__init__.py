@@ -7,6 +7,7 @@ per-autopilot sessions, pacing, watchdog), `steppers` (Sim, FMU), `mapping` (sig
 `fleet_lockstep()` assemble them; `manta sitl` (bridge/session.py) is the command. See
 docs/sitl.md.
 """
+from . import _deprecated  # noqa: F401  (old names such as bridge.assemble, with a warning)
 from .fleet import Pilot, fleet_lockstep
 from .px4.assemble import px4_lockstep
 from .scheduler import close

@@ -2,7 +2,7 @@
 
 The tick drives `Sim`, the estimators, the FMU exporter (`fmu`) and the SITL bridge (`bridge`).
 """
-from . import _moved, fields, ir, parts
+from . import _deprecated, fields, ir, parts
 from .craft import Craft, RootPart
 from .dynamics.coupling import Coupling
 from .dynamics.tether import Tether
@@ -17,9 +17,9 @@ from .trace.layout import Layout, UnknownNameError
 from .trace.tick import Tick
 from .world import World
 
-_moved.install()  # the 0.1 module paths (manta.sim, manta.layout, ...) still import
+_deprecated.install()  # old module paths (manta.sim, manta.layout, ...) still import
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"
 
 __all__ = ["fields", "ir", "parts", "Craft", "RootPart", "TickContext", "DensityField",
            "FlowField", "GravityField", "MagneticField", "NoiseDriver", "Sim", "BatchSim", "Tick",

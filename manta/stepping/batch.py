@@ -25,6 +25,7 @@ from ..runtime import rng
 from ..runtime.backend import Evaluator, checked_step, compiler, select
 from .compiled import CBatchRuntime
 from .rates import due_mask
+from .. import _deprecated as deprecated
 from .rules import Runtime, RuntimeView, copy_seeds, steps_for
 from .trajectory import Trajectory
 
@@ -48,6 +49,8 @@ class BatchSim(RuntimeView):
     read-only published outputs, named by `sim.input_names` / `sim.output_names`.
     """
 
+    _kernel = deprecated.renamed_attribute("kernel", since="0.2.0", removed_in="0.4.0")
+
     def __init__(self, world: World, dt: float, *, batch: int, integrator: str = "rk4",
                  seed: int | None = None, noise: bool = True, backend: str = "auto",
                  parameters: Any = (), nonfinite: str = "raise", threads: int = 1) -> None:
@@ -57,7 +60,6 @@ class BatchSim(RuntimeView):
         self.tick = world.compile(dt, integrator=integrator, parameters=parameters)
         self.world, self.dt, self.nonfinite = world, self.tick.dt, nonfinite
         self.backend, self.kernel = _make_kernel(self.tick, self.batch, backend, threads)
-        self._kernel = self.kernel  # the old private name (bench/batch.py's first version)
         # the SIMD kernel runs the whole tick in C; casadi's map steps under Runtime itself
         runtime = CBatchRuntime if self.backend == "simd" else Runtime
         self.runtime = runtime(self.tick, kernel=self.kernel, who="BatchSim", copies=self.batch,
@@ -323,5 +325,4 @@ def _check_batch(batch: Any) -> int:
     return n
 
 
-def _copy_seeds(seed: int, n: int) -> np.ndarray:
-    return copy_seeds(seed, n)  # the old private name
+__getattr__ = deprecated.module_getattr(__name__)  # `_copy_seeds`: manta._deprecated.NAMES

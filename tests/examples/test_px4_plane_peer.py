@@ -14,7 +14,8 @@ import pytest
 from peer_process import collect, start_sitl
 
 import px4_plane
-from bridge.assemble import close, px4_lockstep
+from bridge.px4.assemble import px4_lockstep
+from bridge.scheduler import close
 from bridge.mapping import infer_mappings, load_map
 from bridge.report import Collect
 from bridge.steppers import SimStepper

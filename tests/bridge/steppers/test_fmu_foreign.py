@@ -22,7 +22,8 @@ from bridge import convert
 from bridge.ardupilot.assemble import ardupilot_lockstep
 from bridge.ardupilot.channels import infer_ardupilot_mappings
 from bridge.ardupilot.codec import ArduPilotOptions
-from bridge.assemble import close, px4_lockstep
+from bridge.px4.assemble import px4_lockstep
+from bridge.scheduler import close
 from bridge.cli import main as sitl_main
 from bridge.guess import guess_signal_map
 from bridge.mapping import MappingError, infer_mappings, read_map, resolve_model
