@@ -35,6 +35,8 @@ def register(subparsers) -> argparse.ArgumentParser:
     exp.add_argument("--no-cache", action="store_true", help="always recompile the C")
     add_platforms_option(exp)
     add_fmi_option(exp)
+    from .model_exchange import add_kinds_option
+    add_kinds_option(exp)
     exp.set_defaults(func=run_export)
     return fmu
 
@@ -74,7 +76,7 @@ def run_export(args) -> int:
         report = export(world, output, dt=args.dt, model_identifier=args.model_identifier,
                         integrator=args.integrator, seed=args.seed, noise=not args.no_noise,
                         use_cache=not args.no_cache, fmi_version=args.fmi,
-                        platforms=args.platforms)
+                        platforms=args.platforms, kinds=args.kinds)
     except (ExportError, CompileError) as e:
         print(f"manta fmu export: {e}", file=sys.stderr)
         return 1

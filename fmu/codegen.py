@@ -18,7 +18,7 @@ from .errors import ExportError
 from .variables import RANGES, VariableTable, expand_rates, expand_sigma
 
 CORE_SOURCES = ("manta_instance.c", "manta_values.c", "manta_state.c", "manta_derivatives.c",
-                "manta_core.c")
+                "manta_core.c", "manta_me.c")
 # One thin wrapper per FMI version over the same core (manta_api.h).
 VERSION_SOURCES = {2: "manta_fmi2.c", 3: "manta_fmi3.c"}
 WRAPPER_SOURCES = (VERSION_SOURCES[2],) + CORE_SOURCES  # the FMI 2.0 set (kept for callers)

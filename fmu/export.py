@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
-from . import build, codegen, model_description
+from . import build, codegen, model_description, model_exchange
 from .errors import ExportError, MissingCompilerError
 from .structure import model_structure
 from .variables import VariableTable, build_table, fmi3_variables
@@ -51,12 +51,14 @@ class ExportReport:
     fmi_version: int = 2
     platforms: tuple[str, ...] = (PLATFORM,)
     not_built: dict[str, str] = field(default_factory=dict)  # platform -> what to install
+    kinds: tuple[str, ...] = ("cs",)
 
     def summary(self) -> str:
         c = self.counts
         caps = ", ".join(k for k, v in self.capabilities.items() if v == "true")
         return "\n".join([
-            f"exported {self.path} (FMI {self.fmi_version}.0 co-simulation, "
+            f"exported {self.path} (FMI {self.fmi_version}.0 "
+            f"{' and '.join(_KIND_NAMES[k] for k in self.kinds)}, "
             f"{self.size_bytes / 1024:.1f} KiB in {self.seconds:.2f} s)",
             f"  model identifier {self.model_identifier}, guid {self.guid}, dt = {self.dt:g} s",
             f"  variables: {c['input']} inputs, {c['output']} outputs, {c['param']} tunable "
@@ -70,6 +72,9 @@ class ExportReport:
             *[f"  {p} not built: {why}" for p, why in self.not_built.items()],
             f"  sources: {', '.join(self.sources)}",
         ])
+
+
+_KIND_NAMES = {"cs": "co-simulation", "me": "model exchange"}
 
 
 def default_identifier(path: Path) -> str:
@@ -120,9 +125,12 @@ def check_fmi_version(fmi_version) -> int:
 def export_tick(tick, path, *, model_identifier: str | None = None,
                 model_name: str | None = None, description: str = "",
                 seed: int = 0, noise: bool = True, use_cache: bool = True,
-                fmi_version: int = 2, platforms: Sequence[str] | None = None) -> ExportReport:
+                fmi_version: int = 2, platforms: Sequence[str] | None = None,
+                kinds: Sequence[str] | str | None = None) -> ExportReport:
     """Write the FMU of `tick` to `path`; `seed`/`noise` are the defaults of noise_seed and
-    noise_enabled (Sim's defaults: seed 0, noise on); `fmi_version` 2 (default) or 3.
+    noise_enabled (Sim's defaults: seed 0, noise on); `fmi_version` 2 (default) or 3;
+    `kinds` the interfaces, "cs" and/or "me" (None: both, co-simulation only for a tick
+    without `dynamics`; fmu/model_exchange.py).
     `platforms` names the `binaries/` folders to build (e.g. ["linux64", "win64"]); None builds
     the host's and every other platform whose cross compiler is installed (`report.not_built`
     says what to install)."""
@@ -139,10 +147,11 @@ def export_tick(tick, path, *, model_identifier: str | None = None,
     _check_platform()
     select_platforms(platforms, fmi_version=fmi_version)  # a wrong name fails before codegen
     table = build_table(tick, seed=seed, noise=noise)
-    tick_files = codegen.render_tick(tick)
+    me = model_exchange.me_parts(tick, table, kinds)
+    tick_files = {**codegen.render_tick(tick), **me.files}
     files, xml, guid = _render(tick, table, tick_files, ident=ident,
                                name=model_name or ident, description=description,
-                               seed=seed, noise=noise, fmi_version=fmi_version)
+                               seed=seed, noise=noise, fmi_version=fmi_version, me=me)
     binaries = build_binaries(files, ident, platforms=platforms, fmi_version=fmi_version,
                               use_cache=use_cache)
     c_files = codegen.c_sources(files)
@@ -150,6 +159,7 @@ def export_tick(tick, path, *, model_identifier: str | None = None,
     _write_archive(path, xml, binaries.entries, files, bd)
     return ExportReport(path=path, model_identifier=ident, guid=guid, dt=float(tick.dt),
                         counts=dict(table.sizes), capabilities=_capabilities(fmi_version),
+                        kinds=me.kinds,
                         size_bytes=path.stat().st_size,
                         seconds=time.perf_counter() - t_start, sources=tuple(c_files),
                         slots=_slot_names(tick), fmi_version=fmi_version,
@@ -170,22 +180,22 @@ def _slot_names(tick) -> dict[str, tuple[str, ...]]:
 
 
 def _render(tick, table: VariableTable, tick_files, *, ident, name, description, seed, noise,
-            fmi_version: int = 2):
+            fmi_version: int = 2, me=None):
     """(sources, modelDescription.xml, guid); the GUID hashes everything it describes."""
     structure = model_structure(tick)
     text = description or f"manta tick {ident}, dt = {float(tick.dt):g} s"
 
     def render_all(guid: str):
         model_c = codegen.render_model(tick, table, model_identifier=ident, guid=guid,
-                                       noise_enabled=noise, seed=seed)
+                                       noise_enabled=noise, seed=seed) + me.table_c
         if fmi_version == 3:
             return _render_fmi3(tick, table, structure, model_c, tick_files, ident=ident,
-                                name=name, guid=guid, description=text)
+                                name=name, guid=guid, description=text, me=me)
         files = codegen.all_sources(tick_files, model_c)
         xml = model_description.render(
             table, model_name=name, model_identifier=ident, guid=guid, description=text,
             dt=float(tick.dt), sources=codegen.c_sources(files), version=_version(),
-            structure=structure)
+            structure=structure, me=me)
         return files, xml
     files, xml = render_all("{GUID}")
     guid = _guid(xml, *[files[k] for k in sorted(files)])
@@ -194,14 +204,14 @@ def _render(tick, table: VariableTable, tick_files, *, ident, name, description,
 
 
 def _render_fmi3(tick, table: VariableTable, structure, model_c: str, tick_files, *, ident,
-                 name, guid, description):
+                 name, guid, description, me=None):
     """FMI 3.0: the model table plus its array table, the FMI 3.0 wrapper, the arrays' XML."""
     variables = fmi3_variables(tick, table)
     model_c += codegen.render_fmi3_table(table, variables)
     files = codegen.all_sources(tick_files, model_c, fmi_version=3)
     xml = model_description.render3(variables, table, model_name=name, model_identifier=ident,
                                     guid=guid, description=description, dt=float(tick.dt),
-                                    version=_version(), structure=structure)
+                                    version=_version(), structure=structure, me=me)
     return files, xml
 
 
@@ -275,12 +285,14 @@ def _write_archive(path: Path, xml: str, binaries: dict[str, bytes], files,
 def export(world, path, *, dt: float, model_identifier: str | None = None,
            model_name: str | None = None, description: str = "", integrator: str = "rk4",
            seed: int = 0, noise: bool = True, use_cache: bool = True,
-           fmi_version: int = 2, platforms: Sequence[str] | None = None) -> ExportReport:
+           fmi_version: int = 2, platforms: Sequence[str] | None = None,
+           kinds: Sequence[str] | str | None = None) -> ExportReport:
     """Compile `world` at `dt` with every promotable Parameter promoted, and export the FMU
-    (FMI 2.0 by default, FMI 3.0 with `fmi_version=3`)."""
+    (FMI 2.0 by default, FMI 3.0 with `fmi_version=3`; co-simulation and model exchange in
+    one archive by default, `kinds=("cs",)` or `("me",)` for one)."""
     check_fmi_version(fmi_version)
     tick = world.compile(dt, integrator=integrator, parameters="all")
     return export_tick(tick, path, model_identifier=model_identifier,
                        model_name=model_name,
                        description=description, seed=seed, noise=noise, use_cache=use_cache,
-                       fmi_version=fmi_version, platforms=platforms)
+                       fmi_version=fmi_version, platforms=platforms, kinds=kinds)

@@ -76,14 +76,23 @@ def _common_sections(units: list[str], dt: float) -> list[str]:
 
 def render(table: VariableTable, *, model_name: str, model_identifier: str, guid: str,
            description: str, dt: float, sources: list[str], version: str,
-           structure=None, capabilities: Capabilities = Capabilities()) -> str:
+           structure=None, capabilities: Capabilities = Capabilities(), me=None) -> str:
     """modelDescription.xml of the FMU (FMI 2.0); `structure` (fmu.structure.Structure) gives
-    the initial unknowns' dependencies, without it they are left open (may depend on all)."""
-    units = sorted({v.unit for v in table.variables if v.unit})
-    index = {v.name: i + 1 for i, v in enumerate(table.variables)}
-    by_vr = {v.vr: i + 1 for i, v in enumerate(table.variables)}
+    the initial unknowns' dependencies, without it they are left open (may depend on all);
+    `me` (fmu.model_exchange.MEParts) adds model exchange and says which interfaces exist."""
+    kinds = me.kinds if me is not None else ("cs",)
+    info = me.info if me is not None else None
+    ders = list(info.derivatives) if info is not None else []
+    units = sorted({v.unit for v in table.variables if v.unit} | {v.unit for v in ders if v.unit})
+    variables = list(table.variables) + ders
+    index = {v.name: i + 1 for i, v in enumerate(variables)}
+    by_vr = {v.vr: i + 1 for i, v in enumerate(variables)}
     outputs = [index[v.name] for v in table.variables if v.causality == "output"]
     cs = _attrs([("modelIdentifier", model_identifier)] + capabilities.attributes())
+    me_attrs = _attrs([("modelIdentifier", model_identifier)] + CapabilitiesME().attributes())
+    sources_xml = ["    <SourceFiles>",
+                   *[f"      <File name={quoteattr(s)}/>" for s in sources],
+                   "    </SourceFiles>"]
     lines = [
         '<?xml version="1.0" encoding="UTF-8"?>',
         "<fmiModelDescription " + _attrs([
@@ -91,18 +100,21 @@ def render(table: VariableTable, *, model_name: str, model_identifier: str, guid
             ("description", description), ("generationTool", f"manta {version}"),
             ("variableNamingConvention", "structured"),
             ("numberOfEventIndicators", 0)]) + ">",
-        f"  <CoSimulation {cs}>",
-        "    <SourceFiles>",
-        *[f"      <File name={quoteattr(s)}/>" for s in sources],
-        "    </SourceFiles>",
-        "  </CoSimulation>",
     ]
+    if "me" in kinds:
+        lines += [f"  <ModelExchange {me_attrs}>", *sources_xml, "  </ModelExchange>"]
+    if "cs" in kinds:
+        lines += [f"  <CoSimulation {cs}>", *sources_xml, "  </CoSimulation>"]
     lines += _common_sections(units, dt)
+    state_vr = {v.index: v.vr for v in table.by_range("state")}
     lines += ["  <ModelVariables>",
               *[_variable(v) for v in table.variables],
+              *[_der_variable(d, by_vr[state_vr[d.index]]) for d in ders],
               "  </ModelVariables>",
               "  <ModelStructure>"]
-    if outputs:
+    if info is not None:
+        lines += _me_structure2(table, me, by_vr, index, outputs, structure)
+    elif outputs:
         # After fmi2DoStep the outputs are those of the tick just run; setting an input does
         # not change them before the next step: no direct feedthrough, so no dependencies.
         lines += ["    <Outputs>",
@@ -115,12 +127,100 @@ def render(table: VariableTable, *, model_name: str, model_identifier: str, guid
     return "\n".join(lines)
 
 
+def _me_structure2(table: VariableTable, me, by_vr, index, outputs, structure) -> list[str]:
+    """FMI 2.0 ModelStructure with model exchange: Outputs and Derivatives depend on the
+    continuous states and the unrated inputs (the graph's sparsity); InitialUnknowns are the
+    outputs, the derivatives and the continuous states, on inputs, parameters and starts."""
+    info, st = me.info, me.structure
+    state_vr = {v.index: v.vr for v in table.by_range("state")}
+    in_first = table.first_vr("input")
+
+    def idx(r: str, i: int) -> int:
+        return by_vr[state_vr[info.xc[i]]] if r == "state" else by_vr[in_first + i]
+    out_rows = [f"      <Unknown index=\"{i}\" dependencies=\"{_me_deps(st.out[k], idx)}\"/>"
+                for k, i in enumerate(outputs)]
+    der_idx = [by_vr[d.vr] for d in info.derivatives]
+    der_rows = [f"      <Unknown index=\"{i}\" dependencies=\"{_me_deps(st.der[k], idx)}\"/>"
+                for k, i in enumerate(der_idx)]
+    initial: dict[int, list[int]] = {}
+    for k, i in enumerate(outputs):
+        initial[i] = structure.initial_vrs(table, table.variables[i - 1].index) \
+            if structure is not None else []
+    for k, i in enumerate(der_idx):
+        initial[i] = _me_initial(st.der_initial[k], table)
+    for k, x in enumerate(info.xc):
+        initial[by_vr[state_vr[x]]] = _state_starts(table, x, st.so3)
+    init_rows = [f"      <Unknown index=\"{i}\" dependencies=\""
+                 f"{' '.join(str(j) for j in sorted(by_vr[vr] for vr in initial[i]))}\"/>"
+                 for i in sorted(initial)]
+    return (["    <Outputs>", *out_rows, "    </Outputs>"] if outputs else []) + \
+        (["    <Derivatives>", *der_rows, "    </Derivatives>"] if der_rows else []) + \
+        ["    <InitialUnknowns>", *init_rows, "    </InitialUnknowns>"]
+
+
 def _initial_unknown(i: int, table: VariableTable, structure, by_vr) -> str:
     if structure is None:
         return f"      <Unknown index=\"{i}\"/>"
     v = table.variables[i - 1]
     deps = " ".join(str(by_vr[vr]) for vr in structure.initial_vrs(table, v.index))
     return f"      <Unknown index=\"{i}\" dependencies=\"{deps}\"/>"
+
+
+@dataclass(frozen=True)
+class CapabilitiesME(_Flags):
+    """The FMI 2.0 <ModelExchange> flags (fmu/c/manta_me.c)."""
+
+    needsExecutionTool: bool = False
+    completedIntegratorStepNotNeeded: bool = False
+    canBeInstantiatedOnlyOncePerProcess: bool = False
+    canNotUseMemoryManagementFunctions: bool = False
+    canGetAndSetFMUstate: bool = True
+    canSerializeFMUstate: bool = True
+    providesDirectionalDerivative: bool = True
+
+
+@dataclass(frozen=True)
+class CapabilitiesME3(_Flags):
+    """The FMI 3.0 <ModelExchange> attributes (fmu/c/manta_me.c)."""
+
+    needsExecutionTool: bool = False
+    canBeInstantiatedOnlyOncePerProcess: bool = False
+    canGetAndSetFMUState: bool = True
+    canSerializeFMUState: bool = True
+    providesDirectionalDerivatives: bool = True
+    providesAdjointDerivatives: bool = False
+    providesPerElementDependencies: bool = False
+    needsCompletedIntegratorStep: bool = True
+    providesEvaluateDiscreteStates: bool = False
+
+
+def _me_deps(deps, index_of) -> str:
+    """Dependencies (range, i) of fmu.model_exchange.MEStructure as ModelVariables indices
+    (FMI 2.0) or value references (FMI 3.0) through `index_of(range, i)`."""
+    return " ".join(str(d) for d in sorted({index_of(r, i) for r, i in deps}))
+
+
+def _me_initial(deps, table: VariableTable) -> list[int]:
+    """Initial dependencies (range, i) as FMI 2.0 value references (noise: seed and switch)."""
+    from .variables import NOISE_ENABLED, NOISE_SEED
+    vrs = {table.first_vr(r) + i for r, i in deps if r != "noise"}
+    if any(r == "noise" for r, _ in deps):
+        vrs |= {table[NOISE_SEED].vr, table[NOISE_ENABLED].vr}
+    return sorted(vrs)
+
+
+def _state_starts(table: VariableTable, state_index: int, so3) -> list[int]:
+    """The `_start` value references a continuous state's initial value depends on."""
+    first = table.first_vr("start")
+    return [first + k for k in so3.get(state_index, (state_index,))]
+
+
+def _der_variable(v: Variable, state_index: int) -> str:
+    head = _attrs([("name", v.name), ("valueReference", v.vr), ("description", v.description),
+                   ("causality", v.causality), ("variability", v.variability),
+                   ("initial", v.initial)])
+    real = _attrs([("unit", v.unit), ("derivative", state_index)])
+    return f"    <ScalarVariable {head}>\n      <Real {real}/>\n    </ScalarVariable>"
 
 
 @dataclass(frozen=True)
@@ -163,11 +263,14 @@ def _variable3(v: ArrayVariable) -> str:
 
 def render3(variables: tuple[ArrayVariable, ...], table: VariableTable, *, model_name: str,
             model_identifier: str, guid: str, description: str, dt: float, version: str,
-            structure, capabilities: Capabilities3 = Capabilities3()) -> str:
+            structure, capabilities: Capabilities3 = Capabilities3(), me=None) -> str:
     """modelDescription.xml of the FMI 3.0 FMU: one variable per slot (arrays), the same
     structure as FMI 2.0 (`render`) by value reference (source files are listed in
     sources/buildDescription.xml, as FMI 3.0 asks)."""
-    units = sorted({v.unit for v in variables if v.unit})
+    kinds = me.kinds if me is not None else ("cs",)
+    info = me.info if me is not None else None
+    der_arrays = list(info.arrays) if info is not None else []
+    units = sorted({v.unit for v in variables if v.unit} | {v.unit for v in der_arrays if v.unit})
     first = {}  # component vr -> the vr of the array holding it
     for v in variables:
         if v.type == "Float64" and v.causality != "independent":
@@ -181,15 +284,23 @@ def render3(variables: tuple[ArrayVariable, ...], table: VariableTable, *, model
             ("fmiVersion", "3.0"), ("modelName", model_name), ("instantiationToken", guid),
             ("description", description), ("generationTool", f"manta {version}"),
             ("variableNamingConvention", "structured")]) + ">",
-        f"  <CoSimulation {cs}/>",
     ]
+    if "me" in kinds:
+        lines.append("  <ModelExchange " + _attrs([("modelIdentifier", model_identifier)]
+                                                  + CapabilitiesME3().attributes()) + "/>")
+    if "cs" in kinds:
+        lines.append(f"  <CoSimulation {cs}/>")
     lines += _common_sections(units, dt)
     lines += ["  <ModelVariables>",
               *[_variable3(v) for v in variables],
+              *[_der_variable3(d, table) for d in der_arrays],
               "  </ModelVariables>",
-              "  <ModelStructure>",
-              # Held outputs: no dependency at a communication point (see fmu/structure.py).
-              *[f"    <Output valueReference=\"{v.vr}\" dependencies=\"\"/>" for v in outputs]]
+              "  <ModelStructure>"]
+    if info is not None:
+        return "\n".join(lines + _me_structure3(variables, table, me, first, structure)
+                         + ["  </ModelStructure>", "</fmiModelDescription>", ""])
+    # Held outputs: no dependency at a communication point (see fmu/structure.py).
+    lines += [f"    <Output valueReference=\"{v.vr}\" dependencies=\"\"/>" for v in outputs]
     for v in outputs:
         deps: set[int] = set()
         for k in range(v.size):
@@ -198,6 +309,53 @@ def render3(variables: tuple[ArrayVariable, ...], table: VariableTable, *, model
                      f"dependencies=\"{' '.join(str(d) for d in sorted(deps))}\"/>")
     lines += ["  </ModelStructure>", "</fmiModelDescription>", ""]
     return "\n".join(lines)
+
+
+def _der_variable3(d: ArrayVariable, table: VariableTable) -> str:
+    state_vr = table.first_vr("state") + d.index
+    head = _attrs([("name", d.name), ("valueReference", d.vr), ("description", d.description),
+                   ("causality", d.causality), ("variability", d.variability),
+                   ("initial", d.initial), ("unit", d.unit or None), ("derivative", state_vr)])
+    if d.size > 1:
+        return f"    <Float64 {head}>\n      <Dimension start=\"{d.size}\"/>\n    </Float64>"
+    return f"    <Float64 {head}/>"
+
+
+def _me_structure3(variables, table: VariableTable, me, first, structure) -> list[str]:
+    """FMI 3.0 ModelStructure with model exchange, by array value reference (see
+    `_me_structure2`)."""
+    info, st = me.info, me.structure
+    state_first = table.first_vr("state")
+    in_first = table.first_vr("input")
+
+    def vr_of(r: str, i: int) -> int:
+        vr = state_first + info.xc[i] if r == "state" else in_first + i
+        return first.get(vr, vr)
+
+    def initial_of(vrs) -> str:
+        return " ".join(str(d) for d in sorted({first.get(vr, vr) for vr in vrs}))
+    out = []
+    outputs = [v for v in variables if v.causality == "output"]
+    for v in outputs:
+        deps = [d for k in range(v.size) for d in st.out[v.index + k]]
+        out.append(f"    <Output valueReference=\"{v.vr}\" dependencies=\"{_me_deps(deps, vr_of)}\"/>")
+    pos = {x: k for k, x in enumerate(info.xc)}
+    for d in info.arrays:
+        deps = [e for k in range(d.size) for e in st.der[pos[d.index + k]]]
+        out.append(f"    <ContinuousStateDerivative valueReference=\"{d.vr}\" "
+                   f"dependencies=\"{_me_deps(deps, vr_of)}\"/>")
+    initial: dict[int, str] = {}
+    for v in outputs:
+        initial[v.vr] = initial_of([vr for k in range(v.size)
+                                    for vr in structure.initial_vrs(table, v.index + k)])
+    for d in info.arrays:
+        initial[d.vr] = initial_of([vr for k in range(d.size)
+                                    for vr in _me_initial(st.der_initial[pos[d.index + k]], table)])
+        initial[state_first + d.index] = initial_of(
+            [vr for k in range(d.size) for vr in _state_starts(table, d.index + k, st.so3)])
+    out += [f"    <InitialUnknown valueReference=\"{vr}\" dependencies=\"{deps}\"/>"
+            for vr, deps in sorted(initial.items())]
+    return out
 
 
 def render_build_description(*, model_identifier: str, sources: list[str]) -> str:

@@ -82,6 +82,38 @@ fmi2Status manta_adjoint(manta_instance *m, const char *fn,
                          const fmi2ValueReference knowns[], size_t n_knowns,
                          const double seed[], double sensitivity[]);
 
+/* manta_me.c: model exchange over the same instance (kind MANTA_KIND_ME).
+ * Event information, the same in both versions. */
+typedef struct {
+    int new_discrete_states_needed;
+    int terminate;
+    int nominals_changed;
+    int values_changed;
+    int next_time_defined;
+    double next_time;
+} manta_event_info;
+
+fmi2Status manta_me_start(manta_instance *m, const char *fn);
+fmi2Status manta_me_set_time(manta_instance *m, const char *fn, double t);
+fmi2Status manta_me_set_states(manta_instance *m, const char *fn, const double x[], size_t n);
+fmi2Status manta_me_get_states(manta_instance *m, const char *fn, double x[], size_t n);
+fmi2Status manta_me_derivatives(manta_instance *m, const char *fn, double dx[], size_t n);
+fmi2Status manta_me_nominals(manta_instance *m, const char *fn, double v[], size_t n);
+fmi2Status manta_me_enter_event_mode(manta_instance *m, const char *fn);
+fmi2Status manta_me_enter_continuous(manta_instance *m, const char *fn);
+fmi2Status manta_me_update(manta_instance *m, const char *fn, manta_event_info *info);
+fmi2Status manta_me_completed_step(manta_instance *m, const char *fn, int *enter_event,
+                                   int *terminate);
+fmi2Status manta_me_output(manta_instance *m, const char *fn, int index, double *value);
+int manta_me_der_index(const manta_instance *m, fmi2ValueReference vr);
+fmi2Status manta_me_get_der(manta_instance *m, const char *fn, fmi2ValueReference vr,
+                            double *value);
+fmi2Status manta_me_directional(manta_instance *m, const char *fn,
+                                const fmi2ValueReference unknowns[], size_t n_unknowns,
+                                const fmi2ValueReference knowns[], size_t n_knowns,
+                                const double seed[], double sensitivity[]);
+void manta_me_values_changed(manta_instance *m, int restored);
+
 #if defined(__GNUC__) && !defined(_WIN32)
 #pragma GCC visibility pop
 #endif

@@ -54,6 +54,8 @@ static const char *phase_name(int phase) {
     case MANTA_INIT_MODE: return "initialization mode";
     case MANTA_STEP_COMPLETE: return "step complete";
     case MANTA_TERMINATED: return "terminated";
+    case MANTA_EVENT_MODE: return "event mode";
+    case MANTA_CONTINUOUS_MODE: return "continuous-time mode";
     default: return "error";
     }
 }
@@ -134,15 +136,18 @@ char *manta_uri_to_path(const fmi2CallbackFunctions *cb, const char *uri) {
     return out;
 }
 
-static void fill_noise(manta_instance *m, uint64_t block) {
+/* out = noise block `block` (sigma * normal(seed, block * nw + j)), or zeros when disabled. */
+void manta_fill_noise(manta_instance *m, uint64_t block, double *out) {
     const manta_model *md = &manta_model_info;
     if (md->nw == 0) return;
     if (m->s.noise_enabled) {
-        manta_rng_block(manta_rng_key((int64_t)m->s.seed), block, md->nw, md->sigma, m->noise);
+        manta_rng_block(manta_rng_key((int64_t)m->s.seed), block, md->nw, md->sigma, out);
     } else {
-        memset(m->noise, 0, sizeof(double) * (size_t)md->nw);
+        memset(out, 0, sizeof(double) * (size_t)md->nw);
     }
 }
+
+static void fill_noise(manta_instance *m, uint64_t block) { manta_fill_noise(m, block, m->noise); }
 
 /* Index of the first non-finite entry of v[0..n), or -1. */
 static int first_nonfinite(const double *v, int n) {
@@ -179,14 +184,16 @@ static int normalize_so3(manta_instance *m) {
 }
 
 /* The tick's arguments (t, x, u, w, p) = (t, x, latched inputs, noise, parameters). */
-static void bind_args(manta_instance *m, double t) {
+void manta_bind_args(manta_instance *m, double t, const double *noise) {
     m->t_buf[0] = t;
     m->arg[0] = m->t_buf;
     m->arg[1] = m->x;
     m->arg[2] = m->u_latched;
-    m->arg[3] = m->noise;
+    m->arg[3] = noise;
     m->arg[4] = m->p;
 }
+
+static void bind_args(manta_instance *m, double t) { manta_bind_args(m, t, m->noise); }
 
 /* x = x_start, latch every input, publish outputs(t0, x, u, noise block 0, p). */
 int manta_initialize(manta_instance *m) {

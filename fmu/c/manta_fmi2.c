@@ -1,4 +1,5 @@
-/* manta FMU: the FMI 2.0 common and co-simulation functions, a thin adapter over the shared
+/* manta FMU: the FMI 2.0 common, co-simulation and model-exchange functions, a thin adapter
+ * over the shared
  * core (manta_api.h): lifecycle and stepping in manta_instance.c, values in manta_values.c,
  * FMU state in manta_state.c, derivatives in manta_derivatives.c. */
 #include <stddef.h>
@@ -34,15 +35,24 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2String fmuResourceLocation,
                               const fmi2CallbackFunctions *functions, fmi2Boolean visible,
                               fmi2Boolean loggingOn) {
+    manta_instance *m;
     (void)visible;
-    if (fmuType != fmi2CoSimulation && instanceName != NULL && instanceName[0] != '\0') {
-        manta_log_cb(functions, instanceName, "fmi2Instantiate: this FMU supports only "
-                     "fmi2CoSimulation; model exchange was requested. Instantiate it as "
-                     "co-simulation.");
+    if (fmuType == fmi2ModelExchange && manta_me_info.dynamics == NULL && instanceName != NULL &&
+        instanceName[0] != '\0') {
+        manta_log_cb(functions, instanceName, "fmi2Instantiate: this FMU was exported for "
+                     "co-simulation only; model exchange was requested. Instantiate it as "
+                     "co-simulation, or export it with kinds=('cs', 'me').");
         return NULL;
     }
-    return manta_instantiate("fmi2Instantiate", instanceName, fmuGUID, fmuResourceLocation,
-                             functions, loggingOn);
+    if (fmuType != fmi2ModelExchange && fmuType != fmi2CoSimulation) {
+        manta_log_cb(functions, instanceName, "fmi2Instantiate: fmuType = %d is neither "
+                     "fmi2ModelExchange nor fmi2CoSimulation.", (int)fmuType);
+        return NULL;
+    }
+    m = manta_instantiate("fmi2Instantiate", instanceName, fmuGUID, fmuResourceLocation,
+                          functions, loggingOn);
+    if (m != NULL && fmuType == fmi2ModelExchange) m->s.kind = MANTA_KIND_ME;
+    return m;
 }
 
 void fmi2FreeInstance(fmi2Component c) { manta_free_instance(M(c)); }
@@ -149,8 +159,77 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
                                         size_t nUnknown, const fmi2ValueReference vKnown_ref[],
                                         size_t nKnown, const fmi2Real dvKnown[],
                                         fmi2Real dvUnknown[]) {
+    if (c != NULL && M(c)->s.kind == MANTA_KIND_ME)
+        return manta_me_directional(M(c), "fmi2GetDirectionalDerivative", vUnknown_ref,
+                                    nUnknown, vKnown_ref, nKnown, dvKnown, dvUnknown);
     return manta_directional(M(c), "fmi2GetDirectionalDerivative", vUnknown_ref, nUnknown,
                              vKnown_ref, nKnown, dvKnown, dvUnknown);
+}
+
+/* Model exchange (manta_me.c) */
+
+fmi2Status fmi2EnterEventMode(fmi2Component c) {
+    return manta_me_enter_event_mode(M(c), "fmi2EnterEventMode");
+}
+
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *fmi2eventInfo) {
+    manta_event_info info;
+    fmi2Status status = manta_me_update(M(c), "fmi2NewDiscreteStates", &info);
+    if (status != fmi2OK || fmi2eventInfo == NULL) return status == fmi2OK ? fmi2Error : status;
+    fmi2eventInfo->newDiscreteStatesNeeded = info.new_discrete_states_needed ? fmi2True : fmi2False;
+    fmi2eventInfo->terminateSimulation = info.terminate ? fmi2True : fmi2False;
+    fmi2eventInfo->nominalsOfContinuousStatesChanged = info.nominals_changed ? fmi2True : fmi2False;
+    fmi2eventInfo->valuesOfContinuousStatesChanged = info.values_changed ? fmi2True : fmi2False;
+    fmi2eventInfo->nextEventTimeDefined = info.next_time_defined ? fmi2True : fmi2False;
+    fmi2eventInfo->nextEventTime = info.next_time;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) {
+    return manta_me_enter_continuous(M(c), "fmi2EnterContinuousTimeMode");
+}
+
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation) {
+    int enter = 0, stop = 0;
+    fmi2Status status;
+    (void)noSetFMUStatePriorToCurrentPoint;
+    status = manta_me_completed_step(M(c), "fmi2CompletedIntegratorStep", &enter, &stop);
+    if (enterEventMode) *enterEventMode = enter ? fmi2True : fmi2False;
+    if (terminateSimulation) *terminateSimulation = stop ? fmi2True : fmi2False;
+    return status;
+}
+
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) {
+    return manta_me_set_time(M(c), "fmi2SetTime", time);
+}
+
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
+    return manta_me_set_states(M(c), "fmi2SetContinuousStates", x, nx);
+}
+
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx) {
+    return manta_me_derivatives(M(c), "fmi2GetDerivatives", derivatives, nx);
+}
+
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni) {
+    (void)eventIndicators;
+    if (c == NULL) return fmi2Error;
+    if (ni != 0) {
+        manta_log(M(c), fmi2Error, "logStatusError", "fmi2GetEventIndicators: ni = %lu; this "
+                  "FMU has no event indicators (its events are time events).",
+                  (unsigned long)ni);
+        return fmi2Error;
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
+    return manta_me_get_states(M(c), "fmi2GetContinuousStates", x, nx);
+}
+
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx) {
+    return manta_me_nominals(M(c), "fmi2GetNominalsOfContinuousStates", x_nominal, nx);
 }
 
 /* Values: Reals are component references already; the other types are the two noise switches. */

@@ -1,4 +1,5 @@
-/* manta FMU: the FMI 3.0 Co-Simulation functions, a thin adapter over the shared core
+/* manta FMU: the FMI 3.0 Co-Simulation and Model Exchange functions, a thin adapter over the
+ * shared core
  * (manta_api.h), the same core as the FMI 2.0 wrapper (manta_fmi2.c).
  *
  * What this file adds to the core: FMI 3.0 arrays (a Float64 of n components is n consecutive
@@ -60,16 +61,49 @@ static void log_host(fmi3InstanceEnvironment env, fmi3LogMessageCallback log, co
     if (log != NULL) log(env, fmi3Error, "logStatusError", msg);
 }
 
+/* The host record the core's logger reaches the FMI 3.0 logger through; NULL (logged). */
+static fmi3_host *new_host(fmi3InstanceEnvironment env, fmi3LogMessageCallback log,
+                           const char *fn) {
+    fmi3_host *host = (fmi3_host *)calloc(1, sizeof *host);
+    if (host == NULL) {
+        char msg[128];
+        snprintf(msg, sizeof msg, "%s: out of memory.", fn);
+        log_host(env, log, msg);
+        return NULL;
+    }
+    host->environment = env;
+    host->log = log;
+    return host;
+}
+
 fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String instantiationToken,
                                           fmi3String resourcePath, fmi3Boolean visible,
                                           fmi3Boolean loggingOn,
                                           fmi3InstanceEnvironment instanceEnvironment,
                                           fmi3LogMessageCallback logMessage) {
-    (void)instanceName, (void)instantiationToken, (void)resourcePath, (void)visible;
-    (void)loggingOn;
-    log_host(instanceEnvironment, logMessage, "fmi3InstantiateModelExchange: this FMU supports "
-             "only co-simulation; instantiate it with fmi3InstantiateCoSimulation.");
-    return NULL;
+    static const char fn[] = "fmi3InstantiateModelExchange";
+    fmi3_host *host;
+    manta_instance *m;
+    (void)visible;
+    if (manta_me_info.dynamics == NULL) {
+        log_host(instanceEnvironment, logMessage, "fmi3InstantiateModelExchange: this FMU was "
+                 "exported for co-simulation only; instantiate it with "
+                 "fmi3InstantiateCoSimulation, or export it with kinds=('cs', 'me').");
+        return NULL;
+    }
+    host = new_host(instanceEnvironment, logMessage, fn);
+    if (host == NULL) return NULL;
+    {
+        fmi2CallbackFunctions cb = {bridge_logger, NULL, NULL, NULL, host};
+        m = manta_instantiate(fn, instanceName, instantiationToken, resourcePath, &cb,
+                              loggingOn);
+    }
+    if (m == NULL) {
+        free(host);
+        return NULL;
+    }
+    m->s.kind = MANTA_KIND_ME;
+    return m;
 }
 
 fmi3Instance fmi3InstantiateScheduledExecution(
@@ -94,13 +128,8 @@ fmi3Instance fmi3InstantiateCoSimulation(
     manta_instance *m;
     (void)visible, (void)earlyReturnAllowed, (void)requiredIntermediateVariables;
     (void)intermediateUpdate;
-    host = (fmi3_host *)calloc(1, sizeof *host);
-    if (host == NULL) {
-        log_host(instanceEnvironment, logMessage, "fmi3InstantiateCoSimulation: out of memory.");
-        return NULL;
-    }
-    host->environment = instanceEnvironment;
-    host->log = logMessage;
+    host = new_host(instanceEnvironment, logMessage, "fmi3InstantiateCoSimulation");
+    if (host == NULL) return NULL;
     {
         fmi2CallbackFunctions cb = {bridge_logger, NULL, NULL, NULL, host};
         if (eventModeUsed) {
@@ -174,6 +203,8 @@ static size_t n_values(manta_instance *m, const char *fn, fmi3ValueReference vr)
     if (vr == manta_fmi3_info.vr_time) return 1;
     if (vr < manta_model_info.n_real && manta_fmi3_info.sizes[vr] > 0)
         return (size_t)manta_fmi3_info.sizes[vr];
+    if (manta_me_der_index(m, vr) >= 0 && manta_me_info.der_sizes[vr - manta_me_info.first_der] > 0)
+        return (size_t)manta_me_info.der_sizes[vr - manta_me_info.first_der];
     manta_unknown_vr(m, fn, vr, "Float64");
     return 0;
 }
@@ -447,6 +478,15 @@ static fmi3Status derivative(fmi3Instance instance, const char *fn, int adjoint,
                              fmi3Float64 sensitivity[], size_t nSensitivity) {
     manta_instance *m = M(instance);
     manta_derivative_fn core = adjoint ? manta_adjoint : manta_directional;
+    if (m != NULL && m->s.kind == MANTA_KIND_ME) {
+        if (adjoint) {
+            manta_log(m, fmi2Error, "logStatusError", "%s: not provided for model exchange "
+                      "(providesAdjointDerivatives = false there); use "
+                      "fmi3GetDirectionalDerivative.", fn);
+            return fmi3Error;
+        }
+        core = manta_me_directional;
+    }
     fmi3ValueReference *u = NULL, *k = NULL;
     size_t nu = 0, nk = 0;
     fmi3Status status = fmi3Error;
@@ -499,7 +539,7 @@ static fmi3Status refuse(fmi3Instance instance, const char *fn, const char *why)
     return fmi3Error;
 }
 
-#define NO_EVENTS "this co-simulation FMU has no event mode, clocks or model exchange."
+#define NO_EVENTS "this FMU has no clocks, and its co-simulation has no event mode."
 
 fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance instance,
                                                fmi3ValueReference valueReference,
@@ -522,6 +562,8 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference
 }
 
 fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
+    if (instance != NULL && M(instance)->s.kind == MANTA_KIND_ME)
+        return S(manta_me_enter_event_mode(M(instance), "fmi3EnterEventMode"));
     return refuse(instance, "fmi3EnterEventMode", NO_EVENTS);
 }
 
@@ -609,67 +651,88 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discrete
                                     fmi3Boolean *valuesOfContinuousStatesChanged,
                                     fmi3Boolean *nextEventTimeDefined,
                                     fmi3Float64 *nextEventTime) {
-    (void)discreteStatesNeedUpdate, (void)terminateSimulation;
-    (void)nominalsOfContinuousStatesChanged, (void)valuesOfContinuousStatesChanged;
-    (void)nextEventTimeDefined, (void)nextEventTime;
-    return refuse(instance, "fmi3UpdateDiscreteStates", NO_EVENTS);
+    manta_event_info info;
+    fmi2Status status = manta_me_update(M(instance), "fmi3UpdateDiscreteStates", &info);
+    if (status != fmi2OK) return S(status);
+    if (discreteStatesNeedUpdate) *discreteStatesNeedUpdate = info.new_discrete_states_needed;
+    if (terminateSimulation) *terminateSimulation = info.terminate;
+    if (nominalsOfContinuousStatesChanged)
+        *nominalsOfContinuousStatesChanged = info.nominals_changed;
+    if (valuesOfContinuousStatesChanged) *valuesOfContinuousStatesChanged = info.values_changed;
+    if (nextEventTimeDefined) *nextEventTimeDefined = info.next_time_defined;
+    if (nextEventTime) *nextEventTime = info.next_time;
+    return fmi3OK;
 }
 
 fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance) {
-    return refuse(instance, "fmi3EnterContinuousTimeMode", NO_EVENTS);
+    return S(manta_me_enter_continuous(M(instance), "fmi3EnterContinuousTimeMode"));
 }
 
 fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance,
                                        fmi3Boolean noSetFMUStatePriorToCurrentPoint,
                                        fmi3Boolean *enterEventMode,
                                        fmi3Boolean *terminateSimulation) {
-    (void)noSetFMUStatePriorToCurrentPoint, (void)enterEventMode, (void)terminateSimulation;
-    return refuse(instance, "fmi3CompletedIntegratorStep", NO_EVENTS);
+    int enter = 0, stop = 0;
+    fmi2Status status;
+    (void)noSetFMUStatePriorToCurrentPoint;
+    status = manta_me_completed_step(M(instance), "fmi3CompletedIntegratorStep", &enter, &stop);
+    if (enterEventMode) *enterEventMode = enter ? fmi3True : fmi3False;
+    if (terminateSimulation) *terminateSimulation = stop ? fmi3True : fmi3False;
+    return S(status);
 }
 
 fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) {
-    (void)time;
-    return refuse(instance, "fmi3SetTime", NO_EVENTS);
+    return S(manta_me_set_time(M(instance), "fmi3SetTime", time));
 }
 
 fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[],
                                    size_t nContinuousStates) {
-    (void)continuousStates, (void)nContinuousStates;
-    return refuse(instance, "fmi3SetContinuousStates", NO_EVENTS);
+    return S(manta_me_set_states(M(instance), "fmi3SetContinuousStates", continuousStates,
+                                 nContinuousStates));
 }
 
 fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[],
                                              size_t nContinuousStates) {
-    (void)derivatives, (void)nContinuousStates;
-    return refuse(instance, "fmi3GetContinuousStateDerivatives", NO_EVENTS);
+    return S(manta_me_derivatives(M(instance), "fmi3GetContinuousStateDerivatives", derivatives,
+                                  nContinuousStates));
 }
 
 fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[],
                                   size_t nEventIndicators) {
-    (void)eventIndicators, (void)nEventIndicators;
-    return refuse(instance, "fmi3GetEventIndicators", NO_EVENTS);
+    (void)eventIndicators;
+    if (!manta_allowed(M(instance), "fmi3GetEventIndicators", ALL)) return fmi3Error;
+    if (nEventIndicators != 0)
+        return refuse(instance, "fmi3GetEventIndicators", "this FMU has no event indicators "
+                      "(its events are time events); pass nEventIndicators = 0.");
+    return fmi3OK;
 }
 
 fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[],
                                    size_t nContinuousStates) {
-    (void)continuousStates, (void)nContinuousStates;
-    return refuse(instance, "fmi3GetContinuousStates", NO_EVENTS);
+    return S(manta_me_get_states(M(instance), "fmi3GetContinuousStates", continuousStates,
+                                 nContinuousStates));
 }
 
 fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[],
                                              size_t nContinuousStates) {
-    (void)nominals, (void)nContinuousStates;
-    return refuse(instance, "fmi3GetNominalsOfContinuousStates", NO_EVENTS);
+    return S(manta_me_nominals(M(instance), "fmi3GetNominalsOfContinuousStates", nominals,
+                               nContinuousStates));
 }
 
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators) {
-    (void)nEventIndicators;
-    return refuse(instance, "fmi3GetNumberOfEventIndicators", NO_EVENTS);
+    if (!manta_allowed(M(instance), "fmi3GetNumberOfEventIndicators", ALL) ||
+        nEventIndicators == NULL)
+        return fmi3Error;
+    *nEventIndicators = 0;
+    return fmi3OK;
 }
 
 fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nContinuousStates) {
-    (void)nContinuousStates;
-    return refuse(instance, "fmi3GetNumberOfContinuousStates", NO_EVENTS);
+    if (!manta_allowed(M(instance), "fmi3GetNumberOfContinuousStates", ALL) ||
+        nContinuousStates == NULL)
+        return fmi3Error;
+    *nContinuousStates = M(instance)->s.kind == MANTA_KIND_ME ? (size_t)manta_me_info.nxc : 0;
+    return fmi3OK;
 }
 
 fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueReference clockReference,

@@ -63,6 +63,26 @@
 #define manta_deserialize MANTA_PREFIXED(manta_deserialize)
 #define manta_directional MANTA_PREFIXED(manta_directional)
 #define manta_adjoint MANTA_PREFIXED(manta_adjoint)
+/* model exchange (manta_me.c) */
+#define manta_me_info MANTA_PREFIXED(manta_me_info)
+#define manta_fill_noise MANTA_PREFIXED(manta_fill_noise)
+#define manta_bind_args MANTA_PREFIXED(manta_bind_args)
+#define manta_me_start MANTA_PREFIXED(manta_me_start)
+#define manta_me_set_time MANTA_PREFIXED(manta_me_set_time)
+#define manta_me_set_states MANTA_PREFIXED(manta_me_set_states)
+#define manta_me_get_states MANTA_PREFIXED(manta_me_get_states)
+#define manta_me_derivatives MANTA_PREFIXED(manta_me_derivatives)
+#define manta_me_nominals MANTA_PREFIXED(manta_me_nominals)
+#define manta_me_enter_event_mode MANTA_PREFIXED(manta_me_enter_event_mode)
+#define manta_me_enter_continuous MANTA_PREFIXED(manta_me_enter_continuous)
+#define manta_me_update MANTA_PREFIXED(manta_me_update)
+#define manta_me_completed_step MANTA_PREFIXED(manta_me_completed_step)
+#define manta_me_output MANTA_PREFIXED(manta_me_output)
+#define manta_me_der_index MANTA_PREFIXED(manta_me_der_index)
+#define manta_me_get_der MANTA_PREFIXED(manta_me_get_der)
+#define manta_me_directional MANTA_PREFIXED(manta_me_directional)
+#define manta_me_values_changed MANTA_PREFIXED(manta_me_values_changed)
+#define manta_me_state_index MANTA_PREFIXED(manta_me_state_index)
 #endif
 
 #if defined(__GNUC__) && !defined(_WIN32)
@@ -107,13 +127,37 @@ typedef struct {
 
 extern const manta_model manta_model_info;
 
+typedef int (*manta_eval_fn)(const casadi_real **arg, casadi_real **res, casadi_int *iw,
+                             casadi_real *w, int mem);
+typedef int (*manta_work_fn)(casadi_int *, casadi_int *, casadi_int *, casadi_int *);
+
+/* Model exchange (fmu/model_exchange.py renders it into manta_model.c; manta_me.c uses it).
+ * `dynamics` is NULL when the FMU offers co-simulation only. */
+typedef struct {
+    int nxc;                        /* number of continuous states */
+    const int *xc;                  /* the state component of each continuous state */
+    fmi2ValueReference first_der;   /* der(...) Reals: first_der .. first_der + nxc - 1 */
+    const int *is_continuous;       /* per state component: 1 continuous, 0 discrete */
+    const int *der_sizes;           /* FMI 3.0: size of the der array starting at k, else 0 */
+    manta_eval_fn dynamics;         /* (t, x, u, w, p) -> (xdot, x_discrete, y) */
+    manta_eval_fn dynamics_fwd;     /* its forward mode */
+    manta_work_fn dynamics_work, dynamics_fwd_work;
+} manta_me_model;
+
+extern const manta_me_model manta_me_info;
+
 typedef enum {
     MANTA_INSTANTIATED = 0,
     MANTA_INIT_MODE,
     MANTA_STEP_COMPLETE,
     MANTA_TERMINATED,
+    MANTA_EVENT_MODE,       /* model exchange */
+    MANTA_CONTINUOUS_MODE,  /* model exchange: continuous-time mode */
     MANTA_ERROR
 } manta_phase;
+
+#define MANTA_KIND_CS 0
+#define MANTA_KIND_ME 1
 
 /* What get/set/serialize FMU state copies: scalars here, vectors in `vals`. */
 typedef struct {
@@ -122,7 +166,12 @@ typedef struct {
     int32_t noise_enabled;
     int32_t initialized;    /* x, u_latched, y hold the initial values at t0 */
     double t0;
-    uint64_t n;             /* ticks since t0 */
+    uint64_t n;             /* ticks since t0 (ME: the tick of the last time event) */
+    /* model exchange (after the co-simulation fields, whose byte layout stays) */
+    double t_me;            /* the time set by the importer */
+    uint64_t n_next;        /* the tick of the next time event */
+    int32_t event_wanted;   /* a value was changed: an event at the next tick boundary */
+    int32_t kind;           /* MANTA_KIND_CS or MANTA_KIND_ME */
 } manta_scalars;
 
 typedef struct {
@@ -131,10 +180,15 @@ typedef struct {
     char *resource_dir;     /* decoded file path of fmuResourceLocation, or NULL */
     int logging;
     manta_scalars s;
-    /* vals = [x | x_start | u | u_latched | y | p], one allocation */
+    /* vals = [x | x_start | u | u_latched | y | p | xd_next], one allocation */
     double *vals;
     size_t n_vals;
     double *x, *x_start, *u, *u_latched, *y, *p;
+    double *xd_next;        /* ME: discrete state update of the current tick, due at t_n+1 */
+    /* ME scratch: xdot, x_discrete, y at (t, x), valid while me_valid; seeds of derivatives */
+    double *me_xdot, *me_xdisc, *me_y, *me_seed, *me_sens;
+    int me_valid;
+    int me_changed;         /* a set call changed a value (reset by manta_values_changed) */
     /* scratch for one tick */
     double *x_next, *y_fresh, *noise, *t_buf;
     const casadi_real **arg;
@@ -153,11 +207,18 @@ fmi2Status manta_do_ticks(manta_instance *m, uint64_t k);
 void manta_defaults(manta_instance *m);
 int manta_real_range(fmi2ValueReference vr, int *index);
 char *manta_uri_to_path(const fmi2CallbackFunctions *cb, const char *uri);
+void manta_fill_noise(manta_instance *m, uint64_t block, double *out);
+void manta_bind_args(manta_instance *m, double t, const double *noise);
 
 #define MANTA_PHASE(p) (1u << (p))
 #define MANTA_ANY_LIVE (MANTA_PHASE(MANTA_INSTANTIATED) | MANTA_PHASE(MANTA_INIT_MODE) | \
                         MANTA_PHASE(MANTA_STEP_COMPLETE) | MANTA_PHASE(MANTA_TERMINATED) | \
+                        MANTA_PHASE(MANTA_EVENT_MODE) | MANTA_PHASE(MANTA_CONTINUOUS_MODE) | \
                         MANTA_PHASE(MANTA_ERROR))
+/* Between steps (co-simulation) or between integrator steps and events (model exchange):
+ * where inputs and tunable parameters may be set. */
+#define MANTA_RUNNING (MANTA_PHASE(MANTA_STEP_COMPLETE) | MANTA_PHASE(MANTA_EVENT_MODE) | \
+                       MANTA_PHASE(MANTA_CONTINUOUS_MODE))
 
 #if defined(__GNUC__) && !defined(_WIN32)
 #pragma GCC visibility pop

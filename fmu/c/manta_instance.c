@@ -36,9 +36,13 @@ static void work_sizes(casadi_int *arg, casadi_int *res, casadi_int *iw, casadi_
                                         manta_outputs_fwd_work, manta_outputs_adj_work};
     size_t k;
     *arg = *res = *iw = *w = 0;
-    for (k = 0; k < sizeof fns / sizeof fns[0]; ++k) {
+    for (k = 0; k < sizeof fns / sizeof fns[0] + 2; ++k) {
         casadi_int a, r, i, ww;
-        fns[k](&a, &r, &i, &ww);
+        manta_work_fn fn = k < sizeof fns / sizeof fns[0] ? fns[k]
+                           : k == sizeof fns / sizeof fns[0] ? manta_me_info.dynamics_work
+                                                             : manta_me_info.dynamics_fwd_work;
+        if (fn == NULL) continue;
+        fn(&a, &r, &i, &ww);
         if (a > *arg) *arg = a;
         if (r > *res) *res = r;
         if (i > *iw) *iw = i;
@@ -52,7 +56,8 @@ static int allocate_buffers(manta_instance *m) {
     casadi_int a, r, i, w;
     size_t off = 0;
     work_sizes(&a, &r, &i, &w);
-    m->n_vals = 2 * (size_t)md->nx + 2 * (size_t)md->nu + (size_t)md->ny + (size_t)md->np;
+    size_t n_me = 4 * (size_t)md->nx + 2 * (size_t)md->ny + (size_t)md->nu + (size_t)md->np + 1;
+    m->n_vals = 3 * (size_t)md->nx + 2 * (size_t)md->nu + (size_t)md->ny + (size_t)md->np;
     m->vals = (double *)manta_alloc(cb, m->n_vals, sizeof(double));
     m->x_next = (double *)manta_alloc(cb, at_least_1(md->nx), sizeof(double));
     m->y_fresh = (double *)manta_alloc(cb, at_least_1(md->ny), sizeof(double));
@@ -62,16 +67,25 @@ static int allocate_buffers(manta_instance *m) {
     m->res = (casadi_real **)manta_alloc(cb, (size_t)r + 5, sizeof(casadi_real *));
     m->iw = (casadi_int *)manta_alloc(cb, (size_t)i + 1, sizeof(casadi_int));
     m->work = (casadi_real *)manta_alloc(cb, (size_t)w + 1, sizeof(casadi_real));
+    m->me_xdot = (double *)manta_alloc(cb, n_me, sizeof(double));
     if (!m->vals || !m->x_next || !m->y_fresh || !m->noise || !m->t_buf || !m->arg || !m->res ||
-        !m->iw || !m->work) {
+        !m->iw || !m->work || !m->me_xdot) {
         return 0;
     }
+    memset(m->vals, 0, sizeof(double) * m->n_vals);
+    memset(m->me_xdot, 0, sizeof(double) * n_me);
+    /* me_xdot nx | me_xdisc nx | me_y ny | me_seed nx + nu + np | me_sens nx + ny */
+    m->me_xdisc = m->me_xdot + md->nx;
+    m->me_y = m->me_xdisc + md->nx;
+    m->me_seed = m->me_y + md->ny;
+    m->me_sens = m->me_seed + md->nx + md->nu + md->np;
     m->x = m->vals + off; off += (size_t)md->nx;
     m->x_start = m->vals + off; off += (size_t)md->nx;
     m->u = m->vals + off; off += (size_t)md->nu;
     m->u_latched = m->vals + off; off += (size_t)md->nu;
     m->y = m->vals + off; off += (size_t)md->ny;
-    m->p = m->vals + off;
+    m->p = m->vals + off; off += (size_t)md->np;
+    m->xd_next = m->vals + off;
     return 1;
 }
 
@@ -88,6 +102,7 @@ void manta_free_instance(manta_instance *m) {
     manta_free(&cb, m->res);
     manta_free(&cb, m->iw);
     manta_free(&cb, m->work);
+    manta_free(&cb, m->me_xdot);
     manta_free(&cb, m->name);
     manta_free(&cb, m->resource_dir);
     manta_free(&cb, m);
@@ -157,12 +172,13 @@ fmi2Status manta_exit_initialization(manta_instance *m, const char *fn) {
         m->s.phase = MANTA_ERROR;
         return fmi2Error;
     }
+    if (m->s.kind == MANTA_KIND_ME) return manta_me_start(m, fn);
     m->s.phase = MANTA_STEP_COMPLETE;
     return fmi2OK;
 }
 
 fmi2Status manta_terminate(manta_instance *m, const char *fn) {
-    if (!manta_allowed(m, fn, P(STEP_COMPLETE))) return fmi2Error;
+    if (!manta_allowed(m, fn, MANTA_RUNNING)) return fmi2Error;
     m->s.phase = MANTA_TERMINATED;
     return fmi2OK;
 }
@@ -175,6 +191,9 @@ fmi2Status manta_reset(manta_instance *m, const char *fn) {
 }
 
 double manta_time(const manta_instance *m) {
+    if (m->s.kind == MANTA_KIND_ME && m->s.phase != MANTA_INSTANTIATED &&
+        m->s.phase != MANTA_INIT_MODE)
+        return m->s.t_me;
     return m->s.t0 + (double)m->s.n * manta_model_info.dt;
 }
 
@@ -231,6 +250,11 @@ static long long step_ticks(manta_instance *m, const char *fn, double t, double 
 
 fmi2Status manta_do_step(manta_instance *m, const char *fn, double t, double h) {
     long long k;
+    if (m != NULL && m->s.kind == MANTA_KIND_ME) {
+        manta_log(m, fmi2Error, "logStatusError", "%s: this instance is model exchange; "
+                  "integrate it with the derivatives, or instantiate it as co-simulation.", fn);
+        return fmi2Error;
+    }
     if (!manta_allowed(m, fn, P(STEP_COMPLETE))) return fmi2Error;
     k = step_ticks(m, fn, t, h);
     if (k < 0) return fmi2Error;

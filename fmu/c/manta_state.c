@@ -54,7 +54,8 @@ static int check_header(manta_instance *m, const char *fn, const manta_state_hea
         return 0;
     }
     if (!isfinite(h->s.t0) || (h->s.noise_enabled != 0 && h->s.noise_enabled != 1) ||
-        (h->s.initialized != 0 && h->s.initialized != 1) || h->s.n > (1ULL << 53)) {
+        (h->s.initialized != 0 && h->s.initialized != 1) || h->s.n > (1ULL << 53) ||
+        h->s.kind != m->s.kind || !isfinite(h->s.t_me)) {
         manta_log(m, fmi2Error, "logStatusError",
                   "%s: the state is corrupt (start time %g, tick %llu, flags %d/%d); restore a "
                   "state this FMU serialised.", fn, h->s.t0, (unsigned long long)h->s.n,
@@ -84,6 +85,7 @@ static int check_values(manta_instance *m, const char *fn, const unsigned char *
 static void restore(manta_instance *m, const manta_state_header *h, const double *vals) {
     m->s = h->s;
     memcpy(m->vals, vals, sizeof(double) * m->n_vals);
+    manta_me_values_changed(m, 1);
 }
 
 fmi2Status manta_get_state(manta_instance *m, const char *fn, void **state) {

@@ -40,8 +40,11 @@
 #ifdef CASADI_PREFIX
 #define manta_tick__MANTA_PROBE 1
 #define manta_dtick__MANTA_PROBE 2
+#define manta_metick__MANTA_PROBE 3
 #if CASADI_PREFIX(MANTA_PROBE) == 2
 #define MANTA_CASADI_FILE dtick_
+#elif CASADI_PREFIX(MANTA_PROBE) == 3
+#define MANTA_CASADI_FILE metick_
 #else
 #define MANTA_CASADI_FILE tick_
 #endif
@@ -114,6 +117,38 @@
 #define manta_outputs_adj_sparsity_out MANTA_PREFIXED(manta_outputs_adj_sparsity_out)
 #define manta_outputs_adj_work MANTA_PREFIXED(manta_outputs_adj_work)
 #define manta_outputs_adj_work_bytes MANTA_PREFIXED(manta_outputs_adj_work_bytes)
+/* model exchange: manta_me_tick.c (prefix manta_metick_) */
+#define manta_metick__casadi_version MANTA_PREFIXED(manta_metick__casadi_version)
+#define manta_metick__casadi_int_size MANTA_PREFIXED(manta_metick__casadi_int_size)
+#define manta_metick__casadi_real_size MANTA_PREFIXED(manta_metick__casadi_real_size)
+#define manta_dynamics MANTA_PREFIXED(manta_dynamics)
+#define manta_dynamics_checkout MANTA_PREFIXED(manta_dynamics_checkout)
+#define manta_dynamics_release MANTA_PREFIXED(manta_dynamics_release)
+#define manta_dynamics_incref MANTA_PREFIXED(manta_dynamics_incref)
+#define manta_dynamics_decref MANTA_PREFIXED(manta_dynamics_decref)
+#define manta_dynamics_n_in MANTA_PREFIXED(manta_dynamics_n_in)
+#define manta_dynamics_n_out MANTA_PREFIXED(manta_dynamics_n_out)
+#define manta_dynamics_default_in MANTA_PREFIXED(manta_dynamics_default_in)
+#define manta_dynamics_name_in MANTA_PREFIXED(manta_dynamics_name_in)
+#define manta_dynamics_name_out MANTA_PREFIXED(manta_dynamics_name_out)
+#define manta_dynamics_sparsity_in MANTA_PREFIXED(manta_dynamics_sparsity_in)
+#define manta_dynamics_sparsity_out MANTA_PREFIXED(manta_dynamics_sparsity_out)
+#define manta_dynamics_work MANTA_PREFIXED(manta_dynamics_work)
+#define manta_dynamics_work_bytes MANTA_PREFIXED(manta_dynamics_work_bytes)
+#define manta_dynamics_fwd MANTA_PREFIXED(manta_dynamics_fwd)
+#define manta_dynamics_fwd_checkout MANTA_PREFIXED(manta_dynamics_fwd_checkout)
+#define manta_dynamics_fwd_release MANTA_PREFIXED(manta_dynamics_fwd_release)
+#define manta_dynamics_fwd_incref MANTA_PREFIXED(manta_dynamics_fwd_incref)
+#define manta_dynamics_fwd_decref MANTA_PREFIXED(manta_dynamics_fwd_decref)
+#define manta_dynamics_fwd_n_in MANTA_PREFIXED(manta_dynamics_fwd_n_in)
+#define manta_dynamics_fwd_n_out MANTA_PREFIXED(manta_dynamics_fwd_n_out)
+#define manta_dynamics_fwd_default_in MANTA_PREFIXED(manta_dynamics_fwd_default_in)
+#define manta_dynamics_fwd_name_in MANTA_PREFIXED(manta_dynamics_fwd_name_in)
+#define manta_dynamics_fwd_name_out MANTA_PREFIXED(manta_dynamics_fwd_name_out)
+#define manta_dynamics_fwd_sparsity_in MANTA_PREFIXED(manta_dynamics_fwd_sparsity_in)
+#define manta_dynamics_fwd_sparsity_out MANTA_PREFIXED(manta_dynamics_fwd_sparsity_out)
+#define manta_dynamics_fwd_work MANTA_PREFIXED(manta_dynamics_fwd_work)
+#define manta_dynamics_fwd_work_bytes MANTA_PREFIXED(manta_dynamics_fwd_work_bytes)
 #endif
 
 #endif

@@ -42,9 +42,14 @@ int manta_ensure_initial(manta_instance *m) {
 fmi2Status manta_get_real(manta_instance *m, const char *fn, fmi2ValueReference vr,
                           double *value) {
     int index, range = manta_real_range(vr, &index);
-    if (range < 0) return manta_unknown_vr(m, fn, vr, "Real"), fmi2Error;
+    if (range < 0) {
+        if (manta_me_der_index(m, vr) >= 0) return manta_me_get_der(m, fn, vr, value);
+        return manta_unknown_vr(m, fn, vr, "Real"), fmi2Error;
+    }
     if ((range == MANTA_OUTPUT || range == MANTA_STATE) && !manta_ensure_initial(m))
         return fmi2Error;
+    if (range == MANTA_OUTPUT && m->s.kind == MANTA_KIND_ME)
+        return manta_me_output(m, fn, index, value);
     *value = range_values(m, range)[index];
     return fmi2OK;
 }
@@ -66,7 +71,7 @@ static int settable(manta_instance *m, const char *fn, fmi2ValueReference vr, in
                   manta_api_info.reset);
         return 0;
     }
-    if (!(phase & (BEFORE_INIT | P(STEP_COMPLETE)))) {
+    if (!(phase & (BEFORE_INIT | MANTA_RUNNING))) {
         manta_log(m, fmi2Error, "logStatusError",
                   "%s: %s cannot be set in this state (only before or between steps).", fn,
                   name);
@@ -78,6 +83,11 @@ static int settable(manta_instance *m, const char *fn, fmi2ValueReference vr, in
 /* 1 if `value` may be written to the Real `vr` now; else logs why and returns 0. */
 int manta_check_real(manta_instance *m, const char *fn, fmi2ValueReference vr, double value) {
     int index, range = manta_real_range(vr, &index);
+    if (range < 0 && manta_me_der_index(m, vr) >= 0) {
+        manta_log(m, fmi2Error, "logStatusError", "%s: a state derivative (value reference "
+                  "%u) is computed and cannot be set.", fn, (unsigned)vr);
+        return 0;
+    }
     if (range < 0) return manta_unknown_vr(m, fn, vr, "Real");
     if (!settable(m, fn, vr, range)) return 0;
     if (!isfinite(value)) {
@@ -93,12 +103,16 @@ int manta_check_real(manta_instance *m, const char *fn, fmi2ValueReference vr, d
 /* Writes a value manta_check_real accepted. */
 void manta_put_real(manta_instance *m, fmi2ValueReference vr, double value) {
     int index, range = manta_real_range(vr, &index);
-    if (range >= 0) range_values(m, range)[index] = value;
+    if (range >= 0) {
+        if (range_values(m, range)[index] != value) m->me_changed = 1;
+        range_values(m, range)[index] = value;
+    }
 }
 
 /* After a batch of writes: initial outputs are recomputed from the new values on demand. */
 void manta_values_changed(manta_instance *m) {
-    if (m->s.phase != MANTA_STEP_COMPLETE) m->s.initialized = 0;
+    if (!(MANTA_PHASE(m->s.phase) & MANTA_RUNNING)) m->s.initialized = 0;
+    manta_me_values_changed(m, 0);
 }
 
 /* 1 if the fixed (non-Real) parameter `expected` named `name` may be set through `vr` now. */

@@ -30,8 +30,11 @@ class Tick:
 
     def __init__(self, *, world: World, dt: float, integrator: str, step: ca.Function,
                  outputs: ca.Function, state: Layout, inputs: Layout, noise: Layout,
-                 params: Layout, output: Layout) -> None:
+                 params: Layout, output: Layout, dynamics: ca.Function | None = None) -> None:
         self.world, self.dt, self.integrator = world, float(dt), integrator
+        # (t, x, u, w, p) -> (xdot, x_discrete_next, y): the function the integrator's stages
+        # call (model exchange exports it, fmu/model_exchange.py).
+        self.dynamics = dynamics
         self.step, self.outputs = step, outputs
         self.state, self.inputs, self.noise, self.params, self.output = (
             state, inputs, noise, params, output)
@@ -80,7 +83,7 @@ def build(world: World, dt: float, *, integrator: str = "rk4", parameters: Any =
     _check_masses(spec, ev, x, p)
     return Tick(world=world, dt=dt, integrator=integrator, step=step, outputs=outs,
                 state=spec.state, inputs=inputs, noise=spec.noise, params=spec.params,
-                output=output)
+                output=output, dynamics=f)
 
 
 def _stack(layout: Layout, values: dict, missing: Any) -> Any:

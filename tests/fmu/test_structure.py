@@ -15,17 +15,26 @@ def _declared_fmi2(path) -> dict[str, set[str]]:
     """output component -> names of what its initial value depends on (FMI 2.0 indices)."""
     from fmpy import read_model_description
     md = read_model_description(str(path))
-    for u in md.outputs:
-        assert u.dependencies == [], (u.variable.name, "held outputs have no feedthrough")
+    _check_outputs(md)
     return {u.variable.name: {d.name for d in u.dependencies} for u in md.initialUnknowns}
 
 
 def _declared_fmi3(path) -> dict[str, set[str]]:
     from fmpy import read_model_description
     md = read_model_description(str(path))
-    for u in md.outputs:
-        assert u.dependencies == [], u.variable.name
+    _check_outputs(md)
     return {u.variable.name: {d.name for d in u.dependencies} for u in md.initialUnknowns}
+
+
+def _check_outputs(md) -> None:
+    """Co-simulation only: held outputs, no feedthrough. With model exchange in the archive the
+    outputs list their continuous-time dependencies, states and inputs (tests/fmu/
+    test_model_exchange.py): a superset for the co-simulation master."""
+    for u in md.outputs:
+        if md.modelExchange is None:
+            assert u.dependencies == [], (u.variable.name, "held outputs have no feedthrough")
+        else:
+            assert all(d.causality in ("input", "local") for d in u.dependencies), u.variable.name
 
 
 def _observed(path, tick) -> dict[str, set[str]]:

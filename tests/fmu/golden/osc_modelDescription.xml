@@ -6,6 +6,7 @@
       <File name="manta_derivatives.c"/>
       <File name="manta_fmi2.c"/>
       <File name="manta_instance.c"/>
+      <File name="manta_me.c"/>
       <File name="manta_model.c"/>
       <File name="manta_state.c"/>
       <File name="manta_tick.c"/>
