@@ -272,6 +272,31 @@ typedef struct {   /* one FMU's entry points: the shipped binary's (dlopen) or t
     fmi2DoStepTYPE *do_step;
 } api;
 
+/* model exchange, through the shipped binary: an instance in continuous-time mode */
+static fmi2SetTimeTYPE *me_set_time;
+static fmi2GetDerivativesTYPE *me_derivatives;
+
+static fmi2Component start_me(void *h) {
+    static fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
+    fmi2ValueReference vr = manta_model_info.vr_noise_enabled;
+    fmi2Boolean off = fmi2False;
+    fmi2EventInfo info;
+    fmi2Component c = ((fmi2InstantiateTYPE *)dlsym(h, "fmi2Instantiate"))(
+        "bench_me", fmi2ModelExchange, manta_model_info.guid, "", &cb, fmi2False, fmi2False);
+    me_set_time = (fmi2SetTimeTYPE *)dlsym(h, "fmi2SetTime");
+    me_derivatives = (fmi2GetDerivativesTYPE *)dlsym(h, "fmi2GetDerivatives");
+    if (!c || !me_set_time || !me_derivatives ||
+        ((fmi2SetupExperimentTYPE *)dlsym(h, "fmi2SetupExperiment"))(c, fmi2False, 0.0, 0.0,
+                                                                      fmi2False, 0.0) ||
+        ((fmi2EnterInitializationModeTYPE *)dlsym(h, "fmi2EnterInitializationMode"))(c) ||
+        ((fmi2SetBooleanTYPE *)dlsym(h, "fmi2SetBoolean"))(c, &vr, 1, &off) ||
+        ((fmi2ExitInitializationModeTYPE *)dlsym(h, "fmi2ExitInitializationMode"))(c) ||
+        ((fmi2NewDiscreteStatesTYPE *)dlsym(h, "fmi2NewDiscreteStates"))(c, &info) ||
+        ((fmi2EnterContinuousTimeModeTYPE *)dlsym(h, "fmi2EnterContinuousTimeMode"))(c))
+        exit(4);
+    return c;
+}
+
 static fmi2Component start(const api *f, fmi2Boolean noise) {
     static fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
     fmi2ValueReference vr = manta_model_info.vr_noise_enabled;
@@ -282,8 +307,9 @@ static fmi2Component start(const api *f, fmi2Boolean noise) {
     return c;
 }
 
-#define N_KINDS 6
-static const char *KINDS[N_KINDS] = {"on", "off", "linked_on", "linked_off", "tick", "noise"};
+#define N_KINDS 7
+static const char *KINDS[N_KINDS] = {"on", "off", "linked_on", "linked_off", "tick", "noise",
+                                     "me_derivatives"};
 
 int main(int argc, char **argv) {
     void *h = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
@@ -292,7 +318,8 @@ int main(int argc, char **argv) {
     double best[N_KINDS], t0, ns;
     api so, linked = {fmi2Instantiate, fmi2SetupExperiment, fmi2EnterInitializationMode,
                       fmi2ExitInitializationMode, fmi2SetBoolean, fmi2DoStep};
-    fmi2Component c[4];
+    fmi2Component c[4], me;
+    double dx[64];
     manta_instance *m;
     int kind;
     if (!h) { fprintf(stderr, "%s\n", dlerror()); return 1; }
@@ -311,6 +338,7 @@ int main(int argc, char **argv) {
         i[kind] = 1;
     }
     m = (manta_instance *)c[2];
+    me = manta_me_info.nxc <= 64 ? start_me(h) : NULL;
     for (kind = 0; kind < N_KINDS; ++kind) best[kind] = 1e300;
     /* the kinds interleaved, chunk by chunk, so each sees the same load; best chunk wins */
     for (rep = 0; rep < 40; ++rep) {
@@ -321,6 +349,14 @@ int main(int argc, char **argv) {
                 for (k = 0; k < chunk; ++k, ++i[kind])
                     if (step(c[kind], (double)i[kind] * md->dt, md->dt, fmi2True) != fmi2OK)
                         return 3;
+            } else if (kind == 6) {
+                /* a solver's right-hand side: set the time (the state stays), re-evaluate */
+                if (me == NULL) break;
+                for (k = 0; k < chunk; ++k, ++i[kind]) {
+                    if (me_set_time(me, 1e-7 * (double)(i[kind] % 1000)) != fmi2OK ||
+                        me_derivatives(me, dx, (size_t)manta_me_info.nxc) != fmi2OK)
+                        return 5;
+                }
             } else if (kind == 4) {
                 for (k = 0; k < chunk; ++k) manta_step(m->arg, m->res, m->iw, m->work, 0);
             } else {
@@ -456,6 +492,10 @@ def main(argv: list[str] | None = None) -> int:
               f" = tick {tick:.3f} + noise {noise:.3f} ({nw} normals, "
               f"{t_c['noise'] / nw:.1f} ns each) + the rest {rest:.3f} us")
         print(f"    floor: the tick alone, {tick:.3f} us; doStep / tick = {on / tick:.2f}")
+        if "me_derivatives" in t_c:
+            print(f"  ME: fmi2SetTime + fmi2GetDerivatives     {t_c['me_derivatives'] / 1000:8.3f} us"
+                  f"   (target <= 0.15 us; one evaluation of tick.dynamics, a quarter of "
+                  f"the RK4 tick's four)")
     else:
         print("  C loop                                   skipped: no C compiler")
     print(f"  export: {cold:.2f} s uncached, {warm:.2f} s cached (target <= 5 s)")

@@ -76,7 +76,8 @@ def run_export(args) -> int:
         report = export(world, output, dt=args.dt, model_identifier=args.model_identifier,
                         integrator=args.integrator, seed=args.seed, noise=not args.no_noise,
                         use_cache=not args.no_cache, fmi_version=args.fmi,
-                        platforms=args.platforms, kinds=args.kinds)
+                        platforms=args.platforms, kinds=args.kinds,
+                        fmi3_arrays=args.fmi3_arrays)
     except (ExportError, CompileError) as e:
         print(f"manta fmu export: {e}", file=sys.stderr)
         return 1

@@ -26,6 +26,7 @@ from typing import Sequence
 from . import build, codegen, model_description, model_exchange
 from .errors import ExportError, MissingCompilerError
 from .structure import model_structure
+from .fmi3_scalars import scalar_variables
 from .variables import VariableTable, build_table, fmi3_variables
 
 _C_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
@@ -126,11 +127,13 @@ def export_tick(tick, path, *, model_identifier: str | None = None,
                 model_name: str | None = None, description: str = "",
                 seed: int = 0, noise: bool = True, use_cache: bool = True,
                 fmi_version: int = 2, platforms: Sequence[str] | None = None,
-                kinds: Sequence[str] | str | None = None) -> ExportReport:
+                kinds: Sequence[str] | str | None = None,
+                fmi3_arrays: bool = True) -> ExportReport:
     """Write the FMU of `tick` to `path`; `seed`/`noise` are the defaults of noise_seed and
     noise_enabled (Sim's defaults: seed 0, noise on); `fmi_version` 2 (default) or 3;
     `kinds` the interfaces, "cs" and/or "me" (None: both, co-simulation only for a tick
-    without `dynamics`; fmu/model_exchange.py).
+    without `dynamics`; fmu/model_exchange.py); `fmi3_arrays=False` writes FMI 3.0 vectors as
+    scalars `name[i]` (fmu/fmi3_scalars.py).
     `platforms` names the `binaries/` folders to build (e.g. ["linux64", "win64"]); None builds
     the host's and every other platform whose cross compiler is installed (`report.not_built`
     says what to install)."""
@@ -147,11 +150,12 @@ def export_tick(tick, path, *, model_identifier: str | None = None,
     _check_platform()
     select_platforms(platforms, fmi_version=fmi_version)  # a wrong name fails before codegen
     table = build_table(tick, seed=seed, noise=noise)
-    me = model_exchange.me_parts(tick, table, kinds)
+    me = model_exchange.me_parts(tick, table, kinds, scalar=not fmi3_arrays)
     tick_files = {**codegen.render_tick(tick), **me.files}
     files, xml, guid = _render(tick, table, tick_files, ident=ident,
                                name=model_name or ident, description=description,
-                               seed=seed, noise=noise, fmi_version=fmi_version, me=me)
+                               seed=seed, noise=noise, fmi_version=fmi_version, me=me,
+                               fmi3_arrays=fmi3_arrays)
     binaries = build_binaries(files, ident, platforms=platforms, fmi_version=fmi_version,
                               use_cache=use_cache)
     c_files = codegen.c_sources(files)
@@ -180,7 +184,7 @@ def _slot_names(tick) -> dict[str, tuple[str, ...]]:
 
 
 def _render(tick, table: VariableTable, tick_files, *, ident, name, description, seed, noise,
-            fmi_version: int = 2, me=None):
+            fmi_version: int = 2, me=None, fmi3_arrays: bool = True):
     """(sources, modelDescription.xml, guid); the GUID hashes everything it describes."""
     structure = model_structure(tick)
     text = description or f"manta tick {ident}, dt = {float(tick.dt):g} s"
@@ -190,7 +194,8 @@ def _render(tick, table: VariableTable, tick_files, *, ident, name, description,
                                        noise_enabled=noise, seed=seed) + me.table_c
         if fmi_version == 3:
             return _render_fmi3(tick, table, structure, model_c, tick_files, ident=ident,
-                                name=name, guid=guid, description=text, me=me)
+                                name=name, guid=guid, description=text, me=me,
+                                fmi3_arrays=fmi3_arrays)
         files = codegen.all_sources(tick_files, model_c)
         xml = model_description.render(
             table, model_name=name, model_identifier=ident, guid=guid, description=text,
@@ -204,9 +209,9 @@ def _render(tick, table: VariableTable, tick_files, *, ident, name, description,
 
 
 def _render_fmi3(tick, table: VariableTable, structure, model_c: str, tick_files, *, ident,
-                 name, guid, description, me=None):
+                 name, guid, description, me=None, fmi3_arrays: bool = True):
     """FMI 3.0: the model table plus its array table, the FMI 3.0 wrapper, the arrays' XML."""
-    variables = fmi3_variables(tick, table)
+    variables = fmi3_variables(tick, table) if fmi3_arrays else scalar_variables(table)
     model_c += codegen.render_fmi3_table(table, variables)
     files = codegen.all_sources(tick_files, model_c, fmi_version=3)
     xml = model_description.render3(variables, table, model_name=name, model_identifier=ident,
@@ -286,7 +291,7 @@ def export(world, path, *, dt: float, model_identifier: str | None = None,
            model_name: str | None = None, description: str = "", integrator: str = "rk4",
            seed: int = 0, noise: bool = True, use_cache: bool = True,
            fmi_version: int = 2, platforms: Sequence[str] | None = None,
-           kinds: Sequence[str] | str | None = None) -> ExportReport:
+           kinds: Sequence[str] | str | None = None, fmi3_arrays: bool = True) -> ExportReport:
     """Compile `world` at `dt` with every promotable Parameter promoted, and export the FMU
     (FMI 2.0 by default, FMI 3.0 with `fmi_version=3`; co-simulation and model exchange in
     one archive by default, `kinds=("cs",)` or `("me",)` for one)."""
@@ -295,4 +300,5 @@ def export(world, path, *, dt: float, model_identifier: str | None = None,
     return export_tick(tick, path, model_identifier=model_identifier,
                        model_name=model_name,
                        description=description, seed=seed, noise=noise, use_cache=use_cache,
-                       fmi_version=fmi_version, platforms=platforms, kinds=kinds)
+                       fmi_version=fmi_version, platforms=platforms, kinds=kinds,
+                       fmi3_arrays=fmi3_arrays)

@@ -66,8 +66,9 @@ class MEInfo:
     arrays: tuple[ArrayVariable, ...]    # FMI 3.0, one per continuous state slot
 
 
-def me_info(tick, table: VariableTable) -> MEInfo:
-    """Derivative variables after noise_seed, noise_enabled and (FMI 3.0) time."""
+def me_info(tick, table: VariableTable, *, scalar: bool = False) -> MEInfo:
+    """Derivative variables after noise_seed, noise_enabled and (FMI 3.0) time; `scalar`:
+    FMI 3.0 derivatives one per component (fmu/fmi3_scalars.py)."""
     from manta.trace.layout import SlotRole
     first = table.n_real + 3
     xc = continuous_components(tick)
@@ -79,7 +80,11 @@ def me_info(tick, table: VariableTable) -> MEInfo:
                           range="der", index=i)
                  for k, i in enumerate(xc))
     arrays = []
-    for s in tick.state.slots:
+    if scalar:
+        arrays = [ArrayVariable(d.name, d.vr, "Float64", "local", "continuous", "calculated",
+                                None, unit=d.unit, description=d.description, range="der",
+                                index=d.index) for d in ders]
+    for s in (() if scalar else tick.state.slots):
         if SlotRole(s.role).is_continuous:
             arrays.append(ArrayVariable(DER.format(s.name), first + pos[s.offset], "Float64",
                                         "local", "continuous", "calculated", None, size=s.size,
@@ -97,11 +102,16 @@ def _der_unit(unit: str) -> str:
 
 
 def render_me_tick(tick) -> dict[str, str]:
-    """casadi's C for `manta_dynamics` (t, x, u, w, p) -> (xdot, x_discrete, y) and its forward
-    mode `manta_dynamics_fwd` (manta_me_tick.c)."""
+    """casadi's C for `manta_dynamics` (t, x, u, w, p) -> (xdot, x_discrete, y), its forward
+    mode `manta_dynamics_fwd`, and `manta_xdot` (t, x, u, w, p) -> xdot, the part of the graph
+    a solver's right-hand side needs (manta_me_tick.c)."""
     dyn = codegen._renamed(tick.dynamics, "manta_dynamics")
     fwd = codegen._renamed(dyn.forward(1), "manta_dynamics_fwd")
-    return codegen._generate(ME_C, "manta_metick_", [dyn, fwd])
+    args = [casadi.SX.sym(dyn.name_in(i), dyn.sparsity_in(i)) for i in range(dyn.n_in())]
+    xdot = casadi.Function("manta_xdot", args, [dyn.call(args)[0]],
+                           [dyn.name_in(i) for i in range(dyn.n_in())], ["xdot"],
+                           {"cse": True})
+    return codegen._generate(ME_C, "manta_metick_", [dyn, fwd, xdot])
 
 
 def render_me_table(tick, info: MEInfo | None) -> str:
@@ -112,7 +122,7 @@ def render_me_table(tick, info: MEInfo | None) -> str:
     tail = "#if defined(__GNUC__) && !defined(_WIN32)\n#pragma GCC visibility pop\n#endif\n"
     if info is None:
         return head + "const manta_me_model manta_me_info = {0, NULL, 0, NULL, NULL, NULL, " \
-                      "NULL, NULL, NULL};\n" + tail
+                      "NULL, NULL, NULL, NULL, NULL};\n" + tail
     nx = tick.state.size
     cont = [0] * nx
     for i in info.xc:
@@ -126,7 +136,8 @@ def render_me_table(tick, info: MEInfo | None) -> str:
             + codegen._c_array("int", "me_der_sizes", sizes, str)
             + f"const manta_me_model manta_me_info = {{{len(info.xc)}, me_xc, {info.first_der}, "
               "me_is_continuous, me_der_sizes, manta_dynamics, manta_dynamics_fwd,\n"
-              "    manta_dynamics_work, manta_dynamics_fwd_work};\n" + tail)
+              "    manta_dynamics_work, manta_dynamics_fwd_work, manta_xdot, manta_xdot_work};\n"
+            + tail)
 
 
 @dataclass(frozen=True)
@@ -202,17 +213,20 @@ def default_kinds(tick) -> tuple[str, ...]:
     return KINDS if getattr(tick, "dynamics", None) is not None else ("cs",)
 
 
-def me_parts(tick, table: VariableTable, kinds) -> MEParts:
+def me_parts(tick, table: VariableTable, kinds, *, scalar: bool = False) -> MEParts:
     kinds = check_kinds(default_kinds(tick) if kinds is None else kinds, tick)
     if "me" not in kinds:
         return MEParts(kinds, {}, render_me_table(tick, None), None, None)
-    info = me_info(tick, table)
+    info = me_info(tick, table, scalar=scalar)
     return MEParts(kinds, render_me_tick(tick), render_me_table(tick, info), info,
                    me_structure(tick, info))
 
 
 def add_kinds_option(parser) -> None:
-    """`--kinds cs,me` of `manta fmu export`: the interfaces in the archive (default both)."""
+    """`--kinds cs,me` of `manta fmu export`: the interfaces in the archive (default both),
+    and `--fmi3-arrays/--no-fmi3-arrays` (fmu/fmi3_scalars.py)."""
+    from .fmi3_scalars import add_arrays_option
+    add_arrays_option(parser)
     parser.add_argument("--kinds", default=None, metavar="cs,me",
                         help="interfaces of the FMU, comma-separated: cs (co-simulation), me "
                              "(model exchange); default: both, in one archive")

@@ -142,6 +142,8 @@ typedef struct {
     manta_eval_fn dynamics;         /* (t, x, u, w, p) -> (xdot, x_discrete, y) */
     manta_eval_fn dynamics_fwd;     /* its forward mode */
     manta_work_fn dynamics_work, dynamics_fwd_work;
+    manta_eval_fn xdot;             /* (t, x, u, w, p) -> xdot only: the solver's right side */
+    manta_work_fn xdot_work;
 } manta_me_model;
 
 extern const manta_me_model manta_me_info;
@@ -187,7 +189,7 @@ typedef struct {
     double *xd_next;        /* ME: discrete state update of the current tick, due at t_n+1 */
     /* ME scratch: xdot, x_discrete, y at (t, x), valid while me_valid; seeds of derivatives */
     double *me_xdot, *me_xdisc, *me_y, *me_seed, *me_sens;
-    int me_valid;
+    int me_valid;           /* 1: me_xdot is current, 2: all three are */
     int me_changed;         /* a set call changed a value (reset by manta_values_changed) */
     /* scratch for one tick */
     double *x_next, *y_fresh, *noise, *t_buf;

@@ -36,11 +36,12 @@ static void work_sizes(casadi_int *arg, casadi_int *res, casadi_int *iw, casadi_
                                         manta_outputs_fwd_work, manta_outputs_adj_work};
     size_t k;
     *arg = *res = *iw = *w = 0;
-    for (k = 0; k < sizeof fns / sizeof fns[0] + 2; ++k) {
+    const manta_work_fn me_fns[] = {manta_me_info.dynamics_work, manta_me_info.dynamics_fwd_work,
+                                    manta_me_info.xdot_work};
+    const size_t n_cs = sizeof fns / sizeof fns[0];
+    for (k = 0; k < n_cs + 3; ++k) {
         casadi_int a, r, i, ww;
-        manta_work_fn fn = k < sizeof fns / sizeof fns[0] ? fns[k]
-                           : k == sizeof fns / sizeof fns[0] ? manta_me_info.dynamics_work
-                                                             : manta_me_info.dynamics_fwd_work;
+        manta_work_fn fn = k < n_cs ? fns[k] : me_fns[k - n_cs];
         if (fn == NULL) continue;
         fn(&a, &r, &i, &ww);
         if (a > *arg) *arg = a;

@@ -67,7 +67,7 @@ void manta_me_values_changed(manta_instance *m, int restored) {
 /* xdot, x_discrete and y at (t_me, x, u, noise block n + 1, p), once per change. */
 static int evaluate(manta_instance *m, const char *fn) {
     const manta_model *md = &manta_model_info;
-    if (m->me_valid) return 1;
+    if (m->me_valid & 2) return 1;
     sync_unrated_inputs(m);
     manta_bind_args(m, m->s.t_me, m->noise);
     m->res[0] = m->me_xdot;
@@ -79,7 +79,22 @@ static int evaluate(manta_instance *m, const char *fn) {
         return 0;
     }
     (void)md;
-    m->me_valid = 1;
+    m->me_valid = 3;
+    return 1;
+}
+
+/* xdot alone (manta_xdot: the graph's derivative part), for the solver's right-hand side. */
+static int evaluate_xdot(manta_instance *m, const char *fn) {
+    if (m->me_valid & 1) return 1;
+    sync_unrated_inputs(m);
+    manta_bind_args(m, m->s.t_me, m->noise);
+    m->res[0] = m->me_xdot;
+    if (manta_me_info.xdot(m->arg, m->res, m->iw, m->work, 0) != 0) {
+        manta_log(m, fmi2Error, "logStatusError", "%s: the derivatives at t = %.17g failed to "
+                  "evaluate.", fn, m->s.t_me);
+        return 0;
+    }
+    m->me_valid |= 1;
     return 1;
 }
 
@@ -209,7 +224,7 @@ fmi2Status manta_me_derivatives(manta_instance *m, const char *fn, double dx[], 
     if (!is_me(m, fn) || !manta_allowed(m, fn, ME_LIVE | P(INIT_MODE) | P(TERMINATED)) ||
         !check_n(m, fn, n, dx))
         return fmi2Error;
-    if (!ensure_live(m, fn) || !evaluate(m, fn)) return fmi2Error;
+    if (!ensure_live(m, fn) || !evaluate_xdot(m, fn)) return fmi2Error;
     for (i = 0; i < n; ++i) dx[i] = m->me_xdot[xc[i]];
     return fmi2OK;
 }
@@ -239,7 +254,7 @@ fmi2Status manta_me_get_der(manta_instance *m, const char *fn, fmi2ValueReferenc
                   "instance is co-simulation.", fn, "a state derivative");
         return fmi2Error;
     }
-    if (!ensure_live(m, fn) || !evaluate(m, fn)) return fmi2Error;
+    if (!ensure_live(m, fn) || !evaluate_xdot(m, fn)) return fmi2Error;
     *value = m->me_xdot[manta_me_info.xc[k]];
     return fmi2OK;
 }

@@ -149,6 +149,20 @@
 #define manta_dynamics_fwd_sparsity_out MANTA_PREFIXED(manta_dynamics_fwd_sparsity_out)
 #define manta_dynamics_fwd_work MANTA_PREFIXED(manta_dynamics_fwd_work)
 #define manta_dynamics_fwd_work_bytes MANTA_PREFIXED(manta_dynamics_fwd_work_bytes)
+#define manta_xdot MANTA_PREFIXED(manta_xdot)
+#define manta_xdot_checkout MANTA_PREFIXED(manta_xdot_checkout)
+#define manta_xdot_release MANTA_PREFIXED(manta_xdot_release)
+#define manta_xdot_incref MANTA_PREFIXED(manta_xdot_incref)
+#define manta_xdot_decref MANTA_PREFIXED(manta_xdot_decref)
+#define manta_xdot_n_in MANTA_PREFIXED(manta_xdot_n_in)
+#define manta_xdot_n_out MANTA_PREFIXED(manta_xdot_n_out)
+#define manta_xdot_default_in MANTA_PREFIXED(manta_xdot_default_in)
+#define manta_xdot_name_in MANTA_PREFIXED(manta_xdot_name_in)
+#define manta_xdot_name_out MANTA_PREFIXED(manta_xdot_name_out)
+#define manta_xdot_sparsity_in MANTA_PREFIXED(manta_xdot_sparsity_in)
+#define manta_xdot_sparsity_out MANTA_PREFIXED(manta_xdot_sparsity_out)
+#define manta_xdot_work MANTA_PREFIXED(manta_xdot_work)
+#define manta_xdot_work_bytes MANTA_PREFIXED(manta_xdot_work_bytes)
 #endif
 
 #endif

@@ -330,3 +330,27 @@ def test_cs_instance_refuses_me_calls_with_a_message(ball_fmu, ctypes_host):
     assert h.lib.fmi2GetDerivatives(c, buf, 13) == ctypes_host.ERROR
     assert any("model-exchange function" in m for _, m in h.messages)
     h.lib.fmi2FreeInstance(c)
+
+
+def test_cli_kinds_and_fmi3_arrays(tmp_path, capsys):
+    from fmu.cli import main
+    model = tmp_path / "ball.py"
+    model.write_text(
+        "from manta import Craft, GravityField, World\n"
+        "from manta.parts import Mass\n\n\n"
+        "def build():\n"
+        "    w = World()\n"
+        "    w.add(GravityField(g=(0.0, 0.0, -9.81)))\n"
+        "    c = w.add(Craft('ball', position=(0.0, 0.0, 100.0)))\n"
+        "    c.add(Mass('body', mass=0.5, moi=(0.002, 0.002, 0.002)))\n"
+        "    return w\n")
+    out = tmp_path / "ball.fmu"
+    assert main(["fmu", "export", str(model), "-o", str(out), "--dt", "0.01", "--kinds", "me",
+                 "--fmi", "3", "--no-fmi3-arrays", "--platforms", "x86_64-linux"]) == 0
+    assert "FMI 3.0 model exchange" in capsys.readouterr().out
+    md = read_model_description(str(out))
+    assert md.coSimulation is None and md.modelExchange is not None
+    assert "ball.position[3]" in {v.name for v in md.modelVariables}
+    assert main(["fmu", "export", str(model), "-o", str(out), "--dt", "0.01",
+                 "--kinds", "cs,xx"]) == 1
+    assert "kinds" in capsys.readouterr().err
