@@ -73,7 +73,10 @@ static void run(const char *token, double dt, fmi3ValueReference out, size_t n_o
                                        NULL) == NULL, 1);
     EXPECT(fmi3InstantiateCoSimulation("h", token, "", 0, 0, 1, 0, NULL, 0, NULL, logger,
                                        NULL) == NULL, 1);
-    EXPECT(fmi3InstantiateModelExchange("h", token, "", 0, 0, NULL, logger) == NULL, 1);
+    {   /* model exchange: NULL for a co-simulation-only FMU; its calls: test_c_fuzz_me.py */
+        fmi3Instance me = fmi3InstantiateModelExchange("h", token, "", 0, 0, NULL, logger);
+        if (me != NULL) fmi3FreeInstance(me);
+    }
     free(blob);
     free(y);
     free(seed);

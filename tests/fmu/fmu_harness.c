@@ -68,8 +68,11 @@ static void run(const char *guid, unsigned n_real, double dt, const fmi2Callback
     fmi2FreeInstance(c);
     EXPECT(fmi2Instantiate("h", fmi2CoSimulation, "{wrong}", "", cb, fmi2False, fmi2False) ==
                NULL, 1);
-    EXPECT(fmi2Instantiate("h", fmi2ModelExchange, guid, "", cb, fmi2False, fmi2False) == NULL,
-           1);
+    {   /* model exchange: NULL for a co-simulation-only FMU; its calls: test_c_fuzz_me.py */
+        fmi2Component me = fmi2Instantiate("h", fmi2ModelExchange, guid, "", cb, fmi2False,
+                                           fmi2False);
+        if (me != NULL) fmi2FreeInstance(me);
+    }
     free(blob);
     free(vr);
     free(v);

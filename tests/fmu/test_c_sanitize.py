@@ -20,7 +20,7 @@ def test_fmi_calls_are_clean_under_sanitizers(which, request, tmp_path):
     with zipfile.ZipFile(path) as zf:
         zf.extractall(tmp_path)
     md = read_model_description(str(path))
-    n_real = sum(v.type == "Real" for v in md.modelVariables)
+    n_real = sum(v.type == "Real" and v.derivative is None for v in md.modelVariables)  # no der()
     sources = md.buildConfigurations[0].sourceFileSets[0].sourceFiles
     step = md.defaultExperiment.stepSize
     out = sanitized_run(tmp_path, HARNESS, sources, [md.guid, str(n_real), str(step)])

@@ -35,7 +35,8 @@ def test_every_example_exports_a_valid_fmu_that_matches_sim(example: Path, quad_
     h = ctypes_host.FMU(ctypes_host.unzip(str(path), str(tmp_path / "x")))
     c = h.instantiate()
     assert h.start(c, {"noise_seed": 4}) == 0, h.messages
-    vrs = [h.md.vr(n) for n in h.md.names("output") + h.md.names("local")]
+    states = [n for n in h.md.names("local") if not n.startswith("der(")]  # der: model exchange
+    vrs = [h.md.vr(n) for n in h.md.names("output") + states]
     got = []
     for k in range(STEPS):
         assert h.do_step(c, k * DT, DT) == 0, h.messages
