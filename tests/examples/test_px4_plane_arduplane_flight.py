@@ -4,39 +4,33 @@ for a plain plane, Tools/autotest/models/plane.parm, and examples/ardupilot_plan
 takeoff from the runway, a loiter, a circuit and a landing, driven by
 examples/px4_plane_mission.py, the commands of docs/sitl.md. One flight, shared by the tests;
 each checks manta's truth, not only what ArduPlane says. Skips without an ArduPlane SITL binary
-(MANTA_ARDUPLANE, or the build the skip message names)."""
+(MANTA_ARDUPLANE, or arduplane on PATH: tests/support/peers.py)."""
 from __future__ import annotations
 
 import math
 import os
 import socket
-from pathlib import Path
 
 import numpy as np
 import pytest
+from peers import require
 from plane_flight import (PLANE, assert_landed, assert_took_off_and_flew_the_mission, fly_mission,
                           port_free)
 
 MAP = PLANE.with_name("ardupilot_plane.toml")
 PARAMS = PLANE.with_name("ardupilot_plane.parm")
 INSTANCE = 3                    # -I 3: JSON UDP 9032, ground station TCP 5790
-BUILD = ("in an ardupilot checkout (with its submodules), `./waf configure --board sitl && "
-         "./waf plane` (then MANTA_ARDUPLANE=build/sitl/bin/arduplane)")
-
-
-def arduplane() -> Path:
-    for candidate in (os.environ.get("MANTA_ARDUPLANE"),
-                      "/work/peers/ardupilot/build/sitl/bin/arduplane"):
-        if candidate and Path(candidate).is_file():
-            return Path(candidate)
-    pytest.skip(f"no ArduPlane SITL binary; build one: {BUILD}")
 
 
 @pytest.fixture(scope="module")
 def flight(tmp_path_factory):
     """One mission flown by ArduPlane: (the ground station's summary, manta's flight log)."""
-    binary = arduplane()
+    binary = require("arduplane").resolve()   # MANTA_ARDUPLANE, then arduplane on PATH
     defaults = binary.parents[3] / "Tools" / "autotest" / "models" / "plane.parm"
+    if not defaults.is_file():
+        pytest.fail(f"{binary} is not in an ardupilot checkout's build/sitl/bin/ (no "
+                    f"{defaults}): point MANTA_ARDUPLANE at the arduplane that checkout built",
+                    pytrace=False)
     if not port_free(9002 + 10 * INSTANCE, socket.SOCK_DGRAM) or not port_free(
             5760 + 10 * INSTANCE):
         pytest.skip(f"ArduPilot instance {INSTANCE}'s ports are taken")

@@ -3,17 +3,17 @@ PX4_SIM_MODEL=gazebo-classic_plane (airframe 1030, its defaults) takes off from 
 climbs to MIS_TAKEOFF_ALT, loiters, flies a circuit and lands on the mission's NAV_LAND, driven
 by the ground station examples/px4_plane_mission.py: the three commands docs/sitl.md gives, in
 one flight (about a minute of wall time at --speed max) that every test here reads. Skips
-without a PX4 SITL build (MANTA_PX4_BUILD, or the one the skip message names)."""
+without a PX4 SITL build (MANTA_PX4_BUILD, or px4 on PATH: tests/support/peers.py)."""
 from __future__ import annotations
 
 import math
 import os
 import socket
-from pathlib import Path
 
 import numpy as np
 import pytest
 import px4_plane as P
+from peers import require
 from plane_flight import (PLANE, assert_landed, assert_took_off_and_flew_the_mission, fly_mission,
                           port_free)
 
@@ -23,23 +23,11 @@ INSTANCE = 3                    # PX4 -i 3: simulator TCP 4563, ground station U
 #: does not follow the step to the field's altitude but slews to it at FW_T_CLMB_R_SP (3 m/s),
 #: 163 s at PX4's default 488 m; at 0 m there is no step (docs/sitl.md)
 HOME = "47.397742,8.545594,0"
-BUILD = ("in PX4-Autopilot, `make px4_sitl` (then MANTA_PX4_BUILD=build/px4_sitl_default), "
-         "or the leaner board of docs/sitl.md's fixed-wing section in /work/peers/px4: "
-         "`cmake -S . -B build/px4_sitl_manta -G Ninja -DCONFIG=px4_sitl_manta && ninja -C "
-         "build/px4_sitl_manta`")
-
-
-def px4_build() -> Path:
-    for candidate in (os.environ.get("MANTA_PX4_BUILD"), "/work/peers/px4/build/px4_sitl_manta",
-                      "/work/peers/px4/build/px4_sitl_default"):
-        if candidate and (Path(candidate) / "bin" / "px4").is_file():
-            return Path(candidate)
-    pytest.skip(f"no PX4 SITL binary; build one: {BUILD}")
 
 
 @pytest.fixture(scope="module")
 def px4_flight(tmp_path_factory):
-    build = px4_build()
+    build = require("px4")          # MANTA_PX4_BUILD, then px4 on PATH
     # the simulator's TCP port is free again once its session has begun; PX4's ground-station
     # UDP port stays bound for the whole flight (a second instance 3 would fly it too)
     if not port_free(4560 + INSTANCE) or not port_free(18570 + INSTANCE, socket.SOCK_DGRAM):

@@ -1,42 +1,31 @@
-"""Cross toolchains and emulators for the FMU platform tests: find them, or skip with the
-command that installs them (`.ci/run` installs them in CI), build the C driver, run it."""
+"""Cross toolchains and emulators for the FMU platform tests: find them (tests/support/peers.py),
+or skip with the command that installs them (`.ci/run` installs them in CI), build the C driver,
+run it."""
 from __future__ import annotations
 
 import math
 import os
-import shutil
 import subprocess
 import zipfile
 from pathlib import Path
 
-import pytest
+import peers
 
 DRIVERS = {v: Path(__file__).resolve().parent / "drivers" / f"fmi{v}_driver.c" for v in (2, 3)}
 DRIVER = DRIVERS[2]
 AARCH64_SYSROOT = "/usr/aarch64-linux-gnu"
-INSTALL = {  # tool -> the Debian package that provides it
-    "x86_64-w64-mingw32-gcc": "gcc-mingw-w64-x86-64",
-    "aarch64-linux-gnu-gcc": "gcc-aarch64-linux-gnu libc6-dev-arm64-cross",
-    "qemu-aarch64": "qemu-user",
-    "wine64": "wine64",
-}
 
 
 def require(tool: str) -> str:
-    """The tool's path, or skip naming the apt-get command (as root) that installs it."""
-    found = shutil.which(tool)
-    if tool == "wine64" and not found and os.access("/usr/lib/wine/wine64", os.X_OK):
-        found = "/usr/lib/wine/wine64"  # Debian's wine64 package keeps its launcher there
-    if not found:
-        pytest.skip(f"{tool} is not installed: `apt-get install {INSTALL[tool]}` "
-                    f"(bash .ci/run does it in CI)")
-    return found
+    """The tool's path (tests/support/peers.py: its variable, then PATH), or skip naming the
+    command that installs it."""
+    return str(peers.require(tool))
 
 
 def wine_env(tmp_path: Path) -> dict[str, str]:
     """The environment for wine: quiet, no Mono/Gecko install prompt (it would wait for a
     click on a headless machine), and `wine64` on PATH (fmpy's remoting runs `wine64`)."""
-    wine64 = require("wine64")
+    wine64 = require("wine")
     bin_dir = tmp_path / "wine-bin"
     bin_dir.mkdir(exist_ok=True)
     if not (bin_dir / "wine64").exists():

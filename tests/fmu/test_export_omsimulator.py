@@ -5,8 +5,6 @@ nothing else breaks, so the FMI 3.0 run here uses a tick whose slots are all sca
 from __future__ import annotations
 
 import csv
-import os
-import shutil
 import subprocess
 from pathlib import Path
 
@@ -16,22 +14,8 @@ import pytest
 
 from fmu_fake_tick import FakeTick
 from fmu_reference import Reference
+from peers import require
 from manta.trace.layout import Layout, Slot
-
-BUILD = ("fetch github:OpenModelica/OMSimulator (late 2025, with its 3rdParty submodule) into "
-         "/work/peers/OMSimulator, then `cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release "
-         "-DCMAKE_INSTALL_PREFIX=install -DOMS_ENABLE_TESTSUITE=OFF -DOMS_ENABLE_PIP=OFF "
-         "-DOMS_ENABLE_OMSimulatorGui=OFF && cmake --build build --target install`, or set "
-         "MANTA_OMSIMULATOR to the OMSimulator binary")
-
-
-def _omsimulator() -> str:
-    for candidate in (os.environ.get("MANTA_OMSIMULATOR"),
-                      "/work/peers/OMSimulator/install/bin/OMSimulator",
-                      shutil.which("OMSimulator")):
-        if candidate and Path(candidate).is_file():
-            return candidate
-    pytest.skip(f"OMSimulator not found; build it: {BUILD}")
 
 
 def scalar_tick(dt: float = 0.01) -> FakeTick:
@@ -85,7 +69,7 @@ def _reference(tick, steps: int) -> np.ndarray:
 @pytest.mark.parametrize("fmi_version", [2, 3])
 def test_omsimulator_runs_the_scalar_fmu_like_the_reference(fmi_version, tmp_path):
     import fmu
-    exe = _omsimulator()
+    exe = str(require("omsimulator"))
     tick = scalar_tick()
     path = tmp_path / f"sc{fmi_version}.fmu"
     fmu.export_tick(tick, path, fmi_version=fmi_version)
@@ -101,7 +85,7 @@ def test_omsimulator_runs_the_scalar_fmu_like_the_reference(fmi_version, tmp_pat
 
 
 def test_omsimulator_runs_the_fmi2_oscillator(osc_fmu, osc_tick, tmp_path):
-    exe = _omsimulator()
+    exe = str(require("omsimulator"))
     got, _ = _run(exe, Path(osc_fmu), tmp_path, stop=1.0, dt=osc_tick.dt)
     want = _reference(osc_tick, 100)
     for j, name in enumerate(osc_tick.output.component_names()):
@@ -109,7 +93,7 @@ def test_omsimulator_runs_the_fmi2_oscillator(osc_fmu, osc_tick, tmp_path):
 
 
 def test_omsimulator_array_reads_are_refused_with_a_message(osc_fmu3, tmp_path):
-    exe = _omsimulator()
+    exe = str(require("omsimulator"))
     proc = subprocess.run([exe, str(osc_fmu3), "--mode=cs", "--stopTime=0.05",
                            "--stepSize=0.01", f"--resultFile={tmp_path / 'x.csv'}"],
                           capture_output=True, text=True, timeout=120, cwd=tmp_path)

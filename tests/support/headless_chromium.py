@@ -6,16 +6,15 @@ import asyncio
 import base64
 import json
 import re
-import shutil
 import subprocess
 import time
 import urllib.request
 from pathlib import Path
 from typing import Callable
 
+import peers
 from peer_process import stop
 
-INSTALL = "apt-get install -y chromium   (Debian's headless-capable Chromium)"
 FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
          "--disable-component-update", "--disable-sync", "--no-first-run",
          "--enable-unsafe-swiftshader", "--use-angle=swiftshader",
@@ -24,7 +23,9 @@ FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-background-ne
 
 
 def find_chromium() -> str | None:
-    return shutil.which("chromium") or shutil.which("chromium-browser")
+    """Chromium from $MANTA_CHROMIUM, then PATH (tests/support/peers.py); None without it."""
+    found = peers.find("chromium")
+    return None if found is None else str(found)
 
 
 def _devtools_port(proc: subprocess.Popen, timeout: float) -> int:
@@ -84,7 +85,7 @@ def screenshot(url: str, png: Path, *, profile: Path, done: Callable[[Path], boo
     last screenshot stays in `png`)."""
     exe = find_chromium()
     if exe is None:
-        raise FileNotFoundError(f"no chromium on PATH: {INSTALL}")
+        raise FileNotFoundError(f"no Chromium: {peers.peer('chromium').hint()}")
     proc = subprocess.Popen([exe, *FLAGS, f"--user-data-dir={profile}",
                              "--remote-debugging-address=127.0.0.1",
                              "--remote-debugging-port=0", "about:blank"],

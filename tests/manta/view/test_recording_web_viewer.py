@@ -16,7 +16,8 @@ import pytest
 
 pytest.importorskip("rerun", reason="pip install 'manta[view]' (or pip install rerun-sdk)")
 
-from headless_chromium import INSTALL, find_chromium, screenshot  # noqa: E402
+from headless_chromium import screenshot  # noqa: E402
+from peers import require  # noqa: E402
 from rrd_read import rerun_process  # noqa: E402
 
 from manta.cli import main  # noqa: E402
@@ -60,9 +61,7 @@ def viewer_drew_the_recording(png: Path) -> bool:
 
 
 def test_view_web_viewer_renders_a_run(tmp_path):
-    chromium = find_chromium()
-    if chromium is None:
-        pytest.skip(f"needs Chromium: {INSTALL}")
+    require("chromium")                 # MANTA_CHROMIUM, then chromium on PATH
     rrd = tmp_path / "run.rrd"
     assert main(["run", str(ROOT / "examples" / "quadrotor.py"), "--duration", "3", "--dt",
                  "0.04", "--no-plot", "--rrd", str(rrd)]) == 0  # small: quick to load
