@@ -174,7 +174,7 @@ def render_model(tick, table: VariableTable, *, model_identifier: str, guid: str
                  noise_enabled: bool = True, seed: int = 0) -> str:
     """manta_model.c: sizes, defaults, rates, sigma and names of one model."""
     dt = float(tick.dt)
-    so3 = [s.offset for s in tick.state.slots if s.kind == "SO3"]
+    so3 = [s.offset for s in tick.state.slots if s.manifold.is_rotation]
     reals = [v for v in table.variables if v.type == "Real"]
     u_runs = rate_runs(expand_rates(tick.inputs.slots))
     y_runs = rate_runs(expand_rates(tick.output.slots))

@@ -53,7 +53,7 @@ def _so3_blocks(tick) -> dict[int, range]:
     """state component -> the four components of its quaternion block (normalised at start)."""
     blocks: dict[int, range] = {}
     for s in tick.state.slots:
-        if s.kind == "SO3":
+        if s.manifold.is_rotation:
             for i in range(s.offset, s.offset + 4):
                 blocks[i] = range(s.offset, s.offset + 4)
     return blocks

@@ -9,7 +9,7 @@ import numpy as np
 import scipy.linalg
 
 from ..estimation import tangent as tg
-from ..trace.layout import Layout
+from ..trace.layout import Layout, SlotRole
 from ._model import linearize, pack, tick_of, weights
 
 if TYPE_CHECKING:
@@ -88,7 +88,7 @@ def lqr(world: World, state: Mapping[str, Any], inputs: Mapping[str, Any], Q: An
 
 def _chosen(tl: Layout, states: Iterable[str] | None, who: str) -> list[str]:
     if states is None:
-        return [s.name for s in tl.slots if s.role != "random_walk"]
+        return [s.name for s in tl.slots if s.role != SlotRole.RANDOM_WALK]
     chosen = list(states)
     bad = [n for n in chosen if n not in tl]
     if bad or not chosen:

@@ -7,6 +7,7 @@ import casadi as ca
 import numpy as np
 
 from ..estimation import tangent as tg
+from ..trace.layout import SlotRole
 from ._model import pack
 
 if TYPE_CHECKING:
@@ -85,7 +86,7 @@ def _residual_function(tick: Tick, names: list[str], free: list[str]) -> tuple[c
     x = tg.chart(tick.state, x0, dx)
     x_next = tick.step(0.0, x, u, ca.DM.zeros(tick.noise.size), p)[0]
     rate = tg.minus(tick.state, x_next, x) / tick.dt
-    keep = [i for s in tl.slots if s.role != "rigid.position"
+    keep = [i for s in tl.slots if s.role != SlotRole.RIGID_POSITION
             for i in range(s.offset, s.offset + s.size)]
     rate = rate[keep]
     fn = ca.Function("trim_res", [theta, x0, u0, p], [rate, ca.jacobian(rate, theta)])
@@ -131,7 +132,7 @@ def _moving(tick: Tick, r: np.ndarray) -> dict[str, float]:
     tl = tg.tangent_layout(tick.state)
     moving, off = {}, 0
     for s in tl.slots:
-        if s.role == "rigid.position":
+        if s.role == SlotRole.RIGID_POSITION:
             continue
         v = float(np.max(np.abs(r[off:off + s.size])))
         off += s.size

@@ -232,7 +232,7 @@ class EKF:
         if k is None:
             fn, m = self._raw_update(h)
             k = self._kernel(fn, _UPDATE, z_args=(5,), groups=((2, 3, 4),))
-            k.m, k.name = m, h if isinstance(h, str) else meas._name(h)
+            k.m, k.name = m, h if isinstance(h, str) else meas.function_name(h)
             self._updates[h] = k
         return k
 

@@ -32,21 +32,23 @@ def traced_expr(tick: Tick, h: Callable, s: dict[str, Any]) -> Any:
     try:
         y = h(view)
     except Exception as e:  # the user's function: say which call failed and why
-        raise type(e)(f"EKF.update: tracing the measurement function {_name(h)} failed: {e}. "
-                      f"It is called with a dict of casadi nodes keyed by slot name (states, "
-                      f"inputs, parameters and 't').") from e
+        raise type(e)(f"EKF.update: tracing the measurement function {function_name(h)} "
+                      f"failed: {e}. It is called with a dict of casadi nodes keyed by slot "
+                      f"name (states, inputs, parameters and 't').") from e
     y = getattr(y, "sx", y)
     if isinstance(y, (list, tuple)):
         y = ca.vertcat(*[getattr(v, "sx", v) for v in y])
     y = ca.SX(y) if not isinstance(y, ca.SX) else y
     if y.numel() == 0 or not ca.depends_on(y, s["x"]):
-        raise ValueError(f"EKF.update: the measurement function {_name(h)} does not depend on "
-                         f"the state; it must return an expression of the state slots it is "
-                         f"given (e.g. lambda s: s['quad.position'][2]).")
+        raise ValueError(f"EKF.update: the measurement function {function_name(h)} does not "
+                         f"depend on the state; it must return an expression of the state slots "
+                         f"it is given (e.g. lambda s: s['quad.position'][2]).")
     return ca.reshape(y, y.numel(), 1)
 
 
-def _name(h: Any) -> str:
+def function_name(h: Any) -> str:
+    """How messages (and an update kernel's name) call a measurement function `h`: its
+    qualified name, else its repr."""
     return getattr(h, "__qualname__", None) or repr(h)
 
 

@@ -200,7 +200,7 @@ def manifold_for(kind: str | Manifold | None, size: int) -> Manifold:
         return R1Manifold() if size == 1 else RnManifold(size)
     if kind in BY_KIND and BY_KIND[kind].ambient_dim == size:
         return BY_KIND[kind]
-    return R1Manifold() if size == 1 and kind in (None, "", "R1") else RnManifold(size)
+    return R1Manifold() if size == 1 and not kind else RnManifold(size)
 
 
 @dataclass(frozen=True, eq=False)

@@ -17,7 +17,7 @@ from ..ir.errors import tracing_part
 from ..ir.frames import CraftFrame, WorldFrame, frame_name
 from ..ir.values import Scalar, Vec3, quat_mul
 from ..ir.wrench import Wrench
-from ..ir.manifold import Manifold, manifold_for
+from ..ir.manifold import Manifold, R1Manifold, R3Manifold, manifold_for
 from .layout import Layout, Slot, SlotRole
 from ..parts._declarations import PartUpdate, SynthesizedNoise
 from ..parts.articulation.joint import ArticulatedJoint
@@ -258,10 +258,13 @@ class Trace:
         return self.kin[name]
 
 
-def _as_value(sx: Any, kind: str, frame: type) -> Any:
-    if kind == "R1" or sx.numel() == 1:
+def _as_value(sx: Any, manifold: Manifold | None, frame: type) -> Any:
+    """What a part reads for a slot's node: a Scalar on R1 (or of one component), a Vec3 in
+    `frame` on R3 (or of three), the node itself otherwise. The manifold is asked by its type,
+    never by its kind string (docs/interfaces.md)."""
+    if isinstance(manifold, R1Manifold) or sx.numel() == 1:
         return Scalar(sx)
-    if kind == "R3" or sx.numel() == 3:
+    if isinstance(manifold, R3Manifold) or sx.numel() == 3:
         return Vec3[frame](sx)
     return sx
 
@@ -280,15 +283,15 @@ def bound(entry: PartEntry, trace: Trace) -> Iterator[None]:
 
     for k, d in part.state_declarations().items():
         sx = trace.state[f"{q}.{k}"]
-        bind(k, sx if d.manifold.is_rotation else _as_value(sx, d.manifold.kind,
+        bind(k, sx if d.manifold.is_rotation else _as_value(sx, d.manifold,
                                                               d.frame or CraftFrame))
     for k in part.input_declarations():
-        bind(k, _as_value(trace.inputs[f"{q}.{k}"], "", CraftFrame))
+        bind(k, _as_value(trace.inputs[f"{q}.{k}"], None, CraftFrame))
     for k, d in part.noise_declarations().items():
         bind(k, _noise_signal(entry, trace, k, d))
     for k in entry.promoted:
         d = part.parameter_declarations()[k]
-        bind(k, _as_value(trace.params[f"{q}.{k}"], d.manifold.kind,
+        bind(k, _as_value(trace.params[f"{q}.{k}"], d.manifold,
                           getattr(d.manifold, "frame", None) or CraftFrame))
     token = tracing_part.set(q)
     try:
