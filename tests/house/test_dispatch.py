@@ -5,8 +5,8 @@ role is a `SlotRole`). Over the sources of manta, fmu and bridge (ast, not text)
 - a manifold kind compared as a string: an expression named `kind` (`s.kind`, `kind`,
   `str(s.kind)`) compared with a string literal that is a manifold's kind ("R1", "R3", "SO3",
   "Rn"): ask the manifold (`s.manifold.is_rotation`, `isinstance(m, R3Manifold)`) instead;
-- a role compared as a string: an expression named `role` compared with a string literal: use
-  `SlotRole.<MEMBER>`;
+- a role compared as a string: an expression named `role` compared with a string literal that
+  is a `SlotRole` value ("rigid.position", "random_walk", ...): use `SlotRole.<MEMBER>`;
 - a private name imported from another module (`from .codegen import _renamed`; a private
   module itself, `from . import _deprecated`, is a module's own business);
 - a private attribute read off another object (`meas._name`) where the module itself defines
@@ -15,7 +15,7 @@ role is a `SlotRole`). Over the sources of manta, fmu and bridge (ast, not text)
   namedtuple API (`_make`, `_replace`, `_asdict`, `_fields`).
 
 What is left, on purpose, is in ALLOWED with its reason; an entry that no longer matches
-anything fails too, so the list only shrinks."""
+anything fails too, so the list only shrinks (PENDING holds what other work removes)."""
 from __future__ import annotations
 
 import ast
@@ -24,6 +24,7 @@ from pathlib import Path
 import pytest
 
 from manta.ir import manifold as manifold_module
+from manta.trace.layout import SlotRole
 
 ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = ("manta", "fmu", "bridge")
@@ -31,6 +32,8 @@ PACKAGES = ("manta", "fmu", "bridge")
 #: every manifold kind string (the registry's classes, not a copy of their names)
 KINDS = frozenset(c.kind for c in vars(manifold_module).values()
                   if isinstance(c, type) and issubclass(c, manifold_module.Manifold) and c.kind)
+#: every role a slot has (SlotRole's values, the empty NONE left out)
+ROLES = frozenset(r.value for r in SlotRole if r.value)
 NAMEDTUPLE_API = frozenset({"_make", "_replace", "_asdict", "_fields", "_field_defaults"})
 
 #: "<file>: <what the rule reports>" -> why it stays
@@ -42,7 +45,11 @@ ALLOWED: dict[str, str] = {
         "ctypes' scalar types have no public common base to type a buffer against",
     "manta/runtime/c_step.py: reads ctypes._SimpleCData":
         "ctypes' scalar types have no public common base to type a buffer against",
-    # issue 29 item 6, engineers A and D: delete each entry when its change lands
+}
+#: reaches that work on other branches removes (issue 29 item 6: A's and D's parts); allowed
+#: until then, and not required to match (the branches land in any order): delete each entry
+#: once its change is on main
+PENDING: dict[str, str] = {
     "manta/stepping/sim.py: reads ev._eval": "issue 29 item 6 (A): ev._eval gets a public name",
     "fmu/structure.py: imports _renamed from .codegen":
         "issue 29 item 6 (A): the renaming moves to a public home shared with the runtime",
@@ -83,8 +90,8 @@ def string_dispatches(tree: ast.AST) -> list[tuple[int, str]]:
         if any(_named(o, "kind") for o in operands) and KINDS & set(literals):
             found.append((node.lineno, f"compares a manifold kind with "
                                        f"{sorted(KINDS & set(literals))}"))
-        if any(_named(o, "role") for o in operands) and literals:
-            found.append((node.lineno, f"compares a role with {sorted(literals)}"))
+        if any(_named(o, "role") for o in operands) and ROLES & set(literals):
+            found.append((node.lineno, f"compares a role with {sorted(ROLES & set(literals))}"))
     return found
 
 
@@ -156,13 +163,14 @@ def _problems() -> tuple[list[str], set[str]]:
             key = f"{rel}: {what}"
             if key in ALLOWED:
                 used.add(key)
-            else:
+            elif key not in PENDING:
                 problems.append(f"{rel}:{line}: {what}")
     return problems, used
 
 
-def test_kinds_come_from_the_manifold_registry():
+def test_kinds_and_roles_come_from_their_registries():
     assert {"R1", "R3", "SO3", "Rn"} <= KINDS
+    assert {"rigid.position", "random_walk", "white"} <= ROLES and "" not in ROLES
 
 
 def test_no_string_dispatch_and_no_private_reach():
@@ -182,7 +190,7 @@ def test_every_allowed_reach_is_still_there():
 @pytest.mark.parametrize("code, expected", [
     ('if s.kind == "SO3": pass', 1), ('x = kind in ("R1", "R3")', 1),
     ('y = str(slot.kind) != "R3"', 1), ('z = s.role != "rigid.position"', 1),
-    ('w = role in ("white", "input")', 1),
+    ('w = role in ("white", "input")', 1), ('ok = link.role == "gcs"', 0),
     ('ok = s.kind.is_rotation', 0), ('ok = d.kind == "normal"', 0),
     ('ok = a.dtype.kind == "i"', 0), ('ok = manifold == "R3"', 0),
     ('ok = s.role is SlotRole.WHITE', 0),
