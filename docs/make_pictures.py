@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from manta import load_model
-from manta.run_plot import plot_run
+from manta.view.plot import plot_run
 
 ROOT = Path(__file__).resolve().parents[1]
 PNG = ROOT / "docs" / "quadrotor_run.png"

@@ -1,4 +1,4 @@
-"""`manta fmu export MODEL.py -o quad.fmu --dt 0.004`: the FMU exporter on the command line.
+"""`manta fmu export MODEL.py -o quad.fmu [--dt 0.004]`: the FMU exporter on the command line.
 
 The `manta` console script discovers this through the entry point `manta.commands: fmu` and
 calls `register(subparsers)`, then `args.func(args)`.
@@ -26,7 +26,8 @@ def register(subparsers) -> argparse.ArgumentParser:
     exp.add_argument("model", type=Path, help="a Python file defining build() -> World")
     exp.add_argument("-o", "--output", type=Path, default=None,
                      help="the .fmu to write (default: MODEL's name with .fmu)")
-    exp.add_argument("--dt", type=float, required=True, help="the FMU's fixed step in seconds")
+    exp.add_argument("--dt", type=float, default=0.004,
+                     help="the FMU's fixed step in seconds (default 0.004, as `manta run`)")
     exp.add_argument("--model-identifier", default=None,
                      help="C identifier of the FMU (default: the output file's stem)")
     exp.add_argument("--integrator", default="rk4", choices=("rk4", "euler"))
@@ -62,37 +63,32 @@ def add_fmi_option(parser: argparse.ArgumentParser) -> None:
 
 
 def run_export(args) -> int:
+    """`manta fmu export`: a bad model file, world or option is a CommandError of one line
+    (`manta.cli` prints it after `manta fmu export:`); an export that fails exits 1."""
+    from manta.cli import CommandError, user_errors
+    from manta.model_file import load_world
+
     from .export import export
     output = args.output or args.model.with_suffix(".fmu").name
-    from manta.cli_model import load_world
     if not (math.isfinite(args.dt) and args.dt > 0):
-        print(f"manta fmu export: --dt must be a positive number of seconds, got {args.dt}",
-              file=sys.stderr)
-        return 2
+        raise CommandError(f"--dt must be a positive number of seconds, got {args.dt}")
     try:
-        world = load_world(args.model)
+        with user_errors(code=1):
+            world = load_world(args.model)
         report = export(world, output, dt=args.dt, model_identifier=args.model_identifier,
                         integrator=args.integrator, seed=args.seed, noise=not args.no_noise,
                         use_cache=not args.no_cache, fmi_version=args.fmi,
                         platforms=args.platforms)
     except (ExportError, CompileError) as e:
-        print(f"manta fmu export: {e}", file=sys.stderr)
-        return 1
-    except (FileNotFoundError, AttributeError, TypeError) as e:
-        if not str(e).startswith("manta:"):
-            raise  # a bug inside the model, not a usage error: keep the traceback
-        print(f"manta fmu export: {e}", file=sys.stderr)
-        return 1
+        raise CommandError(str(e), code=1) from e
     print(report.summary())
     return 0
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Standalone entry (`python -m fmu.cli fmu export ...`), the same as `manta fmu ...`."""
-    parser = argparse.ArgumentParser(prog="manta")
-    register(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    return int(args.func(args) or 0)
+    """Standalone entry (`python -m fmu.cli fmu export ...`): the `manta` command itself."""
+    from manta.cli import main as manta_main
+    return manta_main(argv)
 
 
 if __name__ == "__main__":

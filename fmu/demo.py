@@ -1,9 +1,12 @@
-"""The FMU half of `make demo`: export a model, simulate the FMU with fmpy, plot it beside Sim.
+"""Any MODEL.py's FMU beside its Sim: export it, simulate the FMU with fmpy, plot every output.
 
     python -m fmu.demo examples/quadrotor.py --out out [--dt 0.004 --duration 4 --seed 0]
 
 writes `out/<model>.fmu` and `out/<model>_fmu_vs_sim.png`, and prints the largest difference
-between the FMU's and the Sim's outputs (0 up to rounding: they run the same tick).
+between the FMU's and the Sim's outputs (0 up to rounding: they run the same tick). The model
+runs under its `hover_inputs()` (or `throttles(hover_throttle())`) if it has them, else its
+inputs' defaults. `make demo` is examples/demo.py: the quadrotor's climb and hover through Sim
+and its FMU, one altitude plot; this is the same check for any model file and all outputs.
 """
 from __future__ import annotations
 
@@ -76,7 +79,7 @@ def _load(path: Path):
         model = ModelFile(str(path))
         model.build_function()
     except (ModelFileError, FileNotFoundError) as e:
-        raise SystemExit(str(e)) from e
+        raise SystemExit(f"python -m fmu.demo: {e}") from e
     return model.module()
 
 

@@ -69,6 +69,10 @@ MODULES: dict[str, Moved] = {
     "manta.backend": Moved("manta.runtime.backend", "0.2.0", "0.4.0"),
     "manta.batch_kernel": Moved("manta.runtime.batch_kernel", "0.2.0", "0.4.0"),
     "manta.rng": Moved("manta.runtime.rng", "0.2.0", "0.4.0"),
+    # the command line and the campaign (issue 29 item 5)
+    "manta.cli_model": Moved("manta.model_file", "0.3.0", "0.4.0"),
+    "manta.campaign_cli": Moved("manta.cli.campaign", "0.3.0", "0.4.0"),
+    "manta.run_plot": Moved("manta.view.plot", "0.3.0", "0.4.0"),
 }
 
 #: (module, old name) -> where the object lives now. A module listed here as a key's module that

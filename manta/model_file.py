@@ -16,8 +16,8 @@ A MODEL.py defines `build() -> World` and, to say how it runs, optionally:
 
 `manta run`, `manta campaign`, `manta sitl`, `python -m fmu.demo` and the Python API
 (`manta.load_model(path)`) all read it here, with one error for each way a file can be wrong:
-`ModelWithoutBuild`, `BuildNotAWorld`, `ModelFileRaised` (all `ModelFileError`), each naming
-the file and, where there is one, the line.
+`ModelWithoutBuild`, `BuildNotAWorld`, `WorldNotValid`, `ModelFileRaised` (all
+`ModelFileError`), each naming the file and, where there is one, the line.
 """
 from __future__ import annotations
 
@@ -54,6 +54,11 @@ class ModelFileRaised(ModelFileError, RuntimeError):
     """Importing the file, or calling its `build()`, raised (the cause is chained)."""
 
 
+class WorldNotValid(ModelFileError):
+    """`build()` returned a World that cannot run (no craft, two parts of one name, ...): the
+    problems `World.finalize` found, with the file and the line of `def build`."""
+
+
 class ModelContractError(ModelFileError):
     """`inputs`, `controller`, `dispersions` or `metrics` do not follow the contract."""
 
@@ -77,7 +82,7 @@ class ModelFile:
         object.__setattr__(self, "path", str(p))
         if not self.digest:
             if not p.is_file():
-                raise FileNotFoundError(f"manta: model file {str(p)!r} does not exist")
+                raise FileNotFoundError(f"model file {str(p)!r} does not exist")
             object.__setattr__(self, "digest", file_digest(p))
 
     @property
@@ -93,17 +98,17 @@ class ModelFile:
             return mod
         p = Path(self.path)
         if not p.is_file():
-            raise FileNotFoundError(f"manta: model file {self.path!r} does not exist (on a "
+            raise FileNotFoundError(f"model file {self.path!r} does not exist (on a "
                                     f"cluster, every worker must see it at that path)")
         if file_digest(p) != self.digest:
-            raise ModelFileError(f"manta: {self.path} changed since it was loaded (its content "
+            raise ModelFileError(f"{self.path} changed since it was loaded (its content "
                                  f"differs from the one this run started with); start again")
         return _import(p, name)
 
     def build_function(self) -> Callable[..., Any]:
         build = getattr(self.module(), "build", None)
         if not callable(build):
-            raise ModelWithoutBuild(f"manta: {self.path} must define build() -> World"
+            raise ModelWithoutBuild(f"{self.path} must define build() -> World"
                                     f"{_near_miss(self.module())}")
         return build
 
@@ -115,10 +120,15 @@ class ModelFile:
             world = build(**kwargs)
         except Exception as e:  # noqa: BLE001 - any failure inside the user's build()
             raise _raised(self.path, e, "calling build()") from e
+        line = getattr(getattr(build, "__code__", None), "co_firstlineno", "?")
         if not isinstance(world, World):
-            line = getattr(getattr(build, "__code__", None), "co_firstlineno", "?")
-            raise BuildNotAWorld(f"manta: {self.path}:{line}: build() must return a manta.World,"
+            raise BuildNotAWorld(f"{self.path}:{line}: build() must return a manta.World,"
                                  f" got {type(world).__name__}; end build() with `return world`")
+        try:
+            world.finalize()  # idempotent: compile() finalizes again, finding nothing new
+        except ValueError as e:
+            raise WorldNotValid(f"{self.path}:{line}: the world build() returns cannot run: "
+                                f"{_problems(e)}") from e
         return world
 
     def __call__(self) -> "World":
@@ -134,7 +144,7 @@ def _import(p: Path, name: str) -> ModuleType:
         sys.path.insert(0, str(p.parent))  # the model's own imports, kept for its later calls
     spec = importlib.util.spec_from_file_location(name, p)
     if spec is None or spec.loader is None:
-        raise ModelFileError(f"manta: {p}: not a Python file (pass a MODEL.py)")
+        raise ModelFileError(f"{p}: not a Python file (pass a MODEL.py)")
     mod = importlib.util.module_from_spec(spec)
     sys.modules[name] = mod  # before executing it: dataclasses in the file look it up
     try:
@@ -152,8 +162,15 @@ def _raised(path: str, exc: BaseException, doing: str) -> ModelFileRaised:
     if isinstance(exc, SyntaxError) and exc.lineno is not None:
         line = exc.lineno
     where = f"{path}:{line}" if line is not None else path
-    return ModelFileRaised(f"manta: {where}: {type(exc).__name__}: {exc} (while {doing}; the "
-                           f"traceback above shows where)")
+    return ModelFileRaised(f"{where}: {type(exc).__name__}: {exc} (while {doing})")
+
+
+def _problems(exc: BaseException) -> str:
+    """`World.finalize`'s problems on one line: "World.finalize:\n  a\n  b" -> "a; b"."""
+    lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+    if len(lines) > 1 and lines[0].endswith(":"):
+        lines = lines[1:]
+    return "; ".join(lines)
 
 
 def _near_miss(mod: ModuleType) -> str:
@@ -218,11 +235,10 @@ class Model:
         return self.file.world(**kwargs)
 
     def drive(self, sim: Sim | BatchSim) -> Any:
-        """What `sim.run(..., inputs=)` takes for this model: a dict, `f(t, outputs)` or None."""
-        if callable(self.inputs):
-            inputs = self.inputs
-            return lambda t, outputs: inputs(t, sim)
-        return self.inputs
+        """What `sim.run(..., inputs=)` takes for this model: a dict, `f(t, outputs)` or None
+        (the campaign's closed-loop rule, `manta.campaign.closed_loop`)."""
+        from .campaign.loop import closed_loop
+        return closed_loop(self.inputs, sim)
 
     def run(self, duration: float, *, dt: float = 0.004, seed: int = 0, **sim_kwargs: Any) -> Any:
         """One run under the model's inputs or controller: a Trajectory."""
@@ -256,17 +272,17 @@ def load_world(path: str | Path, **kwargs: Any) -> "World":
 def _inputs(file: ModelFile, mod: ModuleType) -> Any:
     inputs, controller = getattr(mod, "inputs", None), getattr(mod, "controller", None)
     if inputs is not None and controller is not None:
-        raise ModelContractError(f"manta: {file.path} defines both `inputs` and `controller()`: "
+        raise ModelContractError(f"{file.path} defines both `inputs` and `controller()`: "
                                  f"keep one (the controller can return the constant inputs too)")
     if controller is not None:
         if not callable(controller):
-            raise ModelContractError(f"manta: {file.path}: `controller` must be a function "
+            raise ModelContractError(f"{file.path}: `controller` must be a function "
                                      f"controller(t, outputs, state) -> dict of inputs")
         return ControllerInputs(file)
     if callable(inputs):  # the campaign's older closed-loop form, inputs(t, sim)
         return ModelCallable(file, "inputs")
     if inputs is not None and not isinstance(inputs, Mapping):
-        raise ModelContractError(f"manta: {file.path}: `inputs` must be a dict of input name -> "
+        raise ModelContractError(f"{file.path}: `inputs` must be a dict of input name -> "
                                  f"value, got {type(inputs).__name__}")
     return dict(inputs) if inputs is not None else None
 
@@ -279,7 +295,7 @@ def _dispersions(file: ModelFile, mod: ModuleType) -> Mapping[str, Any] | None:
         except Exception as e:  # noqa: BLE001 - the user's function
             raise _raised(file.path, e, "calling dispersions()") from e
     if disp is not None and not isinstance(disp, Mapping):
-        raise ModelContractError(f"manta: {file.path}: `dispersions` must be a dict (or a "
+        raise ModelContractError(f"{file.path}: `dispersions` must be a dict (or a "
                                  f"function returning one) of name -> normal(...), uniform(...)"
                                  f", got {type(disp).__name__}")
     return disp
@@ -292,12 +308,12 @@ def _metrics(file: ModelFile, mod: ModuleType) -> Any:
     if isinstance(metrics, Mapping):
         bad = [k for k, f in metrics.items() if not callable(f)]
         if bad:
-            raise ModelContractError(f"manta: {file.path}: metrics {bad} are not functions of "
+            raise ModelContractError(f"{file.path}: metrics {bad} are not functions of "
                                      f"the trajectory (metrics = {{name: f(traj)}})")
         return {k: ModelCallable(file, "metrics", k) for k in metrics}
     if callable(metrics):
         return ModelCallable(file, "metrics")
-    raise ModelContractError(f"manta: {file.path}: `metrics` must be a dict name -> f(traj) or "
+    raise ModelContractError(f"{file.path}: `metrics` must be a dict name -> f(traj) or "
                              f"one function f(traj) -> dict, got {type(metrics).__name__}")
 
 
@@ -306,6 +322,6 @@ def _record(file: ModelFile, mod: ModuleType) -> tuple[str, ...] | None:
     if record is None:
         return None
     if isinstance(record, str) or not all(isinstance(r, str) for r in record):
-        raise ModelContractError(f"manta: {file.path}: `record` must be a list of state, output "
+        raise ModelContractError(f"{file.path}: `record` must be a list of state, output "
                                  f"or input names, got {record!r}")
     return tuple(record)

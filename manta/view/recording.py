@@ -20,6 +20,8 @@ from typing import TYPE_CHECKING, Any, Iterable
 
 import numpy as np
 
+from .plot import craft_names
+
 if TYPE_CHECKING:
     from ..parts.base import Part
     from ..world import World
@@ -111,11 +113,6 @@ def log_run(rec: Any, traj: Any, *, world: "World | None", prefix: str = "world"
                 v = np.asarray(values, float).reshape(len(traj.t), -1)
                 rec.send_columns(f"timeseries/{name}", indexes=time,
                                  columns=rr.Scalars.columns(scalars=v))
-
-
-def craft_names(traj: Any) -> list[str]:
-    from ..run_plot import craft_names as names
-    return names(traj)
 
 
 def mount(part: Part) -> tuple[float, float, float]:

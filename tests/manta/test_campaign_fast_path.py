@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from manta.campaign import ArrayControl, _chunk_size
+from manta.campaign import ArrayControl
+from manta.campaign.chunks import chunk_size
 from manta.model_file import load_model
 from manta.stepping.batch import BatchSim
 from manta.trace.layout import UnknownNameError
@@ -143,7 +144,7 @@ def test_campaign_chunks_are_equal_whole_rounds(runs, workers, size, chunks):
     worker where there are runs enough, all of one size but the last, their number rounded up
     to whole rounds of the workers where chunks of one size allow it (not for 30 runs on 4):
     1 and 2 workers get the same 16 chunks of the README's 4000 runs."""
-    got = _chunk_size(None, runs, 30.0, 0.004, workers, ["quad.position"], 1)
+    got = chunk_size(None, runs, 30.0, 0.004, workers, ["quad.position"], 1)
     assert (got, math.ceil(runs / got)) == (size, chunks)
 
 

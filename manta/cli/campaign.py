@@ -8,13 +8,16 @@ Writes `results.csv` (one row per run), `summary.png` (metric histograms) and
 from __future__ import annotations
 
 import argparse
-import sys
 import warnings
 from pathlib import Path
 from typing import Any
 
+from .errors import user_errors
+
 
 def register(sub: Any) -> None:
+    """Add `campaign` to the `manta` command's subparsers (entry point `manta.commands:
+    campaign`)."""
     p = sub.add_parser("campaign", help="Monte-Carlo campaign of MODEL.py on Dask (a local "
                        "cluster by default): results table and metric histograms")
     p.add_argument("model", help="a Python file defining build() -> World (and optionally "
@@ -35,13 +38,11 @@ def register(sub: Any) -> None:
 
 
 def _main(args: argparse.Namespace) -> int:
-    from .campaign import CampaignFailureWarning, summary_plot
-    from .model_file import ModelFileError, load_model
-    try:
+    from ..campaign import CampaignFailureWarning, summary_plot
+    from ..model_file import load_model
+    with user_errors():
         model = load_model(args.model)
-    except (ModelFileError, FileNotFoundError) as e:
-        print(f"manta campaign: {e}", file=sys.stderr)
-        return 2
+        model.world()  # a world that cannot run: said here, once, not by every chunk
     client = "serial" if args.serial else args.scheduler
     with warnings.catch_warnings():  # failed chunks are in the report printed below, once
         warnings.simplefilter("ignore", CampaignFailureWarning)

@@ -1,4 +1,5 @@
-"""The picture `manta run` writes: each craft's main states (and the inputs) over time."""
+"""The picture `manta run` writes (a view of one run, for people): each craft's main states (and
+the inputs) over time; and `save_figure`, which the campaign's histograms use too."""
 from __future__ import annotations
 
 from pathlib import Path

@@ -1,0 +1,191 @@
+"""Executing a campaign's chunks: in this process (`client="serial"`), on a local Dask cluster
+of worker processes that we start and close, or on a cluster the user gives (a
+`distributed.Client` or a scheduler address). A chunk that raises is retried once and, failing
+again, reported; a chunk whose worker dies is rerun by Dask elsewhere and the lost worker is
+reported.
+"""
+from __future__ import annotations
+
+import logging
+import time
+import uuid
+from typing import Any
+
+from .chunks import Chunk, run_chunk
+from .result import CampaignReport
+
+
+def execute(jobs: list[Chunk], client: Any, workers: int,
+            bar: Any) -> tuple[dict, CampaignReport]:
+    """Run every chunk on `client` (see the module docstring); the results by chunk index and
+    the report of what happened (its runs, sizes and timings are filled in by the caller)."""
+    report = CampaignReport(runs=0, chunks=len(jobs), chunk_size=0, seconds=0.0, workers=1,
+                            scheduler="serial")
+    if isinstance(client, str) and client == "serial":
+        return _execute_serial(jobs, report, bar), report
+    own = None
+    if client is None:
+        own = _local_cluster(workers)
+        client = own[1]
+    elif isinstance(client, str):
+        from distributed import Client
+        client = Client(client)
+        own = (None, client)
+    try:
+        report.scheduler = client.scheduler.address
+        report.workers = len(client.scheduler_info().get("workers", {})) or workers
+        return _execute_dask(jobs, client, report, bar), report
+    finally:
+        if own is not None:
+            _quiet_close(*own)
+
+
+#: Loggers that report a closing cluster's connections breaking (CommClosedError tracebacks).
+_SHUTDOWN_LOGGERS = ("distributed", "tornado", "asyncio")
+
+
+def _quiet_close(cluster: Any, client: Any) -> None:
+    """Close our client, then our cluster, without the connection-closed tracebacks
+    Distributed logs while it tears down. The campaign's results (and its real errors, in
+    the report) are all in by now; nothing said during the teardown could change them."""
+    loggers = [logging.getLogger(name) for name in _SHUTDOWN_LOGGERS]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(logging.CRITICAL + 1)
+    try:
+        for closing in (client, cluster):
+            if closing is None:
+                continue
+            try:
+                closing.close()
+            except (OSError, TimeoutError, RuntimeError):  # CommClosedError is an OSError
+                pass
+    finally:
+        for lg, level in zip(loggers, levels):
+            lg.setLevel(level)
+
+
+#: What our own local cluster's workers start from (Linux, macOS): a fork server, a
+#: single-threaded process that imports these once; each worker is a fork of it, ready in a
+#: fraction of a second, where spawn re-imports numpy, casadi and manta in every worker
+#: (seconds of a campaign, more on a busy machine). A fork of this process itself would be
+#: faster still but is unsafe: a thread here (Dask's own, logging) may hold a lock that the
+#: copy then waits on forever. A worker Dask restarts later (one that died) starts as Dask's
+#: configuration says (spawn by default).
+_WORKER_PRELOAD = ["distributed", "numpy", "casadi", "manta.campaign", "manta.stepping.batch"]
+
+
+def worker_start_method() -> str:
+    import multiprocessing
+
+    import dask
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return dask.config.get("distributed.worker.multiprocessing-method")
+    from distributed.utils import get_mp_context
+    with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
+        get_mp_context()  # Dask sets its own preload list on its first use: ours replaces it
+    multiprocessing.get_context("forkserver").set_forkserver_preload(_WORKER_PRELOAD)
+    from multiprocessing import forkserver
+    forkserver.ensure_running()  # it imports while this process draws the dispersions
+    return "forkserver"
+
+
+#: Our own cluster's housekeeping, slowed down: each worker's profiler samples its stack every
+#: 10 ms and each nanny checks memory every 100 ms by default (3-4 % of a core per worker, and
+#: as much again in this process, measured idle), all of it taken from the chunks on a machine
+#: with one core per worker. A nanny still stops a worker over its memory limit within 1 s.
+_CLUSTER_CONFIG = {"distributed.worker.profile.enabled": False,
+                   "distributed.worker.memory.monitor-interval": "1s",
+                   "distributed.admin.system-monitor.interval": "2s"}
+
+
+def _local_cluster(workers: int) -> tuple[Any, Any]:
+    import dask
+    from distributed import Client, LocalCluster
+    config = {**_CLUSTER_CONFIG, "distributed.worker.multiprocessing-method":
+              worker_start_method()}
+    try:
+        # Workers log at CRITICAL only: a chunk's error comes back with its future and is
+        # reported once, with its runs; teardown chatter (CommClosedError) is not an error.
+        with dask.config.set(config):
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=":0", silence_logs=logging.CRITICAL)
+    except RuntimeError as e:
+        raise RuntimeError(
+            f"manta campaign: the local Dask cluster did not start ({e}). Worker processes "
+            f"re-import the main script: put the campaign under `if __name__ == \"__main__\":`, "
+            f"or pass client='serial' to run without Dask.") from e
+    return cluster, Client(cluster)
+
+
+def _execute_serial(jobs: list[Chunk], report: CampaignReport, bar: Any) -> dict:
+    done = {}
+    for job in jobs:
+        for attempt in (0, 1):
+            try:
+                done[job.index] = run_chunk(job)
+                break
+            except Exception as e:  # noqa: BLE001 - any failure of user code: retry, then report
+                _record_failure(report, job, attempt, e)
+        bar.update(job.count)
+    return done
+
+
+def _record_failure(report: CampaignReport, job: Chunk, attempt: int,
+                    exc: BaseException) -> None:
+    msg = f"{type(exc).__name__}: {exc}".strip()[:500]
+    if attempt == 0:
+        report.retried.append((job.index, list(range(job.first, job.first + job.count)), msg))
+    else:
+        report.failed.append((job.index, list(range(job.first, job.first + job.count)), msg))
+
+
+def _execute_dask(jobs: list[Chunk], client: Any, report: CampaignReport, bar: Any) -> dict:
+    from distributed import as_completed
+    tag = uuid.uuid4().hex[:8]
+    t_events = time.time()
+    futures, submitted = {}, []
+    for job in jobs:
+        fut = client.submit(run_chunk, job, key=f"manta-chunk-{tag}-{job.index}-0", pure=False)
+        futures[fut.key] = (job, 0)
+        submitted.append(fut)
+    done = {}
+    pending = as_completed(submitted)
+    for fut in pending:
+        job, attempt = futures[fut.key]
+        if fut.status == "finished":
+            done[job.index] = fut.result()
+            bar.update(job.count)
+        else:
+            exc = fut.exception()
+            _record_failure(report, job, attempt, exc)
+            if attempt == 0:
+                again = client.submit(run_chunk, job, key=f"manta-chunk-{tag}-{job.index}-1",
+                                      pure=False)
+                futures[again.key] = (job, 1)
+                pending.add(again)
+            else:
+                bar.update(job.count)
+        fut.release()
+    report.lost_workers = _lost_workers(client, t_events, futures)
+    return done
+
+
+def _lost_workers(client: Any, since: float, futures: dict) -> list:
+    """Workers the scheduler removed unexpectedly during the campaign, with our chunks on them."""
+    lost: list = []
+    try:
+        events = client.get_events("all")
+    except Exception:  # noqa: BLE001 - an old scheduler without events: report nothing extra
+        return lost
+    for stamp, msg in events:
+        if stamp < since or not isinstance(msg, dict) or msg.get("action") != "remove-worker":
+            continue
+        if msg.get("expected"):
+            continue
+        keys = [str(k) for k in msg.get("processing-tasks", ())]
+        chunks = sorted({futures[k][0].index for k in keys if k in futures})
+        lost.append((msg.get("worker", "?"), chunks))
+    return lost
+
+
