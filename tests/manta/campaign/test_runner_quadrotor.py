@@ -11,7 +11,7 @@ import pytest
 
 from manta.model_file import load_model
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 QUAD = ROOT / "examples" / "quadrotor.py"
 METRICS = ["altitude_error_m", "peak_tilt_deg", "settling_time_s"]
 

@@ -8,7 +8,7 @@ import pytest
 
 from manta.cli import main
 
-MODEL = str(Path(__file__).resolve().parents[1] / "support" / "scale_cli_model.py")
+MODEL = str(Path(__file__).resolve().parents[2] / "support" / "scale_cli_model.py")
 
 
 def _read(path: Path) -> dict:

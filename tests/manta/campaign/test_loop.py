@@ -15,7 +15,7 @@ from manta.model_file import load_model
 from manta.stepping.batch import BatchSim
 from manta.trace.layout import UnknownNameError
 
-QUAD = Path(__file__).resolve().parents[2] / "examples" / "quadrotor.py"
+QUAD = Path(__file__).resolve().parents[3] / "examples" / "quadrotor.py"
 DT = 0.01
 
 

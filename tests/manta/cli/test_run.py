@@ -9,7 +9,7 @@ import pytest
 from manta.cli import main
 from manta.model_file import load_model
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 QUAD = str(ROOT / "examples" / "quadrotor.py")
 
 
