@@ -95,6 +95,17 @@ def _generate(name: str, prefix: str, functions) -> dict[str, str]:
                           f"functions)") from e
 
 
+def generate_c(name: str, prefix: str, functions) -> dict[str, str]:
+    """casadi's C for `functions` (already under their C names) as `name` and its header, as
+    render_tick generates its units: the public form for fmu/model_exchange.py."""
+    return _generate(name, prefix, functions)
+
+
+def c_array(ctype: str, name: str, values, fmt) -> str:
+    """A static const C array (public form, for fmu/model_exchange.py)."""
+    return _c_array(ctype, name, values, fmt)
+
+
 def derivative_functions(outputs: casadi.Function) -> tuple[casadi.Function, casadi.Function]:
     """casadi's forward and reverse modes of the outputs, as `manta_outputs_fwd`
     (t, x, u, w, p, y, dt, dx, du, dw, dp) -> dy and `manta_outputs_adj`

@@ -105,13 +105,21 @@ def render_me_tick(tick) -> dict[str, str]:
     """casadi's C for `manta_dynamics` (t, x, u, w, p) -> (xdot, x_discrete, y), its forward
     mode `manta_dynamics_fwd`, and `manta_xdot` (t, x, u, w, p) -> xdot, the part of the graph
     a solver's right-hand side needs (manta_me_tick.c)."""
-    dyn = codegen._renamed(tick.dynamics, "manta_dynamics")
-    fwd = codegen._renamed(dyn.forward(1), "manta_dynamics_fwd")
+    dyn = _dense(tick.dynamics, "manta_dynamics")
+    fwd = _dense(dyn.forward(1), "manta_dynamics_fwd")
     args = [casadi.SX.sym(dyn.name_in(i), dyn.sparsity_in(i)) for i in range(dyn.n_in())]
     xdot = casadi.Function("manta_xdot", args, [dyn.call(args)[0]],
                            [dyn.name_in(i) for i in range(dyn.n_in())], ["xdot"],
                            {"cse": True})
-    return codegen._generate(ME_C, "manta_metick_", [dyn, fwd, xdot])
+    return codegen.generate_c(ME_C, "manta_metick_", [dyn, fwd, xdot])
+
+
+def _dense(f: casadi.Function, name: str) -> casadi.Function:
+    """`f` (an SX function) under the C name `name`, its outputs dense."""
+    args = [casadi.SX.sym(f.name_in(i), f.sparsity_in(i)) for i in range(f.n_in())]
+    return casadi.Function(name, args, [casadi.densify(o) for o in f.call(args)],
+                           [f.name_in(i) for i in range(f.n_in())],
+                           [f.name_out(i) for i in range(f.n_out())])
 
 
 def render_me_table(tick, info: MEInfo | None) -> str:
@@ -131,9 +139,9 @@ def render_me_table(tick, info: MEInfo | None) -> str:
     for a in info.arrays:
         sizes[a.vr - info.first_der] = a.size
     return (head + f'#include "{ME_H}"\n'
-            + codegen._c_array("int", "me_xc", info.xc, str)
-            + codegen._c_array("int", "me_is_continuous", cont, str)
-            + codegen._c_array("int", "me_der_sizes", sizes, str)
+            + codegen.c_array("int", "me_xc", info.xc, str)
+            + codegen.c_array("int", "me_is_continuous", cont, str)
+            + codegen.c_array("int", "me_der_sizes", sizes, str)
             + f"const manta_me_model manta_me_info = {{{len(info.xc)}, me_xc, {info.first_der}, "
               "me_is_continuous, me_der_sizes, manta_dynamics, manta_dynamics_fwd,\n"
               "    manta_dynamics_work, manta_dynamics_fwd_work, manta_xdot, manta_xdot_work};\n"
@@ -165,13 +173,13 @@ def _rows(f: casadi.Function, out: int, arg: int) -> list[set[int]]:
 
 def me_structure(tick, info: MEInfo) -> MEStructure:
     """Exact sparsity of xdot and y w.r.t. the continuous states, inputs, parameters, noise."""
-    from .structure import _so3_blocks
     from .variables import expand_rates
-    f = codegen._renamed(tick.dynamics, "dynamics")
+    f = _dense(tick.dynamics, "dynamics")
     rated_u = {j for j, r in enumerate(expand_rates(tick.inputs.slots)) if r > 0}
     cont = set(info.xc)
     pos = {i: k for k, i in enumerate(info.xc)}
-    blocks = _so3_blocks(tick)
+    blocks = {i: range(s.offset, s.offset + 4) for s in tick.state.slots
+              if s.kind.is_rotation for i in range(s.offset, s.offset + 4)}
 
     def continuous(out: int, j_rows) -> list[tuple[tuple[str, int], ...]]:
         xs, us = _rows(f, out, 1), _rows(f, out, 2)
