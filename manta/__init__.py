@@ -24,11 +24,11 @@ __version__ = "0.3.0"
 __all__ = ["fields", "ir", "parts", "Craft", "RootPart", "TickContext", "DensityField",
            "FlowField", "GravityField", "MagneticField", "NoiseDriver", "Sim", "BatchSim", "Tick",
            "Trajectory", "World", "Tether", "Coupling", "EKF", "trim", "lqr", "closed_loop", "Fit",
-           "load_model", "load_world", "Layout", "UnknownNameError"]
+           "load_model", "load_world", "load_sdf", "Layout", "UnknownNameError"]
 
 #: Views of the tick imported on first use (they pull in scipy): `manta.EKF`, `manta.lqr`, ...
 _LAZY = {"EKF": "estimation", "trim": "control", "lqr": "control", "closed_loop": "control",
-         "Fit": "fit"}
+         "Fit": "fit", "load_sdf": "sdf"}
 
 
 def __getattr__(name: str):

@@ -249,7 +249,11 @@ def load_model(path: str | Path) -> Model:
 
 
 def load_world(path: str | Path, **kwargs: Any) -> "World":
-    """`build(**kwargs)` of MODEL.py, checked to be a World."""
+    """`build(**kwargs)` of MODEL.py, checked to be a World; an SDF model (`.sdf`,
+    `.sdf.jinja`, a model folder, `model://name`) is `manta.load_sdf(path, **kwargs)`."""
+    from .sdf import is_sdf_path, load_sdf
+    if is_sdf_path(path):
+        return load_sdf(path, **kwargs)
     return ModelFile(str(path)).world(**kwargs)
 
 

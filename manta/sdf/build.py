@@ -1,0 +1,700 @@
+"""A ModelTree and its plugins as a manta World: one craft, its parts, its actuator map.
+
+The craft's body frame is the root link's (the link no joint moves: `base_link`), FLU as
+Gazebo's. Links joined by fixed joints (and revolute joints locked by `lower == upper`), and the
+rotor links whose spin the motor model models, roll up into the body (`rigid.combine`). A
+revolute joint a `<control_channels>` channel drives by position is a Servo carrying its link's
+mass and the lift its LiftDrag plugins give it; any other revolute, continuous or prismatic
+joint is a passive manta joint carrying its subtree.
+"""
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .errors import Collector
+from .plugins import (ChannelSpec, LiftDragSpec, MotorSpec, SensorSpec, airspeed_plugin, channels,
+                      gps_plugin, gz_sensor, imu_plugin, joint_position, liftdrag, mag_plugin,
+                      motor, plugin_kind)
+from .poses import Pose, matrix_quat
+from .report import Report
+from .rigid import RigidBody, as_masses, combine, largest_product
+from .tree import Joint, Link, ModelTree
+
+GRAVITY = 9.8066                 # m/s^2, PX4's Gazebo worlds (empty.world <gravity>)
+EARTH_FIELD_ENU = (0.008e-4, 0.215e-4, -0.427e-4)   # T, PX4's default home (as the examples)
+GROUND_CLEARANCE = 0.02          # m: the ground plane this far below the lowest collider
+#: a Servo's loop, as examples/px4_plane.py (Gazebo's joint PID has no manta counterpart)
+SERVO = dict(bandwidth=8.0, rate_limit=math.radians(60) / 0.1, stiffness=2.0, damping=0.02,
+             stall_torque=1.0)
+SURFACE_MASS, SURFACE_MOI = 0.005, 1e-4      # kg, kg m^2: the least a Servo's surface carries
+PASSIVE_MIN_MASS = 1e-3                      # kg: lighter passive joints are joined rigidly
+DEFAULT_TRAVEL = math.radians(30.0)          # rad, a servo joint without limits
+UNLIMITED = 1e15                             # a joint limit this large means none (PX4: 1e16)
+#: joint_control_type values that set a joint's angle (manta: a Servo)
+POSITION_TYPES = ("position", "position_kinematic", "position_gztopic")
+
+
+@dataclass
+class Actuator:
+    """One autopilot output: input `input` = offset + scale * u, u clamped to [min, max]
+    (the bridge's `[actuators]` entry; `manta sitl --map`)."""
+
+    index: int
+    input: str
+    min: float
+    max: float
+    scale: float
+    offset: float
+    where: str
+    source: str
+
+    def entry(self) -> dict[str, Any]:
+        return {"input": self.input, "min": self.min, "max": self.max, "scale": self.scale,
+                "offset": self.offset}
+
+
+@dataclass
+class SdfModel:
+    """What `load_sdf` built: the world, the craft, its body, actuator map and report."""
+
+    world: Any
+    craft: Any
+    tree: ModelTree
+    body: RigidBody
+    actuators: list[Actuator] = field(default_factory=list)
+    report: Report = field(default_factory=Report)
+    motors: dict[str, MotorSpec] = field(default_factory=dict)     # part name -> spec
+    servo_inputs: dict[str, str] = field(default_factory=dict)     # gz topic -> input
+    dt: float = 0.004
+
+    def actuator_map(self) -> dict[str, dict[str, Any]]:
+        """`{"<index>": {input, min, max, scale, offset}}`: the bridge's `[actuators]` table."""
+        return {str(a.index): a.entry() for a in sorted(self.actuators, key=lambda a: a.index)}
+
+    def actuator_toml(self) -> str:
+        lines = [f'craft = "{self.craft.name}"', "", "[actuators]"]
+        for k, e in self.actuator_map().items():
+            lines.append(f'{k} = {{ input = "{e["input"]}", min = {e["min"]!r}, max = '
+                         f'{e["max"]!r}, scale = {e["scale"]!r}, offset = {e["offset"]!r} }}')
+        return "\n".join(lines) + "\n"
+
+
+def part_name(name: str, taken: set[str]) -> str:
+    """An identifier from an SDF name (`/imu_link` -> `imu_link`, `gps0::link` -> `gps0_link`),
+    unique in `taken`."""
+    s = re.sub(r"[^A-Za-z0-9_]", "_", name).strip("_") or "part"
+    s = re.sub(r"_+", "_", s)
+    if s[0].isdigit():
+        s = "_" + s
+    base, k = s, 2
+    while s in taken:
+        s, k = f"{base}_{k}", k + 1
+    taken.add(s)
+    return s
+
+
+class _Builder:
+    def __init__(self, tree: ModelTree, *, dt: float, report: Report, problems: Collector
+                 ) -> None:
+        self.tree, self.dt, self.report, self.problems = tree, dt, report, problems
+        self.names: set[str] = set()
+        self.motors: list[MotorSpec] = []
+        self.lifts: list[LiftDragSpec] = []
+        self.channels: list[tuple[ChannelSpec, str]] = []
+        self.sensors: list[SensorSpec] = []
+        self.servo_joints: set[str] = set()
+        self.actuators: list[Actuator] = []
+        self.thrusters: dict[str, Any] = {}          # motor joint -> Thruster
+        self.servos: dict[str, tuple[Any, float]] = {}   # joint -> (Servo, sign)
+        self.motor_parts: dict[str, MotorSpec] = {}
+        self.servo_inputs: dict[str, str] = {}        # gz topic -> the Servo's input
+
+    # -- plugins ------------------------------------------------------------------------
+    def read_plugins(self) -> None:
+        for ref in self.tree.plugins:
+            kind = plugin_kind(ref.filename)
+            if kind == "motor":
+                m = motor(ref, self.problems)
+                if m is not None:
+                    self.motors.append(m)
+            elif kind == "liftdrag":
+                spec = liftdrag(ref, self.problems)
+                if spec is not None:
+                    self.lifts.append(spec)
+            elif kind == "mavlink":
+                self.channels += [(c, ref.scope) for c in channels(ref, self.problems)]
+                self.report.approximate(ref.node, "the MAVLink link itself is manta sitl's (its "
+                                        "ports, lockstep and HIL settings are not read); its "
+                                        "<control_channels> are the actuator map")
+            elif kind == "joint_position":
+                ch = joint_position(ref, self.problems)
+                if ch is not None:
+                    self.channels.append((ch, ref.scope))
+            elif kind == "imu":
+                self._sensor(imu_plugin(ref, self.problems, dt=self.dt))
+            elif kind == "mag":
+                self._sensor(mag_plugin(ref, self.problems))
+            elif kind == "gps":
+                self._sensor(gps_plugin(ref, self.problems))
+            elif kind == "airspeed":
+                self._sensor(airspeed_plugin(ref, self.problems))
+            elif kind == "baro":
+                self.report.skip(ref.node, "barometer: manta has no barometer part; the SITL "
+                                 "bridge computes the pressure (ISA at the truth altitude)")
+            elif kind == "passive":
+                self.report.skip(ref.node, f"{ref.filename} only publishes or draws",
+                                 visual=True)
+            else:
+                self.report.skip(ref.node, f"plugin {ref.filename!r} ({ref.name!r}) is not "
+                                 f"modelled")
+        for link in self.tree.links.values():
+            for s in link.sensors:
+                self._link_sensor(link, s)
+        for node, why in self.problems.notes:
+            self.report.skip(node, why)  # type: ignore[arg-type]
+        for ch, scope in self.channels:
+            if ch.control_type in POSITION_TYPES and ch.joint:
+                j = self.tree.find_joint(ch.joint, scope)
+                if j is not None and j.type in ("revolute", "continuous"):
+                    self.servo_joints.add(j.name)
+
+    def _sensor(self, spec: SensorSpec | None) -> None:
+        if spec is not None:
+            self.sensors.append(spec)
+
+    def _link_sensor(self, link: Link, node: Any) -> None:
+        plugins = node.findall("plugin")
+        handled = False
+        for pl in plugins:
+            from .tree import PluginRef
+            ref = PluginRef(pl, "")
+            kind = plugin_kind(ref.filename)
+            if kind == "gps":
+                spec = gps_plugin(ref, self.problems, link=link.name)
+                if spec is not None and node.get("update_rate") and not pl.get("update_rate"):
+                    spec.rate = float(node.get("update_rate") or 5.0)
+                self._sensor(spec)
+                handled = True
+            elif kind == "airspeed":
+                spec = airspeed_plugin(ref, self.problems)
+                if spec is not None:
+                    spec.link = link.name
+                self._sensor(spec)
+                handled = True
+            else:
+                self.report.skip(pl, f"sensor plugin {ref.filename!r} is not modelled")
+        if handled:
+            return
+        spec = gz_sensor(node, link.name, "")
+        if spec is None:
+            self.report.skip(node, f"a {node.attrib.get('type', '?')} sensor is not modelled")
+        elif spec.kind == "baro":
+            self.report.skip(node, "barometer: manta has no barometer part; the SITL bridge "
+                             "computes the pressure (ISA at the truth altitude)")
+        else:
+            self._sensor(spec)
+
+    # -- the link graph -----------------------------------------------------------------
+    def clusters(self) -> tuple[Link, dict[str, list[Joint]], dict[str, str]]:
+        """(root link, articulated joints by parent link, link -> the link whose body it is
+        part of)."""
+        tree = self.tree
+        children = {j.child for j in tree.joints.values() if j.parent != "world"}
+        for j in tree.joints.values():
+            if j.parent == "world":
+                self.report.skip(j.node, "a joint to the world is not modelled: the vehicle "
+                                 "flies free")
+        roots = [l for n, l in tree.links.items() if n not in children]
+        if not roots:
+            raise ValueError("no root link")
+        root = next((l for l in roots if l.name.split("::")[-1] == "base_link"), None) or max(
+            roots, key=lambda l: l.inertial.mass if l.inertial else 0.0)
+        for other in roots:
+            if other is not root:
+                self.report.skip(other.node, f"link {other.name!r} is joined to nothing: it is "
+                                 f"joined rigidly to {root.name!r}")
+        rotor_joints = {self._scoped_joint(m) for m in self.motors}
+        owner: dict[str, str] = {root.name: root.name}
+        articulated: dict[str, list[Joint]] = {}
+        by_parent: dict[str, list[Joint]] = {}
+        for j in tree.joints.values():
+            if j.parent != "world":
+                by_parent.setdefault(j.parent, []).append(j)
+        for other in roots:
+            owner[other.name] = root.name
+        stack = [l.name for l in roots]
+        while stack:
+            parent = stack.pop()
+            for j in by_parent.get(parent, []):
+                if j.child in owner:
+                    continue
+                if self._articulated(j, rotor_joints):
+                    articulated.setdefault(owner[parent], []).append(j)
+                    owner[j.child] = j.child
+                else:
+                    owner[j.child] = owner[parent]
+                stack.append(j.child)
+        return root, articulated, owner
+
+    def _scoped_joint(self, m: MotorSpec) -> str:
+        j = self.tree.find_joint(m.joint, m.ref.scope)
+        return j.name if j is not None else m.ref.scope + m.joint
+
+    def _articulated(self, j: Joint, rotor_joints: set[str]) -> bool:
+        if j.type == "fixed" or j.name in rotor_joints:
+            return False
+        if j.type not in ("revolute", "continuous", "prismatic"):
+            return False
+        if j.type != "continuous" and j.lower == j.upper:
+            return False                      # locked (PX4's imu joints: limits 0 .. 0)
+        if j.name in self.servo_joints:
+            return True
+        child = self.tree.links[j.child]
+        mass = child.inertial.mass if child.inertial else 0.0
+        if mass < PASSIVE_MIN_MASS:
+            self.report.skip(j.node, f"passive {j.type} joint {j.name!r} carries {mass:g} kg "
+                             f"(< {PASSIVE_MIN_MASS} kg, too light for the explicit tick): joined "
+                             f"rigidly")
+            return False
+        return True
+
+
+def _body(pose: Pose, root_inv: Pose) -> Pose:
+    return root_inv @ pose
+
+
+def build(tree: ModelTree, *, dt: float, report: Report, problems: Collector) -> SdfModel:
+    """The World of `tree` (problems collected; the caller raises them)."""
+    from ..craft import Craft
+    from ..fields import CollisionField, DensityField, GravityField, MagneticField, Plane
+    from ..world import World
+
+    b = _Builder(tree, dt=dt, report=report, problems=problems)
+    b.read_plugins()
+    for s in tree.skipped:
+        report.skip(s.node, s.why, visual=s.node.tag == "visual")
+    if problems.problems:
+        return None  # type: ignore[return-value]
+    root, articulated, owner = b.clusters()
+    root_inv = root.pose.inverse()
+    craft_pose = tree.pose @ root.pose
+    craft = Craft(part_name(tree.name, set()), position=tuple(craft_pose.p),
+                  attitude=matrix_quat(craft_pose.R))
+    ctx = _Context(b, craft, root_inv, owner, articulated)
+    body = ctx.cluster(root.name, craft.root, np.zeros(3))
+    ctx.sensors()
+    ctx.actuators()
+    if problems.problems:
+        return None  # type: ignore[return-value]
+    world = World()
+    world.add(GravityField(g=(0.0, 0.0, -GRAVITY)))
+    rho = sorted({round(l.air_density, 6) for l in b.lifts}) or [1.225]
+    if len(rho) > 1:
+        report.approximate(b.lifts[0].ref.node, f"the LiftDrag plugins give air densities {rho}: "
+                           f"the world has one, {rho[0]} kg/m^3")
+    world.add(DensityField(rho=rho[0]))
+    world.add(MagneticField(B=EARTH_FIELD_ENU))
+    if ctx.lowest is not None:
+        ground = craft_pose.p[2] + ctx.lowest - GROUND_CLEARANCE
+        world.add(CollisionField(planes=[Plane(point=(0.0, 0.0, float(ground)),
+                                               normal=(0.0, 0.0, 1.0))]))
+    world.add(craft)
+    model = SdfModel(world, craft, tree, body, b.actuators, report, b.motor_parts,
+                     b.servo_inputs, dt)
+    return model
+
+
+class _Context:
+    """Parts of one craft, placed in the body frame; `cluster` recurses through joints."""
+
+    def __init__(self, b: _Builder, craft: Any, root_inv: Pose, owner: dict[str, str],
+                 articulated: dict[str, list[Joint]]) -> None:
+        self.b, self.craft, self.root_inv = b, craft, root_inv
+        self.owner, self.articulated = owner, articulated
+        self.lowest: float | None = None
+        self.mounts: dict[str, tuple[Any, np.ndarray]] = {}   # cluster link -> (parent, origin)
+        self.servo_origin: dict[str, tuple[float, ...]] = {}
+
+    def pose(self, p: Pose) -> Pose:
+        return self.root_inv @ p
+
+    def cluster(self, head: str, parent: Any, origin: np.ndarray) -> RigidBody:
+        """The parts of the links `owner` maps to `head`, on `parent` (whose frame origin is
+        `origin`, body frame); returns their rigid body."""
+        from ..parts import Mass
+        b = self.b
+        self.mounts[head] = (parent, origin)
+        links = [l for n, l in b.tree.links.items() if self.owner.get(n) == head]
+        bodies = []
+        for link in links:
+            if link.inertial is not None:
+                R = self.root_inv.R
+                bodies.append((link.inertial.mass, self.root_inv.apply(link.inertial.com),
+                               R @ link.inertial.inertia @ R.T))
+        self.colliders(links, parent, origin)
+        if not bodies:
+            where = links[0].node if links else None
+            if where is not None:
+                b.problems.add(where.where, "link", f"the links {[l.name for l in links]} carry "
+                               f"no <inertial>: give the body its mass")
+            return RigidBody(0.0, np.zeros(3), np.zeros((3, 3)))
+        body = combine(bodies)
+        prefix = "body" if head == next(iter(self.mounts)) else part_name(head + "_mass", set())
+        masses = as_masses(body)
+        if len(masses) == 1 and largest_product(body.inertia) > 0:
+            b.report.approximate(links[0].node, f"products of inertia of "
+                                 f"{[l.name for l in links]} dropped: the largest is "
+                                 f"{largest_product(body.inertia):.2g} of the largest moment")
+        for k, (mass, p, moi) in enumerate(masses):
+            name = prefix if k == 0 else f"{prefix}_inertia_{(k + 1) // 2}{'ab'[(k + 1) % 2]}"
+            parent.add(Mass(part_name(name, b.names), mass=mass, moi=moi,
+                            transform=tuple(float(x) for x in p - origin)))
+        for m in b.motors:
+            rotor = b.tree.find_link(m.link, m.ref.scope)
+            if rotor is None:
+                b.problems.add(m.ref.node.where, "linkName", f"motor {m.ref.name!r}: no link "
+                               f"{m.link!r}")
+            elif self.owner.get(rotor.name) == head:
+                self.thruster(m, rotor, parent, origin)
+        for j in self.articulated.get(head, []):
+            self.joint(j, parent, origin)
+        for spec in b.lifts:
+            wing = b.tree.find_link(spec.link, spec.ref.scope)
+            if wing is None:
+                b.problems.add(spec.ref.node.where, "link_name", f"LiftDrag {spec.ref.name!r}: "
+                               f"no link {spec.link!r}")
+            elif self.owner.get(wing.name) == head:
+                self.lift(spec, wing, parent, origin)
+        return body
+
+    # -- parts ----------------------------------------------------------------------------
+    def colliders(self, links: list[Link], parent: Any, origin: np.ndarray) -> None:
+        """Colliders at the contact points of the links' box, cylinder and sphere collisions
+        that lie on their convex hull: a plane touches a rigid body at a hull vertex first,
+        so the points inside it never carry a contact with the ground."""
+        from ..parts import Collider
+        points: list[tuple[str, np.ndarray]] = []
+        for link in links:
+            for c in link.collisions:
+                pose = self.pose(c.pose)
+                for q in _contact_points(c.shape, c.size):
+                    points.append((c.name or link.name, pose.apply(q)))
+        if not points:
+            return
+        keep = _hull(np.array([p for _, p in points]))
+        if len(keep) < len(points):
+            self.b.report.approximate(links[0].node, f"{len(points)} contact points of the "
+                                      f"collisions of {[l.name for l in links if l.collisions]}"
+                                      f": the {len(keep)} on their convex hull are Colliders")
+        for k in keep:
+            name, p = points[k]
+            parent.add(Collider(part_name(f"{name}_{k}", self.b.names),
+                                transform=tuple(float(x) for x in p - origin)))
+            self.lowest = float(p[2]) if self.lowest is None else min(self.lowest, float(p[2]))
+
+    def thruster(self, m: MotorSpec, link: Link, parent: Any, origin: np.ndarray) -> None:
+        from ..parts import Thruster
+        b = self.b
+        pose = self.pose(link.pose)
+        at = self.root_inv.apply(link.inertial.com) if link.inertial else pose.p
+        z = pose.R[:, 2]
+        F = m.max_thrust
+        name = part_name(link.name, b.names)
+        t = parent.add(Thruster(name, transform=tuple(float(x) for x in at - origin),
+                                force_quadratic=tuple(float(x) for x in F * z),
+                                torque_quadratic=tuple(float(x) for x in
+                                                       -m.direction * m.moment_constant * F * z),
+                                spin_up_time=m.time_constant_up,
+                                spin_down_time=m.time_constant_down,
+                                zero_thrust_speed=m.max_relative_airspeed))
+        b.thrusters[self.b._scoped_joint(m)] = t
+        b.motor_parts[name] = m
+        b.report.approximate(m.ref.node, f"{name}: throttle = rotor speed / maxRotVelocity "
+                             f"({m.max_rot_velocity:g} rad/s), thrust {F:.4g} N * throttle^2; "
+                             f"rotorDragCoefficient {m.rotor_drag_coefficient:g} and "
+                             f"rollingMomentCoefficient {m.rolling_moment_coefficient:g} (the "
+                             f"rotor's drag and rolling moment in edgewise flow) are not "
+                             f"modelled; rotorVelocitySlowdownSim only slows Gazebo's joint")
+        if m.reversible:
+            b.report.skip(m.ref.node, "a reversible motor: manta's thrust is quadratic in "
+                          "throttle, so reverse thrust is not modelled")
+
+    def lift(self, spec: LiftDragSpec, link: Link, parent: Any, origin: np.ndarray) -> None:
+        from ..parts import Naca00xx
+        b = self.b
+        pose = self.pose(link.pose)
+        f, u = pose.R @ spec.forward, pose.R @ spec.upward
+        cp = pose.apply(spec.cp)
+        chord = math.cos(spec.a0) * f + math.sin(spec.a0) * u
+        normal = -math.sin(spec.a0) * f + math.cos(spec.a0) * u
+        cd0, k = drag_fit(spec.cda, spec.alpha_stall)
+        common = dict(CL_max=spec.cla / 2.0, CD_0=cd0, induced_k=k,
+                      chord_axis=tuple(float(x) for x in chord),
+                      normal_axis=tuple(float(x) for x in normal))
+        area = spec.area
+        notes = [f"Naca00xx with CL_max = cla/2 = {spec.cla / 2:.4g} (the same lift slope), "
+                 f"chord pitched by a0 = {spec.a0:g} rad; drag CD_0 + k sin^2(alpha) fitted to "
+                 f"|cda alpha| over |alpha| <= alpha_stall: CD_0 {cd0:.4g}, k {k:.4g}; its lift "
+                 f"peaks at 45 deg, not at alpha_stall {spec.alpha_stall:g} rad (cla_stall "
+                 f"{spec.cla_stall:g}, cda_stall {spec.cda_stall:g} are not used)"]
+        if spec.cma or spec.cma_stall or spec.cm_delta:
+            notes.append(f"the pitching moment (cma {spec.cma:g}, cma_stall {spec.cma_stall:g}, "
+                         f"cm_delta {spec.cm_delta:g}) is not modelled")
+        if spec.radial_symmetry:
+            notes.append("radial_symmetry is not modelled (the panel keeps its upward)")
+        notes.append(f"air_density {spec.air_density:g}: the world's DensityField is used")
+        name = part_name(spec.ref.name or link.name, b.names)
+        if spec.control_joint:
+            j = b.tree.find_joint(spec.control_joint, spec.ref.scope)
+            if j is None:
+                b.problems.add(spec.ref.node.where, "control_joint_name", f"LiftDrag "
+                               f"{spec.ref.name!r}: no joint {spec.control_joint!r}")
+                return
+            if j.name in b.servos:
+                area = self.control_panel(spec, j, name, area, cp, common, notes)
+            else:
+                b.report.skip(spec.ref.node, f"control joint {j.name!r} is driven by no "
+                              f"channel: its control_joint_rad_to_cl term is not modelled")
+        if area > 0:
+            parent.add(Naca00xx(name, area=area, transform=tuple(float(x) for x in cp - origin),
+                                **common))
+        b.report.approximate(spec.ref.node, "; ".join(notes))
+
+    def control_panel(self, spec: LiftDragSpec, j: Joint, name: str, area: float,
+                      cp: np.ndarray, common: dict[str, Any], notes: list[str]) -> float:
+        """A panel on the control joint's Servo giving rad_to_cl * area of lift coefficient
+        per radian, carved out of the panel; returns the area left to the fixed panel."""
+        from ..parts import Naca00xx
+        b = self.b
+        servo, sign = self.servo_for(j, cp)
+        axis = np.array(servo.axis) * sign
+        s = float(axis @ np.cross(np.array(common["chord_axis"]), np.array(common["normal_axis"])))
+        if abs(s) < 0.1:
+            b.report.skip(spec.ref.node, f"control joint {j.name!r} turns about an axis "
+                          f"{axis.tolist()} that does not pitch this panel: its rad_to_cl term "
+                          f"is not modelled")
+            return area
+        a_s = spec.rad_to_cl * spec.area / (spec.cla * s)
+        if a_s < 0:
+            b.report.skip(spec.ref.node, f"control_joint_rad_to_cl {spec.rad_to_cl:g} has the "
+                          f"opposite sign of the panel's own response to {j.name!r}'s turn: "
+                          f"not modelled")
+            return area
+        servo_origin = np.array(self.servo_origin[j.name])
+        servo.add(Naca00xx(part_name(name + "_surface", b.names), area=a_s,
+                           transform=tuple(float(x) for x in cp - servo_origin), **common))
+        notes.append(f"{a_s:.4g} m^2 of it turns with {j.name!r} (rad_to_cl {spec.rad_to_cl:g} x "
+                     f"area / cla)")
+        if a_s >= area:
+            notes.append("that is more than the panel's area: the fixed panel keeps all of it")
+            return area
+        return area - a_s
+
+    def servo_for(self, j: Joint, at: np.ndarray) -> tuple[Any, float]:
+        return self.b.servos[j.name]
+
+    def joint(self, j: Joint, parent: Any, origin: np.ndarray) -> None:
+        from ..parts import Mass, PrismaticJoint, RevoluteJoint, Servo
+        b = self.b
+        pose = self.pose(j.pose)
+        axis = self.root_inv.R @ j.axis
+        name = part_name(j.name, b.names)
+        child = b.tree.links[j.child]
+        if j.name in b.servo_joints:
+            # the servo turns about the joint's axis through the lift's centre of pressure, so
+            # the lift acts where the LiftDrag plugin applies it (no hinge moment)
+            cps = [self.pose(b.tree.find_link(s.link, s.ref.scope).pose).apply(s.cp)  # type: ignore
+                   for s in b.lifts if s.control_joint and b.tree.find_joint(
+                       s.control_joint, s.ref.scope) is j]
+            hinge = cps[0] if cps else pose.p
+            travel = min(abs(j.lower), abs(j.upper))
+            if not (travel < UNLIMITED and travel > 0):
+                travel = DEFAULT_TRAVEL
+                b.report.approximate(j.node, f"no joint limits: servo travel +-{travel:.3g} rad")
+            servo = parent.add(Servo(name, transform=tuple(float(x) for x in hinge - origin),
+                                     axis=tuple(float(x) for x in axis), max_deflection=travel,
+                                     **SERVO))
+            b.servos[j.name] = (servo, 1.0)
+            self.servo_origin[j.name] = tuple(hinge)
+            m = child.inertial.mass if child.inertial else 0.0
+            moi = float(np.max(np.diag(child.inertial.inertia))) if child.inertial else 0.0
+            mass, moi2 = max(m, SURFACE_MASS), max(moi, SURFACE_MOI)
+            com = self.root_inv.apply(child.inertial.com) if child.inertial else hinge
+            servo.add(Mass(part_name(name + "_mass", b.names), mass=mass, moi=(moi2,) * 3,
+                           transform=tuple(float(x) for x in com - hinge)))
+            notes = [f"Servo (bandwidth {SERVO['bandwidth']:g} Hz, rate limit "
+                     f"{SERVO['rate_limit']:.3g} rad/s, stiffness {SERVO['stiffness']:g} N m/rad:"
+                     f" examples/px4_plane.py's) for Gazebo's joint position PID; its axis "
+                     f"through the lift's centre of pressure"]
+            if mass > m or moi2 > moi:
+                notes.append(f"the surface carries {mass:g} kg, {moi2:g} kg m^2 (the link's "
+                             f"{m:g} kg, {moi:g} kg m^2 is too light for the explicit tick)")
+            if j.damping:
+                notes.append(f"joint damping {j.damping:g} replaced by the servo loop's")
+            b.report.approximate(j.node, "; ".join(notes))
+            self._joint_extras(j)
+            return
+        cls = PrismaticJoint if j.type == "prismatic" else RevoluteJoint
+        part = parent.add(cls(name, transform=tuple(float(x) for x in pose.p - origin),
+                              axis=tuple(float(x) for x in axis), mode="passive",
+                              damping=j.damping))
+        self._joint_extras(j)
+        self.cluster(j.child, part, pose.p)
+
+    def _joint_extras(self, j: Joint) -> None:
+        b = self.b
+        if j.spring_stiffness:
+            b.report.skip(j.node, f"joint spring (stiffness {j.spring_stiffness:g}, reference "
+                          f"{j.spring_reference:g}) is not modelled")
+        if j.friction:
+            b.report.skip(j.node, f"joint friction {j.friction:g} is not modelled")
+        if j.name not in b.servo_joints and j.type != "continuous" and (
+                abs(j.lower) < UNLIMITED or abs(j.upper) < UNLIMITED):
+            b.report.skip(j.node, f"joint limits [{j.lower:g}, {j.upper:g}] are not modelled "
+                          f"(manta's passive joints turn freely)")
+
+    # -- sensors and actuators ----------------------------------------------------------
+    def sensors(self) -> None:
+        from ..parts import IMU, AirspeedSensor, Magnetometer, PositionSensor
+        b = self.b
+        classes = {"imu": IMU, "mag": Magnetometer, "gps": PositionSensor,
+                   "airspeed": AirspeedSensor}
+        for s in b.sensors:
+            link = b.tree.find_link(s.link, s.scope) if s.link else None
+            if s.link and link is None:
+                b.problems.add(s.node.where, "linkName", f"{s.kind} sensor: no link {s.link!r}")
+                continue
+            head = self.owner.get(link.name, "") if link is not None else next(iter(self.mounts))
+            parent, origin = self.mounts.get(head, (self.craft.root, np.zeros(3)))
+            at = self.pose(link.pose) if link is not None else None
+            p = at.p if at is not None else np.zeros(3)
+            if at is not None and not np.allclose(at.R, np.eye(3), atol=1e-6):
+                b.report.skip(s.node, f"the {s.kind} is rotated relative to the body: manta's "
+                              f"sensors read in the body axes")
+            kwargs: dict[str, Any] = dict(s.params)
+            if s.rate:
+                kwargs["rate"] = s.rate
+            parent.add(classes[s.kind](part_name(s.kind, b.names),
+                                       transform=tuple(float(x) for x in p - origin), **kwargs))
+            summary = ", ".join(f"{k} {v:.4g}" for k, v in s.params.items())
+            note = f"{s.kind}: {summary}" + (f" at {s.rate:g} Hz" if s.rate else "")
+            if s.kind == "imu" and "gyro_bias_sigma" in s.params:
+                note += f" (densities at dt = {b.dt:g} s)"
+            if s.left_out:
+                note += "; not modelled: " + "; ".join(s.left_out)
+            b.report.approximate(s.node, note)
+
+    def actuators(self) -> None:
+        b = self.b
+        q = self.craft.name
+        used: set[int] = set()
+        for ch, scope in b.channels:
+            target = b.tree.find_joint(ch.joint, scope) if ch.joint else None
+            if ch.joint and target is None and ch.control_type != "velocity":
+                b.report.skip(ch.node, f"channel {ch.name!r} drives joint {ch.joint!r}, which "
+                              f"the model does not have")
+                continue
+            if ch.control_type == "velocity":
+                # the interface sends every channel's reference as the motor speed of that
+                # index, which the motor model reads by its motorNumber (a channel's
+                # joint_name only matters to a joint it controls itself)
+                m = next((m for m in b.motors if target is not None and
+                          b._scoped_joint(m) == target.name), None) or next(
+                    (m for m in b.motors if m.motor_number == ch.index), None)
+                if m is None:
+                    b.report.skip(ch.node, f"channel {ch.name!r} (input {ch.index}) commands a "
+                                  f"rotor speed no motor model reads")
+                    continue
+                t = b.thrusters.get(b._scoped_joint(m))
+                if t is None:
+                    continue
+                w = m.max_rot_velocity
+                b.actuators.append(Actuator(ch.index, f"{q}.{t.name}.throttle", 0.0, 1.0,
+                                            ch.scaling / w, (ch.offset * ch.scaling +
+                                                             ch.zero_armed) / w, ch.node.where,
+                                            "control_channels"))
+                if ch.zero_disarmed != 0.0:
+                    b.report.approximate(ch.node, f"zero_position_disarmed {ch.zero_disarmed:g}: "
+                                         f"the bridge holds 0 while disarmed")
+                used.add(ch.index)
+            elif ch.control_type in POSITION_TYPES and target is not None and \
+                    target.name in b.servos:
+                servo, sign = b.servos[target.name]
+                if ch.control_type != "position":
+                    b.report.approximate(ch.node, f"joint_control_type {ch.control_type!r}: "
+                                         f"the Servo's loop follows the target (Gazebo sets it)")
+                if ch.index < 0:
+                    b.report.approximate(ch.node, f"{ch.name!r} -> {q}.{servo.name}."
+                                         f"deflection_cmd (rad): the autopilot output that "
+                                         f"drives it is the airframe's (PX4: SIM_GZ_SV_FUNC)")
+                    b.servo_inputs[ch.name] = f"{q}.{servo.name}.deflection_cmd"
+                    continue
+                b.actuators.append(Actuator(ch.index, f"{q}.{servo.name}.deflection_cmd", -1.0,
+                                            1.0, sign * ch.scaling, sign * (ch.offset * ch.scaling
+                                                                            + ch.zero_armed),
+                                            ch.node.where, "control_channels"))
+                used.add(ch.index)
+            else:
+                b.report.skip(ch.node, f"channel {ch.name!r}: joint_control_type "
+                              f"{ch.control_type!r} on {ch.joint or 'no joint'!r} is not modelled")
+        for m in b.motors:
+            t = b.thrusters.get(b._scoped_joint(m))
+            if t is None or m.motor_number in used or any(c.index >= 0 for c, _ in b.channels):
+                continue
+            # gz models: PX4's gz bridge sends the rotor speed u * maxRotVelocity (its
+            # SIM_GZ_EC_MIN/MAX set the real map: see docs/models.md)
+            b.actuators.append(Actuator(m.motor_number, f"{q}.{t.name}.throttle", 0.0, 1.0, 1.0,
+                                        0.0, m.ref.node.where, "motorNumber"))
+
+
+def _contact_points(shape: str, size: tuple[float, ...]) -> list[np.ndarray]:
+    """Contact points of a shape in its own frame: a box's 8 corners, a cylinder's rims (4
+    points on each end), a sphere's 6 poles."""
+    if shape == "box":
+        x, y, z = (s / 2 for s in size)
+        return [np.array([sx * x, sy * y, sz * z]) for sx in (1, -1) for sy in (1, -1)
+                for sz in (1, -1)]
+    if shape == "cylinder":
+        r, h = size[0], size[1] / 2
+        return [np.array([c * r, s * r, sz * h]) for sz in (-1, 1)
+                for c, s in ((1, 0), (0, 1), (-1, 0), (0, -1))]
+    r = size[0]
+    return [np.array(v) * r for v in ((1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1),
+                                      (0, 0, -1))]
+
+
+def _hull(points: np.ndarray) -> list[int]:
+    """Indices of the distinct points on the convex hull (all distinct points when they are
+    too few or flat for a 3-D hull)."""
+    from scipy.spatial import ConvexHull, QhullError
+    distinct: list[int] = []
+    for i, p in enumerate(points):
+        if all(np.linalg.norm(p - points[j]) > 1e-9 for j in distinct):
+            distinct.append(i)
+    if len(distinct) < 5:
+        return distinct
+    try:
+        hull = ConvexHull(points[distinct])
+    except QhullError:
+        return distinct
+    return sorted(distinct[i] for i in hull.vertices)
+
+
+def drag_fit(cda: float, alpha_stall: float) -> tuple[float, float]:
+    """(CD_0, k) >= 0 minimising the squared error of CD_0 + k sin^2(a) against LiftDrag's
+    |cda a| over 0 <= a <= alpha_stall (capped at 45 deg, Naca00xx's peak)."""
+    top = min(abs(alpha_stall), math.pi / 4)
+    a = np.linspace(0.0, top, 64)
+    target = np.abs(cda * a)
+    A = np.stack([np.ones_like(a), np.sin(a) ** 2], axis=1)
+    (c0, k), *_ = np.linalg.lstsq(A, target, rcond=None)
+    if c0 < 0:
+        c0, k = 0.0, float(np.sum(target * A[:, 1]) / np.sum(A[:, 1] ** 2))
+    if k < 0:
+        c0, k = float(np.mean(target)), 0.0
+    return float(c0), float(k)
