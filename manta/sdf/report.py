@@ -23,11 +23,11 @@ class Entry:
 class Report:
     not_modelled: list[Entry] = field(default_factory=list)
     approximated: list[Entry] = field(default_factory=list)
-    _seen: set[tuple[str, str]] = field(default_factory=set)
+    _seen: set[tuple[str, str, str]] = field(default_factory=set)
 
     def skip(self, node: Node, why: str, *, visual: bool = False) -> None:
-        """`node` is not modelled (listed once per element)."""
-        key = (node.where, node.tag)
+        """`node` is not modelled (each element and reason listed once)."""
+        key = (node.where, node.tag, why)
         if key not in self._seen:
             self._seen.add(key)
             self.not_modelled.append(Entry(node.where, node.tag, why, visual))

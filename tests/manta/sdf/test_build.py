@@ -1,0 +1,215 @@
+"""SDF vehicles as parts: the motor model as Thrusters, LiftDrag as Naca00xx panels (on Servos
+for control joints), collisions as Colliders, the actuator map, the report, strict."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import manta
+from manta.parts import IMU, Collider, Naca00xx, RevoluteJoint, Servo, Thruster
+from manta.sdf import SdfNotModelled, import_sdf, load_sdf
+from manta.sdf.build import GRAVITY, GROUND_CLEARANCE, drag_fit
+
+from . import conftest as kit
+from .conftest import inertial
+
+
+def test_motor_model_becomes_thrusters(write):
+    m = import_sdf(write("quad.sdf", kit.quad_text()))
+    F = kit.K * kit.W_MAX ** 2
+    for i, (x, y, d) in enumerate(kit.ROTORS):
+        t = m.craft.part(f"rotor_{i}")
+        assert isinstance(t, Thruster)
+        spin = 1 if d == "ccw" else -1
+        assert t.transform == pytest.approx((x, y, 0.02))
+        assert t.force_quadratic == pytest.approx((0, 0, F))
+        # the reaction torque: -turningDirection momentConstant F about the rotor's z
+        assert t.torque_quadratic == pytest.approx((0, 0, -spin * kit.KM * F))
+        assert (t.spin_up_time, t.spin_down_time, t.zero_thrust_speed) == (0.0125, 0.025, 25.0)
+    # rotors and the locked IMU joint roll up into the body
+    assert m.body.mass == pytest.approx(kit.BODY_MASS + 4 * kit.ROTOR_MASS + 0.015)
+    assert not any(isinstance(p, RevoluteJoint) for p in m.craft.parts())
+
+
+def test_control_channels_are_the_actuator_map(write):
+    m = import_sdf(write("quad.sdf", kit.quad_text()))
+    amap = m.actuator_map()
+    assert sorted(amap) == ["0", "1", "2", "3"]
+    # rotor speed = (u + offset) scaling + zero_armed; throttle = speed / maxRotVelocity
+    assert amap["2"] == {"input": "quad.rotor_2.throttle", "min": 0.0, "max": 1.0,
+                         "scale": pytest.approx(kit.SCALE / kit.W_MAX),
+                         "offset": pytest.approx(kit.ZERO_ARMED / kit.W_MAX)}
+    assert 'craft = "quad"' in m.actuator_toml() and '0 = { input = "quad.rotor_0.' in \
+        m.actuator_toml()
+
+
+def test_imu_noise_and_place(write):
+    m = import_sdf(write("quad.sdf", kit.quad_text()), dt=0.004)
+    imu = m.craft.part("imu")
+    assert isinstance(imu, IMU) and imu.transform == pytest.approx((0, 0, 0.02))
+    assert imu.gyro_noise_sigma == pytest.approx(0.0003394 / math.sqrt(0.004))
+    assert imu.accel_bias_sigma == pytest.approx(0.006)
+
+
+def test_box_collision_corners_and_the_ground(write):
+    m = import_sdf(write("quad.sdf", kit.quad_text()))
+    corners = sorted(p.transform for p in m.craft.parts() if isinstance(p, Collider))
+    assert corners == sorted((sx * 0.2, sy * 0.2, sz * 0.05) for sx in (1, -1)
+                             for sy in (1, -1) for sz in (1, -1))
+    from manta.fields import CollisionField
+    plane = m.world.fields[CollisionField].planes[0]
+    assert plane.point[2] == pytest.approx(-0.05 - GROUND_CLEARANCE)
+
+
+def wing_text(*, rad_to_cl: float = -0.3, channel: bool = True, axis: str = "0 1 0") -> str:
+    ch = ("""<plugin name='mavlink_interface' filename='libgazebo_mavlink_interface.so'>
+        <control_channels><channel name='aileron'><input_index>5</input_index>
+        <input_offset>0</input_offset><input_scaling>0.5</input_scaling>
+        <zero_position_disarmed>0</zero_position_disarmed>
+        <zero_position_armed>0.1</zero_position_armed>
+        <joint_control_type>position</joint_control_type><joint_name>flap_joint</joint_name>
+        </channel></control_channels></plugin>""" if channel else "")
+    return f"""<sdf version='1.6'><model name='w'>
+      <link name='base_link'>{inertial(1.5, 0.2, 0.15, 0.15)}</link>
+      <link name='flap'><pose>-0.1 0.4 0 0 0 0</pose>{inertial(1e-8, 1e-9, 1e-9, 1e-9)}</link>
+      <joint name='flap_joint' type='revolute'><parent>base_link</parent><child>flap</child>
+        <axis><xyz>{axis}</xyz><limit><lower>-0.4</lower><upper>0.5</upper></limit></axis></joint>
+      <plugin name='wing' filename='libLiftDragPlugin.so'><link_name>base_link</link_name>
+        <a0>0.06</a0><cla>4.75</cla><cda>0.64</cda><alpha_stall>0.34</alpha_stall>
+        <cp>-0.05 0.45 0.05</cp><area>0.6</area><forward>1 0 0</forward><upward>0 0 1</upward>
+        <control_joint_name>flap_joint</control_joint_name>
+        <control_joint_rad_to_cl>{rad_to_cl}</control_joint_rad_to_cl></plugin>
+      {ch}
+    </model></sdf>"""
+
+
+def test_liftdrag_becomes_naca_panels_with_a_servo_surface(write):
+    m = import_sdf(write("w.sdf", wing_text()))
+    fixed, servo = m.craft.part("wing"), m.craft.part("flap_joint")
+    surface = m.craft.part("wing_surface")
+    assert isinstance(fixed, Naca00xx) and isinstance(servo, Servo)
+    assert isinstance(surface, Naca00xx) and surface in servo._children
+    # the surface's lift per radian of turn (its slope 2 CL_max = cla, times its area) is
+    # rad_to_cl x area; turning +y pitches the chord down (d alpha / d angle = -1)
+    a_s = -0.3 * 0.6 / (4.75 * -1.0)
+    assert surface.area == pytest.approx(a_s) and fixed.area == pytest.approx(0.6 - a_s)
+    assert fixed.CL_max == pytest.approx(4.75 / 2)
+    assert fixed.chord_axis == pytest.approx((math.cos(0.06), 0, math.sin(0.06)))
+    assert fixed.normal_axis == pytest.approx((-math.sin(0.06), 0, math.cos(0.06)))
+    # the servo turns about the joint axis through the centre of pressure (no hinge moment)
+    assert servo.transform == pytest.approx((-0.05, 0.45, 0.05)) and surface.transform == \
+        pytest.approx((0, 0, 0))
+    assert servo.axis == pytest.approx((0, 1, 0)) and servo.max_deflection == 0.4
+    # the channel: deflection = (u + offset) scaling + zero_position_armed
+    a = m.actuator_map()["5"]
+    assert (a["input"], a["scale"], a["offset"], a["min"], a["max"]) == (
+        "w.flap_joint.deflection_cmd", 0.5, 0.1, -1.0, 1.0)
+
+
+def test_undriven_control_joint_and_opposite_sign_are_reported(write):
+    m = import_sdf(write("w1.sdf", wing_text(channel=False)))
+    assert m.craft.part("wing").area == 0.6
+    assert any("driven by no channel" in e.why for e in m.report.not_modelled)
+    m = import_sdf(write("w2.sdf", wing_text(rad_to_cl=0.3)))
+    assert m.craft.part("wing").area == 0.6
+    assert any("opposite sign" in e.why for e in m.report.not_modelled)
+
+
+def test_drag_fit_is_a_least_squares_fit():
+    cda, stall = 0.64, 0.34
+    c0, k = drag_fit(cda, stall)
+    a = np.linspace(0, stall, 64)
+    residual = c0 + k * np.sin(a) ** 2 - cda * a
+    # the normal equations of a fit with an intercept: the residuals sum to zero and are
+    # orthogonal to sin^2
+    assert abs(residual.sum()) < 1e-12 and abs(residual @ np.sin(a) ** 2) < 1e-12
+    assert c0 > 0 and k > 0
+
+
+def test_passive_joints(write):
+    p = write("arm.sdf", f"""<sdf version='1.7'><model name='a'>
+      <link name='base_link'>{inertial(1.0, 0.01, 0.01, 0.01)}</link>
+      <link name='pendulum'><pose>0 0 -0.3 0 0 0</pose>{inertial(0.2, 1e-3, 1e-3, 1e-3)}</link>
+      <link name='feather'><pose>0 0 0.3 0 0 0</pose>{inertial(1e-6, 1e-9, 1e-9, 1e-9)}</link>
+      <joint name='hinge' type='revolute'><parent>base_link</parent><child>pendulum</child>
+        <pose>0 0 0.3 0 0 0</pose>
+        <axis><xyz>1 0 0</xyz><limit><lower>-1</lower><upper>1</upper></limit>
+        <dynamics><damping>0.05</damping><spring_stiffness>3</spring_stiffness></dynamics>
+        </axis></joint>
+      <joint name='loose' type='continuous'><parent>base_link</parent><child>feather</child>
+        <axis><xyz>0 0 1</xyz></axis></joint>
+    </model></sdf>""")
+    m = import_sdf(p)
+    hinge = m.craft.part("hinge")
+    assert isinstance(hinge, RevoluteJoint) and hinge.mode == "passive"
+    assert hinge.damping == 0.05 and hinge.transform == pytest.approx((0, 0, 0))
+    bob = m.craft.part("pendulum_mass")
+    assert bob in hinge._children and bob.transform == pytest.approx((0, 0, -0.3))
+    why = "\n".join(e.why for e in m.report.not_modelled)
+    assert "joint spring (stiffness 3" in why and "joint limits [-1, 1]" in why
+    assert "'loose' carries 1e-06 kg" in why          # too light: joined rigidly
+    assert m.body.mass == pytest.approx(1.0 + 1e-6)
+
+
+def test_the_report_names_each_element_once_and_strict_refuses(write):
+    p = write("x.sdf", kit.quad_text(extra="""
+    <plugin name='ros' filename='libgazebo_ros_control.so'/>"""))
+    m = import_sdf(p)
+    entries = [e for e in m.report.not_modelled if "libgazebo_ros_control.so" in e.why]
+    assert len(entries) == 1
+    line = next(i for i, t in enumerate(p.read_text().splitlines(), 1) if "gazebo_ros" in t)
+    assert entries[0].where == f"{p}:{line}"
+    assert any(e.visual and e.element == "visual" for e in m.report.not_modelled)
+    with pytest.raises(SdfNotModelled) as e:
+        import_sdf(p, strict=True)
+    assert "libgazebo_ros_control.so" in str(e.value) and "visual" not in str(e.value)
+    import_sdf(write("ok.sdf", kit.quad_text()), strict=True)     # visual only: allowed
+
+
+def test_load_sdf_and_load_world_return_the_world(write):
+    p = write("quad.sdf", kit.quad_text())
+    w = manta.load_sdf(p)
+    assert isinstance(w, manta.World) and w.craft("quad") is not None
+    assert isinstance(manta.load_world(p), manta.World)
+
+
+def test_the_parse_is_cached_by_the_files_content(write):
+    from manta.sdf import read_tree_cached
+    p = write("quad.sdf", kit.quad_text())
+    first = read_tree_cached(p)
+    assert read_tree_cached(p) is first
+    p.write_text(p.read_text().replace("name='quad'", "name='quad2'"))
+    assert read_tree_cached(p).name == "quad2"
+
+
+@pytest.mark.slow
+def test_hover_at_the_closed_form_throttle(write):
+    """The imported quad (no collisions: a free flight) holds its altitude at the PX4 command
+    u = (sqrt(m g / (4 k)) - zero_position_armed) / input_scaling."""
+    text = kit.quad_text().replace(
+        "<collision name='frame'><geometry><box><size>0.4 0.4 0.1</size></box></geometry>"
+        "</collision>", "")
+    m = import_sdf(write("hover.sdf", text))
+    mass = m.body.mass
+    u = (math.sqrt(mass * GRAVITY / (4 * kit.K)) - kit.ZERO_ARMED) / kit.SCALE
+    inputs = {e["input"]: e["offset"] + e["scale"] * u for e in m.actuator_map().values()}
+    spun = {k.replace(".throttle", ".spin"): v for k, v in inputs.items()}   # rotors at speed
+    sim = manta.Sim(m.world, dt=0.004)
+    sim.reset(spun)
+    traj = sim.run(1.0, inputs=inputs)
+    v = traj["quad.velocity"][-1]
+    assert abs(v[2]) < 1e-6 and np.linalg.norm(v[:2]) < 1e-6
+    # 10 % more command: the thrust grows as the square of the rotor speed
+    inputs = {e["input"]: e["offset"] + e["scale"] * 1.1 * u for e in m.actuator_map().values()}
+    sim.reset(spun)
+    traj = sim.run(0.5, inputs=inputs)
+    w = (kit.ZERO_ARMED + kit.SCALE * 1.1 * u)
+    thrust = 4 * kit.K * w ** 2
+    # the motor model's thrust lapse, (1 - v / 25 m/s), makes the climb m v' = T (1 - v / 25)
+    # - m g: v = a / b (1 - exp(-b t)), a = T / m - g, b = T / (25 m); the rotors' 0.0125 s
+    # spin-up delays it by about that
+    a, b = thrust / mass - GRAVITY, thrust / (25.0 * mass)
+    expect = a / b * (1 - math.exp(-b * (0.5 - 0.0125)))
+    assert traj["quad.velocity"][-1][2] == pytest.approx(expect, rel=0.01)
