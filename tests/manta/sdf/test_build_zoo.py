@@ -1,0 +1,83 @@
+"""The real zoo (PX4-SITL_gazebo-classic, PX4-gazebo-models, ardupilot_gazebo), wherever it has
+been fetched (MANTA_SDF_ZOO, or GAZEBO_MODEL_PATH): each model loads, the iris agrees with
+examples/px4_quadrotor.py where both follow the same Gazebo model, x500 imports fast."""
+from __future__ import annotations
+
+import math
+import os
+import time
+
+import pytest
+
+from manta import sdf
+from manta.sdf import import_sdf
+
+from .conftest import ZOO_HINT, zoo_models
+
+ZOO = zoo_models()
+pytestmark = pytest.mark.skipif(ZOO is None, reason=f"the SDF zoo is not here: {ZOO_HINT}")
+
+#: model -> the autopilot outputs its actuator map must hold
+MODELS = {"iris": [0, 1, 2, 3], "plane": [2, 3, 4, 5, 6, 7, 8],
+          "standard_vtol": [0, 1, 2, 3, 4, 5, 6, 7], "typhoon_h480": [0, 1, 2, 3, 4, 5],
+          "uuv_hippocampus": [0, 1, 2, 3], "x500": [0, 1, 2, 3], "rc_cessna": [0],
+          "iris_with_ardupilot": [], "zephyr_with_ardupilot": []}
+
+
+@pytest.fixture(autouse=True)
+def _zoo_path(monkeypatch):
+    assert ZOO is not None
+    paths = [str(p) for p in (ZOO / "PX4-SITL_gazebo-classic" / "models",
+                              ZOO / "PX4-gazebo-models" / "models",
+                              ZOO / "ardupilot_gazebo" / "models") if p.is_dir()]
+    extra = os.environ.get("GAZEBO_MODEL_PATH", "")
+    monkeypatch.setenv("GAZEBO_MODEL_PATH", os.pathsep.join(paths + ([extra] if extra else [])))
+
+
+@pytest.mark.parametrize("name", sorted(MODELS))
+def test_zoo_model_loads(name):
+    m = import_sdf(f"model://{name}")
+    indices = sorted(a.index for a in m.actuators)
+    assert set(MODELS[name]) <= set(indices), (name, indices)
+    assert m.body.mass > 0 and sum(1 for _ in m.craft.parts()) > 0
+
+
+def test_iris_against_examples_px4_quadrotor():
+    """Both follow PX4-SITL_gazebo-classic's iris: the base link's mass and inertia agree
+    exactly and the rotors' full thrust within 1 %; the imported iris is 3.3 % heavier (the
+    example leaves out the rotors, the IMU link and the GPS puck: 4 x 5 g + 15 g + 15 g) and
+    hovers at PX4 throttle 0.707 against the example's 0.725, as its thrust is Gazebo's
+    k (1000 u + 100)^2 (zero_position_armed 100 rad/s), not 7 u^2."""
+    import quadrotor
+    m = import_sdf("model://iris")
+    base = m.tree.links["base_link"].inertial
+    assert base.mass == quadrotor.MASS
+    assert [base.inertia[i, i] for i in range(3)] == pytest.approx(list(quadrotor.INERTIA))
+    motors = list(m.motors.values())
+    assert all(mm.max_thrust == pytest.approx(quadrotor.MAX_THRUST, rel=0.01) for mm in motors)
+    assert m.body.mass == pytest.approx(quadrotor.MASS + 4 * 0.005 + 0.015 + 0.015)
+    assert m.body.mass == pytest.approx(quadrotor.MASS, rel=0.04)
+    # the rotors (each 2.7e-4 kg m^2 about its own y and z, 5 g at 0.26 m) add 3.3, 5.2 and
+    # 4.3 % about x, y and z
+    for i, more in enumerate((0.0325, 0.0524, 0.0430)):
+        assert m.body.inertia[i, i] == pytest.approx(quadrotor.INERTIA[i] * (1 + more), rel=2e-3)
+    # the hover command: throttle (rotor speed / max) = offset + scale u
+    from manta.sdf.build import GRAVITY
+    throttle = math.sqrt(m.body.mass * GRAVITY / sum(mm.max_thrust for mm in motors))
+    a = m.actuators[0]
+    u = (throttle - a.offset) / a.scale
+    assert u == pytest.approx(0.7067, abs=5e-4)
+    assert quadrotor.hover_throttle() == pytest.approx(0.7249, abs=5e-4)
+    assert u == pytest.approx(quadrotor.hover_throttle(), rel=0.03)
+
+
+def test_x500_imports_in_under_a_second():
+    import_sdf("model://iris")          # the modules, scipy and jinja2 imported once
+    sdf._CACHE.clear()
+    t = time.perf_counter()
+    import_sdf("model://x500")
+    cold = time.perf_counter() - t
+    t = time.perf_counter()
+    import_sdf("model://x500")
+    warm = time.perf_counter() - t
+    assert cold < 1.0 and warm < cold
