@@ -17,10 +17,11 @@ from typing import Any
 import numpy as np
 
 from .errors import Collector
-from .plugins import (ChannelSpec, LiftDragSpec, MotorSpec, SensorSpec, airspeed_plugin, channels,
+from .plugins import (ChannelSpec, LiftDragSpec, MotorSpec, SensorSpec, airspeed_plugin,
+                      ardupilot_controls, channels,
                       gps_plugin, gz_sensor, imu_plugin, joint_position, liftdrag, mag_plugin,
                       motor, plugin_kind)
-from .poses import Pose, matrix_quat
+from .poses import Pose, matrix_quat, parse_pose
 from .report import Report
 from .rigid import RigidBody, as_masses, combine, largest_product
 from .tree import Joint, Link, ModelTree
@@ -52,10 +53,14 @@ class Actuator:
     offset: float
     where: str
     source: str
+    pwm: tuple[float, float] | None = None
 
     def entry(self) -> dict[str, Any]:
-        return {"input": self.input, "min": self.min, "max": self.max, "scale": self.scale,
-                "offset": self.offset}
+        out = {"input": self.input, "min": self.min, "max": self.max, "scale": self.scale,
+               "offset": self.offset}
+        if self.pwm is not None:
+            out["pwm_min"], out["pwm_max"] = self.pwm
+        return out
 
 
 @dataclass
@@ -79,8 +84,9 @@ class SdfModel:
     def actuator_toml(self) -> str:
         lines = [f'craft = "{self.craft.name}"', "", "[actuators]"]
         for k, e in self.actuator_map().items():
-            lines.append(f'{k} = {{ input = "{e["input"]}", min = {e["min"]!r}, max = '
-                         f'{e["max"]!r}, scale = {e["scale"]!r}, offset = {e["offset"]!r} }}')
+            rest = ", ".join(f"{f} = {e[f]!r}" for f in ("min", "max", "scale", "offset",
+                                                           "pwm_min", "pwm_max") if f in e)
+            lines.append(f'{k} = {{ input = "{e["input"]}", {rest} }}')
         return "\n".join(lines) + "\n"
 
 
@@ -108,6 +114,9 @@ class _Builder:
         self.channels: list[tuple[ChannelSpec, str]] = []
         self.sensors: list[SensorSpec] = []
         self.servo_joints: set[str] = set()
+        #: joints a channel spins by velocity with no motor model: propellers whose thrust
+        #: comes from LiftDrag on their blades (ardupilot_gazebo's iris and zephyr)
+        self.spun_joints: set[str] = set()
         self.actuators: list[Actuator] = []
         self.thrusters: dict[str, Any] = {}          # motor joint -> Thruster
         self.servos: dict[str, tuple[Any, float]] = {}   # joint -> (Servo, sign)
@@ -131,6 +140,18 @@ class _Builder:
                 self.report.approximate(ref.node, "the MAVLink link itself is manta sitl's (its "
                                         "ports, lockstep and HIL settings are not read); its "
                                         "<control_channels> are the actuator map")
+            elif kind == "ardupilot":
+                self.channels += [(c, ref.scope) for c in ardupilot_controls(ref, self.problems)]
+                axes = ref.node.find("modelXYZToAirplaneXForwardZDown")
+                if axes is not None:
+                    R = parse_pose(axes).R
+                    if not np.allclose(R, np.diag([1.0, -1.0, -1.0]), atol=1e-6):
+                        self.report.skip(axes, "the model's axes are not x forward, y left, z "
+                                         "up (ArduPilot turns them by this pose): manta's "
+                                         "body frame is the root link's as it is")
+                self.report.approximate(ref.node, "the ArduPilot link itself is manta sitl's "
+                                        "(its frame conventions, ports and sensors are not "
+                                        "read); its <control> channels are the actuator map")
             elif kind == "joint_position":
                 ch = joint_position(ref, self.problems)
                 if ch is not None:
@@ -157,11 +178,15 @@ class _Builder:
                 self._link_sensor(link, s)
         for node, why in self.problems.notes:
             self.report.skip(node, why)  # type: ignore[arg-type]
+        motor_joints = {self._scoped_joint(m) for m in self.motors}
         for ch, scope in self.channels:
-            if ch.control_type in POSITION_TYPES and ch.joint:
-                j = self.tree.find_joint(ch.joint, scope)
-                if j is not None and j.type in ("revolute", "continuous"):
-                    self.servo_joints.add(j.name)
+            j = self.tree.find_joint(ch.joint, scope) if ch.joint else None
+            if j is None or j.type not in ("revolute", "continuous"):
+                continue
+            if ch.control_type in POSITION_TYPES:
+                self.servo_joints.add(j.name)
+            elif ch.control_type == "velocity" and j.name not in motor_joints:
+                self.spun_joints.add(j.name)
 
     def _sensor(self, spec: SensorSpec | None) -> None:
         if spec is not None:
@@ -247,6 +272,11 @@ class _Builder:
 
     def _articulated(self, j: Joint, rotor_joints: set[str]) -> bool:
         if j.type == "fixed" or j.name in rotor_joints:
+            return False
+        if j.name in self.spun_joints:
+            self.report.skip(j.node, f"{j.name!r} is spun by a velocity channel with no motor "
+                             f"model (a propeller whose thrust comes from LiftDrag on its "
+                             f"blades): not modelled, its link joined rigidly")
             return False
         if j.type not in ("revolute", "continuous", "prismatic"):
             return False
@@ -369,6 +399,13 @@ class _Context:
                 b.problems.add(spec.ref.node.where, "link_name", f"LiftDrag {spec.ref.name!r}: "
                                f"no link {spec.link!r}")
             elif self.owner.get(wing.name) == head:
+                spun = [j for j in b.tree.joints.values() if j.child == wing.name and
+                        j.name in b.spun_joints]
+                if spun:
+                    b.report.skip(spec.ref.node, f"LiftDrag on a blade of {spun[0].name!r}, "
+                                  f"spun by velocity control: a propeller's blade element "
+                                  f"thrust is not modelled")
+                    continue
                 self.lift(spec, wing, parent, origin)
         return body
 
@@ -599,6 +636,11 @@ class _Context:
                 b.report.skip(ch.node, f"channel {ch.name!r} drives joint {ch.joint!r}, which "
                               f"the model does not have")
                 continue
+            if ch.control_type == "velocity" and target is not None and \
+                    target.name in b.spun_joints:
+                b.report.skip(ch.node, f"{ch.name!r} spins {target.name!r}, whose thrust is "
+                              f"not modelled (see that joint)")
+                continue
             if ch.control_type == "velocity":
                 # the interface sends every channel's reference as the motor speed of that
                 # index, which the motor model reads by its motorNumber (a channel's
@@ -617,7 +659,7 @@ class _Context:
                 b.actuators.append(Actuator(ch.index, f"{q}.{t.name}.throttle", 0.0, 1.0,
                                             ch.scaling / w, (ch.offset * ch.scaling +
                                                              ch.zero_armed) / w, ch.node.where,
-                                            "control_channels"))
+                                            _source(ch), ch.pwm))
                 if ch.zero_disarmed != 0.0:
                     b.report.approximate(ch.node, f"zero_position_disarmed {ch.zero_disarmed:g}: "
                                          f"the bridge holds 0 while disarmed")
@@ -634,10 +676,11 @@ class _Context:
                                          f"drives it is the airframe's (PX4: SIM_GZ_SV_FUNC)")
                     b.servo_inputs[ch.name] = f"{q}.{servo.name}.deflection_cmd"
                     continue
-                b.actuators.append(Actuator(ch.index, f"{q}.{servo.name}.deflection_cmd", -1.0,
+                lo = 0.0 if ch.pwm is not None else -1.0      # ArduPilot: raw in [0, 1]
+                b.actuators.append(Actuator(ch.index, f"{q}.{servo.name}.deflection_cmd", lo,
                                             1.0, sign * ch.scaling, sign * (ch.offset * ch.scaling
                                                                             + ch.zero_armed),
-                                            ch.node.where, "control_channels"))
+                                            ch.node.where, _source(ch), ch.pwm))
                 used.add(ch.index)
             else:
                 b.report.skip(ch.node, f"channel {ch.name!r}: joint_control_type "
@@ -650,6 +693,10 @@ class _Context:
             # SIM_GZ_EC_MIN/MAX set the real map: see docs/models.md)
             b.actuators.append(Actuator(m.motor_number, f"{q}.{t.name}.throttle", 0.0, 1.0, 1.0,
                                         0.0, m.ref.node.where, "motorNumber"))
+
+
+def _source(ch: ChannelSpec) -> str:
+    return "ArduPilotPlugin <control>" if ch.pwm is not None else "control_channels"
 
 
 def _contact_points(shape: str, size: tuple[float, ...]) -> list[np.ndarray]:

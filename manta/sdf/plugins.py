@@ -26,6 +26,7 @@ MOTOR_PLUGINS = ("libgazebo_motor_model.so", "gz-sim-multicopter-motor-model-sys
 LIFTDRAG_PLUGINS = ("libLiftDragPlugin.so", "gz-sim-lift-drag-system", "gz::sim::systems::LiftDrag",
                     "ignition-gazebo-lift-drag-system", "libgazebo_liftdrag_plugin.so")
 MAVLINK_PLUGINS = ("libgazebo_mavlink_interface.so",)
+ARDUPILOT_PLUGINS = ("ArduPilotPlugin", "libArduPilotPlugin.so")
 JOINT_POSITION_PLUGINS = ("gz-sim-joint-position-controller-system",
                           "gz::sim::systems::JointPositionController",
                           "ignition-gazebo-joint-position-controller-system")
@@ -42,7 +43,8 @@ PASSIVE_PLUGINS = ("libgazebo_groundtruth_plugin.so", "libForceVisual.so",
 def plugin_kind(filename: str) -> str:
     for kind, names in (("motor", MOTOR_PLUGINS), ("liftdrag", LIFTDRAG_PLUGINS),
                         ("joint_position", JOINT_POSITION_PLUGINS),
-                        ("mavlink", MAVLINK_PLUGINS), ("imu", IMU_PLUGINS), ("mag", MAG_PLUGINS),
+                        ("mavlink", MAVLINK_PLUGINS), ("ardupilot", ARDUPILOT_PLUGINS),
+                        ("imu", IMU_PLUGINS), ("mag", MAG_PLUGINS),
                         ("gps", GPS_PLUGINS), ("airspeed", AIRSPEED_PLUGINS),
                         ("baro", BARO_PLUGINS), ("passive", PASSIVE_PLUGINS)):
         if filename in names:
@@ -235,6 +237,33 @@ class ChannelSpec:
     zero_disarmed: float
     control_type: str
     joint: str
+    pwm: tuple[float, float] | None = None     # ArduPilot: the pulse band mapped onto [0, 1]
+
+
+def ardupilot_controls(ref: PluginRef, problems: Collector) -> list[ChannelSpec]:
+    """ArduPilotPlugin's `<control channel="i">`: cmd = multiplier (raw + offset), raw the
+    servo pulse mapped from [servo_min, servo_max] onto [0, 1] (ArduPilotPlugin.cc), the
+    mavlink interface's form with zero_position_armed 0."""
+    out: list[ChannelSpec] = []
+    for k, c in enumerate(ref.node.findall("control") + ref.node.findall("rotor")):
+        try:
+            index = int(c.attrib.get("channel", c.attrib.get("id", k)))
+            nums = [float(c.get(tag) or default) for tag, default in (
+                ("multiplier", "1"), ("offset", "0"), ("servo_min", "1000"),
+                ("servo_max", "2000"))]
+        except ValueError:
+            problems.add(c.where, "control", "channel, multiplier, offset, servo_min and "
+                         "servo_max must be numbers")
+            continue
+        joint = (c.get("jointName") or "").strip()
+        if not joint:
+            problems.add(c.where, "control", f"ArduPilot channel {index} is missing its "
+                         f"required <jointName>; add it")
+            continue
+        out.append(ChannelSpec(c, f"channel {index}", index, nums[1], nums[0], 0.0, 0.0,
+                               (c.get("type") or "VELOCITY").strip().lower(), joint,
+                               (nums[2], nums[3])))
+    return out
 
 
 def joint_position(ref: PluginRef, problems: Collector) -> ChannelSpec | None:

@@ -213,3 +213,33 @@ def test_hover_at_the_closed_form_throttle(write):
     a, b = thrust / mass - GRAVITY, thrust / (25.0 * mass)
     expect = a / b * (1 - math.exp(-b * (0.5 - 0.0125)))
     assert traj["quad.velocity"][-1][2] == pytest.approx(expect, rel=0.01)
+
+
+def test_ardupilot_controls_and_a_blade_propeller(write):
+    p = write("ap.sdf", wing_text(channel=False).replace("</model>", f"""
+      <link name='prop'><pose>0.3 0 0 0 0 0</pose>{inertial(0.01, 1e-5, 1e-5, 1e-5)}</link>
+      <joint name='prop_joint' type='revolute'><parent>base_link</parent><child>prop</child>
+        <axis><xyz>1 0 0</xyz></axis></joint>
+      <plugin name='blade' filename='gz-sim-lift-drag-system'><link_name>prop</link_name>
+        <forward>0 1 0</forward><upward>1 0 0</upward></plugin>
+      <plugin name='ArduPilotPlugin' filename='ArduPilotPlugin'>
+        <modelXYZToAirplaneXForwardZDown degrees='true'>0 0 0 180 0 0
+        </modelXYZToAirplaneXForwardZDown>
+        <control channel='1'><jointName>flap_joint</jointName><multiplier>0.524</multiplier>
+          <offset>-0.5</offset><servo_min>1100</servo_min><servo_max>1900</servo_max>
+          <type>POSITION</type></control>
+        <control channel='2'><jointName>prop_joint</jointName><multiplier>838</multiplier>
+          <type>VELOCITY</type></control>
+      </plugin>
+    </model>"""))
+    m = import_sdf(p)
+    # cmd = multiplier (raw + offset), raw in [0, 1] from [servo_min, servo_max]
+    assert m.actuator_map() == {"1": {"input": "w.flap_joint.deflection_cmd", "min": 0.0,
+                                      "max": 1.0, "scale": 0.524,
+                                      "offset": pytest.approx(-0.262), "pwm_min": 1100.0,
+                                      "pwm_max": 1900.0}}
+    why = "\n".join(e.why for e in m.report.not_modelled)
+    assert "LiftDrag on a blade of 'prop_joint'" in why and "'channel 2' spins" in why
+    assert "axes are not x forward" not in why          # roll 180: FLU -> FRD, the standard
+    assert not any(isinstance(x, RevoluteJoint) and x.name == "prop_joint"
+                   for x in m.craft.parts())
