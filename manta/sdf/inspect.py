@@ -70,3 +70,33 @@ def _tree(part: Any, *, depth: int) -> list[str]:
                      f"{_vec(child.transform)}{extra}")
         lines += _tree(child, depth=depth + 1)
     return lines
+
+
+def register(sub: Any) -> None:
+    """Add `manta inspect MODEL.sdf [--strict] [--actuators FILE]` to the `manta` command's
+    subparsers (the `manta.commands` entry point `inspect = "manta.sdf.inspect:register"`)."""
+    p = sub.add_parser("inspect", help="an SDF vehicle as manta reads it: parts tree, masses, "
+                       "inertia, actuator map, what was not modelled")
+    p.add_argument("model", help="a .sdf, a .sdf.jinja, a model folder or model://name")
+    p.add_argument("--strict", action="store_true", help="refuse a model that uses anything "
+                   "manta does not model (visuals aside)")
+    p.add_argument("--actuators", default=None, help="also write the actuator map as a "
+                   "`manta sitl --map` TOML file")
+    p.set_defaults(func=run)
+
+
+def run(args: Any) -> int:
+    """`manta inspect`: print `describe`; an unreadable model is one line naming file:line."""
+    import sys
+
+    from . import SdfError, import_sdf
+    try:
+        model = import_sdf(args.model, strict=args.strict)
+    except SdfError as e:
+        print(str(e), file=sys.stderr)
+        return 2
+    print(describe(model))
+    if args.actuators:
+        Path(args.actuators).write_text(model.actuator_toml(), encoding="utf-8")
+        print(f"actuator map written to {args.actuators}")
+    return 0

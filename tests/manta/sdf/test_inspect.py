@@ -27,3 +27,22 @@ def test_describe_strict_refuses(write):
     p = write("quad.sdf", kit.quad_text(extra="<plugin name='cam' filename='libcamera.so'/>"))
     with pytest.raises(ValueError, match="libcamera.so"):
         describe(p, strict=True)
+
+
+def test_the_inspect_command(write, tmp_path, capsys):
+    import argparse
+
+    from manta.sdf.inspect import register
+    ap = argparse.ArgumentParser()
+    register(ap.add_subparsers(dest="command"))
+    p = write("quad.sdf", kit.quad_text())
+    out = tmp_path / "map.toml"
+    args = ap.parse_args(["inspect", str(p), "--actuators", str(out)])
+    assert args.func(args) == 0
+    assert "actuator map" in capsys.readouterr().out
+    import tomllib
+    table = tomllib.loads(out.read_text())
+    assert table["craft"] == "quad" and table["actuators"]["3"]["input"] == "quad.rotor_3.throttle"
+    bad = write("bad.sdf", "<sdf><model name='x'>")
+    args = ap.parse_args(["inspect", str(bad)])
+    assert args.func(args) == 2 and f"{bad}:1" in capsys.readouterr().err
