@@ -81,3 +81,22 @@ def test_x500_imports_in_under_a_second():
     import_sdf("model://x500")
     warm = time.perf_counter() - t
     assert cold < 1.0 and warm < cold
+
+
+@pytest.mark.slow
+def test_imported_iris_hovers_at_its_closed_form_command():
+    """PX4's iris, imported, holds its altitude for 1 s at the command that balances its
+    weight (its rotors already at speed); it drifts sideways slowly, as Gazebo's does without
+    a controller: its centre of mass is 0.5 mm ahead of the rotors' (the GPS puck)."""
+    import manta
+    from manta.sdf.build import GRAVITY
+    m = import_sdf("model://iris")
+    motors = list(m.motors.values())
+    throttle = math.sqrt(m.body.mass * GRAVITY / sum(mm.max_thrust for mm in motors))
+    inputs = {a.input: throttle for a in m.actuators}
+    sim = manta.Sim(m.world, dt=0.004)
+    sim.reset({k.replace(".throttle", ".spin"): v for k, v in inputs.items()}
+              | {"iris.position": (0.0, 0.0, 5.0)})
+    traj = sim.run(1.0, inputs=inputs)
+    assert traj["iris.position"][-1][2] == pytest.approx(5.0, abs=0.01)
+    assert abs(traj["iris.velocity"][-1][2]) < 0.05

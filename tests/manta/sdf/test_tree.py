@@ -147,3 +147,9 @@ def test_frame_cycle_and_unknown_include(write, monkeypatch, tmp_path):
         read_tree(write("inc.sdf", model("<include><uri>model://missing</uri></include>")))
     assert isinstance(e.value, SdfError) and "model://missing" in str(e.value)
     assert any(isinstance(e.value, cls) for cls in (SdfError, SdfUriError))
+
+
+def test_a_world_file_names_its_models(write):
+    with pytest.raises(SdfError, match=r"a world holding \['iris'\]: pass the vehicle"):
+        read_tree(write("w.world", "<sdf version='1.6'><world name='w'><model name='iris'/>"
+                                   "</world></sdf>"))
