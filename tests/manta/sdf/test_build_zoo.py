@@ -34,8 +34,16 @@ def _zoo_path(monkeypatch):
     monkeypatch.setenv("GAZEBO_MODEL_PATH", os.pathsep.join(paths + ([extra] if extra else [])))
 
 
+def present(name: str) -> None:
+    """Skip unless model://name is on the search path (a zoo may hold only some repos)."""
+    from manta.sdf.xml import search_paths
+    if not any((p / name).is_dir() or (p / "models" / name).is_dir() for p in search_paths()):
+        pytest.skip(f"model://{name} is not in the zoo: {ZOO_HINT}")
+
+
 @pytest.mark.parametrize("name", sorted(MODELS))
 def test_zoo_model_loads(name):
+    present(name)
     m = import_sdf(f"model://{name}")
     indices = sorted(a.index for a in m.actuators)
     assert set(MODELS[name]) <= set(indices), (name, indices)
@@ -49,6 +57,7 @@ def test_iris_against_examples_px4_quadrotor():
     hovers at PX4 throttle 0.707 against the example's 0.725, as its thrust is Gazebo's
     k (1000 u + 100)^2 (zero_position_armed 100 rad/s), not 7 u^2."""
     import quadrotor
+    present("iris")
     m = import_sdf("model://iris")
     base = m.tree.links["base_link"].inertial
     assert base.mass == quadrotor.MASS
@@ -72,6 +81,8 @@ def test_iris_against_examples_px4_quadrotor():
 
 
 def test_x500_imports_in_under_a_second():
+    present("iris")
+    present("x500")
     import_sdf("model://iris")          # the modules, scipy and jinja2 imported once
     sdf._CACHE.clear()
     t = time.perf_counter()
@@ -90,6 +101,7 @@ def test_imported_iris_hovers_at_its_closed_form_command():
     a controller: its centre of mass is 0.5 mm ahead of the rotors' (the GPS puck)."""
     import manta
     from manta.sdf.build import GRAVITY
+    present("iris")
     m = import_sdf("model://iris")
     motors = list(m.motors.values())
     throttle = math.sqrt(m.body.mass * GRAVITY / sum(mm.max_thrust for mm in motors))
