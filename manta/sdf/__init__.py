@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import weakref
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -24,8 +25,11 @@ if TYPE_CHECKING:
     from .build import SdfModel
     from .tree import ModelTree
 
-__all__ = ["load_sdf", "import_sdf", "is_sdf_path", "SdfError", "SdfSyntaxError", "SdfUriError",
+__all__ = ["load_sdf", "import_sdf", "model_of", "is_sdf_path", "SdfError", "SdfSyntaxError", "SdfUriError",
            "SdfNotModelled", "Problem"]
+
+#: World -> the SdfModel it was built with (so `inspect.describe(world)` finds the report)
+_MODELS: "weakref.WeakKeyDictionary[World, SdfModel]" = weakref.WeakKeyDictionary()
 
 #: resolved path -> (the files' digests and search paths it was read with, the tree)
 _CACHE: dict[str, tuple[tuple[tuple[str, str], ...], "ModelTree"]] = {}
@@ -93,7 +97,13 @@ def import_sdf(path: str | Path, *, strict: bool = False, dt: float = 0.004) -> 
     problems.check(source=str(path))
     if strict:
         report.enforce(source=str(path))
+    _MODELS[model.world] = model
     return model
+
+
+def model_of(world: "World") -> "SdfModel | None":
+    """The SdfModel a World from `load_sdf` was built with (None for any other World)."""
+    return _MODELS.get(world)
 
 
 def load_sdf(path: str | Path, *, strict: bool = False, dt: float = 0.004) -> "World":

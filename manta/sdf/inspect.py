@@ -11,8 +11,17 @@ import numpy as np
 from .build import SdfModel
 
 
-def describe(model: SdfModel | str | Path, *, strict: bool = False) -> str:
-    """The text `manta inspect` prints for an SDF model (an SdfModel, or a path to import)."""
+def describe(model: Any, *, strict: bool = False) -> str:
+    """The text `manta inspect` prints for an SDF model: an SdfModel, the World `load_sdf`
+    returned, or a path to import."""
+    from ..world import World
+    if isinstance(model, World):
+        from . import model_of
+        found = model_of(model)
+        if found is None:
+            raise TypeError("describe: this World was not built by manta.load_sdf; pass the "
+                            "SDF model's path or its manta.sdf.import_sdf(...) result")
+        model = found
     if not isinstance(model, SdfModel):
         from . import import_sdf
         model = import_sdf(model, strict=strict)

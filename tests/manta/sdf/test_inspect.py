@@ -19,8 +19,12 @@ def test_describe_shows_every_section(write):
     line = next(i for i, t in enumerate(p.read_text().splitlines(), 1) if "libcamera" in t)
     assert f"{p}:{line}: <plugin>: plugin 'libcamera.so' ('cam') is not modelled" in text
     assert "visual only (1):" in text and "modelled differently" in text
-    # the same text from an SdfModel
+    # the same text from an SdfModel, or from the World load_sdf returned
     assert describe(import_sdf(p)) == text
+    import manta
+    assert describe(manta.load_sdf(p)) == text
+    with pytest.raises(TypeError, match="not built by manta.load_sdf"):
+        describe(manta.World())
 
 
 def test_describe_strict_refuses(write):
