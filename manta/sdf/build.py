@@ -609,6 +609,8 @@ class _Context:
             head = self.owner.get(link.name, "") if link is not None else next(iter(self.mounts))
             parent, origin = self.mounts.get(head, (self.craft.root, np.zeros(3)))
             at = self.pose(link.pose) if link is not None else None
+            if at is not None and s.node.tag == "sensor":
+                at = at @ parse_pose(s.node.find("pose"))    # a <sensor>'s pose on its link
             p = at.p if at is not None else np.zeros(3)
             if at is not None and not np.allclose(at.R, np.eye(3), atol=1e-6):
                 b.report.skip(s.node, f"the {s.kind} is rotated relative to the body: manta's "

@@ -243,3 +243,27 @@ def test_ardupilot_controls_and_a_blade_propeller(write):
     assert "axes are not x forward" not in why          # roll 180: FLU -> FRD, the standard
     assert not any(isinstance(x, RevoluteJoint) and x.name == "prop_joint"
                    for x in m.craft.parts())
+
+
+def test_gz_sensors_with_their_noise_and_pose(write):
+    p = write("gz.sdf", f"""<sdf version='1.9'><model name='g'>
+      <link name='base_link'>{inertial(2.0, 0.02, 0.02, 0.04)}
+        <sensor name='imu_sensor' type='imu'><pose>0.1 0 0.05 0 0 0</pose>
+          <update_rate>250</update_rate>
+          <imu><angular_velocity><x><noise type='gaussian'><stddev>0.0008</stddev></noise></x>
+            <y><noise type='gaussian'><stddev>0.0009</stddev></noise></y></angular_velocity>
+            <linear_acceleration><z><noise type='gaussian'><stddev>0.02</stddev></noise></z>
+            </linear_acceleration></imu></sensor>
+        <sensor name='mag' type='magnetometer'><update_rate>100</update_rate><magnetometer>
+          <x><noise type='gaussian'><stddev>1e-7</stddev></noise></x></magnetometer></sensor>
+        <sensor name='baro' type='air_pressure'/>
+        <sensor name='cam' type='camera'/>
+      </link></model></sdf>""")
+    m = import_sdf(p)
+    imu, mag = m.craft.part("imu"), m.craft.part("mag")
+    assert imu.transform == pytest.approx((0.1, 0, 0.05)) and imu.rate == 250.0
+    # per published sample: the largest axis' stddev
+    assert (imu.gyro_noise_sigma, imu.accel_noise_sigma) == (0.0009, 0.02)
+    assert mag.B_noise_sigma == 1e-7 and mag.rate == 100.0
+    why = "\n".join(e.why for e in m.report.not_modelled)
+    assert "barometer" in why and "a camera sensor is not modelled" in why
