@@ -316,6 +316,7 @@ def build(tree: ModelTree, *, dt: float, report: Report, problems: Collector) ->
     craft = Craft(part_name(tree.name, set()), position=tuple(craft_pose.p),
                   attitude=matrix_quat(craft_pose.R))
     ctx = _Context(b, craft, root_inv, owner, articulated)
+    ctx.up_R = craft_pose.R
     body = ctx.cluster(root.name, craft.root, np.zeros(3))
     ctx.sensors()
     ctx.actuators()
@@ -347,6 +348,7 @@ class _Context:
         self.b, self.craft, self.root_inv = b, craft, root_inv
         self.owner, self.articulated = owner, articulated
         self.lowest: float | None = None
+        self.up_R = np.eye(3)             # body -> world at the start (set by `build`)
         self.mounts: dict[str, tuple[Any, np.ndarray]] = {}   # cluster link -> (parent, origin)
         self.servo_origin: dict[str, tuple[float, ...]] = {}
 
@@ -432,7 +434,8 @@ class _Context:
             name, p = points[k]
             parent.add(Collider(part_name(f"{name}_{k}", self.b.names),
                                 transform=tuple(float(x) for x in p - origin)))
-            self.lowest = float(p[2]) if self.lowest is None else min(self.lowest, float(p[2]))
+            z = float((self.up_R @ p)[2])         # the height of the point above the origin
+            self.lowest = z if self.lowest is None else min(self.lowest, z)
 
     def thruster(self, m: MotorSpec, link: Link, parent: Any, origin: np.ndarray) -> None:
         from ..parts import Thruster

@@ -267,3 +267,15 @@ def test_gz_sensors_with_their_noise_and_pose(write):
     assert mag.B_noise_sigma == 1e-7 and mag.rate == 100.0
     why = "\n".join(e.why for e in m.report.not_modelled)
     assert "barometer" in why and "a camera sensor is not modelled" in why
+
+
+def test_the_ground_is_under_a_posed_model(write):
+    from manta.fields import CollisionField
+    text = kit.quad_text().replace("<model name='quad'>",
+                                   "<model name='quad'><pose>0 0 1 0 1.5707963267948966 0</pose>")
+    m = import_sdf(write("posed.sdf", text))
+    # pitched 90 deg: the box's 0.4 m side is now vertical, its lowest corner 0.2 m down
+    assert m.world.fields[CollisionField].planes[0].point[2] == pytest.approx(
+        1.0 - 0.2 - GROUND_CLEARANCE)
+    assert m.craft.position == pytest.approx((0, 0, 1))
+    assert m.craft.attitude == pytest.approx((math.cos(math.pi / 4), 0, math.sin(math.pi / 4), 0))
