@@ -3,7 +3,7 @@ from ._declarations import (Input, Noise, Output, Parameter, PartUpdate, RandomW
                             WhiteNoise, DeclarationHost)
 from .actuation.servo import Servo
 from .actuation.thruster import Thruster
-from .aero import DragSurface, Naca00xx
+from .aero import DragSurface, LiftDrag, Naca00xx
 from .articulation import PrismaticJoint, RevoluteJoint
 from .attachment import ProcessNoise, TetherEndpoint, TrajectoryEndpoint, TrajectorySample
 from .base import CompositePart, Part
@@ -20,7 +20,7 @@ from .structure import Collider, Mass, PointBuoy
 __all__ = ["Input", "Noise", "Output", "Parameter", "PartUpdate", "RandomWalkNoise", "State",
            "WhiteNoise", "DeclarationHost", "Part", "CompositePart", "Mass", "PointBuoy",
            "Collider", "Thruster", "IMU", "DVL", "Magnetometer", "PositionSensor", "DragSurface",
-           "Naca00xx", "FieldSource", "GravitySource", "MagneticSource", "OpticalSource",
+           "Naca00xx", "LiftDrag", "FieldSource", "GravitySource", "MagneticSource", "OpticalSource",
            "TrajectoryEndpoint", "TrajectorySample", "TetherEndpoint", "ProcessNoise",
            "RevoluteJoint", "PrismaticJoint", "ProjectiveCamera", "BBoxCamera",
            "CentroidCamera", "Servo", "AirspeedSensor", "Rangefinder"]

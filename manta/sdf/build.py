@@ -465,29 +465,26 @@ class _Context:
                           "throttle, so reverse thrust is not modelled")
 
     def lift(self, spec: LiftDragSpec, link: Link, parent: Any, origin: np.ndarray) -> None:
-        from ..parts import Naca00xx
+        """The plugin as a LiftDrag part at its cp (the same formulas); its control joint's
+        term as a panel carved out of it onto the joint's Servo."""
+        from ..parts import LiftDrag
         b = self.b
         pose = self.pose(link.pose)
         f, u = pose.R @ spec.forward, pose.R @ spec.upward
         cp = pose.apply(spec.cp)
-        chord = math.cos(spec.a0) * f + math.sin(spec.a0) * u
-        normal = -math.sin(spec.a0) * f + math.cos(spec.a0) * u
-        cd0, k = drag_fit(spec.cda, spec.alpha_stall)
-        common = dict(CL_max=spec.cla / 2.0, CD_0=cd0, induced_k=k,
-                      chord_axis=tuple(float(x) for x in chord),
-                      normal_axis=tuple(float(x) for x in normal))
+        common = dict(forward=tuple(float(x) for x in f), upward=tuple(float(x) for x in u),
+                      a0=spec.a0, cla=spec.cla, cda=spec.cda, cma=spec.cma,
+                      alpha_stall=spec.alpha_stall, cla_stall=spec.cla_stall,
+                      cda_stall=spec.cda_stall, cma_stall=spec.cma_stall)
         area = spec.area
-        notes = [f"Naca00xx with CL_max = cla/2 = {spec.cla / 2:.4g} (the same lift slope), "
-                 f"chord pitched by a0 = {spec.a0:g} rad; drag CD_0 + k sin^2(alpha) fitted to "
-                 f"|cda alpha| over |alpha| <= alpha_stall: CD_0 {cd0:.4g}, k {k:.4g}; its lift "
-                 f"peaks at 45 deg, not at alpha_stall {spec.alpha_stall:g} rad (cla_stall "
-                 f"{spec.cla_stall:g}, cda_stall {spec.cda_stall:g} are not used)"]
-        if spec.cma or spec.cma_stall or spec.cm_delta:
-            notes.append(f"the pitching moment (cma {spec.cma:g}, cma_stall {spec.cma_stall:g}, "
-                         f"cm_delta {spec.cm_delta:g}) is not modelled")
+        notes = [f"LiftDrag part (liftdrag_plugin.cpp's formulas); air_density "
+                 f"{spec.air_density:g}: the world's DensityField is used"]
+        if spec.cm_delta:
+            b.report.skip(spec.ref.node, f"cm_delta {spec.cm_delta:g} (the control joint's "
+                          f"pitching moment) is not modelled")
         if spec.radial_symmetry:
-            notes.append("radial_symmetry is not modelled (the panel keeps its upward)")
-        notes.append(f"air_density {spec.air_density:g}: the world's DensityField is used")
+            b.report.skip(spec.ref.node, "radial_symmetry is not modelled (the panel keeps "
+                          "its upward)")
         name = part_name(spec.ref.name or link.name, b.names)
         if spec.control_joint:
             j = b.tree.find_joint(spec.control_joint, spec.ref.scope)
@@ -501,19 +498,20 @@ class _Context:
                 b.report.skip(spec.ref.node, f"control joint {j.name!r} is driven by no "
                               f"channel: its control_joint_rad_to_cl term is not modelled")
         if area > 0:
-            parent.add(Naca00xx(name, area=area, transform=tuple(float(x) for x in cp - origin),
+            parent.add(LiftDrag(name, area=area, transform=tuple(float(x) for x in cp - origin),
                                 **common))
         b.report.approximate(spec.ref.node, "; ".join(notes))
 
     def control_panel(self, spec: LiftDragSpec, j: Joint, name: str, area: float,
                       cp: np.ndarray, common: dict[str, Any], notes: list[str]) -> float:
-        """A panel on the control joint's Servo giving rad_to_cl * area of lift coefficient
-        per radian, carved out of the panel; returns the area left to the fixed panel."""
-        from ..parts import Naca00xx
+        """A panel on the control joint's Servo whose turn gives rad_to_cl * area of lift
+        coefficient per radian (turning by d changes its alpha by d axis.(forward x upward)),
+        carved out of the panel; returns the area left to the fixed panel."""
+        from ..parts import LiftDrag
         b = self.b
         servo, sign = self.servo_for(j, cp)
         axis = np.array(servo.axis) * sign
-        s = float(axis @ np.cross(np.array(common["chord_axis"]), np.array(common["normal_axis"])))
+        s = float(axis @ np.cross(np.array(common["forward"]), np.array(common["upward"])))
         if abs(s) < 0.1:
             b.report.skip(spec.ref.node, f"control joint {j.name!r} turns about an axis "
                           f"{axis.tolist()} that does not pitch this panel: its rad_to_cl term "
@@ -526,10 +524,12 @@ class _Context:
                           f"not modelled")
             return area
         servo_origin = np.array(self.servo_origin[j.name])
-        servo.add(Naca00xx(part_name(name + "_surface", b.names), area=a_s,
+        servo.add(LiftDrag(part_name(name + "_surface", b.names), area=a_s,
                            transform=tuple(float(x) for x in cp - servo_origin), **common))
         notes.append(f"{a_s:.4g} m^2 of it turns with {j.name!r} (rad_to_cl {spec.rad_to_cl:g} x "
-                     f"area / cla)")
+                     f"area / cla): the same lift below the stall; its drag and stall follow "
+                     f"the turned panel's alpha, where the plugin adds rad_to_cl x angle to cl "
+                     f"alone")
         if a_s >= area:
             notes.append("that is more than the panel's area: the fixed panel keeps all of it")
             return area
@@ -735,18 +735,3 @@ def _hull(points: np.ndarray) -> list[int]:
     except QhullError:
         return distinct
     return sorted(distinct[i] for i in hull.vertices)
-
-
-def drag_fit(cda: float, alpha_stall: float) -> tuple[float, float]:
-    """(CD_0, k) >= 0 minimising the squared error of CD_0 + k sin^2(a) against LiftDrag's
-    |cda a| over 0 <= a <= alpha_stall (capped at 45 deg, Naca00xx's peak)."""
-    top = min(abs(alpha_stall), math.pi / 4)
-    a = np.linspace(0.0, top, 64)
-    target = np.abs(cda * a)
-    A = np.stack([np.ones_like(a), np.sin(a) ** 2], axis=1)
-    (c0, k), *_ = np.linalg.lstsq(A, target, rcond=None)
-    if c0 < 0:
-        c0, k = 0.0, float(np.sum(target * A[:, 1]) / np.sum(A[:, 1] ** 2))
-    if k < 0:
-        c0, k = float(np.mean(target)), 0.0
-    return float(c0), float(k)

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import manta
-from manta.parts import IMU, Collider, Naca00xx, RevoluteJoint, Servo, Thruster
+from manta.parts import IMU, Collider, LiftDrag, RevoluteJoint, Servo, Thruster
 from manta.sdf import SdfNotModelled, import_sdf, load_sdf
-from manta.sdf.build import GRAVITY, GROUND_CLEARANCE, drag_fit
+from manta.sdf.build import GRAVITY, GROUND_CLEARANCE
 
 from . import conftest as kit
 from .conftest import inertial
@@ -85,19 +85,20 @@ def wing_text(*, rad_to_cl: float = -0.3, channel: bool = True, axis: str = "0 1
     </model></sdf>"""
 
 
-def test_liftdrag_becomes_naca_panels_with_a_servo_surface(write):
+def test_liftdrag_becomes_lift_drag_panels_with_a_servo_surface(write):
     m = import_sdf(write("w.sdf", wing_text()))
     fixed, servo = m.craft.part("wing"), m.craft.part("flap_joint")
     surface = m.craft.part("wing_surface")
-    assert isinstance(fixed, Naca00xx) and isinstance(servo, Servo)
-    assert isinstance(surface, Naca00xx) and surface in servo._children
-    # the surface's lift per radian of turn (its slope 2 CL_max = cla, times its area) is
-    # rad_to_cl x area; turning +y pitches the chord down (d alpha / d angle = -1)
+    assert isinstance(fixed, LiftDrag) and isinstance(servo, Servo)
+    assert isinstance(surface, LiftDrag) and surface in servo._children
+    # the surface's lift per radian of turn (cla times its area) is rad_to_cl x area;
+    # turning about +y pitches the panel's nose down (d alpha / d angle = y.(x cross z) = -1)
     a_s = -0.3 * 0.6 / (4.75 * -1.0)
     assert surface.area == pytest.approx(a_s) and fixed.area == pytest.approx(0.6 - a_s)
-    assert fixed.CL_max == pytest.approx(4.75 / 2)
-    assert fixed.chord_axis == pytest.approx((math.cos(0.06), 0, math.sin(0.06)))
-    assert fixed.normal_axis == pytest.approx((-math.sin(0.06), 0, math.cos(0.06)))
+    for panel in (fixed, surface):
+        assert (panel.a0, panel.cla, panel.cda, panel.alpha_stall) == (0.06, 4.75, 0.64, 0.34)
+        assert panel.forward == pytest.approx((1, 0, 0)) and panel.upward == pytest.approx(
+            (0, 0, 1))
     # the servo turns about the joint axis through the centre of pressure (no hinge moment)
     assert servo.transform == pytest.approx((-0.05, 0.45, 0.05)) and surface.transform == \
         pytest.approx((0, 0, 0))
@@ -108,6 +109,28 @@ def test_liftdrag_becomes_naca_panels_with_a_servo_surface(write):
         "w.flap_joint.deflection_cmd", 0.5, 0.1, -1.0, 1.0)
 
 
+def test_a_turned_surface_adds_the_plugins_lift(write):
+    """Turning the servo by d adds rad_to_cl d q area of lift, as the plugin's
+    cl + control_joint_rad_to_cl * angle does (below the stall): the traced dynamics."""
+    from parts_probe import accelerations
+    V, d, rho = 15.0, 0.1, 1.2041
+    lift = []
+    # the centre of pressure on the centre line: no roll, so the origin accelerates as the
+    # centre of mass does
+    text = wing_text().replace("<cp>-0.05 0.45 0.05</cp>", "<cp>-0.05 0 0.05</cp>")
+    for angle in (0.0, d):
+        m = import_sdf(write(f"w{angle}.sdf", text))
+        state = {"w.velocity": (V, 0.0, 0.0), "w.flap_joint.angle": angle,
+                 "w.flap_joint.reference": angle}
+        acc, _ = accelerations(m.world, "w", state)
+        mass = sum(float(p.mass) for p in m.craft.parts() if type(p).__name__ == "Mass")
+        lift.append(acc[2] * mass)      # the body and the servo's 5 g surface
+    q = 0.5 * rho * V * V
+    assert lift[1] - lift[0] == pytest.approx(-0.3 * d * q * 0.6, rel=1e-3)
+    # and at zero deflection the panel's own lift, cla a0 q area, against gravity
+    assert lift[0] == pytest.approx(4.75 * 0.06 * q * 0.6 - GRAVITY * mass, rel=1e-3)
+
+
 def test_undriven_control_joint_and_opposite_sign_are_reported(write):
     m = import_sdf(write("w1.sdf", wing_text(channel=False)))
     assert m.craft.part("wing").area == 0.6
@@ -115,17 +138,6 @@ def test_undriven_control_joint_and_opposite_sign_are_reported(write):
     m = import_sdf(write("w2.sdf", wing_text(rad_to_cl=0.3)))
     assert m.craft.part("wing").area == 0.6
     assert any("opposite sign" in e.why for e in m.report.not_modelled)
-
-
-def test_drag_fit_is_a_least_squares_fit():
-    cda, stall = 0.64, 0.34
-    c0, k = drag_fit(cda, stall)
-    a = np.linspace(0, stall, 64)
-    residual = c0 + k * np.sin(a) ** 2 - cda * a
-    # the normal equations of a fit with an intercept: the residuals sum to zero and are
-    # orthogonal to sin^2
-    assert abs(residual.sum()) < 1e-12 and abs(residual @ np.sin(a) ** 2) < 1e-12
-    assert c0 > 0 and k > 0
 
 
 def test_passive_joints(write):
