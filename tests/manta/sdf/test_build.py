@@ -1,4 +1,4 @@
-"""SDF vehicles as parts: the motor model as Thrusters, LiftDrag as Naca00xx panels (on Servos
+"""SDF vehicles as parts: the motor model as Thrusters, LiftDrag plugins as LiftDrag panels (on Servos
 for control joints), collisions as Colliders, the actuator map, the report, strict."""
 from __future__ import annotations
 
