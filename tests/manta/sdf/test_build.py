@@ -291,3 +291,35 @@ def test_the_ground_is_under_a_posed_model(write):
         1.0 - 0.2 - GROUND_CLEARANCE)
     assert m.craft.position == pytest.approx((0, 0, 1))
     assert m.craft.attitude == pytest.approx((math.cos(math.pi / 4), 0, math.sin(math.pi / 4), 0))
+
+
+def test_sphere_and_cylinder_contact_points(write):
+    p = write("shapes.sdf", f"""<sdf version='1.9'><model name='s'>
+      <link name='base_link'>{inertial(1.0, 0.01, 0.01, 0.01)}
+        <collision name='ball'><pose>0 0 -0.3 0 0 0</pose><geometry><sphere><radius>0.1</radius>
+          </sphere></geometry></collision>
+      </link>
+      <link name='slider'><pose>0 0 0.5 0 0 0</pose>{inertial(0.3, 1e-3, 1e-3, 1e-3)}
+        <collision name='drum'><pose>0.5 0 0 1.5707963267948966 0 0</pose><geometry><cylinder>
+          <radius>0.2</radius><length>0.1</length></cylinder></geometry></collision>
+      </link>
+      <joint name='rail' type='prismatic'><parent>base_link</parent><child>slider</child>
+        <axis><xyz>0 0 1</xyz><dynamics><damping>2</damping></dynamics></axis></joint>
+    </model></sdf>""")
+    m = import_sdf(p)
+    from manta.parts import PrismaticJoint
+    rail = m.craft.part("rail")
+    assert isinstance(rail, PrismaticJoint) and rail.damping == 2.0 and rail.axis == (0, 0, 1)
+
+    def points(parts):
+        return np.array(sorted(tuple(round(float(x), 9) for x in c.transform) for c in parts
+                               if isinstance(c, Collider)))
+    # the ball's 6 poles on the body; the drum's 8 rim points (turned 90 deg about x: its axis
+    # along y) on the slider, relative to the joint (at the slider's origin)
+    ball = [(0, 0, -0.4), (0, 0, -0.2), (0.1, 0, -0.3), (-0.1, 0, -0.3), (0, 0.1, -0.3),
+            (0, -0.1, -0.3)]
+    drum = [(0.5 + dx, sy * 0.05, dz) for sy in (1, -1)
+            for dx, dz in ((0.2, 0), (-0.2, 0), (0, 0.2), (0, -0.2))]
+    np.testing.assert_allclose(points(m.craft.root._children), np.array(sorted(ball)),
+                               atol=1e-9)
+    np.testing.assert_allclose(points(rail._children), np.array(sorted(drum)), atol=1e-9)
