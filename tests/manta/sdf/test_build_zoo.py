@@ -81,6 +81,9 @@ def test_iris_against_examples_px4_quadrotor():
 
 
 def test_x500_imports_in_under_a_second():
+    """The import (the tick's build aside) under 1 s; the parse reused while no file changed
+    (the World is built afresh each time: a caller may add parts to it)."""
+    from manta.sdf import read_tree_cached
     present("iris")
     present("x500")
     import_sdf("model://iris")          # the modules, scipy and jinja2 imported once
@@ -88,10 +91,16 @@ def test_x500_imports_in_under_a_second():
     t = time.perf_counter()
     import_sdf("model://x500")
     cold = time.perf_counter() - t
+    assert cold < 1.0
+    first = read_tree_cached("model://x500")
     t = time.perf_counter()
-    import_sdf("model://x500")
-    warm = time.perf_counter() - t
-    assert cold < 1.0 and warm < cold
+    assert read_tree_cached("model://x500") is first
+    hit = time.perf_counter() - t
+    sdf._CACHE.clear()
+    t = time.perf_counter()
+    read_tree_cached("model://x500")
+    miss = time.perf_counter() - t
+    assert hit < miss
 
 
 @pytest.mark.slow
