@@ -79,7 +79,8 @@ def read_tree_cached(path: str | Path) -> "ModelTree":
     return tree
 
 
-def import_sdf(path: str | Path, *, strict: bool = False, dt: float = 0.004) -> "SdfModel":
+def import_sdf(path: str | Path, *, strict: bool = False, dt: float = 0.004,
+               noise: bool = True) -> "SdfModel":
     """The SdfModel of an SDF vehicle: its World, craft, rolled-up body, actuator map and
     report. `dt` (s) is the tick the classic IMU plugin's noise densities are converted at
     (sigma = density / sqrt(dt), as the plugin does at Gazebo's step): pass the dt you step
@@ -93,7 +94,7 @@ def import_sdf(path: str | Path, *, strict: bool = False, dt: float = 0.004) -> 
     tree = read_tree_cached(path)
     problems = Collector()
     report = Report()
-    model = build(tree, dt=dt, report=report, problems=problems)
+    model = build(tree, dt=dt, report=report, problems=problems, noise=noise)
     problems.check(source=str(path))
     if strict:
         report.enforce(source=str(path))
@@ -106,9 +107,10 @@ def model_of(world: "World") -> "SdfModel | None":
     return _MODELS.get(world)
 
 
-def load_sdf(path: str | Path, *, strict: bool = False, dt: float = 0.004) -> "World":
+def load_sdf(path: str | Path, *, strict: bool = False, dt: float = 0.004,
+             noise: bool = True) -> "World":
     """The World of an SDFormat vehicle (a `.sdf`, a `.sdf.jinja` template, a model folder or
     `model://name`): gravity, air, Earth's field, a ground plane under its colliders, and one
-    craft named after the model. See `import_sdf` for `strict` and `dt`, and for the actuator
-    map and the report of what was not modelled."""
-    return import_sdf(path, strict=strict, dt=dt).world
+    craft named after the model. See `import_sdf` for the actuator map, the report of what was
+    not modelled, and `strict`, `dt` and `noise`."""
+    return import_sdf(path, strict=strict, dt=dt, noise=noise).world

@@ -298,7 +298,8 @@ def _body(pose: Pose, root_inv: Pose) -> Pose:
     return root_inv @ pose
 
 
-def build(tree: ModelTree, *, dt: float, report: Report, problems: Collector) -> SdfModel:
+def build(tree: ModelTree, *, dt: float, report: Report, problems: Collector,
+          noise: bool = True) -> SdfModel:
     """The World of `tree` (problems collected; the caller raises them)."""
     from ..craft import Craft
     from ..fields import CollisionField, DensityField, GravityField, MagneticField, Plane
@@ -317,6 +318,7 @@ def build(tree: ModelTree, *, dt: float, report: Report, problems: Collector) ->
                   attitude=matrix_quat(craft_pose.R))
     ctx = _Context(b, craft, root_inv, owner, articulated)
     ctx.up_R = craft_pose.R
+    ctx.noise = noise
     body = ctx.cluster(root.name, craft.root, np.zeros(3))
     ctx.sensors()
     ctx.actuators()
@@ -349,6 +351,7 @@ class _Context:
         self.owner, self.articulated = owner, articulated
         self.lowest: float | None = None
         self.up_R = np.eye(3)             # body -> world at the start (set by `build`)
+        self.noise = True                 # False: every sensor's sigma is 0
         self.mounts: dict[str, tuple[Any, np.ndarray]] = {}   # cluster link -> (parent, origin)
         self.servo_origin: dict[str, tuple[float, ...]] = {}
 
@@ -618,7 +621,7 @@ class _Context:
             if at is not None and not np.allclose(at.R, np.eye(3), atol=1e-6):
                 b.report.skip(s.node, f"the {s.kind} is rotated relative to the body: manta's "
                               f"sensors read in the body axes")
-            kwargs: dict[str, Any] = dict(s.params)
+            kwargs: dict[str, Any] = {k: (v if self.noise else 0.0) for k, v in s.params.items()}
             if s.rate:
                 kwargs["rate"] = s.rate
             parent.add(classes[s.kind](part_name(s.kind, b.names),

@@ -323,3 +323,10 @@ def test_sphere_and_cylinder_contact_points(write):
     np.testing.assert_allclose(points(m.craft.root._children), np.array(sorted(ball)),
                                atol=1e-9)
     np.testing.assert_allclose(points(rail._children), np.array(sorted(drum)), atol=1e-9)
+
+
+def test_noise_off_as_a_model_files_build(write):
+    p = write("quad.sdf", kit.quad_text())
+    imu = manta.load_world(p, noise=False).craft("quad").part("imu")
+    assert (imu.gyro_noise_sigma, imu.accel_noise_sigma, imu.gyro_bias_sigma) == (0.0, 0.0, 0.0)
+    assert manta.load_sdf(p).craft("quad").part("imu").gyro_noise_sigma > 0
