@@ -1,9 +1,11 @@
 """SDFormat vehicles as manta Worlds: `manta.load_sdf(path) -> World`.
 
     world = manta.load_sdf("iris.sdf.jinja")            # or a model folder, or model://iris
-    model = manta.sdf.import_sdf("x500")                # the World and what came with it:
+    from manta.sdf import import_sdf
+    model = import_sdf("x500")                          # the World and what came with it:
     model.actuator_map(); model.report.not_modelled     # the PX4 actuator map, the report
-    print(manta.sdf.inspect.describe(model))            # what `manta inspect x500` prints
+    from manta.sdf.inspect import describe
+    print(describe(model))                              # what `manta inspect x500` prints
 
 Modules: `xml` (files, templates, URIs, file:line), `poses` (poses and rotations), `tree` (links,
 joints, frames, nested models and includes), `rigid` (the roll-up), `plugins` (each plugin's
