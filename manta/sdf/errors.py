@@ -57,7 +57,9 @@ class Collector:
         self.notes: list[tuple[object, str]] = []
 
     def add(self, where: str, element: str, message: str) -> None:
-        self.problems.append(Problem(where, element, message))
+        problem = Problem(where, element, message)
+        if problem not in self.problems:
+            self.problems.append(problem)
 
     def check(self, *, source: str = "") -> None:
         if self.problems:

@@ -330,3 +330,14 @@ def test_noise_off_as_a_model_files_build(write):
     imu = manta.load_world(p, noise=False).craft("quad").part("imu")
     assert (imu.gyro_noise_sigma, imu.accel_noise_sigma, imu.gyro_bias_sigma) == (0.0, 0.0, 0.0)
     assert manta.load_sdf(p).craft("quad").part("imu").gyro_noise_sigma > 0
+
+
+def test_a_plugin_naming_a_missing_link_is_an_error(write):
+    from manta.sdf import SdfError
+    p = write("ghost.sdf", kit.quad_text().replace("<linkName>rotor_2</linkName>",
+                                                   "<linkName>rotor_9</linkName>"))
+    with pytest.raises(SdfError) as e:
+        import_sdf(p)
+    assert len(e.value.problems) == 1
+    assert "libgazebo_motor_model.so 'motor_2': no link 'rotor_9'" in str(e.value)
+    assert str(e.value.problems[0]).startswith(f"{p}:")
