@@ -355,12 +355,14 @@ def _finish(reader: _Reader, top: _Scope, tree: ModelTree, problems: Collector) 
             continue
         if joint is not None:
             tree.joints[name] = joint
-    for name, entry in top.entries.items():
-        if entry.kind == "frame":
-            try:
-                tree.frames[name] = reader.resolve(top, name, entry.node)
-            except SdfError as err:
-                problems.problems.extend(err.problems)
+    for scope, at in scopes.values():
+        for name, entry in scope.entries.items():
+            if entry.kind == "frame":
+                try:
+                    tree.frames[scope.prefix + name] = at @ reader.resolve(scope, name,
+                                                                           entry.node)
+                except SdfError as err:
+                    problems.problems.extend(err.problems)
 
 
 def _collect(reader: _Reader, scope: _Scope, pose: Pose, out: dict[str, tuple[_Scope, Pose]],
