@@ -63,7 +63,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "rate it sends (its SIM_RATE_HZ), a whole number of ticks (default: a MODEL.py "
                    "flown by ArduPilot alone follows ArduPilot's rate; an FMU frames at its step)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--backend", choices=("c", "vm"), default="c",
+    from manta.runtime.backend import choices as backends   # the one registry of names
+    p.add_argument("--backend", choices=backends(), default="c",
                    help="a MODEL.py's tick: generated C (default; falls back to casadi's VM "
                         "with a warning where there is no C compiler) or the VM")
     p.add_argument("--no-noise", action="store_true", help="noise off (PX4 will not arm)")

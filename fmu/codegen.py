@@ -14,8 +14,11 @@ from typing import Mapping
 
 import casadi
 
+from manta import _deprecated as deprecated
+from manta.runtime.backend import renamed
+
 from .errors import ExportError
-from .variables import RANGES, VariableTable, expand_rates, expand_sigma
+from .variables import RANGES, VariableTable
 
 CORE_SOURCES = ("manta_instance.c", "manta_values.c", "manta_state.c", "manta_derivatives.c",
                 "manta_core.c")
@@ -56,25 +59,13 @@ def check_tick(tick) -> None:
                           + "\n  ".join(problems))
 
 
-def _renamed(f: casadi.Function, name: str) -> casadi.Function:
-    """`f` under a new C name, densified inputs/outputs, same arithmetic."""
-    if f.is_a("SXFunction"):
-        args = [casadi.SX.sym(f.name_in(i), f.sparsity_in(i)) for i in range(f.n_in())]
-    else:
-        args = [casadi.MX.sym(f.name_in(i), f.sparsity_in(i)) for i in range(f.n_in())]
-    outs = [casadi.densify(o) for o in f.call(args)]
-    return casadi.Function(name, args, outs,
-                           [f.name_in(i) for i in range(f.n_in())],
-                           [f.name_out(i) for i in range(f.n_out())])
-
-
 def render_tick(tick) -> dict[str, str]:
     """casadi's C for `manta_step` and `manta_outputs` (manta_tick.c) and for the outputs'
     derivatives (manta_tick_derivatives.c, a second unit so the two compile in parallel);
     double precision, with headers."""
     check_tick(tick)
-    outputs = _renamed(tick.outputs, "manta_outputs")
-    files = _generate(TICK_C, "manta_tick_", [_renamed(tick.step, "manta_step"), outputs])
+    outputs = renamed(tick.outputs, "manta_outputs")
+    files = _generate(TICK_C, "manta_tick_", [renamed(tick.step, "manta_step"), outputs])
     files.update(_generate(DERIV_C, "manta_dtick_", derivative_functions(outputs)))
     return files
 
@@ -100,8 +91,8 @@ def derivative_functions(outputs: casadi.Function) -> tuple[casadi.Function, cas
     (t, x, u, w, p, y, dt, dx, du, dw, dp) -> dy and `manta_outputs_adj`
     (t, x, u, w, p, y, ay) -> (at, ax, au, aw, ap): one directional or adjoint derivative
     each, at the cost of a few output evaluations (fmu/c/manta_derivatives.c calls them)."""
-    return (_renamed(outputs.forward(1), "manta_outputs_fwd"),
-            _renamed(outputs.reverse(1), "manta_outputs_adj"))
+    return (renamed(outputs.forward(1), "manta_outputs_fwd"),
+            renamed(outputs.reverse(1), "manta_outputs_adj"))
 
 
 def _read(path: str) -> str:
@@ -176,8 +167,8 @@ def render_model(tick, table: VariableTable, *, model_identifier: str, guid: str
     dt = float(tick.dt)
     so3 = [s.offset for s in tick.state.slots if s.kind == "SO3"]
     reals = [v for v in table.variables if v.type == "Real"]
-    u_runs = rate_runs(expand_rates(tick.inputs.slots))
-    y_runs = rate_runs(expand_rates(tick.output.slots))
+    # the same runs, rates and sigmas Sim's C runtime is built from (manta.trace.layout)
+    u_runs, y_runs = tick.inputs.rate_runs(), tick.output.rate_runs()
     arrays = [
         _c_array("double", "x_start", tick.state.defaults(),
                  lambda v: _c_double(v, "an initial state value")),
@@ -185,7 +176,7 @@ def render_model(tick, table: VariableTable, *, model_identifier: str, guid: str
                  lambda v: _c_double(v, "an input default")),
         _c_array("double", "p_start", tick.params.defaults(),
                  lambda v: _c_double(v, "a parameter default")),
-        _c_array("double", "sigma", expand_sigma(tick.noise.slots),
+        _c_array("double", "sigma", tick.noise.component_sigmas(),
                  lambda v: _c_double(v, "a noise sigma")),
         _c_array("manta_run", "u_runs", u_runs,
                  lambda r: f"{{{r[0]}, {r[1]}, {_c_double(r[2], 'an input rate')}}}"),
@@ -219,19 +210,6 @@ def render_model(tick, table: VariableTable, *, model_identifier: str, guid: str
     )
 
 
-def rate_runs(rates) -> list[tuple[int, int, float]]:
-    """(start, size, rate) of each run of adjacent components with one rate (Hz, 0 = every
-    tick), in order: the FMU's schedule checks a run once per tick, not each component."""
-    runs: list[tuple[int, int, float]] = []
-    for j, rate in enumerate(float(r) for r in rates):
-        if runs and runs[-1][2] == rate:
-            start, size, _ = runs[-1]
-            runs[-1] = (start, size + 1, rate)
-        else:
-            runs.append((j, 1, rate))
-    return runs
-
-
 def render_fmi3_table(table: VariableTable, variables) -> str:
     """The FMI 3.0 array table (`manta_fmi3_info`, manta_api.h), appended to manta_model.c of
     an FMI 3.0 FMU: the number of components at each array's first Real reference."""
@@ -262,3 +240,6 @@ def all_sources(tick_files: Mapping[str, str], model_c: str, *, fmi_version: int
 def c_sources(files: Mapping[str, str]) -> list[str]:
     """The compilation units among `files` (what <SourceFiles> lists)."""
     return sorted(n for n in files if n.endswith(".c"))
+
+
+__getattr__ = deprecated.module_getattr(__name__)  # rate_runs: registered by fmu.variables

@@ -61,8 +61,8 @@ def _so3_blocks(tick) -> dict[int, range]:
 
 def model_structure(tick) -> Structure:
     """The initial-output dependencies of `tick` (duck-typed: `.outputs`, `.state`)."""
-    from .codegen import _renamed
-    f = _renamed(tick.outputs, "outputs")
+    from manta.runtime.backend import renamed
+    f = renamed(tick.outputs, "outputs")
     by_range = {r: _pattern(f, a) for r, a in _ARG.items()}
     blocks = _so3_blocks(tick)
     rows = []

@@ -17,9 +17,9 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
-from typing import Sequence
-
 import numpy as np
+
+from manta import _deprecated as deprecated
 
 from .errors import ExportError
 
@@ -221,20 +221,14 @@ def _check_names(layouts) -> None:
         raise ExportError("cannot name the FMU variables:\n  " + "\n  ".join(problems))
 
 
-def expand_rates(slots: Sequence) -> np.ndarray:
-    """Per-component rates in Hz, 0 for slots that refresh every tick."""
-    out: list[float] = []
-    for s in slots:
-        out += [float(s.rate) if getattr(s, "rate", None) is not None else 0.0] * s.size
-    return np.asarray(out, dtype=float)
+#: fmu's moved names (manta never imports fmu: registered here, on import)
+deprecated.register(names={
+    ("fmu.variables", "expand_rates"): deprecated.Moved("manta.trace.layout:component_rates",
+                                                        "0.3.0", "0.4.0"),
+    ("fmu.variables", "expand_sigma"): deprecated.Moved("manta.trace.layout:component_sigmas",
+                                                        "0.3.0", "0.4.0"),
+    ("fmu.codegen", "rate_runs"): deprecated.Moved("manta.trace.layout:rate_runs", "0.3.0",
+                                                   "0.4.0"),
+})
 
-
-def expand_sigma(slots: Sequence) -> np.ndarray:
-    """Per-component per-tick noise sigma of the noise layout."""
-    out: list[float] = []
-    for s in slots:
-        sig = getattr(s, "sigma", None)
-        sig = np.zeros(s.size) if sig is None else np.broadcast_to(
-            np.asarray(sig, dtype=float).reshape(-1), (s.size,))
-        out += [float(v) for v in sig]
-    return np.asarray(out, dtype=float)
+__getattr__ = deprecated.module_getattr(__name__)

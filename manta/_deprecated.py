@@ -77,6 +77,21 @@ MODULES: dict[str, Moved] = {
 NAMES: dict[tuple[str, str], Moved] = {
     ("manta.stepping.batch", "_copy_seeds"): Moved("manta.stepping.rules:copy_seeds", "0.2.0",
                                                    "0.4.0"),
+    # runtime (issue 29): every executor in manta.runtime, the step rules named StepEngine
+    ("manta.stepping.rules", "Runtime"): Moved("manta.stepping.rules:StepEngine", "0.3.0",
+                                               "0.4.0"),
+    ("manta.stepping.rules", "RuntimeView"): Moved("manta.stepping.rules:EngineView", "0.3.0",
+                                                   "0.4.0"),
+    ("manta.stepping.compiled", "CRuntime"): Moved("manta.runtime.c_engine:CEngine", "0.3.0",
+                                                   "0.4.0"),
+    ("manta.stepping.compiled", "CBatchRuntime"): Moved("manta.runtime.c_engine:CBatchEngine",
+                                                        "0.3.0", "0.4.0"),
+    ("manta.stepping.sim", "StepKernel"): Moved("manta.runtime.kernel:StepKernel", "0.3.0",
+                                                "0.4.0"),
+    ("manta.stepping.batch", "_MapKernel"): Moved("manta.runtime.kernel:MapKernel", "0.3.0",
+                                                  "0.4.0"),
+    ("manta.runtime.c_step", "component_rates"): Moved("manta.trace.layout:component_rates",
+                                                       "0.3.0", "0.4.0"),
 }
 
 

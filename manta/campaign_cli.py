@@ -29,7 +29,8 @@ def register(sub: Any) -> None:
                    "the CPU count, at most 8)")
     p.add_argument("--serial", action="store_true", help="run in this process, without Dask")
     p.add_argument("--chunk", type=int, default=None, help="runs per batched chunk")
-    p.add_argument("--backend", choices=("auto", "vm", "c", "simd"), default="auto")
+    from .runtime.backend import choices as backends   # the one registry of backend names
+    p.add_argument("--backend", choices=backends(batch=True), default="auto")
     p.add_argument("--out", default="out/campaign", help="output folder (default out/campaign)")
     p.set_defaults(func=_main)
 

@@ -62,7 +62,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--duration", type=float, default=10.0, help="seconds (default 10)")
     run.add_argument("--dt", type=float, default=0.004, help="tick in seconds (default 0.004)")
     run.add_argument("--seed", type=int, default=0)
-    run.add_argument("--backend", choices=("auto", "vm", "c"), default="auto",
+    from .runtime.backend import choices as backends   # the one registry of backend names
+    run.add_argument("--backend", choices=backends(), default="auto",
                      help="auto (default): generated C where a compiler exists, else the VM")
     run.add_argument("--plot", default=None, help="where the plot of the main states goes "
                      "(default out/<model>_run.png)")

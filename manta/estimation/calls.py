@@ -14,7 +14,7 @@ contract, the same for both:
 
 A predict's call also offers `set_inputs(d)`: True after writing a dict of finite float scalar
 inputs into the user's inputs in C, else False with nothing written (the runtime's Python rule
-`Runtime.set_inputs` then does it, with its errors); the Python twin always says False.
+`StepEngine.set_inputs` then does it, with its errors); the Python twin always says False.
 
 `PyKernelCall` is that contract in Python over an `Evaluator`: the VM, or a compiled kernel where
 the extension does not build (no Python headers).

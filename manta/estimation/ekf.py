@@ -24,7 +24,8 @@ from ..runtime.backend import Evaluator
 from ..stepping.noise import NoiseDriver
 from ..stepping.rates import due
 from ..trace.layout import UnknownNameError
-from ..stepping.rules import Runtime
+from ..runtime.kernel import Buffers
+from ..stepping.rules import StepEngine
 from . import measurement as meas
 from .calls import Group, KernelCall, Outcome, kernel_call
 from .kernels import Commit, kernel_library
@@ -83,11 +84,10 @@ class EKF:
         self._out_rate = {s.name: s.rate for s in tick.output.slots}
         # The step rules (inputs, latching, start values) are the runtime's, on the filter's
         # own buffers; those are bound as every kernel's arguments (no copies in a step).
-        self._buffers = _Buffers(tick)
-        # (the filter evaluates its own kernels: the runtime only reads and writes these
+        # (the filter evaluates its own kernels: the engine only reads and writes these
         # buffers by its rules, it never calls or commits them)
-        self.runtime = Runtime(tick, kernel=self._buffers,  # type: ignore[arg-type]
-                               who="EKF", noise=False)
+        self._buffers = Buffers(tick, who="EKF")
+        self.runtime = StepEngine(tick, kernel=self._buffers, who="EKF", noise=False)
         n = self.layout.size
         self._t, self._x, self._u, self._params = (self._buffers.t, self._buffers.x,
                                                    self._buffers.u, self._buffers.p)
@@ -363,18 +363,6 @@ class _Kernel:
         self.set_inputs: Callable[[Any], bool] = call.set_inputs
         self.m, self.name, self.owned_R = 0, "", False
         self.slots: list[tuple[str, int]] = []
-
-
-class _Buffers:
-    """The filter's t, x, u (applied), w, p arrays, the runtime's `Kernel` buffers: the
-    predict and update kernels are bound to them and evaluated by the EKF itself."""
-
-    def __init__(self, tick: Tick) -> None:
-        self.t = np.zeros(1)
-        self.x = tick.state.defaults()
-        self.u = tick.inputs.defaults()
-        self.w = np.zeros(tick.noise.size)
-        self.p = tick.params.defaults()
 
 
 def _predict_function(tick: Tick, s: dict[str, Any]) -> ca.Function:

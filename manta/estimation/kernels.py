@@ -19,7 +19,7 @@ from pathlib import Path
 
 import casadi as ca
 
-from ..runtime.backend import compile_shared, generate_c
+from ..runtime.backend import BACKENDS, compile_shared, generate_c, resolve
 from ..runtime.batch_kernel import cpu_signature
 
 # -O2 and the host's vector instructions: ~25 % faster kernels than -O1 for about 1 s more of
@@ -48,12 +48,10 @@ def compile_kernel(fn: ca.Function, backend: str, commit: Commit) -> tuple[ca.Fu
 
 def kernel_library(fn: ca.Function, backend: str, commit: Commit) -> Path | None:
     """The shared library of `fn`'s committing kernel (its entry point is `fn.name()`), or None
-    for the VM: `backend` "vm", or "c" without a compiler (compile_shared warns)."""
-    if backend == "vm":
+    for the VM: `backend` "vm", or "c" without a compiler (compile_shared warns). The name is
+    one of the registry's that compile any function (`manta.runtime.backend.resolve`)."""
+    if not BACKENDS[resolve(backend, who="EKF", functions=True)].compiles:
         return None
-    if backend != "c":
-        raise ValueError(f"EKF: unknown backend {backend!r}; choose 'c' (generated C, falls back "
-                         f"to the VM without a compiler) or 'vm' (casadi's virtual machine)")
     src = f"/* built for this CPU: {cpu_signature()} */\n" + committing_source(fn, commit)
     return compile_shared(src, fn.name(), flags=_FLAGS)
 

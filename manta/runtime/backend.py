@@ -1,4 +1,10 @@
-"""Evaluating casadi Functions fast: zero-copy buffers, and an optional compiled-C backend.
+"""The backends of a tick, and evaluating casadi Functions fast on them.
+
+`BACKENDS` is the one registry of backend names: each entry a `Backend` that declares what it
+can run (one copy, N copies, any casadi Function) and whether it needs a C compiler; `resolve`
+turns a name given by a user (Sim, BatchSim, the EKF, the CLIs' `--backend`) into the backend
+to build, refusing an unknown one with the known names. `manta.runtime.factory.step_engine` builds
+the executor of a tick from it.
 
 `Evaluator(fn)` binds numpy arrays to the function's inputs and outputs once (casadi's
 `Function.buffer()`), so a call is one C++ evaluation with no conversions. `compiled(fn)`
@@ -18,6 +24,7 @@ import subprocess
 import sysconfig
 import tempfile
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
 
@@ -29,13 +36,15 @@ class Evaluator:
     """A casadi Function with numpy arrays bound to its inputs (`.args`) and outputs (`.res`).
 
     Matrices are bound as C-order arrays of shape (ncol, nrow): casadi reads them column-major.
+    `evaluate` is the bare buffer call (what `__call__` does, one Python frame less: a step
+    kernel's hot path).
     """
 
     def __init__(self, fn: ca.Function) -> None:
         self.fn = fn
         self.args = [_alloc(fn.size_in(i)) for i in range(fn.n_in())]
         self.res = [_alloc(fn.size_out(i)) for i in range(fn.n_out())]
-        self._buf, self._eval = fn.buffer()
+        self._buf, self.evaluate = fn.buffer()
         for i, a in enumerate(self.args):
             # numpy's stubs declare ndarray.__buffer__ only from Python 3.12 on (3.11 here)
             self._buf.set_arg(i, memoryview(a))   # type: ignore[arg-type]
@@ -53,7 +62,7 @@ class Evaluator:
         self._buf.set_arg(i, memoryview(array))   # type: ignore[arg-type]  # as in __init__
 
     def __call__(self) -> None:
-        self._eval()
+        self.evaluate()
 
 
 def _alloc(shape: tuple[int, int]) -> np.ndarray:
@@ -105,6 +114,18 @@ def generate_c(fn: ca.Function, name: str) -> str:
         cg.add(fn)
         cg.generate(tmp + os.sep)
         return (Path(tmp) / f"{name}.c").read_text()
+
+
+def renamed(fn: ca.Function, name: str) -> ca.Function:
+    """`fn` under the C name `name`, with dense inputs and outputs of the same names and the same
+    arithmetic: how Sim's C runtime and the FMU name the tick's functions in generated C."""
+    if fn.is_a("SXFunction"):
+        args = [ca.SX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
+    else:
+        args = [ca.MX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
+    outs = [ca.densify(o) for o in fn.call(args)]
+    return ca.Function(name, args, outs, [fn.name_in(i) for i in range(fn.n_in())],
+                       [fn.name_out(i) for i in range(fn.n_out())])
 
 
 def compile_shared(src: str, name: str, *,
@@ -196,12 +217,46 @@ def compiled(fn: ca.Function, *, key: str | None = None) -> ca.Function:
     return ca.external(name, str(so))
 
 
-BACKENDS = ("auto", "vm", "c")
+@dataclass(frozen=True)
+class Backend:
+    """One backend of the registry and what it declares it can run: `one_copy` (Sim, the EKF's
+    kernels, Sim.run's rollout), `batch` (BatchSim's N copies), `functions` (any casadi
+    Function, not only the tick's step), `compiles` (generates C: needs a C compiler, and
+    without one or where the build fails runs as `fallback`, with a warning)."""
+
+    name: str
+    summary: str
+    one_copy: bool
+    batch: bool
+    functions: bool
+    compiles: bool
+    fallback: str | None = None
+
+
+#: every backend name, in the order the messages and `--backend` list them
+BACKENDS: dict[str, Backend] = {b.name: b for b in (
+    Backend("auto", "generated C where a compiler exists, else the VM", one_copy=True,
+            batch=True, functions=True, compiles=False),
+    Backend("vm", "casadi's virtual machine, no compiler needed", one_copy=True, batch=True,
+            functions=True, compiles=False),
+    Backend("c", "generated C, needs a C compiler", one_copy=True, batch=True, functions=True,
+            compiles=True, fallback="vm"),
+    Backend("simd", "one vectorised C loop over the copies, N copies only, needs a C compiler",
+            one_copy=False, batch=True, functions=False, compiles=True, fallback="c"),
+)}
+
+
+def choices(*, batch: bool = False, functions: bool = False) -> tuple[str, ...]:
+    """The backend names that run one copy (default), N copies (`batch`) or any casadi Function
+    (`functions`), in registry order: what `--backend` offers and the messages list."""
+    return tuple(b.name for b in BACKENDS.values()
+                 if (b.batch if batch else b.one_copy) and (b.functions or not functions))
 
 
 def default_backend() -> str:
-    """What backend="auto" means: $MANTA_BACKEND if set ("vm" or "c"), else generated C where
-    a C compiler exists, else the VM."""
+    """What backend="auto" means for one copy: $MANTA_BACKEND if set ("vm" or "c"), else
+    generated C where a C compiler exists, else the VM. (For N copies "auto" is "simd", which
+    falls back to "c", then "vm": `resolve(..., batch=True)`.)"""
     env = os.environ.get("MANTA_BACKEND", "").strip()
     if env:
         if env not in ("vm", "c"):
@@ -210,19 +265,25 @@ def default_backend() -> str:
     return "c" if compiler() is not None else "vm"
 
 
-def resolve(backend: str) -> str:
-    """`backend` with "auto" resolved (see `default_backend`); refuses unknown names."""
-    if backend not in BACKENDS:
-        raise ValueError(f"unknown backend {backend!r}; choose 'auto' (generated C where a "
-                         f"compiler exists, else the VM), 'vm' (casadi's virtual machine, no "
-                         f"compiler needed) or 'c' (generated C, needs a C compiler)")
-    return default_backend() if backend == "auto" else backend
+def resolve(backend: str, *, who: str = "Sim", batch: bool = False,
+            functions: bool = False) -> str:
+    """`backend` with "auto" resolved (one copy: `default_backend`; N copies: "simd"); an
+    unknown name, or one that cannot run what `who` runs, is refused with the names that can."""
+    entry = BACKENDS.get(backend) if isinstance(backend, str) else None
+    known = choices(batch=batch, functions=functions)
+    if entry is None or entry.name not in known:
+        listed = [f"{n!r} ({BACKENDS[n].summary})" for n in known]
+        raise ValueError(f"{who}: unknown backend {backend!r}; choose "
+                         f"{', '.join(listed[:-1])} or {listed[-1]}")
+    if entry.name != "auto":
+        return entry.name
+    return "simd" if batch and not functions else default_backend()
 
 
 def select(fn: ca.Function, backend: str, *, key: str | None = None) -> ca.Function:
     """`fn` on `backend` ("vm", "c" or "auto"); C falls back to the VM (with a warning)
     without a compiler."""
-    backend = resolve(backend)
+    backend = resolve(backend, functions=True)
     if backend == "vm":
         return fn
     if compiler() is None:

@@ -22,7 +22,7 @@ import functools
 import platform
 import re
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
 
@@ -75,8 +75,9 @@ class BatchState(ctypes.Structure):
 
 
 class SimdKernel:
-    """The batched checked step; same attributes as batch._MapKernel. Its (N, n) arrays are
-    Fortran-ordered (copy-minor), so the C loop over copies reads each component contiguously.
+    """The batched checked step (the `manta.runtime.kernel.Kernel` protocol, as `MapKernel`).
+    Its (N, n) arrays are Fortran-ordered (copy-minor), so the C loop over copies reads each
+    component contiguously.
 
     Besides the bare step (`__call__`, the `Kernel` protocol), one whole tick of the runtime's
     rules in C (`begin`, `end`, `tick`, `run`: csrc/manta_batch_tick.c) on the buffers `bind`
@@ -126,6 +127,7 @@ class SimdKernel:
             self.tick_now = functools.partial(lib.manta_batch_tick, addr, ctypes.c_long(0),
                                               ctypes.c_long(N))
         self._commit_c = functools.partial(lib.manta_batch_commit, addr)
+        self.evaluate: Callable[[], None] = self.__call__
 
     @property
     def _side(self) -> int:

@@ -10,9 +10,11 @@ model-independent rules (`csrc/manta_runtime.c`). It is compiled once and cached
 hash (casadi's part by the graph's hash, so a second process does not generate it again).
 `CKernel` holds one copy's named buffers and the C state over them, and the `_manta_fastcall`
 stepper (`fastcall`, csrc/manta_fastcall.c) that calls it without ctypes where it builds;
-`manta.stepping.compiled.CRuntime` is the `Runtime` whose `advance` and `run_ticks` are those
-C calls. `Runtime` itself (manta/stepping/rules.py) stays the reference: the tests check the
-two bit for bit (tests/manta/stepping/test_compiled*.py).
+`manta.runtime.c_engine.CEngine` is the `StepEngine` whose `advance` and `run_ticks` are those
+C calls. `StepEngine` itself (manta/stepping/rules.py) stays the reference: the tests check the
+two bit for bit (tests/manta/runtime/test_c_engine*.py). The FMU's model table is written from
+the same layout methods (`Layout.component_rates`, `rate_runs`, `component_sigmas`) and its C
+names the tick's functions with the same `backend.renamed`.
 """
 from __future__ import annotations
 
@@ -22,12 +24,15 @@ import os
 import re
 import warnings
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Callable
 
 import casadi as ca
 import numpy as np
 
-from .backend import cache_dir, compile_shared, compiler, generate_c, python_extension
+from .. import _deprecated as deprecated
+from .backend import (cache_dir, compile_shared, compiler, generate_c, python_extension,
+                      renamed)
+from .kernel import NoiseFill
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..trace.layout import Layout
@@ -87,12 +92,6 @@ class CTick:
         self.eval.argtypes, self.eval.restype = [ctypes.c_void_p], None
 
 
-def _renamed(fn: ca.Function, name: str) -> ca.Function:
-    """`fn` under the C name `name`, the same arithmetic (the FMU renames its tick alike)."""
-    sx = [ca.SX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
-    return ca.Function(name, sx, [ca.densify(o) for o in fn.call(sx)])
-
-
 def _hex(v: float) -> str:
     return float(v).hex()
 
@@ -102,24 +101,10 @@ def _c_doubles(name: str, values: Any) -> str:
     return f"static const double {name}[{len(vals)}] = {{{', '.join(vals)}}};\n"
 
 
-def component_rates(layout: Layout) -> np.ndarray:
-    """The rate (Hz) of every component of `layout`, 0 for every tick (the C schedule's
-    convention)."""
-    return np.concatenate([np.full(s.size, 0.0 if s.rate is None else float(s.rate))
-                           for s in layout.slots]) if layout.size else np.zeros(0)
-
-
-def _rate_runs(layout: Layout, rates: list[float]) -> list[tuple[int, int, int]]:
-    """`layout`'s components as runs (first, count, index of the rate in `rates`; -1: every
-    tick) of consecutive components of one rate."""
-    runs: list[tuple[int, int, int]] = []
-    for j, r in enumerate(component_rates(layout)):
-        ix = rates.index(float(r)) if r > 0 else -1
-        if runs and runs[-1][2] == ix and runs[-1][0] + runs[-1][1] == j:
-            runs[-1] = (runs[-1][0], runs[-1][1] + 1, ix)
-        else:
-            runs.append((j, 1, ix))
-    return runs
+def _indexed_runs(layout: Layout, rates: list[float]) -> list[tuple[int, int, int]]:
+    """`layout.rate_runs()` with each rate as its index in `rates` (-1: every tick)."""
+    return [(first, count, rates.index(r) if r > 0 else -1)
+            for first, count, r in layout.rate_runs()]
 
 
 def _c_runs(name: str, runs: list[tuple[int, int, int]]) -> str:
@@ -134,7 +119,7 @@ def model_table(tick: Tick, fn: ca.Function, sigma: np.ndarray,
     of the ticks that read each channel (`w_rate`, manta.stepping.noise.noise_rates; None or
     0: every tick), which csrc/manta_runtime.c reads."""
     s = tick.sizes
-    u_rate, y_rate = component_rates(tick.inputs), component_rates(tick.output)
+    u_rate, y_rate = tick.inputs.component_rates(), tick.output.component_rates()
     w_rate = np.zeros(s["w"]) if w_rate is None else np.asarray(w_rate, dtype=float)
     rates = sorted({float(r) for r in (*u_rate, *y_rate, *w_rate) if r > 0})
     slot_ix = [-1 if sl.rate is None else rates.index(float(sl.rate))
@@ -152,8 +137,8 @@ def model_table(tick: Tick, fn: ca.Function, sigma: np.ndarray,
     return ("/* manta C runtime: the model table (generated) */\n"
             + "".join(f"#define {k} {v}\n" for k, v in defs.items())
             + _c_doubles("RT_RATES", rates) + _c_doubles("RT_SIGMA", sigma)
-            + _c_runs("RT_U_RUNS", _rate_runs(tick.inputs, rates))
-            + _c_runs("RT_Y_RUNS", _rate_runs(tick.output, rates))
+            + _c_runs("RT_U_RUNS", _indexed_runs(tick.inputs, rates))
+            + _c_runs("RT_Y_RUNS", _indexed_runs(tick.output, rates))
             + f"static const int RT_Y_SLOT_RATE_INDEX[{max(len(slot_ix), 1)}] = {{{slot_rows}}};\n"
             + f"static const int RT_W_RATE_INDEX[{max(len(w_ix), 1)}] = {{{w_rows}}};\n")
 
@@ -207,7 +192,7 @@ def _tick_c(tick: Tick, fn: ca.Function) -> str:
 
 def source(tick: Tick, *, sigma: np.ndarray, w_rate: np.ndarray | None = None) -> str:
     """The whole C runtime of `tick`, one compilation unit."""
-    fn = _renamed(tick.step, "rt_tick_step")
+    fn = renamed(tick.step, "rt_tick_step")
     casadi_c = _tick_c(tick, fn)
     return "\n".join([model_table(tick, fn, sigma, w_rate), _HIDDEN[0] + casadi_c + _HIDDEN[1],
                       tick_body(casadi_c) or "",
@@ -247,11 +232,11 @@ def fastcall() -> Any:
     return python_extension("_manta_fastcall", _CSRC / "manta_fastcall.c", fallback="ctypes")
 
 
-class CKernel:
-    """One copy's buffers for the C runtime, as the `Kernel` protocol names them (t, x, u =
-    the applied inputs, w, p; x_next, y, check), plus the user's inputs `user`, the published
-    outputs `held` and the per-slot fresh mask, all bound into one `RtState`; with `fast`,
-    the `_manta_fastcall` stepper over them where it builds."""
+class CKernel(NoiseFill):
+    """One copy's buffers for the C runtime, as the `manta.runtime.kernel.Kernel` protocol
+    names them (t, x, u = the applied inputs, w, p; x_next, y, check), plus the user's inputs
+    `user`, the published outputs `held` and the per-slot fresh mask, all bound into one
+    `RtState`; with `fast`, the `_manta_fastcall` stepper over them where it builds."""
 
     def __init__(self, ctick: CTick, tick: Tick, *, fast: bool = True) -> None:
         s = tick.sizes
@@ -275,6 +260,7 @@ class CKernel:
             tuple(sl.size for sl in tick.output.slots), self.user,
             {sl.name: sl.offset for sl in tick.inputs.slots if sl.size == 1},
             ctypes.cast(ctick.run, ctypes.c_void_p).value, (s["x"], s["y"], s["u"]))
+        self.evaluate: Callable[[], None] = self.__call__
 
     def __call__(self) -> None:
         """The bare tick on the buffers (no schedule, no noise, no commit)."""
@@ -283,3 +269,6 @@ class CKernel:
 
     def commit(self, ok: Any) -> None:
         self.x[:] = self.x_next
+
+
+__getattr__ = deprecated.module_getattr(__name__)  # component_rates: manta._deprecated.NAMES

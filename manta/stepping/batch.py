@@ -1,9 +1,11 @@
 """BatchSim: N independent copies of a world stepped at once (`Sim(world, dt, batch=N)`).
 
 The tick's step is mapped over the copies with casadi's `Function.map(N)` (backend "vm": the
-casadi VM; "c": the map compiled to C) or, with backend "simd", compiled as one vectorised C
-loop over the copies (`manta.runtime.batch_kernel`); "auto" picks "simd" where a C compiler exists and the
-kernel applies, else "c", else "vm".
+casadi VM; "c": the map compiled to C; `manta.runtime.kernel.MapKernel`) or, with backend
+"simd", compiled as one vectorised C loop over the copies (`manta.runtime.batch_kernel`) that
+runs the whole tick's rules in C (`manta.runtime.c_engine.CBatchEngine`); "auto" picks "simd"
+where a C compiler exists and the kernel applies, else "c", else "vm"
+(`manta.runtime.factory.step_engine` decides).
 
 Copy i draws its noise from stream `seed + i` of `manta.runtime.rng`, the generator of `NoiseDriver` and
 the FMU, so copy i reproduces an unbatched `Sim(world, dt, seed=seed + i)`: bit for bit on the
@@ -21,22 +23,19 @@ from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping
 
 import numpy as np
 
-from ..runtime import rng
-from ..runtime.backend import Evaluator, checked_step, compiler, select
-from .compiled import CBatchRuntime
-from .rates import due_mask
 from .. import _deprecated as deprecated
-from .rules import Runtime, RuntimeView, copy_seeds, steps_for
+from ..runtime.backend import resolve
+from ..runtime.c_engine import CBatchEngine
+from ..runtime.factory import step_engine
+from .rates import due_mask
+from .rules import EngineView, steps_for
 from .trajectory import Trajectory
 
 if TYPE_CHECKING:
-    from ..trace.tick import Tick
     from ..world import World
 
-_BACKENDS = ("auto", "vm", "c", "simd")
 
-
-class BatchSim(RuntimeView):
+class BatchSim(EngineView):
     """N copies of a world in lockstep. See the module docstring for the conventions.
 
     `threads` > 1 splits the copies over that many threads (backend "simd"; keep 1 under a
@@ -57,15 +56,13 @@ class BatchSim(RuntimeView):
         self.batch = _check_batch(batch)
         if nonfinite not in ("raise", "mark"):
             raise ValueError(f"BatchSim: nonfinite must be 'raise' or 'mark', got {nonfinite!r}")
+        resolve(backend, who="BatchSim", batch=True)   # refused before the (long) compile
         self.tick = world.compile(dt, integrator=integrator, parameters=parameters)
         self.world, self.dt, self.nonfinite = world, self.tick.dt, nonfinite
-        self.backend, self.kernel = _make_kernel(self.tick, self.batch, backend, threads)
-        # the SIMD kernel runs the whole tick in C; casadi's map steps under Runtime itself
-        runtime = CBatchRuntime if self.backend == "simd" else Runtime
-        self.runtime = runtime(self.tick, kernel=self.kernel, who="BatchSim", copies=self.batch,
-                               seed=0 if seed is None else int(seed), noise=noise,
-                               initial_outputs=_outputs_at(self.tick, self.batch),
-                               nonfinite=nonfinite)
+        self.runtime = step_engine(self.tick, backend=backend, who="BatchSim", copies=self.batch,
+                                   seed=0 if seed is None else int(seed), noise=noise,
+                                   nonfinite=nonfinite, threads=threads)
+        self.backend, self.kernel = self.runtime.backend, self.runtime.kernel
         # one copy's output slots as (name, column index): `step`'s dict, (N,) for a scalar
         self._out_cols = [(sl.name, sl.offset if sl.size == 1 else sl.index)
                           for sl in self.tick.output.slots]
@@ -121,7 +118,7 @@ class BatchSim(RuntimeView):
     def _ticks(self, k: int) -> None:
         """k ticks with nothing read in between: one C loop on "simd", else advance k times."""
         rt = self.runtime
-        if isinstance(rt, CBatchRuntime):
+        if isinstance(rt, CBatchEngine):
             rt.run_ticks(k)
         else:
             for _ in range(k):
@@ -255,66 +252,6 @@ class _Recorder:
                                diverged=sim.diverged.copy())
 
 
-def _outputs_at(tick: Tick, batch: int) -> Callable[..., np.ndarray]:
-    """outputs(t, X, U, W, P) of N copies, (N, ny) (the initial outputs of a reset)."""
-    ev = Evaluator(tick.outputs.map(batch))
-
-    def outputs(t: float, x: np.ndarray, u: np.ndarray, w: np.ndarray, p: np.ndarray
-                ) -> np.ndarray:
-        for arg, value in zip(ev.args, (t, x, u, w, p)):
-            arg.reshape(batch, -1)[:] = value
-        ev()
-        return ev.res[0].reshape(batch, -1)
-    return outputs
-
-
-# -- kernels: one batched step, whatever evaluates it ------------------------------------
-class _MapKernel:
-    """The checked step mapped over N copies with casadi's `Function.map`, via `Evaluator`.
-
-    Arrays are (N, n) C-order: row i is copy i (casadi's column i of the mapped function)."""
-
-    def __init__(self, tick: Tick, batch: int, backend: str) -> None:
-        fn = checked_step(tick.step).map(batch)
-        self.ev = Evaluator(select(fn, backend))
-        # (N, n) views of the bound buffers (a single copy binds 1-D arrays)
-        a = [v.reshape(batch, -1) for v in self.ev.args]
-        r = [v.reshape(batch, -1) for v in self.ev.res]
-        self.t, self.x, self.u, self.w, self.p = (a[0].reshape(-1), a[1], a[2], a[3], a[4])
-        self.x_next, self.y, self.check = r[0], r[1], r[2].reshape(-1)
-
-    def fill_noise(self, seeds: np.ndarray, block: int, sigma: np.ndarray) -> None:
-        self.w[:] = rng.normals_batch(seeds, block, self.w.shape[1]) * sigma
-
-    def commit(self, ok: np.ndarray | None) -> None:
-        """The stepped state becomes the state (only the rows where `ok`, if given)."""
-        if ok is None:
-            self.x[:] = self.x_next
-        else:
-            self.x[ok] = self.x_next[ok]
-
-    def __call__(self) -> None:
-        self.ev()
-
-
-def _make_kernel(tick: Tick, batch: int, backend: str, threads: int) -> tuple[str, Any]:
-    if backend not in _BACKENDS:
-        raise ValueError(f"BatchSim: unknown backend {backend!r}; choose one of {_BACKENDS} "
-                         f"('auto' picks the fastest available)")
-    if backend in ("auto", "simd"):
-        from ..runtime import batch_kernel
-        kernel, why = (batch_kernel.build(tick, batch, threads) if compiler()
-                       else (None, "no C compiler"))
-        if kernel is not None:
-            return "simd", kernel
-        if backend == "simd":
-            import warnings
-            warnings.warn(f"BatchSim: the vectorised kernel is unavailable ({why}); using "
-                          f"casadi's map instead", RuntimeWarning, stacklevel=3)
-        backend = "c" if compiler() else "vm"
-    return backend, _MapKernel(tick, batch, backend)
-
-
 def _check_batch(batch: Any) -> int:
     try:
         n = int(batch)
@@ -325,4 +262,4 @@ def _check_batch(batch: Any) -> int:
     return n
 
 
-__getattr__ = deprecated.module_getattr(__name__)  # `_copy_seeds`: manta._deprecated.NAMES
+__getattr__ = deprecated.module_getattr(__name__)  # _copy_seeds, _MapKernel: manta._deprecated

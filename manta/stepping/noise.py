@@ -7,7 +7,6 @@ import numpy as np
 from typing import TYPE_CHECKING
 
 from ..runtime import rng
-from ..runtime.c_step import component_rates
 from ..trace.layout import Layout
 
 if TYPE_CHECKING:
@@ -34,8 +33,9 @@ class NoiseDriver:
 
     @staticmethod
     def sigmas(layout: Layout) -> np.ndarray:
-        """The per-tick sigma of every noise channel of `layout`, in layout order."""
-        return np.concatenate([s.sigma for s in layout.slots]) if layout.size else np.zeros(0)
+        """The per-tick sigma of every noise channel of `layout`, in layout order
+        (`Layout.component_sigmas`, which the FMU's table reads too)."""
+        return layout.component_sigmas()
 
     def block(self, n: int) -> np.ndarray:
         if not self.enabled:
@@ -67,7 +67,7 @@ def noise_rates(tick: Tick) -> np.ndarray:
         return rates
     by_state = np.asarray(np.array(ca.DM(tick.step.sparsity_jac(3, 0), 1)).any(axis=0))
     by_output = np.array(ca.DM(tick.step.sparsity_jac(3, 1), 1)) != 0
-    out_rate = component_rates(tick.output)
+    out_rate = tick.output.component_rates()
     for j in range(nw):
         readers = set(out_rate[by_output[:, j]].tolist())
         if not by_state[j] and len(readers) == 1 and 0.0 not in readers:

@@ -1,14 +1,14 @@
-"""The step rules of a tick, written once: `Runtime` over named buffers.
+"""The step rules of a tick, written once: `StepEngine` over named buffers.
 
 Sim (one copy), BatchSim (N copies), the EKF's prediction and (through Sim) the bridge's Sim
-stepper all step through a `Runtime`; the FMU's C (`fmu/c/manta_core.c`) mirrors it and is
-tested bit-identical. The rules (docs/interfaces.md, "Runtime"):
+stepper all step through a `StepEngine`; the FMU's C (`fmu/c/manta_core.c`) mirrors it and is
+tested bit-identical. The rules (docs/interfaces.md, "Step engine"):
 
 - **buffers**: `x` (state), `u` (the user's persistent inputs), `u_applied` (the latched inputs
   the step reads), `p` (promoted parameters), `held` (the published outputs): 1-D for one copy,
-  `(N, size)` copy first for N copies. A *kernel* evaluates the checked step on them: its `t`,
-  `x`, `u` (= `u_applied`), `w`, `p` arguments and its `x_next`, `y`, `check` results (see
-  `Kernel`).
+  `(N, size)` copy first for N copies. A *kernel* (`manta.runtime.kernel.Kernel`, every
+  executor of `manta.runtime`) evaluates the checked step on them: its `t`, `x`, `u`
+  (= `u_applied`), `w`, `p` arguments and its `x_next`, `y`, `check` results.
 - **latching** and **sample-and-hold**: `RateSchedule` (the `manta.stepping.rates` windows).
 - **noise**: the step from tick n reads noise block n + 1; the outputs at tick n read block n.
 - **finite checks**: the step's `check` is finite iff the new state, the outputs and the applied
@@ -22,11 +22,13 @@ tested bit-identical. The rules (docs/interfaces.md, "Runtime"):
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any, Callable, Mapping, Protocol
+from typing import TYPE_CHECKING, Any, Callable, Mapping
 
 import numpy as np
 
+from .. import _deprecated as deprecated
 from ..runtime import rng
+from ..runtime.kernel import Kernel
 from ..trace.layout import Layout, UnknownNameError
 from .noise import NoiseDriver
 from .rates import due, due_mask, next_due
@@ -35,27 +37,8 @@ if TYPE_CHECKING:
     from ..trace.layout import Slot
     from ..trace.tick import Tick
 
-__all__ = ["Kernel", "RateSchedule", "Runtime", "RuntimeView", "UnknownNameError",
+__all__ = ["Kernel", "RateSchedule", "StepEngine", "EngineView", "UnknownNameError",
            "normalize_rotations"]
-
-
-class Kernel(Protocol):
-    """What a Runtime steps: argument buffers `t`, `x`, `u`, `w`, `p`, result buffers
-    `x_next`, `y`, `check` (shapes (nx,) ... or (N, nx) ...), `__call__()` evaluates the checked
-    step, `commit(ok)` makes `x_next` the state (all copies, or those where `ok`)."""
-
-    t: np.ndarray
-    x: np.ndarray
-    u: np.ndarray
-    w: np.ndarray
-    p: np.ndarray
-    x_next: np.ndarray
-    y: np.ndarray
-    check: np.ndarray
-
-    def __call__(self) -> None: ...
-
-    def commit(self, ok: np.ndarray | None) -> None: ...
 
 
 class RateSchedule:
@@ -154,13 +137,17 @@ class RateSchedule:
         return self.fresh_names(tuple(flags))
 
 
-class Runtime:
+class StepEngine:
     """The step rules over one copy's buffers (`copies=None`) or N copies' (`copies=N`).
 
-    `kernel` (see `Kernel`) owns the step's argument buffers; `initial_outputs(t, x, u, w, p)`
-    returns the outputs at a state (block 0 of the noise), for `reset`. `who` names the owner in
-    every error message ("Sim", "BatchSim", "EKF").
+    `kernel` (a `manta.runtime.kernel.Kernel`) owns the step's argument buffers;
+    `initial_outputs(t, x, u, w, p)` returns the outputs at a state (block 0 of the noise), for
+    `reset`. `who` names the owner in every error message ("Sim", "BatchSim", "EKF").
+    `backend` is the registry name (`manta.runtime.backend.BACKENDS`) of what executes the
+    kernel, set by `manta.runtime.factory.step_engine`.
     """
+
+    backend: str = "vm"
 
     def __init__(self, tick: Tick, *, kernel: Kernel, who: str, copies: int | None = None,
                  seed: int = 0, noise: bool = True,
@@ -169,10 +156,9 @@ class Runtime:
         self.tick, self.kernel, self.who, self.copies = tick, kernel, who, copies
         self.dt = tick.dt
         self.schedule = RateSchedule(tick.inputs, tick.output, tick.dt)
-        # a kernel may offer `evaluate`, the bare C call of its __call__ (one Python frame less)
-        self._evaluate = getattr(kernel, "evaluate", None) or kernel
+        self._evaluate = kernel.evaluate   # the bare call of the step (the hot path)
         self.noise_enabled = bool(noise) and tick.noise.size > 0
-        self.sigma = NoiseDriver.sigmas(tick.noise)
+        self.sigma = tick.noise.component_sigmas()
         self.nonfinite = nonfinite
         self._initial_outputs = initial_outputs
         shape = (lambda n: (n,)) if copies is None else (lambda n: (copies, n))
@@ -228,11 +214,9 @@ class Runtime:
             return
         if self.noise is not None:
             k.w[:] = self.noise.block(block)
-        elif hasattr(k, "fill_noise"):
-            k.fill_noise(self.seeds, block, self.sigma)
         else:
             assert self.seeds is not None      # copies: each its seed's stream
-            k.w[:] = rng.normals_batch(self.seeds, block, self.tick.noise.size) * self.sigma
+            k.fill_noise(self.seeds, block, self.sigma)
 
     def noise_block(self, block: int) -> np.ndarray:
         """Noise block `block` of every copy ((nw,) or (N, nw)), without touching the kernel."""
@@ -497,13 +481,13 @@ class Runtime:
         self.n = int(ns[-1]) + 1
 
 
-class RuntimeView:
-    """The public face Sim and BatchSim share over their `runtime` (a `Runtime`): the state,
+class EngineView:
+    """The public face Sim and BatchSim share over their `runtime` (a `StepEngine`): the state,
     inputs, parameters and outputs as dicts by slot name and as flat arrays, and the start
     values. Subclasses set `tick` and `runtime` and add their own stepping."""
 
     tick: Tick
-    runtime: Runtime
+    runtime: StepEngine
 
     def reset(self, state: Mapping[str, Any] | None = None) -> None:
         """Back to t = 0 with the world's initial state, updated from `state` (state slots,
@@ -649,3 +633,6 @@ def steps_for(duration: float, dt: float) -> int:
     if steps < 0 or not math.isfinite(n):
         raise ValueError(f"Sim.run: duration must be >= 0 s, got {duration!r}")
     return steps
+
+
+__getattr__ = deprecated.module_getattr(__name__)  # Runtime, RuntimeView: manta._deprecated.NAMES

@@ -1,23 +1,26 @@
 """Sim: stepping a world's tick from Python, with noise, rates and persistent inputs.
 
-Sim is a thin binding: the step rules live in `manta.stepping.rules.Runtime` (shared with BatchSim
-and the EKF). On backend "c" (the default where a C compiler exists) they run as the tick's
-generated C runtime (`manta.stepping.compiled.CRuntime`): a step is one C call and `Sim.run` a C
-loop writing the trajectory in place; on the VM Sim evaluates the checked step on one copy's
-buffers (`StepKernel`) and `Sim.run` uses a compiled rollout.
+Sim is a thin binding: the step rules live in `manta.stepping.rules.StepEngine` (shared with
+BatchSim and the EKF), built by `manta.runtime.factory.step_engine`. On backend "c" (the default
+where a C compiler exists) they run as the tick's generated C runtime
+(`manta.runtime.c_engine.CEngine`): a step is one C call and `Sim.run` a C loop writing the
+trajectory in place; on the VM Sim evaluates the checked step on one copy's buffers
+(`manta.runtime.kernel.StepKernel`) and `Sim.run` uses a compiled rollout.
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping
+import inspect
+from typing import TYPE_CHECKING, Any, Callable, ClassVar, Iterable, Mapping
 
 import casadi as ca
 import numpy as np
 
-from ..runtime import c_step
-from ..runtime.backend import Evaluator, checked_step, resolve, select
-from .compiled import CRuntime
-from .rules import Runtime, RuntimeView, steps_for
-from .noise import NoiseDriver, noise_rates
+from .. import _deprecated as deprecated
+from ..runtime.backend import Evaluator, resolve, select
+from ..runtime.c_engine import CEngine
+from ..runtime.factory import step_engine
+from .batch import BatchSim
+from .rules import EngineView, steps_for
 from .trajectory import Trajectory
 
 if TYPE_CHECKING:
@@ -29,25 +32,42 @@ _RUN_CHUNK = 1000  # ticks per compiled rollout call in Sim.run
 _C_RUN_CHUNK = 8192
 
 
-class Sim(RuntimeView):
-    """Steps a world. Inputs persist between steps until overridden; rated outputs are
-    published once per 1/rate window and held; rated inputs are latched once per window.
+class Sim(EngineView):
+    """Steps a world: `Sim(world, dt)`. Inputs persist between steps until overridden; rated
+    outputs are published once per 1/rate window and held; rated inputs are latched once per
+    window.
 
-    `sim.step(inputs)` returns the outputs at the new time. `backend="auto"` (default) runs
-    the tick as generated C where a C compiler exists (built once, cached by the graph's hash)
-    and on casadi's VM without one (with a warning for "c"); `$MANTA_BACKEND` overrides what
-    "auto" means. `batch=N` steps N copies at once (see `manta.stepping.batch.BatchSim`).
+    `sim.step(inputs)` returns the outputs at the new time. `integrator` is "rk4" (default)
+    or another of `manta.dynamics.integrators`; `seed` (None: 0) picks the noise stream and
+    `noise=False` turns every noise channel off; `parameters` names the Parameters made live
+    inputs of the tick (`sim.set_parameters`; "all" for every promotable one).
+    `backend="auto"` (default) runs the tick as generated C where a C compiler exists (built
+    once, cached by the graph's hash) and on casadi's VM without one (with a warning for
+    "c"); `$MANTA_BACKEND` overrides what "auto" means (the names:
+    `manta.runtime.backend.BACKENDS`).
+
+    `batch=N` returns a `manta.stepping.batch.BatchSim` of N copies instead (copy i is
+    `Sim(world, dt, seed=seed + i)`), which also takes `nonfinite` ("raise", or "mark": freeze
+    and flag a diverging copy) and `threads`, and the backend "simd" (its default).
 
     Besides the dicts, flat arrays: `sim.u` (the persistent inputs, writable, components named
     by `sim.input_names`) and `sim.y` (the published outputs, read-only, `sim.output_names`),
     so `sim.u[:] = u; sim.step(); sim.y` runs without building a dict.
     """
 
+    #: what `help(Sim)` and `inspect.signature(Sim)` show: `__init__`'s parameters and
+    #: BatchSim's own (`batch`, `nonfinite`, `threads`), not `__new__`'s pass-through
+    __signature__: ClassVar[inspect.Signature]
+
     def __new__(cls, *args: Any, batch: int | None = None, **kwargs: Any) -> Any:
-        """`Sim(world, dt, batch=N)` builds a `manta.stepping.batch.BatchSim` of N copies instead."""
+        """`Sim(world, dt, batch=N)` builds a `manta.stepping.batch.BatchSim` of N copies."""
         if batch is None:
+            extra = sorted(set(kwargs) & _BATCH_ONLY)
+            if extra:
+                names = " and ".join(f"{n}=" for n in extra)
+                raise TypeError(f"Sim: {names} take effect with N copies only; pass batch=N "
+                                f"(a BatchSim) or drop {names}")
             return super().__new__(cls)
-        from .batch import BatchSim
         return BatchSim(*args, batch=batch, **kwargs)
 
     def __init__(self, world: World, dt: float, *, integrator: str = "rk4", seed: int | None = None,
@@ -56,8 +76,8 @@ class Sim(RuntimeView):
         backend = resolve(backend)
         self.tick = world.compile(dt, integrator=integrator, parameters=parameters)
         self.world, self.dt, self.backend = world, self.tick.dt, backend
-        self.runtime = _runtime(self.tick, backend, seed=0 if seed is None else int(seed),
-                                noise=noise)
+        self.runtime = step_engine(self.tick, backend=backend, who="Sim",
+                                   seed=0 if seed is None else int(seed), noise=noise)
         self.kernel = self.runtime.kernel
         self._run_cache: dict[int, Evaluator] = {}
         self.reset()
@@ -97,7 +117,7 @@ class Sim(RuntimeView):
                 if inputs:
                     self.set_inputs(inputs)
                 done = 0
-                chunk = _C_RUN_CHUNK if isinstance(self.runtime, CRuntime) else _RUN_CHUNK
+                chunk = _C_RUN_CHUNK if isinstance(self.runtime, CEngine) else _RUN_CHUNK
                 while done < n_steps:
                     k = min(chunk, n_steps - done)
                     self._run_block(k, rec, done)
@@ -109,7 +129,7 @@ class Sim(RuntimeView):
         """k ticks: one call of the C runtime's loop, or (on the VM) the compiled rollout for
         a whole chunk and single steps for the rest."""
         rt = self.runtime
-        if isinstance(rt, CRuntime):
+        if isinstance(rt, CEngine):
             X, Y, U = rec.rows(done + 1, k)
             rt.run_ticks(k, X, Y, U, rec.fresh_rows(done + 1, k))
         elif k == _RUN_CHUNK:
@@ -151,45 +171,20 @@ class Sim(RuntimeView):
         rec.block(done + 1, X, Y, U)
 
 
-class StepKernel:
-    """One copy's checked step on an `Evaluator`'s bound buffers (the `manta.stepping.rules.Kernel`
-    protocol): arguments t, x, u, w, p; results x_next, y, check."""
-
-    def __init__(self, fn: ca.Function) -> None:
-        self.ev = ev = Evaluator(fn)
-        self.t, self.x, self.u, self.w, self.p = ev.args
-        self.x_next, self.y, self.check = ev.res
-        self.evaluate = ev._eval   # the bare buffer call, for the runtime's hot path
-
-    def __call__(self) -> None:
-        self.ev()
-
-    def commit(self, ok: Any) -> None:
-        self.x[:] = self.x_next
+#: BatchSim's own keywords (`Sim(..., batch=N, nonfinite=..., threads=...)`)
+_BATCH_ONLY = frozenset({"nonfinite", "threads"})
 
 
-def _runtime(tick: Tick, backend: str, *, seed: int, noise: bool) -> Runtime:
-    """The runtime of one copy: the C runtime (`CRuntime`: one C call per step) on backend
-    "c" where it builds, else `Runtime` over casadi's checked step on `backend`."""
-    if backend == "c" and c_step.compiler() is not None:
-        ctick = c_step.build(tick, sigma=NoiseDriver.sigmas(tick.noise), w_rate=noise_rates(tick))
-        if ctick is not None:
-            return CRuntime(tick, kernel=c_step.CKernel(ctick, tick), who="Sim", seed=seed,
-                            noise=noise, initial_outputs=_outputs_at(tick))
-        backend = "vm"   # the C runtime did not build (compile_shared said why): the VM
-    kernel = StepKernel(select(checked_step(tick.step), backend, key=tick.graph_hash()))
-    return Runtime(tick, kernel=kernel, who="Sim", seed=seed, noise=noise,
-                   initial_outputs=_outputs_at(tick))
+def _signature() -> inspect.Signature:
+    """Sim's parameters as a caller writes them: `__init__`'s, `batch` an int or None, then
+    BatchSim's own keywords."""
+    own = list(inspect.signature(Sim.__init__).parameters.values())[1:]
+    extra = inspect.signature(BatchSim.__init__).parameters
+    params = [p.replace(annotation="int | None") if p.name == "batch" else p for p in own]
+    params += [extra[name] for name in sorted(_BATCH_ONLY)]
+    return inspect.Signature(params)
 
 
-def _outputs_at(tick: Tick) -> Callable[..., np.ndarray]:
-    """outputs(t, x, u, w, p) of one copy (the initial outputs of a reset)."""
-    ev = Evaluator(tick.outputs)
+Sim.__signature__ = _signature()
 
-    def outputs(t: float, x: np.ndarray, u: np.ndarray, w: np.ndarray, p: np.ndarray
-                ) -> np.ndarray:
-        for arg, value in zip(ev.args, (t, x, u, w, p)):
-            arg[:] = value
-        ev()
-        return ev.res[0]
-    return outputs
+__getattr__ = deprecated.module_getattr(__name__)  # StepKernel: manta._deprecated.NAMES

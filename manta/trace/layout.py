@@ -204,6 +204,21 @@ class Layout:
     def component_names(self) -> list[str]:
         return [c for s in self.slots for c in s.component_names()]
 
+    # -- per component: what Sim's C runtime, the batch kernel and the FMU's table read ----
+    def component_rates(self) -> np.ndarray:
+        """The rate (Hz) of every component, 0 for a slot without one (every tick)."""
+        return component_rates(self.slots)
+
+    def rate_runs(self) -> list[tuple[int, int, float]]:
+        """(first, count, rate) of each run of adjacent components of one rate (Hz, 0: every
+        tick), in order: a schedule checks a run once per tick, not each component."""
+        return rate_runs(self.component_rates())
+
+    def component_sigmas(self) -> np.ndarray:
+        """The per-tick sigma of every component of a noise layout (0 for a slot without one),
+        in layout order: what scales noise block n's standard normals."""
+        return component_sigmas(self.slots)
+
     # -- tangent space ----------------------------------------------------------
     @property
     def tangent_size(self) -> int:
@@ -218,3 +233,37 @@ class Layout:
 
     def __repr__(self) -> str:
         return f"Layout({self.what}: {', '.join(f'{s.name}[{s.size}]' for s in self.slots)})"
+
+
+def component_rates(slots: Iterable[Any]) -> np.ndarray:
+    """The rate (Hz) of every component of `slots` (anything with `size` and `rate`), 0 where
+    the rate is None (every tick: the C schedules' convention)."""
+    out: list[float] = []
+    for s in slots:
+        rate = getattr(s, "rate", None)
+        out += [0.0 if rate is None else float(rate)] * s.size
+    return np.asarray(out, dtype=float)
+
+
+def rate_runs(rates: Iterable[float]) -> list[tuple[int, int, float]]:
+    """(first, count, rate) of each run of adjacent entries of `rates` with one rate."""
+    runs: list[tuple[int, int, float]] = []
+    for j, rate in enumerate(float(r) for r in rates):
+        if runs and runs[-1][2] == rate:
+            first, count, _ = runs[-1]
+            runs[-1] = (first, count + 1, rate)
+        else:
+            runs.append((j, 1, rate))
+    return runs
+
+
+def component_sigmas(slots: Iterable[Any]) -> np.ndarray:
+    """The per-tick sigma of every component of `slots` (noise slots: `size` and `sigma`, one
+    value or one per component; None: 0)."""
+    out: list[float] = []
+    for s in slots:
+        sig = getattr(s, "sigma", None)
+        sig = np.zeros(s.size) if sig is None else np.broadcast_to(
+            np.asarray(sig, dtype=float).reshape(-1), (s.size,))
+        out += [float(v) for v in sig]
+    return np.asarray(out, dtype=float)

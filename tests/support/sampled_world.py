@@ -1,6 +1,6 @@
 """The example quadrotor plus a part with rated inputs and outputs (windows that do not divide
 dt evenly) and an output that goes non-finite from a finite state: the world the C runtimes are
-checked on against the reference Runtime (tests/manta/stepping/test_compiled*.py)."""
+checked on against the reference StepEngine (tests/manta/runtime/test_c_engine*.py)."""
 from __future__ import annotations
 
 import casadi as ca

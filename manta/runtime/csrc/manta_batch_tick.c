@@ -1,4 +1,4 @@
-/* The step rules of manta/stepping/rules.py (`Runtime` of N copies) for the batch kernel:
+/* The step rules of manta/stepping/rules.py (`StepEngine` of N copies) for the batch kernel:
  * N copies stored copy-minor (component j of copy i at [j * S + i]), one tick in three calls
  * so that nothing is committed when a copy fails under nonfinite="raise":
  *

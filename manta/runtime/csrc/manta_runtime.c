@@ -1,4 +1,4 @@
-/* manta's runtime in C: the step rules of manta/stepping/rules.py (`Runtime`) for one copy, so a Python
+/* manta's runtime in C: the step rules of manta/stepping/rules.py (`StepEngine`) for one copy, so a Python
  * step (`Sim.step`, `Sim.advance`) is one C call and `Sim.run` a C loop.
  *
  * Generated per tick (manta/runtime/c_step.py): the model table (RT_* constants: sizes, dt,
@@ -6,7 +6,7 @@
  * rates, the noise sigmas) comes before this file, and casadi's C of the tick's step after
  * manta_rng.h: `rt_tick_step`, and where its body is straight-line code the same lines as
  * `rt_tick_body` (RT_TICK_BODY), so the compiler schedules the whole tick in one function. The
- * rules, in the order of `Runtime.advance` (docs/interfaces.md, "Runtime"):
+ * rules, in the order of `StepEngine.advance` (docs/interfaces.md, "Step engine"):
  *   - tick n latches the rated inputs due at n (`u_applied` = `u` there, kept elsewhere);
  *   - it reads noise block n + 1 (channel j = sigma[j] normal(seed, (n + 1) nw + j)); a
  *     channel that only outputs of one rate read (RT_W_RATE_INDEX, manta.stepping.noise.

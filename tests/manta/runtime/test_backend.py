@@ -107,3 +107,27 @@ def test_a_failed_build_names_the_command_and_status(monkeypatch, tmp_path):
     with pytest.warns(RuntimeWarning, match=r"`\S*false -O2 \.\.\.` exited with status 1 "
                                             r"\(it printed nothing\)"):
         assert backend.compile_shared("int x;\n", "nothing") is None
+
+
+def test_one_registry_declares_what_each_backend_runs():
+    from manta.runtime.backend import BACKENDS, choices
+    assert choices() == ("auto", "vm", "c") and choices(batch=True) == ("auto", "vm", "c", "simd")
+    assert not BACKENDS["simd"].one_copy and BACKENDS["simd"].batch
+    assert BACKENDS["c"].compiles and BACKENDS["c"].fallback == "vm"
+    assert not BACKENDS["vm"].compiles and choices(functions=True) == ("auto", "vm", "c")
+
+
+def test_unknown_backends_are_refused_by_the_registry_with_the_known_names(monkeypatch):
+    from manta.estimation import EKF
+    from manta.runtime.backend import resolve
+    with pytest.raises(ValueError, match=r"Sim: unknown backend 'gpu'; choose 'auto' \(generated "
+                                         r"C where a compiler exists, else the VM\), 'vm' \(.*\) "
+                                         r"or 'c' \(generated C, needs a C compiler\)$"):
+        resolve("gpu")
+    with pytest.raises(ValueError, match="BatchSim: unknown backend 'gpu'.*'simd'"):
+        Sim(_falling_body(), 0.01, batch=2, backend="gpu")
+    with pytest.raises(ValueError, match="EKF: unknown backend 'simd'"):
+        EKF(_falling_body(), 0.01, backend="simd")
+    monkeypatch.delenv("MANTA_BACKEND", raising=False)
+    assert resolve("auto", batch=True) == "simd" and resolve("vm", batch=True) == "vm"
+

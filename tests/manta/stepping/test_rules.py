@@ -7,9 +7,8 @@ import pytest
 
 from manta import Craft, GravityField, Sim, World
 from manta.estimation import EKF
-from manta.ir import CraftFrame, Scalar, SO3Manifold, Wrench
-from manta.ir.manifold import Manifold, R3Manifold
-from manta.trace.layout import SlotRole, UnknownNameError
+from manta.ir import CraftFrame, Scalar, Wrench
+from manta.trace.layout import UnknownNameError
 from manta.parts import Input, Mass, Output, Part, PartUpdate
 from quadrotor import build, hover_throttle, throttles
 
@@ -123,19 +122,6 @@ def test_batch_array_views_are_copy_first():
     assert bat.u.shape == (3, 4) and bat.y.shape == (3, bat.tick.output.size)
     assert np.array_equal(bat.inputs["quad.m1.throttle"], [hover_throttle(), 0.0,
                                                            hover_throttle()])
-
-
-def test_slot_kinds_are_manifolds_roles_are_enums_and_velocities_declared():
-    tick = Sim(build(), 0.01).tick
-    att, pos = tick.state["quad.attitude"], tick.state["quad.position"]
-    assert isinstance(att.kind, SO3Manifold) and att.kind.is_rotation
-    assert isinstance(pos.kind, R3Manifold) and not pos.kind.is_rotation
-    assert isinstance(att.kind, Manifold) and att.kind == "SO3" and str(att.kind) == "SO3"
-    assert att.tangent_size == 3 and {"SO3": 1}.get(att.kind) == 1
-    assert att.role is SlotRole.RIGID_ATTITUDE and att.role == "rigid.attitude"
-    assert pos.velocity == "quad.velocity" and att.velocity == "quad.angular_velocity"
-    assert tick.state["quad.velocity"].velocity is None
-    assert tick.inputs["quad.m1.throttle"].role is SlotRole.INPUT
 
 
 def test_the_euler_step_follows_the_declared_velocity():

@@ -93,3 +93,39 @@ def test_64_bit_seeds_work_and_wrap_modulo_2_64():
     a = Sim(build(), 0.004, seed=2**63 + 5).step()["quad.imu.gyro"]
     b = Sim(build(), 0.004, seed=2**63 + 5).step()["quad.imu.gyro"]
     assert np.array_equal(a, b)
+
+
+def test_help_shows_sims_real_signature_and_batch_still_builds_a_batchsim():
+    import inspect
+    import pydoc
+    from manta import BatchSim
+    sig = inspect.signature(Sim)
+    assert list(sig.parameters)[:2] == ["world", "dt"]
+    assert {"integrator", "seed", "noise", "backend", "parameters", "batch", "nonfinite",
+            "threads"} <= set(sig.parameters)
+    assert "*args" not in str(sig) and "-> Any" not in str(sig)
+    text = pydoc.render_doc(Sim)
+    assert "Sim(world: World, dt: float, *, integrator: str = rk4" in text.replace("'", "")
+    assert "batch=N" in (Sim.__doc__ or "")
+    bat = Sim(build(), 0.01, batch=2, backend="vm", nonfinite="mark")
+    assert isinstance(bat, BatchSim) and bat.batch == 2 and bat.nonfinite == "mark"
+    with pytest.raises(TypeError, match="Sim: nonfinite= take effect with N copies only"):
+        Sim(build(), 0.01, nonfinite="mark")
+
+
+def test_the_old_names_of_the_step_rules_and_executors_still_import_with_a_warning():
+    from manta.runtime.c_engine import CEngine
+    from manta.runtime.kernel import StepKernel
+    from manta.stepping.rules import EngineView, StepEngine
+    with pytest.warns(DeprecationWarning, match="Runtime moved to manta.stepping.rules.StepEngine"):
+        from manta.stepping.rules import Runtime
+    assert Runtime is StepEngine
+    with pytest.warns(DeprecationWarning, match="RuntimeView moved"):
+        from manta.stepping.rules import RuntimeView
+    assert RuntimeView is EngineView
+    with pytest.warns(DeprecationWarning, match="CRuntime moved to manta.runtime.c_engine.CEngine"):
+        from manta.stepping.compiled import CRuntime
+    assert CRuntime is CEngine
+    with pytest.warns(DeprecationWarning, match="StepKernel moved"):
+        from manta.stepping.sim import StepKernel as old
+    assert old is StepKernel

@@ -3,14 +3,14 @@ the example quadrotor with noise on and the same seed, run through fmpy, over 30
 the 10 Hz GPS. The schedule and the noise agree exactly (a wrong block or window is off by
 the noise's sigma, 1e-3 and more); the tick's own arithmetic differs from the FMU's build in
 the last bits (4e-15 here, for the VM Sim as for the C one: the C runtime equals the VM bit for
-bit, tests/runtime/test_runtime_c_step.py)."""
+bit, tests/manta/runtime/test_c_engine.py)."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
 import manta
-from manta.stepping.compiled import CRuntime
+from manta.runtime.c_engine import CEngine
 from quadrotor import build, hover_throttle
 
 fmpy = pytest.importorskip("fmpy", reason="fmpy is the FMI peer of this test")
@@ -23,7 +23,7 @@ def test_the_c_runtime_equals_the_fmu_bit_for_bit(tmp_path):
     path = tmp_path / "quad.fmu"
     fmu.export(build(), path, dt=DT, seed=7)
     sim = manta.Sim(build(), DT, seed=7, backend="c")
-    assert isinstance(sim.runtime, CRuntime)
+    assert isinstance(sim.runtime, CEngine)
     start = {f"quad.m{i}.throttle": hover_throttle() * (1.0 + 0.01 * i) for i in range(1, 5)}
     sim.reset(start)
     names = list(sim.output_names)

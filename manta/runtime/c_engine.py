@@ -1,13 +1,13 @@
-"""The step rules of `Runtime` run in C, on the same named buffers:
+"""The step rules of `StepEngine` run in C, on the same named buffers:
 
-- `CRuntime` (one copy) by the tick's generated C runtime (`manta.runtime.c_step`): `advance`
+- `CEngine` (one copy) by the tick's generated C runtime (`manta.runtime.c_step`): `advance`
   is one C call, `run_ticks` one C loop over k ticks;
-- `CBatchRuntime` (N copies) by the batch kernel's C tick (`manta.runtime.batch_kernel`):
+- `CBatchEngine` (N copies) by the batch kernel's C tick (`manta.runtime.batch_kernel`):
   `advance` is one C call (latch, noise, step, check, hold, publish, commit), two where a copy
-  is refused (nothing is committed before the runtime decides to raise or mark).
+  is refused (nothing is committed before the engine decides to raise or mark).
 
-Start values, inputs and errors are Runtime's own code. `Runtime` stays the reference (the VM
-backend): tests/runtime/ checks them bit for bit."""
+Start values, inputs and errors are StepEngine's own code. `StepEngine` stays the reference (the
+VM backend): tests/manta/runtime/test_c_engine*.py check them bit for bit."""
 from __future__ import annotations
 
 import functools
@@ -15,11 +15,11 @@ from typing import TYPE_CHECKING, Any, Mapping, cast
 
 import numpy as np
 
-from ..runtime import rng
-from ..runtime.batch_kernel import SimdKernel
-from ..runtime.c_step import ERR_WHAT, CKernel, component_rates
-from .noise import noise_rates
-from .rules import Runtime
+from ..stepping.noise import noise_rates
+from ..stepping.rules import StepEngine
+from . import rng
+from .batch_kernel import SimdKernel
+from .c_step import ERR_WHAT, CKernel
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..trace.tick import Tick
@@ -54,10 +54,12 @@ class _FreshMask:
         self._fresh_mask[:] = [s.name in names for s in self.tick.output.slots]
 
 
-class CRuntime(_FreshMask, Runtime):
-    """`Runtime` with its one-copy step and long runs in C (`manta_rt_step`, `manta_rt_run`):
+class CEngine(_FreshMask, StepEngine):
+    """`StepEngine` with its one-copy step and long runs in C (`manta_rt_step`, `manta_rt_run`):
     the same buffers, the same rules, the same errors. The tick counter, t0 and the seed live
-    in the C state; the reference methods (reset, reseed, set_inputs, ...) are Runtime's."""
+    in the C state; the reference methods (reset, reseed, set_inputs, ...) are StepEngine's."""
+
+    backend = "c"
 
     def __init__(self, tick: Tick, *, kernel: CKernel, who: str, seed: int = 0,
                  noise: bool = True, initial_outputs: Any = None) -> None:
@@ -104,25 +106,25 @@ class CRuntime(_FreshMask, Runtime):
             raise FloatingPointError(self._nonfinite_message())
 
     def set_inputs(self, inputs: Mapping[str, Any]) -> None:
-        """Runtime.set_inputs; finite floats for scalar inputs are written by the extension
+        """StepEngine.set_inputs; finite floats for scalar inputs are written by the extension
         (anything else, errors included, is the reference's code)."""
         if self._c_inputs is None or not self._c_inputs(inputs):
             super().set_inputs(inputs)
 
     def step_dict(self, inputs: Mapping[str, Any] | None = None) -> dict[str, np.ndarray]:
-        """Runtime.step_dict in one extension call where it can (float scalar inputs)."""
+        """StepEngine.step_dict in one extension call where it can (float scalar inputs)."""
         if self._c_step_outputs is None:
             return super().step_dict(inputs)
         y = self._c_step_outputs(inputs)
         if y is NotImplemented:   # inputs the extension leaves to the reference's code
-            Runtime.set_inputs(self, inputs or {})
+            StepEngine.set_inputs(self, inputs or {})
             y = self._c_step_outputs(None)
         if y is None:
             raise FloatingPointError(self._nonfinite_message())
         return y
 
     def output_dict(self) -> dict[str, np.ndarray]:
-        """Runtime.output_dict, built in C where the extension is there."""
+        """StepEngine.output_dict, built in C where the extension is there."""
         return super().output_dict() if self._c_outputs is None else self._c_outputs()
 
     def run_ticks(self, k: int, X: np.ndarray | None = None, Y: np.ndarray | None = None,
@@ -156,10 +158,12 @@ def _rows(a: np.ndarray | None, k: int, n: int, dtype: type = np.float64) -> int
     return a.ctypes.data
 
 
-class CBatchRuntime(_FreshMask, Runtime):
-    """`Runtime` of N copies whose tick is the batch kernel's C (`SimdKernel.begin` / `end`):
+class CBatchEngine(_FreshMask, StepEngine):
+    """`StepEngine` of N copies whose tick is the batch kernel's C (`SimdKernel.begin` / `end`):
     latching, noise, the step, the finite checks (raise or mark), hold and publish, commit.
     The user's inputs and the published outputs are (N, n) Fortran-ordered, as the kernel's."""
+
+    backend = "simd"
 
     def __init__(self, tick: Tick, *, kernel: SimdKernel, who: str, copies: int, seed: int = 0,
                  noise: bool = True, initial_outputs: Any = None,
@@ -174,7 +178,7 @@ class CBatchRuntime(_FreshMask, Runtime):
         kernel.bind(u_user=self.u, held=self.held, fresh=self._fresh_mask,
                     diverged=cast(np.ndarray, self.diverged),
                     sigma=np.ascontiguousarray(self.sigma, dtype=float),
-                    u_rate=component_rates(tick.inputs), y_rate=component_rates(tick.output),
+                    u_rate=tick.inputs.component_rates(), y_rate=tick.output.component_rates(),
                     y_slot_rate=np.array([s.rate or 0.0 for s in tick.output.slots] or [0.0]),
                     w_rate=np.ascontiguousarray(noise_rates(tick)))
         kernel.state.noise_on = int(self.noise_enabled)
@@ -203,7 +207,7 @@ class CBatchRuntime(_FreshMask, Runtime):
         self._simd.bind(keys=rng.seed_key(cast(np.ndarray, self.seeds)))
 
     def set_inputs(self, inputs: Mapping[str, Any]) -> None:
-        """Runtime.set_inputs: finite floats for scalar inputs fill their column directly
+        """StepEngine.set_inputs: finite floats for scalar inputs fill their column directly
         (anything else, errors included, is the reference's code; all checked first)."""
         cols, staged = self._u_cols, []
         for name, value in inputs.items():

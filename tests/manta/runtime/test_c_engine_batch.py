@@ -1,5 +1,5 @@
-"""The batch kernel's C tick (`CBatchRuntime`, csrc/manta_batch_tick.c) against the reference
-`Runtime` of N copies on casadi's mapped VM step, bit for bit: latching, hold, fresh sets, the
+"""The batch kernel's C tick (`CBatchEngine`, csrc/manta_batch_tick.c) against the reference
+`StepEngine` of N copies on casadi's mapped VM step, bit for bit: latching, hold, fresh sets, the
 noise of every copy (four lanes at a time, the ziggurat's slow draws included), refusals in
 both nonfinite modes, reseed with a state, and split over threads."""
 from __future__ import annotations
@@ -11,10 +11,10 @@ import pytest
 
 from manta import Sim
 from manta.runtime import rng
-from manta.stepping.compiled import CBatchRuntime
+from manta.runtime.c_engine import CBatchEngine
 from manta.stepping.noise import noise_rates
 from manta.stepping.rates import due
-from manta.stepping.rules import Runtime
+from manta.stepping.rules import StepEngine
 from quadrotor import hover_throttle, throttles
 from sampled_world import DT, sampled_world as _world
 
@@ -23,7 +23,7 @@ def _pair(n: int, **kw):
     world = _world()
     c = Sim(world, DT, batch=n, seed=3, backend="simd", **kw)
     vm = Sim(world, DT, batch=n, seed=3, backend="vm", **kw)
-    assert isinstance(c.runtime, CBatchRuntime) and type(vm.runtime) is Runtime
+    assert isinstance(c.runtime, CBatchEngine) and type(vm.runtime) is StepEngine
     return c, vm
 
 

@@ -1,5 +1,5 @@
-"""The C runtime (`manta.runtime.c_step`, `manta.stepping.compiled.CRuntime`) against the
-reference `Runtime` (manta/stepping/rules.py on casadi's VM), bit for bit: latching of rated
+"""The C runtime (`manta.runtime.c_step`, `manta.runtime.c_engine.CEngine`) against the
+reference `StepEngine` (manta/stepping/rules.py on casadi's VM), bit for bit: latching of rated
 inputs, sample-and-hold of rated outputs, the fresh sets, the noise block of every tick, reset
 and reseed with a state, `Sim.run` == the steps one by one, and the same refusals."""
 from __future__ import annotations
@@ -11,8 +11,8 @@ import pytest
 
 from manta import Sim, World
 from manta.runtime import c_step
-from manta.stepping.compiled import CRuntime
-from manta.stepping.rules import Runtime
+from manta.runtime.c_engine import CEngine
+from manta.stepping.rules import StepEngine
 from manta.trace.layout import UnknownNameError
 from quadrotor import hover_throttle, throttles
 from sampled_world import DT, sampled_world as _world
@@ -30,7 +30,7 @@ def call_path(request, monkeypatch):
 
 def _pair(world: World, seed: int = 4) -> tuple[Sim, Sim]:
     c, vm = Sim(world, DT, seed=seed, backend="c"), Sim(world, DT, seed=seed, backend="vm")
-    assert isinstance(c.runtime, CRuntime) and type(vm.runtime) is Runtime
+    assert isinstance(c.runtime, CEngine) and type(vm.runtime) is StepEngine
     return c, vm
 
 
@@ -202,7 +202,7 @@ def test_the_inlined_tick_body_steps_like_casadis_function_call(monkeypatch):
     inlined = Sim(world, DT, seed=3, backend="c")
     monkeypatch.setattr(c_step, "tick_body", lambda src: None)
     called = Sim(world, DT, seed=3, backend="c")
-    assert isinstance(called.runtime, CRuntime)
+    assert isinstance(called.runtime, CEngine)
     assert called.runtime.kernel.ctick is not inlined.runtime.kernel.ctick
     u = {**throttles(0.73), "quad.s.cmd": 0.4}
     a, b = inlined.run(300 * DT, inputs=u), called.run(300 * DT, inputs=u)
