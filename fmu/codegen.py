@@ -165,7 +165,7 @@ def render_model(tick, table: VariableTable, *, model_identifier: str, guid: str
                  noise_enabled: bool = True, seed: int = 0) -> str:
     """manta_model.c: sizes, defaults, rates, sigma and names of one model."""
     dt = float(tick.dt)
-    so3 = [s.offset for s in tick.state.slots if s.kind == "SO3"]
+    so3 = [s.offset for s in tick.state.slots if s.manifold.is_rotation]
     reals = [v for v in table.variables if v.type == "Real"]
     # the same runs, rates and sigmas Sim's C runtime is built from (manta.trace.layout)
     u_runs, y_runs = tick.inputs.rate_runs(), tick.output.rate_runs()
