@@ -53,7 +53,7 @@ def _so3_blocks(tick) -> dict[int, range]:
     """state component -> the four components of its quaternion block (normalised at start)."""
     blocks: dict[int, range] = {}
     for s in tick.state.slots:
-        if s.kind == "SO3":
+        if s.manifold.is_rotation:
             for i in range(s.offset, s.offset + 4):
                 blocks[i] = range(s.offset, s.offset + 4)
     return blocks
@@ -61,8 +61,8 @@ def _so3_blocks(tick) -> dict[int, range]:
 
 def model_structure(tick) -> Structure:
     """The initial-output dependencies of `tick` (duck-typed: `.outputs`, `.state`)."""
-    from .codegen import _renamed
-    f = _renamed(tick.outputs, "outputs")
+    from manta.runtime.backend import renamed
+    f = renamed(tick.outputs, "outputs")
     by_range = {r: _pattern(f, a) for r, a in _ARG.items()}
     blocks = _so3_blocks(tick)
     rows = []

@@ -8,13 +8,16 @@ Writes `results.csv` (one row per run), `summary.png` (metric histograms) and
 from __future__ import annotations
 
 import argparse
-import sys
 import warnings
 from pathlib import Path
 from typing import Any
 
+from .errors import user_errors
+
 
 def register(sub: Any) -> None:
+    """Add `campaign` to the `manta` command's subparsers (entry point `manta.commands:
+    campaign`)."""
     p = sub.add_parser("campaign", help="Monte-Carlo campaign of MODEL.py on Dask (a local "
                        "cluster by default): results table and metric histograms")
     p.add_argument("model", help="a Python file defining build() -> World (and optionally "
@@ -29,19 +32,18 @@ def register(sub: Any) -> None:
                    "the CPU count, at most 8)")
     p.add_argument("--serial", action="store_true", help="run in this process, without Dask")
     p.add_argument("--chunk", type=int, default=None, help="runs per batched chunk")
-    p.add_argument("--backend", choices=("auto", "vm", "c", "simd"), default="auto")
+    from ..runtime.backend import choices as backends   # the one registry of backend names
+    p.add_argument("--backend", choices=backends(batch=True), default="auto")
     p.add_argument("--out", default="out/campaign", help="output folder (default out/campaign)")
     p.set_defaults(func=_main)
 
 
 def _main(args: argparse.Namespace) -> int:
-    from .campaign import CampaignFailureWarning, summary_plot
-    from .model_file import ModelFileError, load_model
-    try:
+    from ..campaign import CampaignFailureWarning, summary_plot
+    from ..model_file import load_model
+    with user_errors():
         model = load_model(args.model)
-    except (ModelFileError, FileNotFoundError) as e:
-        print(f"manta campaign: {e}", file=sys.stderr)
-        return 2
+        model.world()  # a world that cannot run: said here, once, not by every chunk
     client = "serial" if args.serial else args.scheduler
     with warnings.catch_warnings():  # failed chunks are in the report printed below, once
         warnings.simplefilter("ignore", CampaignFailureWarning)
