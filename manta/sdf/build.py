@@ -129,7 +129,7 @@ class _Builder:
                 self._link_sensor(link, s)
         for node, why in self.problems.notes:
             self.report.skip(node, why)  # type: ignore[arg-type]
-        motor_joints = {self._scoped_joint(m) for m in self.motors}
+        motor_joints = {self.scoped_joint(m) for m in self.motors}
         for ch, scope in self.channels:
             j = self.tree.find_joint(ch.joint, scope) if ch.joint else None
             if j is None or j.type not in ("revolute", "continuous"):
@@ -194,7 +194,7 @@ class _Builder:
             if other is not root:
                 self.report.skip(other.node, f"link {other.name!r} is joined to nothing: it is "
                                  f"joined rigidly to {root.name!r}")
-        rotor_joints = {self._scoped_joint(m) for m in self.motors}
+        rotor_joints = {self.scoped_joint(m) for m in self.motors}
         owner: dict[str, str] = {root.name: root.name}
         articulated: dict[str, list[Joint]] = {}
         by_parent: dict[str, list[Joint]] = {}
@@ -217,7 +217,7 @@ class _Builder:
                 stack.append(j.child)
         return root, articulated, owner
 
-    def _scoped_joint(self, m: MotorSpec) -> str:
+    def scoped_joint(self, m: MotorSpec) -> str:
         j = self.tree.find_joint(m.joint, m.ref.scope)
         return j.name if j is not None else m.ref.scope + m.joint
 

@@ -70,10 +70,11 @@ def _vec(v: Any) -> str:
 
 
 def _tree(part: Any, *, depth: int) -> list[str]:
+    from ..parts import CompositePart, Mass
     lines = []
-    for child in getattr(part, "_children", []):
+    for child in (part.children if isinstance(part, CompositePart) else ()):
         extra = ""
-        if type(child).__name__ == "Mass":
+        if isinstance(child, Mass):
             extra = f" {float(child.mass):.6g} kg moi {_vec(child.moi)}"
         lines.append("  " * depth + f"{child.name} ({type(child).__name__}) at "
                      f"{_vec(child.transform)}{extra}")

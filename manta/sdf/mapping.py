@@ -181,7 +181,7 @@ class Placer:
                                 spin_up_time=m.time_constant_up,
                                 spin_down_time=m.time_constant_down,
                                 zero_thrust_speed=m.max_relative_airspeed))
-        b.thrusters[self.b._scoped_joint(m)] = t
+        b.thrusters[self.b.scoped_joint(m)] = t
         b.motor_parts[name] = m
         b.report.approximate(m.ref.node, f"{name}: throttle = rotor speed / maxRotVelocity "
                              f"({m.max_rot_velocity:g} rad/s), thrust {F:.4g} N * throttle^2; "
@@ -380,13 +380,13 @@ class Placer:
                 # index, which the motor model reads by its motorNumber (a channel's
                 # joint_name only matters to a joint it controls itself)
                 m = next((m for m in b.motors if target is not None and
-                          b._scoped_joint(m) == target.name), None) or next(
+                          b.scoped_joint(m) == target.name), None) or next(
                     (m for m in b.motors if m.motor_number == ch.index), None)
                 if m is None:
                     b.report.skip(ch.node, f"channel {ch.name!r} (input {ch.index}) commands a "
                                   f"rotor speed no motor model reads")
                     continue
-                t = b.thrusters.get(b._scoped_joint(m))
+                t = b.thrusters.get(b.scoped_joint(m))
                 if t is None:
                     continue
                 w = m.max_rot_velocity
@@ -420,7 +420,7 @@ class Placer:
                 b.report.skip(ch.node, f"channel {ch.name!r}: joint_control_type "
                               f"{ch.control_type!r} on {ch.joint or 'no joint'!r} is not modelled")
         for m in b.motors:
-            t = b.thrusters.get(b._scoped_joint(m))
+            t = b.thrusters.get(b.scoped_joint(m))
             if t is None or m.motor_number in used or any(c.index >= 0 for c, _ in b.channels):
                 continue
             # gz models: PX4's gz bridge sends the rotor speed u * maxRotVelocity (its

@@ -90,7 +90,7 @@ def test_liftdrag_becomes_lift_drag_panels_with_a_servo_surface(write):
     fixed, servo = m.craft.part("wing"), m.craft.part("flap_joint")
     surface = m.craft.part("wing_surface")
     assert isinstance(fixed, LiftDrag) and isinstance(servo, Servo)
-    assert isinstance(surface, LiftDrag) and surface in servo._children
+    assert isinstance(surface, LiftDrag) and surface in servo.children
     # the surface's lift per radian of turn (cla times its area) is rad_to_cl x area;
     # turning about +y pitches the panel's nose down (d alpha / d angle = y.(x cross z) = -1)
     a_s = -0.3 * 0.6 / (4.75 * -1.0)
@@ -158,7 +158,7 @@ def test_passive_joints(write):
     assert isinstance(hinge, RevoluteJoint) and hinge.mode == "passive"
     assert hinge.damping == 0.05 and hinge.transform == pytest.approx((0, 0, 0))
     bob = m.craft.part("pendulum_mass")
-    assert bob in hinge._children and bob.transform == pytest.approx((0, 0, -0.3))
+    assert bob in hinge.children and bob.transform == pytest.approx((0, 0, -0.3))
     why = "\n".join(e.why for e in m.report.not_modelled)
     assert "joint spring (stiffness 3" in why and "joint limits [-1, 1]" in why
     assert "'loose' carries 1e-06 kg" in why          # too light: joined rigidly
@@ -320,9 +320,9 @@ def test_sphere_and_cylinder_contact_points(write):
             (0, -0.1, -0.3)]
     drum = [(0.5 + dx, sy * 0.05, dz) for sy in (1, -1)
             for dx, dz in ((0.2, 0), (-0.2, 0), (0, 0.2), (0, -0.2))]
-    np.testing.assert_allclose(points(m.craft.root._children), np.array(sorted(ball)),
+    np.testing.assert_allclose(points(m.craft.root.children), np.array(sorted(ball)),
                                atol=1e-9)
-    np.testing.assert_allclose(points(rail._children), np.array(sorted(drum)), atol=1e-9)
+    np.testing.assert_allclose(points(rail.children), np.array(sorted(drum)), atol=1e-9)
 
 
 def test_noise_off_as_a_model_files_build(write):
