@@ -96,15 +96,12 @@ def register(sub: Any) -> None:
 
 
 def run(args: Any) -> int:
-    """`manta inspect`: print `describe`; an unreadable model is one line naming file:line."""
-    import sys
-
-    from . import SdfError, import_sdf
-    try:
+    """`manta inspect`: print `describe`; an unreadable model is a CommandError (one line per
+    problem, each naming its file:line), which `manta` prints after `manta inspect:`."""
+    from ..cli.errors import user_errors
+    from . import import_sdf
+    with user_errors():                  # an SdfError is a ValueError
         model = import_sdf(args.model, strict=args.strict)
-    except SdfError as e:
-        print(str(e), file=sys.stderr)
-        return 2
     print(describe(model))
     if args.actuators:
         Path(args.actuators).write_text(model.actuator_toml(), encoding="utf-8")

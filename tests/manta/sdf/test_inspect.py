@@ -47,6 +47,9 @@ def test_the_inspect_command(write, tmp_path, capsys):
     import tomllib
     table = tomllib.loads(out.read_text())
     assert table["craft"] == "quad" and table["actuators"]["3"]["input"] == "quad.rotor_3.throttle"
+    from manta.cli.errors import CommandError
     bad = write("bad.sdf", "<sdf><model name='x'>")
     args = ap.parse_args(["inspect", str(bad)])
-    assert args.func(args) == 2 and f"{bad}:1" in capsys.readouterr().err
+    with pytest.raises(CommandError, match=f"{bad}:1: <xml>: malformed XML") as e:
+        args.func(args)
+    assert e.value.code == 2
