@@ -14,7 +14,8 @@ It also says how to fly it (docs/models.md): `controller` climbs to 2 m and hove
 bias) and `metrics` (altitude error after 10 s, peak tilt, settling time) make
 `manta campaign examples/quadrotor.py` a Monte Carlo of the same flight.
 
-Run it: `python examples/quadrotor.py` climbs 2 m, hovers and writes `out/quadrotor.png`.
+Run it: `python examples/quadrotor.py` climbs 2 m, hovers and writes `out/quadrotor.png`; its
+`controller` runs in the tick there (`add_controller`), and from Python in `climb_and_hover`.
 """
 from __future__ import annotations
 
@@ -25,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from manta import Craft, DensityField, GravityField, MagneticField, World
+from manta.control import ops
 from manta.fields import CollisionField, Plane
 from manta.parts import IMU, Collider, DragSurface, Magnetometer, Mass, PositionSensor, Thruster
 
@@ -111,13 +113,15 @@ def _mixer() -> np.ndarray:
 MIXER = _mixer()
 
 # The cascade's gains: (x, y, z) position and velocity -> acceleration (world frame), then
-# (roll, pitch, yaw) angle and body rate -> angular acceleration.
-POSITION_GAIN = np.array([1.5, 1.5, 4.0])   # 1/s^2
-VELOCITY_GAIN = np.array([2.0, 2.0, 3.0])   # 1/s
-ANGLE_GAIN = np.array([64.0, 64.0, 9.0])    # 1/s^2
-RATE_GAIN = np.array([11.0, 11.0, 6.0])     # 1/s
-TILT_LIMIT = 0.3                            # rad: the largest commanded roll or pitch
-INERTIA_AXES = np.array(INERTIA)            # kg m^2, (roll, pitch, yaw) axes
+# (roll, pitch, yaw) angle and body rate -> angular acceleration. Python floats: the controller
+# multiplies them with casadi symbols when it is traced.
+POSITION_GAIN = (1.5, 1.5, 4.0)   # 1/s^2
+VELOCITY_GAIN = (2.0, 2.0, 3.0)   # 1/s
+ANGLE_GAIN = (64.0, 64.0, 9.0)    # 1/s^2
+RATE_GAIN = (11.0, 11.0, 6.0)     # 1/s
+TILT_LIMIT = 0.3                  # rad: the largest commanded roll or pitch
+INERTIA_AXES = INERTIA            # kg m^2, (roll, pitch, yaw) axes
+MIXER_ROWS = tuple(tuple(float(v) for v in row) for row in MIXER)  # rotor i: its thrust's row
 
 
 def controller(t, outputs, state):
@@ -126,36 +130,56 @@ def controller(t, outputs, state):
     A cascade of PD loops on the nominal airframe: position and velocity from `state` (a
     perfect position estimate), attitude from `state`, body rates from the IMU's gyro (so its
     bias shows in the flight). No integral action: a mass or thrust error leaves a steady
-    altitude error, which the campaign's metrics measure. Every value may carry a leading
-    batch axis (a campaign's chunk), hence numpy on whole (..., 3) arrays and `[..., i]`:
-    one call steps the controller of every run of a chunk. Elementwise arithmetic only (no
-    matrix product), so a run's commands do not depend on how many runs share the call.
+    altitude error, which the campaign's metrics measure.
+
+    Written with `manta.control.ops` (componentwise, elementwise), so it is one function for
+    both paths: traced into the tick (`add_controller`, `manta.control.traced`: the whole
+    closed loop runs as compiled code) or called from Python on arrays, where every value may
+    carry a leading batch axis (a campaign's chunk: one call steps every run of it) and a
+    run's commands do not depend on how many runs share the call.
     """
+    c = ops.component
     p, v = state["quad.position"], state["quad.velocity"]
     q, w = state["quad.attitude"], outputs["quad.imu.gyro"]
-    target = np.array([0.0, 0.0, TARGET_ALTITUDE if t >= STEP_TIME else 0.0])
-    acc = POSITION_GAIN * (target - p) - VELOCITY_GAIN * v
+    z_ref = ops.where(t >= STEP_TIME, TARGET_ALTITUDE, 0.0)
+    kp, kv = POSITION_GAIN, VELOCITY_GAIN
+    ax = kp[0] * (0.0 - c(p, 0)) - kv[0] * c(v, 0)
+    ay = kp[1] * (0.0 - c(p, 1)) - kv[1] * c(v, 1)
+    az = kp[2] * (z_ref - c(p, 2)) - kv[2] * c(v, 2)
     roll, pitch, yaw, upright = _attitude(q)
-    roll_ref = np.minimum(np.maximum(acc[..., 1] * (-1.0 / G), -TILT_LIMIT), TILT_LIMIT)
-    pitch_ref = np.minimum(np.maximum(acc[..., 0] * (1.0 / G), -TILT_LIMIT), TILT_LIMIT)
-    thrust = MASS * (G + acc[..., 2]) / np.maximum(upright, 0.5)
-    angle_error = np.stack([roll_ref - roll, pitch_ref - pitch, -yaw], axis=-1)
-    torque = INERTIA_AXES * (ANGLE_GAIN * angle_error - RATE_GAIN * w)
-    rotor = (thrust[..., None] * MIXER[:, 0] + torque[..., 0, None] * MIXER[:, 1]
-             + torque[..., 1, None] * MIXER[:, 2] + torque[..., 2, None] * MIXER[:, 3])
-    u = np.sqrt(np.minimum(np.maximum(rotor, 0.0), MAX_THRUST) * (1.0 / MAX_THRUST))
-    return {f"quad.{name}.throttle": u[..., i] for i, (name, *_) in enumerate(ROTORS)}
+    roll_ref = ops.clip(ay * (-1.0 / G), -TILT_LIMIT, TILT_LIMIT)
+    pitch_ref = ops.clip(ax * (1.0 / G), -TILT_LIMIT, TILT_LIMIT)
+    thrust = MASS * (G + az) / ops.maximum(upright, 0.5)
+    error = (roll_ref - roll, pitch_ref - pitch, 0.0 - yaw)
+    torque = [INERTIA_AXES[i] * (ANGLE_GAIN[i] * error[i] - RATE_GAIN[i] * c(w, i))
+              for i in range(3)]
+    out = {}
+    for (name, *_), m in zip(ROTORS, MIXER_ROWS):
+        rotor = thrust * m[0] + torque[0] * m[1] + torque[1] * m[2] + torque[2] * m[3]
+        out[f"quad.{name}.throttle"] = ops.sqrt(ops.clip(rotor, 0.0, MAX_THRUST)
+                                                * (1.0 / MAX_THRUST))
+    return out
 
 
 def _attitude(q):
-    """Roll, pitch, yaw (rad, ZYX) of (..., 4) quaternions (w, x, y, z), and how upright the
-    body is: the vertical component of its z axis, cos(roll) cos(pitch)."""
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    """Roll, pitch, yaw (rad, ZYX) of quaternions (w, x, y, z) ((..., 4) arrays or a symbol),
+    and how upright the body is: the vertical component of its z axis, cos(roll) cos(pitch)."""
+    c = ops.component
+    w, x, y, z = c(q, 0), c(q, 1), c(q, 2), c(q, 3)
     upright = 1.0 - 2.0 * (x * x + y * y)
-    return (np.arctan2(2.0 * (w * x + y * z), upright),
-            np.arcsin(np.minimum(np.maximum(2.0 * (w * y - z * x), -1.0), 1.0)),
-            np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)),
+    return (ops.arctan2(2.0 * (w * x + y * z), upright),
+            ops.arcsin(ops.clip(2.0 * (w * y - z * x), -1.0, 1.0)),
+            ops.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)),
             upright)
+
+
+def add_controller(world: World) -> World:
+    """`controller` in the tick of `world` (of `build()`): a `FunctionController` on the quad,
+    so `Sim(world, dt).run(duration)` flies the whole closed loop as compiled code (start it
+    with `manta.control.start(sim)` for the Python loop's first command, noise included)."""
+    from manta.control import FunctionController
+    world.craft("quad").add(FunctionController("controller", controller))
+    return world
 
 
 def _rotor_thrust(sigma: float):
@@ -206,8 +230,17 @@ record = ["quad.position", "quad.attitude"]  # what the metrics read: a campaign
 
 
 def climb_and_hover(sim, duration: float = 8.0):
-    """Fly `sim` (of `build()`) under `controller` for `duration` s: climb 2 m and hover."""
+    """Fly `sim` (of `build()`) under `controller` for `duration` s, called from Python before
+    every step (the Python path): climb 2 m and hover."""
     return sim.run(duration, inputs=lambda t, outputs: controller(t, outputs, sim.state))
+
+
+def climb_and_hover_traced(sim, duration: float = 8.0):
+    """Fly `sim` (of `add_controller(build())`: `controller` in its tick) for `duration` s,
+    from `manta.control.start`: the same flight as `climb_and_hover`, without Python."""
+    from manta.control import start
+    start(sim)
+    return sim.run(duration)
 
 
 def main() -> None:
@@ -215,8 +248,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out", help="folder for the plot")
     args = ap.parse_args()
-    sim = Sim(build(), dt=0.004, seed=1)
-    traj = climb_and_hover(sim)
+    sim = Sim(add_controller(build()), dt=0.004, seed=1)
+    traj = climb_and_hover_traced(sim)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     plot(traj, out / "quadrotor.png")
@@ -235,7 +268,8 @@ def plot(traj, path: Path) -> None:
     ax[0].legend()
     ax[1].plot(traj.t, traj["quad.imu.accel"])
     ax[1].set_ylabel("IMU specific force (m/s^2, FLU)")
-    ax[2].plot(traj.t, traj["quad.m1.throttle"])
+    throttle = "quad.controller.m1_throttle"     # the command, an output of the traced loop
+    ax[2].plot(traj.t, traj[throttle] if throttle in traj else traj["quad.m1.throttle"])
     ax[2].set_ylabel("throttle")
     ax[2].set_xlabel("t (s)")
     fig.suptitle("manta quadrotor: climb and hover")

@@ -92,6 +92,8 @@ class World:
     def compile(self, dt: float, *, integrator: str = "rk4", parameters: Any = ()) -> Any:
         """Trace the world into a Tick at step `dt` (s). `parameters` names promotable
         Parameters (`"<craft>.<part>.<param>"`) to make live graph inputs, or "all"."""
+        from .trace.closed_loop import close
         from .trace.tick import build
         self.finalize()
-        return build(self, dt, integrator=integrator, parameters=parameters)
+        # the world's controllers (manta.parts.control.ControlPart), if any, run in the tick
+        return close(self, build(self, dt, integrator=integrator, parameters=parameters))

@@ -1,7 +1,16 @@
-"""Control on a world's tick: `trim` (equilibria), `lqr` (discrete LQR on the tangent space)
-and `closed_loop` / `LQRController` (the loop closed in a Sim)."""
+"""Control on a world's tick: `trim` (equilibria), `lqr` (discrete LQR on the tangent space),
+`closed_loop` / `LQRController` (the loop closed in a Sim from Python), and controllers in the
+tick: `ControlPart` (a part whose `control(ctx)` is traced into the step), `FunctionController`
+and `plan` (a controller function traced where it can be, `manta.control.traced`), `start`, the
+stock controllers `MulticopterCascade`, `FixedWingTECS` and `StateFeedback` (an LQR gain), and
+`ops` (operations that run on numbers and trace on symbols)."""
+from ..parts.control import ControlContext, ControlPart, ControlUpdate
+from . import ops
 from .loop import LQRController, closed_loop
 from .lqr import LQRResult, lqr
+from .traced import ControllerPlan, FunctionController, attach, plan, python_inputs, start
 from .trim import TrimResult, trim
 
-__all__ = ["trim", "TrimResult", "lqr", "LQRResult", "LQRController", "closed_loop"]
+__all__ = ["trim", "TrimResult", "lqr", "LQRResult", "LQRController", "closed_loop",
+           "ControlPart", "ControlContext", "ControlUpdate", "FunctionController",
+           "ControllerPlan", "plan", "attach", "python_inputs", "start", "ops"]
