@@ -6,11 +6,14 @@ stock controllers `MulticopterCascade`, `FixedWingTECS` and `StateFeedback` (an 
 `ops` (operations that run on numbers and trace on symbols)."""
 from ..parts.control import ControlContext, ControlPart, ControlUpdate
 from . import ops
+from .feedback import StateFeedback
 from .loop import LQRController, closed_loop
 from .lqr import LQRResult, lqr
+from .multicopter import MulticopterCascade
 from .traced import ControllerPlan, FunctionController, attach, plan, python_inputs, start
 from .trim import TrimResult, trim
 
 __all__ = ["trim", "TrimResult", "lqr", "LQRResult", "LQRController", "closed_loop",
            "ControlPart", "ControlContext", "ControlUpdate", "FunctionController",
-           "ControllerPlan", "plan", "attach", "python_inputs", "start", "ops"]
+           "ControllerPlan", "plan", "attach", "python_inputs", "start", "ops",
+           "MulticopterCascade", "StateFeedback"]
