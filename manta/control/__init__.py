@@ -7,6 +7,7 @@ stock controllers `MulticopterCascade`, `FixedWingTECS` and `StateFeedback` (an 
 from ..parts.control import ControlContext, ControlPart, ControlUpdate
 from . import ops
 from .feedback import StateFeedback
+from .fixed_wing import FixedWingTECS
 from .loop import LQRController, closed_loop
 from .lqr import LQRResult, lqr
 from .multicopter import MulticopterCascade
@@ -16,4 +17,4 @@ from .trim import TrimResult, trim
 __all__ = ["trim", "TrimResult", "lqr", "LQRResult", "LQRController", "closed_loop",
            "ControlPart", "ControlContext", "ControlUpdate", "FunctionController",
            "ControllerPlan", "plan", "attach", "python_inputs", "start", "ops",
-           "MulticopterCascade", "StateFeedback"]
+           "MulticopterCascade", "FixedWingTECS", "StateFeedback"]
