@@ -11,10 +11,11 @@ from .fixed_wing import FixedWingTECS
 from .loop import LQRController, closed_loop
 from .lqr import LQRResult, lqr
 from .multicopter import MulticopterCascade
-from .traced import ControllerPlan, FunctionController, attach, plan, python_inputs, start
+from .traced import (ControllerPlan, FunctionController, attach, plan, prepare, python_inputs,
+                     start)
 from .trim import TrimResult, trim
 
 __all__ = ["trim", "TrimResult", "lqr", "LQRResult", "LQRController", "closed_loop",
            "ControlPart", "ControlContext", "ControlUpdate", "FunctionController",
-           "ControllerPlan", "plan", "attach", "python_inputs", "start", "ops",
+           "ControllerPlan", "plan", "prepare", "attach", "python_inputs", "start", "ops",
            "MulticopterCascade", "FixedWingTECS", "StateFeedback"]

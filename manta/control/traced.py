@@ -6,8 +6,8 @@ arguments (mappings of slot name -> casadi symbol), so it compiles into the tick
 written with arithmetic, `manta.control.ops` or casadi operations. `plan(fn, world, dt)` tries
 that and says which path the controller takes and why, in one line (`ControllerPlan.line`):
 a numpy call, a Python `if` or a `float()` on a symbol stops the trace, and the line names the
-function and the operation. `attach(world, plan)` puts a traced one on its craft;
-`python_inputs(sim, fn)` is the Python path (`sim.run(inputs=...)`).
+function and the operation. `attach(world, plan)` puts a traced one on its craft, `prepare`
+does both; `python_inputs(sim, fn)` is the Python path (`sim.run(inputs=...)`).
 
 `start(sim, state)` resets a Sim or BatchSim of a world with controllers and primes the outputs
 they hold (`manta.trace.closed_loop`), so their first command reads the reset's published
@@ -129,6 +129,18 @@ def attach(world: World, plan: ControllerPlan) -> None:
         raise ValueError(f"attach: {plan.line}; run it in Python: "
                          f"sim.run(inputs=python_inputs(sim, fn))")
     world.craft(plan.craft).add(plan.part)
+
+
+def prepare(world: World, fn: Callable[..., Mapping[str, Any]], dt: float, *,
+            name: str = "controller") -> ControllerPlan:
+    """What a closed-loop runner calls once per world: `plan`, and a traceable controller
+    attached (the world's tick now runs it: `Sim(world, dt).run(duration)` after `start`);
+    one that cannot be traced is left to the Python loop (`python_inputs`). Tell the user
+    `plan.line`."""
+    p = plan(fn, world, dt, name=name)
+    if p.traced:
+        attach(world, p)
+    return p
 
 
 def python_inputs(sim: Any, fn: Callable[..., Mapping[str, Any]]) -> Callable:

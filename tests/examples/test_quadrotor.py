@@ -121,3 +121,13 @@ def test_state_vector_is_a_read_only_live_view():
         v[0] = 1.0
     sim.step(throttles(0.0))
     assert v[sim.tick.state["quad.velocity"].offset + 2] < 0      # it moved with the step
+
+
+def test_main_flies_the_traced_controller_and_writes_the_plot(tmp_path, monkeypatch, capsys):
+    import quadrotor
+    monkeypatch.setattr("sys.argv", ["quadrotor.py", "--out", str(tmp_path)])
+    quadrotor.main()
+    said = capsys.readouterr().out
+    z = float(said.split("final altitude ")[1].split(" m")[0])
+    assert abs(z - quadrotor.TARGET_ALTITUDE) < 0.1, said
+    assert (tmp_path / "quadrotor.png").stat().st_size > 5000

@@ -9,8 +9,8 @@ import pytest
 
 import quadrotor as q
 from manta import Sim
-from manta.control import (ControlPart, ControlUpdate, FunctionController, plan, python_inputs,
-                           start)
+from manta.control import (ControlPart, ControlUpdate, FunctionController, plan, prepare,
+                           python_inputs, start)
 from manta.parts import Parameter
 from manta.trace.closed_loop import ClosedLoopTick, ControlTraceError
 
@@ -131,3 +131,12 @@ def test_a_controller_must_take_three_or_four_arguments():
 def test_a_world_without_controllers_compiles_to_the_plain_tick():
     tick = q.build(noise=False).compile(DT)
     assert not isinstance(tick, ClosedLoopTick)
+
+
+def test_prepare_attaches_a_traceable_controller_and_leaves_the_rest_to_python():
+    world = q.build(noise=False)
+    p = prepare(world, q.controller, DT)
+    assert p.traced and isinstance(world.compile(DT), ClosedLoopTick)
+    other = q.build(noise=False)
+    p2 = prepare(other, numpy_controller, DT)
+    assert not p2.traced and not isinstance(other.compile(DT), ClosedLoopTick)
