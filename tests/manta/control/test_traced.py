@@ -50,13 +50,13 @@ def test_without_start_the_first_command_reads_the_noise_free_outputs():
 
 def test_batch_matches_the_python_batch_and_each_copy_its_single_craft():
     n, seed = 3, 5
-    batch = Sim(_traced(), DT, batch=n, seed=seed, backend="vm")
+    batch = Sim(_traced(), DT, batch=n, seed=seed)
     start(batch)
     tb = batch.run(1.0)
-    pyb = Sim(q.build(), DT, batch=n, seed=seed, backend="vm")
+    pyb = Sim(q.build(), DT, batch=n, seed=seed)
     tp = pyb.run(1.0, inputs=python_inputs(pyb, q.controller))
     np.testing.assert_allclose(tb["quad.position"], tp["quad.position"], rtol=0, atol=1e-12)
-    one = Sim(_traced(), DT, seed=seed + 1, backend="vm")
+    one = Sim(_traced(), DT, seed=seed + 1)
     start(one)
     t1 = one.run(1.0)
     np.testing.assert_array_equal(tb["quad.position"][1], t1["quad.position"])
