@@ -51,29 +51,30 @@ class MulticopterCascade(ControlPart):
     `rotors`: ((input name, x, y, spin), ...) in the craft's FLU frame (m), spin +1 for a
     counter-clockwise rotor seen from above; each input is a throttle in [0, 1]. `mass` (kg)
     and `inertia` (kg m^2, body axes) are the nominal airframe's. Gains per axis (x, y, z) or
-    (roll, pitch, yaw)."""
+    (roll, pitch, yaw); `mass` and the gains are promotable (`parameters=["quad.ctl.mass"]`:
+    a campaign disperses them, `sim.set_parameters` tunes them without a rebuild)."""
 
-    mass = Parameter(1.0, unit="kg", description="nominal mass")
+    mass = Parameter(1.0, manifold="R1", unit="kg", description="nominal mass")
     inertia = Parameter((0.01, 0.01, 0.02), unit="kg m^2", description="nominal body inertia")
     rotors = Parameter((), description="((throttle input, x, y, spin), ...) FLU, spin +1 CCW")
     max_thrust = Parameter(5.0, unit="N", description="each rotor's thrust at throttle 1")
     km = Parameter(0.016, unit="m", description="reaction torque per newton of thrust")
     thrust_curve = Parameter("quadratic", description="'quadratic' or 'linear' in the throttle")
     gyro = Parameter("", description="output read as the body rate ('' = the true rate)")
-    position_gain = Parameter((1.5, 1.5, 4.0), unit="1/s")
-    velocity_gain = Parameter((2.0, 2.0, 3.0), unit="1/s")
-    velocity_integral_gain = Parameter((0.4, 0.4, 1.0), unit="1/s^2")
+    position_gain = Parameter((1.5, 1.5, 4.0), manifold="R3", unit="1/s")
+    velocity_gain = Parameter((2.0, 2.0, 3.0), manifold="R3", unit="1/s")
+    velocity_integral_gain = Parameter((0.4, 0.4, 1.0), manifold="R3", unit="1/s^2")
     max_speed_xy = Parameter(5.0, unit="m/s")
     max_speed_up = Parameter(3.0, unit="m/s")
     max_speed_down = Parameter(1.5, unit="m/s")
     max_tilt = Parameter(0.6, unit="rad", description="largest tilt of the thrust vector")
     thrust_min = Parameter(0.1, description="least collective, fraction of max total thrust")
     thrust_max = Parameter(0.9, description="largest collective, fraction of max total thrust")
-    attitude_gain = Parameter((6.5, 6.5, 2.8), unit="1/s")
+    attitude_gain = Parameter((6.5, 6.5, 2.8), manifold="R3", unit="1/s")
     yaw_weight = Parameter(0.4, description="yaw's share in the attitude error (PX4 MC_YAW_WEIGHT)")
     max_rate = Parameter((3.8, 3.8, 3.5), unit="rad/s")
-    rate_gain = Parameter((20.0, 20.0, 10.0), unit="1/s")
-    rate_integral_gain = Parameter((5.0, 5.0, 2.0), unit="1/s^2")
+    rate_gain = Parameter((20.0, 20.0, 10.0), manifold="R3", unit="1/s")
+    rate_integral_gain = Parameter((5.0, 5.0, 2.0), manifold="R3", unit="1/s^2")
     rate_integral_limit = Parameter((3.0, 3.0, 3.0), unit="rad/s^2")
 
     position_setpoint = Input((0.0, 0.0, 0.0), unit="m", description="world ENU")
@@ -117,7 +118,7 @@ class MulticopterCascade(ControlPart):
 
     def _thrust(self, a_sp: Any, err: Any, dt: float) -> tuple[Any, Any, Any]:
         """Unit thrust direction (world), collective thrust (N), next velocity integral."""
-        m = float(self.mass)
+        m = sx(self.mass)
         f = m * (a_sp + ca.vertcat(0.0, 0.0, G))
         f = ca.vertcat(f[0], f[1], ca.fmax(f[2], 1e-6 * m))  # never thrust downwards
         body_z = _limit_tilt(f / ca.norm_2(f), float(self.max_tilt))
@@ -226,7 +227,7 @@ def _allocation(part: MulticopterCascade) -> np.ndarray:
         rows.append([1.0, float(r[2]), -float(r[1]), -float(r[3]) * float(part.km)])
     if part.thrust_curve not in ("quadratic", "linear"):
         problems.append(f"thrust_curve={part.thrust_curve!r}; use 'quadratic' or 'linear'")
-    if not float(part.max_thrust) > 0 or not float(part.mass) > 0:
+    if not float(part.max_thrust) > 0 or not float(part.mass) > 0:   # the declared values
         problems.append(f"mass ({part.mass!r}) and max_thrust ({part.max_thrust!r}) must be > 0")
     if rows and np.linalg.matrix_rank(np.array(rows)) < 4:
         problems.append("the rotors cannot give every torque (their allocation has rank < 4); "

@@ -148,11 +148,16 @@ def python_inputs(sim: Any, fn: Callable[..., Mapping[str, Any]]) -> Callable:
     return lambda t, outputs: fn(t, outputs, sim.state)
 
 
-def start(sim: Any, state: Mapping[str, Any] | None = None) -> None:
-    """`sim.reset(state)`, then the outputs the world's controllers read held at the reset's
-    published values, so the first step's command is the Python loop's (noise included). A
-    Sim of a world without controllers that read outputs is only reset."""
-    sim.reset(state)
+def start(sim: Any, state: Mapping[str, Any] | None = None, *, seed: int | None = None
+          ) -> None:
+    """`sim.reset(state)` (`sim.reseed(seed, state)` with `seed`), then the outputs the world's
+    controllers read held at the reset's published values, so the first step's command is the
+    Python loop's (noise included). A Sim of a world without controllers that read outputs is
+    only reset."""
+    if seed is None:
+        sim.reset(state)
+    else:
+        sim.reseed(seed, state)
     tick = sim.tick
     if not isinstance(tick, ClosedLoopTick) or tick.primed is None:
         return

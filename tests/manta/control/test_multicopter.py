@@ -110,3 +110,17 @@ def test_bad_rotors_are_refused_naming_the_part():
         cascade(rotors=(("quad.m1.throttle", 0.1, 0.1),) + ROTORS[1:])
     with pytest.raises(ValueError, match="rank < 4"):
         cascade(rotors=tuple((n, 0.1, 0.1, 1) for n, *_ in ROTORS))
+
+
+def test_promoted_gains_are_tuned_without_a_rebuild():
+    ratio = 1.1
+    world = bare_quad(mass=ratio * q.MASS, velocity_integral_gain=(0.0, 0.0, 0.0),
+                      position_setpoint=(0.0, 0.0, 1.0))
+    sim = Sim(world, DT, backend="vm",
+              parameters=["quad.ctl.position_gain", "quad.ctl.velocity_gain"])
+    for kp, kv in ((2.0, 5.0), (6.0, 1.5)):
+        sim.reset()      # back to the world's values; then the new gains
+        sim.set_parameters({"quad.ctl.position_gain": (1.5, 1.5, kp),
+                            "quad.ctl.velocity_gain": (2.0, 2.0, kv)})
+        z = sim.run(20.0)["quad.position"][-1, 2]
+        assert 1.0 - z == pytest.approx((ratio - 1.0) * 9.81 / (kp * kv), abs=1e-6)

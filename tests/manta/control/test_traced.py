@@ -56,8 +56,8 @@ def test_batch_matches_the_python_batch_and_each_copy_its_single_craft():
     pyb = Sim(q.build(), DT, batch=n, seed=seed)
     tp = pyb.run(1.0, inputs=python_inputs(pyb, q.controller))
     np.testing.assert_allclose(tb["quad.position"], tp["quad.position"], rtol=0, atol=1e-12)
-    one = Sim(_traced(), DT, seed=seed + 1)
-    start(one)
+    one = Sim(_traced(), DT, seed=0)
+    start(one, seed=seed + 1)     # reseeded: the copy's stream
     t1 = one.run(1.0)
     np.testing.assert_array_equal(tb["quad.position"][1], t1["quad.position"])
 
