@@ -30,7 +30,7 @@ from typing import Any
 import casadi as ca
 
 from ..ir.values import quat_to_matrix
-from ..parts._declarations import Input, Parameter, State
+from ..parts import Input, Parameter, State
 from ..parts.control import ControlContext, ControlPart, ControlUpdate, sx
 
 G = 9.81

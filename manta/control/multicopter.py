@@ -39,7 +39,7 @@ import casadi as ca
 import numpy as np
 
 from ..ir.values import quat_mul
-from ..parts._declarations import Input, Parameter, State
+from ..parts import Input, Parameter, State
 from ..parts.control import ControlContext, ControlPart, ControlUpdate, sx
 
 G = 9.81
