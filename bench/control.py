@@ -13,7 +13,8 @@ difference is printed: 0 or rounding):
   run one `BatchSim.run` without Python between the steps.
 
 Prints craft-steps per CPU second of each (best of `--repeat`, the build excluded) and the
-ratio traced / python. Nothing is asserted: the figures depend on the machine and its load.
+ratio traced / python; then, for scale, the open loop at constant inputs (the kernel alone)
+and the stock `MulticopterCascade` in the tick. Nothing is asserted: the figures depend on the machine and its load.
 """
 from __future__ import annotations
 
@@ -79,6 +80,23 @@ def main() -> None:
         start(traced_sim)
         return traced_sim.run(args.duration, record=record)
 
+    from manta.control import MulticopterCascade
+    cascade_world = q.build()
+    cascade_world.craft("quad").add(MulticopterCascade(
+        "ctl", mass=q.MASS, inertia=q.INERTIA, max_thrust=q.MAX_THRUST, km=q.KM,
+        rotors=tuple((f"quad.{r}.throttle", x, y, s) for r, x, y, s in q.ROTORS),
+        gyro="quad.imu.gyro", position_setpoint=(0.0, 0.0, q.TARGET_ALTITUDE)))
+    cascade_sim = Sim(cascade_world, args.dt, batch=n, seed=1)
+
+    def open_loop():
+        open_sim.reset()
+        open_sim.set_inputs(q.throttles(q.hover_throttle()))
+        return open_sim.run(args.duration, record=record)
+
+    def cascade():
+        start(cascade_sim)
+        return cascade_sim.run(args.duration, record=record)
+
     rows = []
     reference = None
     for name, fn in (("python", python), ("python arrays", python_arrays), ("traced", traced)):
@@ -92,6 +110,10 @@ def main() -> None:
               f"(max |position - python's| {diff:.1e} m)")
     py, tr = rows[0][2], rows[2][2]
     print(f"  traced / python: {tr / py:.1f}x; traced / python arrays: {tr / rows[1][2]:.1f}x")
+    for name, fn in (("open loop", open_loop), ("traced cascade", cascade)):
+        cpu, _ = timed(fn, args.repeat)
+        print(f"  {name:14s} {cpu:7.3f} CPU s  {n * steps / cpu / 1e6:7.3f} M craft-steps/CPU s  "
+              f"({'constant hover inputs: the kernel alone' if name == 'open loop' else 'MulticopterCascade to 2 m, in the tick'})")
 
 
 if __name__ == "__main__":
