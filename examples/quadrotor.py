@@ -238,9 +238,9 @@ def climb_and_hover(sim, duration: float = 8.0):
 def climb_and_hover_traced(sim, duration: float = 8.0):
     """Fly `sim` (of `add_controller(build())`: `controller` in its tick) for `duration` s,
     from `manta.control.start`: the same flight as `climb_and_hover`, without Python."""
-    from manta.control import start
+    from manta.control import run_in_tick, start
     start(sim)
-    return sim.run(duration)
+    return run_in_tick(sim, duration)
 
 
 def main() -> None:
@@ -268,8 +268,7 @@ def plot(traj, path: Path) -> None:
     ax[0].legend()
     ax[1].plot(traj.t, traj["quad.imu.accel"])
     ax[1].set_ylabel("IMU specific force (m/s^2, FLU)")
-    throttle = "quad.controller.m1_throttle"     # the command, an output of the traced loop
-    ax[2].plot(traj.t, traj[throttle] if throttle in traj else traj["quad.m1.throttle"])
+    ax[2].plot(traj.t, traj["quad.m1.throttle"])
     ax[2].set_ylabel("throttle")
     ax[2].set_xlabel("t (s)")
     fig.suptitle("manta quadrotor: climb and hover")

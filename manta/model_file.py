@@ -240,11 +240,30 @@ class Model:
         from .campaign.loop import closed_loop
         return closed_loop(self.inputs, sim)
 
-    def run(self, duration: float, *, dt: float = 0.004, seed: int = 0, **sim_kwargs: Any) -> Any:
-        """One run under the model's inputs or controller: a Trajectory."""
+    def simulator(self, dt: float = 0.004, *, seed: int = 0, **sim_kwargs: Any
+                  ) -> tuple[Sim, Any]:
+        """The model's Sim, started, and its controller's plan (None without a controller): a
+        controller that traces runs in the Sim's tick (`manta.control.traced`; run the Sim
+        without inputs), one that does not from Python (`drive`); `plan.line` says which."""
+        from .campaign.loop import controller_plan, in_tick
         from .stepping.sim import Sim
+        world = self.world()
+        plan = controller_plan(self.inputs, world, dt)
+        sim = Sim(world, dt, seed=seed, **sim_kwargs)
+        if in_tick(plan):
+            from .control.traced import start
+            start(sim)
+        return sim, plan
+
+    def run(self, duration: float, *, dt: float = 0.004, seed: int = 0, **sim_kwargs: Any) -> Any:
+        """One run under the model's inputs or controller (in the tick where it traces): a
+        Trajectory."""
+        from .campaign.loop import in_tick
         progress = sim_kwargs.pop("progress", None)
-        sim = Sim(self.world(), dt, seed=seed, **sim_kwargs)
+        sim, plan = self.simulator(dt, seed=seed, **sim_kwargs)
+        if in_tick(plan):
+            from .control.traced import run_in_tick
+            return run_in_tick(sim, duration, progress=progress)
         return sim.run(duration, inputs=self.drive(sim), progress=progress)
 
     def campaign(self, *, runs: int, duration: float, dt: float = 0.004, **kwargs: Any) -> Any:

@@ -12,7 +12,7 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from .loop import run_batch
+from .loop import controller_plan, in_tick, run_batch
 from .metrics import metric_columns
 
 MAX_CHUNK = 256
@@ -67,34 +67,44 @@ def chunk_size(build: Any, runs: int, duration: float, dt: float, workers: int, 
     return max(1, math.ceil(runs / chunks))
 
 
-def _simulator(job: Chunk) -> Any:
+def _simulator(job: Chunk) -> tuple[Any, Any]:
+    """The chunk's BatchSim (built once per worker) and its controller's plan (None: no
+    controller; traced: the controller runs in the tick)."""
     from ..stepping.batch import BatchSim
     key = (job.build_key, job.dt, job.count, job.parameters, job.backend, job.integrator,
            job.noise)
-    sim = _SIM_CACHE.get(key)
-    if sim is None:
+    got = _SIM_CACHE.get(key)
+    if got is None:
         if len(_SIM_CACHE) > 8:
             _SIM_CACHE.clear()
-        sim = BatchSim(job.build(), job.dt, batch=job.count, integrator=job.integrator,
+        world = job.build()
+        plan = controller_plan(job.inputs, world, job.dt)
+        sim = BatchSim(world, job.dt, batch=job.count, integrator=job.integrator,
                        noise=job.noise, backend=job.backend, parameters=job.parameters,
                        nonfinite="mark")
-        _SIM_CACHE[key] = sim
-    return sim
+        got = _SIM_CACHE[key] = (sim, plan)
+    return got
 
 
 def run_chunk(job: Chunk) -> dict:
     """One chunk on this process: runs first .. first + count - 1 in one BatchSim."""
     t0, cpu0, started = time.perf_counter(), time.process_time(), time.time()
-    sim = _simulator(job)
+    sim, plan = _simulator(job)
     built = time.perf_counter() - t0
-    sim.reseed(job.seed + job.first)
-    sim.reset(job.values)
-    traj = run_batch(sim, job.duration, job.inputs, record=job.record, every=job.every)
+    if in_tick(plan):
+        from ..control.traced import run_in_tick, start
+        start(sim, job.values, seed=job.seed + job.first)
+        traj = run_in_tick(sim, job.duration, record=job.record, every=job.every)
+    else:
+        sim.reseed(job.seed + job.first)
+        sim.reset(job.values)
+        traj = run_batch(sim, job.duration, job.inputs, record=job.record, every=job.every)
     cols = metric_columns(job.metrics, traj)
     return {"index": job.index, "metrics": cols, "diverged": sim.diverged.copy(),
             "worker": _worker_name(), "seconds": time.perf_counter() - t0,
             "cpu_seconds": time.process_time() - cpu0, "build_seconds": built,
-            "span": (started, time.time()), "process_cpu": _process_cpu()}
+            "span": (started, time.time()), "process_cpu": _process_cpu(),
+            "controller": plan.line if plan is not None else ""}
 
 
 def _process_cpu() -> float:

@@ -5,7 +5,8 @@ chunks and `replay`: a dict (open loop) or None goes to `sim.run` as it is; a cl
 `inputs(t, sim)` (a MODEL.py's controller, `model_file.ControllerInputs`) becomes the
 `f(t, outputs)` that `Sim.run` / `BatchSim.run` call, reading the sim it drives.
 `run_batch` runs a chunk under it, on the fast path (`ArrayControl`) where the inputs offer
-their controller.
+their controller. Before that, `controller_plan` puts a controller that traces into the tick
+(`manta.control.traced`): its runs are the Python loop's, without Python between the steps.
 """
 from __future__ import annotations
 
@@ -33,6 +34,23 @@ def model_controller(inputs: Any) -> Callable | None:
     (looked up by name: the model loader imports this package, not the other way round)."""
     offer = getattr(inputs, "controller", None)
     return offer() if callable(offer) else None
+
+
+def controller_plan(inputs: Any, world: Any, dt: float) -> Any:
+    """How the controller behind `inputs` runs on `world` (asked before the world's Sim is
+    built): a `manta.control.ControllerPlan`, its controller attached to the world where it
+    traces (it then runs in the tick: start the sim with `manta.control.start` and run it
+    without inputs), else left to the Python loop; None for inputs without a controller."""
+    controller = model_controller(inputs)
+    if controller is None:
+        return None
+    from ..control.traced import prepare
+    return prepare(world, controller, dt)
+
+
+def in_tick(plan: Any) -> bool:
+    """Whether a `controller_plan` put the controller in the tick."""
+    return plan is not None and bool(plan.traced)
 
 
 def run_batch(sim: "BatchSim", duration: float, inputs: Any, *, record: Any = None,

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any, Callable, Mapping, cast
 
 import numpy as np
 
-from .loop import closed_loop
+from .loop import closed_loop, controller_plan, in_tick
 from .output import write_csv
 
 if TYPE_CHECKING:
@@ -64,6 +64,8 @@ class CampaignReport:
     main_cpu: float = 0.0
     started: float = 0.0
     ended: float = 0.0
+    #: where the model's controller ran (`manta.control.ControllerPlan.line`), "" without one
+    controller: str = ""
 
     def overhead(self) -> float:
         """Seconds of the campaign's wall time not spent in chunks on its busiest worker
@@ -99,6 +101,8 @@ class CampaignReport:
                   for c, r, e in self.retried if c not in failed_twice]
         lines += [f"  chunk {c} (runs {r[0]}..{r[-1]}) FAILED twice; its runs have status "
                   f"'failed': {e}" for c, r, e in self.failed]
+        if self.controller:
+            lines.append(f"  controller {self.controller}")
         if self.diverged:
             lines.append(f"  {self.diverged} run(s) diverged (non-finite state): status "
                          f"'diverged', metrics at the last finite state")
@@ -180,8 +184,13 @@ def replay(build: Callable, row: Mapping[str, Any], *, duration: float, dt: floa
     (copy 0 of a batch is the unbatched Sim), so they see the shapes they saw in the campaign."""
     from ..stepping.sim import Sim
     world = build()
+    plan = controller_plan(inputs, world, dt)   # in the tick where the campaign had it
     batch: dict[str, Any] = {"batch": 1} if callable(inputs) else {}
     sim = Sim(world, dt, seed=int(row["seed"]), parameters=parameters, **batch, **sim_kwargs)
+    if in_tick(plan):
+        from ..control.traced import run_in_tick, start
+        start(sim, _values_from_row(sim.tick, row))
+        return run_in_tick(sim, duration).copy(0)
     sim.reset(_values_from_row(sim.tick, row))
     if not callable(inputs):
         return sim.run(duration, inputs=inputs)
@@ -212,6 +221,7 @@ def tabulate(jobs: list[Chunk], done: dict, values: dict, report: CampaignReport
         sl = slice(job.first, job.first + job.count)
         status[sl] = np.where(res["diverged"], "diverged", "ok")
         report.work.setdefault(res["worker"], WorkerShare()).add(res)
+        report.controller = report.controller or res.get("controller", "")
         for name, col in res["metrics"].items():
             metric_cols.setdefault(name, np.full(runs, np.nan))[sl] = col
     report.diverged = int(np.sum(status == "diverged"))

@@ -3,6 +3,7 @@ its campaign metrics, a plot of its main states and, with `--rrd`, a Rerun recor
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -31,13 +32,19 @@ def register(sub: Any) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from ..model_file import load_model
-    from ..stepping.sim import Sim
     if args.rrd:
         _require_view()  # before the run, not after it
+    from ..campaign.loop import in_tick
     with user_errors():
         model = load_model(args.model)
-        sim = Sim(model.world(), args.dt, seed=args.seed, backend=args.backend)
-    traj = sim.run(args.duration, inputs=model.drive(sim), progress=True)
+        sim, plan = model.simulator(args.dt, seed=args.seed, backend=args.backend)
+    if plan is not None:
+        print(f"controller {plan.line}", file=sys.stderr)
+    if in_tick(plan):
+        from ..control.traced import run_in_tick
+        traj = run_in_tick(sim, args.duration, progress=True)
+    else:
+        traj = sim.run(args.duration, inputs=model.drive(sim), progress=True)
     for k, v in traj.states.items():
         print(f"{k:40s} {v[-1]}")
     for name, value in run_metrics(model, traj).items():

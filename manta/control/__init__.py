@@ -12,10 +12,10 @@ from .loop import LQRController, closed_loop
 from .lqr import LQRResult, lqr
 from .multicopter import MulticopterCascade
 from .traced import (ControllerPlan, FunctionController, attach, plan, prepare, python_inputs,
-                     start)
+                     run_in_tick, start)
 from .trim import TrimResult, trim
 
 __all__ = ["trim", "TrimResult", "lqr", "LQRResult", "LQRController", "closed_loop",
            "ControlPart", "ControlContext", "ControlUpdate", "FunctionController",
-           "ControllerPlan", "plan", "prepare", "attach", "python_inputs", "start", "ops",
+           "ControllerPlan", "plan", "prepare", "attach", "python_inputs", "run_in_tick", "start", "ops",
            "MulticopterCascade", "FixedWingTECS", "StateFeedback"]

@@ -9,6 +9,7 @@ a numpy call, a Python `if` or a `float()` on a symbol stops the trace, and the 
 function and the operation. `attach(world, plan)` puts a traced one on its craft, `prepare`
 does both; `python_inputs(sim, fn)` is the Python path (`sim.run(inputs=...)`).
 
+`run_in_tick(sim, duration)` runs it, recording each commanded input as the command applied.
 `start(sim, state)` resets a Sim or BatchSim of a world with controllers and primes the outputs
 they hold (`manta.trace.closed_loop`), so their first command reads the reset's published
 outputs (noise included) exactly as the Python loop does.
@@ -119,8 +120,36 @@ def plan(fn: Callable[..., Mapping[str, Any]], world: World, dt: float, *,
         commands = check(tick, world.crafts[0], part)
     except Exception as e:  # anything the function does to a symbol that only numbers take
         return ControllerPlan(who, False, _why(fn, e))
+    nan = _nan_commands(tick, commands)
+    if nan:
+        return ControllerPlan(who, False, f"traced, its command(s) {nan} are NaN at the start "
+                                          f"(a float() of a symbol is NaN: compute with the "
+                                          f"values themselves, or ops/casadi operations)")
     craft = next(iter(commands)).partition(".")[0]
     return ControllerPlan(who, True, "", part, craft)
+
+
+def _nan_commands(tick: Any, commands: Mapping[str, Any]) -> list[str]:
+    """The commands that are NaN at the tick's start (t = 0, the default state, inputs and
+    parameters, the outputs read at 0): what a float() of a symbol leaves behind."""
+    import casadi as ca
+    import numpy as np
+    start = {"x": tick.state.defaults(), "u": tick.inputs.defaults(), "p": tick.params.defaults()}
+
+    def value_of(symbol: Any) -> float:
+        vec, _, i = symbol.name().rpartition("_")
+        return float(start[vec][int(i)]) if vec in start and i.isdigit() else 0.0
+
+    bad = []
+    for name, expr in commands.items():
+        free = ca.symvar(expr)
+        if free:
+            value = ca.Function("c", free, [expr])(*[value_of(v) for v in free])
+        else:
+            value = ca.evalf(expr)
+        if np.any(np.isnan(np.array(value, dtype=float))):
+            bad.append(name)
+    return bad
 
 
 def attach(world: World, plan: ControllerPlan) -> None:
@@ -169,6 +198,23 @@ def start(sim: Any, state: Mapping[str, Any] | None = None, *, seed: int | None 
     sim.reset(values)
 
 
+def run_in_tick(sim: Any, duration: float, *, record: Any = None, **run_kwargs: Any) -> Any:
+    """`sim.run(duration)` of a Sim or BatchSim whose tick holds its controllers, recorded as
+    the Python loop records it: each commanded input's record is its controller's command
+    (the output `tick.command_outputs[input]`, recorded with it), not the user's unused
+    value. Start the sim first (`start`)."""
+    tick = sim.tick
+    commands = tick.command_outputs if isinstance(tick, ClosedLoopTick) else {}
+    wanted = None if record is None else list(record)
+    if wanted is not None:
+        wanted += [commands[n] for n in wanted if n in commands and commands[n] not in wanted]
+    traj = sim.run(duration, record=wanted, **run_kwargs)
+    for name, output in commands.items():
+        if name in traj.inputs and output in traj.outputs:
+            traj.inputs[name] = traj.outputs[output].copy()
+    return traj
+
+
 def _part_name(world: World, name: str) -> str:
     taken = {p.name for c in world.crafts for p in c.parts()}
     if name not in taken:
@@ -196,6 +242,19 @@ def _short_path(path: str) -> str:
     return path if rel.startswith("..") else rel
 
 
+def _code(line: str) -> str:
+    """A source line without its trailing comment (a `#` outside quotes)."""
+    quote = None
+    for i, ch in enumerate(line):
+        if quote:
+            quote = None if ch == quote else quote
+        elif ch in "'\"":
+            quote = ch
+        elif ch == "#":
+            return line[:i].strip()
+    return line.strip()
+
+
 def _why(fn: Callable, error: BaseException) -> str:
     """One line: the operation of `fn`'s source that stopped the trace, and the error."""
     msg = str(error).strip().splitlines()[0] if str(error).strip() else ""
@@ -206,7 +265,7 @@ def _why(fn: Callable, error: BaseException) -> str:
     own = [f for f in frames if code is not None and f.filename == code.co_filename]
     if own:
         f = own[-1]
-        src = (f.line or linecache.getline(f.filename, f.lineno or 0)).strip()
+        src = _code(f.line or linecache.getline(f.filename, f.lineno or 0))
         where = f"`{src}` (line {f.lineno}) "
     if isinstance(error, ControlTraceError):   # what the tick cannot do, said by manta
         text = " ".join(str(error).split())

@@ -59,6 +59,7 @@ class ClosedLoopTick(Tick):
     commanded: dict[str, str]
     held: tuple[tuple[str, str], ...]
     primed: str | None
+    command_outputs: dict[str, str]
 
 
 @dataclass
@@ -329,6 +330,8 @@ def _compose(world: World, tick: Tick, s: _Symbols, traced: list[_Traced],
     closed.commanded = {n: by_name[w].name for n, w in commanded.items()}
     closed.held = tuple((n, sl.name) for n, sl in zip(read, held_slots))
     closed.primed = primed
+    commands = [sl.name for sl in tick.inputs.slots if sl.name in commanded]
+    closed.command_outputs = dict(zip(commands, [o.name for o in output.slots[-len(commands):]]))
     return closed
 
 

@@ -4,6 +4,8 @@ on), a batch copy is the single craft's run, controllers that cannot be traced a
 one line, and what the tick cannot do is refused naming the controller."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -30,10 +32,12 @@ def test_traced_and_python_paths_give_the_same_run_with_noise():
     tt = q.climb_and_hover_traced(tr, 3.0)
     for name in COMPARED:
         np.testing.assert_allclose(tt[name], tp[name], rtol=0, atol=1e-12, err_msg=name)
-    # the command outputs are the inputs the Python run records (its last sample repeats)
+    # the command outputs are the inputs the Python run records (its last sample repeats),
+    # and run_in_tick records them as the inputs
     for rotor, *_ in q.ROTORS:
-        np.testing.assert_allclose(tt[f"quad.controller.{rotor}_throttle"][:-1],
-                                   tp[f"quad.{rotor}.throttle"][:-1], rtol=0, atol=1e-12)
+        for got in (tt[f"quad.controller.{rotor}_throttle"], tt[f"quad.{rotor}.throttle"]):
+            np.testing.assert_allclose(got[:-1], tp[f"quad.{rotor}.throttle"][:-1], rtol=0,
+                                       atol=1e-12)
     assert abs(tt["quad.position"][-1, 2] - q.TARGET_ALTITUDE) < 0.1   # it flew the climb
 
 
@@ -82,6 +86,13 @@ def test_a_numpy_controller_runs_in_python_and_the_line_says_where():
     b = plan(branching_controller, world, DT).line
     assert "0.7 if t > 1.0 else 0.0" in b and "truth value" in b
     assert [p.name for p in world.craft("quad").parts()].count("controller") == 0  # untouched
+
+
+def test_a_float_of_a_symbol_is_caught_as_nan():
+    def floats(t, outputs, state):
+        return {"quad.m1.throttle": float(state["quad.position"][2]) * 0.1 + 0.5}
+    p = plan(floats, q.build(), DT)
+    assert not p.traced and "['quad.m1.throttle'] are NaN" in p.line
 
 
 def test_the_example_controller_plans_traced():
@@ -140,3 +151,50 @@ def test_prepare_attaches_a_traceable_controller_and_leaves_the_rest_to_python()
     other = q.build(noise=False)
     p2 = prepare(other, numpy_controller, DT)
     assert not p2.traced and not isinstance(other.compile(DT), ClosedLoopTick)
+
+
+PYTHON_ONLY = """from quadrotor import build, dispersions, metrics, record
+import quadrotor
+
+
+def controller(t, outputs, state):
+    if t < 0.0:     # a Python `if` on the time: numbers only, so this one runs in Python
+        raise ValueError("negative time")
+    return quadrotor.controller(t, outputs, state)
+"""
+
+
+def test_a_campaign_runs_a_traceable_controller_in_the_tick_and_says_so(tmp_path):
+    """The example's campaign with its controller in the tick, against the same controller
+    stopped from tracing (Python, the fast array path): the same metrics, and the report
+    says where each ran. A replay of a run flies the traced loop too."""
+    from manta.model_file import load_model
+    traced = load_model(Path(q.__file__)).campaign(runs=4, duration=2.0, client="serial",
+                                                     progress=False, seed=3)
+    model_file = tmp_path / "python_quad.py"
+    model_file.write_text(PYTHON_ONLY)
+    python = load_model(model_file).campaign(runs=4, duration=2.0, client="serial",
+                                             progress=False, seed=3)
+    assert "controller controller (" in str(traced.report)
+    assert "traced into the tick" in str(traced.report)
+    assert "runs in Python, not in the tick: `if t < 0.0:` (line 6)" in str(python.report)
+    for name in ("peak_tilt_deg", "quad.body.mass"):
+        np.testing.assert_allclose(np.asarray(traced[name]), np.asarray(python[name]),
+                                   rtol=0, atol=1e-9)
+    again = traced.replay(2)
+    assert abs(again["quad.position"][-1, 2] - 2.0) < 0.5     # climbing towards 2 m
+    assert again["quad.m1.throttle"].min() > 0.1             # the commands, as applied
+
+
+def test_model_run_and_manta_run_fly_the_traced_controller(capsys):
+    from manta.cli.command import main
+    from manta.model_file import load_model
+    model = load_model(Path(q.__file__))
+    sim, p = model.simulator(DT, seed=1)
+    assert p.traced and isinstance(sim.tick, ClosedLoopTick)
+    traj = model.run(3.0, dt=DT, seed=1)
+    ref = Sim(q.build(), DT, seed=1)
+    np.testing.assert_allclose(traj["quad.position"], q.climb_and_hover(ref, 3.0)["quad.position"],
+                               rtol=0, atol=1e-12)
+    assert main(["run", q.__file__, "--duration", "1", "--no-plot"]) == 0
+    assert "controller controller (" in capsys.readouterr().err
