@@ -30,10 +30,10 @@ from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
 from bridge.px4.assemble import px4_lockstep  # noqa: E402
 from bridge.px4.codec import Px4Options  # noqa: E402
-from bridge.report import Collect  # noqa: E402
-from bridge.scheduler import LockstepOptions, close  # noqa: E402
+from bridge.core.report import Collect  # noqa: E402
+from bridge.core.scheduler import LockstepOptions, close  # noqa: E402
 from bridge.steppers import SimStepper  # noqa: E402
-from bridge.transport import MemoryTransport  # noqa: E402
+from bridge.transports.memory import MemoryTransport  # noqa: E402
 
 REPLY = mavlink.MAVLink_hil_actuator_controls_message(
     0, [0.7249] * 4 + [0.0] * 12, 129, 1).pack(mavlink.MAVLink(None, 1, 1))

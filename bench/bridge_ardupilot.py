@@ -37,8 +37,8 @@ sys.path.insert(0, str(ROOT))
 
 from bridge.ardupilot import wire  # noqa: E402
 from bridge.ardupilot.assemble import ardupilot_lockstep  # noqa: E402
-from bridge.report import Collect  # noqa: E402
-from bridge.scheduler import LockstepOptions, close  # noqa: E402
+from bridge.core.report import Collect  # noqa: E402
+from bridge.core.scheduler import LockstepOptions, close  # noqa: E402
 from bridge.steppers import SimStepper  # noqa: E402
 
 TICK_US = 2500
@@ -87,7 +87,7 @@ class SameProcessPeer:
 
     def __init__(self, frames: list[bytes]) -> None:
         import socket
-        from bridge.ardupilot.transport import UdpEndpoint
+        from bridge.transports.udp import UdpEndpoint
         self.endpoint = UdpEndpoint("127.0.0.1", 0)
         self.address, self.port = self.endpoint.address, self.endpoint.port
         self._peer = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)

@@ -31,10 +31,10 @@ from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 import quadrotor  # noqa: E402
 import swarm  # noqa: E402
 from bridge.px4.assemble import px4_lockstep  # noqa: E402
-from bridge.report import Collect  # noqa: E402
-from bridge.scheduler import LockstepOptions  # noqa: E402
+from bridge.core.report import Collect  # noqa: E402
+from bridge.core.scheduler import LockstepOptions  # noqa: E402
 from bridge.steppers import SimStepper  # noqa: E402
-from bridge.transport import MemoryTransport  # noqa: E402
+from bridge.transports.memory import MemoryTransport  # noqa: E402
 from _timing import best  # noqa: E402
 
 HOVER = quadrotor.hover_throttle()

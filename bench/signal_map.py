@@ -21,10 +21,10 @@ sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
 
 from _timing import best  # noqa: E402
 
-from bridge import convert  # noqa: E402
-from bridge.mapping import infer_mapping  # noqa: E402
+from bridge.maps import convert  # noqa: E402
+from bridge.maps.mapping import infer_mapping  # noqa: E402
 from bridge.px4.codec import Px4Codec  # noqa: E402
-from bridge.signals import Field, SignalMap, SignalView  # noqa: E402
+from bridge.maps.signals import Field, SignalMap, SignalView  # noqa: E402
 from bridge.steppers.base import Role, Signal  # noqa: E402
 
 
@@ -61,6 +61,9 @@ class Foreign:
 
     def values(self) -> dict:
         return self._values
+
+    def select(self, names) -> None:
+        """The values are fixed: `values()` keeps giving them all."""
 
 
 def main(argv: list[str] | None = None) -> None:

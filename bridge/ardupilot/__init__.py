@@ -1,3 +1,4 @@
 """ArduPilot SITL through its JSON physics backend (`--model JSON:<ip>`): UDP, servo frames in,
-one JSON line of truth out per frame. The wire, codec, transport, link, servo channels and the
-assembly are here; steppers, scheduler, mapping, conversions and the session are shared."""
+one JSON line of truth out per frame. The wire, codec, link, servo channels, rate following and
+the assembly (with `ARDUPILOT`, its Autopilot object) are here; the UDP endpoint is
+bridge/transports/udp.py; steppers, scheduler, signal maps and the session are shared."""

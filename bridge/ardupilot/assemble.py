@@ -1,56 +1,34 @@
-"""ArduPilot's pieces put together: one ArduPilot link per craft (`ardupilot_links`), and
+"""ArduPilot's pieces put together: one ArduPilot link per craft (`ardupilot_links`),
 `ardupilot_lockstep()`, a world flown by ArduPilot alone (stepped a whole number of model ticks
-per frame) on the shared scheduler (a fleet of PX4 and ArduPilot: `bridge.fleet`)."""
+per frame) on the shared scheduler (a fleet of PX4 and ArduPilot: `bridge.fleet`), and
+`ARDUPILOT`, the one object that says all the bridge needs to know of ArduPilot
+(bridge.core.autopilot)."""
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any, Sequence
 
-from ..report import Reporter, default_reporter
-from ..scheduler import Lockstep, LockstepOptions, Observer
+from manta import _deprecated as deprecated
+
+from ..core.autopilot import Assembly, Autopilot, Defaults, MapRules
+from ..core.report import Reporter, default_reporter
+from ..core.scheduler import Lockstep, LockstepOptions, Observer
 from ..steppers.base import Stepper
+from ..steppers.substeps import Substeps as _Substeps
+from ..transports.udp import UdpEndpoint
 from .channels import ArduPilotMapping, infer_ardupilot_mappings
 from .codec import ArduPilotCodec, ArduPilotOptions
-from .follow import RateFollower, keep_lockstep_in_time
+from .follow import RateFollower, following_stepper, keep_lockstep_in_time
 from .link import ArduPilotLink
-from .transport import UdpEndpoint
+
+__all__ = ["ARDUPILOT", "ardupilot_lockstep", "ardupilot_links", "endpoints_at", "frame_plan",
+           "DEFAULT_PORT", "INSTANCE_PORT_STEP", "DEFAULT_TICK_US"]
+
+__getattr__ = deprecated.module_getattr(__name__)     # Substeps: bridge.steppers.substeps
 
 DEFAULT_PORT = 9002
 INSTANCE_PORT_STEP = 10     # sim_vehicle.py -I i: ArduPilot instance i uses port 9002 + 10 i
 DEFAULT_TICK_US = 1000      # 1 kHz: above ArduCopter's 400 Hz loop, as SIM_RATE_HZ should be
-
-
-class Substeps:
-    """A stepper seen `k` ticks at a time (one ArduPilot frame = k model ticks), the inputs
-    held over the k ticks."""
-
-    def __init__(self, inner: Stepper, k: int) -> None:
-        self.inner, self.k = inner, k
-        self.dt_us = inner.dt_us * k
-        self.signals = inner.signals
-        self.n = 0
-
-    def select(self, names: Iterable[str]) -> None:
-        select = getattr(self.inner, "select", None)
-        if select is not None:
-            select(names)
-
-    def reset(self) -> None:
-        self.inner.reset()
-        self.n = 0
-
-    def step(self, inputs: Mapping[str, float]) -> None:
-        for _ in range(self.k):
-            self.inner.step(inputs)
-        self.n += 1
-
-    def values(self) -> Mapping[str, Sequence[float]]:
-        return self.inner.values()
-
-    def close(self) -> None:
-        close = getattr(self.inner, "close", None)
-        if close is not None:
-            close()
 
 
 def frame_plan(tick_us: int, frame_rate: float | None) -> tuple[int, int, int]:
@@ -109,10 +87,8 @@ def ardupilot_lockstep(stepper: Stepper, *, mappings: Sequence[ArduPilotMapping]
     rate, _, k = ((follower.rate, follower.dt_us, 1) if follower is not None else
                   frame_plan(stepper.dt_us, frame_rate))
     tick_us = stepper.dt_us
-    select = getattr(stepper, "select", None)
-    if select is not None:
-        select([n for m in maps for n in m.craft.read_names()])
-    framed: Any = Substeps(stepper, k) if k > 1 else stepper
+    stepper.select([n for m in maps for n in m.read_names()])
+    framed: Any = _Substeps(stepper, k) if k > 1 else stepper
     if endpoints is None:
         endpoints = endpoints_at(host, port, len(maps))
     if len(endpoints) != len(maps):
@@ -149,7 +125,7 @@ def endpoints_at(host: str, port: int, count: int) -> list[UdpEndpoint]:
     out: list[UdpEndpoint] = []
     try:
         for i in range(count):
-            out.append(UdpEndpoint(host, port + INSTANCE_PORT_STEP * i if port else 0))
+            out.append(UdpEndpoint(host, ARDUPILOT.port(i, port)))
     except OSError:
         for e in out:
             e.close()
@@ -159,3 +135,46 @@ def endpoints_at(host: str, port: int, count: int) -> list[UdpEndpoint]:
 
 def _codec_factory(mapping: ArduPilotMapping, options: ArduPilotOptions):
     return lambda: ArduPilotCodec(mapping, options=options)
+
+
+def _fleet_links(mappings: Sequence[ArduPilotMapping], transports: Sequence[UdpEndpoint], *,
+                 frame_us: int, tick_us: int, seed: int = 0,
+                 options: ArduPilotOptions = ArduPilotOptions(),
+                 reporter: Reporter | None = None,
+                 craft_indices: Sequence[int] | None = None) -> list[ArduPilotLink]:
+    """A fleet's ArduPilot links: frames of `frame_us` (whole Hz, frame_plan's), each
+    `frame_us / tick_us` model ticks (the seed and the craft indices are PX4's synthesised
+    noise: ArduPilot simulates its own sensors)."""
+    return ardupilot_links(mappings, transports, frame_rate=1_000_000 // frame_us,
+                           tick_us=tick_us, options=options, reporter=reporter)
+
+
+def _frame_ticks(tick_us: int, *, frame_rate: float | None = None, shared: bool = False) -> int:
+    return frame_plan(tick_us, frame_rate)[2]
+
+
+def _describe(links: Sequence[ArduPilotLink], host: str) -> tuple[list[str], list[str]]:
+    a = links[0]
+    if a.follower is not None:
+        frames = ("frames: following ArduPilot's frame_rate (its SIM_RATE_HZ, 1200 Hz by "
+                  "default): the model's tick is compiled at 1 / that rate (--frame-rate or "
+                  "--dt-us pins it)")
+    else:
+        frames = (f"frames: {a.frame_rate} Hz ({a.frame_us} us = {a.frame_us // a.tick_us} model "
+                  f"tick(s) of {a.tick_us} us); set ArduPilot's SIM_RATE_HZ to {a.frame_rate}")
+    where = ", ".join(f"UDP {link.transport.address}" for link in links)
+    return [frames], [f"waiting for ArduPilot on {where} (--model JSON:{host}; Ctrl-C stops)"]
+
+
+#: ArduPilot SITL through its JSON physics backend: UDP 9002 + 10 i, frames of 1 / its
+#: frame_rate, commands as PWM pulses its channel table reads
+ARDUPILOT = Autopilot(
+    name="ardupilot", title="ArduPilot", codec=ArduPilotCodec, link=ArduPilotLink,
+    transport=UdpEndpoint,
+    assembly=Assembly(lockstep=ardupilot_lockstep, mappings=infer_ardupilot_mappings,
+                      links=_fleet_links, frame_ticks=_frame_ticks, first_tick_at_zero=True,
+                      follower=following_stepper),
+    defaults=Defaults(port=DEFAULT_PORT, port_step=INSTANCE_PORT_STEP, tick_us=DEFAULT_TICK_US,
+                      options=ArduPilotOptions, fmu_at_own_step=True),
+    maps=MapRules(reads_pwm=True, needs=("position", "velocity")),
+    describe=_describe)

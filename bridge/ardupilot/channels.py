@@ -1,6 +1,6 @@
 """ArduPilot's servo channels -> stepper inputs: which PWM channel drives which input, and how.
 
-The craft's sensors and truth come from the shared mapping (`bridge.mapping`): the IMU for
+The craft's sensors and truth come from the shared mapping (`bridge.maps.mapping`): the IMU for
 `imu.gyro` / `imu.accel_body`, the rigid state for position, velocity and attitude. ArduPilot
 simulates its own GPS, compass and barometer from that truth, so no magnetometer or position
 sensor is needed. What differs from PX4 is the actuator side: a PWM pulse per channel.
@@ -25,7 +25,7 @@ import math
 from dataclasses import dataclass, replace
 from typing import Any, Mapping
 
-from ..mapping import INFER, Actuator, CraftMapping, MappingError, crafts_of, infer_mappings
+from ..maps.mapping import INFER, Actuator, CraftMapping, MappingError, crafts_of, infer_mappings
 from ..steppers.base import Role, Signal
 
 MAX_CHANNELS = 32
@@ -59,6 +59,10 @@ class ArduPilotMapping:
 
     craft: CraftMapping
     channels: tuple[PwmChannel, ...]
+
+    def read_names(self) -> list[str]:
+        """Every stepper signal this craft's codec reads."""
+        return self.craft.read_names()
 
     def describe(self) -> list[str]:
         m, t = self.craft, self.craft.truth or {}

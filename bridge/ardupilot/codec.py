@@ -20,8 +20,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
-from .. import convert
-from ..link_base import Verdict
+from ..core.link_base import Verdict
+from ..maps import convert
 from .channels import ArduPilotMapping
 
 

@@ -11,6 +11,7 @@ that is fine there), read per frame in whole nanoseconds by integer arithmetic.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from fractions import Fraction
 from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping, Sequence
 
@@ -137,14 +138,20 @@ def keep_lockstep_in_time(lockstep: Any, follower: RateFollower) -> None:
     follower.on_retime.append(retimed)
 
 
-def following_stepper(args: Any) -> RateFollower:
-    """`manta sitl MODEL.py --autopilot ardupilot`'s model, following ArduPilot's frame rate
-    (first compiled at its default 1200 Hz)."""
-    from pathlib import Path
+@dataclass(frozen=True)
+class FollowOptions:
+    """How a followed world is compiled: first at `rate` Hz (ArduPilot's default SIM_RATE_HZ),
+    with manta's noise keyed by `seed` (off with `noise=False`), its tick run by `backend`
+    (manta's backend name: "c" or "vm")."""
 
-    from ..models import load_world, warn_if_no_ground
-    path = Path(args.model)
-    world = load_world(path, noise=not args.no_noise)
-    warn_if_no_ground(world, path)
-    return RateFollower(world, seed=args.seed, noise=not args.no_noise,
-                        backend=getattr(args, "backend", "vm"))
+    rate: int = 1200
+    seed: int = 0
+    noise: bool = True
+    backend: str = "vm"
+
+
+def following_stepper(world: World, options: FollowOptions = FollowOptions()) -> RateFollower:
+    """A MODEL.py's world flown by ArduPilot alone, following ArduPilot's frame rate (the CLI
+    loads the world: `manta sitl MODEL.py --autopilot ardupilot`)."""
+    return RateFollower(world, rate=options.rate, seed=options.seed, noise=options.noise,
+                        backend=options.backend)

@@ -26,13 +26,13 @@ from __future__ import annotations
 import time
 from typing import Callable, Mapping, Sequence
 
-from ..link_base import LinkBase
-from ..report import Reporter, default_reporter
-from ..transport import PeerGone
+from ..core.link_base import LinkBase
+from ..core.report import Reporter, default_reporter
+from ..transports.base import PeerGone
+from ..transports.udp import Address, UdpEndpoint
 from . import wire
 from .codec import ArduPilotCodec, ArduPilotOptions
 from .follow import RateFollower
-from .transport import Address, UdpEndpoint
 
 
 # ArduPilot resends a frame after 1 s without an answer: copies can queue behind a frame only

@@ -16,11 +16,11 @@ from typing import Mapping, NamedTuple, Sequence
 
 from manta.stepping.rates import due, next_due
 
-from .. import convert
-from ..link_base import Verdict
-from ..mapping import CraftMapping
-from ..synth import Synth, SynthOptions
+from ..core.link_base import Verdict
+from ..maps import convert
+from ..maps.mapping import CraftMapping
 from . import wire
+from .synth import Synth, SynthOptions
 
 ACCEL, GYRO, MAG, BARO = 0x7, 0x38, 0x1C0, 0x1A00
 DIFF_PRESSURE = 0x400       # fields_updated bit 10: diff_pressure (an airspeed sensor)

@@ -15,9 +15,9 @@ from __future__ import annotations
 import collections
 from typing import Callable, Mapping, Sequence
 
-from ..link_base import LinkBase
-from ..report import Reporter, default_reporter
-from ..transport import Transport
+from ..core.link_base import LinkBase
+from ..core.report import Reporter, default_reporter
+from ..transports.base import Transport
 from . import wire
 from .codec import STALE_RUN, IntervalRequest, Px4Codec
 
@@ -48,6 +48,11 @@ class Px4Link(LinkBase):
         self._pending: dict[str, float] = {}
         self.stats = {"actuator": 0, "rejected_commands": 0, "clamped": 0, "ignored": 0,
                       "interval_requests": 0}
+
+    @property
+    def frame_us(self) -> int:
+        """PX4's step: one HIL_SENSOR every this many microseconds of sim time."""
+        return self.codec.dt_us
 
     # -- session ----------------------------------------------------------------------------------
     def wait_peer(self, timeout: float) -> bool:

@@ -2,5 +2,6 @@
 from .base import Role, Signal, Stepper, dt_to_us
 from .sim import SimStepper
 from .fmu import FmuStepper
+from .substeps import Substeps
 
-__all__ = ["Role", "Signal", "Stepper", "dt_to_us", "SimStepper", "FmuStepper"]
+__all__ = ["Role", "Signal", "Stepper", "dt_to_us", "SimStepper", "FmuStepper", "Substeps"]

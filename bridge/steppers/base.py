@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
-from typing import Mapping, Protocol, Sequence, runtime_checkable
+from typing import Iterable, Mapping, Protocol, Sequence, runtime_checkable
 
 
 class Role(enum.Enum):
@@ -41,6 +41,9 @@ class Stepper(Protocol):
     - `step(inputs)`: advance one tick holding `inputs` (name -> float, inputs only; names not
       given keep their last value).
     - `values()`: name -> sequence of floats for every output and state at tick n.
+    - `select(names)`: the names a consumer will read from `values()` (a codec reads a dozen of
+      a model's signals every tick): `values()` must give these and may give more; a stepper
+      with nothing to save by narrowing keeps giving everything. KeyError on an unknown name.
     """
 
     @property
@@ -57,6 +60,8 @@ class Stepper(Protocol):
     def step(self, inputs: Mapping[str, float]) -> None: ...
 
     def values(self) -> Mapping[str, Sequence[float]]: ...
+
+    def select(self, names: Iterable[str]) -> None: ...
 
 
 def dt_to_us(dt: float, *, who: str) -> int:

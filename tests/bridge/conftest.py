@@ -9,8 +9,8 @@ import pytest
 from px4_testkit import Flight, Model, _fmu_model, _sim_model, _standin, grounded_world
 
 from bridge.px4.assemble import px4_lockstep
-from bridge.report import Collect
-from bridge.scheduler import LockstepOptions, close
+from bridge.core.report import Collect
+from bridge.core.scheduler import LockstepOptions, close
 
 
 @pytest.fixture

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import pytest
 
-from bridge.mapping import infer_mappings
+from bridge.maps.mapping import infer_mappings
 from bridge.px4.assemble import px4_links, px4_lockstep
-from bridge.report import Collect
-from bridge.scheduler import Lockstep, LockstepOptions
-from bridge.transport import MemoryTransport
+from bridge.core.report import Collect
+from bridge.core.scheduler import Lockstep, LockstepOptions
+from bridge.transports.memory import MemoryTransport
 
 from standin import StandinQuad
-from .test_scheduler import Px4Like
+from .core.test_scheduler import Px4Like
 
 DT = 4000
 
@@ -184,7 +184,7 @@ def test_a_swarm_of_crafts_is_stepped_by_one_call_of_the_world_tick_per_tick():
 def test_status_line_and_log_show_a_craft_without_its_autopilot(tmp_path):
     import io
 
-    from bridge.observe import FlightLog, StatusLine
+    from bridge.observers.log import FlightLog, StatusLine
     stream = io.StringIO()
     ls, ts, _, _ = fleet(2, {100: lambda: ts[1].hangup()}, max_ticks=300)
     ls.observers += [StatusLine(stream, every_s=0.0), FlightLog(tmp_path, rate=250, plot=False)]

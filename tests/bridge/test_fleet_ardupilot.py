@@ -13,8 +13,8 @@ from fleet_peers import (AP_PEER, Cycler, Script, kill9, serve_and_collect, serv
 
 from bridge.ardupilot.assemble import ardupilot_lockstep
 from bridge.ardupilot.codec import ArduPilotOptions
-from bridge.report import Collect
-from bridge.scheduler import LockstepOptions
+from bridge.core.report import Collect
+from bridge.core.scheduler import LockstepOptions
 
 DT = TICK_US / 1e6
 G = 9.81

@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 from fleet_peers import PX4_PEER, Cycler, Script, kill9, serve_cycles, spawn, strictly_increasing
 
-from bridge.report import Collect
-from bridge.scheduler import LockstepOptions
+from bridge.core.report import Collect
+from bridge.core.scheduler import LockstepOptions
 from bridge.px4.assemble import px4_lockstep
 
 from .test_fleet_peers import pid, swarm_stepper

@@ -10,9 +10,10 @@ from fleet_peers import AP_PEER, PX4_PEER, Script, kill9, spawn, strictly_increa
 from peer_process import collect
 
 from bridge.ardupilot.codec import ArduPilotOptions
+from bridge.autopilots import ARDUPILOT, PX4
 from bridge.fleet import Frames, Pilot, fleet_lockstep, frames_for
-from bridge.report import Collect
-from bridge.scheduler import LockstepOptions, close
+from bridge.core.report import Collect
+from bridge.core.scheduler import LockstepOptions, close
 
 from .test_fleet_peers import pid, swarm_stepper
 
@@ -28,12 +29,15 @@ def ap_pid(port: int, frames: int) -> list[str]:
 
 def test_the_frame_plan_of_two_protocols():
     px4, ap = Pilot("a", "px4"), Pilot("b", "ardupilot")
-    assert frames_for(1000, [px4, ap], 1000) == Frames(1000, 1, 4, 1, 1000)
-    assert frames_for(500, [px4, ap], 400) == Frames(500, 1, 8, 5, 400)
-    assert frames_for(500, [px4, ap], 1000) == Frames(1000, 2, 4, 1, 1000), "a 1 ms world tick: 2 model ticks"
-    assert frames_for(2500, [ap], None) == Frames(2500, 1, 1, 1, 400)
-    assert frames_for(500, [ap], 1000) == Frames(1000, 2, 1, 1, 1000)
-    assert frames_for(4000, [px4], None) == Frames(4000, 1, 1, 1, 0)
+    assert frames_for(1000, [px4, ap], 1000) == Frames(1000, 1, {"px4": 4, "ardupilot": 1})
+    assert frames_for(500, [px4, ap], 400) == Frames(500, 1, {"px4": 8, "ardupilot": 5})
+    assert frames_for(500, [px4, ap], 1000) == Frames(1000, 2, {"px4": 4, "ardupilot": 1}), \
+        "a 1 ms world tick: 2 model ticks"
+    assert frames_for(2500, [ap], None) == Frames(2500, 1, {"ardupilot": 1})
+    assert frames_for(2500, [ap], None).frame_us(ARDUPILOT) == 2500     # 400 Hz frames
+    assert frames_for(500, [ap], 1000) == Frames(1000, 2, {"ardupilot": 1})
+    assert frames_for(4000, [px4], None) == Frames(4000, 1, {"px4": 1})
+    assert frames_for(500, [px4, ap], 400).frame_us(PX4) == 4000
     with pytest.raises(ValueError, match="PX4's 4000 us sensor step is not a whole number"):
         frames_for(1250, [px4, ap], 400)
     with pytest.raises(ValueError, match="autopilot 'inav' is not one of px4, ardupilot"):
@@ -117,7 +121,7 @@ def test_50_kill_9_and_restart_cycles_of_ardupilot_beside_a_px4_leak_nothing():
 
 def test_a_fleet_refuses_overrides_for_crafts_it_does_not_fly():
     from bridge.fleet import plan_pilots
-    from bridge.mapping import MappingError
+    from bridge.maps.mapping import MappingError
 
     from standin import StandinQuad
     stepper = StandinQuad(crafts=2)

@@ -8,8 +8,8 @@ import re
 import pytest
 from fleet_peers import PX4_PEER, Script, kill9, serve_and_collect, spawn, strictly_increasing
 
-from bridge.report import Collect
-from bridge.scheduler import LockstepOptions
+from bridge.core.report import Collect
+from bridge.core.scheduler import LockstepOptions
 from bridge.px4.assemble import px4_lockstep
 
 G = 9.81

@@ -15,9 +15,9 @@ from peer_process import collect, start_sitl
 
 import px4_plane
 from bridge.px4.assemble import px4_lockstep
-from bridge.scheduler import close
-from bridge.mapping import infer_mappings, load_map
-from bridge.report import Collect
+from bridge.core.scheduler import close
+from bridge.maps.mapping import infer_mappings, load_map
+from bridge.core.report import Collect
 from bridge.steppers import SimStepper
 
 PEER = Path(__file__).resolve().parents[1] / "support" / "px4_plane_peer.py"

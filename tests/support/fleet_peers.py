@@ -128,7 +128,7 @@ def serve_cycles(ls, cycler: Cycler, survivor: subprocess.Popen, *observers):
     """Serve one world session of `ls` while `cycler` kills and restarts its peer; the links
     are closed and every peer process still alive is killed, whatever happens. Returns the
     session's summary."""
-    from bridge.scheduler import close
+    from bridge.core.scheduler import close
     ls.observers += [cycler, *observers]
     try:
         (summary,) = ls.serve(1, connect_timeout_s=90)
@@ -145,7 +145,7 @@ def serve_and_collect(ls, procs: list[subprocess.Popen], again: list[subprocess.
     """Serve one world session of `ls` with peers `procs` (and `again`, a peer started during
     the session to rejoin); the links are closed and every peer's report collected, whatever
     happens. Returns (summary, the survivors' reports, the rejoined peer's report or None)."""
-    from bridge.scheduler import close
+    from bridge.core.scheduler import close
     from peer_process import collect
     try:
         (summary,) = ls.serve(1, connect_timeout_s=90)

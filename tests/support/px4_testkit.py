@@ -14,7 +14,7 @@ from pathlib import Path
 from peer_process import collect as _collect
 from standin import FIELD_ENU_T, HOVER, StandinQuad
 
-from bridge.report import Collect
+from bridge.core.report import Collect
 
 ROOT = Path(__file__).resolve().parents[2]
 PEER = Path(__file__).with_name("px4_peer.py")
@@ -109,7 +109,7 @@ class Flight:
 
 def expected_mag_frd_gauss(field_enu_tesla, attitude) -> list[float]:
     """The configured field seen by a body at `attitude` (FLU->ENU), in PX4's FRD gauss."""
-    from bridge import convert
+    from bridge.maps import convert
     w, x, y, z = attitude
     body = convert.rotate((w, -x, -y, -z), field_enu_tesla)
     return list(convert.flu_to_frd(convert.tesla_to_gauss(body)))

@@ -1,7 +1,7 @@
 """Facts about a model that the peer needs, measured through the Stepper protocol only."""
 from __future__ import annotations
 
-from bridge.mapping import infer_mapping
+from bridge.maps.mapping import infer_mapping
 
 PX4_FIELD_ENU_T = (0.008e-4, 0.215e-4, -0.427e-4)   # PX4 home: (0.215, 0.008, 0.427) G NED
 

@@ -7,7 +7,7 @@ import math
 
 from manta.runtime import rng
 
-from bridge import convert
+from bridge.maps import convert
 from bridge.steppers.base import Role, Signal
 
 MASS = 1.5
@@ -113,3 +113,6 @@ class StandinQuad:
 
     def values(self):
         return self._values
+
+    def select(self, names):
+        """Every value is computed anyway: `values()` keeps giving them all."""

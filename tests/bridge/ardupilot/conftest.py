@@ -9,8 +9,8 @@ from ardupilot_testkit import Flight, Model, fmu_model, sim_model
 
 from bridge.ardupilot.assemble import ardupilot_lockstep
 from bridge.ardupilot.codec import ArduPilotOptions
-from bridge.report import Collect
-from bridge.scheduler import LockstepOptions, close
+from bridge.core.report import Collect
+from bridge.core.scheduler import LockstepOptions, close
 
 
 @pytest.fixture(scope="session")

@@ -12,7 +12,7 @@ from ardupilot_testkit import EXAMPLE
 from bridge.ardupilot.channels import infer_ardupilot_mappings
 from bridge.ardupilot.codec import ArduPilotCodec
 from bridge.ardupilot.follow import RateFollower
-from bridge.mapping import MappingError, load_map
+from bridge.maps.mapping import MappingError, load_map
 
 EXAMPLES = EXAMPLE.parent
 MAP = EXAMPLES / "ardupilot_plane.toml"

@@ -7,12 +7,12 @@ import struct
 
 import pytest
 
-from bridge import convert
+from bridge.maps import convert
 from bridge.ardupilot import wire
 from bridge.ardupilot.assemble import frame_plan
 from bridge.ardupilot.channels import PwmChannel, infer_ardupilot_mappings
 from bridge.ardupilot.codec import ArduPilotCodec
-from bridge.mapping import MappingError
+from bridge.maps.mapping import MappingError
 from bridge.steppers.base import Role, Signal
 
 

@@ -12,7 +12,7 @@ import pytest
 
 from ardupilot_testkit import RATE, TICK_US, load_example, sim_model
 
-from bridge.scheduler import LockstepOptions
+from bridge.core.scheduler import LockstepOptions
 
 DT = TICK_US / 1e6
 S = math.sqrt(0.5)
@@ -238,7 +238,7 @@ def test_two_crafts_two_ardupilots(ap_flight):
 def test_status_line_shows_the_flight(ap_sim, ap_flight):
     import io
 
-    from bridge.observe import StatusLine
+    from bridge.observers.log import StatusLine
     buf = io.StringIO()
     flight = ap_flight(ap_sim.make(), observers=[StatusLine(buf, every_s=0.0)])
     r, _ = flight.run("--frames", "100", "--hover-pwm", repr(ap_sim.hover_pwm))

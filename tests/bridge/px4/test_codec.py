@@ -6,7 +6,7 @@ import math
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
-from bridge.mapping import infer_mapping
+from bridge.maps.mapping import infer_mapping
 from bridge.px4.codec import BARO, MAG, IntervalRequest, Px4Codec, Px4Options
 
 from standin import StandinQuad

@@ -10,9 +10,9 @@ import time
 
 import pytest
 
-from bridge import convert
-from bridge.scheduler import LockstepOptions
-from bridge.watchdog import LockstepStalled
+from bridge.maps import convert
+from bridge.core.scheduler import LockstepOptions
+from bridge.core.watchdog import LockstepStalled
 
 from px4_testkit import expected_mag_frd_gauss, isclose3, open_fds
 
@@ -192,5 +192,5 @@ def test_two_crafts_two_peers(flight_factory):
 
 
 def _craft(stepper) -> str:
-    from bridge.mapping import crafts_of
+    from bridge.maps.mapping import crafts_of
     return crafts_of(stepper.signals)[0]

@@ -18,17 +18,17 @@ import numpy as np
 import pytest
 from peer_process import collect
 
-from bridge import convert
+from bridge.maps import convert
 from bridge.ardupilot.assemble import ardupilot_lockstep
 from bridge.ardupilot.channels import infer_ardupilot_mappings
 from bridge.ardupilot.codec import ArduPilotOptions
 from bridge.px4.assemble import px4_lockstep
-from bridge.scheduler import close
+from bridge.core.scheduler import close
 from bridge.cli import main as sitl_main
-from bridge.guess import guess_signal_map
-from bridge.mapping import MappingError, infer_mappings, read_map, resolve_model
-from bridge.report import Collect
-from bridge.scheduler import LockstepOptions
+from bridge.maps.guess import guess_signal_map
+from bridge.maps.mapping import MappingError, infer_mappings, read_map, resolve_model
+from bridge.core.report import Collect
+from bridge.core.scheduler import LockstepOptions
 from bridge.steppers import FmuStepper
 
 import foreign_fmus as ff

@@ -3,15 +3,16 @@ SITL, one autopilot per craft (see docs/sitl.md).
 
 `register(subparsers)` is found by manta's CLI through the `manta.commands` entry point;
 `python -m bridge.cli sitl ...` runs the same command without it. The session itself (one for
-every autopilot) is bridge/session.py.
+every autopilot) is bridge/cli/session.py; the model it loads, bridge/cli/models.py.
 """
 from __future__ import annotations
 
 import argparse
 
-from .map_cli import add_map_arguments
-from .observe_rerun import add_rerun_arguments
+from ..autopilots import AUTOPILOTS
+from .maps import add_map_arguments
 from .models import load_stepper, load_world, warn_if_no_ground  # noqa: F401 (importable here)
+from .observers import add_rerun_arguments
 from .session import run  # noqa: F401
 
 EPILOG = """\
@@ -50,7 +51,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                                  "co-simulation .fmu")
     add_map_arguments(p)
     p.add_argument("--host", default="127.0.0.1", help="bind address (default loopback)")
-    p.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4",
+    p.add_argument("--autopilot", choices=tuple(AUTOPILOTS), default="px4",
                    help="px4 (MAVLink HIL over TCP, default) or ardupilot (JSON backend, UDP), "
                         "for every craft the map file gives no autopilot")
     p.add_argument("--port", type=int, default=None, help="port of instance 0 of --autopilot "
@@ -88,7 +89,3 @@ def main(argv: list[str] | None = None) -> int:
     register(parser.add_subparsers(dest="command", required=True))
     args = parser.parse_args(argv)
     return args.func(args)
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

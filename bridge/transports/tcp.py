@@ -1,39 +1,12 @@
-"""Byte transports: where frames travel. No parsing, no protocol, no timing policy here.
-
-A transport serves one peer at a time and outlives it: `wait_peer()` accepts the next one,
-`drop_peer()` lets it go (the listening side stays up for the next autopilot process).
-`recv(timeout)` returns the bytes available within `timeout` s (b"" when none came) and raises
-`PeerGone` when the peer has closed; `send()` raises `PeerGone` likewise.
-"""
+"""A TCP server for one client at a time: PX4's side of the link (PX4 connects, the simulator
+listens)."""
 from __future__ import annotations
 
-import collections
 import errno
 import select
 import socket
-import threading
-from typing import Callable, Protocol
 
-
-class PeerGone(ConnectionError):
-    """The peer closed or reset the connection."""
-
-
-class Transport(Protocol):
-    address: str
-
-    @property
-    def connected(self) -> bool: ...
-
-    def wait_peer(self, timeout: float) -> bool: ...
-
-    def recv(self, timeout: float) -> bytes: ...
-
-    def send(self, data: bytes) -> None: ...
-
-    def drop_peer(self) -> None: ...
-
-    def close(self) -> None: ...
+from .base import PeerGone
 
 
 class TcpServer:
@@ -123,72 +96,3 @@ class TcpServer:
     def close(self) -> None:
         self.drop_peer()
         self._listener.close()
-
-
-class MemoryTransport:
-    """An in-memory peer for tests and benchmarks: `responder(sent_bytes) -> reply bytes`
-    is called on every send, as a peer answering at once; `feed()` injects bytes directly and
-    `hangup()` makes the next recv raise PeerGone."""
-
-    def __init__(self, responder: Callable[[bytes], bytes | None] | None = None) -> None:
-        self.address = "memory"
-        self.responder = responder
-        self._inbox: collections.deque[bytes] = collections.deque()
-        self._cv = threading.Condition()
-        self._connected = True
-        self._hung_up = False
-        self.sent: list[bytes] | None = None    # set to [] to record what the bridge sent
-
-    @property
-    def connected(self) -> bool:
-        return self._connected
-
-    def wait_peer(self, timeout: float) -> bool:
-        with self._cv:
-            if not self._connected:
-                self._cv.wait_for(lambda: self._connected, timeout=max(0.0, timeout))
-            return self._connected
-
-    def connect(self) -> None:
-        with self._cv:
-            self._connected, self._hung_up = True, False
-            self._cv.notify_all()
-
-    def feed(self, data: bytes) -> None:
-        with self._cv:
-            self._inbox.append(data)
-            self._cv.notify_all()
-
-    def hangup(self) -> None:
-        with self._cv:
-            self._hung_up = True
-            self._cv.notify_all()
-
-    def recv(self, timeout: float) -> bytes:
-        inbox = self._inbox
-        if not inbox:
-            with self._cv:
-                self._cv.wait_for(lambda: self._inbox or self._hung_up, timeout=max(0.0, timeout))
-        if inbox:
-            return b"".join([inbox.popleft() for _ in range(len(inbox))])
-        if self._hung_up:
-            raise PeerGone("memory peer hung up")
-        return b""
-
-    def send(self, data: bytes) -> None:
-        if self._hung_up or not self._connected:
-            raise PeerGone("memory peer hung up")
-        if self.sent is not None:
-            self.sent.append(data)
-        if self.responder is not None:
-            reply = self.responder(data)
-            if reply:
-                self._inbox.append(reply)
-
-    def drop_peer(self) -> None:
-        with self._cv:
-            self._connected = False
-            self._inbox.clear()
-
-    def close(self) -> None:
-        self.drop_peer()

@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bridge import convert
+from bridge.maps import convert
 
 ENU_TO_NED = np.array([[0, 1, 0], [1, 0, 0], [0, 0, -1]], float)
 FLU_TO_FRD = np.diag([1.0, -1.0, -1.0])

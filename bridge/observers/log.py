@@ -8,11 +8,12 @@ import time
 from pathlib import Path
 from typing import Any, Mapping, Sequence, TextIO
 
-from . import convert
+from ..maps import convert
 
 
-def _craft_view(link: Any, values: Mapping[str, Sequence[float]]):
-    """(position ENU, velocity ENU or None, attitude FLU->ENU or None) of a link's craft."""
+def craft_view(link: Any, values: Mapping[str, Sequence[float]]):
+    """(position ENU, velocity ENU or None, attitude FLU->ENU or None) of a link's craft: its
+    truth where the mapping has it, else its GPS position (every observer reads a craft so)."""
     m = link.mapping
     if m.truth:
         t = m.truth
@@ -41,7 +42,7 @@ class StatusLine:
         rtf = (n - n0) * self._dt_s / (now - t_wall) if now > t_wall else 0.0
         parts = [f"t={time_us / 1e6:9.3f} s", f"{rtf:6.1f}x real time"]
         for link in links:
-            pos = _craft_view(link, values)[0]
+            pos = craft_view(link, values)[0]
             state = ("no autopilot" if not link.joined else
                      ("armed" if link.armed else "disarmed") if link.started else "booting")
             parts.append(f"{link.mapping.craft}: {state} alt {pos[2]:7.2f} m")
@@ -82,7 +83,7 @@ class FlightLog:
             return
         row: list[Any] = [n, time_us]
         for link in links:
-            pos, vel, att = _craft_view(link, values)
+            pos, vel, att = craft_view(link, values)
             rpy = convert.euler_frd_ned(convert.quat_flu_enu_to_frd_ned(att)) if att else (0,) * 3
             row += [f"{v:.6g}" for v in (*pos, *(vel or (math.nan,) * 3))]
             row += [f"{math.degrees(a):.4g}" for a in rpy]

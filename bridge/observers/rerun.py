@@ -2,7 +2,8 @@
 live to a running viewer with `--rerun-connect`). The entities are manta.view's: each craft's
 pose under `world/<craft>`, its path under `paths/<craft>`, part frames and camera frusta (a
 MODEL.py's world), thrust vectors from the autopilot's motor commands, and every signal the
-bridge reads as a time series under `timeseries/`, on the sim clock (timeline `sim`).
+bridge reads as a time series under `timeseries/`, on the sim clock (timeline `sim`). The
+command line's options for it are bridge/cli/observers.py's.
 """
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .observe import _craft_view
+from .log import craft_view
 
 if TYPE_CHECKING:
     from manta.world import World
@@ -53,7 +54,7 @@ class RerunFlight:
         rec.set_time("sim", duration=time_us * 1e-6)
         for link in links:
             craft = link.mapping.craft
-            pos, _, att = _craft_view(link, values)
+            pos, _, att = craft_view(link, values)
             quat = None if att is None else [att[1], att[2], att[3], att[0]]
             rec.log(f"world/{craft}", rr.Transform3D(translation=pos, quaternion=quat))
             track = self._tracks.setdefault(craft, [])
@@ -89,25 +90,3 @@ class RerunFlight:
     def close(self) -> None:
         self.rec.flush()
         self.rec.disconnect()
-
-
-def add_rerun_arguments(p: Any) -> None:
-    """`--rrd FILE` and `--rerun-connect [URL]` for `manta sitl`."""
-    p.add_argument("--rrd", default=None, help="record the flight for Rerun's 3D viewer "
-                   "(`rerun FILE` opens it; needs pip install 'manta[view]')")
-    p.add_argument("--rerun-connect", nargs="?", const="", default=None, metavar="URL",
-                   help="stream the flight live to a running Rerun viewer (default: the one "
-                        "`rerun` starts on this machine)")
-
-
-def rerun_observers(args: Any, stepper: Any) -> list:
-    """A RerunFlight when `--rrd` or `--rerun-connect` was given (with the MODEL.py's world
-    when the stepper is a Sim), else nothing."""
-    path, connect = getattr(args, "rrd", None), getattr(args, "rerun_connect", None)
-    if path is None and connect is None:
-        return []
-    world = getattr(getattr(stepper, "sim", None), "world", None)
-    try:
-        return [RerunFlight(path, connect=connect, world=world)]
-    except ImportError as e:
-        raise SystemExit(f"manta sitl: {e}") from None

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .mapping import write_map_template
+from ..maps.mapping import write_map_template
 
 
 def add_map_arguments(p: argparse.ArgumentParser) -> None:

@@ -29,10 +29,10 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Protocol, Sequence
 
+from ..steppers.base import Stepper
+from ..transports.base import PeerGone
 from .pacing import Pacer
 from .report import Reporter, default_reporter
-from .steppers.base import Stepper
-from .transport import PeerGone
 from .watchdog import Watchdog
 
 _SLICE_S = 0.1
@@ -53,6 +53,9 @@ class Link(Protocol):
 
     @property
     def blocking(self) -> bool: ...
+
+    @property
+    def frame_us(self) -> int: ...     # one step of its autopilot, us of sim time
 
     def wait_peer(self, timeout: float) -> bool: ...
 

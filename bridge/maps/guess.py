@@ -14,8 +14,8 @@ import difflib
 import re
 from typing import Mapping, Sequence
 
+from ..steppers.base import Role, Signal
 from .signals import FIELDS, Actuation, Field, SignalMap, unit_factor
-from .steppers.base import Role, Signal
 
 SPELLINGS: dict[str, tuple[str, ...]] = {
     "accel": ("accel", "acc", "a", "acceleration", "accelerometer", "specific_force", "f"),

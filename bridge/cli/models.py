@@ -14,12 +14,12 @@ def load_stepper(args: argparse.Namespace):
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such model file. Pass a .py with build() or a .fmu")
     if path.suffix == ".fmu":
-        from .steppers import FmuStepper
+        from ..steppers import FmuStepper
         start = {"noise_seed": args.seed} if args.seed else {}
         if args.no_noise:
             start["noise_enabled"] = 0
         return FmuStepper(str(path), dt_us=args.dt_us, start_values=start)
-    from .steppers import SimStepper
+    from ..steppers import SimStepper
     world = load_world(path, noise=not args.no_noise)
     warn_if_no_ground(world, path)
     return SimStepper.from_world(world, dt_us=args.dt_us, seed=args.seed,

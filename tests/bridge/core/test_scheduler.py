@@ -6,10 +6,10 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from bridge.px4.assemble import px4_lockstep
 from bridge.px4 import wire
-from bridge.report import Collect
-from bridge.scheduler import LockstepOptions
-from bridge.transport import MemoryTransport
-from bridge.watchdog import LockstepStalled
+from bridge.core.report import Collect
+from bridge.core.scheduler import LockstepOptions
+from bridge.transports.memory import MemoryTransport
+from bridge.core.watchdog import LockstepStalled
 
 from standin import StandinQuad
 
@@ -143,7 +143,7 @@ def test_speed_factor_paces_the_clock():
 
 
 class _FakeClock:
-    """time.monotonic and time.sleep for bridge.pacing: sleeping advances the clock."""
+    """time.monotonic and time.sleep for bridge.core.pacing: sleeping advances the clock."""
 
     def __init__(self) -> None:
         self.now, self.slept = 100.0, []
@@ -157,7 +157,7 @@ class _FakeClock:
 
 
 def test_pacer_holds_tick_n_until_its_wall_time(monkeypatch):
-    import bridge.pacing as pacing
+    import bridge.core.pacing as pacing
     clock = _FakeClock()
     monkeypatch.setattr(pacing, "time", clock)
     pacer = pacing.Pacer(4000, slack_s=0.25)
@@ -180,7 +180,7 @@ def test_pacer_holds_tick_n_until_its_wall_time(monkeypatch):
 def test_status_line_and_log_are_written(tmp_path):
     import io
 
-    from bridge.observe import FlightLog, StatusLine
+    from bridge.observers.log import FlightLog, StatusLine
     stream = io.StringIO()
     status = StatusLine(stream, every_s=0.0)
     log = FlightLog(tmp_path, rate=50.0, plot=True)
@@ -197,7 +197,7 @@ def test_status_line_and_log_are_written(tmp_path):
 
 
 def test_log_is_written_when_the_watchdog_aborts(tmp_path):
-    from bridge.observe import FlightLog
+    from bridge.observers.log import FlightLog
     log = FlightLog(tmp_path, plot=False)
     t = MemoryTransport(Px4Like(silent=0, stop_after=30))
     ls = px4_lockstep(StandinQuad(), transports=[t], reporter=Collect(), observers=[log],

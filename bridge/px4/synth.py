@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 from manta.runtime import rng
 
-from . import convert
+from ..maps import convert
 
 _CHANNELS = 5       # baro pressure, temperature, GPS vn, ve, vd
 _STREAM = 0xB41D6E

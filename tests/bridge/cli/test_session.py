@@ -11,7 +11,7 @@ import pytest
 from fleet_peers import AP_PEER, PX4_PEER, spawn
 from peer_process import collect
 
-from bridge.session import UsageError, parse_speed
+from bridge.cli.session import UsageError, parse_speed
 
 from px4_testkit import EXAMPLE, ROOT
 

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from bridge import convert
-from bridge.mapping import MappingError, load_map, read_map, resolve_model
-from bridge.signals import (FORMS, Actuation, Field, SignalMap, SignalMapError, SignalView,
+from bridge.maps import convert
+from bridge.maps.mapping import MappingError, load_map, read_map, resolve_model
+from bridge.maps.signals import (FORMS, Actuation, Field, SignalMap, SignalMapError, SignalView,
                             attitude_converter, compile_map, unit_factor)
 from bridge.steppers.base import Role, Signal
 
@@ -96,6 +96,9 @@ class Raw:
 
     def values(self):
         return self._values
+
+    def select(self, names):
+        self.selected = list(names)
 
 
 def _raw():
@@ -201,9 +204,9 @@ def test_map_file_signals_and_actuators(tmp_path):
 def test_mapped_gps_velocity_and_altitude_reach_px4_instead_of_synthesised_ones():
     from pymavlink.dialects.v20 import common as mavlink
 
-    from bridge.mapping import infer_mapping
+    from bridge.maps.mapping import infer_mapping
     from bridge.px4.codec import Px4Codec, Px4Options
-    from bridge.synth import SynthOptions
+    from bridge.px4.synth import SynthOptions
 
     from standin import StandinQuad
     st = StandinQuad(noise=False)
@@ -237,7 +240,7 @@ def test_mapped_gps_velocity_and_altitude_reach_px4_instead_of_synthesised_ones(
 
 
 def test_guessing_reads_spellings_frame_tags_and_declared_units():
-    from bridge.guess import guess_signal_map, map_template
+    from bridge.maps.guess import guess_signal_map, map_template
     out = Role.OUTPUT
     sig = {n: Signal(n, 1, out, unit="g") for n in ("sens.ax", "sens.ay", "sens.az")}
     sig.update({"truth.omega": Signal("truth.omega", 3, out, unit="rad/s"),

@@ -4,7 +4,7 @@ A `SignalMap` says, for one craft, which of a stepper's variables carry each aut
 in which frame, unit and (attitude) form. `SignalView(stepper, maps)` is a Stepper that shows,
 next to the stepper's own signals, one manta-named signal per mapped field in manta's
 conventions (world ENU, body FLU, SI, the attitude as the w x y z quaternion rotating body into
-world), so the inference of `bridge.mapping` and the codecs read them as from a manta model:
+world), so the inference of `bridge.maps.mapping` and the codecs read them as from a manta model:
 
     field             manta signal                  role     convention
     accel             <craft>.imu.accel             output   m/s^2, FLU (specific force)
@@ -36,8 +36,9 @@ from dataclasses import dataclass, field, fields as dc_fields
 from functools import lru_cache
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
+from ..core.autopilot import Autopilot, named
+from ..steppers.base import Role, Signal
 from . import convert
-from .steppers.base import Role, Signal
 
 WORLD_FRAMES = ("ENU", "NED")
 BODY_FRAMES = ("FLU", "FRD")
@@ -109,9 +110,10 @@ class Field:
 class Actuation:
     """Autopilot command u (clamped to [min, max]) -> stepper input `input` = offset + scale * u.
 
-    pwm_min/pwm_max: with PX4, the input takes a pulse: [min, max] maps onto pwm_min..pwm_max
-    us; with ArduPilot, the band of ArduPilot's pulse that maps onto [min, max] (its meaning in
-    the channel table)."""
+    pwm_min/pwm_max: with an autopilot that commands u (PX4), the input takes a pulse: [min, max]
+    maps onto pwm_min..pwm_max us; with one that commands pulses (ArduPilot), the band of its
+    pulse that maps onto [min, max] (its meaning in that autopilot's channel table). The
+    autopilot says which (`Autopilot.maps.reads_pwm`); a name is looked up (`"px4"`)."""
 
     input: str
     min: float = 0.0
@@ -121,20 +123,21 @@ class Actuation:
     pwm_min: float | None = None
     pwm_max: float | None = None
 
-    def affine(self, autopilot: str) -> tuple[float, float]:
+    def affine(self, autopilot: Autopilot | str) -> tuple[float, float]:
         """(scale, offset) of the input as a function of u."""
-        if autopilot == "px4" and self.pwm_min is not None and self.pwm_max is not None:
+        if not named(autopilot).maps.reads_pwm and self.pwm_min is not None \
+                and self.pwm_max is not None:
             scale = (self.pwm_max - self.pwm_min) / (self.max - self.min)
             return scale, self.pwm_min - self.min * scale
         return self.scale, self.offset
 
-    def override(self, autopilot: str) -> dict[str, Any]:
-        """This channel as `bridge.mapping` / ArduPilot channel override."""
+    def override(self, autopilot: Autopilot | str) -> dict[str, Any]:
+        """This channel as the autopilot's channel table reads it (`bridge.maps.mapping`; the
+        PWM band for one that reads pulses)."""
         out: dict[str, Any] = {"input": self.input, "min": self.min, "max": self.max}
-        if autopilot == "ardupilot" and self.pwm_min is not None:
-            out["pwm_min"] = self.pwm_min
-        if autopilot == "ardupilot" and self.pwm_max is not None:
-            out["pwm_max"] = self.pwm_max
+        if named(autopilot).maps.reads_pwm:
+            out.update((k, v) for k, v in (("pwm_min", self.pwm_min), ("pwm_max", self.pwm_max))
+                       if v is not None)
         return out
 
 
@@ -155,13 +158,13 @@ class SignalMap:
     attitude: Field | None = None
     angular_velocity: Field | None = None
     actuators: Mapping[int, Actuation] = field(default_factory=dict)
-    guessed: bool = False       # made by bridge.guess from spellings, not written by a person
+    guessed: bool = False       # made by bridge.maps.guess from spellings, not written by a person
 
     def fields(self) -> dict[str, Field]:
         return {k: getattr(self, k) for k in FIELDS if getattr(self, k) is not None}
 
-    def overrides(self, autopilot: str) -> dict[str, Any]:
-        """What `bridge.mapping.infer_mapping` is to be told (the actuator table)."""
+    def overrides(self, autopilot: Autopilot | str) -> dict[str, Any]:
+        """What `bridge.maps.mapping.infer_mapping` is to be told (the actuator table)."""
         if not self.actuators:
             return {}
         return {"actuators": {i: a.override(autopilot) for i, a in self.actuators.items()}}
@@ -513,10 +516,12 @@ def _what(s: Signal) -> str:
 
 
 def compile_map(smap: SignalMap, signals: Mapping[str, Signal], *,
-                home: convert.Home = convert.Home(), autopilot: str = "px4"
+                home: convert.Home = convert.Home(), autopilot: Autopilot | str = "px4"
                 ) -> tuple[list[Derived], dict[str, tuple[float, float]]]:
-    """The derived signals and input transforms {input: (scale, offset)} of one map; every
-    problem is raised together in a SignalMapError."""
+    """The derived signals and input transforms {input: (scale, offset)} of one map for
+    `autopilot` (its object, or its name); every problem is raised together in a
+    SignalMapError."""
+    autopilot = named(autopilot)
     problems: list[str] = []
     c = _Compiler(smap, signals, home, problems)
     derived = [d for key, f in smap.fields().items() if (d := c.derive(key, f)) is not None]
@@ -548,8 +553,9 @@ class SignalView:
     manta's conventions; inputs pass through, transformed where an Actuation says so."""
 
     def __init__(self, inner: Any, maps: Sequence[SignalMap], *,
-                 home: convert.Home = convert.Home(), autopilot: str = "px4") -> None:
-        self.inner, self.autopilot = inner, autopilot
+                 home: convert.Home = convert.Home(), autopilot: Autopilot | str = "px4"
+                 ) -> None:
+        self.inner, self.autopilot = inner, named(autopilot)
         self.maps = list(maps)
         problems: list[str] = []
         self._derived: dict[str, Derived] = {}
@@ -589,10 +595,8 @@ class SignalView:
             raise KeyError(f"SignalView: no signals {unknown}")
         self._passthrough = [n for n in names if n not in self._derived]
         self._set_plan(tuple(self._derived[n] for n in names if n in self._derived))
-        select = getattr(self.inner, "select", None)
-        if select is not None:
-            select(list(dict.fromkeys([*self._passthrough,
-                                       *(r for d in self._plan for r in d.reads)])))
+        self.inner.select(list(dict.fromkeys([*self._passthrough,
+                                              *(r for d in self._plan for r in d.reads)])))
 
     def reset(self) -> None:
         self.inner.reset()
@@ -613,7 +617,8 @@ class SignalView:
         return _Converted(raw, self._plan_by_name, self._names)
 
     def overrides(self) -> dict[str, dict[str, Any]]:
-        """Per craft, what `bridge.mapping.infer_mappings` is to be told (the actuator tables)."""
+        """Per craft, what `bridge.maps.mapping.infer_mappings` is to be told (the actuator
+        tables)."""
         return {m.craft: m.overrides(self.autopilot) for m in self.maps}
 
     def describe(self) -> list[str]:

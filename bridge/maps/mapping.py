@@ -13,8 +13,8 @@ Inference, per craft `c` (a craft is a state `c.attitude` whose name has one dot
 - truth: the rigid states `c.position`, `c.velocity`, `c.attitude`, `c.angular_velocity`.
 
 Optional, when the stepper has them (a signal map gives them to a foreign model, see
-`bridge.signals`): the GPS part's `c.<p>.velocity` (else HIL_GPS velocity is synthesised from the
-truth velocity), one `c.<p>.altitude` (size 1; else the barometer is synthesised from the truth
+`bridge.maps.signals`): the GPS part's `c.<p>.velocity` (else HIL_GPS velocity is synthesised from
+the truth velocity), one `c.<p>.altitude` (size 1; else the barometer is synthesised from the truth
 altitude) and one `c.<p>.airspeed` (size 1, true airspeed m/s).
 
 Override any of these with a keyword (`imu="quad.imu"`, `mag="quad.mag"`, `gps="quad.gps"`,
@@ -28,11 +28,12 @@ import math
 from dataclasses import dataclass, field, replace
 from typing import Any, Mapping
 
+from ..core.autopilot import Autopilot, named
+from ..steppers.base import Role, Signal
 from . import convert
 from .guess import closest, guess_signal_map, map_template
 from .signals import (TRANSFORM_KEYS, SignalMap, SignalMapError, SignalView,
                       signal_map_from_tables)
-from .steppers.base import Role, Signal
 
 
 class MappingError(ValueError):
@@ -358,7 +359,7 @@ def read_map(path: str) -> MapFile:
 
     Top-level keys for the one craft (`craft = "quad"`), or one `[crafts.<name>]` table per
     craft. Keys: imu, mag, gps (a name or "none"), truth ("none"), `[signals]` (one table per
-    field: source, frame, unit, form, direction, body, alt_unit; see bridge.signals) and
+    field: source, frame, unit, form, direction, body, alt_unit; see bridge.maps.signals) and
     `[actuators]` ("0" = "quad.m1.throttle", or "0" = {input, min, max, scale, offset, pwm_min,
     pwm_max})."""
     import tomllib
@@ -407,20 +408,23 @@ def load_map(path: str) -> dict[str | None, dict[str, Any]]:
                                 for a in smap.actuators.values()):
             raise MappingError([f"{path}: craft {craft!r} has a [signals] table or actuator "
                                 "transforms, which convert the stepper's values: load it with "
-                                "bridge.mapping.resolve_model(stepper, map_path=...)"])
+                                "bridge.maps.mapping.resolve_model(stepper, map_path=...)"])
         out[craft] = opts
     return out
 
 
-def resolve_model(stepper: Any, *, map_path: str | None = None, autopilot: str = "px4",
-                  home: convert.Home = convert.Home()) -> tuple[Any, dict[str | None, dict]]:
-    """(the stepper as the bridge reads it, the overrides for the mapping inference).
+def resolve_model(stepper: Any, *, map_path: str | None = None,
+                  autopilot: Autopilot | str = "px4", home: convert.Home = convert.Home()
+                  ) -> tuple[Any, dict[str | None, dict]]:
+    """(the stepper as the bridge reads it, the overrides for the mapping inference), for
+    `autopilot` (its object or its name: what it asks of a signal map differs).
 
     With a map file, its signal maps turn the stepper's own signals into manta-named ones in
     manta's conventions (a `SignalView`). Without one, a stepper with no manta-named craft gets
-    its fields guessed from common spellings (`bridge.guess`); when that finds no attitude or
+    its fields guessed from common spellings (`bridge.maps.guess`); when that finds no attitude or
     no IMU, a MappingError lists the model's outputs with the closest matches and says how to
     write a map to edit (`--write-map`)."""
+    autopilot = named(autopilot)
     if map_path is not None:
         mf = read_map(map_path)
         maps = {c: m for c, m in mf.signal_maps.items()}
@@ -431,15 +435,15 @@ def resolve_model(stepper: Any, *, map_path: str | None = None, autopilot: str =
         guessed, missing = guess_signal_map(stepper.signals)
         _refuse_poor_guess(stepper.signals, missing, autopilot)
         maps, overrides = {guessed.craft: guessed}, {guessed.craft: {}}
-    named = _name_crafts(maps, stepper.signals)
-    for craft, smap in list(named.items()):
+    by_craft = _name_crafts(maps, stepper.signals)
+    for craft, smap in list(by_craft.items()):
         opts = dict(overrides.pop(_key_of(craft, maps), {}))
         if opts.get("actuators"):       # the autopilot's channel table, less the transforms
             opts["actuators"] = _without_transforms(opts["actuators"], autopilot)
         elif smap.actuators:            # a guessed map's channels
             opts.update(smap.overrides(autopilot))
         overrides[craft] = opts
-    used = [m for m in named.values() if m.fields() or any(
+    used = [m for m in by_craft.values() if m.fields() or any(
         a.affine(autopilot) != (1.0, 0.0) for a in m.actuators.values())]
     if not used:
         return stepper, overrides
@@ -450,10 +454,11 @@ def resolve_model(stepper: Any, *, map_path: str | None = None, autopilot: str =
     return view, overrides
 
 
-def _without_transforms(table: Mapping[Any, Any], autopilot: str) -> dict[Any, Any]:
+def _without_transforms(table: Mapping[Any, Any], autopilot: Autopilot) -> dict[Any, Any]:
     """An [actuators] table as the autopilot's channel parser reads it: the signal map's keys
-    (scale, offset; with PX4 the input's PWM band) are the SignalView's."""
-    drop = set(TRANSFORM_KEYS) | ({"pwm_min", "pwm_max"} if autopilot == "px4" else set())
+    (scale, offset; the input's PWM band where the autopilot commands u, not pulses) are the
+    SignalView's."""
+    drop = set(TRANSFORM_KEYS) | (set() if autopilot.maps.reads_pwm else {"pwm_min", "pwm_max"})
 
     def clean(entry):
         if isinstance(entry, Mapping):
@@ -481,9 +486,8 @@ def _name_crafts(maps: Mapping[str | None, SignalMap], signals) -> dict[str, Sig
     return out
 
 
-def _refuse_poor_guess(signals, missing: list[str], autopilot: str) -> None:
-    needed = ["attitude", "accel", "gyro"] + (["position", "velocity"]
-                                              if autopilot == "ardupilot" else ["gps_position"])
+def _refuse_poor_guess(signals, missing: list[str], autopilot: Autopilot) -> None:
+    needed = ["attitude", "accel", "gyro", *autopilot.maps.needs]
     lacking = [k for k in needed if k in missing]
     if not lacking:
         return

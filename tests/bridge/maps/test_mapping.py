@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from bridge.mapping import MappingError, crafts_of, infer_mapping, infer_mappings, load_map
+from bridge.maps.mapping import MappingError, crafts_of, infer_mapping, infer_mappings, load_map
 from bridge.steppers.base import Role, Signal
 
 from standin import StandinQuad

@@ -15,7 +15,7 @@ pytest.importorskip("rerun", reason="pip install 'manta[view]' (or pip install r
 from peer_process import collect  # noqa: E402
 from rrd_read import read_rrd  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 MODEL = ROOT / "examples" / "quadrotor.py"
 HOVER = 0.7249
 #: autopilot -> (extra sitl arguments, the line with its port, peer command, tick in s)
