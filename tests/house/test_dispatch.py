@@ -53,6 +53,8 @@ PENDING: dict[str, str] = {
     "manta/stepping/sim.py: reads ev._eval": "issue 29 item 6 (A): ev._eval gets a public name",
     "fmu/structure.py: imports _renamed from .codegen":
         "issue 29 item 6 (A): the renaming moves to a public home shared with the runtime",
+    "bridge/observe_rerun.py: imports _craft_view from .observe":
+        "issue 29 item 6 (D): _craft_view gets a public name",
 }
 
 
