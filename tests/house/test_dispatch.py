@@ -49,10 +49,7 @@ ALLOWED: dict[str, str] = {
 #: reaches that work on other branches removes (issue 29 item 6: A's and D's parts); allowed
 #: until then, and not required to match (the branches land in any order): delete each entry
 #: once its change is on main
-PENDING: dict[str, str] = {
-    "bridge/observe_rerun.py: imports _craft_view from .observe":
-        "issue 29 item 6 (D): _craft_view gets a public name",
-}
+PENDING: dict[str, str] = {}
 
 
 def _is_private(name: str) -> bool:
