@@ -3,6 +3,7 @@ its campaign metrics, a plot of its main states and, with `--rrd`, a Rerun recor
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -19,7 +20,8 @@ def register(sub: Any) -> None:
     run.add_argument("--duration", type=float, default=10.0, help="seconds (default 10)")
     run.add_argument("--dt", type=float, default=0.004, help="tick in seconds (default 0.004)")
     run.add_argument("--seed", type=int, default=0)
-    run.add_argument("--backend", choices=("auto", "vm", "c"), default="auto",
+    from ..runtime.backend import choices as backends   # the one registry of backend names
+    run.add_argument("--backend", choices=backends(), default="auto",
                      help="auto (default): generated C where a compiler exists, else the VM")
     run.add_argument("--plot", default=None, help="where the plot of the main states goes "
                      "(default out/<model>_run.png)")
@@ -31,13 +33,19 @@ def register(sub: Any) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from ..model_file import load_model
-    from ..stepping.sim import Sim
     if args.rrd:
         _require_view()  # before the run, not after it
+    from ..campaign.loop import in_tick
     with user_errors():
         model = load_model(args.model)
-        sim = Sim(model.world(), args.dt, seed=args.seed, backend=args.backend)
-    traj = sim.run(args.duration, inputs=model.drive(sim), progress=True)
+        sim, plan = model.simulator(args.dt, seed=args.seed, backend=args.backend)
+    if plan is not None:
+        print(f"controller {plan.line}", file=sys.stderr)
+    if in_tick(plan):
+        from ..control.traced import run_in_tick
+        traj = run_in_tick(sim, args.duration, progress=True)
+    else:
+        traj = sim.run(args.duration, inputs=model.drive(sim), progress=True)
     for k, v in traj.states.items():
         print(f"{k:40s} {v[-1]}")
     for name, value in run_metrics(model, traj).items():

@@ -1,0 +1,289 @@
+"""A ModelTree and its plugins as a manta World: one craft, its parts, its actuator map.
+
+The craft's body frame is the root link's (the link no joint moves: `base_link`), FLU as
+Gazebo's. Links joined by fixed joints (and revolute joints locked by `lower == upper`), and the
+rotor links whose spin the motor model models, roll up into the body (`rigid.combine`). A
+revolute joint a `<control_channels>` channel drives by position is a Servo carrying its link's
+mass and the lift its LiftDrag plugins give it; any other revolute, continuous or prismatic
+joint is a passive manta joint carrying its subtree (`mapping.Placer` places the parts).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .errors import Collector
+from .mapping import (EARTH_FIELD_ENU, GRAVITY, GROUND_CLEARANCE, PASSIVE_MIN_MASS,
+                      POSITION_TYPES, Actuator, Placer, part_name)
+from .plugins import (ChannelSpec, LiftDragSpec, MotorSpec, SensorSpec, airspeed_plugin,
+                      ardupilot_controls, channels, gps_plugin, gz_sensor, imu_plugin,
+                      joint_position, liftdrag, mag_plugin, motor, plugin_kind)
+from .poses import matrix_quat, parse_pose
+from .report import Report
+from .rigid import RigidBody
+from .tree import Joint, Link, ModelTree
+
+__all__ = ["build", "SdfModel", "Actuator", "part_name", "GRAVITY", "GROUND_CLEARANCE",
+           "EARTH_FIELD_ENU"]
+
+@dataclass
+class SdfModel:
+    """What `load_sdf` built: the world, the craft, its body, actuator map and report."""
+
+    world: Any
+    craft: Any
+    tree: ModelTree
+    body: RigidBody
+    actuators: list[Actuator] = field(default_factory=list)
+    report: Report = field(default_factory=Report)
+    motors: dict[str, MotorSpec] = field(default_factory=dict)     # part name -> spec
+    servo_inputs: dict[str, str] = field(default_factory=dict)     # gz topic -> input
+    dt: float = 0.004
+
+    def actuator_map(self) -> dict[str, dict[str, Any]]:
+        """`{"<index>": {input, min, max, scale, offset}}`: the bridge's `[actuators]` table."""
+        return {str(a.index): a.entry() for a in sorted(self.actuators, key=lambda a: a.index)}
+
+    def actuator_toml(self) -> str:
+        lines = [f'craft = "{self.craft.name}"', "", "[actuators]"]
+        for k, e in self.actuator_map().items():
+            rest = ", ".join(f"{f} = {e[f]!r}" for f in ("min", "max", "scale", "offset",
+                                                           "pwm_min", "pwm_max") if f in e)
+            lines.append(f'{k} = {{ input = "{e["input"]}", {rest} }}')
+        return "\n".join(lines) + "\n"
+
+
+class _Builder:
+    def __init__(self, tree: ModelTree, *, dt: float, report: Report, problems: Collector
+                 ) -> None:
+        self.tree, self.dt, self.report, self.problems = tree, dt, report, problems
+        self.names: set[str] = set()
+        self.motors: list[MotorSpec] = []
+        self.lifts: list[LiftDragSpec] = []
+        self.channels: list[tuple[ChannelSpec, str]] = []
+        self.sensors: list[SensorSpec] = []
+        self.servo_joints: set[str] = set()
+        #: joints a channel spins by velocity with no motor model: propellers whose thrust
+        #: comes from LiftDrag on their blades (ardupilot_gazebo's iris and zephyr)
+        self.spun_joints: set[str] = set()
+        self.actuators: list[Actuator] = []
+        self.thrusters: dict[str, Any] = {}          # motor joint -> Thruster
+        self.servos: dict[str, tuple[Any, float]] = {}   # joint -> (Servo, sign)
+        self.motor_parts: dict[str, MotorSpec] = {}
+        self.servo_inputs: dict[str, str] = {}        # gz topic -> the Servo's input
+
+    # -- plugins ------------------------------------------------------------------------
+    def read_plugins(self) -> None:
+        for ref in self.tree.plugins:
+            kind = plugin_kind(ref.filename)
+            if kind == "motor":
+                m = motor(ref, self.problems)
+                if m is not None:
+                    self.motors.append(m)
+            elif kind == "liftdrag":
+                spec = liftdrag(ref, self.problems)
+                if spec is not None:
+                    self.lifts.append(spec)
+            elif kind == "mavlink":
+                self.channels += [(c, ref.scope) for c in channels(ref, self.problems)]
+                self.report.approximate(ref.node, "the MAVLink link itself is manta sitl's (its "
+                                        "ports, lockstep and HIL settings are not read); its "
+                                        "<control_channels> are the actuator map")
+            elif kind == "ardupilot":
+                self.channels += [(c, ref.scope) for c in ardupilot_controls(ref, self.problems)]
+                axes = ref.node.find("modelXYZToAirplaneXForwardZDown")
+                if axes is not None:
+                    R = parse_pose(axes).R
+                    if not np.allclose(R, np.diag([1.0, -1.0, -1.0]), atol=1e-6):
+                        self.report.skip(axes, "the model's axes are not x forward, y left, z "
+                                         "up (ArduPilot turns them by this pose): manta's "
+                                         "body frame is the root link's as it is")
+                self.report.approximate(ref.node, "the ArduPilot link itself is manta sitl's "
+                                        "(its frame conventions, ports and sensors are not "
+                                        "read); its <control> channels are the actuator map")
+            elif kind == "joint_position":
+                ch = joint_position(ref, self.problems)
+                if ch is not None:
+                    self.channels.append((ch, ref.scope))
+            elif kind == "imu":
+                self._sensor(imu_plugin(ref, self.problems, dt=self.dt))
+            elif kind == "mag":
+                self._sensor(mag_plugin(ref, self.problems))
+            elif kind == "gps":
+                self._sensor(gps_plugin(ref, self.problems))
+            elif kind == "airspeed":
+                self._sensor(airspeed_plugin(ref, self.problems))
+            elif kind == "baro":
+                self.report.skip(ref.node, "barometer: manta has no barometer part; the SITL "
+                                 "bridge computes the pressure (ISA at the truth altitude)")
+            elif kind == "passive":
+                self.report.skip(ref.node, f"{ref.filename} only publishes or draws",
+                                 visual=True)
+            else:
+                self.report.skip(ref.node, f"plugin {ref.filename!r} ({ref.name!r}) is not "
+                                 f"modelled")
+        for link in self.tree.links.values():
+            for s in link.sensors:
+                self._link_sensor(link, s)
+        for node, why in self.problems.notes:
+            self.report.skip(node, why)  # type: ignore[arg-type]
+        motor_joints = {self.scoped_joint(m) for m in self.motors}
+        for ch, scope in self.channels:
+            j = self.tree.find_joint(ch.joint, scope) if ch.joint else None
+            if j is None or j.type not in ("revolute", "continuous"):
+                continue
+            if ch.control_type in POSITION_TYPES:
+                self.servo_joints.add(j.name)
+            elif ch.control_type == "velocity" and j.name not in motor_joints:
+                self.spun_joints.add(j.name)
+
+    def _sensor(self, spec: SensorSpec | None) -> None:
+        if spec is not None:
+            self.sensors.append(spec)
+
+    def _link_sensor(self, link: Link, node: Any) -> None:
+        plugins = node.findall("plugin")
+        handled = False
+        for pl in plugins:
+            from .tree import PluginRef
+            ref = PluginRef(pl, "")
+            kind = plugin_kind(ref.filename)
+            if kind == "gps":
+                spec = gps_plugin(ref, self.problems, link=link.name)
+                if spec is not None and node.get("update_rate") and not pl.get("update_rate"):
+                    spec.rate = float(node.get("update_rate") or 5.0)
+                self._sensor(spec)
+                handled = True
+            elif kind == "airspeed":
+                spec = airspeed_plugin(ref, self.problems)
+                if spec is not None:
+                    spec.link = link.name
+                self._sensor(spec)
+                handled = True
+            else:
+                self.report.skip(pl, f"sensor plugin {ref.filename!r} is not modelled")
+        if handled:
+            return
+        spec = gz_sensor(node, link.name, "")
+        if spec is None:
+            self.report.skip(node, f"a {node.attrib.get('type', '?')} sensor is not modelled")
+        elif spec.kind == "baro":
+            self.report.skip(node, "barometer: manta has no barometer part; the SITL bridge "
+                             "computes the pressure (ISA at the truth altitude)")
+        else:
+            self._sensor(spec)
+
+    # -- the link graph -----------------------------------------------------------------
+    def clusters(self) -> tuple[Link, dict[str, list[Joint]], dict[str, str]]:
+        """(root link, articulated joints by parent link, link -> the link whose body it is
+        part of)."""
+        tree = self.tree
+        children = {j.child for j in tree.joints.values() if j.parent != "world"}
+        for j in tree.joints.values():
+            if j.parent == "world":
+                self.report.skip(j.node, "a joint to the world is not modelled: the vehicle "
+                                 "flies free")
+        roots = [l for n, l in tree.links.items() if n not in children]
+        if not roots:
+            raise ValueError("no root link")
+        root = next((l for l in roots if l.name.split("::")[-1] == "base_link"), None) or max(
+            roots, key=lambda l: l.inertial.mass if l.inertial else 0.0)
+        for other in roots:
+            if other is not root:
+                self.report.skip(other.node, f"link {other.name!r} is joined to nothing: it is "
+                                 f"joined rigidly to {root.name!r}")
+        rotor_joints = {self.scoped_joint(m) for m in self.motors}
+        owner: dict[str, str] = {root.name: root.name}
+        articulated: dict[str, list[Joint]] = {}
+        by_parent: dict[str, list[Joint]] = {}
+        for j in tree.joints.values():
+            if j.parent != "world":
+                by_parent.setdefault(j.parent, []).append(j)
+        for other in roots:
+            owner[other.name] = root.name
+        stack = [l.name for l in roots]
+        while stack:
+            parent = stack.pop()
+            for j in by_parent.get(parent, []):
+                if j.child in owner:
+                    continue
+                if self._articulated(j, rotor_joints):
+                    articulated.setdefault(owner[parent], []).append(j)
+                    owner[j.child] = j.child
+                else:
+                    owner[j.child] = owner[parent]
+                stack.append(j.child)
+        return root, articulated, owner
+
+    def scoped_joint(self, m: MotorSpec) -> str:
+        j = self.tree.find_joint(m.joint, m.ref.scope)
+        return j.name if j is not None else m.ref.scope + m.joint
+
+    def _articulated(self, j: Joint, rotor_joints: set[str]) -> bool:
+        if j.type == "fixed" or j.name in rotor_joints:
+            return False
+        if j.name in self.spun_joints:
+            self.report.skip(j.node, f"{j.name!r} is spun by a velocity channel with no motor "
+                             f"model (a propeller whose thrust comes from LiftDrag on its "
+                             f"blades): not modelled, its link joined rigidly")
+            return False
+        if j.type not in ("revolute", "continuous", "prismatic"):
+            return False
+        if j.type != "continuous" and j.lower == j.upper:
+            return False                      # locked (PX4's imu joints: limits 0 .. 0)
+        if j.name in self.servo_joints:
+            return True
+        child = self.tree.links[j.child]
+        mass = child.inertial.mass if child.inertial else 0.0
+        if mass < PASSIVE_MIN_MASS:
+            self.report.skip(j.node, f"passive {j.type} joint {j.name!r} carries {mass:g} kg "
+                             f"(< {PASSIVE_MIN_MASS} kg, too light for the explicit tick): joined "
+                             f"rigidly")
+            return False
+        return True
+
+
+def build(tree: ModelTree, *, dt: float, report: Report, problems: Collector,
+          noise: bool = True) -> SdfModel:
+    """The World of `tree` (problems collected; the caller raises them)."""
+    from ..craft import Craft
+    from ..fields import CollisionField, DensityField, GravityField, MagneticField, Plane
+    from ..world import World
+
+    b = _Builder(tree, dt=dt, report=report, problems=problems)
+    b.read_plugins()
+    for s in tree.skipped:
+        report.skip(s.node, s.why, visual=s.node.tag == "visual")
+    if problems.problems:
+        return None  # type: ignore[return-value]
+    root, articulated, owner = b.clusters()
+    root_inv = root.pose.inverse()
+    craft_pose = tree.pose @ root.pose
+    craft = Craft(part_name(tree.name, set()), position=tuple(craft_pose.p),
+                  attitude=matrix_quat(craft_pose.R))
+    ctx = Placer(b, craft, root_inv, owner, articulated)
+    ctx.up_R = craft_pose.R
+    ctx.noise = noise
+    body = ctx.cluster(root.name, craft.root, np.zeros(3))
+    ctx.sensors()
+    ctx.actuators()
+    if problems.problems:
+        return None  # type: ignore[return-value]
+    world = World()
+    world.add(GravityField(g=(0.0, 0.0, -GRAVITY)))
+    rho = sorted({round(l.air_density, 6) for l in b.lifts}) or [1.225]
+    if len(rho) > 1:
+        report.approximate(b.lifts[0].ref.node, f"the LiftDrag plugins give air densities {rho}: "
+                           f"the world has one, {rho[0]} kg/m^3")
+    world.add(DensityField(rho=rho[0]))
+    world.add(MagneticField(B=EARTH_FIELD_ENU))
+    if ctx.lowest is not None:
+        ground = craft_pose.p[2] + ctx.lowest - GROUND_CLEARANCE
+        world.add(CollisionField(planes=[Plane(point=(0.0, 0.0, float(ground)),
+                                               normal=(0.0, 0.0, 1.0))]))
+    world.add(craft)
+    model = SdfModel(world, craft, tree, body, b.actuators, report, b.motor_parts,
+                     b.servo_inputs, dt)
+    return model
