@@ -173,9 +173,9 @@ def _rows(f: casadi.Function, out: int, arg: int) -> list[set[int]]:
 
 def me_structure(tick, info: MEInfo) -> MEStructure:
     """Exact sparsity of xdot and y w.r.t. the continuous states, inputs, parameters, noise."""
-    from .variables import expand_rates
+    from manta.trace.layout import component_rates
     f = _dense(tick.dynamics, "dynamics")
-    rated_u = {j for j, r in enumerate(expand_rates(tick.inputs.slots)) if r > 0}
+    rated_u = {j for j, r in enumerate(component_rates(tick.inputs.slots)) if r > 0}
     cont = set(info.xc)
     pos = {i: k for k, i in enumerate(info.xc)}
     blocks = {i: range(s.offset, s.offset + 4) for s in tick.state.slots
