@@ -120,7 +120,11 @@ class ArduPilotLink(LinkBase):
         """A new session: fresh codec and counters; the waiting frame is its first."""
         self.codec = self._factory()
         self._reset_session()
-        self.stats["rejected_datagrams"], self._garbage_waiting = self._garbage_waiting, 0
+        waiting, self._garbage_waiting = self._garbage_waiting, 0
+        if waiting:
+            self.stats["rejected_datagrams"] = waiting
+            self._warn("rejected_datagrams", f"ignored {waiting} datagram(s) that are not servo "
+                       "frames before ArduPilot's first frame", waiting)
 
     def end(self) -> None:
         self.peer = None
@@ -211,7 +215,8 @@ class ArduPilotLink(LinkBase):
             return
         if verdict.clamped:
             self.stats["clamped"] += verdict.clamped
-            self._warn("clamped", "clamped PWM outside pwm_min..pwm_max to its channel's range")
+            self._warn("clamped", "clamped PWM outside pwm_min..pwm_max to its channel's range",
+                       verdict.clamped)
         self._pending = verdict.inputs
 
     # -- for the status line and the flight log (read at their own, lower rates) --------------

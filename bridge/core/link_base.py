@@ -1,7 +1,7 @@
 """What every autopilot link shares, whatever its protocol (PX4's MAVLink, ArduPilot's JSON).
 
 - `Verdict`: a command checked against the mapping, as each codec's `inputs()` returns it;
-- `LinkBase`: the counted warnings (1st, 2nd, 4th, 8th... time, never a flood), the latest
+- `LinkBase`: the counted warnings (at the 1st, 2nd, 4th, 8th... time, never a flood), the latest
   accepted command as stepper inputs (`take_inputs()`), the inputs a craft holds while no
   autopilot flies it (`safe_inputs()`), and the join hook the scheduler calls when an autopilot
   (re)joins its craft at a tick.
@@ -32,9 +32,11 @@ class LinkBase:
     idle_command: Sequence[float] = (0.0,) * 16
     joined: bool = False            # an autopilot flies this craft now (set by the scheduler)
 
-    def _warn(self, key: str, what: str) -> None:
+    def _warn(self, key: str, what: str, added: int = 1) -> None:
+        """Report `what` when `stats[key]`, just raised by `added`, reaches or passes 1, 2, 4,
+        8, ...: counted, never a flood (a command clamping 3 channels at once still warns)."""
         count = self.stats[key]
-        if count & (count - 1) == 0:        # 1, 2, 4, 8, ...: counted, never a flood
+        if count.bit_length() > max(0, count - added).bit_length():
             self.report("warning", f"{self.name}: {what} (x{count} so far)")
 
     def take_inputs(self) -> dict[str, float]:

@@ -46,8 +46,9 @@ class Px4Link(LinkBase):
         self.armed = False
         self.controls: tuple[float, ...] = (0.0,) * 16
         self._pending: dict[str, float] = {}
+        self._last_stamp = -1         # time_usec of the last command applied
         self.stats = {"actuator": 0, "rejected_commands": 0, "clamped": 0, "ignored": 0,
-                      "interval_requests": 0}
+                      "interval_requests": 0, "garbage_reads": 0, "time_backwards": 0}
 
     @property
     def frame_us(self) -> int:
@@ -93,7 +94,15 @@ class Px4Link(LinkBase):
         data = self.transport.recv(timeout)
         if not data:
             return
-        for msg_id, fields in self.parser.feed(data):
+        parser = self.parser
+        rejected = parser.rejected
+        frames = parser.feed(data)
+        if parser.rejected != rejected:
+            self.stats["garbage_reads"] += 1
+            self._warn("garbage_reads", f"ignored {parser.rejected - rejected} bytes that are not "
+                       "a MAVLink frame of a known message (bad CRC, unknown id, truncated, "
+                       f"oversize, or not MAVLink at all; {parser.rejected} bytes in all)")
+        for msg_id, fields in frames:
             if msg_id == wire.HIL_ACTUATOR_CONTROLS:
                 self._on_controls(fields)
                 continue
@@ -116,7 +125,13 @@ class Px4Link(LinkBase):
                 self.report("warning", f"{self.name}: PX4 does not run in lockstep (flags bit 0 "
                             "clear); the bridge paces in real time and does not wait for it")
             self.timed = fields["time_usec"] in self._published
-        if not self.timed or not self._published or fields["time_usec"] >= self._published[-1]:
+        stamp = fields["time_usec"]
+        if stamp < self._last_stamp:        # PX4's clock never goes back within one process
+            stats["time_backwards"] += 1
+            self._warn("time_backwards", f"ignored a HIL_ACTUATOR_CONTROLS stamped {stamp} us, "
+                       f"before the previous command's {self._last_stamp} us; holding that one")
+            return
+        if not self.timed or not self._published or stamp >= self._published[-1]:
             self.answered = True
         verdict = self.codec.inputs(fields["controls"])
         if verdict.inputs is None:
@@ -126,6 +141,8 @@ class Px4Link(LinkBase):
             return
         if verdict.clamped:
             stats["clamped"] += verdict.clamped
-            self._warn("clamped", "clamped out-of-range controls to their actuator range")
+            self._warn("clamped", "clamped out-of-range controls to their actuator range",
+                       verdict.clamped)
+        self._last_stamp = stamp
         self.armed, self.controls = self.codec.armed(fields), fields["controls"]
         self._pending = verdict.inputs

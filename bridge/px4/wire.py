@@ -7,7 +7,8 @@ The message layouts (field order, struct format, CRC_EXTRA) come from pymavlink'
 `encode(msg_id, values, seq)` builds one MAVLink 2 frame (payload trailing zeros trimmed, as the
 spec asks). `FrameParser.feed(data)` returns complete, CRC-checked frames as `(msg_id, fields)`
 and resynchronises on garbage: a bad CRC, an unknown id or a length that can never complete all
-cost the garbage bytes only, counted in `parser.rejected`. MAVLink 1 frames are accepted too.
+cost the garbage bytes only, counted in `parser.rejected`; so does a payload longer than its
+message (an oversize frame). MAVLink 1 frames are accepted too.
 """
 from __future__ import annotations
 
@@ -192,7 +193,7 @@ class FrameParser:
             return "incomplete", 0, None
         msg_id = (buf[i + 7] | buf[i + 8] << 8 | buf[i + 9] << 16) if v2 else buf[i + 5]
         spec = SPECS.get(msg_id)
-        if spec is None:
+        if spec is None or plen > spec.struct.size:     # unknown, or longer than its message
             return "bad", 0, None
         stop = i + head + plen
         if x25(spec.extra, x25(buf[i + 1:stop])) != buf[stop] | buf[stop + 1] << 8:
@@ -202,7 +203,7 @@ class FrameParser:
 
 def _exact_v2(data: bytes) -> tuple[int, dict] | None:
     spec = SPECS.get(data[7] | data[8] << 8 | data[9] << 16)
-    if spec is None:
+    if spec is None or data[1] > spec.struct.size:
         return None
     stop = 10 + data[1]
     if x25(spec.extra, x25(data[1:stop])) != data[stop] | data[stop + 1] << 8:

@@ -54,3 +54,41 @@ def flight_factory():
     yield make
     for ls in made:
         close(ls)
+
+
+class FuzzTally:
+    """The protocol fuzz's figures by (port, kind of bad input): frames tried, frames refused,
+    sessions run and sessions that survived (or ended cleanly for that vehicle only); printed
+    at the end of the run by `pytest_terminal_summary` below."""
+
+    def __init__(self) -> None:
+        self.rows: dict[tuple[str, str], list[int]] = {}
+
+    def add(self, side: str, kind: str, *, tried: int, refused: int, survived: bool) -> None:
+        row = self.rows.setdefault((side, kind), [0, 0, 0, 0])
+        row[0] += tried
+        row[1] += refused
+        row[2] += 1
+        row[3] += bool(survived)
+
+
+FUZZ = FuzzTally()
+
+
+@pytest.fixture(scope="session")
+def fuzz_tally() -> FuzzTally:
+    return FUZZ
+
+
+def pytest_terminal_summary(terminalreporter) -> None:
+    if not FUZZ.rows:
+        return
+    tr = terminalreporter
+    tr.section("bridge protocol fuzz")
+    tr.write_line(f"{'port':<14} {'kind of bad input':<31} {'tried':>8} {'refused':>8} "
+                  f"{'sessions':>8} {'survived':>8}")
+    total = [0, 0, 0, 0]
+    for (side, kind), row in sorted(FUZZ.rows.items()):
+        tr.write_line(f"{side:<14} {kind:<31} " + " ".join(f"{v:>8}" for v in row))
+        total = [a + b for a, b in zip(total, row)]
+    tr.write_line(f"{'all':<14} {'':<31} " + " ".join(f"{v:>8}" for v in total))
