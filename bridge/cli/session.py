@@ -61,6 +61,9 @@ def parse_home(text: str | None) -> convert.Home:
 
 def run(args: argparse.Namespace) -> int:
     """`manta sitl`: 0 when done, 1 when --abort-after fired, 2 on a usage or model error."""
+    exposed = exposure_warning(args.host)
+    if exposed:
+        print(f"manta sitl: warning: {exposed}", file=sys.stderr, flush=True)
     try:
         speed = parse_speed(args.speed)
         home = parse_home(args.home)
@@ -86,6 +89,27 @@ def run(args: argparse.Namespace) -> int:
     print_model(stepper)
     describe(ls, args.host)
     return serve(ls, args.sessions)
+
+
+def exposure_warning(host: str) -> str | None:
+    """What `--host` exposes: None for a loopback address (the default), else the warning that
+    anyone who can reach it can drive the vehicle."""
+    import ipaddress
+    import socket
+    try:
+        if ipaddress.ip_address(host).is_loopback:
+            return None
+    except ValueError:                  # a name: loopback only if every address it has is
+        try:
+            addrs = {a[4][0] for a in socket.getaddrinfo(host, None)}
+        except OSError:
+            addrs = set()
+        if addrs and all(ipaddress.ip_address(str(a).split("%")[0]).is_loopback
+                         for a in addrs):
+            return None
+    return (f"--host {host} listens beyond this machine: anyone on the network who can reach "
+            "the port can send actuator commands and drive the vehicle. Use the default "
+            "--host 127.0.0.1 unless you mean it.")
 
 
 def _given(given: Mapping[Any, Mapping[str, Any]], path: str | None) -> dict[Any, dict]:

@@ -99,6 +99,9 @@ _CLUSTER_CONFIG = {"distributed.worker.profile.enabled": False,
                    "distributed.admin.system-monitor.interval": "2s"}
 
 
+LOOPBACK = "127.0.0.1"
+
+
 def _local_cluster(workers: int) -> tuple[Any, Any]:
     import dask
     from distributed import Client, LocalCluster
@@ -108,8 +111,10 @@ def _local_cluster(workers: int) -> tuple[Any, Any]:
         # Workers log at CRITICAL only: a chunk's error comes back with its future and is
         # reported once, with its runs; teardown chatter (CommClosedError) is not an error.
         with dask.config.set(config):
+            # loopback only, scheduler and dashboard: a cluster runs whatever it is sent
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=":0", silence_logs=logging.CRITICAL)
+                                   host=LOOPBACK, dashboard_address=f"{LOOPBACK}:0",
+                                   silence_logs=logging.CRITICAL)
     except RuntimeError as e:
         raise RuntimeError(
             f"manta campaign: the local Dask cluster did not start ({e}). Worker processes "

@@ -11,7 +11,7 @@ import pytest
 from fleet_peers import AP_PEER, PX4_PEER, spawn
 from peer_process import collect
 
-from bridge.cli.session import UsageError, parse_speed
+from bridge.cli.session import UsageError, exposure_warning, parse_speed
 
 from px4_testkit import EXAMPLE, ROOT
 
@@ -87,3 +87,41 @@ def test_a_map_file_flies_a_px4_and_an_ardupilot_in_one_world(tmp_path):
     assert "joined craft 'quad0'" in err and "joined craft 'quad1'" in err
     assert "left craft 'quad1'" in err and "flying on: quad0" in err
     assert "left craft 'quad0'" in err and (tmp_path / "flight_1.csv").exists()
+
+
+# -- exposure (issue 28 item 4): loopback by default, a warning for any other host ------------
+@pytest.mark.parametrize("host", ["127.0.0.1", "127.0.0.2", "::1", "localhost"])
+def test_a_loopback_host_exposes_nothing(host):
+    assert exposure_warning(host) is None
+
+
+@pytest.mark.parametrize("host", ["0.0.0.0", "::", "192.168.1.20", "10.0.0.1"])
+def test_any_other_host_warns_that_anyone_on_the_network_can_drive_the_vehicle(host):
+    warning = exposure_warning(host)
+    assert warning and f"--host {host}" in warning
+    assert "anyone on the network" in warning and "drive the vehicle" in warning
+
+
+def test_the_ports_listen_on_loopback_by_default():
+    import argparse
+
+    from bridge.cli import add_arguments
+    from bridge.transports.tcp import TcpServer
+    from bridge.transports.udp import UdpEndpoint
+    p = argparse.ArgumentParser()
+    add_arguments(p)
+    assert p.parse_args(["m.py"]).host == "127.0.0.1"
+    tcp, udp = TcpServer(port=0), UdpEndpoint(port=0)
+    try:
+        assert tcp.host == "127.0.0.1" and udp.host == "127.0.0.1"
+    finally:
+        tcp.close()
+        udp.close()
+
+
+def test_the_command_warns_for_host_0_0_0_0_and_not_by_default():
+    exposed = sitl(str(EXAMPLE), "--host", "0.0.0.0", "--speed", "fast")
+    assert "manta sitl: warning: --host 0.0.0.0 listens beyond this machine: anyone on the " \
+           "network" in exposed.stderr
+    quiet = sitl(str(EXAMPLE), "--speed", "fast")
+    assert quiet.returncode == 2 and "warning: --host" not in quiet.stderr

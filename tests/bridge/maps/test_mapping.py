@@ -105,3 +105,44 @@ def test_a_rangefinder_is_optional_inferred_when_alone_and_overridable(tmp_path)
     f.write_text('rangefinder = "none"\n')
     (m,) = infer_mappings(signals(**one), overrides=load_map(str(f)))
     assert m.rangefinder is None
+
+
+# -- map files are data (issue 28 item 4): TOML read, never executed ---------------------------
+def test_a_map_file_is_data_never_code(tmp_path):
+    """Python in a map file's values stays a string: an unknown name is an error naming the
+    file, and nothing the text says is run."""
+    from bridge.fleet import load_pilots
+    marker = tmp_path / "ran"
+    code = f"__import__('pathlib').Path({str(marker)!r}).write_text('x')"
+    path = tmp_path / "map.toml"
+    path.write_text(f'craft = "quad"\nimu = "{code}"\nautopilot = "{code}"\n'
+                    f'[actuators]\n"0" = "{code}"\n')
+    overrides = load_map(str(path))
+    assert overrides["quad"]["imu"] == code                 # a name like any other
+    assert load_pilots(str(path))["quad"]["autopilot"] == code
+    with pytest.raises(MappingError, match=r"IMU accel .*is absent"):
+        infer_mapping(signals(), "quad", **overrides["quad"])
+    not_toml = tmp_path / "map_py.toml"
+    not_toml.write_text(f"{code}\n")
+    with pytest.raises(MappingError, match=f"{not_toml}: not valid TOML"):
+        load_map(str(not_toml))
+    assert not marker.exists()
+
+
+def test_the_map_readers_have_no_way_to_run_code():
+    """The modules that read map files call nothing that executes text or unpickles."""
+    import ast
+    import inspect
+
+    import bridge.fleet
+    import bridge.maps.mapping
+    runs = {"eval", "exec", "compile", "__import__", "import_module", "exec_module", "run_path",
+            "run_module", "loads", "load"}
+    for mod in (bridge.maps.mapping, bridge.fleet):
+        calls = {node.func.attr if isinstance(node.func, ast.Attribute) else node.func.id
+                 for node in ast.walk(ast.parse(inspect.getsource(mod)))
+                 if isinstance(node, ast.Call) and isinstance(node.func, (ast.Name, ast.Attribute))}
+        # tomllib.load is the one reader; nothing else that runs or unpickles text
+        found = {c for c in calls & runs}
+        assert found <= {"load"}, (mod.__name__, found)
+        assert "pickle" not in inspect.getsource(mod) and "runpy" not in inspect.getsource(mod)
