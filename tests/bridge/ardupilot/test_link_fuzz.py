@@ -2,7 +2,9 @@
 servo frames), fuzzed with Hypothesis over real loopback sockets: a bad magic, a wrong length,
 frame_rate 0, "negative" (a uint16: -1 arrives as 65535) or huge, a frame_count that repeats or
 goes back, pulses no servo sends (the pulses are uint16: NaN cannot be sent; 0 is "no pulse",
-1..799 and 2201..65535 us are refused), an HTTP request and random bytes.
+1..799 and 2201..65535 us are refused), an HTTP request and random bytes. UDP has no
+connection, so "a client that connects and never speaks" has no meaning here: a sender that is
+never heard from never opens a session (PX4's TCP port: tests/bridge/px4/test_link_fuzz.py).
 
 Two crafts fly one world, each with its own UDP port and peer thread; craft 0's peer sends the
 bad datagrams before its valid frame. Each example checks that no exception escapes, craft 1
