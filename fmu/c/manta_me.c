@@ -245,15 +245,32 @@ int manta_me_der_index(const manta_instance *m, fmi2ValueReference vr) {
     return (int)(vr - manta_me_info.first_der);
 }
 
+/* A co-simulation master may read the derivatives too (an observer that reads every variable):
+ * those at the current state as the next tick's first RK4 stage sees them: t_n, the inputs it
+ * latches, noise block n + 1 (which that tick draws again). Nothing the tick reads is changed:
+ * the unrated inputs it copies are those the tick latches anyway. */
+static fmi2Status cs_derivative(manta_instance *m, const char *fn, int k, double *value) {
+    const manta_model *md = &manta_model_info;
+    double t = m->s.t0 + (double)m->s.n * md->dt;
+    if (!manta_ensure_initial(m)) return fmi2Error;
+    sync_unrated_inputs(m);
+    manta_fill_noise(m, m->s.n + 1, m->noise);
+    manta_bind_args(m, t, m->noise);
+    m->res[0] = m->me_xdot;
+    if (manta_me_info.xdot(m->arg, m->res, m->iw, m->work, 0) != 0) {
+        manta_log(m, fmi2Error, "logStatusError", "%s: the derivatives at t = %.17g failed to "
+                  "evaluate.", fn, t);
+        return fmi2Error;
+    }
+    *value = m->me_xdot[manta_me_info.xc[k]];
+    return fmi2OK;
+}
+
 fmi2Status manta_me_get_der(manta_instance *m, const char *fn, fmi2ValueReference vr,
                             double *value) {
     int k = manta_me_der_index(m, vr);
     if (k < 0) return manta_unknown_vr(m, fn, vr, "Real"), fmi2Error;
-    if (m->s.kind != MANTA_KIND_ME) {
-        manta_log(m, fmi2Error, "logStatusError", "%s: %s is a model-exchange variable; this "
-                  "instance is co-simulation.", fn, "a state derivative");
-        return fmi2Error;
-    }
+    if (m->s.kind != MANTA_KIND_ME) return cs_derivative(m, fn, k, value);
     if (!ensure_live(m, fn) || !evaluate_xdot(m, fn)) return fmi2Error;
     *value = m->me_xdot[manta_me_info.xc[k]];
     return fmi2OK;

@@ -354,3 +354,36 @@ def test_cli_kinds_and_fmi3_arrays(tmp_path, capsys):
     assert main(["fmu", "export", str(model), "-o", str(out), "--dt", "0.01",
                  "--kinds", "cs,xx"]) == 1
     assert "kinds" in capsys.readouterr().err
+
+
+def test_cs_master_reads_the_derivatives_at_the_current_state(ball_fmu):
+    """A co-simulation master that reads every variable (the bridge's FmuStepper, observers) gets
+    the derivatives at the current state, as the next tick's first stage sees them: the ball's
+    der(position) is its velocity V0 - g t e_z and der(velocity) is -g e_z, after each step."""
+    from fmpy import extract, instantiate_fmu
+    md = read_model_description(str(ball_fmu))
+    fmi3 = md.fmiVersion.startswith("3")
+    refs = {v.name: v.valueReference for v in md.modelVariables}
+    der_p, der_v = ("der(ball.position)", "der(ball.velocity)") if fmi3 else (
+        [f"der(ball.position[{i}])" for i in (1, 2, 3)],
+        [f"der(ball.velocity[{i}])" for i in (1, 2, 3)])
+    inst = instantiate_fmu(extract(str(ball_fmu)), md, fmi_type="CoSimulation")
+    try:
+        inst.setupExperiment(startTime=0.0) if not fmi3 else None
+        inst.enterInitializationMode()
+        inst.exitInitializationMode()
+        t = 0.0
+        for _ in range(3):
+            if fmi3:
+                p, v = (inst.getFloat64([refs[der_p]], nValues=3),
+                        inst.getFloat64([refs[der_v]], nValues=3))
+            else:
+                p, v = inst.getReal([refs[n] for n in der_p]), inst.getReal([refs[n] for n in der_v])
+            np.testing.assert_allclose(p, np.array(V0) - G * t * np.array([0, 0, 1.0]),
+                                       rtol=0, atol=1e-12)
+            np.testing.assert_allclose(v, [0.0, 0.0, -G], rtol=0, atol=1e-12)
+            inst.doStep(currentCommunicationPoint=t, communicationStepSize=0.1)
+            t += 0.1
+    finally:
+        inst.terminate()
+        inst.freeInstance()
