@@ -1,4 +1,4 @@
-"""Views of a run for people: a 3D recording with Rerun (`pip install 'manta[view]'`).
+"""Views of a run for people: a 3D recording with Rerun (`pip install 'manta-sim[view]'`).
 
     traj.to_rerun("run.rrd", world=world)     # then: rerun run.rrd
 """

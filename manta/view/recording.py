@@ -24,7 +24,7 @@ if TYPE_CHECKING:
     from ..parts.base import Part
     from ..world import World
 
-RERUN_MISSING = ("manta's 3D view needs Rerun: pip install 'manta[view]' (or pip install "
+RERUN_MISSING = ("manta's 3D view needs Rerun: pip install 'manta-sim[view]' (or pip install "
                  "rerun-sdk)")
 TIMELINE = "sim"
 THRUST_SCALE = 0.02      # m of arrow per N of thrust

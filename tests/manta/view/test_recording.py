@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("rerun", reason="pip install 'manta[view]' (or pip install rerun-sdk)")
+pytest.importorskip("rerun", reason="pip install 'manta-sim[view]' (or pip install rerun-sdk)")
 
 from rrd_read import read_rrd, rerun_process  # noqa: E402
 

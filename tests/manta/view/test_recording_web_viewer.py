@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("rerun", reason="pip install 'manta[view]' (or pip install rerun-sdk)")
+pytest.importorskip("rerun", reason="pip install 'manta-sim[view]' (or pip install rerun-sdk)")
 
 from headless_chromium import INSTALL, find_chromium, screenshot  # noqa: E402
 from rrd_read import rerun_process  # noqa: E402
