@@ -69,6 +69,10 @@ MODULES: dict[str, Moved] = {
     "manta.backend": Moved("manta.runtime.backend", "0.2.0", "0.4.0"),
     "manta.batch_kernel": Moved("manta.runtime.batch_kernel", "0.2.0", "0.4.0"),
     "manta.rng": Moved("manta.runtime.rng", "0.2.0", "0.4.0"),
+    # the command line and the campaign (issue 29 item 5)
+    "manta.cli_model": Moved("manta.model_file", "0.3.0", "0.4.0"),
+    "manta.campaign_cli": Moved("manta.cli.campaign", "0.3.0", "0.4.0"),
+    "manta.run_plot": Moved("manta.view.plot", "0.3.0", "0.4.0"),
 }
 
 #: (module, old name) -> where the object lives now. A module listed here as a key's module that
@@ -77,6 +81,21 @@ MODULES: dict[str, Moved] = {
 NAMES: dict[tuple[str, str], Moved] = {
     ("manta.stepping.batch", "_copy_seeds"): Moved("manta.stepping.rules:copy_seeds", "0.2.0",
                                                    "0.4.0"),
+    # runtime (issue 29): every executor in manta.runtime, the step rules named StepEngine
+    ("manta.stepping.rules", "Runtime"): Moved("manta.stepping.rules:StepEngine", "0.3.0",
+                                               "0.4.0"),
+    ("manta.stepping.rules", "RuntimeView"): Moved("manta.stepping.rules:EngineView", "0.3.0",
+                                                   "0.4.0"),
+    ("manta.stepping.compiled", "CRuntime"): Moved("manta.runtime.c_engine:CEngine", "0.3.0",
+                                                   "0.4.0"),
+    ("manta.stepping.compiled", "CBatchRuntime"): Moved("manta.runtime.c_engine:CBatchEngine",
+                                                        "0.3.0", "0.4.0"),
+    ("manta.stepping.sim", "StepKernel"): Moved("manta.runtime.kernel:StepKernel", "0.3.0",
+                                                "0.4.0"),
+    ("manta.stepping.batch", "_MapKernel"): Moved("manta.runtime.kernel:MapKernel", "0.3.0",
+                                                  "0.4.0"),
+    ("manta.runtime.c_step", "component_rates"): Moved("manta.trace.layout:component_rates",
+                                                       "0.3.0", "0.4.0"),
 }
 
 
