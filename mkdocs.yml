@@ -60,5 +60,6 @@ nav:
       - manta.parts and manta.fields: api/parts.md
       - manta.stepping and manta.runtime: api/stepping.md
       - manta.estimation, manta.control, manta.fit: api/estimation.md
+      - manta.campaign: api/campaign.md
       - fmu: api/fmu.md
       - bridge: api/bridge.md

@@ -104,7 +104,7 @@ def _guid(*parts: str) -> str:
 def _version() -> str:
     try:
         from importlib.metadata import version
-        return version("manta")
+        return version("manta-sim")   # the distribution (the import name is manta)
     except Exception:  # pragma: no cover - not installed
         return "0"
 

@@ -30,7 +30,10 @@ class CommandParser(argparse.ArgumentParser):
 def commands() -> tuple[EntryPoint, ...]:
     """The registered subcommands (`manta.commands` entry points), read once per process:
     each is `register(subparsers)`, which adds its parser and sets `func` on it."""
-    return tuple(entry_points(group="manta.commands"))
+    # The same entry point twice is one (the metadata of a checkout installed before the
+    # distribution was renamed manta-sim may linger beside the new one); two that differ still
+    # fail, as argparse's conflicting subparser.
+    return tuple({(ep.name, ep.value): ep for ep in entry_points(group="manta.commands")}.values())
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -15,7 +15,8 @@ def register(sub: Any) -> None:
     """Add `run` to the `manta` command's subparsers (entry point `manta.commands: run`)."""
     run = sub.add_parser("run", help="simulate MODEL.py (defines build() -> World, and its "
                          "inputs or controller): final states, metrics and a plot")
-    run.add_argument("model", help="a Python file defining build() -> World (docs/models.md)")
+    run.add_argument("model", help="a Python file defining build() -> World "
+                     "(`manta docs models`)")
     run.add_argument("--duration", type=float, default=10.0, help="seconds (default 10)")
     run.add_argument("--dt", type=float, default=0.004, help="tick in seconds (default 0.004)")
     run.add_argument("--seed", type=int, default=0)

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -9,10 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from manta import docs
-from manta.cli import main
+from manta.cli import docs, main
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 
 
 def test_a_checkout_lists_every_page_of_docs_and_fmu_readme():
@@ -41,7 +41,7 @@ def test_the_list_gives_each_page_its_title(capsys):
 def test_an_unknown_page_is_one_line_naming_the_pages(capsys):
     assert main(["docs", "sitll"]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("manta docs: no page 'sitll'; the pages are ") and "sitl" in err
+    assert err.startswith("manta docs: no page 'sitll'; the pages are ") and " sitl" in err
     assert err.count("\n") == 1
 
 
@@ -53,9 +53,16 @@ def test_no_pages_at_all_says_to_reinstall(monkeypatch, tmp_path):
 
 @pytest.mark.slow
 def test_a_wheel_carries_the_pages_and_manta_docs_reads_them(tmp_path):
-    """What a `pip install manta-sim` gets: docs/*.md as manta/_docs, fmu/README.md beside fmu."""
+    """What a `pip install manta-sim` gets: docs/*.md as manta/_docs, fmu/README.md beside fmu.
+    Built from a copy of the sources (a build/ folder left in the checkout would leak into it)."""
+    src = tmp_path / "src"
+    for name in ("manta", "fmu", "bridge", "docs"):
+        shutil.copytree(ROOT / name, src / name,
+                        ignore=shutil.ignore_patterns("__pycache__", "*.so", "_docs"))
+    for name in ("setup.py", "pyproject.toml", "README.md"):
+        shutil.copy(ROOT / name, src / name)
     build = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps",
-                            "-q", "-w", str(tmp_path), str(ROOT)],
+                            "-q", "-w", str(tmp_path), str(src)],
                            capture_output=True, text=True)
     assert build.returncode == 0, build.stderr
     wheel, = tmp_path.glob("manta_sim-*.whl")
@@ -65,7 +72,7 @@ def test_a_wheel_carries_the_pages_and_manta_docs_reads_them(tmp_path):
     site = tmp_path / "site"
     zipfile.ZipFile(wheel).extractall(site)
     # Run from elsewhere, the unpacked wheel first on the path: no checkout in sight.
-    code = ("import manta.docs as d, sys; p = d.page('fmu'); q = d.page('sitl');"
+    code = ("import manta.cli.docs as d, sys; p = d.page('fmu'); q = d.page('sitl');"
             "print(p); print(q); sys.stdout.write(q.read_text()[:30])")
     out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
                          text=True, env={**os.environ, "PYTHONPATH": str(site)})

@@ -2,8 +2,9 @@
 
 A wheel carries the repository's docs/*.md as package data (`manta/_docs/`, mapped in setup.py),
 and fmu's page is fmu/README.md (package data of fmu); a checkout (`pip install -e .`) reads them
-where they are, docs/ beside the package. Messages name a page as `manta docs sitl`, an address
-that exists wherever manta is installed (the repository paths docs/... do not after a pip install).
+where they are, docs/ beside the package (entry point `manta.commands: docs`). Messages name a
+page as `manta docs sitl`, an address that exists wherever manta is installed (the repository
+paths docs/... do not after a pip install).
 """
 from __future__ import annotations
 
@@ -11,8 +12,11 @@ import argparse
 import re
 import sys
 from pathlib import Path
+from typing import Any
 
-_HERE = Path(__file__).resolve().parent
+from .errors import CommandError
+
+_HERE = Path(__file__).resolve().parents[1]     # the manta package
 #: Where the pages are: a wheel's package data first, then a checkout's docs/ folder.
 PLACES = (_HERE / "_docs", _HERE.parent / "docs")
 #: A page that is one snippet line (`--8<-- "fmu/README.md"`, as the site includes it) is the file
@@ -20,7 +24,7 @@ PLACES = (_HERE / "_docs", _HERE.parent / "docs")
 _SNIPPET = re.compile(r'\A--8<--\s+"([^"]+)"\s*\Z')
 
 
-class DocsError(LookupError):
+class DocsError(CommandError, LookupError):
     """A page that is not there (the message names the pages that are)."""
 
 
@@ -30,7 +34,7 @@ def pages() -> dict[str, Path]:
         found = sorted(place.glob("*.md"))
         if found:
             return {p.stem: _resolve(p) for p in found}
-    raise DocsError(f"manta docs: no pages in {' or '.join(str(p) for p in PLACES)}; this "
+    raise DocsError(f"no pages in {' or '.join(str(p) for p in PLACES)}; this "
                     f"manta was installed without its docs: reinstall it "
                     f"(pip install --force-reinstall manta-sim)")
 
@@ -45,9 +49,9 @@ def page(name: str) -> Path:
     stem = Path(name).stem if name.endswith(".md") else name
     known = pages()
     if stem not in known:
-        raise DocsError(f"manta docs: no page {name!r}; the pages are {', '.join(known)}")
+        raise DocsError(f"no page {name!r}; the pages are {', '.join(known)}")
     if not known[stem].is_file():
-        raise DocsError(f"manta docs: page {stem!r} points to {known[stem]}, which is missing; "
+        raise DocsError(f"page {stem!r} points to {known[stem]}, which is missing; "
                         f"reinstall manta (pip install --force-reinstall manta-sim)")
     return known[stem]
 
@@ -61,21 +65,20 @@ def title(path: Path) -> str:
 
 
 def _docs(args: argparse.Namespace) -> int:
-    try:
-        if args.page is None:
-            for name, path in pages().items():
-                print(f"{name:14s} {path if args.path else title(path)}")
-            print("\nmanta docs PAGE prints one (--path: where its file is)")
-            return 0
-        path = page(args.page)
-    except DocsError as e:
-        print(e, file=sys.stderr)
-        return 2
-    print(path if args.path else path.read_text(encoding="utf-8"), end="\n" if args.path else "")
+    if args.page is None:
+        for name, path in pages().items():
+            print(f"{name:14s} {path if args.path else title(path)}")
+        print("\nmanta docs PAGE prints one (--path: where its file is)")
+        return 0
+    path = page(args.page)
+    if args.path:
+        print(path)
+    else:
+        sys.stdout.write(path.read_text(encoding="utf-8"))
     return 0
 
 
-def register(subparsers) -> argparse.ArgumentParser:
+def register(subparsers: Any) -> argparse.ArgumentParser:
     """Add `docs` to the `manta` command's subparsers (the `manta.commands` entry point)."""
     p = subparsers.add_parser("docs", help="print a documentation page (`manta docs` lists them)",
                               description="The documentation pages installed with manta: "
