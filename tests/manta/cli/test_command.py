@@ -88,3 +88,31 @@ def test_an_install_older_than_the_commands_says_reinstall(capsys, monkeypatch):
     assert main(["run", "x.py"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("manta: the installed metadata") and "pip install -e ." in err
+
+
+def test_an_entry_point_listed_twice_registers_once(monkeypatch):
+    """The old distribution's metadata ("manta", before manta-sim) beside the new one lists
+    `fmu` twice: one subcommand; two entry points that add the same command still conflict."""
+    import argparse
+    from importlib.metadata import EntryPoint
+
+    import pytest
+
+    from manta.cli import command
+    group = "manta.commands"
+    eps = [EntryPoint(n, v, group) for n, v in (("run", "manta.cli.run:register"),
+                                                ("campaign", "manta.cli.campaign:register"),
+                                                ("fmu", "fmu.cli:register"))]
+    monkeypatch.setattr(command, "entry_points", lambda group: eps + eps[2:])
+    command.commands.cache_clear()
+    try:
+        assert [ep.name for ep in command.commands()] == ["run", "campaign", "fmu"]
+        assert "fmu" in command.build_parser().format_help()
+        monkeypatch.setattr(command, "entry_points",
+                            lambda group: eps + [EntryPoint("fmu-again", "fmu.cli:register",
+                                                            group)])
+        command.commands.cache_clear()
+        with pytest.raises(argparse.ArgumentError, match="conflicting subparser: fmu"):
+            command.build_parser()
+    finally:
+        command.commands.cache_clear()
