@@ -298,7 +298,8 @@ class Placer:
                            transform=tuple(float(x) for x in com - hinge)))
             notes = [f"Servo (bandwidth {SERVO['bandwidth']:g} Hz, rate limit "
                      f"{SERVO['rate_limit']:.3g} rad/s, stiffness {SERVO['stiffness']:g} N m/rad:"
-                     f" examples/px4_plane.py's) for Gazebo's joint position PID; its axis "
+                     f" the PX4 plane example's, `manta docs sitl` \"Fixed-wing\") for Gazebo's"
+                     f" joint position PID; its axis "
                      f"through the lift's centre of pressure"]
             if mass > m or moi2 > moi:
                 notes.append(f"the surface carries {mass:g} kg, {moi2:g} kg m^2 (the link's "
