@@ -11,7 +11,7 @@ from ..maps.mapping import write_map_template
 def add_map_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--map", help="TOML map per craft: overrides (imu, mag, gps, actuators), "
                                  "autopilot and port, signal maps (frames, units, forms); "
-                                 "docs/sitl.md")
+                                 "`manta docs sitl`")
     p.add_argument("--write-map", action="store_true", help="write MODEL.map.toml next to the "
                    "model (the guessed signal map, to edit) and exit")
 

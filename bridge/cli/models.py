@@ -32,7 +32,7 @@ def warn_if_no_ground(world, path: Path) -> None:
     if CollisionField not in world.fields:
         print(f"note: {path} has no ground (no CollisionField): while the autopilot boots with the "
               f"motors off the craft free-falls and it will not arm. Add a CollisionField and "
-              f"Colliders (see examples/px4_quadrotor.py).", file=sys.stderr)
+              f"Colliders (`manta docs sitl`, \"A ground to boot on\").", file=sys.stderr)
 
 
 def load_world(path: Path, *, noise: bool = True):

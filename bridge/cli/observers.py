@@ -12,7 +12,7 @@ from ..observers.rerun import RerunFlight
 def add_rerun_arguments(p: argparse.ArgumentParser) -> None:
     """`--rrd FILE` and `--rerun-connect [URL]` for `manta sitl`."""
     p.add_argument("--rrd", default=None, help="record the flight for Rerun's 3D viewer "
-                   "(`rerun FILE` opens it; needs pip install 'manta[view]')")
+                   "(`rerun FILE` opens it; needs pip install 'manta-sim[view]')")
     p.add_argument("--rerun-connect", nargs="?", const="", default=None, metavar="URL",
                    help="stream the flight live to a running Rerun viewer (default: the one "
                         "`rerun` starts on this machine)")

@@ -208,7 +208,7 @@ def map_template(signals: Mapping[str, Signal], smap: SignalMap, *, model: str) 
     found = smap.fields()
     lines = [f"# Signal map for {model}: check every line, then `manta sitl {model} --map <this>`.",
              "# Frames: world ENU | NED (gps_position also WGS84), body FLU | FRD. Units: any pint",
-             "# unit of the field's dimension. See docs/sitl.md, 'Signal maps'.",
+             "# unit of the field's dimension. See `manta docs sitl`, 'Signal maps'.",
              f'craft = "{smap.craft}"', "", "[signals]"]
     for key, kind in FIELDS.items():
         if key in found:

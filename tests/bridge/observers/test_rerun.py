@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("rerun", reason="pip install 'manta[view]' (or pip install rerun-sdk)")
+pytest.importorskip("rerun", reason="pip install 'manta-sim[view]' (or pip install rerun-sdk)")
 
 from peer_process import collect  # noqa: E402
 from rrd_read import read_rrd  # noqa: E402
