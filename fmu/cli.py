@@ -36,6 +36,8 @@ def register(subparsers) -> argparse.ArgumentParser:
     exp.add_argument("--no-cache", action="store_true", help="always recompile the C")
     add_platforms_option(exp)
     add_fmi_option(exp)
+    from .model_exchange import add_kinds_option
+    add_kinds_option(exp)
     exp.set_defaults(func=run_export)
     return fmu
 
@@ -78,7 +80,8 @@ def run_export(args) -> int:
         report = export(world, output, dt=args.dt, model_identifier=args.model_identifier,
                         integrator=args.integrator, seed=args.seed, noise=not args.no_noise,
                         use_cache=not args.no_cache, fmi_version=args.fmi,
-                        platforms=args.platforms)
+                        platforms=args.platforms, kinds=args.kinds,
+                        fmi3_arrays=args.fmi3_arrays)
     except (ExportError, CompileError) as e:
         raise CommandError(str(e), code=1) from e
     print(report.summary())

@@ -21,7 +21,7 @@ from .errors import ExportError
 from .variables import RANGES, VariableTable
 
 CORE_SOURCES = ("manta_instance.c", "manta_values.c", "manta_state.c", "manta_derivatives.c",
-                "manta_core.c")
+                "manta_core.c", "manta_me.c")
 # One thin wrapper per FMI version over the same core (manta_api.h).
 VERSION_SOURCES = {2: "manta_fmi2.c", 3: "manta_fmi3.c"}
 WRAPPER_SOURCES = (VERSION_SOURCES[2],) + CORE_SOURCES  # the FMI 2.0 set (kept for callers)
@@ -84,6 +84,17 @@ def _generate(name: str, prefix: str, functions) -> dict[str, str]:
         raise ExportError(f"casadi cannot generate C for this tick ({e}); every node of the "
                           f"tick must support code generation (no external or callback "
                           f"functions)") from e
+
+
+def generate_c(name: str, prefix: str, functions) -> dict[str, str]:
+    """casadi's C for `functions` (already under their C names) as `name` and its header, as
+    render_tick generates its units: the public form for fmu/model_exchange.py."""
+    return _generate(name, prefix, functions)
+
+
+def c_array(ctype: str, name: str, values, fmt) -> str:
+    """A static const C array (public form, for fmu/model_exchange.py)."""
+    return _c_array(ctype, name, values, fmt)
 
 
 def derivative_functions(outputs: casadi.Function) -> tuple[casadi.Function, casadi.Function]:
