@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("rerun", reason="pip install 'manta[view]' (or pip install rerun-sdk)")
+pytest.importorskip("rerun", reason="pip install 'manta-sim[view]' (or pip install rerun-sdk)")
 
 from headless_chromium import screenshot  # noqa: E402
 from peers import require  # noqa: E402
