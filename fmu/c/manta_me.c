@@ -245,15 +245,29 @@ int manta_me_der_index(const manta_instance *m, fmi2ValueReference vr) {
     return (int)(vr - manta_me_info.first_der);
 }
 
+/* Co-simulation reads der(x) too (fmi2GetReal serves every variable; fmusim samples them all
+ * after initialization): the derivative at the communication point t_n, from the state, the
+ * inputs latched for the last tick, noise block n and the parameters; the ME caches are left
+ * alone. */
+static fmi2Status cs_der(manta_instance *m, const char *fn, int k, double *value) {
+    double t = tick_time(m, m->s.n);
+    if (!manta_ensure_initial(m)) return fmi2Error;
+    manta_bind_args(m, t, m->noise);
+    m->res[0] = m->me_xdot;
+    if (manta_me_info.xdot(m->arg, m->res, m->iw, m->work, 0) != 0) {
+        manta_log(m, fmi2Error, "logStatusError", "%s: the derivatives at t = %.17g failed to "
+                  "evaluate.", fn, t);
+        return fmi2Error;
+    }
+    *value = m->me_xdot[manta_me_info.xc[k]];
+    return fmi2OK;
+}
+
 fmi2Status manta_me_get_der(manta_instance *m, const char *fn, fmi2ValueReference vr,
                             double *value) {
     int k = manta_me_der_index(m, vr);
     if (k < 0) return manta_unknown_vr(m, fn, vr, "Real"), fmi2Error;
-    if (m->s.kind != MANTA_KIND_ME) {
-        manta_log(m, fmi2Error, "logStatusError", "%s: %s is a model-exchange variable; this "
-                  "instance is co-simulation.", fn, "a state derivative");
-        return fmi2Error;
-    }
+    if (m->s.kind != MANTA_KIND_ME) return cs_der(m, fn, k, value);
     if (!ensure_live(m, fn) || !evaluate_xdot(m, fn)) return fmi2Error;
     *value = m->me_xdot[manta_me_info.xc[k]];
     return fmi2OK;

@@ -24,37 +24,52 @@ def _throttles(quad_module):
     return thr
 
 
-def _sim_outputs(quad_module, steps):
+def _sim_outputs(quad_module, steps) -> list[dict[str, float]]:
+    """Sim's outputs after each of `steps` ticks (at t = dt, 2 dt, ...), by component name."""
     import manta
     sim = manta.Sim(quad_module.build(), QUAD_DT, noise=False, parameters="all")
     sim.reset(_throttles(quad_module))
+    rows = []
     for _ in range(steps):
         y = sim.step()
-    return {c: float(v) for s in sim.tick.output.slots
-            for c, v in zip(s.component_names(), np.atleast_1d(y[s.name]))}
+        rows.append({c: float(v) for s in sim.tick.output.slots
+                     for c, v in zip(s.component_names(), np.atleast_1d(y[s.name]))})
+    return rows
 
 
-def _read_csv(path: Path) -> dict[str, float]:
-    """The last row of fmusim's CSV, by column name (FMI 3.0 arrays as name[i])."""
+def _read_csv(path: Path, steps: int) -> list[dict[str, float]]:
+    """fmusim's CSV at t = dt, ..., steps dt, by component name (name[i] for vectors).
+
+    fmusim writes a row at every output interval and, in model exchange, a second row at each
+    time event (the values before and after it): the last row at a time is the one after the
+    event, which is what Sim's step returns."""
     with open(path, newline="") as fh:
         rows = list(csv.reader(fh))
     head = [h.strip().strip('"') for h in rows[0]]
-    last = [float(v) for v in rows[-1]]
-    out: dict[str, float] = {}
-    for name, v in zip(head, last):
-        out[name] = v
+    assert head[0] == "time", head
+    # an FMI 3.0 array is one column, its values space-separated: name[1], ... as FMI 2.0
+    sizes = [len(c.split()) for c in rows[1]]
+    names = [n if k == 1 else f"{n}[{j}]" for n, k in zip(head[1:], sizes[1:])
+             for j in range(1, k + 1)]
+    data = np.array([[float(v) for c in r for v in c.split()] for r in rows[1:]])
+    out = []
+    for i in range(1, steps + 1):
+        at = np.nonzero(np.abs(data[:, 0] - i * QUAD_DT) <= 1e-9)[0]
+        assert at.size, f"no row at t = {i * QUAD_DT} in {path}"
+        out.append(dict(zip(names, data[at[-1], 1:])))
     return out
 
 
-@pytest.fixture(scope="module", params=[2, 3], ids=["fmi2", "fmi3"])
+@pytest.fixture(scope="module", params=[(2, False), (3, False), (3, True)],
+                ids=["fmi2", "fmi3-scalars", "fmi3-arrays"])
 def quad_any(request, tmp_path_factory, quad_module):
     require("fmusim")  # skip before exporting
     import fmu
-    path = tmp_path_factory.mktemp("peer") / f"quad{request.param}.fmu"
-    # scalars in FMI 3.0 too: every tool reads them (fmu/fmi3_scalars.py)
-    fmu.export(quad_module.build(), path, dt=QUAD_DT, fmi_version=request.param,
-               fmi3_arrays=False, platforms=["linux64" if request.param == 2 else
-                                             "x86_64-linux"])
+    version, arrays = request.param
+    path = tmp_path_factory.mktemp("peer") / f"quad{version}.fmu"
+    # fmusim 0.0.39 reads FMI 3.0 both ways (fmu/fmi3_scalars.py): the same values
+    fmu.export(quad_module.build(), path, dt=QUAD_DT, fmi_version=version,
+               fmi3_arrays=arrays, platforms=["linux64" if version == 2 else "x86_64-linux"])
     return path
 
 
@@ -67,17 +82,19 @@ def test_fmusim_runs_both_interfaces_like_sim(quad_any, quad_module, kind, tmp_p
            "--output-interval", repr(QUAD_DT), "--output-file", str(out),
            "--start-value", "noise_enabled", "false"]
     if kind == "me":
-        cmd += ["--solver", "cvode"]
+        cmd += ["--solver", "cvode", "--tolerance", "1e-8"]
     for k, v in _throttles(quad_module).items():
         cmd += ["--start-value", k, repr(v)]
     proc = subprocess.run(cmd + [str(quad_any)], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
-    got, want = _read_csv(out), _sim_outputs(quad_module, steps)
-    names = [n for n in want if n in got]
-    assert len(names) == len(want), (sorted(want), sorted(got))
-    atol = 1e-9 if kind == "cs" else 1e-3  # ME: fmusim's CVode at its default tolerance
-    for n in names:
-        assert abs(got[n] - want[n]) <= atol + 1e-9 * abs(want[n]), (n, got[n], want[n])
+    got, want = _read_csv(out, steps), _sim_outputs(quad_module, steps)
+    assert sorted(got[0]) == sorted(want[0])
+    # CS runs Sim's own tick: rounding only. ME: CVode at rtol 1e-8 against Sim's RK4 at
+    # dt = 4 ms; measured worst 5.1e-7 (the 10 Hz GPS position at 0.4 s), fmusim 0.0.39
+    atol = 1e-12 if kind == "cs" else 1e-6
+    for i, (g, w) in enumerate(zip(got, want)):
+        for n in w:
+            assert abs(g[n] - w[n]) <= atol + 1e-12 * abs(w[n]), ((i + 1) * QUAD_DT, n, g[n], w[n])
 
 
 @pytest.mark.parametrize("kind", ["cs", "me"])
@@ -88,5 +105,9 @@ def test_compliance_checker_accepts_both_interfaces(quad_fmu, kind, tmp_path):
                           capture_output=True, text=True, timeout=300)
     text = proc.stdout + proc.stderr
     assert proc.returncode == 0, text[-3000:]
-    errors = re.findall(r"(\d+)\s+Error\(s\)", text)
-    assert errors and all(int(e) == 0 for e in errors), text[-3000:]
+    for what in ("Error", "Warning"):
+        counts = re.findall(rf"(\d+)\s+{what}\(s\)", text)
+        assert counts and all(int(c) == 0 for c in counts), text[-3000:]
+    with open(tmp_path / "out.csv", newline="") as fh:
+        rows = list(csv.reader(fh))
+    assert len(rows) > 1 and float(rows[-1][0]) == pytest.approx(1.0), rows[-1:]

@@ -354,3 +354,25 @@ def test_cli_kinds_and_fmi3_arrays(tmp_path, capsys):
     assert main(["fmu", "export", str(model), "-o", str(out), "--dt", "0.01",
                  "--kinds", "cs,xx"]) == 1
     assert "kinds" in capsys.readouterr().err
+
+
+def test_cs_instance_reads_derivatives_at_the_communication_point(ball_fmu, ctypes_host):
+    """fmi2GetReal serves every variable in co-simulation too, der(x) included (fmusim samples
+    them all after initialization): the free fall's derivatives at t = 0 and after one step."""
+    md = read_model_description(str(ball_fmu))
+    if md.fmiVersion != "2.0":
+        pytest.skip("FMI 3.0: the same core (manta_me.c cs_der)")
+    folder = ctypes_host.unzip(str(ball_fmu))
+    h, d = ctypes_host.FMU(folder), ctypes_host.Description(folder)
+    c = h.instantiate()
+    assert h.start(c) == ctypes_host.OK
+    der = [d.vr(f"der({n})") for n in POS + [p.replace("position", "velocity") for p in POS]]
+    st, v = h.get_reals(c, der)
+    assert st == ctypes_host.OK, h.messages
+    np.testing.assert_allclose(v, [*V0, 0.0, 0.0, -G], rtol=0, atol=1e-12)
+    assert h.do_step(c, 0.0, 0.01) == ctypes_host.OK
+    st, v = h.get_reals(c, der)
+    assert st == ctypes_host.OK, h.messages
+    np.testing.assert_allclose(v, [V0[0], V0[1], V0[2] - G * 0.01, 0.0, 0.0, -G],
+                               rtol=0, atol=1e-12)
+    h.lib.fmi2FreeInstance(c)

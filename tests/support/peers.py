@@ -128,11 +128,15 @@ PEERS: dict[str, Peer] = {p.name: p for p in (
     Peer("fmucheck", "the FMU Compliance Checker", "MANTA_FMUCHECK",
          ("fmuCheck.linux64", "fmuCheck"),
          "in a checkout of github.com/modelica-tools/FMUComplianceChecker, `cmake -S . -B "
-         "build && cmake --build build --target install` (../install/fmuCheck.linux64)"),
+         "build && cmake --build build --target install` (install/fmuCheck.linux64; offline, "
+         "first clone github.com/modelon-community/fmi-library at tag 2.0.3 into FMIL/ and set "
+         "CMakeLists.txt's fmil GIT_REPOSITORY/GIT_TAG to DOWNLOAD_COMMAND \"\")"),
     Peer("fmusim", "Reference-FMUs' fmusim", "MANTA_FMUSIM", ("fmusim",),
-         "in a checkout of github.com/modelica/Reference-FMUs, its build/build_*.py "
-         "x86_64-linux scripts (cvode, libxml2, zlib), then `cmake -S . -B build/fmi3 "
-         "-DFMI_VERSION=3 -DWITH_FMUSIM=ON && cmake --build build/fmi3`"),
+         "in a checkout of github.com/modelica/Reference-FMUs at tag v0.0.39, `apt-get install "
+         "libsundials-dev libxml2-dev libminizip-dev zlib1g-dev`, fmusim/CMakeLists.txt "
+         "pointed at them (docs/sitl.md, the peers table), then `cmake -S fmusim -B "
+         "build/fmusim -DCMAKE_BUILD_TYPE=Release '-DFMUSIM_VERSION=\"0.0.39\"' && cmake "
+         "--build build/fmusim` (build/fmusim/fmusim)"),
     Peer("wine", "wine64", "MANTA_WINE", ("wine64",),
          "`apt-get install wine64` (as root; bash .ci/run does it in CI)",
          known=("/usr/lib/wine/wine64",)),
