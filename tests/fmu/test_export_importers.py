@@ -24,10 +24,12 @@ def _throttles(quad_module):
     return thr
 
 
-def _sim_outputs(quad_module, steps) -> list[dict[str, float]]:
-    """Sim's outputs after each of `steps` ticks (at t = dt, 2 dt, ...), by component name."""
+def _sim_outputs(quad_module, steps, seed) -> list[dict[str, float]]:
+    """Sim's outputs after each of `steps` ticks (at t = dt, 2 dt, ...), by component name;
+    noise off when `seed` is None."""
     import manta
-    sim = manta.Sim(quad_module.build(), QUAD_DT, noise=False, parameters="all")
+    sim = manta.Sim(quad_module.build(), QUAD_DT, noise=seed is not None, seed=seed,
+                    parameters="all")
     sim.reset(_throttles(quad_module))
     rows = []
     for _ in range(steps):
@@ -37,12 +39,19 @@ def _sim_outputs(quad_module, steps) -> list[dict[str, float]]:
     return rows
 
 
-def _read_csv(path: Path, steps: int) -> list[dict[str, float]]:
-    """fmusim's CSV at t = dt, ..., steps dt, by component name (name[i] for vectors).
+def _rated(quad_module) -> set[str]:
+    """The output components published at a rate (held between their events)."""
+    import manta
+    sim = manta.Sim(quad_module.build(), QUAD_DT, noise=False)
+    return {c for s in sim.tick.output.slots if s.rate for c in s.component_names()}
 
-    fmusim writes a row at every output interval and, in model exchange, a second row at each
-    time event (the values before and after it): the last row at a time is the one after the
-    event, which is what Sim's step returns."""
+
+def _read_csv(path: Path, steps: int) -> list[tuple[dict[str, float], dict[str, float]]]:
+    """fmusim's CSV at t = dt, ..., steps dt, by component name (name[i] for vectors): the
+    first and the last row at each time.
+
+    fmusim writes a row at every output interval and, in model exchange, two at a time event:
+    the values before it (the left limit) and after it. Co-simulation has one row a time."""
     with open(path, newline="") as fh:
         rows = list(csv.reader(fh))
     head = [h.strip().strip('"') for h in rows[0]]
@@ -56,7 +65,7 @@ def _read_csv(path: Path, steps: int) -> list[dict[str, float]]:
     for i in range(1, steps + 1):
         at = np.nonzero(np.abs(data[:, 0] - i * QUAD_DT) <= 1e-9)[0]
         assert at.size, f"no row at t = {i * QUAD_DT} in {path}"
-        out.append(dict(zip(names, data[at[-1], 1:])))
+        out.append((dict(zip(names, data[at[0], 1:])), dict(zip(names, data[at[-1], 1:]))))
     return out
 
 
@@ -73,28 +82,62 @@ def quad_any(request, tmp_path_factory, quad_module):
     return path
 
 
-@pytest.mark.parametrize("kind", ["cs", "me"])
-def test_fmusim_runs_both_interfaces_like_sim(quad_any, quad_module, kind, tmp_path):
+def _fmusim(quad_any, quad_module, kind, seed, tmp_path, steps=100):
+    """fmusim's run of the FMU (noise off when `seed` is None) and Sim's, row by row."""
     exe = str(require("fmusim"))
-    steps = 100
     out = tmp_path / "out.csv"
     cmd = [exe, "--interface-type", kind, "--stop-time", repr(steps * QUAD_DT),
-           "--output-interval", repr(QUAD_DT), "--output-file", str(out),
-           "--start-value", "noise_enabled", "false"]
+           "--output-interval", repr(QUAD_DT), "--output-file", str(out)]
+    cmd += (["--start-value", "noise_enabled", "false"] if seed is None else
+            ["--start-value", "noise_seed", str(seed)])
     if kind == "me":
-        cmd += ["--solver", "cvode", "--tolerance", "1e-8"]
+        cmd += ["--solver", "cvode", "--tolerance", "1e-10"]
     for k, v in _throttles(quad_module).items():
         cmd += ["--start-value", k, repr(v)]
     proc = subprocess.run(cmd + [str(quad_any)], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
-    got, want = _read_csv(out, steps), _sim_outputs(quad_module, steps)
-    assert sorted(got[0]) == sorted(want[0])
-    # CS runs Sim's own tick: rounding only. ME: CVode at rtol 1e-8 against Sim's RK4 at
-    # dt = 4 ms; measured worst 5.1e-7 (the 10 Hz GPS position at 0.4 s), fmusim 0.0.39
-    atol = 1e-12 if kind == "cs" else 1e-6
-    for i, (g, w) in enumerate(zip(got, want)):
-        for n in w:
-            assert abs(g[n] - w[n]) <= atol + 1e-12 * abs(w[n]), ((i + 1) * QUAD_DT, n, g[n], w[n])
+    got, want = _read_csv(out, steps), _sim_outputs(quad_module, steps, seed)
+    assert sorted(got[0][0]) == sorted(want[0])
+    return got, want
+
+
+# CS runs Sim's own tick: rounding only. ME: CVode at rtol 1e-10 against Sim's RK4 at dt = 4 ms
+# over 0.4 s; measured worst 2.9e-9 noise off, 3.3e-8 noise on (a time event every tick, each
+# restarting CVode), fmusim 0.0.39
+ATOL = {"cs": 1e-12, "me": 1e-7}
+
+
+@pytest.mark.parametrize("seed", [None, 7], ids=["noise-off", "noise-on"])
+@pytest.mark.parametrize("kind", ["cs", "me"])
+def test_fmusim_runs_both_interfaces_like_sim(quad_any, quad_module, kind, seed, tmp_path):
+    got, want = _fmusim(quad_any, quad_module, kind, seed, tmp_path)
+    rated = _rated(quad_module)
+    assert rated
+    # Sim's y at t_n+1 is the ME left limit for the continuous outputs and the value published
+    # at the event for the rated ones. With noise on, the continuous outputs are not compared
+    # here: see test_fmusim_me_noisy_continuous_outputs_are_sims.
+    names = rated if (kind == "me" and seed is not None) else set(want[0])
+    worst = 0.0
+    for i, ((left, right), w) in enumerate(zip(got, want)):
+        for n in sorted(names):
+            g = right[n] if n in rated else left[n]
+            worst = max(worst, abs(g - w[n]))
+            assert abs(g - w[n]) <= ATOL[kind] + 1e-12 * abs(w[n]), ((i + 1) * QUAD_DT, n, g, w[n])
+    print(f"fmusim {kind} seed={seed}: worst |fmusim - Sim| = {worst:.3g}")
+
+
+@pytest.mark.xfail(strict=True, reason="manta's ME, noise on: the continuous outputs at a tick "
+                   "time see the IMU biases of tick n and noise block n + 1 before the event, "
+                   "those of n + 1 and block n + 2 after it; Sim's y at t_n+1 has the biases "
+                   "of n + 1 with block n + 1 (measured 7e-5 m/s^2 on quad.imu.accel[1] at "
+                   "t = dt): fmu/c/manta_me.c's event order, an open issue")
+def test_fmusim_me_noisy_continuous_outputs_are_sims(quad_any, quad_module, tmp_path):
+    got, want = _fmusim(quad_any, quad_module, "me", 7, tmp_path)
+    rated = _rated(quad_module)
+    for i, ((left, right), w) in enumerate(zip(got, want)):
+        for n in sorted(set(w) - rated):
+            assert min(abs(left[n] - w[n]), abs(right[n] - w[n])) <= ATOL["me"], (
+                (i + 1) * QUAD_DT, n, left[n], right[n], w[n])
 
 
 @pytest.mark.parametrize("kind", ["cs", "me"])
