@@ -250,8 +250,7 @@ int manta_me_der_index(const manta_instance *m, fmi2ValueReference vr) {
  * latches, noise block n + 1 (which that tick draws again). Nothing the tick reads is changed:
  * the unrated inputs it copies are those the tick latches anyway. */
 static fmi2Status cs_derivative(manta_instance *m, const char *fn, int k, double *value) {
-    const manta_model *md = &manta_model_info;
-    double t = m->s.t0 + (double)m->s.n * md->dt;
+    double t = tick_time(m, m->s.n);
     if (!manta_ensure_initial(m)) return fmi2Error;
     sync_unrated_inputs(m);
     manta_fill_noise(m, m->s.n + 1, m->noise);
