@@ -9,7 +9,7 @@ they are FMI 3.0's own form; `fmi3_arrays=False` (`--no-fmi3-arrays`) writes sca
 """
 from __future__ import annotations
 
-from .variables import NOISE_ENABLED, NOISE_SEED, TIME, ArrayVariable, VariableTable
+from .variables import ArrayVariable, VariableTable, fmi3_trailing
 
 
 def scalar_variables(table: VariableTable) -> tuple[ArrayVariable, ...]:
@@ -23,14 +23,7 @@ def scalar_variables(table: VariableTable) -> tuple[ArrayVariable, ...]:
         out.append(ArrayVariable(v.name, v.vr, "Float64", v.causality, v.variability, v.initial,
                                  start, size=1, unit=v.unit, description=v.description,
                                  range=v.range, index=v.index))
-    seed, enabled = table[NOISE_SEED], table[NOISE_ENABLED]
-    out.append(ArrayVariable(NOISE_SEED, seed.vr, "Int32", "parameter", "fixed", "exact",
-                             (int(seed.start or 0),), description=seed.description))
-    out.append(ArrayVariable(NOISE_ENABLED, enabled.vr, "Boolean", "parameter", "fixed",
-                             "exact", (bool(enabled.start),), description=enabled.description))
-    out.append(ArrayVariable(TIME, enabled.vr + 1, "Float64", "independent", "continuous",
-                             None, None, unit="s", description="simulation time"))
-    return tuple(out)
+    return (*out, *fmi3_trailing(table))
 
 
 def add_arrays_option(parser) -> None:

@@ -174,14 +174,19 @@ def fmi3_variables(tick, table: VariableTable) -> tuple[ArrayVariable, ...]:
                                      unit=slot.unit or "",
                                      description=_description(slot, None, prefix, rng),
                                      range=rng, index=slot.offset))
+    return (*out, *fmi3_trailing(table))
+
+
+def fmi3_trailing(table: VariableTable) -> tuple[ArrayVariable, ...]:
+    """The FMI 3.0 variables after the slots, in both forms (arrays and scalars): noise_seed,
+    noise_enabled and the independent variable `time`."""
     seed, enabled = table[NOISE_SEED], table[NOISE_ENABLED]
-    out.append(ArrayVariable(NOISE_SEED, seed.vr, "Int32", "parameter", "fixed", "exact",
-                             (int(seed.start or 0),), description=seed.description))
-    out.append(ArrayVariable(NOISE_ENABLED, enabled.vr, "Boolean", "parameter", "fixed",
-                             "exact", (bool(enabled.start),), description=enabled.description))
-    out.append(ArrayVariable(TIME, enabled.vr + 1, "Float64", "independent", "continuous",
-                             None, None, unit="s", description="simulation time"))
-    return tuple(out)
+    return (ArrayVariable(NOISE_SEED, seed.vr, "Int32", "parameter", "fixed", "exact",
+                          (int(seed.start or 0),), description=seed.description),
+            ArrayVariable(NOISE_ENABLED, enabled.vr, "Boolean", "parameter", "fixed",
+                          "exact", (bool(enabled.start),), description=enabled.description),
+            ArrayVariable(TIME, enabled.vr + 1, "Float64", "independent", "continuous",
+                          None, None, unit="s", description="simulation time"))
 
 
 def _description(slot, k: int | None, prefix: str, rng: str) -> str:
