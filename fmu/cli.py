@@ -10,6 +10,8 @@ import math
 import sys
 from pathlib import Path
 
+from manta.cli.command import DEFAULT_DT
+
 from .errors import CompileError, ExportError
 
 
@@ -26,8 +28,8 @@ def register(subparsers) -> argparse.ArgumentParser:
     exp.add_argument("model", type=Path, help="a Python file defining build() -> World")
     exp.add_argument("-o", "--output", type=Path, default=None,
                      help="the .fmu to write (default: MODEL's name with .fmu)")
-    exp.add_argument("--dt", type=float, default=0.004,
-                     help="the FMU's fixed step in seconds (default 0.004, as `manta run`)")
+    exp.add_argument("--dt", type=float, default=DEFAULT_DT,
+                     help=f"the FMU's fixed step in seconds (default {DEFAULT_DT}, as `manta run`)")
     exp.add_argument("--model-identifier", default=None,
                      help="C identifier of the FMU (default: the output file's stem)")
     exp.add_argument("--integrator", default="rk4", choices=("rk4", "euler"))

@@ -12,6 +12,7 @@ import warnings
 from pathlib import Path
 from typing import Any
 
+from .command import DEFAULT_DT
 from .errors import user_errors
 
 
@@ -24,7 +25,8 @@ def register(sub: Any) -> None:
                    "dispersions, metrics, inputs)")
     p.add_argument("--runs", type=int, default=1000, help="number of runs (default 1000)")
     p.add_argument("--duration", type=float, default=10.0, help="seconds per run (default 10)")
-    p.add_argument("--dt", type=float, default=0.004, help="tick in seconds (default 0.004)")
+    p.add_argument("--dt", type=float, default=DEFAULT_DT,
+                   help=f"tick in seconds (default {DEFAULT_DT})")
     p.add_argument("--seed", type=int, default=0, help="run k uses noise stream seed + k")
     p.add_argument("--scheduler", default=None, help="a Dask scheduler address "
                    "(tcp://host:8786); default: a local cluster of worker processes")

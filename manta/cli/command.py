@@ -15,6 +15,9 @@ from .errors import CommandError
 #: manta's own subcommands: an install whose metadata lacks them predates them (reinstall)
 OWN_COMMANDS = ("run", "campaign")
 
+#: the tick every subcommand defaults `--dt` to (run, campaign, fmu export)
+DEFAULT_DT = 0.004
+
 
 class CommandParser(argparse.ArgumentParser):
     """A parser that names itself in its defaults (`command_prog`: `manta fmu export`), and so

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from .command import DEFAULT_DT
 from .errors import CommandError, user_errors
 
 
@@ -19,7 +20,8 @@ def register(sub: Any) -> None:
     run.add_argument("model", help="a Python file defining build() -> World "
                      "(`manta docs models`)")
     run.add_argument("--duration", type=float, default=10.0, help="seconds (default 10)")
-    run.add_argument("--dt", type=float, default=0.004, help="tick in seconds (default 0.004)")
+    run.add_argument("--dt", type=float, default=DEFAULT_DT,
+                     help=f"tick in seconds (default {DEFAULT_DT})")
     run.add_argument("--seed", type=int, default=0)
     from ..runtime.backend import choices as backends   # the one registry of backend names
     run.add_argument("--backend", choices=backends(), default="auto",
