@@ -342,13 +342,14 @@ class Rotation(metaclass=_RotationMeta):
     `Rotation[CraftFrame, WorldFrame](q).apply(v_craft)` gives the vector in WorldFrame.
     """
 
-    __slots__ = ("q", "_R")
+    __slots__ = ("q", "_R", "_inverse")
     from_frame: type[Frame] | None = None
     to_frame: type[Frame] | None = None
 
     def __init__(self, q: Any) -> None:
         self.q = q if isinstance(q, (ca.SX, ca.MX)) else ca.SX(np.asarray(q, float).reshape(4, 1))
         self._R = None
+        self._inverse: Rotation | None = None
 
     @classmethod
     def identity(cls) -> "Rotation":
@@ -368,8 +369,15 @@ class Rotation(metaclass=_RotationMeta):
         return Vec3[self.to_frame](ca.mtimes(self.matrix(), v.sx))
 
     def inverse(self) -> "Rotation":
-        q = self.q
-        return Rotation[self.to_frame, self.from_frame](ca.vertcat(q[0], -q[1], -q[2], -q[3]))
+        """The inverse rotation, made once per rotation: every part of a craft reads its
+        attitude's inverse (`to_craft`), and one shared matrix is a smaller trace (28
+        rotation matrices of the plane's attitude were built and merged again by cse)."""
+        if self._inverse is None:
+            q = self.q
+            self._inverse = Rotation[self.to_frame, self.from_frame](
+                ca.vertcat(q[0], -q[1], -q[2], -q[3]))
+            self._inverse._inverse = self
+        return self._inverse
 
     def __matmul__(self, other: "Rotation") -> "Rotation":
         """(self @ other) applies other first: other: A->B, self: B->C gives A->C."""

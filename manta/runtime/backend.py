@@ -14,22 +14,35 @@ returns the function itself (the VM), so nothing else degrades.
 """
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import importlib.machinery
+import json
 import importlib.util
 import os
 import shutil
 import subprocess
+import sys
 import sysconfig
 import tempfile
+import threading
+import time
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
+from typing import Any, Iterator
 
 import casadi as ca
 import numpy as np
+
+# generating C is the build's (c_build.py runs alone in a background build, so it holds them)
+# (re-exported: fmu/, the batch kernel and the EKF's kernels name generate_c and renamed here)
+from . import c_build
+from .c_build import compile_to
+from .c_build import generate_c as generate_c
+from .c_build import renamed as renamed
 
 
 class Evaluator:
@@ -107,25 +120,47 @@ def no_compiler_reason() -> str:
     return "no C compiler found (no cc or gcc on PATH): install gcc or set CC"
 
 
-def generate_c(fn: ca.Function, name: str) -> str:
-    """The C source of `fn` (and its dependencies) as one self-contained file."""
-    with tempfile.TemporaryDirectory() as tmp:
-        cg = ca.CodeGenerator(f"{name}.c", {"with_header": False, "casadi_real": "double"})
-        cg.add(fn)
-        cg.generate(tmp + os.sep)
-        return (Path(tmp) / f"{name}.c").read_text()
+def library_path(src: str, name: str, flags: tuple[str, ...], cc: str) -> Path:
+    """Where `compile_shared` caches the library of `src` built by `cc` with `flags`: the
+    compiler is part of the key, so after CC changes nothing the old one built is reused."""
+    digest = hashlib.sha256("\0".join((src, " ".join(flags), compiler_identity(cc))).encode()
+                            ).hexdigest()[:20]
+    return cache_dir() / f"{name}_{digest}.so"
 
 
-def renamed(fn: ca.Function, name: str) -> ca.Function:
-    """`fn` under the C name `name`, with dense inputs and outputs of the same names and the same
-    arithmetic: how Sim's C runtime and the FMU name the tick's functions in generated C."""
-    if fn.is_a("SXFunction"):
-        args = [ca.SX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
-    else:
-        args = [ca.MX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
-    outs = [ca.densify(o) for o in fn.call(args)]
-    return ca.Function(name, args, outs, [fn.name_in(i) for i in range(fn.n_in())],
-                       [fn.name_out(i) for i in range(fn.n_out())])
+#: a build that has run this long (s) prints a line to stderr, and another when it is done
+BUILD_NOTICE_S = 1.0
+
+
+@contextlib.contextmanager
+def building(what: str) -> Iterator[None]:
+    """Around a build the user waits for: after BUILD_NOTICE_S a line `manta: building
+    <what> ...` on stderr, and `manta: built <what> in N s` when it is done (nothing for a
+    build that is quicker)."""
+    start = time.perf_counter()
+    shown = threading.Event()
+
+    def notice() -> None:
+        shown.set()
+        print(f"manta: building {what} (the first time only: it is cached) ...",
+              file=sys.stderr, flush=True)
+    timer = threading.Timer(BUILD_NOTICE_S, notice)
+    timer.daemon = True
+    timer.start()
+    try:
+        yield
+    finally:
+        timer.cancel()
+        if shown.is_set():
+            print(f"manta: built {what} in {time.perf_counter() - start:.1f} s",
+                  file=sys.stderr, flush=True)
+
+
+def compile_failed(name: str, cmd: list[str], status: int, stderr: str, fallback: str) -> None:
+    """The warning of a failed build: the command, its status and what it said."""
+    said = stderr.strip()[:400] or "it printed nothing"
+    warnings.warn(f"manta: compiling {name} failed: `{' '.join(cmd[:2])} ...` exited with "
+                  f"status {status} ({said}); using {fallback}", RuntimeWarning, stacklevel=4)
 
 
 def compile_shared(src: str, name: str, *,
@@ -137,26 +172,27 @@ def compile_shared(src: str, name: str, *,
         warnings.warn(f"manta: {no_compiler_reason()}; using {fallback}", RuntimeWarning,
                       stacklevel=3)
         return None
-    # the compiler is part of the key: after CC changes, nothing the old one built is reused
-    digest = hashlib.sha256("\0".join((src, " ".join(flags), compiler_identity(cc))).encode()
-                            ).hexdigest()[:20]
-    so = cache_dir() / f"{name}_{digest}.so"
+    so = library_path(src, name, flags, cc)
     if so.exists():
         return so
-    with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp:
-        c_file = Path(tmp) / f"{name}.c"
-        c_file.write_text(src)
-        out = Path(tmp) / so.name
-        cmd = [cc, *flags, "-shared", "-fPIC", "-o", str(out), str(c_file), "-lm"]
-        proc = subprocess.run(cmd, capture_output=True, text=True)
-        if proc.returncode != 0:
-            said = proc.stderr.strip()[:400] or "it printed nothing"
-            warnings.warn(f"manta: compiling {name} failed: `{' '.join(cmd[:2])} ...` exited with "
-                          f"status {proc.returncode} ({said}); using {fallback}", RuntimeWarning,
-                          stacklevel=3)
-            return None
-        os.replace(out, so)  # atomic: concurrent builders never see a half-written library
+    with building(name):
+        status, stderr = compile_to(src, so, [cc, *flags])
+    if status != 0:
+        compile_failed(name, [cc, *flags], status, stderr, fallback)
+        return None
     return so
+
+
+def spawn_build(job: dict[str, Any]) -> subprocess.Popen[bytes]:
+    """`job` (`c_build.run_job`'s) run by a detached process: its own session (a Ctrl-C of the
+    user's script does not stop it), alive after this Python exits, writing each library
+    with an atomic rename. The job travels as a JSON file of the cache folder."""
+    fd, path = tempfile.mkstemp(prefix="manta_job_", suffix=".json", dir=cache_dir())
+    with os.fdopen(fd, "w") as f:
+        json.dump(job, f)
+    return subprocess.Popen([sys.executable, "-P", c_build.__file__, path],
+                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
 
 
 #: headers an extension's source may include by name; spliced in, so the cache key covers them
@@ -170,19 +206,29 @@ def _spliced(src: str) -> str:
     return src
 
 
+def extension_job(module: str, source: Path) -> tuple[str | None, Path, tuple[str, ...]]:
+    """What building the CPython extension `module` takes: (its source, None where Python's
+    headers or a compiler are missing; the library `compile_shared` caches it as; the flags)."""
+    include = Path(sysconfig.get_paths()["include"])
+    flags = ("-O2", f"-I{include}", f"-I{np.get_include()}",
+             f"-DMANTA_NUMPY_BUILT_WITH=\"{np.__version__}\"")
+    cc = compiler()
+    if cc is None or not (include / "Python.h").is_file():
+        return None, cache_dir() / f"{module.lstrip('_')}_unbuildable.so", flags
+    src = _spliced(source.read_text())
+    return src, library_path(src, module.lstrip("_"), flags, cc), flags
+
+
 @functools.lru_cache(maxsize=8)
 def python_extension(module: str, source: Path, *, fallback: str) -> ModuleType | None:
     """The CPython extension `module` (its one C file `source`, `PyInit_<module>`), built once
     per Python and numpy version and cached like every build; None where Python's headers or
     a compiler are missing or the build fails (compile_shared's warning names `fallback`, what
     the caller does instead)."""
-    include = Path(sysconfig.get_paths()["include"])
-    if compiler() is None or not (include / "Python.h").is_file():
+    src, _, flags = extension_job(module, source)
+    if src is None:
         return None
-    flags = ("-O2", f"-I{include}", f"-I{np.get_include()}",
-             f"-DMANTA_NUMPY_BUILT_WITH=\"{np.__version__}\"")
-    so = compile_shared(_spliced(source.read_text()), module.lstrip("_"), flags=flags,
-                        fallback=fallback)
+    so = compile_shared(src, module.lstrip("_"), flags=flags, fallback=fallback)
     if so is None:
         return None
     loader = importlib.machinery.ExtensionFileLoader(module, str(so))

@@ -1,13 +1,15 @@
 """The runtime's step rules as generated C: one C call per Python step (`Sim.step`,
 `Sim.advance`) and a C loop for `Sim.run`.
 
-`build(tick, sigma=..., w_rate=...)` writes one C file per tick: a model table (sizes, dt, the
-distinct rates, the runs of input and output components of one rate, the noise sigmas and the
-rate each noise channel is read at), casadi's C of the tick's step (and, where it is
-straight-line code, the same lines as one inlinable function, `tick_body`), manta's noise
-generator (`csrc/manta_rng.h`), the rate schedule (`csrc/manta_schedule.h`) and the
-model-independent rules (`csrc/manta_runtime.c`). It is compiled once and cached by its source
-hash (casadi's part by the graph's hash, so a second process does not generate it again).
+`build(tick, sigma=..., w_rate=...)` writes one C file per tick (`c_build.assemble`): a model
+table (sizes, dt, the distinct rates, the runs of input and output components of one rate, the
+noise sigmas and the rate each noise channel is read at), casadi's C of the tick's step (where
+it is straight-line code, only its helpers and the same lines as one inlinable function,
+`tick_body`), manta's noise generator (`csrc/manta_rng.h`), the rate schedule
+(`csrc/manta_schedule.h`) and the model-independent rules (`csrc/manta_runtime.c`). It is
+compiled once and cached under a hash of what it is made from (`library`), so a cached runtime
+is loaded without generating its C. `start_build` is the same build in a detached process
+(`Sim(world)` on a cold cache steps on casadi's VM meanwhile, `manta.runtime.factory.first_engine`).
 `CKernel` holds one copy's named buffers and the C state over them, and the `_manta_fastcall`
 stepper (`fastcall`, csrc/manta_fastcall.c) that calls it without ctypes where it builds;
 `manta.runtime.c_engine.CEngine` is the `StepEngine` whose `advance` and `run_ticks` are those
@@ -20,8 +22,10 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import hashlib
 import os
-import re
+import subprocess
+import time
 import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable
@@ -30,8 +34,10 @@ import casadi as ca
 import numpy as np
 
 from .. import _deprecated as deprecated
-from .backend import (cache_dir, compile_shared, compiler, generate_c, python_extension,
-                      renamed)
+from . import c_build, rng
+from .backend import (building, cache_dir, compile_failed, compiler, compiler_identity,
+                      extension_job, generate_c, python_extension, renamed, spawn_build)
+from .c_build import tick_body
 from .kernel import NoiseFill
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -43,16 +49,6 @@ _CSRC = Path(__file__).resolve().parent / "csrc"
 # faster for one copy's tick; -O3's vectorisation pairs independent operations of the tick, each
 # lane rounding as the scalar would: 4-6 % faster)
 _FLAGS = ("-O3", "-ffp-contract=off", "-fno-math-errno")
-# casadi's C exports its helpers (casadi_sq, ...): in a shared library every call to them is
-# then an interposable call through the PLT, never inlined (38 calls per quadrotor tick).
-# Hidden, they inline. The math headers come first so libm's functions stay default.
-_HIDDEN = ("#include <math.h>\n#include <stdint.h>\n#include <string.h>\n"
-           "#pragma GCC visibility push(hidden)\n", "#pragma GCC visibility pop\n")
-# The tick is one long block of dependent arithmetic: GCC's scheduling before register
-# allocation (off by default on x86) overlaps its chains, 10-15 % faster measured; it reorders
-# instructions, never what they compute.
-_SCHEDULED = ("#if defined(__GNUC__) && !defined(__clang__)\n"
-              "__attribute__((optimize(\"schedule-insns\", \"sched-pressure\")))\n#endif\n")
 _BUFFERS = ("x", "x_next", "u", "u_applied", "w", "p", "y", "held", "fresh")
 
 
@@ -113,11 +109,11 @@ def _c_runs(name: str, runs: list[tuple[int, int, int]]) -> str:
             f"static const int {name}[{max(len(runs), 1)}][3] = {{{rows}}};\n")
 
 
-def model_table(tick: Tick, fn: ca.Function, sigma: np.ndarray,
-                w_rate: np.ndarray | None = None) -> str:
+def model_table(tick: Tick, sigma: np.ndarray, w_rate: np.ndarray | None = None) -> str:
     """The RT_* constants of `tick` with the noise channels' per-tick `sigma` and the rates
     of the ticks that read each channel (`w_rate`, manta.stepping.noise.noise_rates; None or
-    0: every tick), which csrc/manta_runtime.c reads."""
+    0: every tick), which csrc/manta_runtime.c reads; all but the work sizes of casadi's call
+    (`c_build.work_sizes`, from the step itself)."""
     s = tick.sizes
     u_rate, y_rate = tick.inputs.component_rates(), tick.output.component_rates()
     w_rate = np.zeros(s["w"]) if w_rate is None else np.asarray(w_rate, dtype=float)
@@ -126,8 +122,7 @@ def model_table(tick: Tick, fn: ca.Function, sigma: np.ndarray,
                for sl in tick.output.slots]
     w_ix = [rates.index(float(r)) if r > 0 else -1 for r in w_rate]
     defs = {"RT_NX": s["x"], "RT_NU": s["u"], "RT_NW": s["w"], "RT_NP": s["p"], "RT_NY": s["y"],
-            "RT_DT": _hex(tick.dt), "RT_SZ_ARG": fn.sz_arg(), "RT_SZ_RES": fn.sz_res(),
-            "RT_SZ_IW": fn.sz_iw(), "RT_SZ_W": fn.sz_w(),
+            "RT_DT": _hex(tick.dt),
             "RT_N_RATED_INPUTS": int(np.any(u_rate > 0)),
             "RT_N_RATED_OUTPUTS": int(np.any(y_rate > 0)),
             "RT_N_OUT_SLOTS": len(slot_ix), "RT_N_RATES": len(rates),
@@ -143,62 +138,41 @@ def model_table(tick: Tick, fn: ca.Function, sigma: np.ndarray,
             + f"static const int RT_W_RATE_INDEX[{max(len(w_ix), 1)}] = {{{w_rows}}};\n")
 
 
-# casadi's generated C of a function without calls: one body of `aNN=...;` lines reading
-# `arg[i]? arg[i][j] : 0` and writing `if (res[i]!=0) res[i][j]=...;`
-_BODY = re.compile(r"static int casadi_f0\(.*?\) \{\n(.*?)\n  return 0;\n\}", re.S)
-_ARG = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0")
-_RES = re.compile(r"if \(res\[(\d+)\]!=0\) res\[\1\]\[(\d+)\]=")
-_PLAIN = re.compile(r"^  (casadi_real [a\d, ]+|(a\d+|R\d\[\d+\])=[^;{}]*);$")
+_RUNTIME_C = ("manta_rng.h", "manta_schedule.h", "manta_runtime.c")
 
 
-_STORE = re.compile(r"^  (R\d\[\d+\])=(.*);$")
-
-
-def tick_body(src: str, name: str = "rt_tick_body") -> str | None:
-    """casadi's C of a step without calls (`src`, from `generate_c`) as one static inline
-    function `name(A0 .. A4, R0, R1)` of restrict pointers (t, x, u, w, p; x_next, y): the
-    same lines in the same order, so the same arithmetic, but visible to the compiler as a
-    whole (no pointer table, no null test per number). It returns the finite check of what it
-    wrote: the sum of r - r over every result r, 0 exactly when all are finite (r - r is +0
-    for a finite r, NaN for an infinite or NaN one), summed as each result is stored, from
-    its register. None where the body is not such plain code (calls to other casadi functions,
-    work vectors): the caller keeps casadi's call."""
-    m = _BODY.search(src)
-    if m is None or re.search(r"casadi_f[1-9]", src):
-        return None
-    lines = [_RES.sub(r"R\1[\2]=", _ARG.sub(r"A\1[\2]", ln)) for ln in m.group(1).splitlines()]
-    if not all(_PLAIN.match(ln) for ln in lines) or re.search(r"\b(arg|res|iw|w|chk)\b",
-                                                              "\n".join(lines)):
-        return None
-    lines = [_STORE.sub(r"  \1=\2; chk+=\1-\1;", ln) for ln in lines]
-    ins = ", ".join(f"const double *restrict A{k}" for k in range(5))
-    return (f"#define RT_TICK_BODY 1\n{_SCHEDULED}static inline double {name}({ins}, "
-            f"double *restrict R0, double *restrict R1) {{\n  double chk = 0.0;\n"
-            + "\n".join(lines) + "\n  return chk;\n}\n")
-
-
-def _tick_c(tick: Tick, fn: ca.Function) -> str:
-    """casadi's C of the renamed step, cached by the graph's hash (generating it takes
-    seconds for a large tick)."""
-    path = cache_dir() / f"rt_tick_{tick.graph_hash()}.c"
-    if path.exists():
-        return path.read_text()
-    src = generate_c(fn, "rt_tick_step")
-    tmp = path.with_suffix(f".{os.getpid()}.tmp")
-    tmp.write_text(src)
-    tmp.replace(path)
-    return src
+def _csrc() -> list[str]:
+    return [(_CSRC / name).read_text() for name in _RUNTIME_C]
 
 
 def source(tick: Tick, *, sigma: np.ndarray, w_rate: np.ndarray | None = None) -> str:
-    """The whole C runtime of `tick`, one compilation unit."""
+    """The whole C runtime of `tick`, one compilation unit (`c_build.assemble`)."""
     fn = renamed(tick.step, "rt_tick_step")
-    casadi_c = _tick_c(tick, fn)
-    return "\n".join([model_table(tick, fn, sigma, w_rate), _HIDDEN[0] + casadi_c + _HIDDEN[1],
-                      tick_body(casadi_c) or "",
-                      (_CSRC / "manta_rng.h").read_text(),
-                      (_CSRC / "manta_schedule.h").read_text(),
-                      (_CSRC / "manta_runtime.c").read_text()])
+    casadi_c = generate_c(fn, "rt_tick_step")
+    return c_build.assemble(model_table(tick, sigma, w_rate) + c_build.work_sizes(fn), casadi_c,
+                            tick_body(casadi_c), _csrc())
+
+
+def library(tick: Tick, *, sigma: np.ndarray, w_rate: np.ndarray | None = None) -> Path | None:
+    """Where the compiled C runtime of `tick` is cached (None without a compiler). The name is
+    a hash of everything its C is made from, so a library is found without generating its
+    C: the step's graph (`Tick.graph_hash`: every constant, parameter default and structure of
+    the model), the model table (sizes, dt, rates, noise sigmas), the runtime's C files, the
+    generator's code (this module, c_build.py, casadi's version, the `tick_body` in use), the
+    flags and the compiler's identity. A changed model is a new name, never a stale build."""
+    cc = compiler()
+    if cc is None:
+        return None
+    body = tick_body.__code__
+    h = hashlib.sha256()
+    for part in (tick.graph_hash(), model_table(tick, sigma, w_rate), *_csrc(),
+                 Path(__file__).read_text(), Path(c_build.__file__).read_text(), ca.__version__,
+                 f"{tick_body.__module__}.{tick_body.__qualname__}", body.co_code.hex(),
+                 " ".join(_FLAGS),
+                 compiler_identity(cc)):
+        h.update(part.encode())
+        h.update(b"\0")
+    return cache_dir() / f"manta_rt_{h.hexdigest()[:24]}.so"
 
 
 @functools.lru_cache(maxsize=64)
@@ -206,21 +180,123 @@ def _load(so: str) -> CTick:
     return CTick(ctypes.CDLL(so))
 
 
-def build(tick: Tick, *, sigma: np.ndarray, w_rate: np.ndarray | None = None) -> CTick | None:
-    """The compiled C runtime of `tick` (noise channels scaled by `sigma`, channel j drawn only
-    for the ticks of rate `w_rate[j]` where that is > 0), or None (with compile_shared's
-    warning) where there is no C compiler or the build fails."""
-    if compiler() is None:
-        return None
-    so = compile_shared(source(tick, sigma=sigma, w_rate=w_rate), "manta_rt", flags=_FLAGS)
-    if so is None:
-        return None
+def _loaded(so: Path) -> CTick | None:
     try:
         return _load(str(so))
     except OSError as e:   # a library that does not load, or whose state layout disagrees
         warnings.warn(f"manta: the C runtime did not load ({e}); using the casadi VM",
-                      RuntimeWarning, stacklevel=2)
+                      RuntimeWarning, stacklevel=3)
         return None
+
+
+def build(tick: Tick, *, sigma: np.ndarray, w_rate: np.ndarray | None = None) -> CTick | None:
+    """The compiled C runtime of `tick` (noise channels scaled by `sigma`, channel j drawn only
+    for the ticks of rate `w_rate[j]` where that is > 0), built here and now where it is not
+    cached (`backend.building` prints a line when that takes over a second), or None (with a
+    warning) where there is no C compiler or the build fails."""
+    so = library(tick, sigma=sigma, w_rate=w_rate)
+    if so is None:
+        return None
+    if not so.exists():
+        cc = str(compiler())
+        with building(f"the C runtime of the tick ({_describe(tick)})"):
+            rc, err = c_build.compile_to(source(tick, sigma=sigma, w_rate=w_rate), so,
+                                         [cc, *_FLAGS])
+        if rc:
+            compile_failed("the C runtime", [cc, *_FLAGS], rc, err, "the casadi VM")
+            return None
+    return _loaded(so)
+
+
+def _describe(tick: Tick) -> str:
+    s = tick.sizes
+    return f"{s['x']} states, {s['y']} outputs, gcc {' '.join(_FLAGS[:1])}"
+
+
+#: a build lock older than this (s) is a crashed builder's: it is taken over
+_STALE_LOCK_S = 900.0
+
+
+class PendingBuild:
+    """The C runtime of a tick being built by a detached process (`start_build`): `done()`
+    without waiting, `result(timeout)` the loaded runtime (None, with a warning, where the
+    build failed). The process goes on when its parent exits, and what it builds is cached
+    for the next `Sim(world)`. One build per library: its lock file (`<library>.lock`, made
+    exclusively, removed by the builder when it ends) makes every other Sim of the same tick,
+    in this process or another, wait for that build (`proc` None) instead of starting its own."""
+
+    def __init__(self, so: Path, proc: subprocess.Popen[bytes] | None = None) -> None:
+        self.so, self.proc = so, proc
+        self.lock, self.log = so.with_suffix(".lock"), so.with_suffix(".log")
+
+    def done(self) -> bool:
+        if self.so.exists():
+            return True
+        if self.proc is not None:
+            return self.proc.poll() is not None
+        return not self.lock.exists()
+
+    def result(self, timeout: float | None = None) -> CTick | None:
+        """The built runtime, waiting up to `timeout` s (None: until it is built); raises
+        subprocess.TimeoutExpired after `timeout`."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while not self.done():
+            if deadline is not None and time.monotonic() >= deadline:
+                raise subprocess.TimeoutExpired("the C runtime's background build", timeout or 0)
+            time.sleep(0.02)
+        if self.so.exists():
+            return _loaded(self.so)
+        said = self.log.read_text().strip() if self.log.exists() else "it wrote no log"
+        warnings.warn(f"manta: the background build of the C runtime failed ({said[:600]}); "
+                      f"staying on the casadi VM", RuntimeWarning, stacklevel=3)
+        return None
+
+
+def _take_lock(lock: Path) -> bool:
+    """Make `lock` exclusively (True), or find another builder's (False); a stale one (its
+    builder crashed) is taken over."""
+    for _ in range(2):
+        try:
+            os.close(os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+            return True
+        except FileExistsError:
+            try:
+                if time.time() - lock.stat().st_mtime < _STALE_LOCK_S:
+                    return False
+                lock.unlink()
+            except FileNotFoundError:
+                pass
+    return False
+
+
+def start_build(tick: Tick, *, sigma: np.ndarray, w_rate: np.ndarray | None = None
+                ) -> CTick | PendingBuild | None:
+    """The C runtime of `tick` if it is cached (loaded at once), else a `PendingBuild`: a
+    detached process (`c_build.py`) that generates its C, compiles it with the
+    `_manta_fastcall` extension and the noise generator's library (those not built yet) and
+    caches them (or the build already under way for the same library). None without a C
+    compiler. Only the cache key and the serialisation of the step are computed here."""
+    so = library(tick, sigma=sigma, w_rate=w_rate)
+    if so is None:
+        return None
+    if so.exists():
+        return _loaded(so)
+    pending = PendingBuild(so)
+    if not _take_lock(pending.lock):
+        return pending
+    pending.log.unlink(missing_ok=True)
+    cc = str(compiler())
+    libraries = [job for job in [rng.fill_job()] if job and not Path(job["so"]).exists()]
+    src, ext, flags = extension_job("_manta_fastcall", _CSRC / "manta_fastcall.c")
+    if src is not None and not ext.exists():
+        libraries.append({"src": src, "so": str(ext), "cmd": [cc, *flags]})
+    pending.proc = spawn_build({
+        "libraries": libraries, "log": str(pending.log), "lock": str(pending.lock),
+        "tick": {"step": tick.serialized_step(), "table": model_table(tick, sigma, w_rate),
+                 "csrc": _csrc(), "so": str(so), "cmd": [cc, *_FLAGS]}})
+    if libraries and Path(libraries[0]["so"]).name.startswith("manta_rng_"):
+        rng.building(pending.proc)   # the VM's noise: numpy's, the same bits, until it is built
+    return pending
 
 
 @functools.lru_cache(maxsize=1)
@@ -238,14 +314,24 @@ class CKernel(NoiseFill):
     `user`, the published outputs `held` and the per-slot fresh mask, all bound into one
     `RtState`; with `fast`, the `_manta_fastcall` stepper over them where it builds."""
 
-    def __init__(self, ctick: CTick, tick: Tick, *, fast: bool = True) -> None:
+    def __init__(self, ctick: CTick, tick: Tick, *, fast: bool = True,
+                 buffers: dict[str, np.ndarray] | None = None) -> None:
         s = tick.sizes
         self.ctick = ctick
         self.t, self.check = np.zeros(1), np.zeros(1)
-        self.x, self.x_next = np.zeros(s["x"]), np.zeros(s["x"])
-        self.user, self.u = np.zeros(s["u"]), np.zeros(s["u"])
-        self.w, self.p = np.zeros(s["w"]), np.zeros(s["p"])
-        self.y, self.held = np.zeros(s["y"]), np.zeros(s["y"])
+        # `buffers`: arrays to step in place of new ones (x, user, u, w, p, held: an engine's
+        # whose views a user may hold, `factory.swap_in`), each float64, C-contiguous, its size
+        own = {k: np.zeros(s[size]) for k, size in (("x", "x"), ("user", "u"), ("u", "u"),
+                                                    ("w", "w"), ("p", "p"), ("held", "y"))}
+        for k, a in (buffers or {}).items():
+            if a.dtype != np.float64 or not a.flags.c_contiguous or a.shape != own[k].shape:
+                raise ValueError(f"CKernel: buffer {k!r} must be C-contiguous float64 of shape "
+                                 f"{own[k].shape}, got {a.dtype} {a.shape}")
+            own[k] = a
+        self.x, self.x_next = own["x"], np.zeros(s["x"])
+        self.user, self.u = own["user"], own["u"]
+        self.w, self.p = own["w"], own["p"]
+        self.y, self.held = np.zeros(s["y"]), own["held"]
         self.fresh = np.ones(len(tick.output.slots), dtype=np.uint8)
         arrays = (self.x, self.x_next, self.user, self.u, self.w, self.p, self.y, self.held,
                   self.fresh)

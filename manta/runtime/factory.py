@@ -12,6 +12,7 @@ without a compiler.
 """
 from __future__ import annotations
 
+import os
 import warnings
 from typing import TYPE_CHECKING, Callable
 
@@ -23,12 +24,12 @@ from . import backend as backends
 from . import batch_kernel, c_step
 from .backend import Evaluator, checked_step, select
 from .c_engine import CBatchEngine, CEngine
-from .kernel import MapKernel, StepKernel
+from .kernel import MapKernel, PlainStepKernel, StepKernel
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..trace.tick import Tick
 
-__all__ = ["step_engine"]
+__all__ = ["first_engine", "step_engine", "swap_in"]
 
 
 def step_engine(tick: Tick, *, backend: str = "auto", who: str = "Sim",
@@ -75,6 +76,42 @@ def _one_copy(tick: Tick, name: str, *, who: str, seed: int, noise: bool) -> Ste
                         who=who, seed=seed, noise=noise, initial_outputs=_outputs_of(tick))
     engine.backend = name
     return engine
+
+
+def first_engine(tick: Tick, *, backend: str = "auto", who: str = "Sim", seed: int = 0,
+                 noise: bool = True) -> tuple[StepEngine, c_step.PendingBuild | None]:
+    """One copy's engine without waiting for a compiler: `step_engine`'s, except that on
+    backend "auto" (not forced to "c" by $MANTA_BACKEND) with the tick's C runtime not yet
+    cached it is casadi's VM engine, with the `c_step.PendingBuild` of the C runtime building
+    in a detached process. `swap_in` moves the VM engine's state onto the C runtime once it
+    is built: the two step bit for bit alike, so where the swap happens changes no number."""
+    name = backends.resolve(backend, who=who)
+    forced = os.environ.get("MANTA_BACKEND", "").strip()
+    if backend != "auto" or name != "c" or forced:
+        return _one_copy(tick, name, who=who, seed=seed, noise=noise), None
+    got = c_step.start_build(tick, sigma=tick.noise.component_sigmas(), w_rate=noise_rates(tick))
+    if isinstance(got, c_step.CTick):
+        return CEngine(tick, kernel=c_step.CKernel(got, tick), who=who, seed=seed, noise=noise,
+                       initial_outputs=_outputs_of(tick)), None
+    engine = StepEngine(tick, kernel=PlainStepKernel(tick.step), who=who, seed=seed,
+                        noise=noise, initial_outputs=_outputs_of(tick))
+    engine.backend = "vm"
+    return engine, got
+
+
+def swap_in(engine: StepEngine, ctick: c_step.CTick) -> CEngine:
+    """A `CEngine` of `ctick` that goes on where the one-copy `engine` is: over the same state,
+    input, parameter, noise and output arrays (so the live views `sim.u`, `sim.y`,
+    `sim.state_vector` a user holds stay live), with its tick counter, t0, seed, noise switch,
+    applied inputs and fresh set."""
+    tick, k = engine.tick, engine.kernel
+    applied = k.u if k.u is not engine.u else k.u.copy()   # the C latches into its own array
+    kernel = c_step.CKernel(ctick, tick, buffers={"x": k.x, "user": engine.u, "u": applied,
+                                                  "w": k.w, "p": k.p, "held": engine.held})
+    c = CEngine(tick, kernel=kernel, who=engine.who, seed=engine.seed,
+                noise=engine.noise_enabled, initial_outputs=_outputs_of(tick))
+    c.n, c.t0, c.fresh = engine.n, engine.t0, engine.fresh
+    return c
 
 
 def _fallback(name: str) -> str:

@@ -83,6 +83,29 @@ class StepKernel(NoiseFill):
         self.x[:] = self.x_next
 
 
+class PlainStepKernel(NoiseFill):
+    """One copy's step `tick.step` itself on an `Evaluator`, with the finite check summed in
+    numpy after it (as `c_step.CKernel` does): the VM kernel that needs no checked function
+    built (`checked_step` is a second pass over a large graph: 0.7 s of a cold plane's
+    `Sim`), for a VM engine that steps only until its C runtime is built
+    (`manta.runtime.factory.first_engine`). The same numbers as `StepKernel`'s."""
+
+    def __init__(self, fn: ca.Function) -> None:
+        self.ev = ev = Evaluator(fn)
+        self.t, self.x, self.u, self.w, self.p = ev.args
+        self.x_next, self.y = ev.res
+        self.check = np.zeros(1)
+        self._step = ev.evaluate
+        self.evaluate: Callable[[], None] = self.__call__
+
+    def __call__(self) -> None:
+        self._step()
+        self.check[0] = self.x_next.sum() + self.y.sum() + self.u.sum()
+
+    def commit(self, ok: np.ndarray | None) -> None:
+        self.x[:] = self.x_next
+
+
 class MapKernel(NoiseFill):
     """The checked step mapped over N copies with casadi's `Function.map` on `backend` ("vm",
     or "c": the map compiled), via `Evaluator`. Arrays are (N, n) C-order: row i is copy i

@@ -39,6 +39,8 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import math
+import subprocess
 from pathlib import Path
 from typing import Any
 
@@ -106,7 +108,7 @@ def normals_blocks(seed: int, first_block: int, n_blocks: int, n_channels: int, 
                    sigma: np.ndarray | None = None) -> np.ndarray:
     """(n_blocks, n_channels) standard normals for consecutive blocks (vectorised run loops),
     each channel scaled by `sigma` if given (in the same pass: the same product as after)."""
-    fill = _c_fill()
+    fill = _c_fill(wait=False)   # a cold cache: numpy (the same bits) until it is built
     if fill is not None:
         seeds = as_int64_seeds([seed])
         return _fill_c(fill, seeds, first_block, n_blocks, n_channels,
@@ -128,23 +130,62 @@ def normals_blocks_numpy(seed: int, first_block: int, n_blocks: int, n_channels:
 _CSRC = Path(__file__).resolve().parent / "csrc"
 
 
-@functools.lru_cache(maxsize=1)
-def _c_fill():
-    """ctypes handle of manta_rng_fill, compiled once and cached; None without a compiler."""
-    from .backend import compile_shared, compiler
-    if compiler() is None:
+_FLAGS = ("-O2", "-ffp-contract=off")
+#: the loaded manta_rng_fill (None: not yet; False: it cannot be built here)
+_fill: Any = None
+#: the detached build of the library, where one was started and may still run
+_building: subprocess.Popen[bytes] | None = None
+
+
+def fill_job() -> dict[str, Any] | None:
+    """What building manta_rng_fill takes: {"src", "so" (the library `compile_shared` caches
+    it as), "cmd" (the compiler and flags)}; None without a C compiler."""
+    from .backend import compiler, library_path
+    cc = compiler()
+    if cc is None:
         return None
     header = (_CSRC / "manta_rng.h").read_text()
     body = (_CSRC / "manta_rng_fill.c").read_text().replace('#include "manta_rng.h"', header)
-    so = compile_shared(body, "manta_rng", flags=("-O2", "-ffp-contract=off"),
-                        fallback="the numpy generator")
-    if so is None:
+    return {"src": body, "so": str(library_path(body, "manta_rng", _FLAGS, cc)),
+            "cmd": [cc, *_FLAGS]}
+
+
+def building(proc: subprocess.Popen[bytes]) -> None:
+    """Note that `proc` (a detached build, `c_step.start_build`) builds manta_rng_fill."""
+    global _building
+    _building = proc
+
+
+def _c_fill(wait: bool = True) -> Any:
+    """ctypes handle of manta_rng_fill, compiled once and cached; None without a compiler.
+    While a detached build of it runs (`building`), None unless `wait` (the numpy generator
+    meanwhile: the same numbers, bit for bit); with `wait=False` and no build running, one
+    is started."""
+    global _fill
+    if _fill is not None:
+        return _fill or None
+    job = fill_job()
+    if job is None:
         return None
-    lib = ctypes.CDLL(str(so))
+    if not Path(job["so"]).exists():
+        if _building is None and not wait:
+            from .backend import spawn_build
+            building(spawn_build({"libraries": [job]}))
+        if _building is not None:
+            if not wait and _building.poll() is None:
+                return None
+            _building.wait()
+    from .backend import compile_shared
+    built = compile_shared(job["src"], "manta_rng", flags=_FLAGS, fallback="the numpy generator")
+    if built is None:
+        _fill = False
+        return None
+    lib = ctypes.CDLL(str(built))
     fn = lib.manta_rng_fill
     fn.restype = None
     fn.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_uint64, ctypes.c_int, ctypes.c_int,
                    ctypes.c_void_p, ctypes.c_void_p]
+    _fill = fn
     return fn
 
 
@@ -202,6 +243,13 @@ def _u(bits: np.ndarray) -> np.ndarray:
     return ((bits >> np.uint64(11)).astype(np.float64) + 0.5) * _INV_2_53
 
 
+def _libm_log(a: np.ndarray) -> np.ndarray:
+    """log of each number by the C library's `log` (Python's math.log), the function the C
+    generator calls: numpy's own log may round the last digit otherwise. Only the rare
+    ziggurat tail draws take a log, so a Python loop costs nothing."""
+    return np.array([math.log(v) for v in a.tolist()], dtype=float)
+
+
 def _box_muller(key: np.ndarray, n: np.ndarray) -> np.ndarray:
     """Normal numbers `n` of the streams with `key` (broadcasting): the ziggurat of the module
     docstring, vectorised; the rare slow draws are resolved attempt by attempt."""
@@ -231,8 +279,8 @@ def _box_muller(key: np.ndarray, n: np.ndarray) -> np.ndarray:
             ok = np.zeros(todo.size, dtype=bool)
             tail = i == 0
             if tail.any():
-                x = -np.log(u1[tail]) / _ZIG_R
-                y = -np.log(u2[tail])
+                x = -_libm_log(u1[tail]) / _ZIG_R
+                y = -_libm_log(u2[tail])
                 acc = y + y > x * x
                 val = np.where(u[tail] < 0, -(_ZIG_R + x), _ZIG_R + x)
                 out[todo[tail][acc]] = val[acc]

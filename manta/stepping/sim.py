@@ -10,6 +10,8 @@ trajectory in place; on the VM Sim evaluates the checked step on one copy's buff
 from __future__ import annotations
 
 import inspect
+import subprocess
+import time
 from typing import TYPE_CHECKING, Any, Callable, ClassVar, Iterable, Mapping
 
 import casadi as ca
@@ -18,7 +20,7 @@ import numpy as np
 from .. import _deprecated as deprecated
 from ..runtime.backend import Evaluator, resolve, select
 from ..runtime.c_engine import CEngine
-from ..runtime.factory import step_engine
+from ..runtime.factory import first_engine, swap_in
 from .batch import BatchSim
 from .rules import EngineView, steps_for
 from .trajectory import Trajectory
@@ -44,7 +46,11 @@ class Sim(EngineView):
     `backend="auto"` (default) runs the tick as generated C where a C compiler exists (built
     once, cached by the graph's hash) and on casadi's VM without one (with a warning for
     "c"); `$MANTA_BACKEND` overrides what "auto" means (the names:
-    `manta.runtime.backend.BACKENDS`).
+    `manta.runtime.backend.BACKENDS`). On a cold cache "auto" does not wait for the
+    compiler: it steps on the VM while a detached process builds the C runtime, and swaps to
+    it at the first step after the build is done (bit for bit the same numbers;
+    `sim.wait_build()` waits for it). `backend="c"` waits for the build, with a line on
+    stderr when it takes over a second.
 
     `batch=N` returns a `manta.stepping.batch.BatchSim` of N copies instead (copy i is
     `Sim(world, dt, seed=seed + i)`), which also takes `nonfinite` ("raise", or "mark": freeze
@@ -73,14 +79,65 @@ class Sim(EngineView):
     def __init__(self, world: World, dt: float, *, integrator: str = "rk4", seed: int | None = None,
                  noise: bool = True, backend: str = "auto", parameters: Any = (),
                  batch: None = None) -> None:
-        backend = resolve(backend)
+        asked, backend = backend, resolve(backend)
         self.tick = world.compile(dt, integrator=integrator, parameters=parameters)
         self.world, self.dt, self.backend = world, self.tick.dt, backend
-        self.runtime = step_engine(self.tick, backend=backend, who="Sim",
-                                   seed=0 if seed is None else int(seed), noise=noise)
+        # "auto" on a cold cache: the VM until the C runtime's background build is in
+        self.runtime, self._build = first_engine(self.tick, backend=asked, who="Sim",
+                                                 seed=0 if seed is None else int(seed),
+                                                 noise=noise)
         self.kernel = self.runtime.kernel
         self._run_cache: dict[int, Evaluator] = {}
+        self._next_poll = 0.0
+        if self._build is not None:   # step and advance look for the build first, until it is in
+            self.step = self._step_building          # type: ignore[method-assign]
+            self.advance = self._advance_building    # type: ignore[method-assign]
         self.reset()
+
+    @property
+    def building(self) -> bool:
+        """True while the C runtime is being built in the background (`backend="auto"` on a
+        cold cache): the sim steps on casadi's VM until then."""
+        return self._build is not None
+
+    def wait_build(self, timeout: float | None = None) -> bool:
+        """Wait up to `timeout` s (None: as long as it takes) for the C runtime that
+        `backend="auto"` builds in the background on a cold cache, and step on it from now on;
+        True when the sim runs on the C runtime. Without it the swap happens by itself at the
+        first `step`, `advance` or `run` chunk after the build is done; the C runtime steps bit
+        for bit as the VM does, so where it happens changes no number."""
+        if self._build is not None:
+            try:
+                self._build.result(timeout)
+            except subprocess.TimeoutExpired:
+                return False
+            self._swap()
+        return isinstance(self.runtime, CEngine)
+
+    def _poll_build(self) -> None:
+        """Swap to the C runtime if its background build is done (asked every 10 ms at most)."""
+        now = time.monotonic()
+        if now >= self._next_poll:
+            self._next_poll = now + 0.01
+            if self._build is not None and self._build.done():
+                self._swap()
+
+    def _swap(self) -> None:
+        build, self._build = self._build, None
+        del self.step, self.advance   # the class's own again: no look-up on the hot path
+        ctick = build.result() if build is not None else None
+        if ctick is not None:
+            self.runtime = swap_in(self.runtime, ctick)
+            self.kernel = self.runtime.kernel
+
+    def _step_building(self, inputs: Mapping[str, Any] | None = None
+                       ) -> dict[str, np.ndarray]:
+        self._poll_build()
+        return self.runtime.step_dict(inputs)
+
+    def _advance_building(self) -> None:
+        self._poll_build()
+        self.runtime.advance()
 
     @property
     def noise(self) -> Any:
@@ -119,6 +176,8 @@ class Sim(EngineView):
                 done = 0
                 chunk = _C_RUN_CHUNK if isinstance(self.runtime, CEngine) else _RUN_CHUNK
                 while done < n_steps:
+                    if self._build is not None:
+                        self._poll_build()
                     k = min(chunk, n_steps - done)
                     self._run_block(k, rec, done)
                     done += k
@@ -147,7 +206,7 @@ class Sim(EngineView):
                   enumerate(["t", "x", "u", "w", "p"])]
             acc = ca.Function("acc", [sx[1], sx[0], sx[2], sx[3], sx[4]],
                               tick.step(sx[0], sx[1], sx[2], sx[3], sx[4]))
-            ev = Evaluator(select(acc.mapaccum("rollout", k), self.backend,
+            ev = Evaluator(select(acc.mapaccum("rollout", k), self.runtime.backend,
                                   key=f"{tick.graph_hash()}_{k}"))
             self._run_cache[k] = ev
         return ev

@@ -38,6 +38,8 @@ class Tick:
         self.step, self.outputs = step, outputs
         self.state, self.inputs, self.noise, self.params, self.output = (
             state, inputs, noise, params, output)
+        self._graph_hash: tuple[tuple[int, int], str] | None = None
+        self._serialized: tuple[int, str] | None = None
 
     @property
     def sizes(self) -> dict[str, int]:
@@ -45,11 +47,21 @@ class Tick:
                 "p": self.params.size, "y": self.output.size}
 
     def graph_hash(self) -> str:
-        """A stable hash of the step graph and layouts (the compiled-library cache key)."""
-        h = hashlib.sha256()
-        h.update(self.step.serialize().encode())
-        h.update(self.outputs.serialize().encode())
-        return h.hexdigest()[:16]
+        """A stable hash of the step graph and layouts (the compiled-library cache key),
+        computed once (`step` and `outputs` are never replaced)."""
+        key = (id(self.step), id(self.outputs))
+        if self._graph_hash is None or self._graph_hash[0] != key:
+            h = hashlib.sha256()
+            h.update(self.serialized_step().encode())
+            h.update(self.outputs.serialize().encode())
+            self._graph_hash = (key, h.hexdigest()[:16])
+        return self._graph_hash[1]
+
+    def serialized_step(self) -> str:
+        """`step.serialize()`, made once (the cache key and a background build both read it)."""
+        if self._serialized is None or self._serialized[0] != id(self.step):
+            self._serialized = (id(self.step), self.step.serialize())
+        return self._serialized[1]
 
     def __repr__(self) -> str:
         s = self.sizes
