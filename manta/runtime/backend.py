@@ -133,17 +133,17 @@ BUILD_NOTICE_S = 1.0
 
 
 @contextlib.contextmanager
-def building(what: str) -> Iterator[None]:
+def building(what: str, *, cached: bool = True) -> Iterator[None]:
     """Around a build the user waits for: after BUILD_NOTICE_S a line `manta: building
     <what> ...` on stderr, and `manta: built <what> in N s` when it is done (nothing for a
-    build that is quicker)."""
+    build that is quicker). `cached`: what is built is cached (the line says so)."""
     start = time.perf_counter()
     shown = threading.Event()
+    why = " (the first time only: it is cached)" if cached else ""
 
     def notice() -> None:
         shown.set()
-        print(f"manta: building {what} (the first time only: it is cached) ...",
-              file=sys.stderr, flush=True)
+        print(f"manta: building {what}{why} ...", file=sys.stderr, flush=True)
     timer = threading.Timer(BUILD_NOTICE_S, notice)
     timer.daemon = True
     timer.start()

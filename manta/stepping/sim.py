@@ -18,7 +18,7 @@ import casadi as ca
 import numpy as np
 
 from .. import _deprecated as deprecated
-from ..runtime.backend import Evaluator, resolve, select
+from ..runtime.backend import Evaluator, building, resolve, select
 from ..runtime.c_engine import CEngine
 from ..runtime.factory import first_engine, swap_in
 from .batch import BatchSim
@@ -80,7 +80,8 @@ class Sim(EngineView):
                  noise: bool = True, backend: str = "auto", parameters: Any = (),
                  batch: None = None) -> None:
         asked, backend = backend, resolve(backend)
-        self.tick = world.compile(dt, integrator=integrator, parameters=parameters)
+        with building("the tick (tracing the world)", cached=False):
+            self.tick = world.compile(dt, integrator=integrator, parameters=parameters)
         self.world, self.dt, self.backend = world, self.tick.dt, backend
         # "auto" on a cold cache: the VM until the C runtime's background build is in
         self.runtime, self._build = first_engine(self.tick, backend=asked, who="Sim",

@@ -150,6 +150,7 @@ def test_a_long_foreground_build_prints_a_progress_line(cold, monkeypatch, capsy
     assert isinstance(sim.runtime, CEngine)
     err = capsys.readouterr().err
     assert "manta: building the C runtime of the tick" in err and "manta: built the C runtime" in err
+    assert "manta: building the tick (tracing the world) ..." in err   # a long trace says so too
     monkeypatch.setattr(backend, "BUILD_NOTICE_S", 60.0)
     Sim(*_small(mass=2.0), backend="c")
     assert "manta: build" not in capsys.readouterr().err     # quicker than the notice
