@@ -55,7 +55,7 @@ def _library(world: World, dt: float) -> Path:
     return so
 
 
-def test_a_cold_sim_steps_on_the_vm_then_on_c_bit_for_bit_with_its_views_live(cold):
+def test_a_cold_sim_steps_on_the_vm_then_on_c_bit_for_bit_and_the_next_process_loads_it(cold):
     sim = Sim(sampled_world(), DT, seed=5)
     ref = Sim(sampled_world(), DT, seed=5, backend="vm")
     assert type(sim.runtime) is StepEngine and isinstance(sim.runtime.kernel, PlainStepKernel)
@@ -80,26 +80,7 @@ def test_a_cold_sim_steps_on_the_vm_then_on_c_bit_for_bit_with_its_views_live(co
     a, b = sim.run(0.5), ref.run(0.5)
     assert all(np.array_equal(a[name], b[name]) for name in a.keys())
     assert np.array_equal(sim.u_applied, ref.u_applied) and sim.t == ref.t
-
-
-def test_sim_run_swaps_at_a_chunk_once_the_build_is_in(cold):
-    sim = Sim(sampled_world(), DT, seed=2)
-    assert sim.building
-    so = _library(sampled_world(), DT)
-    for _ in range(30000):        # the build is in, the sim has not looked yet
-        if so.exists() and not so.with_suffix(".lock").exists():
-            break
-        time.sleep(0.01)
-    assert so.exists() and type(sim.runtime) is StepEngine and sim.building
-    traj = sim.run(0.2, inputs=throttles(0.7))
-    assert isinstance(sim.runtime, CEngine)
-    ref = Sim(sampled_world(), DT, seed=2, backend="vm").run(0.2, inputs=throttles(0.7))
-    assert all(np.array_equal(traj[name], ref[name]) for name in traj.keys())
-
-
-def test_the_next_process_loads_the_build_without_building(cold):
-    sim = Sim(sampled_world(), DT)
-    assert sim.wait_build()
+    # the next process finds that build (the key is stable across processes) and loads it
     root = Path(__file__).resolve().parents[3]
     paths = [str(root / "tests" / "support"), str(root / "examples")]
     code = (f"import sys; sys.path[:0] = {paths!r}\n"
@@ -111,6 +92,21 @@ def test_the_next_process_loads_the_build_without_building(cold):
                          env={**os.environ, "MANTA_CACHE": str(cold)}, check=True)
     assert out.stdout.split() == ["CEngine", "False"], out.stderr
     assert not list(cold.glob("*.lock")) and not list(cold.glob("manta_job_*"))
+
+
+def test_sim_run_swaps_at_a_chunk_once_the_build_is_in(cold):
+    sim = Sim(*_small(), seed=2)
+    assert sim.building
+    so = _library(*_small())
+    for _ in range(30000):        # the build is in, the sim has not looked yet
+        if so.exists() and not so.with_suffix(".lock").exists():
+            break
+        time.sleep(0.01)
+    assert so.exists() and type(sim.runtime) is StepEngine and sim.building
+    traj = sim.run(0.2)
+    assert isinstance(sim.runtime, CEngine) and not sim.building
+    ref = Sim(*_small(), seed=2, backend="vm").run(0.2)
+    assert all(np.array_equal(traj[name], ref[name]) for name in traj.keys())
 
 
 def test_a_changed_model_never_reuses_a_stale_build(cold):
