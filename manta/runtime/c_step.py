@@ -234,7 +234,10 @@ class PendingBuild:
             return True
         if self.proc is not None:
             return self.proc.poll() is not None
-        return not self.lock.exists()
+        try:   # another process's build: over when its lock is gone (or stale: it crashed)
+            return time.time() - self.lock.stat().st_mtime >= _STALE_LOCK_S
+        except FileNotFoundError:
+            return True
 
     def result(self, timeout: float | None = None) -> CTick | None:
         """The built runtime, waiting up to `timeout` s (None: until it is built); raises

@@ -195,3 +195,18 @@ def test_the_numpy_noise_of_the_first_steps_is_the_c_generator_bit_for_bit():
     assert fill is not None
     a = rng.normals_blocks(123, 7, 5000, 13)      # with ~800 draws through the slow paths
     assert np.array_equal(a, rng.normals_blocks_numpy(123, 7, 5000, 13))
+
+
+def test_one_build_per_library_and_a_crashed_builders_lock_is_taken_over(cold):
+    so = _library(*_small(mass=3.0))
+    lock = so.with_suffix(".lock")
+    lock.touch()
+    os.utime(lock, (1.0, 1.0))            # a builder that died long ago left its lock
+    first = Sim(*_small(mass=3.0), seed=4)
+    second = Sim(*_small(mass=3.0), seed=4)   # the same tick while the first one builds
+    assert first.building and second.building
+    assert first._build is not None and first._build.proc is not None
+    assert second._build is not None and second._build.proc is None   # it waits, no second build
+    assert second.wait_build() and first.wait_build()
+    assert first.runtime.kernel.ctick is second.runtime.kernel.ctick
+    assert not lock.exists()
