@@ -29,7 +29,12 @@ import casadi as ca
 
 # The tick is one long block of dependent arithmetic: GCC's scheduling before register
 # allocation (off by default on x86) overlaps its chains, 10-15 % faster measured; it reorders
-# instructions, never what they compute.
+# instructions, never what they compute. Its cost grows faster than the block: measured
+# (gcc -O3, user CPU), the quadrotor's 2,200-line body 0.71 -> 0.90 s of compiling for 4.5 %
+# faster ticks, the plane's 11,000 lines 5.3 -> 12.5 s for 5 %. Bodies over _SCHEDULE_MAX
+# lines are compiled without it (the C runtime is there 7 s of CPU sooner; a run would need
+# about 80 M plane ticks to win those back).
+_SCHEDULE_MAX = 6000
 _SCHEDULED = ("#if defined(__GNUC__) && !defined(__clang__)\n"
               "__attribute__((optimize(\"schedule-insns\", \"sched-pressure\")))\n#endif\n")
 # casadi's C exports its helpers (casadi_sq, ...): in a shared library every call to them is
@@ -86,7 +91,8 @@ def tick_body(src: str, name: str = "rt_tick_body") -> str | None:
         return None
     lines = [_STORE.sub(r"  \1=\2; chk+=\1-\1;", ln) for ln in lines]
     ins = ", ".join(f"const double *restrict A{k}" for k in range(5))
-    return (f"#define RT_TICK_BODY 1\n{_SCHEDULED}static inline double {name}({ins}, "
+    scheduled = _SCHEDULED if len(lines) <= _SCHEDULE_MAX else ""
+    return (f"#define RT_TICK_BODY 1\n{scheduled}static inline double {name}({ins}, "
             f"double *restrict R0, double *restrict R1) {{\n  double chk = 0.0;\n"
             + "\n".join(lines) + "\n  return chk;\n}\n")
 

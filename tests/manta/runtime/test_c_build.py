@@ -210,3 +210,16 @@ def test_one_build_per_library_and_a_crashed_builders_lock_is_taken_over(cold):
     assert second.wait_build() and first.wait_build()
     assert first.runtime.kernel.ctick is second.runtime.kernel.ctick
     assert not lock.exists()
+
+
+def test_only_a_body_of_moderate_size_asks_gcc_for_its_costly_scheduling():
+    import casadi as ca
+    from manta.runtime import c_build
+    x = ca.SX.sym("x", 2)
+    short = c_build.tick_body(c_build.generate_c(ca.Function("f", [x], [x * 2]), "f"))
+    y = x
+    for _ in range(c_build._SCHEDULE_MAX // 2 + 10):   # two lines (sin, +) a step
+        y = ca.sin(y) + x
+    long = c_build.tick_body(c_build.generate_c(ca.Function("g", [x], [y]), "g"))
+    assert short is not None and "schedule-insns" in short
+    assert long is not None and "schedule-insns" not in long and long.count("\n") > 6000
