@@ -19,6 +19,18 @@ Each row prints the median, min and max over `--repeat` runs of wall seconds, th
 seconds of the process (on a loaded machine wall time is CPU time times the load), and the
 ratio to `trace` of the same runs. Nothing is asserted: the figures depend on the machine and
 its load (`os.getloadavg` is printed).
+
+Measured on 2026-12-25 on the shared 2-core VM at load 12-20 (wall times are CPU times
+multiplied by the load; the CPU column is what an idle machine would wait), 3 runs each:
+
+| | quadrotor (traced controller) | plane |
+|---|---|---|
+| before (main e270001): cold Sim | 14.4-15.4 s (0.15 s CPU + gcc 2.3-2.5 s) | 92 s (1.1 s CPU + gcc 18.5 s) |
+| before: warm Sim | 0.46-0.94 s (0.12-0.19 s CPU) | 3.6 s (0.81 s CPU) |
+| trace alone (the baseline) | 0.35-1.23 s (0.10-0.14 s CPU) | 2.0-5.1 s (0.56-0.63 s CPU) |
+| after: cold Sim, steppable | 0.31-0.95 s (0.15-0.18 s CPU), 1.07-1.35x trace | 2.2-4.3 s (0.60-0.72 s CPU), 1.10-1.13x trace |
+| after: C runtime in (background) | 6.1-10.7 s | 28-35 s (46-52 s before the scheduling rule) |
+| after: warm Sim | 0.48-0.79 s (0.10-0.16 s CPU) | 2.2-3.9 s (0.57-0.64 s CPU) |
 """
 from __future__ import annotations
 
