@@ -74,6 +74,16 @@ class BatchState(ctypes.Structure):
     _fields_ = _BATCH_STATE
 
 
+class RecState(ctypes.Structure):
+    """The ctypes mirror of `manta_rec` (csrc/manta_batch_tick.c): what a recording C loop
+    copies after each tick (column lists of x, held and u; the sample arrays; every, the run's
+    length and its ticks so far)."""
+
+    _fields_ = [*[(name, ctypes.c_void_p) for name in ("xcols", "ycols", "ucols", "X", "Y", "U")],
+                *[(name, ctypes.c_int64) for name in ("nxc", "nyc", "nuc", "every", "n_steps",
+                                                      "done")]]
+
+
 class SimdKernel:
     """The batched checked step (the `manta.runtime.kernel.Kernel` protocol, as `MapKernel`).
     Its (N, n) arrays are Fortran-ordered (copy-minor), so the C loop over copies reads each
@@ -205,6 +215,26 @@ class SimdKernel:
             return k
         return int(self._lib.manta_batch_run(self._addr, k))
 
+    def run_recorded(self, rec: RecState, k: int) -> int:
+        """`run`, recording into `rec` after every tick (`manta_rec_after_tick`); the number of
+        ticks done (fewer than k: the next tick refused a copy, begun, not ended or recorded)."""
+        addr = ctypes.addressof(rec)
+        if self._pool is not None:
+            for i in range(k):
+                if self.tick_now():
+                    return i
+                self._lib.manta_rec_after_tick(self._addr, addr)
+            return k
+        return int(self._lib.manta_batch_run_rec(self._addr, addr, k))
+
+    def record_sample(self, rec: RecState, s: int) -> None:
+        """Sample s of `rec` from the state and published outputs as they are now."""
+        self._lib.manta_rec_sample(self._addr, ctypes.addressof(rec), s)
+
+    def record_tick(self, rec: RecState) -> None:
+        """What the recording loop keeps after a tick, for a tick ended outside it."""
+        self._lib.manta_rec_after_tick(self._addr, ctypes.addressof(rec))
+
     def fill_noise(self, seeds: np.ndarray, block: int, sigma: np.ndarray) -> None:
         seeds = np.ascontiguousarray(seeds, dtype=np.int64)
         sig = np.ascontiguousarray(sigma, dtype=float)
@@ -271,6 +301,15 @@ def build(tick: Tick, batch: int, threads: int = 1) -> tuple[SimdKernel | None, 
     lib.manta_batch_run.restype = ctypes.c_int64
     lib.manta_batch_run.argtypes = [ctypes.c_void_p, ctypes.c_int64]
     lib.manta_batch_struct_size.restype = ctypes.c_int64
+    lib.manta_batch_run_rec.restype = ctypes.c_int64
+    lib.manta_batch_run_rec.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64]
+    for name in ("manta_rec_after_tick", "manta_rec_sample"):
+        getattr(lib, name).restype = None
+    lib.manta_rec_after_tick.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+    lib.manta_rec_sample.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64]
+    lib.manta_rec_struct_size.restype = ctypes.c_int64
+    if lib.manta_rec_struct_size() != ctypes.sizeof(RecState):
+        return None, "manta_rec and its ctypes mirror disagree in size"
     if lib.manta_batch_struct_size() != ctypes.sizeof(BatchState):
         return None, "manta_batch and its ctypes mirror disagree in size"
     kernel = SimdKernel(lib, tick, batch, threads)
@@ -309,23 +348,111 @@ def kernel_source(src: str, sizes: dict[str, int]) -> tuple[str | None, str | No
     lines = [ln for ln in body.splitlines() if not ln.startswith("  casadi_real ")]
     lines = [_RES.sub(lambda r: f"R{r.group(1)}[{r.group(2)}*S+i]=", _ARG.sub(
         lambda a: f"A{a.group(1)}[{a.group(2)}*S+i]", ln)) for ln in lines]
+    lines = [_TERNARY.sub(r"=manta_select(\1,\2,\3);", ln) for ln in lines]
     bad = [ln for ln in lines if not _LINE_OK.match(ln)]
     if bad:
         return None, f"a line the kernel does not handle: {bad[0].strip()[:80]}"
     return _assemble(decls, lines, "\n".join(_helpers(src))), None
 
 
+#: A select of one double by a condition's truth (c != 0, NaN true as in C's `c ? x : y`), as
+#: bit masks: GCC if-converts a long loop body's ternaries only up to a budget, and a loop
+#: that keeps a branch is not vectorised; this has none.
+_SELECT = """static inline double manta_select(double c, double x, double y) {
+  uint64_t m = (uint64_t)0 - (uint64_t)(c != 0), xb, yb;
+  memcpy(&xb, &x, 8); memcpy(&yb, &y, 8); xb = (xb & m) | (yb & ~m); memcpy(&x, &xb, 8);
+  return x;
+}"""
+#: casadi_fmax and casadi_fmin call C99's fmax and fmin, which GCC keeps as libm calls (their
+#: NaN and signed-zero rules are not maxpd's), and a call keeps the loop scalar. These are
+#: glibc's own rules, written as selects: the larger (smaller) of two ordered numbers, the
+#: second where they compare equal (+0 and -0 included), the other where one is NaN
+#: (tests/manta/runtime/test_batch_kernel_select.py checks them against the libm the one-copy
+#: runtime and the VM call).
+_MINMAX = {"casadi_fmax": "static inline casadi_real casadi_fmax(casadi_real x, casadi_real y) "
+                          "{ return manta_select((double)((x > y) | (y != y)), x, y); }",
+           "casadi_fmin": "static inline casadi_real casadi_fmin(casadi_real x, casadi_real y) "
+                          "{ return manta_select((double)((x < y) | (y != y)), x, y); }"}
+_TERNARY = re.compile(r"=\((a\d+)\?([^:;()?]+):([^:;()?]+)\);$")
+
+
 def _helpers(src: str) -> list[str]:
     """casadi's scalar helpers (casadi_sq, casadi_fmax, ...; one or several lines each) as
-    static inline functions of the kernel's file."""
-    out = []
+    static inline functions of the kernel's file, after `manta_select`; fmax and fmin as
+    `_MINMAX` says."""
+    out = ["#include <string.h>", _SELECT]
     for m in _HELPER.finditer(src):
         depth, i = 1, m.end()
         while depth and i < len(src):
             depth += {"{": 1, "}": -1}.get(src[i], 0)
             i += 1
-        out.append("static inline " + src[m.start():i])
+        out.append(_MINMAX.get(m.group(1)) or "static inline " + src[m.start():i])
     return out
+
+
+#: calls the compiler vectorises in the loop over copies (an instruction or casadi's inline
+#: helpers); any other (atan2, asin, exp, ...) is libm's scalar function, which keeps GCC from
+#: vectorising a loop that holds it
+_VECTOR_CALLS = frozenset({"sqrt", "fabs", "floor", "ceil", "trunc", "copysign", "manta_select"})
+_CALL = re.compile(r"\b([A-Za-z_]\w*)\(")
+_VAR = re.compile(r"\ba\d+\b")
+TILE = 32   # copies per tile of a split kernel: its spilled values stay in L1
+
+
+def _scalar_call(line: str) -> bool:
+    return any(not (f in _VECTOR_CALLS or f.startswith("casadi_")) for f in _CALL.findall(line))
+
+
+def _split_body(decls: list[str], lines: list[str]) -> str:
+    """The loop body over copies, as one `omp simd` loop; or, where some lines call libm's
+    scalar functions, tiles of TILE copies each run as a sequence of loops: the lines between
+    such calls vectorised, the calls' lines one copy at a time. A value that a later loop
+    reads is stored at the end of the loop that last set it and loaded where it is read, in a
+    tile-sized array on the stack. Every line runs as written, in the same order for each
+    copy, so each copy's numbers are the single loop's (and the one-copy C runtime's) bit for
+    bit; only which copies share an instruction changes."""
+    body = "\n".join(decls + lines)
+    if not any(_scalar_call(ln) for ln in lines):
+        return ("  long i;\n  #pragma omp simd\n  for (i = lo; i < lo + n; ++i) {\n"
+                + body + "\n  }")
+    segments: list[tuple[bool, list[str]]] = []
+    for ln in lines:
+        scalar = _scalar_call(ln)
+        if segments and segments[-1][0] == scalar:
+            segments[-1][1].append(ln)
+        else:
+            segments.append((scalar, [ln]))
+    # reads before writes (live in) and writes of each segment, then what is live out
+    ins_, outs_ = [], []
+    for _, seg in segments:
+        written: set[str] = set()
+        live_in: set[str] = set()
+        for ln in seg:
+            lhs, rhs = ln.split("=", 1)
+            live_in |= set(_VAR.findall(rhs)) - written
+            if _VAR.fullmatch(lhs.strip()):
+                written.add(lhs.strip())
+        ins_.append(live_in)
+        outs_.append(written)
+    slot: dict[str, int] = {}
+    loops = []
+    for k, (scalar, seg) in enumerate(segments):
+        later: set[str] = set()
+        for j in range(k + 1, len(segments)):   # read later before being set again
+            later |= ins_[j] - set().union(*outs_[k + 1:j])
+        store = sorted(outs_[k] & later, key=lambda v: int(v[1:]))
+        load = sorted(ins_[k], key=lambda v: int(v[1:]))
+        for v in store + load:
+            slot.setdefault(v, len(slot))
+        code = ([f"    {v}=T[{slot[v]}][i-t0];" for v in load] + [ln.replace("  ", "    ", 1)
+                for ln in seg] + [f"    T[{slot[v]}][i-t0]={v};" for v in store])
+        pragma = "" if scalar else "    #pragma omp simd\n"
+        loops.append(f"{pragma}    for (i = t0; i < t1; ++i) {{\n" + "\n".join(
+            ["  " + d for d in decls] + code) + "\n    }")
+    return (f"  long i, t0, t1;\n  for (t0 = lo; t0 < lo + n; t0 = t1) {{\n"
+            f"    double T[{max(len(slot), 1)}][{TILE}];\n"
+            f"    t1 = t0 + {TILE} < lo + n ? t0 + {TILE} : lo + n;\n"
+            + "\n".join(loops) + "\n  }")
 
 
 def _assemble(decls: list[str], lines: list[str], helpers: str) -> str:
@@ -349,12 +476,7 @@ typedef double casadi_real;
 
 /* Copies lo .. lo + n - 1 of arrays stored copy-minor: component j of copy i at [j*S + i]. */
 MANTA_STEP_SCHEDULE void manta_batch_step({ins}, {outs}, long S, long lo, long n) {{
-  long i;
-  #pragma omp simd
-  for (i = lo; i < lo + n; ++i) {{
-{chr(10).join(decls)}
-{chr(10).join(lines)}
-  }}
+{_split_body(decls, lines)}
 }}
 {_RNG_H.read_text()}
 {_LANES_H.read_text()}

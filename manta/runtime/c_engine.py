@@ -18,7 +18,7 @@ import numpy as np
 from ..stepping.noise import noise_rates
 from ..stepping.rules import StepEngine
 from . import rng
-from .batch_kernel import SimdKernel
+from .batch_kernel import RecState, SimdKernel
 from .c_step import ERR_WHAT, CKernel
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -238,4 +238,20 @@ class CBatchEngine(_FreshMask, StepEngine):
             k -= done
             if k:               # the next tick refused a copy
                 self._refused()
+                k -= 1
+
+    def record_sample(self, rec: RecState) -> None:
+        """The run's first sample into `rec`: the state and outputs as they are now."""
+        self._simd.record_sample(rec, 0)
+
+    def run_recorded(self, k: int, rec: RecState) -> None:
+        """`run_ticks(k)` with `rec` (csrc/manta_batch_tick.c's `manta_rec`) kept by the C loop
+        after every tick: the same ticks, rules and errors; a tick refused and then marked is
+        recorded as the loop records it."""
+        while k > 0:
+            done = self._simd.run_recorded(rec, k)
+            k -= done
+            if k:               # the next tick refused a copy
+                self._refused()
+                self._simd.record_tick(rec)
                 k -= 1

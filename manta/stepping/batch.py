@@ -107,13 +107,35 @@ class BatchSim(EngineView):
         in `every` ticks (plus the first).
         """
         n_steps = steps_for(duration, self.dt)
-        rec = _Recorder(self, record, n_steps, max(int(every), 1))
+        in_c = isinstance(self.runtime, CBatchEngine) and n_steps > 0 and not callable(inputs)
+        rec = _Recorder(self, record, n_steps, max(int(every), 1), keep=not in_c)
         if inputs is not None and not callable(inputs):
             self.set_inputs(inputs)
+        if in_c:
+            return self._drive_c(_CRecord(rec), n_steps, progress)
         if callable(inputs):
             step_once = lambda: self.step(inputs(self.t, self.outputs))  # noqa: E731
             return self._drive(rec, n_steps, step_once, progress)
         return self._drive(rec, n_steps, self.runtime.advance, progress, between=self._ticks)
+
+    def _drive_c(self, crec: "_CRecord", n_steps: int,
+                 progress: bool | None) -> "BatchTrajectory":
+        """`_drive` with nothing between the ticks: the C loop keeps the record itself
+        (`CBatchEngine.run_recorded`), in a few long calls so a progress bar still moves."""
+        from ..progress import progress_bar
+        rt = self.runtime
+        assert isinstance(rt, CBatchEngine)
+        crec.start()
+        piece = max(1, -(-n_steps // 50))
+        with progress_bar(n_steps * self.batch, "BatchSim.run", enabled=progress,
+                          unit="craft-step") as bar:
+            done = 0
+            while done < n_steps:
+                k = min(piece, n_steps - done)
+                rt.run_recorded(k, crec.state)
+                done += k
+                bar.update(k * self.batch)
+        return crec.finish()
 
     def _ticks(self, k: int) -> None:
         """k ticks with nothing read in between: one C loop on "simd", else advance k times."""
@@ -192,7 +214,7 @@ class BatchTrajectory(Trajectory):
 
 class _Recorder:
     def __init__(self, sim: BatchSim, record: Iterable[str] | None, n_steps: int,
-                 every: int) -> None:
+                 every: int, keep: bool = True) -> None:
         tick = sim.tick
         layouts = (("state", tick.state), ("output", tick.output), ("input", tick.inputs))
         wanted = None if record is None else set(record)
@@ -201,7 +223,7 @@ class _Recorder:
             if wanted - known:
                 raise KeyError(f"BatchSim.run: cannot record {sorted(wanted - known)}: not a "
                                f"state, output or input. Known: {sorted(known)}")
-        self.sim, self.every, self.n0 = sim, every, sim.n
+        self.sim, self.every, self.n0, self.n_steps = sim, every, sim.n, n_steps
         self.cols = {kind: [s for s in lay.slots if wanted is None or s.name in wanted]
                      for kind, lay in layouts}
         self.k = 0
@@ -212,7 +234,7 @@ class _Recorder:
         # Whole vectors per sample (one copy each); cut into slots once, at the end.
         sizes = {"state": tick.state.size, "output": tick.output.size, "input": tick.inputs.size}
         self.data = {kind: np.zeros((n_samples, sim.batch, sizes[kind]))
-                     for kind, cols in self.cols.items() if cols}
+                     for kind, cols in self.cols.items() if cols and keep}
 
     def sample(self, sim: BatchSim) -> None:
         k = self.k
@@ -247,6 +269,60 @@ class _Recorder:
                         M[:k, :, s.index].transpose(1, 0, 2)) for s in self.cols[kind]}
 
         fresh = {s.name: due_mask(ns, sim.dt, s.rate) for s in self.cols["output"]}
+        return BatchTrajectory(sim.t0 + ns * sim.dt, cut("state"), cut("output"), cut("input"),
+                               fresh, dt=sim.dt, seeds=sim.seeds.copy(),
+                               diverged=sim.diverged.copy())
+
+
+class _CRecord:
+    """A `_Recorder`'s samples kept by the batch kernel's C loop (`manta_rec`): only the
+    recorded slots' columns, copied from the buffers the Python recorder reads, at the same
+    ticks, so the trajectory is the same bit for bit (tests/manta/runtime/test_batch_kernel_record.py).
+    Each sample is (columns, N): one contiguous copy per column from the copy-minor buffers."""
+
+    def __init__(self, rec: _Recorder) -> None:
+        from ..runtime.batch_kernel import RecState
+        sim = rec.sim
+        self.rec, self.sim = rec, sim
+        n_samples, N = len(rec.ns), sim.batch
+        self.cols: dict[str, list[int]] = {}
+        self.data: dict[str, np.ndarray] = {}
+        fields = {}
+        for kind, key in (("state", "x"), ("output", "y"), ("input", "u")):
+            cols = [int(c) for s in rec.cols[kind] for c in range(s.offset, s.offset + s.size)]
+            self.cols[kind] = cols
+            self.data[kind] = np.zeros((n_samples, len(cols), N))
+            idx = np.array(cols or [0], dtype=np.int64)
+            fields[key] = (idx, self.data[kind], len(cols))
+        self._keep = fields   # alive as long as the C holds the pointers
+        self.state = RecState(
+            **{f"{k}cols": v[0].ctypes.data for k, v in fields.items()},
+            **{k.upper(): v[1].ctypes.data for k, v in fields.items()},
+            **{f"n{k}c": v[2] for k, v in fields.items()},
+            every=rec.every, n_steps=rec.n_steps, done=0)
+
+    def start(self) -> None:
+        """Sample 0: the state and outputs at the run's start."""
+        rt = self.sim.runtime
+        assert isinstance(rt, CBatchEngine)
+        rt.record_sample(self.state)
+
+    def finish(self) -> BatchTrajectory:
+        rec, sim = self.rec, self.sim
+        every, n_steps = rec.every, int(self.state.n_steps)
+        ticks = np.minimum(np.arange(len(rec.ns), dtype=np.int64) * every, n_steps)
+        ns = rec.n0 + ticks
+
+        def cut(kind: str) -> dict[str, np.ndarray]:
+            M, out, at = self.data[kind], {}, 0
+            for s in rec.cols[kind]:
+                block = M[:, at:at + s.size, :]
+                at += s.size
+                out[s.name] = np.ascontiguousarray(block[:, 0, :].T if s.size == 1 else
+                                                   block.transpose(2, 0, 1))
+            return out
+
+        fresh = {s.name: due_mask(ns, sim.dt, s.rate) for s in rec.cols["output"]}
         return BatchTrajectory(sim.t0 + ns * sim.dt, cut("state"), cut("output"), cut("input"),
                                fresh, dt=sim.dt, seeds=sim.seeds.copy(),
                                diverged=sim.diverged.copy())

@@ -103,3 +103,55 @@ int64_t manta_batch_run(manta_batch *b, int64_t k) {
     }
     return k;
 }
+
+/* A run's record kept by the C loop (BatchSim.run's recorder, bit for bit: the values are
+ * copies of the buffers the Python recorder read): chosen columns of the state, the published
+ * outputs and the applied inputs at samples taken every `every` ticks of a run of `n_steps`
+ * ticks, and after its last tick. Sample s of column c is X[(s * nxc + c) * S + i] (copy i:
+ * each column of a sample is one contiguous memcpy from the copy-minor buffers). The input
+ * row of a sample is what the first tick after it applied (latched rated inputs); the last
+ * sample repeats the last tick's. `done` counts the run's ticks so far. */
+typedef struct {
+    const int64_t *xcols, *ycols, *ucols;
+    double *X, *Y, *U;
+    int64_t nxc, nyc, nuc, every, n_steps, done;
+} manta_rec;
+
+int64_t manta_rec_struct_size(void) { return (int64_t)sizeof(manta_rec); }
+
+static void rec_cols(double *dst, const double *src, const int64_t *cols, int64_t nc, long S) {
+    int64_t c;
+    for (c = 0; c < nc; ++c) memcpy(dst + c * S, src + cols[c] * S, (size_t)S * sizeof(double));
+}
+
+/* Sample s of the state and the published outputs, as they are now. */
+void manta_rec_sample(const manta_batch *b, manta_rec *r, int64_t s) {
+    long S = (long)b->stride;
+    rec_cols(r->X + s * r->nxc * S, b->x, r->xcols, r->nxc, S);
+    rec_cols(r->Y + s * r->nyc * S, b->held, r->ycols, r->nyc, S);
+}
+
+/* After one more committed tick of the run: its applied inputs where it followed a sample (or
+ * was the last), and the sample it ends at, if any. */
+void manta_rec_after_tick(const manta_batch *b, manta_rec *r) {
+    long S = (long)b->stride;
+    int64_t i = r->done, e = r->every;
+    r->done = ++i;
+    if ((i - 1) % e == 0) rec_cols(r->U + ((i - 1) / e) * r->nuc * S, b->u, r->ucols, r->nuc, S);
+    if (i % e == 0 || i == r->n_steps) {
+        int64_t s = (i + e - 1) / e;
+        manta_rec_sample(b, r, s);
+        if (i == r->n_steps) rec_cols(r->U + s * r->nuc * S, b->u, r->ucols, r->nuc, S);
+    }
+}
+
+/* manta_batch_run, recording into r after every tick: up to k ticks; how many were done (fewer
+ * where the next tick refuses a copy: begun, not ended, and not recorded). */
+int64_t manta_batch_run_rec(manta_batch *b, manta_rec *r, int64_t k) {
+    int64_t i;
+    for (i = 0; i < k; ++i) {
+        if (manta_batch_tick(b, 0, (long)b->stride)) return i;
+        manta_rec_after_tick(b, r);
+    }
+    return k;
+}

@@ -1,0 +1,98 @@
+"""BatchSim.run's record kept by the batch kernel's C loop (`manta_rec`,
+csrc/manta_batch_tick.c) against the reference StepEngine's run recorded in Python (backend
+"vm"), bit for bit: every sample of the state, the held outputs (rated ones too), the applied
+inputs (latched) and the fresh flags, for sample intervals that do and do not divide the run,
+with refused copies marked inside the loop, over threads, and a traced closed loop against
+its copies flown one at a time."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from manta import Sim
+from manta.runtime.c_engine import CBatchEngine
+from quadrotor import throttles
+from sampled_world import DT, sampled_world as _world
+
+NAMES = ["quad.position", "quad.attitude", "quad.s.echo", "quad.s.live", "quad.s.cmd",
+         "quad.imu.gyro", "quad.m1.throttle"]
+
+
+def _same_traj(a, b) -> None:
+    assert np.array_equal(a.t, b.t)
+    for kind in ("states", "outputs", "inputs"):
+        da, db = getattr(a, kind), getattr(b, kind)
+        assert da.keys() == db.keys(), kind
+        for name in da:
+            assert da[name].shape == db[name].shape, name
+            assert da[name].flags.c_contiguous, name
+            assert np.array_equal(da[name], db[name], equal_nan=True), name
+    assert a.fresh.keys() == b.fresh.keys()
+    assert all(np.array_equal(a.fresh[k], b.fresh[k]) for k in a.fresh)
+    assert np.array_equal(a.diverged, b.diverged)
+
+
+def _pair(n: int, **kw):
+    world = _world()
+    c = Sim(world, DT, batch=n, seed=5, backend="simd", **kw)
+    vm = Sim(world, DT, batch=n, seed=5, backend="vm", **kw)
+    assert isinstance(c.runtime, CBatchEngine) and not isinstance(vm.runtime, CBatchEngine)
+    return c, vm
+
+
+@pytest.mark.parametrize("every, steps", [(1, 40), (7, 40), (10, 40), (60, 40)])
+@pytest.mark.parametrize("threads", [1, 2])
+def test_the_c_record_is_the_python_record(every, steps, threads):
+    c, vm = _pair(133, threads=threads)
+    cmd = np.linspace(-1.0, 1.0, 133)
+    u = {**throttles(0.72), "quad.s.cmd": cmd}
+    for record in (NAMES, None):
+        trajs = [sim.run(steps * DT, inputs=u, record=record, every=every) for sim in (c, vm)]
+        _same_traj(*trajs)
+    assert c.n == vm.n == 2 * steps
+
+
+def test_refused_copies_marked_inside_the_recording_loop():
+    c, vm = _pair(9, nonfinite="mark")
+    scale = np.ones(9)
+    scale[[2, 7]] = -1.0
+    for sim in (c, vm):
+        sim.run(3 * DT, inputs=throttles(0.7))
+        sim.set_inputs({"quad.s.scale": scale})
+    trajs = [sim.run(23 * DT, record=["quad.position", "quad.s.root", "quad.s.cmd"], every=4)
+             for sim in (c, vm)]
+    _same_traj(*trajs)
+    assert list(np.flatnonzero(c.diverged)) == [2, 7]
+    assert np.isnan(trajs[0]["quad.s.root"][2, -1])
+
+
+def test_a_refusal_inside_the_recording_loop_raises_as_the_reference():
+    c, vm = _pair(9)
+    scale = np.ones(9)
+    scale[4] = -1.0
+    for sim in (c, vm):
+        sim.run(3 * DT, inputs=throttles(0.7))
+        sim.set_inputs({"quad.s.scale": scale})
+        with pytest.raises(FloatingPointError, match=r"copies \[4\]"):
+            sim.run(10 * DT, record=["quad.position"])
+    assert c.n == vm.n == 3
+    assert np.array_equal(c.state_vector, vm.state_vector)
+
+
+def test_a_traced_closed_loop_batch_is_its_copies_one_at_a_time():
+    """The campaign's path: the example's controller in the tick, N copies recorded in C, equal
+    bit for bit to each copy flown alone (Sim of one craft, seed + i) on the same backend's C."""
+    import quadrotor as q
+    from manta.control import run_in_tick, start
+    n, steps = 6, 300
+    batch = Sim(q.add_controller(q.build()), DT, batch=n, seed=11)
+    assert batch.backend == "simd"
+    start(batch)
+    traj = run_in_tick(batch, steps * DT, record=q.record)
+    one = Sim(q.add_controller(q.build()), DT, seed=11)
+    for i in range(n):
+        start(one, seed=11 + i)
+        alone = run_in_tick(one, steps * DT, record=q.record)
+        for name in q.record:
+            assert np.array_equal(traj[name][i], alone[name]), (i, name)
+    assert np.ptp(traj["quad.position"][:, -1, 2]) > 0.0   # the noise differs by copy
