@@ -108,6 +108,37 @@ def bench_mujoco(n: int) -> dict[str, float] | None:
     return out
 
 
+def bench_mujoco_rollout(batch: int, nstep: int) -> dict[str, float] | None:
+    """Craft-steps per second of `mujoco.rollout` (MuJoCo's batched rollouts in C, the peer a
+    user would pick for them) on the same quadrotor at the same dt, hover thrust, the
+    sensors computed: on one thread and on one per CPU (a thread pool, one MjData each), for
+    the Euler and RK4 integrators. None without mujoco."""
+    try:
+        import mujoco
+        from mujoco import rollout
+    except ImportError:
+        return None
+    out = {}
+    threads = max(1, os.cpu_count() or 1)
+    for name, integrator in (("euler", "Euler"), ("rk4", "RK4")):
+        model = mujoco.MjModel.from_xml_string(_mjcf().replace('integrator="Euler"',
+                                                                f'integrator="{integrator}"'))
+        data = mujoco.MjData(model)
+        size = mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        state0 = np.empty(size)
+        mujoco.mj_getState(model, data, state0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        x0 = np.tile(state0, (batch, 1))
+        ctrl = np.full((batch, nstep, model.nu), q.MASS * q.G / 4)
+        for k in sorted({1, threads}):
+            datas = [mujoco.MjData(model) for _ in range(k)]
+            with rollout.Rollout(nthread=k) as r:
+                run = lambda: r.rollout(model, datas, x0, ctrl)  # noqa: E731
+                run()
+                out[f"{name}, {k} thread{'s' if k > 1 else ''}"] = \
+                    batch * nstep / best(run, 1, repeat=5)
+    return out
+
+
 # -- manta ---------------------------------------------------------------------------------
 def _fine(fn, n: int) -> float:
     """Seconds per call of fn: the best of 100 windows of n // 100 calls. Short windows find
@@ -336,6 +367,13 @@ def main(argv: list[str] | None = None) -> int:
         _row("  floor: the C tick alone (begin + end)", f"{bat['c_tick'] / 1e6:.2f} M/s",
              f"noise {bat['noise_us'] * US:.0f} us of it")
         _row("  floor: the bare step kernel, no noise", f"{bat['kernel'] / 1e6:.2f} M/s")
+    roll = bench_mujoco_rollout(1000, 50)
+    if roll is None:
+        print("  mujoco.rollout row skipped: mujoco is not installed (pip install -e '.[bench]')")
+    else:
+        for name, rate in roll.items():
+            _row(f"  beside it: mujoco.rollout, 1000 copies, {name}", f"{rate / 1e6:.2f} M/s",
+                 f"manta's step {bat['step'] / rate:.2f}x this")
     ekf = bench_ekf(n // 2)
     _row("EKF predict + GPS update", f"{ekf * US:.2f} us", "target <= 10 us",
          _check(ekf <= 10e-6))

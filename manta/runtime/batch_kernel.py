@@ -33,7 +33,7 @@ if TYPE_CHECKING:
 
 _TILE = 128  # thread blocks are whole multiples of this many copies
 _FLAGS = ("-O3", "-march=native", "-mprefer-vector-width=256", "-ffp-contract=off",
-          "-fno-math-errno", "-fopenmp-simd")
+          "-fno-math-errno", "-fopenmp-simd", "-pthread")
 
 _BODY = re.compile(r"static int casadi_f0\(.*?\) \{\n(.*?)\n  return 0;\n\}", re.S)
 _HELPER = re.compile(r"^casadi_real (casadi_\w+)\(([^)]*)\) \{", re.M)
@@ -126,6 +126,8 @@ class SimdKernel:
         self.state.x, self.state.x_next = self._x0, self._states[1].ctypes.data
         self._addr = ctypes.addressof(self.state)
         self._tick_blocks = [(self._addr, lo, hi - lo) for lo, hi in self._blocks]
+        self._thread_blocks = (np.array([lo for lo, _ in self._blocks], dtype=np.int64),
+                               np.array([hi - lo for lo, hi in self._blocks], dtype=np.int64))
         self._pool = None
         addr = ctypes.c_void_p(self._addr)
         if len(self._blocks) > 1:
@@ -209,17 +211,32 @@ class SimdKernel:
         thread); the number done: k, or fewer where the next tick refused a copy (that tick
         begun, not ended)."""
         if self._pool is not None:
+            done = self._run_threads(None, k)
+            if done >= 0:
+                return done
             for i in range(k):
                 if self.tick_now():
                     return i
             return k
         return int(self._lib.manta_batch_run(self._addr, k))
 
+    def _run_threads(self, rec: RecState | None, k: int) -> int:
+        """k ticks over the thread blocks in one C call (`manta_batch_run_threads`: C threads
+        started once for the whole run, in step at barriers); -1 where no thread could be
+        started (nothing done)."""
+        lo, n = self._thread_blocks
+        return int(self._lib.manta_batch_run_threads(
+            self._addr, None if rec is None else ctypes.addressof(rec), k, len(self._blocks),
+            lo.ctypes.data, n.ctypes.data))
+
     def run_recorded(self, rec: RecState, k: int) -> int:
         """`run`, recording into `rec` after every tick (`manta_rec_after_tick`); the number of
         ticks done (fewer than k: the next tick refused a copy, begun, not ended or recorded)."""
         addr = ctypes.addressof(rec)
         if self._pool is not None:
+            done = self._run_threads(rec, k)
+            if done >= 0:
+                return done
             for i in range(k):
                 if self.tick_now():
                     return i
@@ -234,6 +251,14 @@ class SimdKernel:
     def record_tick(self, rec: RecState) -> None:
         """What the recording loop keeps after a tick, for a tick ended outside it."""
         self._lib.manta_rec_after_tick(self._addr, ctypes.addressof(rec))
+
+    def cut_record(self, data: np.ndarray, first: int, size: int) -> np.ndarray:
+        """Columns first .. first + size - 1 of a record's (K, C, N) samples (`RecState`'s
+        layout) as a C-ordered (N, K, size) array (`manta_rec_cut`: a cache-tiled transpose)."""
+        K, C, N = data.shape
+        out = np.empty((N, K, size))
+        self._lib.manta_rec_cut(data.ctypes.data, K, C, N, first, size, out.ctypes.data)
+        return out
 
     def fill_noise(self, seeds: np.ndarray, block: int, sigma: np.ndarray) -> None:
         seeds = np.ascontiguousarray(seeds, dtype=np.int64)
@@ -308,6 +333,11 @@ def build(tick: Tick, batch: int, threads: int = 1) -> tuple[SimdKernel | None, 
     lib.manta_rec_after_tick.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
     lib.manta_rec_sample.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64]
     lib.manta_rec_struct_size.restype = ctypes.c_int64
+    lib.manta_batch_run_threads.restype = ctypes.c_int64
+    lib.manta_batch_run_threads.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64,
+                                            ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p]
+    lib.manta_rec_cut.restype = None
+    lib.manta_rec_cut.argtypes = [ctypes.c_void_p, *[ctypes.c_int64] * 5, ctypes.c_void_p]
     if lib.manta_rec_struct_size() != ctypes.sizeof(RecState):
         return None, "manta_rec and its ctypes mirror disagree in size"
     if lib.manta_batch_struct_size() != ctypes.sizeof(BatchState):

@@ -244,6 +244,10 @@ class CBatchEngine(_FreshMask, StepEngine):
         """The run's first sample into `rec`: the state and outputs as they are now."""
         self._simd.record_sample(rec, 0)
 
+    def kernel_cut(self, data: np.ndarray, first: int, size: int) -> np.ndarray:
+        """`SimdKernel.cut_record`: one slot of a C-kept record as (N, K, size)."""
+        return self._simd.cut_record(data, first, size)
+
     def run_recorded(self, k: int, rec: RecState) -> None:
         """`run_ticks(k)` with `rec` (csrc/manta_batch_tick.c's `manta_rec`) kept by the C loop
         after every tick: the same ticks, rules and errors; a tick refused and then marked is

@@ -313,13 +313,15 @@ class _CRecord:
         ticks = np.minimum(np.arange(len(rec.ns), dtype=np.int64) * every, n_steps)
         ns = rec.n0 + ticks
 
+        rt = sim.runtime
+        assert isinstance(rt, CBatchEngine)
+
         def cut(kind: str) -> dict[str, np.ndarray]:
             M, out, at = self.data[kind], {}, 0
             for s in rec.cols[kind]:
-                block = M[:, at:at + s.size, :]
+                block = rt.kernel_cut(M, at, s.size)
                 at += s.size
-                out[s.name] = np.ascontiguousarray(block[:, 0, :].T if s.size == 1 else
-                                                   block.transpose(2, 0, 1))
+                out[s.name] = block[:, :, 0] if s.size == 1 else block
             return out
 
         fresh = {s.name: due_mask(ns, sim.dt, s.rate) for s in rec.cols["output"]}

@@ -155,3 +155,105 @@ int64_t manta_batch_run_rec(manta_batch *b, manta_rec *r, int64_t k) {
     }
     return k;
 }
+
+/* A recorded slot in the trajectory's layout: dst[(i K + k) size + c] = src[(k C + c0 + c) S + i]
+ * for copies i < S, samples k < K, the slot's columns c0 .. c0 + size - 1 of the C recorded
+ * (src as manta_rec keeps it). Tiles of 8 copies (one cache line of each source column) by 64
+ * samples, so the reads stay in cache while each copy's rows are written in order. */
+void manta_rec_cut(const double *src, int64_t K, int64_t C, int64_t S, int64_t c0, int64_t size,
+                   double *dst) {
+    int64_t i0, k0, i, k, c;
+    for (i0 = 0; i0 < S; i0 += 8) {
+        int64_t i1 = i0 + 8 < S ? i0 + 8 : S;
+        for (k0 = 0; k0 < K; k0 += 64) {
+            int64_t k1 = k0 + 64 < K ? k0 + 64 : K;
+            for (i = i0; i < i1; ++i)
+                for (k = k0; k < k1; ++k)
+                    for (c = 0; c < size; ++c)
+                        dst[(i * K + k) * size + c] = src[(k * C + c0 + c) * S + i];
+        }
+    }
+}
+
+/* manta_batch_run (r NULL) or manta_batch_run_rec over T threads, each stepping its own block
+ * of copies (lo[t] .. lo[t] + n[t] - 1, whole cache lines apart) for all k ticks, in step:
+ * every thread begins the tick on its block; at a barrier the counts of refused copies are
+ * summed; where there are none, every thread ends the tick on its block, and after a second
+ * barrier the first commits (and records) it, which a third barrier publishes to all. So the
+ * ticks, their refusals and the record are the one-thread loop's (the copies are independent:
+ * a block's numbers do not depend on who steps it), and the threads are started once per run,
+ * not once per tick. Returns the ticks done, as manta_batch_run. */
+#include <pthread.h>
+
+typedef struct {
+    pthread_mutex_t lock;
+    pthread_cond_t cond;
+    int state;                          /* 0: wait, 1: go, -1: a thread did not start */
+} manta_gate;
+
+typedef struct {
+    manta_batch *b;
+    manta_rec *r;
+    pthread_barrier_t *bar;
+    manta_gate *gate;
+    int64_t *bad, k, *done;
+    long lo, n;
+    int id, T;
+} manta_worker;
+
+static void *batch_worker(void *arg) {
+    manta_worker *w = (manta_worker *)arg;
+    int64_t i, t;
+    if (w->id) {                        /* wait until every thread exists (or one failed) */
+        int go;
+        pthread_mutex_lock(&w->gate->lock);
+        while (w->gate->state == 0) pthread_cond_wait(&w->gate->cond, &w->gate->lock);
+        go = w->gate->state;
+        pthread_mutex_unlock(&w->gate->lock);
+        if (go < 0) return NULL;
+    }
+    for (i = 0; i < w->k; ++i) {
+        int64_t total = 0;
+        w->bad[w->id] = manta_batch_begin(w->b, w->lo, w->n);
+        pthread_barrier_wait(w->bar);
+        for (t = 0; t < w->T; ++t) total += w->bad[t];
+        if (total) break;               /* every thread sees the same sum: all stop here */
+        manta_batch_end(w->b, w->lo, w->n);
+        pthread_barrier_wait(w->bar);
+        if (w->id == 0) {
+            manta_batch_commit(w->b);
+            if (w->r) manta_rec_after_tick(w->b, w->r);
+            *w->done = i + 1;
+        }
+        pthread_barrier_wait(w->bar);
+    }
+    return NULL;
+}
+
+int64_t manta_batch_run_threads(manta_batch *b, manta_rec *r, int64_t k, int T, const long *lo,
+                                const long *n) {
+    pthread_t th[64];
+    manta_worker w[64];
+    int64_t bad[64], done = 0;
+    pthread_barrier_t bar;
+    manta_gate gate = {PTHREAD_MUTEX_INITIALIZER, PTHREAD_COND_INITIALIZER, 0};
+    int t, started = 1;
+    if (T < 1 || T > 64) return -1;
+    pthread_barrier_init(&bar, NULL, (unsigned)T);
+    for (t = 0; t < T; ++t) {
+        manta_worker wt = {b, r, &bar, &gate, bad, k, &done, lo[t], n[t], t, T};
+        w[t] = wt;
+    }
+    for (t = 1; t < T; ++t) {
+        if (pthread_create(&th[t], NULL, batch_worker, &w[t]) != 0) break;
+        started++;
+    }
+    pthread_mutex_lock(&gate.lock);
+    gate.state = started < T ? -1 : 1;
+    pthread_cond_broadcast(&gate.cond);
+    pthread_mutex_unlock(&gate.lock);
+    if (started == T) batch_worker(&w[0]);
+    for (t = 1; t < started; ++t) pthread_join(th[t], NULL);
+    pthread_barrier_destroy(&bar);
+    return started < T ? -1 : done;   /* -1: no thread to be had (nothing stepped) */
+}

@@ -96,3 +96,30 @@ def test_a_traced_closed_loop_batch_is_its_copies_one_at_a_time():
         for name in q.record:
             assert np.array_equal(traj[name][i], alone[name]), (i, name)
     assert np.ptp(traj["quad.position"][:, -1, 2]) > 0.0   # the noise differs by copy
+
+
+@pytest.mark.parametrize("mode", ["raise", "mark"])
+def test_threads_stop_together_at_a_refused_tick(mode):
+    """Two C threads in step (`manta_batch_run_threads`): a copy refused in either block stops
+    both before anything of that tick is committed, as one thread does."""
+    c, vm = _pair(300, nonfinite=mode, threads=2)
+    assert len(c.kernel._blocks) == 2
+    scale = np.ones(300)
+    scale[[5, 290]] = -1.0   # one in each thread's block
+    for sim in (c, vm):
+        sim.run(3 * DT, inputs=throttles(0.7))
+        sim.set_inputs({"quad.s.scale": scale})
+    if mode == "raise":
+        for sim in (c, vm):
+            with pytest.raises(FloatingPointError, match=r"copies \[5, 290\]"):
+                sim.run(10 * DT, record=["quad.position"])
+        assert c.n == vm.n == 3
+    else:
+        trajs = [sim.run(12 * DT, record=["quad.position", "quad.s.root"], every=5)
+                 for sim in (c, vm)]
+        _same_traj(*trajs)
+        c.runtime.run_ticks(4)
+        for _ in range(4):
+            vm.runtime.advance()
+    assert np.array_equal(c.state_vector, vm.state_vector, equal_nan=True)
+    assert np.array_equal(c.diverged, vm.diverged)
