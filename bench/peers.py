@@ -372,8 +372,8 @@ def main(argv: list[str] | None = None) -> int:
         print("  mujoco.rollout row skipped: mujoco is not installed (pip install -e '.[bench]')")
     else:
         for name, rate in roll.items():
-            _row(f"  beside it: mujoco.rollout, 1000 copies, {name}", f"{rate / 1e6:.2f} M/s",
-                 f"manta's step {bat['step'] / rate:.2f}x this")
+            _row(f"  peer: mujoco.rollout x1000, {name}", f"{rate / 1e6:.2f} M/s",
+                 f"manta's batch step {bat['step'] / rate:.1f}x this")
     ekf = bench_ekf(n // 2)
     _row("EKF predict + GPS update", f"{ekf * US:.2f} us", "target <= 10 us",
          _check(ekf <= 10e-6))

@@ -90,7 +90,9 @@ def run_chunk(job: Chunk) -> dict:
     """One chunk on this process: runs first .. first + count - 1 in one BatchSim."""
     t0, cpu0, started = time.perf_counter(), time.process_time(), time.time()
     sim, plan = _simulator(job)
-    built = time.perf_counter() - t0
+    # CPU seconds, as `cpu_seconds` (of which they are part): on a loaded machine the wall
+    # time of a build (compiler waits included) says nothing of the chunk's own work
+    built = time.process_time() - cpu0
     if in_tick(plan):
         from ..control.traced import run_in_tick, start
         start(sim, job.values, seed=job.seed + job.first)

@@ -19,6 +19,7 @@ with a leading axis of N (per-copy dispersions).
 """
 from __future__ import annotations
 
+import sys
 from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping
 
 import numpy as np
@@ -121,14 +122,15 @@ class BatchSim(EngineView):
     def _drive_c(self, crec: "_CRecord", n_steps: int,
                  progress: bool | None) -> "BatchTrajectory":
         """`_drive` with nothing between the ticks: the C loop keeps the record itself
-        (`CBatchEngine.run_recorded`), in a few long calls so a progress bar still moves."""
+        (`CBatchEngine.run_recorded`), in one call, or in 50 where a progress bar is shown."""
         from ..progress import progress_bar
         rt = self.runtime
         assert isinstance(rt, CBatchEngine)
         crec.start()
-        piece = max(1, -(-n_steps // 50))
         with progress_bar(n_steps * self.batch, "BatchSim.run", enabled=progress,
                           unit="craft-step") as bar:
+            maybe_shown = progress or (progress is None and sys.stderr.isatty())
+            piece = max(1, -(-n_steps // 50)) if maybe_shown else n_steps
             done = 0
             while done < n_steps:
                 k = min(piece, n_steps - done)
