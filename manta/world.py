@@ -8,6 +8,7 @@ import numpy as np
 from .craft import Craft
 from .dynamics.coupling import Coupling
 from .fields import Field
+from .parts.environment import equip_crafts
 
 
 class World:
@@ -68,6 +69,7 @@ class World:
         self.fields = {t: f for t, f in self.fields.items() if not f.implicit}
         for f in self.fields.values():
             f.sources = []
+        equip_crafts(self)      # a live or turbulent FlowField's `wind` part on each craft
         for c in self.crafts:
             for p in c.parts():
                 p.register_source(self, c)

@@ -1,4 +1,5 @@
-"""World fields: gravity, magnetic, density, flow (wind or current), collision, optical.
+"""World fields: gravity, magnetic, density, flow (wind or current, with 1-cosine `Gust`s and
+`Dryden` turbulence), collision, optical.
 
 A field is registered on the World (`world.add(GravityField())`). Parts sample it through
 `ctx.field(GravityField).at(p_world)`. An unregistered field reads as its `empty()` default
@@ -11,7 +12,8 @@ from .collision import CollisionField, Plane, Sphere
 from .environment import DensityField, FlowField, GravityField, MagneticField
 from .optical import OpticalField
 from .sources import CraftBorne, Dipole, Ellipsoid, PointMass
+from .wind import Dryden, Gust
 
 __all__ = ["Field", "BoundField", "GravityField", "MagneticField", "DensityField", "FlowField",
            "CollisionField", "Plane", "Sphere", "OpticalField", "CraftBorne", "PointMass",
-           "Dipole", "Ellipsoid"]
+           "Dipole", "Ellipsoid", "Gust", "Dryden"]

@@ -45,6 +45,11 @@ class Thruster(Part):
     `force + force_quadratic`, the full-throttle force): PX4's Gazebo motor model ("at 25 m/s the rotor will not
     produce any force anymore"), which keeps a propeller's craft from accelerating without
     bound. 0 (the default): no lapse.
+
+    Thrust fraction. `thrust_fraction` (default 1) scales the force and the reaction torque
+    (not their noise): a motor fault, 0 for a motor out. Promote it
+    (`parameters=["quad.m1.thrust_fraction"]`) to fail a motor during a flight with
+    `sim.set_parameters({"quad.m1.thrust_fraction": 0.0})`.
     """
 
     force = Parameter((0.0, 0.0, 0.0), manifold="R3", frame=CraftFrame, unit="N",
@@ -60,6 +65,8 @@ class Thruster(Part):
                                description="motor lag time constant, slowing down")
     zero_thrust_speed = Parameter(0.0, unit="m/s", description="axial airspeed at which the "
                                   "thrust has lapsed to 0 (0: no lapse)")
+    thrust_fraction = Parameter(1.0, manifold="R1", unit="1", description="the fraction of "
+                                "its force and torque the motor delivers (a fault: 0 = out)")
     throttle = Input(0.0, unit="1", description="throttle command")
     spin = State(0.0, unit="1", description="rotor speed as a fraction of full (motor lag)")
     force_noise = WhiteNoise("R3", unit="N", description="white force noise (process)")
@@ -98,11 +105,13 @@ class Thruster(Part):
         s = Scalar.coerce(self.spin) if self.lagged else u
         V = Vec3[CraftFrame]  # type: ignore[type-arg]  # the metaclass's frame-tagged class
         s2 = s * s
+        k = Scalar.coerce(self.thrust_fraction)
         f = V.coerce(self.force) * s + V.coerce(self.force_quadratic) * s2
         if self._lapsing:
             f = f * self._lapse(ctx)
-        f = f + self.force_noise
-        t = V.coerce(self.torque) * s + V.coerce(self.torque_quadratic) * s2 + self.torque_noise
+        f = f * k + self.force_noise
+        t = (V.coerce(self.torque) * s + V.coerce(self.torque_quadratic) * s2) * k \
+            + self.torque_noise
         if not self.lagged:
             return Wrench(f, t)
         keep_up, keep_down = (_kept(tau, ctx.dt) for tau in (self.spin_up_time,
