@@ -12,7 +12,7 @@ import pytest
 from manta import Craft, DensityField, GravityField, Sim, World
 from manta.fields import Dryden, FlowField, Gust
 from manta.fields.wind import FT, KT, filter_output, filter_step
-from manta.parts import AirspeedSensor, Mass
+from manta.parts import IMU, AirspeedSensor, DragSurface, Mass
 
 DT = 0.02
 
@@ -58,6 +58,35 @@ def test_a_gust_is_one_minus_cosine_in_time_as_the_pitot_and_the_wind_part_read_
         want = np.array([-2.0, 0.0, 0.0]) + np.array(gust.amplitude) * shape(sim.t, 0.3, 0.8)
         assert out["c.wind.velocity"] == pytest.approx(want, abs=1e-12), t
         assert out["c.pitot.airspeed"] == pytest.approx(pitot(-want[0]), abs=1e-12)
+
+
+def test_a_drag_surface_feels_the_gust_as_its_closed_form_drag():
+    """F = 1/2 rho A Cd |w| w on a craft at rest in the wind w (the IMU reads F / m)."""
+    gust = Gust(start=0.0, duration=1.0, amplitude=(3.0, -2.0, 1.0))
+    world = world_with(FlowField(gusts=[gust]))
+    craft = world.craft("c")
+    craft.add(DragSurface.isotropic_quadratic("hull", area=0.2, drag_coefficient=1.1))
+    craft.add(IMU("imu"))
+    sim = Sim(world, 0.001)
+    sim.reset({"c.position": (0.0, 0.0, 50.0)})
+    for _ in range(300):
+        sim.step()
+    # the IMU reads the drag of the previous tick's state at the new time: rebuild both
+    t, v = sim.t, np.asarray(sim.state["c.velocity"])
+    w = np.array(gust.amplitude) * shape(t, 0.0, 1.0) - v
+    drag = 0.5 * 1.225 * 0.2 * 1.1 * np.abs(w) * w
+    assert np.asarray(sim.outputs["c.imu.accel"]) == pytest.approx(drag / 1.0, rel=1e-9)
+
+
+def test_fmu_export_promotes_the_wind_and_the_thrust_fraction_as_tunables():
+    """fmu.export promotes every promotable Parameter ("all"): the wind's live parameters and
+    each Thruster's thrust_fraction are tunable FMU parameters without more machinery."""
+    from manta.parts import Thruster
+    world = world_with(FlowField(turbulence=Dryden(severity="light"), live=True))
+    world.craft("c").add(Thruster("t", force=(1.0, 0.0, 0.0)))
+    names = world.compile(DT, parameters="all").params.names
+    assert {"c.wind.mean", "c.wind.gust_start", "c.wind.gust_duration", "c.wind.gust_amplitude",
+            "c.wind.turbulence_scale", "c.t.thrust_fraction"} <= set(names)
 
 
 def test_the_mean_and_a_gust_are_set_during_a_flight_without_a_retrace():
