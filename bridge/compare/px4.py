@@ -35,10 +35,14 @@ def read_ulog(path: str | Path) -> Estimate:
                            f"default logs both).")
     lp, att = topics[("vehicle_local_position", 0)], topics[("vehicle_attitude", 0)]
     t = lp["timestamp"] * 1e-6
-    keep = _valid(lp, "xy_valid") & _valid(lp, "z_valid")
-    pos = Series(t[keep], np.stack([lp["x"], lp["y"], lp["z"]], axis=1)[keep])
-    keep_v = _valid(lp, "v_xy_valid") & _valid(lp, "v_z_valid")
-    vel = Series(t[keep_v], np.stack([lp["vx"], lp["vy"], lp["vz"]], axis=1)[keep_v])
+    p = np.stack([lp["x"], lp["y"], lp["z"]], axis=1)
+    v = np.stack([lp["vx"], lp["vy"], lp["vz"]], axis=1)
+    keep = _valid(lp, "xy_valid") & _valid(lp, "z_valid") & np.isfinite(p).all(axis=1)
+    keep_v = _valid(lp, "v_xy_valid") & _valid(lp, "v_z_valid") & np.isfinite(v).all(axis=1)
+    if not keep.any():
+        raise CompareError(f"{path}: vehicle_local_position was never valid (no GPS fix or "
+                           f"no height); nothing to compare.")
+    pos, vel = Series(t[keep], p[keep]), Series(t[keep_v], v[keep_v])
     q = Series(att["timestamp"] * 1e-6, np.stack([att[f"q[{k}]"] for k in range(4)], axis=1))
     return Estimate("PX4 ULog", pos, vel, q, origin=_origin(lp),
                     innovations=_innovations(topics.get(("estimator_innovations", 0))))

@@ -49,3 +49,10 @@ def test_the_clock_is_found_and_the_errors_are_the_injected_ones(flight, est):
     assert s["velocity (m/s)"].max == pytest.approx(speed, abs=1e-5)
     assert s["attitude (deg)"].rms == pytest.approx(2.0, abs=1e-3)
     assert "IPN" in cmp.table()
+
+
+def test_a_log_without_ekf_records_is_refused_with_the_fix(tmp_path, flight):
+    junk = tmp_path / "junk.bin"
+    junk.write_bytes(b"\x00\x01 not a dataflash log " * 40)
+    with pytest.raises(ValueError, match="junk.bin: fewer than two XKF1"):
+        read_estimate(junk)
