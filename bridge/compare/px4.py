@@ -1,6 +1,7 @@
 """PX4's estimate from its ULog (pyulog): vehicle_local_position (NED about the EKF origin,
 `ref_lat`/`ref_lon`/`ref_alt`), vehicle_attitude (`q`, FRD -> NED) and the EKF2 innovations
-(estimator_innovations, each channel a column)."""
+(estimator_innovations and estimator_innovation_test_ratios of instance 0, each channel a
+column: PX4's logger writes every estimator* topic, at 2 Hz by default)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -11,7 +12,8 @@ import numpy as np
 from .estimate import Estimate, Series
 from .truth import CompareError
 
-TOPICS = ["vehicle_local_position", "vehicle_attitude", "estimator_innovations"]
+TOPICS = ["vehicle_local_position", "vehicle_attitude", "estimator_innovations",
+          "estimator_innovation_test_ratios"]
 _HINT = "pip install 'manta-sim[compare]' (or, in a checkout, pip install -e '.[compare]')"
 
 
@@ -44,8 +46,10 @@ def read_ulog(path: str | Path) -> Estimate:
                            f"no height); nothing to compare.")
     pos, vel = Series(t[keep], p[keep]), Series(t[keep_v], v[keep_v])
     q = Series(att["timestamp"] * 1e-6, np.stack([att[f"q[{k}]"] for k in range(4)], axis=1))
-    return Estimate("PX4 ULog", pos, vel, q, origin=_origin(lp),
-                    innovations=_innovations(topics.get(("estimator_innovations", 0))))
+    innovations = _innovations(topics.get(("estimator_innovations", 0)))
+    ratios = _innovations(topics.get(("estimator_innovation_test_ratios", 0)))
+    innovations.update({f"test ratio {k}": v for k, v in ratios.items()})
+    return Estimate("PX4 ULog", pos, vel, q, origin=_origin(lp), innovations=innovations)
 
 
 def _valid(d: dict, name: str) -> np.ndarray:

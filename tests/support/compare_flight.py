@@ -97,11 +97,13 @@ def write_ulog(path: Path, *, clock_offset_s: float = 0.0) -> Path:
     w = ULogWriter(path)
     w.format("vehicle_local_position", LOCAL_POSITION)
     w.format("vehicle_attitude", ["uint64_t timestamp", "float[4] q"])
-    w.format("estimator_innovations", ["uint64_t timestamp", "float[2] gps_hpos",
-                                       "float gps_vpos", "float baro_vpos", "float[3] mag_field"])
+    for topic in ("estimator_innovations", "estimator_innovation_test_ratios"):
+        w.format(topic, ["uint64_t timestamp", "float[2] gps_hpos", "float gps_vpos",
+                         "float baro_vpos", "float[3] mag_field"])
     w.info("char[10] sys_name", b"PX4 (test)")
-    lp, att, inn = (w.subscribe(n) for n in ("vehicle_local_position", "vehicle_attitude",
-                                             "estimator_innovations"))
+    lp, att, inn, ratio = (w.subscribe(n) for n in (
+        "vehicle_local_position", "vehicle_attitude", "estimator_innovations",
+        "estimator_innovation_test_ratios"))
     us = lambda ti: round((ti - clock_offset_s) * 1e6)  # noqa: E731
     # the EKF without a fix at first (invalid, dropped), then valid samples
     w.data(lp, timestamp=us(0), xy_valid=False, z_valid=False)
@@ -113,6 +115,8 @@ def write_ulog(path: Path, *, clock_offset_s: float = 0.0) -> Path:
         w.data(att, timestamp=us(ti), q=list(est["q"][i]))
         w.data(inn, timestamp=us(ti), gps_hpos=[0.1, -0.1], gps_vpos=0.0, baro_vpos=0.05,
                mag_field=[0.0, 0.0, 0.0])
+        if i % 25 == 0:                 # 2 Hz, as PX4's logger writes estimator* topics
+            w.data(ratio, timestamp=us(ti), gps_hpos=[0.2, 0.2], baro_vpos=0.01)
     w.close()
     return path
 
@@ -124,8 +128,11 @@ def write_dataflash(path: Path, *, clock_offset_s: float) -> Path:
     t = times()
     est = estimate(t)
     w = DataFlashWriter(path)
-    w.fmt(150, "XKF1", "QBffffffffff", "TimeUS,C,Roll,Pitch,Yaw,VN,VE,VD,dPD,PN,PE,PD")
-    w.fmt(151, "XKF3", "QBffffff", "TimeUS,C,IVN,IVE,IVD,IPN,IPE,IPD")
+    # ArduPilot's own formats (libraries/AP_NavEKF3/LogStructure.h): centidegrees, cm innovations
+    w.fmt(150, "XKF1", "QBccCfffffffccce",
+          "TimeUS,C,Roll,Pitch,Yaw,VN,VE,VD,dPD,PN,PE,PD,GX,GY,GZ,OH")
+    w.fmt(151, "XKF3", "QBcccccchhhccff",
+          "TimeUS,C,IVN,IVE,IVD,IPN,IPE,IPD,IMX,IMY,IMZ,IYAW,IVT,RErr,ErSc")
     w.fmt(152, "ORGN", "QBLLe", "TimeUS,Type,Lat,Lng,Alt")
     us = lambda ti: round((ti - clock_offset_s) * 1e6)  # noqa: E731
     w.write("ORGN", TimeUS=us(0), Type=0, Lat=lat, Lng=lon, Alt=alt)

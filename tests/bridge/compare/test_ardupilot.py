@@ -47,7 +47,7 @@ def test_the_clock_is_found_and_the_errors_are_the_injected_ones(flight, est):
     assert s["  vertical (m)"].rms == pytest.approx(math.sqrt(np.mean(vz ** 2)), abs=0.01)
     speed = float(np.linalg.norm(cf.VEL_ERR))
     assert s["velocity (m/s)"].max == pytest.approx(speed, abs=1e-5)
-    assert s["attitude (deg)"].rms == pytest.approx(2.0, abs=1e-3)
+    assert s["attitude (deg)"].rms == pytest.approx(2.0, abs=0.01)          # centidegrees
     assert "IPN" in cmp.table()
 
 

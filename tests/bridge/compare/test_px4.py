@@ -32,7 +32,10 @@ def test_the_ulog_reads_back_as_px4_logged_it(flight):
     assert est.origin is not None
     assert est.origin[:2] == pytest.approx((lat, lon), abs=1e-9)     # doubles
     assert est.origin[2] == pytest.approx(alt, abs=1e-4)             # ref_alt is a float
-    assert sorted(est.innovations) == ["baro_vpos", "gps_hpos[0]", "gps_hpos[1]"]
+    assert sorted(est.innovations) == ["baro_vpos", "gps_hpos[0]", "gps_hpos[1]",
+                                       "test ratio baro_vpos", "test ratio gps_hpos[0]",
+                                       "test ratio gps_hpos[1]"]
+    assert est.innovations["test ratio gps_hpos[0]"].t.size == 121          # 2 Hz
 
 
 def test_errors_are_the_injected_ones_with_the_ekf_origin_placed_geodetically(flight):
