@@ -14,6 +14,10 @@ home (`origin="origin"`), or, where the log has no origin or no home is known, s
 first estimate inside the flight matches the truth (`origin="first"`). Attitudes are compared
 as rotations of the FRD body against NED (the total angle, and roll, pitch, yaw).
 
+ArduPilot's JSON backend places the craft about ArduPilot's own SITL home (its `--home`, not
+manta's), so for a DataFlash log `origin="auto"` takes the first sample; `origin="origin"` with
+`home=` ArduPilot's SITL home uses its ORGN record.
+
 Clocks. In PX4's lockstep its clock is manta's sim time (the ULog's timestamps are the
 HIL_SENSOR times the bridge sent), so PX4's offset is 0; ArduPilot's clock starts at its
 boot, so its offset is found by correlating the vertical velocities (`time_offset="auto"`).
@@ -28,8 +32,10 @@ from .errors import Comparison, Stat, compare_estimate
 from .estimate import Estimate, Series
 from .truth import CompareError, Truth, read_truth
 
-#: log suffix -> (reader module, default clock offset)
-_KINDS: dict[str, tuple[str, float | str]] = {".ulg": ("px4", 0.0), ".bin": ("ardupilot", "auto"), ".log": ("ardupilot", "auto")}
+#: log suffix -> (reader module, default clock offset, what origin="auto" means)
+_KINDS: dict[str, tuple[str, float | str, str]] = {
+    ".ulg": ("px4", 0.0, "auto"), ".bin": ("ardupilot", "auto", "first"),
+    ".log": ("ardupilot", "auto", "first")}
 
 
 def read_estimate(path: str | Path) -> Estimate:
@@ -54,10 +60,10 @@ def compare(log: str | Path, csv: str | Path, *, craft: str | None = None, home:
     """The estimate in `log` beside the truth of `craft` in the flight CSV `csv` (see the
     module docstring for `home`, `time_offset` and `origin`)."""
     est = read_estimate(log)
-    if time_offset is None:
-        time_offset = _KINDS[Path(log).suffix.lower()][1]
-    return compare_estimate(est, read_truth(csv, craft), home=home, time_offset=time_offset,
-                            origin=origin)
+    _, clock, auto_origin = _KINDS[Path(log).suffix.lower()]
+    return compare_estimate(est, read_truth(csv, craft), home=home,
+                            time_offset=clock if time_offset is None else time_offset,
+                            origin=auto_origin if origin == "auto" else origin)
 
 
 __all__ = ["compare", "read_estimate", "read_truth", "compare_estimate", "Comparison", "Stat",

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import compare_flight as cf
-from bridge.compare import compare_estimate, read_estimate, read_truth
+from bridge.compare import compare, compare_estimate, read_estimate, read_truth
 
 OFFSET = -12.34                 # ArduPilot's clock runs 12.34 s ahead of manta's
 
@@ -37,8 +37,10 @@ def test_core_0_and_the_origin_read_back(est):
 
 
 def test_the_clock_is_found_and_the_errors_are_the_injected_ones(flight, est):
-    # what compare() does for a .bin: the clock "auto"
-    cmp = compare_estimate(est, read_truth(flight[1]), home=cf.HOME, time_offset="auto")
+    # the clock "auto" (as compare() does for a .bin), the origin from ORGN on the tangent
+    # plane at ArduPilot's SITL home (here the same as manta's)
+    cmp = compare_estimate(est, read_truth(flight[1]), home=cf.HOME, time_offset="auto",
+                           origin="origin")
     assert cmp.time_offset == pytest.approx(OFFSET, abs=1e-9)
     s = cmp.stats
     vz = cf.V_AMP * np.sin(2 * np.pi * cf.times() / cf.V_PERIOD)
@@ -49,6 +51,16 @@ def test_the_clock_is_found_and_the_errors_are_the_injected_ones(flight, est):
     assert s["velocity (m/s)"].max == pytest.approx(speed, abs=1e-5)
     assert s["attitude (deg)"].rms == pytest.approx(2.0, abs=0.01)          # centidegrees
     assert "IPN" in cmp.table()
+
+
+def test_compare_places_an_ardupilot_origin_by_its_first_sample(flight):
+    """ArduPilot's JSON backend flies about its own SITL home, not manta's: by default the
+    first estimate is taken to match the truth (the horizontal bias is absorbed)."""
+    cmp = compare(*flight, home=cf.HOME)
+    assert "first estimate" in cmp.origin
+    assert cmp.time_offset == pytest.approx(OFFSET, abs=1e-9)
+    assert cmp.stats["  horizontal (m)"].max == pytest.approx(0.0, abs=1e-4)
+    assert cmp.stats["  vertical (m)"].max == pytest.approx(cf.V_AMP, abs=1e-4)
 
 
 def test_a_log_without_ekf_records_is_refused_with_the_fix(tmp_path, flight):
