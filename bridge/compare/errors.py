@@ -137,9 +137,11 @@ def _at(truth_t: np.ndarray, values: np.ndarray, t: np.ndarray) -> np.ndarray:
                     axis=1)
 
 
-def _inside(series: Series, truth: Truth, t_offset: float) -> tuple[np.ndarray, np.ndarray]:
+def _inside(series: Series, truth: Truth, t_offset: float, start: float
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """The samples inside the flight's truth and from `start` (manta time) on."""
     t = series.t + t_offset
-    keep = (t >= truth.t[0]) & (t <= truth.t[-1])
+    keep = (t >= max(truth.t[0], start)) & (t <= truth.t[-1])
     return t[keep], series.values[keep]
 
 
@@ -155,12 +157,17 @@ def _quat_at(truth: Truth, t: np.ndarray) -> np.ndarray:
 
 def compare_estimate(est: Estimate, truth: Truth, *, home: Any = None,
                      time_offset: float | str = "auto", origin: str = "auto") -> Comparison:
-    """Put the estimate beside the truth and measure the errors (estimate - truth)."""
+    """Put the estimate beside the truth and measure the errors (estimate - truth), from the
+    EKF's first valid position on, and from when it says its heading is good where the log
+    says so (before that PX4 publishes an attitude whose heading is not yet aligned: up to
+    90 degrees off for a fraction of a second, not an estimate anything flies on)."""
     off = align_clock(est, truth, time_offset)
     origin_ned, how = place_origin(est, truth, off, home, origin)
-    tp, p = _inside(est.position, truth, off)
-    tv, v = _inside(est.velocity, truth, off)
-    ta, q = _inside(est.attitude, truth, off)
+    start = max(est.position.t[0], est.aligned_from if est.aligned_from is not None
+                else est.position.t[0]) + off
+    tp, p = _inside(est.position, truth, off, start)
+    tv, v = _inside(est.velocity, truth, off, start)
+    ta, q = _inside(est.attitude, truth, off, start)
     if tp.size == 0:
         raise CompareError(_no_overlap(est, truth, off))
     pe = p + origin_ned - _at(truth.t, truth.position, tp)

@@ -31,3 +31,6 @@ class Estimate:
     attitude: Series
     origin: tuple[float, float, float] | None = None
     innovations: dict[str, Series] = field(default_factory=dict)
+    #: the autopilot's time from which the EKF says its heading is good (PX4's
+    #: heading_good_for_control), None where the log does not say: the comparison starts there
+    aligned_from: float | None = None

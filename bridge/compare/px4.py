@@ -49,7 +49,11 @@ def read_ulog(path: str | Path) -> Estimate:
     innovations = _innovations(topics.get(("estimator_innovations", 0)))
     ratios = _innovations(topics.get(("estimator_innovation_test_ratios", 0)))
     innovations.update({f"test ratio {k}": v for k, v in ratios.items()})
-    return Estimate("PX4 ULog", pos, vel, q, origin=_origin(lp), innovations=innovations)
+    aligned = None
+    if "heading_good_for_control" in lp and np.any(lp["heading_good_for_control"]):
+        aligned = float(t[np.argmax(np.asarray(lp["heading_good_for_control"], dtype=bool))])
+    return Estimate("PX4 ULog", pos, vel, q, origin=_origin(lp), innovations=innovations,
+                    aligned_from=aligned)
 
 
 def _valid(d: dict, name: str) -> np.ndarray:

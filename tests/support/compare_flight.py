@@ -84,7 +84,7 @@ LOCAL_POSITION = ["uint64_t timestamp", "uint64_t ref_timestamp", "double ref_la
                   "double ref_lon", "float x", "float y", "float z", "float vx", "float vy",
                   "float vz", "float ref_alt", "bool xy_valid", "bool z_valid",
                   "bool v_xy_valid", "bool v_z_valid", "bool xy_global", "bool z_global",
-                  "uint8_t[3] _padding0"]
+                  "bool heading_good_for_control", "uint8_t[2] _padding0"]
 
 
 def write_ulog(path: Path, *, clock_offset_s: float = 0.0) -> Path:
@@ -111,7 +111,8 @@ def write_ulog(path: Path, *, clock_offset_s: float = 0.0) -> Path:
         w.data(lp, timestamp=us(ti), ref_timestamp=us(0), ref_lat=lat, ref_lon=lon,
                ref_alt=alt, x=est["pos"][i, 0], y=est["pos"][i, 1], z=est["pos"][i, 2],
                vx=est["vel"][i, 0], vy=est["vel"][i, 1], vz=est["vel"][i, 2], xy_valid=True,
-               z_valid=True, v_xy_valid=True, v_z_valid=True, xy_global=True, z_global=True)
+               z_valid=True, v_xy_valid=True, v_z_valid=True, xy_global=True, z_global=True,
+               heading_good_for_control=i > 0)
         w.data(att, timestamp=us(ti), q=list(est["q"][i]))
         w.data(inn, timestamp=us(ti), gps_hpos=[0.1, -0.1], gps_vpos=0.0, baro_vpos=0.05,
                mag_field=[0.0, 0.0, 0.0])

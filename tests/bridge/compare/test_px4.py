@@ -36,13 +36,15 @@ def test_the_ulog_reads_back_as_px4_logged_it(flight):
                                        "test ratio baro_vpos", "test ratio gps_hpos[0]",
                                        "test ratio gps_hpos[1]"]
     assert est.innovations["test ratio gps_hpos[0]"].t.size == 121          # 2 Hz
+    assert est.aligned_from == pytest.approx(1.0 / cf.RATE)   # heading good from sample 1
 
 
 def test_errors_are_the_injected_ones_with_the_ekf_origin_placed_geodetically(flight):
     cmp = compare(*flight, home=cf.HOME)
     assert cmp.time_offset == 0.0                          # lockstep: PX4's clock is manta's
+    assert cmp.t_attitude[0] == pytest.approx(1.0 / cf.RATE)   # from the heading's alignment
     assert "EKF origin" in cmp.origin and "home" in cmp.origin
-    s, vz = cmp.stats, vertical()
+    s, vz = cmp.stats, vertical()[1:]                      # from the aligned sample 1 on
     assert (s["  horizontal (m)"].rms, s["  horizontal (m)"].max) == pytest.approx((0.5, 0.5),
                                                                                    abs=1e-4)
     assert s["  vertical (m)"].rms == pytest.approx(math.sqrt(np.mean(vz ** 2)), abs=1e-5)
