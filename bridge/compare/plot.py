@@ -15,7 +15,9 @@ def plot_comparison(cmp: Any, path: Any) -> Path | None:
     except ImportError:
         return None
     path = Path(path)
-    rows = 4 if cmp.innovations else 3
+    # the innovations (m, m/s, rad, gauss...); their test ratios are in the printed table
+    shown = {k: v for k, v in cmp.innovations.items() if not k.startswith("test ratio")}
+    rows = 4 if shown else 3
     fig, ax = plt.subplots(rows, 1, figsize=(9, 2.6 * rows), sharex=True)
     for k, axis in enumerate("NED"):
         ax[0].plot(cmp.t_position, cmp.position_error[:, k], label=axis)
@@ -25,8 +27,8 @@ def plot_comparison(cmp: Any, path: Any) -> Path | None:
     for k, name in enumerate(("total", "roll", "pitch", "yaw")):
         ax[2].plot(cmp.t_attitude, np.degrees(cmp.attitude_error[:, k]), label=name)
     ax[2].set_ylabel("attitude error (deg)")
-    if cmp.innovations:
-        for name, s in cmp.innovations.items():
+    if shown:
+        for name, s in shown.items():
             ax[3].plot(s.t + cmp.time_offset, s.values[:, 0], label=name, lw=0.8)
         ax[3].set_ylabel("innovations")
     for a in ax:
