@@ -55,6 +55,8 @@ nav:
   - Joints and tethers: articulation.md
   - FMU export: fmu.md
   - PX4 and ArduPilot SITL: sitl.md
+  - Scenarios (missions, wind, faults): scenarios.md
+  - Testing autopilots with pytest: testing.md
   - API reference:
       - manta: api/manta.md
       - manta.parts and manta.fields: api/parts.md

@@ -34,8 +34,9 @@ class RateFollower:
     """
 
     def __init__(self, world: World, *, rate: int = 1200, seed: int = 0, noise: bool = True,
-                 backend: str = "vm") -> None:
+                 backend: str = "vm", parameters: Sequence[str] = ()) -> None:
         self.world, self.seed, self.noise, self.backend = world, seed, noise, backend
+        self.parameters = tuple(parameters)     # promoted at every rate (sim.set_parameters)
         self._cache: dict[int, SimStepper] = {}
         self._selected: list[str] | None = None
         self.on_retime: list[Callable[[int, int], None]] = []
@@ -66,7 +67,7 @@ class RateFollower:
         if stepper is None:
             from manta import Sim
             sim = Sim(self.world, 1.0 / rate, seed=self.seed, noise=self.noise,
-                      backend=self.backend)
+                      backend=self.backend, parameters=self.parameters)
             stepper = self._cache[rate] = SimStepper(sim, dt_us=round(1_000_000 / rate))
             if self._selected is not None:
                 stepper.select(self._selected)
@@ -120,9 +121,11 @@ def check_rate(rate: Any) -> int:
 
 
 def _carried(sim: Sim) -> dict[str, Any]:
-    """Everything a Sim at another dt takes over: the state and the inputs now, by name."""
+    """Everything a Sim at another dt takes over: the state, the inputs and the promoted
+    parameters now, by name."""
     out = dict(sim.state)
     out.update(sim.inputs)
+    out.update(sim.parameters)
     return out
 
 

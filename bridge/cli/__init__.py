@@ -83,6 +83,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-plot", action="store_true")
     p.add_argument("--quiet", action="store_true", help="no live status line")
     add_rerun_arguments(p)
+    from ..scenario.cli import add_scenario_arguments     # --scenario (bridge/scenario)
+    add_scenario_arguments(p)
 
 
 def main(argv: list[str] | None = None) -> int:

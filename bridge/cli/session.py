@@ -60,7 +60,11 @@ def parse_home(text: str | None) -> convert.Home:
 
 
 def run(args: argparse.Namespace) -> int:
-    """`manta sitl`: 0 when done, 1 when --abort-after fired, 2 on a usage or model error."""
+    """`manta sitl`: 0 when done, 1 when --abort-after fired, 2 on a usage or model error
+    (`--scenario`: 0 passed, 1 failed; bridge/scenario/cli.py)."""
+    if getattr(args, "scenario", None):
+        from ..scenario.cli import run_scenario
+        return run_scenario(args)
     exposed = exposure_warning(args.host)
     if exposed:
         print(f"manta sitl: warning: {exposed}", file=sys.stderr, flush=True)
