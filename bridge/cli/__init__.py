@@ -28,6 +28,11 @@ ArduPilot (--autopilot ardupilot): sim_vehicle.py -v ArduCopter -f JSON --model 
 at its own defaults: a MODEL.py follows ArduPilot's frame rate (SIM_RATE_HZ, 1200 Hz by default;
 --frame-rate or --dt-us pin it); UDP 9002 (+ 10 per instance).
 
+one command: --px4 BUILD (PX4 SITL, PX4_SIM_MODEL=--airframe) or --ardupilot PATH/arducopter
+(its JSON backend, --defaults a.parm,...) starts one autopilot per craft, instance numbers from
+--instance K (ports as above), each in its own work folder (LOG/autopilots/), waits until they
+are ready, and stops them on exit, Ctrl-C or when manta is killed.
+
 fleets: each craft has its own autopilot session. One that exits leaves its craft with the
 motors off while the others fly on; started again, it rejoins at the current sim time. The map
 file may give a craft its autopilot and port ([crafts.quad1] autopilot = "ardupilot",
@@ -51,9 +56,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                                  "co-simulation .fmu")
     add_map_arguments(p)
     p.add_argument("--host", default="127.0.0.1", help="bind address (default loopback)")
-    p.add_argument("--autopilot", choices=tuple(AUTOPILOTS), default="px4",
+    p.add_argument("--autopilot", choices=tuple(AUTOPILOTS), default=None,
                    help="px4 (MAVLink HIL over TCP, default) or ardupilot (JSON backend, UDP), "
-                        "for every craft the map file gives no autopilot")
+                        "for every craft the map file gives no autopilot (--px4 / --ardupilot "
+                        "say it)")
     p.add_argument("--port", type=int, default=None, help="port of instance 0 of --autopilot "
                    "(PX4: 4560, i: port + i; ArduPilot: 9002, i: + 10 i); 0: free ports for all")
     p.add_argument("--speed", default="1", help="real-time factor, or 'max' for unpaced "
@@ -83,6 +89,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-plot", action="store_true")
     p.add_argument("--quiet", action="store_true", help="no live status line")
     add_rerun_arguments(p)
+    from ..launch.command import add_arguments as add_launch_arguments
+    add_launch_arguments(p)
 
 
 def main(argv: list[str] | None = None) -> int:

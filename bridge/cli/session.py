@@ -67,11 +67,12 @@ def run(args: argparse.Namespace) -> int:
     try:
         speed = parse_speed(args.speed)
         home = parse_home(args.home)
+        launching = _launch_plan(args, speed)   # --px4 / --ardupilot: checked before loading
         autopilot = named(args.autopilot)
         given = _given(load_pilots(args.map) if args.map else {}, args.map)
         following = _follower(args, autopilot, given)
         if following is not None:       # an autopilot alone at its own rate (ArduPilot's)
-            served = _serve_following(args, following, speed)
+            served = _serve_following(args, following, speed, launching)
             if served is not None:
                 return served
         if args.dt_us is None:
@@ -88,7 +89,27 @@ def run(args: argparse.Namespace) -> int:
         return 2
     print_model(stepper)
     describe(ls, args.host)
-    return serve(ls, args.sessions)
+    return _serve(ls, args, launching)
+
+
+def _launch_plan(args: argparse.Namespace, speed: float | None):
+    """`--px4` / `--ardupilot`: the autopilots to start (bridge/launch/command.py), else None
+    (manta waits for autopilots started by hand)."""
+    from ..launch.command import plan
+    launching = plan(args, speed)
+    if getattr(args, "autopilot", None) is None:
+        args.autopilot = "px4"
+    return launching
+
+
+def _serve(ls: Lockstep, args: argparse.Namespace, launching) -> int:
+    """Serve the lockstep; with started autopilots, until they have all exited (one session
+    unless --sessions), stopping them however it ends."""
+    if launching is None:
+        return serve(ls, args.sessions)
+    from ..launch.command import serve_launched
+    sessions = 1 if args.sessions is None else args.sessions
+    return serve_launched(ls, launching, lambda: serve(ls, sessions), report)
 
 
 def exposure_warning(host: str) -> str | None:
@@ -157,7 +178,8 @@ def _follower(args: argparse.Namespace, autopilot: Autopilot, given) -> Autopilo
     return autopilot if follows else None
 
 
-def _serve_following(args: argparse.Namespace, autopilot: Autopilot, speed) -> int | None:
+def _serve_following(args: argparse.Namespace, autopilot: Autopilot, speed,
+                     launching=None) -> int | None:
     """Serve one autopilot at its own rate; None for a world of several crafts (a fleet
     shares one pinned clock)."""
     follower = autopilot.assembly.follower
@@ -185,7 +207,7 @@ def _serve_following(args: argparse.Namespace, autopilot: Autopilot, speed) -> i
         print(f"manta sitl: {e}", file=sys.stderr)
         return 2
     describe(ls, args.host)
-    return serve(ls, args.sessions)
+    return _serve(ls, args, launching)
 
 
 def build(args: argparse.Namespace, stepper, pilots: list[Pilot], overrides, speed,

@@ -1,0 +1,149 @@
+"""The launcher's own MAVLink link to each autopilot it started: the ground-station HEARTBEAT
+PX4 needs (in lockstep PX4's clock runs faster than the wall clock, so a 1 Hz ground station
+would look lost to it: the launcher sends 20 Hz of wall time), and what readiness is judged on.
+
+- PX4: UDP to its ground-station port (18570 + i) from a port of our own; PX4 answers the first
+  address it hears from. What it sends back: HEARTBEAT, STATUSTEXT ("Ready for takeoff!").
+- ArduPilot: TCP to SERIAL0 (5760 + 10 i), which ArduPilot waits on before it starts; the link
+  asks for its streams (REQUEST_DATA_STREAM) and reads HEARTBEAT, GPS_RAW_INT and
+  EKF_STATUS_REPORT.
+"""
+from __future__ import annotations
+
+import collections
+import os
+import select
+import socket
+import threading
+import time
+from dataclasses import dataclass, field
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
+
+HEARTBEAT_HZ = 20.0
+EKF_POS_HORIZ_ABS = 16          # EKF_STATUS_FLAGS: an absolute horizontal position
+GPS_FIX_3D = 3
+
+
+@dataclass
+class Seen:
+    """What the link has heard from the autopilot (wall times from time.monotonic())."""
+
+    heartbeat: float | None = None
+    system_status: int | None = None
+    gps_fix: int = 0
+    ekf_flags: int = 0
+    texts: collections.deque = field(default_factory=lambda: collections.deque(maxlen=200))
+    messages: int = 0
+
+    def said(self, marker: str) -> bool:
+        return any(marker.lower() in t.lower() for t in self.texts)
+
+
+class GroundLink(threading.Thread):
+    """One autopilot's link (`address`: "udpout:HOST:PORT" or "tcp:HOST:PORT"), served in a
+    daemon thread until `close()`; `heartbeat` sends the GCS heartbeat."""
+
+    def __init__(self, address: str, *, heartbeat: bool = True,
+                 request_streams: bool = False, rate_hz: float = HEARTBEAT_HZ) -> None:
+        super().__init__(daemon=True, name=f"manta-ground-{address}")
+        kind, host, port = address.split(":")
+        self.kind, self.peer = kind, (host, int(port))
+        self.heartbeat, self.request_streams = heartbeat, request_streams
+        self.period = 1.0 / rate_hz
+        self.seen = Seen()
+        self._mav = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
+        self._mav.robust_parsing = True
+        self._closed = threading.Event()
+        self._sock: socket.socket | None = None
+        self._requested = False
+
+    def close(self) -> None:
+        self._closed.set()
+        if self.is_alive():
+            self.join(2.0)
+
+    # -- the thread ---------------------------------------------------------------------------
+    def run(self) -> None:
+        try:
+            self._serve()
+        finally:
+            if self._sock is not None:
+                self._sock.close()
+
+    def _connect(self) -> socket.socket | None:
+        if self.kind == "udpout":
+            s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            s.bind(("127.0.0.1", 0))
+            return s
+        while not self._closed.is_set():     # ArduPilot listens a moment after it starts
+            s = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+            try:
+                s.connect(self.peer)
+                s.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+                return s
+            except OSError:
+                s.close()
+                self._closed.wait(0.1)
+        return None
+
+    def _serve(self) -> None:
+        sock = self._sock = self._connect()
+        if sock is None:
+            return
+        next_beat = time.monotonic()
+        while not self._closed.is_set():
+            now = time.monotonic()
+            if now >= next_beat:
+                self._beat(sock)
+                next_beat = now + self.period
+            ready, _, _ = select.select([sock], [], [], max(0.0, next_beat - now))
+            if ready:
+                try:
+                    data = sock.recv(65536)
+                except OSError:       # ECONNREFUSED on UDP while PX4 has not bound its port
+                    continue
+                if not data and self.kind == "tcp":
+                    return            # the autopilot closed the link (it exited)
+                self._read(data)
+
+    def _send(self, sock: socket.socket, msg) -> None:
+        buf = msg.pack(self._mav)
+        self._mav.seq = (self._mav.seq + 1) % 256
+        try:
+            if self.kind == "udpout":
+                sock.sendto(buf, self.peer)
+            else:
+                sock.sendall(buf)
+        except OSError:
+            pass
+
+    def _beat(self, sock: socket.socket) -> None:
+        if self.heartbeat or self.kind == "tcp":    # ArduPilot: at 1/20 of the rate is plenty
+            self._send(sock, mavlink.MAVLink_heartbeat_message(
+                mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0,
+                mavlink.MAV_STATE_ACTIVE, 3))
+        if self.request_streams and not self._requested and self.seen.heartbeat is not None:
+            self._send(sock, mavlink.MAVLink_request_data_stream_message(
+                1, 0, mavlink.MAV_DATA_STREAM_ALL, 4, 1))
+            self._requested = True
+
+    def _read(self, data: bytes) -> None:
+        try:
+            msgs = self._mav.parse_buffer(data) or []
+        except mavlink.MAVError:
+            return
+        seen = self.seen
+        for m in msgs:
+            seen.messages += 1
+            kind = m.get_type()
+            if kind == "HEARTBEAT" and m.type != mavlink.MAV_TYPE_GCS:
+                seen.heartbeat = time.monotonic()
+                seen.system_status = m.system_status
+            elif kind == "STATUSTEXT":
+                seen.texts.append(m.text.rstrip("\x00"))
+            elif kind == "GPS_RAW_INT":
+                seen.gps_fix = m.fix_type
+            elif kind == "EKF_STATUS_REPORT":
+                seen.ekf_flags = m.flags
