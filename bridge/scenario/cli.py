@@ -39,6 +39,7 @@ def run_scenario(args: argparse.Namespace) -> int:
                                 launch=_launch(args, scenario, instance), log=args.log,
                                 plot=not args.no_plot, rrd=args.rrd, quiet=args.quiet,
                                 backend=getattr(args, "backend", "c"),
+                                ready_timeout_s=getattr(args, "ready_timeout", None) or 180.0,
                                 reporter=None if not args.quiet else _quiet)
         flight = Flight(scenario, options).build()
     except (ScenarioError, PhysicsError, ValueError, FileNotFoundError, KeyError, OSError) as e:
@@ -76,10 +77,15 @@ def _launch(args: argparse.Namespace, scenario: Any, instance: int) -> Any:
     build, binary = getattr(args, "px4", None), getattr(args, "ardupilot", None)
     if not build and not binary:
         return None
+    airframe = getattr(args, "airframe", None)
+    if airframe in (None, "none_iris"):         # the option's default: the scenario's wins
+        airframe = scenario.airframe or airframe
     defaults = getattr(args, "defaults", None) or scenario.defaults
+    work = getattr(args, "autopilot_log", None) or Path(args.log) / "autopilots"
     return make_launch(scenario.autopilot, str(build or binary), instance=instance,
-                       airframe=getattr(args, "airframe", None) or scenario.airframe,
-                       defaults=defaults, host=args.host, work=Path(args.log) / "autopilots")
+                       airframe=airframe, defaults=defaults, host=args.host, work=work,
+                       speed=scenario.speed, speedup=getattr(args, "speedup", None),
+                       home=scenario.home)
 
 
 def _quiet(kind: str, message: str) -> None:

@@ -33,7 +33,7 @@ from .criteria import Check, TruthRecorder, judge
 from .faults import ARDUPILOT_READ, SENSOR_KINDS, SensorFaults, ardupilot_parameters
 from .junit import write_junit
 from .mission import FIXED_WING, GroundStation
-from .physics import Physics, promoted_names
+from .physics import Physics, calm_turbulence, prepare_wind, promoted_names
 from .spec import Event, Scenario
 
 PX4_GCS_PORT = 18570          # PX4 instance i answers a ground station on UDP 18570 + i
@@ -127,6 +127,7 @@ class Flight:
         self.world = load_world(Path(s.model))
         craft = s.craft or _only_craft(self.world, s)
         self.craft = craft
+        prepare_wind(s, self.world)             # a live FlowField where the events blow
         params = promoted_names(s, self.world, craft)
         params += [k for k in (o.dispersion or {}) if k not in self.world.initial_state()
                    and k not in params]
@@ -152,7 +153,8 @@ class Flight:
             raise ValueError(f"{s.source}: craft {craft!r} has no rigid state mapped (position, "
                              "velocity, attitude): the criteria are judged on it")
         self.truth_names = truth
-        self.recorder.names = list(dict.fromkeys([*truth.values(), *o.record]))
+        felt = [n for n in (f"{craft}.wind.velocity",) if n in stepper.signals]
+        self.recorder.names = list(dict.fromkeys([*truth.values(), *felt, *o.record]))
         self.recorder.samples = {n: [] for n in self.recorder.names}
         stepper.select([*self.mapping.read_names(), *self.recorder.names])
         self.physics = Physics(s.events, world=self.world, craft=craft,
@@ -459,14 +461,19 @@ class _Timeline:
 
     def on_session_start(self, links: Any, dt_us: int) -> None:
         f = self.flight
+        sim = _sim(f.stepper)
         if f.options.dispersion:
-            _sim(f.stepper).reset(dict(f.options.dispersion))
+            sim.reset(dict(f.options.dispersion))
+        calm = calm_turbulence(f.world)         # turbulence waits for its event
+        if calm:
+            sim.set_parameters(calm)
         self._apply()
 
     def _apply(self) -> None:
         f = self.flight
         sim = _sim(f.stepper)
-        f.physics.update(f.mission_time(), sim.set_parameters, lambda: sim.parameters)
+        f.physics.update(f.mission_time(), sim.set_parameters, lambda: sim.parameters,
+                         now=f.now)
 
     def on_tick(self, n: int, time_us: int, values: Any, links: Any) -> None:
         f = self.flight
@@ -531,10 +538,13 @@ def fly(scenario: Scenario, options: FlightOptions = FlightOptions(), *,
 
 def make_launch(autopilot: str, binary: str | Path, *, instance: int,
                 airframe: str | None = None, defaults: Any = (), host: str = "127.0.0.1",
-                work: str | Path = "out/scenario/autopilots") -> Any:
+                work: str | Path = "out/scenario/autopilots", speed: str = "max",
+                speedup: float | None = None,
+                home: tuple[float, float, float] | None = None) -> Any:
     """B's launcher (bridge.launch) for one autopilot instance: PX4 from its build folder
-    (`airframe`, default none_iris), ArduPilot from its binary (`defaults`: .parm files);
-    checked (a missing binary, a port in use) before anything starts."""
+    (`airframe`, default none_iris), ArduPilot from its binary (`defaults`: .parm files; its
+    --speedup `speedup`, default the launcher's for `speed`; `home` its -l); checked (a
+    missing binary, a port in use) before anything starts."""
     import importlib
     try:
         launcher = importlib.import_module("bridge.launch")
@@ -547,8 +557,13 @@ def make_launch(autopilot: str, binary: str | Path, *, instance: int,
         specs = launcher.px4_specs(str(binary), airframe=airframe or "none_iris",
                                    instances=(instance,), host=host)
     else:
-        specs = launcher.ardupilot_specs(str(binary), instances=(instance,),
-                                         defaults=tuple(defaults or ()), host=host)
+        if speedup is None:
+            from ..launch.command import AP_MAX_SPEEDUP
+            speedup = AP_MAX_SPEEDUP if speed == "max" else float(speed)
+        specs = launcher.ardupilot_specs(
+            str(binary), instances=(instance,), defaults=tuple(defaults or ()),
+            speedup=speedup, host=host,
+            home=None if home is None else ",".join(f"{v:.9g}" for v in home))
     launch = launcher.Launch(specs, work=Path(work), heartbeat=False)
     launch.check()
     return launch
@@ -584,5 +599,5 @@ def open_flight(scenario: Scenario | str | Path | Mapping[str, Any] | None = Non
                                         instance=options.get("instance", 0),
                                         airframe=sc.airframe, defaults=sc.defaults,
                                         work=Path(options.get("log", "out/scenario"))
-                                        / "autopilots")
+                                        / "autopilots", speed=sc.speed, home=sc.home)
     return Flight(sc, FlightOptions(**options))

@@ -56,15 +56,82 @@ def promoted_names(scenario: Scenario, world: Any, craft: str) -> list[str]:
     return list(dict.fromkeys(names))
 
 
+def wind_field(world: Any) -> Any:
+    """The world's FlowField (engineer C's wind), or None."""
+    from manta.fields import FlowField
+    f = world.fields.get(FlowField)
+    return None if f is None or getattr(f, "implicit", False) else f
+
+
+def prepare_wind(scenario: Scenario, world: Any) -> Any:
+    """Before the Sim is built: a scenario with wind events flies in a live wind field (the
+    world's own FlowField made live, or a calm one added), with Dryden turbulence of the
+    strongest severity its events ask for (scaled 0 until an event turns it on). The field."""
+    from manta.fields import Dryden, FlowField
+    winds = [e for e in scenario.events if e.kind == "wind"]
+    if not winds:
+        return wind_field(world)
+    field = wind_field(world)
+    if field is None:
+        field = world.add(FlowField(live=True))
+    field.live = True
+    wanted = [e.values["turbulence"] for e in winds if e.values.get("turbulence") is not None]
+    if wanted and field.turbulence is None:
+        strongest = max(wanted, key=_w20)
+        field.turbulence = Dryden(severity=strongest) if isinstance(strongest, str) else \
+            Dryden(w20=float(strongest), probability=1e-3)
+    return field
+
+
+KT = 1852.0 / 3600.0        # m/s per knot (Dryden's W20 is in knots)
+
+
+def _w20(turbulence: Any) -> float:
+    """W20 in m/s of a severity name or a number (m/s)."""
+    from manta.fields.wind import SEVERITY
+    return SEVERITY[turbulence][0] * KT if isinstance(turbulence, str) else float(turbulence)
+
+
 def wind_names(world: Any) -> list[str]:
-    """The world's live wind parameters (engineer C's field), or a PhysicsError saying how to
-    give the world one."""
-    for f in world.fields.values():
-        names = getattr(f, "live_parameters", None)
-        if callable(names):
-            return list(names())
-    raise PhysicsError("a wind event needs a wind the world can change in flight: add "
-                       "manta's wind field to the model's world (`manta docs scenarios`, \"Wind\")")
+    """The world's live wind parameters (engineer C's FlowField, live=True), or a
+    PhysicsError saying how to give the world one."""
+    field = wind_field(world)
+    if field is None or not field.live:
+        raise PhysicsError("a wind event needs a wind the world can change in flight: a live "
+                           "FlowField (manta.fields.FlowField(..., live=True); `manta docs "
+                           "scenarios`, \"Wind\")")
+    return list(field.live_parameters(world))
+
+
+def wind_values(world: Any, values: Mapping[str, Any], now: float) -> dict[str, Any]:
+    """The live wind parameters for a wind event starting at sim time `now` (s)."""
+    from manta.fields import Gust
+    field = wind_field(world)
+    if field is None or not field.live:
+        raise PhysicsError("a wind event needs a live FlowField; see wind_names")
+    kw: dict[str, Any] = {}
+    if values.get("mean") is not None:
+        kw["mean"] = values["mean"]
+    if values.get("gust") is not None:
+        kw["gust"] = Gust(start=now, duration=values.get("gust_length") or 2.0,
+                          amplitude=values["gust"])
+    if values.get("turbulence") is not None:
+        base = field.turbulence
+        ratio = 1.0
+        if base is not None and getattr(base, "w20", None):
+            ratio = _w20(values["turbulence"]) / float(base.w20)
+        kw["turbulence_scale"] = ratio * float(values.get("turbulence_scale") or 1.0)
+    elif values.get("turbulence_scale") is not None:
+        kw["turbulence_scale"] = float(values["turbulence_scale"])
+    return dict(field.settings(world, **kw))
+
+
+def calm_turbulence(world: Any) -> dict[str, Any]:
+    """The turbulence off (scale 0): where a scenario's turbulence starts, before its event."""
+    field = wind_field(world)
+    if field is None or not field.live or field.turbulence is None:
+        return {}
+    return dict(field.settings(world, turbulence_scale=0.0))
 
 
 class Physics:
@@ -94,7 +161,8 @@ class Physics:
                                f"thruster's throttle; thrusters: {list(parts)}")
         return q, parts[q]
 
-    def values(self, e: Event, nominal: Mapping[str, Any]) -> dict[str, Any]:
+    def values(self, e: Event, nominal: Mapping[str, Any], now: float = 0.0
+               ) -> dict[str, Any]:
         """The parameters event `e` sets when it starts; `nominal` holds the Sim's values
         before it (a thrust fraction scales the thrust the craft has, dispersed or not)."""
         if e.kind == "parameters":
@@ -107,7 +175,7 @@ class Physics:
                 return {f"{q}.{THRUST_FRACTION}": f}
             return {f"{q}.{k}": f * np.asarray(nominal[f"{q}.{k}"], dtype=float)
                     for k in SCALED if k in decl and decl[k].manifold is not None}
-        return wind_values(self.world, e.values)
+        return wind_values(self.world, e.values, now)
 
     def names(self, e: Event) -> list[str]:
         """The parameters event `e` changes (what it restores at its end)."""
@@ -118,12 +186,13 @@ class Physics:
             decl = part.parameter_declarations()
             return [f"{q}.{THRUST_FRACTION}"] if THRUST_FRACTION in decl else \
                 [f"{q}.{k}" for k in SCALED if k in decl and decl[k].manifold is not None]
-        return list(wind_values(self.world, {}))
+        return list(wind_values(self.world, e.values, 0.0))
 
-    def update(self, t: float, set_parameters: Any, read: Any) -> list[Event]:
-        """Start and end the events due at `t` (s after the mission start; -inf before it):
-        at its start an event keeps the values it changes (`read()`: the Sim's parameters)
-        and puts them back at its end. The events started."""
+    def update(self, t: float, set_parameters: Any, read: Any, now: float = 0.0
+               ) -> list[Event]:
+        """Start and end the events due at `t` (s after the mission start; -inf before it;
+        `now` the sim time): at its start an event keeps the values it changes (`read()`: the
+        Sim's parameters) and puts them back at its end. The events started."""
         started = []
         for i, e in enumerate(self.events):
             on = (e.at == 0 or t >= e.at) and (e.until is None or t < e.until)
@@ -132,20 +201,9 @@ class Physics:
             if on:
                 current = read()
                 kept = {k: np.array(current[k]) for k in self.names(e)}
-                set_parameters(self.values(e, kept))
+                set_parameters(self.values(e, kept, now))
                 self._kept[i] = kept
                 started.append(e)
             else:
                 set_parameters(self._kept.pop(i))
         return started
-
-
-def wind_values(world: Any, values: Mapping[str, Any]) -> dict[str, Any]:
-    """The wind parameters for a wind event's values (calm air for `{}`), through the world's
-    wind field (engineer C's)."""
-    for f in world.fields.values():
-        setter = getattr(f, "scenario_parameters", None)
-        if callable(setter):
-            return dict(setter(**values))
-    raise PhysicsError("a wind event needs a wind the world can change in flight: add "
-                       "manta's wind field to the model's world (`manta docs scenarios`, \"Wind\")")
