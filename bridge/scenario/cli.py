@@ -30,7 +30,7 @@ def run_scenario(args: argparse.Namespace) -> int:
         given = [a for a in ("px4", "ardupilot") if getattr(args, a, None)]
         if given:
             scenario = replace(scenario, autopilot=given[0])
-        elif args.autopilot != "px4":
+        elif args.autopilot not in (None, "px4"):
             scenario = replace(scenario, autopilot=args.autopilot)
         if args.seed:
             scenario = replace(scenario, seed=args.seed)

@@ -38,7 +38,7 @@ from .spec import Event, Scenario
 
 PX4_GCS_PORT = 18570          # PX4 instance i answers a ground station on UDP 18570 + i
 ARDUPILOT_GCS_PORT = 5762     # ArduPilot instance i: SERIAL1, TCP 5762 + 10 i
-SETTLE_S = 2.0                # s of sim time flown on after the disarm (the truth at rest)
+SETTLE_S = 1.0                # s of sim time flown on after the disarm (the truth at rest)
 
 
 @dataclass(frozen=True)
@@ -259,7 +259,7 @@ class Flight:
     def _serve(self) -> None:
         assert self.lockstep is not None
         summaries = self.lockstep.serve(1, connect_timeout_s=self.options.ready_timeout_s)
-        if not summaries and self.reason == "not started":
+        if not summaries and not self.errors:
             self.reason = (f"no autopilot connected to the simulator port within "
                            f"{self.options.ready_timeout_s:g} s")
         elif summaries and self.reason in ("not started", "flying"):

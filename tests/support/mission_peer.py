@@ -104,8 +104,8 @@ class Pilot:
         right = -math.sin(yaw) * an + math.cos(yaw) * ae
         pitch_sp, roll_sp = -fwd / GRAVITY, right / GRAVITY
         error = tup - up
-        sink = -0.6 if self.landing else None
-        vz_sp = max(-1.5, min(1.5, 0.8 * error)) if sink is None else max(sink, min(1.0, error))
+        sink = -1.0 if self.landing else None
+        vz_sp = max(-1.5, min(1.5, 1.5 * error)) if sink is None else max(sink, min(1.0, error))
         thrust = h * (1 + 0.35 * (vz_sp - vup)) / max(0.7, math.cos(roll) * math.cos(pitch))
         yaw_err = math.remainder(yaw - (self.yaw0 or 0.0), 2 * math.pi)
         t_roll = -h * (0.25 * (roll - roll_sp) + 0.05 * gyro[0])

@@ -21,21 +21,21 @@ INSTANCE = 21                   # engineer S's PX4 instances: 20-29
 SHORT = """
 name = "hop"
 timeout = 40
-arm_after = 1
+arm_after = 0.5
 [[mission]]
 kind = "takeoff"
-alt = 2
+alt = 1.5
 [[mission]]
 kind = "waypoint"
-north = 2
+north = 1.5
 east = 0
-alt = 2
+alt = 1.5
 [[mission]]
 kind = "land"
 [[events]]
 kind = "gps_jump"
-at = 2
-until = 3
+at = 1
+until = 2
 offset = [0.5, 0, 0]
 [criteria]
 max_path_deviation = 1.0
@@ -58,8 +58,8 @@ def test_a_scenario_flies_passes_and_writes_its_reports(tmp_path):
     peer = mission_peer.start(4560 + INSTANCE, 18570 + INSTANCE, quadrotor.hover_throttle())
     run = sitl("--scenario", str(scenario), "--port", str(4560 + INSTANCE), "--log",
                str(tmp_path / "out"), "--quiet")
-    seen = collect(peer, 30)
     assert run.returncode == 0, run.stdout + run.stderr
+    seen = collect(peer, 30)
     assert "scenario 'hop': PASSED" in run.stdout
     for name in ("mission_completed", "max_path_deviation", "landed_within", "max_tilt",
                  "no_ground_contact_before_landing", "max_time"):
@@ -76,13 +76,13 @@ def test_a_scenario_flies_passes_and_writes_its_reports(tmp_path):
 def test_a_bad_scenario_is_exit_2_before_anything_listens(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text(SHORT.replace('kind = "gps_jump"', 'kind = "gps_jmp"').replace(
-        "at = 2\n", "at = 99\n").replace("max_tilt = 25", "max_tilt = 25\nmax_tlt = 3"))
+        "at = 1\n", "at = 99\n").replace("max_tilt = 25", "max_tilt = 25\nmax_tlt = 3"))
     port = 4560 + INSTANCE + 5
     run = sitl("--scenario", str(bad), "--port", str(port), timeout=60)
     assert run.returncode == 2, run.stdout + run.stderr
     err = run.stderr
     assert f"{bad}: 4 problem(s) in the scenario" in err
-    assert "events[0].until: 3 s must be after at = 99 s" in err
+    assert "events[0].until: 2 s must be after at = 99 s" in err
     assert "events[0].kind: 'gps_jmp' is not one of" in err and "gps_jump" in err
     assert "events[0].at: 99 s is outside the flight" in err
     assert "criteria.max_tlt: unknown key; did you mean 'max_tilt'?" in err
@@ -91,13 +91,3 @@ def test_a_bad_scenario_is_exit_2_before_anything_listens(tmp_path):
         s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         s.bind(("127.0.0.1", port))
         s.listen(1)
-
-
-def test_a_motor_the_model_lacks_is_exit_2(tmp_path):
-    bad = tmp_path / "motor.toml"
-    bad.write_text(SHORT + '[[events]]\nkind = "motor"\nat = 3\nmotor = 7\nfraction = 0\n')
-    run = sitl("--scenario", str(bad), "--port", str(4560 + INSTANCE + 6), "--backend", "vm",
-               timeout=120)
-    assert run.returncode == 2, run.stdout + run.stderr
-    assert "events[1].motor: motor 7 drives nothing; the craft's motors are [1, 2, 3, 4]" \
-        in run.stderr

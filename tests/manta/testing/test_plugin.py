@@ -45,7 +45,7 @@ from pathlib import Path
 import mission_peer
 
 SCENARIO = {{
-    "name": "motor_out", "timeout": 14, "arm_after": 1,
+    "name": "motor_out", "timeout": 9, "arm_after": 0.5,
     "mission": [{{"kind": "takeoff", "alt": 3}}, {{"kind": "land"}}],
     "criteria": {{"max_tilt": 30, "landed_within": 1.0}},
 }}
@@ -53,7 +53,7 @@ SCENARIO = {{
 def test_motor_out(manta_flight):
     peer = mission_peer.start({port}, {gcs}, {hover})
     flight = manta_flight(SCENARIO, model={model!r}, instance={instance}, launch=False)
-    while flight.mission_time() < 3.0 and not flight.stop.is_set():
+    while flight.mission_time() < 2.0 and not flight.stop.is_set():
         flight.stop.wait(0.1)
     flight.apply({{"kind": "motor", "motor": 1, "fraction": 0.0}})
     result = flight.wait(120)

@@ -1,0 +1,56 @@
+"""A Flight put together: ArduPilot's (its rate follower with the events' parameters, its
+motors by servo channel), a refused mission, an event the Sim cannot take."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+import mission_peer
+import quadrotor
+from bridge.scenario import Flight, FlightOptions, scenario_from_dict
+from peer_process import collect
+
+ROOT = Path(__file__).resolve().parents[3]
+QUAD = str(ROOT / "examples" / "px4_quadrotor.py")
+
+
+def test_an_ardupilot_flight_follows_its_rate_with_the_live_parameters(tmp_path):
+    sc = scenario_from_dict({"model": QUAD, "autopilot": "ardupilot", "events": [
+        {"kind": "motor", "at": 3, "motor": 4, "fraction": 0.5},
+        {"kind": "dropout", "at": 4, "sensor": "gps"}]})
+    flight = Flight(sc, FlightOptions(instance=24, log=str(tmp_path), backend="vm")).build()
+    try:
+        from bridge.ardupilot.follow import RateFollower
+        assert isinstance(flight.stepper, RateFollower)
+        link = flight.lockstep.links[0]
+        assert link.transport.port == 9002 + 10 * 24
+        assert flight.physics.motors == {i: f"quad.m{i}.throttle" for i in range(1, 5)}
+        live = flight.stepper.inner.sim.parameters
+        assert {f"quad.m{i}.thrust_fraction" for i in range(1, 5)} <= set(live)
+        assert flight.physics.names(sc.events[0]) == ["quad.m4.thrust_fraction"]
+        assert "ArduPilot" not in flight._gcs_url() and flight._gcs_url() == \
+            f"tcp:127.0.0.1:{5762 + 240}"
+    finally:
+        flight.close()
+
+
+@pytest.mark.slow
+def test_a_refused_mission_ends_the_flight_failed_with_the_reason(tmp_path):
+    instance = 23
+    sc = scenario_from_dict({"model": QUAD, "timeout": 30, "arm_after": 1,
+                             "mission": [{"kind": "takeoff", "alt": 2}, {"kind": "land"}],
+                             "criteria": {"landed_within": 1.0}})
+    peer = mission_peer.start(4560 + instance, 18570 + instance, quadrotor.hover_throttle(),
+                              "--refuse-mission")
+    flight = Flight(sc, FlightOptions(instance=instance, log=str(tmp_path)))
+    with flight:
+        result = flight.wait(120)
+        with pytest.raises(ValueError, match="not live parameters of this flight's Sim"):
+            flight.apply({"kind": "parameters", "set": {"quad.body.mass": 2.0}})
+    seen = collect(peer, 30)
+    assert seen["gcs_messages"]["MISSION_COUNT"] == 1 and seen["mission"] is None
+    assert not result.passed
+    assert result.checks[0].name == "flight"
+    assert "the autopilot refused the mission: MISSION_ACK type 1" in result.reason
+    assert result.junit.exists()
