@@ -36,6 +36,13 @@ class Seen:
     ekf_flags: int = 0
     texts: collections.deque = field(default_factory=lambda: collections.deque(maxlen=200))
     messages: int = 0
+    #: the autopilot's clock: the last time_boot_ms it sent, and when (wall) it came
+    boot_ms: int | None = None
+    boot_at: float | None = None
+    armed: bool = False
+    landed_state: int = 0           # EXTENDED_SYS_STATE (1 on the ground, 2 in the air)
+    relative_alt_m: float | None = None
+    acks: collections.deque = field(default_factory=lambda: collections.deque(maxlen=50))
 
     def said(self, marker: str) -> bool:
         return any(marker.lower() in t.lower() for t in self.texts)
@@ -58,6 +65,16 @@ class GroundLink(threading.Thread):
         self._closed = threading.Event()
         self._sock: socket.socket | None = None
         self._requested = False
+        self.target = (1, 1)            # the autopilot's system and component, once heard
+        self.cpu_s = 0.0                # this thread's CPU time so far (benchmarks subtract it)
+
+    def command(self, command: int, *params: float) -> None:
+        """Send COMMAND_LONG `command` (params 1-7, missing ones 0) to the autopilot; its
+        COMMAND_ACK lands in `seen.acks`. From any thread, once the link is up."""
+        p = list(params) + [0.0] * (7 - len(params))
+        if self._sock is not None:
+            self._send(self._sock, mavlink.MAVLink_command_long_message(
+                self.target[0], self.target[1], command, 0, *p))
 
     def close(self) -> None:
         self._closed.set()
@@ -93,7 +110,9 @@ class GroundLink(threading.Thread):
         if sock is None:
             return
         next_beat = time.monotonic()
+        cpu0 = time.thread_time()
         while not self._closed.is_set():
+            self.cpu_s = time.thread_time() - cpu0
             now = time.monotonic()
             if now >= next_beat:
                 self._beat(sock)
@@ -120,7 +139,7 @@ class GroundLink(threading.Thread):
             pass
 
     def _beat(self, sock: socket.socket) -> None:
-        if self.heartbeat or self.kind == "tcp":    # ArduPilot: at 1/20 of the rate is plenty
+        if self.heartbeat or self.kind == "tcp":    # ArduPilot always (it costs nothing)
             self._send(sock, mavlink.MAVLink_heartbeat_message(
                 mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0,
                 mavlink.MAV_STATE_ACTIVE, 3))
@@ -138,9 +157,20 @@ class GroundLink(threading.Thread):
         for m in msgs:
             seen.messages += 1
             kind = m.get_type()
+            boot = getattr(m, "time_boot_ms", None)
+            if boot is not None:
+                seen.boot_ms, seen.boot_at = boot, time.monotonic()
             if kind == "HEARTBEAT" and m.type != mavlink.MAV_TYPE_GCS:
                 seen.heartbeat = time.monotonic()
                 seen.system_status = m.system_status
+                seen.armed = bool(m.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+                self.target = (m.get_srcSystem(), m.get_srcComponent())
+            elif kind == "EXTENDED_SYS_STATE":
+                seen.landed_state = m.landed_state
+            elif kind == "GLOBAL_POSITION_INT":
+                seen.relative_alt_m = m.relative_alt / 1000.0
+            elif kind == "COMMAND_ACK":
+                seen.acks.append((m.command, m.result))
             elif kind == "STATUSTEXT":
                 seen.texts.append(m.text.rstrip("\x00"))
             elif kind == "GPS_RAW_INT":

@@ -6,10 +6,12 @@ does is chosen by MANTA_FAKE_MODE:
 - `fly` (default): forks a helper process, listens on SERIAL0 (TCP 5760 + 10 N) and waits for a
   connection, as ArduPilot does; then sends servo frames (16 channels, 400 Hz) to the physics
   on UDP 9002 + 10 N, one at a time, the next after the answer (the same frame again after 1 s
-  without one); on SERIAL0 it sends HEARTBEAT, and once its streams are asked for
+  without one); on SERIAL0 it sends HEARTBEAT and SYSTEM_TIME
+  (4 Hz of sim time), and once its streams are asked for
   (REQUEST_DATA_STREAM), GPS_RAW_INT (a 3D fix from MANTA_FAKE_READY_S, default 1, s of sim time
   on) and EKF_STATUS_REPORT (an absolute position from then on); after MANTA_FAKE_EXIT_S s of
   sim time (if set) it exits 0;
+  with any other --model (ArduPilot's own physics) the frames answer themselves;
 - `exit`: prints a few log lines ending in an error, exits 1;
 - `hang`: prints its banner and never listens.
 
@@ -41,7 +43,7 @@ def option(argv: list[str], name: str, default: str | None = None) -> str | None
     return argv[argv.index(name) + 1] if name in argv else default
 
 
-def fly(instance: int) -> int:
+def fly(instance: int, own_physics: bool) -> int:
     ready_s = float(os.environ.get("MANTA_FAKE_READY_S", "1"))
     exit_s = float(os.environ.get("MANTA_FAKE_EXIT_S", "inf"))
     serial0 = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
@@ -57,7 +59,8 @@ def fly(instance: int) -> int:
     mav.robust_parsing = True
     physics = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     physics.bind(("127.0.0.1", 0))
-    target = ("127.0.0.1", 9002 + 10 * instance)
+    # its own physics (--model quad): the frames answer themselves
+    target = physics.getsockname() if own_physics else ("127.0.0.1", 9002 + 10 * instance)
     streams = False
     count, sent_at = 0, 0.0
     pwm = [1000] * 4 + [1500] * 12
@@ -88,6 +91,7 @@ def fly(instance: int) -> int:
             t = count / RATE
             if count % (RATE // 4) == 0:          # 4 Hz of sim time
                 gcs.sendall(mavlink.MAVLink_heartbeat_message(2, 3, 0, 0, 3, 3).pack(mav))
+                gcs.sendall(mavlink.MAVLink_system_time_message(0, int(t * 1000)).pack(mav))
                 if streams:
                     fix = 3 if t >= ready_s else 1
                     gcs.sendall(mavlink.MAVLink_gps_raw_int_message(
@@ -115,7 +119,8 @@ def main() -> int:
         say("AP_HAL::panic: PANIC: failed to set up the JSON backend")
         return 1
     return fake_start.run(mode, {"argv": argv, "instance": instance},
-                          lambda: fly(instance))
+                          lambda: fly(instance, not str(option(argv, "--model")).startswith(
+                              "JSON")))
 
 
 if __name__ == "__main__":

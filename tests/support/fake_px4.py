@@ -6,7 +6,7 @@ being it. What it does is chosen by MANTA_FAKE_MODE:
   (as PX4's shell commands are; the launcher must stop the whole group), connects to the
   simulator on TCP 4560 + N and answers every HIL_SENSOR with HIL_ACTUATOR_CONTROLS stamped with
   its time, in lockstep; binds its ground-station port UDP 18570 + N and answers a ground
-  station's HEARTBEAT with its own; after MANTA_FAKE_READY_S (default 1) s of sim time prints
+  station's HEARTBEAT with its own (and sends SYSTEM_TIME every 50 ms of sim time); after MANTA_FAKE_READY_S (default 1) s of sim time prints
   "Ready for takeoff!" (log and STATUSTEXT); after MANTA_FAKE_EXIT_S s of sim time (if set)
   it exits 0;
 - `exit`: prints a few log lines ending in an error, exits 3 (an autopilot that exits at start);
@@ -103,6 +103,8 @@ def fly(instance: int) -> int:
                 t = m.time_usec
                 sim.sendall(mavlink.MAVLink_hil_actuator_controls_message(
                     t, [0.0] * 16, 0, 1).pack(mav))
+                if peer is not None and t % 50_000 < 4000:       # every 50 ms (4 ms steps)
+                    gcs.sendto(mavlink.MAVLink_system_time_message(0, t // 1000).pack(out), peer)
                 if not announced and t >= ready_s * 1e6:
                     announced = True
                     say("INFO  [commander] Ready for takeoff!")
