@@ -120,6 +120,7 @@ def px4_flight(link, clock, *, hover_s: float, done: threading.Event, notes: lis
     M = mavlink
     try:
         t0 = clock()
+        link.command(M.MAV_CMD_DO_SET_MODE, 1, 4, 3)        # AUTO.LOITER (hold): no RC needed
         for _ in range(20):
             link.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
             if _until(lambda: link.seen.armed, clock, 2.0):

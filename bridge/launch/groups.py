@@ -1,7 +1,7 @@
 """Process groups that die with manta: each autopilot runs in its own session (its own process
 group, out of reach of the terminal's Ctrl-C, which manta handles), and one sentinel process
 (bridge/launch/sentinel.py) per `Groups` holds the read end of a pipe whose write end only manta
-holds. manta stops the groups itself on a normal exit; when manta dies any other way (kill -9),
+holds (`python -I bridge/launch/sentinel.py`). manta stops the groups itself on a normal exit; when manta dies any other way (kill -9),
 the kernel closes the pipe and the sentinel kills the groups.
 
 PR_SET_PDEATHSIG alone would not do: it fires when the parent *thread* exits (a launcher
@@ -18,17 +18,18 @@ import time
 from pathlib import Path
 from typing import IO, Mapping, Sequence
 
+SENTINEL = Path(__file__).with_name("sentinel.py")
+
 
 class Groups:
     """Start processes each in its own process group, all watched by one sentinel."""
 
     def __init__(self, *, grace_s: float = 3.0) -> None:
         env = dict(os.environ, MANTA_SENTINEL_GRACE_S=str(grace_s))
-        # the sentinel finds the `bridge` package where this one was imported from
-        root = str(Path(__file__).resolve().parents[2])
-        env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
+        # the file itself, isolated (-I): the standard library only, not the `bridge` package
+        # and what it imports (a second or more of CPU on a loaded machine)
         self._sentinel = subprocess.Popen(
-            [sys.executable, "-m", "bridge.launch.sentinel"], stdin=subprocess.PIPE,
+            [sys.executable, "-I", str(SENTINEL)], stdin=subprocess.PIPE,
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
             env=env, text=True)
         self._pipe: IO[str] | None = self._sentinel.stdin

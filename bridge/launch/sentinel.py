@@ -1,7 +1,9 @@
 """The sentinel: a small process that stops the autopilots' process groups when manta dies,
 however it dies (kill -9 included), so that no autopilot outlives the command that started it.
 
-    python -m bridge.launch.sentinel      (stdin: the read end of a pipe manta holds open)
+    python -I bridge/launch/sentinel.py      (stdin: the read end of a pipe manta holds open)
+
+(standard library only: it starts in a few milliseconds and holds little memory)
 
 manta writes `+PGID` when it has started a process group and `-PGID` when it has stopped and
 reaped it itself. When the pipe reaches EOF (manta closed it, exited, or was killed: the kernel

@@ -26,10 +26,7 @@ import struct
 import sys
 import time
 
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
-
-import fake_start  # noqa: E402
+import fake_start
 
 FRAME = struct.Struct("<HHI16H")
 RATE = 400
@@ -44,6 +41,8 @@ def option(argv: list[str], name: str, default: str | None = None) -> str | None
 
 
 def fly(instance: int, own_physics: bool) -> int:
+    os.environ.setdefault("MAVLINK20", "1")
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink  # here: "exit", "hang" start fast
     ready_s = float(os.environ.get("MANTA_FAKE_READY_S", "1"))
     exit_s = float(os.environ.get("MANTA_FAKE_EXIT_S", "inf"))
     serial0 = socket.socket(socket.AF_INET, socket.SOCK_STREAM)

@@ -26,10 +26,7 @@ import socket
 import sys
 import time
 
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
-
-import fake_start  # noqa: E402
+import fake_start
 
 
 def say(line: str) -> None:
@@ -65,6 +62,8 @@ def connect(port: int, timeout: float) -> socket.socket | None:
 
 
 def fly(instance: int) -> int:
+    os.environ.setdefault("MAVLINK20", "1")
+    from pymavlink.dialects.v20 import common as mavlink  # here: "exit", "hang" start fast
     ready_s = float(os.environ.get("MANTA_FAKE_READY_S", "1"))
     exit_s = float(os.environ.get("MANTA_FAKE_EXIT_S", "inf"))
     gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)

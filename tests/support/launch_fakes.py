@@ -86,6 +86,6 @@ def sentinels_of(pid: int) -> list[int]:
             stat = Path(f"/proc/{entry}/stat").read_text().rsplit(")", 1)[1].split()
         except OSError:
             continue
-        if b"bridge.launch.sentinel" in cmd and int(stat[1]) == pid:
+        if any(c.endswith(b"bridge/launch/sentinel.py") for c in cmd) and int(stat[1]) == pid:
             out.append(int(entry))
     return out

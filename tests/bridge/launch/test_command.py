@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 import re
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -61,6 +62,17 @@ def test_a_missing_px4_is_an_error_before_the_model_is_loaded(tmp_path):
     assert proc.returncode == 2
     assert f"no program {tmp_path}/none/bin/px4. Build it:" in out
     assert "craft 'quad'" not in out and "waiting for" not in out, "nothing loaded or started"
+
+
+def test_a_port_in_use_is_an_error_before_the_model_is_loaded(tmp_path):
+    build = fakes.px4_build(tmp_path / "build")
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as taken:
+        taken.bind(("127.0.0.1", 18586))
+        proc = sitl("--px4", str(build), "--instance", "16", cwd=tmp_path)
+        out, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 2
+    assert "PX4 instance 16 (none_iris): UDP port 18586 (its ground-station link) is in use" in out
+    assert "craft 'quad'" not in out and not (tmp_path / "out" / "autopilots").exists()
 
 
 def test_an_autopilot_exiting_at_start_ends_the_command_with_its_last_log_lines(tmp_path):

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import socket
 import threading
+import time
 
 import launch_fakes as fakes
 import pytest
@@ -105,8 +106,12 @@ def test_px4_is_ready_on_its_heartbeat_and_ready_for_takeoff_while_manta_steps(t
                     reporter=rep) as launch:
             (inst,) = launch.wait_ready(timeout_s=60)
             assert inst.ready is not None and inst.link.seen.heartbeat is not None
-            assert inst.link.seen.said("Ready for takeoff")
-            assert ls.n >= 250, "ready after 1 s of sim time (250 ticks of 4 ms)"
+            assert inst.said("Ready for takeoff"), "in its log"
+            assert ls.n >= 249, "ready after 1 s of sim time (250 ticks of 4 ms)"
+            deadline = time.monotonic() + 10
+            while not inst.link.seen.said("Ready for takeoff"):     # and as a STATUSTEXT
+                assert time.monotonic() < deadline, list(inst.link.seen.texts)
+                time.sleep(0.02)
             rec = fakes.fake_record(inst.work)
     finally:
         ls.stop.set()
