@@ -91,3 +91,12 @@ def test_a_bad_scenario_is_exit_2_before_anything_listens(tmp_path):
         s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         s.bind(("127.0.0.1", port))
         s.listen(1)
+
+
+def test_a_missing_autopilot_binary_is_exit_2_before_the_model_loads(tmp_path):
+    scenario = tmp_path / "hop.toml"
+    scenario.write_text(SHORT)
+    run = sitl("--scenario", str(scenario), "--px4", str(tmp_path / "no-such-build"),
+               "--instance", str(INSTANCE), timeout=60)
+    assert run.returncode == 2, run.stdout + run.stderr
+    assert "no-such-build" in run.stderr and "waiting for" not in run.stdout
