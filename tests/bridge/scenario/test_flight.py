@@ -54,3 +54,19 @@ def test_a_refused_mission_ends_the_flight_failed_with_the_reason(tmp_path):
     assert result.checks[0].name == "flight"
     assert "the autopilot refused the mission: MISSION_ACK type 1" in result.reason
     assert result.junit.exists()
+
+
+def test_a_dispersion_is_set_at_the_sessions_start(tmp_path):
+    sc = scenario_from_dict({"model": QUAD})
+    flight = Flight(sc, FlightOptions(instance=25, log=str(tmp_path), backend="vm",
+                                      dispersion={"quad.body.mass": 1.62,
+                                                  "quad.position": [0.0, 0.0, 0.5]})).build()
+    try:
+        timeline = flight.lockstep.observers[-1]
+        timeline.on_session_start(flight.lockstep.links, flight.lockstep.dt_us)
+        sim = flight.stepper.sim
+        assert float(sim.parameters["quad.body.mass"]) == 1.62     # promoted for it
+        assert sim.state["quad.position"].tolist() == [0.0, 0.0, 0.5]
+        assert float(sim.parameters["quad.m1.thrust_fraction"]) == 1.0
+    finally:
+        flight.close()
