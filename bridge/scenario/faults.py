@@ -19,11 +19,13 @@ import numpy as np
 from ..px4.codec import Px4Codec
 from .spec import AXES, Event
 
-#: ArduPilot's SIM_ parameters for each sensor dropping out (value while out, value after)
-ARDUPILOT_DROPOUT = {"gps": ("SIM_GPS_DISABLE", 1.0, 0.0), "mag": ("SIM_MAG1_FAIL", 1.0, 0.0),
+#: ArduPilot's SIM_ parameters for each sensor dropping out (value while out, value after), as
+#: ArduPilot master of 2026 names them (libraries/SITL: SIM_GPS.cpp, SITL_Baro.cpp,
+#: SITL_Airspeed.cpp, SITL.cpp)
+ARDUPILOT_DROPOUT = {"gps": ("SIM_GPS1_ENABLE", 0.0, 1.0), "mag": ("SIM_MAG1_FAIL", 1.0, 0.0),
                      "baro": ("SIM_BARO_DISABLE", 1.0, 0.0),
                      "airspeed": ("SIM_ARSPD_FAIL", 1.0, 0.0)}
-METRES_PER_DEG_LAT = 111_319.49     # SIM_GPS_GLITCH_X/Y are degrees of latitude / longitude
+METRES_PER_DEG_LAT = 111_319.49     # SIM_GPS1_GLTCH_X/Y are degrees of latitude / longitude
 SENSOR_KINDS = ("dropout", "gps_jump", "gps_bias", "mag_bias", "imu_noise", "imu_stuck")
 
 
@@ -132,15 +134,16 @@ def ardupilot_parameters(event: Event, *, start: bool, defaults: Mapping[str, fl
         east, north, up = v["offset"] if event.kind == "gps_jump" else v["bias"]
         lat0 = defaults.get("_lat", 0.0)
         scale = 1.0 if start else 0.0
-        return {"SIM_GPS_GLITCH_X": scale * north / METRES_PER_DEG_LAT,
-                "SIM_GPS_GLITCH_Y": scale * east / (METRES_PER_DEG_LAT
+        return {"SIM_GPS1_GLTCH_X": scale * north / METRES_PER_DEG_LAT,
+                "SIM_GPS1_GLTCH_Y": scale * east / (METRES_PER_DEG_LAT
                                                     * max(1e-6, math.cos(math.radians(lat0)))),
-                "SIM_GPS_GLITCH_Z": scale * up}
-    if event.kind == "mag_bias":          # uT body FLU -> ArduPilot's mGauss body FRD
+                "SIM_GPS1_GLTCH_Z": scale * up}
+    if event.kind == "mag_bias":
+        # uT body FLU -> mGauss body FRD; ArduPilot subtracts SIM_MAG1_OFS from the field
         x, y, z = v["bias"]
         frd = (x * 10.0, -y * 10.0, -z * 10.0)
         return {f"SIM_MAG1_OFS_{a}": defaults.get(f"SIM_MAG1_OFS_{a}", 0.0)
-                + (d if start else 0.0) for a, d in zip("XYZ", frd)}
+                - (d if start else 0.0) for a, d in zip("XYZ", frd)}
     if event.kind == "imu_noise":         # SIM_ACC1_RND m/s^2, SIM_GYR1_RND deg/s
         acc, gyr = defaults.get("SIM_ACC1_RND", 0.0), defaults.get("SIM_GYR1_RND", 0.0)
         if not start:

@@ -346,7 +346,8 @@ class Flight:
 
     def wait(self, timeout_s: float | None = None) -> FlightResult:
         """Until the flight ends (landed and disarmed, the timeout, the autopilot gone, or a
-        failure); then judged, the JUnit XML written. Re-raises a thread's failure."""
+        failure); then judged, the JUnit XML written. A thread that failed is the verdict's
+        first check ("flight"), with its error as the reason."""
         deadline = None if timeout_s is None else time.monotonic() + timeout_s
         while not self.stop.wait(0.1):
             if deadline is not None and time.monotonic() > deadline:

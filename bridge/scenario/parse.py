@@ -385,7 +385,7 @@ class _Checker:
                          "are its SIM_ parameters); fly it with autopilot = \"px4\", or use "
                          "imu_noise")
             if e.kind == "gps_bias" and any(e.values["drift"]):
-                self.bad(f"{key}.drift", "ArduPilot's GPS glitch (SIM_GPS_GLITCH_*) is a fixed "
+                self.bad(f"{key}.drift", "ArduPilot's GPS glitch (SIM_GPS1_GLTCH_*) is a fixed "
                          "offset: give bias without drift, or fly it with PX4")
 
     # -- criteria --------------------------------------------------------------------------------

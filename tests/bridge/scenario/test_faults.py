@@ -122,15 +122,15 @@ def test_ardupilots_sensor_faults_are_its_sim_parameters():
         {"kind": "gps_jump", "at": 5, "offset": [0, 111.31949, 3]},
         {"kind": "mag_bias", "at": 5, "bias": [10, 20, 30]},
         {"kind": "imu_noise", "at": 5, "accel": 0.3, "gyro": math.radians(4.0)})
-    assert ardupilot_parameters(drop, start=True, defaults={}) == {"SIM_GPS_DISABLE": 1.0}
-    assert ardupilot_parameters(drop, start=False, defaults={}) == {"SIM_GPS_DISABLE": 0.0}
+    assert ardupilot_parameters(drop, start=True, defaults={}) == {"SIM_GPS1_ENABLE": 0.0}
+    assert ardupilot_parameters(drop, start=False, defaults={}) == {"SIM_GPS1_ENABLE": 1.0}
     glitch = ardupilot_parameters(jump, start=True, defaults={"_lat": 0.0})
-    assert glitch == pytest.approx({"SIM_GPS_GLITCH_X": 1e-3, "SIM_GPS_GLITCH_Y": 0.0,
-                                    "SIM_GPS_GLITCH_Z": 3.0})
-    # uT FLU -> mGauss FRD, added to what ArduPilot had
+    assert glitch == pytest.approx({"SIM_GPS1_GLTCH_X": 1e-3, "SIM_GPS1_GLTCH_Y": 0.0,
+                                    "SIM_GPS1_GLTCH_Z": 3.0})
+    # uT FLU -> mGauss FRD; ArduPilot subtracts its offset from the field it simulates
     assert ardupilot_parameters(mag, start=True, defaults={"SIM_MAG1_OFS_X": 5.0}) == \
-        pytest.approx({"SIM_MAG1_OFS_X": 105.0, "SIM_MAG1_OFS_Y": -200.0,
-                       "SIM_MAG1_OFS_Z": -300.0})
+        pytest.approx({"SIM_MAG1_OFS_X": -95.0, "SIM_MAG1_OFS_Y": 200.0,
+                       "SIM_MAG1_OFS_Z": 300.0})
     more = ardupilot_parameters(noise, start=True, defaults={"SIM_ACC1_RND": 0.4,
                                                              "SIM_GYR1_RND": 3.0})
     assert more == pytest.approx({"SIM_ACC1_RND": 0.5, "SIM_GYR1_RND": 5.0})   # in quadrature
