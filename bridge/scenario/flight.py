@@ -123,6 +123,10 @@ class Flight:
         """Load the model, plan the events and bind the simulator port; every error (a model,
         a map, a motor that drives nothing) before any process starts."""
         s, o = self.scenario, self.options
+        if Path(s.model).suffix == ".fmu":
+            raise ValueError(f"{s.source}: model: {s.model} is an FMU; a scenario flies a "
+                             "MODEL.py (its events change the Sim's live parameters: a motor's "
+                             "thrust, the wind), which an FMU's fixed physics cannot take")
         from manta.model_file import load_world     # manta's one model loader
         self.world = load_world(Path(s.model))
         craft = s.craft or _only_craft(self.world, s)

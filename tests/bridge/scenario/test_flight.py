@@ -70,3 +70,19 @@ def test_a_dispersion_is_set_at_the_sessions_start(tmp_path):
         assert float(sim.parameters["quad.m1.thrust_fraction"]) == 1.0
     finally:
         flight.close()
+
+
+def test_the_ground_station_link_is_the_launchers_or_the_instances(tmp_path):
+    class Instance:
+        mavlink = "udpin:0.0.0.0:14560"
+
+    class Launch:
+        instances = [Instance()]
+
+    sc = scenario_from_dict({"model": QUAD})
+    assert Flight(sc, FlightOptions(instance=26))._gcs_url() == "udpout:127.0.0.1:18596"
+    assert Flight(sc, FlightOptions(instance=26, launch=Launch()))._gcs_url() == \
+        "udpin:0.0.0.0:14560"
+    fmu = scenario_from_dict({"model": str(tmp_path / "quad.fmu")})
+    with pytest.raises(ValueError, match="is an FMU; a scenario flies a MODEL.py"):
+        Flight(fmu, FlightOptions(instance=26)).build()
