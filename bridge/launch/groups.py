@@ -67,9 +67,9 @@ class Groups:
                 proc.wait()
         # what the leader forked may outlive it (PX4's shell commands): the group goes too
         deadline = time.monotonic() + timeout_s
-        while _group_alive(pgid):
+        while _group_alive(pgid) and time.monotonic() < deadline + 2.0:
             _signal(pgid, signal.SIGTERM if time.monotonic() < deadline else signal.SIGKILL)
-            time.sleep(0.05)
+            time.sleep(0.05)        # (a process stuck in the kernel may outlast SIGKILL a while)
         self._tell(f"-{pgid}")
         self.live.pop(pgid, None)
         return proc.returncode

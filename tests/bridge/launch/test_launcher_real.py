@@ -56,3 +56,14 @@ def test_a_real_arducopter_gets_ready_and_goes_on_ctrl_c(tmp_path):
     assert "[launch] stopped ArduPilot instance 11" in out
     assert fakes.wait_gone([ap], 20) == []
     assert (tmp_path / "out" / "autopilots" / "ardupilot_11" / "eeprom.bin").exists()
+
+
+@pytest.mark.slow
+def test_a_real_px4_with_an_unknown_airframe_ends_the_command_with_its_log(tmp_path):
+    build = require("px4")
+    proc = sitl("--px4", str(build), "--instance", "12", "--airframe", "no_such_airframe",
+                cwd=tmp_path)
+    out, _ = proc.communicate(timeout=300)
+    assert proc.returncode == 2, out
+    assert re.search(r"PX4 instance 12 \(no_such_airframe\) exited .*\(exit status \d+;", out)
+    assert "Unknown model no_such_airframe" in out
