@@ -132,12 +132,15 @@ def test_the_ardupilot_sequence_over_a_copters_link():
         gcs.upload(ITEMS, home[:2])
         assert len(fake.items) == len(ITEMS) + 1 and fake.items[0][0] == M.MAV_CMD_NAV_WAYPOINT
         assert gcs.watch.offset == 1
-        for _ in range(100):                      # start() until armed in AUTO
+        import time
+        for _ in range(20):                       # start() until armed in AUTO
             gcs.start()
-            gcs.recv(0.1)
+            until = time.monotonic() + 0.3
+            while time.monotonic() < until:       # take in what it said meanwhile
+                gcs.recv(0.05)
             if gcs.watch.armed and gcs.watch.mode == COPTER_AUTO:
                 break
-        assert gcs.watch.armed and gcs.watch.mode == COPTER_AUTO     # GUIDED, arm, then AUTO
+        assert gcs.watch.armed and gcs.watch.mode == COPTER_AUTO, fake.log   # GUIDED, arm, AUTO
         commands = [c[1] for c in fake.log if c[0] == "command"]
         assert commands.index(M.MAV_CMD_MISSION_START) > commands.index(
             M.MAV_CMD_COMPONENT_ARM_DISARM)
