@@ -37,7 +37,7 @@ from .physics import Physics, calm_turbulence, prepare_wind, promoted_names
 from .spec import Event, Scenario
 
 PX4_GCS_PORT = 18570          # PX4 instance i answers a ground station on UDP 18570 + i
-ARDUPILOT_GCS_PORT = 5762     # ArduPilot instance i: SERIAL1, TCP 5762 + 10 i
+ARDUPILOT_GCS_PORT = 5760     # ArduPilot instance i: SERIAL0, TCP 5760 + 10 i (it waits for it)
 SETTLE_S = 1.0                # s of sim time flown on after the disarm (the truth at rest)
 
 
@@ -47,7 +47,8 @@ class FlightOptions:
 
     instance: the autopilot's instance number (PX4 `-i`, ArduPilot `-I`): its simulator port
     (PX4 4560 + i, ArduPilot 9002 + 10 i) and ground-station link (PX4 UDP 18570 + i,
-    ArduPilot SERIAL1 TCP 5762 + 10 i) unless `port` / `gcs` say otherwise.
+    ArduPilot SERIAL0 TCP 5760 + 10 i; with a launcher, the link it names) unless `port` /
+    `gcs` say otherwise.
     launch: a `bridge.launch.Launch` (or anything with start(), wait_ready(timeout_s) and
     stop()) started once the simulator port listens and stopped by `close()`; None: the
     autopilot is started by hand.

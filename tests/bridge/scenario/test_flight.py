@@ -30,7 +30,7 @@ def test_an_ardupilot_flight_follows_its_rate_with_the_live_parameters(tmp_path)
         assert {f"quad.m{i}.thrust_fraction" for i in range(1, 5)} <= set(live)
         assert flight.physics.names(sc.events[0]) == ["quad.m4.thrust_fraction"]
         assert "ArduPilot" not in flight._gcs_url() and flight._gcs_url() == \
-            f"tcp:127.0.0.1:{5762 + 240}"
+            f"tcp:127.0.0.1:{5760 + 240}"
     finally:
         flight.close()
 
