@@ -37,6 +37,7 @@ from .physics import Physics, calm_turbulence, prepare_wind, promoted_names
 from .spec import Event, Scenario
 
 PX4_GCS_PORT = 18570          # PX4 instance i answers a ground station on UDP 18570 + i
+PX4_API_PORT = 14580          # and on its offboard (MAVSDK) link, UDP 14580 + i
 ARDUPILOT_GCS_PORT = 5760     # ArduPilot instance i: SERIAL0, TCP 5760 + 10 i (it waits for it)
 SETTLE_S = 1.0                # s of sim time flown on after the disarm (the truth at rest)
 
@@ -240,11 +241,15 @@ class Flight:
         if o.gcs:
             return o.gcs
         launch = o.launch
+        if self.autopilot.name == "px4":
+            # the launcher holds PX4's ground-station port; its offboard link (local UDP
+            # 14580 + i) answers whoever speaks to it, as the ground-station port does (its
+            # remote port is 14540 + i only up to instance 9: 14549 for all above)
+            port = PX4_API_PORT if launch is not None else PX4_GCS_PORT
+            return f"udpout:{o.host}:{port + o.instance}"
         for inst in getattr(launch, "instances", ()) or ():
             if getattr(inst, "mavlink", None):
                 return inst.mavlink
-        if self.autopilot.name == "px4":
-            return f"udpout:{o.host}:{PX4_GCS_PORT + o.instance}"
         return f"tcp:{o.host}:{ARDUPILOT_GCS_PORT + 10 * o.instance}"
 
     def _thread(self, target: Callable[[], None], name: str) -> None:
@@ -570,7 +575,9 @@ def make_launch(autopilot: str, binary: str | Path, *, instance: int,
             str(binary), instances=(instance,), defaults=tuple(defaults or ()),
             speedup=speedup, host=host,
             home=None if home is None else ",".join(f"{v:.9g}" for v in home))
-    launch = launcher.Launch(specs, work=Path(work), heartbeat=False)
+    # the launcher's own link (PX4: its ground-station port) beats 20 Hz: PX4 answers it, and
+    # its readiness is judged there; the scenario's ground station uses the other link
+    launch = launcher.Launch(specs, work=Path(work), heartbeat=True)
     launch.check()
     return launch
 

@@ -82,7 +82,10 @@ def test_the_ground_station_link_is_the_launchers_or_the_instances(tmp_path):
     sc = scenario_from_dict({"model": QUAD})
     assert Flight(sc, FlightOptions(instance=26))._gcs_url() == "udpout:127.0.0.1:18596"
     assert Flight(sc, FlightOptions(instance=26, launch=Launch()))._gcs_url() == \
-        "udpin:0.0.0.0:14560"
+        "udpout:127.0.0.1:14606"            # PX4's offboard link: the launcher holds 18596
+    ap = scenario_from_dict({"model": QUAD, "autopilot": "ardupilot"})
+    assert Flight(ap, FlightOptions(instance=26, launch=Launch()))._gcs_url() == \
+        "udpin:0.0.0.0:14560"               # the launcher's (ArduPilot: its SERIAL1)
     fmu = scenario_from_dict({"model": str(tmp_path / "quad.fmu")})
     with pytest.raises(ValueError, match="is an FMU; a scenario flies a MODEL.py"):
         Flight(fmu, FlightOptions(instance=26)).build()
