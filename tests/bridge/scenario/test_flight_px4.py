@@ -1,6 +1,6 @@
 """The regression test docs/testing.md shows, with the real PX4 (skips without a build:
 MANTA_PX4_BUILD, see docs/sitl.md's peer table): the example hexacopter's mission loses motor
-2 on its second leg, and must still land at home, level enough and on its path. PX4 instance
+2 loses 60 % of its thrust on its first leg, and must still land at home, level enough and on its path. PX4 instance
 20 (engineer S's 20-29)."""
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ def test_px4_lands_the_hexacopter_after_a_motor_failure(manta_flight):
     assert result.passed, result.summary()           # every criterion of the scenario
     up = flight.truth("hexa.position")[:, 2]
     t = flight.times
-    motor_out = flight.watch.armed_at + 25.0         # the scenario's motor event
+    motor_out = flight.watch.armed_at + flight.scenario.events[0].at   # the motor event
     assert up[(t > motor_out) & (t < motor_out + 5)].min() > 5.0   # it did not drop
     # --- docs/testing.md: end
 
