@@ -154,6 +154,15 @@ def judge(criteria: Criteria, items: Sequence[MissionItem], *, times: np.ndarray
             text, done = f"armed at {armed_at:.1f} s, landed and disarmed at " \
                          f"{disarmed_at:.1f} s", True
         checks.append(Check("mission_completed", done, None, None, "", text))
+    if armed_at is None:                # nothing flown to judge: each criterion fails so
+        for name in ("max_path_deviation", "max_tilt", "landed_within", "max_time"):
+            if getattr(criteria, name) is not None:
+                checks.append(Check(name, False, None, getattr(criteria, name), "",
+                                    f"not judged: the mission never started ({end_reason})"))
+        if criteria.no_ground_contact_before_landing:
+            checks.append(Check("no_ground_contact_before_landing", False, None, None, "",
+                                f"not judged: the mission never started ({end_reason})"))
+        return checks
     if criteria.max_path_deviation is not None:
         path = planned_path(items, start, vertical_landing=vertical_landing)
         d = distance_to_path(position[flying], path) if flying.any() else np.zeros(1)

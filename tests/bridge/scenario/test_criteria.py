@@ -106,6 +106,8 @@ def test_a_flight_that_never_ends_fails_with_its_reason():
     never = judge(ALL, BOX, **flight(), armed_at=None, disarmed_at=None, landing_from=None,
                   end_reason="stopped")
     assert never[0].name == "mission_completed" and "never armed" in never[0].detail
+    assert not any(c.passed for c in never) and len(never) == 6     # none passes unflown
+    assert "not judged: the mission never started (stopped)" in never[1].detail
     empty = judge(ALL, BOX, times=np.zeros(0), position=np.zeros((0, 3)),
                   velocity=np.zeros((0, 3)), attitude=np.zeros((0, 4)), armed_at=None,
                   disarmed_at=None, landing_from=None, end_reason="no autopilot")
