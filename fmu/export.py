@@ -1,4 +1,5 @@
-"""Export a compiled tick (or a World) as a standalone FMI 2.0 or 3.0 Co-Simulation FMU.
+"""Export a compiled tick (or a World) as a standalone FMI 2.0 or 3.0 FMU (Co-Simulation and
+Model Exchange).
 
     report = fmu.export(world, "quad.fmu", dt=0.004)       # World.compile(dt, parameters="all")
     report = fmu.export_tick(tick, "quad.fmu")              # any Tick (duck-typed)
@@ -64,7 +65,7 @@ class ExportReport:
             f"  model identifier {self.model_identifier}, guid {self.guid}, dt = {self.dt:g} s",
             f"  variables: {c['input']} inputs, {c['output']} outputs, {c['param']} tunable "
             f"parameters, {c['start']} initial-state parameters, {c['state']} states (locals), "
-            f"noise_seed, noise_enabled",
+            f"{c.get('sigma', 0)} noise sigmas (tunable), noise_seed, noise_enabled",
             *[f"  {label}: {', '.join(self.slots[key]) or '-'}" for key, label in
               (("input", "inputs"), ("output", "outputs"), ("param", "tunable parameters"),
                ("state", "states"))],

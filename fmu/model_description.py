@@ -201,12 +201,10 @@ def _me_deps(deps, index_of) -> str:
 
 
 def _me_initial(deps, table: VariableTable) -> list[int]:
-    """Initial dependencies (range, i) as FMI 2.0 value references (noise: seed and switch)."""
-    from .variables import NOISE_ENABLED, NOISE_SEED
-    vrs = {table.first_vr(r) + i for r, i in deps if r != "noise"}
-    if any(r == "noise" for r, _ in deps):
-        vrs |= {table[NOISE_SEED].vr, table[NOISE_ENABLED].vr}
-    return sorted(vrs)
+    """Initial dependencies (range, i) as FMI 2.0 value references (noise: its sigma, the
+    seed and the switch)."""
+    from .structure import noise_vrs
+    return noise_vrs(deps, table)
 
 
 def _state_starts(table: VariableTable, state_index: int, so3) -> list[int]:

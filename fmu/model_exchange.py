@@ -39,6 +39,16 @@ def check_kinds(kinds, tick) -> tuple[str, ...]:
         raise ExportError(f"kinds = {list(kinds or ())!r}: an FMU offers co-simulation 'cs' "
                           f"and/or model exchange 'me'; pass e.g. kinds=('cs', 'me') "
                           f"(`--kinds cs,me`)")
+    controllers = tuple(getattr(tick, "controllers", None) or ())
+    if "me" in chosen and controllers:
+        raise ExportError(
+            f"model exchange: the tick has controllers in it ({', '.join(controllers)}: a "
+            f"ClosedLoopTick, manta/trace/closed_loop.py). They run once per tick on the state "
+            f"at t_n and hold their commands until t_n+1, which a continuous-time model "
+            f"exchange FMU cannot express yet (the commands would be discrete states set at "
+            f"the same time event that reads them); this FMU offers co-simulation only. Export "
+            f"it with kinds=('cs',) (`--kinds cs`), or export the world without its "
+            f"ControlPart and close the loop in the importer, around a model exchange FMU")
     if "me" in chosen and getattr(tick, "dynamics", None) is None:
         raise ExportError("model exchange needs tick.dynamics (t, x, u, w, p) -> (xdot, "
                           "x_discrete, y), which World.compile gives; this tick has none: "
@@ -197,7 +207,7 @@ def me_structure(tick, info: MEInfo) -> MEStructure:
             rows.append(tuple([("input", i) for i in sorted(us[j])]
                               + [("param", i) for i in sorted(ps[j])]
                               + [("start", i) for i in sorted(starts)]
-                              + ([("noise", 0)] if ws[j] else [])))
+                              + [("noise", i) for i in sorted(ws[j])]))
         return rows
     return MEStructure(der=tuple(continuous(0, info.xc)), der_initial=tuple(initial(0, info.xc)),
                        out=tuple(continuous(2, range(tick.output.size))),

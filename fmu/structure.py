@@ -24,17 +24,24 @@ _ORDER = ("input", "param", "start", "noise")
 class Structure:
     """For each output component (its index in the output vector): what it depends on in
     initialization mode, as (range, index) with range "input", "param" or "start", and
-    ("noise", 0) when it reads a noise channel (then noise_seed and noise_enabled matter)."""
+    ("noise", i) for each noise component i it reads (then its sigma, noise_seed and
+    noise_enabled matter: `noise_vrs`)."""
 
     initial: tuple[tuple[tuple[str, int], ...], ...]
 
     def initial_vrs(self, table: VariableTable, j: int) -> list[int]:
         """The value references (FMI 2.0 numbering) output component `j` depends on."""
-        from .variables import NOISE_ENABLED, NOISE_SEED
-        vrs = {table.first_vr(r) + i for r, i in self.initial[j] if r != "noise"}
-        if any(r == "noise" for r, _ in self.initial[j]):
-            vrs |= {table[NOISE_SEED].vr, table[NOISE_ENABLED].vr}
-        return sorted(vrs)
+        return noise_vrs(self.initial[j], table)
+
+
+def noise_vrs(deps, table: VariableTable) -> list[int]:
+    """Dependencies (range, i) as FMI 2.0 value references: ("noise", i) is noise component
+    i's sigma, with noise_seed and noise_enabled."""
+    from .variables import NOISE_ENABLED, NOISE_SEED
+    vrs = {table.first_vr("sigma" if r == "noise" else r) + i for r, i in deps}
+    if any(r == "noise" for r, _ in deps):
+        vrs |= {table[NOISE_SEED].vr, table[NOISE_ENABLED].vr}
+    return sorted(vrs)
 
 
 def _pattern(f: casadi.Function, arg: int) -> list[set[int]]:
@@ -69,7 +76,7 @@ def model_structure(tick) -> Structure:
     for j in range(f.numel_out(0)):
         deps = {("input", i) for i in by_range["input"][j]}
         deps |= {("param", i) for i in by_range["param"][j]}
-        deps |= {("noise", 0)} if by_range["noise"][j] else set()
+        deps |= {("noise", i) for i in by_range["noise"][j]}
         for i in by_range["state"][j]:
             deps |= {("start", k) for k in blocks.get(i, (i,))}
         rows.append(tuple(sorted(deps, key=lambda d: (_ORDER.index(d[0]), d[1]))))

@@ -7,10 +7,14 @@ Naming (the one convention used everywhere, see fmu/README.md):
 - inputs, outputs and promoted parameters are named by their slot;
 - the state is readable as locals named by the state slot (`quad.position[1]`);
 - the initial state is a fixed parameter named `<state slot>_start` (`quad.position_start[1]`);
+- each noise channel's per-tick sigma is a tunable parameter named after the part's own keyword
+  (`IMU(accel_noise_sigma=...)` -> `quad.imu.accel_noise_sigma[1]`; a random walk's driver
+  `quad.imu.accel_bias_driver` -> `quad.imu.accel_bias_sigma`); a channel left at sigma 0 is not
+  in the tick, so it has none;
 - `noise_seed` (Integer) and `noise_enabled` (Boolean) are fixed parameters.
 
-Real value references are assigned in the order inputs, outputs, parameters, starts, states
-(contiguous ranges: the C wrapper finds a variable's vector and index from its reference);
+Real value references are assigned in the order inputs, outputs, parameters, starts, states,
+sigmas (contiguous ranges: the C wrapper finds a variable's vector and index from its reference);
 `noise_seed` and `noise_enabled` follow. ModelVariables list the variables in the same order.
 """
 from __future__ import annotations
@@ -24,9 +28,11 @@ from manta import _deprecated as deprecated
 from .errors import ExportError
 
 START_SUFFIX = "_start"
+SIGMA_SUFFIX = "_sigma"
+_DRIVER_SUFFIX = "_driver"   # manta.parts' RandomWalkNoise.driver_input_name
 NOISE_SEED = "noise_seed"
 NOISE_ENABLED = "noise_enabled"
-RANGES = ("input", "output", "param", "start", "state")
+RANGES = ("input", "output", "param", "start", "state", "sigma")
 _COMPONENTS = {"R3": ("x", "y", "z"), "SO3": ("w", "x", "y", "z")}
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")
 
@@ -79,14 +85,53 @@ _KINDS = {
     "param": ("parameter", "tunable", "exact", ""),
     "start": ("parameter", "fixed", "exact", "initial value of "),
     "state": ("local", "continuous", "calculated", "state "),
+    "sigma": ("parameter", "tunable", "exact", "sigma of "),
 }
+
+
+def _layouts(tick) -> dict:
+    return {"input": tick.inputs, "output": tick.output, "param": tick.params,
+            "start": tick.state, "state": tick.state, "sigma": tick.noise}
+
+
+def sigma_name(slot) -> str:
+    """The sigma parameter of noise slot `slot`: the part's keyword (`<channel>_sigma`)."""
+    base = slot.name
+    if _random_walk(slot) and base.endswith(_DRIVER_SUFFIX):
+        base = base[: -len(_DRIVER_SUFFIX)]
+    return base + SIGMA_SUFFIX
+
+
+def slot_variable_name(slot, rng: str) -> str:
+    """The FMI name of `slot` in range `rng` (before any `[i]`)."""
+    if rng == "start":
+        return slot.name + START_SUFFIX
+    if rng == "sigma":
+        return sigma_name(slot)
+    return slot.name
+
+
+def _random_walk(slot) -> bool:
+    return str(getattr(slot, "role", "")).endswith("random_walk")
+
+
+def slot_unit(slot, rng: str) -> str:
+    """A random walk's sigma is a density (the bias's unit per sqrt(s)): no FMI unit for it."""
+    return "" if rng == "sigma" and _random_walk(slot) else (slot.unit or "")
+
+
+def slot_starts(slot, rng: str):
+    """The start values of `slot`'s components in range `rng` (a sigma: the tick's sigma)."""
+    if rng == "sigma":
+        from manta.trace.layout import component_sigmas
+        return component_sigmas([slot])
+    return np.asarray(slot.default, dtype=float).reshape(-1)
 
 
 def build_table(tick, *, seed: int = 0, noise: bool = True) -> VariableTable:
     """The variables of a tick (duck-typed: `.inputs`, `.output`, `.params`, `.state` layouts);
     `seed` and `noise` are the start values of noise_seed and noise_enabled."""
-    layouts = {"input": tick.inputs, "output": tick.output, "param": tick.params,
-               "start": tick.state, "state": tick.state}
+    layouts = _layouts(tick)
     _check_names(layouts)
     variables: list[Variable] = []
     sizes: dict[str, int] = {}
@@ -107,7 +152,7 @@ def build_table(tick, *, seed: int = 0, noise: bool = True) -> VariableTable:
 
 
 def _component_names(slot, rng: str) -> list[str]:
-    base = slot.name + START_SUFFIX if rng == "start" else slot.name
+    base = slot_variable_name(slot, rng)
     if slot.size == 1:
         return [base]
     return [f"{base}[{i + 1}]" for i in range(slot.size)]
@@ -122,10 +167,9 @@ def _variability(rng: str, slot) -> str:
 
 def _real(rng: str, slot, k: int, name: str, vr: int) -> Variable:
     causality, _, initial, prefix = _KINDS[rng]
-    start = float(np.asarray(slot.default, dtype=float).reshape(-1)[k]) \
-        if initial in (None, "exact") else None
+    start = float(slot_starts(slot, rng)[k]) if initial in (None, "exact") else None
     return Variable(name, vr, "Real", causality, _variability(rng, slot), initial, start,
-                    unit=slot.unit or "", description=_description(slot, k, prefix, rng),
+                    unit=slot_unit(slot, rng), description=_description(slot, k, prefix, rng),
                     range=rng, index=slot.offset + k)
 
 
@@ -155,8 +199,7 @@ TIME = "time"
 def fmi3_variables(tick, table: VariableTable) -> tuple[ArrayVariable, ...]:
     """The FMI 3.0 variables of a tick: one per slot (no `[i]` split), in the value-reference
     order of `table`, then noise_seed, noise_enabled and the independent variable `time`."""
-    layouts = {"input": tick.inputs, "output": tick.output, "param": tick.params,
-               "start": tick.state, "state": tick.state}
+    layouts = _layouts(tick)
     clash = [s.name for lay in layouts.values() for s in lay.slots if s.name == TIME]
     if clash:
         raise ExportError(f"slot {TIME!r} collides with the FMI 3.0 independent variable "
@@ -166,12 +209,12 @@ def fmi3_variables(tick, table: VariableTable) -> tuple[ArrayVariable, ...]:
         first = table.first_vr(rng)
         for slot in layouts[rng].slots:
             causality, _, initial, prefix = _KINDS[rng]
-            start = tuple(float(v) for v in np.asarray(slot.default, dtype=float).reshape(-1)) \
+            start = tuple(float(v) for v in slot_starts(slot, rng)) \
                 if initial in (None, "exact") else None
-            name = slot.name + START_SUFFIX if rng == "start" else slot.name
+            name = slot_variable_name(slot, rng)
             out.append(ArrayVariable(name, first + slot.offset, "Float64", causality,
                                      _variability(rng, slot), initial, start, size=slot.size,
-                                     unit=slot.unit or "",
+                                     unit=slot_unit(slot, rng),
                                      description=_description(slot, None, prefix, rng),
                                      range=rng, index=slot.offset))
     return (*out, *fmi3_trailing(table))
@@ -203,6 +246,9 @@ def _description(slot, k: int | None, prefix: str, rng: str) -> str:
         text = f"{text}; published at {rate:g} Hz and held in between"
     if rate is not None and rng == "input":
         text = f"{text}; latched at {rate:g} Hz"
+    if rng == "sigma":
+        text += ("; a density (per sqrt(s)): bias_next = bias + sqrt(dt) sigma N(0, 1)"
+                 if _random_walk(slot) else "; the standard deviation of each tick's draw")
     return prefix + text
 
 
@@ -210,9 +256,10 @@ def _check_names(layouts) -> None:
     problems: list[str] = []
     seen: dict[str, str] = {}
     reserved = {NOISE_SEED: "the noise seed parameter", NOISE_ENABLED: "the noise switch"}
-    for rng in ("input", "output", "param", "state"):
+    for rng in ("input", "output", "param", "state", "sigma"):
         for slot in layouts[rng].slots:
-            names = [slot.name] + ([slot.name + START_SUFFIX] if rng == "state" else [])
+            names = ([sigma_name(slot)] if rng == "sigma" else [slot.name]) + \
+                ([slot.name + START_SUFFIX] if rng == "state" else [])
             if not _NAME.match(slot.name):
                 problems.append(f"{rng} slot {slot.name!r} is not a dotted identifier; rename "
                                 f"the part or slot (letters, digits, '_', separated by '.')")

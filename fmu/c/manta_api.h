@@ -81,6 +81,9 @@ fmi2Status manta_adjoint(manta_instance *m, const char *fn,
                          const fmi2ValueReference unknowns[], size_t n_unknowns,
                          const fmi2ValueReference knowns[], size_t n_knowns,
                          const double seed[], double sensitivity[]);
+/* dw_j <- dw_j z_j, z the standard normals of noise block `block`: seeds on the sigmas as
+ * seeds on the noise w = sigma z (0 with the noise off) */
+void manta_sigma_chain(const manta_instance *m, uint64_t block, double *dw);
 
 /* manta_me.c: model exchange over the same instance (kind MANTA_KIND_ME).
  * Event information, the same in both versions. */

@@ -93,6 +93,7 @@ void manta_defaults(manta_instance *m) {
     if (md->nx > 0) memcpy(m->x_start, md->x_start, sizeof(double) * (size_t)md->nx);
     if (md->nu > 0) memcpy(m->u, md->u_start, sizeof(double) * (size_t)md->nu);
     if (md->np > 0) memcpy(m->p, md->p_start, sizeof(double) * (size_t)md->np);
+    if (md->nw > 0) memcpy(m->sigma, md->sigma, sizeof(double) * (size_t)md->nw);
     m->s.seed = md->seed_start;
     m->s.noise_enabled = md->noise_enabled_start;
     m->s.t0 = 0.0;
@@ -136,12 +137,13 @@ char *manta_uri_to_path(const fmi2CallbackFunctions *cb, const char *uri) {
     return out;
 }
 
-/* out = noise block `block` (sigma * normal(seed, block * nw + j)), or zeros when disabled. */
+/* out = noise block `block` (sigma * normal(seed, block * nw + j), the instance's sigmas), or
+ * zeros when disabled. */
 void manta_fill_noise(manta_instance *m, uint64_t block, double *out) {
     const manta_model *md = &manta_model_info;
     if (md->nw == 0) return;
     if (m->s.noise_enabled) {
-        manta_rng_block(manta_rng_key((int64_t)m->s.seed), block, md->nw, md->sigma, out);
+        manta_rng_block(manta_rng_key((int64_t)m->s.seed), block, md->nw, m->sigma, out);
     } else {
         memset(out, 0, sizeof(double) * (size_t)md->nw);
     }

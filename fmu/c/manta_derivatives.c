@@ -2,8 +2,9 @@
  *
  * In initialization mode the outputs are the initial outputs
  *     y0 = outputs(t0, normalise(x_start), u, w0, p)
- * and their derivatives with respect to the inputs, the tunable parameters and the initial
- * state (the `_start` parameters) come from casadi's forward mode (`manta_outputs_fwd`,
+ * and their derivatives with respect to the inputs, the tunable parameters, the noise sigmas
+ * (w0 = sigma z0, so dy/dsigma_j = dy/dw_j z0_j with z0 the standard normals of block 0) and the
+ * initial state (the `_start` parameters) come from casadi's forward mode (`manta_outputs_fwd`,
  * directional) and reverse mode (`manta_outputs_adj`, adjoint) of the same graph, generated
  * into manta_tick.c; the quaternion normalisation's Jacobian (I - q q^T) / |q| is applied here.
  * After initialization the outputs are those of the last tick, held until the next one:
@@ -15,6 +16,7 @@
 #include <string.h>
 
 #include "manta_api.h"
+#include "manta_rng.h"
 #include "manta_tick_derivatives.h"
 
 #if defined(__GNUC__) && !defined(_WIN32)
@@ -24,12 +26,13 @@
 #define P(x) MANTA_PHASE(MANTA_##x)
 
 typedef struct {
-    double *dx, *du, *dp, *dy; /* one block: nx + nu + np + ny */
+    double *dx, *du, *dp, *dy, *dw; /* one block: nx + nu + np + ny + nw */
 } manta_seeds;
 
 static int alloc_seeds(manta_instance *m, manta_seeds *s) {
     const manta_model *md = &manta_model_info;
-    size_t n = (size_t)md->nx + (size_t)md->nu + (size_t)md->np + (size_t)md->ny;
+    size_t n = (size_t)md->nx + (size_t)md->nu + (size_t)md->np + (size_t)md->ny +
+               (size_t)md->nw;
     double *block = (double *)manta_alloc(&m->cb, n ? n : 1, sizeof(double));
     if (block == NULL) return 0;
     memset(block, 0, sizeof(double) * (n ? n : 1));
@@ -37,17 +40,30 @@ static int alloc_seeds(manta_instance *m, manta_seeds *s) {
     s->du = s->dx + md->nx;
     s->dp = s->du + md->nu;
     s->dy = s->dp + md->np;
+    s->dw = s->dy + md->ny;
     return 1;
 }
 
-/* The vector a known (input, parameter, initial state) seeds, or NULL. */
+/* The vector a known (input, parameter, sigma, initial state) seeds, or NULL. */
 static double *known_slot(manta_seeds *s, int range) {
     switch (range) {
     case MANTA_INPUT: return s->du;
     case MANTA_PARAM: return s->dp;
+    case MANTA_SIGMA: return s->dw;
     case MANTA_START: return s->dx;
     default: return NULL;
     }
+}
+
+/* dw_j <- dw_j z_j, z the standard normals of noise block `block` (0 with the noise off): a
+ * seed on sigma_j as one on w_j = sigma_j z_j, and back (the map is diagonal). */
+void manta_sigma_chain(const manta_instance *m, uint64_t block, double *dw) {
+    const manta_model *md = &manta_model_info;
+    uint64_t key = manta_rng_key((int64_t)m->s.seed);
+    int j;
+    for (j = 0; j < md->nw; ++j)
+        dw[j] = m->s.noise_enabled ? dw[j] * manta_rng_normal(key, block * (uint64_t)md->nw + (uint64_t)j)
+                                   : 0.0;
 }
 
 /* v <- (I - q q^T) v / |q| for each quaternion block of the initial state (symmetric, so the
@@ -96,10 +112,11 @@ static int check_knowns(manta_instance *m, const char *fn, const fmi2ValueRefere
                       manta_model_info.real_names[vr[i]], manta_api_info.exit_init);
             return 0;
         }
-        if (range != MANTA_INPUT && range != MANTA_PARAM && range != MANTA_START) {
+        if (range != MANTA_INPUT && range != MANTA_PARAM && range != MANTA_START &&
+            range != MANTA_SIGMA) {
             manta_log(m, fmi2Error, "logStatusError",
-                      "%s: known %s is %s; the knowns are inputs, tunable parameters and (in "
-                      "initialization mode) initial states.", fn,
+                      "%s: known %s is %s; the knowns are inputs, tunable parameters (noise "
+                      "sigmas included) and (in initialization mode) initial states.", fn,
                       manta_model_info.real_names[vr[i]],
                       range == MANTA_OUTPUT ? "an output" : "a state (local)");
             return 0;
@@ -158,11 +175,12 @@ static int forward(manta_instance *m, manta_seeds *s, const fmi2ValueReference u
         known_slot(s, range)[index] += seed[i];
     }
     normalisation_jacobian(m, s->dx);
+    manta_sigma_chain(m, 0, s->dw);
     bind_nominal(m);
     m->arg[6] = NULL; /* time */
     m->arg[7] = s->dx;
     m->arg[8] = s->du;
-    m->arg[9] = NULL; /* noise */
+    m->arg[9] = s->dw; /* noise, through the sigmas */
     m->arg[10] = s->dp;
     m->res[0] = s->dy;
     if (manta_outputs_fwd(m->arg, m->res, m->iw, m->work, 0) != 0) return 0;
@@ -188,10 +206,11 @@ static int reverse(manta_instance *m, manta_seeds *s, const fmi2ValueReference u
     m->res[0] = NULL; /* time */
     m->res[1] = s->dx;
     m->res[2] = s->du;
-    m->res[3] = NULL; /* noise */
+    m->res[3] = s->dw; /* noise, then through the sigmas */
     m->res[4] = s->dp;
     if (manta_outputs_adj(m->arg, m->res, m->iw, m->work, 0) != 0) return 0;
     normalisation_jacobian(m, s->dx);
+    manta_sigma_chain(m, 0, s->dw);
     for (i = 0; i < n_knowns; ++i) {
         int range = manta_real_range(knowns[i], &index);
         sensitivity[i] = known_slot(s, range)[index];

@@ -63,6 +63,7 @@
 #define manta_deserialize MANTA_PREFIXED(manta_deserialize)
 #define manta_directional MANTA_PREFIXED(manta_directional)
 #define manta_adjoint MANTA_PREFIXED(manta_adjoint)
+#define manta_sigma_chain MANTA_PREFIXED(manta_sigma_chain)
 /* model exchange (manta_me.c) */
 #define manta_me_info MANTA_PREFIXED(manta_me_info)
 #define manta_fill_noise MANTA_PREFIXED(manta_fill_noise)
@@ -96,6 +97,7 @@ typedef enum {
     MANTA_PARAM,       /* tunable parameter: the promoted parameters p */
     MANTA_START,       /* fixed parameter: the initial state x_start */
     MANTA_STATE,       /* local: the state x */
+    MANTA_SIGMA,       /* tunable parameter: each noise component's sigma (the next draw's) */
     MANTA_N_RANGES
 } manta_range;
 
@@ -115,7 +117,8 @@ typedef struct {
     fmi2ValueReference n_real;                /* Real vrs are 0 .. n_real - 1 */
     fmi2ValueReference vr_seed;               /* Integer noise_seed */
     fmi2ValueReference vr_noise_enabled;      /* Boolean noise_enabled */
-    const double *x_start, *u_start, *p_start, *sigma; /* defaults and per-tick noise sigma */
+    const double *x_start, *u_start, *p_start, *sigma; /* defaults (sigma: of each noise
+                                                          * component, the start of m->sigma) */
     int n_u_runs, n_y_runs;
     const manta_run *u_runs, *y_runs;         /* the inputs and outputs by rate, in order */
     int n_so3;
@@ -182,13 +185,15 @@ typedef struct {
     char *resource_dir;     /* decoded file path of fmuResourceLocation, or NULL */
     int logging;
     manta_scalars s;
-    /* vals = [x | x_start | u | u_latched | y | p | xd_next], one allocation */
+    /* vals = [x | x_start | u | u_latched | y | p | xd_next | sigma], one allocation */
     double *vals;
     size_t n_vals;
     double *x, *x_start, *u, *u_latched, *y, *p;
+    double *sigma;          /* the noise sigmas the draws scale by (tunable, start md->sigma) */
     double *xd_next;        /* ME: discrete state update of the current tick, due at t_n+1 */
     /* ME scratch: xdot, x_discrete, y at (t, x), valid while me_valid; seeds of derivatives */
     double *me_xdot, *me_xdisc, *me_y, *me_seed, *me_sens;
+    double *me_xout;        /* x with the discrete components of xd_next: what y reads */
     int me_valid;           /* 1: me_xdot is current, 2: all three are */
     int me_changed;         /* a set call changed a value (reset by manta_values_changed) */
     /* scratch for one tick */

@@ -57,8 +57,10 @@ static int allocate_buffers(manta_instance *m) {
     casadi_int a, r, i, w;
     size_t off = 0;
     work_sizes(&a, &r, &i, &w);
-    size_t n_me = 4 * (size_t)md->nx + 2 * (size_t)md->ny + (size_t)md->nu + (size_t)md->np + 1;
-    m->n_vals = 3 * (size_t)md->nx + 2 * (size_t)md->nu + (size_t)md->ny + (size_t)md->np;
+    size_t n_me = 5 * (size_t)md->nx + 2 * (size_t)md->ny + (size_t)md->nu + (size_t)md->np +
+                  (size_t)md->nw + 1;
+    m->n_vals = 3 * (size_t)md->nx + 2 * (size_t)md->nu + (size_t)md->ny + (size_t)md->np +
+                (size_t)md->nw;
     m->vals = (double *)manta_alloc(cb, m->n_vals, sizeof(double));
     m->x_next = (double *)manta_alloc(cb, at_least_1(md->nx), sizeof(double));
     m->y_fresh = (double *)manta_alloc(cb, at_least_1(md->ny), sizeof(double));
@@ -75,18 +77,21 @@ static int allocate_buffers(manta_instance *m) {
     }
     memset(m->vals, 0, sizeof(double) * m->n_vals);
     memset(m->me_xdot, 0, sizeof(double) * n_me);
-    /* me_xdot nx | me_xdisc nx | me_y ny | me_seed nx + nu + np | me_sens nx + ny */
+    /* me_xdot nx | me_xdisc nx | me_y ny | me_seed nx + nu + np + nw | me_sens nx + ny |
+     * me_xout nx */
     m->me_xdisc = m->me_xdot + md->nx;
     m->me_y = m->me_xdisc + md->nx;
     m->me_seed = m->me_y + md->ny;
-    m->me_sens = m->me_seed + md->nx + md->nu + md->np;
+    m->me_sens = m->me_seed + md->nx + md->nu + md->np + md->nw;
+    m->me_xout = m->me_sens + md->nx + md->ny;
     m->x = m->vals + off; off += (size_t)md->nx;
     m->x_start = m->vals + off; off += (size_t)md->nx;
     m->u = m->vals + off; off += (size_t)md->nu;
     m->u_latched = m->vals + off; off += (size_t)md->nu;
     m->y = m->vals + off; off += (size_t)md->ny;
     m->p = m->vals + off; off += (size_t)md->np;
-    m->xd_next = m->vals + off;
+    m->xd_next = m->vals + off; off += (size_t)md->nx;
+    m->sigma = m->vals + off;
     return 1;
 }
 

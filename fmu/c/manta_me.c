@@ -10,7 +10,10 @@
  *   (noise block n + 1) are published for the rated runs due at n + 1; then n = n + 1, the rated
  *   inputs due at n are latched, the noise block n + 1 is drawn, and xd_next computed.
  * Between events, unrated inputs act at once (they are copied to the latched inputs), unrated
- * outputs are evaluated at (t, x), rated outputs hold their published value.
+ * outputs are evaluated at (t, x with its discrete components xd_next) with noise block n + 1,
+ * rated outputs hold their published value. The discrete part is that of the tick's end: Sim's
+ * y at t_{n+1} reads x_{n+1} (the biases after tick n's random-walk step) and block n + 1, which
+ * is this output's left limit at t_{n+1} (the event then moves on to tick n + 1).
  * Between events the quaternion's norm is kept by its derivative (q' = q (x) [0, w] / 2 keeps
  * |q| constant up to the solver's error); the renormalisation at each tick event removes that
  * drift, as Sim renormalises after each step, and says so through the event information.
@@ -64,21 +67,45 @@ void manta_me_values_changed(manta_instance *m, int restored) {
         manta_fill_noise(m, m->s.n + 1, m->noise);
 }
 
-/* xdot, x_discrete and y at (t_me, x, u, noise block n + 1, p), once per change. */
+/* 1 if y reads the discrete components from xd_next (me_xout): a state with discrete
+ * components, once the ticks run (initialization mode has no xd_next yet: y reads x). */
+static int reads_next(const manta_instance *m) {
+    return manta_me_info.nxc < manta_model_info.nx &&
+           (MANTA_PHASE(m->s.phase) & (ME_LIVE | P(TERMINATED)));
+}
+
+/* me_xout = x with its discrete components from xd_next (the state at the tick's end). */
+static void fill_xout(manta_instance *m) {
+    int i;
+    for (i = 0; i < manta_model_info.nx; ++i)
+        m->me_xout[i] = manta_me_info.is_continuous[i] ? m->x[i] : m->xd_next[i];
+}
+
+/* xdot and x_discrete at (t_me, x, u, noise block n + 1, p), y at (t_me, x with xd_next's
+ * discrete part, u, block n + 1, p) (see the top of this file), once per change. */
 static int evaluate(manta_instance *m, const char *fn) {
-    const manta_model *md = &manta_model_info;
+    int split = reads_next(m);
     if (m->me_valid & 2) return 1;
     sync_unrated_inputs(m);
     manta_bind_args(m, m->s.t_me, m->noise);
     m->res[0] = m->me_xdot;
     m->res[1] = m->me_xdisc;
-    m->res[2] = m->me_y;
+    m->res[2] = split ? NULL : m->me_y;
     if (manta_me_info.dynamics(m->arg, m->res, m->iw, m->work, 0) != 0) {
         manta_log(m, fmi2Error, "logStatusError", "%s: the dynamics at t = %.17g failed to "
                   "evaluate.", fn, m->s.t_me);
         return 0;
     }
-    (void)md;
+    if (split) {
+        fill_xout(m);
+        m->arg[1] = m->me_xout;
+        m->res[0] = m->me_y;
+        if (manta_outputs(m->arg, m->res, m->iw, m->work, 0) != 0) {
+            manta_log(m, fmi2Error, "logStatusError", "%s: the outputs at t = %.17g failed to "
+                      "evaluate.", fn, m->s.t_me);
+            return 0;
+        }
+    }
     m->me_valid = 3;
     return 1;
 }
@@ -134,6 +161,7 @@ static int begin_tick(manta_instance *m, const char *fn) {
     m->me_valid = 0;
     if (!evaluate(m, fn)) return 0;
     if (md->nx > 0) memcpy(m->xd_next, m->me_xdisc, sizeof(double) * (size_t)md->nx);
+    if (reads_next(m)) m->me_valid = 1;   /* y reads the new xd_next: evaluated again */
     m->s.n_next = next_event_tick(m);
     return 1;
 }
@@ -143,11 +171,11 @@ static int begin_tick(manta_instance *m, const char *fn) {
 fmi2Status manta_me_start(manta_instance *m, const char *fn) {
     m->s.t_me = m->s.t0;
     m->s.n = 0;
+    m->s.phase = MANTA_EVENT_MODE;   /* first: begin_tick's outputs are event mode's */
     if (!begin_tick(m, fn)) {
         m->s.phase = MANTA_ERROR;
         return fmi2Error;
     }
-    m->s.phase = MANTA_EVENT_MODE;
     return fmi2OK;
 }
 
@@ -402,7 +430,7 @@ fmi2Status manta_me_directional(manta_instance *m, const char *fn,
                                 const fmi2ValueReference knowns[], size_t n_knowns,
                                 const double seed[], double sensitivity[]) {
     const manta_model *md = &manta_model_info;
-    double *dx = m->me_seed, *du = dx + md->nx, *dp = du + md->nu;
+    double *dx = m->me_seed, *du = dx + md->nx, *dp = du + md->nu, *dw = dp + md->np;
     double *sx = m->me_sens, *sy = sx + md->nx;
     size_t i;
     int k, index, range;
@@ -410,7 +438,7 @@ fmi2Status manta_me_directional(manta_instance *m, const char *fn,
     if ((n_unknowns && (unknowns == NULL || sensitivity == NULL)) ||
         (n_knowns && (knowns == NULL || seed == NULL)))
         return fmi2Error;
-    memset(dx, 0, sizeof(double) * (size_t)(md->nx + md->nu + md->np));
+    memset(dx, 0, sizeof(double) * (size_t)(md->nx + md->nu + md->np + md->nw));
     for (i = 0; i < n_knowns; ++i) {
         range = manta_real_range(knowns[i], &index);
         if (!isfinite(seed[i])) {
@@ -430,10 +458,13 @@ fmi2Status manta_me_directional(manta_instance *m, const char *fn,
             if (!rated) du[index] += seed[i];
         } else if (range == MANTA_PARAM) {
             dp[index] += seed[i];
+        } else if (range == MANTA_SIGMA) {
+            dw[index] += seed[i];
         } else {
             if (range < 0) return manta_unknown_vr(m, fn, knowns[i], "Real"), fmi2Error;
             manta_log(m, fmi2Error, "logStatusError", "%s: known %s is not a continuous state, "
-                      "an input or a tunable parameter (the knowns of model exchange).", fn,
+                      "an input or a tunable parameter (the knowns of model exchange: a noise "
+                      "sigma is one).", fn,
                       md->real_names[knowns[i]]);
             return fmi2Error;
         }
@@ -448,6 +479,8 @@ fmi2Status manta_me_directional(manta_instance *m, const char *fn,
         }
     }
     if (!ensure_live(m, fn) || !evaluate(m, fn)) return fmi2Error;
+    /* the noise of this tick is block n + 1 (initialization: 1, ensure_live): w = sigma z */
+    manta_sigma_chain(m, (MANTA_PHASE(m->s.phase) & ME_LIVE) ? m->s.n + 1 : 1, dw);
     /* (t, x, u, w, p, xdot, x_discrete, y, dt, dx, du, dw, dp) -> (dxdot, dx_discrete, dy) */
     manta_bind_args(m, m->s.t_me, m->noise);
     m->arg[5] = m->me_xdot;
@@ -456,14 +489,25 @@ fmi2Status manta_me_directional(manta_instance *m, const char *fn,
     m->arg[8] = NULL;
     m->arg[9] = dx;
     m->arg[10] = du;
-    m->arg[11] = NULL;
+    m->arg[11] = dw;
     m->arg[12] = dp;
     m->res[0] = sx;
     m->res[1] = NULL;
-    m->res[2] = sy;
+    m->res[2] = reads_next(m) ? NULL : sy;
     if (manta_me_info.dynamics_fwd(m->arg, m->res, m->iw, m->work, 0) != 0) {
         manta_log(m, fmi2Error, "logStatusError", "%s: the derivative failed to evaluate.", fn);
         return fmi2Error;
+    }
+    if (reads_next(m)) {   /* dy where y is evaluated: at x with xd_next's discrete part */
+        fill_xout(m);
+        m->arg[1] = m->me_xout;
+        m->res[0] = NULL;
+        m->res[2] = sy;
+        if (manta_me_info.dynamics_fwd(m->arg, m->res, m->iw, m->work, 0) != 0) {
+            manta_log(m, fmi2Error, "logStatusError", "%s: the derivative failed to evaluate.",
+                      fn);
+            return fmi2Error;
+        }
     }
     for (i = 0; i < n_unknowns; ++i) {
         k = manta_me_der_index(m, unknowns[i]);

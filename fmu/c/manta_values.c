@@ -21,6 +21,7 @@ static double *range_values(manta_instance *m, int range) {
     case MANTA_OUTPUT: return m->y;
     case MANTA_PARAM: return m->p;
     case MANTA_START: return m->x_start;
+    case MANTA_SIGMA: return m->sigma;
     default: return m->x;
     }
 }
@@ -95,6 +96,13 @@ int manta_check_real(manta_instance *m, const char *fn, fmi2ValueReference vr, d
                   "%s: %s = %g refused; values must be finite (no NaN or inf). "
                   "The previous value %g is kept.", fn, manta_model_info.real_names[vr],
                   value, range_values(m, range)[index]);
+        return 0;
+    }
+    if (range == MANTA_SIGMA && !(value >= 0.0)) {
+        manta_log(m, fmi2Error, "logStatusError",
+                  "%s: %s = %g refused; a noise sigma is a standard deviation, >= 0 (0 turns "
+                  "the channel off). The previous value %g is kept.", fn,
+                  manta_model_info.real_names[vr], value, range_values(m, range)[index]);
         return 0;
     }
     return 1;

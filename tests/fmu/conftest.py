@@ -61,3 +61,13 @@ def quad_fmu3(tmp_path_factory, quad_module) -> Path:
     path = tmp_path_factory.mktemp("quad3") / "quad.fmu"
     fmu.export(quad_module.build(), path, dt=QUAD_DT, fmi_version=3)
     return path
+
+
+@pytest.fixture(scope="session")
+def quad3_scalars(tmp_path_factory, quad_module) -> Path:
+    """The quadrotor as FMI 3.0 without arrays (`fmi3_arrays=False`), x86_64-linux only."""
+    import fmu
+    path = tmp_path_factory.mktemp("quad3s") / "quad3s.fmu"
+    fmu.export(quad_module.build(), path, dt=QUAD_DT, fmi_version=3, fmi3_arrays=False,
+               platforms=["x86_64-linux"])
+    return path

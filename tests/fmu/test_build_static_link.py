@@ -27,7 +27,8 @@ def ball_module():
 @pytest.fixture(scope="module")
 def ball_fmu(ball_module, tmp_path_factory) -> Path:
     path = tmp_path_factory.mktemp("ball") / "ball.fmu"
-    fmu.export(ball_module.build(), path, dt=BALL_DT, platforms=["linux64"])
+    # co-simulation is what these tests link and step (kinds: no model exchange to compile)
+    fmu.export(ball_module.build(), path, dt=BALL_DT, platforms=["linux64"], kinds=("cs",))
     return path
 
 
@@ -145,9 +146,7 @@ def test_two_fmus_link_statically_into_one_program(quad_fmu, ball_fmu, tmp_path)
         assert pair[tag] == run_driver([str(driver), str(lib), *args]), ident
 
 
-def test_fmi3_static_build_prefixes_every_symbol(quad_module, tmp_path):
+def test_fmi3_static_build_prefixes_every_symbol(quad_fmu3, tmp_path):
     from fmu.build import compiler
-    path = tmp_path / "quad3.fmu"
-    fmu.export(quad_module.build(), path, dt=QUAD_DT, fmi_version=3, platforms=["x86_64-linux"])
-    objects = _prefixed_objects(path, "quad3", tmp_path / "quad3", compiler(), fmi=3)
+    objects = _prefixed_objects(quad_fmu3, "quad", tmp_path / "quad3", compiler(), fmi=3)
     assert len(objects) >= 5

@@ -69,17 +69,13 @@ def _read_csv(path: Path, steps: int) -> list[tuple[dict[str, float], dict[str, 
     return out
 
 
-@pytest.fixture(scope="module", params=[(2, False), (3, False), (3, True)],
+@pytest.fixture(scope="module", params=["quad_fmu", "quad3_scalars", "quad_fmu3"],
                 ids=["fmi2", "fmi3-scalars", "fmi3-arrays"])
-def quad_any(request, tmp_path_factory, quad_module):
+def quad_any(request):
+    """The session's quadrotor FMUs (conftest.py), read only: fmusim 0.0.39 reads FMI 3.0 both
+    ways (fmu/fmi3_scalars.py), the same values."""
     require("fmusim")  # skip before exporting
-    import fmu
-    version, arrays = request.param
-    path = tmp_path_factory.mktemp("peer") / f"quad{version}.fmu"
-    # fmusim 0.0.39 reads FMI 3.0 both ways (fmu/fmi3_scalars.py): the same values
-    fmu.export(quad_module.build(), path, dt=QUAD_DT, fmi_version=version,
-               fmi3_arrays=arrays, platforms=["linux64" if version == 2 else "x86_64-linux"])
-    return path
+    return request.getfixturevalue(request.param)
 
 
 def _fmusim(quad_any, quad_module, kind, seed, tmp_path, steps=100):
@@ -113,31 +109,16 @@ def test_fmusim_runs_both_interfaces_like_sim(quad_any, quad_module, kind, seed,
     got, want = _fmusim(quad_any, quad_module, kind, seed, tmp_path)
     rated = _rated(quad_module)
     assert rated
-    # Sim's y at t_n+1 is the ME left limit for the continuous outputs and the value published
-    # at the event for the rated ones. With noise on, the continuous outputs are not compared
-    # here: see test_fmusim_me_noisy_continuous_outputs_are_sims.
-    names = rated if (kind == "me" and seed is not None) else set(want[0])
+    # Sim's y at t_n+1 is the ME left limit for the continuous outputs (noise block n + 1 and
+    # the random-walk biases after tick n, fmu/c/manta_me.c) and the value published at the
+    # event for the rated ones; noise on and off alike
     worst = 0.0
     for i, ((left, right), w) in enumerate(zip(got, want)):
-        for n in sorted(names):
+        for n in sorted(want[0]):
             g = right[n] if n in rated else left[n]
             worst = max(worst, abs(g - w[n]))
             assert abs(g - w[n]) <= ATOL[kind] + 1e-12 * abs(w[n]), ((i + 1) * QUAD_DT, n, g, w[n])
     print(f"fmusim {kind} seed={seed}: worst |fmusim - Sim| = {worst:.3g}")
-
-
-@pytest.mark.xfail(strict=True, reason="manta's ME, noise on: the continuous outputs at a tick "
-                   "time see the IMU biases of tick n and noise block n + 1 before the event, "
-                   "those of n + 1 and block n + 2 after it; Sim's y at t_n+1 has the biases "
-                   "of n + 1 with block n + 1 (measured 7e-5 m/s^2 on quad.imu.accel[1] at "
-                   "t = dt): fmu/c/manta_me.c's event order, an open issue")
-def test_fmusim_me_noisy_continuous_outputs_are_sims(quad_any, quad_module, tmp_path):
-    got, want = _fmusim(quad_any, quad_module, "me", 7, tmp_path)
-    rated = _rated(quad_module)
-    for i, ((left, right), w) in enumerate(zip(got, want)):
-        for n in sorted(set(w) - rated):
-            assert min(abs(left[n] - w[n]), abs(right[n] - w[n])) <= ATOL["me"], (
-                (i + 1) * QUAD_DT, n, left[n], right[n], w[n])
 
 
 @pytest.mark.parametrize("kind", ["cs", "me"])

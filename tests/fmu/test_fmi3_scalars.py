@@ -12,15 +12,6 @@ import fmpy  # the FMI peer of these tests (a dependency of manta)
 from fmpy import read_model_description
 
 
-@pytest.fixture(scope="module")
-def quad3_scalars(tmp_path_factory, quad_module):
-    import fmu
-    path = tmp_path_factory.mktemp("quad3s") / "quad3s.fmu"
-    fmu.export(quad_module.build(), path, dt=QUAD_DT, fmi_version=3, fmi3_arrays=False,
-               platforms=["x86_64-linux"])
-    return path
-
-
 def _start(quad_module):
     hv = quad_module.hover_throttle()
     thr = {f"quad.m{i}.throttle": hv * 1.02 for i in range(1, 5)}

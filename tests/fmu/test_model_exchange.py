@@ -39,12 +39,10 @@ def ball_fmu(request, tmp_path_factory):
     return path
 
 
-@pytest.fixture(scope="module", params=[2, 3], ids=["fmi2", "fmi3"])
-def quad_me(request, tmp_path_factory, quad_module):
-    import fmu
-    path = tmp_path_factory.mktemp("quad_me") / f"quad{request.param}.fmu"
-    fmu.export(quad_module.build(), path, dt=QUAD_DT, fmi_version=request.param)
-    return path
+@pytest.fixture(scope="module", params=["quad_fmu", "quad_fmu3"], ids=["fmi2", "fmi3"])
+def quad_me(request):
+    """The session's quadrotor FMUs (conftest.py: both interfaces, FMI 2.0 and 3.0), read only."""
+    return request.getfixturevalue(request.param)
 
 
 POS = ["ball.position[1]", "ball.position[2]", "ball.position[3]"]
@@ -119,9 +117,10 @@ def _sim_states(quad_module, thr, T, **kw):
 
 @pytest.mark.parametrize("rtol, atol", [(1e-10, 1e-6), (1e-8, 5e-5)])
 def test_quadrotor_cvode_equals_sim_rk4(quad_me, quad_module, rtol, atol):
-    """10 s of a vertical climb: fmpy's CVode (BDF, restarted at each 10 Hz GPS event) against
-    Sim's RK4 at dt = 4 ms (itself converged to 1e-11 here). Measured: 7e-7 m at rtol 1e-10,
-    1.9e-5 m at rtol 1e-8 (2.6e-9 m at rtol 1e-12: the same dynamics)."""
+    """10 s of a vertical climb: fmpy's CVode (BDF, reinitialised by fmpy after each of the 100
+    GPS events, 10 Hz) against Sim's RK4 at dt = 4 ms (itself 1e-10 m from a tight CVODES run).
+    Measured: 7.3e-7 m at rtol 1e-10, 1.9e-5 m at rtol 1e-8 (2.6e-9 m at rtol 1e-12); without
+    the events: test_quadrotor_without_time_events_cvode_is_within_1e6_m_at_rtol_1e8."""
     thr = _throttles(quad_module)
     names, want, _ = _sim_states(quad_module, thr, 10.0)
     got, t = _simulate(quad_me, names[:13], solver="CVode", relative_tolerance=rtol,
@@ -129,6 +128,31 @@ def test_quadrotor_cvode_equals_sim_rk4(quad_me, quad_module, rtol, atol):
                        start_values=dict(thr, noise_enabled=False))
     idx = np.rint(t / QUAD_DT).astype(int)
     assert np.abs(got[:, :3] - want[idx, :3]).max() <= atol
+
+
+def test_quadrotor_without_time_events_cvode_is_within_1e6_m_at_rtol_1e8(quad_module, tmp_path):
+    """Issue 26's "state error at most 1e-6 m over 10 s at rtol 1e-8": the quadrotor with its
+    sensors unrated has no time events (noise off), so fmpy's CVode runs 10 s without a restart.
+    Measured 1.8e-7 m (8.8e-9 m at rtol 1e-10); the rated quadrotor's 1.9e-5 m is fmpy's
+    CVodeReInit at each of its 100 GPS events (fmu/README.md, "Accuracy")."""
+    import fmu
+    world = quad_module.build(noise=False)
+    unrated = [p for c in world.crafts for p in c.parts() if getattr(p, "rate", None)]
+    assert unrated
+    for p in unrated:
+        p.rate = None
+    path = tmp_path / "quad_unrated.fmu"
+    fmu.export(world, path, dt=QUAD_DT, kinds=("me",), platforms=["linux64"])
+    md = read_model_description(str(path))
+    assert not [v for v in md.modelVariables if v.variability == "discrete"]
+    thr = _throttles(quad_module)
+    names, want, _ = _sim_states(quad_module, thr, 10.0)
+    got, t = _simulate(path, names[:13], solver="CVode", relative_tolerance=1e-8,
+                       stop_time=10.0, output_interval=0.1,
+                       start_values=dict(thr, noise_enabled=False))
+    idx = np.rint(t / QUAD_DT).astype(int)
+    assert abs(t[-1] - 10.0) < 1e-9 and want[-1, 2] > 15.0    # 10 s, a 17.6 m climb
+    assert np.abs(got[:, :3] - want[idx, :3]).max() <= 1e-6
 
 
 def test_quadrotor_euler_converges_to_sim_at_first_order(quad_me, quad_module):
@@ -314,6 +338,29 @@ def test_kinds_choose_the_interfaces(tmp_path):
         fmu.export(world, tmp_path / "x.fmu", dt=0.01, kinds=("ms",))
     with pytest.raises(Exception, match="co-simulation only|ModelExchange"):
         fmpy.simulate_fmu(str(cs.path), fmi_type="ModelExchange", stop_time=0.1)
+
+
+def test_closed_loop_ticks_export_co_simulation_and_refuse_model_exchange(tmp_path,
+                                                                         quad_module):
+    """A controller traced into the tick (ClosedLoopTick) has no continuous dynamics: the
+    default kinds are co-simulation only, and asking for model exchange is refused before
+    anything is generated, naming the controller and the two ways out."""
+    import fmu
+    from fmu.errors import ExportError
+    from fmu.model_exchange import default_kinds
+    from manta.control import FunctionController
+    world = quad_module.build(noise=False)
+    hv = quad_module.hover_throttle()
+    world.craft("quad").add(FunctionController(
+        "ctl", lambda t, outputs, state: {"quad.m1.throttle": hv - 0.1 *
+                                          state["quad.velocity"][2]}))
+    tick = world.compile(QUAD_DT, parameters="all")
+    assert tick.controllers and default_kinds(tick) == ("cs",)
+    for kinds in (("me",), ("cs", "me"), "cs,me"):
+        with pytest.raises(ExportError, match=r"controllers in it \(quad\.ctl.*kinds=\('cs',\)"
+                                              r".*without its ControlPart"):
+            fmu.export_tick(tick, tmp_path / "loop.fmu", kinds=kinds)
+    assert not (tmp_path / "loop.fmu").exists()
 
 
 def test_cs_instance_refuses_me_calls_with_a_message(ball_fmu, ctypes_host):

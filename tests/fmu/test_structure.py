@@ -94,7 +94,10 @@ def test_quadrotor_gyro_depends_on_the_throttles_only_through_the_state(quad_fmu
     d2, d3 = _declared_fmi2(quad_fmu), _declared_fmi3(quad_fmu3)
     for i in (1, 2, 3):
         deps = _without_noise_switches(d2[f"quad.imu.gyro[{i}]"])
-        assert deps and all(n.endswith(f"_start[{i}]") for n in deps), deps
+        # the initial state of its own axis, and its own white noise through its sigma
+        sigmas = {n for n in deps if "_sigma[" in n}
+        assert sigmas == {f"quad.imu.gyro_noise_sigma[{i}]"}, deps
+        assert deps - sigmas and all(n.endswith(f"_start[{i}]") for n in deps - sigmas), deps
     assert not d3["quad.imu.gyro"] & throttles
     # the specific force answers the thrust at once: the accelerometer does list them
     assert throttles <= d2["quad.imu.accel[3]"] and throttles <= d3["quad.imu.accel"]

@@ -36,15 +36,18 @@
     <Float64 name="osc.attitude" valueReference="18" description="state a spinning frame [World]" causality="local" variability="continuous" initial="calculated">
       <Dimension start="4"/>
     </Float64>
-    <Int32 name="noise_seed" valueReference="22" description="seed of the noise generator (manta.runtime.rng); the same seed as Sim(seed=...) gives the same noisy run" causality="parameter" variability="fixed" initial="exact" start="0"/>
-    <Boolean name="noise_enabled" valueReference="23" description="draw the noise channels (false: all noise 0)" causality="parameter" variability="fixed" initial="exact" start="true"/>
-    <Float64 name="time" valueReference="24" description="simulation time" causality="independent" variability="continuous" unit="s"/>
+    <Float64 name="osc.sensor.noise_sigma" valueReference="22" description="sigma of sensor noise; the standard deviation of each tick's draw" causality="parameter" variability="tunable" initial="exact" unit="m" start="0.05 0.1">
+      <Dimension start="2"/>
+    </Float64>
+    <Int32 name="noise_seed" valueReference="24" description="seed of the noise generator (manta.runtime.rng); the same seed as Sim(seed=...) gives the same noisy run" causality="parameter" variability="fixed" initial="exact" start="0"/>
+    <Boolean name="noise_enabled" valueReference="25" description="draw the noise channels (false: all noise 0)" causality="parameter" variability="fixed" initial="exact" start="true"/>
+    <Float64 name="time" valueReference="26" description="simulation time" causality="independent" variability="continuous" unit="s"/>
   </ModelVariables>
   <ModelStructure>
     <Output valueReference="1" dependencies=""/>
     <Output valueReference="3" dependencies=""/>
     <Output valueReference="4" dependencies=""/>
-    <InitialUnknown valueReference="1" dependencies="10 11 22 23"/>
+    <InitialUnknown valueReference="1" dependencies="10 11 22 24 25"/>
     <InitialUnknown valueReference="3" dependencies="8 10 11"/>
     <InitialUnknown valueReference="4" dependencies="12"/>
   </ModelStructure>

@@ -94,10 +94,16 @@
     <ScalarVariable name="osc.attitude[4]" valueReference="21" description="state a spinning frame (z) [World]" causality="local" variability="continuous" initial="calculated">
       <Real/>
     </ScalarVariable>
-    <ScalarVariable name="noise_seed" valueReference="22" description="seed of the noise generator (manta.runtime.rng); the same seed as Sim(seed=...) gives the same noisy run" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="osc.sensor.noise_sigma[1]" valueReference="22" description="sigma of sensor noise (1); the standard deviation of each tick's draw" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="m" start="0.05"/>
+    </ScalarVariable>
+    <ScalarVariable name="osc.sensor.noise_sigma[2]" valueReference="23" description="sigma of sensor noise (2); the standard deviation of each tick's draw" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="m" start="0.1"/>
+    </ScalarVariable>
+    <ScalarVariable name="noise_seed" valueReference="24" description="seed of the noise generator (manta.runtime.rng); the same seed as Sim(seed=...) gives the same noisy run" causality="parameter" variability="fixed" initial="exact">
       <Integer start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="noise_enabled" valueReference="23" description="draw the noise channels (false: all noise 0)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="noise_enabled" valueReference="25" description="draw the noise channels (false: all noise 0)" causality="parameter" variability="fixed" initial="exact">
       <Boolean start="true"/>
     </ScalarVariable>
   </ModelVariables>
@@ -112,8 +118,8 @@
       <Unknown index="8" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="2" dependencies="11 23 24"/>
-      <Unknown index="3" dependencies="12 23 24"/>
+      <Unknown index="2" dependencies="11 23 25 26"/>
+      <Unknown index="3" dependencies="12 24 25 26"/>
       <Unknown index="4" dependencies="9 11 12"/>
       <Unknown index="5" dependencies="13 14 15 16"/>
       <Unknown index="6" dependencies="13 14 15 16"/>
