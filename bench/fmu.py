@@ -2,11 +2,13 @@
 
     python bench/fmu.py [--ticks 20000]
 
-1. fmpy `setReal + doStep + getReal` per tick: manta's FMU against the same Sim wrapped as a
-   pythonfmu slave (target: manta >= 10x faster) and against manta's own `Sim.step`.
-2. `fmi2DoStep` in a C loop (a tiny C host compiled here, target <= 0.4 us per tick with
+1. fmpy `setReal + doStep + getReal` per tick: manta's FMU against fmpy's own floor (the same
+   calls into a null FMU, measured in the same run; issue 26 item 5: manta's step adds at most
+   0.5 us above it), the same Sim wrapped as a pythonfmu slave and manta's own `Sim.step`.
+2. `fmi2DoStep` in a C loop (a tiny C host compiled here, target <= 0.3 us per tick with
    noise), with its pieces timed by a program linked with the FMU's sources: the tick alone
-   (the floor), the noise block alone, and the rest (schedule, checks, copies).
+   (the floor), the noise block alone, and the rest (schedule, checks, copies); and model
+   exchange's `fmi2SetTime + fmi2GetDerivatives` (target <= 0.15 us).
 3. Export time, uncached and cached (target <= 5 s).
 """
 from __future__ import annotations
@@ -459,7 +461,9 @@ def main(argv: list[str] | None = None) -> int:
           f"(raw ctypes calls: {t_fmu_raw * us:.2f} us)")
     print(f"  fmpy's floor: the same calls, null step  {t_null * us:8.2f} us   "
           f"(raw ctypes calls: {t_null_raw * us:.2f} us); manta's step above it "
-          f"{(t_fmu - t_null) * us:.2f} us")
+          f"{(t_fmu - t_null) * us:.2f} us (target <= 0.5 us: "
+          f"{'met' if t_fmu - t_null <= 0.5e-6 else 'missed'}; raw "
+          f"{(t_fmu_raw - t_null_raw) * us:.2f} us)")
     if t_py is not None:
         print(f"  fmpy setReal+doStep+getReal, pythonfmu   {t_py * us:8.2f} us   "
               f"ratio {t_py / t_fmu:6.1f}x  (target >= 10x; fmpy's floor caps it at "
@@ -485,17 +489,18 @@ def main(argv: list[str] | None = None) -> int:
         on, off, tick, noise = (t_c[k] / 1000 for k in ("on", "off", "tick", "noise"))
         rest = t_c["linked_on"] / 1000 - tick - noise
         nw = int(t_c["nw"])
-        print(f"  fmi2DoStep in a C loop, noise on         {on:8.3f} us   (target <= 0.4 us; "
-              f"CPU time)")
+        print(f"  fmi2DoStep in a C loop, noise on         {on:8.3f} us   (target <= 0.3 us: "
+              f"{'met' if on <= 0.3 else 'missed'}; CPU time)")
         print(f"  fmi2DoStep in a C loop, noise off        {off:8.3f} us")
         print(f"    its pieces (linked with the sources):  doStep {t_c['linked_on'] / 1000:.3f} us"
               f" = tick {tick:.3f} + noise {noise:.3f} ({nw} normals, "
               f"{t_c['noise'] / nw:.1f} ns each) + the rest {rest:.3f} us")
         print(f"    floor: the tick alone, {tick:.3f} us; doStep / tick = {on / tick:.2f}")
         if "me_derivatives" in t_c:
-            print(f"  ME: fmi2SetTime + fmi2GetDerivatives     {t_c['me_derivatives'] / 1000:8.3f} us"
-                  f"   (target <= 0.15 us; one evaluation of tick.dynamics, a quarter of "
-                  f"the RK4 tick's four)")
+            me = t_c['me_derivatives'] / 1000
+            print(f"  ME: fmi2SetTime + fmi2GetDerivatives     {me:8.3f} us"
+                  f"   (target <= 0.15 us: {'met' if me <= 0.15 else 'missed'}; one evaluation "
+                  f"of tick.dynamics, a quarter of the RK4 tick's four)")
     else:
         print("  C loop                                   skipped: no C compiler")
     print(f"  export: {cold:.2f} s uncached, {warm:.2f} s cached (target <= 5 s)")
