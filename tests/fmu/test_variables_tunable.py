@@ -158,3 +158,14 @@ def test_me_sigma_and_bias_start_values_change_the_run_as_sim_does(quad_fmu, qua
     rows = [int(np.flatnonzero(np.abs(t - (i + 1) * QUAD_DT) <= 1e-9)[0]) for i in range(steps)]
     got = np.column_stack([r[n][rows] for n in IMU_OUT])
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-6)
+
+
+def test_fmi3_sigma_and_bias_start_values_are_fmi2s(quad_fmu, quad3_scalars, quad_module):
+    """FMI 3.0 (scalars: the FMI 2.0 names) takes the same sigma and bias starts: the same
+    bits as FMI 2.0."""
+    steps, seed = 40, 5
+    r2 = _fmu_run(quad_fmu, quad_module, steps, seed, NOISY)
+    r3 = _fmu_run(quad3_scalars, quad_module, steps, seed, NOISY)
+    for n in IMU_OUT + BIAS_STATE:
+        np.testing.assert_array_equal(r3[n], r2[n])
+    assert np.ptp(r2["quad.imu.accel[1]"]) > 0.1     # the 0.2 m/s^2 noise is in it
