@@ -204,10 +204,9 @@ def test_fmpy_remoting_runs_the_win64_dll_under_wine(quad_module, quad_fmu, tmp_
 # -- FMI 3.0: x86_64-windows and aarch64-linux in the same archive -----------------------------
 
 @pytest.fixture(scope="module")
-def quad3_fmu(quad_module, tmp_path_factory) -> Path:
-    path = tmp_path_factory.mktemp("quad3") / "quad3.fmu"
-    fmu.export(quad_module.build(), path, dt=QUAD_DT, fmi_version=3)
-    return path
+def quad3_fmu(quad_fmu3) -> Path:
+    """The session's FMI 3.0 quadrotor (conftest.py: every platform whose compiler is here)."""
+    return quad_fmu3
 
 
 def _fmi3_args(quad3_fmu: Path, noise: bool) -> list[str]:
@@ -218,7 +217,7 @@ def _fmi3_args(quad3_fmu: Path, noise: bool) -> list[str]:
 def linux3_rows(quad3_fmu, tmp_path_factory):
     folder = unpack(quad3_fmu, tmp_path_factory.mktemp("quad3_linux"))
     exe = build_driver(build.compiler(), folder / "driver3", fmi_version=3)
-    lib = folder / "binaries" / "x86_64-linux" / "quad3.so"
+    lib = folder / "binaries" / "x86_64-linux" / "quad.so"
     return {noise: run_driver([str(exe), str(lib), *_fmi3_args(quad3_fmu, noise)])
             for noise in (False, True)}
 
@@ -233,7 +232,7 @@ def test_fmi3_cross_binaries_match_x86_64_linux(platform, quad3_fmu, linux3_rows
     runner = ["wine64"] if windows else [require("qemu-aarch64"), "-L", AARCH64_SYSROOT]
     env = wine_env(tmp_path) if windows else None
     folder = unpack(quad3_fmu, tmp_path / "quad3")
-    lib = folder / "binaries" / platform / ("quad3.dll" if windows else "quad3.so")
+    lib = folder / "binaries" / platform / ("quad.dll" if windows else "quad.so")
     assert lib.is_file(), f"the exporter did not build {platform} although {cc} is installed"
     exe = build_driver(cc, tmp_path / ("driver3.exe" if windows else "driver3"),
                        windows=windows, fmi_version=3)

@@ -30,12 +30,14 @@ def test_every_example_exports_a_valid_fmu_that_matches_sim(example: Path, quad_
     from fmpy.validation import validate_fmu
     module = _load(example)
     path = tmp_path / f"{example.stem}.fmu"
-    fmu.export(module.build(), path, dt=DT, platforms=["linux64"])  # win64: test_build_platforms
+    # win64: test_build_platforms; co-simulation only: this test steps it (each example's model
+    # exchange is checked on the quadrotor and the falling ball, test_model_exchange.py)
+    fmu.export(module.build(), path, dt=DT, platforms=["linux64"], kinds=("cs",))
     assert validate_fmu(str(path)) == []
     h = ctypes_host.FMU(ctypes_host.unzip(str(path), str(tmp_path / "x")))
     c = h.instantiate()
     assert h.start(c, {"noise_seed": 4}) == 0, h.messages
-    states = [n for n in h.md.names("local") if not n.startswith("der(")]  # der: model exchange
+    states = h.md.names("local")
     vrs = [h.md.vr(n) for n in h.md.names("output") + states]
     got = []
     for k in range(STEPS):
