@@ -6,7 +6,9 @@ side in one run (docs/sitl.md "Cost"):
      (sim s / wall s from ready to the end), and the bridge's own share of the loop's CPU:
      (this process's CPU - the model's `step` - the ground station's thread) / (that + PX4's);
   2. PX4 SIH: the same flight flown by PX4's in-process simulator (PX4_SIM_MODEL=sihsim_quadx,
-     airframe 10040) at PX4_SIM_SPEED_FACTOR=--sih-speed; its factor read from PX4's clock;
+     airframe 10040) at each PX4_SIM_SPEED_FACTOR of --sih-speed (SIH sleeps to hold that
+     factor, so its largest is the one past which it no longer keeps up); its factor read from
+     PX4's clock;
   3. ArduCopter + manta (the JSON backend, following its frame rate) against ArduCopter's own
      physics (--model quad), both at --speedup --ap-speedup: ready, then --ap-duration s of
      ArduPilot's time on the ground (disarmed), its factor read from its clock;
@@ -182,7 +184,7 @@ def fly_px4_manta(a, label: str, *, hover_s: float, sample_every_s: float = 0.0,
     serving.start()
     instances = tuple(range(a.instance, a.instance + crafts))
     try:
-        with Launch(px4_specs(a.px4, instances=instances), work=a.work / label,
+        with Launch(px4_specs(a.px4, instances=instances), work=a.work / slug(label),
                     reporter=_quiet) as launch:
             launch.wait_ready(a.ready_timeout)
             links = [i.link for i in launch.instances]
@@ -225,8 +227,8 @@ def fly_sih(a, label: str, *, hover_s: float) -> Run:
     """The same flight, flown by PX4's SIH: its factor from PX4's own clock."""
     run = Run(label)
     specs = px4_specs(a.px4, airframe="sihsim_quadx", instances=(a.instance,),
-                      extra_env={"PX4_SIM_SPEED_FACTOR": f"{a.sih_speed:g}"})
-    with Launch(specs, work=a.work / label, reporter=_quiet) as launch:
+                      extra_env={"PX4_SIM_SPEED_FACTOR": f"{a.sih_factor:g}"})
+    with Launch(specs, work=a.work / slug(label), reporter=_quiet) as launch:
         launch.wait_ready(a.ready_timeout)
         (inst,) = launch.instances
         clock = boot_clock(inst.link)
@@ -254,7 +256,7 @@ def idle_ardupilot(a, label: str, *, own_physics: bool) -> Run:
         serving = threading.Thread(target=ls.serve, args=(1,), daemon=True)
         serving.start()
     try:
-        with Launch(specs, work=a.work / label, reporter=_quiet) as launch:
+        with Launch(specs, work=a.work / slug(label), reporter=_quiet) as launch:
             launch.wait_ready(a.ready_timeout)
             (inst,) = launch.instances
             clock = boot_clock(inst.link)
@@ -271,6 +273,11 @@ def idle_ardupilot(a, label: str, *, own_physics: bool) -> Run:
             serving.join(10)
             close(ls)
     return run
+
+
+def slug(label: str) -> str:
+    """A folder name for a run (PX4's startup script breaks on spaces in its path)."""
+    return "".join(c if c.isalnum() else "_" for c in label).strip("_")
 
 
 def _quiet(kind: str, message: str) -> None:
@@ -313,7 +320,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--arducopter", default=None, help="ArduCopter SITL binary (default: "
                    "$MANTA_ARDUCOPTER, then arducopter on PATH)")
     p.add_argument("--duration", type=float, default=60.0, help="hover s of the PX4 flight")
-    p.add_argument("--sih-speed", type=float, default=10.0, help="SIH's PX4_SIM_SPEED_FACTOR")
+    p.add_argument("--sih-speed", default="4,16", help="SIH's PX4_SIM_SPEED_FACTOR, one flight "
+                   "each (SIH paces itself: it never runs faster than this)")
     p.add_argument("--ap-speedup", type=float, default=100.0)
     p.add_argument("--ap-duration", type=float, default=60.0)
     p.add_argument("--long", type=float, default=600.0, help="hover s of the decay flight")
@@ -345,11 +353,13 @@ def main(argv: list[str] | None = None) -> int:
               f"{c['bridge'] / (c['manta'] + c['px4']):.1%} (model {c['model']:.1f} s, "
               f"bridge {c['bridge']:.1f} s, PX4 {c['px4']:.1f} s)", flush=True)
     if "sih" not in skip:
-        runs["sih"] = fly_sih(a, f"PX4 SIH (speed factor {a.sih_speed:g})", hover_s=a.duration)
-        show(runs["sih"])
-        if "px4" in runs:
-            print(f"{'':<36}manta / SIH real-time factor: "
-                  f"{runs['px4'].rtf / runs['sih'].rtf:.2f}", flush=True)
+        for factor in (float(x) for x in a.sih_speed.split(",") if x.strip()):
+            a.sih_factor = factor
+            sih = fly_sih(a, f"PX4 SIH (speed factor {factor:g})", hover_s=a.duration)
+            show(sih)
+            if "px4" in runs:
+                print(f"{'':<36}manta / SIH real-time factor: {runs['px4'].rtf / sih.rtf:.2f}",
+                      flush=True)
     if "ardupilot" not in skip:
         runs["ap"] = idle_ardupilot(a, "ArduCopter + manta (JSON)", own_physics=False)
         show(runs["ap"])

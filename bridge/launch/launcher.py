@@ -147,6 +147,9 @@ class Launch:
         for program in dict.fromkeys(s.program for s in self.specs):
             kind = next(s.kind for s in self.specs if s.program == program)
             out += _program_problems(kind, Path(program), self.specs)
+        if any(s.kind == "px4" for s in self.specs) and any(c.isspace() for c in str(self.work)):
+            out.append(f"PX4: its startup script (rcS) breaks in a folder whose path has a space"
+                       f" ({self.work}): pick a work folder without spaces (--autopilot-log)")
         for s in self.specs:
             ports = list(s.binds)
             if sim_ports and s.sim_port:

@@ -35,6 +35,8 @@ def test_a_px4_folder_without_etc_and_a_file_that_is_not_executable_are_both_rep
                     work=tmp_path / "w")
     problems = launch.problems()
     assert any("has no etc/ folder" in p for p in problems), problems
+    spaced = Launch(px4_specs(build, instances=(10,)), work=tmp_path / "a b").problems()
+    assert any("path has a space" in p for p in spaced), spaced
     assert any(f"{ap} is not an executable file" in p for p in problems), problems
 
 
