@@ -86,9 +86,9 @@ def test_stop_takes_the_whole_group_and_kills_what_ignores_sigterm(tmp_path):
 def test_an_autopilot_that_never_gets_ready_times_out_naming_what_it_waited_for(tmp_path):
     build = fakes.px4_build(tmp_path / "build", mode="hang")
     with Launch(px4_specs(build, instances=(13,)), work=tmp_path / "w") as launch:
+        rec = fakes.fake_record(tmp_path / "w" / "px4_13")    # it has started, and said so
         with pytest.raises(LaunchError) as e:
             launch.wait_ready(timeout_s=1.0)
-        rec = fakes.fake_record(tmp_path / "w" / "px4_13")
     assert "PX4 instance 13 (none_iris) was not ready after 1 s (no HEARTBEAT on " \
            "udpout:127.0.0.1:18583)" in str(e.value)
     assert "| INFO  [init] PX4_SIM_MODEL: none_iris" in str(e.value)
