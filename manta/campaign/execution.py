@@ -9,20 +9,23 @@ from __future__ import annotations
 import logging
 import time
 import uuid
+from collections.abc import MutableMapping
 from typing import Any
 
 from .chunks import Chunk, run_chunk
 from .result import CampaignReport
 
 
-def execute(jobs: list[Chunk], client: Any, workers: int,
-            bar: Any) -> tuple[dict, CampaignReport]:
-    """Run every chunk on `client` (see the module docstring); the results by chunk index and
+def execute(jobs: list[Chunk], client: Any, workers: int, bar: Any,
+            done: MutableMapping | None = None) -> tuple[MutableMapping, CampaignReport]:
+    """Run every chunk on `client` (see the module docstring); the results by chunk index (in
+    `done`, a dict by default or a `store.ChunkStore`, which writes each one as it arrives) and
     the report of what happened (its runs, sizes and timings are filled in by the caller)."""
+    done = {} if done is None else done
     report = CampaignReport(runs=0, chunks=len(jobs), chunk_size=0, seconds=0.0, workers=1,
                             scheduler="serial")
     if isinstance(client, str) and client == "serial":
-        return _execute_serial(jobs, report, bar), report
+        return _execute_serial(jobs, report, bar, done), report
     own = None
     if client is None:
         own = _local_cluster(workers)
@@ -34,7 +37,7 @@ def execute(jobs: list[Chunk], client: Any, workers: int,
     try:
         report.scheduler = client.scheduler.address
         report.workers = len(client.scheduler_info().get("workers", {})) or workers
-        return _execute_dask(jobs, client, report, bar), report
+        return _execute_dask(jobs, client, report, bar, done), report
     finally:
         if own is not None:
             _quiet_close(*own)
@@ -123,8 +126,8 @@ def _local_cluster(workers: int) -> tuple[Any, Any]:
     return cluster, Client(cluster)
 
 
-def _execute_serial(jobs: list[Chunk], report: CampaignReport, bar: Any) -> dict:
-    done = {}
+def _execute_serial(jobs: list[Chunk], report: CampaignReport, bar: Any,
+                    done: MutableMapping) -> MutableMapping:
     for job in jobs:
         for attempt in (0, 1):
             try:
@@ -145,7 +148,8 @@ def _record_failure(report: CampaignReport, job: Chunk, attempt: int,
         report.failed.append((job.index, list(range(job.first, job.first + job.count)), msg))
 
 
-def _execute_dask(jobs: list[Chunk], client: Any, report: CampaignReport, bar: Any) -> dict:
+def _execute_dask(jobs: list[Chunk], client: Any, report: CampaignReport, bar: Any,
+                  done: MutableMapping) -> MutableMapping:
     from distributed import as_completed
     tag = uuid.uuid4().hex[:8]
     t_events = time.time()
@@ -154,7 +158,6 @@ def _execute_dask(jobs: list[Chunk], client: Any, report: CampaignReport, bar: A
         fut = client.submit(run_chunk, job, key=f"manta-chunk-{tag}-{job.index}-0", pure=False)
         futures[fut.key] = (job, 0)
         submitted.append(fut)
-    done = {}
     pending = as_completed(submitted)
     for fut in pending:
         job, attempt = futures[fut.key]

@@ -11,6 +11,7 @@ import numpy as np
 
 from .loop import closed_loop, controller_plan, in_tick
 from .output import write_csv
+from .store import dispersed_columns
 
 if TYPE_CHECKING:
     from ..stepping.batch import BatchSim
@@ -66,6 +67,36 @@ class CampaignReport:
     ended: float = 0.0
     #: where the model's controller ran (`manta.control.ControllerPlan.line`), "" without one
     controller: str = ""
+    #: chunks whose results were already in the `out` folder (`resume=True`): not run again
+    resumed: int = 0
+    #: the folder the chunks' rows were written to as they arrived ("" without `out`)
+    out: str = ""
+    #: (runs stored so far, this process's RSS in bytes) after each chunk written to `out`
+    rss: list = field(default_factory=list)
+
+    def growth_per_run(self) -> float:
+        """Bytes of this process's RSS per run stored, the least-squares slope over the chunks
+        after the first quarter of the runs (the first chunks warm up: imports, Dask, caches);
+        nan with fewer than 3 such chunks."""
+        if not self.rss:
+            return math.nan
+        runs, rss = (np.array(v, float) for v in zip(*self.rss))
+        late = runs >= 0.25 * runs[-1]
+        if late.sum() < 3 or np.ptp(runs[late]) == 0:
+            return math.nan
+        return float(np.polyfit(runs[late], rss[late], 1)[0])
+
+    def memory(self) -> str:
+        """One line: this process's RSS after the first and the last chunk it stored, its peak
+        and its growth per run (`growth_per_run`); "" without `out`."""
+        if not self.rss:
+            return ""
+        mb = [r / 2 ** 20 for _, r in self.rss]
+        growth = self.growth_per_run()
+        return (f"main process RSS {mb[0]:.1f} MB after the first chunk, {mb[-1]:.1f} MB after "
+                f"the last ({self.rss[-1][0]} runs stored), peak {max(mb):.1f} MB"
+                + ("" if math.isnan(growth) else
+                   f"; growth {growth:.1f} B per run after the first quarter"))
 
     def overhead(self) -> float:
         """Seconds of the campaign's wall time not spent in chunks on its busiest worker
@@ -94,6 +125,9 @@ class CampaignReport:
     def __str__(self) -> str:
         lines = [f"{self.runs} runs in {self.chunks} chunks of <= {self.chunk_size} on "
                  f"{self.workers} worker(s) ({self.scheduler}) in {self.seconds:.1f} s"]
+        if self.resumed:
+            lines.append(f"  resumed {self.out}: {self.resumed} chunk(s) were there, "
+                         f"{self.chunks - self.resumed} run now")
         lines += [f"  lost worker {w} while it ran chunk(s) {c}: Dask reran them elsewhere"
                   for w, c in self.lost_workers]
         failed_twice = {c for c, _, _ in self.failed}  # their error is said once, below
@@ -103,6 +137,8 @@ class CampaignReport:
                   f"'failed': {e}" for c, r, e in self.failed]
         if self.controller:
             lines.append(f"  controller {self.controller}")
+        if self.rss:
+            lines.append(f"  {self.memory()}")
         if self.diverged:
             lines.append(f"  {self.diverged} run(s) diverged (non-finite state): status "
                          f"'diverged', metrics at the last finite state")
@@ -208,10 +244,11 @@ def _values_from_row(tick: Tick, row: Mapping[str, Any]) -> dict:
     return out
 
 
-def tabulate(jobs: list[Chunk], done: dict, values: dict, report: CampaignReport,
+def tabulate(jobs: list[Chunk], done: Mapping, values: dict, report: CampaignReport,
              runs: int, seed: int) -> tuple[Any, dict[str, np.ndarray], tuple[str, ...]]:
     """One row per run: run, seed, status, the dispersed values and the metrics (the table,
-    its columns, the dispersed columns' names)."""
+    its columns, the dispersed columns' names). `done` holds the chunks' results by index (a
+    dict, or the `store.ChunkStore` they were written to, read back one chunk at a time)."""
     status = np.full(runs, "failed", dtype="U8")
     metric_cols: dict[str, np.ndarray] = {}
     for job in jobs:
@@ -220,18 +257,18 @@ def tabulate(jobs: list[Chunk], done: dict, values: dict, report: CampaignReport
             continue
         sl = slice(job.first, job.first + job.count)
         status[sl] = np.where(res["diverged"], "diverged", "ok")
-        report.work.setdefault(res["worker"], WorkerShare()).add(res)
+        if not res.get("resumed"):   # the work split is this campaign's, not an earlier one's
+            report.work.setdefault(res["worker"], WorkerShare()).add(res)
         report.controller = report.controller or res.get("controller", "")
         for name, col in res["metrics"].items():
             metric_cols.setdefault(name, np.full(runs, np.nan))[sl] = col
     report.diverged = int(np.sum(status == "diverged"))
+    report.rss = list(getattr(done, "rss", ()))   # a ChunkStore's memory samples
     columns: dict[str, np.ndarray] = {"run": np.arange(runs), "seed": seed + np.arange(runs),
                                       "status": status}
-    dispersed: list[str] = []
-    for name, v in values.items():
-        names = [name] if v.shape[1] == 1 else [f"{name}[{j + 1}]" for j in range(v.shape[1])]
-        columns.update({n: v[:, j] for j, n in enumerate(names)})
-        dispersed += names
+    spread = dispersed_columns(values)
+    columns.update(spread)
+    dispersed = list(spread)
     for name, col in metric_cols.items():
         columns[name if name not in columns else f"metric.{name}"] = col
     return as_table(columns), columns, tuple(dispersed)

@@ -15,6 +15,7 @@ from .dispersions import dispersed_values
 from .execution import execute, worker_start_method
 from .metrics import final_state
 from .result import CampaignFailureWarning, CampaignResult, tabulate
+from .store import ChunkStore, Manifest, values_digest
 
 
 def monte_carlo(build: Callable, *, runs: int, duration: float, dt: float,
@@ -22,7 +23,8 @@ def monte_carlo(build: Callable, *, runs: int, duration: float, dt: float,
                 client: Any = None, inputs: Any = None, seed: int = 0, chunk: int | None = None,
                 workers: int | None = None, backend: str = "auto", integrator: str = "rk4",
                 noise: bool = True, record: Any = None, every: int = 1,
-                progress: bool | None = None) -> CampaignResult:
+                progress: bool | None = None, out: Any = None,
+                resume: bool = False) -> CampaignResult:
     """Run `runs` copies of `build()` for `duration` s at step `dt`; one table row per run.
 
     `dispersions`: state, input or promoted-parameter name -> `normal(...)`, `uniform(...)`, a
@@ -32,9 +34,13 @@ def monte_carlo(build: Callable, *, runs: int, duration: float, dt: float,
     ...), `traj.seeds`); default `final_state`. `inputs`: a dict (constant) or
     `f(t, sim) -> dict` (closed loop: `sim` is the chunk's BatchSim, arrays of its n).
     `record` limits what chunks keep for the metrics (default all), `every` decimates it.
+    `out`: a folder where each chunk's rows are written as they arrive (`store`), which
+    `resume=True` finishes, running only the chunks it lacks.
     See `manta.campaign` for `client`, retries and the report.
     """
     runs = _positive_int(runs, "runs")
+    if resume and out is None:
+        raise ValueError("campaign: resume=True needs out=, the folder of the campaign to finish")
     t_start, cpu_start, started = time.perf_counter(), time.process_time(), time.time()
     if metrics is final_state and every == 1:
         every = max(1, int(round(duration / dt)))  # the final state needs only the last sample
@@ -42,16 +48,24 @@ def monte_carlo(build: Callable, *, runs: int, duration: float, dt: float,
         worker_start_method()  # the local cluster's fork server starts now, in parallel
     values, parameters = dispersed_values(build, dispersions or {}, runs, seed)
     n_workers = workers or _default_workers()
-    size = chunk or chunk_size(build, runs, duration, dt, n_workers, record, every)
+    store = None if out is None else ChunkStore(out)
+    size = (chunk or (store.started_chunk() if store is not None and resume else None)
+            or chunk_size(build, runs, duration, dt, n_workers, record, every))
     key = build_key(build)
     jobs = [Chunk(k, first, min(size, runs - first), seed,
                   {n: v[first:first + size] for n, v in values.items()}, build, dt, duration,
                   parameters, inputs, metrics, record, every, backend, integrator, noise, key)
             for k, first in enumerate(range(0, runs, size))]
+    todo = jobs if store is None else store.open(jobs, Manifest(
+        key, runs, duration, dt, seed, size, backend, integrator, noise, values_digest(values)),
+        resume=resume)
     from ..progress import progress_bar
     shown = sys.stderr.isatty() if progress is None else progress  # campaigns are long runs
     with progress_bar(runs, "campaign", enabled=shown, unit="run") as bar:
-        done, report = execute(jobs, client, n_workers, bar)
+        bar.update(sum(job.count for job in jobs) - sum(job.count for job in todo))
+        # (nothing left to run: no cluster is started for it)
+        done, report = execute(todo, client if todo else "serial", n_workers, bar, store)
+    report.chunks, report.resumed, report.out = len(jobs), len(jobs) - len(todo), str(out or "")
     report.runs, report.chunk_size = runs, size
     if not done:
         raise RuntimeError(f"manta campaign: every chunk failed, twice; nothing to tabulate. "
