@@ -25,7 +25,9 @@ is dropped silently: `result.report` says what happened.
 One module per concept: `dispersions` (what varies per run), `metrics` (what is measured),
 `loop` (how inputs or a controller drive the sim: the closed-loop rule, written once),
 `chunks` (a batch of runs on a worker), `execution` (serial or on Dask), `result` (the table,
-the report, replays), `output` (CSV, histograms) and `runner` (`monte_carlo`).
+the report, replays), `output` (CSV, histograms), `store` (with `out=`: each chunk's rows on
+disk as they arrive, Parquet, and `resume=True`, which runs only the chunks not there) and
+`runner` (`monte_carlo`).
 """
 from __future__ import annotations
 

@@ -77,12 +77,12 @@ class CampaignReport:
     def growth_per_run(self) -> float:
         """Bytes of this process's RSS per run stored, the least-squares slope over the chunks
         after the first quarter of the runs (the first chunks warm up: imports, Dask, caches);
-        nan with fewer than 3 such chunks."""
+        nan with fewer than 10 such chunks (RSS moves by pages: a few chunks say nothing)."""
         if not self.rss:
             return math.nan
         runs, rss = (np.array(v, float) for v in zip(*self.rss))
         late = runs >= 0.25 * runs[-1]
-        if late.sum() < 3 or np.ptp(runs[late]) == 0:
+        if late.sum() < 10 or np.ptp(runs[late]) == 0:
             return math.nan
         return float(np.polyfit(runs[late], rss[late], 1)[0])
 
