@@ -1,0 +1,150 @@
+"""A soak of `manta sitl` at `--speed max`: sessions in a loop until `--minutes` of simulated
+time, the manta process's RSS, file descriptors and threads sampled along the way, and the
+lockstep clock checked to the microsecond.
+
+    python bench/soak.py [--minutes 120 --session-minutes 10 --instance 40 --sample 2]
+
+The autopilot here is PX4's side of the simulator link in its own process
+(tests/support/px4_peer.py: the HEARTBEAT, SET_MESSAGE_INTERVAL and HIL_ACTUATOR_CONTROLS PX4's
+SimulatorMavlink sends, armed, holding the quadrotor 2 m up with its own PD loops), one per
+session, each session started from the initial state (`--reset-on-reconnect`): so per-session
+leaks (a socket, a thread, a log file per session) show as a step per session, and per-tick
+ones as a slope. The real PX4 and ArduCopter (with hover and missions flown by a ground
+station) are not run here yet; see the report of issue 28 item 2.
+
+Prints, per session: simulated minutes so far, the manta process's RSS (MB), open file
+descriptors and threads at its end, the ticks, and the clock check: every HIL_SENSOR stamped
+exactly one tick (4000 us) after the last, the last one at start + (ticks - 1) x 4000 us, as
+integers. Then the growth of each over the sessions after the first (RSS in MB per simulated
+hour, the fds and threads as max - min). PX4 instance numbers 40-49 (TCP 4600-4609).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import psutil
+
+ROOT = Path(__file__).resolve().parents[1]
+PEER = ROOT / "tests" / "support" / "px4_peer.py"
+MODEL = ROOT / "examples" / "quadrotor.py"
+DT_US = 4000
+
+
+def start_sitl(port: int, sessions: int, log: Path) -> subprocess.Popen:
+    proc = subprocess.Popen([sys.executable, "-m", "manta.cli", "sitl", str(MODEL), "--speed",
+                             "max", "--port", str(port), "--sessions", str(sessions),
+                             "--reset-on-reconnect", "--quiet", "--no-plot", "--log", str(log)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    assert proc.stdout is not None
+    for line in proc.stdout:
+        if re.search(r"waiting for \w+ on (?:UDP )?127\.0\.0\.1:(\d+)", line):
+            # what it says later is drained (a full pipe would stop it)
+            threading.Thread(target=proc.stdout.read, daemon=True).start()
+            return proc
+    raise SystemExit(f"manta sitl did not start (rc {proc.wait()})")
+
+
+def hover_throttle() -> float:
+    sys.path.insert(0, str(MODEL.parent))
+    import quadrotor
+    return float(quadrotor.hover_throttle())
+
+
+def sample(p: psutil.Process) -> tuple[float, int, int]:
+    """RSS (MB), open file descriptors, threads of `p`."""
+    with p.oneshot():
+        return p.memory_info().rss / 2 ** 20, p.num_fds(), p.num_threads()
+
+
+def session(port: int, ticks: int, manta: psutil.Process, every: float) -> tuple[dict, list]:
+    """One peer flight of `ticks`; its JSON summary and the manta samples taken meanwhile."""
+    peer = subprocess.Popen([sys.executable, str(PEER), "fly", "--port", str(port), "--ticks",
+                             str(ticks), "--control", "pid", "--armed", "--silent", "0",
+                             "--hover", repr(hover_throttle()), "--target-up", "2"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "PYTHONPATH": str(PEER.parent)})
+    samples = []
+    while peer.poll() is None:
+        samples.append(sample(manta))
+        time.sleep(every)
+    out, err = peer.communicate()
+    if peer.returncode != 0 or not out.strip():
+        raise SystemExit(f"the peer failed (rc {peer.returncode}): {err[-2000:]}")
+    return json.loads(out.strip().splitlines()[-1]), samples
+
+
+def clock_exact(r: dict, ticks: int) -> bool:
+    """Every HIL_SENSOR one tick after the last, and the last at first + (ticks - 1) ticks."""
+    return (r["sensor"] == ticks and r["dt_set"] == [DT_US] and r["first_time_us"] % DT_US == 0
+            and round(r["time_s"] * 1e6) == r["first_time_us"] + (ticks - 1) * DT_US)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--minutes", type=float, default=120.0, help="simulated minutes in all")
+    ap.add_argument("--session-minutes", type=float, default=10.0)
+    ap.add_argument("--instance", type=int, default=40, help="PX4 instance (TCP 4560 + it)")
+    ap.add_argument("--sample", type=float, default=2.0, help="wall seconds between samples")
+    ap.add_argument("--json", action="store_true", help="end with one JSON line of the figures "
+                    "(tests/bridge/test_cli_soak.py reads it)")
+    args = ap.parse_args()
+    port = 4560 + args.instance
+    per = int(round(args.session_minutes * 60e6 / DT_US))
+    sessions = max(1, int(round(args.minutes / args.session_minutes)))
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory() as log:
+        sitl = start_sitl(port, sessions + 1, Path(log))   # (+1: it still waits at the end)
+        manta = psutil.Process(sitl.pid)
+        rows, exact, alt = [], True, []
+        try:
+            print(f"{sessions} session(s) of {args.session_minutes:g} simulated min on TCP "
+                  f"{port}; manta sitl pid {sitl.pid}, at start: RSS %.1f MB, %d fds, %d threads"
+                  % sample(manta))
+            print(" sim min   RSS MB  fds  threads   ticks  clock   wall s  climb m")
+            for k in range(sessions):
+                r, samples = session(port, per, manta, args.sample)
+                time.sleep(0.5)   # the session's end (log files closed, the next one waiting)
+                rss, fds, threads = sample(manta)
+                ok = clock_exact(r, per)
+                exact &= ok
+                alt.append(r["ups"][-1] if r["ups"] else float("nan"))
+                rows.append((rss, fds, threads, samples, ok, alt[-1]))
+                print(f"{(k + 1) * args.session_minutes:8.1f} {rss:8.1f} {fds:4d} {threads:8d} "
+                      f"{r['sensor']:7d}  {'exact' if ok else 'OFF  '} "
+                      f"{time.perf_counter() - t0:8.0f} {alt[-1]:8.2f}")
+        finally:
+            sitl.terminate()
+            sitl.wait(30)
+    rss = [r[0] for r in rows]
+    later = rows[1:] or rows
+    hours = max(len(later) * args.session_minutes / 60.0, 1e-9)
+    fds = [r[1] for r in later]
+    threads = [r[2] for r in later]
+    during = [s for r in later for s in r[3]]
+    print(f"after the first session: RSS {rss[-1] - (rss[1] if len(rss) > 1 else rss[0]):+.2f} "
+          f"MB over {hours * 60:.1f} simulated min ({(rss[-1] - rss[min(1, len(rss) - 1)]) / hours:+.2f} "
+          f"MB per simulated hour), peak {max(s[0] for s in during or [(rss[-1], 0, 0)]):.1f} MB; "
+          f"fds {min(fds)}..{max(fds)} at session ends "
+          f"({min(s[1] for s in during) if during else '-'}..{max(s[1] for s in during) if during else '-'} "
+          f"while flying); threads {min(threads)}..{max(threads)}; clock "
+          f"{'exact to the microsecond in every session' if exact else 'NOT exact'}; "
+          f"{(time.perf_counter() - t0) / 60:.1f} wall min, load {os.getloadavg()[0]:.1f}")
+    if args.json:
+        print(json.dumps({"sessions": [{"rss_mb": r[0], "fds": r[1], "threads": r[2],
+                                        "clock_exact": r[4], "climb_m": r[5],
+                                        "fds_flying": sorted({x[1] for x in r[3]}),
+                                        "threads_flying": sorted({x[2] for x in r[3]})}
+                                       for r in rows], "ticks_per_session": per}))
+
+
+if __name__ == "__main__":
+    main()
