@@ -9,6 +9,12 @@ Prints this process's RSS after every tenth of the runs was stored (the report's
 quarter (the least-squares slope), its peak, and the RSS after the table was built (one row per
 run in memory: what the caller asked for, not the campaign's own state). No target is asserted
 here; tests/manta/campaign/test_store.py bounds the growth per run at a smaller N.
+
+Measured (2026-12-25, 2 workers, this 2-core machine at load 19.8, 177 s): 100,000 runs in 391
+chunks of <= 256; RSS 77.7 MB after the imports, 168.4 MB at 10,240 runs stored, 168.4 MB at
+50,176, 168.7 MB at 90,112, 170.7 MB at 100,000 (the last, smaller chunk); growth 5.8 B per run
+after the first quarter (+2.3 MB from 25 % to 100 %, 0.3 MB of it before the last chunk); 195.3
+MB once the 100,000-row table was built.
 """
 from __future__ import annotations
 
