@@ -14,7 +14,7 @@ from pathlib import Path
 
 import psutil
 
-CLI_MODEL = str(Path(__file__).resolve().parent / "scale_cli_model.py")
+CLI_MODEL = str(Path(__file__).resolve().parent / "slow_campaign_model.py")
 
 
 def _env() -> dict[str, str]:

@@ -16,8 +16,8 @@ from manta.cli import main
 
 import campaign_procs as procs
 
-#: 48 runs in 16 chunks of 3, two simulated seconds each: long enough to kill something halfway
-SETTINGS = ["--runs", "48", "--chunk", "3", "--duration", "2", "--dt", "0.01", "--seed", "7"]
+#: 48 runs in 16 chunks of 3, each chunk held 0.25 s (slow_campaign_model): seconds in all
+SETTINGS = ["--runs", "48", "--chunk", "3", "--duration", "0.5", "--dt", "0.01", "--seed", "7"]
 CHUNKS = 16
 
 
