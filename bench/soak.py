@@ -2,21 +2,23 @@
 time, the manta process's RSS, file descriptors and threads sampled along the way, and the
 lockstep clock checked to the microsecond.
 
-    python bench/soak.py [--minutes 120 --session-minutes 10 --instance 40 --sample 2]
+    python bench/soak.py [--autopilot px4|ardupilot] [--minutes 120 --session-minutes 10
+                         --instance 40 --sample 2]
 
-The autopilot here is PX4's side of the simulator link in its own process
-(tests/support/px4_peer.py: the HEARTBEAT, SET_MESSAGE_INTERVAL and HIL_ACTUATOR_CONTROLS PX4's
-SimulatorMavlink sends, armed, holding the quadrotor 2 m up with its own PD loops), one per
-session, each session started from the initial state (`--reset-on-reconnect`): so per-session
-leaks (a socket, a thread, a log file per session) show as a step per session, and per-tick
-ones as a slope. The real PX4 and ArduCopter (with hover and missions flown by a ground
-station) are not run here yet; see the report of issue 28 item 2.
+The autopilot here is its side of the simulator link in its own process, one per session:
+PX4's (tests/support/px4_peer.py: the HEARTBEAT, SET_MESSAGE_INTERVAL and HIL_ACTUATOR_CONTROLS
+PX4's SimulatorMavlink sends, armed, 250 Hz) or ArduCopter's (tests/support/ap_peer.py: SIM_JSON's
+servo frames at 400 Hz), each holding the quadrotor 2 m up with its own PD loops. Each session
+starts from the initial state (`--reset-on-reconnect`): so per-session leaks (a socket, a
+thread, a log file per session) show as a step per session, and per-tick ones as a slope. The
+real PX4 and ArduCopter (with hover and missions flown by a ground station) are not run here
+yet; see the report of issue 28 item 2.
 
 Prints, per session: simulated minutes so far, the manta process's RSS (MB), open file
 descriptors and threads at its end, the ticks, and the clock check: every HIL_SENSOR stamped
-exactly one tick (4000 us) after the last, the last one at start + (ticks - 1) x 4000 us, as
-integers. Then the growth of each over the sessions after the first (RSS in MB per simulated
-hour, the fds and threads as max - min). PX4 instance numbers 40-49 (TCP 4600-4609).
+(PX4) or servo frame answered (ArduPilot, its float seconds) exactly one tick after the last,
+the last one at the first + (ticks - 1) ticks, to the microsecond. Then the growth of each over the sessions after the first (RSS in MB per simulated
+hour, the fds and threads as max - min). Instance numbers 40-49 (PX4: TCP 4560 + i; ArduPilot: UDP 9002 + 10 i).
 """
 from __future__ import annotations
 
@@ -36,12 +38,18 @@ import psutil
 ROOT = Path(__file__).resolve().parents[1]
 PEER = ROOT / "tests" / "support" / "px4_peer.py"
 MODEL = ROOT / "examples" / "quadrotor.py"
-DT_US = 4000
+AP_PEER = PEER.with_name("ap_peer.py")
+DT_US = {"px4": 4000, "ardupilot": 2500}     # PX4's IMU rate; the ArduPilot peer's 400 Hz
 
 
-def start_sitl(port: int, sessions: int, log: Path) -> subprocess.Popen:
+def port_of(autopilot: str, instance: int) -> int:
+    return 4560 + instance if autopilot == "px4" else 9002 + 10 * instance
+
+
+def start_sitl(autopilot: str, port: int, sessions: int, log: Path) -> subprocess.Popen:
     proc = subprocess.Popen([sys.executable, "-m", "manta.cli", "sitl", str(MODEL), "--speed",
-                             "max", "--port", str(port), "--sessions", str(sessions),
+                             "max", "--autopilot", autopilot, "--port", str(port),
+                             "--sessions", str(sessions),
                              "--reset-on-reconnect", "--quiet", "--no-plot", "--log", str(log)],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     assert proc.stdout is not None
@@ -65,11 +73,21 @@ def sample(p: psutil.Process) -> tuple[float, int, int]:
         return p.memory_info().rss / 2 ** 20, p.num_fds(), p.num_threads()
 
 
-def session(port: int, ticks: int, manta: psutil.Process, every: float) -> tuple[dict, list]:
+def peer_command(autopilot: str, port: int, ticks: int) -> list[str]:
+    if autopilot == "px4":
+        return [str(PEER), "fly", "--port", str(port), "--ticks", str(ticks), "--control", "pid",
+                "--armed", "--silent", "0", "--hover", repr(hover_throttle()), "--target-up",
+                "2"]
+    return [str(AP_PEER), "--port", str(port), "--frames", str(ticks), "--rate", "400",
+            "--control", "pid", "--hover-pwm", repr(1000 + 1000 * hover_throttle()),
+            "--target-up", "2"]
+
+
+def session(autopilot: str, port: int, ticks: int, manta: psutil.Process,
+            every: float) -> tuple[dict, list]:
     """One peer flight of `ticks`; its JSON summary and the manta samples taken meanwhile."""
-    peer = subprocess.Popen([sys.executable, str(PEER), "fly", "--port", str(port), "--ticks",
-                             str(ticks), "--control", "pid", "--armed", "--silent", "0",
-                             "--hover", repr(hover_throttle()), "--target-up", "2"], stdout=subprocess.PIPE,
+    peer = subprocess.Popen([sys.executable, *peer_command(autopilot, port, ticks)],
+                            stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True,
                             env={**os.environ, "PYTHONPATH": str(PEER.parent)})
     samples = []
@@ -82,14 +100,26 @@ def session(port: int, ticks: int, manta: psutil.Process, every: float) -> tuple
     return json.loads(out.strip().splitlines()[-1]), samples
 
 
-def clock_exact(r: dict, ticks: int) -> bool:
-    """Every HIL_SENSOR one tick after the last, and the last at first + (ticks - 1) ticks."""
-    return (r["sensor"] == ticks and r["dt_set"] == [DT_US] and r["first_time_us"] % DT_US == 0
-            and round(r["time_s"] * 1e6) == r["first_time_us"] + (ticks - 1) * DT_US)
+def clock_exact(autopilot: str, r: dict, ticks: int) -> bool:
+    """Every sensor message (PX4) or reply (ArduPilot) one tick after the last, and the last at
+    the first + (ticks - 1) ticks, to the microsecond."""
+    dt = DT_US[autopilot]
+    if autopilot == "px4":
+        return (r["sensor"] == ticks and r["dt_set"] == [dt] and r["first_time_us"] % dt == 0
+                and round(r["time_s"] * 1e6) == r["first_time_us"] + (ticks - 1) * dt)
+    first = r["first_timestamps"][0]
+    return (r["replies"] == ticks and not r["problems"] and r["dts"] == [dt / 1e6]
+            and round((r["last_timestamp"] - first) * 1e6) == (ticks - 1) * dt)
+
+
+def climb(r: dict) -> float:
+    """Metres above the start at the session's end (both peers' view of manta's truth)."""
+    return r["ups"][-1] if r["ups"] else float("nan")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--autopilot", choices=tuple(DT_US), default="px4")
     ap.add_argument("--minutes", type=float, default=120.0, help="simulated minutes in all")
     ap.add_argument("--session-minutes", type=float, default=10.0)
     ap.add_argument("--instance", type=int, default=40, help="PX4 instance (TCP 4560 + it)")
@@ -97,29 +127,29 @@ def main() -> None:
     ap.add_argument("--json", action="store_true", help="end with one JSON line of the figures "
                     "(tests/bridge/test_cli_soak.py reads it)")
     args = ap.parse_args()
-    port = 4560 + args.instance
-    per = int(round(args.session_minutes * 60e6 / DT_US))
+    port = port_of(args.autopilot, args.instance)
+    per = int(round(args.session_minutes * 60e6 / DT_US[args.autopilot]))
     sessions = max(1, int(round(args.minutes / args.session_minutes)))
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as log:
-        sitl = start_sitl(port, sessions + 1, Path(log))   # (+1: it still waits at the end)
+        sitl = start_sitl(args.autopilot, port, sessions + 1, Path(log))   # (+1: it still waits at the end)
         manta = psutil.Process(sitl.pid)
         rows, exact, alt = [], True, []
         try:
-            print(f"{sessions} session(s) of {args.session_minutes:g} simulated min on TCP "
-                  f"{port}; manta sitl pid {sitl.pid}, at start: RSS %.1f MB, %d fds, %d threads"
+            print(f"{args.autopilot}: {sessions} session(s) of {args.session_minutes:g} simulated "
+                  f"min on port {port}; manta sitl pid {sitl.pid}, at start: RSS %.1f MB, %d fds, %d threads"
                   % sample(manta))
             print(" sim min   RSS MB  fds  threads   ticks  clock   wall s  climb m")
             for k in range(sessions):
-                r, samples = session(port, per, manta, args.sample)
+                r, samples = session(args.autopilot, port, per, manta, args.sample)
                 time.sleep(0.5)   # the session's end (log files closed, the next one waiting)
                 rss, fds, threads = sample(manta)
-                ok = clock_exact(r, per)
+                ok = clock_exact(args.autopilot, r, per)
                 exact &= ok
-                alt.append(r["ups"][-1] if r["ups"] else float("nan"))
+                alt.append(climb(r))
                 rows.append((rss, fds, threads, samples, ok, alt[-1]))
                 print(f"{(k + 1) * args.session_minutes:8.1f} {rss:8.1f} {fds:4d} {threads:8d} "
-                      f"{r['sensor']:7d}  {'exact' if ok else 'OFF  '} "
+                      f"{r.get('sensor', r.get('replies', 0)):7d}  {'exact' if ok else 'OFF  '} "
                       f"{time.perf_counter() - t0:8.0f} {alt[-1]:8.2f}")
         finally:
             sitl.terminate()
