@@ -10,15 +10,23 @@ PX4's (tests/support/px4_peer.py: the HEARTBEAT, SET_MESSAGE_INTERVAL and HIL_AC
 PX4's SimulatorMavlink sends, armed, 250 Hz) or ArduCopter's (tests/support/ap_peer.py: SIM_JSON's
 servo frames at 400 Hz), each holding the quadrotor 2 m up with its own PD loops. Each session
 starts from the initial state (`--reset-on-reconnect`): so per-session leaks (a socket, a
-thread, a log file per session) show as a step per session, and per-tick ones as a slope. The
-real PX4 and ArduCopter (with hover and missions flown by a ground station) are not run here
-yet; see the report of issue 28 item 2.
+thread, a log file per session) show as a step per session, and per-tick ones as a slope.
+`--px4 BUILD` flies the real PX4 instead (bench/soak_px4.py: hover and mission cycles in a loop
+from a ground station, in one session); the real ArduCopter is not wired in yet (it was not
+built on the machine this was written on).
 
 Prints, per session: simulated minutes so far, the manta process's RSS (MB), open file
 descriptors and threads at its end, the ticks, and the clock check: every HIL_SENSOR stamped
 (PX4) or servo frame answered (ArduPilot, its float seconds) exactly one tick after the last,
 the last one at the first + (ticks - 1) ticks, to the microsecond. Then the growth of each over the sessions after the first (RSS in MB per simulated
 hour, the fds and threads as max - min). Instance numbers 40-49 (PX4: TCP 4560 + i; ArduPilot: UDP 9002 + 10 i).
+
+Measured (2026-12-25, the protocol peers, this 2-core machine at load 16-19):
+- PX4's side, 10 sessions of 2 simulated min (20 min, 300,000 ticks), 13.5 wall min: RSS 88.5
+  MB at every session's end (+0.00 MB after the first), 4 fds at every end (6 while flying:
+  the peer's socket and the flight log), 3 threads throughout; clock exact in every session.
+- ArduCopter's side, 3 sessions of 2 simulated min (144,000 frames), 3.3 wall min: RSS 88.0 MB
+  at each end, 5 fds, 3 threads; clock exact in every session.
 """
 from __future__ import annotations
 
@@ -46,8 +54,9 @@ def port_of(autopilot: str, instance: int) -> int:
     return 4560 + instance if autopilot == "px4" else 9002 + 10 * instance
 
 
-def start_sitl(autopilot: str, port: int, sessions: int, log: Path) -> subprocess.Popen:
-    proc = subprocess.Popen([sys.executable, "-m", "manta.cli", "sitl", str(MODEL), "--speed",
+def start_sitl(autopilot: str, port: int, sessions: int, log: Path, *,
+               model: Path = MODEL) -> subprocess.Popen:
+    proc = subprocess.Popen([sys.executable, "-m", "manta.cli", "sitl", str(model), "--speed",
                              "max", "--autopilot", autopilot, "--port", str(port),
                              "--sessions", str(sessions),
                              "--reset-on-reconnect", "--quiet", "--no-plot", "--log", str(log)],
@@ -124,9 +133,14 @@ def main() -> None:
     ap.add_argument("--session-minutes", type=float, default=10.0)
     ap.add_argument("--instance", type=int, default=40, help="PX4 instance (TCP 4560 + it)")
     ap.add_argument("--sample", type=float, default=2.0, help="wall seconds between samples")
+    ap.add_argument("--px4", metavar="BUILD", default=None, help="the real PX4 (a PX4 SITL "
+                    "build folder): hover and mission cycles (bench/soak_px4.py) instead of "
+                    "the protocol peer")
     ap.add_argument("--json", action="store_true", help="end with one JSON line of the figures "
                     "(tests/bridge/test_cli_soak.py reads it)")
     args = ap.parse_args()
+    if args.px4:
+        return real_px4(args)
     port = port_of(args.autopilot, args.instance)
     per = int(round(args.session_minutes * 60e6 / DT_US[args.autopilot]))
     sessions = max(1, int(round(args.minutes / args.session_minutes)))
@@ -174,6 +188,29 @@ def main() -> None:
                                         "fds_flying": sorted({x[1] for x in r[3]}),
                                         "threads_flying": sorted({x[2] for x in r[3]})}
                                        for r in rows], "ticks_per_session": per}))
+
+
+def real_px4(args: argparse.Namespace) -> None:
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from soak_px4 import soak
+    t0 = time.perf_counter()
+    print(" cycle  kind      PX4 min   RSS MB  fds  threads  wall s")
+
+    def report(k, kind, boot_s, rss, fds, threads):
+        print(f"{k:6d}  {kind:8s} {boot_s / 60:8.2f} {rss:8.1f} {fds:4d} {threads:8d} "
+              f"{time.perf_counter() - t0:7.0f}", flush=True)
+
+    with tempfile.TemporaryDirectory() as log:
+        r = soak(Path(args.px4), instance=args.instance, minutes=args.minutes,
+                 start_sitl=start_sitl, sample=sample, log=Path(log), report=report)
+    cycles = r["cycles"]
+    later = cycles[1:] or cycles
+    print(f"{len(cycles)} cycles, {cycles[-1][1] / 60:.1f} PX4 min; after the first: RSS "
+          f"{later[0][2]:.1f} -> {later[-1][2]:.1f} MB, fds {min(c[3] for c in later)}.."
+          f"{max(c[3] for c in later)}, threads {min(c[4] for c in later)}.."
+          f"{max(c[4] for c in later)}; PX4's IMU stamps: {r['stamps']}, "
+          f"{r['off_tick']} off the 4000 us ticks, {r['backwards']} not increasing, last "
+          f"{r['last_us']} us; {(time.perf_counter() - t0) / 60:.1f} wall min")
 
 
 if __name__ == "__main__":
