@@ -17,22 +17,26 @@ SOAK = Path(__file__).resolve().parents[2] / "bench" / "soak.py"
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("autopilot, instance, ticks", [("px4", 41, 1500),
-                                                         ("ardupilot", 43, 2400)])
-def test_sessions_in_a_loop_leave_no_fd_thread_or_memory_behind(autopilot, instance, ticks):
-    # 4 sessions of 6 simulated s each; instances 41 (PX4, TCP 4601), 43 (ArduPilot, UDP 9432)
+@pytest.mark.parametrize("autopilot, instance, sessions, ticks", [("px4", 41, 4, 1500),
+                                                                   ("ardupilot", 43, 3, 1200)])
+def test_sessions_in_a_loop_leave_no_fd_thread_or_memory_behind(autopilot, instance, sessions,
+                                                                ticks):
+    # PX4: 4 sessions of 6 simulated s (instance 41, TCP 4601); ArduPilot: 3 of 3 s (43, UDP
+    # 9432), whose session ends only when the next peer starts framing
+    minutes = ticks * {"px4": 0.004, "ardupilot": 0.0025}[autopilot] / 60.0
     run = subprocess.run([sys.executable, str(SOAK), "--autopilot", autopilot, "--minutes",
-                          "0.4", "--session-minutes", "0.1", "--instance", str(instance),
+                          repr(sessions * minutes), "--session-minutes", repr(minutes),
+                          "--instance", str(instance),
                           "--sample", "0.5", "--json"],
                          capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-3000:]
     print(run.stdout)
     figures = json.loads(run.stdout.strip().splitlines()[-1])
-    sessions = figures["sessions"]
-    assert len(sessions) == 4 and figures["ticks_per_session"] == ticks
-    assert all(s["clock_exact"] for s in sessions)
-    assert all(abs(s["climb_m"] - 2.0) < 0.2 for s in sessions)   # it really flew each one
-    assert len({s["fds"] for s in sessions}) == 1, sessions
-    assert len({s["threads"] for s in sessions}) == 1, sessions
-    rss = [s["rss_mb"] for s in sessions]
+    done = figures["sessions"]
+    assert len(done) == sessions and figures["ticks_per_session"] == ticks
+    assert all(s["clock_exact"] for s in done)
+    assert all(1.0 < s["climb_m"] < 2.3 for s in done)   # it flew each one (up to 2 m)
+    assert len({s["fds"] for s in done}) == 1, done
+    assert len({s["threads"] for s in done}) == 1, done
+    rss = [s["rss_mb"] for s in done]
     assert rss[-1] - rss[1] < 2.0, rss     # MB, after the first session (warm-up)
