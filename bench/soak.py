@@ -13,7 +13,8 @@ starts from the initial state (`--reset-on-reconnect`): so per-session leaks (a 
 thread, a log file per session) show as a step per session, and per-tick ones as a slope.
 `--px4 BUILD` flies the real PX4 instead (bench/soak_px4.py: hover and mission cycles in a loop
 from a ground station, in one session); the real ArduCopter is not wired in yet (it was not
-built on the machine this was written on).
+built on the machine this was written on). A PX4 build without its `replay` module exits after
+boot at rcS's `replay trystart`: give it a copy of etc/ with `replay trystart || true`.
 
 Prints, per session: simulated minutes so far, the manta process's RSS (MB), open file
 descriptors and threads at its end, the ticks, and the clock check: every HIL_SENSOR stamped
@@ -27,6 +28,9 @@ Measured (2026-12-25, the protocol peers, this 2-core machine at load 16-19):
   the peer's socket and the flight log), 3 threads throughout; clock exact in every session.
 - ArduCopter's side, 3 sessions of 2 simulated min (144,000 frames), 3.3 wall min: RSS 88.0 MB
   at each end, 5 fds, 3 threads; clock exact in every session.
+- The real PX4 (main of 2026-05-16, none_iris), hover / mission / hover, 2.4 PX4 min in 1.2
+  wall min: RSS 89.2 MB, 6 fds, 3 threads after every cycle; 1179 HIGHRES_IMU stamps, every
+  one on the 4000 us ticks and increasing, the last at 142,852,000 us.
 """
 from __future__ import annotations
 

@@ -128,7 +128,8 @@ def soak(build: Path, *, instance: int, minutes: float, start_sitl, sample, log:
     manta = psutil.Process(sitl.pid)
     cycles = []
     try:
-        _until(gcs, w, lambda: w.ready and w.home is not None, 600, "PX4 ready for takeoff")
+        # ("Ready for takeoff" is said on the console, before a ground station may listen)
+        _until(gcs, w, lambda: w.home is not None and w.boot_s > 20.0, 300, "PX4's position")
         gcs.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, 105, 100_000)   # HIGHRES_IMU at 10 Hz
         k = 0
         while w.boot_s < minutes * 60.0:
