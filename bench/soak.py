@@ -30,7 +30,9 @@ Measured (2026-12-25, the protocol peers, this 2-core machine at load 16-19):
   at each end, 5 fds, 3 threads; clock exact in every session.
 - The real PX4 (main of 2026-05-16, none_iris), hover / mission / hover, 2.4 PX4 min in 1.2
   wall min: RSS 89.2 MB, 6 fds, 3 threads after every cycle; 1179 HIGHRES_IMU stamps, every
-  one on the 4000 us ticks and increasing, the last at 142,852,000 us.
+  one on the 4000 us ticks and increasing, the last at 142,852,000 us. Then 11 cycles (6 hovers,
+  5 missions), 10.1 PX4 min in 2.8 wall min: RSS 89.2 MB, 6 fds, 3 threads after every cycle;
+  5487 IMU stamps, none off the ticks, the last at 607,948,000 us.
 """
 from __future__ import annotations
 
