@@ -21,9 +21,12 @@ if TYPE_CHECKING:
     from manta.stepping.sim import Sim
     from manta.world import World
 
-#: ArduPilot truncates its re-derived rate (1 / the physics' time step) to whole Hz: a frame
-#: within this many Hz of the followed rate is the same rate, not a new one.
-RATE_SLACK_HZ = 1
+#: A real ArduPilot re-derives its rate from the physics (SIM_JSON.cpp: 1 / the step between
+#: the last two answers' timestamps, in float, moved at most 1 Hz toward SIM_RATE_HZ, truncated
+#: to whole Hz in the frame): stepped at R Hz it says R - 2 .. R + 1 (a step a hair longer than
+#: 1 / R, from the timestamps' rounding, truncates R - 1 to R - 2). A frame within this many Hz
+#: of the followed (or pinned) rate is that rate, not a new one.
+RATE_SLACK_HZ = 2
 
 
 class RateFollower:
@@ -74,7 +77,7 @@ class RateFollower:
 
     def follow(self, rate: int) -> bool:
         """Step at `rate` Hz from the next step on (state carried over); False when `rate` is
-        within RATE_SLACK_HZ of the present rate (ArduPilot's rounding of it: kept)."""
+        within RATE_SLACK_HZ of the present rate (ArduPilot's derivation of it: kept)."""
         rate = check_rate(rate)
         if abs(rate - self.rate) <= RATE_SLACK_HZ:
             return False

@@ -12,14 +12,20 @@ caused: timestamp n * frame), and the tick waits until the next new frame arrive
 - a lower `frame_count`, or a frame from another address, is a new ArduPilot process: the
   session ends (`PeerGone`), and that frame opens the next one on a reset world;
 - anything that is not a servo frame is counted and ignored;
-- pinned (`frame_rate` given): `frame_rate` must be the bridge's frame rate from the session's
-  second frame on (the first carries ArduPilot's start-up 1200 Hz, before it has seen the
-  physics' time step); otherwise the session ends with `FrameRateMismatch` naming both rates,
-  and that process is ignored;
+- pinned (`frame_rate` given): ArduPilot does not keep a rate of its own, it derives it from
+  the physics (SIM_JSON.cpp: rate = 1 / the step between the last two answers' timestamps, then
+  at most 1 Hz toward its SIM_RATE_HZ). So a session's first frame says its start-up 1200 Hz
+  and the next ones 1 / whatever step its first answers made (the first answer's timestamp is
+  the sim time it joined at; in a fleet the first two answers carry the same time); from the
+  frame after the first answer that steps the clock by exactly one frame on, `frame_rate` must
+  be within RATE_SLACK_HZ of the bridge's
+  rate (ArduPilot stepped at the bridge's rate says that rate, one more toward a higher
+  SIM_RATE_HZ, or one or two less toward a lower one: follow.py); otherwise the session ends with `FrameRateMismatch` naming both rates, and
+  that process is ignored;
 - following (a `RateFollower` passed as `follower`): each frame's `frame_rate` is the step it
-  asks for; the follower switches the model's tick when it names another rate (more than 1 Hz
-  away: ArduPilot truncates the rate it re-derives from the timestamps to whole Hz), and the
-  replies carry the follower's exact clock.
+  asks for; the follower switches the model's tick when it names another rate (more than
+  RATE_SLACK_HZ away: ArduPilot's own derivation of the rate, follow.py), and the replies carry
+  the follower's exact clock.
 """
 from __future__ import annotations
 
@@ -32,7 +38,7 @@ from ..transports.base import PeerGone
 from ..transports.udp import Address, UdpEndpoint
 from . import wire
 from .codec import ArduPilotCodec, ArduPilotOptions
-from .follow import RateFollower
+from .follow import RATE_SLACK_HZ, RateFollower
 
 
 # ArduPilot resends a frame after 1 s without an answer: copies can queue behind a frame only
@@ -80,6 +86,8 @@ class ArduPilotLink(LinkBase):
         self._pending: dict[str, float] = {}
         self._owed = False            # the accepted frame's reply is due at the next publish
         self._reply: bytes | None = None
+        self._replied_us: int | None = None   # the last answer's sim time (pinned)
+        self._judging = False        # an answer stepped one frame: ArduPilot now says our rate
         self._heard = time.monotonic()
         self.stats = {"frames": 0, "resends": 0, "coalesced": 0, "missed": 0,
                       "rejected_datagrams": 0, "rejected_commands": 0, "clamped": 0,
@@ -146,6 +154,9 @@ class ArduPilotLink(LinkBase):
             f = self.follower
             self._reply = (self.codec.encode(time_us, values) if f is None else
                            self.codec.encode_ns(f.clock_ns(), values))
+            if self._replied_us is not None and time_us - self._replied_us == self.frame_us:
+                self._judging = True         # its next frame_rate is derived from our frame
+            self._replied_us = time_us
             assert self.peer is not None    # a frame was owed to it
             self.transport.send_to(self._reply, self.peer)
 
@@ -188,7 +199,8 @@ class ArduPilotLink(LinkBase):
             if self._reply is not None:
                 self.transport.send_to(self._reply, addr)
             return
-        if frame.frame_rate != self.frame_rate and self.follower is None:
+        if (self.follower is None and self._judging
+                and abs(frame.frame_rate - self.frame_rate) > RATE_SLACK_HZ):
             self._refuse(frame, addr)
         if count > last + 1:
             self.stats["missed"] += count - last - 1
@@ -266,10 +278,7 @@ class ArduPilotLink(LinkBase):
         ours, theirs = self.frame_rate, frame.frame_rate
         fix = (f"Set SIM_RATE_HZ {ours} in ArduPilot (param set SIM_RATE_HZ {ours}, or a .parm "
                "file) and restart it")
-        if abs(theirs - ours) == 1:
-            fix = (f"ArduPilot follows the physics' time step to within 1 Hz of its SIM_RATE_HZ, "
-                   f"so its SIM_RATE_HZ is not {ours}. " + fix)
-        elif theirs and 1_000_000 % theirs == 0:
+        if theirs and 1_000_000 % theirs == 0:
             fix += (f", or start manta sitl with --frame-rate {theirs} and a model tick that "
                     f"divides {1_000_000 // theirs} us")
         raise FrameRateMismatch(

@@ -132,3 +132,43 @@ def test_a_fleet_refuses_overrides_for_crafts_it_does_not_fly():
             fleet_lockstep(stepper, pilots=pilots, overrides=overrides, px4_port=0)
     with pytest.raises(MappingError, match=r"crafts \['quad9'\] that are not flown"):
         plan_pilots(["quad0"], given={"quad9": {"autopilot": "px4"}})
+
+
+@pytest.mark.parametrize("sim_rate", [1200, 1000, 400])
+def test_an_ardupilot_deriving_its_rate_as_the_real_one_flies_beside_a_px4(sim_rate):
+    """The real ArduCopter in a mixed fleet (issue 25 item 6): its frame_rate is the rate it
+    derives from the answers' timestamps (SIM_JSON.cpp), 1200 at start-up, then 1 / the first
+    answer's timestamp (2 ms: the fleet's clock starts at one tick) = 500 Hz moved 1 Hz toward
+    its SIM_RATE_HZ, then the bridge's 1000 Hz moved 1 Hz toward it: none of the first frames
+    is judged, only those after an answer that stepped one frame. At ArduCopter's default
+    SIM_RATE_HZ 1200 and at 1000 and 400 it flies every frame, none refused."""
+    from peer_process import collect
+    rep = Collect()
+    ls = fleet_lockstep(swarm_stepper(2, dt_us=TICK),
+                        pilots=[Pilot("quad0", "px4"), Pilot("quad1", "ardupilot")],
+                        px4_port=0, ardupilot_port=0, reporter=rep,
+                        lockstep=LockstepOptions(prestart_speed=None, max_ticks=400))
+    assert ls.periods == [4, 1]
+    px4_port, ap_port = (link.transport.port for link in ls.links)
+    frames = 399
+    px4 = spawn(PX4_PEER, *pid(px4_port, 100))
+    ap = spawn(AP_PEER, *[a for a in ap_pid(ap_port, frames) if a not in ("--rate", "1000")],
+               "--sim-rate", str(sim_rate))
+    try:
+        (s,) = ls.serve(1, connect_timeout_s=90)
+    finally:
+        close(ls)
+        r = collect(ap, 60)
+        collect(px4, 60)
+    # 1200 at start-up; 500 (the first answer at 2 ms) moved 1 Hz toward SIM_RATE_HZ (twice
+    # when an answer repeats, as to a resend of frame 0 while the fleet waited for PX4); then
+    # 1000 moved toward it, truncated (999.9999 - 1 -> 998)
+    step = 1 if sim_rate > 500 else -1
+    assert r["rates_sent"][:2] == [1200, 500 + step], r["rates_sent"]
+    allowed = {1200: {1000, 1001}, 1000: {999, 1000}, 400: {998, 999}}[sim_rate]
+    assert set(r["rates_sent"][2:]) - {500 + 2 * step} <= allowed, r["rates_sent"]
+    assert set(r["rates_sent"][2:]) & allowed, "it came to the bridge's rate"
+    assert r["replies"] == frames and r["problems"] == [] and r["dts"] == [0.001]
+    ap_v = next(v for v in s.vehicles if v.craft == "quad1")
+    assert ap_v.stats["refused_frames"] == 0 and "sends frames at" not in (ap_v.reason or "")
+    assert not [m for m in rep.of("session") if "left craft 'quad1'" in m and "Hz" in m]

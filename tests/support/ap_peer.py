@@ -56,6 +56,20 @@ class Controller:
                 for x, y, d in ROTORS]
 
 
+def next_rate(rate_hz: float, deltat: float, sim_rate_hz: float) -> float:
+    """A real ArduPilot's rate_hz after an answer (SIM_JSON.cpp, SIM_Aircraft.cpp, in float):
+    1 / the physics' step where 0 < step < 0.1 s (`adjust_frame_time(1.0 / deltat)`), then at
+    most 1 Hz toward SIM_RATE_HZ (`adjust_frame_time(constrain_float(loop_rate_hz, rate_hz-1,
+    rate_hz+1))`). Each frame sends the rate_hz of the frame before, truncated to uint16."""
+    r = _f32(1.0 / deltat) if 0 < deltat < 0.1 else _f32(rate_hz)
+    return _f32(min(max(_f32(sim_rate_hz), _f32(r - 1.0)), _f32(r + 1.0)))
+
+
+def _f32(x: float) -> float:
+    """x rounded to a C float (no numpy: its import stalls a peer past the bridge's timeout)."""
+    return struct.unpack("<f", struct.pack("<f", x))[0]
+
+
 def check_reply(data: bytes, problems: list[str]) -> dict | None:
     """One reply: "\\n" + one JSON object + "\\n" with the fields, shapes and finite numbers."""
     if not (data.startswith(b"\n") and data.endswith(b"\n")):
@@ -103,6 +117,7 @@ class Peer:
         self.stream = hashlib.sha256()
         self.dumped: list[dict] = []      # --dump: every reply, decoded
         self.ctl = Controller(args.hover_pwm, args.target_up)
+        self.ap_last_t = 0.0            # SIM_JSON's last_timestamp_s
 
     def _socket(self) -> socket.socket:
         s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -145,7 +160,10 @@ class Peer:
     def run(self) -> dict:
         a, out = self.args, self.out
         count, last_t, state = 0, None, None
+        derived = 1200.0                # SIM_JSON's rate_hz: its start-up value (SIM_Aircraft.h)
         for k in range(a.frames):
+            if k in (a.new_port_at, a.restart_at):  # a new process: a new SIM_JSON
+                derived, self.ap_last_t = 1200.0, 0.0
             if k == a.new_port_at:                  # a new ArduPilot process, new source port
                 self.sock.close()
                 self.sock = self._socket()
@@ -155,7 +173,10 @@ class Peer:
             if k == a.restart_at:                   # a new process on the same port
                 count, last_t, state = 0, None, None
                 out["sessions"] += 1
-            rate = a.first_rate if count == 0 and a.first_rate else a.rate
+            if a.sim_rate is not None:              # SIM_JSON.cpp: the physics' rate
+                rate = int(derived)             # the frame's uint16 (truncated)
+            else:
+                rate = a.first_rate if count == 0 and a.first_rate else a.rate
             pwm = self.command(k, state)
             if k == a.pause_at:
                 time.sleep(a.pause_s)
@@ -171,6 +192,14 @@ class Peer:
                 break
             out["replies"] += 1
             t = obj["timestamp"]
+            # SIM_JSON.cpp recv_fdm: deltat from the last timestamp it saw (0 at start, and
+            # kept across a new session of the bridge: the process is the same)
+            if a.sim_rate is not None:
+                derived = next_rate(derived, t - self.ap_last_t, a.sim_rate)
+            self.ap_last_t = t
+            out.setdefault("rates_sent", [])
+            if rate not in out["rates_sent"]:
+                out["rates_sent"].append(rate)
             if last_t is None:
                 out["first_timestamps"].append(t)
                 out.setdefault("first_positions", []).append(obj["position"])
@@ -247,6 +276,9 @@ def main(argv=None) -> None:
     p.add_argument("--port", type=int, required=True)
     p.add_argument("--frames", type=int, default=400)
     p.add_argument("--rate", type=int, default=400)
+    p.add_argument("--sim-rate", type=int, default=None,
+                   help="derive each frame's frame_rate as a real ArduPilot does, from the "
+                   "physics' step and this SIM_RATE_HZ (--rate, --first-rate ignored)")
     p.add_argument("--first-rate", type=int, default=1200,
                    help="frame_rate of a session's first frame (ArduPilot's start-up rate_hz)")
     p.add_argument("--channels", type=int, choices=(16, 32), default=16)

@@ -186,8 +186,10 @@ def test_bad_datagrams_cost_only_themselves(fuzz_tally, kind, data):
 
 @settings(max_examples=6, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow])
-@given(kind=st.sampled_from(sorted(REFUSED)), at=st.integers(1, TICKS - 5))
+@given(kind=st.sampled_from(sorted(REFUSED)), at=st.integers(2, TICKS - 5))
 def test_a_frame_rate_not_the_bridges_ends_that_vehicle_alone(fuzz_tally, kind, at):
+    """Judged once an answer has stepped one frame (from frame 2 on here): the first frames
+    carry ArduPilot's start-up rate and the one it derived from the first answer alone."""
     bad = REFUSED[kind](None)
     s, rep, peer, mine = fly(lambda port: Peer(port, bad, {at}))
     (v0,) = [v for v in s.vehicles if v.craft == "quad0"]

@@ -149,11 +149,20 @@ def test_a_frame_rate_mismatch_is_refused_naming_both_rates(ap_sim, ap_flight):
     flight = ap_flight(stepper)
     r, (s,) = flight.run("--frames", "50", "--rate", "1000", "--resend-after", "0.3",
                          "--max-resends", "1")
-    assert r["replies"] == 1 and r["unanswered_frame"] == 1, "frame 0 (ArduPilot's start-up "\
-        "1200 Hz) is answered, frame 1 at the wrong rate is not"
+    assert r["replies"] == 2 and r["unanswered_frame"] == 2, "frame 0 (ArduPilot's start-up "\
+        "1200 Hz) and frame 1 (the rate it derived from the first answer alone) are answered, "\
+        "frame 2 at the wrong rate is not"
     assert "1000 Hz" in s.reason and f"{RATE} Hz" in s.reason and "SIM_RATE_HZ" in s.reason
     assert "--frame-rate 1000 and a model tick that divides 1000 us" in s.reason
-    assert stepper.n == 1
+    assert stepper.n == 2
+
+
+@pytest.mark.parametrize("rate", [RATE - 2, RATE - 1, RATE + 1])
+def test_a_rate_within_2_hz_is_the_bridges_own(ap_sim, ap_flight, rate):
+    """A real ArduPilot stepped at the bridge's rate says it, 1 more toward a higher
+    SIM_RATE_HZ or 1-2 less toward a lower one (follow.RATE_SLACK_HZ): it flies."""
+    r, (s,) = ap_flight(ap_sim.make()).run("--frames", "40", "--rate", str(rate))
+    assert r["replies"] == 40 and r["problems"] == [] and "Hz" not in (s.reason or "")
 
 
 def test_frames_of_a_whole_number_of_ticks(ap_flight):
@@ -192,20 +201,20 @@ def test_the_bridge_serves_the_next_process_after_a_refusal(ap_sim, ap_flight):
 
     from ardupilot_testkit import PEER, collect
     flight = ap_flight(ap_sim.make())
-    # the refused process stays up, resending its frame 1 every 0.3 s meanwhile
+    # the refused process stays up, resending its frame 2 every 0.3 s meanwhile (9 s)
     refused = subprocess.Popen([sys.executable, str(PEER), "--port", str(flight.port),
-                                "--frames", "20", "--rate", str(RATE + 1), "--resend-after",
-                                "0.3", "--max-resends", "8"], stdout=subprocess.PIPE,
+                                "--frames", "20", "--rate", str(RATE + 3), "--resend-after",
+                                "0.3", "--max-resends", "30"], stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True)
     try:
         (s,) = flight.lockstep.serve(1, connect_timeout_s=60)
-        assert f"{RATE + 1} Hz" in s.reason and f"its SIM_RATE_HZ is not {RATE}" in s.reason
+        assert f"{RATE + 3} Hz" in s.reason and f"SIM_RATE_HZ {RATE}" in s.reason
         r, (s,) = flight.run("--frames", "300", "--hover-pwm", repr(ap_sim.hover_pwm))
     finally:
         first = collect(refused, 60)
-    assert first["replies"] == 1 and first["unanswered_frame"] == 1
-    # the world goes on from the refused session's one frame (it is not reset)
-    assert r["replies"] == 300 and r["first_timestamps"] == [2 * DT] and r["dts"] == [DT]
+    assert first["replies"] == 2 and first["unanswered_frame"] == 2
+    # the world goes on from the refused session's two frames (it is not reset)
+    assert r["replies"] == 300 and r["first_timestamps"] == [3 * DT] and r["dts"] == [DT]
     assert s.stats[0]["refused_frames"] > 0, "the refused process's resends were not ignored"
 
 
