@@ -14,6 +14,10 @@ A MODEL.py defines `build() -> World` and, to say how it runs, optionally:
 - `record`: the state/output/input names the metrics read (a campaign keeps only those, so
   its chunks stay large; default everything).
 
+An SDFormat vehicle (`.sdf`, `.sdf.jinja`, a model folder with model.config, `model://name`)
+is a model too: its world is `manta.load_sdf(path)`, with no inputs, dispersions or metrics
+(`SdfFile`; `manta run iris.sdf` flies it open loop, motors off).
+
 `manta run`, `manta campaign`, `manta sitl`, `python -m fmu.demo` and the Python API
 (`manta.load_model(path)`) all read it here, with one error for each way a file can be wrong:
 `ModelWithoutBuild`, `BuildNotAWorld`, `WorldNotValid`, `ModelFileRaised` (all
@@ -184,6 +188,51 @@ def _near_miss(mod: ModuleType) -> str:
 
 # -- the contract ------------------------------------------------------------------------
 @dataclass(frozen=True)
+class SdfFile:
+    """An SDFormat vehicle by where it is (a file, a model folder or `model://name`) and the
+    content of every file it reads (includes too): what a ModelFile is for a MODEL.py, so a
+    campaign's workers build the same vehicle and refuse an edited one. `dt` (s) is the tick the
+    IMU plugin's noise densities are converted at (`manta.load_sdf`'s dt)."""
+
+    path: str
+    digest: str = field(default="", compare=True)
+    dt: float = 0.004
+
+    def __post_init__(self) -> None:
+        if not self.path.startswith("model://"):
+            object.__setattr__(self, "path", str(Path(self.path).resolve()))
+        if not self.digest:
+            object.__setattr__(self, "digest", self._content_digest())
+
+    def _content_digest(self) -> str:
+        from .sdf import read_tree_cached
+        h = hashlib.sha256()
+        for f in read_tree_cached(self.path).files:
+            h.update(str(f).encode() + b"\0" + Path(f).read_bytes() + b"\0")
+        return h.hexdigest()
+
+    @property
+    def key(self) -> str:
+        return f"sdf:{self.digest}:{self.dt!r}"
+
+    def world(self, **kwargs: Any) -> "World":
+        """`manta.load_sdf(path, dt=..., **kwargs)`; an SdfError names file:line. On a worker,
+        a vehicle whose files changed since the run started is refused."""
+        from .sdf import load_sdf
+        if self._content_digest() != self.digest:
+            raise ModelFileError(f"{self.path} changed since it was loaded (its files differ "
+                                 f"from the ones this run started with); start again")
+        return load_sdf(self.path, **{"dt": self.dt, **kwargs})
+
+    def __call__(self) -> "World":
+        return self.world()
+
+    def attribute(self, name: str, default: Any = None) -> Any:
+        """An SDF vehicle says nothing of how it runs: every attribute is its default."""
+        return default
+
+
+@dataclass(frozen=True)
 class ControllerInputs:
     """A MODEL.py's `controller(t, outputs, state)` as the `inputs(t, sim)` a campaign and
     `manta run` drive a Sim or BatchSim with (resolved on the worker, so it pickles)."""
@@ -221,7 +270,7 @@ class Model:
     `f(traj)`, one such callable, or None (the campaign's default: final states).
     """
 
-    file: ModelFile
+    file: ModelFile | SdfFile
     inputs: Any = None
     dispersions: Mapping[str, Any] | None = None
     metrics: Any = None
@@ -247,7 +296,7 @@ class Model:
         without inputs), one that does not from Python (`drive`); `plan.line` says which."""
         from .campaign.loop import controller_plan, in_tick
         from .stepping.sim import Sim
-        world = self.world()
+        world = (self.file.world(dt=dt) if isinstance(self.file, SdfFile) else self.world())
         plan = controller_plan(self.inputs, world, dt)
         sim = Sim(world, dt, seed=seed, **sim_kwargs)
         if in_tick(plan):
@@ -271,11 +320,19 @@ class Model:
         from .campaign import final_state, monte_carlo
         parts = {"dispersions": self.dispersions, "inputs": self.inputs, "record": self.record,
                  "metrics": self.metrics if self.metrics is not None else final_state}
-        return monte_carlo(self.file, runs=runs, duration=duration, dt=dt, **{**parts, **kwargs})
+        build = (SdfFile(self.file.path, self.file.digest, dt) if isinstance(self.file, SdfFile)
+                 else self.file)
+        return monte_carlo(build, runs=runs, duration=duration, dt=dt, **{**parts, **kwargs})
 
 
 def load_model(path: str | Path) -> Model:
-    """Import MODEL.py and read its contract (see the module docstring); errors name the file."""
+    """Import MODEL.py and read its contract (see the module docstring); errors name the file.
+    An SDF vehicle (`manta.sdf.is_sdf_path`) is read at once, so its errors come here."""
+    from .sdf import is_sdf_path
+    if is_sdf_path(path):
+        sdf = SdfFile(str(path))
+        sdf.world()
+        return Model(sdf)
     file = ModelFile(str(path))
     mod = file.module()
     file.build_function()

@@ -23,7 +23,8 @@ from ..maps import convert
 from ..maps.mapping import MappingError, crafts_of, load_map, resolve_model
 from ..px4.codec import Px4Options
 from .maps import print_model, write_map
-from .models import load_stepper, load_world, warn_if_no_ground
+from .models import (load_stepper, load_world, model_exists, use_sdf_actuator_map,
+                     warn_if_no_ground)
 from .observers import observers as _observers
 
 UNPACED = ("max", "0", "none")
@@ -68,6 +69,7 @@ def run(args: argparse.Namespace) -> int:
         speed = parse_speed(args.speed)
         home = parse_home(args.home)
         autopilot = named(args.autopilot)
+        use_sdf_actuator_map(args)      # an SDF vehicle's own channel list, unless --map
         given = _given(load_pilots(args.map) if args.map else {}, args.map)
         following = _follower(args, autopilot, given)
         if following is not None:       # an autopilot alone at its own rate (ArduPilot's)
@@ -152,7 +154,7 @@ def _follower(args: argparse.Namespace, autopilot: Autopilot, given) -> Autopilo
     --frame-rate; else None."""
     follows = (autopilot.assembly.follower is not None and args.dt_us is None
                and args.frame_rate is None and Path(args.model).suffix != ".fmu"
-               and Path(args.model).exists()
+               and model_exists(args.model)
                and all(a is autopilot for a in _named(given)))
     return autopilot if follows else None
 
@@ -164,7 +166,7 @@ def _serve_following(args: argparse.Namespace, autopilot: Autopilot, speed) -> i
     assert follower is not None         # _follower chose this autopilot for it
     try:
         path = Path(args.model)
-        world = load_world(path, noise=not args.no_noise)
+        world = load_world(args.model, noise=not args.no_noise)
         warn_if_no_ground(world, path)
         stepper = follower(world, FollowOptions(seed=args.seed, noise=not args.no_noise,
                                                 backend=getattr(args, "backend", "vm")))

@@ -225,9 +225,12 @@ class _Builder:
         if j.type == "fixed" or j.name in rotor_joints:
             return False
         if j.name in self.spun_joints:
-            self.report.skip(j.node, f"{j.name!r} is spun by a velocity channel with no motor "
-                             f"model (a propeller whose thrust comes from LiftDrag on its "
-                             f"blades): not modelled, its link joined rigidly")
+            # a propeller whose thrust is LiftDrag on its blades: its link is joined rigidly,
+            # the blades become its Thruster (Placer.blade_thruster; the channel's report says
+            # when they cannot)
+            self.report.approximate(j.node, f"{j.name!r} is spun by a velocity channel with no "
+                                    f"motor model: its link is joined rigidly and the LiftDrag "
+                                    f"of its blades is its thrust")
             return False
         if j.type not in ("revolute", "continuous", "prismatic"):
             return False

@@ -52,6 +52,21 @@ class Actuator:
         return out
 
 
+def _coefficients(spec: LiftDragSpec, alpha: float) -> tuple[float, float]:
+    """(cl, cd) of a LiftDrag plugin at angle of attack alpha (liftdrag_plugin.cpp: linear in
+    alpha up to alpha_stall, the stall slopes beyond; cd is |cd|)."""
+    stall = spec.alpha_stall
+    if alpha > stall:
+        cl = spec.cla * stall + spec.cla_stall * (alpha - stall)
+        cd = spec.cda * stall + spec.cda_stall * (alpha - stall)
+    elif alpha < -stall:
+        cl = -spec.cla * stall + spec.cla_stall * (alpha + stall)
+        cd = -spec.cda * stall + spec.cda_stall * (alpha + stall)
+    else:
+        cl, cd = spec.cla * alpha, spec.cda * alpha
+    return cl, abs(cd)
+
+
 def part_name(name: str, taken: set[str]) -> str:
     """An identifier from an SDF name (`/imu_link` -> `imu_link`, `gps0::link` -> `gps0_link`),
     unique in `taken`."""
@@ -119,17 +134,18 @@ class Placer:
                 self.thruster(m, rotor, parent, origin)
         for j in self.articulated.get(head, []):
             self.joint(j, parent, origin)
+        blades: dict[str, list[tuple[LiftDragSpec, Link]]] = {}
         for spec in b.lifts:
             wing = self.plugin_link(spec.ref, spec.link, "link_name")
             if wing is not None and self.owner.get(wing.name) == head:
                 spun = [j for j in b.tree.joints.values() if j.child == wing.name and
                         j.name in b.spun_joints]
                 if spun:
-                    b.report.skip(spec.ref.node, f"LiftDrag on a blade of {spun[0].name!r}, "
-                                  f"spun by velocity control: a propeller's blade element "
-                                  f"thrust is not modelled")
+                    blades.setdefault(spun[0].name, []).append((spec, wing))
                     continue
                 self.lift(spec, wing, parent, origin)
+        for joint, specs in blades.items():
+            self.blade_thruster(b.tree.joints[joint], specs, parent, origin)
         return body
 
     def plugin_link(self, ref: Any, name: str, tag: str) -> Link | None:
@@ -192,6 +208,65 @@ class Placer:
         if m.reversible:
             b.report.skip(m.ref.node, "a reversible motor: manta's thrust is quadratic in "
                           "throttle, so reverse thrust is not modelled")
+
+    def blade_thruster(self, j: Joint, blades: list[tuple[LiftDragSpec, Link]], parent: Any,
+                       origin: np.ndarray) -> None:
+        """A propeller spun by a velocity channel (ArduPilotPlugin's VELOCITY control) whose
+        thrust is LiftDrag on its blades (ardupilot_gazebo's iris and zephyr), as one Thruster.
+        In still air a blade element at radius r moves at w r along its `forward`, so its angle
+        of attack is a0 and the plugin's forces are, per blade, lift rho (w r)^2 / 2 area cl(a0)
+        along `upward` and drag rho (w r)^2 / 2 area cd(a0) against the motion: at the channel's
+        top speed w_max that is the Thruster's full-throttle force, and the drag times r its
+        reaction torque (throttle = w / w_max, both quadratic in it)."""
+        from ..parts import Thruster
+        b = self.b
+        ch = next((c for c, scope in b.channels if c.control_type == "velocity" and
+                   (f := b.tree.find_joint(c.joint, scope)) is not None and f.name == j.name),
+                  None)
+        if ch is None or ch.scaling == 0.0:
+            b.report.skip(j.node, f"{j.name!r}: no velocity channel with a multiplier spins it")
+            return
+        w_max, spin = abs(ch.scaling), math.copysign(1.0, ch.scaling)
+        joint = self.pose(j.pose)
+        axis = self.root_inv.R @ j.axis
+        axis = axis / np.linalg.norm(axis)
+        force, torque, lifts = 0.0, 0.0, []
+        for spec, link in blades:
+            pose = self.pose(link.pose)
+            arm = pose.apply(spec.cp) - joint.p
+            arm = arm - (arm @ axis) * axis
+            r = float(np.linalg.norm(arm))
+            forward, upward = pose.R @ spec.forward, pose.R @ spec.upward
+            moving = np.cross(spin * axis, arm / r) if r > 0 else np.zeros(3)
+            if r == 0.0 or float(moving @ forward) < 0.99 * np.linalg.norm(forward):
+                b.report.skip(spec.ref.node, f"LiftDrag on a blade of {j.name!r} whose cp does "
+                              f"not move along its forward as the channel spins it: not "
+                              f"modelled")
+                continue
+            cl, cd = _coefficients(spec, spec.a0)
+            q = 0.5 * spec.air_density * (w_max * r) ** 2 * spec.area
+            force += q * cl
+            torque += q * cd * r
+            lifts.append(upward / np.linalg.norm(upward))
+        if not lifts:
+            return
+        up = np.mean(lifts, axis=0)
+        up = up / np.linalg.norm(up)
+        rotor = b.tree.links[j.child]
+        at = self.root_inv.apply(rotor.inertial.com) if rotor.inertial else joint.p
+        name = part_name(j.child, b.names)
+        t = parent.add(Thruster(name, transform=tuple(float(x) for x in at - origin),
+                                force_quadratic=tuple(float(x) for x in force * up),
+                                torque_quadratic=tuple(float(x) for x in
+                                                       -spin * torque * axis)))
+        b.thrusters[j.name] = t
+        b.report.approximate(j.node, f"{name}: {len(lifts)} LiftDrag blade(s) spun at up to "
+                             f"{w_max:g} rad/s (the channel's multiplier) as a Thruster: "
+                             f"{force:.4g} N and {torque:.3g} N m at full speed, quadratic in "
+                             f"throttle = speed / {w_max:g}, at air_density "
+                             f"{blades[0][0].air_density:g}; the blades' angle of attack in "
+                             f"still air (a0), so inflow (climb, forward flight) does not change "
+                             f"it, and the velocity loop's lag is taken as none")
 
     def lift(self, spec: LiftDragSpec, link: Link, parent: Any, origin: np.ndarray) -> None:
         """The plugin as a LiftDrag part at its cp (the same formulas); its control joint's
@@ -373,8 +448,16 @@ class Placer:
                 continue
             if ch.control_type == "velocity" and target is not None and \
                     target.name in b.spun_joints:
-                b.report.skip(ch.node, f"{ch.name!r} spins {target.name!r}, whose thrust is "
-                              f"not modelled (see that joint)")
+                blade = b.thrusters.get(target.name)
+                if blade is None:
+                    b.report.skip(ch.node, f"{ch.name!r} spins {target.name!r}, whose thrust "
+                                  f"is not modelled (see that joint)")
+                    continue
+                # speed = multiplier (raw + offset), raw the pulse on [0, 1]; throttle =
+                # speed / |multiplier| (blade_thruster)
+                b.actuators.append(Actuator(ch.index, f"{q}.{blade.name}.throttle", 0.0, 1.0,
+                                            1.0, ch.offset, ch.node.where, _source(ch), ch.pwm))
+                used.add(ch.index)
                 continue
             if ch.control_type == "velocity":
                 # the interface sends every channel's reference as the motor speed of that

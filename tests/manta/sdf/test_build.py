@@ -257,6 +257,44 @@ def test_ardupilot_controls_and_a_blade_propeller(write):
                    for x in m.craft.parts())
 
 
+def test_a_blade_propeller_is_a_thruster_at_the_liftdrag_closed_form(write):
+    """ardupilot_gazebo's propellers: a link spun by a VELOCITY channel with LiftDrag on its two
+    blades. In still air each blade's cp moves at w r along its forward (angle of attack a0):
+    lift rho (w r)^2 / 2 A cla a0 along upward, drag the same with cda a0 against the motion."""
+    a0, cla, cda, area, rho, r, w = 0.3, 4.25, 0.10, 0.002, 1.2041, 0.1, 838.0
+    blades = "".join(f"""
+      <plugin name='blade{k}' filename='gz-sim-lift-drag-system'><link_name>prop</link_name>
+        <a0>{a0}</a0><cla>{cla}</cla><cda>{cda}</cda><alpha_stall>1.4</alpha_stall>
+        <area>{area}</area><air_density>{rho}</air_density><cp>0 {sy * r} 0</cp>
+        <forward>0 0 {sy}</forward><upward>1 0 0</upward></plugin>""" for k, sy in enumerate((1, -1)))
+    p = write("ap.sdf", wing_text(channel=False).replace("</model>", f"""
+      <link name='prop'><pose>0.3 0 0 0 0 0</pose>{inertial(0.01, 1e-5, 1e-5, 1e-5)}</link>
+      <joint name='prop_joint' type='revolute'><parent>base_link</parent><child>prop</child>
+        <axis><xyz>1 0 0</xyz></axis></joint>{blades}
+      <plugin name='ArduPilotPlugin' filename='ArduPilotPlugin'>
+        <control channel='2'><jointName>prop_joint</jointName><multiplier>{w}</multiplier>
+          <servo_min>1100</servo_min><servo_max>1900</servo_max><type>VELOCITY</type></control>
+      </plugin>
+    </model>"""))
+    m = import_sdf(p)
+    t = m.craft.part("prop")
+    assert isinstance(t, Thruster)
+    q = 0.5 * rho * (w * r) ** 2 * area
+    assert t.force_quadratic == pytest.approx((2 * q * cla * a0, 0, 0))      # 15.2 N
+    # the blades' drag at r resists the spin (+x): the reaction on the body is about -x
+    assert t.torque_quadratic == pytest.approx((-2 * q * cda * a0 * r, 0, 0))
+    assert m.actuator_map()["2"] == {"input": "w.prop.throttle", "min": 0.0, "max": 1.0,
+                                     "scale": 1.0, "offset": 0.0, "pwm_min": 1100.0,
+                                     "pwm_max": 1900.0}
+    assert not any("blade" in e.why for e in m.report.not_modelled)
+    # a blade whose cp sits on the axis has no speed: reported, no thrust from it
+    lone = write("lone.sdf", p.read_text().replace(f"<cp>0 {-r} 0</cp>", "<cp>0 0 0</cp>"))
+    t1 = import_sdf(lone).craft.part("prop")
+    assert t1.force_quadratic == pytest.approx((q * cla * a0, 0, 0))
+    assert any("does not move along its forward" in e.why
+               for e in import_sdf(lone).report.not_modelled)
+
+
 def test_gz_sensors_with_their_noise_and_pose(write):
     p = write("gz.sdf", f"""<sdf version='1.9'><model name='g'>
       <link name='base_link'>{inertial(2.0, 0.02, 0.02, 0.04)}

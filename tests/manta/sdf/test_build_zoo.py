@@ -21,7 +21,7 @@ pytestmark = pytest.mark.skipif(ZOO is None, reason=f"the SDF zoo is not here: {
 MODELS = {"iris": [0, 1, 2, 3], "plane": [2, 3, 4, 5, 6, 7, 8],
           "standard_vtol": [0, 1, 2, 3, 4, 5, 6, 7], "typhoon_h480": [0, 1, 2, 3, 4, 5],
           "uuv_hippocampus": [0, 1, 2, 3], "x500": [0, 1, 2, 3], "rc_cessna": [0],
-          "iris_with_ardupilot": [], "zephyr_with_ardupilot": []}
+          "iris_with_ardupilot": [0, 1, 2, 3], "zephyr_with_ardupilot": []}
 
 
 @pytest.fixture(autouse=True)
@@ -121,3 +121,27 @@ def test_imported_iris_hovers_at_its_closed_form_command():
     traj = sim.run(1.0, inputs=inputs)
     assert traj["iris.position"][-1][2] == pytest.approx(5.0, abs=0.01)
     assert abs(traj["iris.velocity"][-1][2]) < 0.05
+
+
+def test_ardupilot_iris_blades_lift_it_at_the_liftdrag_closed_form():
+    """iris_with_ardupilot's rotors are links spun by ArduPilotPlugin VELOCITY channels
+    (multiplier +-838 rad/s, 1100..1900 us) with two LiftDrag blades each (a0 0.3, cla 4.25,
+    cda 0.1, area 0.002, cp 0.084 m, air 1.2041): per rotor rho (w r)^2 area cla a0 = 15.2 N at
+    838 rad/s, so it hovers at throttle sqrt(m g / (4 x 15.2 N)), its reaction torque about the
+    spin axis against the multiplier's sign."""
+    from manta.parts import Thruster
+    from manta.sdf.build import GRAVITY
+    present("iris_with_ardupilot")
+    m = import_sdf("model://iris_with_ardupilot")
+    thrusters = [p for p in m.craft.parts() if isinstance(p, Thruster)]
+    assert len(thrusters) == 4
+    per_rotor = 1.2041 * (838 * 0.084) ** 2 * 0.002 * 4.25 * 0.3
+    for t in thrusters:
+        assert math.hypot(*t.force_quadratic) == pytest.approx(per_rotor, rel=1e-6)
+        assert t.force_quadratic[2] == pytest.approx(per_rotor, rel=1e-3)     # up
+    spins = sorted(round(t.torque_quadratic[2] / abs(t.torque_quadratic[2])) for t in thrusters)
+    assert spins == [-1, -1, 1, 1], "two rotors each way"
+    for k, entry in m.actuator_map().items():
+        assert (entry["pwm_min"], entry["pwm_max"], entry["scale"]) == (1100.0, 1900.0, 1.0)
+    hover = math.sqrt(m.body.mass * GRAVITY / (4 * per_rotor))
+    assert 0.45 < hover < 0.55, hover          # about 1490 us of ArduCopter's pulse
