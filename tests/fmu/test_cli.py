@@ -30,9 +30,12 @@ def test_dt_defaults_as_run_and_campaign_do():
     """`--dt` may be left out (issue 26 item 7): the default of `manta run` and `manta
     campaign`, read from their own parsers."""
     from manta.cli import build_parser
+    from manta.cli.campaign import _settings
     parser = build_parser()
-    dts = {cmd: parser.parse_args([*cmd.split(), "m.py"]).dt
-           for cmd in ("run", "campaign", "fmu export")}
+    dts = {cmd: parser.parse_args([*cmd.split(), "m.py"]).dt for cmd in ("run", "fmu export")}
+    # the campaign's parser leaves --dt unset (so --resume can tell a given option from the
+    # recorded one); its settings fill in the default
+    dts["campaign"] = _settings(parser.parse_args(["campaign", "m.py"]))["dt"]
     assert dts == {"run": 0.004, "campaign": 0.004, "fmu export": 0.004}
 
 

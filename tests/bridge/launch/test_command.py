@@ -46,7 +46,10 @@ def test_one_command_starts_px4_waits_until_ready_and_ends_when_it_exits(tmp_pat
     assert proc.returncode == 0, out
     assert "waiting for PX4 on 127.0.0.1:4576" in out
     assert re.search(r"\[launch\] PX4 instance 16 \(gz_x500\) ready after [\d.]+ s", out), out
-    assert "closed the connection" in out and "[launch] stopped PX4 instance 16 (gz_x500)" in out
+    # the fake PX4 exits with the bridge's frames unread or not: a FIN or a reset, both are PX4
+    # leaving
+    assert re.search(r"closed the connection|gone: peer .* ECONNRESET", out), out
+    assert "[launch] stopped PX4 instance 16 (gz_x500)" in out
     rec = fakes.fake_record(tmp_path / "out" / "autopilots" / "px4_16")
     assert rec["model"] == "gz_x500" and rec["argv"][:4] == ["-i", "16", "-d", "-w"]
     assert rec["cwd"] == str(tmp_path / "out" / "autopilots" / "px4_16")
@@ -96,7 +99,10 @@ def test_more_instances_than_crafts_is_an_error_naming_the_fix(tmp_path):
 def test_ardupilot_is_started_on_the_json_backend_and_ready_on_gps_and_ekf(tmp_path):
     parm = tmp_path / "quad.parm"
     parm.write_text("FRAME_CLASS 1\n")
-    ap = fakes.ardupilot(tmp_path / "arducopter", ready_s="0.5", exit_s="2")
+    # exit_s is sim time, which runs several times faster than the wall: the launcher asks
+    # for the GPS and EKF streams some wall time after connecting, so the fake must fly long
+    # enough past ready_s to be seen ready
+    ap = fakes.ardupilot(tmp_path / "arducopter", ready_s="0.5", exit_s="20")
     proc = sitl("--ardupilot", str(ap), "--defaults", str(parm), "--instance", "18",
                 "--home", "47.4,8.5,500", cwd=tmp_path)
     out, _ = proc.communicate(timeout=180)
