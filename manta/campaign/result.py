@@ -21,8 +21,8 @@ if TYPE_CHECKING:
 
 class WorkerShare:
     """One worker's part of a campaign: its chunks, the wall and CPU seconds inside them (of
-    which building simulators: compiling, once per process and chunk size), its process's CPU
-    seconds since it started (its imports and Dask's work too), and the wall clock
+    the CPU seconds, building simulators: compiling, once per process and chunk size), its
+    process's CPU seconds since it started (its imports and Dask's work too), and the wall clock
     (time.time()) when its first chunk started and its last one ended."""
 
     chunks: int = 0

@@ -155,7 +155,8 @@ def test_campaign_report_phases_and_work(model):
     assert min(start, chunks, finish) >= 0.0
     assert start + chunks + finish == pytest.approx(rep.seconds, rel=1e-6)
     (share,) = rep.work.values()
-    assert share.chunks == 2 and 0.0 <= share.build_seconds <= share.seconds
+    # building is CPU time (process_time), part of the chunks' CPU seconds, not of their wall
+    assert share.chunks == 2 and 0.0 <= share.build_seconds <= share.cpu_seconds
     assert share.process_cpu >= share.cpu_seconds > 0.0 and rep.main_cpu >= share.cpu_seconds
     assert "2 chunk(s)" in rep.work_split() and "building" in rep.work_split()
 
