@@ -210,15 +210,7 @@ class SimdKernel:
         """Up to k ticks from the C state's tick n (`tick_now` k times; one C loop on one
         thread); the number done: k, or fewer where the next tick refused a copy (that tick
         begun, not ended)."""
-        if self._pool is not None:
-            done = self._run_threads(None, k)
-            if done >= 0:
-                return done
-            for i in range(k):
-                if self.tick_now():
-                    return i
-            return k
-        return int(self._lib.manta_batch_run(self._addr, k))
+        return self._run(None, k)
 
     def _run_threads(self, rec: RecState | None, k: int) -> int:
         """k ticks over the thread blocks in one C call (`manta_batch_run_threads`: C threads
@@ -232,7 +224,12 @@ class SimdKernel:
     def run_recorded(self, rec: RecState, k: int) -> int:
         """`run`, recording into `rec` after every tick (`manta_rec_after_tick`); the number of
         ticks done (fewer than k: the next tick refused a copy, begun, not ended or recorded)."""
-        addr = ctypes.addressof(rec)
+        return self._run(rec, k)
+
+    def _run(self, rec: RecState | None, k: int) -> int:
+        """`run` (rec None) and `run_recorded`: one C loop, over the thread blocks where there
+        is a pool, else (no thread could be started) tick by tick from Python."""
+        addr = None if rec is None else ctypes.addressof(rec)
         if self._pool is not None:
             done = self._run_threads(rec, k)
             if done >= 0:
@@ -240,8 +237,11 @@ class SimdKernel:
             for i in range(k):
                 if self.tick_now():
                     return i
-                self._lib.manta_rec_after_tick(self._addr, addr)
+                if addr is not None:
+                    self._lib.manta_rec_after_tick(self._addr, addr)
             return k
+        if addr is None:
+            return int(self._lib.manta_batch_run(self._addr, k))
         return int(self._lib.manta_batch_run_rec(self._addr, addr, k))
 
     def record_sample(self, rec: RecState, s: int) -> None:
