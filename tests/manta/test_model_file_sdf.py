@@ -14,10 +14,7 @@ from .sdf import conftest as kit
 
 
 def test_an_sdf_is_a_model_that_runs_open_loop(tmp_path, monkeypatch):
-    (tmp_path / "quad").mkdir()
-    (tmp_path / "quad" / "model.sdf").write_text(kit.quad_text(), encoding="utf-8")
-    (tmp_path / "quad" / "model.config").write_text("<model><sdf>model.sdf</sdf></model>",
-                                                    encoding="utf-8")
+    kit.model_folder(tmp_path)
     monkeypatch.setenv("GAZEBO_MODEL_PATH", str(tmp_path))
     for where in (tmp_path / "quad" / "model.sdf", tmp_path / "quad", "model://quad"):
         model = load_model(where)

@@ -19,10 +19,7 @@ def _args(model: str, **kw) -> argparse.Namespace:
 
 @pytest.fixture
 def zoo(tmp_path, monkeypatch):
-    (tmp_path / "quad").mkdir()
-    (tmp_path / "quad" / "model.sdf").write_text(kit.quad_text(), encoding="utf-8")
-    (tmp_path / "quad" / "model.config").write_text("<model><sdf>model.sdf</sdf></model>",
-                                                    encoding="utf-8")
+    kit.model_folder(tmp_path)
     monkeypatch.setenv("GAZEBO_MODEL_PATH", str(tmp_path))
     return tmp_path
 

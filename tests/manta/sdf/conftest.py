@@ -105,6 +105,16 @@ def quad_text(*, extra: str = "") -> str:
 """
 
 
+def model_folder(root: Path) -> Path:
+    """`root/quad`, a model folder (model.sdf: `quad_text()`, and its model.config) that
+    `model://quad` names once `root` is on GAZEBO_MODEL_PATH."""
+    (root / "quad").mkdir()
+    (root / "quad" / "model.sdf").write_text(quad_text(), encoding="utf-8")
+    (root / "quad" / "model.config").write_text("<model><sdf>model.sdf</sdf></model>",
+                                                encoding="utf-8")
+    return root / "quad"
+
+
 def zoo_models() -> Path | None:
     """A folder whose model folders include the zoo's (MANTA_SDF_ZOO, else GAZEBO_MODEL_PATH's
     first entry holding `iris`), or None."""
