@@ -22,7 +22,7 @@ demo: $(STAMP)
 	$(PY) examples/demo.py --out out
 
 test: typecheck docs
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q --durations=30
 
 # The documentation site (mkdocs.yml: docs/ and the API reference from the docstrings) into
 # out/site; --strict makes a warning (a broken link, a name that no longer exists) an error.
