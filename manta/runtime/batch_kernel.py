@@ -32,8 +32,13 @@ if TYPE_CHECKING:
     from ..trace.tick import Tick
 
 _TILE = 128  # thread blocks are whole multiples of this many copies
+#: -fno-trapping-math: with it, GCC treats a comparison as free of side effects and keeps
+#: `c = (a >= b)` and the selects on it branch-free, so a loop with selects (a controller's
+#: clips, `ops.where`, its atan2) is vectorised; without it the loop keeps a branch and runs
+#: one copy at a time. It changes no value (no reassociation, no contraction, signed zeros
+#: kept): only which floating-point exception flags could be raised.
 _FLAGS = ("-O3", "-march=native", "-mprefer-vector-width=256", "-ffp-contract=off",
-          "-fno-math-errno", "-fopenmp-simd", "-pthread")
+          "-fno-math-errno", "-fno-trapping-math", "-fopenmp-simd", "-pthread")
 
 _BODY = re.compile(r"static int casadi_f0\(.*?\) \{\n(.*?)\n  return 0;\n\}", re.S)
 _HELPER = re.compile(r"^casadi_real (casadi_\w+)\(([^)]*)\) \{", re.M)
@@ -57,6 +62,7 @@ void manta_batch_noise(const int64_t* seeds, uint64_t block, long nw, const doub
 _TICK_C = Path(__file__).resolve().parent / "csrc" / "manta_batch_tick.c"
 _SCHEDULE_H = Path(__file__).resolve().parent / "csrc" / "manta_schedule.h"
 _LANES_H = Path(__file__).resolve().parent / "csrc" / "manta_rng_lanes.h"
+_POOL_C = Path(__file__).resolve().parent / "csrc" / "manta_batch_pool.c"
 _BATCH_FIELDS = ("t", "x", "u_user", "u", "w", "p", "x_next", "y", "check", "held", "keys",
                  "sigma", "u_rate", "y_rate", "y_slot_rate", "w_rate", "ok", "diverged", "fresh")
 
@@ -95,8 +101,12 @@ class SimdKernel:
     tick counter `n`, t0 and which of the two state buffers is `x` live in the C state
     (`state`), so a tick is one C call (`tick_now`) with no Python around it.
 
-    With `threads` > 1 the copies are split into that many blocks, stepped (and their noise
-    drawn) in parallel: ctypes releases the GIL for the duration of each C call.
+    With `threads` > 1 the copies are split into that many blocks (whole multiples of _TILE
+    copies), each stepped by one thread of a pool of C threads made once, at the first tick
+    that uses them (csrc/manta_batch_pool.c: one barrier per tick, the caller one of the
+    threads); ctypes releases the GIL for the call. The other entry points (`begin`, `end`,
+    `__call__`, `fill_noise`: the refusal path and the bare step) go over the blocks one after
+    the other: the same numbers.
     """
 
     def __init__(self, lib: ctypes.CDLL, tick: Tick, batch: int, threads: int = 1) -> None:
@@ -111,6 +121,7 @@ class SimdKernel:
         self._lib = lib
         self._stride = ctypes.c_long(N)
         self._blocks = _row_blocks(N, threads)
+        self.threads = len(self._blocks)
         # Two argument sets, x -> x_next and back: committing a step swaps them (no copy).
         self._step_args = {}
         for key, (a, b) in enumerate((self._states, self._states[::-1])):
@@ -126,20 +137,39 @@ class SimdKernel:
         self.state.x, self.state.x_next = self._x0, self._states[1].ctypes.data
         self._addr = ctypes.addressof(self.state)
         self._tick_blocks = [(self._addr, lo, hi - lo) for lo, hi in self._blocks]
-        self._thread_blocks = (np.array([lo for lo, _ in self._blocks], dtype=np.int64),
-                               np.array([hi - lo for lo, hi in self._blocks], dtype=np.int64))
-        self._pool = None
+        self._pool: tuple[int, int] | None = None   # (the C pool, the pid it was made in)
         addr = ctypes.c_void_p(self._addr)
-        if len(self._blocks) > 1:
-            from concurrent.futures import ThreadPoolExecutor
-            self._pool = ThreadPoolExecutor(max_workers=len(self._blocks),
-                                            thread_name_prefix="manta-batch")
-            self.tick_now = self._tick_blocks_now
+        if self.threads > 1:
+            self.tick_now = self._tick_pool
         else:   # the common case: one C call, its arguments made once
             self.tick_now = functools.partial(lib.manta_batch_tick, addr, ctypes.c_long(0),
                                               ctypes.c_long(N))
         self._commit_c = functools.partial(lib.manta_batch_commit, addr)
         self.evaluate: Callable[[], None] = self.__call__
+
+    def _pool_now(self) -> int | None:
+        """The C thread pool of this process (made at the first use; a forked child makes its
+        own), or None where no thread could be started (then one thread does the work)."""
+        import os
+        import weakref
+        pid = os.getpid()
+        if self._pool is None or self._pool[1] != pid:
+            lo = np.array([a for a, _ in self._blocks], dtype=np.int64)
+            n = np.array([b - a for a, b in self._blocks], dtype=np.int64)
+            ptr = self._lib.manta_pool_new(len(self._blocks), lo.ctypes.data, n.ctypes.data)
+            if not ptr:
+                return None
+            self._pool = (ptr, pid)
+            weakref.finalize(self, self._lib.manta_pool_free, ctypes.c_void_p(ptr))
+        return self._pool[0]
+
+    def _tick_pool(self) -> int:
+        """`tick_now` on the thread pool (`manta_pool_tick`): the blocks end together, or none
+        does."""
+        pool = self._pool_now()
+        if pool is None:
+            return int(self._lib.manta_batch_tick(self._addr, 0, self._stride))
+        return int(self._lib.manta_pool_tick(pool, self._addr))
 
     @property
     def _side(self) -> int:
@@ -171,10 +201,10 @@ class SimdKernel:
             self._bound[name] = a
             setattr(self.state, name, a.ctypes.data)
 
-    def _parallel(self, fn: Any, jobs: list) -> list:
-        if self._pool is None:
-            return [fn(*args) for args in jobs]
-        return [f.result() for f in [self._pool.submit(fn, *args) for args in jobs]]
+    @staticmethod
+    def _parallel(fn: Any, jobs: list) -> list:
+        """fn over the blocks, one after the other (the pool steps only whole ticks)."""
+        return [fn(*args) for args in jobs]
 
     def begin(self, n: int, t0: float, noise: bool) -> int:
         """Latch, noise block n + 1, step and check every copy (no commit) from tick n; the
@@ -199,27 +229,11 @@ class SimdKernel:
         st.n, st.t0, st.noise_on = n, t0, int(noise)
         return self.tick_now()
 
-    def _tick_blocks_now(self) -> int:
-        """`tick_now` over thread blocks: the blocks end together, or none does."""
-        bad = self._begin_now()
-        if not bad:
-            self.end()
-        return bad
-
     def run(self, k: int) -> int:
-        """Up to k ticks from the C state's tick n (`tick_now` k times; one C loop on one
-        thread); the number done: k, or fewer where the next tick refused a copy (that tick
-        begun, not ended)."""
+        """Up to k ticks from the C state's tick n (`tick_now` k times) in one C call, on the
+        thread pool where there is one; the number done: k, or fewer where the next tick
+        refused a copy (that tick begun, not ended)."""
         return self._run(None, k)
-
-    def _run_threads(self, rec: RecState | None, k: int) -> int:
-        """k ticks over the thread blocks in one C call (`manta_batch_run_threads`: C threads
-        started once for the whole run, in step at barriers); -1 where no thread could be
-        started (nothing done)."""
-        lo, n = self._thread_blocks
-        return int(self._lib.manta_batch_run_threads(
-            self._addr, None if rec is None else ctypes.addressof(rec), k, len(self._blocks),
-            lo.ctypes.data, n.ctypes.data))
 
     def run_recorded(self, rec: RecState, k: int) -> int:
         """`run`, recording into `rec` after every tick (`manta_rec_after_tick`); the number of
@@ -227,19 +241,12 @@ class SimdKernel:
         return self._run(rec, k)
 
     def _run(self, rec: RecState | None, k: int) -> int:
-        """`run` (rec None) and `run_recorded`: one C loop, over the thread blocks where there
-        is a pool, else (no thread could be started) tick by tick from Python."""
+        """`run` (rec None) and `run_recorded`: one C loop, over the thread pool where there
+        is one."""
         addr = None if rec is None else ctypes.addressof(rec)
-        if self._pool is not None:
-            done = self._run_threads(rec, k)
-            if done >= 0:
-                return done
-            for i in range(k):
-                if self.tick_now():
-                    return i
-                if addr is not None:
-                    self._lib.manta_rec_after_tick(self._addr, addr)
-            return k
+        pool = self._pool_now() if self.threads > 1 else None
+        if pool is not None:
+            return int(self._lib.manta_pool_run(pool, self._addr, addr, k))
         if addr is None:
             return int(self._lib.manta_batch_run(self._addr, k))
         return int(self._lib.manta_batch_run_rec(self._addr, addr, k))
@@ -288,6 +295,31 @@ class SimdKernel:
         st.x, st.x_next = st.x_next, st.x
 
 
+#: The fewest copies per thread for which `threads=None` (the default) adds a thread. A thread
+#: of the pool costs the tick a wake-up and one barrier, about 1-3 us on an idle machine
+#: (csrc/manta_batch_pool.c), while a copy's tick costs 0.1-0.2 us (the quadrotor: 5-9 M
+#: craft-steps/s on one core), so a block of 512 copies (50-100 us) leaves the pool's cost
+#: under 5 %: two threads pay from 1024 copies on (bench/batch.py prints 1 vs 2 threads at
+#: 1,000 and 10,000 copies). Below, one thread: no pool, no waiting.
+THREAD_MIN_COPIES = 512
+
+
+def usable_cpus() -> int:
+    """The CPUs this process may run on (its affinity mask where the OS has one)."""
+    import os
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
+def default_threads(copies: int, cpus: int | None = None) -> int:
+    """`threads=None`: one per THREAD_MIN_COPIES copies, at most one per usable CPU (`cpus`,
+    default `usable_cpus()`) and 64 (the pool's most)."""
+    cpus = usable_cpus() if cpus is None else cpus
+    return max(1, min(cpus, copies // THREAD_MIN_COPIES, 64))
+
+
 def _row_blocks(n: int, threads: int) -> list[tuple[int, int]]:
     """Up to `threads` contiguous ranges of copies, whole multiples of _TILE each (the last
     takes the rest), so no two threads write the same cache line."""
@@ -297,8 +329,11 @@ def _row_blocks(n: int, threads: int) -> list[tuple[int, int]]:
     return [(a, b) for a, b in zip(cuts[:-1], cuts[1:]) if b > a]
 
 
-def build(tick: Tick, batch: int, threads: int = 1) -> tuple[SimdKernel | None, str | None]:
-    """The vectorised kernel for `tick` over `batch` copies, or (None, the reason)."""
+def build(tick: Tick, batch: int, threads: int | None = 1
+          ) -> tuple[SimdKernel | None, str | None]:
+    """The vectorised kernel for `tick` over `batch` copies, or (None, the reason); `threads`
+    None is `default_threads(batch)`."""
+    threads = default_threads(batch) if threads is None else threads
     src = generate_c(checked_step(tick.step), "sim_step")
     try:
         code, why = kernel_source(src, tick.sizes)
@@ -333,9 +368,15 @@ def build(tick: Tick, batch: int, threads: int = 1) -> tuple[SimdKernel | None, 
     lib.manta_rec_after_tick.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
     lib.manta_rec_sample.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64]
     lib.manta_rec_struct_size.restype = ctypes.c_int64
-    lib.manta_batch_run_threads.restype = ctypes.c_int64
-    lib.manta_batch_run_threads.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64,
-                                            ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p]
+    lib.manta_pool_new.restype = ctypes.c_void_p
+    lib.manta_pool_new.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p]
+    lib.manta_pool_free.restype = None
+    lib.manta_pool_free.argtypes = [ctypes.c_void_p]
+    lib.manta_pool_run.restype = ctypes.c_int64
+    lib.manta_pool_run.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
+                                   ctypes.c_int64]
+    lib.manta_pool_tick.restype = ctypes.c_int64
+    lib.manta_pool_tick.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
     lib.manta_rec_cut.restype = None
     lib.manta_rec_cut.argtypes = [ctypes.c_void_p, *[ctypes.c_int64] * 5, ctypes.c_void_p]
     if lib.manta_rec_struct_size() != ctypes.sizeof(RecState):
@@ -513,6 +554,7 @@ MANTA_STEP_SCHEDULE void manta_batch_step({ins}, {outs}, long S, long lo, long n
 {_SCHEDULE_H.read_text()}
 {_NOISE_C}
 {_TICK_C.read_text()}
+{_POOL_C.read_text()}
 """
 
 

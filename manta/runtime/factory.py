@@ -34,7 +34,7 @@ __all__ = ["first_engine", "step_engine", "swap_in"]
 
 def step_engine(tick: Tick, *, backend: str = "auto", who: str = "Sim",
                 copies: int | None = None, seed: int = 0, noise: bool = True,
-                nonfinite: str = "raise", threads: int = 1) -> StepEngine:
+                nonfinite: str = "raise", threads: int | None = 1) -> StepEngine:
     """The engine of `tick` on `backend` (a name of `BACKENDS`; "auto" resolved), for one copy
     (`copies=None`) or N copies; `engine.backend` is the backend that runs it after the
     fallbacks. An unknown name is refused naming the known ones (`backend.resolve`)."""

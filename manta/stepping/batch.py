@@ -39,8 +39,11 @@ if TYPE_CHECKING:
 class BatchSim(EngineView):
     """N copies of a world in lockstep. See the module docstring for the conventions.
 
-    `threads` > 1 splits the copies over that many threads (backend "simd"; keep 1 under a
-    process-per-core scheduler such as a campaign's workers). `nonfinite="raise"` (default)
+    `threads` > 1 splits the copies over that many threads (backend "simd": a pool of C
+    threads, one barrier per tick; bit for bit the one-thread runs). The default, None, picks
+    threads only where they pay: one per `batch_kernel.THREAD_MIN_COPIES` (512) copies, at
+    most one per CPU this process may use (`batch_kernel.default_threads`); give 1 under a
+    process-per-core scheduler (a campaign's workers do). `nonfinite="raise"` (default)
     raises FloatingPointError naming the copies whose state became non-finite; `"mark"`
     freezes those copies at their last finite state instead, flags them in `sim.diverged`
     (bool, N) and keeps stepping the others (what campaigns use).
@@ -53,7 +56,8 @@ class BatchSim(EngineView):
 
     def __init__(self, world: World, dt: float, *, batch: int, integrator: str = "rk4",
                  seed: int | None = None, noise: bool = True, backend: str = "auto",
-                 parameters: Any = (), nonfinite: str = "raise", threads: int = 1) -> None:
+                 parameters: Any = (), nonfinite: str = "raise", threads: int | None = None
+                 ) -> None:
         self.batch = _check_batch(batch)
         if nonfinite not in ("raise", "mark"):
             raise ValueError(f"BatchSim: nonfinite must be 'raise' or 'mark', got {nonfinite!r}")
@@ -64,6 +68,8 @@ class BatchSim(EngineView):
                                    seed=0 if seed is None else int(seed), noise=noise,
                                    nonfinite=nonfinite, threads=threads)
         self.backend, self.kernel = self.runtime.backend, self.runtime.kernel
+        #: the threads that step the copies (1 off the "simd" backend)
+        self.threads = int(getattr(self.kernel, "threads", 1))
         # one copy's output slots as (name, column index): `step`'s dict, (N,) for a scalar
         self._out_cols = [(sl.name, sl.offset if sl.size == 1 else sl.index)
                           for sl in self.tick.output.slots]

@@ -60,18 +60,29 @@ int64_t manta_batch_begin(manta_batch *b, long lo, long n) {
     return bad;
 }
 
-void manta_batch_end(manta_batch *b, long lo, long n) {
+/* manta_batch_end's part for copies lo .. lo + n - 1 (what each thread does on its block). */
+void manta_batch_end_copies(manta_batch *b, long lo, long n) {
     long S = (long)b->stride, i;
-    int j, s;
+    int j;
     for (i = lo; i < lo + n; ++i) {
         if (b->ok[i]) continue;
         for (j = 0; j < (int)b->nx; ++j) b->x_next[(long)j * S + i] = b->x[(long)j * S + i];
         for (j = 0; j < (int)b->ny; ++j) b->y[(long)j * S + i] = NAN;
     }
     manta_copy_due(b->held, b->y, b->y_rate, (int)b->ny, b->n + 1, b->dt, S, lo, n);
+}
+
+/* manta_batch_end's part for the batch: which output slots the tick publishes. */
+void manta_batch_fresh(manta_batch *b) {
+    int s;
     for (s = 0; s < (int)b->n_out_slots; ++s) {
         b->fresh[s] = (unsigned char)manta_due(b->n + 1, b->dt, b->y_slot_rate[s]);
     }
+}
+
+void manta_batch_end(manta_batch *b, long lo, long n) {
+    manta_batch_end_copies(b, lo, n);
+    manta_batch_fresh(b);
 }
 
 /* The stepped state becomes the state (the buffers swap roles) and the tick is counted. */
@@ -119,30 +130,44 @@ typedef struct {
 
 int64_t manta_rec_struct_size(void) { return (int64_t)sizeof(manta_rec); }
 
-static void rec_cols(double *dst, const double *src, const int64_t *cols, int64_t nc, long S) {
+/* Columns `cols` of copies lo .. lo + n - 1 (all S of them: one memcpy per column). */
+static void rec_cols(double *dst, const double *src, const int64_t *cols, int64_t nc, long S,
+                     long lo, long n) {
     int64_t c;
-    for (c = 0; c < nc; ++c) memcpy(dst + c * S, src + cols[c] * S, (size_t)S * sizeof(double));
+    for (c = 0; c < nc; ++c) {
+        memcpy(dst + c * S + lo, src + cols[c] * S + lo, (size_t)n * sizeof(double));
+    }
+}
+
+static void rec_sample(const manta_batch *b, manta_rec *r, int64_t s, long lo, long n) {
+    long S = (long)b->stride;
+    rec_cols(r->X + s * r->nxc * S, b->x, r->xcols, r->nxc, S, lo, n);
+    rec_cols(r->Y + s * r->nyc * S, b->held, r->ycols, r->nyc, S, lo, n);
 }
 
 /* Sample s of the state and the published outputs, as they are now. */
 void manta_rec_sample(const manta_batch *b, manta_rec *r, int64_t s) {
-    long S = (long)b->stride;
-    rec_cols(r->X + s * r->nxc * S, b->x, r->xcols, r->nxc, S);
-    rec_cols(r->Y + s * r->nyc * S, b->held, r->ycols, r->nyc, S);
+    rec_sample(b, r, s, 0, (long)b->stride);
 }
 
-/* After one more committed tick of the run: its applied inputs where it followed a sample (or
- * was the last), and the sample it ends at, if any. */
-void manta_rec_after_tick(const manta_batch *b, manta_rec *r) {
+/* After one more committed tick of the run, for copies lo .. lo + n - 1: its applied inputs
+ * where it followed a sample (or was the last), and the sample it ends at, if any. */
+static void rec_after_tick(const manta_batch *b, manta_rec *r, long lo, long n) {
     long S = (long)b->stride;
     int64_t i = r->done, e = r->every;
     r->done = ++i;
-    if ((i - 1) % e == 0) rec_cols(r->U + ((i - 1) / e) * r->nuc * S, b->u, r->ucols, r->nuc, S);
+    if ((i - 1) % e == 0) {
+        rec_cols(r->U + ((i - 1) / e) * r->nuc * S, b->u, r->ucols, r->nuc, S, lo, n);
+    }
     if (i % e == 0 || i == r->n_steps) {
         int64_t s = (i + e - 1) / e;
-        manta_rec_sample(b, r, s);
-        if (i == r->n_steps) rec_cols(r->U + s * r->nuc * S, b->u, r->ucols, r->nuc, S);
+        rec_sample(b, r, s, lo, n);
+        if (i == r->n_steps) rec_cols(r->U + s * r->nuc * S, b->u, r->ucols, r->nuc, S, lo, n);
     }
+}
+
+void manta_rec_after_tick(const manta_batch *b, manta_rec *r) {
+    rec_after_tick(b, r, 0, (long)b->stride);
 }
 
 /* manta_batch_run, recording into r after every tick: up to k ticks; how many were done (fewer
@@ -173,87 +198,4 @@ void manta_rec_cut(const double *src, int64_t K, int64_t C, int64_t S, int64_t c
                         dst[(i * K + k) * size + c] = src[(k * C + c0 + c) * S + i];
         }
     }
-}
-
-/* manta_batch_run (r NULL) or manta_batch_run_rec over T threads, each stepping its own block
- * of copies (lo[t] .. lo[t] + n[t] - 1, whole cache lines apart) for all k ticks, in step:
- * every thread begins the tick on its block; at a barrier the counts of refused copies are
- * summed; where there are none, every thread ends the tick on its block, and after a second
- * barrier the first commits (and records) it, which a third barrier publishes to all. So the
- * ticks, their refusals and the record are the one-thread loop's (the copies are independent:
- * a block's numbers do not depend on who steps it), and the threads are started once per run,
- * not once per tick. Returns the ticks done, as manta_batch_run. */
-#include <pthread.h>
-
-typedef struct {
-    pthread_mutex_t lock;
-    pthread_cond_t cond;
-    int state;                          /* 0: wait, 1: go, -1: a thread did not start */
-} manta_gate;
-
-typedef struct {
-    manta_batch *b;
-    manta_rec *r;
-    pthread_barrier_t *bar;
-    manta_gate *gate;
-    int64_t *bad, k, *done;
-    long lo, n;
-    int id, T;
-} manta_worker;
-
-static void *batch_worker(void *arg) {
-    manta_worker *w = (manta_worker *)arg;
-    int64_t i, t;
-    if (w->id) {                        /* wait until every thread exists (or one failed) */
-        int go;
-        pthread_mutex_lock(&w->gate->lock);
-        while (w->gate->state == 0) pthread_cond_wait(&w->gate->cond, &w->gate->lock);
-        go = w->gate->state;
-        pthread_mutex_unlock(&w->gate->lock);
-        if (go < 0) return NULL;
-    }
-    for (i = 0; i < w->k; ++i) {
-        int64_t total = 0;
-        w->bad[w->id] = manta_batch_begin(w->b, w->lo, w->n);
-        pthread_barrier_wait(w->bar);
-        for (t = 0; t < w->T; ++t) total += w->bad[t];
-        if (total) break;               /* every thread sees the same sum: all stop here */
-        manta_batch_end(w->b, w->lo, w->n);
-        pthread_barrier_wait(w->bar);
-        if (w->id == 0) {
-            manta_batch_commit(w->b);
-            if (w->r) manta_rec_after_tick(w->b, w->r);
-            *w->done = i + 1;
-        }
-        pthread_barrier_wait(w->bar);
-    }
-    return NULL;
-}
-
-int64_t manta_batch_run_threads(manta_batch *b, manta_rec *r, int64_t k, int T, const long *lo,
-                                const long *n) {
-    pthread_t th[64];
-    manta_worker w[64];
-    int64_t bad[64], done = 0;
-    pthread_barrier_t bar;
-    manta_gate gate = {PTHREAD_MUTEX_INITIALIZER, PTHREAD_COND_INITIALIZER, 0};
-    int t, started = 1;
-    if (T < 1 || T > 64) return -1;
-    pthread_barrier_init(&bar, NULL, (unsigned)T);
-    for (t = 0; t < T; ++t) {
-        manta_worker wt = {b, r, &bar, &gate, bad, k, &done, lo[t], n[t], t, T};
-        w[t] = wt;
-    }
-    for (t = 1; t < T; ++t) {
-        if (pthread_create(&th[t], NULL, batch_worker, &w[t]) != 0) break;
-        started++;
-    }
-    pthread_mutex_lock(&gate.lock);
-    gate.state = started < T ? -1 : 1;
-    pthread_cond_broadcast(&gate.cond);
-    pthread_mutex_unlock(&gate.lock);
-    if (started == T) batch_worker(&w[0]);
-    for (t = 1; t < started; ++t) pthread_join(th[t], NULL);
-    pthread_barrier_destroy(&bar);
-    return started < T ? -1 : done;   /* -1: no thread to be had (nothing stepped) */
 }

@@ -96,12 +96,19 @@ def test_a_traced_closed_loop_batch_is_its_copies_one_at_a_time():
         for name in q.record:
             assert np.array_equal(traj[name][i], alone[name]), (i, name)
     assert np.ptp(traj["quad.position"][:, -1, 2]) > 0.0   # the noise differs by copy
+    # the controller's angles are manta.control.ops' (no libm call): the kernel is one SIMD
+    # loop over the copies, not tiles split around scalar calls
+    from manta.runtime.backend import checked_step, generate_c
+    from manta.runtime.batch_kernel import kernel_source
+    code, why = kernel_source(generate_c(checked_step(batch.tick.step), "sim_step"),
+                              batch.tick.sizes)
+    assert why is None and "double T[" not in code and "#pragma omp simd" in code
 
 
 @pytest.mark.parametrize("mode", ["raise", "mark"])
 def test_threads_stop_together_at_a_refused_tick(mode):
-    """Two C threads in step (`manta_batch_run_threads`): a copy refused in either block stops
-    both before anything of that tick is committed, as one thread does."""
+    """Two C threads in step (`manta_pool_run`, one barrier per tick): a copy refused in either
+    block stops both before anything of that tick is committed, as one thread does."""
     c, vm = _pair(300, nonfinite=mode, threads=2)
     assert len(c.kernel._blocks) == 2
     scale = np.ones(300)
@@ -123,3 +130,30 @@ def test_threads_stop_together_at_a_refused_tick(mode):
             vm.runtime.advance()
     assert np.array_equal(c.state_vector, vm.state_vector, equal_nan=True)
     assert np.array_equal(c.diverged, vm.diverged)
+
+
+def test_a_forked_child_steps_on_threads_of_its_own():
+    """The thread pool belongs to the process that made it: a fork (a campaign worker forked
+    after a BatchSim was built) makes its own at its first threaded tick, with the same numbers."""
+    import os
+    c, _ = _pair(300, threads=2)
+    c.run(2 * DT, inputs=throttles(0.7))          # the parent's pool exists now
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:   # the child: step on, send the state back, leave without cleanup
+        try:
+            c.run(5 * DT)
+            c.step()
+            os.write(w, np.ascontiguousarray(c.state_vector).tobytes())
+        finally:
+            os._exit(0)
+    os.close(w)
+    data = b""
+    while chunk := os.read(r, 1 << 20):
+        data += chunk
+    os.close(r)
+    os.waitpid(pid, 0)
+    c.run(5 * DT)
+    c.step()
+    got = np.frombuffer(data).reshape(c.state_vector.shape)
+    assert np.array_equal(got, np.ascontiguousarray(c.state_vector))

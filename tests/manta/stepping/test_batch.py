@@ -82,6 +82,23 @@ def test_scale_threads_split_rows(world):
     np.testing.assert_array_equal(a.state["quad.attitude"], b.state["quad.attitude"])
 
 
+def test_the_default_threads_pay_only_from_512_copies_a_thread():
+    """threads=None: one thread per batch_kernel.THREAD_MIN_COPIES copies (the pool's wake-up
+    and barrier, ~1-3 us a tick, under 5 % of a 512-copy block), at most one per usable CPU."""
+    from manta.runtime.batch_kernel import THREAD_MIN_COPIES, default_threads, usable_cpus
+    assert THREAD_MIN_COPIES == 512
+    assert [default_threads(n, cpus=2) for n in (1, 511, 1000, 1023)] == [1, 1, 1, 1]
+    assert [default_threads(n, cpus=2) for n in (1024, 10_000, 10**6)] == [2, 2, 2]
+    assert default_threads(10_000, cpus=1) == 1 and default_threads(10**6, cpus=128) == 64
+    assert default_threads(10_000) == min(usable_cpus(), 19)
+
+
+@_NEEDS_CC
+def test_scale_a_default_batch_of_300_steps_on_one_thread(world):
+    sim = Sim(world, DT, batch=300, seed=9, backend="simd")
+    assert sim.threads == 1 and sim.kernel.threads == 1
+
+
 def test_scale_unbatched_sim_unchanged(world):
     sim = Sim(world, DT, seed=3)
     assert type(sim) is Sim and not hasattr(sim, "batch")
