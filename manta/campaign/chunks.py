@@ -67,7 +67,7 @@ def chunk_size(build: Any, runs: int, duration: float, dt: float, workers: int, 
     return max(1, math.ceil(runs / chunks))
 
 
-def _simulator(job: Chunk) -> tuple[Any, Any]:
+def simulator(job: Chunk) -> tuple[Any, Any]:
     """The chunk's BatchSim (built once per worker) and its controller's plan (None: no
     controller; traced: the controller runs in the tick)."""
     from ..stepping.batch import BatchSim
@@ -81,7 +81,7 @@ def _simulator(job: Chunk) -> tuple[Any, Any]:
         plan = controller_plan(job.inputs, world, job.dt)
         sim = BatchSim(world, job.dt, batch=job.count, integrator=job.integrator,
                        noise=job.noise, backend=job.backend, parameters=job.parameters,
-                       nonfinite="mark")
+                       nonfinite="mark", threads=1)   # one worker process per core
         got = _SIM_CACHE[key] = (sim, plan)
     return got
 
@@ -89,7 +89,7 @@ def _simulator(job: Chunk) -> tuple[Any, Any]:
 def run_chunk(job: Chunk) -> dict:
     """One chunk on this process: runs first .. first + count - 1 in one BatchSim."""
     t0, cpu0, started = time.perf_counter(), time.process_time(), time.time()
-    sim, plan = _simulator(job)
+    sim, plan = simulator(job)
     # CPU seconds, as `cpu_seconds` (of which they are part): on a loaded machine the wall
     # time of a build (compiler waits included) says nothing of the chunk's own work
     built = time.process_time() - cpu0

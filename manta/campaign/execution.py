@@ -7,6 +7,7 @@ reported.
 from __future__ import annotations
 
 import logging
+import os
 import time
 import uuid
 from collections.abc import MutableMapping
@@ -76,9 +77,14 @@ def _quiet_close(cluster: Any, client: Any) -> None:
 #: copy then waits on forever. A worker Dask restarts later (one that died) starts as Dask's
 #: configuration says (spawn by default).
 _WORKER_PRELOAD = ["distributed", "numpy", "casadi", "manta.campaign", "manta.stepping.batch"]
+#: ... and, for a campaign that says which chunk comes first, the module that builds that
+#: chunk's simulator in the server (`_warm`), so the workers fork with it built.
+_WARM_MODULE = "manta.campaign._warm"
 
 
-def worker_start_method() -> str:
+def worker_start_method(warm: Chunk | None = None) -> str:
+    """The start method of our local cluster's workers: "forkserver" where there is one (it is
+    started now, with `warm`'s simulator built in it: see `_warm`), else Dask's setting."""
     import multiprocessing
 
     import dask
@@ -87,10 +93,43 @@ def worker_start_method() -> str:
     from distributed.utils import get_mp_context
     with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
         get_mp_context()  # Dask sets its own preload list on its first use: ours replaces it
-    multiprocessing.get_context("forkserver").set_forkserver_preload(_WORKER_PRELOAD)
     from multiprocessing import forkserver
-    forkserver.ensure_running()  # it imports while this process draws the dispersions
+    # One fork server per process, started once: a later campaign of this process with another
+    # simulator finds it without its build (its workers build it, as without a server).
+    # (Restarting it would wait for every worker ever forked from it to exit.)
+    if not _server_started:
+        path = None if warm is None else _write_warm(warm)
+        preload = _WORKER_PRELOAD + ([_WARM_MODULE] if path else [])
+        multiprocessing.get_context("forkserver").set_forkserver_preload(preload)
+        if path:
+            os.environ["MANTA_CAMPAIGN_WARM"] = path   # read (and dropped) by the server
+        try:
+            forkserver.ensure_running()  # it imports (and builds) while this process goes on
+        finally:
+            os.environ.pop("MANTA_CAMPAIGN_WARM", None)
+        _server_started.append(path or "")
     return "forkserver"
+
+
+#: the warm file of the fork server this process started (one entry: it was started)
+_server_started: list[str] = []
+
+
+def _write_warm(job: Chunk) -> str | None:
+    """`job` without its runs' values, pickled into a temporary file for the fork server (it
+    deletes the file); None where it does not pickle (the workers then build as usual)."""
+    import dataclasses
+    import tempfile
+
+    import cloudpickle
+    try:
+        data = cloudpickle.dumps(dataclasses.replace(job, values={}))
+    except Exception:  # noqa: BLE001 - whatever cannot travel here cannot be warmed
+        return None
+    fd, path = tempfile.mkstemp(prefix="manta_warm_", suffix=".pkl")
+    with os.fdopen(fd, "wb") as f:
+        f.write(data)
+    return path
 
 
 #: Our own cluster's housekeeping, slowed down: each worker's profiler samples its stack every

@@ -44,8 +44,6 @@ def monte_carlo(build: Callable, *, runs: int, duration: float, dt: float,
     t_start, cpu_start, started = time.perf_counter(), time.process_time(), time.time()
     if metrics is final_state and every == 1:
         every = max(1, int(round(duration / dt)))  # the final state needs only the last sample
-    if client is None:
-        worker_start_method()  # the local cluster's fork server starts now, in parallel
     values, parameters = dispersed_values(build, dispersions or {}, runs, seed)
     n_workers = workers or _default_workers()
     store = None if out is None else ChunkStore(out)
@@ -59,6 +57,10 @@ def monte_carlo(build: Callable, *, runs: int, duration: float, dt: float,
     todo = jobs if store is None else store.open(jobs, Manifest(
         key, runs, duration, dt, seed, size, backend, integrator, noise, values_digest(values)),
         resume=resume)
+    if client is None and todo:
+        # the local cluster's fork server starts now, building the first chunk's simulator
+        # while this process starts the cluster (`execution.worker_start_method`)
+        worker_start_method(warm=todo[0])
     from ..progress import progress_bar
     shown = sys.stderr.isatty() if progress is None else progress  # campaigns are long runs
     with progress_bar(runs, "campaign", enabled=shown, unit="run") as bar:
