@@ -90,15 +90,21 @@ def draw(spec: Any, gen: np.random.Generator, runs: int, name: str) -> np.ndarra
     return rows
 
 
+def promoted(world: Any, dispersions: Mapping[str, Any]) -> tuple:
+    """The dispersed names that are parameters (not states) of `world`, to promote."""
+    known = set(world.initial_state()) if dispersions else set()
+    return tuple(k for k in dispersions if k not in known)
+
+
 def dispersed_values(build: Callable, dispersions: Mapping[str, Any], runs: int,
-                     seed: int) -> tuple[dict, tuple]:
+                     seed: int, world: Any = None) -> tuple[dict, tuple]:
     """Draw every dispersion once, here, from the campaign seed (the table records them): the
-    values by name, and the names that are parameters (not states) to promote."""
+    values by name, and the names that are parameters (not states) to promote (`world`:
+    `build()`'s, where the caller has it)."""
     if not dispersions:
         return {}, ()
-    world = build()
-    known = set(world.initial_state())
-    parameters = tuple(k for k in dispersions if k not in known)
+    world = build() if world is None else world
+    parameters = promoted(world, dispersions)
     gen = np.random.default_rng(np.random.SeedSequence([int(seed) % 2 ** 63, 0x6D616E7461]))
     values = {k: draw(spec, gen, runs, k) for k, spec in dispersions.items()}
     if parameters:  # check the names now, with one message, not on every worker

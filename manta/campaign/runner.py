@@ -11,7 +11,7 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from .chunks import Chunk, build_key, chunk_size
-from .dispersions import dispersed_values
+from .dispersions import dispersed_values, promoted
 from .execution import execute, worker_start_method
 from .metrics import final_state
 from .result import CampaignFailureWarning, CampaignResult, tabulate
@@ -44,12 +44,21 @@ def monte_carlo(build: Callable, *, runs: int, duration: float, dt: float,
     t_start, cpu_start, started = time.perf_counter(), time.process_time(), time.time()
     if metrics is final_state and every == 1:
         every = max(1, int(round(duration / dt)))  # the final state needs only the last sample
-    values, parameters = dispersed_values(build, dispersions or {}, runs, seed)
     n_workers = workers or _default_workers()
     store = None if out is None else ChunkStore(out)
     size = (chunk or (store.started_chunk() if store is not None and resume else None)
             or chunk_size(build, runs, duration, dt, n_workers, record, every))
     key = build_key(build)
+    world = build() if dispersions else None
+    if client is None and not resume:
+        # the local cluster's fork server starts now, building the first chunk's simulator
+        # while this process draws the dispersions (checking them traces the tick) and starts
+        # the cluster (`execution.worker_start_method`)
+        warm = Chunk(0, 0, min(size, runs), seed, {}, build, dt, duration,
+                     promoted(world, dispersions or {}), inputs, metrics, record, every,
+                     backend, integrator, noise, key)
+        worker_start_method(warm=warm)
+    values, parameters = dispersed_values(build, dispersions or {}, runs, seed, world=world)
     jobs = [Chunk(k, first, min(size, runs - first), seed,
                   {n: v[first:first + size] for n, v in values.items()}, build, dt, duration,
                   parameters, inputs, metrics, record, every, backend, integrator, noise, key)
@@ -57,10 +66,8 @@ def monte_carlo(build: Callable, *, runs: int, duration: float, dt: float,
     todo = jobs if store is None else store.open(jobs, Manifest(
         key, runs, duration, dt, seed, size, backend, integrator, noise, values_digest(values)),
         resume=resume)
-    if client is None and todo:
-        # the local cluster's fork server starts now, building the first chunk's simulator
-        # while this process starts the cluster (`execution.worker_start_method`)
-        worker_start_method(warm=todo[0])
+    if client is None and resume and todo:
+        worker_start_method(warm=todo[0])   # (resumed: the first chunk left to run)
     from ..progress import progress_bar
     shown = sys.stderr.isatty() if progress is None else progress  # campaigns are long runs
     with progress_bar(runs, "campaign", enabled=shown, unit="run") as bar:
