@@ -7,6 +7,11 @@ Targets: >= 10 M craft-steps/s for `Sim(world, dt, batch=1000)` with default arg
 on, `sim.step(u)` dict in and out (issue 13), and >= 30x the single-craft loop (issue 10);
 >= 1.7x from 1 to 2 workers (needs 2 idle cores). Under the batch rows, the floors of the
 default step measured on the same sim: `advance()`, `run()`, the C tick and the bare kernel.
+
+Then 1 vs 2 threads (issue 27: 2 threads >= 1.8x one at 10,000 copies on an idle 2-core
+machine), at 1,000 and 10,000 copies (`--thread-copies`), both through `sim.step(u)` and
+through `sim.run` (one C loop), measured alternately in the same windows, with the threads
+`threads=None` (the default) picks. `--threads-only` prints only those rows.
 """
 from __future__ import annotations
 
@@ -78,6 +83,45 @@ def _simd_floors(sim, label: str, noise: bool, batch: int) -> dict[str, float]:
     return out
 
 
+def _rate_pair(fns, *, min_seconds: float = 2.0, windows: int = 12) -> list[float]:
+    """Calls per second of each of fns, the best of `windows` windows each, the windows taken
+    in turn (so a change of load hits every one alike)."""
+    for fn in fns:
+        fn()
+    best = [0.0] * len(fns)
+    for _ in range(windows):
+        for j, fn in enumerate(fns):
+            n, t0 = 0, time.perf_counter()
+            while time.perf_counter() - t0 < min_seconds / windows / len(fns):
+                fn()
+                n += 1
+            best[j] = max(best[j], n / (time.perf_counter() - t0))
+    return best
+
+
+def bench_threads(copies: list[int]) -> list[str]:
+    """Rows: 1 vs 2 threads at each number of copies, `sim.step(u)` and `sim.run`, noise on."""
+    from manta.runtime.batch_kernel import default_threads
+    world = quadrotor.build()
+    rows = []
+    for n in copies:
+        sims = [Sim(world, DT, batch=n, seed=1, threads=t) for t in (1, 2)]
+        for sim in sims:
+            sim.set_inputs(HOVER)
+        ticks = max(10, 20000 // n)
+        step = _rate_pair([lambda s=s: s.step(HOVER) for s in sims])
+        run = _rate_pair([lambda s=s: s.run(ticks * DT, record=["quad.position"], every=ticks)
+                          for s in sims])
+        pick = default_threads(n)
+        for what, (one, two) in (("sim.step(u)", step), (f"sim.run ({ticks} ticks)", run)):
+            k = ticks if what.startswith("sim.run") else 1
+            target = "  target >= 1.8x" if n >= 10000 else ""
+            rows.append(f"  batch {n:>6,} {what:22s} 1 thread {one * n * k / 1e6:7.3f} M/s   "
+                        f"2 threads {two * n * k / 1e6:7.3f} M/s   {two / one:5.2f}x{target}")
+        rows.append(f"  batch {n:>6,} threads=None (default) picks {pick} thread(s)")
+    return rows
+
+
 def bench_campaign(runs: int, duration: float) -> dict[int, float]:
     from distributed import Client, LocalCluster
 
@@ -102,8 +146,13 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=512)
     ap.add_argument("--duration", type=float, default=4.0)
     ap.add_argument("--no-campaign", action="store_true", help="only the tick rows")
+    ap.add_argument("--thread-copies", type=int, nargs="+", default=[1000, 10000])
+    ap.add_argument("--threads-only", action="store_true", help="only the 1 vs 2 threads rows")
     args = ap.parse_args()
     print(f"bench/batch.py on {os.cpu_count()} CPU(s), load average {os.getloadavg()[0]:.2f}")
+    if args.threads_only:
+        _print_threads(args.thread_copies)
+        return
     ticks = bench_ticks(args.batch)
     print(f"(load average after the tick rows: {os.getloadavg()[0]:.2f})")
     base = ticks["single Sim.step (c)"]
@@ -111,6 +160,7 @@ def main() -> None:
           f"compiled Sim.step, {base:,.0f}/s)")
     for name, rate in ticks.items():
         print(f"  {name:44s} {rate / 1e6:8.3f} M/s   {rate / base:7.1f}x")
+    _print_threads(args.thread_copies)
     if args.no_campaign:
         return
     camp = bench_campaign(args.runs, args.duration)
@@ -118,6 +168,13 @@ def main() -> None:
           f"{max(1, args.runs // 16)}): runs/s")
     for w, rate in camp.items():
         print(f"  {w} worker(s) {rate:8.2f} runs/s   {rate / camp[1]:5.2f}x")
+
+
+def _print_threads(copies: list[int]) -> None:
+    print(f"\n1 vs 2 threads, noise on (craft-steps/s; load average {os.getloadavg()[0]:.2f})")
+    for row in bench_threads(copies):
+        print(row, flush=True)
+    print(f"(load average after the thread rows: {os.getloadavg()[0]:.2f})")
 
 
 if __name__ == "__main__":

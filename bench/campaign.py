@@ -10,7 +10,7 @@ start, dispersions, dispatch; while chunks run; after the last ends: table, clus
 work split (chunks and CPU seconds per worker, the part of that spent building simulators, each
 worker process's CPU in all) and the CPU seconds of this (the client's) process. Then:
 
-- the wall-time speedup of 2 workers over 1 (target >= 1.7x on this 2-core machine), best of
+- the wall-time speedup of 2 workers over 1 (target >= 1.8x on this 2-core machine), best of
   `--repeat` alternating pairs, with the load average, which says how shared the machine was;
 - what does not depend on that: the steady-state throughput in craft-steps per CPU second,
   the split of the chunks' CPU seconds (2.00 = even), the serial share of the main process,
@@ -45,6 +45,7 @@ def one(*, runs: int, duration: float, dt: float, workers: int) -> dict:
             "chunk_cpu": sum(w.cpu_seconds for w in shares),
             "busiest_cpu": max(w.cpu_seconds for w in shares),
             "build": sum(w.build_seconds for w in shares),
+            "builds": [w.build_seconds for w in shares],
             "process_cpu": [w.process_cpu for w in shares], "main_cpu": rep.main_cpu,
             "split": rep.work_split(), "chunks": rep.chunks, "chunk_size": rep.chunk_size,
             "load": (load, os.getloadavg()[0]), "ok": int((result["status"] == "ok").sum())}
@@ -69,7 +70,10 @@ def describe(r: dict, steps: int) -> str:
             f"<= {r['chunk_size']}, {r['ok']} runs ok; {r['chunk_cpu']:.1f} CPU s in chunks "
             f"({r['build']:.1f} s of it building), {steps / (r['chunk_cpu'] - r['build']) / 1e6:.2f}"
             f" M craft-steps per CPU s stepping; main process {r['main_cpu']:.1f} CPU s "
-            f"(load average {r['load'][0]:.1f} -> {r['load'][1]:.1f})\n{r['split']}")
+            f"(load average {r['load'][0]:.1f} -> {r['load'][1]:.1f})\n"
+            f"  fixed cost {start + max(r['builds']):.2f} s = {start:.2f} s start (cluster, the "
+            f"fork server building the first simulator, dispatch) + {max(r['builds']):.2f} s "
+            f"a worker's own first build (most of any worker; target <= 2 s)\n{r['split']}")
 
 
 def cpu_bounds(one_w: dict, two_w: dict) -> tuple[float, float]:
@@ -113,7 +117,7 @@ def main() -> None:
             print(describe(r, steps), flush=True)
     one_w, two_w = (min(runs[w], key=lambda r: r["wall"]) for w in (1, 2))
     print(f"speedup 2 vs 1 worker (campaign wall, best of {args.repeat}): "
-          f"{one_w['wall'] / two_w['wall']:.2f}x (target >= 1.7x; load average now "
+          f"{one_w['wall'] / two_w['wall']:.2f}x (target >= 1.8x; load average now "
           f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs); whole processes "
           f"{one_w['process_wall'] / two_w['process_wall']:.2f}x")
     print(f"  while chunks ran (wall): {one_w['phases'][1] / two_w['phases'][1]:.2f}x; the "

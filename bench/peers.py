@@ -10,7 +10,9 @@ the ratio and the issue's target (issue 13), because these machines are shared a
 2. the array loop `sim.u[:] = u; sim.step(); sim.y`: at most 0.5x MuJoCo's Euler step (and
    with `sim.advance()`, which builds no dict).
 3. `sim.run(T)` per tick, default constructor, noise on: at most 0.3 us.
-4. `Sim(world, dt, batch=1000)`, default arguments, noise on: at least 10 M craft-steps/s.
+4. `Sim(world, dt, batch=1000)`, default arguments, noise on: at least 10 M craft-steps/s;
+   the example's controller traced into the tick, 250 copies (a campaign chunk), noise on:
+   at least 5 M craft-steps per CPU second (issue 27), beside `mujoco.rollout`.
 5. the FMU: `fmi2DoStep` in a C loop with noise at most 0.4 us; fmpy `setReal + doStep +
    getReal` at least 10x the same model as a pythonfmu slave, next to fmpy's own floor (the
    same calls on an FMU whose step does next to nothing).
@@ -308,6 +310,32 @@ def bench_fmu(n: int) -> dict[str, float | None]:
 
 
 # -- the table -----------------------------------------------------------------------------
+def bench_closed_loop(batch: int = 250, ticks: int = 200) -> dict[str, float]:
+    """Craft-steps per CPU second of the example's controller traced into the tick
+    (`examples/quadrotor.py`'s `add_controller`), noise on, `batch` copies (a campaign's chunk)
+    stepped by the batch kernel's C loop on one thread (`BatchSim.run`: `run_in_tick`, as a
+    campaign's chunk runs it), best of 5; and the same open loop (hovering), for its cost."""
+    sys.path.insert(0, str(ROOT / "examples"))
+    import quadrotor as q
+
+    from manta import Sim
+    from manta.control import run_in_tick, start
+    out = {}
+    for name, world in (("closed", q.add_controller(q.build())), ("open", q.build())):
+        sim = Sim(world, DT, batch=batch, seed=1, threads=1)
+        start(sim)
+        if name == "open":
+            sim.set_inputs(q.throttles(q.hover_throttle()))
+        run_in_tick(sim, 10 * DT, record=["quad.position"], every=10)
+        best = 0.0
+        for _ in range(5):
+            c0 = time.process_time()
+            run_in_tick(sim, ticks * DT, record=["quad.position"], every=ticks)
+            best = max(best, batch * ticks / max(time.process_time() - c0, 1e-9))
+        out[name] = best
+    return out
+
+
 def _row(what: str, value: str, peer: str = "", verdict: str = "") -> None:
     print(f"  {what:<46} {value:>16}  {peer:<34} {verdict}")
 
@@ -367,13 +395,19 @@ def main(argv: list[str] | None = None) -> int:
         _row("  floor: the C tick alone (begin + end)", f"{bat['c_tick'] / 1e6:.2f} M/s",
              f"noise {bat['noise_us'] * US:.0f} us of it")
         _row("  floor: the bare step kernel, no noise", f"{bat['kernel'] / 1e6:.2f} M/s")
+    loop = bench_closed_loop()
+    _row("traced closed loop, batch 250, noise on", f"{loop['closed'] / 1e6:.2f} M/CPU s",
+         "craft-steps per CPU s, target >= 5 M", _check(loop["closed"] >= 5e6))
+    _row("  the same open loop (hover, no controller)", f"{loop['open'] / 1e6:.2f} M/CPU s",
+         f"the controller costs {1e9 / loop['closed'] - 1e9 / loop['open']:.0f} ns a step")
     roll = bench_mujoco_rollout(1000, 50)
     if roll is None:
         print("  mujoco.rollout row skipped: mujoco is not installed (pip install -e '.[bench]')")
     else:
         for name, rate in roll.items():
             _row(f"  peer: mujoco.rollout x1000, {name}", f"{rate / 1e6:.2f} M/s",
-                 f"manta's batch step {bat['step'] / rate:.1f}x this")
+                 f"manta's batch step {bat['step'] / rate:.1f}x this, closed loop "
+                 f"{loop['closed'] / rate:.1f}x")
     ekf = bench_ekf(n // 2)
     _row("EKF predict + GPS update", f"{ekf * US:.2f} us", "target <= 10 us",
          _check(ekf <= 10e-6))
