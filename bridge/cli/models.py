@@ -84,14 +84,7 @@ def use_sdf_actuator_map(args: argparse.Namespace) -> None:
     model = import_sdf(args.model, dt=dt, noise=not args.no_noise)
     if not model.actuators:
         return
-    from manta.parts import IMU
-    text = model.actuator_toml()
-    imus = [p.name for p in model.craft.parts() if isinstance(p, IMU)]
-    if len(imus) > 1:       # the vehicle's: one on its body, not on a joint (a gimbal's)
-        on_body = [c.name for c in model.craft.root.children if isinstance(c, IMU)]
-        imus = on_body + [n for n in imus if n not in on_body]
-        head = f'craft = "{model.craft.name}"\n'
-        text = text.replace(head, head + f'imu = "{model.craft.name}.{imus[0]}"\n', 1)
+    text = model.flight_map_toml()
     folder = Path(tempfile.mkdtemp(prefix="manta-sdf-map-"))
     path = folder / "actuators.toml"
     path.write_text(text, encoding="utf-8")

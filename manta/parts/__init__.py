@@ -15,7 +15,7 @@ from .sensor.magnetometer import Magnetometer
 from .sensor.position import PositionSensor
 from .sensor.rangefinder import Rangefinder
 from .sources import FieldSource, GravitySource, MagneticSource, OpticalSource
-from .structure import Collider, Mass, PointBuoy
+from .structure import Collider, Mass, PointBuoy, UUVHydrodynamics
 
 __all__ = ["Input", "Noise", "Output", "Parameter", "PartUpdate", "RandomWalkNoise", "State",
            "WhiteNoise", "DeclarationHost", "Part", "CompositePart", "Mass", "PointBuoy",
@@ -23,4 +23,4 @@ __all__ = ["Input", "Noise", "Output", "Parameter", "PartUpdate", "RandomWalkNoi
            "Naca00xx", "LiftDrag", "FieldSource", "GravitySource", "MagneticSource", "OpticalSource",
            "TrajectoryEndpoint", "TrajectorySample", "TetherEndpoint", "ProcessNoise",
            "RevoluteJoint", "PrismaticJoint", "ProjectiveCamera", "BBoxCamera",
-           "CentroidCamera", "Servo", "AirspeedSensor", "Rangefinder"]
+           "CentroidCamera", "Servo", "AirspeedSensor", "Rangefinder", "UUVHydrodynamics"]

@@ -19,7 +19,8 @@ from .mapping import (EARTH_FIELD_ENU, GRAVITY, GROUND_CLEARANCE, PASSIVE_MIN_MA
                       POSITION_TYPES, Actuator, Placer, part_name)
 from .plugins import (ChannelSpec, LiftDragSpec, MotorSpec, SensorSpec, airspeed_plugin,
                       ardupilot_controls, channels, gps_plugin, gz_sensor, imu_plugin,
-                      joint_position, liftdrag, mag_plugin, motor, plugin_kind)
+                      joint_position, liftdrag, mag_plugin, motor, plugin_kind,
+                      RAY_SENSORS, UUVSpec, ray_sensor, uuv)
 from .poses import matrix_quat, parse_pose
 from .report import Report
 from .rigid import RigidBody
@@ -54,6 +55,20 @@ class SdfModel:
             lines.append(f'{k} = {{ input = "{e["input"]}", {rest} }}')
         return "\n".join(lines) + "\n"
 
+    def flight_map_toml(self) -> str:
+        """`actuator_toml`, and with several IMUs the body's named first (`imu = ...`: one on
+        the body, not on a joint, as a gimbal's): the map `manta sitl MODEL.sdf` and a
+        scenario fly an SDF vehicle by without `--map`."""
+        from ..parts import IMU
+        text = self.actuator_toml()
+        imus = [p.name for p in self.craft.parts() if isinstance(p, IMU)]
+        if len(imus) > 1:
+            on_body = [c.name for c in self.craft.root.children if isinstance(c, IMU)]
+            imus = on_body + [n for n in imus if n not in on_body]
+            head = f'craft = "{self.craft.name}"\n'
+            text = text.replace(head, head + f'imu = "{self.craft.name}.{imus[0]}"\n', 1)
+        return text
+
 
 class _Builder:
     def __init__(self, tree: ModelTree, *, dt: float, report: Report, problems: Collector
@@ -73,6 +88,7 @@ class _Builder:
         self.servos: dict[str, tuple[Any, float]] = {}   # joint -> (Servo, sign)
         self.motor_parts: dict[str, MotorSpec] = {}
         self.servo_inputs: dict[str, str] = {}        # gz topic -> the Servo's input
+        self.uuvs: list[UUVSpec] = []
 
     # -- plugins ------------------------------------------------------------------------
     def read_plugins(self) -> None:
@@ -118,6 +134,10 @@ class _Builder:
             elif kind == "baro":
                 self.report.skip(ref.node, "barometer: manta has no barometer part; the SITL "
                                  "bridge computes the pressure (ISA at the truth altitude)")
+            elif kind == "uuv":
+                spec_u = uuv(ref, self.problems)
+                if spec_u is not None:
+                    self.uuvs.append(spec_u)
             elif kind == "passive":
                 self.report.skip(ref.node, f"{ref.filename} only publishes or draws",
                                  visual=True)
@@ -162,11 +182,20 @@ class _Builder:
                     spec.link = link.name
                 self._sensor(spec)
                 handled = True
+            elif kind == "lidar" and node.attrib.get("type") in RAY_SENSORS:
+                spec = ray_sensor(node, link.name, self.problems, pl)
+                if spec is None:
+                    self.report.skip(node, "a scanning lidar (more than one beam) is not "
+                                     "modelled: a Rangefinder has one beam")
+                self._sensor(spec)
+                handled = True
             else:
                 self.report.skip(pl, f"sensor plugin {ref.filename!r} is not modelled")
         if handled:
             return
         spec = gz_sensor(node, link.name, "")
+        if spec is None and node.attrib.get("type") in RAY_SENSORS:
+            spec = ray_sensor(node, link.name, self.problems)
         if spec is None:
             self.report.skip(node, f"a {node.attrib.get('type', '?')} sensor is not modelled")
         elif spec.kind == "baro":
@@ -271,6 +300,8 @@ def build(tree: ModelTree, *, dt: float, report: Report, problems: Collector,
     ctx.noise = noise
     body = ctx.cluster(root.name, craft.root, np.zeros(3))
     ctx.sensors()
+    for spec_u in b.uuvs:
+        ctx.uuv(spec_u)
     ctx.actuators()
     if problems.problems:
         return None  # type: ignore[return-value]

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from .plugins import ChannelSpec, LiftDragSpec, MotorSpec
+from .plugins import ChannelSpec, LiftDragSpec, MotorSpec, UUVSpec
 from .poses import Pose, parse_pose
 from .rigid import RigidBody, as_masses, combine, largest_product
 from .tree import Joint, Link
@@ -270,7 +270,7 @@ class Placer:
 
     def lift(self, spec: LiftDragSpec, link: Link, parent: Any, origin: np.ndarray) -> None:
         """The plugin as a LiftDrag part at its cp (the same formulas); its control joint's
-        term as a panel carved out of it onto the joint's Servo."""
+        term as a pair of panels, one on the joint's Servo (`control_panel`)."""
         from ..parts import LiftDrag
         b = self.b
         pose = self.pose(link.pose)
@@ -297,7 +297,8 @@ class Placer:
                                f"{spec.ref.name!r}: no joint {spec.control_joint!r}")
                 return
             if j.name in b.servos:
-                area = self.control_panel(spec, j, name, area, cp, common, notes)
+                area = self.control_panel(spec, j, name, area, cp, common, notes, parent,
+                                          origin)
             else:
                 b.report.skip(spec.ref.node, f"control joint {j.name!r} is driven by no "
                               f"channel: its control_joint_rad_to_cl term is not modelled")
@@ -307,10 +308,15 @@ class Placer:
         b.report.approximate(spec.ref.node, "; ".join(notes))
 
     def control_panel(self, spec: LiftDragSpec, j: Joint, name: str, area: float,
-                      cp: np.ndarray, common: dict[str, Any], notes: list[str]) -> float:
-        """A panel on the control joint's Servo whose turn gives rad_to_cl * area of lift
-        coefficient per radian (turning by d changes its alpha by d axis.(forward x upward)),
-        carved out of the panel; returns the area left to the fixed panel."""
+                      cp: np.ndarray, common: dict[str, Any], notes: list[str], parent: Any,
+                      origin: np.ndarray) -> float:
+        """The plugin's control term, cl += rad_to_cl * angle, as two panels of the plugin's
+        area at its cp, linear and without drag, moment or stall: one on the control joint's
+        Servo (turning by d changes its alpha by s d, s = axis.(forward x upward)) with
+        cla_c = rad_to_cl / s, one fixed with -cla_c. Their sum is cla_c (alpha + s d) -
+        cla_c alpha = rad_to_cl d per unit area, at any deflection and whatever the main
+        panel's alpha (the plugin adds the term after its stall logic, to cl alone); the main
+        panel keeps all its area (returned)."""
         from ..parts import LiftDrag
         b = self.b
         servo, sign = self.servo_for(j, cp)
@@ -321,23 +327,20 @@ class Placer:
                           f"{axis.tolist()} that does not pitch this panel: its rad_to_cl term "
                           f"is not modelled")
             return area
-        a_s = spec.rad_to_cl * spec.area / (spec.cla * s)
-        if a_s < 0:
-            b.report.skip(spec.ref.node, f"control_joint_rad_to_cl {spec.rad_to_cl:g} has the "
-                          f"opposite sign of the panel's own response to {j.name!r}'s turn: "
-                          f"not modelled")
-            return area
+        cla_c = spec.rad_to_cl / s
+        term = dict(forward=common["forward"], upward=common["upward"], a0=0.0, cda=0.0,
+                    cma=0.0, alpha_stall=0.5 * math.pi, cla_stall=0.0, cda_stall=0.0,
+                    cma_stall=0.0)
         servo_origin = np.array(self.servo_origin[j.name])
-        servo.add(LiftDrag(part_name(name + "_surface", b.names), area=a_s,
-                           transform=tuple(float(x) for x in cp - servo_origin), **common))
-        notes.append(f"{a_s:.4g} m^2 of it turns with {j.name!r} (rad_to_cl {spec.rad_to_cl:g} x "
-                     f"area / cla): the same lift below the stall; its drag and stall follow "
-                     f"the turned panel's alpha, where the plugin adds rad_to_cl x angle to cl "
-                     f"alone")
-        if a_s >= area:
-            notes.append("that is more than the panel's area: the fixed panel keeps all of it")
-            return area
-        return area - a_s
+        servo.add(LiftDrag(part_name(name + "_surface", b.names), area=spec.area, cla=cla_c,
+                           transform=tuple(float(x) for x in cp - servo_origin), **term))
+        parent.add(LiftDrag(part_name(name + "_surface_base", b.names), area=spec.area,
+                            cla=-cla_c, transform=tuple(float(x) for x in cp - origin), **term))
+        notes.append(f"its control term rad_to_cl {spec.rad_to_cl:g} x {j.name!r}'s angle: a "
+                     f"panel turning with the joint (cla {cla_c:.4g}, no drag, no stall) and a "
+                     f"fixed one (cla {-cla_c:.4g}) cancelling its alpha part, as the plugin "
+                     f"adds the term to cl alone")
+        return area
 
     def servo_for(self, j: Joint, at: np.ndarray) -> tuple[Any, float]:
         return self.b.servos[j.name]
@@ -405,10 +408,10 @@ class Placer:
 
     # -- sensors and actuators ----------------------------------------------------------
     def sensors(self) -> None:
-        from ..parts import IMU, AirspeedSensor, Magnetometer, PositionSensor
+        from ..parts import IMU, AirspeedSensor, Magnetometer, PositionSensor, Rangefinder
         b = self.b
         classes = {"imu": IMU, "mag": Magnetometer, "gps": PositionSensor,
-                   "airspeed": AirspeedSensor}
+                   "airspeed": AirspeedSensor, "rangefinder": Rangefinder}
         for s in b.sensors:
             link = b.tree.find_link(s.link, s.scope) if s.link else None
             if s.link and link is None:
@@ -420,10 +423,15 @@ class Placer:
             if at is not None and s.node.tag == "sensor":
                 at = at @ parse_pose(s.node.find("pose"))    # a <sensor>'s pose on its link
             p = at.p if at is not None else np.zeros(3)
-            if at is not None and not np.allclose(at.R, np.eye(3), atol=1e-6):
+            kwargs: dict[str, Any] = {k: (v if self.noise or not k.endswith("_sigma")
+                                          else 0.0) for k, v in s.params.items()}
+            if s.kind == "rangefinder":
+                # the beam is the ray sensor's x axis, in the body axes
+                beam = (at.R if at is not None else np.eye(3)) @ np.array([1.0, 0.0, 0.0])
+                kwargs["axis"] = tuple(float(round(x, 12)) for x in beam)
+            elif at is not None and not np.allclose(at.R, np.eye(3), atol=1e-6):
                 b.report.skip(s.node, f"the {s.kind} is rotated relative to the body: manta's "
                               f"sensors read in the body axes")
-            kwargs: dict[str, Any] = {k: (v if self.noise else 0.0) for k, v in s.params.items()}
             if s.rate:
                 kwargs["rate"] = s.rate
             parent.add(classes[s.kind](part_name(s.kind, b.names),
@@ -435,6 +443,51 @@ class Placer:
             if s.left_out:
                 note += "; not modelled: " + "; ".join(s.left_out)
             b.report.approximate(s.node, note)
+
+    def uuv(self, spec: UUVSpec) -> None:
+        """The UUV plugin as one UUVHydrodynamics part at the base link's centre of mass
+        (the plugin adds its forces there, in the link's axes), each buoyancy element's force
+        (compensation x that link's mass x g) at its centre of buoyancy."""
+        from ..parts import UUVHydrodynamics
+        b = self.b
+        link = b.tree.find_link(spec.link, spec.ref.scope)
+        if link is None:
+            b.problems.add(spec.ref.node.where, "baseLinkName", f"UUV plugin: no link "
+                           f"{spec.link!r}")
+            return
+        parent, origin = self.mounts.get(self.owner.get(link.name, ""),
+                                         (self.craft.root, np.zeros(3)))
+        pose = self.pose(link.pose)
+        at = self.root_inv.apply(link.inertial.com) if link.inertial else pose.p
+        if not np.allclose(pose.R, np.eye(3), atol=1e-6):
+            b.report.skip(spec.ref.node, "the UUV plugin's base link is rotated relative to "
+                          "the body: its forces are taken in the body axes")
+        force, cob = 0.0, np.zeros(3)
+        h = 0.1
+        for bu in spec.buoyancy:
+            bl = b.tree.find_link(bu.link, spec.ref.scope)
+            if bl is None or bl.inertial is None:
+                b.report.skip(bu.node, f"buoyancy on link {bu.link!r}, which the model does "
+                              f"not have (or has no mass): the plugin skips it")
+                continue
+            if bl.name != link.name or force:
+                b.report.skip(bu.node, "only one buoyancy element, on the base link, is "
+                              "modelled")
+                continue
+            force = bu.compensation * bl.inertial.mass * GRAVITY
+            cob = self.pose(bl.pose).apply(bu.origin) - at
+            h = bu.height_scale_limit
+        parent.add(UUVHydrodynamics(
+            part_name("uuv", b.names), transform=tuple(float(x) for x in at - origin),
+            added_mass_linear=tuple(float(x) for x in spec.added_mass_linear),
+            added_mass_angular=tuple(float(x) for x in spec.added_mass_angular),
+            damping_linear=tuple(float(x) for x in spec.damping_linear),
+            damping_angular=tuple(float(x) for x in spec.damping_angular),
+            buoyancy=float(force), cob=tuple(float(x) for x in cob), height_scale_limit=h))
+        b.report.approximate(spec.ref.node, f"UUVHydrodynamics (gazebo_uuv_plugin.cpp's "
+                             f"damping, added-mass Coriolis terms and buoyancy {force:.4g} N, "
+                             f"faded over +-{h:g} m about the surface z = 0); the water is "
+                             f"still; the world's density stays air's")
 
     def actuators(self) -> None:
         b = self.b

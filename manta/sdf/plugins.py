@@ -35,6 +35,8 @@ MAG_PLUGINS = ("libgazebo_magnetometer_plugin.so",)
 GPS_PLUGINS = ("libgazebo_gps_plugin.so",)
 AIRSPEED_PLUGINS = ("libgazebo_airspeed_plugin.so",)
 BARO_PLUGINS = ("libgazebo_barometer_plugin.so",)
+LIDAR_PLUGINS = ("libgazebo_lidar_plugin.so",)
+UUV_PLUGINS = ("libgazebo_uuv_plugin.so",)
 #: plugins that only publish or visualise (ground truth, force arrows): nothing to model
 PASSIVE_PLUGINS = ("libgazebo_groundtruth_plugin.so", "libForceVisual.so",
                    "libgazebo_multirotor_base_plugin.so")
@@ -46,7 +48,9 @@ def plugin_kind(filename: str) -> str:
                         ("mavlink", MAVLINK_PLUGINS), ("ardupilot", ARDUPILOT_PLUGINS),
                         ("imu", IMU_PLUGINS), ("mag", MAG_PLUGINS),
                         ("gps", GPS_PLUGINS), ("airspeed", AIRSPEED_PLUGINS),
-                        ("baro", BARO_PLUGINS), ("passive", PASSIVE_PLUGINS)):
+                        ("baro", BARO_PLUGINS), ("lidar", LIDAR_PLUGINS),
+                        ("uuv", UUV_PLUGINS),
+                        ("passive", PASSIVE_PLUGINS)):
         if filename in names:
             return kind
     return ""
@@ -224,6 +228,52 @@ def liftdrag(ref: PluginRef, problems: Collector) -> LiftDragSpec | None:
 
 
 @dataclass
+class BuoyancySpec:
+    """One `<buoyancy>` of the UUV plugin: compensation x the link's mass x g, up, at `origin`
+    (the link frame), faded over +-height_scale_limit about the surface z = 0."""
+
+    node: Node
+    link: str
+    origin: np.ndarray
+    compensation: float = 0.0
+    height_scale_limit: float = 0.1
+
+
+@dataclass
+class UUVSpec:
+    """PX4's gazebo_uuv_plugin (gazebo_uuv_plugin.cpp): its base link, the added mass and
+    damping (Fossen's diagonal terms) and the buoyancy elements."""
+
+    ref: PluginRef
+    link: str
+    added_mass_linear: np.ndarray
+    added_mass_angular: np.ndarray
+    damping_linear: np.ndarray
+    damping_angular: np.ndarray
+    buoyancy: list[BuoyancySpec] = field(default_factory=list)
+
+
+def uuv(ref: PluginRef, problems: Collector) -> UUVSpec | None:
+    p = _Params(ref, problems)
+    link = p.text("baseLinkName", required=True)
+    spec = UUVSpec(ref, link, p.vec("addedMassLinear", (0.0, 0.0, 0.0)),
+                   p.vec("addedMassAngular", (0.0, 0.0, 0.0)),
+                   p.vec("dampingLinear", (0.0, 0.0, 0.0)),
+                   p.vec("dampingAngular", (0.0, 0.0, 0.0)))
+    for b in ref.node.findall("buoyancy"):
+        name = (b.get("link_name") or "").strip()
+        if not name:            # the plugin skips it with a warning: manta reports it
+            problems.notes.append((b, "a <buoyancy> without <link_name>: the plugin skips it"))
+            continue
+        q = _Params(PluginRef(b, ref.scope), problems)
+        h = abs(q.num("height_scale_limit", 0.1))
+        spec.buoyancy.append(BuoyancySpec(b, name, q.vec("origin", (0.0, 0.0, 0.0)),
+                                          q.num("compensation", 0.0), h or 0.1))
+        p.ok = p.ok and q.ok
+    return spec if p.ok else None
+
+
+@dataclass
 class ChannelSpec:
     """One `<channel>` of the mavlink interface: the joint's reference is
     (control + input_offset) * input_scaling + zero_position_armed (disarmed: ..._disarmed)."""
@@ -311,7 +361,7 @@ def channels(ref: PluginRef, problems: Collector) -> list[ChannelSpec]:
 class SensorSpec:
     """A sensor, its link, its noise in manta's terms and what was left out (for the report)."""
 
-    kind: str                      # imu, mag, gps, airspeed, baro
+    kind: str                      # imu, mag, gps, airspeed, baro, rangefinder
     link: str
     node: Node
     scope: str
@@ -378,6 +428,58 @@ def airspeed_plugin(ref: PluginRef, problems: Collector) -> SensorSpec | None:
     link = p.text("link_name") or p.text("linkName")
     return SensorSpec("airspeed", link, ref.node, ref.scope,
                       {"pressure_noise_sigma": 100.0 * p.num("DiffPressureStdev", 0.01)})
+
+
+RAY_SENSORS = ("ray", "gpu_ray", "lidar", "gpu_lidar")
+
+
+def ray_sensor(node: Node, link: str, problems: Collector, plugin: Node | None = None
+               ) -> SensorSpec | None:
+    """A single-beam `<sensor type="ray">` (gazebo-classic's lidar model, with
+    libgazebo_lidar_plugin.so) or gz `lidar` / `gpu_lidar` -> a Rangefinder along the
+    sensor's x axis: its `<range>` min / max (the span PX4's DISTANCE_SENSOR gets), its
+    `<noise><stddev>`, its `update_rate`. None (reported by the caller) for a scanning lidar
+    (more than one sample)."""
+    kind = node.attrib.get("type", "")
+    found = [n for n in (node.find(kind), node.find("ray"), node.find("lidar")) if n is not None]
+    if not found:
+        return None
+    ray = found[0]
+    samples = 1
+    for axis in ("horizontal", "vertical"):
+        for s in _descend(ray, ["scan", axis, "samples"]):
+            try:
+                samples *= int(float(s.text or "1"))
+            except ValueError:
+                problems.add(s.where, "samples", f"must be an integer, got {s.text!r}")
+                return None
+    if samples != 1:
+        return None
+
+    def num(parent: Node | None, tag: str, default: float) -> float:
+        v = parent.get(tag) if parent is not None else None
+        if v is None or v == "":
+            return default
+        try:
+            return float(v)
+        except ValueError:
+            problems.add(parent.where, tag, f"must be a number, got {v!r}")  # type: ignore
+            return default
+
+    rng = ray.find("range")
+    lo, hi = num(rng, "min", 0.06), num(rng, "max", 35.0)
+    noise = ray.find("noise")
+    sigma = num(noise, "stddev", 0.0) if noise is not None else 0.0
+    rate_text = node.get("update_rate")
+    spec = SensorSpec("rangefinder", link, node, "", {
+        "min_distance": lo, "max_distance": hi, "distance_noise_sigma": sigma},
+        rate=float(rate_text) if rate_text else None)
+    if plugin is not None and (plugin.get("min_distance") or plugin.get("max_distance")):
+        spec.left_out.append(f"the lidar plugin's min_distance {num(plugin, 'min_distance', 0.2):g}"
+                             f" / max_distance {num(plugin, 'max_distance', 50.0):g} m (the "
+                             f"span is the ray's <range>, as the plugin's DISTANCE_SENSOR "
+                             f"min/max)")
+    return spec
 
 
 def gz_sensor(node: Node, link: str, scope: str) -> SensorSpec | None:

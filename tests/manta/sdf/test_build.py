@@ -88,20 +88,26 @@ def wing_text(*, rad_to_cl: float = -0.3, channel: bool = True, axis: str = "0 1
 def test_liftdrag_becomes_lift_drag_panels_with_a_servo_surface(write):
     m = import_sdf(write("w.sdf", wing_text()))
     fixed, servo = m.craft.part("wing"), m.craft.part("flap_joint")
-    surface = m.craft.part("wing_surface")
+    surface, base = m.craft.part("wing_surface"), m.craft.part("wing_surface_base")
     assert isinstance(fixed, LiftDrag) and isinstance(servo, Servo)
     assert isinstance(surface, LiftDrag) and surface in servo.children
-    # the surface's lift per radian of turn (cla times its area) is rad_to_cl x area;
-    # turning about +y pitches the panel's nose down (d alpha / d angle = y.(x cross z) = -1)
-    a_s = -0.3 * 0.6 / (4.75 * -1.0)
-    assert surface.area == pytest.approx(a_s) and fixed.area == pytest.approx(0.6 - a_s)
-    for panel in (fixed, surface):
-        assert (panel.a0, panel.cla, panel.cda, panel.alpha_stall) == (0.06, 4.75, 0.64, 0.34)
+    assert base in m.craft.root.children
+    # the panel keeps all its area and coefficients
+    assert fixed.area == 0.6
+    assert (fixed.a0, fixed.cla, fixed.cda, fixed.alpha_stall) == (0.06, 4.75, 0.64, 0.34)
+    # the control term: turning about +y pitches the panel's nose down (d alpha / d angle =
+    # y.(x cross z) = -1), so the turned panel's cla is rad_to_cl / -1; the fixed one cancels
+    # its alpha part; neither has drag, moment or stall
+    assert surface.cla == pytest.approx(0.3) and base.cla == pytest.approx(-0.3)
+    for panel in (surface, base):
+        assert (panel.area, panel.a0, panel.cda, panel.cma) == (0.6, 0.0, 0.0, 0.0)
+        assert panel.alpha_stall == pytest.approx(math.pi / 2)
+    for panel in (fixed, surface, base):
         assert panel.forward == pytest.approx((1, 0, 0)) and panel.upward == pytest.approx(
             (0, 0, 1))
     # the servo turns about the joint axis through the centre of pressure (no hinge moment)
     assert servo.transform == pytest.approx((-0.05, 0.45, 0.05)) and surface.transform == \
-        pytest.approx((0, 0, 0))
+        pytest.approx((0, 0, 0)) and base.transform == pytest.approx((-0.05, 0.45, 0.05))
     assert servo.axis == pytest.approx((0, 1, 0)) and servo.max_deflection == 0.4
     # the channel: deflection = (u + offset) scaling + zero_position_armed
     a = m.actuator_map()["5"]
@@ -109,35 +115,53 @@ def test_liftdrag_becomes_lift_drag_panels_with_a_servo_surface(write):
         "w.flap_joint.deflection_cmd", 0.5, 0.1, -1.0, 1.0)
 
 
-def test_a_turned_surface_adds_the_plugins_lift(write):
-    """Turning the servo by d adds rad_to_cl d q area of lift, as the plugin's
-    cl + control_joint_rad_to_cl * angle does (below the stall): the traced dynamics."""
+def wing_lift(write, text: str, angle: float, V: float = 15.0, alpha: float = 0.0) -> float:
+    """The vertical force (N) on the wing at `angle` of its control joint, flying at V with the
+    body at angle of attack `alpha`: the traced dynamics, the centre of pressure on the centre
+    line (no roll, so the origin accelerates as the centre of mass does)."""
     from parts_probe import accelerations
-    V, d, rho = 15.0, 0.1, 1.2041
-    lift = []
-    # the centre of pressure on the centre line: no roll, so the origin accelerates as the
-    # centre of mass does
-    text = wing_text().replace("<cp>-0.05 0.45 0.05</cp>", "<cp>-0.05 0 0.05</cp>")
-    for angle in (0.0, d):
-        m = import_sdf(write(f"w{angle}.sdf", text))
-        state = {"w.velocity": (V, 0.0, 0.0), "w.flap_joint.angle": angle,
-                 "w.flap_joint.reference": angle}
-        acc, _ = accelerations(m.world, "w", state)
-        mass = sum(float(p.mass) for p in m.craft.parts() if type(p).__name__ == "Mass")
-        lift.append(acc[2] * mass)      # the body and the servo's 5 g surface
+    text = text.replace("<cp>-0.05 0.45 0.05</cp>", "<cp>-0.05 0 0.05</cp>")
+    m = import_sdf(write(f"w{angle}_{alpha}.sdf", text))
+    state = {"w.velocity": (V * math.cos(alpha), 0.0, -V * math.sin(alpha)),
+             "w.flap_joint.angle": angle, "w.flap_joint.reference": angle}
+    acc, _ = accelerations(m.world, "w", state)
+    mass = sum(float(p.mass) for p in m.craft.parts() if type(p).__name__ == "Mass")
+    return acc[2] * mass + GRAVITY * mass      # the body and the servo's 5 g surface
+
+
+@pytest.mark.parametrize("angle", [0.1, 0.4])
+def test_a_turned_surface_adds_the_plugins_lift(write, angle):
+    """Turning the servo by d adds rad_to_cl d q area of lift, as the plugin's
+    cl + control_joint_rad_to_cl * angle does, at any deflection: 0.4 rad takes a panel at
+    a0 = 0.06 to alpha -0.34, its stall, where a turned copy of the panel would lose
+    authority (the PX4 plane's elevator, a0 -0.2, stalled at 8 deg of its 30)."""
+    V, rho = 15.0, 1.2041
     q = 0.5 * rho * V * V
-    assert lift[1] - lift[0] == pytest.approx(-0.3 * d * q * 0.6, rel=1e-3)
-    # and at zero deflection the panel's own lift, cla a0 q area, against gravity
-    assert lift[0] == pytest.approx(4.75 * 0.06 * q * 0.6 - GRAVITY * mass, rel=1e-3)
+    for alpha in (0.0, 0.2):                    # below and near the panel's own stall
+        lift0 = wing_lift(write, wing_text(), 0.0, alpha=alpha)
+        lift = wing_lift(write, wing_text(), angle, alpha=alpha)
+        # (the drag has a vertical part at alpha: the turned term adds no drag; 0.5 %: the
+        # servo's 5 g surface puts the centre of mass off the origin, which the pitching
+        # moment at alpha 0.2 then accelerates)
+        assert lift - lift0 == pytest.approx(-0.3 * angle * q * 0.6 * math.cos(alpha),
+                                             rel=1e-3 if alpha == 0 else 5e-3)
+    # and at zero deflection the panel's own lift, cla a0 q area
+    assert wing_lift(write, wing_text(), 0.0) == pytest.approx(4.75 * 0.06 * q * 0.6,
+                                                                rel=1e-3)
 
 
-def test_undriven_control_joint_and_opposite_sign_are_reported(write):
+def test_undriven_control_joint_is_reported_and_either_sign_is_modelled(write):
     m = import_sdf(write("w1.sdf", wing_text(channel=False)))
     assert m.craft.part("wing").area == 0.6
     assert any("driven by no channel" in e.why for e in m.report.not_modelled)
-    m = import_sdf(write("w2.sdf", wing_text(rad_to_cl=0.3)))
-    assert m.craft.part("wing").area == 0.6
-    assert any("opposite sign" in e.why for e in m.report.not_modelled)
+    with pytest.raises(KeyError):
+        m.craft.part("wing_surface")
+    # a rad_to_cl of the other sign: the term the other way
+    V, rho, d = 15.0, 1.2041, 0.2
+    q = 0.5 * rho * V * V
+    lift = [wing_lift(write, wing_text(rad_to_cl=0.3), a) for a in (0.0, d)]
+    # (0.3 %: the servo's 5 g surface off the origin, as above)
+    assert lift[1] - lift[0] == pytest.approx(0.3 * d * q * 0.6, rel=3e-3)
 
 
 def test_passive_joints(write):
