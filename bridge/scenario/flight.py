@@ -130,7 +130,8 @@ class Flight:
                              "MODEL.py (its events change the Sim's live parameters: a motor's "
                              "thrust, the wind), which an FMU's fixed physics cannot take")
         from manta.model_file import load_world     # manta's one model loader
-        self.world = load_world(Path(s.model))
+        # a model:// URI stays a string (a Path would fold its '//')
+        self.world = load_world(s.model if str(s.model).startswith("model://") else Path(s.model))
         craft = s.craft or _only_craft(self.world, s)
         self.craft = craft
         prepare_wind(s, self.world)             # a live FlowField where the events blow
@@ -139,8 +140,8 @@ class Flight:
                    and k not in params]
         self.home = convert.Home(*s.home) if s.home else convert.Home()
         stepper = self._stepper(params)
-        stepper, overrides = resolve_model(stepper, map_path=s.map, home=self.home,
-                                           autopilot=self.autopilot)
+        stepper, overrides = resolve_model(stepper, map_path=s.map or _sdf_map(s),
+                                           home=self.home, autopilot=self.autopilot)
         self.stepper = stepper
         self.recorder = TruthRecorder([], rate=o.record_rate)
         self.sensor_faults = SensorFaults(s.events, self.mission_time, seed=s.seed)
@@ -614,3 +615,21 @@ def open_flight(scenario: Scenario | str | Path | Mapping[str, Any] | None = Non
                                         work=Path(options.get("log", "out/scenario"))
                                         / "autopilots", speed=sc.speed, home=sc.home)
     return Flight(sc, FlightOptions(**options))
+
+
+def _sdf_map(s: Scenario) -> str | None:
+    """An SDF vehicle without a map flies by its own actuator map, as `manta sitl MODEL.sdf`
+    does (`SdfModel.flight_map_toml`, written to a temporary file); None for any other model
+    or a vehicle without channels."""
+    from manta.sdf import import_sdf, is_sdf_path
+    if not is_sdf_path(s.model):
+        return None
+    model = import_sdf(s.model)
+    if not model.actuators:
+        return None
+    import tempfile
+    path = Path(tempfile.mkdtemp(prefix="manta-sdf-map-")) / "actuators.toml"
+    path.write_text(model.flight_map_toml(), encoding="utf-8")
+    print(f"note: {s.model} flies by its own actuator map ({len(model.actuators)} channels, "
+          f"written to {path})", file=sys.stderr)
+    return str(path)

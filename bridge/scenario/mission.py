@@ -18,14 +18,15 @@ from typing import Any, Callable, Sequence
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 
-from .spec import MissionItem  # noqa: E402
+from .spec import POSITIONLESS, MissionItem  # noqa: E402
 
 M = mavutil.mavlink
 EARTH_RADIUS = 6378137.0
-POSITIONLESS = ("land_start", "rtl")
 COMMANDS = {"takeoff": M.MAV_CMD_NAV_TAKEOFF, "waypoint": M.MAV_CMD_NAV_WAYPOINT,
             "loiter": M.MAV_CMD_NAV_LOITER_TIME, "land_start": M.MAV_CMD_DO_LAND_START,
-            "land": M.MAV_CMD_NAV_LAND, "rtl": M.MAV_CMD_NAV_RETURN_TO_LAUNCH}
+            "land": M.MAV_CMD_NAV_LAND, "rtl": M.MAV_CMD_NAV_RETURN_TO_LAUNCH,
+            "transition_fw": M.MAV_CMD_DO_VTOL_TRANSITION,
+            "transition_mc": M.MAV_CMD_DO_VTOL_TRANSITION}
 FIXED_WING = (M.MAV_TYPE_FIXED_WING,)
 # ArduCopter / ArduPlane mode numbers; PX4 AUTO (4) . MISSION (4)
 COPTER_GUIDED, COPTER_AUTO, PLANE_AUTO = 4, 3, 10
@@ -53,7 +54,11 @@ def mission_rows(items: Sequence[MissionItem], home: tuple[float, float], *, aut
         params = {"takeoff": (it.pitch, 0.0, 0.0, nan),
                   "waypoint": (it.hold, it.acceptance, 0.0, nan),
                   "loiter": (it.time, 0.0, it.radius, nan),
-                  "land": (0.0, 0.0, 0.0, nan)}.get(it.kind, (0.0, 0.0, 0.0, 0.0))
+                  "land": (0.0, 0.0, 0.0, nan),
+                  # MAV_VTOL_STATE_FW 4, MAV_VTOL_STATE_MC 3
+                  "transition_fw": (float(M.MAV_VTOL_STATE_FW), 0.0, 0.0, 0.0),
+                  "transition_mc": (float(M.MAV_VTOL_STATE_MC), 0.0, 0.0, 0.0),
+                  }.get(it.kind, (0.0, 0.0, 0.0, 0.0))
         if it.kind in POSITIONLESS:
             rows.append((M.MAV_FRAME_MISSION, COMMANDS[it.kind], params, 0, 0, 0.0))
             continue

@@ -17,6 +17,9 @@ MISSION_KINDS: dict[str, tuple[str, ...]] = {
     "waypoint": ("north", "east", "alt", "hold", "acceptance"),
     "loiter": ("north", "east", "alt", "time", "radius"),
     "land_start": (),
+    # a VTOL's transitions (PX4: MAV_CMD_DO_VTOL_TRANSITION to fixed-wing / multicopter)
+    "transition_fw": (),
+    "transition_mc": (),
     "land": ("north", "east"),
     "rtl": (),
 }
@@ -57,7 +60,11 @@ class MissionItem:
 
     @property
     def positioned(self) -> bool:
-        return self.kind not in ("land_start", "rtl")
+        return self.kind not in POSITIONLESS
+
+
+#: the mission kinds without a place
+POSITIONLESS = ("land_start", "rtl", "transition_fw", "transition_mc")
 
 
 @dataclass(frozen=True)

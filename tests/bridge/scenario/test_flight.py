@@ -89,3 +89,24 @@ def test_the_ground_station_link_is_the_launchers_or_the_instances(tmp_path):
     fmu = scenario_from_dict({"model": str(tmp_path / "quad.fmu")})
     with pytest.raises(ValueError, match="is an FMU; a scenario flies a MODEL.py"):
         Flight(fmu, FlightOptions(instance=26)).build()
+
+
+def test_an_sdf_scenario_without_a_map_flies_by_the_vehicles_own_map(tmp_path, monkeypatch):
+    """`model = "model://quad"` (on GAZEBO_MODEL_PATH) and no `map`: the flight's map is the
+    vehicle's own channel list, as `manta sitl model://quad` uses (also for the pytest
+    fixture, which builds the Flight without the command line)."""
+    import tomllib
+
+    from bridge.scenario.flight import _sdf_map
+    from bridge.scenario.spec import Scenario
+
+    from ...manta.sdf import conftest as kit
+    kit.model_folder(tmp_path)
+    monkeypatch.setenv("GAZEBO_MODEL_PATH", str(tmp_path))
+    path = _sdf_map(Scenario(model="model://quad"))
+    assert path is not None
+    with open(path, "rb") as f:
+        table = tomllib.load(f)
+    assert table["craft"] == "quad" and sorted(table["actuators"]) == ["0", "1", "2", "3"]
+    assert table["actuators"]["2"]["input"] == "quad.rotor_2.throttle"
+    assert _sdf_map(Scenario(model=str(tmp_path / "quad.py"))) is None      # not an SDF

@@ -38,6 +38,19 @@ def test_px4_items():
     assert rows[4][3:] == (*offset(HOME, 0.0, 0.0), 0.0)                 # land at home
 
 
+def test_a_vtols_transitions_are_do_vtol_transition_items_without_a_place():
+    from bridge.scenario.parse import scenario_from_dict
+    sc = scenario_from_dict({"model": "m.py", "mission": [
+        {"kind": "takeoff", "alt": 20}, {"kind": "transition_fw"},
+        {"kind": "loiter", "north": 300, "east": 400, "alt": 30, "time": 30},
+        {"kind": "transition_mc"}, {"kind": "land"}]})
+    rows = mission_rows(sc.mission, HOME, autopilot="px4")
+    for i, state in ((1, M.MAV_VTOL_STATE_FW), (3, M.MAV_VTOL_STATE_MC)):
+        assert rows[i][1] == M.MAV_CMD_DO_VTOL_TRANSITION and rows[i][2][0] == state
+        assert rows[i][0] == M.MAV_FRAME_MISSION and rows[i][3:] == (0, 0, 0.0)
+        assert not sc.mission[i].positioned
+
+
 def test_ardupilots_item_0_is_home():
     rows = mission_rows(ITEMS, HOME, autopilot="ardupilot")
     assert len(rows) == len(ITEMS) + 1 and rows[0][1] == M.MAV_CMD_NAV_WAYPOINT

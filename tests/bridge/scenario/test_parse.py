@@ -73,6 +73,13 @@ def test_a_good_file_reads_as_it_says(tmp_path):
     assert s.criteria.must_land and s.timeout == 100.0 and s.speed == "max"
 
 
+def test_a_model_uri_stays_as_it_is(tmp_path):
+    """model://name (an SDF vehicle on GAZEBO_MODEL_PATH / GZ_SIM_RESOURCE_PATH) is not a path
+    relative to the file."""
+    s = load_scenario(write(tmp_path, GOOD.replace('"quad.py"', '"model://standard_vtol"')))
+    assert s.model == "model://standard_vtol"
+
+
 def test_the_command_lines_model_replaces_the_files(tmp_path):
     s = load_scenario(write(tmp_path, GOOD.replace('model = "quad.py"\n', "")), model="m.py")
     assert s.model == "m.py"
