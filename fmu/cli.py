@@ -63,7 +63,8 @@ def add_fmi_option(parser: argparse.ArgumentParser) -> None:
     """`--fmi {2,3}`: the FMI version of the exported FMU (2.0 stays the default)."""
     parser.add_argument("--fmi", type=int, choices=(2, 3), default=2, metavar="{2,3}",
                         help="FMI version of the co-simulation FMU: 2 (FMI 2.0, default) or "
-                             "3 (FMI 3.0: vectors as arrays, adjoint derivatives)")
+                             "3 (FMI 3.0: adjoint derivatives; vectors as scalars name[i] "
+                             "unless --fmi3-arrays)")
 
 
 def run_export(args) -> int:
@@ -76,6 +77,7 @@ def run_export(args) -> int:
     output = args.output or args.model.with_suffix(".fmu").name
     if not (math.isfinite(args.dt) and args.dt > 0):
         raise CommandError(f"--dt must be a positive number of seconds, got {args.dt}")
+    arrays = _fmi3_arrays(args)
     try:
         with user_errors(code=1):
             world = load_world(args.model)
@@ -83,11 +85,20 @@ def run_export(args) -> int:
                         integrator=args.integrator, seed=args.seed, noise=not args.no_noise,
                         use_cache=not args.no_cache, fmi_version=args.fmi,
                         platforms=args.platforms, kinds=args.kinds,
-                        fmi3_arrays=args.fmi3_arrays)
+                        fmi3_arrays=arrays)
     except (ExportError, CompileError) as e:
         raise CommandError(str(e), code=1) from e
     print(report.summary())
     return 0
+
+
+def _fmi3_arrays(args) -> bool:
+    """`--fmi3-arrays` is about FMI 3.0's arrays: with `--fmi 2` it is a one-line error."""
+    from manta.cli import CommandError
+    if args.fmi3_arrays and args.fmi != 3:
+        raise CommandError("--fmi3-arrays writes FMI 3.0 arrays, but this is an FMI 2.0 export "
+                           "(scalars only): add --fmi 3, or drop --fmi3-arrays")
+    return bool(args.fmi3_arrays)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -3,7 +3,8 @@ Model Exchange).
 
     report = fmu.export(world, "quad.fmu", dt=0.004)       # World.compile(dt, parameters="all")
     report = fmu.export_tick(tick, "quad.fmu")              # any Tick (duck-typed)
-    report = fmu.export(world, "quad3.fmu", dt=0.004, fmi_version=3)   # FMI 3.0
+    report = fmu.export(world, "quad3.fmu", dt=0.004, fmi_version=3)   # FMI 3.0, scalars
+    report = fmu.export(world, "quad3.fmu", dt=0.004, fmi_version=3, fmi3_arrays=True)
 
 The archive holds modelDescription.xml, binaries/linux64/<id>.so (FMI 3.0:
 binaries/x86_64-linux/<id>.so; casadi's C for the tick and the C wrapper in fmu/c, libm the only
@@ -54,6 +55,7 @@ class ExportReport:
     platforms: tuple[str, ...] = (PLATFORM,)
     not_built: dict[str, str] = field(default_factory=dict)  # platform -> what to install
     kinds: tuple[str, ...] = ("cs",)
+    fmi3_arrays: bool = False  # FMI 3.0: vectors as arrays (True) or scalars name[i] (False)
 
     def summary(self) -> str:
         c = self.counts
@@ -69,6 +71,8 @@ class ExportReport:
             *[f"  {label}: {', '.join(self.slots[key]) or '-'}" for key, label in
               (("input", "inputs"), ("output", "outputs"), ("param", "tunable parameters"),
                ("state", "states"))],
+            *([f"  FMI 3.0 vectors: {_LAYOUTS[self.fmi3_arrays]}"] if self.fmi_version == 3
+              else []),
             f"  capabilities: {caps}",
             f"  binaries: {', '.join(self.platforms)}",
             *[f"  {p} not built: {why}" for p, why in self.not_built.items()],
@@ -77,6 +81,10 @@ class ExportReport:
 
 
 _KIND_NAMES = {"cs": "co-simulation", "me": "model exchange"}
+_LAYOUTS = {False: "scalars name[1], ... (the FMI 2.0 names and references; --fmi3-arrays "
+                   "writes arrays)",
+            True: "arrays with <Dimension> (--fmi3-arrays; tools that read no arrays, such as "
+                  "OMSimulator, need the default scalars)"}
 
 
 def default_identifier(path: Path) -> str:
@@ -129,12 +137,13 @@ def export_tick(tick, path, *, model_identifier: str | None = None,
                 seed: int = 0, noise: bool = True, use_cache: bool = True,
                 fmi_version: int = 2, platforms: Sequence[str] | None = None,
                 kinds: Sequence[str] | str | None = None,
-                fmi3_arrays: bool = True) -> ExportReport:
+                fmi3_arrays: bool = False) -> ExportReport:
     """Write the FMU of `tick` to `path`; `seed`/`noise` are the defaults of noise_seed and
     noise_enabled (Sim's defaults: seed 0, noise on); `fmi_version` 2 (default) or 3;
     `kinds` the interfaces, "cs" and/or "me" (None: both, co-simulation only for a tick
-    without `dynamics`; fmu/model_exchange.py); `fmi3_arrays=False` writes FMI 3.0 vectors as
-    scalars `name[i]` (fmu/fmi3_scalars.py).
+    without `dynamics`; fmu/model_exchange.py); FMI 3.0 vectors are scalars `name[i]` with
+    the FMI 2.0 references, or with `fmi3_arrays=True` arrays with `<Dimension>`
+    (fmu/fmi3_scalars.py says which tools read which).
     `platforms` names the `binaries/` folders to build (e.g. ["linux64", "win64"]); None builds
     the host's and every other platform whose cross compiler is installed (`report.not_built`
     says what to install)."""
@@ -148,10 +157,15 @@ def export_tick(tick, path, *, model_identifier: str | None = None,
                           f"pass an int in [-2**31, 2**31)")
     if not float(tick.dt) > 0:
         raise ExportError(f"tick.dt = {tick.dt!r}: the FMU's fixed step must be positive")
+    if fmi3_arrays and fmi_version != 3:
+        raise ExportError(f"fmi3_arrays=True asks for FMI 3.0 arrays, but fmi_version = "
+                          f"{fmi_version}: FMI 2.0 has scalars only; pass fmi_version=3 "
+                          f"(--fmi 3) or drop fmi3_arrays (--fmi3-arrays)")
     _check_platform()
     select_platforms(platforms, fmi_version=fmi_version)  # a wrong name fails before codegen
     table = build_table(tick, seed=seed, noise=noise)
-    me = model_exchange.me_parts(tick, table, kinds, scalar=not fmi3_arrays)
+    me = model_exchange.me_parts(tick, table, kinds,
+                                scalar=fmi_version == 3 and not fmi3_arrays)
     tick_files = {**codegen.render_tick(tick), **me.files}
     files, xml, guid = _render(tick, table, tick_files, ident=ident,
                                name=model_name or ident, description=description,
@@ -168,7 +182,8 @@ def export_tick(tick, path, *, model_identifier: str | None = None,
                         size_bytes=path.stat().st_size,
                         seconds=time.perf_counter() - t_start, sources=tuple(c_files),
                         slots=_slot_names(tick), fmi_version=fmi_version,
-                        platforms=binaries.built, not_built=binaries.not_built)
+                        platforms=binaries.built, not_built=binaries.not_built,
+                        fmi3_arrays=fmi3_arrays)
 
 
 def _capabilities(fmi_version: int) -> dict[str, str]:
@@ -185,7 +200,7 @@ def _slot_names(tick) -> dict[str, tuple[str, ...]]:
 
 
 def _render(tick, table: VariableTable, tick_files, *, ident, name, description, seed, noise,
-            fmi_version: int = 2, me=None, fmi3_arrays: bool = True):
+            fmi_version: int = 2, me=None, fmi3_arrays: bool = False):
     """(sources, modelDescription.xml, guid); the GUID hashes everything it describes."""
     structure = model_structure(tick)
     text = description or f"manta tick {ident}, dt = {float(tick.dt):g} s"
@@ -210,7 +225,7 @@ def _render(tick, table: VariableTable, tick_files, *, ident, name, description,
 
 
 def _render_fmi3(tick, table: VariableTable, structure, model_c: str, tick_files, *, ident,
-                 name, guid, description, me=None, fmi3_arrays: bool = True):
+                 name, guid, description, me=None, fmi3_arrays: bool = False):
     """FMI 3.0: the model table plus its array table, the FMI 3.0 wrapper, the arrays' XML."""
     variables = fmi3_variables(tick, table) if fmi3_arrays else scalar_variables(table)
     model_c += codegen.render_fmi3_table(table, variables)
@@ -292,10 +307,11 @@ def export(world, path, *, dt: float, model_identifier: str | None = None,
            model_name: str | None = None, description: str = "", integrator: str = "rk4",
            seed: int = 0, noise: bool = True, use_cache: bool = True,
            fmi_version: int = 2, platforms: Sequence[str] | None = None,
-           kinds: Sequence[str] | str | None = None, fmi3_arrays: bool = True) -> ExportReport:
+           kinds: Sequence[str] | str | None = None, fmi3_arrays: bool = False) -> ExportReport:
     """Compile `world` at `dt` with every promotable Parameter promoted, and export the FMU
     (FMI 2.0 by default, FMI 3.0 with `fmi_version=3`; co-simulation and model exchange in
-    one archive by default, `kinds=("cs",)` or `("me",)` for one)."""
+    one archive by default, `kinds=("cs",)` or `("me",)` for one; FMI 3.0 vectors as scalars
+    `name[i]`, or as arrays with `fmi3_arrays=True`)."""
     check_fmi_version(fmi_version)
     tick = world.compile(dt, integrator=integrator, parameters="all")
     return export_tick(tick, path, model_identifier=model_identifier,

@@ -1,11 +1,24 @@
-"""FMI 3.0 without arrays: every vector slot written as scalars `name[1]`, ..., as in FMI 2.0.
+"""FMI 3.0 vector layout: scalars `name[1]`, ..., as in FMI 2.0 (the default), or arrays.
 
-FMI 3.0 tools that read no arrays (OMSimulator v3.0.0 reads an array as one value: it simulated
-the FMI 3.0 quadrotor writing only time and the throttles) get the FMI 2.0 naming and value
-references: one `Float64` per component, its reference that of the FMI 2.0 component, so the
-C core needs nothing else (`manta_fmi3_info.sizes` is 1 everywhere). The default stays arrays
-(`fmi3_arrays=True`, `--fmi3-arrays`): fmpy and the Reference-FMUs' fmusim read them, and
-they are FMI 3.0's own form; `fmi3_arrays=False` (`--no-fmi3-arrays`) writes scalars.
+By default every vector slot of an FMI 3.0 FMU is written as scalars with the FMI 2.0 naming
+and value references: one `Float64` per component, its reference that of the FMI 2.0
+component, so the C core needs nothing else (`manta_fmi3_info.sizes` is 1 everywhere) and a run
+equals the FMI 2.0 FMU's bit for bit. `fmi3_arrays=True` (`manta fmu export --fmi 3
+--fmi3-arrays`) writes each vector slot as one `Float64` array with `<Dimension>` instead.
+
+The default follows what the importers read (checked with the exported quadrotor, both
+interfaces):
+
+| importer | FMI 3.0 scalars | FMI 3.0 arrays |
+|---|---|---|
+| fmpy 0.3 (`simulate_fmu`, `FMU3Slave`/`FMU3Model`) | yes | yes |
+| Reference-FMUs' fmusim 0.0.39 | yes | yes (one CSV column per array) |
+| OMSimulator (OpenModelica, v3.0.0 to its sources of 2026-01-28) | yes | no: it reads every variable as one value (`fmi3_getFloat64(..., nValues = 1)` in ComponentFMU3CS/ME, no `<Dimension>` read); the FMU refuses the read with a message and the run writes only time and the inputs |
+| the FMU Compliance Checker 2.0.4 | no FMI 3.0 at all | no FMI 3.0 at all |
+
+Scalars are read by every FMI 3.0 importer there, arrays by two of three. (OMSimulator's row
+is from its sources and an earlier run of v3.0.0 on an all-scalar tick; the quadrotor runs of
+tests/fmu/test_export_omsimulator.py skip until an OMSimulator is built.)
 """
 from __future__ import annotations
 
@@ -27,9 +40,11 @@ def scalar_variables(table: VariableTable) -> tuple[ArrayVariable, ...]:
 
 
 def add_arrays_option(parser) -> None:
-    """`--fmi3-arrays/--no-fmi3-arrays` of `manta fmu export`."""
+    """`--fmi3-arrays/--no-fmi3-arrays` of `manta fmu export` (default: scalars)."""
     import argparse
-    parser.add_argument("--fmi3-arrays", action=argparse.BooleanOptionalAction, default=True,
-                        help="FMI 3.0: vector slots as arrays (default) or, with "
-                             "--no-fmi3-arrays, as scalars name[1], ... for tools that read no "
-                             "arrays (OMSimulator)")
+    parser.add_argument("--fmi3-arrays", action=argparse.BooleanOptionalAction, default=False,
+                        help="with --fmi 3: write each vector slot as one FMI 3.0 array with "
+                             "<Dimension> (read by fmpy and fmusim, not by OMSimulator). "
+                             "Default (--no-fmi3-arrays): scalars name[1], name[2], ... with "
+                             "the FMI 2.0 names and value references, read by every FMI 3.0 "
+                             "importer checked (fmpy, fmusim, OMSimulator)")

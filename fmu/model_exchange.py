@@ -242,7 +242,8 @@ def me_parts(tick, table: VariableTable, kinds, *, scalar: bool = False) -> MEPa
 
 def add_kinds_option(parser) -> None:
     """`--kinds cs,me` of `manta fmu export`: the interfaces in the archive (default both),
-    and `--fmi3-arrays/--no-fmi3-arrays` (fmu/fmi3_scalars.py)."""
+    and `--fmi3-arrays/--no-fmi3-arrays` (FMI 3.0 vectors as arrays or, by default,
+    scalars: fmu/fmi3_scalars.py)."""
     from .fmi3_scalars import add_arrays_option
     add_arrays_option(parser)
     parser.add_argument("--kinds", default=None, metavar="cs,me",

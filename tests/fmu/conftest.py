@@ -48,10 +48,11 @@ def ctypes_host():
 
 @pytest.fixture(scope="session")
 def osc_fmu3(tmp_path_factory, osc_tick) -> Path:
-    """The oscillator as an FMI 3.0 FMU (issue 14: `fmi_version=3`)."""
+    """The oscillator as an FMI 3.0 FMU with arrays (issue 14: `fmi_version=3`;
+    `fmi3_arrays=True`: the scalars are the default, `quad3_scalars`)."""
     import fmu
     path = tmp_path_factory.mktemp("osc3") / "osc.fmu"
-    fmu.export_tick(osc_tick, path, fmi_version=3)
+    fmu.export_tick(osc_tick, path, fmi_version=3, fmi3_arrays=True)
     return path
 
 
@@ -59,13 +60,14 @@ def osc_fmu3(tmp_path_factory, osc_tick) -> Path:
 def quad_fmu3(tmp_path_factory, quad_module) -> Path:
     import fmu
     path = tmp_path_factory.mktemp("quad3") / "quad.fmu"
-    fmu.export(quad_module.build(), path, dt=QUAD_DT, fmi_version=3)
+    fmu.export(quad_module.build(), path, dt=QUAD_DT, fmi_version=3, fmi3_arrays=True)
     return path
 
 
 @pytest.fixture(scope="session")
 def quad3_scalars(tmp_path_factory, quad_module) -> Path:
-    """The quadrotor as FMI 3.0 without arrays (`fmi3_arrays=False`), x86_64-linux only."""
+    """The quadrotor as FMI 3.0 without arrays (the default, `fmi3_arrays=False`), x86_64-linux
+    only."""
     import fmu
     path = tmp_path_factory.mktemp("quad3s") / "quad3s.fmu"
     fmu.export(quad_module.build(), path, dt=QUAD_DT, fmi_version=3, fmi3_arrays=False,

@@ -624,7 +624,7 @@ def test_random_fmi2_call_sequences_under_sanitizers(osc_fmu, tmp_path):
 def osc3_fmu(osc_tick, tmp_path_factory) -> Path:
     import fmu
     path = tmp_path_factory.mktemp("osc3") / "osc.fmu"
-    fmu.export_tick(osc_tick, path, fmi_version=3, platforms=["x86_64-linux"])
+    fmu.export_tick(osc_tick, path, fmi_version=3, fmi3_arrays=True, platforms=["x86_64-linux"])
     return path
 
 

@@ -87,7 +87,7 @@ def test_archive_has_the_fmi3_binary_and_exports_only_fmi3(osc_fmu3, tmp_path):
 def test_fmi3_export_is_deterministic(osc_tick, osc_fmu3, tmp_path):
     import fmu
     again = tmp_path / "osc.fmu"
-    fmu.export_tick(osc_tick, again, fmi_version=3)
+    fmu.export_tick(osc_tick, again, fmi_version=3, fmi3_arrays=True)
     assert again.read_bytes() == osc_fmu3.read_bytes()
 
 
