@@ -121,10 +121,13 @@ PEERS: dict[str, Peer] = {p.name: p for p in (
          "./waf plane` (build/sitl/bin/arduplane)"),
     Peer("omsimulator", "OpenModelica's OMSimulator", "MANTA_OMSIMULATOR",
          ("OMSimulator",),
-         "in a checkout of github.com/OpenModelica/OMSimulator with its 3rdParty submodule, "
-         "`cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_INSTALL_PREFIX="
-         "install -DOMS_ENABLE_TESTSUITE=OFF -DOMS_ENABLE_PIP=OFF -DOMS_ENABLE_OMSimulatorGui="
-         "OFF && cmake --build build --target install` (install/bin/OMSimulator)"),
+         "in a checkout of github.com/OpenModelica/OMSimulator at 287953c4 (2026-01-28, the "
+         "first with FMI 3.0 model exchange) with its 3rdParty submodule (that commit's pin, "
+         "or OMSimulator-3rdParty 1168b8e where the pin cannot be fetched), `cmake -S . -B "
+         "build -DCMAKE_BUILD_TYPE=Release -DCMAKE_INSTALL_PREFIX=install "
+         "-DOMS_ENABLE_TESTSUITE=OFF -DOMS_ENABLE_PIP=OFF -DOMS_ENABLE_OMSimulatorGui=OFF && "
+         "make -C build -j2 install` (install/bin/OMSimulator; its Python package in "
+         "install/lib/OMSimulator)"),
     Peer("fmucheck", "the FMU Compliance Checker", "MANTA_FMUCHECK",
          ("fmuCheck.linux64", "fmuCheck"),
          "in a checkout of github.com/modelica-tools/FMUComplianceChecker, `cmake -S . -B "
