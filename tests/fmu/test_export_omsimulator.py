@@ -257,7 +257,8 @@ def _sim(quad_module, names: list[str], *, seed: int | None) -> np.ndarray:
     def row(y) -> dict[str, float]:
         return {c: float(v) for s in sim.tick.output.slots
                 for c, v in zip(s.component_names(), np.atleast_1d(y[s.name]))}
-    first = row(sim.reset(_throttles(quad_module)))
+    sim.reset(_throttles(quad_module))
+    first = row(sim.outputs)  # the initial outputs, from the start values and the inputs
     rows = [first] + [row(sim.step()) for _ in range(STEPS)]
     assert sorted(first) == sorted(names)
     return np.array([[r[n] for n in names] for r in rows])
