@@ -14,7 +14,7 @@ interfaces):
 | fmpy 0.3 (`simulate_fmu`, `FMU3Slave`/`FMU3Model`) | yes | yes |
 | Reference-FMUs' fmusim 0.0.39 | yes | yes (one CSV column per array) |
 | OMSimulator (OpenModelica, v3.0.0 to its sources of 2026-01-28) | yes | no: it reads every variable as one value (`fmi3_getFloat64(..., nValues = 1)` in ComponentFMU3CS/ME, no `<Dimension>` read); the FMU refuses the read with a message and the run writes only time and the inputs |
-| the FMU Compliance Checker 2.0.4 | no FMI 3.0 at all | no FMI 3.0 at all |
+| the FMU Compliance Checker (FMI Library 2.0.3) | no FMI 3.0 at all | no FMI 3.0 at all |
 
 Scalars are read by every FMI 3.0 importer there, arrays by two of three. (OMSimulator's row
 is from its sources and an earlier run of v3.0.0 on an all-scalar tick; the quadrotor runs of
