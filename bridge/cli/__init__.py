@@ -62,8 +62,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "say it)")
     p.add_argument("--port", type=int, default=None, help="port of instance 0 of --autopilot "
                    "(PX4: 4560, i: port + i; ArduPilot: 9002, i: + 10 i); 0: free ports for all")
-    p.add_argument("--speed", default="1", help="real-time factor, or 'max' for unpaced "
-                                                "lockstep (default 1: real time)")
+    p.add_argument("--speed", default=None, help="real-time factor, or 'max' for unpaced "
+                   "lockstep (default 1: real time; with --scenario, the scenario's own "
+                   "`speed`, max where it gives none)")
     p.add_argument("--dt-us", type=int, default=None, help="tick in us (PX4: 4000, its IMU; "
                    "ArduPilot or PX4 with ArduPilot: 1000, or the FMU's step)")
     p.add_argument("--frame-rate", type=float, default=None, help="ArduPilot: pin the frame "

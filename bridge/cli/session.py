@@ -16,6 +16,7 @@ from typing import Any, Mapping
 
 from ..ardupilot.follow import FollowOptions
 from ..autopilots import AUTOPILOTS, Autopilot, named
+from ..core.pacing import UNPACED, speed_factor  # noqa: F401 (UNPACED: importable here)
 from ..core.scheduler import Lockstep, LockstepOptions, close
 from ..core.watchdog import LockstepStalled
 from ..fleet import Pilot, fleet_lockstep, load_pilots, plan_pilots
@@ -27,8 +28,6 @@ from .models import (load_stepper, load_world, model_exists, use_sdf_actuator_ma
                      warn_if_no_ground)
 from .observers import observers as _observers
 
-UNPACED = ("max", "0", "none")
-
 
 class UsageError(ValueError):
     """A command-line value that cannot be used; exit status 2 with the message."""
@@ -36,16 +35,10 @@ class UsageError(ValueError):
 
 def parse_speed(text: str) -> float | None:
     """`--speed`: a real-time factor > 0, or max/0/none for unpaced lockstep."""
-    if str(text).lower() in UNPACED:
-        return None
     try:
-        speed = float(text)
-    except ValueError:
-        speed = float("nan")
-    if not speed > 0 or speed == float("inf"):
-        raise UsageError(f"--speed {text!r}: pass a real-time factor > 0 (1: real time, 4: four "
-                         "times faster) or 'max' for unpaced lockstep")
-    return speed
+        return speed_factor(text)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
 
 
 def parse_home(text: str | None) -> convert.Home:
@@ -70,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
     if exposed:
         print(f"manta sitl: warning: {exposed}", file=sys.stderr, flush=True)
     try:
-        speed = parse_speed(args.speed)
+        speed = parse_speed(args.speed if args.speed is not None else "1")
         home = parse_home(args.home)
         launching = _launch_plan(args, speed)   # --px4 / --ardupilot: checked before loading
         autopilot = named(args.autopilot)

@@ -4,6 +4,23 @@ from __future__ import annotations
 
 import time
 
+UNPACED = ("max", "0", "none")
+
+
+def speed_factor(text: str) -> float | None:
+    """`--speed` as the lockstep's `speed`: a real-time factor > 0, or None for max/0/none
+    (unpaced); a ValueError naming the option and the fix otherwise."""
+    if str(text).lower() in UNPACED:
+        return None
+    try:
+        speed = float(text)
+    except ValueError:
+        speed = float("nan")
+    if not speed > 0 or speed == float("inf"):
+        raise ValueError(f"--speed {text!r}: pass a real-time factor > 0 (1: real time, 4: four "
+                         "times faster) or 'max' for unpaced lockstep")
+    return speed
+
 
 class Pacer:
     """Holds tick n back until `t0 + n * dt / speed` of wall time (speed None: no pacing).

@@ -34,6 +34,8 @@ def run_scenario(args: argparse.Namespace) -> int:
             scenario = replace(scenario, autopilot=args.autopilot)
         if args.seed:
             scenario = replace(scenario, seed=args.seed)
+        if getattr(args, "speed", None) is not None:   # --speed wins over the scenario's
+            scenario = replace(scenario, speed=_speed(args.speed))
         instance = _instance(args, scenario.autopilot)
         options = FlightOptions(instance=instance, port=args.port, host=args.host,
                                 launch=_launch(args, scenario, instance), log=args.log,
@@ -58,6 +60,14 @@ def run_scenario(args: argparse.Namespace) -> int:
         if path:
             print(f"  {what}: {path}")
     return 0 if result.passed else 1
+
+
+def _speed(text: str) -> str:
+    """`--speed` as a scenario's `speed` ("max" or a factor's text), or a ValueError naming
+    the option and the fix."""
+    from ..core.pacing import speed_factor
+    speed = speed_factor(text)
+    return "max" if speed is None else str(speed)
 
 
 def _instance(args: argparse.Namespace, autopilot: str) -> int:
