@@ -17,11 +17,31 @@ import socket
 import threading
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
+mavlink: Any      # pymavlink's ardupilotmega dialect: imported by the first GroundLink (below)
+
+
+def dialect() -> Any:
+    """pymavlink's ardupilotmega dialect, imported at the first need: it takes a fifth of a
+    second, which every `manta` command would otherwise pay at its start (`manta --help`)."""
+    g = globals()
+    if "mavlink" not in g:
+        os.environ.setdefault("MAVLINK20", "1")
+        from pymavlink.dialects.v20 import ardupilotmega
+        g["mavlink"] = ardupilotmega
+    return g["mavlink"]
+
+
+def __getattr__(name: str) -> Any:
+    if name == "mavlink":           # `from bridge.launch.ground import mavlink`, as before
+        return dialect()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 HEARTBEAT_HZ = 20.0
+#: the ground link reads what came at most this often (s of wall time)
+DRAIN_S = 0.01
 EKF_POS_HORIZ_ABS = 16          # EKF_STATUS_FLAGS: an absolute horizontal position
 GPS_FIX_3D = 3
 
@@ -48,6 +68,34 @@ class Seen:
         return any(marker.lower() in t.lower() for t in self.texts)
 
 
+#: the messages `_read` looks at (HEARTBEAT, GPS_RAW_INT, ATTITUDE and GLOBAL_POSITION_INT
+#: for time_boot_ms, COMMAND_ACK, EKF_STATUS_REPORT, EXTENDED_SYS_STATE, STATUSTEXT)
+READ_IDS = frozenset((0, 24, 30, 33, 77, 193, 245, 253))
+
+
+def wanted_frames(data: bytes) -> bytes:
+    """The MAVLink frames of `data` (one UDP datagram) whose message `_read` looks at; the
+    rest are never decoded (PX4 streams thousands of telemetry messages a wall second in
+    lockstep, and pymavlink's decode of each costs tens of microseconds of the process that
+    also serves the lockstep). Anything but whole frames is passed on whole."""
+    keep, i, n = [], 0, len(data)
+    while i < n:
+        magic = data[i]
+        if magic == 0xFD and i + 10 <= n:
+            end = i + 12 + data[i + 1] + (13 if data[i + 2] & 1 else 0)
+            msg_id = data[i + 7] | data[i + 8] << 8 | data[i + 9] << 16
+        elif magic == 0xFE and i + 6 <= n:
+            end, msg_id = i + 8 + data[i + 1], data[i + 5]
+        else:
+            return data
+        if end > n:
+            return data
+        if msg_id in READ_IDS:
+            keep.append(data[i:end])
+        i = end
+    return b"".join(keep)
+
+
 class GroundLink(threading.Thread):
     """One autopilot's link (`address`: "udpout:HOST:PORT" or "tcp:HOST:PORT"), served in a
     daemon thread until `close()`; `heartbeat` sends the GCS heartbeat."""
@@ -55,6 +103,7 @@ class GroundLink(threading.Thread):
     def __init__(self, address: str, *, heartbeat: bool = True,
                  request_streams: bool = False, rate_hz: float = HEARTBEAT_HZ) -> None:
         super().__init__(daemon=True, name=f"manta-ground-{address}")
+        dialect()
         kind, host, port = address.split(":")
         self.kind, self.peer = kind, (host, int(port))
         self.heartbeat, self.request_streams = heartbeat, request_streams
@@ -119,13 +168,25 @@ class GroundLink(threading.Thread):
                 next_beat = now + self.period
             ready, _, _ = select.select([sock], [], [], max(0.0, next_beat - now))
             if ready:
-                try:
-                    data = sock.recv(65536)
-                except OSError:       # ECONNREFUSED on UDP while PX4 has not bound its port
-                    continue
-                if not data and self.kind == "tcp":
+                if not self._drain(sock):
                     return            # the autopilot closed the link (it exited)
-                self._read(data)
+                # let the next ones gather: one wake-up (and one turn at the GIL, which the
+                # lockstep's thread shares) per DRAIN_S, not one per datagram
+                self._closed.wait(DRAIN_S)
+
+    def _drain(self, sock: socket.socket) -> bool:
+        """Read everything the socket holds now (one datagram or chunk a recv); False when
+        the TCP peer has closed."""
+        while True:
+            try:
+                data = sock.recv(65536, socket.MSG_DONTWAIT)
+            except BlockingIOError:
+                return True
+            except OSError:           # ECONNREFUSED on UDP while PX4 has not bound its port
+                return True
+            if not data:
+                return self.kind != "tcp"
+            self._read(data)
 
     def _send(self, sock: socket.socket, msg) -> None:
         buf = msg.pack(self._mav)
@@ -149,6 +210,10 @@ class GroundLink(threading.Thread):
             self._requested = True
 
     def _read(self, data: bytes) -> None:
+        if self.kind == "udpout":       # whole frames per datagram: decode only what is read
+            data = wanted_frames(data)
+            if not data:
+                return
         try:
             msgs = self._mav.parse_buffer(data) or []
         except mavlink.MAVError:
