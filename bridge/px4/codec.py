@@ -88,8 +88,8 @@ class _Due:
     def __call__(self, n: int) -> bool:
         if self.rate is None:
             return True
-        if n <= self._n or n > self._next:      # out of order: the definition itself
-            return due(n, self.dt, self.rate)
+        if n <= self._n or n > self._next:      # out of order, or a link joined at n > 0
+            self._next = n if due(n, self.dt, self.rate) else next_due(n, self.dt, self.rate)
         self._n = n
         if n == self._next:
             self._next = next_due(n, self.dt, self.rate)
@@ -131,7 +131,13 @@ class Px4Codec:
         self._last: dict[str, tuple] = {}
         self._same: dict[str, int] = {}
         self._baro = (0.0, 0.0, 0.0)
-        self._mag = (0.0, 0.0, 0.0)
+        self._mag: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        # the hot path's constants, read once: (controls index, input, lo, hi) per actuator,
+        # and where the barometer's altitude comes from
+        self._actuators = tuple((a.index, a.name, a.lo, a.hi) for a in mapping.actuators)
+        self._up_from = (mapping.altitude, 0) if mapping.altitude else \
+            (mapping.truth["position"], 2) if mapping.truth else \
+            (mapping.gps, 2) if mapping.gps else (None, 0)
         self._diff_hpa = 0.0
         self._last_gps: tuple[int, Sequence[float]] | None = None
 
@@ -149,8 +155,10 @@ class Px4Codec:
 
     def _hil_sensor(self, n: int, time_us: int, values) -> bytes:
         m = self.mapping
-        accel = convert.flu_to_frd(values[m.accel])
-        gyro = convert.flu_to_frd(values[m.gyro])
+        a = values[m.accel]
+        g = values[m.gyro]
+        accel = (a[0], -a[1], -a[2])            # convert.flu_to_frd, inline (every tick)
+        gyro = (g[0], -g[1], -g[2])
         self._watch(m.accel, accel)
         self._watch(m.gyro, gyro)
         fields = ACCEL | GYRO
@@ -166,8 +174,10 @@ class Px4Codec:
             self._watch(m.airspeed, (self._diff_hpa,))
             fields |= DIFF_PRESSURE
         hpa, temp, palt = self._baro
-        return self._sensor.frame(time_us, *accel, *gyro, *self._mag, hpa, self._diff_hpa, palt,
-                                  temp, fields, self.options.sensor_id)
+        mx, my, mz = self._mag
+        return self._sensor.frame(time_us, accel[0], accel[1], accel[2], gyro[0], gyro[1],
+                                  gyro[2], mx, my, mz, hpa, self._diff_hpa, palt, temp, fields,
+                                  self.options.sensor_id)
 
     def diff_pressure_hpa(self, airspeed: float, values) -> float:
         """The pitot's differential pressure (hPa) for a true airspeed (m/s) in the ISA air at
@@ -201,12 +211,10 @@ class Px4Codec:
             self.stale.append(name)
 
     def _up(self, values) -> float:
-        m = self.mapping
-        if m.altitude:              # the model's own altitude (a signal map's `altitude`)
-            return float(values[m.altitude][0])
-        if m.truth:
-            return float(values[m.truth["position"]][2])
-        return float(values[m.gps][2]) if m.gps else 0.0
+        """The craft's height above the origin: the model's own altitude (a signal map's
+        `altitude`), else the truth position's or the GPS fix's up component, else 0."""
+        name, k = self._up_from
+        return float(values[name][k]) if name else 0.0
 
     def _hil_gps(self, n: int, time_us: int, values) -> bytes:
         pos = values[self.mapping.gps]
@@ -241,19 +249,22 @@ class Px4Codec:
         t = self.mapping.truth
         assert t is not None        # encode sends HIL_STATE_QUATERNION only with a truth
         q = convert.quat_flu_enu_to_frd_ned(values[t["attitude"]])
-        w = convert.flu_to_frd(values[t["angular_velocity"]])
+        w = values[t["angular_velocity"]]
         lat, lon, alt = self.plane.to_geodetic(values[t["position"]])
-        vn, ve, vd = convert.enu_to_ned(values[t["velocity"]])
-        ax, ay, az = convert.flu_to_frd(values[self.mapping.accel])
-        speed = 100.0 * math.sqrt(vn * vn + ve * ve + vd * vd)
+        v = values[t["velocity"]]
+        vn, ve, vd = v[1], v[0], -v[2]          # convert.enu_to_ned, inline
+        a = values[self.mapping.accel]
         k = convert.MILLI_G
+        speed = 100.0 * math.sqrt(vn * vn + ve * ve + vd * vd)
         raw = (lat * 1e7, lon * 1e7, alt * 1000.0, vn * 100.0, ve * 100.0, vd * 100.0, speed,
-               speed, ax * k, ay * k, az * k)
+               speed, a[0] * k, -a[1] * k, -a[2] * k)
         try:        # every field in range: round and pack (the common case, fast)
-            return self._state.frame(time_us, *q, *w, *[round(x) for x in raw])
+            return self._state.frame(time_us, q[0], q[1], q[2], q[3], w[0], -w[1], -w[2],
+                                     *map(round, raw))
         except (ValueError, OverflowError, struct.error):   # NaN, inf or out of range: clamp
             ints = [convert.clamp_int(x, lo, hi) for x, (lo, hi) in zip(raw, _STATE_RANGES)]
-            return self._state.frame(time_us, *q, *w, *ints)
+            return self._state.frame(time_us, q[0], q[1], q[2], q[3], w[0], -w[1], -w[2],
+                                     *ints)
 
     def ack(self, command: int, result: int) -> bytes:
         return self._ack.frame(command, result, 0, 0, 0, 0)
@@ -287,14 +298,15 @@ class Px4Codec:
         values are clamped (both counted by the caller)."""
         out: dict[str, float] = {}
         clamped = 0
-        for a in self.mapping.actuators:
-            v = controls[a.index]
-            if not math.isfinite(v):
-                return Verdict(None, 0, f"controls[{a.index}] = {v} for {a.name}")
-            if v < a.lo or v > a.hi:
-                v = a.lo if v < a.lo else a.hi
+        finite = math.isfinite
+        for index, name, lo, hi in self._actuators:
+            v = controls[index]
+            if not finite(v):
+                return Verdict(None, 0, f"controls[{index}] = {v} for {name}")
+            if v < lo or v > hi:
+                v = lo if v < lo else hi
                 clamped += 1
-            out[a.name] = v
+            out[name] = v
         return Verdict(out, clamped)
 
     def set_interval(self, req: IntervalRequest) -> int:

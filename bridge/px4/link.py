@@ -19,7 +19,7 @@ from ..core.link_base import LinkBase
 from ..core.report import Reporter, default_reporter
 from ..transports.base import Transport
 from . import wire
-from .codec import STALE_RUN, IntervalRequest, Px4Codec
+from .codec import ARMED_FLAG, LOCKSTEP_FLAG, STALE_RUN, IntervalRequest, Px4Codec
 
 
 class Px4Link(LinkBase):
@@ -38,6 +38,7 @@ class Px4Link(LinkBase):
 
     def _reset_session(self) -> None:
         self.parser = wire.FrameParser()
+        self._actuator = wire.ActuatorFrame()
         self.started = False          # the first HIL_ACTUATOR_CONTROLS has arrived
         self.lockstep = True          # PX4's flags bit 0 (off: PX4 runs on its own clock)
         self.answered = False         # the answer to the last publish has arrived
@@ -95,6 +96,12 @@ class Px4Link(LinkBase):
         if not data:
             return
         parser = self.parser
+        if not parser.pending:          # the lockstep case: one whole HIL_ACTUATOR_CONTROLS
+            one = self._actuator.read(data)
+            if one is not None:
+                parser.frames += 1
+                self._on_controls(*one)
+                return
         rejected = parser.rejected
         frames = parser.feed(data)
         if parser.rejected != rejected:
@@ -104,7 +111,8 @@ class Px4Link(LinkBase):
                        f"oversize, or not MAVLink at all; {parser.rejected} bytes in all)")
         for msg_id, fields in frames:
             if msg_id == wire.HIL_ACTUATOR_CONTROLS:
-                self._on_controls(fields)
+                self._on_controls(fields["time_usec"], fields["controls"], fields["mode"],
+                                  fields["flags"])
                 continue
             for event in self.codec.decode([(msg_id, fields)]):
                 if isinstance(event, IntervalRequest):
@@ -115,17 +123,18 @@ class Px4Link(LinkBase):
                 else:
                     self.stats["ignored"] += 1
 
-    def _on_controls(self, fields: dict) -> None:
+    def _on_controls(self, stamp: int, controls: tuple[float, ...], mode: int,
+                     flags: int) -> None:
+        """One HIL_ACTUATOR_CONTROLS (its time_usec, controls[16], mode and flags)."""
         stats = self.stats
         stats["actuator"] += 1
         if not self.started:
             self.started = True
-            self.lockstep = self.codec.lockstep(fields)
+            self.lockstep = flags & LOCKSTEP_FLAG != 0
             if not self.lockstep:
                 self.report("warning", f"{self.name}: PX4 does not run in lockstep (flags bit 0 "
                             "clear); the bridge paces in real time and does not wait for it")
-            self.timed = fields["time_usec"] in self._published
-        stamp = fields["time_usec"]
+            self.timed = stamp in self._published
         if stamp < self._last_stamp:        # PX4's clock never goes back within one process
             stats["time_backwards"] += 1
             self._warn("time_backwards", f"ignored a HIL_ACTUATOR_CONTROLS stamped {stamp} us, "
@@ -133,7 +142,7 @@ class Px4Link(LinkBase):
             return
         if not self.timed or not self._published or stamp >= self._published[-1]:
             self.answered = True
-        verdict = self.codec.inputs(fields["controls"])
+        verdict = self.codec.inputs(controls)
         if verdict.inputs is None:
             stats["rejected_commands"] += 1
             self._warn("rejected_commands", f"rejected a non-finite command ({verdict.reason}); "
@@ -144,5 +153,5 @@ class Px4Link(LinkBase):
             self._warn("clamped", "clamped out-of-range controls to their actuator range",
                        verdict.clamped)
         self._last_stamp = stamp
-        self.armed, self.controls = self.codec.armed(fields), fields["controls"]
+        self.armed, self.controls = mode & ARMED_FLAG != 0, controls
         self._pending = verdict.inputs

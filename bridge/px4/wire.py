@@ -16,7 +16,6 @@ import struct
 from dataclasses import dataclass, field
 from typing import Callable
 
-from pymavlink.dialects.v20 import common as _dialect
 
 _fast_crc: Callable[[bytes, int], int] | None
 try:  # pymavlink's own optional accelerator; the table below is the portable fallback
@@ -99,8 +98,25 @@ class MessageSpec:
         return {name: flat[a] if b is None else flat[a:b] for name, a, b in self._spans}
 
 
-SPECS: dict[int, MessageSpec] = {cls.id: MessageSpec.of(cls)
-                                 for cls in _dialect.mavlink_map.values()}
+_SPECS: dict[int, MessageSpec] = {}
+
+
+def specs() -> dict[int, MessageSpec]:
+    """Every message of pymavlink's `common` dialect by id, read at the first need: importing
+    the dialect takes a tenth of a second, which no `manta` command that flies nothing should
+    pay (`manta --help`)."""
+    if not _SPECS:
+        from pymavlink.dialects.v20 import common as dialect
+        _SPECS.update({cls.id: MessageSpec.of(cls) for cls in dialect.mavlink_map.values()})
+    return _SPECS
+
+
+def __getattr__(name: str) -> object:
+    if name == "SPECS":             # `wire.SPECS`, as before: the dialect read on first use
+        return specs()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 HEARTBEAT = 0
 COMMAND_LONG = 76
 COMMAND_ACK = 77
@@ -114,7 +130,7 @@ MAV_CMD_SET_MESSAGE_INTERVAL = 511
 
 def encode(msg_id: int, values: dict, *, seq: int, sysid: int = 1, compid: int = 51) -> bytes:
     """One MAVLink 2 frame of message `msg_id` with field `values` (missing fields are 0)."""
-    spec = SPECS[msg_id]
+    spec = specs()[msg_id]
     payload = spec.pack(values).rstrip(b"\0") or b"\0"
     header = struct.pack("<BBBBBBBHB", MAGIC_V2, len(payload), 0, 0, seq & 0xFF, sysid, compid,
                          msg_id & 0xFFFF, msg_id >> 16)
@@ -129,6 +145,11 @@ class FrameParser:
         self._buf = bytearray()
         self.frames = 0
         self.rejected = 0       # bytes thrown away: garbage, bad CRC, unknown ids
+
+    @property
+    def pending(self) -> bool:
+        """Whether bytes of an incomplete frame are held from an earlier feed."""
+        return bool(self._buf)
 
     def feed(self, data: bytes) -> list[tuple[int, dict]]:
         """Append `data`; return every complete valid frame as (msg_id, fields)."""
@@ -192,7 +213,7 @@ class FrameParser:
         if len(buf) < end:
             return "incomplete", 0, None
         msg_id = (buf[i + 7] | buf[i + 8] << 8 | buf[i + 9] << 16) if v2 else buf[i + 5]
-        spec = SPECS.get(msg_id)
+        spec = specs().get(msg_id)
         if spec is None or plen > spec.struct.size:     # unknown, or longer than its message
             return "bad", 0, None
         stop = i + head + plen
@@ -202,7 +223,7 @@ class FrameParser:
 
 
 def _exact_v2(data: bytes) -> tuple[int, dict] | None:
-    spec = SPECS.get(data[7] | data[8] << 8 | data[9] << 16)
+    spec = specs().get(data[7] | data[8] << 8 | data[9] << 16)
     if spec is None or data[1] > spec.struct.size:
         return None
     stop = 10 + data[1]
@@ -234,21 +255,63 @@ class Sequence:
 
 
 class Encoder:
-    """Frames of one message id from flat field values in wire order (the hot path)."""
+    """Frames of one message id from flat field values in wire order (the hot path: one struct
+    pack, one trim, one CRC call and two joins a frame)."""
 
     def __init__(self, msg_id: int, seq: Sequence, *, sysid: int = 1, compid: int = 51) -> None:
-        self.spec = SPECS[msg_id]
+        self.spec = specs()[msg_id]
         self._pack = self.spec.struct.pack
         self._extra = bytes((self.spec.crc_extra,))
         self._ids = bytes((sysid, compid, msg_id & 0xFF, (msg_id >> 8) & 0xFF, msg_id >> 16))
         self.seq = seq
+        #: the 5 header bytes after the length byte and before the payload, by sequence number
+        self._heads = [bytes((0, 0, s)) + self._ids for s in range(256)]
+        self._crc = _fast_crc if _fast_crc is not None else x25
 
     def frame(self, *flat) -> bytes:
         payload = self._pack(*flat).rstrip(b"\0") or b"\0"
         seq = self.seq
-        body = _HEAD.pack(len(payload), 0, 0, seq.value) + self._ids + payload
-        seq.value = (seq.value + 1) & 0xFF
-        return b"\xfd" + body + x25(body + self._extra).to_bytes(2, "little")
+        s = seq.value
+        seq.value = (s + 1) & 0xFF
+        body = _LENGTH[len(payload)] + self._heads[s] + payload
+        crc = self._crc(body + self._extra, 0xFFFF)
+        return b"\xfd" + body + _CRC_BYTES(crc)
 
 
 _HEAD = struct.Struct("<BBBB")
+_LENGTH = [bytes((n,)) for n in range(256)]
+_CRC_BYTES = struct.Struct("<H").pack
+
+
+class ActuatorFrame:
+    """HIL_ACTUATOR_CONTROLS read straight from one whole MAVLink 2 frame (the lockstep case:
+    PX4's one answer per read), without the generic parser's per-field dict: `read(data)` gives
+    (time_usec, controls[16], mode, flags), or None where `data` is not exactly one such frame
+    with a good CRC (the caller then feeds the generic `FrameParser`)."""
+
+    def __init__(self) -> None:
+        spec = specs()[HIL_ACTUATOR_CONTROLS]
+        self.size = spec.struct.size
+        self._unpack = spec.struct.unpack
+        self._extra = spec.extra
+        self._pad = bytes(self.size)
+        self._crc = _fast_crc if _fast_crc is not None else x25
+        if spec.fields != ("time_usec", "flags", "controls", "mode") or spec.arrays[2] != 16:
+            raise RuntimeError(f"pymavlink's HIL_ACTUATOR_CONTROLS layout changed: {spec.fields}")
+
+    def read(self, data: bytes) -> tuple[int, tuple[float, ...], int, int] | None:
+        n = len(data)
+        if n < 12 or data[0] != MAGIC_V2 or data[7] != HIL_ACTUATOR_CONTROLS or data[8] or \
+                data[9] or data[2] & _SIGNED:
+            return None
+        plen = data[1]
+        if n != 12 + plen or plen > self.size:
+            return None
+        stop = 10 + plen
+        if self._crc(data[1:stop] + self._extra, 0xFFFF) != data[stop] | data[stop + 1] << 8:
+            return None
+        payload = data[10:stop]
+        if plen != self.size:
+            payload = payload + self._pad[plen:]
+        flat = self._unpack(payload)
+        return flat[0], flat[2:18], flat[18], flat[1]

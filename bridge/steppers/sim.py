@@ -70,9 +70,16 @@ class SimStepper:
             return self._values_slow()
         if self._plan is None:
             names = self._selected if self._selected is not None else list(self.signals)
-            self._plan = tuple((n, *self._index[n]) for n in names if n in self._index)
-        vecs = {"y": self.sim.y, "x": self.sim.state_vector}
-        return {n: vecs[where][idx].tolist() for n, where, idx in self._plan}
+            plan = tuple((n, where == "x", idx.start, idx.stop)
+                         for n, (where, idx) in ((n, self._index[n]) for n in names
+                                                 if n in self._index))
+            self._plan = (plan, any(not in_x for _, in_x, _, _ in plan),
+                          any(in_x for _, in_x, _, _ in plan))
+        plan, some_y, some_x = self._plan
+        # one list of each flat vector, then slices: a dozen numpy indexings cost more
+        y = self.sim.y.tolist() if some_y else []
+        x = self.sim.state_vector.tolist() if some_x else []
+        return {n: (x if in_x else y)[a:b] for n, in_x, a, b in plan}
 
     def _values_slow(self) -> dict[str, list[float]]:
         outputs, state = self._outputs, self.sim.state

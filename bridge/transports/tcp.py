@@ -5,8 +5,13 @@ from __future__ import annotations
 import errno
 import select
 import socket
+import struct
 
 from .base import PeerGone
+
+
+#: below this a receive timeout is polled (SO_RCVTIMEO counts in the kernel's timer ticks)
+_MIN_TIMED_S = 0.02
 
 
 class TcpServer:
@@ -30,6 +35,7 @@ class TcpServer:
         self.address = f"{self.host}:{self.port}"
         self._peer: socket.socket | None = None
         self._poll = select.poll()
+        self._timed = 0.0               # the peer socket's SO_RCVTIMEO (0: non-blocking)
         self.peer_address = ""
 
     @property
@@ -49,15 +55,28 @@ class TcpServer:
         self._peer, self.peer_address = sock, f"{addr[0]}:{addr[1]}"
         self._poll = select.poll()
         self._poll.register(sock, select.POLLIN | select.POLLPRI)
+        self._timed = 0.0
         return True
 
     def recv(self, timeout: float) -> bytes:
+        """What the peer sent within `timeout` s (b"" when nothing came). The lockstep waits
+        with one timeout again and again: that one is the socket's own receive timeout
+        (SO_RCVTIMEO on a blocking socket), so each wait is one recv syscall, not a poll and
+        a recv; a zero timeout is one non-blocking recv."""
         sock = self._require_peer()
-        if timeout > 0 and not self._poll.poll(timeout * 1000.0):
-            return b""                      # poll, then one recv: two syscalls a lockstep wait
         try:
-            data = sock.recv(65536)
-        except BlockingIOError:
+            if timeout <= 0:
+                data = sock.recv(65536, socket.MSG_DONTWAIT)
+            elif timeout == self._timed:
+                data = sock.recv(65536)
+            elif timeout >= _MIN_TIMED_S:
+                self._time_recv(sock, timeout)
+                data = sock.recv(65536)
+            else:                           # shorter than the kernel's timer tick: poll
+                if not self._poll.poll(timeout * 1000.0):
+                    return b""
+                data = sock.recv(65536, socket.MSG_DONTWAIT)
+        except BlockingIOError:             # nothing within the timeout
             return b""
         except OSError as e:
             raise self._gone(e) from e
@@ -65,12 +84,31 @@ class TcpServer:
             raise self._gone(None)
         return data
 
+    def _time_recv(self, sock: socket.socket, timeout: float) -> None:
+        """Make `sock` blocking with a receive timeout of `timeout` s (send stays as it was:
+        it retries on a full buffer either way)."""
+        if self._timed == 0.0:
+            sock.setblocking(True)
+        whole = int(timeout)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVTIMEO,
+                        struct.pack("@ll", whole, int((timeout - whole) * 1e6)))
+        self._timed = timeout
+
     def send(self, data: bytes) -> None:
         sock = self._require_peer()
-        view = memoryview(data)
+        try:                                # the common case: all of it at once
+            n = sock.send(data, socket.MSG_DONTWAIT)
+        except BlockingIOError:
+            n = 0
+        except OSError as e:
+            raise self._gone(e) from e
+        if n != len(data):
+            self._send_rest(sock, memoryview(data)[n:])
+
+    def _send_rest(self, sock: socket.socket, view: memoryview) -> None:
         while view:
             try:
-                n = sock.send(view)
+                n = sock.send(view, socket.MSG_DONTWAIT)
             except BlockingIOError:
                 select.select([], [sock], [], 1.0)
                 continue

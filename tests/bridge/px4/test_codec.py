@@ -121,3 +121,16 @@ def test_no_rangefinder_no_distance_sensor():
     assert c.mapping.rangefinder is None
     assert not [m for n in range(20) for m in decode(c.encode(n, 4000 * (n + 1), v))
                 if m.get_type() == "DISTANCE_SENSOR"]
+
+
+def test_the_due_rules_follow_the_definition_after_a_join_at_a_later_tick():
+    """A PX4 that (re)joins a running world starts its codec at tick n > 0: the O(1) rule
+    resynchronises there (it had fallen back to the definition for the rest of the session)
+    and keeps agreeing with manta.stepping.rates.due, repeats and jumps included."""
+    from bridge.px4.codec import _Due
+    from manta.stepping.rates import due
+    for rate in (7.3, 10.0, 50.0, 100.0, 250.0, 1000.0):
+        rule = _Due(0.004, rate)
+        ticks = [*range(5000, 5400), 5399, 5399, 12, 13, *range(7001, 7300)]
+        assert [rule(n) for n in ticks] == [due(n, 0.004, rate) for n in ticks], rate
+        assert rule._next > 7299, "back on the O(1) path after the jumps"

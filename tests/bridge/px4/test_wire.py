@@ -92,3 +92,65 @@ def test_crc_matches_the_reference_table():
     for b in data:
         crc = (crc >> 8) ^ wire._TABLE[(crc ^ b) & 0xFF]
     assert wire.x25(data) == crc == mavlink.x25crc(data).crc
+
+
+def test_the_encoder_frames_as_the_generic_encoder_does():
+    """Encoder.frame (the hot path: per-sequence headers, one CRC call) gives the bytes of
+    wire.encode (the spec-driven one) for every message the PX4 link sends."""
+    rnd = random.Random(11)
+    seq = wire.Sequence()
+    for msg_id in (wire.HIL_SENSOR, wire.HIL_GPS, wire.HIL_STATE_QUATERNION,
+                   wire.DISTANCE_SENSOR, wire.COMMAND_ACK):
+        spec = wire.SPECS[msg_id]
+        enc = wire.Encoder(msg_id, seq)
+        for k in range(300):
+            values, flat = {}, []
+            for name, n, code in zip(spec.fields, spec.arrays, _codes(spec.struct.format)):
+                draw = [_value(rnd, code, k) for _ in range(n or 1)]
+                values[name] = draw if n else draw[0]
+                flat += draw
+            s = seq.value
+            assert enc.frame(*flat) == wire.encode(msg_id, values, seq=s), (spec.name, k)
+            assert seq.value == (s + 1) & 0xFF
+
+
+def _codes(fmt: str) -> list[str]:
+    """One struct code per field of a pymavlink format ("<Q4ff..." -> Q, f (x4 array), f)."""
+    out, digits = [], ""
+    for c in fmt.lstrip("<"):
+        if c.isdigit():
+            digits += c
+            continue
+        out.append(c)
+        digits = ""
+    return out
+
+
+def _value(rnd: random.Random, code: str, k: int):
+    if k % 7 == 0:              # zeros: trimmed payloads down to one byte
+        return 0.0 if code in "fd" else 0
+    if code in "fd":
+        return rnd.uniform(-1e3, 1e3)
+    bits = {"B": 8, "b": 8, "H": 16, "h": 16, "I": 32, "i": 32, "Q": 64, "q": 64}[code]
+    lo, hi = (0, 2 ** bits - 1) if code.isupper() else (-2 ** (bits - 1), 2 ** (bits - 1) - 1)
+    return rnd.randint(lo, hi)
+
+
+def test_the_actuator_reader_agrees_with_the_parser_and_refuses_the_rest():
+    rnd = random.Random(3)
+    mav = pymav()
+    reader = wire.ActuatorFrame()
+    for k in range(200):
+        controls = [0.0 if k % 5 == 0 else rnd.uniform(-1, 1) for _ in range(16)]
+        msg = mavlink.MAVLink_hil_actuator_controls_message(rnd.randrange(2 ** 40), controls,
+                                                            rnd.choice((0, 129)), k % 2)
+        frame = msg.pack(mav)
+        ((_, f),) = wire.FrameParser().feed(frame)
+        assert reader.read(frame) == (f["time_usec"], f["controls"], f["mode"], f["flags"])
+    bad = bytearray(frame)
+    bad[-1] ^= 0xFF
+    assert reader.read(bytes(bad)) is None                      # bad CRC
+    assert reader.read(frame + frame) is None                   # more than one frame
+    assert reader.read(frame[:-1]) is None                      # truncated
+    other = mavlink.MAVLink_heartbeat_message(0, 12, 0, 0, 0, 3).pack(mav)
+    assert reader.read(other) is None                           # another message
