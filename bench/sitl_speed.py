@@ -4,7 +4,10 @@ side in one run (docs/sitl.md "Cost"):
   1. PX4 + manta: the example quadrotor (examples/px4_quadrotor.py) at --speed max, flown by a
      real PX4 (none_iris): ready, arm, takeoff, hover, land; wall time and real-time factor
      (sim s / wall s from ready to the end), and the bridge's own share of the loop's CPU:
-     (this process's CPU - the model's `step` - the ground station's thread) / (that + PX4's);
+     (this process's CPU - the model's `step` - the ground station's thread) / (that + PX4's),
+     with each part's CPU per lockstep step and the load the run started under (the model's
+     `step` is timed on one step in 16: timing every one would charge the bridge for the
+     clock reads);
   2. PX4 SIH: the same flight flown by PX4's in-process simulator (PX4_SIM_MODEL=sihsim_quadx,
      airframe 10040) at each PX4_SIM_SPEED_FACTOR of --sih-speed (SIH sleeps to hold that
      factor, so its largest is the one past which it no longer keeps up); its factor read from
@@ -86,15 +89,23 @@ def proc_rss_mb(pid: int | str = "self") -> float:
 
 
 class TimedStepper:
-    """A stepper whose `step` CPU time (of the thread that steps it) is summed in `cpu_s`."""
+    """A stepper whose `step` CPU time (of the thread that steps it) is estimated in `cpu_s`:
+    every SAMPLE-th step is timed and counts SAMPLE times (two CPU-clock reads a step are
+    themselves syscalls, which the bridge's share would otherwise be charged with)."""
+
+    SAMPLE = 16
 
     def __init__(self, inner) -> None:
-        self.inner, self.cpu_s = inner, 0.0
+        self.inner, self.cpu_s, self._k = inner, 0.0, 0
 
     def step(self, inputs) -> None:
+        self._k += 1
+        if self._k % self.SAMPLE:
+            self.inner.step(inputs)
+            return
         t = time.thread_time()
         self.inner.step(inputs)
-        self.cpu_s += time.thread_time() - t
+        self.cpu_s += (time.thread_time() - t) * self.SAMPLE
 
     def __getattr__(self, name):
         return getattr(self.inner, name)
@@ -109,6 +120,8 @@ class Run:
     notes: list = field(default_factory=list)
     samples: list = field(default_factory=list)     # (wall, sim) along the flight
     rss: dict = field(default_factory=dict)
+    steps: int = 0
+    load: tuple = field(default_factory=os.getloadavg)      # at the run's start
 
     @property
     def rtf(self) -> float:
@@ -212,10 +225,13 @@ def fly_px4_manta(a, label: str, *, hover_s: float, sample_every_s: float = 0.0,
             run.wall_s, run.sim_s = time.monotonic() - wall0, sim() - sim0
             run.samples.append((run.wall_s, run.sim_s))
             run.rss["end"] = (proc_rss_mb(), sum(proc_rss_mb(p) for p in pids))
-            mine = time.process_time() - cpu0 - (sum(ln.cpu_s for ln in links) - gcs0)
+            gcs = sum(ln.cpu_s for ln in links) - gcs0
+            mine = time.process_time() - cpu0 - gcs
             model = stepper.cpu_s - model0
             px4 = sum(proc_cpu(p) - c for p, c in zip(pids, px0))
-            run.cpu = {"manta": mine, "model": model, "bridge": mine - model, "px4": px4}
+            run.cpu = {"manta": mine, "model": model, "bridge": mine - model, "px4": px4,
+                       "ground station": gcs}
+            run.steps = round(run.sim_s * 1e6 / TICK_US)
     finally:
         ls.stop.set()
         serving.join(10)
@@ -289,9 +305,17 @@ def _quiet(kind: str, message: str) -> None:
 def show(run: Run) -> None:
     cpu = "  ".join(f"{k} {v:.2f} s" for k, v in run.cpu.items())
     print(f"{run.label:<34} {run.sim_s:7.1f} sim s in {run.wall_s:6.1f} wall s: "
-          f"{run.rtf:5.2f}x real time   CPU: {cpu}", flush=True)
+          f"{run.rtf:5.2f}x real time   CPU: {cpu}   (load {run.load[0]:.1f})", flush=True)
     for note in run.notes:
         print(f"{'':<36}{note}", flush=True)
+
+
+def per_step(run: Run) -> str:
+    """CPU us a lockstep step of each part, and the load the run started under."""
+    k = max(1, run.steps)
+    parts = ", ".join(f"{name} {run.cpu[name] / k * 1e6:.0f} us" for name in
+                      ("bridge", "model", "px4", "ground station") if name in run.cpu)
+    return f"{parts} ({run.steps} steps; load {run.load[0]:.1f} at the start)"
 
 
 def decay(run: Run, window_s: float) -> tuple[float, float]:
@@ -352,6 +376,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{'':<36}bridge's share of the loop's CPU: "
               f"{c['bridge'] / (c['manta'] + c['px4']):.1%} (model {c['model']:.1f} s, "
               f"bridge {c['bridge']:.1f} s, PX4 {c['px4']:.1f} s)", flush=True)
+        print(f"{'':<36}per step: " + per_step(runs["px4"]), flush=True)
     if "sih" not in skip:
         for factor in (float(x) for x in a.sih_speed.split(",") if x.strip()):
             a.sih_factor = factor
