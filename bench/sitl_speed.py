@@ -17,7 +17,7 @@ side in one run (docs/sitl.md "Cost"):
      ArduPilot's time on the ground (disarmed), its factor read from its clock;
   4. decay: a PX4 + manta hover of --long s, the factor over its first and last --window s,
      and the RSS of this process and of PX4 at both ends;
-  5. fleets: N = --fleet (1,2,4) PX4s in one world (examples/swarm.py), disarmed on the ground
+  5. fleets: N = --fleet (1,2,4,8) PX4s in one world (examples/swarm.py), disarmed on the ground
      for --fleet-duration s after all are ready: simulated seconds per wall second in total.
 
     python bench/sitl_speed.py --px4 BUILD --arducopter PATH [--duration 60] [--long 600]
@@ -350,7 +350,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--ap-duration", type=float, default=60.0)
     p.add_argument("--long", type=float, default=600.0, help="hover s of the decay flight")
     p.add_argument("--window", type=float, default=120.0)
-    p.add_argument("--fleet", default="1,2,4")
+    p.add_argument("--fleet", default="1,2,4,8")
     p.add_argument("--fleet-duration", type=float, default=30.0)
     p.add_argument("--instance", type=int, default=10)
     p.add_argument("--ready-timeout", type=float, default=300.0)
