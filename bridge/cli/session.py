@@ -180,7 +180,8 @@ def _follower(args: argparse.Namespace, autopilot: Autopilot, given) -> Autopilo
     follows = (autopilot.assembly.follower is not None and args.dt_us is None
                and args.frame_rate is None and Path(args.model).suffix != ".fmu"
                and model_exists(args.model)
-               and all(a is autopilot for a in _named(given)))
+               and all(a is autopilot for a in _named(given))
+               and not any("frame_rate" in t for t in given.values()))   # a craft's own pins
     return autopilot if follows else None
 
 
@@ -222,6 +223,8 @@ def build(args: argparse.Namespace, stepper, pilots: list[Pilot], overrides, spe
     if args.port is not None:           # --port: instance 0 of --autopilot; 0: free ports for all
         ports = {a: 0 for a in ports} if args.port == 0 else {**ports,
                                                               named(args.autopilot): args.port}
+    for kind, port in (getattr(args, "autopilot_ports", None) or {}).items():
+        ports[named(kind)] = port       # --px4 with --ardupilot: each kind's first instance
     lock = LockstepOptions(speed=speed, abort_after_s=args.abort_after,
                            reset_on_reconnect=args.reset_on_reconnect)
     observers = _observers(args, stepper, report)

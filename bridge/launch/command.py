@@ -1,7 +1,9 @@
-"""`manta sitl MODEL --px4 BUILD` / `--ardupilot PATH`: the launcher's part of the command.
+"""`manta sitl MODEL --px4 BUILD` / `--ardupilot PATH`, or both (a mixed fleet: each craft flown
+by the autopilot its map table names): the launcher's part of the command.
 
 `add_arguments` declares the options; `plan(args)` turns them into the autopilots to start
-(`Plan`: their specs, and the autopilot and port the bridge serves them with), and checks
+(`Plan`: one `Start` per kind, with its specs and the port the bridge serves its first
+instance on), and checks
 before the model is even loaded that the programs are there and every port is free;
 `serve_launched` starts them once the bridge listens, serves the lockstep while a thread waits
 until they are ready (and ends the run when they have all exited), and stops them however the
@@ -36,7 +38,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "names are taken without their number)")
     g.add_argument("--ardupilot", metavar="PATH", default=None,
                    help="start this ArduPilot SITL binary (build/sitl/bin/arducopter or "
-                        "arduplane) on manta's JSON backend, one instance per craft")
+                        "arduplane) on manta's JSON backend, one instance per craft (with "
+                        "--px4 too: a mixed fleet, each craft flown by the autopilot its "
+                        "[crafts.NAME] table in --map names)")
     g.add_argument("--defaults", default=None, metavar="A.PARM,...",
                    help="--ardupilot: parameter files, comma separated")
     g.add_argument("--speedup", type=float, default=None,
@@ -58,27 +62,52 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 @dataclass
-class Plan:
-    """What `--px4` / `--ardupilot` start: `kind` ("px4" | "ardupilot"), the specs (instance
-    numbers first, first + 1, ...), the bridge's port for the first instance."""
+class Start:
+    """One kind of autopilot to start: `kind` ("px4" | "ardupilot"), its first instance number,
+    how many (None: one per craft it flies), the bridge's port for the first instance, and
+    `make` (instance numbers -> their specs)."""
 
     kind: str
     first: int
     count: int | None
     port: int
     make: Callable[[list[int]], list[AutopilotSpec]]
-    work: Path
-    heartbeat: bool
-    ready_timeout: float
 
     def specs(self, count: int | None = None) -> list[AutopilotSpec]:
         n = self.count if count is None else count
         return self.make(list(range(self.first, self.first + max(1, n or 1))))
 
 
+@dataclass
+class Plan:
+    """What `--px4` and / or `--ardupilot` start (`starts`: one per kind; both: a mixed fleet,
+    each craft flown by the autopilot the map file gives it), in one launch: one work folder,
+    readiness and stop for all."""
+
+    starts: list[Start]
+    work: Path
+    heartbeat: bool
+    ready_timeout: float
+
+    @property
+    def kinds(self) -> list[str]:
+        return [s.kind for s in self.starts]
+
+    @property
+    def ports(self) -> dict[str, int]:
+        """The bridge's port for each kind's first instance (the fleet's base ports)."""
+        return {s.kind: s.port for s in self.starts}
+
+    def specs(self) -> list[AutopilotSpec]:
+        """The first instance of each kind (for the checks before the model is loaded)."""
+        return [spec for s in self.starts for spec in s.specs()]
+
+
 def plan(args: argparse.Namespace, speed: float | None) -> Plan | None:
     """The autopilots to start, or None (none asked for); ValueError for options that do not
-    fit together, LaunchError for a missing program or a port in use."""
+    fit together, LaunchError for a missing program or a port in use. Both `--px4` and
+    `--ardupilot`: a mixed fleet, each kind's instances numbered from `--instance` (their ports
+    differ), each craft flown by the autopilot its map table names (else `--autopilot`)."""
     px4, ap = getattr(args, "px4", None), getattr(args, "ardupilot", None)
     if px4 is None and ap is None:
         for flag in ("defaults", "speedup", "instances", "instance"):
@@ -86,43 +115,57 @@ def plan(args: argparse.Namespace, speed: float | None) -> Plan | None:
                 raise ValueError(f"--{flag} is an option of --px4 / --ardupilot: pass one of "
                                  "them to start the autopilots, or leave it out")
         return None
-    if px4 is not None and ap is not None:
-        raise ValueError("--px4 and --ardupilot: pass one of them (a mixed fleet is started "
-                         "by hand: `manta docs sitl`, \"Fleets\")")
-    kind = "px4" if px4 is not None else "ardupilot"
-    given = getattr(args, "autopilot_given", None)
-    if given is not None and given != kind:
-        raise ValueError(f"--autopilot {given} with --{kind}: leave --autopilot out")
-    args.autopilot = kind
+    kinds = [k for k, given in (("px4", px4), ("ardupilot", ap)) if given is not None]
+    given = getattr(args, "autopilot", None)
+    if len(kinds) == 1 and given is not None and given != kinds[0]:
+        raise ValueError(f"--autopilot {given} with --{kinds[0]}: leave --autopilot out")
+    if len(kinds) == 2:
+        if args.instances is not None:
+            raise ValueError("--instances with both --px4 and --ardupilot: leave it out (one "
+                             "autopilot flies each craft, of the kind its [crafts.NAME] table "
+                             "in the map file names)")
+        if args.port is not None:
+            raise ValueError("--port with both --px4 and --ardupilot: pass --instance K "
+                             "instead (PX4 K on port 4560 + K, ArduPilot K on 9002 + 10 K)")
     if args.instances is not None and args.instances < 1:
         raise ValueError(f"--instances {args.instances}: pass 1 or more")
-    base, step = (PX4_SIM_PORT, 1) if kind == "px4" else (AP_JSON_PORT, 10)
-    first = _first_instance(args, base, step)
-    args.port = base + step * first
+    if ap is None and (args.defaults is not None or args.speedup is not None):
+        raise ValueError("--defaults and --speedup are ArduPilot's: with --px4 leave them out")
+    args.autopilot = kinds[0] if len(kinds) == 1 else (given or "px4")
+    starts: list[Start] = []
+    for kind in kinds:
+        base, step = (PX4_SIM_PORT, 1) if kind == "px4" else (AP_JSON_PORT, 10)
+        first = _first_instance(args, base, step)
+        starts.append(Start(kind, first, args.instances, base + step * first,
+                            _maker(args, kind, speed)))
+    if len(kinds) == 1:
+        args.port = starts[0].port
+    else:                               # session.build serves each kind from its first port
+        args.autopilot_ports = {s.kind: s.port for s in starts}
     work = Path(args.autopilot_log or Path(args.log) / "autopilots")
-    if px4 is not None:
-        if args.defaults is not None or args.speedup is not None:
-            raise ValueError("--defaults and --speedup are ArduPilot's: with --px4 leave them out")
-        build: str = px4
-        make = lambda idx: px4_specs(build, airframe=args.airframe, instances=idx,  # noqa: E731
-                                     host=args.host)
-    else:
-        assert ap is not None
-        binary: str = ap
-        home = args.home or DEFAULT_HOME
-        speedup = args.speedup if args.speedup is not None else (
-            AP_MAX_SPEEDUP if speed is None else speed)
-        parms = [p for p in (args.defaults or "").split(",") if p.strip()]
-        missing = [p for p in parms if not Path(p).expanduser().is_file()]
-        if missing:
-            raise LaunchError(f"--defaults: no parameter file {', '.join(missing)}: pass "
-                              "existing .parm files, comma separated")
-        make = lambda idx: ardupilot_specs(binary, instances=idx, defaults=parms,  # noqa: E731
-                                           speedup=speedup, home=home)
-    p = Plan(kind, first, args.instances, args.port, make, work, not args.no_heartbeat,
-             args.ready_timeout)
+    p = Plan(starts, work, not args.no_heartbeat, args.ready_timeout)
     Launch(p.specs(), work=work).check(sim_ports=True)   # before the model is loaded
     return p
+
+
+def _maker(args: argparse.Namespace, kind: str, speed: float | None
+           ) -> Callable[[list[int]], list[AutopilotSpec]]:
+    """Instance numbers -> the specs of `kind` from the command line's options."""
+    if kind == "px4":
+        build: str = args.px4
+        return lambda idx: px4_specs(build, airframe=args.airframe, instances=idx,
+                                     host=args.host)
+    binary: str = args.ardupilot
+    home = args.home or DEFAULT_HOME
+    speedup = args.speedup if args.speedup is not None else (
+        AP_MAX_SPEEDUP if speed is None else speed)
+    parms = [p for p in (args.defaults or "").split(",") if p.strip()]
+    missing = [p for p in parms if not Path(p).expanduser().is_file()]
+    if missing:
+        raise LaunchError(f"--defaults: no parameter file {', '.join(missing)}: pass "
+                          "existing .parm files, comma separated")
+    return lambda idx: ardupilot_specs(binary, instances=idx, defaults=parms, speedup=speedup,
+                                       home=home)
 
 
 def _first_instance(args: argparse.Namespace, base: int, step: int) -> int:
@@ -142,28 +185,47 @@ def _first_instance(args: argparse.Namespace, base: int, step: int) -> int:
     return k
 
 
-def instances_of(ls, p: Plan) -> list[int]:
+def instances_of(ls, kind: str) -> list[int]:
     """The instance numbers of the lockstep's links of this kind (their ports), in order."""
-    base, step = (PX4_SIM_PORT, 1) if p.kind == "px4" else (AP_JSON_PORT, 10)
+    base, step = (PX4_SIM_PORT, 1) if kind == "px4" else (AP_JSON_PORT, 10)
     from ..autopilots import named
-    link_type = named(p.kind).link
+    link_type = named(kind).link
     ports = [getattr(link, "transport").port for link in ls.links
              if isinstance(link, link_type)]
     return [(port - base) // step for port in ports]
+
+
+def launch_specs(ls, p: Plan) -> list[AutopilotSpec]:
+    """One spec per craft of the lockstep that a planned kind flies (its instance number from
+    its port); ValueError naming the fix for a count that does not fit the model, or a kind
+    started for no craft."""
+    specs: list[AutopilotSpec] = []
+    for s in p.starts:
+        instances = instances_of(ls, s.kind)
+        if s.count is not None and s.count != len(instances):
+            raise ValueError(f"--instances {s.count}, but the model has {len(instances)} "
+                             f"craft(s) for {s.kind}: one autopilot flies each craft; pass a "
+                             f"world of {s.count} crafts (the swarm example with "
+                             f"MANTA_SWARM_N={s.count}) or --instances {len(instances)}")
+        if not instances:
+            raise ValueError(f"--{s.kind}, but no craft flies with {s.kind}: give the crafts it "
+                             f"is to fly `autopilot = \"{s.kind}\"` in their [crafts.NAME] "
+                             "tables of the map file (--map), or leave --"
+                             f"{s.kind} out")
+        specs += s.make(instances)
+    return specs
 
 
 def serve_launched(ls, p: Plan, serve: Callable[[], int], report) -> int:
     """Start the planned autopilots for the lockstep `ls` (its ports bound), `serve()` it while
     a thread waits for them to be ready and ends the run once they have all exited; stop them
     however it ends. 2 (and the message) when they cannot start or do not get ready."""
-    instances = instances_of(ls, p)
-    if p.count is not None and p.count != len(instances):
-        print(f"manta sitl: --instances {p.count}, but the model has {len(instances)} "
-              f"craft(s) for {p.kind}: one autopilot flies each craft; pass a world of "
-              f"{p.count} crafts (the swarm example with MANTA_SWARM_N={p.count}) or "
-              f"--instances {len(instances)}", file=sys.stderr)
+    try:
+        specs = launch_specs(ls, p)
+    except ValueError as e:
+        print(f"manta sitl: {e}", file=sys.stderr)
         return 2
-    launch = Launch(p.make(instances), work=p.work, heartbeat=p.heartbeat, reporter=report)
+    launch = Launch(specs, work=p.work, heartbeat=p.heartbeat, reporter=report)
     failed: list[LaunchError] = []
     try:
         launch.start()
@@ -179,9 +241,10 @@ def serve_launched(ls, p: Plan, serve: Callable[[], int], report) -> int:
     finally:
         done.set()
         watcher.join(5.0)
-        codes = launch.stop()
+        launch.stop()       # (its codes are by instance number: PX4 K and ArduPilot K differ)
         report("launch", "stopped " + ", ".join(
-            f"{i.name} (exit status {codes.get(i.index)})" for i in launch.instances))
+            f"{i.name} (exit status {None if i.proc is None else i.proc.returncode})"
+            for i in launch.instances))
     if failed:
         print(f"manta sitl: {failed[0]}", file=sys.stderr)
         return 2
