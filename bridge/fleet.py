@@ -17,6 +17,12 @@ The map file (`--map`) may give each craft its autopilot and port, next to its s
     port = 4560                # default: 4560 + i for the i-th PX4, 9002 + 10 j for ArduPilot
     [crafts.quad1]
     autopilot = "ardupilot"
+    frame_rate = 500           # ArduPilot: this craft's own frame rate, Hz (its SIM_RATE_HZ);
+                               # default --frame-rate, else one frame per model tick
+
+Each ArduPilot frames at its own rate: the world's tick is the longest that every autopilot's
+step is a whole number of (PX4 at 4000 us, one ArduPilot at 1000 Hz and another at 400 Hz: a
+500 us world, PX4 every 8 ticks, the ArduPilots every 2 and 5).
 """
 from __future__ import annotations
 
@@ -40,23 +46,36 @@ from .steppers.substeps import Substeps
 __getattr__ = deprecated.module_getattr(__name__)     # AUTOPILOTS: bridge.autopilots
 
 PX4_FRAME_US = PX4.defaults.tick_us     # PX4's sensor step in a world shared with ArduPilot
-FLEET_KEYS = ("autopilot", "port")      # the map file's keys read here, not by bridge.maps.mapping
+FLEET_KEYS = ("autopilot", "port", "frame_rate")   # the map's keys read here, not by maps.mapping
 
 
 @dataclass(frozen=True)
 class Pilot:
-    """Which autopilot flies craft `craft`, on which port (None: its protocol's default).
-    `autopilot` is an Autopilot or its name ("px4", "ardupilot"), looked up once here."""
+    """Which autopilot flies craft `craft`, on which port (None: its protocol's default), at
+    which frame rate (an autopilot that frames at its own rate, ArduPilot: None for the fleet's
+    `frame_rate`). `autopilot` is an Autopilot or its name ("px4", "ardupilot"), looked up once
+    here."""
 
     craft: str
     autopilot: Autopilot = field(default_factory=lambda: named("px4"))
     port: int | None = None
+    frame_rate: int | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "autopilot", named(self.autopilot, who=f"craft {self.craft!r}"))
         if self.port is not None and not (isinstance(self.port, int) and 0 <= self.port < 65536):
             raise ValueError(f"craft {self.craft!r}: port {self.port!r} is not a port number "
                              "0..65535 (0: a free port)")
+        if self.frame_rate is not None:
+            if self.autopilot.assembly.follower is None:
+                raise ValueError(f"craft {self.craft!r}: frame_rate is for an autopilot that "
+                                 f"frames at its own rate (ArduPilot); {self.autopilot.title} "
+                                 f"steps at its own {self.autopilot.defaults.tick_us} us: leave "
+                                 "frame_rate out of its table")
+            if (isinstance(self.frame_rate, bool) or not isinstance(self.frame_rate, int)
+                    or not 1 <= self.frame_rate <= 65535):
+                raise ValueError(f"craft {self.craft!r}: frame_rate {self.frame_rate!r}: a "
+                                 "whole number of Hz in 1..65535 (ArduPilot's SIM_RATE_HZ)")
 
 
 def load_pilots(path: str) -> dict[str | None, dict[str, Any]]:
@@ -81,20 +100,30 @@ def plan_pilots(crafts: Sequence[str], *, autopilot: Autopilot | str = "px4",
     if unknown:
         raise MappingError([f"the map names crafts {unknown} that are not flown {list(crafts)}"])
     return [Pilot(c, named(given.get(c, {}).get("autopilot", autopilot), who=f"craft {c!r}"),
-                  given.get(c, {}).get("port")) for c in crafts]
+                  given.get(c, {}).get("port"), given.get(c, {}).get("frame_rate"))
+            for c in crafts]
 
 
 @dataclass(frozen=True)
 class Frames:
-    """The world's tick and each autopilot's period in it."""
+    """The world's tick and each autopilot's period in it (`crafts`: the crafts framed at a
+    rate of their own, `Pilot.frame_rate`)."""
 
     tick_us: int                 # the scheduler's tick (a whole number of model ticks)
     substeps: int                # model ticks per scheduler tick
     periods: dict[str, int]      # autopilot name -> scheduler ticks per step of it
+    crafts: dict[str, int] = field(default_factory=dict)   # craft -> its own period
 
-    def frame_us(self, autopilot: Autopilot) -> int:
-        """One step of `autopilot` (PX4's sensor step, an ArduPilot frame), in us."""
-        return self.periods[autopilot.name] * self.tick_us
+    def period(self, pilot: Pilot) -> int:
+        """Scheduler ticks per step of `pilot`'s autopilot."""
+        own = self.crafts.get(pilot.craft)
+        return own if own is not None else self.periods[pilot.autopilot.name]
+
+    def frame_us(self, autopilot: Autopilot, craft: str | None = None) -> int:
+        """One step of `autopilot` (PX4's sensor step, an ArduPilot frame), in us; `craft`:
+        that craft's, where it frames at a rate of its own."""
+        own = self.crafts.get(craft) if craft is not None else None
+        return (own if own is not None else self.periods[autopilot.name]) * self.tick_us
 
 
 def kinds_of(pilots: Sequence[Pilot]) -> list[Autopilot]:
@@ -104,13 +133,25 @@ def kinds_of(pilots: Sequence[Pilot]) -> list[Autopilot]:
 
 
 def frames_for(model_tick_us: int, pilots: Sequence[Pilot], frame_rate: float | None) -> Frames:
-    """The frame plan; ValueError naming the ticks and rates when they do not fit."""
+    """The frame plan; ValueError naming the ticks and rates (and the craft) when they do not
+    fit. A pilot with a `frame_rate` of its own frames at it; the others at `frame_rate`."""
     kinds = kinds_of(pilots)
+    shared = len(kinds) > 1 or len({p.frame_rate for p in pilots}) > 1
+    uses_default = {p.autopilot for p in pilots if p.frame_rate is None}
     ticks = {a.name: a.assembly.frame_ticks(model_tick_us, frame_rate=frame_rate,
-                                            shared=len(kinds) > 1) for a in kinds}
+                                            shared=shared) for a in kinds if a in uses_default}
+    own: dict[str, int] = {}
+    for p in pilots:
+        if p.frame_rate is not None:
+            try:
+                own[p.craft] = p.autopilot.assembly.frame_ticks(
+                    model_tick_us, frame_rate=p.frame_rate, shared=shared)
+            except ValueError as e:
+                raise ValueError(f"craft {p.craft!r} (frame_rate {p.frame_rate}): {e}") from None
     # The scheduler's tick: the longest that every period is a whole number of.
-    g = math.gcd(*ticks.values())
-    return Frames(model_tick_us * g, g, {name: k // g for name, k in ticks.items()})
+    g = math.gcd(*ticks.values(), *own.values())
+    return Frames(model_tick_us * g, g, {name: k // g for name, k in ticks.items()},
+                  {c: k // g for c, k in own.items()})
 
 
 def fleet_lockstep(stepper: Stepper, *, pilots: Sequence[Pilot] | None = None,
@@ -144,11 +185,20 @@ def fleet_lockstep(stepper: Stepper, *, pilots: Sequence[Pilot] | None = None,
     links: list[Any] = []
     periods: list[int] = []
     for a in kinds:
-        links += a.assembly.links(
-            maps[a], transports[a], frame_us=frames.frame_us(a), tick_us=stepper.dt_us,
-            seed=seed, options=options.get(a, a.defaults.options()), reporter=report,
-            craft_indices=[index[p.craft] for p in flown[a]])
-        periods += [frames.periods[a.name]] * len(maps[a])
+        # the pilots of one period together (ArduPilots framed at rates of their own apart)
+        groups: dict[int, list[int]] = {}
+        for k, p in enumerate(flown[a]):
+            groups.setdefault(frames.period(p), []).append(k)
+        for period, ks in groups.items():
+            made = a.assembly.links(
+                [maps[a][k] for k in ks], [transports[a][k] for k in ks],
+                frame_us=period * frames.tick_us, tick_us=stepper.dt_us, seed=seed,
+                options=options.get(a, a.defaults.options()), reporter=report,
+                craft_indices=[index[flown[a][k].craft] for k in ks])
+            for link, k in zip(made, ks):
+                _renumber(link, k)
+            links += made
+            periods += [period] * len(ks)
     if lockstep.start_us is None and all(a.assembly.first_tick_at_zero for a in kinds):
         lockstep = replace(lockstep, start_us=0)    # ArduPilot: the answer to frame k is at k+1
     world: Any = Substeps(stepper, frames.substeps) if frames.substeps > 1 else stepper
@@ -156,6 +206,15 @@ def fleet_lockstep(stepper: Stepper, *, pilots: Sequence[Pilot] | None = None,
     ranked = sorted(range(len(links)), key=lambda k: order[links[k].mapping.craft])
     return Lockstep(world, [links[k] for k in ranked], options=lockstep, reporter=report,
                     observers=observers, periods=[periods[k] for k in ranked])
+
+
+def _renumber(link: Any, k: int) -> None:
+    """Make `link` its autopilot's k-th in the fleet (its `index` and name), where its group
+    of one frame period numbered it from 0."""
+    old = getattr(link, "index", k)
+    if old != k:
+        link.name = link.name.replace(f"instance {old} ", f"instance {k} ", 1)
+        link.index = k
 
 
 def _open(host: str, flown: Mapping[Autopilot, Sequence[Pilot]], base: Mapping[Autopilot, int]

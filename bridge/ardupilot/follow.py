@@ -28,6 +28,12 @@ if TYPE_CHECKING:
 #: of the followed (or pinned) rate is that rate, not a new one.
 RATE_SLACK_HZ = 2
 
+#: The frames it takes to tell which way ArduPilot's SIM_RATE_HZ lies from the rate it is framed
+#: at (pinned): stepped at R Hz it says R + 1 in every frame when its SIM_RATE_HZ is higher, R - 1
+#: or R - 2 when lower, R when equal (its 1 Hz nudge toward SIM_RATE_HZ after re-deriving R
+#: from the timestamps). `ArduPilotLink.lean` is that side once this many judged frames agree.
+LEAN_FRAMES = 200
+
 
 class RateFollower:
     """A manta world as a Stepper stepped one ArduPilot frame (1 / rate s) per `step`.

@@ -21,7 +21,10 @@ caused: timestamp n * frame), and the tick waits until the next new frame arrive
   be within RATE_SLACK_HZ of the bridge's
   rate (ArduPilot stepped at the bridge's rate says that rate, one more toward a higher
   SIM_RATE_HZ, or one or two less toward a lower one: follow.py); otherwise the session ends with `FrameRateMismatch` naming both rates, and
-  that process is ignored;
+  that process is ignored. Excused: a frame within 1 Hz of the last one's rate after an answer
+  was sent again to a resend (ArduPilot reads that copy later as a step of 0 and keeps its
+  rate, `_stale`). Over the first LEAN_FRAMES judged frames the link also learns which way its
+  SIM_RATE_HZ lies (`lean`) and says so once when it is not the bridge's rate;
 - following (a `RateFollower` passed as `follower`): each frame's `frame_rate` is the step it
   asks for; the follower switches the model's tick when it names another rate (more than
   RATE_SLACK_HZ away: ArduPilot's own derivation of the rate, follow.py), and the replies carry
@@ -38,7 +41,7 @@ from ..transports.base import PeerGone
 from ..transports.udp import Address, UdpEndpoint
 from . import wire
 from .codec import ArduPilotCodec, ArduPilotOptions
-from .follow import RATE_SLACK_HZ, RateFollower
+from .follow import LEAN_FRAMES, RATE_SLACK_HZ, RateFollower
 
 
 # ArduPilot resends a frame after 1 s without an answer: copies can queue behind a frame only
@@ -88,6 +91,10 @@ class ArduPilotLink(LinkBase):
         self._reply: bytes | None = None
         self._replied_us: int | None = None   # the last answer's sim time (pinned)
         self._judging = False        # an answer stepped one frame: ArduPilot now says our rate
+        self._leans = [0, 0, 0]      # judged frames below, at, above our rate (follow.py: lean)
+        self._repeated = 0           # answers sent again (to resends) not yet read as stale
+        self._last_rate: int | None = None   # the last accepted frame's frame_rate
+        self.lean: int | None = None     # its SIM_RATE_HZ below (-1), at (0), above (1) ours
         self._heard = time.monotonic()
         self.stats = {"frames": 0, "resends": 0, "coalesced": 0, "missed": 0,
                       "rejected_datagrams": 0, "rejected_commands": 0, "clamped": 0,
@@ -198,10 +205,13 @@ class ArduPilotLink(LinkBase):
             self.stats["resends"] += 1
             if self._reply is not None:
                 self.transport.send_to(self._reply, addr)
+                self._repeated += 1
             return
-        if (self.follower is None and self._judging
-                and abs(frame.frame_rate - self.frame_rate) > RATE_SLACK_HZ):
-            self._refuse(frame, addr)
+        if self.follower is None and self._judging:
+            if abs(frame.frame_rate - self.frame_rate) > RATE_SLACK_HZ and not self._stale(frame):
+                self._refuse(frame, addr)
+            if self.lean is None:
+                self._judge_lean(frame.frame_rate)
         if count > last + 1:
             self.stats["missed"] += count - last - 1
         self._accept(frame)
@@ -216,7 +226,7 @@ class ArduPilotLink(LinkBase):
     def _accept(self, frame: wire.ServoFrame) -> None:
         if self.follower is not None:
             self._follow(frame)
-        self.frame_count = frame.frame_count
+        self.frame_count, self._last_rate = frame.frame_count, frame.frame_rate
         self.started = self.answered = self._owed = True
         self.stats["frames"] += 1
         verdict = self.codec.inputs(frame.pwm)
@@ -272,6 +282,40 @@ class ArduPilotLink(LinkBase):
             self.report("info", f"{self.name}: ArduPilot now frames at {f.rate} Hz; the model "
                                 f"steps 1/{f.rate} s from sim time {float(f.clock):.6f} s")
         self.frame_rate, self.frame_us = f.rate, f.dt_us
+
+    def _stale(self, frame: wire.ServoFrame) -> bool:
+        """Whether an off-rate frame is ArduPilot keeping its rate over a repeated answer: an
+        answer sent again to a resend waits in its socket and is read as the answer to a later
+        frame, a step of 0 after which it keeps its rate (SIM_JSON.cpp: no 1 / deltat) and
+        moves 1 Hz toward SIM_RATE_HZ, so the next frame says the last one's rate + or - 1
+        (at start-up 502 after 501, before the bridge's 1000 reached it). Each answer sent again
+        excuses one such frame; a rate that jumps is never excused."""
+        last = self._last_rate
+        if self._repeated and last is not None and abs(frame.frame_rate - last) <= 1:
+            self._repeated -= 1
+            return True
+        return False
+
+    def _judge_lean(self, rate: int) -> None:
+        """Which way ArduPilot's SIM_RATE_HZ lies from our rate R, once LEAN_FRAMES judged frames
+        agree (follow.py, `lean`: frames above R and none below, below and none above, or all
+        at R); said once per session where it is not ours."""
+        leans = self._leans
+        leans[(rate > self.frame_rate) - (rate < self.frame_rate) + 1] += 1
+        if sum(leans) < LEAN_FRAMES:
+            return
+        below, _, above = leans
+        self._leans = [0, 0, 0]
+        if below and above:
+            return                          # mixed: judge the next LEAN_FRAMES
+        self.lean = 1 if above else -1 if below else 0
+        if self.lean:
+            side = "above" if self.lean > 0 else "below"
+            self.report("info", f"{self.name}: ArduPilot's SIM_RATE_HZ is {side} the bridge's "
+                                f"{self.frame_rate} Hz (its frame_rate leans {side} it over "
+                                f"{LEAN_FRAMES} frames): it follows the bridge's frames, as it follows any "
+                                "physics; to frame it at a rate of its own, give its craft "
+                                "frame_rate = that rate in the map (docs/sitl.md, \"Fleets\")")
 
     def _refuse(self, frame: wire.ServoFrame, addr: Address) -> None:
         self._refused[addr] = frame.frame_count

@@ -375,7 +375,7 @@ def read_map(path: str) -> MapFile:
     problems: list[str] = []
     for craft, table in tables.items():
         opts = {k: (None if v == "none" else v) for k, v in table.items()
-                if k not in ("autopilot", "port")}     # the fleet's keys: bridge/fleet.py
+                if k not in ("autopilot", "port", "frame_rate")}   # bridge/fleet.py FLEET_KEYS
         unknown = set(opts) - _OVERRIDE_KEYS - {"signals"}
         if unknown:
             problems.append(f"{path}: unknown keys {sorted(unknown)} for craft {craft!r}; known: "

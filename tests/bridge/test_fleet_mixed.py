@@ -4,6 +4,7 @@ with SIGKILL in turn while the other flies on, and a new process rejoins its cra
 from __future__ import annotations
 
 import re
+import time
 
 import pytest
 from fleet_peers import AP_PEER, PX4_PEER, Script, kill9, spawn, strictly_increasing
@@ -20,9 +21,9 @@ from .test_fleet_peers import pid, swarm_stepper
 TICK = 1000
 
 
-def ap_pid(port: int, frames: int) -> list[str]:
+def ap_pid(port: int, frames: int, rate: int = 1000) -> list[str]:
     import quadrotor
-    return ["--port", str(port), "--frames", str(frames), "--rate", "1000", "--control", "pid",
+    return ["--port", str(port), "--frames", str(frames), "--rate", str(rate), "--control", "pid",
             "--hover-pwm", repr(1000 + 1000 * quadrotor.hover_throttle()), "--target-up", "1.0",
             "--up-every", "100"]
 
@@ -42,6 +43,45 @@ def test_the_frame_plan_of_two_protocols():
         frames_for(1250, [px4, ap], 400)
     with pytest.raises(ValueError, match="autopilot 'inav' is not one of px4, ardupilot"):
         Pilot("a", "inav")
+
+
+def test_each_ardupilot_of_a_fleet_frames_at_a_rate_of_its_own():
+    px4, ap = Pilot("a", "px4"), Pilot("b", "ardupilot")
+    own = [px4, Pilot("b", "ardupilot", frame_rate=1000), Pilot("c", "ardupilot", frame_rate=400)]
+    plan = frames_for(500, own, None)
+    assert plan == Frames(500, 1, {"px4": 8}, {"b": 2, "c": 5}), "a 500 us world"
+    assert [plan.frame_us(PX4), plan.frame_us(ARDUPILOT, "b"), plan.frame_us(ARDUPILOT, "c")] \
+        == [4000, 1000, 2500]
+    assert frames_for(1000, [px4, ap, Pilot("c", "ardupilot", frame_rate=500)], 1000) == \
+        Frames(1000, 1, {"px4": 4, "ardupilot": 1}, {"c": 2}), "the others at --frame-rate"
+    assert frames_for(1000, [Pilot("b", "ardupilot", frame_rate=1000),
+                             Pilot("c", "ardupilot", frame_rate=250)], None) == \
+        Frames(1000, 1, {}, {"b": 1, "c": 4}), "two ArduPilots alone, each its own"
+    with pytest.raises(ValueError, match=r"craft 'c' \(frame_rate 400\): ArduPilot frames at "
+                                         r"400 Hz \(2500 us\) are not a whole number of the "
+                                         r"model's 1000 us ticks"):
+        frames_for(1000, [px4, Pilot("c", "ardupilot", frame_rate=400)], None)
+    with pytest.raises(ValueError, match=r"craft 'c' \(frame_rate 1200\): .*not a whole number "
+                                         "of microseconds"):
+        frames_for(1000, [px4, Pilot("c", "ardupilot", frame_rate=1200)], None)
+    with pytest.raises(ValueError, match="craft 'a': frame_rate is for an autopilot that frames "
+                                         "at its own rate .*PX4 steps at its own 4000 us"):
+        Pilot("a", "px4", frame_rate=250)
+    for bad in (0, 1.5, True, "400"):
+        with pytest.raises(ValueError, match=f"craft 'b': frame_rate {bad!r}: a whole number"):
+            Pilot("b", "ardupilot", frame_rate=bad)
+
+
+def test_the_map_file_gives_a_craft_its_frame_rate(tmp_path):
+    from bridge.fleet import load_pilots, plan_pilots
+    from bridge.maps.mapping import load_map
+    path = tmp_path / "fleet.toml"
+    path.write_text('[crafts.quad0]\nautopilot = "px4"\n[crafts.quad1]\nautopilot = '
+                    '"ardupilot"\nframe_rate = 400\n')
+    pilots = plan_pilots(["quad0", "quad1"], given=load_pilots(str(path)))
+    assert [(p.craft, p.autopilot, p.frame_rate) for p in pilots] == \
+        [("quad0", PX4, None), ("quad1", ARDUPILOT, 400)]
+    load_map(str(path))         # the signal map reads the fleet's keys as not its own
 
 
 @pytest.mark.slow
@@ -134,6 +174,38 @@ def test_a_fleet_refuses_overrides_for_crafts_it_does_not_fly():
         plan_pilots(["quad0"], given={"quad9": {"autopilot": "px4"}})
 
 
+@pytest.mark.slow
+def test_two_ardupilots_each_at_its_own_rate_fly_beside_a_px4():
+    """PX4 every 4 ms, one ArduPilot at 1000 Hz and one at 400 Hz (their crafts' frame_rate), on
+    one 500 us clock: each sees exactly its own lockstep."""
+    from peer_process import collect
+    ticks = 1600                                  # 0.8 s
+    ls = fleet_lockstep(swarm_stepper(3, dt_us=500),
+                        pilots=[Pilot("quad0", "px4"),
+                                Pilot("quad1", "ardupilot", frame_rate=1000),
+                                Pilot("quad2", "ardupilot", frame_rate=400)],
+                        px4_port=0, ardupilot_port=0, reporter=Collect(),
+                        lockstep=LockstepOptions(prestart_speed=None, max_ticks=ticks))
+    assert ls.dt_us == 500 and ls.periods == [8, 2, 5]
+    assert [link.name.split(" (")[0] for link in ls.links] == \
+        ["PX4 instance 0", "ArduPilot instance 0", "ArduPilot instance 1"]
+    px4_port, fast, slow = (link.transport.port for link in ls.links)
+    frames = {1000: ticks // 2 - 1, 400: ticks // 5 - 1}
+    peers = [spawn(PX4_PEER, *pid(px4_port, ticks // 8 - 5)),
+             spawn(AP_PEER, *ap_pid(fast, frames[1000])),
+             spawn(AP_PEER, *ap_pid(slow, frames[400], rate=400))]
+    try:
+        (s,) = ls.serve(1, connect_timeout_s=90)
+    finally:
+        close(ls)
+        px4, r1000, r400 = (collect(p, 60) for p in peers)
+    assert px4["dt_set"] == [4000] and px4["nonpositive_time"] == 0
+    for r, rate in ((r1000, 1000), (r400, 400)):
+        assert r["replies"] == frames[rate] and r["problems"] == [], r
+        assert r["dts"] == [pytest.approx(1 / rate)], (rate, r["dts"])
+    assert not [v for v in s.vehicles if "sends frames at" in (v.reason or "")]
+
+
 @pytest.mark.parametrize("sim_rate", [1200, 1000, 400])
 def test_an_ardupilot_deriving_its_rate_as_the_real_one_flies_beside_a_px4(sim_rate):
     """The real ArduCopter in a mixed fleet (issue 25 item 6): its frame_rate is the rate it
@@ -172,3 +244,39 @@ def test_an_ardupilot_deriving_its_rate_as_the_real_one_flies_beside_a_px4(sim_r
     ap_v = next(v for v in s.vehicles if v.craft == "quad1")
     assert ap_v.stats["refused_frames"] == 0 and "sends frames at" not in (ap_v.reason or "")
     assert not [m for m in rep.of("session") if "left craft 'quad1'" in m and "Hz" in m]
+    # over its judged frames the bridge learnt which way its SIM_RATE_HZ lies, and said it once
+    lean = {1200: 1, 1000: 0, 400: -1}[sim_rate]
+    assert ls.links[1].lean == lean
+    said = [m for m in rep.of("info") if "SIM_RATE_HZ is" in m]
+    assert len(said) == (lean != 0) and all(
+        ("above" if lean > 0 else "below") + " the bridge's 1000 Hz" in m for m in said), said
+
+
+def test_an_answer_sent_again_at_start_up_does_not_get_the_real_ardupilot_refused():
+    """Seen with the real ArduCopter beside a real PX4 on a loaded machine: the bridge was slow
+    to answer frame 0, ArduPilot resent it, the bridge answered the resend too, and ArduPilot
+    read that second copy as the answer to frame 1: a step of 0, after which it keeps its rate
+    (501) and moves 1 Hz toward SIM_RATE_HZ, so frame 2 said 502 Hz, right after an answer that
+    had stepped one frame. That frame is ArduPilot keeping its rate, not another rate: it flies
+    on (ap_peer reads replies one per frame, as SIM_JSON does)."""
+    from peer_process import collect
+    rep, script = Collect(), Script()
+    ls = fleet_lockstep(swarm_stepper(2, dt_us=TICK),
+                        pilots=[Pilot("quad0", "px4"), Pilot("quad1", "ardupilot")],
+                        px4_port=0, ardupilot_port=0, reporter=rep, observers=[script],
+                        lockstep=LockstepOptions(prestart_speed=None, max_ticks=300))
+    px4_port, ap_port = (link.transport.port for link in ls.links)
+    script.at(0, lambda: time.sleep(0.5))          # the answer to frame 0 is late
+    px4 = spawn(PX4_PEER, *pid(px4_port, 70))
+    ap = spawn(AP_PEER, *[a for a in ap_pid(ap_port, 299) if a not in ("--rate", "1000")],
+               "--sim-rate", "1200", "--resend-after", "0.2", "--max-resends", "300")
+    try:
+        (s,) = ls.serve(1, connect_timeout_s=90)
+    finally:
+        close(ls)
+        r = collect(ap, 60)
+        collect(px4, 60)
+    assert 502 in r["rates_sent"] and r["timeouts"] >= 1, r["rates_sent"]   # it happened
+    ap_v = next(v for v in s.vehicles if v.craft == "quad1")
+    assert "sends frames at" not in (ap_v.reason or ""), ap_v.reason
+    assert ap_v.stats["resends"] >= 1 and r["replies"] == 299 and r["problems"] == []
