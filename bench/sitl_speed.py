@@ -9,15 +9,18 @@ side in one run (docs/sitl.md "Cost"):
      airframe 10040) at each PX4_SIM_SPEED_FACTOR of --sih-speed (SIH sleeps to hold that
      factor, so its largest is the one past which it no longer keeps up); its factor read from
      PX4's clock;
-  3. ArduCopter + manta (the JSON backend, following its frame rate) against ArduCopter's own
-     physics (--model quad), both at --speedup --ap-speedup: ready, then --ap-duration s of
-     ArduPilot's time on the ground (disarmed), its factor read from its clock;
+  3. ArduCopter + manta (the JSON backend, following its frame rate, 1200 Hz) against
+     ArduCopter's own physics (--model quad), both at each --speedup of --ap-speedup (its
+     largest: the one past which it gets no faster): ready, then hover cycles (GUIDED, takeoff
+     to 5 m, --ap-hover s held, LAND, disarm; bench/ap_flight.py) for --ap-duration s of
+     ArduPilot's time, its factor read from its clock, and the best of each side;
   4. decay: a PX4 + manta hover of --long s, the factor over its first and last --window s,
      and the RSS of this process and of PX4 at both ends;
   5. fleets: N = --fleet (1,2,4) PX4s in one world (examples/swarm.py), disarmed on the ground
      for --fleet-duration s after all are ready: simulated seconds per wall second in total.
 
-    python bench/sitl_speed.py --px4 BUILD --arducopter PATH [--duration 60] [--long 600]
+    python bench/sitl_speed.py --px4 BUILD --arducopter PATH [--ap-defaults copter.parm]
+        [--duration 60] [--long 600]
         [--window 120] [--fleet 1,2,4] [--skip sih,ardupilot,long,fleet]
 
 The issue's figures are a 5-minute mission, an hour-long flight and 5-minute windows
@@ -240,34 +243,50 @@ def fly_sih(a, label: str, *, hover_s: float) -> Run:
     return run
 
 
-def idle_ardupilot(a, label: str, *, own_physics: bool) -> Run:
-    """ArduCopter from ready on, --ap-duration s of its time on the ground: with manta (the
-    JSON backend) or with its own physics (--model quad)."""
+def fly_ardupilot(a, label: str, *, own_physics: bool, speedup: float) -> Run:
+    """ArduCopter at `--speedup speedup`, from ready on: hover cycles (bench/ap_flight.py:
+    GUIDED, takeoff to 5 m, --ap-hover s held, LAND, disarm) until --ap-duration s of its time,
+    with manta (the JSON backend, its 1200 Hz followed, the lockstep unpaced in this process)
+    or with its own physics (--model quad); its factor read from its clock (time_boot_ms)."""
+    from ap_flight import Copter
     run = Run(label)
     i = a.instance
-    specs = ardupilot_specs(a.arducopter, instances=(i,), speedup=a.ap_speedup, home=HOME,
-                            model="quad" if own_physics else "JSON:127.0.0.1")
+    specs = ardupilot_specs(a.arducopter, instances=(i,), speedup=speedup, home=HOME,
+                            model="quad" if own_physics else "JSON:127.0.0.1",
+                            defaults=a.ap_defaults)
     ls = serving = None
+    stepper = None
     if not own_physics:
-        stepper = ARDUPILOT.assembly.follower(load("px4_quadrotor"),
-                                              FollowOptions(backend="c"))
-        ls = ardupilot_lockstep(stepper, port=9002 + 10 * i, reporter=lambda k, m: None,
+        stepper = TimedStepper(ARDUPILOT.assembly.follower(load("px4_quadrotor"),
+                                                           FollowOptions(backend="c")))
+        ls = ardupilot_lockstep(stepper.inner, port=9002 + 10 * i, reporter=lambda k, m: None,
                                 lockstep=LockstepOptions(speed=None, prestart_speed=None))
+        ls.stepper = stepper        # (its step timed: the model's share of manta's CPU)
         serving = threading.Thread(target=ls.serve, args=(1,), daemon=True)
         serving.start()
+    copter = None
     try:
         with Launch(specs, work=a.work / slug(label), reporter=_quiet) as launch:
             launch.wait_ready(a.ready_timeout)
             (inst,) = launch.instances
-            clock = boot_clock(inst.link)
-            cpu0, ap0, wall0, sim0 = time.process_time(), proc_cpu(inst.pid), time.monotonic(), \
-                clock()
-            _until(lambda: False, clock, a.ap_duration)
-            run.wall_s, run.sim_s = time.monotonic() - wall0, clock() - sim0
+            copter = Copter(f"tcp:127.0.0.1:{5762 + 10 * i}")
+            copter.ready(a.ready_timeout)
+            cpu0, ap0 = time.process_time(), proc_cpu(inst.pid)
+            model0 = stepper.cpu_s if stepper is not None else 0.0
+            wall0, sim0 = time.monotonic(), copter.w.boot_s
+            try:
+                while copter.w.boot_s - sim0 < a.ap_duration:
+                    copter.hover(a.ap_hover, notes=run.notes if not run.notes else None)
+            except RuntimeError as e:
+                run.notes.append(str(e))
+            run.wall_s, run.sim_s = time.monotonic() - wall0, copter.w.boot_s - sim0
             run.cpu = {"ardupilot": proc_cpu(inst.pid) - ap0}
-            if not own_physics:
+            if stepper is not None:
                 run.cpu["manta"] = time.process_time() - cpu0
+                run.cpu["model"] = stepper.cpu_s - model0
     finally:
+        if copter is not None:
+            copter.close()
         if ls is not None:
             ls.stop.set()
             serving.join(10)
@@ -322,8 +341,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--duration", type=float, default=60.0, help="hover s of the PX4 flight")
     p.add_argument("--sih-speed", default="4,16", help="SIH's PX4_SIM_SPEED_FACTOR, one flight "
                    "each (SIH paces itself: it never runs faster than this)")
-    p.add_argument("--ap-speedup", type=float, default=100.0)
-    p.add_argument("--ap-duration", type=float, default=60.0)
+    p.add_argument("--ap-speedup", default="100,1000", help="ArduCopter's --speedup, one "
+                   "flight of each kind per value (it sleeps to hold it: its largest is the one "
+                   "past which it no longer gets faster)")
+    p.add_argument("--ap-duration", type=float, default=60.0, help="s of ArduCopter's time "
+                   "flown (hover cycles)")
+    p.add_argument("--ap-hover", type=float, default=20.0, help="s held at 5 m per cycle")
+    p.add_argument("--ap-defaults", default="", help="ArduCopter's parameter files, comma "
+                   "separated (e.g. Tools/autotest/default_params/copter.parm)")
     p.add_argument("--long", type=float, default=600.0, help="hover s of the decay flight")
     p.add_argument("--window", type=float, default=120.0)
     p.add_argument("--fleet", default="1,2,4")
@@ -361,13 +386,26 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"{'':<36}manta / SIH real-time factor: {runs['px4'].rtf / sih.rtf:.2f}",
                       flush=True)
     if "ardupilot" not in skip:
-        runs["ap"] = idle_ardupilot(a, "ArduCopter + manta (JSON)", own_physics=False)
-        show(runs["ap"])
-        runs["ap_own"] = idle_ardupilot(a, "ArduCopter --model quad", own_physics=True)
-        show(runs["ap_own"])
-        print(f"{'':<36}manta / ArduCopter's physics real-time factor: "
-              f"{runs['ap'].rtf / runs['ap_own'].rtf:.2f} (both --speedup {a.ap_speedup:g})",
-              flush=True)
+        a.ap_defaults = [x for x in a.ap_defaults.split(",") if x.strip()]
+        best: dict[str, Run] = {}
+        for speedup in (float(x) for x in a.ap_speedup.split(",") if x.strip()):
+            pair = {}
+            for key, own, name in (("ap", False, "ArduCopter + manta (JSON)"),
+                                   ("ap_own", True, "ArduCopter --model quad")):
+                pair[key] = fly_ardupilot(a, f"{name} --speedup {speedup:g}", own_physics=own,
+                                          speedup=speedup)
+                show(pair[key])
+                if key not in best or pair[key].rtf > best[key].rtf:
+                    best[key] = pair[key]
+            c = pair["ap"].cpu
+            print(f"{'':<36}manta / ArduCopter's physics real-time factor: "
+                  f"{pair['ap'].rtf / pair['ap_own'].rtf:.2f} (both --speedup {speedup:g}); "
+                  f"manta's share of the loop's CPU {c['manta'] / (c['manta'] + c['ardupilot']):.1%}"
+                  f" (model {c['model']:.1f} s)", flush=True)
+        runs.update(best)
+        print(f"{'':<36}at the largest speedups: manta {best['ap'].rtf:.2f}x real time "
+              f"({best['ap'].label}), ArduCopter's physics {best['ap_own'].rtf:.2f}x "
+              f"({best['ap_own'].label}): {best['ap'].rtf / best['ap_own'].rtf:.2f}", flush=True)
     if "long" not in skip:
         run = fly_px4_manta(a, f"PX4 + manta, {a.long:g} s hover", hover_s=a.long,
                             sample_every_s=1.0)

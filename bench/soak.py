@@ -12,8 +12,9 @@ servo frames at 400 Hz), each holding the quadrotor 2 m up with its own PD loops
 starts from the initial state (`--reset-on-reconnect`): so per-session leaks (a socket, a
 thread, a log file per session) show as a step per session, and per-tick ones as a slope.
 `--px4 BUILD` flies the real PX4 instead (bench/soak_px4.py: hover and mission cycles in a loop
-from a ground station, in one session); the real ArduCopter is not wired in yet (it was not
-built on the machine this was written on). A PX4 build without its `replay` module exits after
+from a ground station, in one session); `--arducopter BIN` the real ArduCopter
+(bench/soak_ardupilot.py: hover and mission cycles at its `--speedup`, the lockstep in this
+process, every 97th answer's timestamp checked to the microsecond). A PX4 build without its `replay` module exits after
 boot at rcS's `replay trystart`: give it a copy of etc/ with `replay trystart || true`.
 
 Prints, per session: simulated minutes so far, the manta process's RSS (MB), open file
@@ -142,11 +143,22 @@ def main() -> None:
     ap.add_argument("--px4", metavar="BUILD", default=None, help="the real PX4 (a PX4 SITL "
                     "build folder): hover and mission cycles (bench/soak_px4.py) instead of "
                     "the protocol peer")
+    ap.add_argument("--arducopter", metavar="BIN", default=None, help="the real ArduCopter "
+                    "(build/sitl/bin/arducopter): hover and mission cycles "
+                    "(bench/soak_ardupilot.py) at --speedup")
+    ap.add_argument("--speedup", type=float, default=1000.0, help="--arducopter: its --speedup "
+                    "(default 1000: past what this machine reaches, so it never sleeps)")
+    ap.add_argument("--defaults", default=None, metavar="A.PARM,...", help="--arducopter: its "
+                    "parameter files (e.g. Tools/autotest/default_params/copter.parm)")
     ap.add_argument("--json", action="store_true", help="end with one JSON line of the figures "
                     "(tests/bridge/test_cli_soak.py reads it)")
     args = ap.parse_args()
     if args.px4:
         return real_px4(args)
+    if args.arducopter:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from soak_ardupilot import main_real
+        return main_real(args, sample)
     port = port_of(args.autopilot, args.instance)
     per = int(round(args.session_minutes * 60e6 / DT_US[args.autopilot]))
     sessions = max(1, int(round(args.minutes / args.session_minutes)))
