@@ -313,9 +313,10 @@ class ArduPilotLink(LinkBase):
             side = "above" if self.lean > 0 else "below"
             self.report("info", f"{self.name}: ArduPilot's SIM_RATE_HZ is {side} the bridge's "
                                 f"{self.frame_rate} Hz (its frame_rate leans {side} it over "
-                                f"{LEAN_FRAMES} frames): it follows the bridge's frames, as it follows any "
-                                "physics; to frame it at a rate of its own, give its craft "
-                                "frame_rate = that rate in the map (docs/sitl.md, \"Fleets\")")
+                                f"{LEAN_FRAMES} frames): it follows the bridge's frames, as it "
+                                "follows any physics; to frame it at a rate of its own, give its "
+                                "craft frame_rate = that rate in the map (`manta docs sitl`, "
+                                "\"Fleets\")")
 
     def _refuse(self, frame: wire.ServoFrame, addr: Address) -> None:
         self._refused[addr] = frame.frame_count

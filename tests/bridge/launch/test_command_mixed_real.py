@@ -114,12 +114,13 @@ def test_the_real_px4_and_the_real_arducopter_fly_in_one_world(tmp_path):
         [sys.executable, "-m", "manta.cli", "sitl", str(SWARM), "--map",
          str(tmp_path / "fleet.toml"), "--px4", str(build), "--ardupilot", str(binary),
          *copter_defaults(binary), "--instance", str(K), "--speed", "max",
+         "--ready-timeout", "900",      # (ArduCopter's EKF: ~40 s of its time, slow when loaded)
          "--quiet", "--no-plot", "--log", str(tmp_path / "out")],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=ROOT,
         env={**os.environ, "MANTA_SWARM_N": "2"})
     pids: list[int] = []
     try:
-        text = read_until(proc, r"every autopilot is ready|manta sitl:", timeout_s=600)
+        text = read_until(proc, r"every autopilot is ready|manta sitl:", timeout_s=1000)
         assert "every autopilot is ready" in text, text
         pids = [int(p) for p in re.findall(r"\[launch\] started .*: pid (\d+)", text)]
         assert len(pids) == 2
