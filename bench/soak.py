@@ -34,6 +34,15 @@ Measured (2026-12-25, the protocol peers, this 2-core machine at load 16-19):
   one on the 4000 us ticks and increasing, the last at 142,852,000 us. Then 11 cycles (6 hovers,
   5 missions), 10.1 PX4 min in 2.8 wall min: RSS 89.2 MB, 6 fds, 3 threads after every cycle;
   5487 IMU stamps, none off the ticks, the last at 607,948,000 us.
+- The real ArduCopter (master of 2026-02-13, copter.parm, --speedup 1000, its 1200 Hz followed),
+  `--arducopter`, stopped by SIGTERM after 6 cycles (3 hovers, 3 missions): 5.2 ArduCopter min in
+  39.9 wall min (0.1x real time: load 13-28 with seven other engineers' work); RSS 115.1 MB after
+  the first cycle, 115.3 .. 115.7 after the next five (+0.1 MB a cycle: too short to tell a
+  slope from warm-up; this process holds the ground station too), 11 fds and 6 threads after
+  every cycle; 3865 answers checked, none off (worst 0.000 us); manta's clock 312.485000 s after
+  374,982 frames (= 374,982 / 1200 exactly); ArduCopter's time_boot_ms 312.240 s (SIM_JSON sums
+  its steps in whole us, 1/3 us lost a frame at 1200 Hz: 0.125 s, plus its last message's age).
+  The 2-hour soak (`--minutes 120`) is left for an idle machine.
 """
 from __future__ import annotations
 
