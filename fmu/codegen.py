@@ -16,6 +16,8 @@ import casadi
 
 from manta import _deprecated as deprecated
 from manta.runtime.backend import renamed
+from manta.stepping.noise import noise_rates
+from manta.trace.layout import rate_runs
 
 from .errors import ExportError
 from .variables import RANGES, VariableTable
@@ -67,7 +69,37 @@ def render_tick(tick) -> dict[str, str]:
     outputs = renamed(tick.outputs, "manta_outputs")
     files = _generate(TICK_C, "manta_tick_", [renamed(tick.step, "manta_step"), outputs])
     files.update(_generate(DERIV_C, "manta_dtick_", derivative_functions(outputs)))
-    return files
+    return with_direct_step(files)
+
+
+def with_direct_step(files: dict[str, str]) -> dict[str, str]:
+    """`files` (render_tick's) with `manta_step_direct(t, x, u, w, p, x_next, y)` added to
+    manta_tick.c where the step is straight-line code: casadi's lines of `manta_step` as one
+    function of restrict pointers (`manta.runtime.c_build.tick_body`, the form Sim's C runtime
+    compiles: no pointer table, no null test per number), returning the finite check of what
+    it wrote (0 exactly when all is finite). The same lines in the same order, so the same
+    numbers as `manta_step`; the core's doStep calls it where manta_tick.h defines
+    MANTA_STEP_DIRECT (fmu/c/manta_core.c). Otherwise `files` unchanged (casadi's call)."""
+    from manta.runtime.c_build import tick_body
+    src = files[TICK_C]
+    start = src.find("static int casadi_f0(")
+    end = src.find("\n}\n", start)
+    if start < 0 or end < 0 or "/* manta_step:" not in src[max(start - 200, 0):start]:
+        return files
+    body = tick_body(src[start:end + 3], "manta_step_body")
+    if body is None:
+        return files
+    ins = ", ".join(f"const casadi_real *A{k}" for k in range(5))
+    out = dict(files)
+    out[TICK_C] = (src + "\n/* manta_step's lines inlined (fmu/codegen.py with_direct_step) */\n"
+                   + body + f"CASADI_SYMBOL_EXPORT double manta_step_direct({ins}, "
+                   "casadi_real *R0, casadi_real *R1) {\n"
+                   "  return manta_step_body(A0, A1, A2, A3, A4, R0, R1);\n}\n")
+    out[TICK_H] = files[TICK_H] + (
+        "\n/* manta_step as one function (t, x, u, w, p) -> (x_next, y): 0 where all is finite */"
+        "\n#define MANTA_STEP_DIRECT 1\n#ifdef __cplusplus\nextern \"C\"\n#endif\n"
+        f"double manta_step_direct({ins}, casadi_real *R0, casadi_real *R1);\n")
+    return out
 
 
 def _generate(name: str, prefix: str, functions) -> dict[str, str]:
@@ -180,6 +212,9 @@ def render_model(tick, table: VariableTable, *, model_identifier: str, guid: str
     reals = [v for v in table.variables if v.type == "Real"]
     # the same runs, rates and sigmas Sim's C runtime is built from (manta.trace.layout)
     u_runs, y_runs = tick.inputs.rate_runs(), tick.output.rate_runs()
+    # the noise channels by the rate of the ticks that read them (Sim's RT_W_RATE_INDEX):
+    # doStep draws a rated channel only where it is due
+    w_runs = rate_runs(noise_rates(tick)) if tick.noise.size else []
     arrays = [
         _c_array("double", "x_start", tick.state.defaults(),
                  lambda v: _c_double(v, "an initial state value")),
@@ -193,6 +228,8 @@ def render_model(tick, table: VariableTable, *, model_identifier: str, guid: str
                  lambda r: f"{{{r[0]}, {r[1]}, {_c_double(r[2], 'an input rate')}}}"),
         _c_array("manta_run", "y_runs", y_runs,
                  lambda r: f"{{{r[0]}, {r[1]}, {_c_double(r[2], 'an output rate')}}}"),
+        _c_array("manta_run", "w_runs", w_runs,
+                 lambda r: f"{{{r[0]}, {r[1]}, {_c_double(r[2], 'a noise rate')}}}"),
         _c_array("int", "so3_offsets", so3, str),
         _c_array("char *const", "real_names", [v.name for v in reals], _c_string),
     ]
@@ -215,7 +252,8 @@ def render_model(tick, table: VariableTable, *, model_identifier: str, guid: str
         f"    {len(u_runs)}, {len(y_runs)}, u_runs, y_runs,\n"
         f"    {len(so3)}, so3_offsets,\n"
         "    real_names,\n"
-        f"    {int(seed)}, {1 if noise_enabled else 0}\n"
+        f"    {int(seed)}, {1 if noise_enabled else 0},\n"
+        f"    {len(w_runs)}, w_runs\n"
         "};\n\n"
         "#if defined(__GNUC__) && !defined(_WIN32)\n#pragma GCC visibility pop\n#endif\n"
     )

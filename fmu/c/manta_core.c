@@ -151,6 +151,28 @@ void manta_fill_noise(manta_instance *m, uint64_t block, double *out) {
 
 static void fill_noise(manta_instance *m, uint64_t block) { manta_fill_noise(m, block, m->noise); }
 
+/* doStep's noise block `block` into m->noise: as manta_fill_noise, but a channel read only at
+ * a rate (md->w_runs, manta.stepping.noise.noise_rates; the 10 Hz GPS's) is drawn only where
+ * that rate is due at `block` and keeps its earlier draw otherwise, which no published number,
+ * state or derivative depends on (Sim's C runtime draws the same channels). */
+void manta_fill_noise_due(manta_instance *m, uint64_t block) {
+    const manta_model *md = &manta_model_info;
+    uint64_t key, c = block * (uint64_t)md->nw;
+    int r, k;
+    if (md->nw == 0) return;
+    if (!m->s.noise_enabled) {
+        memset(m->noise, 0, sizeof(double) * (size_t)md->nw);
+        return;
+    }
+    key = manta_rng_key((int64_t)m->s.seed);
+    for (r = 0; r < md->n_w_runs; ++r) {
+        const manta_run *run = md->w_runs + r;
+        if (run->rate > 0.0 && !manta_due((int64_t)block, md->dt, run->rate)) continue;
+        for (k = run->start; k < run->start + run->size; ++k)
+            m->noise[k] = m->sigma[k] * manta_rng_normal(key, c + (uint64_t)k);
+    }
+}
+
 /* Index of the first non-finite entry of v[0..n), or -1. */
 static int first_nonfinite(const double *v, int n) {
     int i;
@@ -251,14 +273,22 @@ static fmi2Status one_tick(manta_instance *m) {
     double t = m->s.t0 + (double)n * md->dt;
     int bad;
     latch_inputs(m, n);
-    fill_noise(m, n + 1);
+    manta_fill_noise_due(m, n + 1);
     bind_args(m, t);
     m->res[0] = m->x_next;
     m->res[1] = m->y_fresh;
+#ifdef MANTA_STEP_DIRECT
+    /* casadi's lines of manta_step inlined (fmu/codegen.py): 0 exactly when all is finite */
+    if (manta_step_direct(m->t_buf, m->x, m->u_latched, m->noise, m->p, m->x_next,
+                          m->y_fresh) == 0.0) {
+        goto finite;
+    }
+#else
     if (manta_step(m->arg, m->res, m->iw, m->work, 0) != 0) {
         manta_log(m, fmi2Error, "logStatusError", "the tick at t = %.17g failed to evaluate.", t);
         return fmi2Error;
     }
+#endif
     bad = first_nonfinite(m->x_next, md->nx);
     if (bad >= 0) {
         manta_log(m, fmi2Error, "logStatusError",
@@ -274,6 +304,9 @@ static fmi2Status one_tick(manta_instance *m) {
                   "at t = %.9g.", t, real_name(MANTA_OUTPUT, bad), m->y_fresh[bad], t);
         return fmi2Error;
     }
+#ifdef MANTA_STEP_DIRECT
+finite:
+#endif
     if (md->nx > 0) memcpy(m->x, m->x_next, sizeof(double) * (size_t)md->nx);
     m->s.n = n + 1;
     publish_outputs(m, n + 1);

@@ -67,6 +67,7 @@
 /* model exchange (manta_me.c) */
 #define manta_me_info MANTA_PREFIXED(manta_me_info)
 #define manta_fill_noise MANTA_PREFIXED(manta_fill_noise)
+#define manta_fill_noise_due MANTA_PREFIXED(manta_fill_noise_due)
 #define manta_bind_args MANTA_PREFIXED(manta_bind_args)
 #define manta_me_start MANTA_PREFIXED(manta_me_start)
 #define manta_me_set_time MANTA_PREFIXED(manta_me_set_time)
@@ -126,6 +127,10 @@ typedef struct {
     const char *const *real_names;            /* names of Real vrs, for messages */
     int seed_start;
     int noise_enabled_start;
+    int n_w_runs;
+    const manta_run *w_runs;                  /* the noise channels by the rate of the ticks
+                                               * that read them (0: every tick): doStep draws
+                                               * a rated one only where due */
 } manta_model;
 
 extern const manta_model manta_model_info;
@@ -215,6 +220,8 @@ void manta_defaults(manta_instance *m);
 int manta_real_range(fmi2ValueReference vr, int *index);
 char *manta_uri_to_path(const fmi2CallbackFunctions *cb, const char *uri);
 void manta_fill_noise(manta_instance *m, uint64_t block, double *out);
+/* doStep's noise block into m->noise: the channels due at `block` (manta_core.c) */
+void manta_fill_noise_due(manta_instance *m, uint64_t block);
 void manta_bind_args(manta_instance *m, double t, const double *noise);
 
 #define MANTA_PHASE(p) (1u << (p))

@@ -62,6 +62,7 @@
 #define manta_dtick__casadi_int_size MANTA_PREFIXED(manta_dtick__casadi_int_size)
 #define manta_dtick__casadi_real_size MANTA_PREFIXED(manta_dtick__casadi_real_size)
 #define manta_step MANTA_PREFIXED(manta_step)
+#define manta_step_direct MANTA_PREFIXED(manta_step_direct)
 #define manta_step_checkout MANTA_PREFIXED(manta_step_checkout)
 #define manta_step_release MANTA_PREFIXED(manta_step_release)
 #define manta_step_incref MANTA_PREFIXED(manta_step_incref)
