@@ -96,6 +96,26 @@ def bench_campaign(runs: int, duration: float) -> dict[int, float]:
     return out
 
 
+def _noise_targets(ticks: dict[str, float], batch: int) -> None:
+    """Issue 27 item 2's noise rows, from the rows above (one run): the default step with
+    noise against the bare kernel (target >= 0.85x), and the noise's cost per craft-step
+    (the C tick with noise minus without) against the tick's own (target: less)."""
+    label = f"batch {batch} simd"
+    need = [label, f"{label}, the bare step kernel", f"{label}, the C tick alone",
+            f"{label}, the C tick alone, noise off"]
+    if not all(k in ticks for k in need):
+        print("  noise targets: skipped (no simd batch kernel here)")
+        return
+    step, bare, tick_on, tick_off = (ticks[k] for k in need)
+    ratio = step / bare
+    noise_ns, tick_ns = 1e9 / tick_on - 1e9 / tick_off, 1e9 / tick_off
+    print(f"  noise targets (issue 27 item 2): the step with noise {step / 1e6:.2f} M/s = "
+          f"{ratio:.2f}x the bare kernel (target >= 0.85x: "
+          f"{'met' if ratio >= 0.85 else 'missed'});")
+    print(f"    the noise {noise_ns:.1f} ns a craft-step vs the tick's {tick_ns:.1f} ns "
+          f"(target: cheaper than the tick: {'met' if noise_ns < tick_ns else 'missed'})")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--batch", type=int, default=1000)
@@ -111,6 +131,7 @@ def main() -> None:
           f"compiled Sim.step, {base:,.0f}/s)")
     for name, rate in ticks.items():
         print(f"  {name:44s} {rate / 1e6:8.3f} M/s   {rate / base:7.1f}x")
+    _noise_targets(ticks, args.batch)
     if args.no_campaign:
         return
     camp = bench_campaign(args.runs, args.duration)

@@ -359,19 +359,30 @@ int main(int argc, char **argv) {
                         me_derivatives(me, dx, (size_t)manta_me_info.nxc) != fmi2OK)
                         return 5;
                 }
-            } else if (kind == 4) {
+            } else if (kind == 4) {   /* the tick as doStep calls it */
+#ifdef MANTA_STEP_DIRECT
+                for (k = 0; k < chunk; ++k)
+                    manta_step_direct(m->t_buf, m->x, m->u_latched, m->noise, m->p, m->x_next,
+                                      m->y_fresh);
+#else
                 for (k = 0; k < chunk; ++k) manta_step(m->arg, m->res, m->iw, m->work, 0);
-            } else {
-                for (k = 0; k < chunk; ++k, ++i[kind])
-                    manta_rng_block(manta_rng_key(m->s.seed), (uint64_t)i[kind], md->nw,
-                                    md->sigma, m->noise);
+#endif
+            } else {   /* the noise as doStep draws it: rated channels where due */
+                for (k = 0; k < chunk; ++k, ++i[kind]) manta_fill_noise_due(m, (uint64_t)i[kind]);
             }
             ns = (cpu_now() - t0) * 1e9 / (double)chunk;
             if (ns < best[kind]) best[kind] = ns;
         }
     }
     for (kind = 0; kind < N_KINDS; ++kind) printf("%s %.3f\n", KINDS[kind], best[kind]);
-    printf("nw %d\n", md->nw);
+    {   /* the normals doStep draws per tick, on average (rated channels where due) */
+        double drawn = 0.0;
+        int r;
+        for (r = 0; r < md->n_w_runs; ++r)
+            drawn += md->w_runs[r].size * (md->w_runs[r].rate > 0.0 ? md->w_runs[r].rate * md->dt
+                                                                    : 1.0);
+        printf("nw %d\ndrawn %.6f\n", md->nw, drawn);
+    }
     return 0;
 }
 """
@@ -488,13 +499,14 @@ def main(argv: list[str] | None = None) -> int:
     if t_c is not None:
         on, off, tick, noise = (t_c[k] / 1000 for k in ("on", "off", "tick", "noise"))
         rest = t_c["linked_on"] / 1000 - tick - noise
-        nw = int(t_c["nw"])
+        nw, drawn = int(t_c["nw"]), t_c["drawn"]
         print(f"  fmi2DoStep in a C loop, noise on         {on:8.3f} us   (target <= 0.3 us: "
               f"{'met' if on <= 0.3 else 'missed'}; CPU time)")
         print(f"  fmi2DoStep in a C loop, noise off        {off:8.3f} us")
         print(f"    its pieces (linked with the sources):  doStep {t_c['linked_on'] / 1000:.3f} us"
-              f" = tick {tick:.3f} + noise {noise:.3f} ({nw} normals, "
-              f"{t_c['noise'] / nw:.1f} ns each) + the rest {rest:.3f} us")
+              f" = tick {tick:.3f} + noise {noise:.3f} ({drawn:.2f} of {nw} normals a tick: "
+              f"the rated ones where due; {t_c['noise'] / max(drawn, 1e-9):.1f} ns each) + "
+              f"the rest {rest:.3f} us")
         print(f"    floor: the tick alone, {tick:.3f} us; doStep / tick = {on / tick:.2f}")
         if "me_derivatives" in t_c:
             me = t_c['me_derivatives'] / 1000
