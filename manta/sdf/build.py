@@ -20,7 +20,7 @@ from .mapping import (EARTH_FIELD_ENU, GRAVITY, GROUND_CLEARANCE, PASSIVE_MIN_MA
 from .plugins import (ChannelSpec, LiftDragSpec, MotorSpec, SensorSpec, airspeed_plugin,
                       ardupilot_controls, channels, gps_plugin, gz_sensor, imu_plugin,
                       joint_position, liftdrag, mag_plugin, motor, plugin_kind)
-from .poses import matrix_quat, parse_pose
+from .poses import Pose, matrix_quat
 from .report import Report
 from .rigid import RigidBody
 from .tree import Joint, Link, ModelTree
@@ -73,6 +73,8 @@ class _Builder:
         self.servos: dict[str, tuple[Any, float]] = {}   # joint -> (Servo, sign)
         self.motor_parts: dict[str, MotorSpec] = {}
         self.servo_inputs: dict[str, str] = {}        # gz topic -> the Servo's input
+        #: ArduPilotPlugin: manta's body axes (FLU) in the root link's frame
+        self.airplane_R: np.ndarray | None = None
 
     # -- plugins ------------------------------------------------------------------------
     def read_plugins(self) -> None:
@@ -93,16 +95,10 @@ class _Builder:
                                         "<control_channels> are the actuator map")
             elif kind == "ardupilot":
                 self.channels += [(c, ref.scope) for c in ardupilot_controls(ref, self.problems)]
-                axes = ref.node.find("modelXYZToAirplaneXForwardZDown")
-                if axes is not None:
-                    R = parse_pose(axes).R
-                    if not np.allclose(R, np.diag([1.0, -1.0, -1.0]), atol=1e-6):
-                        self.report.skip(axes, "the model's axes are not x forward, y left, z "
-                                         "up (ArduPilot turns them by this pose): manta's "
-                                         "body frame is the root link's as it is")
+                self.airplane_R = self._airplane_axes(ref)
                 self.report.approximate(ref.node, "the ArduPilot link itself is manta sitl's "
-                                        "(its frame conventions, ports and sensors are not "
-                                        "read); its <control> channels are the actuator map")
+                                        "(its ports and lockstep settings are not read); its "
+                                        "<control> channels are the actuator map")
             elif kind == "joint_position":
                 ch = joint_position(ref, self.problems)
                 if ch is not None:
@@ -138,6 +134,40 @@ class _Builder:
                 self.servo_joints.add(j.name)
             elif ch.control_type == "velocity" and j.name not in motor_joints:
                 self.spun_joints.add(j.name)
+
+    def _airplane_axes(self, ref: Any) -> np.ndarray:
+        """The body axes ArduPilot flies by (`ardupilot.airplane_axes`), reported."""
+        from .ardupilot import airplane_axes
+        axes = ref.node.find("modelXYZToAirplaneXForwardZDown")
+        R = airplane_axes(axes)
+        if axes is not None and not np.allclose(R, np.eye(3), atol=1e-9):
+            self.report.approximate(axes, f"ArduPilot's body frame (forward-right-down) is this "
+                                    f"pose on the model: manta's body axes (forward-left-up) "
+                                    f"are the root link's turned by it, forward = "
+                                    f"{np.round(R[:, 0], 6).tolist()}, up = "
+                                    f"{np.round(R[:, 2], 6).tolist()} in the model")
+        imu = ref.node.get("imuName") or ""
+        if imu and self.tree.links:
+            link = self.tree.find_link(imu.rsplit("::", 1)[0], ref.scope)
+            root = next(iter(self.tree.links.values()))
+            if link is not None and not np.allclose(link.pose.R, root.pose.R, atol=1e-9):
+                self.report.skip(ref.node.find("imuName"), f"the IMU link {link.name!r} is "
+                                 f"turned relative to {root.name!r}: the body axes follow the "
+                                 f"root link")
+        return R
+
+    def mesh_boxes(self) -> None:
+        """ArduPilot's models: a link whose collision is a mesh rests on the box of its own
+        inertia (`ardupilot.mesh_boxes`; the Zephyr's wing), in place of the mesh."""
+        from .ardupilot import mesh_boxes
+        replaced = set()
+        for link, node, box in mesh_boxes(self.tree, list(self.tree.links.values())):
+            link.collisions.append(box)
+            replaced.add(id(node.find("geometry").find("mesh")))
+            self.report.approximate(node, f"a mesh collision: {link.name!r} rests on the box of "
+                                    f"its inertia, {' x '.join(f'{x:.3g}' for x in box.size)} m "
+                                    f"at its centre of mass (the mesh is not read)")
+        self.tree.skipped = [s for s in self.tree.skipped if id(s.node) not in replaced]
 
     def _sensor(self, spec: SensorSpec | None) -> None:
         if spec is not None:
@@ -257,13 +287,16 @@ def build(tree: ModelTree, *, dt: float, report: Report, problems: Collector,
 
     b = _Builder(tree, dt=dt, report=report, problems=problems)
     b.read_plugins()
+    if b.airplane_R is not None:
+        b.mesh_boxes()
     for s in tree.skipped:
         report.skip(s.node, s.why, visual=s.node.tag == "visual")
     if problems.problems:
         return None  # type: ignore[return-value]
     root, articulated, owner = b.clusters()
-    root_inv = root.pose.inverse()
-    craft_pose = tree.pose @ root.pose
+    body_pose = root.pose if b.airplane_R is None else root.pose @ Pose(b.airplane_R)
+    root_inv = body_pose.inverse()
+    craft_pose = tree.pose @ body_pose
     craft = Craft(part_name(tree.name, set()), position=tuple(craft_pose.p),
                   attitude=matrix_quat(craft_pose.R))
     ctx = Placer(b, craft, root_inv, owner, articulated)
@@ -290,3 +323,4 @@ def build(tree: ModelTree, *, dt: float, report: Report, problems: Collector,
     model = SdfModel(world, craft, tree, body, b.actuators, report, b.motor_parts,
                      b.servo_inputs, dt)
     return model
+

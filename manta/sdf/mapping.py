@@ -27,6 +27,8 @@ DEFAULT_TRAVEL = math.radians(30.0)          # rad, a servo joint without limits
 UNLIMITED = 1e15                             # a joint limit this large means none (PX4: 1e16)
 #: joint_control_type values that set a joint's angle (manta: a Servo)
 POSITION_TYPES = ("position", "position_kinematic", "position_gztopic")
+#: the LiftDrag coefficients a propeller's blades must share to be a BladeThruster
+BLADE_KEYS = ("a0", "cla", "cda", "alpha_stall", "cla_stall", "cda_stall")
 
 
 @dataclass
@@ -217,7 +219,9 @@ class Placer:
         of attack is a0 and the plugin's forces are, per blade, lift rho (w r)^2 / 2 area cl(a0)
         along `upward` and drag rho (w r)^2 / 2 area cd(a0) against the motion: at the channel's
         top speed w_max that is the Thruster's full-throttle force, and the drag times r its
-        reaction torque (throttle = w / w_max, both quadratic in it)."""
+        reaction torque (throttle = w / w_max, both quadratic in it in still air). Blades of one
+        shape at one radius make a `BladeThruster`, whose inflow along the axis turns their
+        angle of attack as the plugin's does (a climb or forward flight lowers the thrust)."""
         from ..parts import Thruster
         b = self.b
         ch = next((c for c, scope in b.channels if c.control_type == "velocity" and
@@ -230,7 +234,7 @@ class Placer:
         joint = self.pose(j.pose)
         axis = self.root_inv.R @ j.axis
         axis = axis / np.linalg.norm(axis)
-        force, torque, lifts = 0.0, 0.0, []
+        force, torque, lifts, shapes = 0.0, 0.0, [], set()
         for spec, link in blades:
             pose = self.pose(link.pose)
             arm = pose.apply(spec.cp) - joint.p
@@ -248,6 +252,7 @@ class Placer:
             force += q * cl
             torque += q * cd * r
             lifts.append(upward / np.linalg.norm(upward))
+            shapes.add((round(r, 9),) + tuple(round(getattr(spec, k), 12) for k in BLADE_KEYS))
         if not lifts:
             return
         up = np.mean(lifts, axis=0)
@@ -255,18 +260,32 @@ class Placer:
         rotor = b.tree.links[j.child]
         at = self.root_inv.apply(rotor.inertial.com) if rotor.inertial else joint.p
         name = part_name(j.child, b.names)
-        t = parent.add(Thruster(name, transform=tuple(float(x) for x in at - origin),
-                                force_quadratic=tuple(float(x) for x in force * up),
-                                torque_quadratic=tuple(float(x) for x in
-                                                       -spin * torque * axis)))
+        common = dict(transform=tuple(float(x) for x in at - origin),
+                      force_quadratic=tuple(float(x) for x in force * up),
+                      torque_quadratic=tuple(float(x) for x in -spin * torque * axis))
+        inflow = len(shapes) == 1 and force > 0 and torque > 0
+        if inflow:
+            from .ardupilot import BladeThruster, blade_fractions
+            (r, *coefficients), = shapes
+            c = dict(zip(BLADE_KEYS, coefficients))
+            t = parent.add(BladeThruster(name, tip_speed=w_max * r, coefficients=c, **common))
+            figures = ", ".join(f"{f * force:.3g} N at {V:g} m/s" for V in (5.0, 15.0) for f in
+                                [blade_fractions(c, w_max * r, 1.0, V)[0]])
+            how = (f"the blades' angle of attack a0 - atan(V / U) with the inflow V along the "
+                   f"axis (U = throttle x {w_max * r:.4g} m/s at their cp, r = {r:.4g} m), as "
+                   f"the plugin's: at full throttle {figures}; the blades' edgewise flow in "
+                   f"forward flight is not modelled")
+        else:
+            t = parent.add(Thruster(name, **common))
+            how = ("the blades' angle of attack in still air (a0; the blades differ in shape or "
+                   "radius, so inflow (climb, forward flight) does not change it)")
         b.thrusters[j.name] = t
         b.report.approximate(j.node, f"{name}: {len(lifts)} LiftDrag blade(s) spun at up to "
                              f"{w_max:g} rad/s (the channel's multiplier) as a Thruster: "
-                             f"{force:.4g} N and {torque:.3g} N m at full speed, quadratic in "
+                             f"{force:.4g} N and {torque:.3g} N m at full speed in still air, "
                              f"throttle = speed / {w_max:g}, at air_density "
-                             f"{blades[0][0].air_density:g}; the blades' angle of attack in "
-                             f"still air (a0), so inflow (climb, forward flight) does not change "
-                             f"it, and the velocity loop's lag is taken as none")
+                             f"{blades[0][0].air_density:g}; {how}; the velocity loop's lag is "
+                             f"taken as none")
 
     def lift(self, spec: LiftDragSpec, link: Link, parent: Any, origin: np.ndarray) -> None:
         """The plugin as a LiftDrag part at its cp (the same formulas); its control joint's
@@ -420,7 +439,14 @@ class Placer:
             if at is not None and s.node.tag == "sensor":
                 at = at @ parse_pose(s.node.find("pose"))    # a <sensor>'s pose on its link
             p = at.p if at is not None else np.zeros(3)
-            if at is not None and not np.allclose(at.R, np.eye(3), atol=1e-6):
+            if at is not None and b.airplane_R is not None and s.kind == "imu" and \
+                    np.allclose(at.R, np.diag([1.0, -1.0, -1.0]), atol=1e-6):
+                # ArduPilotPlugin reads its IMU as forward-right-down: manta's reads the body's
+                # forward-left-up, which the bridge turns to forward-right-down, the same
+                b.report.approximate(s.node, "the imu reads forward-right-down, as "
+                                     "ArduPilotPlugin takes it: manta's IMU reads the body "
+                                     "axes and the bridge sends them forward-right-down")
+            elif at is not None and not np.allclose(at.R, np.eye(3), atol=1e-6):
                 b.report.skip(s.node, f"the {s.kind} is rotated relative to the body: manta's "
                               f"sensors read in the body axes")
             kwargs: dict[str, Any] = {k: (v if self.noise else 0.0) for k, v in s.params.items()}
