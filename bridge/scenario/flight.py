@@ -130,7 +130,7 @@ class Flight:
                              "MODEL.py (its events change the Sim's live parameters: a motor's "
                              "thrust, the wind), which an FMU's fixed physics cannot take")
         from manta.model_file import load_world     # manta's one model loader
-        self.world = load_world(Path(s.model))
+        self.world = load_world(s.model if s.model.startswith("model://") else Path(s.model))
         craft = s.craft or _only_craft(self.world, s)
         self.craft = craft
         prepare_wind(s, self.world)             # a live FlowField where the events blow
@@ -139,8 +139,8 @@ class Flight:
                    and k not in params]
         self.home = convert.Home(*s.home) if s.home else convert.Home()
         stepper = self._stepper(params)
-        stepper, overrides = resolve_model(stepper, map_path=s.map, home=self.home,
-                                           autopilot=self.autopilot)
+        stepper, overrides = resolve_model(stepper, map_path=s.map or _own_map(s.model),
+                                           home=self.home, autopilot=self.autopilot)
         self.stepper = stepper
         self.recorder = TruthRecorder([], rate=o.record_rate)
         self.sensor_faults = SensorFaults(s.events, self.mission_time, seed=s.seed)
@@ -415,7 +415,11 @@ class Flight:
             return None
         first = next(i for i, k in enumerate(kinds) if k in ("land_start", "land", "rtl"))
         seq = first + w.offset
-        return next((t for t, cur in w.current if cur >= seq), None)
+        # its item current, or the item before it reached (ArduPilot's MISSION_CURRENT comes
+        # only where its streams are asked for)
+        began = [t for t, cur in w.current if cur >= seq] + \
+                [t for t, done in w.reached if done >= seq - 1]
+        return min(began) if began else None
 
     def close(self) -> None:
         """Stop everything this flight started (also after a failure); idempotent."""
@@ -501,6 +505,18 @@ class _Timeline:
 
     def on_session_end(self, summary: Any) -> None:
         pass
+
+
+def _own_map(model: str) -> str | None:
+    """An SDF vehicle with no `map` flies by its own channel list (ArduPilotPlugin's
+    `<control>`, the mavlink interface's `<control_channels>`), as `manta sitl MODEL.sdf`
+    does (bridge/cli/models.py: use_sdf_actuator_map); None for any other model."""
+    import argparse
+
+    from ..cli.models import use_sdf_actuator_map
+    own = argparse.Namespace(model=model, map=None, dt_us=None, no_noise=False)
+    use_sdf_actuator_map(own)
+    return own.map
 
 
 def _sim(stepper: Any) -> Any:

@@ -180,6 +180,10 @@ class GroundStation:
                 raise MissionRefused(f"no HEARTBEAT from the autopilot on {self.url} within "
                                      f"{timeout:g} s: is it running, on that instance?")
             self.recv()
+        if self.autopilot == "ardupilot" and self.watch.vehicle_type is not None:
+            # ArduPilot streams on a serial port only what its SRn_ rates ask (0 on SERIAL1,
+            # where the flight's link is): MISSION_CURRENT, EXTENDED_SYS_STATE at 4 Hz
+            self.send("request_data_stream", self.target, 1, M.MAV_DATA_STREAM_ALL, 4, 1)
 
     def wait_home(self, timeout: float, stop: threading.Event) -> tuple[float, float, float]:
         deadline, ask = time.monotonic() + timeout, 0.0

@@ -67,7 +67,8 @@ def scenario_from_dict(data: Mapping[str, Any], *, source: str = "<dict>",
     c = _Checker(source)
     c.unknown(data, TOP, "")
     given = c.text(data, "model", required=model is None)
-    if given is not None and folder is not None and not Path(given).is_absolute():
+    if given is not None and folder is not None and not Path(given).is_absolute() and \
+            not given.startswith("model://"):
         given = str(folder / given)
     model = model if model is not None else given
     autopilot = c.choice(data, "autopilot", AUTOPILOTS, default="px4")
