@@ -50,7 +50,8 @@ class SdfModel:
         lines = [f'craft = "{self.craft.name}"', "", "[actuators]"]
         for k, e in self.actuator_map().items():
             rest = ", ".join(f"{f} = {e[f]!r}" for f in ("min", "max", "scale", "offset",
-                                                           "pwm_min", "pwm_max") if f in e)
+                                                           "pwm_min", "pwm_max", "no_pulse")
+                             if f in e)
             lines.append(f'{k} = {{ input = "{e["input"]}", {rest} }}')
         return "\n".join(lines) + "\n"
 

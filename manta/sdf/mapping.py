@@ -47,11 +47,16 @@ class Actuator:
     pwm: tuple[float, float] | None = None
 
     def entry(self) -> dict[str, Any]:
-        out = {"input": self.input, "min": self.min, "max": self.max, "scale": self.scale,
-               "offset": self.offset}
         if self.pwm is not None:
-            out["pwm_min"], out["pwm_max"] = self.pwm
-        return out
+            # ArduPilot's pulse: the input is linear in it, offset + scale * u over u in
+            # [min, max] is the band [offset + scale min, offset + scale max] (reversed where
+            # the scale is negative) over pwm_min..pwm_max; no pulse (0 us) sets the
+            # command to 0, as ArduPilotPlugin does
+            return {"input": self.input, "min": self.offset + self.scale * self.min,
+                    "max": self.offset + self.scale * self.max, "pwm_min": self.pwm[0],
+                    "pwm_max": self.pwm[1], "no_pulse": 0.0}
+        return {"input": self.input, "min": self.min, "max": self.max, "scale": self.scale,
+                "offset": self.offset}
 
 
 def _coefficients(spec: LiftDragSpec, alpha: float) -> tuple[float, float]:

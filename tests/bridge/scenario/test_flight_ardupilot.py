@@ -95,10 +95,8 @@ ZEPHYR_MISSION = """
     north = -200
     east = 150
     alt = 25
-    [[mission]]
-    kind = "land_start"
-    [[mission]]
-    kind = "waypoint"
+    [[mission]]                           # no land_start: without RTL_AUTOLAND (not in
+    kind = "waypoint"                     # gazebo-zephyr.parm) ArduPlane refuses to arm
     north = 50
     east = 150
     alt = 15

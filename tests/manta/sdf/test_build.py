@@ -246,10 +246,10 @@ def test_ardupilot_controls_and_a_blade_propeller(write):
     </model>"""))
     m = import_sdf(p)
     # cmd = multiplier (raw + offset), raw in [0, 1] from [servo_min, servo_max]
-    assert m.actuator_map() == {"1": {"input": "w.flap_joint.deflection_cmd", "min": 0.0,
-                                      "max": 1.0, "scale": 0.524,
-                                      "offset": pytest.approx(-0.262), "pwm_min": 1100.0,
-                                      "pwm_max": 1900.0}}
+    # ArduPilot's pulse: the band cmd(servo_min) .. cmd(servo_max), 0 with no pulse
+    assert m.actuator_map() == {"1": {"input": "w.flap_joint.deflection_cmd",
+                                      "min": pytest.approx(-0.262), "max": pytest.approx(0.262),
+                                      "pwm_min": 1100.0, "pwm_max": 1900.0, "no_pulse": 0.0}}
     why = "\n".join(e.why for e in m.report.not_modelled)
     assert "LiftDrag on a blade of 'prop_joint'" in why and "'channel 2' spins" in why
     assert "axes are not x forward" not in why          # roll 180: FLU -> FRD, the standard
@@ -284,8 +284,7 @@ def test_a_blade_propeller_is_a_thruster_at_the_liftdrag_closed_form(write):
     # the blades' drag at r resists the spin (+x): the reaction on the body is about -x
     assert t.torque_quadratic == pytest.approx((-2 * q * cda * a0 * r, 0, 0))
     assert m.actuator_map()["2"] == {"input": "w.prop.throttle", "min": 0.0, "max": 1.0,
-                                     "scale": 1.0, "offset": 0.0, "pwm_min": 1100.0,
-                                     "pwm_max": 1900.0}
+                                     "pwm_min": 1100.0, "pwm_max": 1900.0, "no_pulse": 0.0}
     assert not any("blade" in e.why for e in m.report.not_modelled)
     # a blade whose cp sits on the axis has no speed: reported, no thrust from it
     lone = write("lone.sdf", p.read_text().replace(f"<cp>0 {-r} 0</cp>", "<cp>0 0 0</cp>"))

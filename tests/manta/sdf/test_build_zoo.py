@@ -142,6 +142,7 @@ def test_ardupilot_iris_blades_lift_it_at_the_liftdrag_closed_form():
     spins = sorted(round(t.torque_quadratic[2] / abs(t.torque_quadratic[2])) for t in thrusters)
     assert spins == [-1, -1, 1, 1], "two rotors each way"
     for k, entry in m.actuator_map().items():
-        assert (entry["pwm_min"], entry["pwm_max"], entry["scale"]) == (1100.0, 1900.0, 1.0)
+        assert (entry["pwm_min"], entry["pwm_max"], entry["min"], entry["max"]) == (
+            1100.0, 1900.0, 0.0, 1.0)
     hover = math.sqrt(m.body.mass * GRAVITY / (4 * per_rotor))
     assert 0.45 < hover < 0.55, hover          # about 1490 us of ArduCopter's pulse
