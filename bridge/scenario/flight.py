@@ -416,7 +416,11 @@ class Flight:
             return None
         first = next(i for i, k in enumerate(kinds) if k in ("land_start", "land", "rtl"))
         seq = first + w.offset
-        return next((t for t, cur in w.current if cur >= seq), None)
+        # its item current, or the item before it reached (ArduPilot's MISSION_CURRENT comes
+        # only where its streams are asked for)
+        began = [t for t, cur in w.current if cur >= seq] + \
+                [t for t, done in w.reached if done >= seq - 1]
+        return min(began) if began else None
 
     def close(self) -> None:
         """Stop everything this flight started (also after a failure); idempotent."""
