@@ -27,6 +27,12 @@ def run_scenario(args: argparse.Namespace) -> int:
     from .physics import PhysicsError
     try:
         scenario = load_scenario(args.scenario, model=args.model)
+        if scenario.map is None:        # an SDF vehicle flies by its own channel list
+            from ..cli.models import use_sdf_actuator_map
+            args.model, args.map = scenario.model, None
+            use_sdf_actuator_map(args)
+            if args.map:
+                scenario = replace(scenario, map=args.map)
         given = [a for a in ("px4", "ardupilot") if getattr(args, a, None)]
         if given:
             scenario = replace(scenario, autopilot=given[0])

@@ -130,7 +130,8 @@ class Flight:
                              "MODEL.py (its events change the Sim's live parameters: a motor's "
                              "thrust, the wind), which an FMU's fixed physics cannot take")
         from manta.model_file import load_world     # manta's one model loader
-        self.world = load_world(Path(s.model))
+        # a model:// URI stays a string (a Path would fold its '//')
+        self.world = load_world(s.model if str(s.model).startswith("model://") else Path(s.model))
         craft = s.craft or _only_craft(self.world, s)
         self.craft = craft
         prepare_wind(s, self.world)             # a live FlowField where the events blow

@@ -18,7 +18,8 @@ from .errors import Collector
 from .mapping import (EARTH_FIELD_ENU, GRAVITY, GROUND_CLEARANCE, PASSIVE_MIN_MASS,
                       POSITION_TYPES, Actuator, Placer, part_name)
 from .plugins import (ChannelSpec, LiftDragSpec, MotorSpec, SensorSpec, airspeed_plugin,
-                      ardupilot_controls, channels, gps_plugin, gz_sensor, imu_plugin,
+                      ardupilot_controls, channels, gimbal_joints, gps_plugin, gz_sensor,
+                      imu_plugin,
                       joint_position, liftdrag, mag_plugin, motor, plugin_kind)
 from .poses import matrix_quat, parse_pose
 from .report import Report
@@ -65,6 +66,11 @@ class _Builder:
         self.channels: list[tuple[ChannelSpec, str]] = []
         self.sensors: list[SensorSpec] = []
         self.servo_joints: set[str] = set()
+        #: position-driven joints of links that carry contacts and no lift or rotor (the
+        #: typhoon's landing gear): joined rigidly at their zero angle (`_gear`)
+        self.gear_joints: set[str] = set()
+        #: joints a gimbal controller plugin holds: joined rigidly at their zero angle
+        self.held_joints: set[str] = set()
         #: joints a channel spins by velocity with no motor model: propellers whose thrust
         #: comes from LiftDrag on their blades (ardupilot_gazebo's iris and zephyr)
         self.spun_joints: set[str] = set()
@@ -118,6 +124,15 @@ class _Builder:
             elif kind == "baro":
                 self.report.skip(ref.node, "barometer: manta has no barometer part; the SITL "
                                  "bridge computes the pressure (ISA at the truth altitude)")
+            elif kind == "gimbal":
+                for name in gimbal_joints(ref):
+                    j = self.joint_named(name, ref.scope)
+                    if j is not None:
+                        self.held_joints.add(j.name)
+                self.report.approximate(ref.node, f"the gimbal controller holds its joints "
+                                        f"{sorted(self.held_joints)} at their commanded angles: "
+                                        f"they are joined rigidly at their zero angle (the "
+                                        f"camera looks ahead; its stabilisation is not modelled)")
             elif kind == "passive":
                 self.report.skip(ref.node, f"{ref.filename} only publishes or draws",
                                  visual=True)
@@ -131,13 +146,44 @@ class _Builder:
             self.report.skip(node, why)  # type: ignore[arg-type]
         motor_joints = {self.scoped_joint(m) for m in self.motors}
         for ch, scope in self.channels:
-            j = self.tree.find_joint(ch.joint, scope) if ch.joint else None
-            if j is None or j.type not in ("revolute", "continuous"):
+            j = self.joint_named(ch.joint, scope) if ch.joint else None
+            if j is None or j.type not in ("revolute", "continuous") or j.name in self.held_joints:
                 continue
             if ch.control_type in POSITION_TYPES:
                 self.servo_joints.add(j.name)
             elif ch.control_type == "velocity" and j.name not in motor_joints:
                 self.spun_joints.add(j.name)
+        self._gear()
+
+    def joint_named(self, name: str, scope: str) -> Joint | None:
+        """The joint a plugin names, also as `<model>::<joint>` (PX4's typhoon_h480 names its
+        gimbal joints so)."""
+        j = self.tree.find_joint(name, scope)
+        prefix = self.tree.name + "::"
+        if j is None and name.startswith(prefix):
+            j = self.tree.find_joint(name[len(prefix):], scope)
+        return j
+
+    def _gear(self) -> None:
+        """Servo joints whose links touch the ground and carry no lift and no rotor: landing
+        gear. Held by a joint loop they would carry the vehicle's weight through a servo (a
+        stiff loop for the explicit tick); Gazebo starts them, and PX4 lands them, at the zero
+        angle (gear down), so they are joined rigidly there and their collisions are feet."""
+        lifted = {l.link for l in self.lifts} | {m.link for m in self.motors}
+        below: dict[str, list[str]] = {}
+        for j in self.tree.joints.values():
+            below.setdefault(j.parent, []).append(j.child)
+        for name in sorted(self.servo_joints):
+            j = self.tree.joints[name]
+            links, stack = [], [j.child]
+            while stack:
+                link = stack.pop()
+                links.append(self.tree.links[link])
+                stack += below.get(link, [])
+            names = {l.name for l in links} | {l.name.split("::")[-1] for l in links}
+            if any(l.collisions for l in links) and not names & lifted:
+                self.servo_joints.discard(name)
+                self.gear_joints.add(name)
 
     def _sensor(self, spec: SensorSpec | None) -> None:
         if spec is not None:
@@ -223,6 +269,15 @@ class _Builder:
 
     def _articulated(self, j: Joint, rotor_joints: set[str]) -> bool:
         if j.type == "fixed" or j.name in rotor_joints:
+            return False
+        if j.name in self.gear_joints:
+            self.report.approximate(j.node, f"{j.name!r} is driven by a position channel and "
+                                    f"its links touch the ground with no lift or rotor on them "
+                                    f"(landing gear): joined rigidly at its zero angle (gear "
+                                    f"down, where Gazebo starts it); its collisions are feet, "
+                                    f"and retracting it is not modelled")
+            return False
+        if j.name in self.held_joints:
             return False
         if j.name in self.spun_joints:
             # a propeller whose thrust is LiftDrag on its blades: its link is joined rigidly,

@@ -196,15 +196,18 @@ class Placer:
                                                        -m.direction * m.moment_constant * F * z),
                                 spin_up_time=m.time_constant_up,
                                 spin_down_time=m.time_constant_down,
-                                zero_thrust_speed=m.max_relative_airspeed))
+                                zero_thrust_speed=m.max_relative_airspeed,
+                                rotor_drag=m.rotor_drag_coefficient * m.max_rot_velocity,
+                                rolling_moment=m.rolling_moment_coefficient * m.max_rot_velocity))
         b.thrusters[self.b.scoped_joint(m)] = t
         b.motor_parts[name] = m
         b.report.approximate(m.ref.node, f"{name}: throttle = rotor speed / maxRotVelocity "
                              f"({m.max_rot_velocity:g} rad/s), thrust {F:.4g} N * throttle^2; "
                              f"rotorDragCoefficient {m.rotor_drag_coefficient:g} and "
-                             f"rollingMomentCoefficient {m.rolling_moment_coefficient:g} (the "
-                             f"rotor's drag and rolling moment in edgewise flow) are not "
-                             f"modelled; rotorVelocitySlowdownSim only slows Gazebo's joint")
+                             f"rollingMomentCoefficient {m.rolling_moment_coefficient:g} as the "
+                             f"Thruster's rotor_drag {t.rotor_drag:.4g} N s/m and rolling_moment "
+                             f"{t.rolling_moment:.4g} N s at full speed (x maxRotVelocity); "
+                             f"rotorVelocitySlowdownSim only slows Gazebo's joint")
         if m.reversible:
             b.report.skip(m.ref.node, "a reversible motor: manta's thrust is quadratic in "
                           "throttle, so reverse thrust is not modelled")
@@ -441,7 +444,15 @@ class Placer:
         q = self.craft.name
         used: set[int] = set()
         for ch, scope in b.channels:
-            target = b.tree.find_joint(ch.joint, scope) if ch.joint else None
+            target = b.joint_named(ch.joint, scope) if ch.joint else None
+            if target is not None and (target.name in b.gear_joints or
+                                       target.name in b.held_joints):
+                what = "the landing gear" if target.name in b.gear_joints else \
+                    "a joint the gimbal controller holds"
+                b.report.skip(ch.node, f"channel {ch.name!r} (output {ch.index}) drives "
+                              f"{target.name!r}, {what}, joined rigidly (see that joint): "
+                              f"the output drives nothing")
+                continue
             if ch.joint and target is None and ch.control_type != "velocity":
                 b.report.skip(ch.node, f"channel {ch.name!r} drives joint {ch.joint!r}, which "
                               f"the model does not have")

@@ -35,6 +35,8 @@ MAG_PLUGINS = ("libgazebo_magnetometer_plugin.so",)
 GPS_PLUGINS = ("libgazebo_gps_plugin.so",)
 AIRSPEED_PLUGINS = ("libgazebo_airspeed_plugin.so",)
 BARO_PLUGINS = ("libgazebo_barometer_plugin.so",)
+#: a gimbal's own controller (gazebo_gimbal_controller_plugin): it holds its joints
+GIMBAL_PLUGINS = ("libgazebo_gimbal_controller_plugin.so",)
 #: plugins that only publish or visualise (ground truth, force arrows): nothing to model
 PASSIVE_PLUGINS = ("libgazebo_groundtruth_plugin.so", "libForceVisual.so",
                    "libgazebo_multirotor_base_plugin.so")
@@ -46,7 +48,8 @@ def plugin_kind(filename: str) -> str:
                         ("mavlink", MAVLINK_PLUGINS), ("ardupilot", ARDUPILOT_PLUGINS),
                         ("imu", IMU_PLUGINS), ("mag", MAG_PLUGINS),
                         ("gps", GPS_PLUGINS), ("airspeed", AIRSPEED_PLUGINS),
-                        ("baro", BARO_PLUGINS), ("passive", PASSIVE_PLUGINS)):
+                        ("baro", BARO_PLUGINS), ("gimbal", GIMBAL_PLUGINS),
+                        ("passive", PASSIVE_PLUGINS)):
         if filename in names:
             return kind
     return ""
@@ -264,6 +267,12 @@ def ardupilot_controls(ref: PluginRef, problems: Collector) -> list[ChannelSpec]
                                (c.get("type") or "VELOCITY").strip().lower(), joint,
                                (nums[2], nums[3])))
     return out
+
+
+def gimbal_joints(ref: PluginRef) -> list[str]:
+    """The joints gazebo_gimbal_controller_plugin holds (joint_yaw, joint_roll, joint_pitch)."""
+    return [v.strip() for v in (ref.node.get(t) for t in ("joint_yaw", "joint_roll",
+                                                          "joint_pitch")) if v and v.strip()]
 
 
 def joint_position(ref: PluginRef, problems: Collector) -> ChannelSpec | None:

@@ -46,6 +46,19 @@ class Thruster(Part):
     produce any force anymore"), which keeps a propeller's craft from accelerating without
     bound. 0 (the default): no lapse.
 
+    Rotor drag. `rotor_drag` (lambda, N per m/s) and `rolling_moment` (mu, N m per m/s), both at
+    full rotor speed (s = 1), add PX4's Gazebo motor model's edgewise terms (Martin and Salaun,
+    "The True Role of Accelerometer Feedback in Quadrotor Control", ICRA 2010):
+
+        F_drag = -|s| rotor_drag w_perp          (at the mount)
+        tau_roll = -|s| rolling_moment w_perp
+
+    w_perp the air's velocity past the mount (as for the lapse) less its part along the
+    full-throttle force's axis: Gazebo's -|omega| rotorDragCoefficient V_perp and
+    -|omega| rollingMomentCoefficient V_perp with omega = s maxRotVelocity, so rotor_drag =
+    rotorDragCoefficient * maxRotVelocity. Neither is scaled by the lapse or `thrust_fraction`
+    (Gazebo's are not). 0 (the default): no term, and the tick is what it was without them.
+
     Thrust fraction. `thrust_fraction` (default 1) scales the force and the reaction torque
     (not their noise): a motor fault, 0 for a motor out. Promote it
     (`parameters=["quad.m1.thrust_fraction"]`) to fail a motor during a flight with
@@ -65,6 +78,10 @@ class Thruster(Part):
                                description="motor lag time constant, slowing down")
     zero_thrust_speed = Parameter(0.0, unit="m/s", description="axial airspeed at which the "
                                   "thrust has lapsed to 0 (0: no lapse)")
+    rotor_drag = Parameter(0.0, unit="N s/m", description="edgewise rotor drag per m/s of "
+                           "airspeed across the rotor axis, at full rotor speed")
+    rolling_moment = Parameter(0.0, unit="N s", description="rolling moment per m/s of airspeed "
+                               "across the rotor axis, at full rotor speed")
     thrust_fraction = Parameter(1.0, manifold="R1", unit="1", description="the fraction of "
                                 "its force and torque the motor delivers (a fault: 0 = out)")
     throttle = Input(0.0, unit="1", description="throttle command")
@@ -80,6 +97,9 @@ class Thruster(Part):
         self.zero_thrust_speed = positive(self.zero_thrust_speed, who=self.who,
                                           what="zero_thrust_speed")
         self._lapsing = self.zero_thrust_speed > 0.0      # decided once: the tick's shape
+        self.rotor_drag = positive(self.rotor_drag, who=self.who, what="rotor_drag")
+        self.rolling_moment = positive(self.rolling_moment, who=self.who, what="rolling_moment")
+        self._dragging = self.rotor_drag > 0.0 or self.rolling_moment > 0.0
 
     def set_motor_lag(self, *, spin_up_time: float, spin_down_time: float) -> "Thruster":
         """Set the motor lag's time constants (s, >= 0; both 0: none) before the world is
@@ -112,6 +132,10 @@ class Thruster(Part):
         f = f * k + self.force_noise
         t = (V.coerce(self.torque) * s + V.coerce(self.torque_quadratic) * s2) * k \
             + self.torque_noise
+        if self._dragging:
+            across = self._across(ctx) * Scalar(ca.fabs(s.sx))
+            f = f - across * Scalar.coerce(self.rotor_drag)
+            t = t - across * Scalar.coerce(self.rolling_moment)
         if not self.lagged:
             return Wrench(f, t)
         keep_up, keep_down = (_kept(tau, ctx.dt) for tau in (self.spin_up_time,
@@ -119,12 +143,25 @@ class Thruster(Part):
         keep = ca.if_else(u.sx > s.sx, keep_up, keep_down)
         return PartUpdate(Wrench(f, t), new_state={"spin": Scalar(u.sx + (s.sx - u.sx) * keep)})
 
+    def _air(self, ctx: Any) -> Any:
+        """The air's velocity past the mount point, craft frame."""
+        return ctx.to_craft(ctx.part_velocity - ctx.field(FlowField).at(ctx.part_position))
+
+    def _across(self, ctx: Any) -> Any:
+        """The air's velocity past the mount less its part along the rotor's axis (the
+        full-throttle force's direction), craft frame."""
+        V = Vec3[CraftFrame]  # type: ignore[type-arg]  # the metaclass's frame-tagged class
+        full = V.coerce(self.force) + V.coerce(self.force_quadratic)
+        axis = full / full.safe_norm()
+        w = self._air(ctx)
+        return w - axis * w.dot(axis)
+
     def _lapse(self, ctx: Any) -> Scalar:
         """clamp(1 - |w . f_hat| / zero_thrust_speed, 0, 1) at the mount point (f_hat: the
         full-throttle force's direction; the parameters may be symbolic, as in an FMU)."""
         V = Vec3[CraftFrame]  # type: ignore[type-arg]  # the metaclass's frame-tagged class
         full = V.coerce(self.force) + V.coerce(self.force_quadratic)
-        w = ctx.to_craft(ctx.part_velocity - ctx.field(FlowField).at(ctx.part_position))
+        w = self._air(ctx)
         along = ca.fabs(full.dot(w).sx) / full.safe_norm().sx
         v0 = Scalar.coerce(self.zero_thrust_speed).sx
         return Scalar(ca.fmin(ca.fmax(1.0 - along / v0, 0.0), 1.0))
