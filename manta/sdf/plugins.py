@@ -37,6 +37,8 @@ AIRSPEED_PLUGINS = ("libgazebo_airspeed_plugin.so",)
 BARO_PLUGINS = ("libgazebo_barometer_plugin.so",)
 LIDAR_PLUGINS = ("libgazebo_lidar_plugin.so",)
 UUV_PLUGINS = ("libgazebo_uuv_plugin.so",)
+#: a gimbal's own controller (gazebo_gimbal_controller_plugin): it holds its joints
+GIMBAL_PLUGINS = ("libgazebo_gimbal_controller_plugin.so",)
 #: plugins that only publish or visualise (ground truth, force arrows): nothing to model
 PASSIVE_PLUGINS = ("libgazebo_groundtruth_plugin.so", "libForceVisual.so",
                    "libgazebo_multirotor_base_plugin.so")
@@ -49,7 +51,7 @@ def plugin_kind(filename: str) -> str:
                         ("imu", IMU_PLUGINS), ("mag", MAG_PLUGINS),
                         ("gps", GPS_PLUGINS), ("airspeed", AIRSPEED_PLUGINS),
                         ("baro", BARO_PLUGINS), ("lidar", LIDAR_PLUGINS),
-                        ("uuv", UUV_PLUGINS),
+                        ("uuv", UUV_PLUGINS), ("gimbal", GIMBAL_PLUGINS),
                         ("passive", PASSIVE_PLUGINS)):
         if filename in names:
             return kind
@@ -314,6 +316,12 @@ def ardupilot_controls(ref: PluginRef, problems: Collector) -> list[ChannelSpec]
                                (c.get("type") or "VELOCITY").strip().lower(), joint,
                                (nums[2], nums[3])))
     return out
+
+
+def gimbal_joints(ref: PluginRef) -> list[str]:
+    """The joints gazebo_gimbal_controller_plugin holds (joint_yaw, joint_roll, joint_pitch)."""
+    return [v.strip() for v in (ref.node.get(t) for t in ("joint_yaw", "joint_roll",
+                                                          "joint_pitch")) if v and v.strip()]
 
 
 def joint_position(ref: PluginRef, problems: Collector) -> ChannelSpec | None:
