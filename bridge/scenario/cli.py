@@ -27,16 +27,6 @@ def run_scenario(args: argparse.Namespace) -> int:
     from .physics import PhysicsError
     try:
         scenario = load_scenario(args.scenario, model=args.model)
-        from manta.sdf import is_sdf_path
-        if scenario.map is None and is_sdf_path(scenario.model):
-            # an SDF vehicle flies by its own channel list (as `manta sitl MODEL.sdf`)
-            from ..cli.models import use_sdf_actuator_map
-            sdf = argparse.Namespace(model=scenario.model, map=None,
-                                     dt_us=getattr(args, "dt_us", None),
-                                     no_noise=getattr(args, "no_noise", False))
-            use_sdf_actuator_map(sdf)
-            if sdf.map:
-                scenario = replace(scenario, map=sdf.map)
         given = [a for a in ("px4", "ardupilot") if getattr(args, a, None)]
         if given:
             scenario = replace(scenario, autopilot=given[0])
