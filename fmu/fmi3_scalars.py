@@ -13,12 +13,13 @@ interfaces):
 |---|---|---|
 | fmpy 0.3 (`simulate_fmu`, `FMU3Slave`/`FMU3Model`) | yes | yes |
 | Reference-FMUs' fmusim 0.0.39 | yes | yes (one CSV column per array) |
-| OMSimulator (OpenModelica, v3.0.0 to its sources of 2026-01-28) | yes | no: it reads every variable as one value (`fmi3_getFloat64(..., nValues = 1)` in ComponentFMU3CS/ME, no `<Dimension>` read); the FMU refuses the read with a message and the run writes only time and the inputs |
+| OMSimulator (OpenModelica, its sources of 2026-01-28, 287953c4) | a scalar tick yes; the quadrotor refused at load: it reads FMI 3.0 `dependencies` as FMI 2.0 1-based indices, not value references (its value reference 0 is "index 0") | no: it reads every variable as one value (`fmi3_getFloat64(..., nValues = 1)`, no `<Dimension>` read) |
 | the FMU Compliance Checker (FMI Library 2.0.3) | no FMI 3.0 at all | no FMI 3.0 at all |
 
-Scalars are read by every FMI 3.0 importer there, arrays by two of three. (OMSimulator's row
-is from its sources and an earlier run of v3.0.0 on an all-scalar tick; the quadrotor runs of
-tests/fmu/test_export_omsimulator.py skip until an OMSimulator is built.)
+Scalars are read by fmpy and fmusim, and by OMSimulator where no dependency names value
+reference 0 or one past its variable count (its FMI 3.0 dependency bug, above; the runs are
+tests/fmu/test_export_omsimulator.py, strict xfails for the quadrotor); arrays by fmpy and
+fmusim only.
 """
 from __future__ import annotations
 

@@ -281,7 +281,23 @@ def _fmpy(path: Path, quad_module, names: list[str], *, seed: int | None) -> np.
     return np.array([[row[n] for n in names] for row in r])
 
 
-@pytest.fixture(scope="module", params=["quad_fmu", "quad3_scalars"], ids=["fmi2", "fmi3"])
+# Found with OMSimulator 287953c4 (2026-01-28): it reads an FMI 3.0 `<Output valueReference=...
+# dependencies="...">` as FMI 2.0's `<Unknown index dependencies>`, each dependency a 1-based
+# index into the variables (src/OMSimulatorLib/Values.cpp, the FMI 3 ModelStructure reader;
+# ComponentFMU3CS.cpp / ComponentFMU3ME.cpp initializeDependencyGraph_outputs refuse an index
+# < 1 or past the end). FMI 3.0 (2.4.8) makes them value references, and the quadrotor's outputs
+# depend on the throttles, value references 0-3: OMSimulator refuses the FMU at load ("bad
+# dependency on variable with index 0", "erroneous dependencies detected in
+# modelDescription.xml"). fmpy and fmusim read the same FMU. The scalar tick above has no such
+# dependency and runs. Strict: the day OMSimulator reads them as FMI 3.0 says, these pass.
+OMS_FMI3_DEPENDENCIES = pytest.mark.xfail(
+    strict=True, reason="OMSimulator 287953c4 reads FMI 3.0 ModelStructure dependencies as FMI "
+    "2.0 1-based indices, not value references, and refuses the quadrotor's (value reference 0)")
+
+
+@pytest.fixture(scope="module", params=["quad_fmu",
+                                        pytest.param("quad3_scalars", marks=OMS_FMI3_DEPENDENCIES)],
+                ids=["fmi2", "fmi3"])
 def quad_oms(request):
     """The session's FMI 2.0 quadrotor and its FMI 3.0 one in the default scalar layout."""
     return request.getfixturevalue(request.param)
@@ -300,9 +316,9 @@ def test_omsimulator_cosimulates_the_quadrotor_as_sim_and_fmpy(quad_oms, quad_mo
 
 
 # OMSimulator's CVode at rtol 1e-10 against Sim's RK4 (dt = 4 ms) over 0.4 s, noise off (the
-# time events are the GPS publications only). A bound, not yet measured with OMSimulator (its
-# build had not finished): fmusim's CVode is 2.9e-9 from Sim here (test_export_importers.py)
-ME_ATOL = 1e-7
+# time events are the GPS publications only). Measured with OMSimulator 287953c4 (FMI 2.0):
+# 1.9e-9 m at worst (the GPS), 1.5e-11 on the IMU; fmusim's CVode is 2.9e-9 from Sim here
+ME_ATOL = 1e-8
 
 
 def test_omsimulator_integrates_the_quadrotor_in_model_exchange(quad_oms, quad_module,
@@ -326,6 +342,7 @@ def test_omsimulator_integrates_the_quadrotor_in_model_exchange(quad_oms, quad_m
     assert np.ptp(got[:, names.index("quad.imu.gyro[3]")]) > 1e-3  # it turns
 
 
+@OMS_FMI3_DEPENDENCIES
 def test_omsimulator_command_line_reads_every_fmi3_output_as_fmpy(quad3_scalars, quad_module,
                                                                   tmp_path):
     """Issue 26 item 3: the default FMI 3.0 layout (scalars) through the plain command line,
@@ -345,6 +362,7 @@ def test_omsimulator_command_line_reads_every_fmi3_output_as_fmpy(quad3_scalars,
     assert np.ptp(got["quad.imu.accel[1]"]) > 0  # noise: the values are not trivially equal
 
 
+@OMS_FMI3_DEPENDENCIES
 def test_omsimulator_command_line_reads_no_fmi3_arrays(quad_fmu3, tmp_path):
     """Why the scalars are the default: with `fmi3_arrays=True` OMSimulator reads each array
     as one value, the FMU refuses every such read with a message, and no output is written."""
