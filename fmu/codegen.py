@@ -17,7 +17,7 @@ import casadi
 from manta import _deprecated as deprecated
 from manta.runtime.backend import renamed
 from manta.stepping.noise import noise_rates
-from manta.trace.layout import rate_runs
+from manta.trace.layout import rate_runs as _rate_runs   # (fmu.codegen.rate_runs: the deprecated twin)
 
 from .errors import ExportError
 from .variables import RANGES, VariableTable
@@ -214,7 +214,7 @@ def render_model(tick, table: VariableTable, *, model_identifier: str, guid: str
     u_runs, y_runs = tick.inputs.rate_runs(), tick.output.rate_runs()
     # the noise channels by the rate of the ticks that read them (Sim's RT_W_RATE_INDEX):
     # doStep draws a rated channel only where it is due
-    w_runs = rate_runs(noise_rates(tick)) if tick.noise.size else []
+    w_runs = _rate_runs(noise_rates(tick)) if tick.noise.size else []
     arrays = [
         _c_array("double", "x_start", tick.state.defaults(),
                  lambda v: _c_double(v, "an initial state value")),

@@ -35,7 +35,10 @@ def _falling_world():
 def ball_fmu(request, tmp_path_factory):
     import fmu
     path = tmp_path_factory.mktemp("ball_me") / f"ball{request.param}.fmu"
-    fmu.export(_falling_world(), path, dt=0.01, fmi_version=request.param)
+    # FMI 3.0 as arrays (`fmi3_arrays=True`; the scalar default is tested with the CLI below and
+    # in test_fmi3_scalars.py): these tests read the array names, der(ball.position)
+    fmu.export(_falling_world(), path, dt=0.01, fmi_version=request.param,
+               **({"fmi3_arrays": True} if request.param == 3 else {}))
     return path
 
 
