@@ -20,10 +20,17 @@ QUAD = ROOT / "examples" / "px4_quadrotor.py"
 
 
 def sitl(*args: str, cwd: Path, **kw) -> subprocess.Popen:
+    # SIGINT at its default in manta, as at a terminal: a suite started in the background by a
+    # non-interactive shell (`make test &`) inherits SIGINT ignored, and Python then installs no
+    # KeyboardInterrupt handler, so the Ctrl-C test would test the shell, not manta
     return subprocess.Popen([sys.executable, "-m", "manta.cli", "sitl", str(QUAD), "--quiet",
                              "--no-plot", "--speed", "max", "--log", str(cwd / "out"), *args],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            cwd=ROOT, **kw)
+                            cwd=ROOT, preexec_fn=_sigint_default, **kw)
+
+
+def _sigint_default() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def read_until(proc: subprocess.Popen, pattern: str, timeout_s: float = 120.0) -> str:
