@@ -385,15 +385,8 @@ def test_cs_instance_refuses_me_calls_with_a_message(ball_fmu, ctypes_host):
 def test_cli_kinds_and_fmi3_arrays(tmp_path, capsys):
     from fmu.cli import main
     model = tmp_path / "ball.py"
-    model.write_text(
-        "from manta import Craft, GravityField, World\n"
-        "from manta.parts import Mass\n\n\n"
-        "def build():\n"
-        "    w = World()\n"
-        "    w.add(GravityField(g=(0.0, 0.0, -9.81)))\n"
-        "    c = w.add(Craft('ball', position=(0.0, 0.0, 100.0)))\n"
-        "    c.add(Mass('body', mass=0.5, moi=(0.002, 0.002, 0.002)))\n"
-        "    return w\n")
+    from tests.fmu.test_fmi3_scalars import BALL    # the falling ball as a MODEL.py
+    model.write_text(BALL)
     out = tmp_path / "ball.fmu"
     assert main(["fmu", "export", str(model), "-o", str(out), "--dt", "0.01", "--kinds", "me",
                  "--fmi", "3", "--no-fmi3-arrays", "--platforms", "x86_64-linux"]) == 0
